@@ -1,0 +1,53 @@
+"""``cosim``: the one command in front of the co-simulation.
+
+Each subcommand lives in its own module with ``add_parser(subparsers)``; this file only
+assembles them and turns :class:`~protocol.errors.CosimError` into a one-line message.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from collections.abc import Sequence
+
+from compose import cmd_run, cmd_sweep, cmd_up
+from protocol.errors import CosimError
+
+__all__ = ["build_parser", "main"]
+
+SUBCOMMANDS = (cmd_run, cmd_sweep, cmd_up)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="cosim",
+        description="Zenoh-connected UAV-UGV co-simulation: a ground robot avoids moving "
+                    "obstacles using tracks from a helper drone.")
+    parser.add_argument("--log-level", default="WARNING",
+                        choices=["DEBUG", "INFO", "WARNING", "ERROR"],
+                        help="logging threshold (default: %(default)s)")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for module in SUBCOMMANDS:
+        module.add_parser(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=args.log_level,
+                        format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    try:
+        code: int = args.handler(args)
+    except CosimError as exc:
+        print(f"cosim {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"cosim {args.command}: interrupted", file=sys.stderr)
+        return 130
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

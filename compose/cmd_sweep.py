@@ -1,0 +1,92 @@
+"""``cosim sweep``: seeded Monte Carlo over a grid, with a summary table and Fig. 5."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+from compose.overrides import apply_overrides, parse_assignment
+from compose.summary import format_table, plot_fig5, summarise, write_summary
+from compose.sweep import Grid, parse_range, run_sweep
+from protocol.scenario import load_scenario
+
+__all__ = ["add_parser"]
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser(
+        "sweep", help="seeded Monte Carlo episodes over a parameter grid (Fig. 5)",
+        description="Run TRIALS in-process episodes per cell of a grid and write "
+                    "OUT/episodes.csv (one row per episode), OUT/timing.csv, "
+                    "OUT/summary.csv (ratios with 95 %% Wilson intervals) and OUT/fig5.png. "
+                    "Example: cosim sweep compose/scenarios/paper.toml --obstacles 1-10 "
+                    "--critical-radius 2,3,4,5,6 --trials 200 --out results/")
+    p.add_argument("scenario", help="base scenario TOML file")
+    p.add_argument("--obstacles", metavar="RANGE", help="obstacle counts, e.g. 1-10 or 1,5,10")
+    p.add_argument("--critical-radius", metavar="LIST", help="r_ca values (m), e.g. 2,3,4,5,6")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=V1,V2",
+                   help="sweep any scenario field over values (repeatable), "
+                        "e.g. --set planner.name=paper,straight")
+    p.add_argument("--fix", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a field for the whole sweep (not an axis)")
+    p.add_argument("--trials", type=int, default=200, help="episodes per cell (default: 200)")
+    p.add_argument("--seed", type=int, help="base seed: trial i uses seed + i "
+                                            "(default: the scenario's)")
+    p.add_argument("--workers", type=int, default=os.cpu_count() or 1,
+                   help="worker processes (default: all cores, %(default)s)")
+    p.add_argument("--out", default="results", help="output folder (default: %(default)s)")
+    p.add_argument("--resume", action="store_true",
+                   help="keep the episodes already in OUT/episodes.csv and run the rest")
+    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=True,
+                   help="progress bar with ETA on stderr (default: on)")
+    p.set_defaults(handler=run)
+
+
+def grid_of(args: argparse.Namespace) -> Grid:
+    axes: list[tuple[str, tuple[Any, ...]]] = []
+    if args.obstacles:
+        axes.append(("obstacles.count", tuple(parse_range(args.obstacles))))
+    if args.critical_radius:
+        axes.append(("planner.critical_radius",
+                     tuple(float(v) for v in parse_range(args.critical_radius))))
+    for text in args.set:
+        key, values = parse_assignment(text)
+        axes.append((key, tuple(parse_range(values))))
+    return Grid(tuple(axes))
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.trials < 1:
+        print("cosim sweep: error: --trials must be >= 1", file=sys.stderr)
+        return 2
+    base = apply_overrides(load_scenario(args.scenario), args.fix, args.seed)
+    grid = grid_of(args)
+    out = Path(args.out)
+
+    def bar(stream: Iterable[Any], total: int, already: int) -> Iterable[Any]:
+        wrapped: Iterable[Any] = tqdm(stream, total=total + already, initial=already, unit="ep",
+                    dynamic_ncols=True, file=sys.stderr)
+        return wrapped
+
+    try:
+        rows = run_sweep(base, grid, args.trials, out, args.workers, args.resume,
+                         bar if args.progress else None)
+    except KeyboardInterrupt:
+        print(f"\ninterrupted: finished episodes are kept in {out / 'episodes.csv'}; "
+              "run the same command with --resume to continue", file=sys.stderr)
+        return 130
+    keys = grid.keys
+    summary = summarise(rows, keys)
+    write_summary(out / "summary.csv", summary)
+    print(format_table(summary, keys))
+    if keys:
+        plot_fig5(out / "fig5.png", summary, keys, title=f"{base.name}: success ratio "
+                                                         f"({args.trials} trials per cell)")
+        print(f"wrote {out / 'episodes.csv'}, {out / 'summary.csv'}, {out / 'fig5.png'}")
+    return 0

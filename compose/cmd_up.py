@@ -1,0 +1,94 @@
+"""``cosim up`` and ``cosim demo``: a mission as separate processes over Zenoh."""
+
+from __future__ import annotations
+
+import argparse
+import uuid
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from compose.launcher import UpResult, up
+from compose.overrides import apply_overrides
+from compose.plot import plot_episode
+from protocol.scenario import Scenario, load_scenario
+
+__all__ = ["add_parser", "run_up"]
+
+EXIT_CODES = {"success": 0, "collision": 3, "timeout": 4}
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--run", help="run name (key namespace cosim/<run>/; default: random)")
+    p.add_argument("--seed", type=int, help="override the scenario's seed")
+    p.add_argument("--mode", choices=["lockstep", "realtime"],
+                   help="timing mode (default: the scenario's timing.mode)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scenario field, e.g. --set obstacles.count=8 (repeatable)")
+    p.add_argument("--record", metavar="MCAP", help="record every message to this MCAP file "
+                                                    "(MAVLink also to a .tlog beside it)")
+    p.add_argument("--router", action="store_true",
+                   help="start a Zenoh router and join every process to it as a client")
+    p.add_argument("--log-dir", help="where the processes' logs go (default: a temp folder)")
+    p.add_argument("--process-log-level", default="INFO",
+                   choices=["DEBUG", "INFO", "WARNING", "ERROR"])
+    p.add_argument("--quiet", action="store_true", help="no per-second status lines")
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser("up", help="run a mission as separate processes over Zenoh",
+                       description="Start world_sim, uav_observer and ugv_planner as OS "
+                                   "processes (Zenoh peers on loopback), run the mission, "
+                                   "print a status line per second and the outcome. Exit: "
+                                   "0 success, 3 collision, 4 timeout, 6 a process died.")
+    p.add_argument("scenario", help="scenario TOML file")
+    p.add_argument("--plot", metavar="PNG", help="draw the episode at the end")
+    _common(p)
+    p.set_defaults(handler=run_up)
+    d = sub.add_parser("demo", help="cosim up on the paper's scenario, with a plot",
+                       description="The paper's corner-to-corner mission as separate "
+                                   "processes, drawn to --plot (default: demo.png).")
+    d.add_argument("--scenario", default=None, help="scenario (default: the paper's)")
+    d.add_argument("--plot", default="demo.png", metavar="PNG")
+    _common(d)
+    d.set_defaults(handler=run_demo)
+
+
+def _scenario(path: str, args: argparse.Namespace) -> Scenario:
+    scenario = apply_overrides(load_scenario(path), args.set, args.seed)
+    if args.mode:
+        scenario = apply_overrides(scenario, [f'timing.mode="{args.mode}"'])
+    return scenario
+
+
+def run_up(args: argparse.Namespace) -> int:
+    scenario = _scenario(args.scenario, args)
+    run = args.run or f"run-{uuid.uuid4().hex[:8]}"
+    print(f"run {run}: {scenario.name} seed {scenario.seed}, {scenario.obstacles.count} "
+          f"obstacles, {scenario.timing.mode}")
+    result = up(scenario, run, record=args.record, router=args.router, log_dir=args.log_dir,
+                log_level=args.process_log_level, status=None if args.quiet else print)
+    _report(result, scenario, args.plot)
+    if args.record:
+        print(f"recorded to {args.record}")
+    return EXIT_CODES.get(result.outcome, result.exit_code)
+
+
+def run_demo(args: argparse.Namespace) -> int:
+    if args.scenario is None:
+        args.scenario = str(resources.files("compose") / "scenarios" / "paper.toml")
+    return run_up(args)
+
+
+def _report(result: UpResult, scenario: Scenario, plot: str | None) -> None:
+    c = result.collector
+    last = c.truths[-1] if c.truths else None
+    when = f" at t={last.t:.1f}s tick {last.tick}" if last else ""
+    print(f"outcome={result.outcome}{when} frames={len(c.truths)} plans={len(c.plans)} "
+          f"tracks={len(c.tracks)} (logs in {result.log_dir})")
+    if plot and c.truths:
+        out = plot_episode(Path(plot), scenario, c.truths, c.events, c.plans,
+                           c.tracks if scenario.sensor.perception == "tracker" else (),
+                           title=f"{scenario.name} seed {scenario.seed} (processes): "
+                                 f"{result.outcome}{when}")
+        print(f"plot written to {out}")

@@ -1,0 +1,89 @@
+"""One episode with the three cores wired together in one process, no network.
+
+The loop is exactly the multi-process lockstep loop: truth of frame k -> observer ->
+tracks -> planner -> setpoint for frame k -> world advances to k + 1. Vehicle state and
+setpoints pass through :func:`protocol.mavlink.as_received` / ``as_received_command``
+(the float32 rounding of the MAVLink wire), so a lockstep run with the same seed gives
+the same trajectory bit for bit.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+from protocol.mavlink import as_received, as_received_command
+from protocol.messages import PlanState, TrackList, WorldEvent, WorldTruth
+from protocol.scenario import Scenario
+from uav_observer import make_observer
+from ugv_planner import make_planner
+from world_sim import World
+
+__all__ = ["EpisodeResult", "Recording", "run_episode"]
+
+
+@dataclass(slots=True)
+class Recording:
+    """Everything an episode produced, frame by frame (for plots and equivalence tests)."""
+
+    truths: list[WorldTruth] = field(default_factory=list)
+    tracks: list[TrackList] = field(default_factory=list)
+    plans: list[PlanState] = field(default_factory=list)
+    events: list[WorldEvent] = field(default_factory=list)
+
+
+@dataclass(frozen=True, slots=True)
+class EpisodeResult:
+    """Outcome and figures of merit of one episode."""
+
+    outcome: str
+    """``success``, ``collision`` or ``timeout``."""
+    time: float
+    """Simulation time at the end (s)."""
+    ticks: int
+    path_length: float
+    """Distance the UGV drove (m)."""
+    min_separation: float
+    """Smallest body-to-body gap over the episode (m); negative means overlap."""
+    planner_time: float
+    """Mean wall time of one ``plan`` call (s)."""
+    observer_time: float
+    """Mean wall time of one observer ``update`` call (s)."""
+    recording: Recording | None = None
+    tracking: dict[str, float] = field(default_factory=dict)
+    """Tracking metrics (RMSE, GOSPA, ...) when the tracker is in the loop."""
+
+
+def run_episode(scenario: Scenario, record: bool = False) -> EpisodeResult:
+    """Run ``scenario`` to success, collision or timeout."""
+    world = World(scenario)
+    observer = make_observer(scenario)
+    planner = make_planner(scenario)
+    rec = Recording() if record else None
+    truth = world.truth
+    plan_s = observe_s = 0.0
+    frames = 0
+    while not world.done:
+        t0 = time.perf_counter()
+        tracks = observer.update(truth.obstacles, as_received(truth.uav), truth.tick, truth.t)
+        t1 = time.perf_counter()
+        command, plan = planner.plan(tracks, as_received(truth.ugv), truth.tick, truth.t)
+        t2 = time.perf_counter()
+        observe_s += t1 - t0
+        plan_s += t2 - t1
+        frames += 1
+        if rec is not None:
+            rec.truths.append(truth)
+            rec.tracks.append(tracks)
+            rec.plans.append(plan)
+        truth, events = world.step(as_received_command(command))
+        if rec is not None:
+            rec.events.extend(events)
+    if rec is not None:
+        rec.truths.append(truth)
+    assert world.outcome is not None  # done implies an outcome
+    return EpisodeResult(
+        outcome=str(world.outcome), time=truth.t, ticks=truth.tick,
+        path_length=world.path_length, min_separation=world.min_separation,
+        planner_time=plan_s / max(frames, 1), observer_time=observe_s / max(frames, 1),
+        recording=rec)

@@ -1,0 +1,180 @@
+"""Seeded Monte Carlo sweeps of in-process episodes over a parameter grid (paper Fig. 5).
+
+Trial i of every cell uses seed ``base_seed + i``, so cells share their random worlds
+(common random numbers): the difference between two cells is the parameter, not luck.
+Rows are appended and flushed as episodes finish, so an interrupted sweep keeps its work
+and ``resume`` skips it; at the end the file is rewritten in grid order, so the same
+arguments always give the same ``episodes.csv``. Wall-clock figures (planner time per
+frame) go to ``timing.csv`` because they differ from run to run.
+"""
+
+from __future__ import annotations
+
+import csv
+import itertools
+import multiprocessing
+import signal
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from compose.inprocess import run_episode
+from compose.overrides import parse_value
+from protocol.errors import ScenarioError
+from protocol.scenario import Scenario, with_overrides
+
+__all__ = ["Grid", "SweepTask", "parse_range", "run_sweep", "tasks_of"]
+
+RESULT_COLUMNS = ["outcome", "time", "path_length", "min_separation", "ticks"]
+TIMING_COLUMNS = ["planner_time_us", "observer_time_us"]
+
+
+def parse_range(text: str) -> list[Any]:
+    """``1-10`` -> 1..10, ``2,3,4`` -> [2, 3, 4], ``0.5`` -> [0.5]; values parsed as TOML."""
+    text = text.strip()
+    if "," not in text and "-" in text[1:] and not text.startswith("["):
+        lo, hi = text.split("-", 1)
+        try:
+            a, b = int(lo), int(hi)
+        except ValueError:
+            raise ScenarioError(f"range {text!r}: expected integers like 1-10") from None
+        if b < a:
+            raise ScenarioError(f"range {text!r}: the end is before the start")
+        return list(range(a, b + 1))
+    return [parse_value(part.strip()) for part in text.split(",") if part.strip()]
+
+
+@dataclass(frozen=True, slots=True)
+class Grid:
+    """Swept keys (dotted scenario fields) and their values, in CLI order."""
+
+    axes: tuple[tuple[str, tuple[Any, ...]], ...]
+
+    @property
+    def keys(self) -> list[str]:
+        return [k for k, _ in self.axes]
+
+    def cells(self) -> Iterator[dict[str, Any]]:
+        for values in itertools.product(*(v for _, v in self.axes)):
+            yield dict(zip(self.keys, values, strict=True))
+
+
+@dataclass(frozen=True, slots=True)
+class SweepTask:
+    """One episode of the sweep: a cell of the grid and a trial number."""
+
+    index: int
+    cell: tuple[tuple[str, Any], ...]
+    trial: int
+    seed: int
+
+    def key(self) -> tuple[str, ...]:
+        return (str(self.seed), *(str(v) for _, v in self.cell))
+
+
+def tasks_of(base: Scenario, grid: Grid, trials: int) -> list[SweepTask]:
+    """Every (cell, trial), checked against the scenario before any episode runs."""
+    tasks: list[SweepTask] = []
+    for cell in grid.cells():
+        with_overrides(base, cell)  # fail fast on a bad key or value, naming it
+        for trial in range(trials):
+            tasks.append(SweepTask(len(tasks), tuple(cell.items()), trial, base.seed + trial))
+    return tasks
+
+
+def _episode(job: tuple[Scenario, SweepTask]) -> tuple[SweepTask, dict[str, Any]]:
+    base, task = job
+    scenario = with_overrides(base, {**dict(task.cell), "seed": task.seed})
+    r = run_episode(scenario)
+    row: dict[str, Any] = {"outcome": r.outcome, "time": round(r.time, 6),
+                           "path_length": round(r.path_length, 6),
+                           "min_separation": round(r.min_separation, 6), "ticks": r.ticks,
+                           "planner_time_us": round(r.planner_time * 1e6, 2),
+                           "observer_time_us": round(r.observer_time * 1e6, 2)}
+    row.update(r.tracking)
+    return task, row
+
+
+def _ignore_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
+
+
+def _read_done(path: Path, keys: Sequence[str]) -> dict[tuple[str, ...], dict[str, str]]:
+    if not path.exists():
+        return {}
+    with path.open(newline="") as f:
+        return {(row["seed"], *(row[k] for k in keys)): row for row in csv.DictReader(f)}
+
+
+def run_sweep(base: Scenario, grid: Grid, trials: int, out: Path, workers: int,
+              resume: bool = False,
+              progress: Callable[[Iterable[Any], int, int], Iterable[Any]] | None = None,
+              ) -> list[dict[str, str]]:
+    """Run (or finish) a sweep into ``out``/episodes.csv; return the rows in grid order."""
+    out.mkdir(parents=True, exist_ok=True)
+    episodes, timing = out / "episodes.csv", out / "timing.csv"
+    tasks = tasks_of(base, grid, trials)
+    done = _read_done(episodes, grid.keys) if resume else {}
+    if not resume:
+        for path in (episodes, timing):
+            path.unlink(missing_ok=True)
+    todo = [t for t in tasks if t.key() not in done]
+    head = ["seed", "trial", *grid.keys]
+    results = _run_tasks(base, todo, workers, episodes, timing, head, progress, len(done))
+    done.update(results)
+    rows = [done[t.key()] for t in tasks if t.key() in done]
+    _rewrite(episodes, rows)
+    return rows
+
+
+def _run_tasks(base: Scenario, todo: list[SweepTask], workers: int, episodes: Path,
+               timing: Path, head: list[str],
+               progress: Callable[[Iterable[Any], int, int], Iterable[Any]] | None,
+               already: int) -> dict[tuple[str, ...], dict[str, str]]:
+    results: dict[tuple[str, ...], dict[str, str]] = {}
+    with (episodes.open("a", newline="") as ef, timing.open("a", newline="") as tf):
+        e_writer: csv.DictWriter[str] | None = None
+        t_writer = csv.writer(tf)
+        if tf.tell() == 0:
+            t_writer.writerow([*head, *TIMING_COLUMNS])
+        for task, row in _execute(base, todo, workers, progress, already):
+            ident = [task.seed, task.trial, *(v for _, v in task.cell)]
+            record = dict(zip(head, ident, strict=True))
+            record.update({k: v for k, v in row.items() if k not in TIMING_COLUMNS})
+            if e_writer is None:
+                e_writer = csv.DictWriter(ef, fieldnames=list(record))
+                if ef.tell() == 0:
+                    e_writer.writeheader()
+            e_writer.writerow(record)
+            t_writer.writerow([*ident, *(row[k] for k in TIMING_COLUMNS)])
+            ef.flush()
+            tf.flush()
+            results[task.key()] = {k: str(v) for k, v in record.items()}
+    return results
+
+
+def _execute(base: Scenario, todo: list[SweepTask], workers: int,
+             progress: Callable[[Iterable[Any], int, int], Iterable[Any]] | None,
+             already: int) -> Iterator[tuple[SweepTask, dict[str, Any]]]:
+    jobs = [(base, t) for t in todo]
+    if workers <= 1:
+        stream: Iterable[Any] = map(_episode, jobs)
+        yield from (progress(stream, len(jobs), already) if progress else stream)
+        return
+    ctx = multiprocessing.get_context("fork")
+    with ctx.Pool(workers, initializer=_ignore_sigint) as pool:
+        stream = pool.imap_unordered(_episode, jobs, chunksize=8)
+        yield from (progress(stream, len(jobs), already) if progress else stream)
+
+
+def _rewrite(path: Path, rows: list[dict[str, str]]) -> None:
+    """Rewrite the episodes in grid order, atomically (a crash leaves the old file)."""
+    if not rows:
+        return
+    tmp = path.with_suffix(".csv.tmp")
+    with tmp.open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    tmp.replace(path)

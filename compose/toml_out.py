@@ -1,0 +1,36 @@
+"""Write a scenario back to TOML, so the launcher hands every process one resolved file."""
+
+from __future__ import annotations
+
+import json
+import math
+from typing import Any
+
+from protocol.scenario import Scenario, to_dict
+
+__all__ = ["scenario_to_toml"]
+
+
+def _value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        if not math.isfinite(v):
+            raise ValueError(f"cannot write non-finite {v!r} to TOML")
+        return repr(v)
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, str):
+        return json.dumps(v)  # a JSON string is a valid TOML basic string
+    if isinstance(v, list):
+        return "[" + ", ".join(_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+
+def scenario_to_toml(scenario: Scenario) -> str:
+    """TOML text that :func:`protocol.scenario.parse_scenario` reads back as ``scenario``."""
+    data = to_dict(scenario)
+    top = [f"{k} = {_value(v)}" for k, v in data.items() if not isinstance(v, dict)]
+    tables = [f"\n[{k}]\n" + "\n".join(f"{kk} = {_value(vv)}" for kk, vv in v.items())
+              for k, v in data.items() if isinstance(v, dict)]
+    return "\n".join(top) + "\n" + "\n".join(tables) + "\n"

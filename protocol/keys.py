@@ -1,0 +1,91 @@
+"""Key expressions of one run: every ``cosim/<run>/...`` key is built here and only here.
+
+Putting every key under the run's namespace is what lets two runs share a host (or a
+router) without seeing each other.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+from protocol.errors import ProtocolError
+
+__all__ = ["ROOT", "RunKeys"]
+
+ROOT = "cosim"
+_RUN_NAME = re.compile(r"[A-Za-z0-9_-]{1,64}")
+_NODE_NAME = re.compile(r"[A-Za-z0-9_-]{1,64}")
+
+
+@dataclass(frozen=True, slots=True)
+class RunKeys:
+    """Keys of run ``run``; the run name must be a single key chunk without wildcards."""
+
+    run: str
+
+    def __post_init__(self) -> None:
+        if not _RUN_NAME.fullmatch(self.run):
+            raise ProtocolError(f"run: {self.run!r} must be 1-64 characters of "
+                                "letters, digits, '_' or '-' (it becomes a key chunk)")
+
+    @property
+    def prefix(self) -> str:
+        return f"{ROOT}/{self.run}"
+
+    @property
+    def all(self) -> str:
+        """Everything of this run (for recorders)."""
+        return f"{self.prefix}/**"
+
+    @property
+    def world_truth(self) -> str:
+        return f"{self.prefix}/world/truth"
+
+    @property
+    def world_events(self) -> str:
+        return f"{self.prefix}/world/events"
+
+    @property
+    def world_scenario(self) -> str:
+        return f"{self.prefix}/world/scenario"
+
+    @property
+    def uav_tracks(self) -> str:
+        return f"{self.prefix}/uav/tracks"
+
+    @property
+    def uav_mavlink(self) -> str:
+        return f"{self.prefix}/uav/mavlink"
+
+    @property
+    def ugv_telemetry(self) -> str:
+        return f"{self.prefix}/ugv/mavlink/telemetry"
+
+    @property
+    def ugv_command(self) -> str:
+        return f"{self.prefix}/ugv/mavlink/command"
+
+    @property
+    def ugv_plan(self) -> str:
+        return f"{self.prefix}/ugv/plan"
+
+    @property
+    def alive_all(self) -> str:
+        return f"{self.prefix}/alive/*"
+
+    def alive(self, node: str) -> str:
+        """Liveliness token key of process ``node`` (world_sim, uav_observer, ...)."""
+        if not _NODE_NAME.fullmatch(node):
+            raise ProtocolError(f"node: {node!r} must be letters, digits, '_' or '-'")
+        return f"{self.prefix}/alive/{node}"
+
+    def node_of(self, alive_key: str) -> str:
+        """The node name of a liveliness key of this run."""
+        head = f"{self.prefix}/alive/"
+        if not alive_key.startswith(head):
+            raise ProtocolError(f"key: {alive_key!r} is not a liveliness key of run {self.run!r}")
+        node = alive_key[len(head):]
+        if not _NODE_NAME.fullmatch(node):
+            raise ProtocolError(f"key: {alive_key!r} does not end in a node name")
+        return node

@@ -1,0 +1,179 @@
+"""Message types exchanged between processes (DESIGN.md, "Processes and messages").
+
+Every message is a frozen dataclass carrying ``tick`` (frame index), ``t`` (simulation
+time, s) and ``stamp_ns`` (wall clock when produced, ns, for latency figures), plus a
+``schema_version`` that the codec checks. Positions are in the local NED map frame (m),
+velocities in m/s. Sequences are tuples so that messages stay hashable and immutable.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import StrEnum
+
+__all__ = [
+    "SCHEMA_VERSION",
+    "EventKind",
+    "Message",
+    "ObstacleTruth",
+    "PlanState",
+    "Track",
+    "TrackList",
+    "TrackStatus",
+    "VehicleState",
+    "VelocityCommand",
+    "WorldEvent",
+    "WorldTruth",
+]
+
+SCHEMA_VERSION = 1
+
+
+class EventKind(StrEnum):
+    """What a :class:`WorldEvent` reports."""
+
+    COLLISION = "collision"
+    WAYPOINT_REACHED = "waypoint_reached"
+    GOAL_REACHED = "goal_reached"
+    TIMEOUT = "timeout"
+
+
+class TrackStatus(StrEnum):
+    """Track life cycle: tentative until M of N hits, then confirmed."""
+
+    TENTATIVE = "tentative"
+    CONFIRMED = "confirmed"
+
+
+@dataclass(frozen=True, slots=True)
+class VehicleState:
+    """Pose and velocity of a vehicle body, local NED."""
+
+    x: float
+    y: float
+    z: float = 0.0
+    vx: float = 0.0
+    vy: float = 0.0
+    vz: float = 0.0
+    yaw: float = 0.0
+    """Heading, rad, from north towards east."""
+
+
+@dataclass(frozen=True, slots=True)
+class ObstacleTruth:
+    """One obstacle's true state: centre (m), velocity (m/s) and body radius (m)."""
+
+    id: int
+    x: float
+    y: float
+    vx: float
+    vy: float
+    radius: float
+
+
+@dataclass(frozen=True, slots=True)
+class WorldTruth:
+    """Ground truth at frame ``tick``: published on ``world/truth``."""
+
+    tick: int
+    t: float
+    stamp_ns: int
+    obstacles: tuple[ObstacleTruth, ...]
+    ugv: VehicleState
+    uav: VehicleState
+    waypoint_index: int = 0
+    """Index of the waypoint the UGV is heading for (the global path's progress)."""
+    schema_version: int = SCHEMA_VERSION
+
+
+@dataclass(frozen=True, slots=True)
+class WorldEvent:
+    """Something that happened in the world: published on ``world/events``."""
+
+    tick: int
+    t: float
+    stamp_ns: int
+    kind: EventKind
+    obstacle_id: int = -1
+    """Obstacle involved in a collision, -1 when none."""
+    waypoint_index: int = -1
+    """Waypoint reached, -1 when none."""
+    distance: float = 0.0
+    """Centre distance at a collision (m), distance to goal at a timeout (m)."""
+    schema_version: int = SCHEMA_VERSION
+
+
+@dataclass(frozen=True, slots=True)
+class Track:
+    """One tracked obstacle as the helper drone estimates it.
+
+    ``covariance`` is the 4x4 state covariance of (x, y, vx, vy), row-major, 16 floats.
+    """
+
+    id: int
+    x: float
+    y: float
+    vx: float
+    vy: float
+    covariance: tuple[float, ...]
+    radius: float
+    status: TrackStatus = TrackStatus.CONFIRMED
+    hits: int = 1
+    age: int = 1
+    """Frames since the track was initiated."""
+
+
+@dataclass(frozen=True, slots=True)
+class TrackList:
+    """The observer's output for one frame: published on ``uav/tracks``.
+
+    ``source_tick`` and ``source_stamp_ns`` identify the truth frame (or sensor frame)
+    the tracks were computed from, so the receiver can measure the pipeline's age.
+    """
+
+    tick: int
+    t: float
+    stamp_ns: int
+    tracks: tuple[Track, ...]
+    source_tick: int = 0
+    source_stamp_ns: int = 0
+    schema_version: int = SCHEMA_VERSION
+
+
+@dataclass(frozen=True, slots=True)
+class VelocityCommand:
+    """A velocity setpoint for the UGV (m/s, local NED): what the planner core returns.
+
+    On the wire it travels as MAVLink SET_POSITION_TARGET_LOCAL_NED with ``time_boot_ms``
+    derived from ``t``, which correlates the setpoint with its frame.
+    """
+
+    tick: int
+    t: float
+    vx: float
+    vy: float
+    vz: float = 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class PlanState:
+    """The planner's decision for one frame: published on ``ugv/plan`` for recorders.
+
+    ``case`` is the paper's case 1..6 (0 for planners without cases, -1 for a failsafe
+    stop); ``most_critical_obstacle`` is a track id or -1; ``intermediate_target`` is
+    empty when the robot heads for the waypoint itself.
+    """
+
+    tick: int
+    t: float
+    stamp_ns: int
+    case: int
+    most_critical_obstacle: int = -1
+    intermediate_target: tuple[float, ...] = field(default=())
+    waypoint_index: int = 0
+    vx: float = 0.0
+    vy: float = 0.0
+    schema_version: int = SCHEMA_VERSION
+
+
+Message = WorldTruth | WorldEvent | TrackList | PlanState

@@ -1,0 +1,416 @@
+"""The scenario: one TOML file, typed as frozen dataclasses, the single source of truth.
+
+Defaults follow PAPER.md (10 x 10 m, V = A = 2, dt = 0.1 s, radii 0.25 m, r_ca = 3 m).
+Loading rejects unknown keys with a "did you mean" hint, wrong types and out-of-range
+values, naming the dotted key (``planner.critical_radius``) in a :class:`ScenarioError`.
+A missing file raises; there is no silent fallback to defaults.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import tomllib
+import types
+import typing
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+from protocol.errors import ScenarioError
+
+__all__ = [
+    "MapConfig",
+    "ObstacleConfig",
+    "PlannerConfig",
+    "Scenario",
+    "SensorConfig",
+    "TimingConfig",
+    "TrackerConfig",
+    "UavConfig",
+    "UgvConfig",
+    "from_dict",
+    "load_scenario",
+    "parse_scenario",
+    "to_dict",
+    "with_overrides",
+]
+
+Point = tuple[float, float]
+
+
+@dataclass(frozen=True, slots=True)
+class MapConfig:
+    """The drivable area: an axis-aligned rectangle [0, width] x [0, height] (m)."""
+
+    width: float = 10.0
+    height: float = 10.0
+    dt: float = 0.1
+    """Frame period (s), the paper's Δt."""
+    timeout_per_metre: float = 3.0
+    """Episode time limit per metre of global path (s/m): 30 s per 10 m leg."""
+
+
+@dataclass(frozen=True, slots=True)
+class UgvConfig:
+    """The ground robot body and its autopilot."""
+
+    start: Point = (0.0, 0.0)
+    radius: float = 0.25
+    max_speed: float = 2.0
+    max_acceleration: float = 2.0
+    setpoint_timeout: float = 1.0
+    """Brake to a stop when no setpoint arrived for this long (s), as PX4's COM_OF_LOSS_T."""
+    goal_tolerance: float = 0.2
+    """A waypoint is reached when the centre is this close (m)."""
+
+
+@dataclass(frozen=True, slots=True)
+class UavConfig:
+    """The helper drone body: hovers over a point or follows the UGV."""
+
+    mode: Literal["hover", "follow"] = "hover"
+    hover_point: Point = (5.0, 5.0)
+    altitude: float = 12.0
+    """Height above ground (m); the NED z is its negative."""
+    max_speed: float = 8.0
+
+
+@dataclass(frozen=True, slots=True)
+class ObstacleConfig:
+    """Dynamic obstacles on chained 2nd-order polynomial trajectories (Sec. II-B)."""
+
+    count: int = 5
+    radius: float = 0.25
+    max_speed: float = 2.0
+    """V of Eq. (3) (m/s)."""
+    max_acceleration: float = 2.0
+    """A of Eq. (4) (m/s²)."""
+    segment_duration: Point = (1.0, 3.0)
+    """Each quadratic segment lasts a uniform draw from this range (s)."""
+    start_clearance: float = 1.0
+    """Minimum gap (m) between an obstacle's body and the robot's body at its start and at
+    every waypoint: centres are at least this plus both radii apart."""
+
+
+@dataclass(frozen=True, slots=True)
+class SensorConfig:
+    """How the helper drone perceives obstacles (uav_observer)."""
+
+    perception: Literal["ideal", "tracker"] = "ideal"
+    """``ideal`` passes the truth (the paper's assumption); ``tracker`` runs the UAV observer."""
+    footprint: Literal["circle", "camera"] = "circle"
+    sensing_radius: float = 8.0
+    """Radius (m) of the circular footprint around the UAV's ground point."""
+    field_of_view: float = 1.5707963267948966
+    """Camera full field of view (rad) for the ``camera`` footprint."""
+    position_noise: float = 0.05
+    """Standard deviation of each detection's position (m)."""
+    detection_probability: float = 0.95
+    clutter_rate: float = 0.5
+    """Mean number of false detections per sensor frame (Poisson), uniform in the footprint."""
+    radius_noise: float = 0.0
+    """Standard deviation of the measured radius (m); 0 reports the true radius."""
+    rate: float = 10.0
+    """Sensor frames per second."""
+    latency: float = 0.0
+    """Delay (s) between a sensor frame and the tracks computed from it."""
+
+
+@dataclass(frozen=True, slots=True)
+class TrackerConfig:
+    """The multi-target Kalman tracker (uav_observer)."""
+
+    model: Literal["cv", "ca"] = "cv"
+    gate_probability: float = 0.99
+    """Chi-square gate on the Mahalanobis distance."""
+    confirm_hits: int = 3
+    """M of the M-of-N confirmation rule."""
+    confirm_window: int = 5
+    """N of the M-of-N confirmation rule."""
+    delete_misses: int = 3
+    """K: consecutive misses after which a track is deleted."""
+    max_position_variance: float = 4.0
+    """Delete a track whose position variance (m²) grows past this."""
+    publish_tentative: bool = False
+
+
+@dataclass(frozen=True, slots=True)
+class PlannerConfig:
+    """The UGV's local planner (ugv_planner)."""
+
+    name: Literal["paper", "straight"] = "paper"
+    critical_radius: float = 3.0
+    """r_ca (m)."""
+    safe_zone_distance: float = 0.25
+    """d_sz (m): r_osz = r_obstacle + d_sz."""
+    speed: float = 2.0
+    """Commanded cruise speed (m/s); the paper keeps it constant and high."""
+    approach: Literal["intended", "literal"] = "intended"
+    """How "approaching" is judged (PAPER.md step 2)."""
+    track_input: Literal["state", "measured"] = "state"
+    """Feed the extrapolation the filtered track state, or the raw last position only."""
+    static_speed: float = 0.05
+    """An obstacle slower than this over its stored samples is static (m/s)."""
+    target_tolerance: float = 0.2
+    """An intermediate target is reached when the centre is this close (m)."""
+
+
+@dataclass(frozen=True, slots=True)
+class TimingConfig:
+    """Multi-process timing and failsafes."""
+
+    mode: Literal["lockstep", "realtime"] = "lockstep"
+    speed_factor: float = 1.0
+    """Realtime mode: simulated seconds per wall second."""
+    lockstep_timeout: float = 2.0
+    """Lockstep: advance without a command after this long (s of wall time), counted."""
+    tracks_stale: float = 0.5
+    """Planner stops the UGV when its newest tracks are older than this (s)."""
+    telemetry_stale: float = 0.5
+    """Planner stops the UGV when its own telemetry is older than this (s)."""
+
+
+@dataclass(frozen=True, slots=True)
+class Scenario:
+    """Everything one episode needs; one seed fixes every random draw."""
+
+    seed: int = 0
+    waypoints: tuple[Point, ...] = ((10.0, 10.0),)
+    """The global path after the UGV's start; the last one is the goal."""
+    map: MapConfig = field(default_factory=MapConfig)
+    ugv: UgvConfig = field(default_factory=UgvConfig)
+    uav: UavConfig = field(default_factory=UavConfig)
+    obstacles: ObstacleConfig = field(default_factory=ObstacleConfig)
+    sensor: SensorConfig = field(default_factory=SensorConfig)
+    tracker: TrackerConfig = field(default_factory=TrackerConfig)
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
+    timing: TimingConfig = field(default_factory=TimingConfig)
+    name: str = "scenario"
+
+    @property
+    def timeout(self) -> float:
+        """Episode time limit (s): ``timeout_per_metre`` times the global path length."""
+        return self.map.timeout_per_metre * self.path_length
+
+    @property
+    def path_length(self) -> float:
+        """Length (m) of the polyline start -> waypoints."""
+        points = (self.ugv.start, *self.waypoints)
+        return sum(math.dist(a, b) for a, b in zip(points, points[1:], strict=False))
+
+
+# ---------------------------------------------------------------- loading and checking
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario TOML file."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ScenarioError(f"{path}: scenario file not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(f"{path}: cannot read scenario file: {exc}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+    data.setdefault("name", path.stem)
+    try:
+        return from_dict(data)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{path}: {exc}") from None
+
+
+def parse_scenario(text: str) -> Scenario:
+    """Validate a scenario given as TOML text."""
+    try:
+        return from_dict(tomllib.loads(text))
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"not valid TOML: {exc}") from None
+
+
+def from_dict(data: Mapping[str, Any]) -> Scenario:
+    """Build a validated :class:`Scenario` from plain data (TOML or msgpack)."""
+    scenario: Scenario = _build(Scenario, data, "")
+    _check_ranges(scenario)
+    return scenario
+
+
+def to_dict(scenario: Scenario) -> dict[str, Any]:
+    """Plain data (lists, dicts, numbers) that :func:`from_dict` turns back into ``scenario``."""
+    return _plain(scenario)  # type: ignore[no-any-return]
+
+
+def with_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenario:
+    """Return a copy with dotted keys replaced, e.g. ``{"planner.critical_radius": 4.0}``."""
+    data = to_dict(scenario)
+    for key, value in overrides.items():
+        node = data
+        parts = key.split(".")
+        for i, part in enumerate(parts[:-1]):
+            child = node.get(part)
+            if not isinstance(child, dict):
+                tables = [k for k, v in node.items() if isinstance(v, dict)]
+                hint = _did_you_mean(part, tables) if tables else ""
+                raise ScenarioError(f"{'.'.join(parts[: i + 1])}: not a table of the "
+                                    f"scenario{hint}")
+            node = child
+        if parts[-1] not in node:
+            hint = _did_you_mean(parts[-1], list(node))
+            raise ScenarioError(f"{key}: unknown key{hint}")
+        node[parts[-1]] = value
+    return from_dict(data)
+
+
+def _plain(value: Any) -> Any:
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, tuple):
+        return [_plain(v) for v in value]
+    return value
+
+
+def _did_you_mean(name: str, options: list[str]) -> str:
+    close = difflib.get_close_matches(name, options, n=1)
+    return f" (did you mean {close[0]!r}?)" if close else f" (known keys: {', '.join(options)})"
+
+
+def _build(cls: type[Any], data: Any, path: str) -> Any:
+    if not isinstance(data, Mapping):
+        raise ScenarioError(f"{path or 'scenario'}: expected a table, got {type(data).__name__}")
+    hints = typing.get_type_hints(cls)
+    names = [f.name for f in dataclasses.fields(cls)]
+    for key in data:
+        if key not in names:
+            where = f"{path}.{key}" if path else str(key)
+            raise ScenarioError(f"{where}: unknown key{_did_you_mean(str(key), names)}")
+    kwargs = {}
+    for name in names:
+        if name in data:
+            where = f"{path}.{name}" if path else name
+            kwargs[name] = _coerce(hints[name], data[name], where)
+    return cls(**kwargs)
+
+
+def _coerce(hint: Any, value: Any, path: str) -> Any:
+    origin = typing.get_origin(hint)
+    if dataclasses.is_dataclass(hint):
+        return _build(hint, value, path)  # type: ignore[arg-type]
+    if origin is Literal:
+        allowed = typing.get_args(hint)
+        if value not in allowed:
+            raise ScenarioError(f"{path}: {value!r} is not one of {', '.join(map(repr, allowed))}")
+        return value
+    if origin is tuple:
+        return _coerce_tuple(hint, value, path)
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise ScenarioError(f"{path}: expected true or false, got {value!r}")
+        return value
+    if hint is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ScenarioError(f"{path}: expected an integer, got {value!r}")
+        return value
+    if hint is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ScenarioError(f"{path}: expected a number, got {value!r}")
+        try:
+            value = float(value)
+        except OverflowError:
+            raise ScenarioError(f"{path}: {value!r} is too large for a float") from None
+        if not math.isfinite(value):
+            raise ScenarioError(f"{path}: expected a finite number, got {value!r}")
+        return float(value)
+    if hint is str:
+        if not isinstance(value, str):
+            raise ScenarioError(f"{path}: expected a string, got {value!r}")
+        return value
+    if isinstance(hint, types.UnionType):  # pragma: no cover - no such field yet
+        raise ScenarioError(f"{path}: unsupported union type")
+    raise ScenarioError(f"{path}: unsupported field type {hint!r}")  # pragma: no cover
+
+
+def _coerce_tuple(hint: Any, value: Any, path: str) -> tuple[Any, ...]:
+    if not isinstance(value, list | tuple):
+        raise ScenarioError(f"{path}: expected an array, got {value!r}")
+    args = typing.get_args(hint)
+    if len(args) == 2 and args[1] is Ellipsis:
+        return tuple(_coerce(args[0], v, f"{path}[{i}]") for i, v in enumerate(value))
+    if len(value) != len(args):
+        raise ScenarioError(f"{path}: expected {len(args)} values, got {len(value)}")
+    pairs = enumerate(zip(args, value, strict=True))
+    return tuple(_coerce(a, v, f"{path}[{i}]") for i, (a, v) in pairs)
+
+
+def _require(ok: bool, key: str, value: Any, why: str) -> None:
+    if not ok:
+        raise ScenarioError(f"{key}: {value!r} {why}")
+
+
+def _inside(point: Point, m: MapConfig) -> bool:
+    return 0.0 <= point[0] <= m.width and 0.0 <= point[1] <= m.height
+
+
+def _check_ranges(s: Scenario) -> None:
+    m, u, o, p = s.map, s.ugv, s.obstacles, s.planner
+    _require(0 <= s.seed < 2**63, "seed", s.seed, "must be in [0, 2**63)")
+    _require(m.width > 0, "map.width", m.width, "must be > 0")
+    _require(m.height > 0, "map.height", m.height, "must be > 0")
+    _require(0 < m.dt <= 1.0, "map.dt", m.dt, "must be in (0, 1] s")
+    _require(m.timeout_per_metre > 0, "map.timeout_per_metre", m.timeout_per_metre, "must be > 0")
+    _require(len(s.waypoints) >= 1, "waypoints", s.waypoints, "must hold at least one point")
+    _require(_inside(u.start, m), "ugv.start", u.start, "must lie inside the map")
+    for i, w in enumerate(s.waypoints):
+        _require(_inside(w, m), f"waypoints[{i}]", w, "must lie inside the map")
+    for key, value in (("ugv.radius", u.radius), ("ugv.max_speed", u.max_speed),
+                       ("ugv.max_acceleration", u.max_acceleration),
+                       ("ugv.setpoint_timeout", u.setpoint_timeout),
+                       ("ugv.goal_tolerance", u.goal_tolerance),
+                       ("obstacles.radius", o.radius), ("obstacles.max_speed", o.max_speed),
+                       ("obstacles.max_acceleration", o.max_acceleration),
+                       ("uav.altitude", s.uav.altitude), ("uav.max_speed", s.uav.max_speed),
+                       ("planner.speed", p.speed), ("planner.target_tolerance", p.target_tolerance),
+                       ("sensor.sensing_radius", s.sensor.sensing_radius),
+                       ("sensor.rate", s.sensor.rate),
+                       ("timing.speed_factor", s.timing.speed_factor),
+                       ("timing.lockstep_timeout", s.timing.lockstep_timeout),
+                       ("timing.tracks_stale", s.timing.tracks_stale),
+                       ("timing.telemetry_stale", s.timing.telemetry_stale)):
+        _require(value > 0, key, value, "must be > 0")
+    _require(0 <= o.count <= 10_000, "obstacles.count", o.count, "must be in [0, 10000]")
+    lo, hi = o.segment_duration
+    _require(0 < lo <= hi, "obstacles.segment_duration", o.segment_duration,
+             "must be [min, max] with 0 < min <= max")
+    _require(o.start_clearance >= 0, "obstacles.start_clearance", o.start_clearance, "must be >= 0")
+    _require(p.critical_radius >= u.radius, "planner.critical_radius", p.critical_radius,
+             f"must be >= ugv.radius ({u.radius}) (Sec. II-A: r_robot <= r_ca)")
+    _require(p.safe_zone_distance >= u.radius / 2, "planner.safe_zone_distance",
+             p.safe_zone_distance, f"must be >= ugv.radius / 2 ({u.radius / 2}) (Sec. II-A)")
+    _require(p.static_speed >= 0, "planner.static_speed", p.static_speed, "must be >= 0")
+    _check_sensor(s.sensor)
+    _check_tracker(s.tracker)
+
+
+def _check_sensor(c: SensorConfig) -> None:
+    _require(0 < c.field_of_view < math.pi, "sensor.field_of_view", c.field_of_view,
+             "must be in (0, pi) rad")
+    _require(c.position_noise >= 0, "sensor.position_noise", c.position_noise, "must be >= 0")
+    _require(0 <= c.detection_probability <= 1, "sensor.detection_probability",
+             c.detection_probability, "must be in [0, 1]")
+    _require(c.clutter_rate >= 0, "sensor.clutter_rate", c.clutter_rate, "must be >= 0")
+    _require(c.radius_noise >= 0, "sensor.radius_noise", c.radius_noise, "must be >= 0")
+    _require(c.latency >= 0, "sensor.latency", c.latency, "must be >= 0")
+
+
+def _check_tracker(c: TrackerConfig) -> None:
+    _require(0 < c.gate_probability < 1, "tracker.gate_probability", c.gate_probability,
+             "must be in (0, 1)")
+    _require(c.confirm_window >= 1, "tracker.confirm_window", c.confirm_window, "must be >= 1")
+    _require(1 <= c.confirm_hits <= c.confirm_window, "tracker.confirm_hits", c.confirm_hits,
+             f"must be in [1, tracker.confirm_window = {c.confirm_window}]")
+    _require(c.delete_misses >= 1, "tracker.delete_misses", c.delete_misses, "must be >= 1")
+    _require(c.max_position_variance > 0, "tracker.max_position_variance",
+             c.max_position_variance, "must be > 0")

@@ -1,0 +1,122 @@
+"""What every process shell shares: its flags, signals, logging and the scenario fetch.
+
+A shell parses transport and run identity only (STYLE.md, Config); everything about the
+episode comes from the scenario, which world_sim serves on ``world/scenario`` so that one
+file is the single source of truth for every process.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import signal
+import threading
+import time
+from types import FrameType
+
+import msgpack
+import zenoh
+
+from protocol.errors import CosimError, ScenarioError
+from protocol.keys import RunKeys
+from protocol.scenario import Scenario, from_dict, load_scenario, with_overrides
+from protocol.session import DEFAULT_ENDPOINT, TransportOptions
+
+__all__ = [
+    "add_common_arguments",
+    "fetch_scenario",
+    "install_stop_handlers",
+    "resolve_scenario",
+    "setup_logging",
+    "transport_options",
+]
+
+log = logging.getLogger(__name__)
+
+
+def add_common_arguments(parser: argparse.ArgumentParser, listens: bool = False) -> None:
+    """Flags of every process: scenario, run identity, transport, mode, logging."""
+    parser.add_argument("--scenario", metavar="TOML",
+                        help="scenario file; without it the scenario is fetched from "
+                             "world_sim's world/scenario queryable")
+    parser.add_argument("--run", default="default",
+                        help="run name: every key lives under cosim/<run>/ (default: %(default)s)")
+    parser.add_argument("--seed", type=int, help="override the scenario's seed")
+    parser.add_argument("--mode", choices=["lockstep", "realtime"],
+                        help="timing mode (default: the scenario's timing.mode)")
+    parser.add_argument("--zenoh-config", metavar="JSON5",
+                        help="a Zenoh JSON5 config file; replaces --zenoh-mode/--listen/--connect")
+    parser.add_argument("--zenoh-mode", default="peer", choices=["peer", "client"],
+                        help="Zenoh session mode (default: %(default)s)")
+    default_listen = [DEFAULT_ENDPOINT] if listens else ["tcp/127.0.0.1:0"]
+    default_connect = [] if listens else [DEFAULT_ENDPOINT]
+    parser.add_argument("--listen", action="append", metavar="ENDPOINT",
+                        help=f"Zenoh listen endpoint, repeatable (default: {default_listen})")
+    parser.add_argument("--connect", action="append", metavar="ENDPOINT",
+                        help=f"Zenoh connect endpoint, repeatable (default: {default_connect})")
+    parser.set_defaults(_default_listen=default_listen, _default_connect=default_connect)
+    parser.add_argument("--log-level", default="INFO",
+                        choices=["DEBUG", "INFO", "WARNING", "ERROR"],
+                        help="logging threshold (default: %(default)s)")
+
+
+def transport_options(args: argparse.Namespace) -> TransportOptions:
+    listen = args.listen if args.listen is not None else args._default_listen
+    connect = args.connect if args.connect is not None else args._default_connect
+    if args.zenoh_mode == "client":
+        listen = []
+    return TransportOptions(args.zenoh_config, args.zenoh_mode, tuple(listen), tuple(connect))
+
+
+def setup_logging(name: str, level: str) -> logging.Logger:
+    """One line per event: time, process, level, message."""
+    logging.basicConfig(level=level,
+                        format=f"%(asctime)s {name} %(levelname)s %(message)s")
+    return logging.getLogger(name)
+
+
+def install_stop_handlers() -> threading.Event:
+    """An event set by SIGINT or SIGTERM, so the loop can exit and undeclare cleanly."""
+    stop = threading.Event()
+
+    def handler(signum: int, _frame: FrameType | None) -> None:
+        log.info("received %s, stopping", signal.Signals(signum).name)
+        stop.set()
+
+    signal.signal(signal.SIGINT, handler)
+    signal.signal(signal.SIGTERM, handler)
+    return stop
+
+
+def fetch_scenario(session: zenoh.Session, keys: RunKeys, stop: threading.Event,
+                   timeout: float = 30.0) -> Scenario:
+    """Ask world_sim's ``world/scenario`` queryable until it answers (or ``timeout``)."""
+    deadline = time.monotonic() + timeout
+    while not stop.is_set() and time.monotonic() < deadline:
+        for reply in session.get(keys.world_scenario, timeout=1.0):
+            if reply.ok is None:
+                continue
+            try:
+                data = msgpack.unpackb(reply.ok.payload.to_bytes(), raw=False)
+                return from_dict(data)
+            except (ValueError, msgpack.UnpackException) as exc:
+                raise ScenarioError(f"{keys.world_scenario}: unreadable reply: {exc}") from None
+        stop.wait(0.2)
+    raise CosimError(f"no scenario on {keys.world_scenario} after {timeout:.0f} s: is "
+                     "world_sim running with the same --run and reachable endpoints?")
+
+
+def resolve_scenario(args: argparse.Namespace, session: zenoh.Session, keys: RunKeys,
+                     stop: threading.Event) -> Scenario:
+    """The scenario from ``--scenario`` (plus --seed/--mode), or fetched from world_sim."""
+    if args.scenario is not None:
+        scenario = load_scenario(args.scenario)
+    else:
+        scenario = fetch_scenario(session, keys, stop)
+    overrides: dict[str, object] = {}
+    if args.seed is not None:
+        overrides["seed"] = args.seed
+    if args.mode is not None:
+        overrides["timing.mode"] = args.mode
+    return with_overrides(scenario, overrides) if overrides else scenario
+

@@ -1,0 +1,94 @@
+"""The UGV autopilot: velocity setpoints within the limits, setpoint-loss failsafe, map."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from protocol.messages import VelocityCommand
+from protocol.scenario import MapConfig, UgvConfig
+from world_sim import UgvBody, failsafe_active, initial_ugv, ugv_step
+
+CFG = UgvConfig(start=(50.0, 50.0), max_speed=2.0, max_acceleration=2.0, setpoint_timeout=1.0)
+BIG = MapConfig(width=100.0, height=100.0, dt=0.1)
+
+
+def cmd(tick: int, vx: float, vy: float) -> VelocityCommand:
+    return VelocityCommand(tick=tick, t=tick * 0.1, vx=vx, vy=vy)
+
+
+@settings(max_examples=40, deadline=None)
+@given(vx=st.floats(-5, 5), vy=st.floats(-5, 5), v0x=st.floats(-1.4, 1.4),
+       v0y=st.floats(-1.4, 1.4))
+def test_tracks_a_setpoint_within_the_limits(vx: float, vy: float, v0x: float, v0y: float) -> None:
+    body = UgvBody(x=50.0, y=50.0, vx=v0x, vy=v0y)
+    for tick in range(60):
+        nxt = ugv_step(body, cmd(tick, vx, vy), tick, CFG, BIG)
+        assert math.hypot(nxt.vx - body.vx, nxt.vy - body.vy) <= 2.0 * 0.1 + 1e-12
+        assert math.hypot(nxt.vx, nxt.vy) <= 2.0 + 1e-12
+        body = nxt
+    scale = min(1.0, 2.0 / max(math.hypot(vx, vy), 1e-300))
+    assert body.vx == pytest.approx(vx * scale, abs=1e-9)
+    assert body.vy == pytest.approx(vy * scale, abs=1e-9)
+
+
+def test_trapezoidal_integration_from_rest() -> None:
+    body = ugv_step(initial_ugv(CFG), cmd(0, 2.0, 0.0), 0, CFG, BIG)
+    assert body.vx == pytest.approx(0.2)
+    assert body.x == pytest.approx(50.0 + 0.5 * 0.2 * 0.1)  # (v0 + v1) dt / 2
+    assert body.yaw == pytest.approx(0.0)
+
+
+def test_setpoint_stays_in_force_then_failsafe_brakes_to_a_stop() -> None:
+    body = UgvBody(x=50.0, y=50.0, vx=1.0, vy=0.0)
+    speeds = []
+    for tick in range(30):
+        body = ugv_step(body, cmd(0, 1.0, 0.0) if tick == 0 else None, tick, CFG, BIG)
+        speeds.append(math.hypot(body.vx, body.vy))
+    # frames 0..10 are within 1.0 s of the setpoint: it stays in force
+    assert speeds[:11] == [1.0] * 11
+    assert not failsafe_active(body, 10, CFG, 0.1)
+    assert failsafe_active(body, 11, CFG, 0.1)
+    # then max deceleration: 0.2 m/s per frame, to rest, and it stays at rest
+    assert speeds[11:16] == pytest.approx([0.8, 0.6, 0.4, 0.2, 0.0], abs=1e-12)
+    assert speeds[16:] == [0.0] * 14
+
+
+def test_a_new_setpoint_resets_the_failsafe() -> None:
+    body = UgvBody(x=50.0, y=50.0, vx=1.0)
+    for tick in range(40):
+        body = ugv_step(body, cmd(tick, 1.0, 0.0) if tick % 10 == 0 else None, tick, CFG, BIG)
+        assert body.vx == 1.0
+
+
+def test_non_finite_setpoint_is_ignored() -> None:
+    body = ugv_step(UgvBody(x=50.0, y=50.0), cmd(0, 1.0, 0.0), 0, CFG, BIG)
+    body = ugv_step(body, cmd(1, math.nan, 0.0), 1, CFG, BIG)
+    assert body.setpoint == (1.0, 0.0)
+    assert body.setpoint_tick == 0
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.lists(st.tuples(st.floats(-3, 3), st.floats(-3, 3)), min_size=1, max_size=20))
+def test_stays_in_the_map(setpoints: list[tuple[float, float]]) -> None:
+    small = MapConfig(width=4.0, height=3.0, dt=0.1)
+    body = UgvBody(x=2.0, y=1.5)
+    for tick in range(200):
+        vx, vy = setpoints[(tick // 10) % len(setpoints)]
+        body = ugv_step(body, cmd(tick, vx, vy), tick, CFG, small)
+        assert 0.0 <= body.x <= 4.0
+        assert 0.0 <= body.y <= 3.0
+
+
+def test_wall_stops_the_outward_motion_and_yaw_follows_velocity() -> None:
+    body = UgvBody(x=0.05, y=2.0, vx=-1.0, vy=1.0)
+    body = ugv_step(body, cmd(0, -1.0, 1.0), 0, CFG, MapConfig(width=4.0, height=4.0))
+    assert body.x == 0.0
+    assert body.vx == 0.0
+    assert body.vy == 1.0
+    assert body.yaw == pytest.approx(math.pi / 2)
+    state = body.vehicle_state
+    assert (state.x, state.y, state.z, state.yaw) == (0.0, body.y, 0.0, body.yaw)

@@ -1,0 +1,156 @@
+"""Tracking metrics: truth obstacles against published tracks, frame by frame.
+
+Only confirmed tracks count (a tentative track published with ``publish_tentative`` is
+ignored). Per frame:
+
+- **assignment**: tracks to truth obstacles (all of them, so a track coasting on an
+  obstacle that just left the footprint is not false) by ``linear_sum_assignment`` on the
+  centre distance; pairs farther apart than ``cutoff`` (m) are not assigned.
+- **RMSE**: over every assigned pair of every frame, ``sqrt(mean |p_track - p_truth|^2)``
+  for position (m) and velocity (m/s).
+- **GOSPA** (Rahmathullah, Garcia-Fernandez, Svensson 2017) with c = 2 m, p = 2,
+  alpha = 2, between the tracks and the truth the observer is accountable for: the
+  visible obstacles plus any obstacle a track is assigned to.
+- **id switches**: a truth obstacle whose assigned track id differs from the id it was last
+  assigned (a gap without a track in between does not reset it).
+- **false-track rate**: unassigned confirmed tracks per frame.
+- **missed-target rate**: visible obstacles (``visible_ids``) without a track, per frame.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Collection, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import linear_sum_assignment
+
+from protocol.messages import ObstacleTruth, Track, TrackStatus
+
+__all__ = ["FrameAssignment", "TrackingMetrics", "assign_tracks", "gospa"]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+
+def _distances(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Centre distances, shape (len(a), len(b))."""
+    return np.asarray(np.linalg.norm(a[:, None, :] - b[None, :, :], axis=2), dtype=np.float64)
+
+
+def gospa(
+    truth: FloatArray, estimates: FloatArray, c: float = 2.0, p: float = 2.0
+) -> float:
+    """GOSPA distance (alpha = 2) between point sets ``truth`` (n, 2) and ``estimates`` (m, 2).
+
+    ``d = (min_gamma sum_(i,j in gamma) d_ij^p + c^p / 2 (n + m - 2 |gamma|))^(1/p)``
+    over assignments gamma of pairs closer than c. With distances capped at c this equals
+    an optimal assignment of ``min(d, c)^p`` plus ``c^p / 2`` per unmatched point of the
+    larger set.
+    """
+    truth = np.asarray(truth, dtype=np.float64).reshape(-1, 2)
+    estimates = np.asarray(estimates, dtype=np.float64).reshape(-1, 2)
+    n, m = len(truth), len(estimates)
+    total = c**p / 2.0 * abs(n - m)
+    if n and m:
+        cost = np.minimum(_distances(truth, estimates), c) ** p
+        rows, cols = linear_sum_assignment(cost)
+        total += float(cost[rows, cols].sum())
+    return float(total ** (1.0 / p))
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class FrameAssignment:
+    """Pairs (``truth_index[k]``, ``track_index[k]``) of one frame."""
+
+    truth_index: IntArray
+    track_index: IntArray
+
+
+def assign_tracks(truth: FloatArray, tracks: FloatArray, cutoff: float) -> FrameAssignment:
+    """Minimum total distance assignment of ``tracks`` (m, 2) to ``truth`` (n, 2), <= cutoff."""
+    if len(truth) == 0 or len(tracks) == 0:
+        empty = np.empty(0, dtype=np.int64)
+        return FrameAssignment(empty, empty)
+    distance = _distances(truth, tracks)
+    # a pair beyond the cutoff costs more than any set of real pairs, and is then dropped
+    beyond = cutoff * (min(distance.shape) + 1) + 1.0
+    cost = np.where(distance <= cutoff, distance, beyond)
+    rows, cols = linear_sum_assignment(cost)
+    ok = distance[rows, cols] <= cutoff
+    return FrameAssignment(rows[ok].astype(np.int64), cols[ok].astype(np.int64))
+
+
+def _truth_table(obstacles: Sequence[ObstacleTruth]) -> FloatArray:
+    return np.array([(o.x, o.y, o.vx, o.vy) for o in obstacles], dtype=np.float64).reshape(-1, 4)
+
+
+def _track_table(tracks: Sequence[Track]) -> FloatArray:
+    return np.array([(k.x, k.y, k.vx, k.vy) for k in tracks], dtype=np.float64).reshape(-1, 4)
+
+
+class TrackingMetrics:
+    """Accumulates the metrics of the module docstring over frames."""
+
+    def __init__(self, cutoff: float = 2.0, c: float = 2.0, p: float = 2.0) -> None:
+        self.cutoff = cutoff
+        """Assignment cutoff (m)."""
+        self.c = c
+        self.p = p
+        self._frames = 0
+        self._pairs = 0
+        self._position_sq = 0.0
+        self._velocity_sq = 0.0
+        self._gospa = 0.0
+        self._id_switches = 0
+        self._false_tracks = 0
+        self._missed_targets = 0
+        self._last_track_of: dict[int, int] = {}
+
+    def add(
+        self,
+        truth_obstacles: Sequence[ObstacleTruth],
+        tracks: Sequence[Track],
+        visible_ids: Collection[int],
+    ) -> None:
+        """One frame: the truth, the published tracks, the ids of the obstacles in view."""
+        confirmed = [k for k in tracks if k.status == TrackStatus.CONFIRMED]
+        truth, estimates = _truth_table(truth_obstacles), _track_table(confirmed)
+        pairs = assign_tracks(truth[:, :2], estimates[:, :2], self.cutoff)
+        error = truth[pairs.truth_index] - estimates[pairs.track_index]
+        self._frames += 1
+        self._pairs += len(pairs.truth_index)
+        self._position_sq += float((error[:, :2] ** 2).sum())
+        self._velocity_sq += float((error[:, 2:] ** 2).sum())
+        for i, j in zip(pairs.truth_index.tolist(), pairs.track_index.tolist(), strict=True):
+            truth_id, track_id = truth_obstacles[i].id, confirmed[j].id
+            last = self._last_track_of.get(truth_id)
+            self._id_switches += last is not None and last != track_id
+            self._last_track_of[truth_id] = track_id
+        self._false_tracks += len(confirmed) - len(pairs.track_index)
+        assigned = set(pairs.truth_index.tolist())
+        accountable = [i for i, o in enumerate(truth_obstacles)
+                       if o.id in visible_ids or i in assigned]
+        self._missed_targets += sum(
+            1 for i, o in enumerate(truth_obstacles) if o.id in visible_ids and i not in assigned
+        )
+        self._gospa += gospa(truth[accountable, :2], estimates[:, :2], self.c, self.p)
+
+    def summary(self) -> dict[str, float]:
+        """``pos_rmse`` (m), ``vel_rmse`` (m/s), ``gospa`` (m, mean per frame), ``id_switches``
+        (count), ``false_track_rate`` and ``missed_target_rate`` (per frame).
+
+        RMSEs are NaN when no pair was ever assigned; rates are NaN before any frame.
+        """
+        frames = self._frames if self._frames else math.nan
+        pairs = self._pairs if self._pairs else math.nan
+        return {
+            "pos_rmse": math.sqrt(self._position_sq / pairs),
+            "vel_rmse": math.sqrt(self._velocity_sq / pairs),
+            "gospa": self._gospa / frames,
+            "id_switches": float(self._id_switches),
+            "false_track_rate": self._false_tracks / frames,
+            "missed_target_rate": self._missed_targets / frames,
+        }

@@ -1,0 +1,165 @@
+"""The observer core: truth and UAV pose in, a ``TrackList`` out, once per world frame.
+
+``Observer.update(obstacles, uav, tick, t) -> TrackList`` (DESIGN.md, "Functional core").
+
+- :class:`IdealObserver`: the paper's assumption. Every true obstacle, anywhere, is a
+  confirmed track with its true state and radius, zero covariance and track id = obstacle
+  id.
+- :class:`TrackerObserver`: the sensor model (:mod:`sensor`) feeding the tracker
+  (:mod:`tracker`), with the sensor's own rate and latency.
+
+Timing of :class:`TrackerObserver`. At world frame ``tick`` the sensor takes a frame when
+:func:`sensor_fires` says so; the frame waits in a FIFO until ``sensor.latency`` seconds
+have passed (``frame.t + latency <= t``), and only then reaches the tracker. So the tracks
+published at frame k describe the world at the sensor frame ``source_tick``, latency
+seconds earlier: they are not extrapolated to ``t`` (the receiver can, from
+``source_tick``).
+
+On a world frame where no sensor frame reaches the tracker (the sensor did not fire, or
+its frame is still in the FIFO), the observer republishes the last list's tracks
+unchanged, with the new ``tick`` and ``t`` and the old ``source_tick``: no prediction, so
+a track's state always belongs to its ``source_tick``. Before the first sensor frame has
+reached the tracker the list is empty with ``source_tick = 0``. ``hits`` and ``age``
+count sensor frames. ``stamp_ns`` is 0: the process shell stamps it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from protocol.messages import ObstacleTruth, Track, TrackList, TrackStatus, VehicleState
+from protocol.scenario import Scenario
+from uav_observer.sensor import SensorFrame, sense, sensor_fires
+from uav_observer.tracker import Tracker, TrackerState
+from uav_observer.tracks import TrackSet
+
+__all__ = [
+    "IdealObserver",
+    "Observer",
+    "ObserverState",
+    "TrackerObserver",
+    "advance",
+    "make_observer",
+    "to_protocol_tracks",
+]
+
+SENSOR_STREAM = 1
+"""The sensor's random stream: ``default_rng([scenario.seed, SENSOR_STREAM])``."""
+
+_ZERO_COVARIANCE = (0.0,) * 16
+_TIME_EPS = 1e-9
+
+
+class Observer(Protocol):
+    """What the observer process shell and the in-process runner call once per frame."""
+
+    def update(
+        self, obstacles: tuple[ObstacleTruth, ...], uav: VehicleState, tick: int, t: float
+    ) -> TrackList: ...
+
+
+class IdealObserver:
+    """Perfect perception: the truth as confirmed tracks (the paper's assumption)."""
+
+    def update(
+        self, obstacles: tuple[ObstacleTruth, ...], uav: VehicleState, tick: int, t: float
+    ) -> TrackList:
+        """Every obstacle as a track; ``uav`` is not used (the paper sees everything)."""
+        tracks = tuple(
+            Track(id=o.id, x=o.x, y=o.y, vx=o.vx, vy=o.vy, covariance=_ZERO_COVARIANCE,
+                  radius=o.radius, status=TrackStatus.CONFIRMED, hits=tick + 1, age=tick + 1)
+            for o in obstacles
+        )
+        return TrackList(tick=tick, t=t, stamp_ns=0, tracks=tracks, source_tick=tick)
+
+
+def to_protocol_tracks(tracks: TrackSet, publish_tentative: bool) -> tuple[Track, ...]:
+    """Protocol ``Track`` messages: the confirmed tracks, and the tentative ones if asked."""
+    chosen = tracks if publish_tentative else tracks.select(tracks.confirmed)
+    if len(chosen) == 0:
+        return ()
+    states = chosen.x[:, :4].tolist()
+    covariances = chosen.P[:, :4, :4].reshape(-1, 16).tolist()
+    return tuple(
+        Track(id=track_id, x=s[0], y=s[1], vx=s[2], vy=s[3], covariance=tuple(cov),
+              radius=radius, status=TrackStatus.CONFIRMED if ok else TrackStatus.TENTATIVE,
+              hits=hits, age=age)
+        for track_id, s, cov, radius, ok, hits, age in zip(
+            chosen.ids.tolist(), states, covariances, chosen.radius.tolist(),
+            chosen.confirmed.tolist(), chosen.hits.tolist(), chosen.age.tolist(), strict=True)
+    )
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class ObserverState:
+    """What :class:`TrackerObserver` carries between world frames."""
+
+    tracker: TrackerState
+    pending: tuple[SensorFrame, ...] = ()
+    """Sensor frames taken but still inside the latency (oldest first)."""
+    tracks: tuple[Track, ...] = ()
+    """The tracks last published."""
+    source_tick: int = 0
+    """The sensor frame those tracks were computed from."""
+    last_frame: SensorFrame | None = None
+    """The sensor frame the tracker saw last (its footprint tells what was visible)."""
+
+
+class TrackerObserver:
+    """Sensor model + Kalman tracker: what the helper drone really publishes."""
+
+    def __init__(self, scenario: Scenario, tracker: Tracker | None = None) -> None:
+        self._scenario = scenario
+        self._tracker = tracker if tracker is not None else Tracker.from_scenario(scenario)
+        self._rng = np.random.default_rng([scenario.seed, SENSOR_STREAM])
+        self._state = ObserverState(self._tracker.initial_state())
+
+    @property
+    def state(self) -> ObserverState:
+        """The state after the last :meth:`update`."""
+        return self._state
+
+    def update(
+        self, obstacles: tuple[ObstacleTruth, ...], uav: VehicleState, tick: int, t: float
+    ) -> TrackList:
+        """One world frame: maybe sense, feed the frames whose latency has passed, publish."""
+        s = self._scenario
+        pending = self._state.pending
+        if sensor_fires(tick, s.map.dt, s.sensor.rate):
+            detections, footprint = sense(obstacles, uav, s.sensor, self._rng, s.obstacles.radius)
+            pending = (*pending, SensorFrame(tick, t, detections, footprint))
+        self._state = advance(self._state, self._tracker, pending, t, s.sensor.latency,
+                              s.tracker.publish_tentative)
+        return TrackList(tick=tick, t=t, stamp_ns=0, tracks=self._state.tracks,
+                         source_tick=self._state.source_tick)
+
+
+def advance(
+    state: ObserverState,
+    tracker: Tracker,
+    pending: tuple[SensorFrame, ...],
+    t: float,
+    latency: float,
+    publish_tentative: bool,
+) -> ObserverState:
+    """Feed the tracker every pending frame with ``frame.t + latency <= t``, oldest first."""
+    ready = [f for f in pending if f.t + latency <= t + _TIME_EPS]
+    if not ready:
+        return ObserverState(state.tracker, pending, state.tracks, state.source_tick,
+                             state.last_frame)
+    tracker_state = state.tracker
+    for frame in ready:
+        tracker_state = tracker.update(tracker_state, frame.detections, frame.t)
+    waiting = pending[len(ready):]
+    tracks = to_protocol_tracks(tracker_state.tracks, publish_tentative)
+    return ObserverState(tracker_state, waiting, tracks, ready[-1].tick, ready[-1])
+
+
+def make_observer(scenario: Scenario) -> IdealObserver | TrackerObserver:
+    """The observer ``scenario.sensor.perception`` asks for."""
+    if scenario.sensor.perception == "ideal":
+        return IdealObserver()
+    return TrackerObserver(scenario)

@@ -1,0 +1,224 @@
+"""The helper drone's sensor model: footprint, noise, misses, clutter and frame timing.
+
+Pure functions; the only randomness is the :class:`numpy.random.Generator` passed in,
+which the observer builds as ``numpy.random.default_rng([scenario.seed, 1])`` (stream 1;
+the obstacle motion uses other streams, so sensor settings never change the world).
+
+Footprint (what the drone sees, on the ground plane):
+
+- ``"circle"``: a disc of radius ``sensor.sensing_radius`` (m) around the UAV's ground
+  point (x, y).
+- ``"camera"``: a nadir (straight-down, gimbal-stabilised) camera with full field of view
+  ``sensor.field_of_view`` and a square image: a square of half-side
+  ``h = altitude * tan(fov / 2)`` centred on the ground point and turned by the UAV's
+  yaw (its sides run along and across the heading). Altitude is ``-uav.z``
+  (NED, z < 0 is up); at or below the ground the footprint is empty. Roll and pitch
+  are ignored (the gimbal levels the camera).
+
+Per sensor frame, every true obstacle whose centre lies in the footprint is detected
+with probability ``p_d``; a detection is the centre plus N(0, sigma^2 I) noise
+(``sensor.position_noise``) and the radius plus N(0, sigma_r^2) (``sensor.radius_noise``,
+floored at 0). Clutter: Poisson(``clutter_rate``) false detections uniform in the
+footprint, with the obstacles' nominal radius (plus the same radius noise).
+The draws are made for every obstacle in the truth, in order, whether it is in view or
+not, so one obstacle's detections do not depend on where the others are.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from protocol.messages import ObstacleTruth, VehicleState
+from protocol.scenario import SensorConfig
+
+__all__ = [
+    "Detections",
+    "Footprint",
+    "SensorFrame",
+    "footprint_of",
+    "obstacle_arrays",
+    "sense",
+    "sensor_fires",
+    "visible_obstacle_ids",
+]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+_TIME_EPS = 1e-9
+"""Tolerance (s, or frames) on floating-point frame times such as 3 * 0.1."""
+
+
+@dataclass(frozen=True, slots=True)
+class Footprint:
+    """The ground area the sensor sees.
+
+    ``shape`` is ``"circle"`` (radius ``size``) or ``"square"`` (half-side ``size``, sides
+    along and across ``yaw``), centred on (``x``, ``y``) (m).
+    """
+
+    shape: Literal["circle", "square"]
+    x: float
+    y: float
+    size: float
+    yaw: float = 0.0
+
+    @property
+    def area(self) -> float:
+        """Area (m²)."""
+        if self.shape == "circle":
+            return math.pi * self.size**2
+        return (2.0 * self.size) ** 2
+
+    def contains(self, points: FloatArray) -> NDArray[np.bool_]:
+        """Which of ``points`` (shape (n, 2), m) lie inside (boundary included)."""
+        d = np.asarray(points, dtype=np.float64).reshape(-1, 2) - (self.x, self.y)
+        if self.shape == "circle":
+            inside: NDArray[np.bool_] = (d[:, 0] ** 2 + d[:, 1] ** 2) <= self.size**2
+            return inside
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        # along = c dx + s dy, across = -s dx + c dy (body axes of the UAV)
+        along = d[:, 0] * c + d[:, 1] * s
+        across = -d[:, 0] * s + d[:, 1] * c
+        return (np.abs(along) <= self.size) & (np.abs(across) <= self.size)
+
+    def sample(self, rng: np.random.Generator, n: int) -> FloatArray:
+        """``n`` points uniform over the footprint, shape (n, 2) (m)."""
+        if n == 0:
+            return np.empty((0, 2))
+        if self.shape == "circle":
+            # r = R sqrt(u) makes the density uniform over the disc's area
+            r = self.size * np.sqrt(rng.random(n))
+            phi = rng.uniform(0.0, 2.0 * math.pi, n)
+            return np.column_stack((self.x + r * np.cos(phi), self.y + r * np.sin(phi)))
+        along = rng.uniform(-self.size, self.size, n)
+        across = rng.uniform(-self.size, self.size, n)
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        return np.column_stack(
+            (self.x + along * c - across * s, self.y + along * s + across * c)
+        )
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Detections:
+    """One sensor frame's detections, stacked.
+
+    ``positions`` (n, 2) (m), ``radii`` (n,) (m). ``truth_ids`` (n,) names the obstacle
+    each detection came from, -1 for clutter: for tests and metrics only, the tracker
+    never reads it (a real sensor does not know it).
+    """
+
+    positions: FloatArray
+    radii: FloatArray
+    truth_ids: IntArray
+
+    def __len__(self) -> int:
+        return int(self.radii.shape[0])
+
+    def select(self, index: IntArray | NDArray[np.bool_]) -> Detections:
+        """The detections picked by an index array or boolean mask."""
+        return Detections(self.positions[index], self.radii[index], self.truth_ids[index])
+
+    @classmethod
+    def empty(cls) -> Detections:
+        """No detections."""
+        return cls(np.empty((0, 2)), np.empty(0), np.empty(0, dtype=np.int64))
+
+    @classmethod
+    def from_points(cls, points: FloatArray, radius: float = 0.25) -> Detections:
+        """Detections at ``points`` (n, 2) with one radius and unknown origin (-1)."""
+        positions = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        n = positions.shape[0]
+        return cls(positions, np.full(n, radius), np.full(n, -1, dtype=np.int64))
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class SensorFrame:
+    """What the sensor saw at world frame ``tick``, time ``t`` (s)."""
+
+    tick: int
+    t: float
+    detections: Detections
+    footprint: Footprint
+
+
+def footprint_of(config: SensorConfig, uav: VehicleState) -> Footprint:
+    """The footprint for the UAV's pose (see the module docstring)."""
+    if config.footprint == "circle":
+        return Footprint("circle", uav.x, uav.y, config.sensing_radius)
+    altitude = -uav.z if uav.z < 0.0 else 0.0
+    half_side = altitude * math.tan(config.field_of_view / 2.0)
+    return Footprint("square", uav.x, uav.y, half_side, uav.yaw)
+
+
+def sensor_fires(tick: int, dt: float, rate: float) -> bool:
+    """Whether a sensor frame is taken at world frame ``tick``.
+
+    Sensor frame n is due at n / rate (s); it is taken at the first world frame whose
+    time ``tick * dt`` has reached it. So rate = 1/dt fires every frame, rate = 1/(2 dt)
+    every other frame, and a rate above 1/dt still fires once per world frame (the
+    truth changes only once per frame). Frame 0 always fires.
+    """
+    if tick <= 0:
+        return tick == 0
+    # number of sensor periods elapsed by time tick*dt, and by the frame before
+    now = math.floor(tick * dt * rate + _TIME_EPS)
+    before = math.floor((tick - 1) * dt * rate + _TIME_EPS)
+    return now > before
+
+
+def obstacle_arrays(obstacles: tuple[ObstacleTruth, ...]) -> tuple[FloatArray, FloatArray]:
+    """Truth as arrays: rows (x, y, vx, vy) of shape (n, 4), and radii (n,)."""
+    if not obstacles:
+        return np.empty((0, 4)), np.empty(0)
+    table = np.array([(o.x, o.y, o.vx, o.vy, o.radius) for o in obstacles], dtype=np.float64)
+    return table[:, :4], table[:, 4]
+
+
+def visible_obstacle_ids(
+    obstacles: tuple[ObstacleTruth, ...], footprint: Footprint
+) -> frozenset[int]:
+    """Ids of the obstacles whose centre lies inside ``footprint``."""
+    states, _ = obstacle_arrays(obstacles)
+    inside = footprint.contains(states[:, :2])
+    return frozenset(o.id for o, seen in zip(obstacles, inside, strict=True) if seen)
+
+
+def sense(
+    obstacles: tuple[ObstacleTruth, ...],
+    uav: VehicleState,
+    config: SensorConfig,
+    rng: np.random.Generator,
+    clutter_radius: float,
+) -> tuple[Detections, Footprint]:
+    """One sensor frame: the detections of ``obstacles`` seen from ``uav``, and the footprint.
+
+    ``clutter_radius`` (m) is the radius reported for clutter (the obstacles' nominal one).
+    """
+    footprint = footprint_of(config, uav)
+    states, radii = obstacle_arrays(obstacles)
+    n = len(obstacles)
+    # draws for every obstacle, in truth order: detect?, position noise, radius noise
+    detected = rng.random(n) < config.detection_probability
+    position_noise = rng.normal(0.0, 1.0, (n, 2)) * config.position_noise
+    radius_noise = rng.normal(0.0, 1.0, n) * config.radius_noise
+    keep = detected & footprint.contains(states[:, :2])
+    ids = np.array([o.id for o in obstacles], dtype=np.int64)[keep]
+    positions = states[keep, :2] + position_noise[keep]
+    measured_radii = np.maximum(radii[keep] + radius_noise[keep], 0.0)
+    # clutter: Poisson count, uniform in the footprint
+    n_clutter = int(rng.poisson(config.clutter_rate)) if footprint.size > 0 else 0
+    clutter = footprint.sample(rng, n_clutter)
+    clutter_radii = np.maximum(clutter_radius + rng.normal(0.0, 1.0, n_clutter)
+                               * config.radius_noise, 0.0)
+    detections = Detections(
+        positions=np.concatenate((positions, clutter)),
+        radii=np.concatenate((measured_radii, clutter_radii)),
+        truth_ids=np.concatenate((ids, np.full(n_clutter, -1, dtype=np.int64))),
+    )
+    return detections, footprint

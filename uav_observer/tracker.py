@@ -1,0 +1,84 @@
+"""The multi-target tracker: five stages, each in its own module (Stone-Soup style).
+
+``Tracker.update`` is predict -> gate/associate -> update -> initiate -> delete, on one
+sensor frame, returning a new :class:`TrackerState`. The stages it calls for association
+and initiation are fields, so tests can hand it stubs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from protocol.scenario import Scenario
+from uav_observer.association import Associator, GlobalNearestNeighbour
+from uav_observer.delete import delete_tracks
+from uav_observer.initiate import Initiator, OnePointInitiator
+from uav_observer.kalman import Kinematics, MotionModel
+from uav_observer.predict import predict_tracks
+from uav_observer.sensor import Detections
+from uav_observer.tracks import TrackManagement, TrackSet
+from uav_observer.update import update_tracks
+
+__all__ = ["Tracker", "TrackerState"]
+
+_SAME_DT = 1e-12
+"""Two frame spacings (s) this close share one motion model."""
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class TrackerState:
+    """Everything the tracker carries from one sensor frame to the next."""
+
+    tracks: TrackSet
+    next_id: int = 1
+    """Id the next new track gets: ids are never reused."""
+    t: float | None = None
+    """Time (s) of the last sensor frame, None before the first."""
+    model: MotionModel | None = None
+    """The last step's motion model, reused while the frame spacing stays the same."""
+
+
+@dataclass(frozen=True, slots=True)
+class Tracker:
+    """Kalman multi-target tracker with global nearest neighbour association."""
+
+    kinematics: Kinematics = field(default_factory=Kinematics)
+    management: TrackManagement = field(default_factory=TrackManagement)
+    associator: Associator = field(
+        default_factory=lambda: GlobalNearestNeighbour.from_probability(0.99)
+    )
+    initiator: Initiator = field(default_factory=OnePointInitiator)
+
+    @classmethod
+    def from_scenario(cls, scenario: Scenario) -> Tracker:
+        """The tracker the scenario's sensor, tracker and obstacle settings describe."""
+        o, tracker = scenario.obstacles, scenario.tracker
+        return cls(
+            kinematics=Kinematics(tracker.model, o.max_acceleration,
+                                  scenario.sensor.position_noise),
+            management=TrackManagement.from_config(tracker),
+            associator=GlobalNearestNeighbour.from_probability(tracker.gate_probability),
+            initiator=OnePointInitiator(o.max_speed, o.max_acceleration, tracker.confirm_hits),
+        )
+
+    def initial_state(self) -> TrackerState:
+        """No tracks yet."""
+        return TrackerState(TrackSet.empty(self.kinematics.dim))
+
+    def motion_model(self, state: TrackerState, t: float) -> MotionModel:
+        """The model from the last frame's time to ``t`` (s)."""
+        dt = 0.0 if state.t is None else t - state.t
+        if state.model is not None and abs(state.model.dt - dt) < _SAME_DT:
+            return state.model
+        return self.kinematics.motion_model(dt)
+
+    def update(self, state: TrackerState, detections: Detections, t: float) -> TrackerState:
+        """One sensor frame at time ``t`` (s): the five stages."""
+        model = self.motion_model(state, t)
+        predicted = predict_tracks(state.tracks, model)
+        association = self.associator(predicted, detections, model)
+        updated = update_tracks(predicted, detections, association, model, self.management)
+        unused = detections.select(association.unassigned_detections())
+        initiated = self.initiator(unused, model, state.next_id)
+        kept = delete_tracks(updated.concat(initiated), self.management)
+        return TrackerState(kept, state.next_id + len(initiated), t, model)

@@ -1,0 +1,105 @@
+"""The tracker's tracks, stacked: one row per track, so every stage is vectorised.
+
+A :class:`TrackSet` is a value: stages build new ones and never write into an old one
+(the arrays are made read-only to enforce it).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from protocol.scenario import TrackerConfig
+
+__all__ = ["TrackManagement", "TrackSet"]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+BoolArray = NDArray[np.bool_]
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class TrackSet:
+    """n tracks of state dimension d.
+
+    ``x`` (n, d) states, ``P`` (n, d, d) covariances (state order of :mod:`kalman`),
+    ``ids`` (n,) stable track ids, ``radius`` (n,) mean measured radius (m),
+    ``hits`` (n,) associated detections so far, ``history`` (n,) bit mask of the last
+    frames (bit 0 = latest; 1 = hit), ``misses`` (n,) consecutive misses, ``age`` (n,)
+    sensor frames since initiation (1 on the frame it starts), ``confirmed`` (n,).
+    """
+
+    ids: IntArray
+    x: FloatArray
+    P: FloatArray
+    radius: FloatArray
+    hits: IntArray
+    history: IntArray
+    misses: IntArray
+    age: IntArray
+    confirmed: BoolArray
+
+    def __post_init__(self) -> None:
+        for name in self.__slots__:
+            getattr(self, name).setflags(write=False)
+
+    def __len__(self) -> int:
+        return int(self.ids.shape[0])
+
+    @property
+    def dim(self) -> int:
+        """State dimension d."""
+        return int(self.x.shape[1])
+
+    @classmethod
+    def empty(cls, dim: int) -> TrackSet:
+        """No tracks, state dimension ``dim``."""
+        ints = np.empty(0, dtype=np.int64)
+        return cls(ints, np.empty((0, dim)), np.empty((0, dim, dim)), np.empty(0),
+                   ints, ints, ints, ints, np.empty(0, dtype=np.bool_))
+
+    def select(self, index: IntArray | BoolArray) -> TrackSet:
+        """The tracks picked by an index array or boolean mask."""
+        return TrackSet(*(getattr(self, name)[index] for name in self.__slots__))
+
+    def concat(self, other: TrackSet) -> TrackSet:
+        """These tracks followed by ``other``'s."""
+        if len(other) == 0:
+            return self
+        if len(self) == 0:
+            return other
+        return TrackSet(*(np.concatenate((getattr(self, name), getattr(other, name)))
+                          for name in self.__slots__))
+
+    def position_variance(self) -> FloatArray:
+        """Largest eigenvalue (m²) of each track's 2x2 position covariance, shape (n,)."""
+        a, b, c = self.P[:, 0, 0], self.P[:, 0, 1], self.P[:, 1, 1]
+        # lambda_max = (a + c)/2 + sqrt(((a - c)/2)^2 + b^2)
+        return np.asarray((a + c) / 2.0 + np.hypot((a - c) / 2.0, b), dtype=np.float64)
+
+
+@dataclass(frozen=True, slots=True)
+class TrackManagement:
+    """Track life cycle: M-of-N confirmation and the deletion rules (``TrackerConfig``)."""
+
+    confirm_hits: int = 3
+    """M: hits needed within a track's first N frames (or any N-frame window) to confirm."""
+    confirm_window: int = 5
+    """N of the M-of-N rule, at most 62 (the history is an int64 bit mask)."""
+    delete_misses: int = 3
+    """K: a track is deleted after this many consecutive misses."""
+    max_position_variance: float = 4.0
+    """A track is deleted when its position variance (largest eigenvalue, m²) exceeds this."""
+
+    @classmethod
+    def from_config(cls, config: TrackerConfig) -> TrackManagement:
+        """The rules of ``config``."""
+        return cls(config.confirm_hits, min(config.confirm_window, 62), config.delete_misses,
+                   config.max_position_variance)
+
+    def window_hits(self, history: IntArray) -> IntArray:
+        """Hits within the last N frames, from the history bit masks."""
+        # the history holds only the last N bits: its population count
+        return np.bitwise_count(history).astype(np.int64)

@@ -1,0 +1,72 @@
+"""Stage 3, update: Kalman update of the tracks that got a detection; hit/miss bookkeeping.
+
+The update is filterpy's ``KalmanFilter.update`` (Joseph form), vectorised over the
+assigned tracks; the tests check the two agree to 1e-9. Every track then records a hit or
+a miss, and a tentative track with M hits in its last N frames is confirmed.
+The radius estimate is the running mean of the associated detections' radii.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from uav_observer.association import Association
+from uav_observer.kalman import MotionModel
+from uav_observer.sensor import Detections
+from uav_observer.tracks import TrackManagement, TrackSet
+
+__all__ = ["kalman_update", "update_tracks"]
+
+FloatArray = NDArray[np.float64]
+
+
+def kalman_update(
+    x: FloatArray, P: FloatArray, z: FloatArray, model: MotionModel
+) -> tuple[FloatArray, FloatArray]:
+    """Posterior of k tracks, ``x`` (k, d), ``P`` (k, d, d), given positions ``z`` (k, 2)."""
+    H, R = model.H, model.R
+    # y = z - H x
+    y = z - x @ H.T
+    # S = H P H^T + R
+    PHT = P @ H.T
+    S = H @ PHT + R
+    # S^-1 of a 2x2 [[a, b], [b', c]] = [[c, -b], [-b', a]] / (a c - b b')
+    det = S[:, 0, 0] * S[:, 1, 1] - S[:, 0, 1] * S[:, 1, 0]
+    S_inv = np.stack((S[:, 1, 1], -S[:, 0, 1], -S[:, 1, 0], S[:, 0, 0]), axis=1)
+    S_inv = S_inv.reshape(-1, 2, 2) / det[:, None, None]
+    # K = P H^T S^-1
+    K = PHT @ S_inv
+    # x = x + K y
+    x_post = x + (K @ y[:, :, None])[:, :, 0]
+    # P = (I - K H) P (I - K H)^T + K R K^T   (Joseph form, as filterpy)
+    I_KH = np.eye(model.dim) - K @ H
+    P_post = I_KH @ P @ I_KH.transpose(0, 2, 1) + K @ R @ K.transpose(0, 2, 1)
+    return x_post, P_post
+
+
+def update_tracks(
+    tracks: TrackSet,
+    detections: Detections,
+    association: Association,
+    model: MotionModel,
+    management: TrackManagement,
+) -> TrackSet:
+    """Posterior tracks: assigned ones updated, all with a hit or a miss recorded."""
+    if len(tracks) == 0:
+        return tracks
+    rows, cols = association.track_index, association.detection_index
+    x, P = tracks.x.copy(), tracks.P.copy()
+    x[rows], P[rows] = kalman_update(x[rows], P[rows], detections.positions[cols], model)
+    hit = np.zeros(len(tracks), dtype=np.bool_)
+    hit[rows] = True
+    hits = tracks.hits + hit
+    # running mean of the measured radius
+    radius = tracks.radius.copy()
+    radius[rows] += (detections.radii[cols] - radius[rows]) / hits[rows]
+    # shift the hit history by one frame; keep the last N frames
+    window_mask = (1 << management.confirm_window) - 1
+    history = ((tracks.history << 1) | hit) & window_mask
+    misses = np.where(hit, 0, tracks.misses + 1)
+    confirmed = tracks.confirmed | (management.window_hits(history) >= management.confirm_hits)
+    return TrackSet(tracks.ids, x, P, radius, hits, history, misses, tracks.age + 1, confirmed)

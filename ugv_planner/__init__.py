@@ -1,0 +1,54 @@
+"""The UGV's local planner core (pure, no I/O): the paper's decision algorithm
+(Guvenkaya, Iz, Unel 2024, Sec. II-A) and a straight-line baseline, behind :class:`Planner`.
+"""
+
+from ugv_planner.cases import (
+    Case,
+    Reaction,
+    classify,
+    collision_estimate,
+    in_region_i,
+    in_region_ii,
+    react,
+)
+from ugv_planner.critical import RobotPath, make_path, most_critical_obstacle
+from ugv_planner.geometry import Vec, intermediate_targets
+from ugv_planner.memory import Observation, update_memory
+from ugv_planner.planner import (
+    Decision,
+    HeldTarget,
+    PaperPlanner,
+    PaperState,
+    Planner,
+    StraightPlanner,
+    make_planner,
+    paper_step,
+)
+from ugv_planner.waypoints import advance_waypoint, at_goal
+
+__all__ = [
+    "Case",
+    "Decision",
+    "HeldTarget",
+    "Observation",
+    "PaperPlanner",
+    "PaperState",
+    "Planner",
+    "Reaction",
+    "RobotPath",
+    "StraightPlanner",
+    "Vec",
+    "advance_waypoint",
+    "at_goal",
+    "classify",
+    "collision_estimate",
+    "in_region_i",
+    "in_region_ii",
+    "intermediate_targets",
+    "make_path",
+    "make_planner",
+    "most_critical_obstacle",
+    "paper_step",
+    "react",
+    "update_memory",
+]

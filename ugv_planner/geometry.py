@@ -1,0 +1,252 @@
+"""Plane geometry behind the paper's reactions (Sec. II-A, Fig. 2 and Fig. 4).
+
+Points and vectors are ``Vec = tuple[float, float]`` in the map frame (m). The brief
+asked for ``(2,)`` float arrays; plain float pairs are used instead because ``plan``
+runs 7.5 million times per sweep and numpy's per-call overhead on two-element arrays
+(about 1 µs per operation) would cost more than the whole frame's budget. Any
+``(2,)`` array converts with ``tuple(map(float, a))``.
+
+The cubic helpers extrapolate the paper's last four samples (Sec. II-A 2.2, "third-order
+extrapolation"): they build the interpolating cubic in Newton form, expand it to
+monomial coefficients in ``s = t - t_ref`` and find the first root after a given time.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+__all__ = [
+    "Cubic",
+    "Vec",
+    "circle_segment_intersection",
+    "closest_point_on_segment",
+    "cubic_eval",
+    "cubic_extrapolate",
+    "cubic_through",
+    "first_root",
+    "intermediate_targets",
+    "line_intersection",
+    "point_segment_distance",
+    "segment_parameter",
+    "tangent_points",
+    "tangent_ray",
+]
+
+Vec = tuple[float, float]
+Cubic = tuple[float, float, float, float]
+"""Monomial coefficients (c0, c1, c2, c3) of c0 + c1 s + c2 s² + c3 s³."""
+
+_PARALLEL = 1e-12
+"""|sin| of the angle between two lines below which they count as parallel."""
+_ROOT_TOLERANCE = 1e-7
+"""Bisection stops when the bracket is this narrow (s)."""
+
+
+def segment_parameter(p: Vec, a: Vec, b: Vec) -> float:
+    """Parameter u in [0, 1] of the point of segment a->b nearest to p (0 when a == b)."""
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    length2 = dx * dx + dy * dy
+    if length2 == 0.0:
+        return 0.0
+    # u = (p - a)·(b - a) / |b - a|², clamped to the segment
+    u = ((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / length2
+    return 0.0 if u < 0.0 else (1.0 if u > 1.0 else u)
+
+
+def closest_point_on_segment(p: Vec, a: Vec, b: Vec) -> Vec:
+    """The point of segment a->b nearest to p."""
+    u = segment_parameter(p, a, b)
+    return (a[0] + u * (b[0] - a[0]), a[1] + u * (b[1] - a[1]))
+
+
+def point_segment_distance(p: Vec, a: Vec, b: Vec) -> float:
+    """Shortest distance from p to segment a->b: the paper's distance to the path (Sec. II-A 1)."""
+    q = closest_point_on_segment(p, a, b)
+    return math.hypot(p[0] - q[0], p[1] - q[1])
+
+
+def tangent_points(point: Vec, centre: Vec, radius: float) -> tuple[Vec, Vec] | None:
+    """The two points where tangents from an external ``point`` touch the circle (Fig. 4).
+
+    Returns ``(ccw, cw)``: ``ccw`` lies counter-clockwise of the direction point->centre
+    (cross(centre - point, ccw - point) > 0). None when ``point`` is inside or on the circle.
+    """
+    ux, uy = point[0] - centre[0], point[1] - centre[1]
+    distance = math.hypot(ux, uy)
+    if distance <= radius:
+        return None
+    ux, uy = ux / distance, uy / distance
+    # the radius to a tangent point makes angle gamma = acos(r / d) with centre->point
+    gamma = math.acos(radius / distance)
+    c, s = math.cos(gamma), math.sin(gamma)
+    ccw = (centre[0] + radius * (c * ux + s * uy), centre[1] + radius * (c * uy - s * ux))
+    cw = (centre[0] + radius * (c * ux - s * uy), centre[1] + radius * (c * uy + s * ux))
+    return ccw, cw
+
+
+def tangent_ray(point: Vec, centre: Vec, radius: float, sigma: int) -> tuple[Vec, Vec]:
+    """A tangent ray ``(origin, direction)`` from ``point`` that keeps the circle on its
+    right (``sigma = +1``) or on its left (``sigma = -1``).
+
+    Degenerate case: a point inside or on the circle is first moved radially onto the
+    circle; the ray is then the tangent at that point (PAPER.md leaves this open).
+    """
+    tangents = tangent_points(point, centre, radius)
+    if tangents is not None:
+        touch = tangents[0] if sigma > 0 else tangents[1]
+        return point, (touch[0] - point[0], touch[1] - point[1])
+    ux, uy = point[0] - centre[0], point[1] - centre[1]
+    distance = math.hypot(ux, uy)
+    ux, uy = (ux / distance, uy / distance) if distance > 0.0 else (1.0, 0.0)
+    origin = (centre[0] + radius * ux, centre[1] + radius * uy)
+    # tangent direction rot(u, -90°) keeps the centre on the right
+    return origin, (sigma * uy * radius, -sigma * ux * radius)
+
+
+def _ray_parameters(p: Vec, d: Vec, q: Vec, e: Vec) -> tuple[float, float] | None:
+    """(a, b) with p + a d = q + b e, or None for (near-)parallel lines."""
+    cross = d[0] * e[1] - d[1] * e[0]
+    if abs(cross) <= _PARALLEL * math.hypot(*d) * math.hypot(*e):
+        return None
+    wx, wy = q[0] - p[0], q[1] - p[1]
+    return (wx * e[1] - wy * e[0]) / cross, (wx * d[1] - wy * d[0]) / cross
+
+
+def line_intersection(p: Vec, d: Vec, q: Vec, e: Vec) -> Vec | None:
+    """Intersection of the lines p + a d and q + b e; None when they are parallel."""
+    params = _ray_parameters(p, d, q, e)
+    if params is None:
+        return None
+    return (p[0] + params[0] * d[0], p[1] + params[0] * d[1])
+
+
+def intermediate_targets(robot: Vec, target: Vec, centre: Vec, radius: float) -> tuple[Vec, Vec]:
+    """The two intermediate targets of Fig. 4: ``(left, right)``.
+
+    Two tangents from the robot and two from the target to the safe-zone circle meet in
+    two points; ``left`` is the detour that passes the circle on the robot's left (circle
+    on the right), ``right`` the other. Both lie on tangent lines, hence outside the circle.
+    When a pair of tangents is parallel or meets behind the robot or the target, the
+    detour point falls back to the circle's perpendicular offset ``centre ± √2 r n``,
+    n the left normal of robot->target (an ambiguity the paper leaves open).
+    """
+    return (_intermediate_target(robot, target, centre, radius, 1),
+            _intermediate_target(robot, target, centre, radius, -1))
+
+
+def _intermediate_target(robot: Vec, target: Vec, centre: Vec, radius: float, side: int) -> Vec:
+    p, d = tangent_ray(robot, centre, radius, side)
+    # seen from the target the same detour keeps the circle on the other hand
+    q, e = tangent_ray(target, centre, radius, -side)
+    params = _ray_parameters(p, d, q, e)
+    if params is not None and params[0] > 0.0 and params[1] > 0.0:
+        return (p[0] + params[0] * d[0], p[1] + params[0] * d[1])
+    nx, ny = robot[1] - target[1], target[0] - robot[0]
+    norm = math.hypot(nx, ny)
+    nx, ny = (nx / norm, ny / norm) if norm > 0.0 else (0.0, 1.0)
+    offset = side * math.sqrt(2.0) * radius
+    return (centre[0] + offset * nx, centre[1] + offset * ny)
+
+
+def circle_segment_intersection(a: Vec, b: Vec, centre: Vec, radius: float) -> tuple[Vec, ...]:
+    """Points where segment a->b crosses the circle, ordered from a (0, 1 or 2 points)."""
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    fx, fy = a[0] - centre[0], a[1] - centre[1]
+    # |a + u (b - a) - c|² = r²  ->  A u² + 2 B u + C = 0
+    qa = dx * dx + dy * dy
+    qb = fx * dx + fy * dy
+    qc = fx * fx + fy * fy - radius * radius
+    if qa == 0.0:
+        return ()
+    disc = qb * qb - qa * qc
+    if disc < 0.0:
+        return ()
+    root = math.sqrt(disc)
+    params = sorted({(-qb - root) / qa, (-qb + root) / qa})
+    return tuple((a[0] + u * dx, a[1] + u * dy) for u in params if 0.0 <= u <= 1.0)
+
+
+def cubic_through(times: Sequence[float], values: Sequence[float], t_ref: float) -> Cubic | None:
+    """The cubic through four (t, value) samples, as coefficients in s = t - t_ref.
+
+    Newton divided differences, expanded by Horner's scheme; exact (to rounding) on cubic
+    data. None when two sample times coincide.
+    """
+    if len(times) != 4 or len(values) != 4:
+        raise ValueError("cubic_through needs exactly four samples")
+    s = [t - t_ref for t in times]
+    c = [float(v) for v in values]
+    for j in range(1, 4):
+        for i in range(3, j - 1, -1):
+            gap = s[i] - s[i - j]
+            if gap == 0.0:
+                return None
+            c[i] = (c[i] - c[i - 1]) / gap
+    # p(s) = c0 + (s - s0)(c1 + (s - s1)(c2 + (s - s2) c3)), expanded innermost first
+    coeffs = [c[3]]
+    for k in (2, 1, 0):
+        grown = [0.0] * (len(coeffs) + 1)
+        for i, ci in enumerate(coeffs):
+            grown[i + 1] += ci
+            grown[i] -= s[k] * ci
+        grown[0] += c[k]
+        coeffs = grown
+    return coeffs[0], coeffs[1], coeffs[2], coeffs[3]
+
+
+def cubic_eval(coeffs: Cubic, s: float) -> float:
+    """c0 + c1 s + c2 s² + c3 s³ by Horner's rule."""
+    return coeffs[0] + s * (coeffs[1] + s * (coeffs[2] + s * coeffs[3]))
+
+
+def cubic_extrapolate(times: Sequence[float], values: Sequence[float], t: float) -> float | None:
+    """Value at time ``t`` of the cubic through four samples (None for repeated times)."""
+    coeffs = cubic_through(times, values, t)
+    return None if coeffs is None else coeffs[0]
+
+
+def first_root(coeffs: Cubic, lo: float, hi: float) -> float | None:
+    """The first s in [lo, hi] where p falls to zero, or None if it stays positive.
+
+    Returns ``lo`` when p(lo) <= 0 already (the question asked of it: by when has the
+    safe zone touched the path). The derivative's roots split [lo, hi] into monotone
+    pieces; the first piece whose ends differ in sign is bisected.
+    """
+    if hi < lo:
+        return None
+    if cubic_eval(coeffs, lo) <= 0.0:
+        return lo
+    breaks = [lo, *(s for s in _derivative_roots(coeffs) if lo < s < hi), hi]
+    for a, b in zip(breaks, breaks[1:], strict=False):
+        # p > 0 on every earlier piece, so p(a) > 0 here and a sign change means a root
+        if cubic_eval(coeffs, b) <= 0.0:
+            return _bisect(coeffs, a, b)
+    return None
+
+
+def _derivative_roots(coeffs: Cubic) -> list[float]:
+    # p'(s) = c1 + 2 c2 s + 3 c3 s²
+    qa, qb, qc = 3.0 * coeffs[3], 2.0 * coeffs[2], coeffs[1]
+    if qa == 0.0:
+        return [] if qb == 0.0 else [-qc / qb]
+    disc = qb * qb - 4.0 * qa * qc
+    if disc < 0.0:
+        return []
+    # numerically stable quadratic roots
+    q = -0.5 * (qb + math.copysign(math.sqrt(disc), qb))
+    roots = [q / qa]
+    if q != 0.0:
+        roots.append(qc / q)
+    return sorted(roots)
+
+
+def _bisect(coeffs: Cubic, a: float, b: float) -> float:
+    # invariant: p(a) > 0 >= p(b); returns the bracket's upper end, where p <= 0
+    while b - a > _ROOT_TOLERANCE:
+        mid = 0.5 * (a + b)
+        if cubic_eval(coeffs, mid) > 0.0:
+            a = mid
+        else:
+            b = mid
+    return b

@@ -1,0 +1,188 @@
+"""The planners behind one interface: the paper's (Sec. II-A) and a straight-line baseline.
+
+``PaperPlanner.plan`` is a thin object around the pure step :func:`paper_step`, which
+takes a frozen :class:`PaperState` and returns a new one: same inputs in the same order
+give the same outputs, bit for bit. Tracks whose status is not CONFIRMED are ignored; the
+planner does not care whether ideal perception or the tracker produced them.
+
+Intermediate-target holding (PAPER.md): a detour point of case 3, 4 or 6 is held until
+it is reached (``planner.target_tolerance``) or the situation changes: another most
+critical obstacle, the path clears (case 1), the obstacle no longer blocks (case 5),
+it turns into a case 2 obstacle, or the waypoint changes. The case is classified
+afresh every frame; only the detour point is held.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Protocol
+
+from protocol.errors import ScenarioError
+from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
+from protocol.scenario import PlannerConfig, Scenario
+from ugv_planner.cases import Case, Reaction, classify, head_for, react
+from ugv_planner.critical import make_path, most_critical_obstacle
+from ugv_planner.geometry import Vec
+from ugv_planner.memory import Observation, update_memory
+from ugv_planner.waypoints import advance_waypoint, at_goal
+
+__all__ = [
+    "Decision",
+    "HeldTarget",
+    "PaperPlanner",
+    "PaperState",
+    "Planner",
+    "StraightPlanner",
+    "make_planner",
+    "paper_step",
+]
+
+_DETOUR_CASES = (Case.CASE_3, Case.CASE_4, Case.CASE_6)
+
+
+class Planner(Protocol):
+    """What every UGV planner core offers: one decision per frame, no I/O."""
+
+    def plan(self, tracks: TrackList, ugv: VehicleState, tick: int,
+             t: float) -> tuple[VelocityCommand, PlanState]:
+        """The velocity setpoint and the decision record for frame ``tick`` at time ``t``."""
+        ...
+
+
+@dataclass(frozen=True, slots=True)
+class HeldTarget:
+    """An intermediate target being held, with what it was chosen for."""
+
+    obstacle_id: int
+    point: Vec
+    waypoint_index: int
+
+
+@dataclass(frozen=True, slots=True)
+class PaperState:
+    """Everything the paper's planner remembers between frames."""
+
+    memory: Mapping[int, tuple[Observation, ...]] = field(default_factory=dict)
+    waypoint_index: int = 0
+    held: HeldTarget | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class Decision:
+    """One frame's decision, before it becomes a command and a :class:`PlanState`."""
+
+    case: int
+    velocity: Vec
+    waypoint_index: int
+    most_critical_obstacle: int = -1
+    intermediate_target: Vec | None = None
+
+    def outputs(self, tick: int, t: float) -> tuple[VelocityCommand, PlanState]:
+        """The command and the plan record (``stamp_ns = 0``: the shell stamps it)."""
+        vx, vy = self.velocity
+        target = () if self.intermediate_target is None else self.intermediate_target
+        return (VelocityCommand(tick, t, vx, vy),
+                PlanState(tick, t, 0, self.case, self.most_critical_obstacle, target,
+                          self.waypoint_index, vx, vy))
+
+
+def _still_held(held: HeldTarget | None, obstacle_id: int, case: Case, waypoint_index: int,
+                robot: Vec, tolerance: float) -> HeldTarget | None:
+    if held is None or case not in _DETOUR_CASES:
+        return None
+    if held.obstacle_id != obstacle_id or held.waypoint_index != waypoint_index:
+        return None
+    dx, dy = held.point[0] - robot[0], held.point[1] - robot[1]
+    return None if dx * dx + dy * dy <= tolerance * tolerance else held
+
+
+def paper_step(state: PaperState, tracks: TrackList, ugv: VehicleState, t: float,
+               waypoints: Sequence[Vec], goal_tolerance: float,
+               config: PlannerConfig) -> tuple[PaperState, Decision]:
+    """One frame of the paper's algorithm (Sec. II-A, Fig. 3) as a pure function."""
+    robot = (ugv.x, ugv.y)
+    index = advance_waypoint(state.waypoint_index, robot, waypoints, goal_tolerance)
+    memory = update_memory(state.memory, tracks.tracks, robot, tracks.t,
+                           config.critical_radius)
+    if at_goal(index, robot, waypoints, goal_tolerance):
+        return PaperState(memory, index), Decision(Case.CASE_1, (0.0, 0.0), index)
+    path = make_path(robot, waypoints[index], config.speed)
+    found = most_critical_obstacle(memory, path, config)
+    if found is None:
+        reaction = react(Case.CASE_1, None, path, config)
+        return PaperState(memory, index), _decision(Case.CASE_1, reaction, index, -1, config)
+    obstacle_id, history = found
+    case = classify(history, path, config, t)
+    held = _still_held(state.held, obstacle_id, case, index, robot, config.target_tolerance)
+    if held is not None:
+        reaction = head_for(path, held.point)
+    else:
+        reaction = react(case, history, path, config)
+        if reaction.intermediate_target is not None:
+            held = HeldTarget(obstacle_id, reaction.intermediate_target, index)
+    decision = _decision(case, reaction, index, obstacle_id, config)
+    return PaperState(memory, index, held), decision
+
+
+def _decision(case: Case, reaction: Reaction, index: int, obstacle_id: int,
+              config: PlannerConfig) -> Decision:
+    hx, hy = reaction.heading
+    velocity = (config.speed * hx, config.speed * hy)
+    return Decision(int(case), velocity, index, obstacle_id, reaction.intermediate_target)
+
+
+class PaperPlanner:
+    """The paper's local planner (Sec. II-A) over the global path ``waypoints``."""
+
+    def __init__(self, config: PlannerConfig, waypoints: Sequence[Vec],
+                 goal_tolerance: float) -> None:
+        self._config = config
+        self._waypoints = tuple(waypoints)
+        self._goal_tolerance = goal_tolerance
+        self._state = PaperState()
+
+    @property
+    def state(self) -> PaperState:
+        """The state after the last frame."""
+        return self._state
+
+    def plan(self, tracks: TrackList, ugv: VehicleState, tick: int,
+             t: float) -> tuple[VelocityCommand, PlanState]:
+        """One frame: see :func:`paper_step`."""
+        self._state, decision = paper_step(self._state, tracks, ugv, t, self._waypoints,
+                                           self._goal_tolerance, self._config)
+        return decision.outputs(tick, t)
+
+
+class StraightPlanner:
+    """The lower baseline: no avoidance, straight at the current waypoint at ``speed``."""
+
+    def __init__(self, config: PlannerConfig, waypoints: Sequence[Vec],
+                 goal_tolerance: float) -> None:
+        self._speed = config.speed
+        self._waypoints = tuple(waypoints)
+        self._goal_tolerance = goal_tolerance
+        self._index = 0
+
+    def plan(self, tracks: TrackList, ugv: VehicleState, tick: int,
+             t: float) -> tuple[VelocityCommand, PlanState]:
+        """Head for the current waypoint; case 0 (no cases); zero velocity at the goal."""
+        robot = (ugv.x, ugv.y)
+        self._index = advance_waypoint(self._index, robot, self._waypoints,
+                                       self._goal_tolerance)
+        velocity = (0.0, 0.0)
+        if not at_goal(self._index, robot, self._waypoints, self._goal_tolerance):
+            path = make_path(robot, self._waypoints[self._index], self._speed)
+            velocity = path.intended_velocity
+        return Decision(0, velocity, self._index).outputs(tick, t)
+
+
+def make_planner(scenario: Scenario) -> Planner:
+    """The planner named by ``scenario.planner.name`` ("paper" or "straight")."""
+    config = scenario.planner
+    if config.name == "paper":
+        return PaperPlanner(config, scenario.waypoints, scenario.ugv.goal_tolerance)
+    if config.name == "straight":
+        return StraightPlanner(config, scenario.waypoints, scenario.ugv.goal_tolerance)
+    raise ScenarioError(f"planner.name: unknown planner {config.name!r}")

@@ -1,0 +1,157 @@
+"""ugv-planner process: the companion computer. Tracks + own telemetry in, MAVLink setpoints out.
+
+It arms the UGV (COMMAND_LONG, waits for the COMMAND_ACK) before it declares itself
+alive, then streams one SET_POSITION_TARGET_LOCAL_NED per frame. In ``lockstep`` mode it
+answers frame k (its telemetry) with the plan for frame k's tracks; in ``realtime`` mode
+it plans on a timer with the newest data it has. Failsafe: it commands a stop while its
+tracks or its telemetry are older than ``timing.tracks_stale`` / ``telemetry_stale``, or
+while the observer's liveliness token is gone, and resumes when they return. It never
+subscribes to ``world/truth``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import logging
+import threading
+import time
+from collections.abc import Sequence
+
+import zenoh
+
+from protocol.errors import CosimError
+from protocol.keys import RunKeys
+from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
+from protocol.scenario import Scenario
+from protocol.session import LivelinessWatch, zenoh_config
+from protocol.shell import (
+    add_common_arguments,
+    install_stop_handlers,
+    resolve_scenario,
+    setup_logging,
+    transport_options,
+)
+from ugv_planner.planner import make_planner
+from ugv_planner.shell.link import UgvLink
+
+__all__ = ["main"]
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="ugv-planner", description=__doc__.splitlines()[0])
+    add_common_arguments(p)
+    args = p.parse_args(argv)
+    log = setup_logging("ugv_planner", args.log_level)
+    stop = install_stop_handlers()
+    keys = RunKeys(args.run)
+    try:
+        with zenoh.open(zenoh_config(transport_options(args))) as session:
+            scenario = resolve_scenario(args, session, keys, stop)
+            return PlannerShell(session, scenario, keys, stop, log).run()
+    except CosimError as exc:
+        log.error("%s", exc)
+        return 2
+
+
+class PlannerShell:
+    """Wires the planner core to Zenoh and the UGV's MAVLink link."""
+
+    def __init__(self, session: zenoh.Session, scenario: Scenario, keys: RunKeys,
+                 stop: threading.Event, log: logging.Logger) -> None:
+        self.session, self.scenario, self.keys, self.stop, self.log = (
+            session, scenario, keys, stop, log)
+        self.planner = make_planner(scenario)
+        self.link = UgvLink(session, keys, scenario.map.dt, log)
+        self.plan_pub = session.declare_publisher(keys.ugv_plan)
+        self.observer_key = keys.alive("uav_observer")
+        self.failsafe_reason = ""
+        self.last_tick = -1
+
+    def run(self) -> int:
+        watch = LivelinessWatch(self.session, self.keys.alive_all)
+        try:
+            if not self.link.arm(self.stop, timeout=60.0):
+                return 130 if self.stop.is_set() else 5
+            token = self.session.liveliness().declare_token(self.keys.alive("ugv_planner"))
+            self.log.info("armed; planning (%s, %s)", self.scenario.planner.name,
+                          self.scenario.timing.mode)
+            if self.scenario.timing.mode == "lockstep":
+                self._lockstep(watch)
+            else:
+                self._realtime(watch)
+            token.undeclare()  # type: ignore[no-untyped-call]
+            self.link.disarm()
+        finally:
+            self.log.info("counts %s", self.link.counts)
+            watch.undeclare()
+            self.link.close()
+        return 0
+
+    def _lockstep(self, watch: LivelinessWatch) -> None:
+        """Answer each telemetry frame with the plan of the same frame's tracks."""
+        timing = self.scenario.timing
+        period = self.scenario.map.dt / timing.speed_factor
+        while not self.stop.is_set():
+            self.link.pump(0.02)
+            frame = self.link.oldest_telemetry_after(self.last_tick)
+            if frame is None:
+                continue
+            tick, state, arrived = frame
+            tracks = self.link.tracks.get(tick)
+            if tracks is not None:
+                self._plan(tracks, state, tick)
+            elif not watch.is_alive(self.observer_key):
+                # Without an observer the episode runs at wall time, so one can come back.
+                self.stop.wait(max(0.0, arrived + period - time.monotonic()))
+                self._failsafe(tick, "observer lost")
+            elif time.monotonic() - arrived > timing.tracks_stale:
+                self._failsafe(tick, "tracks stale")
+
+    def _realtime(self, watch: LivelinessWatch) -> None:
+        """Plan every frame period with the newest tracks and telemetry."""
+        timing = self.scenario.timing
+        period = self.scenario.map.dt / timing.speed_factor
+        next_frame = time.monotonic()
+        while not self.stop.is_set():
+            next_frame += period
+            while (left := next_frame - time.monotonic()) > 0 and not self.stop.is_set():
+                self.link.pump(left)
+            newest = self.link.newest_telemetry()
+            if newest is None:
+                continue
+            tick, state, arrived = newest
+            now = time.monotonic()
+            tracks = self.link.newest_tracks()
+            if (now - arrived) * timing.speed_factor > timing.telemetry_stale:
+                self._failsafe(tick, "telemetry stale")
+            elif not watch.is_alive(self.observer_key):
+                self._failsafe(tick, "observer lost")
+            elif tracks is None or (now - tracks[1]) * timing.speed_factor > timing.tracks_stale:
+                self._failsafe(tick, "tracks stale")
+            else:
+                self._plan(tracks[0], state, tick)
+
+    def _plan(self, tracks: TrackList, state: VehicleState, tick: int) -> None:
+        if self.failsafe_reason:
+            self.log.warning("failsafe cleared at tick %d: resuming", tick)
+            self.failsafe_reason = ""
+        command, plan = self.planner.plan(tracks, state, tick, tick * self.scenario.map.dt)
+        self._send(command, plan)
+
+    def _failsafe(self, tick: int, reason: str) -> None:
+        if reason != self.failsafe_reason:
+            self.log.warning("failsafe at tick %d: %s, commanding a stop", tick, reason)
+            self.failsafe_reason = reason
+        t = tick * self.scenario.map.dt
+        self._send(VelocityCommand(tick, t, 0.0, 0.0), PlanState(tick, t, 0, case=-1))
+
+    def _send(self, command: VelocityCommand, plan: PlanState) -> None:
+        self.link.send_setpoint(command)
+        self.plan_pub.put(self.link.encode_plan(dataclasses.replace(plan, stamp_ns=time.time_ns())))
+        self.last_tick = command.tick
+        self.link.forget_through(command.tick)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,209 @@
+"""world-sim process: serves the scenario, publishes truth and MAVLink telemetry, obeys setpoints.
+
+It plays the UGV's autopilot (guided/offboard mode) and the UAV. In ``lockstep`` mode it
+publishes frame k and advances only when the setpoint for frame k arrives, or after
+``timing.lockstep_timeout`` (counted); while no planner is alive it paces at wall time.
+In ``realtime`` mode it steps every ``dt / speed_factor`` wall seconds with whatever
+setpoint arrived last. Exit status: 0 success, 3 collision, 4 timeout, 2 bad input,
+5 peers never came, 130 stopped by a signal.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import threading
+import time
+from collections.abc import Sequence
+
+import msgpack
+import zenoh
+
+from protocol.errors import CosimError, ProtocolError
+from protocol.keys import RunKeys
+from protocol.mavlink import MavlinkParser, command_from, velocity_command_from
+from protocol.messages import VelocityCommand
+from protocol.scenario import Scenario, to_dict
+from protocol.session import Inbox, LivelinessWatch, zenoh_config
+from protocol.shell import (
+    add_common_arguments,
+    install_stop_handlers,
+    resolve_scenario,
+    setup_logging,
+    transport_options,
+)
+from world_sim.shell.telemetry import Telemetry
+from world_sim.world import World
+
+__all__ = ["main"]
+
+EXIT = {"success": 0, "collision": 3, "timeout": 4}
+ARM_DISARM = 400  # MAV_CMD_COMPONENT_ARM_DISARM
+
+
+def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="world-sim", description=__doc__.splitlines()[0])
+    add_common_arguments(p, listens=True)
+    p.add_argument("--wait-for", default="uav_observer,ugv_planner",
+                   help="comma-separated processes whose liveliness tokens must be alive "
+                        "before frame 0 (default: %(default)s; empty: start at once)")
+    p.add_argument("--start-timeout", type=float, default=60.0,
+                   help="give up when they are not alive after this many s (default: 60)")
+    return p.parse_args(argv)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = parse_args(argv)
+    log = setup_logging("world_sim", args.log_level)
+    if args.scenario is None:
+        log.error("--scenario is required: world_sim is the scenario's source of truth")
+        return 2
+    stop = install_stop_handlers()
+    keys = RunKeys(args.run)
+    try:
+        with zenoh.open(zenoh_config(transport_options(args))) as session:
+            scenario = resolve_scenario(args, session, keys, stop)
+            shell = WorldShell(session, scenario, keys, stop, log)
+            waits = [keys.alive(n) for n in args.wait_for.split(",") if n]
+            return shell.run(waits, args.start_timeout)
+    except CosimError as exc:
+        log.error("%s", exc)
+        return 2
+
+
+class WorldShell:
+    """Wires a :class:`World` to Zenoh: one loop, no work in callbacks."""
+
+    def __init__(self, session: zenoh.Session, scenario: Scenario, keys: RunKeys,
+                 stop: threading.Event, log: logging.Logger) -> None:
+        self.session, self.scenario, self.keys, self.stop, self.log = (
+            session, scenario, keys, stop, log)
+        self.world = World(scenario)
+        self.inbox = Inbox()
+        self.parser = MavlinkParser()
+        self.telemetry = Telemetry(session, keys, scenario)
+        self.armed = False
+        self.latest: VelocityCommand | None = None
+        self.counts = {"lockstep_timeouts": 0, "dropped": 0, "setpoints": 0, "ignored": 0}
+
+    def run(self, waits: list[str], start_timeout: float) -> int:
+        scenario_bytes = msgpack.packb(to_dict(self.scenario), use_bin_type=True)
+        with (self.session.declare_queryable(
+                  self.keys.world_scenario,
+                  lambda q: q.reply(self.keys.world_scenario, scenario_bytes)),
+              self.session.declare_subscriber(self.keys.ugv_command, self.inbox.callback)):
+            token = self.session.liveliness().declare_token(self.keys.alive("world_sim"))
+            watch = LivelinessWatch(self.session, self.keys.alive_all)
+            try:
+                return self._episode(watch, waits, start_timeout)
+            finally:
+                self.log.info("counts %s", self.counts)
+                watch.undeclare()
+                token.undeclare()  # type: ignore[no-untyped-call]
+
+    def _episode(self, watch: LivelinessWatch, waits: list[str], start_timeout: float) -> int:
+        self.log.info("run %s: waiting for %s", self.keys.run, waits or "nobody")
+        deadline = time.monotonic() + start_timeout
+        while not watch.wait_for(waits, 0.05):
+            self._handle_commands(0.0)  # ACK arming while the others come up
+            if self.stop.is_set():
+                return 130
+            if time.monotonic() > deadline:
+                missing = sorted(set(waits) - watch.alive())
+                self.log.error("not alive after %.0f s: %s", start_timeout, missing)
+                return 5
+        self.log.info("starting %s (%s, seed %d)", self.scenario.name,
+                      self.scenario.timing.mode, self.scenario.seed)
+        planner_key = self.keys.alive("ugv_planner")
+        truth = self.world.truth
+        period = self.scenario.map.dt / self.scenario.timing.speed_factor
+        next_frame = time.monotonic()
+        while not self.world.done and not self.stop.is_set():
+            self.telemetry.publish(truth, self.latest, self.armed)
+            next_frame += period
+            if self.scenario.timing.mode == "lockstep" and watch.is_alive(planner_key):
+                command = self._await_setpoint(truth.tick, watch, planner_key)
+            else:
+                command = self._await_deadline(next_frame)
+            truth, events = self.world.step(command, time.time_ns())
+            for event in events:
+                self.telemetry.publish_event(event)
+                self.log.info("event %s tick %d obstacle %d waypoint %d", event.kind,
+                              event.tick, event.obstacle_id, event.waypoint_index)
+        if self.stop.is_set():
+            return 130
+        self.telemetry.publish(truth, self.latest, self.armed)
+        self.stop.wait(0.2)  # let the last frame and events leave before the session closes
+        self.log.info("outcome %s at t=%.1f s", self.world.outcome, truth.t)
+        return EXIT[str(self.world.outcome)]
+
+    def _await_setpoint(self, tick: int, watch: LivelinessWatch, planner_key: str
+                        ) -> VelocityCommand | None:
+        """Lockstep: the setpoint for ``tick``, or None after the timeout / planner loss."""
+        deadline = time.monotonic() + self.scenario.timing.lockstep_timeout
+        while time.monotonic() < deadline and not self.stop.is_set():
+            for command in self._handle_commands(0.02):
+                if command.tick == tick:
+                    return command
+            if not watch.is_alive(planner_key):
+                return None
+        self.counts["lockstep_timeouts"] += 1
+        self.log.warning("no setpoint for tick %d within %.1f s", tick,
+                         self.scenario.timing.lockstep_timeout)
+        return None
+
+    def _await_deadline(self, deadline: float) -> VelocityCommand | None:
+        """Realtime: sleep until the frame is due; the newest setpoint that arrived meanwhile."""
+        newest = None
+        while (remaining := deadline - time.monotonic()) > 0 and not self.stop.is_set():
+            for command in self._handle_commands(remaining):
+                newest = command
+        for command in self._handle_commands(0.0):
+            newest = command
+        return newest
+
+    def _handle_commands(self, timeout: float) -> list[VelocityCommand]:
+        """Parse waiting command payloads; ACK COMMAND_LONGs; return accepted setpoints."""
+        first = self.inbox.get(timeout) if timeout > 0 else None
+        items = ([first] if first else []) + self.inbox.drain()
+        setpoints = []
+        for item in items:
+            try:
+                messages = self.parser.parse(item.payload)
+            except ProtocolError as exc:
+                self.counts["dropped"] += 1
+                self.log.warning("dropped command payload: %s", exc)
+                continue
+            for msg in messages:
+                kind = msg.get_type()
+                if kind == "COMMAND_LONG":
+                    self._on_command_long(msg)
+                elif kind == "SET_POSITION_TARGET_LOCAL_NED":
+                    setpoints.extend(self._on_setpoint(msg))
+        return setpoints
+
+    def _on_command_long(self, msg: object) -> None:
+        command, params = command_from(msg)
+        accepted = command == ARM_DISARM
+        if accepted:
+            self.armed = params[0] >= 0.5
+            self.log.info("%s", "armed" if self.armed else "disarmed")
+        self.telemetry.publish_ack(command, accepted)
+
+    def _on_setpoint(self, msg: object) -> list[VelocityCommand]:
+        try:
+            command = velocity_command_from(msg, self.scenario.map.dt)
+        except ProtocolError as exc:
+            self.counts["dropped"] += 1
+            self.log.warning("dropped setpoint: %s", exc)
+            return []
+        if not self.armed:
+            self.counts["ignored"] += 1
+            return []
+        self.counts["setpoints"] += 1
+        self.latest = command
+        return [command]
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,1 @@
+"""world_sim process shell: Zenoh publishers and MAVLink telemetry (I/O lives here)."""

@@ -1,0 +1,238 @@
+"""Obstacle trajectories: chains of quadratic segments mirrored at the border (Sec. II-B).
+
+Each obstacle moves on a *free* trajectory in the unbounded plane: a chain of 2nd-order
+polynomial segments x(t), y(t) (constant acceleration per segment), each within the speed
+limit V of Eq. (3) and the acceleration limit A of Eq. (4), continuous in position and
+velocity with the previous one. Its position in the map is the free position folded into
+the map, so the trajectory is mirrored at the border like a billiard ball.
+
+Ambiguity resolved here: the paper says the trajectory "takes a symmetrical path on the
+map, similar to the snake game"; PAPER.md reads that as *mirrored*, so we reflect (not
+wrap around). Reflection maps the free velocity and acceleration by a sign flip per axis,
+so it preserves |v| and |a|: Eqs. (3)-(4) hold everywhere except at the instant of a
+bounce, where the velocity component normal to the border changes sign.
+
+Determinism: obstacle i draws everything from its own generator
+``numpy.random.default_rng([seed, 0, i])``, so its motion does not depend on the obstacle
+count, the robot, the planner or the sensor. The segments are drawn lazily as time
+advances; the trajectory is nevertheless a pure function of (seed, i, t), because each
+obstacle's draws happen in the same order whatever times are queried.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from protocol.errors import ScenarioError
+from protocol.scenario import ObstacleConfig, Scenario
+
+__all__ = [
+    "START_ATTEMPTS",
+    "ObstacleField",
+    "ObstacleTrajectory",
+    "Segment",
+    "draw_segment",
+    "draw_start",
+    "mirror",
+    "obstacle_rng",
+]
+
+FloatArray = NDArray[np.float64]
+
+START_ATTEMPTS = 1000
+"""Rejection-sampling draws for a start position before giving up."""
+
+
+@dataclass(frozen=True, slots=True)
+class Segment:
+    """One quadratic piece of a free trajectory, valid for t0 <= t < t1 (s).
+
+    p(t) = p0 + v0 (t - t0) + a (t - t0)² / 2, with |v| <= V (Eq. 3), |a| <= A (Eq. 4).
+    Positions in m, velocities in m/s, accelerations in m/s², each ``(2,)``.
+    """
+
+    t0: float
+    t1: float
+    p0: FloatArray
+    v0: FloatArray
+    a: FloatArray
+    v1: FloatArray
+    """Velocity at t1: the next segment's v0 (exactly, so speeds never drift)."""
+
+    @property
+    def p1(self) -> FloatArray:
+        """Position at t1: p0 + (v0 + v1) T / 2, exact for constant acceleration."""
+        out: FloatArray = self.p0 + 0.5 * (self.v0 + self.v1) * (self.t1 - self.t0)
+        return out
+
+
+def obstacle_rng(seed: int, index: int) -> np.random.Generator:
+    """Obstacle ``index``'s own generator, independent of every other random source."""
+    if seed < 0:
+        raise ScenarioError(f"seed: {seed!r} must be >= 0 (numpy SeedSequence)")
+    return np.random.default_rng([seed, 0, index])
+
+
+def _uniform_disc(rng: np.random.Generator, radius: float) -> FloatArray:
+    # uniform in the disc |v| <= radius: r = R sqrt(u), angle uniform
+    r = radius * math.sqrt(rng.random())
+    angle = 2.0 * math.pi * rng.random()
+    return np.array([r * math.cos(angle), r * math.sin(angle)])
+
+
+def draw_segment(
+    rng: np.random.Generator, t0: float, p0: FloatArray, v0: FloatArray, cfg: ObstacleConfig
+) -> Segment:
+    """Draw the next segment: aim at a new velocity v1 in the disc |v| <= V (Eqs. 3-4).
+
+    T ~ U(segment_duration); a = (v1 - v0) / T; when |a| > A the segment is lengthened to
+    T = |v1 - v0| / A. Along the segment v(t) is a convex combination of v0 and v1, so
+    |v(t)| <= V whenever |v0|, |v1| <= V.
+    """
+    lo, hi = cfg.segment_duration
+    duration = float(rng.uniform(lo, hi))
+    v1 = _uniform_disc(rng, cfg.max_speed)
+    dv = v1 - v0
+    change = math.hypot(dv[0], dv[1])
+    duration = max(duration, change / cfg.max_acceleration)
+    return Segment(t0=t0, t1=t0 + duration, p0=p0, v0=v0, a=dv / duration, v1=v1)
+
+
+def draw_start(
+    rng: np.random.Generator, lo: FloatArray, hi: FloatArray,
+    keep_out: FloatArray, clearance: float,
+) -> FloatArray:
+    """Rejection-sample a centre uniform in [lo, hi] at least ``clearance`` from ``keep_out``.
+
+    ``keep_out`` is ``(m, 2)``: the UGV start and every waypoint.
+    """
+    for _ in range(START_ATTEMPTS):
+        p = rng.uniform(lo, hi)
+        if keep_out.size == 0 or np.min(np.hypot(*(keep_out - p).T)) >= clearance:
+            return p
+    raise ScenarioError(
+        f"obstacles.start_clearance: {clearance!r} m (plus both radii) leaves no room for an "
+        f"obstacle start after {START_ATTEMPTS} draws; lower it or enlarge the map"
+    )
+
+
+class ObstacleTrajectory:
+    """One obstacle's free trajectory; segments are drawn lazily as time advances."""
+
+    def __init__(self, rng: np.random.Generator, p0: FloatArray, cfg: ObstacleConfig) -> None:
+        # initial speed uniform in [0, V], direction uniform
+        speed = cfg.max_speed * rng.random()
+        heading = 2.0 * math.pi * rng.random()
+        v0 = np.array([speed * math.cos(heading), speed * math.sin(heading)])
+        self._rng = rng
+        self._cfg = cfg
+        self._segments = [draw_segment(rng, 0.0, p0, v0, cfg)]
+        self._table: tuple[FloatArray, FloatArray, FloatArray, FloatArray] | None = None
+
+    @property
+    def segments(self) -> tuple[Segment, ...]:
+        """The segments drawn so far, in time order."""
+        return tuple(self._segments)
+
+    def extend_to(self, t: float) -> None:
+        """Draw segments until one covers time t (s)."""
+        while t >= self._segments[-1].t1:
+            last = self._segments[-1]
+            self._segments.append(draw_segment(self._rng, last.t1, last.p1, last.v1, self._cfg))
+            self._table = None
+
+    def table(self, t: float) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """Segment starts ``(m,)``, p0, v0 and a ``(m, 2)``, covering [0, t]."""
+        self.extend_to(t)
+        if self._table is None:
+            segs = self._segments
+            self._table = (np.array([g.t0 for g in segs]), np.array([g.p0 for g in segs]),
+                           np.array([g.v0 for g in segs]), np.array([g.a for g in segs]))
+        return self._table
+
+
+def mirror(
+    p: FloatArray, v: FloatArray, a: FloatArray, lo: FloatArray, hi: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Fold free states ``(..., 2)`` into the box [lo, hi] by reflection at its sides.
+
+    s = (p - lo) mod 2L with L = hi - lo; x = lo + s, or lo + 2L - s (a mirrored leg,
+    where velocity and acceleration flip sign). |v| and |a| are preserved.
+    """
+    span = hi - lo
+    s = np.mod(p - lo, 2.0 * span)
+    flip = s > span
+    sign = np.where(flip, -1.0, 1.0)
+    folded: FloatArray = lo + np.where(flip, 2.0 * span - s, s)
+    return folded, sign * v, sign * a
+
+
+class ObstacleField:
+    """All obstacles of a scenario, evaluated together with numpy (Sec. II-B).
+
+    The body stays inside the map: the centre is reflected in [r, width - r] x
+    [r, height - r]. Starts are uniform in that box and at least
+    ``start_clearance + ugv.radius + obstacle.radius`` from the UGV start and every waypoint.
+    """
+
+    def __init__(self, scenario: Scenario) -> None:
+        cfg, m = scenario.obstacles, scenario.map
+        r = cfg.radius
+        if not (2.0 * r < m.width and 2.0 * r < m.height):
+            raise ScenarioError(f"obstacles.radius: {r!r} leaves no room inside the map")
+        self.radius = r
+        self.lo = np.array([r, r])
+        self.hi = np.array([m.width - r, m.height - r])
+        keep_out = np.array([scenario.ugv.start, *scenario.waypoints], dtype=np.float64)
+        clearance = cfg.start_clearance + scenario.ugv.radius + r
+        self.trajectories: tuple[ObstacleTrajectory, ...] = tuple(
+            self._make(obstacle_rng(scenario.seed, i), keep_out, clearance, cfg)
+            for i in range(cfg.count)
+        )
+
+    def _make(
+        self, rng: np.random.Generator, keep_out: FloatArray, clearance: float,
+        cfg: ObstacleConfig,
+    ) -> ObstacleTrajectory:
+        return ObstacleTrajectory(rng, draw_start(rng, self.lo, self.hi, keep_out, clearance), cfg)
+
+    @property
+    def count(self) -> int:
+        """Number of obstacles n."""
+        return len(self.trajectories)
+
+    def free_sample(self, times: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Unfolded (free) positions, velocities, accelerations at ``times`` (K,): (K, n, 2)."""
+        times = np.asarray(times, dtype=np.float64).reshape(-1)
+        if times.size and float(times.min()) < 0.0:
+            raise ValueError("trajectory times must be >= 0")
+        shape = (times.size, self.count, 2)
+        p, v, a = np.empty(shape), np.empty(shape), np.empty(shape)
+        horizon = float(times.max()) if times.size else 0.0
+        for i, trajectory in enumerate(self.trajectories):
+            t0, p0, v0, acc = trajectory.table(horizon)
+            k = np.searchsorted(t0, times, side="right") - 1
+            tau = (times - t0[k])[:, None]
+            # p = p0 + v0 τ + a τ² / 2,  v = v0 + a τ  (one quadratic segment, Eqs. 3-4)
+            p[:, i] = p0[k] + tau * (v0[k] + 0.5 * tau * acc[k])
+            v[:, i] = v0[k] + tau * acc[k]
+            a[:, i] = acc[k]
+        return p, v, a
+
+    def sample(self, times: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Mirrored positions, velocities, accelerations at ``times`` (K,): each (K, n, 2)."""
+        return mirror(*self.free_sample(times), self.lo, self.hi)
+
+    def positions_velocities(self, t: float) -> tuple[FloatArray, FloatArray]:
+        """Centres (m) and velocities (m/s) at time t (s), each ``(n, 2)``."""
+        p, v, _ = self.sample([t])
+        return p[0], v[0]
+
+    def accelerations(self, t: float) -> FloatArray:
+        """Analytic accelerations (m/s²) at time t, ``(n, 2)`` (Eq. 4)."""
+        out: FloatArray = self.sample([t])[2][0]
+        return out
