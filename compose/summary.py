@@ -63,7 +63,8 @@ def format_table(summary: list[dict[str, str]], keys: Sequence[str]) -> str:
     head = [*keys, "n", "success [95 % CI]", "collision", "timeout"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for s in summary:
-        ok = f"{float(s['success']):.3f} [{float(s['success_lo']):.3f}, {float(s['success_hi']):.3f}]"
+        lo, hi = float(s["success_lo"]), float(s["success_hi"])
+        ok = f"{float(s['success']):.3f} [{lo:.3f}, {hi:.3f}]"
         lines.append("| " + " | ".join([*(s[k] for k in keys), s["n"], ok,
                                         f"{float(s['collision']):.3f}",
                                         f"{float(s['timeout']):.3f}"]) + " |")
