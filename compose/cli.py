@@ -11,12 +11,12 @@ import logging
 import sys
 from collections.abc import Sequence
 
-from compose import cmd_run, cmd_sweep, cmd_up
+from compose import cmd_record, cmd_replay, cmd_run, cmd_sweep, cmd_up
 from protocol.errors import CosimError
 
 __all__ = ["build_parser", "main"]
 
-SUBCOMMANDS = (cmd_run, cmd_sweep, cmd_up)
+SUBCOMMANDS = (cmd_run, cmd_sweep, cmd_up, cmd_record, cmd_replay)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -67,7 +67,10 @@ class IdealObserver:
     def update(
         self, obstacles: tuple[ObstacleTruth, ...], uav: VehicleState, tick: int, t: float
     ) -> TrackList:
-        """Every obstacle as a track; ``uav`` is not used (the paper sees everything)."""
+        """Every obstacle as a track; ``uav`` is not used (the paper sees everything).
+
+        ``hits`` and ``age`` are ``tick + 1``: every obstacle has been seen on every frame.
+        """
         tracks = tuple(
             Track(id=o.id, x=o.x, y=o.y, vx=o.vx, vy=o.vy, covariance=_ZERO_COVARIANCE,
                   radius=o.radius, status=TrackStatus.CONFIRMED, hits=tick + 1, age=tick + 1)

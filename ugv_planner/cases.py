@@ -47,7 +47,7 @@ from ugv_planner.critical import (
 from ugv_planner.geometry import (
     Vec,
     closest_point_on_segment,
-    cubic_eval,
+    cubic_extrapolate,
     cubic_through,
     first_root,
     intermediate_targets,
@@ -141,11 +141,11 @@ def collision_estimate(history: History, path: RobotPath, r_osz: float,
     touch = first_root(gaps, max(0.0, now), now + path.length / path.speed)
     if touch is None:
         return None
-    xs = cubic_through(times, [o.x for o in history[-4:]], t_ref)
-    ys = cubic_through(times, [o.y for o in history[-4:]], t_ref)
-    if xs is None or ys is None:  # pragma: no cover - gaps would have failed first
+    x = cubic_extrapolate(times, [o.x for o in history[-4:]], t_ref + touch)
+    y = cubic_extrapolate(times, [o.y for o in history[-4:]], t_ref + touch)
+    if x is None or y is None:  # pragma: no cover - gaps would have failed first
         return None
-    centre = (cubic_eval(xs, touch), cubic_eval(ys, touch))
+    centre = (x, y)
     point = closest_point_on_segment(centre, path.robot, path.target)
     along = segment_parameter(centre, path.robot, path.target) * path.length
     return CollisionEstimate(touch - now, point, along / path.speed)

@@ -40,7 +40,7 @@ Cubic = tuple[float, float, float, float]
 _PARALLEL = 1e-12
 """|sin| of the angle between two lines below which they count as parallel."""
 _ROOT_TOLERANCE = 1e-7
-"""Bisection stops when the bracket is this narrow (s)."""
+"""Root refinement stops when the bracket is this narrow (s)."""
 
 
 def segment_parameter(p: Vec, a: Vec, b: Vec) -> float:
@@ -167,15 +167,10 @@ def circle_segment_intersection(a: Vec, b: Vec, centre: Vec, radius: float) -> t
     return tuple((a[0] + u * dx, a[1] + u * dy) for u in params if 0.0 <= u <= 1.0)
 
 
-def cubic_through(times: Sequence[float], values: Sequence[float], t_ref: float) -> Cubic | None:
-    """The cubic through four (t, value) samples, as coefficients in s = t - t_ref.
-
-    Newton divided differences, expanded by Horner's scheme; exact (to rounding) on cubic
-    data. None when two sample times coincide.
-    """
-    if len(times) != 4 or len(values) != 4:
-        raise ValueError("cubic_through needs exactly four samples")
-    s = [t - t_ref for t in times]
+def _divided_differences(s: Sequence[float], values: Sequence[float]) -> list[float] | None:
+    """Newton coefficients c of p(s) = c0 + c1 (s - s0) + c2 (s - s0)(s - s1) + ..."""
+    if len(s) != 4 or len(values) != 4:
+        raise ValueError("a cubic needs exactly four samples")
     c = [float(v) for v in values]
     for j in range(1, 4):
         for i in range(3, j - 1, -1):
@@ -183,6 +178,19 @@ def cubic_through(times: Sequence[float], values: Sequence[float], t_ref: float)
             if gap == 0.0:
                 return None
             c[i] = (c[i] - c[i - 1]) / gap
+    return c
+
+
+def cubic_through(times: Sequence[float], values: Sequence[float], t_ref: float) -> Cubic | None:
+    """The cubic through four (t, value) samples, as coefficients in s = t - t_ref.
+
+    Newton divided differences (the Lagrange interpolant in Newton form), expanded by
+    Horner's scheme; exact (to rounding) on cubic data. None when two times coincide.
+    """
+    s = [t - t_ref for t in times]
+    c = _divided_differences(s, values)
+    if c is None:
+        return None
     # p(s) = c0 + (s - s0)(c1 + (s - s1)(c2 + (s - s2) c3)), expanded innermost first
     coeffs = [c[3]]
     for k in (2, 1, 0):
@@ -202,8 +210,12 @@ def cubic_eval(coeffs: Cubic, s: float) -> float:
 
 def cubic_extrapolate(times: Sequence[float], values: Sequence[float], t: float) -> float | None:
     """Value at time ``t`` of the cubic through four samples (None for repeated times)."""
-    coeffs = cubic_through(times, values, t)
-    return None if coeffs is None else coeffs[0]
+    s = [ti - t for ti in times]
+    c = _divided_differences(s, values)
+    if c is None:
+        return None
+    # Newton form evaluated at s = 0
+    return c[0] - s[0] * (c[1] - s[1] * (c[2] - s[2] * c[3]))
 
 
 def first_root(coeffs: Cubic, lo: float, hi: float) -> float | None:
@@ -211,7 +223,8 @@ def first_root(coeffs: Cubic, lo: float, hi: float) -> float | None:
 
     Returns ``lo`` when p(lo) <= 0 already (the question asked of it: by when has the
     safe zone touched the path). The derivative's roots split [lo, hi] into monotone
-    pieces; the first piece whose ends differ in sign is bisected.
+    pieces; the root in the first piece whose ends differ in sign is refined by regula
+    falsi (Illinois).
     """
     if hi < lo:
         return None
@@ -221,7 +234,7 @@ def first_root(coeffs: Cubic, lo: float, hi: float) -> float | None:
     for a, b in zip(breaks, breaks[1:], strict=False):
         # p > 0 on every earlier piece, so p(a) > 0 here and a sign change means a root
         if cubic_eval(coeffs, b) <= 0.0:
-            return _bisect(coeffs, a, b)
+            return _illinois(coeffs, a, b)
     return None
 
 
@@ -241,12 +254,30 @@ def _derivative_roots(coeffs: Cubic) -> list[float]:
     return sorted(roots)
 
 
-def _bisect(coeffs: Cubic, a: float, b: float) -> float:
-    # invariant: p(a) > 0 >= p(b); returns the bracket's upper end, where p <= 0
-    while b - a > _ROOT_TOLERANCE:
-        mid = 0.5 * (a + b)
-        if cubic_eval(coeffs, mid) > 0.0:
-            a = mid
+def _illinois(coeffs: Cubic, a: float, b: float) -> float:
+    """Root of p in [a, b] with p(a) > 0 >= p(b): regula falsi with the Illinois fix.
+
+    Returns a point where p <= 0 within ``_ROOT_TOLERANCE`` of the root.
+    """
+    fa, fb = cubic_eval(coeffs, a), cubic_eval(coeffs, b)
+    kept = 0
+    for _ in range(200):
+        if b - a <= _ROOT_TOLERANCE:
+            break
+        c = (a * fb - b * fa) / (fb - fa)
+        if not a < c < b:  # rounding: fall back to bisection
+            c = 0.5 * (a + b)
+        fc = cubic_eval(coeffs, c)
+        if fc > 0.0:
+            a, fa = c, fc
+            if kept == 1:
+                fb *= 0.5
+            kept = 1
         else:
-            b = mid
+            b, fb = c, fc
+            if fc == 0.0:
+                break
+            if kept == -1:
+                fa *= 0.5
+            kept = -1
     return b

@@ -79,9 +79,12 @@ def update_memory(memory: Memory, tracks: Iterable[Track], robot: Vec, t: float,
     for track in tracks:
         if track.status is not TrackStatus.CONFIRMED:
             continue
-        observation = observe(track, robot, t)
-        if not in_critical_area(observation.r, critical_radius, track.radius):
+        dx, dy = track.x - robot[0], track.y - robot[1]
+        r = math.hypot(dx, dy)
+        if not in_critical_area(r, critical_radius, track.radius):
             continue
+        observation = Observation(t, r, math.atan2(dy, dx), track.x, track.y, track.vx,
+                                  track.vy, track.radius)
         history = memory.get(track.id, ())
         if history and history[-1].t >= t:
             history = history[:-1]

@@ -1,0 +1,40 @@
+"""``cosim replay``: summarise a recorder's MCAP file (and optionally draw it)."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from compose.plot import plot_episode
+from compose.replay import format_summary, read_recording
+from protocol.errors import CosimError
+
+__all__ = ["add_parser"]
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser("replay", help="summarise (and draw) a recorded run",
+                       description="Read an MCAP file written by `cosim record` and print "
+                                   "frames, outcome, duration, messages per key and decode "
+                                   "drops. Files cut short by a crash are read up to their "
+                                   "last whole chunk.")
+    p.add_argument("recording", help="MCAP file, e.g. run.mcap")
+    p.add_argument("--plot", metavar="PNG", help="draw the trajectories (paper Fig. 6 style)")
+    p.add_argument("--tracks", action=argparse.BooleanOptionalAction, default=True,
+                   help="overlay the recorded tracks on --plot (default: on)")
+    p.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    scenario, rec = read_recording(args.recording)
+    print(format_summary(args.recording, rec))
+    if args.plot:
+        if scenario is None:
+            raise CosimError(f"{args.recording} holds no scenario, so there is no map to draw")
+        end_t = rec.truths[-1].t if rec.truths else 0.0
+        out = plot_episode(args.plot, scenario, rec.truths, rec.events, rec.plans,
+                           rec.tracks if args.tracks else (),
+                           title=f"{scenario.name} run {rec.run or '?'}: {rec.outcome} "
+                                 f"at {end_t:.1f} s")
+        print(f"plot written to {out}")
+    return 0

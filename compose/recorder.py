@@ -1,0 +1,264 @@
+"""recorder process: writes every message of a run to an MCAP file (and MAVLink to a .tlog).
+
+One MCAP channel per key, ``message_encoding`` "msgpack" or "mavlink2"; ``log_time`` is
+the receive time (ns, wall clock) and ``publish_time`` the message's ``stamp_ns`` when it
+decodes. The scenario is stored as the attachment ``scenario.msgpack`` (msgpack of
+:func:`protocol.scenario.to_dict`), so a replay can draw the map. The MAVLink streams
+also go to a ``.tlog`` (per frame: 8-byte big-endian microseconds, then the raw frame).
+
+Crash safety: chunks are small (64 KiB) and the file object is flushed after every
+write, so each finished chunk is in the kernel at once; a crash loses at most the
+chunk being filled. ``cosim replay`` (compose.replay) reads such a truncated file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import queue
+import struct
+import sys
+import threading
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import BinaryIO
+
+import msgpack
+import zenoh
+from mcap.writer import CompressionType, Writer
+
+from protocol.codec import decode
+from protocol.errors import CosimError, ProtocolError
+from protocol.keys import RunKeys
+from protocol.mavlink import MavlinkParser
+from protocol.scenario import Scenario, to_dict
+from protocol.session import zenoh_config
+from protocol.shell import (
+    add_common_arguments,
+    fetch_scenario,
+    install_stop_handlers,
+    resolve_scenario,
+    setup_logging,
+    transport_options,
+)
+
+__all__ = ["CHUNK_SIZE", "SCENARIO_ATTACHMENT", "McapRecorder", "add_arguments", "main", "run"]
+
+log = logging.getLogger(__name__)
+
+CHUNK_SIZE = 64 * 1024
+"""Bytes of messages per MCAP chunk: what a crash can lose at most."""
+SCENARIO_ATTACHMENT = "scenario.msgpack"
+MSGPACK = "msgpack"
+MAVLINK = "mavlink2"
+OPAQUE = "octet-stream"
+
+
+class McapRecorder:
+    """Writes (key, payload, receive time) triples to MCAP, MAVLink frames also to a .tlog.
+
+    No Zenoh and no clock: the caller supplies the receive time, so tests drive it directly.
+    """
+
+    def __init__(self, path: str | Path, keys: RunKeys, tlog_path: str | Path | None = None,
+                 chunk_size: int = CHUNK_SIZE) -> None:
+        # Key -> message kind (protocol.codec.MESSAGE_KINDS) of the msgpack keys.
+        self._kinds = {keys.world_truth: "world_truth", keys.world_events: "world_event",
+                       keys.uav_tracks: "track_list", keys.ugv_plan: "plan_state"}
+        self._mavlink = frozenset((keys.uav_mavlink, keys.ugv_telemetry, keys.ugv_command))
+        self._file: BinaryIO = open(path, "wb")  # noqa: SIM115 - closed in close()
+        self._tlog: BinaryIO | None = open(tlog_path, "wb") if tlog_path else None  # noqa: SIM115
+        self._writer = Writer(self._file, chunk_size=chunk_size,
+                              compression=CompressionType.ZSTD)
+        self._writer.start(profile="", library="uav-ugv-cosim recorder")
+        self._writer.add_metadata("cosim", {"run": keys.run, "prefix": keys.prefix})
+        self._file.flush()
+        self._channels: dict[str, int] = {}
+        self._sequence: dict[str, int] = {}
+        self._parser = MavlinkParser()
+        self.messages = 0
+        self.tlog_frames = 0
+        self.bad_mavlink = 0
+        self._closed = False
+
+    def add_scenario(self, scenario: Scenario, receive_ns: int) -> None:
+        """Store the scenario as the ``scenario.msgpack`` attachment."""
+        data = msgpack.packb(to_dict(scenario), use_bin_type=True)
+        self._writer.add_attachment(create_time=receive_ns, log_time=receive_ns,
+                                    name=SCENARIO_ATTACHMENT, media_type="application/msgpack",
+                                    data=data)
+        self._file.flush()
+
+    def write(self, key: str, payload: bytes, receive_ns: int) -> None:
+        """Record one sample; MAVLink frames are also appended to the tlog."""
+        channel = self._channels.get(key)
+        if channel is None:
+            channel = self._register(key)
+        seq = self._sequence[key] = self._sequence[key] + 1
+        self._writer.add_message(channel_id=channel, log_time=receive_ns, data=payload,
+                                 publish_time=self._publish_time(key, payload, receive_ns),
+                                 sequence=seq)
+        self.messages += 1
+        # Only finished chunks reach the file object; flushing when nothing is buffered
+        # costs no system call, so this pushes each chunk to the kernel as it completes.
+        self._file.flush()
+        if key in self._mavlink and self._tlog is not None:
+            self._write_tlog(key, payload, receive_ns)
+
+    def close(self) -> None:
+        """Write the MCAP summary and footer, and close both files (idempotent)."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self._writer.finish()  # type: ignore[no-untyped-call]
+        finally:
+            self._file.close()
+            if self._tlog is not None:
+                self._tlog.close()
+
+    def _register(self, key: str) -> int:
+        kind = self._kinds.get(key)
+        encoding = MSGPACK if kind else MAVLINK if key in self._mavlink else OPAQUE
+        metadata = {"kind": kind} if kind else {}
+        channel = self._writer.register_channel(topic=key, message_encoding=encoding,
+                                                schema_id=0, metadata=metadata)
+        self._channels[key] = channel
+        self._sequence[key] = 0
+        return channel
+
+    def _publish_time(self, key: str, payload: bytes, receive_ns: int) -> int:
+        kind = self._kinds.get(key)
+        if kind is None:
+            return receive_ns
+        try:
+            stamp = int(decode(payload, kind).stamp_ns)
+        except ProtocolError as exc:
+            log.debug("%s: recorded undecodable payload as is: %s", key, exc)
+            return receive_ns
+        return stamp if stamp >= 0 else receive_ns
+
+    def _write_tlog(self, key: str, payload: bytes, receive_ns: int) -> None:
+        assert self._tlog is not None
+        try:
+            frames = self._parser.parse(payload)
+        except ProtocolError as exc:
+            self.bad_mavlink += 1
+            log.warning("%s: not written to the tlog: %s", key, exc)
+            return
+        # tlog: big-endian microseconds; the low 2 bits carry a link id (0), as mavutil does.
+        stamp = struct.pack(">Q", (receive_ns // 1000) & ~3)
+        self._tlog.write(b"".join(stamp + bytes(f.get_msgbuf()) for f in frames))
+        self._tlog.flush()
+        self.tlog_frames += len(frames)
+
+
+@dataclass(frozen=True, slots=True)
+class Stamped:
+    """A sample with the wall time (ns) at which the callback saw it."""
+
+    receive_ns: int
+    key: str
+    payload: bytes
+
+
+class StampedInbox:
+    """Like :class:`protocol.session.Inbox`, but stamps the receive time in the callback."""
+
+    def __init__(self) -> None:
+        self._queue: queue.SimpleQueue[Stamped] = queue.SimpleQueue()
+
+    def callback(self, sample: zenoh.Sample) -> None:
+        self._queue.put(Stamped(time.time_ns(), str(sample.key_expr), sample.payload.to_bytes()))
+
+    def get(self, timeout: float) -> Stamped | None:
+        try:
+            return self._queue.get(timeout=timeout)
+        except queue.Empty:
+            return None
+
+    def drain(self) -> list[Stamped]:
+        items: list[Stamped] = []
+        while not self._queue.empty():
+            items.append(self._queue.get_nowait())
+        return items
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    add_common_arguments(parser)
+    parser.add_argument("--out", metavar="MCAP",
+                        help="MCAP file to write (default: <run>.mcap)")
+    parser.add_argument("--tlog", metavar="TLOG",
+                        help="tlog of the MAVLink streams (default: the --out path with .tlog)")
+    parser.add_argument("--overwrite", action=argparse.BooleanOptionalAction, default=False,
+                        help="replace existing output files (default: refuse)")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Record until SIGINT/SIGTERM; return the exit status."""
+    keys = RunKeys(args.run)
+    out = Path(args.out or f"{args.run}.mcap")
+    tlog = Path(args.tlog) if args.tlog else out.with_suffix(".tlog")
+    for path in (out, tlog):
+        if path.exists() and not args.overwrite:
+            raise CosimError(f"{path} exists; pass --overwrite to replace it")
+    stop = install_stop_handlers()
+    inbox = StampedInbox()
+    with zenoh.open(zenoh_config(transport_options(args))) as session:
+        scenario = (resolve_scenario(args, session, keys, stop)
+                    if args.scenario is not None else None)  # a bad file fails before output
+        recorder = McapRecorder(out, keys, tlog)
+        try:
+            if scenario is not None:
+                recorder.add_scenario(scenario, time.time_ns())
+            sub = session.declare_subscriber(keys.all, inbox.callback)
+            # Declared after the subscriber: once peers see the token, samples are recorded.
+            token = session.liveliness().declare_token(keys.alive("recorder"))
+            log.info("recording %s to %s and %s", keys.all, out, tlog)
+            _record(session, keys, inbox, recorder, stop, scenario is not None)
+            sub.undeclare()  # type: ignore[no-untyped-call]
+            for item in inbox.drain():
+                recorder.write(item.key, item.payload, item.receive_ns)
+            token.undeclare()  # type: ignore[no-untyped-call]
+        finally:
+            recorder.close()
+    log.info("wrote %d messages to %s, %d MAVLink frames to %s (%d bad payloads)",
+             recorder.messages, out, recorder.tlog_frames, tlog, recorder.bad_mavlink)
+    return 0
+
+
+def _record(session: zenoh.Session, keys: RunKeys, inbox: StampedInbox,
+            recorder: McapRecorder, stop: threading.Event, have_scenario: bool) -> None:
+    next_fetch = time.monotonic()
+    while not stop.is_set():
+        item = inbox.get(timeout=0.1)
+        if item is not None:
+            for each in (item, *inbox.drain()):
+                recorder.write(each.key, each.payload, each.receive_ns)
+        if not have_scenario and time.monotonic() >= next_fetch:
+            # Samples keep queueing (with their receive times) while the query waits.
+            try:
+                recorder.add_scenario(fetch_scenario(session, keys, stop, timeout=0.5),
+                                      time.time_ns())
+                have_scenario = True
+            except CosimError as exc:
+                log.warning("no scenario yet (retrying in 5 s): %s", exc)
+                next_fetch = time.monotonic() + 5.0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="recorder", description=__doc__.splitlines()[0])
+    add_arguments(parser)
+    args = parser.parse_args(argv)
+    setup_logging("recorder", args.log_level)
+    try:
+        return run(args)
+    except CosimError as exc:
+        log.error("%s", exc)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,87 @@
+"""Tracking metrics: assignment, RMSE, GOSPA, id switches, false and missed rates."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from protocol.messages import ObstacleTruth, Track, TrackStatus
+from uav_observer.metrics import TrackingMetrics, assign_tracks, gospa
+
+
+def truth(i: int, x: float, y: float, vx: float = 0.0, vy: float = 0.0) -> ObstacleTruth:
+    return ObstacleTruth(i, x, y, vx, vy, 0.25)
+
+
+def track(i: int, x: float, y: float, vx: float = 0.0, vy: float = 0.0,
+          status: TrackStatus = TrackStatus.CONFIRMED) -> Track:
+    return Track(i, x, y, vx, vy, (0.0,) * 16, 0.25, status)
+
+
+def test_perfect_tracks_score_zero() -> None:
+    metrics = TrackingMetrics()
+    world = (truth(0, 1.0, 1.0, 0.5, 0.0), truth(1, 4.0, 2.0, 0.0, -1.0))
+    for _ in range(3):
+        metrics.add(world, [track(10 + o.id, o.x, o.y, o.vx, o.vy) for o in world], {0, 1})
+    assert metrics.summary() == {"pos_rmse": 0.0, "vel_rmse": 0.0, "gospa": 0.0,
+                                 "id_switches": 0.0, "false_track_rate": 0.0,
+                                 "missed_target_rate": 0.0}
+
+
+def test_gospa_hand_computed() -> None:
+    # one pair 1 m apart, one truth unmatched: 1^2 + c^2/2 = 1 + 2 -> sqrt(3)
+    assert gospa(np.array([[0.0, 0.0], [10.0, 0.0]]), np.array([[1.0, 0.0]])) == pytest.approx(
+        math.sqrt(3.0))
+    # a pair 3 m apart (beyond c = 2) is a miss plus a false track: 2 * c^2/2 = 4 -> 2
+    assert gospa(np.array([[0.0, 0.0]]), np.array([[3.0, 0.0]])) == pytest.approx(2.0)
+    # pairs 0.3 m and 0.4 m: sqrt(0.09 + 0.16) = 0.5
+    assert gospa(np.array([[0.0, 0.0], [5.0, 5.0]]),
+                 np.array([[5.0, 5.4], [0.3, 0.0]])) == pytest.approx(0.5)
+    assert gospa(np.empty((0, 2)), np.empty((0, 2))) == 0.0
+
+
+def test_rmse_over_assigned_pairs() -> None:
+    metrics = TrackingMetrics()
+    metrics.add((truth(0, 0.0, 0.0, 1.0, 0.0), truth(1, 5.0, 0.0)),
+                [track(1, 0.3, 0.4, 1.0, 1.0), track(2, 5.0, 0.0)], {0, 1})
+    summary = metrics.summary()
+    # position errors 0.5 and 0: sqrt((0.25 + 0) / 2)
+    assert summary["pos_rmse"] == pytest.approx(math.sqrt(0.125))
+    assert summary["vel_rmse"] == pytest.approx(math.sqrt(0.5))
+
+
+def test_an_id_switch_is_counted_once() -> None:
+    metrics = TrackingMetrics()
+    world = (truth(0, 0.0, 0.0),)
+    for track_id in (1, 1, 2, 2, 2):
+        metrics.add(world, [track(track_id, 0.1, 0.0)], {0})
+    assert metrics.summary()["id_switches"] == 1.0
+
+
+def test_false_and_missed_rates_per_frame() -> None:
+    metrics = TrackingMetrics()
+    world = (truth(0, 0.0, 0.0), truth(1, 5.0, 5.0), truth(2, 30.0, 30.0))
+    # frame 1: a false track far from everything, obstacle 1 visible and missed
+    metrics.add(world, [track(1, 0.0, 0.1), track(2, 15.0, 15.0)], {0, 1})
+    # frame 2: all fine; obstacle 2 is not visible, so not missed; a tentative track is ignored
+    metrics.add(world, [track(1, 0.0, 0.1), track(3, 5.0, 5.0),
+                        track(4, 20.0, 20.0, status=TrackStatus.TENTATIVE)], {0, 1})
+    summary = metrics.summary()
+    assert summary["false_track_rate"] == pytest.approx(0.5)
+    assert summary["missed_target_rate"] == pytest.approx(0.5)
+    # frame 1 GOSPA: pair 0.1 m, one miss, one false: sqrt(0.01 + 4) ; frame 2: 0.1
+    assert summary["gospa"] == pytest.approx((math.sqrt(4.01) + 0.1) / 2)
+
+
+def test_assignment_respects_the_cutoff() -> None:
+    pairs = assign_tracks(np.array([[0.0, 0.0], [10.0, 0.0]]),
+                          np.array([[10.5, 0.0], [3.0, 0.0]]), cutoff=2.0)
+    assert pairs.truth_index.tolist() == [1]
+    assert pairs.track_index.tolist() == [0]
+
+
+def test_empty_summary_is_nan() -> None:
+    assert all(math.isnan(v) for k, v in TrackingMetrics().summary().items()
+               if k != "id_switches")

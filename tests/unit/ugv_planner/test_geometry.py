@@ -1,0 +1,184 @@
+"""Geometry helpers (Fig. 2, Fig. 4): properties with hypothesis, degenerate cases by hand."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from hypothesis import assume, given
+from hypothesis import strategies as st
+
+from ugv_planner.geometry import (
+    circle_segment_intersection,
+    closest_point_on_segment,
+    cubic_eval,
+    cubic_extrapolate,
+    cubic_through,
+    first_root,
+    intermediate_targets,
+    line_intersection,
+    point_segment_distance,
+    segment_parameter,
+    tangent_points,
+    tangent_ray,
+)
+
+coord = st.floats(-20.0, 20.0, allow_nan=False)
+point = st.tuples(coord, coord)
+radius = st.floats(0.1, 3.0)
+angle = st.floats(-math.pi, math.pi)
+
+
+@given(centre=point, r=radius, k=st.floats(1.01, 10.0), a=angle)
+def test_tangent_points_lie_on_circle_and_are_perpendicular(
+        centre: tuple[float, float], r: float, k: float, a: float) -> None:
+    outside = (centre[0] + k * r * math.cos(a), centre[1] + k * r * math.sin(a))
+    tangents = tangent_points(outside, centre, r)
+    assert tangents is not None
+    ccw, cw = tangents
+    for touch in (ccw, cw):
+        assert math.dist(touch, centre) == pytest.approx(r, rel=1e-9)
+        radial = (touch[0] - centre[0], touch[1] - centre[1])
+        line = (touch[0] - outside[0], touch[1] - outside[1])
+        norms = math.hypot(*radial) * math.hypot(*line)
+        cos = (radial[0] * line[0] + radial[1] * line[1]) / norms
+        assert cos == pytest.approx(0.0, abs=1e-7)
+    to_centre = (centre[0] - outside[0], centre[1] - outside[1])
+    assert to_centre[0] * (ccw[1] - outside[1]) - to_centre[1] * (ccw[0] - outside[0]) > 0.0
+    assert to_centre[0] * (cw[1] - outside[1]) - to_centre[1] * (cw[0] - outside[0]) < 0.0
+
+
+def test_no_tangent_from_inside_or_on_circle() -> None:
+    assert tangent_points((0.5, 0.0), (0.0, 0.0), 1.0) is None
+    assert tangent_points((1.0, 0.0), (0.0, 0.0), 1.0) is None
+
+
+@given(robot=point, target=point, centre=point, r=radius)
+def test_intermediate_targets_lie_outside_the_safe_zone(
+        robot: tuple[float, float], target: tuple[float, float], centre: tuple[float, float],
+        r: float) -> None:
+    for detour in intermediate_targets(robot, target, centre, r):
+        assert all(math.isfinite(v) for v in detour)
+        assert math.dist(detour, centre) >= r * (1.0 - 1e-9)
+
+
+@given(robot=point, target=point, centre=point, r=radius)
+def test_intermediate_target_paths_keep_circle_on_their_sides(
+        robot: tuple[float, float], target: tuple[float, float], centre: tuple[float, float],
+        r: float) -> None:
+    # the left detour passes the circle on the robot's left, for a circle between the two
+    assume(min(math.dist(robot, centre), math.dist(target, centre)) > 1.5 * r)
+    assume(0.05 < segment_parameter(centre, robot, target) < 0.95)
+    left, right = intermediate_targets(robot, target, centre, r)
+    for detour, sign in ((left, 1.0), (right, -1.0)):
+        d = (detour[0] - robot[0], detour[1] - robot[1])
+        c = (centre[0] - robot[0], centre[1] - robot[1])
+        # centre is on the right of robot->left detour (cross < 0), left of robot->right
+        assert sign * (d[0] * c[1] - d[1] * c[0]) <= 1e-9 * (1.0 + math.hypot(*d) * math.hypot(*c))
+
+
+def test_intermediate_targets_symmetric_fig_4() -> None:
+    left, right = intermediate_targets((0.0, 0.0), (10.0, 0.0), (5.0, 0.0), 1.0)
+    height = 5.0 * math.tan(math.asin(1.0 / 5.0))
+    assert left == pytest.approx((5.0, height))
+    assert right == pytest.approx((5.0, -height))
+
+
+def test_intermediate_targets_with_robot_inside_safe_zone() -> None:
+    # robot inside: it is moved radially onto the circle and uses the tangent there
+    left, right = intermediate_targets((4.5, 0.0), (10.0, 0.0), (5.0, 0.0), 1.0)
+    assert left[0] == pytest.approx(4.0)
+    assert left[1] > 0.0 > right[1]
+    assert right == pytest.approx((left[0], -left[1]))
+
+
+def test_intermediate_targets_parallel_tangents_fall_back_to_offset() -> None:
+    # robot and target on opposite sides of the circle: the tangents are parallel
+    left, right = intermediate_targets((-1.0, 0.0), (1.0, 0.0), (0.0, 0.0), 1.0)
+    assert left == pytest.approx((0.0, math.sqrt(2.0)))
+    assert right == pytest.approx((0.0, -math.sqrt(2.0)))
+
+
+def test_tangent_ray_from_inside_is_perpendicular_to_radius() -> None:
+    origin, direction = tangent_ray((0.5, 0.0), (0.0, 0.0), 1.0, 1)
+    assert origin == pytest.approx((1.0, 0.0))
+    assert direction[0] == pytest.approx(0.0)
+    assert direction[1] < 0.0  # circle on the right
+
+
+@given(p=point, a=point, b=point)
+def test_point_segment_distance_matches_brute_force(
+        p: tuple[float, float], a: tuple[float, float], b: tuple[float, float]) -> None:
+    n = 2001
+    samples = min(math.dist(p, (a[0] + (b[0] - a[0]) * i / (n - 1),
+                                a[1] + (b[1] - a[1]) * i / (n - 1))) for i in range(n))
+    exact = point_segment_distance(p, a, b)
+    assert exact <= samples + 1e-9
+    assert samples - exact <= math.dist(a, b) / (n - 1) + 1e-9
+    assert math.dist(p, closest_point_on_segment(p, a, b)) == pytest.approx(exact)
+
+
+def test_line_intersection() -> None:
+    assert line_intersection((0.0, 0.0), (1.0, 1.0), (2.0, 0.0), (-1.0, 1.0)) == pytest.approx(
+        (1.0, 1.0))
+    assert line_intersection((0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (2.0, 0.0)) is None
+
+
+def test_circle_segment_intersection() -> None:
+    points = circle_segment_intersection((-3.0, 0.5), (3.0, 0.5), (0.0, 0.0), 1.0)
+    x = math.sqrt(1.0 - 0.25)
+    assert len(points) == 2
+    assert points[0] == pytest.approx((-x, 0.5))
+    assert points[1] == pytest.approx((x, 0.5))
+    half = circle_segment_intersection((-3.0, 0.5), (0.0, 0.5), (0.0, 0.0), 1.0)
+    assert len(half) == 1
+    assert half[0] == pytest.approx((-x, 0.5))
+    assert circle_segment_intersection((-3.0, 2.0), (3.0, 2.0), (0.0, 0.0), 1.0) == ()
+
+
+coefficient = st.floats(-5.0, 5.0)
+
+
+@given(c=st.tuples(coefficient, coefficient, coefficient, coefficient),
+       t0=st.floats(0.0, 100.0), gaps=st.tuples(*[st.floats(0.05, 0.3)] * 3),
+       ahead=st.floats(0.0, 1.0))
+def test_cubic_extrapolation_is_exact_on_cubic_data(
+        c: tuple[float, float, float, float], t0: float, gaps: tuple[float, float, float],
+        ahead: float) -> None:
+    times = [t0, t0 + gaps[0], t0 + gaps[0] + gaps[1], t0 + sum(gaps)]
+
+    def f(t: float) -> float:
+        s = t - t0
+        return c[0] + c[1] * s + c[2] * s * s + c[3] * s ** 3
+
+    t = times[-1] + ahead
+    value = cubic_extrapolate(times, [f(ti) for ti in times], t)
+    assert value == pytest.approx(f(t), abs=1e-6 * (1.0 + sum(map(abs, c))) * (1.0 + t - t0) ** 3)
+
+
+def test_cubic_through_repeated_time_fails() -> None:
+    assert cubic_through([0.0, 0.1, 0.1, 0.3], [1.0, 2.0, 3.0, 4.0], 0.3) is None
+    with pytest.raises(ValueError, match="four"):
+        cubic_through([0.0, 0.1], [1.0, 2.0], 0.1)
+
+
+@given(roots=st.lists(st.floats(-3.0, 3.0), min_size=3, max_size=3), scale=st.floats(0.5, 2.0))
+def test_first_root_finds_smallest_root_in_window(roots: list[float], scale: float) -> None:
+    # p(s) = -scale (s - a)(s - b)(s - c): positive before the smallest root, which is
+    # simple (a double root only grazes zero and may round to either side)
+    a, b, c = sorted(roots)
+    assume(b - a > 1e-3)
+    coeffs = (scale * a * b * c, -scale * (a * b + b * c + a * c), scale * (a + b + c), -scale)
+    lo = a - 1.0
+    found = first_root(coeffs, lo, 10.0)
+    assert found is not None
+    assert found == pytest.approx(a, abs=1e-5)
+    assert cubic_eval(coeffs, found) <= 1e-9
+
+
+def test_first_root_none_without_root_and_lo_when_already_below() -> None:
+    assert first_root((1.0, 0.0, 1.0, 0.0), 0.0, 5.0) is None  # 1 + s² > 0
+    assert first_root((-1.0, 1.0, 0.0, 0.0), 0.0, 5.0) == 0.0
+    assert first_root((1.0, -1.0, 0.0, 0.0), 2.0, 5.0) == 2.0  # already below at lo
+    assert first_root((1.0, -1.0, 0.0, 0.0), 0.0, 0.5) is None
+    assert first_root((1.0, -1.0, 0.0, 0.0), 0.0, 5.0) == pytest.approx(1.0, abs=1e-6)
