@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from protocol.mavlink import as_received, as_received_command
 from protocol.messages import PlanState, TrackList, WorldEvent, WorldTruth
 from protocol.scenario import Scenario
-from uav_observer import make_observer
+from uav_observer import TrackingMetrics, footprint_of, make_observer, visible_obstacle_ids
 from ugv_planner import make_planner
 from world_sim import World
 
@@ -60,18 +60,23 @@ def run_episode(scenario: Scenario, record: bool = False) -> EpisodeResult:
     observer = make_observer(scenario)
     planner = make_planner(scenario)
     rec = Recording() if record else None
+    metrics = TrackingMetrics() if scenario.sensor.perception == "tracker" else None
     truth = world.truth
     plan_s = observe_s = 0.0
     frames = 0
     while not world.done:
         t0 = time.perf_counter()
-        tracks = observer.update(truth.obstacles, as_received(truth.uav), truth.tick, truth.t)
+        uav = as_received(truth.uav)
+        tracks = observer.update(truth.obstacles, uav, truth.tick, truth.t)
         t1 = time.perf_counter()
         command, plan = planner.plan(tracks, as_received(truth.ugv), truth.tick, truth.t)
         t2 = time.perf_counter()
         observe_s += t1 - t0
         plan_s += t2 - t1
         frames += 1
+        if metrics is not None:
+            seen = visible_obstacle_ids(truth.obstacles, footprint_of(scenario.sensor, uav))
+            metrics.add(truth.obstacles, tracks.tracks, seen)
         if rec is not None:
             rec.truths.append(truth)
             rec.tracks.append(tracks)
@@ -86,4 +91,4 @@ def run_episode(scenario: Scenario, record: bool = False) -> EpisodeResult:
         outcome=str(world.outcome), time=truth.t, ticks=truth.tick,
         path_length=world.path_length, min_separation=world.min_separation,
         planner_time=plan_s / max(frames, 1), observer_time=observe_s / max(frames, 1),
-        recording=rec)
+        recording=rec, tracking=metrics.summary() if metrics is not None else {})

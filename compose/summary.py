@@ -19,6 +19,8 @@ __all__ = ["SUMMARY_COLUMNS", "format_table", "plot_fig5", "summarise", "write_s
 OUTCOMES = ("success", "collision", "timeout")
 SUMMARY_COLUMNS = ["n", *(f"{o}{s}" for o in OUTCOMES for s in ("", "_lo", "_hi")),
                    "mean_time_success", "mean_path_length_success", "mean_min_separation"]
+TRACKING_COLUMNS = ("pos_rmse", "vel_rmse", "gospa", "id_switches", "false_track_rate",
+                    "missed_target_rate")
 PAPER_BANDS = ((1, 4, 0.85, 1.0, "paper: >85 % (1-4)"), (5, 7, 0.70, 0.90, "paper: 70-90 % (5-7)"))
 """What the paper states for Fig. 5 (PAPER.md, Results); it gives no per-cell numbers."""
 
@@ -42,6 +44,10 @@ def summarise(rows: Sequence[dict[str, str]], keys: Sequence[str]) -> list[dict[
         summary["mean_time_success"] = _mean(r["time"] for r in wins)
         summary["mean_path_length_success"] = _mean(r["path_length"] for r in wins)
         summary["mean_min_separation"] = _mean(r["min_separation"] for r in members)
+        for metric in TRACKING_COLUMNS:
+            if metric in members[0]:
+                summary[f"mean_{metric}"] = _mean(r[metric] for r in members
+                                                  if r[metric] not in ("", "nan"))
         out.append(summary)
     return out
 

@@ -92,7 +92,7 @@ def _episode(job: tuple[Scenario, SweepTask]) -> tuple[SweepTask, dict[str, Any]
                            "min_separation": round(r.min_separation, 6), "ticks": r.ticks,
                            "planner_time_us": round(r.planner_time * 1e6, 2),
                            "observer_time_us": round(r.observer_time * 1e6, 2)}
-    row.update(r.tracking)
+    row.update({k: round(v, 6) for k, v in r.tracking.items()})
     return task, row
 
 

@@ -109,20 +109,21 @@ class PlannerShell:
                 self._failsafe(tick, "tracks stale")
 
     def _realtime(self, watch: LivelinessWatch) -> None:
-        """Plan every frame period with the newest tracks and telemetry."""
+        """Plan as soon as newer tracks arrive, and at least once per frame period."""
         timing = self.scenario.timing
         period = self.scenario.map.dt / timing.speed_factor
-        next_frame = time.monotonic()
+        deadline = time.monotonic() + period
+        planned = -1  # tick of the newest track list planned on
         while not self.stop.is_set():
-            next_frame += period
-            while (left := next_frame - time.monotonic()) > 0 and not self.stop.is_set():
-                self.link.pump(left)
+            self.link.pump(max(0.0, deadline - time.monotonic()))
+            tracks = self.link.newest_tracks()
+            fresh = tracks is not None and tracks[0].tick > planned
             newest = self.link.newest_telemetry()
-            if newest is None:
+            if newest is None or (not fresh and time.monotonic() < deadline):
                 continue
+            deadline = time.monotonic() + period
             tick, state, arrived = newest
             now = time.monotonic()
-            tracks = self.link.newest_tracks()
             if (now - arrived) * timing.speed_factor > timing.telemetry_stale:
                 self._failsafe(tick, "telemetry stale")
             elif not watch.is_alive(self.observer_key):
@@ -130,6 +131,7 @@ class PlannerShell:
             elif tracks is None or (now - tracks[1]) * timing.speed_factor > timing.tracks_stale:
                 self._failsafe(tick, "tracks stale")
             else:
+                planned = tracks[0].tick
                 self._plan(tracks[0], state, tick)
 
     def _plan(self, tracks: TrackList, state: VehicleState, tick: int) -> None:

@@ -32,6 +32,7 @@ from protocol.shell import (
     setup_logging,
     transport_options,
 )
+from world_sim.shell.latency import LatencyLog
 from world_sim.shell.telemetry import Telemetry
 from world_sim.world import World
 
@@ -85,6 +86,7 @@ class WorldShell:
         self.armed = False
         self.latest: VelocityCommand | None = None
         self.counts = {"lockstep_timeouts": 0, "dropped": 0, "setpoints": 0, "ignored": 0}
+        self.latency = LatencyLog()
 
     def run(self, waits: list[str], start_timeout: float) -> int:
         scenario_bytes = msgpack.packb(to_dict(self.scenario), use_bin_type=True)
@@ -98,6 +100,7 @@ class WorldShell:
                 return self._episode(watch, waits, start_timeout)
             finally:
                 self.log.info("counts %s", self.counts)
+                self.log.info("%s", self.latency.summary())
                 watch.undeclare()
                 token.undeclare()  # type: ignore[no-untyped-call]
 
@@ -120,6 +123,7 @@ class WorldShell:
         next_frame = time.monotonic()
         while not self.world.done and not self.stop.is_set():
             self.telemetry.publish(truth, self.latest, self.armed)
+            self.latency.published(truth.tick)
             next_frame += period
             if self.scenario.timing.mode == "lockstep" and watch.is_alive(planner_key):
                 command = self._await_setpoint(truth.tick, watch, planner_key)
@@ -202,6 +206,7 @@ class WorldShell:
             return []
         self.counts["setpoints"] += 1
         self.latest = command
+        self.latency.answered(command.tick)
         return [command]
 
 
