@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import uuid
 from typing import Any
 
 from compose.inprocess import EpisodeResult, run_episode
+from compose.launcher import up
 from compose.overrides import apply_overrides
 from compose.plot import plot_episode
-from protocol.scenario import load_scenario
+from protocol.scenario import Scenario, load_scenario
 
 __all__ = ["add_parser", "format_result"]
 
@@ -24,7 +26,8 @@ def add_parser(sub: Any) -> None:
                                    "4 timeout, 2 bad input.")
     p.add_argument("scenario", help="scenario TOML file, e.g. compose/scenarios/paper.toml")
     p.add_argument("--inprocess", action="store_true",
-                   help="wire the cores together in this process (no Zenoh)")
+                   help="wire the cores together in this process (no Zenoh); without it "
+                        "the episode runs as separate processes, as `cosim up --quiet`")
     p.add_argument("--seed", type=int, help="override the scenario's seed")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scenario field, e.g. --set obstacles.count=8 (repeatable)")
@@ -43,6 +46,8 @@ def format_result(r: EpisodeResult) -> str:
 
 def run(args: argparse.Namespace) -> int:
     scenario = apply_overrides(load_scenario(args.scenario), args.set, args.seed)
+    if not args.inprocess:
+        return _run_processes(scenario, args)
     result = run_episode(scenario, record=bool(args.plot))
     print(format_result(result))
     if args.plot and result.recording is not None:
@@ -54,3 +59,19 @@ def run(args: argparse.Namespace) -> int:
                                  f"at {result.time:.1f} s")
         print(f"plot written to {out}")
     return EXIT_CODES[result.outcome]
+
+
+def _run_processes(scenario: Scenario, args: argparse.Namespace) -> int:
+    result = up(scenario, f"run-{uuid.uuid4().hex[:8]}", status=None)
+    c = result.collector
+    last = c.truths[-1] if c.truths else None
+    print(f"outcome={result.outcome} time={last.t if last else 0.0:.1f}s "
+          f"ticks={last.tick if last else 0} (processes; logs in {result.log_dir})")
+    if args.plot and c.truths:
+        show_tracks = args.tracks and scenario.sensor.perception == "tracker"
+        out = plot_episode(args.plot, scenario, c.truths, c.events, c.plans,
+                           c.tracks if show_tracks else (),
+                           title=f"{scenario.name} seed {scenario.seed} (processes): "
+                                 f"{result.outcome}")
+        print(f"plot written to {out}")
+    return EXIT_CODES.get(result.outcome, result.exit_code)

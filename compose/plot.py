@@ -28,7 +28,7 @@ def plot_episode(path: str | Path, scenario: Scenario, truths: Sequence[WorldTru
                  events: Sequence[WorldEvent] = (), plans: Sequence[PlanState] = (),
                  tracks: Sequence[TrackList] = (), title: str = "") -> Path:
     """Draw one episode to ``path`` (PNG) and return the path."""
-    fig, ax = plt.subplots(figsize=(7, 7 * scenario.map.height / scenario.map.width + 0.4))
+    fig, ax = plt.subplots(figsize=(7, 7 * scenario.map.height / scenario.map.width + 1.2))
     _draw_map(ax, scenario)
     _draw_obstacles(ax, truths)
     if tracks:
@@ -37,7 +37,8 @@ def plot_episode(path: str | Path, scenario: Scenario, truths: Sequence[WorldTru
     _draw_plans(ax, plans)
     _draw_events(ax, events, truths, scenario)
     ax.set_title(title or scenario.name)
-    ax.legend(loc="upper left", fontsize=8, framealpha=0.85)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=4, fontsize=8,
+              frameon=False)
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
@@ -64,6 +65,8 @@ def _draw_map(ax: Axes, s: Scenario) -> None:
 def _draw_obstacles(ax: Axes, truths: Sequence[WorldTruth]) -> None:
     pts = np.array([(o.x, o.y) for tr in truths for o in tr.obstacles]).reshape(-1, 2)
     ax.plot(pts[:, 0], pts[:, 1], ".", ms=2.5, color="k", label="obstacles (per frame)")
+    for o in truths[-1].obstacles if truths else ():
+        ax.add_patch(Circle((o.x, o.y), o.radius, color="k", alpha=0.35))
 
 
 def _draw_ugv(ax: Axes, truths: Sequence[WorldTruth], s: Scenario) -> None:

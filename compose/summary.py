@@ -77,6 +77,28 @@ def format_table(summary: list[dict[str, str]], keys: Sequence[str]) -> str:
     return "\n".join(lines)
 
 
+Series = list[tuple[float, float, float, float]]
+
+
+def _merge_identical(lines: dict[tuple[str, ...], Series], keys: Sequence[str]
+                     ) -> list[tuple[str, Series]]:
+    """One line per distinct series; a key that varies inside a merged group reads "any".
+
+    The ``straight`` baseline ignores r_ca, so its five lines are one line.
+    """
+    groups: dict[tuple[tuple[float, float, float, float], ...], list[tuple[str, ...]]] = {}
+    for combo, pts in sorted(lines.items()):
+        groups.setdefault(tuple(sorted(pts)), []).append(combo)
+    out = []
+    for series, combos in groups.items():
+        parts = []
+        for i, key in enumerate(keys):
+            values = {c[i] for c in combos}
+            parts.append(f"{key.split('.')[-1]}={values.pop() if len(values) == 1 else 'any'}")
+        out.append((", ".join(parts), list(series)))
+    return sorted(out, key=lambda item: ("straight" in item[0], item[0]))
+
+
 def plot_fig5(path: Path, summary: list[dict[str, str]], keys: Sequence[str],
               title: str = "Success ratio vs number of obstacles") -> Path:
     """Success ratio against ``obstacles.count``, one line per other swept combination."""
@@ -91,14 +113,13 @@ def plot_fig5(path: Path, summary: list[dict[str, str]], keys: Sequence[str],
         for lo, hi, ylo, yhi, label in PAPER_BANDS:
             ax.fill_between([lo - 0.3, hi + 0.3], ylo, yhi, color="0.85", alpha=0.6, lw=0)
             ax.text(lo - 0.25, ylo + 0.01, label, fontsize=7, color="0.35")
-    for combo, pts in sorted(lines.items()):
-        pts.sort()
+    for label, pts in _merge_identical(lines, others):
         xs, ys, los, his = zip(*pts, strict=True)
-        label = ", ".join(f"{k.split('.')[-1]}={v}" for k, v in zip(others, combo, strict=True))
-        dashed = any(v == "straight" for v in combo)
+        dashed = "straight" in label
         ax.errorbar(xs, ys, yerr=[[y - lo for y, lo in zip(ys, los, strict=True)],
                                   [hi - y for y, hi in zip(ys, his, strict=True)]],
-                    marker="o", ms=4, capsize=2, ls="--" if dashed else "-", label=label or None)
+                    marker="o", ms=4, capsize=2, ls="--" if dashed else "-",
+                    color="0.3" if dashed else None, label=label or None)
     ax.set_xlabel(x_key.replace("obstacles.count", "number of obstacles"))
     ax.set_ylabel("success ratio")
     ax.set_ylim(0, 1.02)
