@@ -14,6 +14,7 @@ from tqdm import tqdm
 from compose.overrides import apply_overrides, parse_assignment
 from compose.summary import format_table, plot_fig5, summarise, write_summary
 from compose.sweep import Grid, parse_range, run_sweep
+from protocol.errors import ScenarioError
 from protocol.scenario import load_scenario
 
 __all__ = ["add_parser"]
@@ -53,11 +54,17 @@ def grid_of(args: argparse.Namespace) -> Grid:
     if args.obstacles:
         axes.append(("obstacles.count", tuple(parse_range(args.obstacles))))
     if args.critical_radius:
-        axes.append(("planner.critical_radius",
-                     tuple(float(v) for v in parse_range(args.critical_radius))))
+        values = parse_range(args.critical_radius)
+        if not all(isinstance(v, int | float) and not isinstance(v, bool) for v in values):
+            raise ScenarioError(f"--critical-radius {args.critical_radius!r}: expected numbers "
+                                "in metres, e.g. 2,3,4,5,6")
+        axes.append(("planner.critical_radius", tuple(float(v) for v in values)))
     for text in args.set:
-        key, values = parse_assignment(text)
-        axes.append((key, tuple(parse_range(values))))
+        key, listed = parse_assignment(text)
+        try:
+            axes.append((key, tuple(parse_range(listed))))
+        except ScenarioError as exc:
+            raise ScenarioError(f"--set {key}: {exc}") from None
     return Grid(tuple(axes))
 
 
@@ -82,6 +89,9 @@ def run(args: argparse.Namespace) -> int:
               "run the same command with --resume to continue", file=sys.stderr)
         return 130
     keys = grid.keys
+    if not rows:
+        print("cosim sweep: no episodes ran", file=sys.stderr)
+        return 2
     summary = summarise(rows, keys)
     write_summary(out / "summary.csv", summary)
     print(format_table(summary, keys))

@@ -15,4 +15,5 @@ def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> tup
     denom = 1.0 + z * z / n
     centre = (p + z * z / (2 * n)) / denom
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
-    return (max(0.0, centre - half), min(1.0, centre + half))
+    # Clamp so rounding never leaves p outside its own interval at 0/n and n/n.
+    return (max(0.0, min(p, centre - half)), min(1.0, max(p, centre + half)))

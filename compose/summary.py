@@ -13,14 +13,13 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from compose.stats import wilson_interval  # noqa: E402
+from compose.sweep import TRACKING_COLUMNS  # noqa: E402
 
 __all__ = ["SUMMARY_COLUMNS", "format_table", "plot_fig5", "summarise", "write_summary"]
 
 OUTCOMES = ("success", "collision", "timeout")
 SUMMARY_COLUMNS = ["n", *(f"{o}{s}" for o in OUTCOMES for s in ("", "_lo", "_hi")),
                    "mean_time_success", "mean_path_length_success", "mean_min_separation"]
-TRACKING_COLUMNS = ("pos_rmse", "vel_rmse", "gospa", "id_switches", "false_track_rate",
-                    "missed_target_rate")
 PAPER_BANDS = ((1, 4, 0.85, 1.0, "paper: >85 % (1-4)"), (5, 7, 0.70, 0.90, "paper: 70-90 % (5-7)"))
 """What the paper states for Fig. 5 (PAPER.md, Results); it gives no per-cell numbers."""
 
@@ -47,7 +46,7 @@ def summarise(rows: Sequence[dict[str, str]], keys: Sequence[str]) -> list[dict[
         for metric in TRACKING_COLUMNS:
             if metric in members[0]:
                 summary[f"mean_{metric}"] = _mean(r[metric] for r in members
-                                                  if r[metric] not in ("", "nan"))
+                                                  if r.get(metric, "") not in ("", "nan"))
         out.append(summary)
     return out
 
@@ -80,6 +79,14 @@ def format_table(summary: list[dict[str, str]], keys: Sequence[str]) -> str:
 Series = list[tuple[float, float, float, float]]
 
 
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
 def _merge_identical(lines: dict[tuple[str, ...], Series], keys: Sequence[str]
                      ) -> list[tuple[str, Series]]:
     """One line per distinct series; a key that varies inside a merged group reads "any".
@@ -102,13 +109,18 @@ def _merge_identical(lines: dict[tuple[str, ...], Series], keys: Sequence[str]
 def plot_fig5(path: Path, summary: list[dict[str, str]], keys: Sequence[str],
               title: str = "Success ratio vs number of obstacles") -> Path:
     """Success ratio against ``obstacles.count``, one line per other swept combination."""
-    x_key = "obstacles.count" if "obstacles.count" in keys else keys[0]
+    numeric = [k for k in keys if all(_is_number(s[k]) for s in summary)]
+    x_key = "obstacles.count" if "obstacles.count" in keys else (numeric or list(keys))[0]
     others = [k for k in keys if k != x_key]
+    categories = sorted({s[x_key] for s in summary}) if x_key not in numeric else []
     lines: dict[tuple[str, ...], list[tuple[float, float, float, float]]] = defaultdict(list)
     for s in summary:
+        x = categories.index(s[x_key]) if categories else float(s[x_key])
         lines[tuple(s[k] for k in others)].append(
-            (float(s[x_key]), float(s["success"]), float(s["success_lo"]), float(s["success_hi"])))
+            (x, float(s["success"]), float(s["success_lo"]), float(s["success_hi"])))
     fig, ax = plt.subplots(figsize=(8, 5))
+    if categories:
+        ax.set_xticks(range(len(categories)), categories)
     if x_key == "obstacles.count":
         for lo, hi, ylo, yhi, label in PAPER_BANDS:
             ax.fill_between([lo - 0.3, hi + 0.3], ylo, yhi, color="0.85", alpha=0.6, lw=0)

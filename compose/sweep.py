@@ -13,6 +13,7 @@ from __future__ import annotations
 import csv
 import itertools
 import multiprocessing
+import re
 import signal
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
@@ -26,23 +27,30 @@ from protocol.scenario import Scenario, with_overrides
 
 __all__ = ["Grid", "SweepTask", "parse_range", "run_sweep", "tasks_of"]
 
+_NUMBER_RANGE = re.compile(r"\s*(-?\d+(?:\.\d*)?)\s*-\s*(-?\d+(?:\.\d*)?)\s*")
+OUTCOMES = ("success", "collision", "timeout")
 RESULT_COLUMNS = ["outcome", "time", "path_length", "min_separation", "ticks"]
+TRACKING_COLUMNS = ["pos_rmse", "vel_rmse", "gospa", "id_switches", "false_track_rate",
+                    "missed_target_rate"]
+"""Filled when the cell runs the tracker, empty otherwise (uav_observer.TrackingMetrics)."""
 TIMING_COLUMNS = ["planner_time_us", "observer_time_us"]
 
 
 def parse_range(text: str) -> list[Any]:
     """``1-10`` -> 1..10, ``2,3,4`` -> [2, 3, 4], ``0.5`` -> [0.5]; values parsed as TOML."""
-    text = text.strip()
-    if "," not in text and "-" in text[1:] and not text.startswith("["):
-        lo, hi = text.split("-", 1)
+    match = _NUMBER_RANGE.fullmatch(text)
+    if match:
         try:
-            a, b = int(lo), int(hi)
+            a, b = int(match[1]), int(match[2])
         except ValueError:
-            raise ScenarioError(f"range {text!r}: expected integers like 1-10") from None
+            raise ScenarioError(f"range {text.strip()!r}: expected integers like 1-10") from None
         if b < a:
-            raise ScenarioError(f"range {text!r}: the end is before the start")
+            raise ScenarioError(f"range {text.strip()!r}: the end is before the start")
         return list(range(a, b + 1))
-    return [parse_value(part.strip()) for part in text.split(",") if part.strip()]
+    values = [parse_value(part.strip()) for part in text.split(",") if part.strip()]
+    if not values:
+        raise ScenarioError(f"values {text!r}: expected e.g. 1-10, 2,3,4 or paper,straight")
+    return values
 
 
 @dataclass(frozen=True, slots=True)
@@ -103,8 +111,18 @@ def _ignore_sigint() -> None:
 def _read_done(path: Path, keys: Sequence[str]) -> dict[tuple[str, ...], dict[str, str]]:
     if not path.exists():
         return {}
+    _drop_partial_line(path)
     with path.open(newline="") as f:
-        return {(row["seed"], *(row[k] for k in keys)): row for row in csv.DictReader(f)}
+        rows = [r for r in csv.DictReader(f)
+                if r.get("outcome") in OUTCOMES and None not in r.values()]
+    return {(row["seed"], *(row[k] for k in keys)): row for row in rows}
+
+
+def _drop_partial_line(path: Path) -> None:
+    """Cut a half-written last row (a crash mid-write) so appending starts on a new line."""
+    data = path.read_bytes()
+    if data and not data.endswith(b"\n"):
+        path.write_bytes(data[: data.rfind(b"\n") + 1])
 
 
 def run_sweep(base: Scenario, grid: Grid, trials: int, out: Path, workers: int,
@@ -121,31 +139,35 @@ def run_sweep(base: Scenario, grid: Grid, trials: int, out: Path, workers: int,
             path.unlink(missing_ok=True)
     todo = [t for t in tasks if t.key() not in done]
     head = ["seed", "trial", *grid.keys]
-    results = _run_tasks(base, todo, workers, episodes, timing, head, progress, len(done))
+    tracked = any(with_overrides(base, cell).sensor.perception == "tracker"
+                  for cell in grid.cells())
+    columns = [*head, *RESULT_COLUMNS, *(TRACKING_COLUMNS if tracked else [])]
+    results = _run_tasks(base, todo, workers, (episodes, timing), (head, columns), progress,
+                         len(done))
     done.update(results)
     rows = [done[t.key()] for t in tasks if t.key() in done]
     _rewrite(episodes, rows)
     return rows
 
 
-def _run_tasks(base: Scenario, todo: list[SweepTask], workers: int, episodes: Path,
-               timing: Path, head: list[str],
+def _run_tasks(base: Scenario, todo: list[SweepTask], workers: int, paths: tuple[Path, Path],
+               columns: tuple[list[str], list[str]],
                progress: Callable[[Iterable[Any], int, int], Iterable[Any]] | None,
                already: int) -> dict[tuple[str, ...], dict[str, str]]:
     results: dict[tuple[str, ...], dict[str, str]] = {}
+    (episodes, timing), (head, fieldnames) = paths, columns
     with (episodes.open("a", newline="") as ef, timing.open("a", newline="") as tf):
-        e_writer: csv.DictWriter[str] | None = None
+        e_writer = csv.DictWriter(ef, fieldnames=fieldnames, restval="")
+        if ef.tell() == 0:
+            e_writer.writeheader()
         t_writer = csv.writer(tf)
         if tf.tell() == 0:
             t_writer.writerow([*head, *TIMING_COLUMNS])
         for task, row in _execute(base, todo, workers, progress, already):
             ident = [task.seed, task.trial, *(v for _, v in task.cell)]
-            record = dict(zip(head, ident, strict=True))
+            record: dict[str, Any] = dict.fromkeys(fieldnames, "")
+            record.update(zip(head, ident, strict=True))
             record.update({k: v for k, v in row.items() if k not in TIMING_COLUMNS})
-            if e_writer is None:
-                e_writer = csv.DictWriter(ef, fieldnames=list(record))
-                if ef.tell() == 0:
-                    e_writer.writeheader()
             e_writer.writerow(record)
             t_writer.writerow([*ident, *(row[k] for k in TIMING_COLUMNS)])
             ef.flush()
