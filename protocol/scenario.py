@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import functools
 import math
 import tomllib
 import types
@@ -278,11 +279,16 @@ def _did_you_mean(name: str, options: list[str]) -> str:
     return f" (did you mean {close[0]!r}?)" if close else f" (known keys: {', '.join(options)})"
 
 
+@functools.cache
+def _fields_of(cls: type[Any]) -> tuple[dict[str, Any], list[str]]:
+    """Type hints and field names of a config dataclass (resolved once: sweeps build many)."""
+    return typing.get_type_hints(cls), [f.name for f in dataclasses.fields(cls)]
+
+
 def _build(cls: type[Any], data: Any, path: str) -> Any:
     if not isinstance(data, Mapping):
         raise ScenarioError(f"{path or 'scenario'}: expected a table, got {type(data).__name__}")
-    hints = typing.get_type_hints(cls)
-    names = [f.name for f in dataclasses.fields(cls)]
+    hints, names = _fields_of(typing.cast(Any, cls))
     for key in data:
         if key not in names:
             where = f"{path}.{key}" if path else str(key)
