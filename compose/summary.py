@@ -21,7 +21,7 @@ OUTCOMES = ("success", "collision", "timeout")
 SUMMARY_COLUMNS = ["n", *(f"{o}{s}" for o in OUTCOMES for s in ("", "_lo", "_hi")),
                    "mean_time_success", "mean_path_length_success", "mean_min_separation"]
 PAPER_BANDS = ((1, 4, 0.85, 1.0, "paper: >85 % (1-4)"), (5, 7, 0.70, 0.90, "paper: 70-90 % (5-7)"))
-"""What the paper states for Fig. 5 (PAPER.md, Results); it gives no per-cell numbers."""
+"""What the paper states for Fig. 5 (docs/paper.md, Results); it gives no per-cell numbers."""
 
 
 def summarise(rows: Sequence[dict[str, str]], keys: Sequence[str]) -> list[dict[str, str]]:

@@ -2,13 +2,25 @@
 
 from __future__ import annotations
 
-import json
 import math
 from typing import Any
 
 from protocol.scenario import Scenario, to_dict
 
 __all__ = ["scenario_to_toml"]
+
+
+def _string(text: str) -> str:
+    """A TOML basic string: escape quotes, backslashes and every control character."""
+    out = []
+    for ch in text:
+        if ch in ('"', "\\"):
+            out.append("\\" + ch)
+        elif ord(ch) < 0x20 or ord(ch) == 0x7F:
+            out.append(f"\\u{ord(ch):04x}")
+        else:
+            out.append(ch)
+    return '"' + "".join(out) + '"'
 
 
 def _value(v: Any) -> str:
@@ -21,7 +33,7 @@ def _value(v: Any) -> str:
     if isinstance(v, int):
         return str(v)
     if isinstance(v, str):
-        return json.dumps(v, ensure_ascii=False)  # a JSON string is a TOML basic string
+        return _string(v)
     if isinstance(v, list):
         return "[" + ", ".join(_value(x) for x in v) + "]"
     raise TypeError(f"cannot write {type(v).__name__} to TOML")

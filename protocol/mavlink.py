@@ -81,7 +81,7 @@ class CommandAck:
 class MavlinkWriter:
     """Builds frames as one MAVLink system/component, with its own sequence number.
 
-    ``pack()`` alone leaves ``seq`` at 0 (STACK.md, M4); this class counts it, so a
+    ``pack()`` alone leaves ``seq`` at 0 (docs/stack-notes.md, M4); this class counts it, so a
     receiver can detect loss the MAVLink way.
     """
 

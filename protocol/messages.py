@@ -1,4 +1,4 @@
-"""Message types exchanged between processes (DESIGN.md, "Processes and messages").
+"""Message types exchanged between processes (docs/design.md, "Processes and messages").
 
 Every message is a frozen dataclass carrying ``tick`` (frame index), ``t`` (simulation
 time, s) and ``stamp_ns`` (wall clock when produced, ns, for latency figures), plus a

@@ -1,6 +1,6 @@
 """The scenario: one TOML file, typed as frozen dataclasses, the single source of truth.
 
-Defaults follow PAPER.md (10 x 10 m, V = A = 2, dt = 0.1 s, radii 0.25 m, r_ca = 3 m).
+Defaults follow docs/paper.md (10 x 10 m, V = A = 2, dt = 0.1 s, radii 0.25 m, r_ca = 3 m).
 Loading rejects unknown keys with a "did you mean" hint, wrong types and out-of-range
 values, naming the dotted key (``planner.critical_radius``) in a :class:`ScenarioError`.
 A missing file raises; there is no silent fallback to defaults.
@@ -150,7 +150,7 @@ class PlannerConfig:
     speed: float = 2.0
     """Commanded cruise speed (m/s); the paper keeps it constant and high."""
     approach: Literal["intended", "literal"] = "intended"
-    """How "approaching" is judged (PAPER.md step 2)."""
+    """How "approaching" is judged (docs/paper.md step 2)."""
     track_input: Literal["state", "measured"] = "state"
     """Feed the extrapolation the filtered track state, or the raw last position only."""
     static_speed: float = 0.05

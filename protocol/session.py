@@ -1,6 +1,6 @@
 """Zenoh plumbing every process shell shares: configs, the inbox, liveliness.
 
-Config defaults follow STACK.md's gotchas: peer mode, multicast scouting off (works in
+Config defaults follow docs/stack-notes.md's gotchas: peer mode, multicast scouting off (works in
 containers and sandboxes), ``listen`` always set to loopback (Z1), and a 1 s link lease
 so a frozen process is noticed in about a second rather than ten (Z7).
 

@@ -1,6 +1,6 @@
 """What every process shell shares: its flags, signals, logging and the scenario fetch.
 
-A shell parses transport and run identity only (STYLE.md, Config); everything about the
+A shell parses transport and run identity only (docs/style.md, Config); everything about the
 episode comes from the scenario, which world_sim serves on ``world/scenario`` so that one
 file is the single source of truth for every process.
 """

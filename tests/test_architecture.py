@@ -1,4 +1,4 @@
-"""Architecture rules of DESIGN.md, checked on the source with ``ast``.
+"""Architecture rules of docs/design.md, checked on the source with ``ast``.
 
 - Components never import each other: world_sim, uav_observer and ugv_planner import only
   ``protocol`` (and libraries), never another component or ``compose``.

@@ -19,8 +19,8 @@ a well-posed filter.
 
 filterpy 2.0.0 notes: ``kinematic_kf(dim=2, ...)`` builds a wrong ``H`` (one row, two ones)
 for any ``dim > 1``, so ``F`` comes from the 1-D ``kinematic_kf`` and ``H`` is written here;
-``KalmanFilter.update(z, H=...)`` with a 1-D ``z`` corrupts ``x``'s shape (STACK.md F1), so
-the reference filter is always fed (2, 1) columns.
+``KalmanFilter.update(z, H=...)`` with a 1-D ``z`` corrupts ``x``'s shape
+(docs/stack-notes.md, F1), so the reference filter is always fed (2, 1) columns.
 """
 
 from __future__ import annotations

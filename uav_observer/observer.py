@@ -1,6 +1,6 @@
 """The observer core: truth and UAV pose in, a ``TrackList`` out, once per world frame.
 
-``Observer.update(obstacles, uav, tick, t) -> TrackList`` (DESIGN.md, "Functional core").
+``Observer.update(obstacles, uav, tick, t) -> TrackList`` (docs/design.md, "Functional core").
 
 - :class:`IdealObserver`: the paper's assumption. Every true obstacle, anywhere, is a
   confirmed track with its true state and radius, zero covariance and track id = obstacle

@@ -1,6 +1,6 @@
 """Reaction decision against the most critical obstacle (Sec. II-A 2, Fig. 3, Fig. 4).
 
-Classification (PAPER.md table): case 1 no most critical obstacle; case 2 it is in
+Classification (docs/paper.md table): case 1 no most critical obstacle; case 2 it is in
 region II; in region I: case 3 on the path and static, case 4 on the path and moving,
 case 5 approaching the path and the robot reaches the collision point first, case 6 its
 safe zone reaches the collision point first.
@@ -19,7 +19,7 @@ Ambiguities, resolved here:
 - Case 4's side: φ increasing (the obstacle moves counter-clockwise about the robot)
   means it came from the clockwise side, so the detour passing it on the robot's right
   is taken. With ``approach = "intended"`` the sign of dφ/dt comes from the velocity
-  relative to the intended motion, ``cross(p_o - p_r, v_o - v_intended)`` (PAPER.md:
+  relative to the intended motion, ``cross(p_o - p_r, v_o - v_intended)`` (docs/paper.md:
   judge the side relative to intended motion); ``"literal"`` compares φ at t0 + 2Δt and
   t0 + 3Δt. No change at all (head-on) falls back to the shorter path.
 - Cases 5/6: the cubic through the last four (distance-to-path - r_osz, t) samples gives

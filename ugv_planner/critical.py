@@ -1,10 +1,10 @@
-"""Determination of the most critical obstacle (Sec. II-A 1, PAPER.md "1) The most critical
+"""Determination of the most critical obstacle (Sec. II-A 1, docs/paper.md "1) The most critical
 obstacle").
 
 Four steps: (1) in the critical area with four stored observations, (2) approaching the
 robot, (3) approaching the path, (4) the nearest of those.
 
-Ambiguities, resolved as PAPER.md says:
+Ambiguities, resolved as docs/paper.md says:
 
 - Step 2, ``approach = "intended"`` (default): approach is judged against the robot's
   intended motion, speed V towards its current waypoint, i.e. the relative velocity
@@ -155,7 +155,7 @@ def is_approaching_path(history: History, path: RobotPath,
 
 def is_static(history: History, track_input: Literal["state", "measured"],
               static_speed: float) -> bool:
-    """"Static" (PAPER.md): slower than ``static_speed``.
+    """"Static" (docs/paper.md): slower than ``static_speed``.
 
     ``"state"``: the track's speed; ``"measured"``: displacement over the stored samples
     divided by their time span.

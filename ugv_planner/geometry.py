@@ -90,7 +90,7 @@ def tangent_ray(point: Vec, centre: Vec, radius: float, sigma: int) -> tuple[Vec
     right (``sigma = +1``) or on its left (``sigma = -1``).
 
     Degenerate case: a point inside or on the circle is first moved radially onto the
-    circle; the ray is then the tangent at that point (PAPER.md leaves this open).
+    circle; the ray is then the tangent at that point (docs/paper.md leaves this open).
     """
     tangents = tangent_points(point, centre, radius)
     if tangents is not None:

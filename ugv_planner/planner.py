@@ -5,7 +5,7 @@ takes a frozen :class:`PaperState` and returns a new one: same inputs in the sam
 give the same outputs, bit for bit. Tracks whose status is not CONFIRMED are ignored; the
 planner does not care whether ideal perception or the tracker produced them.
 
-Intermediate-target holding (PAPER.md): a detour point of case 3, 4 or 6 is held until
+Intermediate-target holding (docs/paper.md): a detour point of case 3, 4 or 6 is held until
 it is reached (``planner.target_tolerance``) or the situation changes: another most
 critical obstacle, the path clears (case 1), the obstacle no longer blocks (case 5),
 it turns into a case 2 obstacle, or the waypoint changes. The case is classified

@@ -127,6 +127,8 @@ class WorldShell:
             next_frame += period
             if self.scenario.timing.mode == "lockstep" and watch.is_alive(planner_key):
                 command = self._await_setpoint(truth.tick, watch, planner_key)
+                # the planner paces lockstep; should it go, pace at wall time from now on
+                next_frame = time.monotonic()
             else:
                 command = self._await_deadline(next_frame)
             truth, events = self.world.step(command, time.time_ns())

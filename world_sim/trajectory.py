@@ -7,7 +7,7 @@ velocity with the previous one. Its position in the map is the free position fol
 the map, so the trajectory is mirrored at the border like a billiard ball.
 
 Ambiguity resolved here: the paper says the trajectory "takes a symmetrical path on the
-map, similar to the snake game"; PAPER.md reads that as *mirrored*, so we reflect (not
+map, similar to the snake game"; docs/paper.md reads that as *mirrored*, so we reflect (not
 wrap around). Reflection maps the free velocity and acceleration by a sign flip per axis,
 so it preserves |v| and |a|: Eqs. (3)-(4) hold everywhere except at the instant of a
 bounce, where the velocity component normal to the border changes sign.

@@ -1,4 +1,4 @@
-"""The world's pure core: ground truth, one frame at a time (DESIGN.md, "Functional core").
+"""The world's pure core: ground truth, one frame at a time (docs/design.md, "Functional core").
 
 ``World.step`` advances one frame of dt: the UGV's autopilot obeys the setpoint, the
 drone moves, the obstacles follow their mirrored trajectories (Sec. II-B), and the

@@ -21,7 +21,7 @@ class LatencyLog:
     def __init__(self) -> None:
         self._published: dict[int, float] = {}
         self.delays: list[float] = []
-        self._start = 0.0
+        self._start = self._last = 0.0
         self.frames = 0
 
     def published(self, tick: int) -> None:
@@ -29,6 +29,7 @@ class LatencyLog:
         self._published[tick] = now
         if not self.frames:
             self._start = now
+        self._last = now
         self.frames += 1
         if len(self._published) > KEEP:
             del self._published[min(self._published)]
@@ -40,7 +41,7 @@ class LatencyLog:
 
     def summary(self) -> str:
         """One log line: frames per second and truth-to-setpoint median / p99 (ms)."""
-        wall = time.perf_counter() - self._start
+        wall = max(self._last - self._start, 1e-9)  # first to last frame out
         if len(self.delays) < 2:
             return f"latency: {self.frames} frames, too few setpoints to measure"
         q = statistics.quantiles(self.delays, n=100, method="inclusive")

@@ -104,7 +104,7 @@ def test_crash_loses_at_most_the_last_chunk(tmp_path: Path) -> None:
 
 def test_tlog_holds_every_mavlink_frame_for_mavutil(tmp_path: Path,
                                                     monkeypatch: pytest.MonkeyPatch) -> None:
-    # mavutil changes process-wide state (STACK.md M1-M3): put it all back afterwards.
+    # mavutil changes process-wide state (docs/stack-notes.md M1-M3): put it all back afterwards.
     monkeypatch.setenv("MAVLINK20", "1")
     monkeypatch.setattr(mavutil, "mavlink", mavutil.mavlink)
     monkeypatch.setattr(mavutil, "current_dialect", mavutil.current_dialect)

@@ -77,7 +77,7 @@ def test_load_accepts_a_string_path() -> None:
     assert load_scenario(str(SCENARIO_DIR / "paper.toml")).name == "paper"
 
 
-# ------------------------------------------------------------------ defaults (PAPER.md)
+# ------------------------------------------------------------------ defaults (docs/paper.md)
 
 def test_defaults_are_the_papers() -> None:
     s = Scenario()

@@ -46,7 +46,7 @@ def test_zero_step_is_the_identity() -> None:
 
 @pytest.mark.parametrize("kind", ["cv", "ca"])
 def test_reference_filter_keeps_x_a_column_after_updates(kind: str) -> None:
-    """filterpy 2.0.0 turns x into (dim_x, dim_z) on update(z_1d, H=H) (STACK.md F1)."""
+    """filterpy 2.0.0 turns x into (dim_x, dim_z) on update(z_1d, H=H) (docs/stack-notes.md F1)."""
     kin = Kinematics(kind)  # type: ignore[arg-type]
     model = kin.motion_model(0.1)
     kf = reference_filter(model, np.zeros(kin.dim), np.eye(kin.dim))

@@ -1,0 +1,97 @@
+"""Lockstep as real processes equals the in-process runner, bit for bit; realtime completes.
+
+The missions are started by the real launcher (``compose.launcher.up``), which spawns
+world_sim, uav_observer and ugv_planner as OS processes and collects the episode.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from compose.inprocess import run_episode
+from compose.launcher import UpResult, up
+from protocol.messages import PlanState, WorldTruth
+from protocol.scenario import Scenario, load_scenario, with_overrides
+
+pytestmark = pytest.mark.integration
+
+ROOT = Path(__file__).resolve().parents[2]
+PAPER = load_scenario(ROOT / "compose" / "scenarios" / "paper.toml")
+SEED = 2
+"""Seed 2: ideal perception reaches the goal, the tracker collides (both end in < 90 frames)."""
+
+
+def trajectory(truths: list[WorldTruth]) -> list[tuple[Any, ...]]:
+    return [(t.tick, t.ugv.x, t.ugv.y, t.ugv.vx, t.ugv.vy, t.obstacles) for t in truths]
+
+
+def decisions(plans: list[PlanState]) -> list[tuple[Any, ...]]:
+    return [(p.tick, p.case, p.most_critical_obstacle, tuple(p.intermediate_target))
+            for p in plans]
+
+
+def launch(scenario: Scenario, run: str, tmp_path: Path,
+           show_logs: Callable[[Path], None]) -> UpResult:
+    show_logs(tmp_path)
+    return up(scenario, run, status=None, log_dir=tmp_path, start_timeout=60.0)
+
+
+@pytest.mark.parametrize("perception", ["ideal", "tracker"])
+def test_lockstep_processes_equal_the_in_process_twin(
+        perception: str, run_name: str, tmp_path: Path, show_logs: Callable[[Path], None],
+        log_counts: Callable[[str], dict[str, int]]) -> None:
+    scenario = with_overrides(PAPER, {"seed": SEED, "sensor.perception": perception})
+    twin = run_episode(scenario, record=True)
+    assert twin.recording is not None
+
+    result = launch(scenario, run_name, tmp_path, show_logs)
+
+    assert result.outcome == twin.outcome
+    assert result.exit_codes["world_sim"] == {"success": 0, "collision": 3}[twin.outcome]
+    seen = result.collector
+    assert trajectory(seen.truths) == trajectory(twin.recording.truths)
+    # one plan per frame; the planner also answers the final frame after the episode ends
+    frames = twin.ticks
+    assert len(seen.plans) in (frames, frames + 1)
+    assert decisions(seen.plans[:frames]) == decisions(twin.recording.plans)
+    assert [len(t.tracks) for t in seen.tracks[:frames]] == [
+        len(t.tracks) for t in twin.recording.tracks]
+    world = log_counts((tmp_path / "world_sim.log").read_text())
+    planner = log_counts((tmp_path / "ugv_planner.log").read_text())
+    observer = log_counts((tmp_path / "uav_observer.log").read_text())
+    assert world["setpoints"] == frames
+    assert world["lockstep_timeouts"] == world["dropped"] == world["ignored"] == 0
+    assert planner["tracks"] >= frames
+    assert planner["dropped"] == 0
+    assert observer["track_lists"] >= frames
+
+
+def test_realtime_mission_completes(run_name: str, tmp_path: Path,
+                                    show_logs: Callable[[Path], None],
+                                    log_counts: Callable[[str], dict[str, int]]) -> None:
+    scenario = with_overrides(PAPER, {"seed": SEED, "timing.mode": "realtime",
+                                      "timing.speed_factor": 4.0})
+
+    result = launch(scenario, run_name, tmp_path, show_logs)
+
+    assert result.outcome in ("success", "collision")
+    truths = result.collector.truths
+    assert [t.tick for t in truths] == list(range(len(truths)))
+    last = truths[-1]
+    if result.outcome == "success":
+        goal = scenario.waypoints[-1]
+        assert abs(last.ugv.x - goal[0]) < 0.5
+        assert abs(last.ugv.y - goal[1]) < 0.5
+    else:
+        assert any(e.kind == "collision" for e in result.collector.events)
+    assert last.t < scenario.timeout
+    # the planner drove the UGV: setpoints on most frames, tracks on most frames
+    world = log_counts((tmp_path / "world_sim.log").read_text())
+    planner = log_counts((tmp_path / "ugv_planner.log").read_text())
+    assert world["setpoints"] >= 0.8 * last.tick
+    assert planner["tracks"] >= 0.8 * last.tick
+    assert sum(p.case >= 1 for p in result.collector.plans) >= 0.8 * last.tick
