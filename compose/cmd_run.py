@@ -9,7 +9,7 @@ from typing import Any
 from compose.inprocess import EpisodeResult, run_episode
 from compose.launcher import up
 from compose.overrides import apply_overrides
-from compose.plot import plot_episode
+from compose.plot import plot_recorded
 from protocol.scenario import Scenario, load_scenario
 
 __all__ = ["add_parser", "format_result"]
@@ -51,12 +51,9 @@ def run(args: argparse.Namespace) -> int:
     result = run_episode(scenario, record=bool(args.plot))
     print(format_result(result))
     if args.plot and result.recording is not None:
-        rec = result.recording
-        show_tracks = args.tracks and scenario.sensor.perception == "tracker"
-        out = plot_episode(args.plot, scenario, rec.truths, rec.events, rec.plans,
-                           rec.tracks if show_tracks else (),
-                           title=f"{scenario.name} seed {scenario.seed}: {result.outcome} "
-                                 f"at {result.time:.1f} s")
+        out = plot_recorded(args.plot, scenario, result.recording, tracks=args.tracks,
+                            title=f"{scenario.name} seed {scenario.seed}: {result.outcome} "
+                                  f"at {result.time:.1f} s")
         print(f"plot written to {out}")
     return EXIT_CODES[result.outcome]
 
@@ -68,10 +65,8 @@ def _run_processes(scenario: Scenario, args: argparse.Namespace) -> int:
     print(f"outcome={result.outcome} time={last.t if last else 0.0:.1f}s "
           f"ticks={last.tick if last else 0} (processes; logs in {result.log_dir})")
     if args.plot and c.truths:
-        show_tracks = args.tracks and scenario.sensor.perception == "tracker"
-        out = plot_episode(args.plot, scenario, c.truths, c.events, c.plans,
-                           c.tracks if show_tracks else (),
-                           title=f"{scenario.name} seed {scenario.seed} (processes): "
-                                 f"{result.outcome}")
+        out = plot_recorded(args.plot, scenario, c, tracks=args.tracks,
+                            title=f"{scenario.name} seed {scenario.seed} (processes): "
+                                  f"{result.outcome}")
         print(f"plot written to {out}")
     return EXIT_CODES.get(result.outcome, result.exit_code)

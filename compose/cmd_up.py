@@ -10,7 +10,7 @@ from typing import Any
 
 from compose.launcher import UpResult, up
 from compose.overrides import apply_overrides
-from compose.plot import plot_episode
+from compose.plot import plot_recorded
 from protocol.scenario import Scenario, load_scenario
 
 __all__ = ["add_parser", "run_up"]
@@ -87,8 +87,7 @@ def _report(result: UpResult, scenario: Scenario, plot: str | None) -> None:
     print(f"outcome={result.outcome}{when} frames={len(c.truths)} plans={len(c.plans)} "
           f"tracks={len(c.tracks)} (logs in {result.log_dir})")
     if plot and c.truths:
-        out = plot_episode(Path(plot), scenario, c.truths, c.events, c.plans,
-                           c.tracks if scenario.sensor.perception == "tracker" else (),
-                           title=f"{scenario.name} seed {scenario.seed} (processes): "
-                                 f"{result.outcome}{when}")
+        out = plot_recorded(Path(plot), scenario, c,
+                            title=f"{scenario.name} seed {scenario.seed} (processes): "
+                                  f"{result.outcome}{when}")
         print(f"plot written to {out}")

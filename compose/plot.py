@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Protocol
 
 import matplotlib
 
@@ -21,7 +22,16 @@ from matplotlib.patches import Circle, Ellipse, Rectangle  # noqa: E402
 from protocol.messages import EventKind, PlanState, TrackList, WorldEvent, WorldTruth  # noqa: E402
 from protocol.scenario import Scenario  # noqa: E402
 
-__all__ = ["plot_episode"]
+__all__ = ["Episode", "plot_episode", "plot_recorded"]
+
+
+class Episode(Protocol):
+    """What a recorded episode offers for drawing (``Recording``, ``Collector``)."""
+
+    truths: list[WorldTruth]
+    events: list[WorldEvent]
+    plans: list[PlanState]
+    tracks: list[TrackList]
 
 
 def plot_episode(path: str | Path, scenario: Scenario, truths: Sequence[WorldTruth],
@@ -45,6 +55,14 @@ def plot_episode(path: str | Path, scenario: Scenario, truths: Sequence[WorldTru
     fig.savefig(out, dpi=120)
     plt.close(fig)
     return out
+
+
+def plot_recorded(path: str | Path, scenario: Scenario, episode: Episode, title: str,
+                  tracks: bool = True) -> Path:
+    """:func:`plot_episode` of a recorded episode; tracks only when the tracker made them."""
+    show = tracks and scenario.sensor.perception == "tracker"
+    return plot_episode(path, scenario, episode.truths, episode.events, episode.plans,
+                        episode.tracks if show else (), title=title)
 
 
 def _draw_map(ax: Axes, s: Scenario) -> None:
