@@ -5,6 +5,13 @@ their string values, tuples are arrays). Decoding checks everything a peer could
 wrong: schema version, missing or extra fields, types, non-finite floats, array lengths
 and the payload size. Every rejection is a :class:`~protocol.errors.DecodeError` (a
 :class:`~protocol.errors.ProtocolError`) whose message names the field and the reason.
+
+Speed (benchmarks/codec_speed.py): encoding lets msgpack's C packer walk the message and
+calls back only for dataclasses and numpy scalars. Decoding first tries a fast path that
+accepts only exact, well-formed data (``type(v) is float`` and finite, exact key sets, ...)
+and builds no field paths; on any doubt it reruns the full checker, which accepts or
+rejects with the field's name. The fast path accepts a subset of what the checker accepts
+and builds the same objects, so behaviour is the checker's.
 """
 
 from __future__ import annotations
@@ -15,6 +22,7 @@ import typing
 from collections.abc import Callable
 from enum import StrEnum
 from functools import cache
+from operator import attrgetter, itemgetter
 from typing import Any, TypeVar
 
 import msgpack
@@ -47,7 +55,7 @@ def encode(msg: Any) -> bytes:
     if not dataclasses.is_dataclass(msg) or isinstance(msg, type):
         raise ProtocolError(f"encode: expected a message dataclass, got {type(msg).__name__}")
     try:
-        packed: bytes = msgpack.packb(_plain(msg), use_bin_type=True)
+        packed: bytes = msgpack.packb(msg, default=_plain, use_bin_type=True)
     except (OverflowError, TypeError, ValueError) as exc:
         raise ProtocolError(f"{type(msg).__name__}: cannot encode: {exc}") from None
     if len(packed) > MAX_PAYLOAD_BYTES:
@@ -75,24 +83,129 @@ def decode(data: bytes | bytearray | memoryview, kind: type[M] | str) -> M:
         if version != SCHEMA_VERSION:
             raise SchemaVersionError(f"{name}.schema_version: {version!r} is not supported "
                                      f"(this build speaks {SCHEMA_VERSION})")
-    result: M = _checker(typing.cast(Any, cls))(raw, name)
-    return result
+    hint = typing.cast(Any, cls)
+    try:
+        fast: M = _fast(hint)(raw)
+    except _Doubt:
+        slow: M = _checker(hint)(raw, name)
+        return slow
+    return fast
 
 
 def _plain(value: Any) -> Any:
-    if isinstance(value, StrEnum):
-        return value.value
-    if dataclasses.is_dataclass(value):
-        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
-    if isinstance(value, tuple | list):
-        return [_plain(v) for v in value]
-    if isinstance(value, float):
-        return float(value)  # numpy float64 -> float
-    if isinstance(value, int) and not isinstance(value, bool):
-        return int(value)
-    if hasattr(value, "item"):  # numpy scalars of other widths
+    """msgpack's ``default`` hook: called only for what it cannot pack natively.
+
+    Floats (numpy float64 too), ints, strings (StrEnum too), tuples and lists it packs
+    itself; a dataclass becomes a map of its fields in declaration order.
+    """
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        names = _field_names(type(value))
+        return dict(zip(names, attrgetter(*names)(value), strict=True))
+    if hasattr(value, "item"):  # numpy scalars that are not float64
         return value.item()
-    return value
+    raise TypeError(f"cannot serialize {type(value).__name__}")
+
+
+@cache
+def _field_names(cls: type[Any]) -> tuple[str, ...]:
+    return tuple(f.name for f in dataclasses.fields(cls))
+
+
+class _Doubt(Exception):
+    """The fast path declined a value; the full checker decides and names the field."""
+
+
+Fast = Callable[[Any], Any]
+
+
+@cache
+def _fast(hint: Any) -> Fast:
+    """Like :func:`_checker`, but for exact data only, raising :class:`_Doubt` otherwise."""
+    if dataclasses.is_dataclass(hint):
+        return _fast_dataclass(typing.cast(type[Any], hint))
+    if typing.get_origin(hint) is tuple:
+        item = typing.get_args(hint)[0]
+        return _fast_floats if item is float else _fast_tuple(_fast(item))
+    if isinstance(hint, type) and issubclass(hint, StrEnum):
+        return _fast_enum(hint)
+    if hint is float:
+        return _fast_float
+    if hint in (int, str):
+        return _fast_exact(hint)
+    raise TypeError(f"no decoder for type {hint!r}")
+
+
+def _fast_float(value: Any) -> float:
+    if type(value) is float and math.isfinite(value):
+        return value
+    if type(value) is int:
+        return float(value)
+    raise _Doubt
+
+
+def _fast_floats(value: Any) -> tuple[float, ...]:
+    """An array of floats, checked in C: all exactly float, and their sum finite.
+
+    A NaN or an infinity makes the sum non-finite; so can an overflow of finite values,
+    which only sends the value to the full checker.
+    """
+    if (type(value) is not list or len(value) > MAX_ITEMS
+            or not set(map(type, value)) <= {float} or not math.isfinite(sum(value))):
+        raise _Doubt
+    return tuple(value)
+
+
+def _fast_exact(kind: type[Any]) -> Fast:
+    def check(value: Any) -> Any:
+        if type(value) is not kind:
+            raise _Doubt
+        return value
+    return check
+
+
+def _fast_enum(enum: type[StrEnum]) -> Fast:
+    allowed = {e.value: e for e in enum}
+
+    def check(value: Any) -> StrEnum:
+        if type(value) is not str or value not in allowed:
+            raise _Doubt
+        return allowed[value]
+    return check
+
+
+def _fast_tuple(item: Fast) -> Fast:
+    def check(value: Any) -> tuple[Any, ...]:
+        if type(value) is not list or len(value) > MAX_ITEMS:
+            raise _Doubt
+        return tuple(map(item, value))
+    return check
+
+
+def _fast_dataclass(cls: type[Any]) -> Fast:
+    hints = typing.get_type_hints(cls)
+    fields = dataclasses.fields(cls)
+    if len(fields) < 2 or not all(f.init for f in fields):
+        raise TypeError(f"{cls.__name__}: the fast decoder needs >= 2 init fields")
+    values = itemgetter(*(f.name for f in fields))  # a tuple, in declaration order
+    checks = tuple(_fast(hints[f.name]) for f in fields)
+    count = len(fields)
+    is_track = cls is Track
+
+    def check(value: Any) -> Any:
+        if type(value) is not dict or len(value) != count:
+            raise _Doubt
+        try:
+            raw = values(value)  # with len == count, every field present means no extras
+        except KeyError:
+            raise _Doubt from None
+        obj = cls(*[fn(v) for fn, v in zip(checks, raw, strict=True)])
+        if is_track:
+            try:
+                _check_track(obj, "")
+            except DecodeError:
+                raise _Doubt from None
+        return obj
+    return check
 
 
 @cache
@@ -170,11 +283,20 @@ def _dataclass_checker(cls: type[Any]) -> Check:
         if len(value) != len(fields) or not names.issuperset(value):
             _explain_fields(value, names, path)
         obj = cls(**{name: fn(value[name], f"{path}.{name}") for name, fn in fields})
-        if cls is Track and len(obj.covariance) != COVARIANCE_LENGTH:
-            raise DecodeError(f"{path}.covariance: expected {COVARIANCE_LENGTH} values "
-                              f"(4x4 row-major), got {len(obj.covariance)}")
+        if cls is Track:
+            _check_track(obj, path)
         return obj
     return check
+
+
+def _check_track(track: Track, path: str) -> None:
+    """The array lengths a :class:`Track` promises (both decode paths use this)."""
+    if len(track.covariance) != COVARIANCE_LENGTH:
+        raise DecodeError(f"{path}.covariance: expected {COVARIANCE_LENGTH} values "
+                          f"(4x4 row-major), got {len(track.covariance)}")
+    if len(track.measurement) not in (0, 2):
+        raise DecodeError(f"{path}.measurement: expected () or (x, y), got "
+                          f"{len(track.measurement)} values")
 
 
 def _explain_fields(value: dict[Any, Any], names: set[str], path: str) -> None:

@@ -121,6 +121,9 @@ class Track:
     hits: int = 1
     age: int = 1
     """Frames since the track was initiated."""
+    measurement: tuple[float, ...] = ()
+    """(x, y) of the last detection associated with the track (m), the raw input a
+    planner may use instead of the filtered state; empty when the producer has none."""
 
 
 @dataclass(frozen=True, slots=True)

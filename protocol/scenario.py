@@ -152,7 +152,9 @@ class PlannerConfig:
     approach: Literal["intended", "literal"] = "intended"
     """How "approaching" is judged (docs/paper.md step 2)."""
     track_input: Literal["state", "measured"] = "state"
-    """Feed the extrapolation the filtered track state, or the raw last position only."""
+    """``state``: positions and velocities of the (filtered) track state; ``measured``:
+    each track's last raw detection (``Track.measurement``) and no velocity, so the
+    effect of the cubic extrapolation on sensor noise can be measured."""
     static_speed: float = 0.05
     """An obstacle slower than this over its stored samples is static (m/s)."""
     target_tolerance: float = 0.2

@@ -89,10 +89,11 @@ def to_protocol_tracks(tracks: TrackSet, publish_tentative: bool) -> tuple[Track
     return tuple(
         Track(id=track_id, x=s[0], y=s[1], vx=s[2], vy=s[3], covariance=tuple(cov),
               radius=radius, status=TrackStatus.CONFIRMED if ok else TrackStatus.TENTATIVE,
-              hits=hits, age=age)
-        for track_id, s, cov, radius, ok, hits, age in zip(
+              hits=hits, age=age, measurement=tuple(z))
+        for track_id, s, cov, radius, ok, hits, age, z in zip(
             chosen.ids.tolist(), states, covariances, chosen.radius.tolist(),
-            chosen.confirmed.tolist(), chosen.hits.tolist(), chosen.age.tolist(), strict=True)
+            chosen.confirmed.tolist(), chosen.hits.tolist(), chosen.age.tolist(),
+            chosen.z.tolist(), strict=True)
     )
 
 

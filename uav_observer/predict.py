@@ -21,4 +21,4 @@ def predict_tracks(tracks: TrackSet, model: MotionModel) -> TrackSet:
     # P = F P F^T + Q
     P = model.F @ tracks.P @ model.F.T + model.Q
     return TrackSet(tracks.ids, x, P, tracks.radius, tracks.hits, tracks.history, tracks.misses,
-                    tracks.age, tracks.confirmed)
+                    tracks.age, tracks.confirmed, tracks.z)

@@ -6,7 +6,7 @@ A :class:`TrackSet` is a value: stages build new ones and never write into an ol
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -28,7 +28,8 @@ class TrackSet:
     ``ids`` (n,) stable track ids, ``radius`` (n,) mean measured radius (m),
     ``hits`` (n,) associated detections so far, ``history`` (n,) bit mask of the last
     frames (bit 0 = latest; 1 = hit), ``misses`` (n,) consecutive misses, ``age`` (n,)
-    sensor frames since initiation (1 on the frame it starts), ``confirmed`` (n,).
+    sensor frames since initiation (1 on the frame it starts), ``confirmed`` (n,),
+    ``z`` (n, 2) the last associated detection (m; the state's position when omitted).
     """
 
     ids: IntArray
@@ -40,8 +41,11 @@ class TrackSet:
     misses: IntArray
     age: IntArray
     confirmed: BoolArray
+    z: FloatArray = field(default_factory=lambda: np.empty((0, 2)))
 
     def __post_init__(self) -> None:
+        if self.z.shape[0] != self.x.shape[0]:
+            object.__setattr__(self, "z", np.array(self.x[:, :2], dtype=np.float64))
         for name in self.__slots__:
             getattr(self, name).setflags(write=False)
 

@@ -69,4 +69,8 @@ def update_tracks(
     history = ((tracks.history << 1) | hit) & window_mask
     misses = np.where(hit, 0, tracks.misses + 1)
     confirmed = tracks.confirmed | (management.window_hits(history) >= management.confirm_hits)
-    return TrackSet(tracks.ids, x, P, radius, hits, history, misses, tracks.age + 1, confirmed)
+    # the raw input of a planner that bypasses the filter (PlannerConfig.track_input)
+    z = tracks.z.copy()
+    z[rows] = detections.positions[cols]
+    return TrackSet(tracks.ids, x, P, radius, hits, history, misses, tracks.age + 1, confirmed,
+                    z)

@@ -17,7 +17,8 @@ Ambiguities, resolved as docs/paper.md says:
   velocity (the robot end of the segment moves with the intended velocity),
   ``"literal"`` compares the distances at the last two frames to the paths of those frames.
 - The obstacle velocity: ``track_input = "state"`` takes the track's (filtered) velocity;
-  ``"measured"`` uses positions only (the pure paper): the difference of the last two.
+  ``"measured"`` uses positions only (the pure paper): the difference of the last two,
+  and those positions are the tracks' raw detections (``Track.measurement``).
 """
 
 from __future__ import annotations

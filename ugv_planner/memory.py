@@ -67,24 +67,35 @@ def observe(track: Track, robot: Vec, t: float) -> Observation:
                        track.vx, track.vy, track.radius)
 
 
+def position_of(track: Track, measured: bool) -> Vec:
+    """The filtered state's position, or with ``measured`` the last raw detection."""
+    if measured and len(track.measurement) == 2:
+        return (track.measurement[0], track.measurement[1])
+    return (track.x, track.y)
+
+
 def update_memory(memory: Memory, tracks: Iterable[Track], robot: Vec, t: float,
-                  critical_radius: float) -> dict[int, tuple[Observation, ...]]:
+                  critical_radius: float, measured: bool = False,
+                  ) -> dict[int, tuple[Observation, ...]]:
     """Add this frame's observations and drop what the paper does not keep.
 
     Only CONFIRMED tracks inside the critical area (r <= r_ca - r_obstacle) are stored;
-    each keeps at most :data:`MEMORY_LENGTH` observations. An observation whose time is
-    not later than the last stored one replaces it, so times stay strictly increasing.
+    each keeps at most :data:`MEMORY_LENGTH` observations. With ``measured`` the
+    positions are the tracks' raw detections (``PlannerConfig.track_input``). An
+    observation whose time is not later than the last stored one replaces it, so times
+    stay strictly increasing.
     """
     updated: dict[int, tuple[Observation, ...]] = {}
     for track in tracks:
         if track.status is not TrackStatus.CONFIRMED:
             continue
-        dx, dy = track.x - robot[0], track.y - robot[1]
+        x, y = position_of(track, measured)
+        dx, dy = x - robot[0], y - robot[1]
         r = math.hypot(dx, dy)
         if not in_critical_area(r, critical_radius, track.radius):
             continue
-        observation = Observation(t, r, math.atan2(dy, dx), track.x, track.y, track.vx,
-                                  track.vy, track.radius)
+        observation = Observation(t, r, math.atan2(dy, dx), x, y, track.vx, track.vy,
+                                  track.radius)
         history = memory.get(track.id, ())
         if history and history[-1].t >= t:
             history = history[:-1]

@@ -104,7 +104,7 @@ def paper_step(state: PaperState, tracks: TrackList, ugv: VehicleState, t: float
     robot = (ugv.x, ugv.y)
     index = advance_waypoint(state.waypoint_index, robot, waypoints, goal_tolerance)
     memory = update_memory(state.memory, tracks.tracks, robot, tracks.t,
-                           config.critical_radius)
+                           config.critical_radius, config.track_input == "measured")
     if at_goal(index, robot, waypoints, goal_tolerance):
         return PaperState(memory, index), Decision(Case.CASE_1, (0.0, 0.0), index)
     path = make_path(robot, waypoints[index], config.speed)

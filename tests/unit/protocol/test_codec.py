@@ -513,3 +513,13 @@ def test_truncated_encoding_is_rejected(msg: Message, data: Any) -> None:
     cut = data.draw(st.integers(min_value=0, max_value=len(payload) - 1))
     with pytest.raises(DecodeError):
         decode(payload[:cut], type(msg))
+
+
+def test_track_measurement_is_empty_or_a_point() -> None:
+    track = Track(1, 1.0, 2.0, 0.0, 0.0, (0.0,) * 16, 0.25, measurement=(1.1, 2.1))
+    tracks = TrackList(3, 0.3, 0, (track,))
+    assert decode(encode(tracks), TrackList) == tracks
+    bad = TrackList(3, 0.3, 0, (Track(1, 1.0, 2.0, 0.0, 0.0, (0.0,) * 16, 0.25,
+                                      measurement=(1.0,)),))
+    with pytest.raises(ProtocolError, match=r"tracks\[0\]\.measurement"):
+        decode(encode(bad), TrackList)

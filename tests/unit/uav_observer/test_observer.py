@@ -158,3 +158,19 @@ def test_package_exports_the_core_api() -> None:
             "TrackingMetrics", "sense"} <= set(uav_observer.__all__)
     assert all(hasattr(uav_observer, name) for name in uav_observer.__all__)
     assert "process" not in uav_observer.__all__   # the shell is not core API
+
+
+def test_tracks_carry_their_last_raw_detection() -> None:
+    """``Track.measurement`` is the associated detection: exact without noise, and with
+    noise it differs from the filtered state by about the sensor's sigma, not more."""
+    perfect = run(TrackerObserver(scenario(**PERFECT)), 10)[-1]
+    truth = cv_obstacles(9 * DT)
+    for k in perfect.tracks:
+        o = min(truth, key=lambda o: math.hypot(o.x - k.x, o.y - k.y))
+        assert k.measurement == pytest.approx((o.x, o.y), abs=1e-12)
+    noisy = run(TrackerObserver(scenario(seed=3, position_noise=0.05,
+                                         detection_probability=1.0, clutter_rate=0.0)), 40)
+    gaps = [math.hypot(k.measurement[0] - k.x, k.measurement[1] - k.y)
+            for tl in noisy[10:] for k in tl.tracks]
+    assert len(gaps) > 60
+    assert 0.005 < float(np.mean(gaps)) < 0.1  # the filter smooths the raw detections

@@ -63,3 +63,14 @@ def test_same_time_replaces_last_and_input_is_not_mutated() -> None:
     assert len(again[1]) == 1
     assert again[1][0].x == 1.2
     assert first[1][0].x == 1.0
+
+
+def test_measured_input_stores_the_raw_detection() -> None:
+    track = Track(1, 1.0, 0.5, 0.0, 0.0, (0.0,) * 16, 0.25, measurement=(1.1, 0.4))
+    state = update_memory({}, [track], (0.0, 0.0), 0.0, CRITICAL)[1][-1]
+    raw = update_memory({}, [track], (0.0, 0.0), 0.0, CRITICAL, measured=True)[1][-1]
+    assert (state.x, state.y) == (1.0, 0.5)
+    assert (raw.x, raw.y) == (1.1, 0.4)
+    assert raw.r == pytest.approx(math.hypot(1.1, 0.4))
+    bare = Track(2, 1.0, 0.5, 0.0, 0.0, (0.0,) * 16, 0.25)  # ideal perception: no detection
+    assert update_memory({}, [bare], (0.0, 0.0), 0.0, CRITICAL, measured=True)[2][-1].x == 1.0
