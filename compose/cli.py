@@ -24,9 +24,10 @@ def build_parser() -> argparse.ArgumentParser:
         prog="cosim",
         description="Zenoh-connected UAV-UGV co-simulation: a ground robot avoids moving "
                     "obstacles using tracks from a helper drone.")
-    parser.add_argument("--log-level", default="WARNING",
+    parser.add_argument("--log-level", dest="cli_log_level", default="WARNING",
                         choices=["DEBUG", "INFO", "WARNING", "ERROR"],
-                        help="logging threshold (default: %(default)s)")
+                        help="logging threshold of cosim itself (default: %(default)s); "
+                             "process subcommands have their own --log-level")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for module in SUBCOMMANDS:
         module.add_parser(sub)
@@ -36,7 +37,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    logging.basicConfig(level=args.log_level,
+    logging.basicConfig(level=args.cli_log_level,
                         format="%(asctime)s %(levelname)s %(name)s: %(message)s")
     try:
         code: int = args.handler(args)
