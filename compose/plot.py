@@ -28,10 +28,14 @@ __all__ = ["Episode", "plot_episode", "plot_recorded"]
 class Episode(Protocol):
     """What a recorded episode offers for drawing (``Recording``, ``Collector``)."""
 
-    truths: list[WorldTruth]
-    events: list[WorldEvent]
-    plans: list[PlanState]
-    tracks: list[TrackList]
+    @property
+    def truths(self) -> Sequence[WorldTruth]: ...
+    @property
+    def events(self) -> Sequence[WorldEvent]: ...
+    @property
+    def plans(self) -> Sequence[PlanState]: ...
+    @property
+    def tracks(self) -> Sequence[TrackList]: ...
 
 
 def plot_episode(path: str | Path, scenario: Scenario, truths: Sequence[WorldTruth],

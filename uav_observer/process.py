@@ -1,9 +1,12 @@
 """uav-observer process: the helper drone's perception. Truth + own pose in, track lists out.
 
-The sensor model sees only what lies in the drone's footprint, computed from the pose
-the drone reports over MAVLink (``uav/mavlink``), so a real drone's telemetry can drive
-it. In ``lockstep`` mode every truth frame is processed in order with the pose of the
-same frame; in ``realtime`` mode only the newest frame, with the newest pose.
+The sensor model sees only what lies in the drone's footprint, computed from the drone's
+pose. By default that is the simulated UAV's MAVLink telemetry on ``uav/mavlink``; with
+``--uav-link URL`` a real drone's live MAVLink link, with ``--uav-tlog FILE`` a recorded
+flight replayed in simulation time (``uav_observer.shell.uav_source``). In ``lockstep``
+mode every truth frame is processed in order with the pose of the same frame (a real
+drone's poses carry no frame: the newest is used, without waiting); in ``realtime`` mode
+only the newest frame, with the newest pose.
 """
 
 from __future__ import annotations
@@ -20,7 +23,6 @@ import zenoh
 from protocol.codec import decode, encode
 from protocol.errors import CosimError, ProtocolError
 from protocol.keys import RunKeys
-from protocol.mavlink import MavlinkParser, state_from, tick_of
 from protocol.messages import VehicleState, WorldTruth
 from protocol.scenario import Scenario
 from protocol.session import Inbox, zenoh_config
@@ -32,16 +34,23 @@ from protocol.shell import (
     transport_options,
 )
 from uav_observer.observer import make_observer
+from uav_observer.shell.uav_source import (
+    PoseBook,
+    UavPoseSource,
+    add_uav_source_arguments,
+    open_uav_source,
+)
 
 __all__ = ["main"]
 
 POSE_WAIT = 0.5
-"""Lockstep: how long (s) a truth frame waits for the drone pose of the same frame."""
+"""Lockstep: how long (s) a truth frame waits for the simulated UAV's pose of the same frame."""
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="uav-observer", description=__doc__.splitlines()[0])
     add_common_arguments(p)
+    add_uav_source_arguments(p)
     args = p.parse_args(argv)
     log = setup_logging("uav_observer", args.log_level)
     stop = install_stop_handlers()
@@ -49,92 +58,85 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         with zenoh.open(zenoh_config(transport_options(args))) as session:
             scenario = resolve_scenario(args, session, keys, stop)
-            return ObserverShell(session, scenario, keys, stop, log).run()
+            with open_uav_source(args, session, keys, scenario) as source:
+                return ObserverShell(session, scenario, keys, stop, log, source).run()
     except CosimError as exc:
         log.error("%s", exc)
         return 2
 
 
 class ObserverShell:
-    """Wires the observer core to Zenoh."""
+    """Wires the observer core to Zenoh and to a source of the drone's pose."""
 
     def __init__(self, session: zenoh.Session, scenario: Scenario, keys: RunKeys,
-                 stop: threading.Event, log: logging.Logger) -> None:
+                 stop: threading.Event, log: logging.Logger, source: UavPoseSource) -> None:
         self.session, self.scenario, self.keys, self.stop, self.log = (
             session, scenario, keys, stop, log)
+        self.source = source
         self.observer = make_observer(scenario)
         self.inbox = Inbox()
-        self.parser = MavlinkParser()
-        self.poses: dict[int, VehicleState] = {}
+        self.book = PoseBook()
         self.pending: list[tuple[WorldTruth, float]] = []
         self.counts = {"truths": 0, "track_lists": 0, "dropped": 0, "pose_late": 0}
 
     def run(self) -> int:
-        subs = [self.session.declare_subscriber(self.keys.world_truth, self.inbox.callback),
-                self.session.declare_subscriber(self.keys.uav_mavlink, self.inbox.callback)]
+        sub = self.session.declare_subscriber(self.keys.world_truth, self.inbox.callback)
         pub = self.session.declare_publisher(
             self.keys.uav_tracks, congestion_control=zenoh.CongestionControl.BLOCK, express=True)
         token = self.session.liveliness().declare_token(self.keys.alive("uav_observer"))
-        self.log.info("observing (%s perception, %s)", self.scenario.sensor.perception,
-                      self.scenario.timing.mode)
+        self.log.info("observing (%s perception, %s), pose source: %s",
+                      self.scenario.sensor.perception, self.scenario.timing.mode, self.source)
         lockstep = self.scenario.timing.mode == "lockstep"
         try:
             while not self.stop.is_set():
-                self._pump(0.05)
+                self._pump(0.005 if self.pending else 0.05)
                 for truth, pose in self._ready(lockstep):
                     tracks = self.observer.update(truth.obstacles, pose, truth.tick, truth.t)
                     pub.put(encode(dataclasses.replace(
                         tracks, stamp_ns=time.time_ns(), source_stamp_ns=truth.stamp_ns)))
                     self.counts["track_lists"] += 1
         finally:
-            self.log.info("counts %s", self.counts)
+            self.log.info("counts %s", {**self.counts, "pose_dropped": self.source.dropped})
             token.undeclare()  # type: ignore[no-untyped-call]
-            for sub in subs:
-                sub.undeclare()  # type: ignore[no-untyped-call]
+            sub.undeclare()  # type: ignore[no-untyped-call]
         return 0
 
     def _pump(self, timeout: float) -> None:
         first = self.inbox.get(timeout)
         for item in ([first] if first else []) + self.inbox.drain():
             try:
-                if item.key == self.keys.world_truth:
-                    self.pending.append((decode(item.payload, WorldTruth), time.monotonic()))
-                    self.counts["truths"] += 1
-                else:
-                    self._on_mavlink(self.parser.parse(item.payload))
+                self.pending.append((decode(item.payload, WorldTruth), time.monotonic()))
+                self.counts["truths"] += 1
             except ProtocolError as exc:
                 self.counts["dropped"] += 1
                 self.log.warning("dropped a sample on %s: %s", item.key, exc)
 
-    def _on_mavlink(self, messages: list[object]) -> None:
-        by_type = {m.get_type(): m for m in messages}  # type: ignore[attr-defined]
-        position = by_type.get("LOCAL_POSITION_NED")
-        if position is not None:
-            tick = tick_of(position.time_boot_ms, self.scenario.map.dt)  # type: ignore[attr-defined]
-            self.poses[tick] = state_from(position, by_type.get("ATTITUDE"))
-
     def _ready(self, lockstep: bool) -> list[tuple[WorldTruth, VehicleState]]:
         """Truth frames to process now, each with the drone pose to use."""
-        if not self.pending or not self.poses:
-            return []
-        if not lockstep:
-            truth = self.pending[-1][0]
-            self.pending.clear()
-            return [(truth, self.poses.get(truth.tick, self.poses[max(self.poses)]))]
+        if not lockstep and self.pending:
+            del self.pending[:-1]  # realtime: only the newest frame
         ready = []
         while self.pending:
             truth, arrived = self.pending[0]
-            pose = self.poses.get(truth.tick)
+            pose = self._pose_for(truth, arrived, lockstep)
             if pose is None:
-                if time.monotonic() - arrived < POSE_WAIT:
-                    break
-                self.counts["pose_late"] += 1
-                pose = self.poses[max(self.poses)]
+                break
             ready.append((truth, pose))
             self.pending.pop(0)
-        newest = max(self.poses)
-        self.poses = {k: v for k, v in self.poses.items() if k >= newest - 50}
         return ready
+
+    def _pose_for(self, truth: WorldTruth, arrived: float, lockstep: bool
+                  ) -> VehicleState | None:
+        """The pose of ``truth``'s frame, else the newest (lockstep: after POSE_WAIT)."""
+        self.book.add(self.source.poll(truth.t))
+        pose = self.book.at(truth.tick)
+        if pose is not None or self.book.newest is None:
+            return pose
+        if lockstep and self.book.timed:
+            if time.monotonic() - arrived < POSE_WAIT:
+                return None
+            self.counts["pose_late"] += 1
+        return self.book.newest
 
 
 if __name__ == "__main__":

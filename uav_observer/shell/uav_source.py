@@ -1,0 +1,382 @@
+"""Where the observer gets the drone's pose: the simulated UAV, a live MAVLink link or a .tlog.
+
+The shell reads poses through one seam, :class:`UavPoseSource` (docs/style.md, "Swappable
+I/O"): ``poll(t)`` returns the new ``(tick, pose)`` samples since the last call.
+
+- :class:`ZenohUavSource`: world_sim's UAV on ``uav/mavlink`` (LOCAL_POSITION_NED + ATTITUDE
+  every frame); ``tick`` comes from ``time_boot_ms``, so lockstep pairs each truth frame
+  with the pose of the same frame.
+- :class:`MavlinkLinkSource`: a real drone on a live link (``udpin:0.0.0.0:14550``,
+  ``tcp:host:5760``, a serial device, ...), read without blocking.
+- :class:`TlogUavSource`: a recorded ``.tlog`` replayed in simulation time: the pose at
+  simulation time ``t`` is the log's newest pose at ``log_start + start_offset + speed * t``
+  (held between samples; ``log_start`` is the log's first LOCAL_POSITION_NED).
+- :class:`FakeUavSource`: prepared batches, for tests.
+
+A real drone's samples carry ``tick = None`` (its clock is not the simulation's): the
+observer then uses the newest pose, also in lockstep, and never waits for "the pose of
+this frame". Real poses are in the drone's own local NED frame (origin: its EKF origin,
+usually home). :class:`OriginShift` moves them onto the map: ``--uav-origin X,Y`` says
+which map point the drone's local origin is (default 0,0: the map *is* the drone's local
+frame, as docs/design.md defines it), ``--uav-origin auto`` instead puts the first pose
+received on the scenario's ``uav.hover_point``.
+
+pymavlink's ``mavutil`` is imported only here, lazily, and only for a real source, because
+it changes process-wide state (docs/stack-notes.md M1-M3): importing it sets
+``os.environ['MAVLINK_DIALECT']`` (to ``all`` when unset), ``dialect=`` swaps its
+module-global dialect, and the first MAVLink 2 packet sets ``os.environ['MAVLINK20']``.
+All harmless in the observer process, which spawns nothing and builds its own frames with
+:mod:`protocol.mavlink`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import bisect
+import dataclasses
+import logging
+import math
+from collections import deque
+from collections.abc import Iterable, Iterator, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any, Protocol
+
+import zenoh
+
+from protocol.errors import CosimError, ProtocolError
+from protocol.keys import RunKeys
+from protocol.mavlink import MavlinkParser, state_from, tick_of
+from protocol.messages import VehicleState
+from protocol.scenario import Scenario
+from protocol.session import Inbox
+
+__all__ = [
+    "FakeUavSource",
+    "MavlinkLinkSource",
+    "OriginShift",
+    "PoseBook",
+    "PoseSample",
+    "TlogUavSource",
+    "UavPoseSource",
+    "ZenohUavSource",
+    "add_uav_source_arguments",
+    "open_uav_source",
+]
+
+log = logging.getLogger(__name__)
+
+PoseSample = tuple[int | None, VehicleState]
+"""(frame tick the pose belongs to, or None for a real drone; the pose in map NED)."""
+POSE_TYPES = ["LOCAL_POSITION_NED", "ATTITUDE"]
+
+
+class UavPoseSource(Protocol):
+    """The drone's pose, one seam for the simulated UAV, a live link and a log."""
+
+    @property
+    def dropped(self) -> int:
+        """Samples that could not be read (counted and logged, never raised)."""
+        ...
+
+    def poll(self, t: float) -> list[PoseSample]:
+        """New samples since the last call; ``t`` (s) is the newest truth frame's time."""
+        ...
+
+
+class PoseBook:
+    """The poses a source delivered: by tick when the source is timed, else the newest."""
+
+    def __init__(self, keep: int = 50) -> None:
+        self._by_tick: dict[int, VehicleState] = {}
+        self._keep = keep
+        self.newest: VehicleState | None = None
+        self.timed = False
+        """Whether the newest sample carried a tick (the simulated UAV)."""
+
+    def add(self, samples: Iterable[PoseSample]) -> None:
+        for tick, pose in samples:
+            self.timed = tick is not None
+            if tick is None or not self._by_tick or tick >= max(self._by_tick):
+                self.newest = pose
+            if tick is not None:
+                self._by_tick[tick] = pose
+        if self._by_tick:
+            newest = max(self._by_tick)
+            self._by_tick = {k: v for k, v in self._by_tick.items() if k >= newest - self._keep}
+
+    def at(self, tick: int) -> VehicleState | None:
+        """The pose of frame ``tick`` (timed sources only)."""
+        return self._by_tick.get(tick) if self.timed else None
+
+
+class ZenohUavSource:
+    """The simulated UAV: MAVLink payloads from ``uav/mavlink``, delivered into an Inbox."""
+
+    def __init__(self, inbox: Inbox, dt: float) -> None:
+        self.inbox, self._dt = inbox, dt
+        self._parser = MavlinkParser()
+        self.dropped = 0
+
+    def __str__(self) -> str:
+        return "zenoh uav/mavlink (simulated UAV)"
+
+    def poll(self, t: float) -> list[PoseSample]:
+        samples: list[PoseSample] = []
+        for item in self.inbox.drain():
+            try:
+                by_type = {m.get_type(): m for m in self._parser.parse(item.payload)}
+                position = by_type.get("LOCAL_POSITION_NED")
+                if position is not None:
+                    samples.append((tick_of(position.time_boot_ms, self._dt),
+                                    state_from(position, by_type.get("ATTITUDE"))))
+            except ProtocolError as exc:
+                self.dropped += 1
+                log.warning("dropped a sample on %s: %s", item.key, exc)
+        return samples
+
+
+class _PoseFold:
+    """Folds LOCAL_POSITION_NED and ATTITUDE messages into poses (newest of each)."""
+
+    def __init__(self) -> None:
+        self.position: Any = None
+        self.attitude: Any = None
+        self.dropped = 0
+
+    def add(self, msg: Any) -> VehicleState | None:
+        """The pose after ``msg``, or None (no position yet, or an unreadable value)."""
+        if msg.get_type() == "ATTITUDE":
+            if not math.isfinite(msg.yaw):
+                self._drop("ATTITUDE holds a non-finite yaw")
+                return None
+            self.attitude = msg
+        else:
+            self.position = msg
+        if self.position is None:
+            return None
+        try:
+            return state_from(self.position, self.attitude)
+        except ProtocolError as exc:
+            self.position = None
+            self._drop(str(exc))
+            return None
+
+    def _drop(self, reason: str) -> None:
+        self.dropped += 1
+        log.warning("dropped a UAV pose message: %s", reason)
+
+
+def _mavutil() -> Any:
+    from pymavlink import mavutil  # lazy: see the module docstring for its side effects
+
+    return mavutil
+
+
+class MavlinkLinkSource:
+    """A real drone on a live MAVLink link, e.g. ``udpin:0.0.0.0:14550``.
+
+    A ``udpin:`` endpoint hears nothing until the drone (or a GCS forwarding it) sends to
+    it, and cannot send before that (stack-notes M7); the source only listens.
+    """
+
+    def __init__(self, url: str) -> None:
+        self.url = url
+        try:
+            self._conn = _mavutil().mavlink_connection(url, dialect="common")
+        except (OSError, ValueError) as exc:
+            raise CosimError(f"--uav-link {url}: {exc}") from None
+        self._fold = _PoseFold()
+
+    def __str__(self) -> str:
+        return f"MAVLink link {self.url}"
+
+    @property
+    def dropped(self) -> int:
+        return self._fold.dropped
+
+    def poll(self, t: float) -> list[PoseSample]:
+        samples: list[PoseSample] = []
+        while (msg := self._conn.recv_match(type=POSE_TYPES, blocking=False)) is not None:
+            pose = self._fold.add(msg)
+            if pose is not None:
+                samples.append((None, pose))
+        return samples
+
+    def close(self) -> None:
+        self._conn.close()
+
+
+def read_tlog_poses(path: Path) -> tuple[list[float], list[VehicleState], int]:
+    """(times (s) since the first LOCAL_POSITION_NED, poses, dropped) of a ``.tlog``.
+
+    Every LOCAL_POSITION_NED or ATTITUDE from the first position on gives a pose (newest
+    position, newest yaw), timed by the log's own receive stamps.
+    """
+    mavutil = _mavutil()
+    mavutil.set_dialect("common")
+    # mavlogfile, not mavlink_connection(path): the latter *executes* a path that contains
+    # "/bin/" or ends in ".elf", and treats a missing file as a serial port.
+    conn = mavutil.mavlogfile(str(path))
+    fold, stamps, poses = _PoseFold(), [], []
+    try:
+        while (msg := conn.recv_match(type=POSE_TYPES)) is not None:
+            pose = fold.add(msg)
+            if pose is not None:
+                stamps.append(float(msg._timestamp))
+                poses.append(pose)
+    finally:
+        conn.close()
+    if not poses:
+        raise CosimError(f"--uav-tlog {path}: no LOCAL_POSITION_NED in the log")
+    return [s - stamps[0] for s in stamps], poses, fold.dropped
+
+
+class TlogUavSource:
+    """A recorded flight replayed in simulation time (see the module docstring)."""
+
+    def __init__(self, path: Path | str, speed: float = 1.0, start_offset: float = 0.0) -> None:
+        self.path = Path(path)
+        if not self.path.is_file():
+            raise CosimError(f"--uav-tlog: {self.path} is not a file")
+        if not (speed > 0.0 and math.isfinite(speed)):
+            raise CosimError(f"--uav-tlog-speed: {speed} is not a positive number")
+        self.speed, self.start_offset = speed, start_offset
+        self.times, self.poses, self.dropped = read_tlog_poses(self.path)
+        if not 0.0 <= start_offset <= self.duration:
+            raise CosimError(f"--uav-tlog-start: {start_offset} s is outside the log's "
+                             f"poses (0 to {self.duration:.1f} s)")
+        self._index = -1
+
+    def __str__(self) -> str:
+        return (f"tlog {self.path} ({len(self.poses)} poses over {self.duration:.1f} s, "
+                f"start {self.start_offset:g} s, speed {self.speed:g})")
+
+    @property
+    def duration(self) -> float:
+        """Time (s) from the log's first pose to its last."""
+        return self.times[-1]
+
+    def index_at(self, t: float) -> int:
+        """Index of the log sample in force at simulation time ``t`` (s)."""
+        log_time = self.start_offset + self.speed * max(t, 0.0)
+        return max(bisect.bisect_right(self.times, log_time) - 1, 0)
+
+    def pose_at(self, t: float) -> VehicleState:
+        """The log's pose at simulation time ``t`` (s); the last one after the log ends."""
+        return self.poses[self.index_at(t)]
+
+    def poll(self, t: float) -> list[PoseSample]:
+        index = self.index_at(t)
+        if index == self._index:
+            return []
+        if index == len(self.poses) - 1:
+            log.info("tlog replay reached its last pose at t=%.1f s: holding it", t)
+        self._index = index
+        return [(None, self.poses[index])]
+
+
+class OriginShift:
+    """A real source's poses moved from the drone's local NED onto the map.
+
+    ``origin`` is the map point of the drone's local origin; None centres the first pose
+    on ``hover_point`` instead.
+    """
+
+    def __init__(self, inner: UavPoseSource, origin: tuple[float, float] | None,
+                 hover_point: tuple[float, float]) -> None:
+        self.inner, self.origin, self.hover_point = inner, origin, hover_point
+        self.shift: tuple[float, float] | None = origin
+
+    def __str__(self) -> str:
+        where = "auto (first pose on the hover point)" if self.origin is None else self.origin
+        return f"{self.inner}, origin {where}"
+
+    @property
+    def dropped(self) -> int:
+        return self.inner.dropped
+
+    def poll(self, t: float) -> list[PoseSample]:
+        samples = self.inner.poll(t)
+        if self.shift is None and samples:
+            first = samples[0][1]
+            self.shift = (self.hover_point[0] - first.x, self.hover_point[1] - first.y)
+            log.info("uav origin auto: shifting poses by (%.2f, %.2f) m", *self.shift)
+        if self.shift is None:
+            return samples
+        dx, dy = self.shift
+        return [(tick, dataclasses.replace(pose, x=pose.x + dx, y=pose.y + dy))
+                for tick, pose in samples]
+
+
+class FakeUavSource:
+    """Prepared batches, one per ``poll`` (then none); records the times it was polled at."""
+
+    def __init__(self, batches: Iterable[Sequence[PoseSample]]) -> None:
+        self._batches = deque(list(b) for b in batches)
+        self.polled_at: list[float] = []
+        self.dropped = 0
+
+    def __str__(self) -> str:
+        return "fake"
+
+    def poll(self, t: float) -> list[PoseSample]:
+        self.polled_at.append(t)
+        return self._batches.popleft() if self._batches else []
+
+
+def _origin(text: str) -> tuple[float, float] | str:
+    if text == "auto":
+        return text
+    try:
+        x, y = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not X,Y (m) or auto") from None
+    return x, y
+
+
+def add_uav_source_arguments(parser: argparse.ArgumentParser) -> None:
+    """Flags choosing the pose source: the Zenoh key (default), a live link or a .tlog."""
+    which = parser.add_mutually_exclusive_group()
+    which.add_argument("--uav-link", metavar="URL",
+                       help="real drone on a live MAVLink link (mavutil URL, e.g. "
+                            "udpin:0.0.0.0:14550) instead of uav/mavlink")
+    which.add_argument("--uav-tlog", metavar="FILE",
+                       help="replay a recorded .tlog in simulation time instead of uav/mavlink")
+    parser.add_argument("--uav-tlog-start", type=float, metavar="S",
+                        help="log time (s after its first pose) at simulation time 0 "
+                             "(default: 0)")
+    parser.add_argument("--uav-tlog-speed", type=float, metavar="F",
+                        help="log seconds per simulated second (default: 1)")
+    parser.add_argument("--uav-origin", type=_origin, metavar="X,Y|auto",
+                        help="map point (m) of a real drone's local NED origin (default: "
+                             "0,0); auto puts its first pose on the scenario's hover point")
+
+
+@contextmanager
+def open_uav_source(args: argparse.Namespace, session: zenoh.Session, keys: RunKeys,
+                    scenario: Scenario) -> Iterator[UavPoseSource]:
+    """The source the flags ask for, open for the ``with`` block."""
+    if args.uav_tlog is None and (args.uav_tlog_start, args.uav_tlog_speed) != (None, None):
+        raise CosimError("--uav-tlog-start and --uav-tlog-speed apply only to --uav-tlog")
+    if args.uav_link is None and args.uav_tlog is None:
+        if args.uav_origin is not None:
+            raise CosimError("--uav-origin applies only to --uav-link or --uav-tlog")
+        inbox = Inbox()
+        sub = session.declare_subscriber(keys.uav_mavlink, inbox.callback)
+        try:
+            yield ZenohUavSource(inbox, scenario.map.dt)
+        finally:
+            sub.undeclare()  # type: ignore[no-untyped-call]
+        return
+    origin = None if args.uav_origin == "auto" else args.uav_origin or (0.0, 0.0)
+    if args.uav_tlog is not None:
+        replay = TlogUavSource(args.uav_tlog, 1.0 if args.uav_tlog_speed is None
+                               else args.uav_tlog_speed, args.uav_tlog_start or 0.0)
+        yield OriginShift(replay, origin, scenario.uav.hover_point)
+        return
+    link = MavlinkLinkSource(args.uav_link)
+    try:
+        yield OriginShift(link, origin, scenario.uav.hover_point)
+    finally:
+        link.close()
