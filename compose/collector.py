@@ -1,7 +1,10 @@
 """The launcher's own seat in the run: it watches truth, events and plans as they pass.
 
 It collects the episode (for plots and equivalence checks) and renders the once-per-second
-status line. Like every other process it only enqueues in callbacks.
+status line. Like every other process it only enqueues in callbacks. During the run it
+keeps the raw payloads and decodes only the newest ones for the status line; the lists are
+decoded when first read, so the launcher does not compete with the stack for the CPU
+(every frame's truth and tracks would cost it as much decoding as observer and planner).
 """
 
 from __future__ import annotations
@@ -17,7 +20,7 @@ from protocol.codec import decode
 from protocol.errors import ProtocolError
 from protocol.keys import RunKeys
 from protocol.messages import PlanState, TrackList, WorldEvent, WorldTruth
-from protocol.session import Inbox
+from protocol.session import Inbox, Received
 
 __all__ = ["Collector"]
 
@@ -36,11 +39,11 @@ class Collector:
         conf.insert_json5("transport/link/tx/lease", "1000")
         self._conf = conf
         self.inbox = Inbox()
-        self.truths: list[WorldTruth] = []
-        self.events: list[WorldEvent] = []
-        self.plans: list[PlanState] = []
-        self.tracks: list[TrackList] = []
-        self.drops = 0
+        self._kinds: dict[str, tuple[type[Any], list[Any]]] = {
+            keys.world_truth: (WorldTruth, []), keys.world_events: (WorldEvent, []),
+            keys.ugv_plan: (PlanState, []), keys.uav_tracks: (TrackList, [])}
+        self._waiting: list[Received] = []
+        self._drops = 0
 
     def __enter__(self) -> Collector:
         self.session = zenoh.open(self._conf)
@@ -58,28 +61,66 @@ class Collector:
         self.session.close()  # type: ignore[no-untyped-call]
 
     def pump(self, timeout: float) -> None:
+        """Take what arrived (waiting up to ``timeout`` s); decoding waits for a reader."""
         first = self.inbox.get(timeout)
-        kinds: dict[str, tuple[type[Any], list[Any]]] = {
-            self.keys.world_truth: (WorldTruth, self.truths),
-            self.keys.world_events: (WorldEvent, self.events),
-            self.keys.ugv_plan: (PlanState, self.plans),
-            self.keys.uav_tracks: (TrackList, self.tracks)}
-        for item in ([first] if first else []) + self.inbox.drain():
-            cls, into = kinds[item.key]
+        self._waiting.extend(([first] if first else []) + self.inbox.drain())
+
+    @property
+    def truths(self) -> list[WorldTruth]:
+        return self._decoded(self.keys.world_truth)
+
+    @property
+    def events(self) -> list[WorldEvent]:
+        return self._decoded(self.keys.world_events)
+
+    @property
+    def plans(self) -> list[PlanState]:
+        return self._decoded(self.keys.ugv_plan)
+
+    @property
+    def tracks(self) -> list[TrackList]:
+        return self._decoded(self.keys.uav_tracks)
+
+    @property
+    def drops(self) -> int:
+        """Payloads that did not decode."""
+        self._decode_waiting()
+        return self._drops
+
+    def _decoded(self, key: str) -> list[Any]:
+        self._decode_waiting()
+        return self._kinds[key][1]
+
+    def _decode_waiting(self) -> None:
+        for item in self._waiting:
+            cls, into = self._kinds[item.key]
             try:
                 into.append(decode(item.payload, cls))
             except ProtocolError:
-                self.drops += 1
+                self._drops += 1
+        self._waiting.clear()
+
+    def _newest(self, key: str) -> Any | None:
+        """The newest message on ``key`` that decodes, without decoding the rest."""
+        cls, done = self._kinds[key]
+        for item in reversed(self._waiting):
+            if item.key == key:
+                try:
+                    return decode(item.payload, cls)
+                except ProtocolError:
+                    continue
+        return done[-1] if done else None
 
     def status_line(self) -> str:
-        if not self.truths:
+        truth: WorldTruth | None = self._newest(self.keys.world_truth)
+        if truth is None:
             return "waiting for the first frame..."
-        truth = self.truths[-1]
-        plan = self.plans[-1] if self.plans else None
+        plan: PlanState | None = self._newest(self.keys.ugv_plan)
+        tracks: TrackList | None = self._newest(self.keys.uav_tracks)
         ugv = (truth.ugv.x, truth.ugv.y)
         nearest = min((math.dist(ugv, (o.x, o.y)) - o.radius for o in truth.obstacles),
                       default=math.inf)
         goal = math.dist(ugv, self.waypoints[min(truth.waypoint_index, len(self.waypoints) - 1)])
         return (f"tick {truth.tick:5d} t={truth.t:6.1f}s case {plan.case if plan else '-':>2} "
                 f"nearest obstacle {nearest:5.2f} m  waypoint {truth.waypoint_index} "
-                f"at {goal:5.2f} m  tracks {len(self.tracks[-1].tracks) if self.tracks else 0}")
+                f"at {goal:5.2f} m  tracks {len(tracks.tracks) if tracks else 0}")

@@ -21,6 +21,7 @@ class LatencyLog:
     def __init__(self) -> None:
         self._published: dict[int, float] = {}
         self.delays: list[float] = []
+        self.ticks: list[int] = []
         self._start = self._last = 0.0
         self.frames = 0
 
@@ -38,6 +39,7 @@ class LatencyLog:
         sent = self._published.pop(tick, None)
         if sent is not None:
             self.delays.append(time.perf_counter() - sent)
+            self.ticks.append(tick)
 
     def summary(self) -> str:
         """One log line: frames per second and truth-to-setpoint median / p99 (ms)."""
@@ -45,6 +47,8 @@ class LatencyLog:
         if len(self.delays) < 2:
             return f"latency: {self.frames} frames, too few setpoints to measure"
         q = statistics.quantiles(self.delays, n=100, method="inclusive")
+        worst = sorted(zip(self.delays, self.ticks, strict=True), reverse=True)[:3]
         return (f"latency: frames={self.frames} frames_per_s={self.frames / wall:.1f} "
                 f"truth_to_setpoint_ms median={statistics.median(self.delays) * 1e3:.3f} "
-                f"p99={q[98] * 1e3:.3f} n={len(self.delays)}")
+                f"p99={q[98] * 1e3:.3f} n={len(self.delays)} worst(ms@tick)="
+                + ",".join(f"{d * 1e3:.1f}@{k}" for d, k in worst))

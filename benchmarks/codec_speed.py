@@ -1,0 +1,53 @@
+"""Codec speed: encode and decode of WorldTruth / TrackList with 10 and 100 items.
+
+Decode is timed on the fast path (exact, valid data) and, for comparison, on the full
+field-by-field checker that names the field of any rejection.
+
+    python benchmarks/codec_speed.py
+"""
+
+from __future__ import annotations
+
+import sys
+import timeit
+from typing import Any
+
+import msgpack
+
+from protocol.codec import _checker, decode, encode
+from protocol.messages import ObstacleTruth, Track, TrackList, VehicleState, WorldTruth
+
+
+def samples(n: int) -> list[Any]:
+    cov = tuple(float(i) for i in range(16))
+    obstacles = tuple(ObstacleTruth(i, 1.0, 2.0, 0.1, 0.2, 0.3) for i in range(n))
+    tracks = tuple(Track(i, 1.0, 2.0, 0.1, 0.2, cov, 0.3, hits=3, age=4, measurement=(1.0, 2.0))
+                   for i in range(n))
+    return [WorldTruth(1, 0.1, 5, obstacles, VehicleState(1.0, 2.0), VehicleState(3.0, 4.0)),
+            TrackList(1, 0.1, 5, tracks)]
+
+
+def best_us(fn: Any, number: int = 200) -> float:
+    return min(timeit.repeat(fn, number=number, repeat=5)) / number * 1e6
+
+
+def main() -> int:
+    print("| message | bytes | encode (us) | decode (us) | full checker decode (us) |")
+    print("|---|---|---|---|---|")
+    for n in (10, 100):
+        for msg in samples(n):
+            cls, payload = type(msg), encode(msg)
+            check = _checker(cls)
+
+            def full(payload: bytes = payload, check: Any = check, name: str = cls.__name__
+                     ) -> Any:
+                return check(msgpack.unpackb(payload, raw=False), name)
+            print(f"| {cls.__name__}, {n} items | {len(payload)} | "
+                  f"{best_us(lambda m=msg: encode(m)):.1f} | "
+                  f"{best_us(lambda p=payload, c=cls: decode(p, c)):.1f} | "
+                  f"{best_us(full):.1f} |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
