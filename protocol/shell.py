@@ -12,6 +12,8 @@ import logging
 import signal
 import threading
 import time
+from collections.abc import Callable
+from dataclasses import dataclass
 from types import FrameType
 
 import msgpack
@@ -20,13 +22,15 @@ import zenoh
 from protocol.errors import CosimError, ScenarioError
 from protocol.keys import RunKeys
 from protocol.scenario import Scenario, from_dict, load_scenario, with_overrides
-from protocol.session import DEFAULT_ENDPOINT, TransportOptions
+from protocol.session import DEFAULT_ENDPOINT, TransportOptions, zenoh_config
 
 __all__ = [
+    "Process",
     "add_common_arguments",
     "fetch_scenario",
     "install_stop_handlers",
     "resolve_scenario",
+    "run_process",
     "setup_logging",
     "transport_options",
 ]
@@ -120,3 +124,32 @@ def resolve_scenario(args: argparse.Namespace, session: zenoh.Session, keys: Run
         overrides["timing.mode"] = args.mode
     return with_overrides(scenario, overrides) if overrides else scenario
 
+
+
+@dataclass(frozen=True, slots=True)
+class Process:
+    """What a process body gets: its open session, the scenario in force, its run keys."""
+
+    session: zenoh.Session
+    scenario: Scenario
+    keys: RunKeys
+    stop: threading.Event
+    log: logging.Logger
+
+
+def run_process(name: str, args: argparse.Namespace, body: Callable[[Process], int]) -> int:
+    """The life of every process: log, trap signals, open Zenoh, get the scenario, run.
+
+    Bad input (a bad ``--run``, scenario or endpoint) is one logged line and exit status 2;
+    the session is closed whatever happens, which undeclares what the body declared.
+    """
+    log = setup_logging(name, args.log_level)
+    stop = install_stop_handlers()
+    try:
+        keys = RunKeys(args.run)
+        with zenoh.open(zenoh_config(transport_options(args))) as session:
+            scenario = resolve_scenario(args, session, keys, stop)
+            return body(Process(session, scenario, keys, stop, log))
+    except CosimError as exc:
+        log.error("%s", exc)
+        return 2

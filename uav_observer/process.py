@@ -21,18 +21,12 @@ from collections.abc import Sequence
 import zenoh
 
 from protocol.codec import decode, encode
-from protocol.errors import CosimError, ProtocolError
+from protocol.errors import ProtocolError
 from protocol.keys import RunKeys
 from protocol.messages import VehicleState, WorldTruth
 from protocol.scenario import Scenario
-from protocol.session import Inbox, zenoh_config
-from protocol.shell import (
-    add_common_arguments,
-    install_stop_handlers,
-    resolve_scenario,
-    setup_logging,
-    transport_options,
-)
+from protocol.session import Inbox
+from protocol.shell import Process, add_common_arguments, run_process
 from uav_observer.observer import make_observer
 from uav_observer.shell.uav_source import (
     PoseBook,
@@ -52,17 +46,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     add_common_arguments(p)
     add_uav_source_arguments(p)
     args = p.parse_args(argv)
-    log = setup_logging("uav_observer", args.log_level)
-    stop = install_stop_handlers()
-    keys = RunKeys(args.run)
-    try:
-        with zenoh.open(zenoh_config(transport_options(args))) as session:
-            scenario = resolve_scenario(args, session, keys, stop)
-            with open_uav_source(args, session, keys, scenario) as source:
-                return ObserverShell(session, scenario, keys, stop, log, source).run()
-    except CosimError as exc:
-        log.error("%s", exc)
-        return 2
+
+    def body(ctx: Process) -> int:
+        with open_uav_source(args, ctx.session, ctx.keys, ctx.scenario) as source:
+            return ObserverShell(ctx.session, ctx.scenario, ctx.keys, ctx.stop, ctx.log,
+                                 source).run()
+
+    return run_process("uav_observer", args, body)
 
 
 class ObserverShell:

@@ -20,18 +20,11 @@ from collections.abc import Sequence
 
 import zenoh
 
-from protocol.errors import CosimError
 from protocol.keys import RunKeys
 from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
 from protocol.scenario import Scenario
-from protocol.session import LivelinessWatch, zenoh_config
-from protocol.shell import (
-    add_common_arguments,
-    install_stop_handlers,
-    resolve_scenario,
-    setup_logging,
-    transport_options,
-)
+from protocol.session import LivelinessWatch
+from protocol.shell import Process, add_common_arguments, run_process
 from ugv_planner.planner import make_planner
 from ugv_planner.shell.link import UgvLink
 
@@ -42,16 +35,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="ugv-planner", description=__doc__.splitlines()[0])
     add_common_arguments(p)
     args = p.parse_args(argv)
-    log = setup_logging("ugv_planner", args.log_level)
-    stop = install_stop_handlers()
-    keys = RunKeys(args.run)
-    try:
-        with zenoh.open(zenoh_config(transport_options(args))) as session:
-            scenario = resolve_scenario(args, session, keys, stop)
-            return PlannerShell(session, scenario, keys, stop, log).run()
-    except CosimError as exc:
-        log.error("%s", exc)
-        return 2
+
+    def body(ctx: Process) -> int:
+        return PlannerShell(ctx.session, ctx.scenario, ctx.keys, ctx.stop, ctx.log).run()
+
+    return run_process("ugv_planner", args, body)
 
 
 class PlannerShell:

@@ -19,19 +19,13 @@ from collections.abc import Sequence
 import msgpack
 import zenoh
 
-from protocol.errors import CosimError, ProtocolError
+from protocol.errors import ProtocolError
 from protocol.keys import RunKeys
 from protocol.mavlink import MavlinkParser, command_from, velocity_command_from
 from protocol.messages import VelocityCommand
 from protocol.scenario import Scenario, to_dict
-from protocol.session import Inbox, LivelinessWatch, zenoh_config
-from protocol.shell import (
-    add_common_arguments,
-    install_stop_handlers,
-    resolve_scenario,
-    setup_logging,
-    transport_options,
-)
+from protocol.session import Inbox, LivelinessWatch
+from protocol.shell import Process, add_common_arguments, run_process, setup_logging
 from world_sim.shell.latency import LatencyLog
 from world_sim.shell.telemetry import Telemetry
 from world_sim.world import World
@@ -55,21 +49,17 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(argv)
-    log = setup_logging("world_sim", args.log_level)
     if args.scenario is None:
-        log.error("--scenario is required: world_sim is the scenario's source of truth")
+        setup_logging("world_sim", args.log_level).error(
+            "--scenario is required: world_sim is the scenario's source of truth")
         return 2
-    stop = install_stop_handlers()
-    keys = RunKeys(args.run)
-    try:
-        with zenoh.open(zenoh_config(transport_options(args))) as session:
-            scenario = resolve_scenario(args, session, keys, stop)
-            shell = WorldShell(session, scenario, keys, stop, log)
-            waits = [keys.alive(n) for n in args.wait_for.split(",") if n]
-            return shell.run(waits, args.start_timeout)
-    except CosimError as exc:
-        log.error("%s", exc)
-        return 2
+
+    def body(ctx: Process) -> int:
+        waits = [ctx.keys.alive(n) for n in args.wait_for.split(",") if n]
+        shell = WorldShell(ctx.session, ctx.scenario, ctx.keys, ctx.stop, ctx.log)
+        return shell.run(waits, args.start_timeout)
+
+    return run_process("world_sim", args, body)
 
 
 class WorldShell:
