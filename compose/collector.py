@@ -17,7 +17,7 @@ from typing import Any
 import zenoh
 
 from protocol.codec import decode
-from protocol.errors import ProtocolError
+from protocol.errors import CosimError, ProtocolError
 from protocol.keys import RunKeys
 from protocol.messages import PlanState, TrackList, WorldEvent, WorldTruth
 from protocol.session import Inbox, Received
@@ -46,7 +46,10 @@ class Collector:
         self._drops = 0
 
     def __enter__(self) -> Collector:
-        self.session = zenoh.open(self._conf)
+        try:
+            self.session = zenoh.open(self._conf)
+        except zenoh.ZError as exc:
+            raise CosimError(f"launcher: cannot join the run's Zenoh network: {exc}") from None
         k = self.keys
         self._subs = [self.session.declare_subscriber(key, self.inbox.callback)
                       for key in (k.world_truth, k.world_events, k.ugv_plan, k.uav_tracks)]

@@ -22,6 +22,7 @@ from pathlib import Path
 
 from compose.collector import Collector
 from compose.toml_out import scenario_to_toml
+from protocol.errors import CosimError
 from protocol.keys import RunKeys
 from protocol.scenario import Scenario
 
@@ -29,6 +30,7 @@ __all__ = ["Child", "UpResult", "free_port", "up"]
 
 OUTCOMES = {0: "success", 3: "collision", 4: "timeout"}
 CHILD_DIED = 6
+ROUTER_START_TIMEOUT = 15.0
 STOP_GRACE = 5.0
 
 
@@ -73,6 +75,21 @@ class UpResult:
     exit_codes: dict[str, int] = field(default_factory=dict)
 
 
+def _wait_for_listener(child: Child, port: int, timeout: float) -> None:
+    """Block until ``child`` accepts TCP on ``port``: Zenoh clients fail at once otherwise."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if child.popen.poll() is not None:
+            raise CosimError(f"{child.name} exited with code {child.popen.returncode} before "
+                             f"listening on port {port}:\n{child.tail()}")
+        with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+            if s.connect_ex(("127.0.0.1", port)) == 0:
+                return
+        time.sleep(0.05)
+    child.stop()
+    raise CosimError(f"{child.name} did not listen on port {port} within {timeout:.0f} s")
+
+
 def spawn(name: str, module: str, args: list[str], log_dir: Path) -> Child:
     log_path = log_dir / f"{name}.log"
     with log_path.open("wb") as log:
@@ -90,12 +107,14 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
     logs.mkdir(parents=True, exist_ok=True)
     scenario_file = logs / "scenario.toml"
     scenario_file.write_text(scenario_to_toml(scenario))
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    port = free_port()
+    endpoint = f"tcp/127.0.0.1:{port}"
     common = ["--run", run, "--log-level", log_level]
     joins = ["--zenoh-mode", "client", "--connect", endpoint] if router else ["--connect", endpoint]
     children: list[Child] = []
     if router:
         children.append(spawn("router", "compose.router", ["--listen", endpoint], logs))
+        _wait_for_listener(children[-1], port, ROUTER_START_TIMEOUT)
     waits = ["uav_observer", "ugv_planner", "launcher"] + (["recorder"] if record else [])
     world_join = joins if router else ["--listen", endpoint]
     children.append(spawn("world_sim", "world_sim.process",

@@ -95,3 +95,16 @@ def test_realtime_mission_completes(run_name: str, tmp_path: Path,
     assert world["setpoints"] >= 0.8 * last.tick
     assert planner["tracks"] >= 0.8 * last.tick
     assert sum(p.case >= 1 for p in result.collector.plans) >= 0.8 * last.tick
+
+
+def test_router_mode_equals_the_in_process_twin(
+        run_name: str, tmp_path: Path, show_logs: Callable[[Path], None]) -> None:
+    """``cosim up --router``: a Zenoh router process, every process a client of it."""
+    scenario = with_overrides(PAPER, {"seed": SEED})
+    twin = run_episode(scenario, record=True)
+    assert twin.recording is not None
+    show_logs(tmp_path)
+    result = up(scenario, run_name, router=True, status=None, log_dir=tmp_path)
+    assert result.outcome == twin.outcome
+    assert result.exit_codes["router"] == 0  # it ran the whole mission and stopped cleanly
+    assert trajectory(result.collector.truths) == trajectory(twin.recording.truths)
