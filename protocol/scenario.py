@@ -155,6 +155,10 @@ class PlannerConfig:
     """``state``: positions and velocities of the (filtered) track state; ``measured``:
     each track's last raw detection (``Track.measurement``) and no velocity, so the
     effect of the cubic extrapolation on sensor noise can be measured."""
+    case_2_side: Literal["target", "away"] = "target"
+    """Case 2's perpendicular: ``target``, the one closer to the target direction (the
+    paper, as docs/paper.md reads it); ``away``, the one opposite to the obstacle's motion
+    across the line of sight (falls back to ``target`` when that motion is slow)."""
     static_speed: float = 0.05
     """An obstacle slower than this over its stored samples is static (m/s)."""
     target_tolerance: float = 0.2

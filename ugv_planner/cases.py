@@ -62,6 +62,7 @@ __all__ = [
     "CollisionEstimate",
     "Reaction",
     "came_from_side",
+    "case_2_away_heading",
     "case_2_heading",
     "classify",
     "collision_estimate",
@@ -179,6 +180,27 @@ def case_2_heading(obstacle: Vec, robot: Vec, target_direction: Vec) -> Vec:
     return ccw if ccw_dot >= cw_dot else cw
 
 
+CROSSING_SPEED = 0.2
+"""Below this speed (m/s) across the line of sight, ``away`` keeps the target side."""
+
+
+def case_2_away_heading(obstacle: Vec, robot: Vec, velocity: Vec, fallback: Vec) -> Vec:
+    """Case 2, ``case_2_side = "away"``: the perpendicular opposite to the obstacle's
+    motion across the line of sight, so the escape does not run along its path.
+
+    Not in the paper: its case 2 looks at positions only (docs/paper.md, case 2).
+    """
+    ax, ay = robot[0] - obstacle[0], robot[1] - obstacle[1]
+    norm = math.hypot(ax, ay)
+    if norm == 0.0:
+        return fallback
+    ccw = (-ay / norm, ax / norm)
+    across = ccw[0] * velocity[0] + ccw[1] * velocity[1]
+    if abs(across) < CROSSING_SPEED:
+        return fallback
+    return (-ccw[0], -ccw[1]) if across > 0.0 else ccw
+
+
 def came_from_side(history: History, path: RobotPath,
                    approach: Literal["intended", "literal"], velocity: Vec) -> int:
     """Case 4: +1 for the left detour, -1 for the right one, 0 when φ does not change."""
@@ -231,7 +253,11 @@ def react(case: Case, history: History | None, path: RobotPath,
     if case in (Case.CASE_1, Case.CASE_5) or history is None:
         return Reaction(path.direction)
     if case is Case.CASE_2:
-        return Reaction(case_2_heading(history[-1].position, path.robot, path.direction))
+        heading = case_2_heading(history[-1].position, path.robot, path.direction)
+        if config.case_2_side == "away":
+            velocity = obstacle_velocity(history, config.track_input)
+            heading = case_2_away_heading(history[-1].position, path.robot, velocity, heading)
+        return Reaction(heading)
     point = _intermediate_target(case, history, path, config)
     return Reaction(_heading_to(path.robot, point, path.direction), point)
 

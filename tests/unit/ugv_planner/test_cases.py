@@ -204,3 +204,18 @@ def test_classify_static_versus_moving_on_path() -> None:
     moving = _history([(3.0, 0.35 - 0.1 * k) for k in range(4)], velocity=(0.0, -1.0))
     assert in_region_i(moving[-1].position, path.robot, path.target)
     assert classify(moving, path, config, 0.3) is Case.CASE_4
+
+
+def test_case_2_away_turns_against_the_obstacles_crossing_motion() -> None:
+    from ugv_planner.cases import case_2_away_heading
+    obstacle, robot = (1.0, 1.0), (0.0, 0.0)
+    target_side = case_2_heading(obstacle, robot, (1.0, 0.0))
+    assert target_side == pytest.approx((math.sqrt(0.5), -math.sqrt(0.5)))
+    # crossing the line of sight towards (+x, -y), the target side: escape the other way
+    escape = case_2_away_heading(obstacle, robot, (1.0, -1.0), target_side)
+    assert escape == pytest.approx((-math.sqrt(0.5), math.sqrt(0.5)))
+    # crossing towards (-x, +y): the escape is the target side
+    assert case_2_away_heading(obstacle, robot, (-1.0, 1.0), target_side) == pytest.approx(
+        target_side)
+    # head-on, no motion across the line of sight: keep the paper's target side
+    assert case_2_away_heading(obstacle, robot, (-1.0, -1.0), target_side) == target_side
