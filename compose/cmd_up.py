@@ -11,6 +11,7 @@ from typing import Any
 from compose.launcher import UpResult, up
 from compose.overrides import apply_overrides
 from compose.plot import plot_recorded
+from protocol.keys import RunKeys
 from protocol.scenario import Scenario, load_scenario
 
 __all__ = ["add_parser", "run_up"]
@@ -64,6 +65,7 @@ def _scenario(path: str, args: argparse.Namespace) -> Scenario:
 def run_up(args: argparse.Namespace) -> int:
     scenario = _scenario(args.scenario, args)
     run = args.run or f"run-{uuid.uuid4().hex[:8]}"
+    RunKeys(run)  # a bad name fails here, before anything starts
     print(f"run {run}: {scenario.name} seed {scenario.seed}, {scenario.obstacles.count} "
           f"obstacles, {scenario.timing.mode}")
     result = up(scenario, run, record=args.record, router=args.router, log_dir=args.log_dir,

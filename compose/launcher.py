@@ -30,6 +30,8 @@ __all__ = ["Child", "UpResult", "free_port", "up"]
 
 OUTCOMES = {0: "success", 3: "collision", 4: "timeout"}
 CHILD_DIED = 6
+WORLD_EXIT_CODES = (0, 2, 3, 4, 5, 130)
+"""world_sim's documented exit codes; any other (a crash) is reported as CHILD_DIED."""
 ROUTER_START_TIMEOUT = 15.0
 STOP_GRACE = 5.0
 
@@ -154,16 +156,19 @@ def _supervise(children: list[Child], collector: Collector, logs: Path,
     codes = {c.name: c.stop() for c in reversed(children)}
     codes["world_sim"] = code
     outcome = OUTCOMES.get(code, "error")
-    if outcome == "error" and status is not None:
-        status(f"world_sim exited with code {code}; log tail:\n{world.tail()}")
-    return UpResult(outcome, code, collector, logs, codes)
+    if outcome == "error":
+        _warn(f"world_sim exited with code {code}; log tail ({world.log_path}):\n{world.tail()}")
+    return UpResult(outcome, code if code in WORLD_EXIT_CODES else CHILD_DIED, collector, logs,
+                    codes)
+
+
+def _warn(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)
 
 
 def _abort(children: list[Child], collector: Collector, logs: Path, dead: Child,
            status: Callable[[str], None] | None) -> UpResult:
     code = dead.popen.returncode
-    if status is not None:
-        status(f"{dead.name} died with exit code {code}; log tail ({dead.log_path}):\n"
-               f"{dead.tail()}")
+    _warn(f"{dead.name} died with exit code {code}; log tail ({dead.log_path}):\n{dead.tail()}")
     codes = {c.name: c.stop() for c in reversed(children)}
     return UpResult("error", CHILD_DIED, collector, logs, codes)

@@ -34,11 +34,11 @@ from protocol.errors import CosimError, ProtocolError
 from protocol.keys import RunKeys
 from protocol.mavlink import MavlinkParser
 from protocol.scenario import Scenario, to_dict
-from protocol.session import zenoh_config
 from protocol.shell import (
     add_common_arguments,
     fetch_scenario,
     install_stop_handlers,
+    open_session,
     resolve_scenario,
     setup_logging,
     transport_options,
@@ -206,7 +206,7 @@ def run(args: argparse.Namespace) -> int:
             raise CosimError(f"{path} exists; pass --overwrite to replace it")
     stop = install_stop_handlers()
     inbox = StampedInbox()
-    with zenoh.open(zenoh_config(transport_options(args))) as session:
+    with open_session(transport_options(args)) as session:
         scenario = (resolve_scenario(args, session, keys, stop)
                     if args.scenario is not None else None)  # a bad file fails before output
         recorder = McapRecorder(out, keys, tlog)

@@ -7,13 +7,11 @@
 from __future__ import annotations
 
 import argparse
-import json
-import logging
 from collections.abc import Sequence
 
-import zenoh
-
-from protocol.shell import install_stop_handlers, setup_logging
+from protocol.errors import CosimError
+from protocol.session import TransportOptions
+from protocol.shell import install_stop_handlers, open_session, setup_logging
 
 __all__ = ["main"]
 
@@ -23,23 +21,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--listen", action="append", metavar="ENDPOINT",
                    help="listen endpoint, repeatable (default: tcp/127.0.0.1:7447)")
     p.add_argument("--zenoh-config", metavar="JSON5", help="a router config file instead")
-    p.add_argument("--log-level", default="INFO")
+    p.add_argument("--log-level", default="INFO", choices=["DEBUG", "INFO", "WARNING", "ERROR"])
     args = p.parse_args(argv)
     log = setup_logging("router", args.log_level)
     stop = install_stop_handlers()
-    if args.zenoh_config:
-        conf = zenoh.Config.from_file(args.zenoh_config)
-    else:
-        conf = zenoh.Config()
-        conf.insert_json5("mode", '"router"')
-        conf.insert_json5("scouting/multicast/enabled", "false")
-        conf.insert_json5("listen/endpoints",
-                          json.dumps(args.listen or ["tcp/127.0.0.1:7447"]))
-        conf.insert_json5("transport/link/tx/lease", "1000")
-    with zenoh.open(conf) as session:
-        log.info("router %s listening on %s", session.info.zid(), args.listen)
+    listen = tuple(args.listen or ["tcp/127.0.0.1:7447"])
+    try:
+        session = open_session(TransportOptions(args.zenoh_config, "router", listen, ()))
+    except CosimError as exc:
+        log.error("%s", exc)
+        return 2
+    with session:
+        log.info("router %s listening on %s", session.info.zid(), list(listen))
         stop.wait()
-    logging.shutdown()
     return 0
 
 

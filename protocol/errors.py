@@ -2,7 +2,14 @@
 
 from __future__ import annotations
 
-__all__ = ["CosimError", "DecodeError", "ProtocolError", "ScenarioError", "SchemaVersionError"]
+__all__ = [
+    "CosimError",
+    "DecodeError",
+    "PeerUnavailable",
+    "ProtocolError",
+    "ScenarioError",
+    "SchemaVersionError",
+]
 
 
 class CosimError(Exception):
@@ -23,6 +30,10 @@ class DecodeError(ProtocolError):
 
 class SchemaVersionError(DecodeError):
     """A payload whose schema version this build does not understand."""
+
+
+class PeerUnavailable(CosimError):
+    """A process this one needs (world_sim, a router) did not answer in time."""
 
 
 class ScenarioError(CosimError):

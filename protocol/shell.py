@@ -19,16 +19,18 @@ from types import FrameType
 import msgpack
 import zenoh
 
-from protocol.errors import CosimError, ScenarioError
+from protocol.errors import CosimError, PeerUnavailable, ScenarioError
 from protocol.keys import RunKeys
 from protocol.scenario import Scenario, from_dict, load_scenario, with_overrides
 from protocol.session import DEFAULT_ENDPOINT, TransportOptions, zenoh_config
 
 __all__ = [
     "Process",
+    "Stopped",
     "add_common_arguments",
     "fetch_scenario",
     "install_stop_handlers",
+    "open_session",
     "resolve_scenario",
     "run_process",
     "setup_logging",
@@ -106,8 +108,10 @@ def fetch_scenario(session: zenoh.Session, keys: RunKeys, stop: threading.Event,
             except (ValueError, msgpack.UnpackException) as exc:
                 raise ScenarioError(f"{keys.world_scenario}: unreadable reply: {exc}") from None
         stop.wait(0.2)
-    raise CosimError(f"no scenario on {keys.world_scenario} after {timeout:.0f} s: is "
-                     "world_sim running with the same --run and reachable endpoints?")
+    if stop.is_set():
+        raise Stopped("stopped while waiting for the scenario")
+    raise PeerUnavailable(f"no scenario on {keys.world_scenario} after {timeout:.0f} s: is "
+                          "world_sim running with the same --run and reachable endpoints?")
 
 
 def resolve_scenario(args: argparse.Namespace, session: zenoh.Session, keys: RunKeys,
@@ -137,19 +141,42 @@ class Process:
     log: logging.Logger
 
 
+class Stopped(CosimError):
+    """SIGINT or SIGTERM arrived before the process got going."""
+
+
+EXIT_BAD_INPUT, EXIT_PEER_UNAVAILABLE, EXIT_STOPPED = 2, 5, 130
+
+
+def open_session(options: TransportOptions) -> zenoh.Session:
+    """``zenoh.open`` with its failures (port in use, bad endpoint) as a CosimError."""
+    try:
+        return zenoh.open(zenoh_config(options))
+    except zenoh.ZError as exc:
+        raise CosimError(f"cannot open the Zenoh session ({options.mode}, listen "
+                         f"{list(options.listen)}, connect {list(options.connect)}): "
+                         f"{exc}") from None
+
+
 def run_process(name: str, args: argparse.Namespace, body: Callable[[Process], int]) -> int:
     """The life of every process: log, trap signals, open Zenoh, get the scenario, run.
 
-    Bad input (a bad ``--run``, scenario or endpoint) is one logged line and exit status 2;
-    the session is closed whatever happens, which undeclares what the body declared.
+    Bad input (a bad ``--run``, scenario or endpoint, a port in use) is one logged line
+    and exit status 2, a missing world_sim 5, a signal before the start 130. The session
+    is closed whatever happens, which undeclares what the body declared.
     """
     log = setup_logging(name, args.log_level)
     stop = install_stop_handlers()
     try:
         keys = RunKeys(args.run)
-        with zenoh.open(zenoh_config(transport_options(args))) as session:
+        with open_session(transport_options(args)) as session:
             scenario = resolve_scenario(args, session, keys, stop)
             return body(Process(session, scenario, keys, stop, log))
+    except Stopped:
+        return EXIT_STOPPED
+    except PeerUnavailable as exc:
+        log.error("%s", exc)
+        return EXIT_PEER_UNAVAILABLE
     except CosimError as exc:
         log.error("%s", exc)
-        return 2
+        return EXIT_BAD_INPUT

@@ -32,7 +32,7 @@ class Observation:
     """One obstacle seen at time ``t`` from the robot."""
 
     t: float
-    """Time the track positions refer to (s): ``TrackList.t``."""
+    """Time the track positions refer to (s): their sensor frame (``planner.observed_at``)."""
     r: float
     """Centre distance from the robot (m): the paper's r_i^t."""
     phi: float

@@ -97,13 +97,23 @@ def _still_held(held: HeldTarget | None, obstacle_id: int, case: Case, waypoint_
     return None if dx * dx + dy * dy <= tolerance * tolerance else held
 
 
+def observed_at(tracks: TrackList, dt: float | None) -> float:
+    """When the track positions were true (s): their sensor frame ``source_tick * dt``.
+
+    A slow sensor republishes its last list and a late one delivers old positions, so
+    ``TrackList.t`` (the publication frame) would stamp stale positions as new and give
+    the cubic extrapolation a staircase. Without ``dt`` the list's own ``t`` is used.
+    """
+    return tracks.t if dt is None else tracks.source_tick * dt
+
+
 def paper_step(state: PaperState, tracks: TrackList, ugv: VehicleState, t: float,
                waypoints: Sequence[Vec], goal_tolerance: float,
-               config: PlannerConfig) -> tuple[PaperState, Decision]:
+               config: PlannerConfig, dt: float | None = None) -> tuple[PaperState, Decision]:
     """One frame of the paper's algorithm (Sec. II-A, Fig. 3) as a pure function."""
     robot = (ugv.x, ugv.y)
     index = advance_waypoint(state.waypoint_index, robot, waypoints, goal_tolerance)
-    memory = update_memory(state.memory, tracks.tracks, robot, tracks.t,
+    memory = update_memory(state.memory, tracks.tracks, robot, observed_at(tracks, dt),
                            config.critical_radius, config.track_input == "measured")
     if at_goal(index, robot, waypoints, goal_tolerance):
         return PaperState(memory, index), Decision(Case.CASE_1, (0.0, 0.0), index)
@@ -136,10 +146,11 @@ class PaperPlanner:
     """The paper's local planner (Sec. II-A) over the global path ``waypoints``."""
 
     def __init__(self, config: PlannerConfig, waypoints: Sequence[Vec],
-                 goal_tolerance: float) -> None:
+                 goal_tolerance: float, dt: float | None = None) -> None:
         self._config = config
         self._waypoints = tuple(waypoints)
         self._goal_tolerance = goal_tolerance
+        self._dt = dt
         self._state = PaperState()
 
     @property
@@ -151,7 +162,7 @@ class PaperPlanner:
              t: float) -> tuple[VelocityCommand, PlanState]:
         """One frame: see :func:`paper_step`."""
         self._state, decision = paper_step(self._state, tracks, ugv, t, self._waypoints,
-                                           self._goal_tolerance, self._config)
+                                           self._goal_tolerance, self._config, self._dt)
         return decision.outputs(tick, t)
 
 
@@ -182,7 +193,8 @@ def make_planner(scenario: Scenario) -> Planner:
     """The planner named by ``scenario.planner.name`` ("paper" or "straight")."""
     config = scenario.planner
     if config.name == "paper":
-        return PaperPlanner(config, scenario.waypoints, scenario.ugv.goal_tolerance)
+        return PaperPlanner(config, scenario.waypoints, scenario.ugv.goal_tolerance,
+                            scenario.map.dt)
     if config.name == "straight":
         return StraightPlanner(config, scenario.waypoints, scenario.ugv.goal_tolerance)
     raise ScenarioError(f"planner.name: unknown planner {config.name!r}")

@@ -30,6 +30,12 @@ from ugv_planner.shell.link import UgvLink
 
 __all__ = ["main"]
 
+LOCKSTEP_TRACK_WAIT = 0.75
+"""Lockstep waits for frame k's tracks while the observer is alive, up to this fraction of
+``timing.lockstep_timeout`` (wall time), so a slow observer under load costs time, not
+determinism; world_sim waits the whole timeout, so the planner always answers first.
+A frozen observer loses its token at the 1 s link lease and is caught sooner."""
+
 
 def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="ugv-planner", description=__doc__.splitlines()[0])
@@ -93,7 +99,7 @@ class PlannerShell:
                 # Without an observer the episode runs at wall time, so one can come back.
                 self.stop.wait(max(0.0, arrived + period - time.monotonic()))
                 self._failsafe(tick, "observer lost")
-            elif time.monotonic() - arrived > timing.tracks_stale:
+            elif time.monotonic() - arrived > LOCKSTEP_TRACK_WAIT * timing.lockstep_timeout:
                 self._failsafe(tick, "tracks stale")
 
     def _realtime(self, watch: LivelinessWatch) -> None:

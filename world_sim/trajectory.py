@@ -115,7 +115,8 @@ def draw_start(
         if keep_out.size == 0 or np.min(np.hypot(*(keep_out - p).T)) >= clearance:
             return p
     raise ScenarioError(
-        f"obstacles.start_clearance: {clearance!r} m (plus both radii) leaves no room for an "
+        f"obstacles.start_clearance: a centre distance of {clearance!r} m (the clearance plus "
+        f"both radii) leaves no room for an "
         f"obstacle start after {START_ATTEMPTS} draws; lower it or enlarge the map"
     )
 

@@ -70,7 +70,7 @@ def test_empty_world_succeeds_in_about_path_length_over_speed(paper: Scenario) -
     # Accelerating from rest at A = 2 costs about speed / (2 A) = 0.5 s over the ideal.
     assert ideal - 0.2 <= r.time <= ideal + 0.8
     assert r.path_length == pytest.approx(scenario.path_length, abs=scenario.ugv.goal_tolerance)
-    assert math.isinf(r.min_separation) or r.min_separation > 1.0
+    assert math.isinf(r.min_separation)  # no obstacle: no gap to measure
     assert r.recording is not None
     assert all(not p.intermediate_target for p in r.recording.plans)
 

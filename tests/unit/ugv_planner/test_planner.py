@@ -152,3 +152,22 @@ def test_make_planner_chooses_by_name() -> None:
     straight = dataclasses.replace(
         scenario, planner=dataclasses.replace(scenario.planner, name="straight"))
     assert isinstance(make_planner(straight), StraightPlanner)
+
+
+def test_observations_are_stamped_with_the_sensor_frame_not_the_publication() -> None:
+    """A 5 Hz sensor republishes each list on the next 10 Hz frame: the memory must not
+    store the repeat as a new observation (a staircase for the cubic extrapolation)."""
+    planner = PaperPlanner(PlannerConfig(), [TARGET], 0.2, dt=DT)
+    for tick in range(8):
+        source = tick - tick % 2  # sensor frames on even ticks, repeated on odd ones
+        x = 2.0 - 0.05 * source
+        track = Track(7, x, 0.8, -0.5, 0.0, (0.0,) * 16, 0.25)
+        planner.plan(TrackList(tick, tick * DT, 0, (track,), source_tick=source),
+                     VehicleState(0.0, 0.0), tick, tick * DT)
+    history = planner.state.memory[7]
+    assert [round(o.t, 9) for o in history] == [0.0, 0.2, 0.4, 0.6]
+    assert [o.x for o in history] == pytest.approx([2.0, 1.9, 1.8, 1.7])
+    legacy = PaperPlanner(PlannerConfig(), [TARGET], 0.2)  # no dt: stamped with TrackList.t
+    legacy.plan(TrackList(3, 0.3, 0, (Track(7, 2.0, 0.8, 0, 0, (0.0,) * 16, 0.25),),
+                          source_tick=1), VehicleState(0.0, 0.0), 3, 0.3)
+    assert legacy.state.memory[7][-1].t == 0.3
