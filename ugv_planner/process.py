@@ -59,6 +59,7 @@ class PlannerShell:
         self.link = UgvLink(session, keys, scenario.map.dt, log)
         self.plan_pub = session.declare_publisher(keys.ugv_plan)
         self.observer_key = keys.alive("uav_observer")
+        self.observer_seen = False
         self.failsafe_reason = ""
         self.last_tick = -1
 
@@ -95,7 +96,7 @@ class PlannerShell:
             tracks = self.link.tracks.get(tick)
             if tracks is not None:
                 self._plan(tracks, state, tick)
-            elif not watch.is_alive(self.observer_key):
+            elif self._observer_lost(watch):
                 # Without an observer the episode runs at wall time, so one can come back.
                 self.stop.wait(max(0.0, arrived + period - time.monotonic()))
                 self._failsafe(tick, "observer lost")
@@ -120,13 +121,20 @@ class PlannerShell:
             now = time.monotonic()
             if (now - arrived) * timing.speed_factor > timing.telemetry_stale:
                 self._failsafe(tick, "telemetry stale")
-            elif not watch.is_alive(self.observer_key):
+            elif self._observer_lost(watch):
                 self._failsafe(tick, "observer lost")
             elif tracks is None or (now - tracks[1]) * timing.speed_factor > timing.tracks_stale:
                 self._failsafe(tick, "tracks stale")
             else:
                 planned = tracks[0].tick
                 self._plan(tracks[0], state, tick)
+
+    def _observer_lost(self, watch: LivelinessWatch) -> bool:
+        """The observer's token went away after it was seen (at start its token may reach
+        this process a moment after world_sim, which waited for it, sent frame 0)."""
+        alive = watch.is_alive(self.observer_key)
+        self.observer_seen = self.observer_seen or alive
+        return self.observer_seen and not alive
 
     def _plan(self, tracks: TrackList, state: VehicleState, tick: int) -> None:
         if self.failsafe_reason:
