@@ -57,7 +57,9 @@ class PlannerShell:
             session, scenario, keys, stop, log)
         self.planner = make_planner(scenario)
         self.link = UgvLink(session, keys, scenario.map.dt, log)
-        self.plan_pub = session.declare_publisher(keys.ugv_plan)
+        # BLOCK: recorders must get every decision (DROP loses samples in bursts)
+        self.plan_pub = session.declare_publisher(
+            keys.ugv_plan, congestion_control=zenoh.CongestionControl.BLOCK)
         self.observer_key = keys.alive("uav_observer")
         self.observer_seen = False
         self.failsafe_reason = ""
