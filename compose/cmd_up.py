@@ -48,7 +48,11 @@ def add_parser(sub: Any) -> None:
     p.set_defaults(handler=run_up)
     d = sub.add_parser("demo", help="cosim up on the paper's scenario, with a plot",
                        description="The paper's corner-to-corner mission as separate "
-                                   "processes, drawn to --plot (default: demo.png).")
+                                   "processes, the UGV planning on the helper drone's "
+                                   "Kalman tracks (sensor.perception = tracker), drawn to "
+                                   "--plot (default: demo.png). Exit status 0 whenever the "
+                                   "episode ran, whatever its outcome (cosim up reports the "
+                                   "outcome in its exit status).")
     d.add_argument("--scenario", default=None, help="scenario (default: the paper's)")
     d.add_argument("--plot", default="demo.png", metavar="PNG")
     _common(d)
@@ -79,7 +83,9 @@ def run_up(args: argparse.Namespace) -> int:
 def run_demo(args: argparse.Namespace) -> int:
     if args.scenario is None:
         args.scenario = str(resources.files("compose") / "scenarios" / "paper.toml")
-    return run_up(args)
+    args.set = ['sensor.perception="tracker"', *args.set]  # the user's --set wins
+    code = run_up(args)
+    return 0 if code in EXIT_CODES.values() else code
 
 
 def _report(result: UpResult, scenario: Scenario, plot: str | None) -> None:
