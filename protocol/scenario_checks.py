@@ -1,0 +1,85 @@
+"""Range checks of a scenario: each failure names the dotted key, the value and why."""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Any
+
+from protocol.errors import ScenarioError
+
+if TYPE_CHECKING:
+    from protocol.scenario import MapConfig, Point, Scenario, SensorConfig, TrackerConfig
+
+__all__ = ["check_ranges"]
+
+
+def _require(ok: bool, key: str, value: Any, why: str) -> None:
+    if not ok:
+        raise ScenarioError(f"{key}: {value!r} {why}")
+
+
+def _inside(point: Point, m: MapConfig) -> bool:
+    return 0.0 <= point[0] <= m.width and 0.0 <= point[1] <= m.height
+
+
+def check_ranges(s: Scenario) -> None:
+    """Raise :class:`ScenarioError` naming the first key whose value is out of range."""
+    m, u, o, p = s.map, s.ugv, s.obstacles, s.planner
+    _require(0 <= s.seed < 2**63, "seed", s.seed, "must be in [0, 2**63)")
+    _require(m.width > 0, "map.width", m.width, "must be > 0")
+    _require(m.height > 0, "map.height", m.height, "must be > 0")
+    _require(0 < m.dt <= 1.0, "map.dt", m.dt, "must be in (0, 1] s")
+    _require(m.timeout_per_metre > 0, "map.timeout_per_metre", m.timeout_per_metre, "must be > 0")
+    _require(len(s.waypoints) >= 1, "waypoints", s.waypoints, "must hold at least one point")
+    _require(_inside(u.start, m), "ugv.start", u.start, "must lie inside the map")
+    for i, w in enumerate(s.waypoints):
+        _require(_inside(w, m), f"waypoints[{i}]", w, "must lie inside the map")
+    for key, value in (("ugv.radius", u.radius), ("ugv.max_speed", u.max_speed),
+                       ("ugv.max_acceleration", u.max_acceleration),
+                       ("ugv.setpoint_timeout", u.setpoint_timeout),
+                       ("ugv.goal_tolerance", u.goal_tolerance),
+                       ("obstacles.radius", o.radius), ("obstacles.max_speed", o.max_speed),
+                       ("obstacles.max_acceleration", o.max_acceleration),
+                       ("uav.altitude", s.uav.altitude), ("uav.max_speed", s.uav.max_speed),
+                       ("planner.speed", p.speed), ("planner.target_tolerance", p.target_tolerance),
+                       ("sensor.sensing_radius", s.sensor.sensing_radius),
+                       ("sensor.rate", s.sensor.rate),
+                       ("timing.speed_factor", s.timing.speed_factor),
+                       ("timing.lockstep_timeout", s.timing.lockstep_timeout),
+                       ("timing.tracks_stale", s.timing.tracks_stale),
+                       ("timing.telemetry_stale", s.timing.telemetry_stale)):
+        _require(value > 0, key, value, "must be > 0")
+    _require(0 <= o.count <= 10_000, "obstacles.count", o.count, "must be in [0, 10000]")
+    lo, hi = o.segment_duration
+    _require(0 < lo <= hi, "obstacles.segment_duration", o.segment_duration,
+             "must be [min, max] with 0 < min <= max")
+    _require(o.start_clearance >= 0, "obstacles.start_clearance", o.start_clearance, "must be >= 0")
+    _require(p.critical_radius >= u.radius, "planner.critical_radius", p.critical_radius,
+             f"must be >= ugv.radius ({u.radius}) (Sec. II-A: r_robot <= r_ca)")
+    _require(p.safe_zone_distance >= u.radius / 2, "planner.safe_zone_distance",
+             p.safe_zone_distance, f"must be >= ugv.radius / 2 ({u.radius / 2}) (Sec. II-A)")
+    _require(p.static_speed >= 0, "planner.static_speed", p.static_speed, "must be >= 0")
+    _check_sensor(s.sensor)
+    _check_tracker(s.tracker)
+
+
+def _check_sensor(c: SensorConfig) -> None:
+    _require(0 < c.field_of_view < math.pi, "sensor.field_of_view", c.field_of_view,
+             "must be in (0, pi) rad")
+    _require(c.position_noise >= 0, "sensor.position_noise", c.position_noise, "must be >= 0")
+    _require(0 <= c.detection_probability <= 1, "sensor.detection_probability",
+             c.detection_probability, "must be in [0, 1]")
+    _require(c.clutter_rate >= 0, "sensor.clutter_rate", c.clutter_rate, "must be >= 0")
+    _require(c.radius_noise >= 0, "sensor.radius_noise", c.radius_noise, "must be >= 0")
+    _require(c.latency >= 0, "sensor.latency", c.latency, "must be >= 0")
+
+
+def _check_tracker(c: TrackerConfig) -> None:
+    _require(0 < c.gate_probability < 1, "tracker.gate_probability", c.gate_probability,
+             "must be in (0, 1)")
+    _require(c.confirm_window >= 1, "tracker.confirm_window", c.confirm_window, "must be >= 1")
+    _require(1 <= c.confirm_hits <= c.confirm_window, "tracker.confirm_hits", c.confirm_hits,
+             f"must be in [1, tracker.confirm_window = {c.confirm_window}]")
+    _require(c.delete_misses >= 1, "tracker.delete_misses", c.delete_misses, "must be >= 1")
+    _require(c.max_position_variance > 0, "tracker.max_position_variance",
+             c.max_position_variance, "must be > 0")
