@@ -15,13 +15,11 @@ from __future__ import annotations
 
 import argparse
 import logging
-import queue
 import struct
 import sys
 import threading
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import BinaryIO
 
@@ -34,6 +32,7 @@ from protocol.errors import CosimError, ProtocolError
 from protocol.keys import RunKeys
 from protocol.mavlink import MavlinkParser
 from protocol.scenario import Scenario, to_dict
+from protocol.session import Inbox
 from protocol.shell import (
     add_common_arguments,
     fetch_scenario,
@@ -155,37 +154,6 @@ class McapRecorder:
         self.tlog_frames += len(frames)
 
 
-@dataclass(frozen=True, slots=True)
-class Stamped:
-    """A sample with the wall time (ns) at which the callback saw it."""
-
-    receive_ns: int
-    key: str
-    payload: bytes
-
-
-class StampedInbox:
-    """Like :class:`protocol.session.Inbox`, but stamps the receive time in the callback."""
-
-    def __init__(self) -> None:
-        self._queue: queue.SimpleQueue[Stamped] = queue.SimpleQueue()
-
-    def callback(self, sample: zenoh.Sample) -> None:
-        self._queue.put(Stamped(time.time_ns(), str(sample.key_expr), sample.payload.to_bytes()))
-
-    def get(self, timeout: float) -> Stamped | None:
-        try:
-            return self._queue.get(timeout=timeout)
-        except queue.Empty:
-            return None
-
-    def drain(self) -> list[Stamped]:
-        items: list[Stamped] = []
-        while not self._queue.empty():
-            items.append(self._queue.get_nowait())
-        return items
-
-
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_common_arguments(parser)
     parser.add_argument("--out", metavar="MCAP",
@@ -205,7 +173,7 @@ def run(args: argparse.Namespace) -> int:
         if path.exists() and not args.overwrite:
             raise CosimError(f"{path} exists; pass --overwrite to replace it")
     stop = install_stop_handlers()
-    inbox = StampedInbox()
+    inbox = Inbox()
     with open_session(transport_options(args)) as session:
         scenario = (resolve_scenario(args, session, keys, stop)
                     if args.scenario is not None else None)  # a bad file fails before output
@@ -229,7 +197,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _record(session: zenoh.Session, keys: RunKeys, inbox: StampedInbox,
+def _record(session: zenoh.Session, keys: RunKeys, inbox: Inbox,
             recorder: McapRecorder, stop: threading.Event, have_scenario: bool) -> None:
     next_fetch = time.monotonic()
     while not stop.is_set():

@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import queue
 import threading
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -73,6 +74,8 @@ class Received:
 
     key: str
     payload: bytes
+    receive_ns: int = 0
+    """Wall clock (ns) when the callback saw the sample: recorders log it."""
 
 
 class Inbox:
@@ -84,7 +87,7 @@ class Inbox:
 
     def callback(self, sample: zenoh.Sample) -> None:
         """Subscriber callback: copy the payload out and return at once."""
-        item = Received(str(sample.key_expr), sample.payload.to_bytes())
+        item = Received(str(sample.key_expr), sample.payload.to_bytes(), time.time_ns())
         try:
             self._queue.put_nowait(item)
         except queue.Full:
