@@ -160,6 +160,10 @@ class PlannerConfig:
     """Case 2's perpendicular: ``target``, the one closer to the target direction (the
     paper, as docs/paper.md reads it); ``away``, the one opposite to the obstacle's motion
     across the line of sight (falls back to ``target`` when that motion is slow)."""
+    latency_compensation: bool = False
+    """Predict each track from its sensor frame to now with its velocity (constant
+    velocity) before it enters the observation memory; not in the paper. Needs
+    ``track_input = "state"`` (raw detections carry no velocity)."""
     static_speed: float = 0.05
     """An obstacle slower than this over its stored samples is static (m/s)."""
     target_tolerance: float = 0.2

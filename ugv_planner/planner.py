@@ -14,6 +14,7 @@ afresh every frame; only the detour point is held.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -107,13 +108,29 @@ def observed_at(tracks: TrackList, dt: float | None) -> float:
     return tracks.t if dt is None else tracks.source_tick * dt
 
 
+def predicted_to(tracks: TrackList, t: float, observed: float) -> TrackList:
+    """Tracks moved at their own velocity from ``observed`` to ``t`` (latency compensation).
+
+    x(t) = x + vx (t - observed): the constant-velocity prediction a tracker would make.
+    """
+    age = t - observed
+    if age <= 0.0:
+        return tracks
+    moved = tuple(dataclasses.replace(k, x=k.x + k.vx * age, y=k.y + k.vy * age)
+                  for k in tracks.tracks)
+    return dataclasses.replace(tracks, tracks=moved)
+
+
 def paper_step(state: PaperState, tracks: TrackList, ugv: VehicleState, t: float,
                waypoints: Sequence[Vec], goal_tolerance: float,
                config: PlannerConfig, dt: float | None = None) -> tuple[PaperState, Decision]:
     """One frame of the paper's algorithm (Sec. II-A, Fig. 3) as a pure function."""
     robot = (ugv.x, ugv.y)
     index = advance_waypoint(state.waypoint_index, robot, waypoints, goal_tolerance)
-    memory = update_memory(state.memory, tracks.tracks, robot, observed_at(tracks, dt),
+    observed = observed_at(tracks, dt)
+    if config.latency_compensation and config.track_input == "state":
+        tracks, observed = predicted_to(tracks, t, observed), t
+    memory = update_memory(state.memory, tracks.tracks, robot, observed,
                            config.critical_radius, config.track_input == "measured")
     if at_goal(index, robot, waypoints, goal_tolerance):
         return PaperState(memory, index), Decision(Case.CASE_1, (0.0, 0.0), index)

@@ -171,3 +171,17 @@ def test_observations_are_stamped_with_the_sensor_frame_not_the_publication() ->
     legacy.plan(TrackList(3, 0.3, 0, (Track(7, 2.0, 0.8, 0, 0, (0.0,) * 16, 0.25),),
                           source_tick=1), VehicleState(0.0, 0.0), 3, 0.3)
     assert legacy.state.memory[7][-1].t == 0.3
+
+
+def test_latency_compensation_predicts_tracks_to_now() -> None:
+    """Tracks from 0.3 s ago enter the memory moved by v * 0.3 s and stamped now; off
+    (the paper), they enter as they are, stamped with their sensor frame."""
+    track = Track(4, 2.0, 0.5, -1.0, 0.5, (0.0,) * 16, 0.25)
+    late = TrackList(10, 1.0, 0, (track,), source_tick=7)
+    on = PaperPlanner(PlannerConfig(latency_compensation=True), [TARGET], 0.2, dt=DT)
+    on.plan(late, VehicleState(0.0, 0.0), 10, 1.0)
+    seen = on.state.memory[4][-1]
+    assert (seen.t, seen.x, seen.y) == pytest.approx((1.0, 1.7, 0.65))
+    off = PaperPlanner(PlannerConfig(), [TARGET], 0.2, dt=DT)
+    off.plan(late, VehicleState(0.0, 0.0), 10, 1.0)
+    assert (off.state.memory[4][-1].t, off.state.memory[4][-1].x) == pytest.approx((0.7, 2.0))
