@@ -41,7 +41,9 @@ def add_parser(sub: Any) -> None:
                        description="Start world_sim, uav_observer and ugv_planner as OS "
                                    "processes (Zenoh peers on loopback), run the mission, "
                                    "print a status line per second and the outcome. Exit: "
-                                   "0 success, 3 collision, 4 timeout, 6 a process died.")
+                                   "0 success, 3 collision, 4 timeout, 2 bad input, "
+                                   "5 a peer never came up, 6 a process died, "
+                                   "130 interrupted.")
     p.add_argument("scenario", help="scenario TOML file")
     p.add_argument("--plot", metavar="PNG", help="draw the episode at the end")
     _common(p)

@@ -114,22 +114,22 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
     common = ["--run", run, "--log-level", log_level]
     joins = ["--zenoh-mode", "client", "--connect", endpoint] if router else ["--connect", endpoint]
     children: list[Child] = []
-    if router:
-        children.append(spawn("router", "compose.router", ["--listen", endpoint], logs))
-        _wait_for_listener(children[-1], port, ROUTER_START_TIMEOUT)
-    waits = ["uav_observer", "ugv_planner", "launcher"] + (["recorder"] if record else [])
-    world_join = joins if router else ["--listen", endpoint]
-    children.append(spawn("world_sim", "world_sim.process",
-                          ["--scenario", str(scenario_file), *common, *world_join,
-                           "--wait-for", ",".join(waits),
-                           "--start-timeout", str(start_timeout)], logs))
-    for name, module in (("uav_observer", "uav_observer.process"),
-                         ("ugv_planner", "ugv_planner.process")):
-        children.append(spawn(name, module, [*common, *joins], logs))
-    if record:
-        children.append(spawn("recorder", "compose.recorder",
-                              [*common, *joins, "--out", record], logs))
     try:
+        if router:
+            children.append(spawn("router", "compose.router", ["--listen", endpoint], logs))
+            _wait_for_listener(children[-1], port, ROUTER_START_TIMEOUT)
+        waits = ["uav_observer", "ugv_planner", "launcher"] + (["recorder"] if record else [])
+        world_join = joins if router else ["--listen", endpoint]
+        children.append(spawn("world_sim", "world_sim.process",
+                              ["--scenario", str(scenario_file), *common, *world_join,
+                               "--wait-for", ",".join(waits),
+                               "--start-timeout", str(start_timeout)], logs))
+        for name, module in (("uav_observer", "uav_observer.process"),
+                             ("ugv_planner", "ugv_planner.process")):
+            children.append(spawn(name, module, [*common, *joins], logs))
+        if record:
+            children.append(spawn("recorder", "compose.recorder",
+                                  [*common, *joins, "--out", record], logs))
         with Collector(keys, endpoint, scenario.waypoints, client=router) as collector:
             return _supervise(children, collector, logs, status)
     except BaseException:

@@ -34,6 +34,7 @@ from protocol.mavlink import MavlinkParser
 from protocol.scenario import Scenario, to_dict
 from protocol.session import Inbox
 from protocol.shell import (
+    Stopped,
     add_common_arguments,
     fetch_scenario,
     install_stop_handlers,
@@ -211,6 +212,8 @@ def _record(session: zenoh.Session, keys: RunKeys, inbox: Inbox,
                 recorder.add_scenario(fetch_scenario(session, keys, stop, timeout=0.5),
                                       time.time_ns())
                 have_scenario = True
+            except Stopped:
+                return
             except CosimError as exc:
                 log.warning("no scenario yet (retrying in 5 s): %s", exc)
                 next_fetch = time.monotonic() + 5.0

@@ -180,9 +180,10 @@ class TimingConfig:
     lockstep_timeout: float = 2.0
     """Lockstep: advance without a command after this long (s of wall time), counted."""
     tracks_stale: float = 0.5
-    """Planner stops the UGV when its newest tracks are older than this (s)."""
+    """Realtime: the planner stops the UGV when its newest tracks are older than this (s).
+    Lockstep waits for each frame's tracks while the observer is alive."""
     telemetry_stale: float = 0.5
-    """Planner stops the UGV when its own telemetry is older than this (s)."""
+    """Realtime: the planner stops the UGV when its own telemetry is older than this (s)."""
 
 
 @dataclass(frozen=True, slots=True)

@@ -59,6 +59,9 @@ def check_ranges(s: Scenario) -> None:
     _require(p.safe_zone_distance >= u.radius / 2, "planner.safe_zone_distance",
              p.safe_zone_distance, f"must be >= ugv.radius / 2 ({u.radius / 2}) (Sec. II-A)")
     _require(p.static_speed >= 0, "planner.static_speed", p.static_speed, "must be >= 0")
+    _require(not p.latency_compensation or p.track_input == "state",
+             "planner.latency_compensation", p.latency_compensation,
+             'needs planner.track_input = "state" (raw detections carry no velocity)')
     _check_sensor(s.sensor)
     _check_tracker(s.tracker)
 

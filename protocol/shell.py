@@ -153,9 +153,12 @@ def open_session(options: TransportOptions) -> zenoh.Session:
     try:
         return zenoh.open(zenoh_config(options))
     except zenoh.ZError as exc:
-        raise CosimError(f"cannot open the Zenoh session ({options.mode}, listen "
-                         f"{list(options.listen)}, connect {list(options.connect)}): "
-                         f"{exc}") from None
+        where = (f"config {options.config_file}" if options.config_file else
+                 f"{options.mode}, listen {list(options.listen)}, connect "
+                 f"{list(options.connect)}")
+        # A client that reaches no router is a missing peer (exit 5), not bad input.
+        kind = PeerUnavailable if "Unable to connect" in str(exc) else CosimError
+        raise kind(f"cannot open the Zenoh session ({where}): {exc}") from None
 
 
 def run_process(name: str, args: argparse.Namespace, body: Callable[[Process], int]) -> int:

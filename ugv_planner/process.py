@@ -3,10 +3,12 @@
 It arms the UGV (COMMAND_LONG, waits for the COMMAND_ACK) before it declares itself
 alive, then streams one SET_POSITION_TARGET_LOCAL_NED per frame. In ``lockstep`` mode it
 answers frame k (its telemetry) with the plan for frame k's tracks; in ``realtime`` mode
-it plans on a timer with the newest data it has. Failsafe: it commands a stop while its
-tracks or its telemetry are older than ``timing.tracks_stale`` / ``telemetry_stale``, or
-while the observer's liveliness token is gone, and resumes when they return. It never
-subscribes to ``world/truth``.
+it plans as soon as newer tracks arrive, and at least once per frame. Failsafe: it
+commands a stop while the observer's liveliness token is gone, and in realtime also
+while its tracks or telemetry are older than ``timing.tracks_stale`` /
+``telemetry_stale`` (lockstep waits for frame k's tracks instead, see
+LOCKSTEP_TRACK_WAIT), and resumes when they return. It never subscribes to
+``world/truth``.
 """
 
 from __future__ import annotations
@@ -30,6 +32,8 @@ from ugv_planner.shell.link import UgvLink
 
 __all__ = ["main"]
 
+OBSERVER_GRACE = 1.0
+"""Seconds after the first frame within which a never-seen observer is waited for."""
 LOCKSTEP_TRACK_WAIT = 0.75
 """Lockstep waits for frame k's tracks while the observer is alive, up to this fraction of
 ``timing.lockstep_timeout`` (wall time), so a slow observer under load costs time, not
@@ -62,6 +66,7 @@ class PlannerShell:
             keys.ugv_plan, congestion_control=zenoh.CongestionControl.BLOCK)
         self.observer_key = keys.alive("uav_observer")
         self.observer_seen = False
+        self.first_frame_at = 0.0
         self.failsafe_reason = ""
         self.last_tick = -1
 
@@ -132,11 +137,14 @@ class PlannerShell:
                 self._plan(tracks[0], state, tick)
 
     def _observer_lost(self, watch: LivelinessWatch) -> bool:
-        """The observer's token went away after it was seen (at start its token may reach
-        this process a moment after world_sim, which waited for it, sent frame 0)."""
+        """The observer's token went away after it was seen, or never came within
+        OBSERVER_GRACE of the first frame (at start its token may reach this process a
+        moment after world_sim, which waited for it, sent frame 0)."""
         alive = watch.is_alive(self.observer_key)
         self.observer_seen = self.observer_seen or alive
-        return self.observer_seen and not alive
+        now = time.monotonic()
+        self.first_frame_at = self.first_frame_at or now
+        return not alive and (self.observer_seen or now - self.first_frame_at > OBSERVER_GRACE)
 
     def _plan(self, tracks: TrackList, state: VehicleState, tick: int) -> None:
         if self.failsafe_reason:

@@ -131,7 +131,7 @@ def test_planner_loss_brakes_the_ugv_after_the_setpoint_timeout(cosim: Any) -> N
     assert world.running
 
 
-def test_frozen_observer_is_noticed_by_stale_tracks(cosim: Any) -> None:
+def test_frozen_observer_is_noticed(cosim: Any) -> None:
     tap, live, nodes = cosim.mission(LONG)
     world, observer, planner = nodes["world_sim"], nodes["uav_observer"], nodes["ugv_planner"]
     tap.wait_for(lambda t: t.last_tick() >= KILL_AT, f"frame {KILL_AT}", list(nodes.values()))

@@ -380,3 +380,12 @@ def test_timeout_scales_with_timeout_per_metre() -> None:
     s = with_overrides(Scenario(), {"waypoints": [[3.0, 4.0]], "map.timeout_per_metre": 2.5})
     assert s.path_length == pytest.approx(5.0)
     assert s.timeout == pytest.approx(12.5)
+
+
+def test_latency_compensation_needs_the_state_input() -> None:
+    from protocol.scenario import Scenario, with_overrides
+    with pytest.raises(ScenarioError, match="planner.latency_compensation"):
+        with_overrides(Scenario(), {"planner.latency_compensation": True,
+                                    "planner.track_input": "measured"})
+    ok = with_overrides(Scenario(), {"planner.latency_compensation": True})
+    assert ok.planner.latency_compensation
