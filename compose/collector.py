@@ -20,9 +20,12 @@ from protocol.codec import decode
 from protocol.errors import CosimError, ProtocolError
 from protocol.keys import RunKeys
 from protocol.messages import PlanState, TrackList, WorldEvent, WorldTruth
-from protocol.session import Inbox, Received
+from protocol.session import Inbox, LivelinessWatch, Received
 
 __all__ = ["Collector"]
+
+PEERS = ("world_sim", "uav_observer", "ugv_planner")
+"""Processes whose samples the launcher collects."""
 
 
 class Collector:
@@ -31,6 +34,7 @@ class Collector:
     def __init__(self, keys: RunKeys, endpoint: str, waypoints: tuple[tuple[float, float], ...],
                  client: bool = False) -> None:
         self.keys, self.waypoints = keys, waypoints
+        self._peers = {keys.alive(n) for n in PEERS}
         conf = zenoh.Config()
         conf.insert_json5("mode", '"client"' if client else '"peer"')
         conf.insert_json5("scouting/multicast/enabled", "false")
@@ -53,17 +57,27 @@ class Collector:
         k = self.keys
         self._subs = [self.session.declare_subscriber(key, self.inbox.callback)
                       for key in (k.world_truth, k.world_events, k.ugv_plan, k.uav_tracks)]
-        self._token = self.session.liveliness().declare_token(k.alive("launcher"))
+        # The launcher's token (world_sim waits for it) is declared once the others' tokens
+        # are seen: a token seen means a link to its peer, so no early sample is missed.
+        self._watch = LivelinessWatch(self.session, k.alive_all)
+        self._token: zenoh.LivelinessToken | None = None
         return self
+
+    def _declare_when_linked(self) -> None:
+        if self._token is None and self._watch.alive().issuperset(self._peers):
+            self._token = self.session.liveliness().declare_token(self.keys.alive("launcher"))
 
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
                  tb: TracebackType | None) -> None:
-        self._token.undeclare()  # type: ignore[no-untyped-call]
+        if self._token is not None:
+            self._token.undeclare()  # type: ignore[no-untyped-call]
+        self._watch.undeclare()
         for sub in self._subs:
             sub.undeclare()  # type: ignore[no-untyped-call]
         self.session.close()  # type: ignore[no-untyped-call]
 
     def pump(self, timeout: float) -> None:
+        self._declare_when_linked()
         """Take what arrived (waiting up to ``timeout`` s); decoding waits for a reader."""
         first = self.inbox.get(timeout)
         self._waiting.extend(([first] if first else []) + self.inbox.drain())

@@ -32,6 +32,8 @@ from ugv_planner.shell.link import UgvLink
 
 __all__ = ["main"]
 
+OBSERVER_WAIT = 5.0
+"""Seconds the planner waits, once armed, to see the observer before it goes live."""
 OBSERVER_GRACE = 1.0
 """Seconds after the first frame within which a never-seen observer is waited for."""
 LOCKSTEP_TRACK_WAIT = 0.75
@@ -75,6 +77,10 @@ class PlannerShell:
         try:
             if not self.link.arm(self.stop, timeout=60.0):
                 return 130 if self.stop.is_set() else 5
+            # world_sim starts when this token appears: first make sure the observer is
+            # seen (a seen token means a link, so frame 0's tracks are not missed).
+            if not watch.wait_for([self.observer_key], OBSERVER_WAIT):
+                self.log.warning("no observer after %.0f s; going live without", OBSERVER_WAIT)
             token = self.session.liveliness().declare_token(self.keys.alive("ugv_planner"))
             self.log.info("armed; planning (%s, %s)", self.scenario.planner.name,
                           self.scenario.timing.mode)
