@@ -77,8 +77,8 @@ class Collector:
         self.session.close()  # type: ignore[no-untyped-call]
 
     def pump(self, timeout: float) -> None:
-        self._declare_when_linked()
         """Take what arrived (waiting up to ``timeout`` s); decoding waits for a reader."""
+        self._declare_when_linked()
         first = self.inbox.get(timeout)
         self._waiting.extend(([first] if first else []) + self.inbox.drain())
 
