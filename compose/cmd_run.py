@@ -7,15 +7,12 @@ import uuid
 from typing import Any
 
 from compose.inprocess import EpisodeResult, run_episode
-from compose.launcher import up
+from compose.launcher import EXIT_CODES, up
 from compose.overrides import apply_overrides
 from compose.plot import plot_recorded
 from protocol.scenario import Scenario, load_scenario
 
 __all__ = ["add_parser", "format_result"]
-
-EXIT_CODES = {"success": 0, "collision": 3, "timeout": 4}
-"""Exit status by outcome, so scripts can branch on it (2 is a usage or input error)."""
 
 
 def add_parser(sub: Any) -> None:

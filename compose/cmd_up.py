@@ -8,7 +8,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from compose.launcher import UpResult, up
+from compose.launcher import EXIT_CODES, UpResult, up
 from compose.overrides import apply_overrides
 from compose.plot import plot_recorded
 from protocol.keys import RunKeys
@@ -16,7 +16,6 @@ from protocol.scenario import Scenario, load_scenario
 
 __all__ = ["add_parser", "run_up"]
 
-EXIT_CODES = {"success": 0, "collision": 3, "timeout": 4}
 
 
 def _common(p: argparse.ArgumentParser) -> None:

@@ -25,10 +25,13 @@ from compose.toml_out import scenario_to_toml
 from protocol.errors import CosimError
 from protocol.keys import RunKeys
 from protocol.scenario import Scenario
+from world_sim.process import EXIT as WORLD_OUTCOME_CODES
 
 __all__ = ["Child", "UpResult", "free_port", "up"]
 
-OUTCOMES = {0: "success", 3: "collision", 4: "timeout"}
+EXIT_CODES = WORLD_OUTCOME_CODES
+"""Exit status by outcome: world_sim's, and so that of `cosim run` and `cosim up`."""
+OUTCOMES = {code: outcome for outcome, code in EXIT_CODES.items()}
 CHILD_DIED = 6
 WORLD_EXIT_CODES = (0, 2, 3, 4, 5, 130)
 """world_sim's documented exit codes; any other (a crash) is reported as CHILD_DIED."""

@@ -18,6 +18,7 @@ from collections.abc import Sequence
 
 import msgpack
 import zenoh
+from pymavlink.dialects.v20 import common as mavlink2
 
 from protocol.errors import ProtocolError
 from protocol.keys import RunKeys
@@ -33,7 +34,7 @@ from world_sim.world import World
 __all__ = ["main"]
 
 EXIT = {"success": 0, "collision": 3, "timeout": 4}
-ARM_DISARM = 400  # MAV_CMD_COMPONENT_ARM_DISARM
+ARM_DISARM = mavlink2.MAV_CMD_COMPONENT_ARM_DISARM
 
 
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
