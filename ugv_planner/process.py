@@ -22,6 +22,7 @@ from collections.abc import Sequence
 
 import zenoh
 
+from protocol.codec import encode
 from protocol.keys import RunKeys
 from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
 from protocol.scenario import Scenario
@@ -168,7 +169,7 @@ class PlannerShell:
 
     def _send(self, command: VelocityCommand, plan: PlanState) -> None:
         self.link.send_setpoint(command)
-        self.plan_pub.put(self.link.encode_plan(dataclasses.replace(plan, stamp_ns=time.time_ns())))
+        self.plan_pub.put(encode(dataclasses.replace(plan, stamp_ns=time.time_ns())))
         self.last_tick = command.tick
         self.link.forget_through(command.tick)
 

@@ -14,11 +14,11 @@ import time
 import zenoh
 from pymavlink.dialects.v20 import common as mavlink2
 
-from protocol.codec import decode, encode
+from protocol.codec import decode
 from protocol.errors import ProtocolError
 from protocol.keys import RunKeys
 from protocol.mavlink import PLANNER_SYSTEM, MavlinkParser, MavlinkWriter, state_from, tick_of
-from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
+from protocol.messages import TrackList, VehicleState, VelocityCommand
 from protocol.session import Inbox
 
 __all__ = ["UgvLink"]
@@ -98,9 +98,6 @@ class UgvLink:
     def send_setpoint(self, command: VelocityCommand) -> None:
         self._command.put(self._tx.velocity_setpoint(command))
         self.counts["setpoints"] += 1
-
-    def encode_plan(self, plan: PlanState) -> bytes:
-        return encode(plan)
 
     def arm(self, stop: threading.Event, timeout: float) -> bool:
         """Send ARM until world_sim (the autopilot) ACKs it; False on stop or timeout."""
