@@ -12,12 +12,12 @@ import os
 import sys
 from collections.abc import Sequence
 
-from compose import cmd_record, cmd_replay, cmd_run, cmd_sweep, cmd_up
-from protocol.errors import CosimError
+from compose import cmd_certs, cmd_record, cmd_replay, cmd_run, cmd_sweep, cmd_up
+from protocol.errors import CosimError, PeerUnavailable
 
 __all__ = ["build_parser", "main"]
 
-SUBCOMMANDS = (cmd_run, cmd_sweep, cmd_up, cmd_record, cmd_replay)
+SUBCOMMANDS = (cmd_run, cmd_sweep, cmd_up, cmd_record, cmd_replay, cmd_certs)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -43,6 +43,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         code: int = args.handler(args)
         sys.stdout.flush()  # inside the try: a closed pipe surfaces here, not at exit
+    except PeerUnavailable as exc:
+        print(f"cosim {args.command}: error: {exc}", file=sys.stderr)
+        return 5
     except CosimError as exc:
         print(f"cosim {args.command}: error: {exc}", file=sys.stderr)
         return 2

@@ -3,14 +3,18 @@
 from __future__ import annotations
 
 import argparse
+import signal
+import tempfile
 import uuid
 from importlib import resources
 from pathlib import Path
+from types import FrameType
 from typing import Any
 
 from compose.launcher import EXIT_CODES, UpResult, up
 from compose.overrides import apply_overrides
 from compose.plot import plot_recorded
+from protocol.errors import CosimError
 from protocol.keys import RunKeys
 from protocol.scenario import Scenario, load_scenario
 
@@ -29,6 +33,9 @@ def _common(p: argparse.ArgumentParser) -> None:
                                                     "(MAVLink also to a .tlog beside it)")
     p.add_argument("--router", action="store_true",
                    help="start a Zenoh router and join every process to it as a client")
+    p.add_argument("--secure", nargs="?", const="", metavar="CERTS",
+                   help="TLS with mutual auth on every link and an ACL per process identity; "
+                        "CERTS from `cosim certs` (default: new ones in the log folder)")
     p.add_argument("--log-dir", help="where the processes' logs go (default: a temp folder)")
     p.add_argument("--process-log-level", default="INFO",
                    choices=["DEBUG", "INFO", "WARNING", "ERROR"])
@@ -42,7 +49,7 @@ def add_parser(sub: Any) -> None:
                                    "print a status line per second and the outcome. Exit: "
                                    "0 success, 3 collision, 4 timeout, 2 bad input, "
                                    "5 a peer never came up, 6 a process died, "
-                                   "130 interrupted.")
+                                   "7 the recording missed frames, 130 interrupted.")
     p.add_argument("scenario", help="scenario TOML file")
     p.add_argument("--plot", metavar="PNG", help="draw the episode at the end")
     _common(p)
@@ -71,14 +78,41 @@ def run_up(args: argparse.Namespace) -> int:
     scenario = _scenario(args.scenario, args)
     run = args.run or f"run-{uuid.uuid4().hex[:8]}"
     RunKeys(run)  # a bad name fails here, before anything starts
-    print(f"run {run}: {scenario.name} seed {scenario.seed}, {scenario.obstacles.count} "
-          f"obstacles, {scenario.timing.mode}")
-    result = up(scenario, run, record=args.record, router=args.router, log_dir=args.log_dir,
-                log_level=args.process_log_level, status=None if args.quiet else print)
-    _report(result, scenario, args.plot)
     if args.record:
+        _check_output(Path(args.record))
+    secure = _secure_folder(args)
+    print(f"run {run}: {scenario.name} seed {scenario.seed}, {scenario.obstacles.count} "
+          f"obstacles, {scenario.timing.mode}{', secure' if secure else ''}")
+    signal.signal(signal.SIGTERM, _interrupt)  # `timeout`, CI runners: stop like Ctrl-C
+    result = up(scenario, run, record=args.record, router=args.router, log_dir=args.log_dir,
+                log_level=args.process_log_level, status=None if args.quiet else print,
+                secure=secure)
+    _report(result, scenario, args.plot)
+    if args.record and result.outcome != "error":
         print(f"recorded to {args.record}")
     return EXIT_CODES.get(result.outcome, result.exit_code)
+
+
+def _interrupt(signum: int, _frame: FrameType | None) -> None:
+    raise KeyboardInterrupt(signal.Signals(signum).name)
+
+
+def _check_output(path: Path) -> None:
+    """Refuse --record targets the recorder would refuse, before anything starts."""
+    for each in (path, path.with_suffix(".tlog")):
+        if each.exists():
+            raise CosimError(f"--record: {each} exists (remove it or record elsewhere)")
+    if not path.parent.is_dir():
+        raise CosimError(f"--record: folder {path.parent} does not exist")
+
+
+def _secure_folder(args: argparse.Namespace) -> Path | None:
+    if args.secure is None:
+        return None
+    if args.secure:
+        return Path(args.secure)
+    base = Path(args.log_dir) if args.log_dir else Path(tempfile.mkdtemp(prefix="cosim-certs-"))
+    return base / "certs"
 
 
 def run_demo(args: argparse.Namespace) -> int:

@@ -9,7 +9,6 @@ decoded when first read, so the launcher does not compete with the stack for the
 
 from __future__ import annotations
 
-import json
 import math
 from types import TracebackType
 from typing import Any
@@ -20,29 +19,29 @@ from protocol.codec import decode
 from protocol.errors import CosimError, ProtocolError
 from protocol.keys import RunKeys
 from protocol.messages import PlanState, TrackList, WorldEvent, WorldTruth
-from protocol.session import Inbox, LivelinessWatch, Received
+from protocol.session import Inbox, LivelinessWatch, Received, TransportOptions, zenoh_config
 
 __all__ = ["Collector"]
 
 PEERS = ("world_sim", "uav_observer", "ugv_planner")
 """Processes whose samples the launcher collects."""
+INBOX = 100_000
+"""Samples the collector holds between pumps: whole episodes, so tests see every frame."""
 
 
 class Collector:
     """A Zenoh session that records world truth, events, tracks and plans of one run."""
 
     def __init__(self, keys: RunKeys, endpoint: str, waypoints: tuple[tuple[float, float], ...],
-                 client: bool = False) -> None:
+                 client: bool = False, secure: str | None = None) -> None:
         self.keys, self.waypoints = keys, waypoints
         self._peers = {keys.alive(n) for n in PEERS}
-        conf = zenoh.Config()
-        conf.insert_json5("mode", '"client"' if client else '"peer"')
-        conf.insert_json5("scouting/multicast/enabled", "false")
-        conf.insert_json5("listen/endpoints", "[]" if client else '["tcp/127.0.0.1:0"]')
-        conf.insert_json5("connect/endpoints", json.dumps([endpoint]))
-        conf.insert_json5("transport/link/tx/lease", "1000")
-        self._conf = conf
-        self.inbox = Inbox()
+        scheme = endpoint.split("/", 1)[0]
+        listen = () if client else (f"{scheme}/127.0.0.1:0",)
+        self._conf = zenoh_config(TransportOptions(
+            mode="client" if client else "peer", listen=listen, connect=(endpoint,),
+            secure=secure, identity="launcher"))
+        self.inbox = Inbox(INBOX)
         self._kinds: dict[str, tuple[type[Any], list[Any]]] = {
             keys.world_truth: (WorldTruth, []), keys.world_events: (WorldEvent, []),
             keys.ugv_plan: (PlanState, []), keys.uav_tracks: (TrackList, [])}

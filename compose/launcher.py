@@ -22,9 +22,11 @@ from pathlib import Path
 
 from compose.collector import Collector
 from compose.toml_out import scenario_to_toml
+from protocol.certs import make_certs
 from protocol.errors import CosimError
 from protocol.keys import RunKeys
 from protocol.scenario import Scenario
+from protocol.shell import PARENT_ENV
 from world_sim.process import EXIT as WORLD_OUTCOME_CODES
 
 __all__ = ["Child", "UpResult", "free_port", "up"]
@@ -33,6 +35,8 @@ EXIT_CODES = WORLD_OUTCOME_CODES
 """Exit status by outcome: world_sim's, and so that of `cosim run` and `cosim up`."""
 OUTCOMES = {code: outcome for outcome, code in EXIT_CODES.items()}
 CHILD_DIED = 6
+RECORDING_INCOMPLETE = 7
+"""The recorder missed frames world_sim published (or could not write)."""
 WORLD_EXIT_CODES = (0, 2, 3, 4, 5, 130)
 """world_sim's documented exit codes; any other (a crash) is reported as CHILD_DIED."""
 ROUTER_START_TIMEOUT = 15.0
@@ -96,30 +100,51 @@ def _wait_for_listener(child: Child, port: int, timeout: float) -> None:
 
 
 def spawn(name: str, module: str, args: list[str], log_dir: Path) -> Child:
+    """Start ``python -m module`` in its own process group, dying with this process."""
     log_path = log_dir / f"{name}.log"
+    env = {**os.environ, PARENT_ENV: str(os.getpid())}  # see protocol.shell.die_with_parent
     with log_path.open("wb") as log:
         popen = subprocess.Popen([sys.executable, "-m", module, *args], stdout=log,
-                                 stderr=subprocess.STDOUT, start_new_session=True)
+                                 stderr=subprocess.STDOUT, start_new_session=True, env=env)
     return Child(name, popen, log_path)
+
+
+def stop_all(children: list[Child]) -> dict[str, int]:
+    """SIGINT every child at once, then reap each (SIGKILL after STOP_GRACE)."""
+    for child in children:
+        if child.popen.poll() is None:
+            os.killpg(child.popen.pid, signal.SIGINT)
+    return {c.name: c.stop() for c in reversed(children)}
 
 
 def up(scenario: Scenario, run: str, record: str | None = None, router: bool = False,
        log_dir: str | Path | None = None, log_level: str = "INFO",
-       status: Callable[[str], None] | None = print, start_timeout: float = 60.0) -> UpResult:
-    """Run one mission as separate processes; ``status`` gets the per-second lines."""
+       status: Callable[[str], None] | None = print, start_timeout: float = 60.0,
+       secure: str | Path | None = None, port: int | None = None) -> UpResult:
+    """Run one mission as separate processes; ``status`` gets the per-second lines.
+
+    ``secure`` is a folder of certificates (``cosim certs``; made in the log folder
+    when it holds none): every link is then TLS with mutual authentication and every
+    process enforces the run's ACL (protocol.session.access_control).
+    """
     keys = RunKeys(run)
     logs = Path(log_dir) if log_dir else Path(tempfile.mkdtemp(prefix=f"cosim-{run}-"))
     logs.mkdir(parents=True, exist_ok=True)
     scenario_file = logs / "scenario.toml"
     scenario_file.write_text(scenario_to_toml(scenario))
-    port = free_port()
-    endpoint = f"tcp/127.0.0.1:{port}"
+    port = port or free_port()
+    endpoint = f"{'tls' if secure is not None else 'tcp'}/127.0.0.1:{port}"
     common = ["--run", run, "--log-level", log_level]
+    certs = None if secure is None else _certs(Path(secure))
+    if certs is not None:
+        common += ["--secure", str(certs)]
     joins = ["--zenoh-mode", "client", "--connect", endpoint] if router else ["--connect", endpoint]
     children: list[Child] = []
     try:
         if router:
-            children.append(spawn("router", "compose.router", ["--listen", endpoint], logs))
+            children.append(spawn("router", "compose.router",
+                                  ["--listen", endpoint, "--log-level", log_level,
+                                   *(["--secure", str(certs)] if certs else [])], logs))
             _wait_for_listener(children[-1], port, ROUTER_START_TIMEOUT)
         waits = ["uav_observer", "ugv_planner", "launcher"] + (["recorder"] if record else [])
         world_join = joins if router else ["--listen", endpoint]
@@ -132,13 +157,20 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
             children.append(spawn(name, module, [*common, *joins], logs))
         if record:
             children.append(spawn("recorder", "compose.recorder",
-                                  [*common, *joins, "--out", record], logs))
-        with Collector(keys, endpoint, scenario.waypoints, client=router) as collector:
+                                  [*common, *joins, "--out", record, "--from-frame-0"], logs))
+        with Collector(keys, endpoint, scenario.waypoints, client=router,
+                       secure=None if certs is None else str(certs)) as collector:
             return _supervise(children, collector, logs, status)
     except BaseException:
-        for child in reversed(children):
-            child.stop()
+        stop_all(children)
         raise
+
+
+def _certs(folder: Path) -> Path:
+    """``folder`` if it holds a run's certificates, else new ones made in it."""
+    if not (folder / "ca.pem").is_file():
+        make_certs(folder)
+    return folder
 
 
 def _supervise(children: list[Child], collector: Collector, logs: Path,
@@ -149,20 +181,31 @@ def _supervise(children: list[Child], collector: Collector, logs: Path,
         collector.pump(0.1)
         for child in children:
             code = child.popen.poll()
-            if child is not world and code is not None and child.name != "recorder":
+            if child is not world and code is not None:
                 return _abort(children, collector, logs, child, status)
         if status is not None and time.monotonic() >= next_status:
             next_status += 1.0
             status(collector.status_line())
     code = int(world.popen.returncode)
     collector.pump(0.3)
-    codes = {c.name: c.stop() for c in reversed(children)}
+    codes = stop_all(children)
     codes["world_sim"] = code
     outcome = OUTCOMES.get(code, "error")
     if outcome == "error":
         _warn(f"world_sim exited with code {code}; log tail ({world.log_path}):\n{world.tail()}")
-    return UpResult(outcome, code if code in WORLD_EXIT_CODES else CHILD_DIED, collector, logs,
-                    codes)
+    exit_code = code if code in WORLD_EXIT_CODES else CHILD_DIED
+    recorder = next((c for c in children if c.name == "recorder"), None)
+    if recorder is not None and codes["recorder"] != 0:
+        _warn(f"recorder: {_last_line(recorder)}")
+        return UpResult("error", RECORDING_INCOMPLETE if codes["recorder"] == 7 else CHILD_DIED,
+                        collector, logs, codes)
+    return UpResult(outcome, exit_code, collector, logs, codes)
+
+
+def _last_line(child: Child) -> str:
+    lines = child.log_path.read_text(errors="replace").splitlines()
+    errors = [line for line in lines if " ERROR " in line]
+    return (errors or lines or [f"exited with code {child.popen.returncode}"])[-1]
 
 
 def _warn(line: str) -> None:
@@ -173,5 +216,5 @@ def _abort(children: list[Child], collector: Collector, logs: Path, dead: Child,
            status: Callable[[str], None] | None) -> UpResult:
     code = dead.popen.returncode
     _warn(f"{dead.name} died with exit code {code}; log tail ({dead.log_path}):\n{dead.tail()}")
-    codes = {c.name: c.stop() for c in reversed(children)}
+    codes = stop_all(children)
     return UpResult("error", CHILD_DIED, collector, logs, codes)

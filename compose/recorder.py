@@ -21,14 +21,14 @@ import threading
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import BinaryIO
+from typing import Any, BinaryIO
 
 import msgpack
 import zenoh
 from mcap.writer import CompressionType, Writer
 
 from protocol.codec import decode
-from protocol.errors import CosimError, ProtocolError
+from protocol.errors import CosimError, PeerUnavailable, ProtocolError
 from protocol.keys import RunKeys
 from protocol.mavlink import MavlinkParser
 from protocol.scenario import Scenario, to_dict
@@ -36,6 +36,7 @@ from protocol.session import Inbox
 from protocol.shell import (
     Stopped,
     add_common_arguments,
+    die_with_parent,
     fetch_scenario,
     install_stop_handlers,
     open_session,
@@ -51,6 +52,9 @@ log = logging.getLogger(__name__)
 CHUNK_SIZE = 64 * 1024
 """Bytes of messages per MCAP chunk: what a crash can lose at most."""
 SCENARIO_ATTACHMENT = "scenario.msgpack"
+INBOX = 100_000
+"""Samples waiting to be written at most; beyond, the oldest go (and the run is reported
+incomplete: frames received < frames published)."""
 MSGPACK = "msgpack"
 MAVLINK = "mavlink2"
 OPAQUE = "octet-stream"
@@ -81,6 +85,8 @@ class McapRecorder:
         self.messages = 0
         self.tlog_frames = 0
         self.bad_mavlink = 0
+        self.truth_ticks: set[int] = set()
+        """Frame ticks of the truths recorded: frames received vs published."""
         self._closed = False
 
     def add_scenario(self, scenario: Scenario, receive_ns: int) -> None:
@@ -134,7 +140,10 @@ class McapRecorder:
         if kind is None:
             return receive_ns
         try:
-            stamp = int(decode(payload, kind).stamp_ns)
+            message: Any = decode(payload, kind)
+            stamp = int(message.stamp_ns)
+            if kind == "world_truth":
+                self.truth_ticks.add(int(message.tick))
         except ProtocolError as exc:
             log.debug("%s: recorded undecodable payload as is: %s", key, exc)
             return receive_ns
@@ -163,6 +172,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="tlog of the MAVLink streams (default: the --out path with .tlog)")
     parser.add_argument("--overwrite", action=argparse.BooleanOptionalAction, default=False,
                         help="replace existing output files (default: refuse)")
+    parser.add_argument("--from-frame-0", action="store_true",
+                        help="the run starts after this recorder joined (world_sim waits "
+                             "for it): frames before the first one seen count as lost")
+    parser.add_argument("--give-up", type=float, metavar="S",
+                        help="exit 5 when no world_sim answers within S seconds (default: "
+                             "wait until stopped)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -173,9 +188,12 @@ def run(args: argparse.Namespace) -> int:
     for path in (out, tlog):
         if path.exists() and not args.overwrite:
             raise CosimError(f"{path} exists; pass --overwrite to replace it")
+        if not path.parent.is_dir():
+            raise CosimError(f"{path}: folder {path.parent} does not exist")
     stop = install_stop_handlers()
-    inbox = Inbox()
-    with open_session(transport_options(args)) as session:
+    die_with_parent()
+    inbox = Inbox(INBOX)
+    with open_session(transport_options(args, "recorder")) as session:
         scenario = (resolve_scenario(args, session, keys, stop)
                     if args.scenario is not None else None)  # a bad file fails before output
         recorder = McapRecorder(out, keys, tlog)
@@ -186,7 +204,7 @@ def run(args: argparse.Namespace) -> int:
             # Declared after the subscriber: once peers see the token, samples are recorded.
             token = session.liveliness().declare_token(keys.alive("recorder"))
             log.info("recording %s to %s and %s", keys.all, out, tlog)
-            _record(session, keys, inbox, recorder, stop, scenario is not None)
+            _record(session, keys, inbox, recorder, stop, scenario is not None, args.give_up)
             sub.undeclare()  # type: ignore[no-untyped-call]
             for item in inbox.drain():
                 recorder.write(item.key, item.payload, item.receive_ns)
@@ -195,13 +213,48 @@ def run(args: argparse.Namespace) -> int:
             recorder.close()
     log.info("wrote %d messages to %s, %d MAVLink frames to %s (%d bad payloads)",
              recorder.messages, out, recorder.tlog_frames, tlog, recorder.bad_mavlink)
-    return 0
+    return _report_frames(recorder.truth_ticks, inbox, args.from_frame_0)
 
 
-def _record(session: zenoh.Session, keys: RunKeys, inbox: Inbox,
-            recorder: McapRecorder, stop: threading.Event, have_scenario: bool) -> None:
-    next_fetch = time.monotonic()
+EXIT_INCOMPLETE = 7
+"""The recording misses frames that world_sim published."""
+
+
+def frames_published(ticks: set[int], from_frame_0: bool) -> int:
+    """Frames world_sim published while recording: ticks are contiguous from 0."""
+    if not ticks:
+        return 0
+    return max(ticks) + 1 - (0 if from_frame_0 else min(ticks))
+
+
+def _report_frames(ticks: set[int], inbox: Inbox, from_frame_0: bool) -> int:
+    published = frames_published(ticks, from_frame_0)
+    line = (f"frames received {len(ticks)} of {published} published "
+            f"({inbox.overflows} samples dropped by a full inbox, {inbox.oversized} oversized)")
+    if len(ticks) == published and not inbox.overflows:
+        log.info("%s", line)
+        return 0
+    log.error("incomplete recording: %s", line)
+    return EXIT_INCOMPLETE
+
+
+QUIET_WARNING = 10.0
+"""Seconds of silence after which the recorder says it hears nothing."""
+
+
+def _record(session: zenoh.Session, keys: RunKeys, inbox: Inbox, recorder: McapRecorder,
+            stop: threading.Event, have_scenario: bool, give_up: float | None) -> None:
+    next_fetch = started = time.monotonic()
+    warned = False
     while not stop.is_set():
+        quiet = time.monotonic() - started if recorder.messages == 0 else 0.0
+        if give_up is not None and quiet > give_up:
+            raise PeerUnavailable(f"nothing on {keys.all} after {give_up:g} s: is world_sim "
+                                  f"running with --run {keys.run} and reachable endpoints?")
+        if quiet > QUIET_WARNING and not warned:
+            warned = True
+            log.warning("nothing on %s after %.0f s yet: is world_sim running with --run %s?",
+                        keys.all, QUIET_WARNING, keys.run)
         item = inbox.get(timeout=0.1)
         if item is not None:
             for each in (item, *inbox.drain()):
@@ -226,6 +279,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     setup_logging("recorder", args.log_level)
     try:
         return run(args)
+    except PeerUnavailable as exc:
+        log.error("%s", exc)
+        return 5
     except CosimError as exc:
         log.error("%s", exc)
         return 2

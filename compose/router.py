@@ -11,7 +11,7 @@ from collections.abc import Sequence
 
 from protocol.errors import CosimError
 from protocol.session import TransportOptions
-from protocol.shell import install_stop_handlers, open_session, setup_logging
+from protocol.shell import die_with_parent, install_stop_handlers, open_session, setup_logging
 
 __all__ = ["main"]
 
@@ -21,13 +21,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--listen", action="append", metavar="ENDPOINT",
                    help="listen endpoint, repeatable (default: tcp/127.0.0.1:7447)")
     p.add_argument("--zenoh-config", metavar="JSON5", help="a router config file instead")
+    p.add_argument("--secure", metavar="DIR",
+                   help="TLS with mutual auth + the run's ACL, certificate 'router' from DIR")
     p.add_argument("--log-level", default="INFO", choices=["DEBUG", "INFO", "WARNING", "ERROR"])
     args = p.parse_args(argv)
     log = setup_logging("router", args.log_level)
     stop = install_stop_handlers()
+    die_with_parent()
     listen = tuple(args.listen or ["tcp/127.0.0.1:7447"])
     try:
-        session = open_session(TransportOptions(args.zenoh_config, "router", listen, ()))
+        session = open_session(TransportOptions(args.zenoh_config, "router", listen, (),
+                                                args.secure, "router"))
     except CosimError as exc:
         log.error("%s", exc)
         return 2

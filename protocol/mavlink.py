@@ -23,6 +23,9 @@ from protocol.errors import ProtocolError
 from protocol.messages import VehicleState, VelocityCommand
 
 __all__ = [
+    "FRAMES_PER_PAYLOAD",
+    "FRAME_MAX",
+    "PAYLOAD_MAX",
     "VELOCITY_ONLY",
     "CommandAck",
     "MavlinkParser",
@@ -42,6 +45,12 @@ VELOCITY_ONLY = 0b110111000111
 UGV_SYSTEM = 1
 UAV_SYSTEM = 2
 PLANNER_SYSTEM = 255 - 10
+FRAME_MAX = 280
+"""Bytes of the largest MAVLink 2 frame (255-byte payload, header, CRC, signature)."""
+FRAMES_PER_PAYLOAD = 8
+"""Frames one Zenoh payload may carry (world_sim sends at most 3 together)."""
+PAYLOAD_MAX = FRAME_MAX * FRAMES_PER_PAYLOAD
+"""Bytes of the largest MAVLink payload accepted: bigger is rejected before parsing."""
 
 
 def time_boot_ms(t: float) -> int:
@@ -144,6 +153,9 @@ class MavlinkParser:
         self._mav.robust_parsing = True
 
     def parse(self, data: bytes | bytearray | memoryview) -> list[Any]:
+        if len(data) > PAYLOAD_MAX:
+            raise ProtocolError(f"mavlink: payload of {len(data)} bytes exceeds {PAYLOAD_MAX} "
+                                f"({FRAMES_PER_PAYLOAD} frames of at most {FRAME_MAX})")
         payload = bytes(data)
         if not payload:
             raise ProtocolError("mavlink: empty payload")
@@ -163,6 +175,9 @@ class MavlinkParser:
         if self._mav.buf_len() > 0 or not messages:
             self._reset()
             raise ProtocolError(f"mavlink: truncated frame in a {len(payload)}-byte payload")
+        if len(messages) > FRAMES_PER_PAYLOAD:
+            raise ProtocolError(f"mavlink: {len(messages)} frames in one payload (at most "
+                                f"{FRAMES_PER_PAYLOAD})")
         return list(messages)
 
     def _reset(self) -> None:

@@ -12,29 +12,41 @@ process loop drains (Z2: an unread handler stalls the whole session).
 from __future__ import annotations
 
 import json
-import queue
+import re
 import threading
 import time
+from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import zenoh
 
+from protocol.certs import IDENTITIES, cert_paths
+from protocol.codec import MAX_PAYLOAD_BYTES
 from protocol.errors import CosimError
+from protocol.keys import ROOT
 
 __all__ = [
     "DEFAULT_ENDPOINT",
+    "DEFAULT_SECURE_ENDPOINT",
     "Inbox",
     "LivelinessWatch",
     "Received",
     "TransportOptions",
+    "access_control",
+    "check_endpoint",
     "zenoh_config",
 ]
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 """Where world_sim listens and the others connect when nothing else is said."""
+DEFAULT_SECURE_ENDPOINT = "tls/127.0.0.1:7447"
 LEASE_MS = 1000
+INBOX_SIZE = 1024
+"""Samples an inbox holds before it drops the oldest."""
+MAX_PAYLOAD = MAX_PAYLOAD_BYTES
+"""Largest payload an inbox takes: the codec's own cap (bigger cannot decode)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -45,6 +57,29 @@ class TransportOptions:
     mode: str = "peer"
     listen: tuple[str, ...] = ("tcp/127.0.0.1:0",)
     connect: tuple[str, ...] = ()
+    secure: str | None = None
+    """Folder of the run's certificates (``cosim certs``): TLS with mutual auth + the ACL."""
+    identity: str = ""
+    """This process's name, the common name of its certificate (secure only)."""
+
+
+_ENDPOINT = re.compile(r"(tcp|tls|udp|quic)/(\[[0-9a-fA-F:]+\]|[A-Za-z0-9_.-]+):(\d+)(#.*)?")
+
+
+def check_endpoint(endpoint: str) -> str:
+    """``endpoint`` when it is PROTOCOL/HOST:PORT with a port in 0..65535, else one line.
+
+    Zenoh itself waits (peer mode) or retries for 30 s on a malformed locator.
+    """
+    match = _ENDPOINT.fullmatch(endpoint)
+    if endpoint.startswith(("unixsock-stream/", "ws/", "serial/")):
+        return endpoint
+    if match is None:
+        raise CosimError(f"endpoint {endpoint!r} is not PROTOCOL/HOST:PORT, e.g. "
+                         "tcp/127.0.0.1:7447")
+    if int(match.group(3)) > 65535:
+        raise CosimError(f"endpoint {endpoint!r}: port {match.group(3)} is not 0-65535")
+    return endpoint
 
 
 def zenoh_config(options: TransportOptions) -> zenoh.Config:
@@ -65,7 +100,72 @@ def zenoh_config(options: TransportOptions) -> zenoh.Config:
     conf.insert_json5("listen/endpoints", json.dumps(list(options.listen)))
     conf.insert_json5("connect/endpoints", json.dumps(list(options.connect)))
     conf.insert_json5("transport/link/tx/lease", str(LEASE_MS))
+    if options.secure is not None:
+        _secure(conf, options)
     return conf
+
+
+def _secure(conf: zenoh.Config, options: TransportOptions) -> None:
+    """mTLS on every link with this identity's certificate, and the run's ACL."""
+    plain = [e for e in (*options.listen, *options.connect) if not e.startswith("tls/")]
+    if plain:
+        raise CosimError(f"--secure: endpoint {plain[0]} is not tls/HOST:PORT (a secured "
+                         "process speaks TLS only)")
+    paths = cert_paths(options.secure or "", options.identity)
+    tls = {"root_ca_certificate": str(paths.ca), "enable_mtls": True,
+           "listen_certificate": str(paths.certificate), "listen_private_key": str(paths.key),
+           "connect_certificate": str(paths.certificate), "connect_private_key": str(paths.key),
+           "verify_name_on_connect": True}
+    conf.insert_json5("transport/link/tls", json.dumps(tls))
+    conf.insert_json5("access_control", json.dumps(access_control()))
+
+
+PUBLISHERS = {
+    "world_sim": ("world/**", "ugv/mavlink/telemetry", "uav/mavlink"),
+    "uav_observer": ("uav/tracks",),
+    "ugv_planner": ("ugv/mavlink/command", "ugv/plan"),
+}
+"""Who may put what (keys under ``cosim/<run>/``); every other put is denied."""
+DECLARATIONS = ["declare_subscriber", "declare_queryable", "query", "liveliness_token",
+                "declare_liveliness_subscriber", "liveliness_query"]
+
+
+def access_control(identities: Sequence[str] = IDENTITIES) -> dict[str, object]:
+    """Zenoh's ``access_control`` section: deny by default, each writer its own keys.
+
+    Subjects are certificate common names (mTLS), so a process is whoever holds the key
+    of its identity. Checks are on ingress, where the subject is the sender (on egress
+    it is the receiver): every identity may subscribe, query and declare liveliness;
+    only world_sim's replies (``world/scenario``) and the owners' puts in PUBLISHERS are
+    let in. An identity missing from ``identities`` (or no certificate) gets no link.
+    """
+    def keys(chunks: Sequence[str]) -> list[str]:
+        return [f"{ROOT}/*/{chunk}" for chunk in chunks]
+
+    def rule(rule_id: str, messages: list[str], flows: list[str], key_exprs: list[str]
+             ) -> dict[str, object]:
+        return {"id": rule_id, "messages": messages, "flows": flows, "permission": "allow",
+                "key_exprs": key_exprs}
+
+    everything = [f"{ROOT}/**"]
+    rules = [rule("declare", DECLARATIONS, ["ingress", "egress"], everything),
+             rule("send", ["put", "delete", "reply"], ["egress"], everything),
+             rule("reply_world_sim", ["reply"], ["ingress"], keys(["world/scenario"]))]
+    subjects: list[dict[str, object]] = [{"id": "everyone",
+                                          "cert_common_names": list(identities)}]
+    policies: list[dict[str, object]] = [{"rules": ["declare", "send"],
+                                          "subjects": ["everyone"]}]
+    for name, chunks in PUBLISHERS.items():
+        rules.append(rule(f"put_{name}", ["put", "delete"], ["ingress"], keys(chunks)))
+        subjects.append({"id": name, "cert_common_names": [name]})
+        extra = ["reply_world_sim"] if name == "world_sim" else []
+        policies.append({"rules": [f"put_{name}", *extra], "subjects": [name]})
+    # A router checks each leaf on ingress and forwards as itself: the leaves let it in.
+    rules.append(rule("put_router", ["put", "delete", "reply"], ["ingress"], everything))
+    subjects.append({"id": "router", "cert_common_names": ["router"]})
+    policies.append({"rules": ["put_router"], "subjects": ["router"]})
+    return {"enabled": True, "default_permission": "deny", "rules": rules,
+            "subjects": subjects, "policies": policies}
 
 
 @dataclass(frozen=True, slots=True)
@@ -76,38 +176,65 @@ class Received:
     payload: bytes
     receive_ns: int = 0
     """Wall clock (ns) when the callback saw the sample: recorders log it."""
+    source: str = ""
+    """Zenoh id of the publisher when it declared one (``source_info``), else ''."""
 
 
 class Inbox:
-    """A queue fed by subscriber callbacks and drained by the process loop."""
+    """A bounded queue fed by subscriber callbacks and drained by the process loop.
 
-    def __init__(self, maxsize: int = 0) -> None:
-        self._queue: queue.Queue[Received] = queue.Queue(maxsize)
+    When full, the oldest sample goes (``overflows`` counts them): a flood costs
+    counters, never memory beyond ``maxsize`` samples of ``max_payload`` bytes. A payload
+    bigger than ``max_payload`` is dropped in the callback before it is copied
+    (``oversized``). ``max_payloads`` sets a smaller bound for some keys (MAVLink).
+    """
+
+    def __init__(self, maxsize: int = INBOX_SIZE, max_payload: int = MAX_PAYLOAD,
+                 max_payloads: dict[str, int] | None = None) -> None:
+        self._queue: deque[Received] = deque()
+        self._maxsize, self._max_payload = maxsize, max_payload
+        self._max_payloads = dict(max_payloads or {})
+        self._ready = threading.Condition()
         self.overflows = 0
+        self.oversized = 0
 
     def callback(self, sample: zenoh.Sample) -> None:
         """Subscriber callback: copy the payload out and return at once."""
-        item = Received(str(sample.key_expr), sample.payload.to_bytes(), time.time_ns())
-        try:
-            self._queue.put_nowait(item)
-        except queue.Full:
-            self.overflows += 1
+        key = str(sample.key_expr)
+        if len(sample.payload) > self._max_payloads.get(key, self._max_payload):
+            with self._ready:
+                self.oversized += 1
+            return
+        info = sample.source_info
+        source = str(info.source_id.zid) if info is not None else ""
+        self.put(Received(key, sample.payload.to_bytes(), time.time_ns(), source))
+
+    def put(self, item: Received) -> None:
+        with self._ready:
+            if len(self._queue) >= self._maxsize:
+                self._queue.popleft()
+                self.overflows += 1
+            self._queue.append(item)
+            self._ready.notify()
 
     def get(self, timeout: float | None) -> Received | None:
         """The next sample, or None after ``timeout`` seconds."""
-        try:
-            return self._queue.get(timeout=timeout)
-        except queue.Empty:
-            return None
+        with self._ready:
+            if not self._ready.wait_for(lambda: bool(self._queue), timeout):
+                return None
+            return self._queue.popleft()
 
     def drain(self) -> list[Received]:
         """Every sample waiting now, oldest first, without blocking."""
-        items: list[Received] = []
-        while True:
-            try:
-                items.append(self._queue.get_nowait())
-            except queue.Empty:
-                return items
+        with self._ready:
+            items = list(self._queue)
+            self._queue.clear()
+            return items
+
+    @property
+    def dropped(self) -> dict[str, int]:
+        """What the bounds cost so far: for the ``counts`` line."""
+        return {"inbox_overflows": self.overflows, "oversized": self.oversized}
 
 
 class LivelinessWatch:

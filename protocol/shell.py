@@ -8,8 +8,12 @@ file is the single source of truth for every process.
 from __future__ import annotations
 
 import argparse
+import ctypes
 import logging
+import os
+import re
 import signal
+import sys
 import threading
 import time
 from collections.abc import Callable
@@ -22,12 +26,13 @@ import zenoh
 from protocol.errors import CosimError, PeerUnavailable, ScenarioError
 from protocol.keys import RunKeys
 from protocol.scenario import Scenario, from_dict, load_scenario, with_overrides
-from protocol.session import DEFAULT_ENDPOINT, TransportOptions, zenoh_config
+from protocol.session import DEFAULT_ENDPOINT, TransportOptions, check_endpoint, zenoh_config
 
 __all__ = [
     "Process",
     "Stopped",
     "add_common_arguments",
+    "die_with_parent",
     "fetch_scenario",
     "install_stop_handlers",
     "open_session",
@@ -35,6 +40,7 @@ __all__ = [
     "run_process",
     "setup_logging",
     "transport_options",
+    "zenoh_error",
 ]
 
 log = logging.getLogger(__name__)
@@ -61,17 +67,32 @@ def add_common_arguments(parser: argparse.ArgumentParser, listens: bool = False)
     parser.add_argument("--connect", action="append", metavar="ENDPOINT",
                         help=f"Zenoh connect endpoint, repeatable (default: {default_connect})")
     parser.set_defaults(_default_listen=default_listen, _default_connect=default_connect)
+    parser.add_argument("--secure", metavar="DIR",
+                        help="TLS with mutual auth and the run's ACL, with this process's "
+                             "certificate from DIR (`cosim certs DIR`); endpoints default "
+                             "to tls/ instead of tcp/ (docs/security.md)")
     parser.add_argument("--log-level", default="INFO",
                         choices=["DEBUG", "INFO", "WARNING", "ERROR"],
                         help="logging threshold (default: %(default)s)")
 
 
-def transport_options(args: argparse.Namespace) -> TransportOptions:
-    listen = args.listen if args.listen is not None else args._default_listen
-    connect = args.connect if args.connect is not None else args._default_connect
+def transport_options(args: argparse.Namespace, identity: str) -> TransportOptions:
+    """The transport the flags ask for; ``identity`` names the certificate under --secure."""
+    def default(endpoints: list[str]) -> list[str]:
+        return [_tls(e) for e in endpoints] if args.secure else endpoints
+
+    listen = args.listen if args.listen is not None else default(args._default_listen)
+    connect = args.connect if args.connect is not None else default(args._default_connect)
     if args.zenoh_mode == "client":
         listen = []
-    return TransportOptions(args.zenoh_config, args.zenoh_mode, tuple(listen), tuple(connect))
+    for endpoint in (*listen, *connect):
+        check_endpoint(endpoint)
+    return TransportOptions(args.zenoh_config, args.zenoh_mode, tuple(listen), tuple(connect),
+                            args.secure, identity)
+
+
+def _tls(endpoint: str) -> str:
+    return "tls/" + endpoint.removeprefix("tcp/")
 
 
 def setup_logging(name: str, level: str) -> logging.Logger:
@@ -79,6 +100,26 @@ def setup_logging(name: str, level: str) -> logging.Logger:
     logging.basicConfig(level=level,
                         format=f"%(asctime)s {name} %(levelname)s %(message)s")
     return logging.getLogger(name)
+
+
+PARENT_ENV = "COSIM_PARENT_PID"
+"""Set by the launcher: the child asks the kernel for SIGTERM when that process dies."""
+PR_SET_PDEATHSIG = 1
+
+
+def die_with_parent() -> None:
+    """Exit with the launcher, even when it is SIGKILLed (Linux PR_SET_PDEATHSIG).
+
+    Only when ``COSIM_PARENT_PID`` names the parent; a launcher that died before this call
+    (the race PR_SET_PDEATHSIG cannot see) makes the process exit at once.
+    """
+    parent = os.environ.get(PARENT_ENV)
+    if not parent or not sys.platform.startswith("linux"):
+        return
+    libc = ctypes.CDLL(None, use_errno=True)
+    libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+    if os.getppid() != int(parent):
+        raise SystemExit(EXIT_STOPPED)
 
 
 def install_stop_handlers() -> threading.Event:
@@ -158,7 +199,15 @@ def open_session(options: TransportOptions) -> zenoh.Session:
                  f"{list(options.connect)}")
         # A client that reaches no router is a missing peer (exit 5), not bad input.
         kind = PeerUnavailable if "Unable to connect" in str(exc) else CosimError
-        raise kind(f"cannot open the Zenoh session ({where}): {exc}") from None
+        raise kind(f"cannot open the Zenoh session ({where}): {zenoh_error(exc)}") from None
+
+
+_RUST_PLACE = re.compile(r"\s*at \S+\.rs:\d+(:\d+)?\.?")
+
+
+def zenoh_error(exc: BaseException) -> str:
+    """Zenoh's error text without the Rust source paths it appends ("at src/x.rs:12.")."""
+    return _RUST_PLACE.sub("", str(exc)).strip()
 
 
 def run_process(name: str, args: argparse.Namespace, body: Callable[[Process], int]) -> int:
@@ -170,9 +219,10 @@ def run_process(name: str, args: argparse.Namespace, body: Callable[[Process], i
     """
     log = setup_logging(name, args.log_level)
     stop = install_stop_handlers()
+    die_with_parent()
     try:
         keys = RunKeys(args.run)
-        with open_session(transport_options(args)) as session:
+        with open_session(transport_options(args, name)) as session:
             scenario = resolve_scenario(args, session, keys, stop)
             return body(Process(session, scenario, keys, stop, log))
     except Stopped:

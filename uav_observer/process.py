@@ -37,6 +37,8 @@ from uav_observer.shell.uav_source import (
 
 __all__ = ["main"]
 
+TRUTH_INBOX = 256
+"""Truth frames waiting at most (a flood drops the oldest, counted)."""
 POSE_WAIT = 0.5
 """Lockstep: how long (s) a truth frame waits for the simulated UAV's pose of the same frame."""
 
@@ -64,7 +66,7 @@ class ObserverShell:
             session, scenario, keys, stop, log)
         self.source = source
         self.observer = make_observer(scenario)
-        self.inbox = Inbox()
+        self.inbox = Inbox(TRUTH_INBOX)
         self.book = PoseBook()
         self.pending: list[tuple[WorldTruth, float]] = []
         self.counts = {"truths": 0, "track_lists": 0, "dropped": 0, "pose_late": 0}
@@ -73,6 +75,8 @@ class ObserverShell:
         sub = self.session.declare_subscriber(self.keys.world_truth, self.inbox.callback)
         pub = self.session.declare_publisher(
             self.keys.uav_tracks, congestion_control=zenoh.CongestionControl.BLOCK, express=True)
+        # source_info names this session, so the planner can tell its tracks from a forger's
+        source = zenoh.SourceInfo(pub.id, 0)
         token = self.session.liveliness().declare_token(self.keys.alive("uav_observer"))
         self.log.info("observing (%s perception, %s), pose source: %s",
                       self.scenario.sensor.perception, self.scenario.timing.mode, self.source)
@@ -80,13 +84,17 @@ class ObserverShell:
         try:
             while not self.stop.is_set():
                 self._pump(0.005 if self.pending else 0.05)
+                if not self.pending:  # keep the pose queue drained, also before frame 0
+                    self.book.add(self.source.poll(0.0))
                 for truth, pose in self._ready(lockstep):
                     tracks = self.observer.update(truth.obstacles, pose, truth.tick, truth.t)
                     pub.put(encode(dataclasses.replace(
-                        tracks, stamp_ns=time.time_ns(), source_stamp_ns=truth.stamp_ns)))
+                        tracks, stamp_ns=time.time_ns(), source_stamp_ns=truth.stamp_ns)),
+                        source_info=source)
                     self.counts["track_lists"] += 1
         finally:
-            self.log.info("counts %s", {**self.counts, "pose_dropped": self.source.dropped})
+            self.log.info("counts %s", {**self.counts, "pose_dropped": self.source.dropped,
+                                        **self.inbox.dropped})
             token.undeclare()  # type: ignore[no-untyped-call]
             sub.undeclare()  # type: ignore[no-untyped-call]
         return 0

@@ -103,6 +103,7 @@ class PlannerShell:
         period = self.scenario.map.dt / timing.speed_factor
         while not self.stop.is_set():
             self.link.pump(0.02)
+            self._follow_observer(watch)
             frame = self.link.oldest_telemetry_after(self.last_tick)
             if frame is None:
                 continue
@@ -125,6 +126,7 @@ class PlannerShell:
         planned = -1  # tick of the newest track list planned on
         while not self.stop.is_set():
             self.link.pump(max(0.0, deadline - time.monotonic()))
+            self._follow_observer(watch)
             tracks = self.link.newest_tracks()
             fresh = tracks is not None and tracks[0].tick > planned
             newest = self.link.newest_telemetry()
@@ -142,6 +144,10 @@ class PlannerShell:
             else:
                 planned = tracks[0].tick
                 self._plan(tracks[0], state, tick)
+
+    def _follow_observer(self, watch: LivelinessWatch) -> None:
+        if not watch.is_alive(self.observer_key):
+            self.link.forget_track_source()
 
     def _observer_lost(self, watch: LivelinessWatch) -> bool:
         """The observer's token went away after it was seen, or never came within

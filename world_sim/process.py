@@ -15,6 +15,7 @@ import logging
 import threading
 import time
 from collections.abc import Sequence
+from typing import Any
 
 import msgpack
 import zenoh
@@ -22,11 +23,12 @@ from pymavlink.dialects.v20 import common as mavlink2
 
 from protocol.errors import ProtocolError
 from protocol.keys import RunKeys
-from protocol.mavlink import MavlinkParser, command_from, velocity_command_from
+from protocol.mavlink import PAYLOAD_MAX, MavlinkParser, command_from, velocity_command_from
 from protocol.messages import VelocityCommand
 from protocol.scenario import Scenario, to_dict
 from protocol.session import Inbox, LivelinessWatch
 from protocol.shell import Process, add_common_arguments, run_process, setup_logging
+from world_sim.shell.authority import Authority, parse_source
 from world_sim.shell.latency import LatencyLog
 from world_sim.shell.telemetry import Telemetry
 from world_sim.world import World
@@ -35,6 +37,8 @@ __all__ = ["main"]
 
 EXIT = {"success": 0, "collision": 3, "timeout": 4}
 ARM_DISARM = mavlink2.MAV_CMD_COMPONENT_ARM_DISARM
+COMMAND_INBOX = 256
+"""Command payloads waiting at most (a flood drops the oldest, counted)."""
 
 
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
@@ -45,7 +49,17 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
                         "before frame 0 (default: %(default)s; empty: start at once)")
     p.add_argument("--start-timeout", type=float, default=60.0,
                    help="give up when they are not alive after this many s (default: 60)")
+    p.add_argument("--gcs", type=_source, metavar="SYSTEM/COMPONENT",
+                   help="MAVLink ids of a ground station that may always arm and disarm "
+                        "(default: none; commands are taken only from whoever armed)")
     return p.parse_args(argv)
+
+
+def _source(text: str) -> tuple[int, int]:
+    try:
+        return parse_source(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -57,7 +71,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     def body(ctx: Process) -> int:
         waits = [ctx.keys.alive(n) for n in args.wait_for.split(",") if n]
-        shell = WorldShell(ctx.session, ctx.scenario, ctx.keys, ctx.stop, ctx.log)
+        shell = WorldShell(ctx.session, ctx.scenario, ctx.keys, ctx.stop, ctx.log, args.gcs)
         return shell.run(waits, args.start_timeout)
 
     return run_process("world_sim", args, body)
@@ -67,11 +81,13 @@ class WorldShell:
     """Wires a :class:`World` to Zenoh: one loop, no work in callbacks."""
 
     def __init__(self, session: zenoh.Session, scenario: Scenario, keys: RunKeys,
-                 stop: threading.Event, log: logging.Logger) -> None:
+                 stop: threading.Event, log: logging.Logger,
+                 gcs: tuple[int, int] | None = None) -> None:
         self.session, self.scenario, self.keys, self.stop, self.log = (
             session, scenario, keys, stop, log)
         self.world = World(scenario)
-        self.inbox = Inbox()
+        self.inbox = Inbox(COMMAND_INBOX, PAYLOAD_MAX)
+        self.authority = Authority(log, gcs)
         self.parser = MavlinkParser()
         self.telemetry = Telemetry(session, keys, scenario)
         self.armed = False
@@ -90,7 +106,8 @@ class WorldShell:
             try:
                 return self._episode(watch, waits, start_timeout)
             finally:
-                self.log.info("counts %s", self.counts)
+                self.log.info("counts %s", {**self.counts, "forged": self.authority.forged,
+                                            **self.inbox.dropped})
                 self.log.info("%s", self.latency.summary())
                 watch.undeclare()
                 token.undeclare()  # type: ignore[no-untyped-call]
@@ -175,17 +192,24 @@ class WorldShell:
                 kind = msg.get_type()
                 if kind == "COMMAND_LONG":
                     self._on_command_long(msg)
-                elif kind == "SET_POSITION_TARGET_LOCAL_NED":
+                elif kind == "SET_POSITION_TARGET_LOCAL_NED" and self.authority.may_command(
+                        (msg.get_srcSystem(), msg.get_srcComponent()), kind):
                     setpoints.extend(self._on_setpoint(msg))
         return setpoints
 
-    def _on_command_long(self, msg: object) -> None:
+    def _on_command_long(self, msg: Any) -> None:
         command, params = command_from(msg)
-        accepted = command == ARM_DISARM
-        if accepted:
-            self.armed = params[0] >= 0.5
-            self.log.info("%s", "armed" if self.armed else "disarmed")
-        self.telemetry.publish_ack(command, accepted)
+        if command != ARM_DISARM:
+            self.telemetry.publish_ack(command, mavlink2.MAV_RESULT_UNSUPPORTED)
+            return
+        arm = params[0] >= 0.5
+        if not self.authority.may_arm((msg.get_srcSystem(), msg.get_srcComponent()), arm):
+            self.telemetry.publish_ack(command, mavlink2.MAV_RESULT_DENIED)
+            return
+        if arm != self.armed:
+            self.log.info("%s", "armed" if arm else "disarmed")
+        self.armed = arm
+        self.telemetry.publish_ack(command, mavlink2.MAV_RESULT_ACCEPTED)
 
     def _on_setpoint(self, msg: object) -> list[VelocityCommand]:
         try:

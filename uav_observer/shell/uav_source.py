@@ -46,7 +46,7 @@ import zenoh
 
 from protocol.errors import CosimError, ProtocolError
 from protocol.keys import RunKeys
-from protocol.mavlink import MavlinkParser, state_from, tick_of
+from protocol.mavlink import PAYLOAD_MAX, MavlinkParser, state_from, tick_of
 from protocol.messages import VehicleState
 from protocol.scenario import Scenario
 from protocol.session import Inbox
@@ -69,6 +69,8 @@ log = logging.getLogger(__name__)
 PoseSample = tuple[int | None, VehicleState]
 """(frame tick the pose belongs to, or None for a real drone; the pose in map NED)."""
 POSE_TYPES = ["LOCAL_POSITION_NED", "ATTITUDE"]
+POSE_INBOX = 256
+"""Pose payloads waiting at most: a flood drops the oldest (counted in ``dropped``)."""
 
 
 class UavPoseSource(Protocol):
@@ -116,7 +118,12 @@ class ZenohUavSource:
     def __init__(self, inbox: Inbox, dt: float) -> None:
         self.inbox, self._dt = inbox, dt
         self._parser = MavlinkParser()
-        self.dropped = 0
+        self._bad = 0
+
+    @property
+    def dropped(self) -> int:
+        """Unreadable payloads plus what the inbox's bounds dropped."""
+        return self._bad + self.inbox.overflows + self.inbox.oversized
 
     def __str__(self) -> str:
         return "zenoh uav/mavlink (simulated UAV)"
@@ -131,7 +138,7 @@ class ZenohUavSource:
                     samples.append((tick_of(position.time_boot_ms, self._dt),
                                     state_from(position, by_type.get("ATTITUDE"))))
             except ProtocolError as exc:
-                self.dropped += 1
+                self._bad += 1
                 log.warning("dropped a sample on %s: %s", item.key, exc)
         return samples
 
@@ -362,7 +369,7 @@ def open_uav_source(args: argparse.Namespace, session: zenoh.Session, keys: RunK
     if args.uav_link is None and args.uav_tlog is None:
         if args.uav_origin is not None:
             raise CosimError("--uav-origin applies only to --uav-link or --uav-tlog")
-        inbox = Inbox()
+        inbox = Inbox(POSE_INBOX, PAYLOAD_MAX)
         sub = session.declare_subscriber(keys.uav_mavlink, inbox.callback)
         try:
             yield ZenohUavSource(inbox, scenario.map.dt)

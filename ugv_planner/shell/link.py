@@ -10,6 +10,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from typing import Any
 
 import zenoh
 from pymavlink.dialects.v20 import common as mavlink2
@@ -17,7 +18,15 @@ from pymavlink.dialects.v20 import common as mavlink2
 from protocol.codec import decode
 from protocol.errors import ProtocolError
 from protocol.keys import RunKeys
-from protocol.mavlink import PLANNER_SYSTEM, MavlinkParser, MavlinkWriter, state_from, tick_of
+from protocol.mavlink import (
+    PAYLOAD_MAX,
+    PLANNER_SYSTEM,
+    UGV_SYSTEM,
+    MavlinkParser,
+    MavlinkWriter,
+    state_from,
+    tick_of,
+)
 from protocol.messages import TrackList, VehicleState, VelocityCommand
 from protocol.session import Inbox
 
@@ -26,6 +35,12 @@ __all__ = ["UgvLink"]
 ARM_DISARM = mavlink2.MAV_CMD_COMPONENT_ARM_DISARM
 Frame = tuple[int, VehicleState, float]
 """(tick, own state, monotonic arrival time)."""
+TIME_JUMP = 2.0
+"""Simulated seconds telemetry may run ahead of the newest frame believed; more is a
+forged or broken stamp (world_sim's frames are contiguous, a stall does not skip ticks)."""
+INBOX = 512
+REARM_EVERY = 0.5
+"""Seconds between ARM requests while the vehicle reports itself disarmed."""
 
 
 class UgvLink:
@@ -34,7 +49,7 @@ class UgvLink:
     def __init__(self, session: zenoh.Session, keys: RunKeys, dt: float,
                  log: logging.Logger) -> None:
         self.keys, self.dt, self.log = keys, dt, log
-        self.inbox = Inbox()
+        self.inbox = Inbox(INBOX, max_payloads={keys.ugv_telemetry: PAYLOAD_MAX})
         self._subs = [session.declare_subscriber(keys.ugv_telemetry, self.inbox.callback),
                       session.declare_subscriber(keys.uav_tracks, self.inbox.callback)]
         self._command = session.declare_publisher(
@@ -45,7 +60,14 @@ class UgvLink:
         self.tracks: dict[int, TrackList] = {}
         self._newest_tracks: tuple[TrackList, float] | None = None
         self._acks: list[tuple[int, int]] = []
-        self.counts = {"telemetry": 0, "tracks": 0, "setpoints": 0, "dropped": 0}
+        self.counts = {"telemetry": 0, "tracks": 0, "setpoints": 0, "dropped": 0,
+                       "time_jumps": 0, "foreign_telemetry": 0, "foreign_tracks": 0,
+                       "rearms": 0}
+        self.track_source: str | None = None
+        """Zenoh id of the observer whose tracks are believed (the first one seen)."""
+        self._newest_tick: int | None = None
+        self._want_armed = False
+        self._next_rearm = 0.0
 
     def pump(self, timeout: float) -> None:
         """Wait up to ``timeout`` s for samples, then parse everything waiting."""
@@ -53,29 +75,80 @@ class UgvLink:
         for item in ([first] if first else []) + self.inbox.drain():
             try:
                 if item.key == self.keys.uav_tracks:
-                    self._on_tracks(decode(item.payload, TrackList))
+                    if self._from_observer(item.source):
+                        self._on_tracks(decode(item.payload, TrackList))
                 else:
                     self._on_telemetry(self._parser.parse(item.payload))
             except ProtocolError as exc:
                 self.counts["dropped"] += 1
                 self.log.warning("dropped a sample on %s: %s", item.key, exc)
 
+    def _from_observer(self, source: str) -> bool:
+        """Tracks only from the observer first seen (until it goes: forget_track_source)."""
+        if self.track_source is None and source:
+            self.track_source = source
+            self.log.info("tracks from observer %s", source)
+        if source and source == self.track_source:
+            return True
+        self.counts["foreign_tracks"] += 1
+        if self.counts["foreign_tracks"] in (1, 10, 100, 1000):
+            self.log.warning("dropped a track list from %s (observer: %s), %d so far",
+                             source or "an unnamed publisher", self.track_source,
+                             self.counts["foreign_tracks"])
+        return False
+
+    def forget_track_source(self) -> None:
+        """The observer's token is gone: the next observer's tracks are believed."""
+        if self.track_source is not None:
+            self.log.info("observer %s gone: taking tracks from the next one", self.track_source)
+        self.track_source = None
+
     def _on_tracks(self, tracks: TrackList) -> None:
         self.counts["tracks"] += 1
         self.tracks[tracks.tick] = tracks
         self._newest_tracks = (tracks, time.monotonic())
 
-    def _on_telemetry(self, messages: list[object]) -> None:
-        by_type = {m.get_type(): m for m in messages}  # type: ignore[attr-defined]
+    def _on_telemetry(self, messages: list[Any]) -> None:
+        if any((m.get_srcSystem(), m.get_srcComponent()) != (UGV_SYSTEM, 1) for m in messages):
+            self.counts["foreign_telemetry"] += 1
+            raise ProtocolError("telemetry from a system other than the UGV's autopilot")
+        by_type = {m.get_type(): m for m in messages}
         if "COMMAND_ACK" in by_type:
             ack = by_type["COMMAND_ACK"]
-            self._acks.append((int(ack.command), int(ack.result)))  # type: ignore[attr-defined]
+            self._acks.append((int(ack.command), int(ack.result)))
+            del self._acks[:-16]
+        if "HEARTBEAT" in by_type:
+            self._on_heartbeat(by_type["HEARTBEAT"])
         if "LOCAL_POSITION_NED" in by_type:
             position = by_type["LOCAL_POSITION_NED"]
             state = state_from(position, by_type.get("ATTITUDE"))
-            tick = tick_of(position.time_boot_ms, self.dt)  # type: ignore[attr-defined]
+            tick = tick_of(position.time_boot_ms, self.dt)
+            self._check_time(tick)
             self.telemetry[tick] = (tick, state, time.monotonic())
             self.counts["telemetry"] += 1
+
+    def _check_time(self, tick: int) -> None:
+        """Reject a frame stamped more than TIME_JUMP ahead of the newest one believed."""
+        newest = self._newest_tick
+        if newest is not None and (tick - newest) * self.dt > TIME_JUMP:
+            self.counts["time_jumps"] += 1
+            raise ProtocolError(f"telemetry tick {tick} jumps {(tick - newest) * self.dt:.1f} s "
+                                f"ahead of tick {newest} (bound {TIME_JUMP} s): not believed")
+        self._newest_tick = tick if newest is None else max(newest, tick)
+
+    def _on_heartbeat(self, heartbeat: Any) -> None:
+        """Re-arm when the vehicle says it is disarmed while the planner drives it."""
+        armed = bool(heartbeat.base_mode & mavlink2.MAV_MODE_FLAG_SAFETY_ARMED)
+        now = time.monotonic()
+        if armed or not self._want_armed or now < self._next_rearm:
+            return
+        self._next_rearm = now + REARM_EVERY
+        self.counts["rearms"] += 1
+        self.log.warning("the vehicle reports itself disarmed: sending ARM again (%d)",
+                         self.counts["rearms"])
+        self._command.put(self._tx.command_long(ARM_DISARM, (1.0,)))
+        if (ARM_DISARM, mavlink2.MAV_RESULT_DENIED) in self._acks[-4:]:
+            self.log.error("the vehicle denies ARM: it follows another commander")
 
     def oldest_telemetry_after(self, tick: int) -> Frame | None:
         later = [k for k in self.telemetry if k > tick]
@@ -108,12 +181,14 @@ class UgvLink:
             while time.monotonic() < retry and not stop.is_set():
                 self.pump(0.05)
                 if (ARM_DISARM, mavlink2.MAV_RESULT_ACCEPTED) in self._acks:
+                    self._want_armed = True
                     return True
         if not stop.is_set():
             self.log.error("no COMMAND_ACK for ARM after %.0f s: is world_sim running?", timeout)
         return False
 
     def disarm(self) -> None:
+        self._want_armed = False
         self._command.put(self._tx.command_long(ARM_DISARM, (0.0,)))
 
     def close(self) -> None:

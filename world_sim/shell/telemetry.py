@@ -58,6 +58,6 @@ class Telemetry:
     def publish_event(self, event: WorldEvent) -> None:
         self._events.put(encode(event))
 
-    def publish_ack(self, command: int, accepted: bool) -> None:
-        result = mavlink2.MAV_RESULT_ACCEPTED if accepted else mavlink2.MAV_RESULT_UNSUPPORTED
+    def publish_ack(self, command: int, result: int) -> None:
+        """COMMAND_ACK with ``result`` (MAV_RESULT)."""
         self._ugv.put(self._ugv_tx.command_ack(command, result))
