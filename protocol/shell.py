@@ -12,6 +12,7 @@ import ctypes
 import logging
 import os
 import re
+import resource
 import signal
 import sys
 import threading
@@ -36,6 +37,7 @@ __all__ = [
     "fetch_scenario",
     "install_stop_handlers",
     "open_session",
+    "peak_rss_mib",
     "resolve_scenario",
     "run_process",
     "setup_logging",
@@ -120,6 +122,11 @@ def die_with_parent() -> None:
     libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
     if os.getppid() != int(parent):
         raise SystemExit(EXIT_STOPPED)
+
+
+def peak_rss_mib() -> int:
+    """This process's peak resident memory (MiB): logged with the counts at exit."""
+    return int(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss) // 1024
 
 
 def install_stop_handlers() -> threading.Event:

@@ -26,7 +26,7 @@ from protocol.keys import RunKeys
 from protocol.messages import VehicleState, WorldTruth
 from protocol.scenario import Scenario
 from protocol.session import Inbox
-from protocol.shell import Process, add_common_arguments, run_process
+from protocol.shell import Process, add_common_arguments, peak_rss_mib, run_process
 from uav_observer.observer import make_observer
 from uav_observer.shell.uav_source import (
     PoseBook,
@@ -94,7 +94,7 @@ class ObserverShell:
                     self.counts["track_lists"] += 1
         finally:
             self.log.info("counts %s", {**self.counts, "pose_dropped": self.source.dropped,
-                                        **self.inbox.dropped})
+                                        **self.inbox.dropped, "peak_rss_mib": peak_rss_mib()})
             token.undeclare()  # type: ignore[no-untyped-call]
             sub.undeclare()  # type: ignore[no-untyped-call]
         return 0

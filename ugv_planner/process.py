@@ -27,7 +27,7 @@ from protocol.keys import RunKeys
 from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
 from protocol.scenario import Scenario
 from protocol.session import LivelinessWatch
-from protocol.shell import Process, add_common_arguments, run_process
+from protocol.shell import Process, add_common_arguments, peak_rss_mib, run_process
 from ugv_planner.planner import make_planner
 from ugv_planner.shell.link import UgvLink
 
@@ -92,7 +92,8 @@ class PlannerShell:
             token.undeclare()  # type: ignore[no-untyped-call]
             self.link.disarm()
         finally:
-            self.log.info("counts %s", self.link.counts)
+            self.log.info("counts %s", {**self.link.counts, **self.link.inbox.dropped,
+                                        "peak_rss_mib": peak_rss_mib()})
             watch.undeclare()
             self.link.close()
         return 0

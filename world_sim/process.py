@@ -27,7 +27,13 @@ from protocol.mavlink import PAYLOAD_MAX, MavlinkParser, command_from, velocity_
 from protocol.messages import VelocityCommand
 from protocol.scenario import Scenario, to_dict
 from protocol.session import Inbox, LivelinessWatch
-from protocol.shell import Process, add_common_arguments, run_process, setup_logging
+from protocol.shell import (
+    Process,
+    add_common_arguments,
+    peak_rss_mib,
+    run_process,
+    setup_logging,
+)
 from world_sim.shell.authority import Authority, parse_source
 from world_sim.shell.latency import LatencyLog
 from world_sim.shell.telemetry import Telemetry
@@ -37,7 +43,7 @@ __all__ = ["main"]
 
 EXIT = {"success": 0, "collision": 3, "timeout": 4}
 ARM_DISARM = mavlink2.MAV_CMD_COMPONENT_ARM_DISARM
-COMMAND_INBOX = 256
+COMMAND_INBOX = 1024
 """Command payloads waiting at most (a flood drops the oldest, counted)."""
 
 
@@ -107,7 +113,8 @@ class WorldShell:
                 return self._episode(watch, waits, start_timeout)
             finally:
                 self.log.info("counts %s", {**self.counts, "forged": self.authority.forged,
-                                            **self.inbox.dropped})
+                                            **self.inbox.dropped,
+                                            "peak_rss_mib": peak_rss_mib()})
                 self.log.info("%s", self.latency.summary())
                 watch.undeclare()
                 token.undeclare()  # type: ignore[no-untyped-call]

@@ -38,6 +38,8 @@ Frame = tuple[int, VehicleState, float]
 TIME_JUMP = 2.0
 """Simulated seconds telemetry may run ahead of the newest frame believed; more is a
 forged or broken stamp (world_sim's frames are contiguous, a stall does not skip ticks)."""
+REANCHOR = 3
+"""Contiguous frames far behind the newest believed that make the planner believe them."""
 INBOX = 512
 REARM_EVERY = 0.5
 """Seconds between ARM requests while the vehicle reports itself disarmed."""
@@ -66,6 +68,7 @@ class UgvLink:
         self.track_source: str | None = None
         """Zenoh id of the observer whose tracks are believed (the first one seen)."""
         self._newest_tick: int | None = None
+        self._rewind: list[int] = []
         self._want_armed = False
         self._next_rearm = 0.0
 
@@ -128,13 +131,32 @@ class UgvLink:
             self.counts["telemetry"] += 1
 
     def _check_time(self, tick: int) -> None:
-        """Reject a frame stamped more than TIME_JUMP ahead of the newest one believed."""
-        newest = self._newest_tick
-        if newest is not None and (tick - newest) * self.dt > TIME_JUMP:
-            self.counts["time_jumps"] += 1
-            raise ProtocolError(f"telemetry tick {tick} jumps {(tick - newest) * self.dt:.1f} s "
-                                f"ahead of tick {newest} (bound {TIME_JUMP} s): not believed")
-        self._newest_tick = tick if newest is None else max(newest, tick)
+        """Believe a frame within TIME_JUMP of the newest one believed, else reject it.
+
+        Frames far *behind* it that run on contiguously (REANCHOR of them) mean the
+        newest was the forgery (or world_sim restarted): their timeline is believed from
+        then on, and frames stamped ahead of it are forgotten.
+        """
+        newest, bound = self._newest_tick, TIME_JUMP / self.dt
+        if newest is None or abs(tick - newest) <= bound:
+            self._newest_tick = tick if newest is None else max(newest, tick)
+            self._rewind.clear()
+            return
+        if tick < newest:
+            if not self._rewind or not 0 < tick - self._rewind[-1] <= bound:
+                self._rewind.clear()
+            self._rewind.append(tick)
+            if len(self._rewind) >= REANCHOR:
+                self.log.warning("telemetry runs on at tick %d, far behind tick %d: believing "
+                                 "it (tick %d was not)", tick, newest, newest)
+                for k in [k for k in self.telemetry if k > tick]:
+                    del self.telemetry[k]
+                self._newest_tick = tick
+                self._rewind.clear()
+                return
+        self.counts["time_jumps"] += 1
+        raise ProtocolError(f"telemetry tick {tick} is {abs(tick - newest) * self.dt:.1f} s "
+                            f"from tick {newest} (bound {TIME_JUMP} s): not believed")
 
     def _on_heartbeat(self, heartbeat: Any) -> None:
         """Re-arm when the vehicle says it is disarmed while the planner drives it."""

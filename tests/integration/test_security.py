@@ -1,0 +1,225 @@
+"""A real outside Zenoh session attacks live lockstep missions started by the launcher.
+
+The intruder floods forged commands (with the planner's MAVLink ids, and with another
+system's), disarms, phantom tracks, far-future telemetry or 8 MiB payloads. The
+outcome that matters is the trajectory: it must equal the in-process twin's, bit for
+bit, and the processes' counts must say where the forgeries went.
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import pytest
+import zenoh
+from pymavlink.dialects.v20 import common as mavlink2
+
+from compose.inprocess import run_episode
+from compose.launcher import UpResult, up
+from protocol.certs import make_certs
+from protocol.codec import decode, encode
+from protocol.keys import RunKeys
+from protocol.mavlink import PLANNER_SYSTEM, UGV_SYSTEM, MavlinkWriter
+from protocol.messages import Track, TrackList, VehicleState, VelocityCommand, WorldTruth
+from protocol.scenario import Scenario, load_scenario, with_overrides
+from protocol.session import TransportOptions, zenoh_config
+
+pytestmark = pytest.mark.integration
+
+ROOT = Path(__file__).resolve().parents[2]
+PAPER = with_overrides(load_scenario(ROOT / "compose" / "scenarios" / "paper.toml"),
+                       {"seed": 2})
+DT = PAPER.map.dt
+ARM_DISARM = mavlink2.MAV_CMD_COMPONENT_ARM_DISARM
+FORGED_TICKS = range(0, 120)
+"""Ticks the intruder sends setpoints for on every round: each frame is answered first."""
+BIG = 8 * 1024 * 1024
+RSS_BOUND_MIB = 200
+"""Peak resident memory (MiB) of each process under the 8 MiB flood (measured: a clean
+run 142-150, the flood 159)."""
+
+
+def trajectory(truths: list[WorldTruth]) -> list[tuple[Any, ...]]:
+    return [(t.tick, t.ugv.x, t.ugv.y, t.ugv.vx, t.ugv.vy, t.obstacles) for t in truths]
+
+
+class Intruder:
+    """An outside Zenoh session that runs ``attack(session, keys)`` rounds until stopped."""
+
+    def __init__(self, conf: zenoh.Config, keys: RunKeys,
+                 attack: Callable[[zenoh.Session, RunKeys, int], None]) -> None:
+        self.conf, self.keys, self.attack = conf, keys, attack
+        self.stop = threading.Event()
+        self.rounds_linked = 0
+        """Attack rounds sent while the session had a link to at least one process."""
+        self.frames_seen = 0
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def __enter__(self) -> Intruder:
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop.set()
+        self._thread.join(30.0)
+
+    def _on_truth(self, sample: zenoh.Sample) -> None:
+        self.frames_seen = decode(sample.payload.to_bytes(), WorldTruth).tick + 1
+
+    def _run(self) -> None:
+        with zenoh.open(self.conf) as session:
+            sub = session.declare_subscriber(self.keys.world_truth, self._on_truth)
+            while not self.stop.wait(0.05):
+                if list(session.info.peers_zid()):
+                    self.attack(session, self.keys, self.frames_seen)
+                    self.rounds_linked += 1
+            sub.undeclare()
+
+
+def forge_commands(system: int, component: int) -> Callable[[zenoh.Session, RunKeys, int], None]:
+    """Setpoints (reverse at 2 m/s) for every tick, plus a disarm, from ``system``."""
+    tx = MavlinkWriter(system, component)
+
+    def attack(session: zenoh.Session, keys: RunKeys, _frames: int) -> None:
+        for tick in FORGED_TICKS:
+            session.put(keys.ugv_command, tx.velocity_setpoint(
+                VelocityCommand(tick, tick * DT, -2.0, 0.0)))
+        session.put(keys.ugv_command, tx.command_long(ARM_DISARM, (0.0,)))
+
+    return attack
+
+
+def forge_everything(session: zenoh.Session, keys: RunKeys, frames: int) -> None:
+    """The planner's commands and a disarm, phantom tracks, far-future telemetry."""
+    forge_commands(PLANNER_SYSTEM, mavlink2.MAV_COMP_ID_ONBOARD_COMPUTER)(session, keys, frames)
+    phantom = Track(99, 2.0, 2.0, 0.0, 0.0, tuple(0.0 for _ in range(16)), 1.0)
+    for tick in FORGED_TICKS:
+        session.put(keys.uav_tracks, encode(TrackList(tick, tick * DT, 0, (phantom,))))
+    forge_future_telemetry(session, keys, frames)
+
+
+def forge_future_telemetry(session: zenoh.Session, keys: RunKeys, _frames: int) -> None:
+    """LOCAL_POSITION_NED from the UGV's own ids, stamped a day ahead."""
+    tx = MavlinkWriter(UGV_SYSTEM, 1)
+    session.put(keys.ugv_telemetry, tx.local_position(VehicleState(5.0, 5.0), 86_400.0))
+
+
+def flood_big(session: zenoh.Session, keys: RunKeys, frames: int) -> None:
+    """8 MiB on every key of the run, once per round after frame 5."""
+    if frames < 5:
+        return
+    big = bytes(BIG)
+    for key in (keys.world_truth, keys.world_events, keys.uav_tracks, keys.uav_mavlink,
+                keys.ugv_telemetry, keys.ugv_command, keys.ugv_plan):
+        session.put(key, big)
+
+
+def plain(endpoint: str) -> zenoh.Config:
+    return zenoh_config(TransportOptions(listen=(), connect=(endpoint,)))
+
+
+@pytest.fixture
+def twin() -> Any:
+    result = run_episode(PAPER, record=True)
+    assert result.recording is not None
+    return result
+
+
+def launch(run: str, tmp_path: Path, show_logs: Callable[[Path], None], port: int,
+           secure: Path | None = None, scenario: Scenario = PAPER) -> UpResult:
+    show_logs(tmp_path)
+    return up(scenario, run, status=None, log_dir=tmp_path, secure=secure, port=port)
+
+
+def counts(tmp_path: Path, name: str, log_counts: Callable[[str], dict[str, int]]
+           ) -> dict[str, int]:
+    return log_counts((tmp_path / f"{name}.log").read_text())
+
+
+def test_secure_run_delivers_nothing_forged(
+        twin: Any, run_name: str, tmp_path: Path, free_port: int,
+        show_logs: Callable[[Path], None], log_counts: Callable[[str], dict[str, int]]) -> None:
+    certs = tmp_path / "certs"
+    make_certs(certs)
+    keys, endpoint = RunKeys(run_name), f"tls/127.0.0.1:{free_port}"
+    # An identity of the run without put rights (the recorder's key), and no key at all.
+    insider = zenoh_config(TransportOptions(listen=(), connect=(endpoint,), secure=str(certs),
+                                            identity="recorder"))
+    stranger = plain(endpoint)
+    stranger.insert_json5("transport/link/tls/root_ca_certificate",
+                          json.dumps(str(certs / "ca.pem")))
+    with (Intruder(insider, keys, forge_everything) as linked,
+          Intruder(stranger, keys, forge_everything) as outside):
+        result = launch(run_name, tmp_path, show_logs, free_port, secure=certs)
+
+    assert linked.rounds_linked > 0  # it was in, and listening
+    assert linked.frames_seen > 0
+    assert outside.rounds_linked == 0  # mTLS let it nowhere
+    assert outside.frames_seen == 0
+    assert result.outcome == twin.outcome
+    assert trajectory(result.collector.truths) == trajectory(twin.recording.truths)
+    world = counts(tmp_path, "world_sim", log_counts)
+    planner = counts(tmp_path, "ugv_planner", log_counts)
+    assert world["forged"] == world["dropped"] == world["lockstep_timeouts"] == 0
+    assert world["setpoints"] == twin.ticks
+    assert planner["foreign_tracks"] == planner["time_jumps"] == planner["rearms"] == 0
+    assert planner["dropped"] == planner["foreign_telemetry"] == 0
+
+
+def test_unsecured_commands_from_another_system_are_dropped(
+        twin: Any, run_name: str, tmp_path: Path, free_port: int,
+        show_logs: Callable[[Path], None], log_counts: Callable[[str], dict[str, int]]) -> None:
+    keys, endpoint = RunKeys(run_name), f"tcp/127.0.0.1:{free_port}"
+    with Intruder(plain(endpoint), keys, forge_commands(42, 1)) as intruder:
+        result = launch(run_name, tmp_path, show_logs, free_port)
+
+    assert intruder.rounds_linked > 0
+    world = counts(tmp_path, "world_sim", log_counts)
+    assert world["forged"] >= len(FORGED_TICKS)
+    assert world["setpoints"] == twin.ticks
+    assert world["lockstep_timeouts"] == 0
+    assert trajectory(result.collector.truths) == trajectory(twin.recording.truths)
+    assert "dropped SET_POSITION_TARGET_LOCAL_NED from system 42" in (
+        tmp_path / "world_sim.log").read_text()
+
+
+def test_future_stamped_telemetry_does_not_freeze_the_planner(
+        twin: Any, run_name: str, tmp_path: Path, free_port: int,
+        show_logs: Callable[[Path], None], log_counts: Callable[[str], dict[str, int]]) -> None:
+    keys, endpoint = RunKeys(run_name), f"tcp/127.0.0.1:{free_port}"
+
+    def mid_run(session: zenoh.Session, keys: RunKeys, frames: int) -> None:
+        if frames >= 5:
+            forge_future_telemetry(session, keys, frames)
+
+    with Intruder(plain(endpoint), keys, mid_run) as intruder:
+        result = launch(run_name, tmp_path, show_logs, free_port)
+
+    assert intruder.rounds_linked > 0
+    planner = counts(tmp_path, "ugv_planner", log_counts)
+    assert planner["time_jumps"] > 0
+    assert trajectory(result.collector.truths) == trajectory(twin.recording.truths)
+    assert sum(p.case == -1 for p in result.collector.plans) == 0  # never a failsafe stop
+
+
+def test_8_mib_payloads_on_every_key_change_nothing(
+        twin: Any, run_name: str, tmp_path: Path, free_port: int,
+        show_logs: Callable[[Path], None], log_counts: Callable[[str], dict[str, int]]) -> None:
+    keys, endpoint = RunKeys(run_name), f"tcp/127.0.0.1:{free_port}"
+    with Intruder(plain(endpoint), keys, flood_big) as intruder:
+        result = launch(run_name, tmp_path, show_logs, free_port)
+
+    assert intruder.rounds_linked > 0
+    assert trajectory(result.collector.truths) == trajectory(twin.recording.truths)
+    world = counts(tmp_path, "world_sim", log_counts)
+    planner = counts(tmp_path, "ugv_planner", log_counts)
+    observer = counts(tmp_path, "uav_observer", log_counts)
+    for c in (world, planner, observer):
+        assert c["oversized"] > 0
+    assert world["lockstep_timeouts"] == 0
+    for name, c in (("world_sim", world), ("ugv_planner", planner), ("uav_observer", observer)):
+        assert c["peak_rss_mib"] <= RSS_BOUND_MIB, name
