@@ -61,8 +61,15 @@ class UgvConfig:
 
     start: Point = (0.0, 0.0)
     radius: float = 0.25
+    model: Literal["kinematic", "rover"] = "kinematic"
+    """``kinematic``: the paper's robot, the setpoint (clipped to ``max_speed``) is the
+    velocity over the next frame; ``rover``: a real rover as an autopilot flies it, within
+    ``max_acceleration`` and ``max_yaw_rate`` (world_sim/ugv.py)."""
     max_speed: float = 2.0
     max_acceleration: float = 2.0
+    """Rover only (m/s²)."""
+    max_yaw_rate: float = 1.5707963267948966
+    """Rover only: fastest turn of the velocity's heading while moving (rad/s)."""
     setpoint_timeout: float = 1.0
     """Brake to a stop when no setpoint arrived for this long (s), as PX4's COM_OF_LOSS_T."""
     goal_tolerance: float = 0.2
@@ -146,8 +153,10 @@ class PlannerConfig:
     name: Literal["paper", "straight"] = "paper"
     critical_radius: float = 3.0
     """r_ca (m)."""
-    safe_zone_distance: float = 0.25
-    """d_sz (m): r_osz = r_obstacle + d_sz."""
+    safe_zone_distance: float = 0.5
+    """d_sz (m): r_osz = r_obstacle + d_sz. The paper leaves it free (>= r_robot / 2); 0.5 =
+    2 r_robot leaves r_robot of clearance beyond contact, chosen by the study in
+    docs/paper.md (success against time to goal)."""
     speed: float = 2.0
     """Commanded cruise speed (m/s); the paper keeps it constant and high."""
     approach: Literal["intended", "literal"] = "intended"
@@ -166,8 +175,11 @@ class PlannerConfig:
     ``track_input = "state"`` (raw detections carry no velocity)."""
     static_speed: float = 0.05
     """An obstacle slower than this over its stored samples is static (m/s)."""
+    hold_targets: bool = False
+    """Hold a detour's intermediate target until it is reached (not the paper's: it decides
+    afresh each frame); off by default, chosen by the study in docs/paper.md."""
     target_tolerance: float = 0.2
-    """An intermediate target is reached when the centre is this close (m)."""
+    """A held intermediate target is reached when the centre is this close (m)."""
 
 
 @dataclass(frozen=True, slots=True)

@@ -36,6 +36,7 @@ def check_ranges(s: Scenario) -> None:
         _require(_inside(w, m), f"waypoints[{i}]", w, "must lie inside the map")
     for key, value in (("ugv.radius", u.radius), ("ugv.max_speed", u.max_speed),
                        ("ugv.max_acceleration", u.max_acceleration),
+                       ("ugv.max_yaw_rate", u.max_yaw_rate),
                        ("ugv.setpoint_timeout", u.setpoint_timeout),
                        ("ugv.goal_tolerance", u.goal_tolerance),
                        ("obstacles.radius", o.radius), ("obstacles.max_speed", o.max_speed),

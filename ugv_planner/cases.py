@@ -51,6 +51,7 @@ from ugv_planner.geometry import (
     cubic_through,
     first_root,
     intermediate_targets,
+    safe_zone_escape,
     segment_parameter,
 )
 
@@ -69,6 +70,7 @@ __all__ = [
     "head_for",
     "in_region_i",
     "in_region_ii",
+    "inside_safe_zone",
     "react",
 ]
 
@@ -247,11 +249,25 @@ def _heading_to(robot: Vec, point: Vec, fallback: Vec) -> Vec:
     return (dx / norm, dy / norm) if norm > 0.0 else fallback
 
 
+def inside_safe_zone(history: History, path: RobotPath, config: PlannerConfig) -> bool:
+    """The robot's centre is already inside the obstacle's safe zone (r < r_osz)."""
+    last = history[-1]
+    return last.r < safe_zone_radius(last.radius, config.safe_zone_distance)
+
+
 def react(case: Case, history: History | None, path: RobotPath,
           config: PlannerConfig) -> Reaction:
-    """The reaction of Fig. 4 for ``case`` (``history`` may be None for case 1)."""
+    """The reaction of Fig. 4 for ``case`` (``history`` may be None for case 1).
+
+    A robot already inside the safe zone (not a state the paper's reactions cover) takes
+    :func:`~ugv_planner.geometry.safe_zone_escape` instead, in every case but 1 and 5.
+    """
     if case in (Case.CASE_1, Case.CASE_5) or history is None:
         return Reaction(path.direction)
+    if inside_safe_zone(history, path, config):
+        velocity = obstacle_velocity(history, config.track_input)
+        return Reaction(safe_zone_escape(path.robot, history[-1].position, velocity,
+                                         path.target, path.speed))
     if case is Case.CASE_2:
         heading = case_2_heading(history[-1].position, path.robot, path.direction)
         if config.case_2_side == "away":

@@ -28,6 +28,7 @@ __all__ = [
     "intermediate_targets",
     "line_intersection",
     "point_segment_distance",
+    "safe_zone_escape",
     "segment_parameter",
     "tangent_points",
     "tangent_ray",
@@ -142,11 +143,46 @@ def _intermediate_target(robot: Vec, target: Vec, centre: Vec, radius: float, si
     params = _ray_parameters(p, d, q, e)
     if params is not None and params[0] > 0.0 and params[1] > 0.0:
         return (p[0] + params[0] * d[0], p[1] + params[0] * d[1])
-    nx, ny = robot[1] - target[1], target[0] - robot[0]
-    norm = math.hypot(nx, ny)
-    nx, ny = (nx / norm, ny / norm) if norm > 0.0 else (0.0, 1.0)
-    offset = side * math.sqrt(2.0) * radius
-    return (centre[0] + offset * nx, centre[1] + offset * ny)
+    # the tangent point (from inside: one radius along the tangent at the nearest point)
+    return (p[0] + d[0], p[1] + d[1])
+
+
+ESCAPE_MARGIN = 0.25
+"""Least share of the speed with which an escape leaves the safe zone (``safe_zone_escape``)."""
+
+
+def safe_zone_escape(robot: Vec, centre: Vec, velocity: Vec, target: Vec, speed: float) -> Vec:
+    """Unit heading out of a safe zone the robot is already inside (not in the paper).
+
+    Inside r_osz no tangent exists, so Fig. 4's construction can head into the obstacle.
+    The escape moves away from the obstacle while leaning towards the target side: of
+    the headings d whose outward speed beats the obstacle's closing speed by a margin,
+    V d·u - v_o·u >= ESCAPE_MARGIN V (u the unit vector centre -> robot), the one nearest
+    to the target direction; straight out (d = u) when none does. The gap to an obstacle
+    slower than V therefore grows over the next frame, whatever its direction of motion.
+    """
+    ux, uy = robot[0] - centre[0], robot[1] - centre[1]
+    norm = math.hypot(ux, uy)
+    if norm == 0.0:  # on the centre: leave against the obstacle's motion, else anywhere
+        ux, uy = -velocity[0], -velocity[1]
+        norm = math.hypot(ux, uy)
+        ux, uy, norm = (ux, uy, norm) if norm > 0.0 else (1.0, 0.0, 1.0)
+    ux, uy = ux / norm, uy / norm
+    gx, gy = target[0] - robot[0], target[1] - robot[1]
+    if gx == 0.0 and gy == 0.0:
+        return ux, uy
+    # required d·u: cos of the widest angle allowed between d and u
+    closing = (velocity[0] * ux + velocity[1] * uy) / speed if speed > 0.0 else 0.0
+    least = min(1.0, max(ESCAPE_MARGIN, closing + ESCAPE_MARGIN))
+    widest = math.acos(least)
+    # signed angle from u to the target direction: atan2(cross, dot)
+    angle = math.atan2(ux * gy - uy * gx, ux * gx + uy * gy)
+    if abs(angle) <= widest:
+        g = math.hypot(gx, gy)
+        return gx / g, gy / g
+    turn = math.copysign(widest, angle)
+    c, s = math.cos(turn), math.sin(turn)
+    return c * ux - s * uy, s * ux + c * uy
 
 
 def circle_segment_intersection(a: Vec, b: Vec, centre: Vec, radius: float) -> tuple[Vec, ...]:

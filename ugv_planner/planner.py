@@ -5,11 +5,12 @@ takes a frozen :class:`PaperState` and returns a new one: same inputs in the sam
 give the same outputs, bit for bit. Tracks whose status is not CONFIRMED are ignored; the
 planner does not care whether ideal perception or the tracker produced them.
 
-Intermediate-target holding (docs/paper.md): a detour point of case 3, 4 or 6 is held until
-it is reached (``planner.target_tolerance``) or the situation changes: another most
-critical obstacle, the path clears (case 1), the obstacle no longer blocks (case 5),
-it turns into a case 2 obstacle, or the waypoint changes. The case is classified
-afresh every frame; only the detour point is held.
+The decision is made afresh every frame, as in the paper: case 6 aims around "the
+dynamic obstacle's current position" (docs/paper.md). ``planner.hold_targets = true`` (not
+the paper's, off by default) instead holds a detour point of case 3, 4 or 6 until it is
+reached (``planner.target_tolerance``) or the situation changes: another most critical
+obstacle, the path clears (case 1), the obstacle no longer blocks (case 5), it turns into a
+case 2 obstacle, or the waypoint changes.
 """
 
 from __future__ import annotations
@@ -141,12 +142,13 @@ def paper_step(state: PaperState, tracks: TrackList, ugv: VehicleState, t: float
         return PaperState(memory, index), _decision(Case.CASE_1, reaction, index, -1, config)
     obstacle_id, history = found
     case = classify(history, path, config, t)
-    held = _still_held(state.held, obstacle_id, case, index, robot, config.target_tolerance)
+    held = (_still_held(state.held, obstacle_id, case, index, robot, config.target_tolerance)
+            if config.hold_targets else None)
     if held is not None:
         reaction = head_for(path, held.point)
     else:
         reaction = react(case, history, path, config)
-        if reaction.intermediate_target is not None:
+        if config.hold_targets and reaction.intermediate_target is not None:
             held = HeldTarget(obstacle_id, reaction.intermediate_target, index)
     decision = _decision(case, reaction, index, obstacle_id, config)
     return PaperState(memory, index, held), decision

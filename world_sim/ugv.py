@@ -1,15 +1,22 @@
 """The UGV body: an autopilot in guided/offboard mode obeying velocity setpoints.
 
-Per frame of dt the velocity moves towards the setpoint (itself limited to v_max) by at
-most a_max dt (a vector clip), then the speed is clipped to v_max; the position integrates
-with the trapezoidal rule p1 = p0 + (v0 + v1) dt / 2, exact for the constant acceleration
-within a frame.
-Clipping the speed is the projection onto the disc |v| <= v_max, which never moves v
-further from its previous value, so both limits hold together.
+Two models (``ugv.model``), both with the same setpoint handling and failsafe:
+
+- ``kinematic``, the paper's robot (Sec. II: only v in [0, V], simulated in MATLAB): the
+  setpoint, clipped to v_max, is the velocity over the next frame; p1 = p0 + v1 dt.
+- ``rover``, as an autopilot flies a real rover: per frame of dt the velocity moves
+  towards the setpoint (itself limited to v_max) by at most a_max dt (a vector clip), its
+  heading turns by at most ``max_yaw_rate`` dt while moving, then the speed is clipped to
+  v_max; the position integrates with the trapezoidal rule p1 = p0 + (v0 + v1) dt / 2,
+  exact for the constant acceleration within a frame. Clipping the speed is the
+  projection onto the disc |v| <= v_max, which never moves v further from its previous
+  value; limiting the turn keeps |v1| and shrinks the angle to v0, so |v1 - v0| only
+  shrinks: all limits hold together.
 
 A setpoint stays in force until replaced. When none arrived for more than
 ``ugv.setpoint_timeout`` s of simulation time (the setpoint-loss failsafe, as PX4's
-COM_OF_LOSS_T) the body brakes to a stop at the maximum deceleration.
+COM_OF_LOSS_T) the body brakes to a stop: the rover at its maximum deceleration, the
+kinematic body at once.
 Frames: x north, y east (NED); yaw = atan2(vy, vx) while moving.
 """
 
@@ -21,7 +28,10 @@ from dataclasses import dataclass
 from protocol.messages import VehicleState, VelocityCommand
 from protocol.scenario import MapConfig, UgvConfig
 
-__all__ = ["TIME_EPSILON", "UgvBody", "clip_norm", "failsafe_active", "initial_ugv", "ugv_step"]
+__all__ = [
+    "TIME_EPSILON", "UgvBody", "clip_norm", "failsafe_active", "initial_ugv", "limit_turn",
+    "ugv_step",
+]
 
 TIME_EPSILON = 1e-9
 """Slack (s) on time comparisons, absorbing the rounding of tick * dt."""
@@ -92,6 +102,32 @@ def _clamp(p: float, v: float, upper: float) -> tuple[float, float]:
     return p, v
 
 
+def limit_turn(v0: tuple[float, float], v1: tuple[float, float],
+               max_angle: float) -> tuple[float, float]:
+    """``v1`` turned back towards ``v0`` so the heading changes by at most ``max_angle`` (rad).
+
+    Only while moving both before and after (a rover at rest may set off in any direction);
+    the speed |v1| is kept.
+    """
+    speed0, speed1 = math.hypot(*v0), math.hypot(*v1)
+    if speed0 <= _MOVING or speed1 <= _MOVING:
+        return v1
+    # signed angle from v0 to v1: atan2(cross, dot)
+    turn = math.atan2(v0[0] * v1[1] - v0[1] * v1[0], v0[0] * v1[0] + v0[1] * v1[1])
+    if abs(turn) <= max_angle:
+        return v1
+    heading = math.atan2(v0[1], v0[0]) + math.copysign(max_angle, turn)
+    return speed1 * math.cos(heading), speed1 * math.sin(heading)
+
+
+def _rover_velocity(body: UgvBody, target: tuple[float, float], cfg: UgvConfig,
+                    dt: float) -> tuple[float, float]:
+    # Δv = clip(v_sp - v, a_max dt); turn limited to ω_max dt; v1 = clip(v + Δv, v_max)
+    dvx, dvy = clip_norm(target[0] - body.vx, target[1] - body.vy, cfg.max_acceleration * dt)
+    v1 = limit_turn((body.vx, body.vy), (body.vx + dvx, body.vy + dvy), cfg.max_yaw_rate * dt)
+    return clip_norm(v1[0], v1[1], cfg.max_speed)
+
+
 def ugv_step(
     body: UgvBody, command: VelocityCommand | None, tick: int, cfg: UgvConfig, m: MapConfig
 ) -> UgvBody:
@@ -106,11 +142,15 @@ def ugv_step(
     target = (0.0, 0.0) if _setpoint_lost(setpoint_tick, tick, cfg, dt) else setpoint
     # the setpoint is first limited to v_max, so an over-fast one is reached in finite time
     target = clip_norm(target[0], target[1], cfg.max_speed)
-    # Δv = clip(v_sp - v, a_max dt); v1 = clip(v + Δv, v_max)
-    dvx, dvy = clip_norm(target[0] - body.vx, target[1] - body.vy, cfg.max_acceleration * dt)
-    vx, vy = clip_norm(body.vx + dvx, body.vy + dvy, cfg.max_speed)
-    # trapezoidal rule: p1 = p0 + (v0 + v1) dt / 2
-    x, vx = _clamp(body.x + 0.5 * (body.vx + vx) * dt, vx, m.width)
-    y, vy = _clamp(body.y + 0.5 * (body.vy + vy) * dt, vy, m.height)
+    if cfg.model == "kinematic":
+        # the paper's robot: v1 = v_sp, p1 = p0 + v1 dt
+        vx, vy = target
+        x, vx = _clamp(body.x + vx * dt, vx, m.width)
+        y, vy = _clamp(body.y + vy * dt, vy, m.height)
+    else:
+        vx, vy = _rover_velocity(body, target, cfg, dt)
+        # trapezoidal rule: p1 = p0 + (v0 + v1) dt / 2
+        x, vx = _clamp(body.x + 0.5 * (body.vx + vx) * dt, vx, m.width)
+        y, vy = _clamp(body.y + 0.5 * (body.vy + vy) * dt, vy, m.height)
     yaw = math.atan2(vy, vx) if math.hypot(vx, vy) > _MOVING else body.yaw
     return UgvBody(x, y, vx, vy, yaw, setpoint, setpoint_tick)

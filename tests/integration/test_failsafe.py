@@ -23,7 +23,9 @@ pytestmark = pytest.mark.integration
 ROOT = Path(__file__).resolve().parents[2]
 LONG = with_overrides(load_scenario(ROOT / "compose" / "scenarios" / "paper.toml"), {
     "obstacles.count": 0, "map.width": 60.0, "ugv.start": [0.0, 5.0],
-    "waypoints": [[55.0, 5.0]]})
+    "waypoints": [[55.0, 5.0]], "ugv.model": "rover"})
+"""The rover brakes at a known deceleration, so the failsafe's stop can be checked frame by
+frame (the kinematic body stops at once: tests/unit/world_sim/test_ugv.py)."""
 DT = LONG.map.dt
 V, A = LONG.planner.speed, LONG.ugv.max_acceleration
 KILL_AT = 20

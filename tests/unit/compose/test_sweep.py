@@ -261,16 +261,17 @@ def test_sweep_over_perception_mixes_tracker_and_ideal_rows(paper: Scenario,
 
 # ---------------------------------------------------------------- the paper beats straight
 
-def test_paper_success_ratio_is_at_least_straight_in_every_cell(paper: Scenario,
+def test_paper_success_ratio_is_ahead_of_straight_in_every_cell(paper: Scenario,
                                                                 tmp_path: Path) -> None:
-    grid = Grid((("obstacles.count", (3, 6)), ("planner.critical_radius", (3.0,)),
+    grid = Grid((("obstacles.count", (2, 5, 8)), ("planner.critical_radius", (2.0, 4.0)),
                  ("planner.name", ("paper", "straight"))))
-    summary = summarise(run_sweep(paper, grid, 40, tmp_path, workers=2), grid.keys)
-    ratio = {(s["obstacles.count"], s["planner.name"]): float(s["success"]) for s in summary}
-    assert len(ratio) == 4
-    for count in ("3", "6"):
-        assert ratio[(count, "paper")] >= ratio[(count, "straight")], (count, ratio)
-    assert ratio[("3", "paper")] > ratio[("3", "straight")]  # the planner avoids something
+    summary = summarise(run_sweep(paper, grid, 30, tmp_path, workers=2), grid.keys)
+    ratio = {(s["obstacles.count"], s["planner.critical_radius"], s["planner.name"]):
+             float(s["success"]) for s in summary}
+    assert len(ratio) == 12
+    for count in ("2", "5", "8"):
+        for radius in ("2.0", "4.0"):
+            assert ratio[(count, radius, "paper")] > ratio[(count, radius, "straight")], ratio
 
 
 def test_parse_range_keeps_dashed_words_as_values() -> None:

@@ -30,12 +30,15 @@ DT = 0.1
 Feed = Callable[..., tuple[VelocityCommand, PlanState]]
 MoverFactory = Callable[..., Any]
 MODES = [(a, s) for a in ("intended", "literal") for s in ("state", "measured")]
-R_OSZ = 0.5
+D_SZ = 0.25
+"""The frames below are built for r_osz = 0.5 m (d_sz = r_robot, not the default)."""
+R_OSZ = 0.25 + D_SZ
 
 
 def _planner(approach: str = "intended", track_input: str = "state",
              target: tuple[float, float] = TARGET) -> PaperPlanner:
-    config = dataclasses.replace(PlannerConfig(), approach=approach, track_input=track_input)
+    config = dataclasses.replace(PlannerConfig(), approach=approach, track_input=track_input,
+                                 safe_zone_distance=D_SZ)
     return PaperPlanner(config, [target], 0.2)
 
 
@@ -219,3 +222,19 @@ def test_case_2_away_turns_against_the_obstacles_crossing_motion() -> None:
         target_side)
     # head-on, no motion across the line of sight: keep the paper's target side
     assert case_2_away_heading(obstacle, robot, (-1.0, -1.0), target_side) == target_side
+
+
+@pytest.mark.parametrize("velocity", [(0.0, 0.0), (-1.5, 0.0), (0.0, -1.5), (1.0, -1.5)])
+def test_robot_inside_the_safe_zone_escapes_outwards(feed: Feed, mover: MoverFactory,
+                                                     velocity: tuple[float, float]) -> None:
+    # the robot ends 0.32 m from the obstacle's centre (r_osz = 0.5): no tangent exists, so
+    # it takes the escape, whose outward speed beats the obstacle's closing speed
+    obstacle = mover(4, (0.1, 0.3), velocity)
+    command, state = feed(_planner(), [obstacle])
+    assert state.most_critical_obstacle == 4
+    assert state.case in (3, 4)
+    assert state.intermediate_target == ()
+    out = _unit((-0.1, -0.3))
+    closing = velocity[0] * out[0] + velocity[1] * out[1]
+    assert command.vx * out[0] + command.vy * out[1] > closing
+    assert math.hypot(command.vx, command.vy) == pytest.approx(2.0)

@@ -18,6 +18,7 @@ from ugv_planner.geometry import (
     intermediate_targets,
     line_intersection,
     point_segment_distance,
+    safe_zone_escape,
     segment_parameter,
     tangent_points,
     tangent_ray,
@@ -92,11 +93,46 @@ def test_intermediate_targets_with_robot_inside_safe_zone() -> None:
     assert right == pytest.approx((left[0], -left[1]))
 
 
-def test_intermediate_targets_parallel_tangents_fall_back_to_offset() -> None:
-    # robot and target on opposite sides of the circle: the tangents are parallel
+def test_intermediate_targets_parallel_tangents_fall_back_to_the_tangent() -> None:
+    # robot and target on opposite sides of the circle: the tangents are parallel, and the
+    # shortest path around starts along the circle's tangent at the robot
     left, right = intermediate_targets((-1.0, 0.0), (1.0, 0.0), (0.0, 0.0), 1.0)
-    assert left == pytest.approx((0.0, math.sqrt(2.0)))
-    assert right == pytest.approx((0.0, -math.sqrt(2.0)))
+    assert left == pytest.approx((-1.0, 1.0))
+    assert right == pytest.approx((-1.0, -1.0))
+
+
+def _heading(a: tuple[float, float], b: tuple[float, float]) -> float:
+    return math.atan2(b[1] - a[1], b[0] - a[0])
+
+
+@given(robot=point, target=point, centre=point, r=radius)
+def test_detour_heading_is_the_first_leg_of_the_shortest_path(
+        robot: tuple[float, float], target: tuple[float, float], centre: tuple[float, float],
+        r: float) -> None:
+    # the shortest path passing the circle on one side leaves the robot along its tangent
+    # on that side, whether the tangents meet in front (Fig. 4) or not (the fallback)
+    assume(math.dist(robot, centre) > 1.01 * r)
+    assume(math.dist(robot, target) > 1e-3)
+    tangents = tangent_points(robot, centre, r)
+    assert tangents is not None
+    for detour, touch in zip(intermediate_targets(robot, target, centre, r), tangents,
+                             strict=True):
+        turn = math.remainder(_heading(robot, detour) - _heading(robot, touch), math.tau)
+        assert turn == pytest.approx(0.0, abs=1e-6)
+        # and the straight leg to it never enters the circle
+        inside = circle_segment_intersection(robot, detour, centre, r * (1.0 - 1e-6))
+        assert inside == ()
+
+
+def test_tangents_meeting_behind_fall_back_to_the_robot_tangent_point() -> None:
+    # robot and target both close beside the circle, a quarter turn apart: the left
+    # detour's two tangents meet behind the robot and behind the target
+    robot, target, centre = (1.5, 0.0), (0.0, 1.05), (0.0, 0.0)
+    left, _ = intermediate_targets(robot, target, centre, 1.0)
+    tangents = tangent_points(robot, centre, 1.0)
+    assert tangents is not None
+    assert left == pytest.approx(tangents[0])
+    assert math.dist(left, centre) == pytest.approx(1.0)
 
 
 def test_tangent_ray_from_inside_is_perpendicular_to_radius() -> None:
@@ -182,3 +218,37 @@ def test_first_root_none_without_root_and_lo_when_already_below() -> None:
     assert first_root((1.0, -1.0, 0.0, 0.0), 2.0, 5.0) == 2.0  # already below at lo
     assert first_root((1.0, -1.0, 0.0, 0.0), 0.0, 0.5) is None
     assert first_root((1.0, -1.0, 0.0, 0.0), 0.0, 5.0) == pytest.approx(1.0, abs=1e-6)
+
+
+speed_below_v = st.floats(0.0, 1.99)
+
+
+@given(offset=angle, depth=st.floats(0.0, 0.999), target=point, heading=angle,
+       obstacle_speed=speed_below_v)
+def test_escape_from_inside_the_safe_zone_increases_the_distance(
+        offset: float, depth: float, target: tuple[float, float], heading: float,
+        obstacle_speed: float) -> None:
+    # the robot anywhere inside r_osz = 0.5, the obstacle moving in any direction slower
+    # than V = 2: one frame of the escape (kinematic robot) leaves it farther away
+    centre, r_osz, speed, dt = (1.0, -2.0), 0.5, 2.0, 0.1
+    robot = (centre[0] + depth * r_osz * math.cos(offset),
+             centre[1] + depth * r_osz * math.sin(offset))
+    velocity = (obstacle_speed * math.cos(heading), obstacle_speed * math.sin(heading))
+    d = safe_zone_escape(robot, centre, velocity, target, speed)
+    assert math.hypot(*d) == pytest.approx(1.0)
+    robot_next = (robot[0] + speed * d[0] * dt, robot[1] + speed * d[1] * dt)
+    centre_next = (centre[0] + velocity[0] * dt, centre[1] + velocity[1] * dt)
+    assert math.dist(robot_next, centre_next) > math.dist(robot, centre)
+
+
+def test_escape_leans_to_the_target_side_and_heads_straight_when_free() -> None:
+    centre, robot = (0.0, 0.0), (0.2, 0.0)
+    # a static obstacle, the target straight up: the escape leaves outwards and upwards
+    d = safe_zone_escape(robot, centre, (0.0, 0.0), (0.2, 10.0), 2.0)
+    assert d[0] > 0.0
+    assert d[1] > 0.0
+    # a target straight out: head for it
+    assert safe_zone_escape(robot, centre, (0.0, 0.0), (5.0, 0.0), 2.0) == (1.0, 0.0)
+    # the obstacle chasing at nearly V: straight out
+    d = safe_zone_escape(robot, centre, (1.9, 0.0), (0.2, 10.0), 2.0)
+    assert d == pytest.approx((1.0, 0.0))

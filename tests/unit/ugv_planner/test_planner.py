@@ -33,8 +33,10 @@ def obstacle(mover: MoverFactory) -> Any:
     return mover(3, (2.0, 0.05))
 
 
-def _planner(waypoints: list[tuple[float, float]] | None = None) -> PaperPlanner:
-    return PaperPlanner(PlannerConfig(), waypoints or [TARGET], 0.2)
+def _planner(waypoints: list[tuple[float, float]] | None = None,
+             hold_targets: bool = False) -> PaperPlanner:
+    config = PlannerConfig(safe_zone_distance=0.25, hold_targets=hold_targets)
+    return PaperPlanner(config, waypoints or [TARGET], 0.2)
 
 
 def _frame(planner: PaperPlanner | StraightPlanner, tick: int, robot: tuple[float, float],
@@ -43,8 +45,22 @@ def _frame(planner: PaperPlanner | StraightPlanner, tick: int, robot: tuple[floa
     return planner.plan(tracks, VehicleState(*robot), tick, tick * DT)
 
 
-def test_intermediate_target_is_held_until_reached(feed: Feed, obstacle: Any) -> None:
+def test_intermediate_target_is_chosen_afresh_each_frame_by_default(
+        feed: Feed, obstacle: Any) -> None:
     planner = _planner()
+    _, first = feed(planner, [obstacle])
+    assert first.case == 3
+    moved = (0.3, -0.2)
+    fresh = min(intermediate_targets(moved, TARGET, obstacle.final, 0.5),
+                key=lambda p: math.dist(moved, p) + math.dist(p, TARGET))
+    assert math.dist(fresh, first.intermediate_target) > 1e-3
+    _, state = _frame(planner, 4, moved, [obstacle])
+    assert state.case == 3
+    assert state.intermediate_target == pytest.approx(fresh)
+
+
+def test_intermediate_target_is_held_until_reached(feed: Feed, obstacle: Any) -> None:
+    planner = _planner(hold_targets=True)
     _, first = feed(planner, [obstacle])
     assert first.case == 3
     held = first.intermediate_target
@@ -65,7 +81,7 @@ def test_intermediate_target_is_held_until_reached(feed: Feed, obstacle: Any) ->
 
 
 def test_intermediate_target_released_when_path_clears(feed: Feed, obstacle: Any) -> None:
-    planner = _planner()
+    planner = _planner(hold_targets=True)
     _, first = feed(planner, [obstacle])
     assert first.intermediate_target != ()
     command, state = _frame(planner, 4, (0.05, 0.0), [])
@@ -78,7 +94,7 @@ def test_intermediate_target_released_when_path_clears(feed: Feed, obstacle: Any
 
 def test_new_most_critical_obstacle_replaces_held_target(feed: Feed, obstacle: Any,
                                                          mover: MoverFactory) -> None:
-    planner = _planner()
+    planner = _planner(hold_targets=True)
     _, first = feed(planner, [obstacle])
     held = first.intermediate_target
     nearer = mover(9, (1.0, 0.02))

@@ -1,4 +1,4 @@
-"""The UGV autopilot: velocity setpoints within the limits, setpoint-loss failsafe, map."""
+"""The UGV autopilot: the kinematic and rover models, setpoint-loss failsafe, map."""
 
 from __future__ import annotations
 
@@ -11,8 +11,15 @@ from hypothesis import strategies as st
 from protocol.messages import VelocityCommand
 from protocol.scenario import MapConfig, UgvConfig
 from world_sim import UgvBody, failsafe_active, initial_ugv, ugv_step
+from world_sim.ugv import limit_turn
 
-CFG = UgvConfig(start=(50.0, 50.0), max_speed=2.0, max_acceleration=2.0, setpoint_timeout=1.0)
+CFG = UgvConfig(start=(50.0, 50.0), model="rover", max_speed=2.0, max_acceleration=2.0,
+                max_yaw_rate=1000.0, setpoint_timeout=1.0)
+"""The rover with a turn limit too wide to bind: only the acceleration limit acts."""
+KINEMATIC = UgvConfig(start=(50.0, 50.0), model="kinematic", max_speed=2.0,
+                      setpoint_timeout=1.0)
+TURNING = UgvConfig(start=(50.0, 50.0), model="rover", max_speed=2.0, max_acceleration=2.0,
+                    max_yaw_rate=1.0, setpoint_timeout=1.0)
 BIG = MapConfig(width=100.0, height=100.0, dt=0.1)
 
 
@@ -33,6 +40,65 @@ def test_tracks_a_setpoint_within_the_limits(vx: float, vy: float, v0x: float, v
     scale = min(1.0, 2.0 / max(math.hypot(vx, vy), 1e-300))
     assert body.vx == pytest.approx(vx * scale, abs=1e-9)
     assert body.vy == pytest.approx(vy * scale, abs=1e-9)
+
+
+def test_paper_scenario_robot_is_kinematic() -> None:
+    assert UgvConfig().model == "kinematic"
+
+
+@settings(max_examples=60, deadline=None)
+@given(vx=st.floats(-5, 5), vy=st.floats(-5, 5), v0x=st.floats(-1.4, 1.4),
+       v0y=st.floats(-1.4, 1.4))
+def test_kinematic_reaches_the_setpoint_within_one_frame(vx: float, vy: float, v0x: float,
+                                                         v0y: float) -> None:
+    body = UgvBody(x=50.0, y=50.0, vx=v0x, vy=v0y)
+    nxt = ugv_step(body, cmd(0, vx, vy), 0, KINEMATIC, BIG)
+    scale = min(1.0, 2.0 / max(math.hypot(vx, vy), 1e-300))
+    assert (nxt.vx, nxt.vy) == pytest.approx((vx * scale, vy * scale), abs=1e-12)
+    # the setpoint is the velocity over the frame: p1 = p0 + v1 dt
+    assert (nxt.x, nxt.y) == pytest.approx((50.0 + nxt.vx * 0.1, 50.0 + nxt.vy * 0.1))
+
+
+def test_kinematic_failsafe_stops_at_once() -> None:
+    body = UgvBody(x=50.0, y=50.0)
+    for tick in range(13):
+        body = ugv_step(body, cmd(0, 1.0, 0.0) if tick == 0 else None, tick, KINEMATIC, BIG)
+    # in force through frame 10 (1.0 s), then at rest from frame 11 on
+    assert body.vx == 0.0
+    assert body.x == pytest.approx(50.0 + 11 * 0.1)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.tuples(st.floats(-3, 3), st.floats(-3, 3)), min_size=1, max_size=10),
+       st.floats(0.2, 3.0))
+def test_rover_respects_acceleration_speed_and_turn_limits(
+        setpoints: list[tuple[float, float]], yaw_rate: float) -> None:
+    cfg = UgvConfig(start=(50.0, 50.0), model="rover", max_speed=2.0, max_acceleration=2.0,
+                    max_yaw_rate=yaw_rate)
+    body = UgvBody(x=50.0, y=50.0)
+    for tick in range(80):
+        vx, vy = setpoints[(tick // 8) % len(setpoints)]
+        nxt = ugv_step(body, cmd(tick, vx, vy), tick, cfg, BIG)
+        assert math.hypot(nxt.vx - body.vx, nxt.vy - body.vy) <= 2.0 * 0.1 + 1e-12
+        assert math.hypot(nxt.vx, nxt.vy) <= 2.0 + 1e-12
+        if math.hypot(body.vx, body.vy) > 1e-6 and math.hypot(nxt.vx, nxt.vy) > 1e-6:
+            turn = abs(math.remainder(math.atan2(nxt.vy, nxt.vx)
+                                      - math.atan2(body.vy, body.vx), math.tau))
+            assert turn <= yaw_rate * 0.1 + 1e-9
+        body = nxt
+
+
+def test_rover_turn_limit_binds_on_a_right_angle() -> None:
+    body = UgvBody(x=50.0, y=50.0, vx=0.5, vy=0.0)
+    nxt = ugv_step(body, cmd(0, 0.0, 0.5), 0, TURNING, BIG)
+    assert math.atan2(nxt.vy, nxt.vx) == pytest.approx(0.1)  # ω dt = 1 rad/s x 0.1 s
+
+
+def test_limit_turn_keeps_speed_and_passes_small_turns() -> None:
+    assert limit_turn((1.0, 0.0), (0.0, 2.0), 0.5) == pytest.approx(
+        (2.0 * math.cos(0.5), 2.0 * math.sin(0.5)))
+    assert limit_turn((1.0, 0.0), (1.0, 0.1), 0.5) == (1.0, 0.1)
+    assert limit_turn((0.0, 0.0), (0.0, 2.0), 0.1) == (0.0, 2.0)  # from rest: any heading
 
 
 def test_trapezoidal_integration_from_rest() -> None:
