@@ -35,6 +35,7 @@ log = logging.getLogger(__name__)
 MAGIC = b"\x89MCAP0\r\n"
 RECORD_HEADER = struct.Struct("<BQ")
 """Every MCAP record starts with an opcode (uint8) and the body length (uint64 LE)."""
+TRUNCATED = "truncated (no summary or footer): recovered every whole record"
 OUTCOMES = {EventKind.COLLISION: "collision", EventKind.GOAL_REACHED: "success",
             EventKind.TIMEOUT: "timeout"}
 
@@ -79,6 +80,8 @@ class RecordedRun:
 
 def read_recording(path: str | Path) -> tuple[Scenario | None, RecordedRun]:
     """The scenario (None when the recording has none) and the decoded messages."""
+    if not Path(path).is_file():
+        raise CosimError(f"{path}: no such file")
     data = Path(path).read_bytes()
     if not data.startswith(MAGIC):
         raise CosimError(f"{path}: not an MCAP file")
@@ -154,7 +157,7 @@ def format_summary(path: str | Path, run: RecordedRun) -> str:
     end_t = run.truths[-1].t if run.truths else 0.0
     lines = [
         f"recording {path}: run {run.run or '?'}, "
-        f"{'complete' if run.complete else 'truncated (no footer)'}",
+        f"{'complete' if run.complete else TRUNCATED}",
         f"frames: {len(run.truths)}"
         + (f" (tick {run.truths[0].tick}..{run.truths[-1].tick})" if run.truths else ""),
         f"outcome: {run.outcome} at t={end_t:.1f} s",
