@@ -25,6 +25,7 @@ import msgpack
 import zenoh
 
 from protocol.errors import CosimError, PeerUnavailable, ScenarioError
+from protocol.identity import IdentityWatch, check_digest
 from protocol.keys import RunKeys
 from protocol.scenario import Scenario, from_dict, load_scenario, with_overrides
 from protocol.session import DEFAULT_ENDPOINT, TransportOptions, check_endpoint, zenoh_config
@@ -217,6 +218,21 @@ def zenoh_error(exc: BaseException) -> str:
     return _RUST_PLACE.sub("", str(exc)).strip()
 
 
+IDENTITY_WAIT = 3.0
+"""Seconds a process with its own --scenario waits to see world_sim's identity token."""
+
+
+def _check_world_scenario(session: zenoh.Session, keys: RunKeys, scenario: Scenario) -> None:
+    """Raise (exit 2) when world_sim serves another scenario than this ``--scenario``."""
+    watch = IdentityWatch(session, keys)
+    try:
+        reason = check_digest(watch, scenario, IDENTITY_WAIT)
+    finally:
+        watch.undeclare()
+    if reason is not None:
+        raise CosimError(reason)
+
+
 def run_process(name: str, args: argparse.Namespace, body: Callable[[Process], int]) -> int:
     """The life of every process: log, trap signals, open Zenoh, get the scenario, run.
 
@@ -231,6 +247,8 @@ def run_process(name: str, args: argparse.Namespace, body: Callable[[Process], i
         keys = RunKeys(args.run)
         with open_session(transport_options(args, name)) as session:
             scenario = resolve_scenario(args, session, keys, stop)
+            if args.scenario is not None and name != "world_sim":
+                _check_world_scenario(session, keys, scenario)
             return body(Process(session, scenario, keys, stop, log))
     except Stopped:
         return EXIT_STOPPED

@@ -22,6 +22,7 @@ import zenoh
 from pymavlink.dialects.v20 import common as mavlink2
 
 from protocol.errors import ProtocolError
+from protocol.identity import Identity, IdentityWatch, scenario_digest
 from protocol.keys import RunKeys
 from protocol.mavlink import PAYLOAD_MAX, MavlinkParser, command_from, velocity_command_from
 from protocol.messages import VelocityCommand
@@ -100,8 +101,35 @@ class WorldShell:
         self.latest: VelocityCommand | None = None
         self.counts = {"lockstep_timeouts": 0, "dropped": 0, "setpoints": 0, "ignored": 0}
         self.latency = LatencyLog()
+        self.warned: set[Identity] = set()
 
     def run(self, waits: list[str], start_timeout: float) -> int:
+        self.me = Identity(time.time_ns(), str(self.session.zid()),
+                           scenario_digest(self.scenario))
+        self.identities = IdentityWatch(self.session, self.keys)
+        identity = self.session.liveliness().declare_token(self.me.key(self.keys))
+        try:
+            return self._serve(waits, start_timeout)
+        finally:
+            identity.undeclare()  # type: ignore[no-untyped-call]
+            self.identities.undeclare()
+
+    def _impostor(self) -> bool:
+        """True when an older world_sim serves this run (this one must go); a newer one
+        is logged once."""
+        for other in self.identities.others(self.me):
+            if other < self.me:
+                self.log.error("another world_sim (zid %s, scenario %s) already serves run %s: "
+                               "exiting", other.zid, other.digest, self.keys.run)
+                return True
+        for other in self.identities.seen(self.me):
+            if other > self.me and other not in self.warned:
+                self.warned.add(other)
+                self.log.warning("a second world_sim (zid %s, scenario %s) joined run %s; it "
+                                 "should exit", other.zid, other.digest, self.keys.run)
+        return False
+
+    def _serve(self, waits: list[str], start_timeout: float) -> int:
         scenario_bytes = msgpack.packb(to_dict(self.scenario), use_bin_type=True)
         with (self.session.declare_queryable(
                   self.keys.world_scenario,
@@ -122,7 +150,9 @@ class WorldShell:
     def _episode(self, watch: LivelinessWatch, waits: list[str], start_timeout: float) -> int:
         self.log.info("run %s: waiting for %s", self.keys.run, waits or "nobody")
         deadline = time.monotonic() + start_timeout
-        while not watch.wait_for(waits, 0.05):
+        while not self._impostor():
+            if watch.wait_for(waits, 0.05):
+                break
             self._handle_commands(0.0)  # ACK arming while the others come up
             if self.stop.is_set():
                 return 130
@@ -130,6 +160,8 @@ class WorldShell:
                 missing = sorted(set(waits) - watch.alive())
                 self.log.error("not alive after %.0f s: %s", start_timeout, missing)
                 return 5
+        else:
+            return 2
         self.log.info("starting %s (%s, seed %d)", self.scenario.name,
                       self.scenario.timing.mode, self.scenario.seed)
         planner_key = self.keys.alive("ugv_planner")
@@ -137,6 +169,8 @@ class WorldShell:
         period = self.scenario.map.dt / self.scenario.timing.speed_factor
         next_frame = time.monotonic()
         while not self.world.done and not self.stop.is_set():
+            if self._impostor():
+                return 2
             self.telemetry.publish(truth, self.latest, self.armed)
             self.latency.published(truth.tick)
             next_frame += period

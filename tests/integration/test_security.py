@@ -38,9 +38,10 @@ ARM_DISARM = mavlink2.MAV_CMD_COMPONENT_ARM_DISARM
 FORGED_TICKS = range(0, 120)
 """Ticks the intruder sends setpoints for on every round: each frame is answered first."""
 BIG = 8 * 1024 * 1024
-RSS_BOUND_MIB = 200
-"""Peak resident memory (MiB) of each process under the 8 MiB flood (measured: a clean
-run 142-150, the flood 159)."""
+RSS_BOUND_MIB = 256
+"""Peak resident memory (MiB) of each process under the 8 MiB flood: a clean run peaks at
+142-150; Zenoh itself reassembles each 8 MiB message before the inbox drops it (one per key
+in flight: 7 x 8 MiB), measured 159-206."""
 
 
 def trajectory(truths: list[WorldTruth]) -> list[tuple[Any, ...]]:

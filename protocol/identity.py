@@ -1,0 +1,110 @@
+"""Who serves a run: world_sim's identity token, so impostors and mismatches are caught.
+
+world_sim declares ``cosim/<run>/identity/world_sim/<start_ns>/<zid>/<digest>`` beside its
+``alive`` token: its start time, its Zenoh id and the digest of the scenario it serves.
+A second world_sim on the same run sees the first one's token: the later one exits 2,
+the earlier one logs a warning. A process given its own ``--scenario`` compares digests
+with world_sim's and exits 2 when they differ (its episode would not be the same one).
+Tokens can be forged on an unsecured run; under ``--secure`` only a holder of a run
+certificate can declare one.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import threading
+from dataclasses import dataclass
+
+import msgpack
+import zenoh
+
+from protocol.errors import CosimError
+from protocol.keys import RunKeys
+from protocol.scenario import Scenario, to_dict
+
+__all__ = ["Identity", "IdentityWatch", "scenario_digest"]
+
+WORLD = "world_sim"
+
+
+def scenario_digest(scenario: Scenario) -> str:
+    """16 hex digits of SHA-256 over the scenario's canonical msgpack."""
+    packed = msgpack.packb(to_dict(scenario), use_bin_type=True)
+    return hashlib.sha256(packed).hexdigest()[:16]
+
+
+@dataclass(frozen=True, slots=True, order=True)
+class Identity:
+    """One world_sim of a run, as its token names it."""
+
+    start_ns: int
+    zid: str
+    digest: str
+
+    def key(self, keys: RunKeys) -> str:
+        return f"{keys.prefix}/identity/{WORLD}/{self.start_ns}/{self.zid}/{self.digest}"
+
+    @classmethod
+    def parse(cls, keys: RunKeys, key: str) -> Identity:
+        head = f"{keys.prefix}/identity/{WORLD}/"
+        parts = key.removeprefix(head).split("/")
+        if not key.startswith(head) or len(parts) != 3 or not parts[0].isdigit():
+            raise CosimError(f"{key}: not a world_sim identity of run {keys.run}")
+        return cls(int(parts[0]), parts[1], parts[2])
+
+
+class IdentityWatch:
+    """The world_sim identities alive on a run (a liveliness subscriber with history)."""
+
+    def __init__(self, session: zenoh.Session, keys: RunKeys) -> None:
+        self.keys = keys
+        self._alive: set[Identity] = set()
+        self._seen: set[Identity] = set()
+        self._changed = threading.Condition()
+        self._sub = session.liveliness().declare_subscriber(
+            f"{keys.prefix}/identity/{WORLD}/**", self._on_sample, history=True)
+
+    def _on_sample(self, sample: zenoh.Sample) -> None:
+        try:
+            identity = Identity.parse(self.keys, str(sample.key_expr))
+        except CosimError:
+            return  # not a well-formed identity: nobody's
+        with self._changed:
+            if sample.kind == zenoh.SampleKind.PUT:
+                self._alive.add(identity)
+                self._seen.add(identity)
+            else:
+                self._alive.discard(identity)
+            self._changed.notify_all()
+
+    def others(self, me: Identity | None = None) -> list[Identity]:
+        """Alive identities other than ``me``, oldest first."""
+        with self._changed:
+            return sorted(i for i in self._alive if i != me)
+
+    def seen(self, me: Identity | None = None) -> list[Identity]:
+        """Every identity other than ``me`` seen so far, gone or not, oldest first."""
+        with self._changed:
+            return sorted(i for i in self._seen if i != me)
+
+    def wait_any(self, timeout: float) -> list[Identity]:
+        """Wait up to ``timeout`` s for a world_sim identity; those alive then."""
+        with self._changed:
+            self._changed.wait_for(lambda: bool(self._alive), timeout)
+            return sorted(self._alive)
+
+    def undeclare(self) -> None:
+        self._sub.undeclare()  # type: ignore[no-untyped-call]
+
+
+def check_digest(watch: IdentityWatch, scenario: Scenario, timeout: float) -> str | None:
+    """None when world_sim serves ``scenario`` (or is not seen within ``timeout`` s), else
+    the one-line reason it does not."""
+    digest = scenario_digest(scenario)
+    worlds = watch.wait_any(timeout)
+    differing = [w for w in worlds if w.digest != digest]
+    if not differing:
+        return None
+    return (f"this scenario (digest {digest}) differs from the one world_sim {differing[0].zid} "
+            f"serves on run {watch.keys.run} (digest {differing[0].digest}): same file, "
+            "--seed and --mode on every process, or let it fetch world/scenario")

@@ -1,0 +1,56 @@
+"""Impostors on a run: a second world_sim is refused, an observer with another scenario too.
+
+Processes join the test's Zenoh network (conftest); readiness is liveliness, the verdict
+is each process's exit status and log.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from protocol.scenario import load_scenario, with_overrides
+
+pytestmark = pytest.mark.integration
+
+ROOT = Path(__file__).resolve().parents[2]
+PAPER = load_scenario(ROOT / "compose" / "scenarios" / "paper.toml")
+EXIT_WITHIN = 30.0
+
+
+def errors(log: str) -> list[str]:
+    return [line for line in log.splitlines() if " ERROR " in line]
+
+
+def test_a_second_world_sim_on_the_run_is_refused(cosim: Any) -> None:
+    live = cosim.liveliness()
+    first = cosim.world(cosim.scenario_file(PAPER))
+    live.wait_alive(["world_sim"], [first])
+    second = cosim.world(cosim.scenario_file(with_overrides(PAPER, {"seed": 7}), "other"),
+                         name="world_sim_2")
+
+    assert second.popen.wait(EXIT_WITHIN) == 2
+    lines = errors(second.log())
+    assert len(lines) == 1, second.log()
+    assert "another world_sim" in lines[0]
+    assert "already serves run" in lines[0]
+    cosim.tap().wait_for(lambda _t: "a second world_sim" in first.log(),
+                         "the first world_sim's warning", [first])
+    first.check_running()
+
+
+def test_an_observer_with_another_scenario_is_refused(cosim: Any) -> None:
+    live = cosim.liveliness()
+    world = cosim.world(cosim.scenario_file(PAPER))
+    live.wait_alive(["world_sim"], [world])
+    other = cosim.scenario_file(with_overrides(PAPER, {"obstacles.count": 2}), "other")
+    observer = cosim.observer(other)
+
+    assert observer.popen.wait(EXIT_WITHIN) == 2
+    lines = errors(observer.log())
+    assert len(lines) == 1, observer.log()
+    assert "differs from the one world_sim" in lines[0]
+    same = cosim.observer(cosim.scenario_file(PAPER, "same"), name="uav_observer_same")
+    live.wait_alive(["uav_observer"], [same, world])  # the same scenario is welcome

@@ -1,0 +1,78 @@
+"""Zenoh plumbing: bounded inboxes, endpoint checks, the secured config and its ACL."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import pytest
+
+from protocol.certs import IDENTITIES, cert_paths, make_certs
+from protocol.errors import CosimError
+from protocol.session import (
+    PUBLISHERS,
+    Inbox,
+    Received,
+    TransportOptions,
+    access_control,
+    check_endpoint,
+    zenoh_config,
+)
+
+
+def item(n: int) -> Received:
+    return Received("k", bytes([n]), time.time_ns())
+
+
+def test_a_full_inbox_drops_the_oldest_and_counts() -> None:
+    inbox = Inbox(maxsize=3)
+    for n in range(5):
+        inbox.put(item(n))
+    assert [i.payload[0] for i in inbox.drain()] == [2, 3, 4]
+    assert inbox.overflows == 2
+    assert inbox.dropped == {"inbox_overflows": 2, "oversized": 0}
+    assert inbox.get(0.0) is None
+
+
+@pytest.mark.parametrize("endpoint", ["tcp/127.0.0.1:7447", "tls/localhost:0",
+                                      "tcp/[::1]:7447", "unixsock-stream//tmp/x.sock"])
+def test_good_endpoints_pass(endpoint: str) -> None:
+    assert check_endpoint(endpoint) == endpoint
+
+
+@pytest.mark.parametrize(("endpoint", "reason"), [
+    ("tcp/127.0.0.1", "is not PROTOCOL/HOST:PORT"),
+    ("tcp/127.0.0.1:99999", "port 99999 is not 0-65535"),
+    ("127.0.0.1:7447", "is not PROTOCOL/HOST:PORT")])
+def test_bad_endpoints_are_one_line(endpoint: str, reason: str) -> None:
+    with pytest.raises(CosimError, match=reason):
+        check_endpoint(endpoint)
+
+
+def test_the_acl_denies_by_default_and_lets_each_owner_put_its_keys() -> None:
+    acl = access_control()
+    assert acl["enabled"] is True
+    assert acl["default_permission"] == "deny"
+    rules = {r["id"]: r for r in acl["rules"]}  # type: ignore[attr-defined]
+    assert rules["put_ugv_planner"]["key_exprs"] == ["cosim/*/ugv/mavlink/command",
+                                                     "cosim/*/ugv/plan"]
+    assert rules["put_ugv_planner"]["flows"] == ["ingress"]
+    assert "cosim/*/uav/tracks" in rules["put_uav_observer"]["key_exprs"]
+    assert set(PUBLISHERS) == {"world_sim", "uav_observer", "ugv_planner"}
+    subjects = {s["id"]: s for s in acl["subjects"]}  # type: ignore[attr-defined]
+    assert subjects["ugv_planner"]["cert_common_names"] == ["ugv_planner"]
+    assert set(subjects["everyone"]["cert_common_names"]) == set(IDENTITIES)
+
+
+def test_secure_configs_need_tls_endpoints_and_certificates(tmp_path: Path) -> None:
+    with pytest.raises(CosimError, match="is missing"):
+        zenoh_config(TransportOptions(listen=("tls/127.0.0.1:0",), secure=str(tmp_path),
+                                      identity="ugv_planner"))
+    make_certs(tmp_path)
+    assert cert_paths(tmp_path, "ugv_planner").key.stat().st_mode & 0o077 == 0
+    with pytest.raises(CosimError, match="is not tls/HOST:PORT"):
+        zenoh_config(TransportOptions(listen=("tcp/127.0.0.1:0",), secure=str(tmp_path),
+                                      identity="ugv_planner"))
+    conf = zenoh_config(TransportOptions(listen=("tls/127.0.0.1:0",), secure=str(tmp_path),
+                                         identity="ugv_planner"))
+    assert '"enable_mtls":true' in conf.get_json("transport/link/tls").replace(" ", "")
