@@ -11,6 +11,7 @@ from compose.launcher import EXIT_CODES, up
 from compose.overrides import apply_overrides
 from compose.plot import plot_recorded
 from protocol.scenario import Scenario, load_scenario
+from ugv_planner.registry import make_planner
 
 __all__ = ["add_parser", "format_result"]
 
@@ -44,6 +45,7 @@ def format_result(r: EpisodeResult) -> str:
 def run(args: argparse.Namespace) -> int:
     scenario = apply_overrides(load_scenario(args.scenario), args.set, args.seed)
     if not args.inprocess:
+        make_planner(scenario)  # one line, exit 2, before any process starts
         return _run_processes(scenario, args)
     result = run_episode(scenario, record=bool(args.plot))
     print(format_result(result))

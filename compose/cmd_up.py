@@ -17,6 +17,7 @@ from compose.plot import plot_recorded
 from protocol.errors import CosimError
 from protocol.keys import RunKeys
 from protocol.scenario import Scenario, load_scenario
+from ugv_planner.registry import make_planner
 
 __all__ = ["add_parser", "run_up"]
 
@@ -71,6 +72,7 @@ def _scenario(path: str, args: argparse.Namespace) -> Scenario:
     scenario = apply_overrides(load_scenario(path), args.set, args.seed)
     if args.mode:
         scenario = apply_overrides(scenario, [f'timing.mode="{args.mode}"'])
+    make_planner(scenario)  # a bad plug-in name or params fails here, before anything starts
     return scenario
 
 

@@ -58,7 +58,7 @@ def run_episode(scenario: Scenario, record: bool = False) -> EpisodeResult:
     """Run ``scenario`` to success, collision or timeout."""
     world = World(scenario)
     observer = make_observer(scenario)
-    planner = make_planner(scenario)
+    planner = make_planner(scenario, privileged=True)
     rec = Recording() if record else None
     metrics = TrackingMetrics() if scenario.sensor.perception == "tracker" else None
     truth = world.truth

@@ -24,6 +24,7 @@ from compose.inprocess import run_episode
 from compose.overrides import parse_value
 from protocol.errors import ScenarioError
 from protocol.scenario import Scenario, with_overrides
+from ugv_planner.registry import make_planner
 
 __all__ = ["Grid", "SweepTask", "parse_range", "run_sweep", "tasks_of"]
 
@@ -85,7 +86,8 @@ def tasks_of(base: Scenario, grid: Grid, trials: int) -> list[SweepTask]:
     """Every (cell, trial), checked against the scenario before any episode runs."""
     tasks: list[SweepTask] = []
     for cell in grid.cells():
-        with_overrides(base, cell)  # fail fast on a bad key or value, naming it
+        # fail fast on a bad key or value, a bad planner name or params, naming it
+        make_planner(with_overrides(base, cell), privileged=True)
         for trial in range(trials):
             tasks.append(SweepTask(len(tasks), tuple(cell.items()), trial, base.seed + trial))
     return tasks

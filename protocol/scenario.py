@@ -33,6 +33,7 @@ __all__ = [
     "TrackerConfig",
     "UavConfig",
     "UgvConfig",
+    "build_table",
     "from_dict",
     "load_scenario",
     "parse_scenario",
@@ -150,7 +151,13 @@ class TrackerConfig:
 class PlannerConfig:
     """The UGV's local planner (ugv_planner)."""
 
-    name: Literal["paper", "straight"] = "paper"
+    name: str = "paper"
+    """Which planner: a built-in short name (``paper``, ``straight``, ...), a
+    ``"package.module:Class"`` or a name in the ``uav_ugv_cosim.planners`` entry point group.
+    Checked when the planner is built (ugv_planner.registry), not here: plug-ins live outside
+    ``protocol``."""
+    params: dict[str, Any] = field(default_factory=dict)
+    """The plug-in's own settings (``[planner.params]``), validated by the plug-in."""
     critical_radius: float = 3.0
     """r_ca (m)."""
     safe_zone_distance: float = 0.5
@@ -283,7 +290,7 @@ def with_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenario
                 raise ScenarioError(f"{'.'.join(parts[: i + 1])}: not a table of the "
                                     f"scenario{hint}")
             node = child
-        if parts[-1] not in node:
+        if parts[-1] not in node and parts[:-1] != ["planner", "params"]:
             hint = _did_you_mean(parts[-1], list(node))
             raise ScenarioError(f"{key}: unknown key{hint}")
         node[parts[-1]] = value
@@ -295,6 +302,8 @@ def _plain(value: Any) -> Any:
         return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
     if isinstance(value, tuple):
         return [_plain(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
     return value
 
 
@@ -336,6 +345,8 @@ def _coerce(hint: Any, value: Any, path: str) -> Any:
         return value
     if origin is tuple:
         return _coerce_tuple(hint, value, path)
+    if origin is dict:
+        return _coerce_table(value, path)
     if hint is bool:
         if not isinstance(value, bool):
             raise ScenarioError(f"{path}: expected true or false, got {value!r}")
@@ -361,6 +372,19 @@ def _coerce(hint: Any, value: Any, path: str) -> Any:
     if isinstance(hint, types.UnionType):  # pragma: no cover - no such field yet
         raise ScenarioError(f"{path}: unsupported union type")
     raise ScenarioError(f"{path}: unsupported field type {hint!r}")  # pragma: no cover
+
+
+def _coerce_table(value: Any, path: str) -> dict[str, Any]:
+    """A free table (``planner.params``): plain TOML values; its owner checks the keys."""
+    if not isinstance(value, Mapping):
+        raise ScenarioError(f"{path}: expected a table, got {value!r}")
+    return {str(k): _plain(v) for k, v in value.items()}
+
+
+def build_table(cls: type[Any], data: Any, path: str) -> Any:
+    """Build the frozen dataclass ``cls`` from ``data`` with the scenario's checks (unknown
+    keys with "did you mean", types), errors naming ``path.key``: for plug-in settings."""
+    return _build(cls, data, path)
 
 
 def _coerce_tuple(hint: Any, value: Any, path: str) -> tuple[Any, ...]:

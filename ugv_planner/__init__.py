@@ -21,9 +21,9 @@ from ugv_planner.planner import (
     PaperState,
     Planner,
     StraightPlanner,
-    make_planner,
     paper_step,
 )
+from ugv_planner.registry import find_planner, make_planner
 from ugv_planner.waypoints import advance_waypoint, at_goal
 
 __all__ = [
@@ -41,6 +41,7 @@ __all__ = [
     "advance_waypoint",
     "at_goal",
     "classify",
+    "find_planner",
     "collision_estimate",
     "in_region_i",
     "in_region_ii",

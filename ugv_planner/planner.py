@@ -20,7 +20,6 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
 
-from protocol.errors import ScenarioError
 from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
 from protocol.scenario import PlannerConfig, Scenario
 from ugv_planner.cases import Case, Reaction, classify, head_for, react
@@ -36,7 +35,6 @@ __all__ = [
     "PaperState",
     "Planner",
     "StraightPlanner",
-    "make_planner",
     "paper_step",
 ]
 
@@ -44,7 +42,14 @@ _DETOUR_CASES = (Case.CASE_3, Case.CASE_4, Case.CASE_6)
 
 
 class Planner(Protocol):
-    """What every UGV planner core offers: one decision per frame, no I/O."""
+    """What every UGV planner core offers: one decision per frame, no I/O.
+
+    The contract of a plug-in (docs/planners.md): it sees the confirmed and tentative
+    tracks of frame ``tick`` and its own vehicle state as telemetry reported it, never
+    the truth; it keeps its own state between calls; it returns the velocity setpoint for
+    the frame and the plan record recorders see. Same inputs in the same order give the
+    same outputs (no clock, no unseeded randomness, no I/O).
+    """
 
     def plan(self, tracks: TrackList, ugv: VehicleState, tick: int,
              t: float) -> tuple[VelocityCommand, PlanState]:
@@ -172,6 +177,12 @@ class PaperPlanner:
         self._dt = dt
         self._state = PaperState()
 
+    @classmethod
+    def from_scenario(cls, scenario: Scenario, params: None = None) -> PaperPlanner:
+        """The plug-in constructor; its settings are ``[planner]``'s own fields."""
+        return cls(scenario.planner, scenario.waypoints, scenario.ugv.goal_tolerance,
+                   scenario.map.dt)
+
     @property
     def state(self) -> PaperState:
         """The state after the last frame."""
@@ -195,6 +206,11 @@ class StraightPlanner:
         self._goal_tolerance = goal_tolerance
         self._index = 0
 
+    @classmethod
+    def from_scenario(cls, scenario: Scenario, params: None = None) -> StraightPlanner:
+        """The plug-in constructor (no settings beyond ``planner.speed``)."""
+        return cls(scenario.planner, scenario.waypoints, scenario.ugv.goal_tolerance)
+
     def plan(self, tracks: TrackList, ugv: VehicleState, tick: int,
              t: float) -> tuple[VelocityCommand, PlanState]:
         """Head for the current waypoint; case 0 (no cases); zero velocity at the goal."""
@@ -206,14 +222,3 @@ class StraightPlanner:
             path = make_path(robot, self._waypoints[self._index], self._speed)
             velocity = path.intended_velocity
         return Decision(0, velocity, self._index).outputs(tick, t)
-
-
-def make_planner(scenario: Scenario) -> Planner:
-    """The planner named by ``scenario.planner.name`` ("paper" or "straight")."""
-    config = scenario.planner
-    if config.name == "paper":
-        return PaperPlanner(config, scenario.waypoints, scenario.ugv.goal_tolerance,
-                            scenario.map.dt)
-    if config.name == "straight":
-        return StraightPlanner(config, scenario.waypoints, scenario.ugv.goal_tolerance)
-    raise ScenarioError(f"planner.name: unknown planner {config.name!r}")

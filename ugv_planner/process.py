@@ -28,7 +28,7 @@ from protocol.messages import PlanState, TrackList, VehicleState, VelocityComman
 from protocol.scenario import Scenario
 from protocol.session import LivelinessWatch
 from protocol.shell import Process, add_common_arguments, peak_rss_mib, run_process
-from ugv_planner.planner import make_planner
+from ugv_planner.registry import make_planner
 from ugv_planner.shell.link import UgvLink
 
 __all__ = ["main"]

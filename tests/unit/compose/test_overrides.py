@@ -91,7 +91,6 @@ def test_apply_overrides_does_not_change_the_input(paper: Scenario) -> None:
     ("planer.speed=1", r"planer: not a table.*'planner'"),
     ("obstacles.count=many", r"obstacles\.count: expected an integer"),
     ("obstacles.count=-1", r"obstacles\.count"),
-    ("planner.name=fast", r"planner\.name: 'fast' is not one of"),
     ("planner.critical_radius=0.1", r"planner\.critical_radius.*ugv\.radius"),
 ])
 def test_apply_overrides_bad_input_names_the_key(paper: Scenario, assignment: str,

@@ -151,7 +151,8 @@ def test_unknown_key_in_a_file_names_the_file_and_the_key(tmp_path: Path) -> Non
     ('[ugv]\nstart = [0.0, "a"]', "ugv.start[1]"),
     ('waypoints = [[1.0, "x"]]', "waypoints[0][1]"),
     ("waypoints = [1.0, 2.0]", "waypoints[0]"),
-    ('[planner]\nname = "rrt"', "planner.name"),
+    ('[planner]\nname = 3', "planner.name"),
+    ('[planner]\nparams = 3', "planner.params"),
     ("[uav]\nmode = 1", "uav.mode"),
     ('[sensor]\nfootprint = "Circle"', "sensor.footprint"),
 ])

@@ -1,0 +1,124 @@
+"""Finding and building planner plug-ins by name (docs/planners.md).
+
+A plug-in is a class with ``plan(tracks, ugv, tick, t) -> (VelocityCommand, PlanState)``
+(the :class:`~ugv_planner.planner.Planner` protocol), built from the scenario and its own
+settings: ``cls.from_scenario(scenario, params)`` if it defines it, else
+``cls(scenario, params)``. Its settings are the frozen dataclass ``cls.Params`` (none if it
+has no ``Params``), filled from ``[planner.params]`` with the scenario's checks, so a bad
+key is named ``planner.params.<key>``. ``planner.name`` is found, in this order, as a
+built-in short name, as ``"package.module:Class"``, or in the entry point group
+``uav_ugv_cosim.planners``. Every failure is one :class:`ScenarioError` line naming it.
+
+A class marked ``privileged = True`` (the oracle, which sees the future of the world) is
+built only where the caller allows it: the in-process runner and sweeps, never the
+``ugv-planner`` process.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+import inspect
+from importlib.metadata import entry_points
+from typing import Any
+
+from protocol.errors import ScenarioError
+from protocol.scenario import Scenario, build_table
+from ugv_planner.planner import Planner
+
+__all__ = ["BUILTIN", "ENTRY_POINT_GROUP", "find_planner", "make_planner", "planner_params"]
+
+ENTRY_POINT_GROUP = "uav_ugv_cosim.planners"
+BUILTIN = {
+    "paper": "ugv_planner.planner:PaperPlanner",
+    "straight": "ugv_planner.planner:StraightPlanner",
+    "vo": "ugv_planner.vo:VelocityObstaclePlanner",
+    "orca": "ugv_planner.orca:OrcaPlanner",
+    "sampling": "ugv_planner.sampling:SamplingPlanner",
+}
+"""Built-in short names and where their classes live (imported on lookup only)."""
+
+
+def find_planner(name: str) -> type[Any]:
+    """The plug-in class called ``name``, checked against the protocol."""
+    where = f"planner.name: {name!r}"
+    if name in BUILTIN:
+        cls = _load(BUILTIN[name], where)
+    elif ":" in name:
+        cls = _load(name, where)
+    else:
+        found = [ep for ep in entry_points(group=ENTRY_POINT_GROUP) if ep.name == name]
+        if not found:
+            raise ScenarioError(f"{where}: unknown planner (built-in: {', '.join(BUILTIN)}"
+                                f"{_installed()}; or 'package.module:Class')")
+        try:
+            cls = found[0].load()
+        except Exception as exc:  # a broken plug-in package: one line, not a traceback
+            raise ScenarioError(f"{where}: entry point {found[0].value!r} failed to load: "
+                                f"{type(exc).__name__}: {exc}") from None
+    _check_protocol(cls, where)
+    found_cls: type[Any] = cls
+    return found_cls
+
+
+def _installed() -> str:
+    names = sorted(ep.name for ep in entry_points(group=ENTRY_POINT_GROUP))
+    return f"; installed: {', '.join(names)}" if names else ""
+
+
+def _load(path: str, where: str) -> Any:
+    module_name, _, attr = path.partition(":")
+    if not module_name or not attr:
+        raise ScenarioError(f"{where}: expected 'package.module:Class'")
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as exc:
+        raise ScenarioError(f"{where}: cannot import {module_name!r}: {exc}") from None
+    try:
+        return getattr(module, attr)
+    except AttributeError:
+        raise ScenarioError(f"{where}: module {module_name!r} has no {attr!r}") from None
+
+
+def _check_protocol(cls: Any, where: str) -> None:
+    if not inspect.isclass(cls):
+        raise ScenarioError(f"{where}: not a class, so not a planner plug-in")
+    if not callable(getattr(cls, "plan", None)):
+        raise ScenarioError(f"{where}: {cls.__qualname__} does not follow the Planner "
+                            "protocol: no plan(tracks, ugv, tick, t) method")
+    params = getattr(cls, "Params", None)
+    if params is not None and not (inspect.isclass(params) and dataclasses.is_dataclass(params)):
+        raise ScenarioError(f"{where}: {cls.__qualname__}.Params must be a dataclass")
+
+
+def planner_params(cls: type[Any], scenario: Scenario) -> Any:
+    """``[planner.params]`` as ``cls.Params``, checked; errors name ``planner.params.<key>``."""
+    raw = scenario.planner.params
+    params_cls = getattr(cls, "Params", None)
+    if params_cls is None:
+        if raw:
+            key = next(iter(raw))
+            raise ScenarioError(f"planner.params.{key}: unknown key (planner "
+                                f"{scenario.planner.name!r} takes no params)")
+        return None
+    try:
+        return build_table(params_cls, raw, "planner.params")
+    except (ValueError, TypeError) as exc:  # the plug-in's own range checks
+        raise ScenarioError(f"planner.params.{exc}") from None
+
+
+def make_planner(scenario: Scenario, privileged: bool = False) -> Planner:
+    """The planner named by ``scenario.planner.name``, built with its checked params.
+
+    ``privileged`` allows plug-ins that see more than the tracks (the oracle); only the
+    in-process runner passes it.
+    """
+    cls = find_planner(scenario.planner.name)
+    if getattr(cls, "privileged", False) and not privileged:
+        raise ScenarioError(f"planner.name: {scenario.planner.name!r} sees the future of the "
+                            "world: it runs only in-process (cosim run --inprocess, "
+                            "cosim sweep), not in the ugv-planner process")
+    params = planner_params(cls, scenario)
+    factory = getattr(cls, "from_scenario", None)
+    planner: Planner = factory(scenario, params) if factory is not None else cls(scenario, params)
+    return planner
