@@ -20,6 +20,7 @@ from protocol.errors import CosimError, ProtocolError
 from protocol.keys import RunKeys
 from protocol.messages import PlanState, TrackList, WorldEvent, WorldTruth
 from protocol.session import Inbox, LivelinessWatch, Received, TransportOptions, zenoh_config
+from protocol.shell import zenoh_error
 
 __all__ = ["Collector"]
 
@@ -52,7 +53,8 @@ class Collector:
         try:
             self.session = zenoh.open(self._conf)
         except zenoh.ZError as exc:
-            raise CosimError(f"launcher: cannot join the run's Zenoh network: {exc}") from None
+            raise CosimError(f"launcher: cannot join the run's Zenoh network: "
+                             f"{zenoh_error(exc)}") from None
         k = self.keys
         self._subs = [self.session.declare_subscriber(key, self.inbox.callback)
                       for key in (k.world_truth, k.world_events, k.ugv_plan, k.uav_tracks)]

@@ -14,6 +14,7 @@ import os
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from protocol.errors import CosimError
 
@@ -44,8 +45,13 @@ def cert_paths(folder: str | Path, identity: str) -> CertPaths:
     return paths
 
 
-def make_certs(folder: str | Path, identities: Iterable[str] = IDENTITIES) -> list[Path]:
-    """Write ``ca.pem`` and ``<identity>.pem/.key`` for each identity; the paths written."""
+def make_certs(folder: str | Path, identities: Iterable[str] = IDENTITIES,
+               hosts: Iterable[str] = ()) -> list[Path]:
+    """Write ``ca.pem`` and ``<identity>.pem/.key`` for each identity; the paths written.
+
+    Every certificate names localhost and 127.0.0.1, plus ``hosts`` (DNS names or IP
+    addresses that processes connect to across hosts: TLS checks the name connected to).
+    """
     from cryptography import x509
     from cryptography.hazmat.primitives import hashes, serialization
     from cryptography.hazmat.primitives.asymmetric import ec
@@ -53,7 +59,7 @@ def make_certs(folder: str | Path, identities: Iterable[str] = IDENTITIES) -> li
 
     base = Path(folder)
     if base.exists() and not base.is_dir():
-        raise CosimError(f"cosim certs: {base} is a file, not a folder")
+        raise CosimError(f"{base} is a file, not a folder")
     base.mkdir(parents=True, exist_ok=True)
     now = datetime.datetime.now(datetime.UTC)
     ca_key = ec.generate_private_key(ec.SECP256R1())
@@ -68,8 +74,7 @@ def make_certs(folder: str | Path, identities: Iterable[str] = IDENTITIES) -> li
           .sign(ca_key, hashes.SHA256()))
     written = [_write(base / "ca.pem", ca.public_bytes(serialization.Encoding.PEM))]
     # Every process listens and connects on loopback: the name checked is localhost/127.0.0.1.
-    names = x509.SubjectAlternativeName([x509.DNSName("localhost"),
-                                         x509.IPAddress(ipaddress.ip_address("127.0.0.1"))])
+    names = x509.SubjectAlternativeName([_name(h) for h in ("localhost", "127.0.0.1", *hosts)])
     usage = x509.ExtendedKeyUsage([ExtendedKeyUsageOID.SERVER_AUTH,
                                    ExtendedKeyUsageOID.CLIENT_AUTH])
     for identity in identities:
@@ -89,6 +94,15 @@ def make_certs(folder: str | Path, identities: Iterable[str] = IDENTITIES) -> li
             serialization.Encoding.PEM, serialization.PrivateFormat.PKCS8,
             serialization.NoEncryption()), private=True))
     return written
+
+
+def _name(host: str) -> Any:
+    from cryptography import x509
+
+    try:
+        return x509.IPAddress(ipaddress.ip_address(host))
+    except ValueError:
+        return x509.DNSName(host)
 
 
 def _write(path: Path, data: bytes, private: bool = False) -> Path:

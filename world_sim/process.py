@@ -99,7 +99,8 @@ class WorldShell:
         self.telemetry = Telemetry(session, keys, scenario)
         self.armed = False
         self.latest: VelocityCommand | None = None
-        self.counts = {"lockstep_timeouts": 0, "dropped": 0, "setpoints": 0, "ignored": 0}
+        self.counts = {"lockstep_timeouts": 0, "dropped": 0, "setpoints": 0, "ignored": 0,
+                       "stalls": 0}
         self.latency = LatencyLog()
         self.warned: set[Identity] = set()
 
@@ -180,6 +181,7 @@ class WorldShell:
                 next_frame = time.monotonic()
             else:
                 command = self._await_deadline(next_frame)
+                next_frame = self._no_catch_up(next_frame, period)
             truth, events = self.world.step(command, time.time_ns())
             for event in events:
                 self.telemetry.publish_event(event)
@@ -206,6 +208,16 @@ class WorldShell:
         self.log.warning("no setpoint for tick %d within %.1f s", tick,
                          self.scenario.timing.lockstep_timeout)
         return None
+
+    def _no_catch_up(self, next_frame: float, period: float) -> float:
+        """After a stall (SIGSTOP, a loaded host) go on from now: a burst of frames to
+        catch up would run the UGV on a stale setpoint with no planner to answer."""
+        now = time.monotonic()
+        if now - next_frame <= period:
+            return next_frame
+        self.counts["stalls"] += 1
+        self.log.warning("realtime frame %.1f s late: continuing from now", now - next_frame)
+        return now
 
     def _await_deadline(self, deadline: float) -> VelocityCommand | None:
         """Realtime: sleep until the frame is due; the newest setpoint that arrived meanwhile."""

@@ -144,7 +144,12 @@ def test_frozen_observer_is_noticed(cosim: Any) -> None:
                  [world, planner], timeout=10.0)
     first = first_failsafe(tap.plans())
     assert first is not None
-    assert first.tick <= stop_tick + REACTION_FRAMES
+    # The frozen observer's last track lists were sent before it stopped; under load the
+    # tap may see them (and the truths) later than the planner, so the reaction is
+    # measured from the last frame with tracks, not from the tap's newest truth.
+    last_tracked = max(t.tick for t in tap.tracks())
+    assert stop_tick - REACTION_FRAMES <= last_tracked
+    assert first.tick <= last_tracked + REACTION_FRAMES
     # A frozen process keeps its liveliness token until the 1 s lease: the planner notices
     # the missing tracks (a lockstep wait bound) or the lease expiring, whichever is first.
     reasons = (f"failsafe at tick {first.tick}: tracks stale",
