@@ -55,6 +55,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:  # e.g. `cosim sweep ... | head`: the reader left; 128 + SIGPIPE
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
+    except OSError as exc:  # a path that is a file, not a folder; no permission; ...
+        where = f": {exc.filename}" if exc.filename else ""
+        print(f"cosim {args.command}: error: {exc.strerror or exc}{where}", file=sys.stderr)
+        return 2
     return code
 
 

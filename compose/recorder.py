@@ -268,7 +268,7 @@ def _record(session: zenoh.Session, keys: RunKeys, inbox: Inbox, recorder: McapR
             except Stopped:
                 return
             except CosimError as exc:
-                log.warning("no scenario yet (retrying in 5 s): %s", exc)
+                log.info("no scenario yet (retrying in 5 s): %s", exc)
                 next_fetch = time.monotonic() + 5.0
 
 

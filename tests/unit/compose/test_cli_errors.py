@@ -1,0 +1,26 @@
+"""Bad inputs to cosim are one line on stderr and exit 2, never a traceback."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from compose.cli import main
+
+
+def test_an_os_error_is_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    assert main(["certs", str(blocker / "certs")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1
+    assert err[0].startswith("cosim certs: error: ")
+    assert str(blocker) in err[0]
+
+
+def test_a_missing_recording_is_one_line(tmp_path: Path,
+                                         capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["replay", str(tmp_path / "none.mcap")]) == 2
+    assert capsys.readouterr().err.strip() == (
+        f"cosim replay: error: {tmp_path / 'none.mcap'}: no such file")
