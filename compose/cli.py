@@ -12,12 +12,22 @@ import os
 import sys
 from collections.abc import Sequence
 
-from compose import cmd_certs, cmd_record, cmd_replay, cmd_run, cmd_sweep, cmd_tradeoff, cmd_up
+from compose import (
+    cmd_certs,
+    cmd_record,
+    cmd_replay,
+    cmd_run,
+    cmd_sweep,
+    cmd_tradeoff,
+    cmd_tune,
+    cmd_up,
+)
 from protocol.errors import CosimError, PeerUnavailable
 
 __all__ = ["build_parser", "main"]
 
-SUBCOMMANDS = (cmd_run, cmd_sweep, cmd_tradeoff, cmd_up, cmd_record, cmd_replay, cmd_certs)
+SUBCOMMANDS = (cmd_run, cmd_sweep, cmd_tradeoff, cmd_tune, cmd_up, cmd_record, cmd_replay,
+               cmd_certs)
 
 
 def build_parser() -> argparse.ArgumentParser:
