@@ -25,7 +25,7 @@ from protocol.errors import ProtocolError
 from protocol.identity import Identity, IdentityWatch, scenario_digest
 from protocol.keys import RunKeys
 from protocol.mavlink import PAYLOAD_MAX, MavlinkParser, command_from, velocity_command_from
-from protocol.messages import VelocityCommand
+from protocol.messages import VelocityCommand, WorldTruth
 from protocol.scenario import Scenario, to_dict
 from protocol.session import Inbox, LivelinessWatch
 from protocol.shell import (
@@ -181,7 +181,7 @@ class WorldShell:
                 next_frame = time.monotonic()
             else:
                 command = self._await_deadline(next_frame)
-                next_frame = self._no_catch_up(next_frame, period)
+                next_frame, command = self._no_catch_up(next_frame, period, truth, command)
             truth, events = self.world.step(command, time.time_ns())
             for event in events:
                 self.telemetry.publish_event(event)
@@ -209,15 +209,21 @@ class WorldShell:
                          self.scenario.timing.lockstep_timeout)
         return None
 
-    def _no_catch_up(self, next_frame: float, period: float) -> float:
-        """After a stall (SIGSTOP, a loaded host) go on from now: a burst of frames to
-        catch up would run the UGV on a stale setpoint with no planner to answer."""
-        now = time.monotonic()
-        if now - next_frame <= period:
-            return next_frame
+    def _no_catch_up(self, next_frame: float, period: float, truth: WorldTruth,
+                     command: VelocityCommand | None
+                     ) -> tuple[float, VelocityCommand | None]:
+        """After a stall (SIGSTOP, a loaded host) go on from now, not with a burst of
+        frames faster than the planner can answer; a stall longer than the setpoint
+        timeout (in wall time, as on a real autopilot) also expires the setpoint: brake."""
+        late = time.monotonic() - next_frame
+        if late <= period:
+            return next_frame, command
         self.counts["stalls"] += 1
-        self.log.warning("realtime frame %.1f s late: continuing from now", now - next_frame)
-        return now
+        self.log.warning("realtime frame %.1f s late: continuing from now", late)
+        if late * self.scenario.timing.speed_factor > self.scenario.ugv.setpoint_timeout:
+            self.log.warning("setpoint older than ugv.setpoint_timeout after the stall: braking")
+            command = VelocityCommand(truth.tick, truth.t, 0.0, 0.0)
+        return time.monotonic(), command
 
     def _await_deadline(self, deadline: float) -> VelocityCommand | None:
         """Realtime: sleep until the frame is due; the newest setpoint that arrived meanwhile."""
