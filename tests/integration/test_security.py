@@ -224,3 +224,45 @@ def test_8_mib_payloads_on_every_key_change_nothing(
     assert world["lockstep_timeouts"] == 0
     for name, c in (("world_sim", world), ("ugv_planner", planner), ("uav_observer", observer)):
         assert c["peak_rss_mib"] <= RSS_BOUND_MIB, name
+
+
+def test_unsecured_phantom_tracks_from_another_publisher_are_dropped(
+        twin: Any, run_name: str, tmp_path: Path, free_port: int,
+        show_logs: Callable[[Path], None], log_counts: Callable[[str], dict[str, int]]) -> None:
+    keys, endpoint = RunKeys(run_name), f"tcp/127.0.0.1:{free_port}"
+    phantom = Track(99, 2.0, 2.0, 0.0, 0.0, tuple(0.0 for _ in range(16)), 1.0)
+
+    def tracks(session: zenoh.Session, keys: RunKeys, _frames: int) -> None:
+        for tick in FORGED_TICKS:
+            session.put(keys.uav_tracks, encode(TrackList(tick, tick * DT, 0, (phantom,))))
+
+    with Intruder(plain(endpoint), keys, tracks) as intruder:
+        result = launch(run_name, tmp_path, show_logs, free_port)
+
+    assert intruder.rounds_linked > 0
+    assert counts(tmp_path, "ugv_planner", log_counts)["foreign_tracks"] >= len(FORGED_TICKS)
+    assert trajectory(result.collector.truths) == trajectory(twin.recording.truths)
+
+
+def test_unsecured_the_planner_re_arms_after_a_forged_disarm(
+        run_name: str, tmp_path: Path, free_port: int,
+        show_logs: Callable[[Path], None], log_counts: Callable[[str], dict[str, int]]) -> None:
+    keys, endpoint = RunKeys(run_name), f"tcp/127.0.0.1:{free_port}"
+    # The planner's own ids: the one forgery the autopilot cannot tell (--secure can).
+    tx = MavlinkWriter(PLANNER_SYSTEM, mavlink2.MAV_COMP_ID_ONBOARD_COMPUTER)
+    sent: list[int] = []
+
+    def disarm_once(session: zenoh.Session, keys: RunKeys, frames: int) -> None:
+        if frames >= 10 and not sent:
+            session.put(keys.ugv_command, tx.command_long(ARM_DISARM, (0.0,)))
+            sent.append(frames)
+
+    with Intruder(plain(endpoint), keys, disarm_once):
+        result = launch(run_name, tmp_path, show_logs, free_port)
+
+    assert sent
+    world_log = (tmp_path / "world_sim.log").read_text()
+    assert world_log.index(" disarmed") < world_log.rindex(" armed")
+    assert counts(tmp_path, "ugv_planner", log_counts)["rearms"] >= 1
+    assert result.outcome in ("success", "collision")  # the mission went on to its end
+    assert result.collector.truths[-1].tick > sent[0] + 20
