@@ -17,12 +17,13 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.axes import Axes  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.patches import Circle, Ellipse, Rectangle  # noqa: E402
 
 from protocol.messages import EventKind, PlanState, TrackList, WorldEvent, WorldTruth  # noqa: E402
 from protocol.scenario import Scenario  # noqa: E402
 
-__all__ = ["Episode", "plot_episode", "plot_recorded"]
+__all__ = ["Episode", "episode_figure", "plot_episode", "plot_recorded"]
 
 
 class Episode(Protocol):
@@ -42,6 +43,18 @@ def plot_episode(path: str | Path, scenario: Scenario, truths: Sequence[WorldTru
                  events: Sequence[WorldEvent] = (), plans: Sequence[PlanState] = (),
                  tracks: Sequence[TrackList] = (), title: str = "") -> Path:
     """Draw one episode to ``path`` (PNG) and return the path."""
+    fig = episode_figure(scenario, truths, events, plans, tracks, title)
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return out
+
+
+def episode_figure(scenario: Scenario, truths: Sequence[WorldTruth],
+                   events: Sequence[WorldEvent] = (), plans: Sequence[PlanState] = (),
+                   tracks: Sequence[TrackList] = (), title: str = "") -> Figure:
+    """The episode picture as a figure (the caller saves or renders and closes it)."""
     fig, ax = plt.subplots(figsize=(7, 7 * scenario.map.height / scenario.map.width + 1.2))
     _draw_map(ax, scenario)
     _draw_obstacles(ax, truths)
@@ -53,12 +66,8 @@ def plot_episode(path: str | Path, scenario: Scenario, truths: Sequence[WorldTru
     ax.set_title(title or scenario.name)
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=4, fontsize=8,
               frameon=False)
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
-    return out
+    return fig
 
 
 def plot_recorded(path: str | Path, scenario: Scenario, episode: Episode, title: str,

@@ -126,44 +126,57 @@ PUBLISHERS = {
     "ugv_planner": ("ugv/mavlink/command", "ugv/plan"),
 }
 """Who may put what (keys under ``cosim/<run>/``); every other put is denied."""
-DECLARATIONS = ["declare_subscriber", "declare_queryable", "query", "liveliness_token",
+DECLARATIONS = ["declare_subscriber", "declare_queryable", "query",
                 "declare_liveliness_subscriber", "liveliness_query"]
 
 
+def _rule(rule_id: str, messages: list[str], flows: list[str], key_exprs: list[str]
+          ) -> dict[str, object]:
+    return {"id": rule_id, "messages": messages, "flows": flows, "permission": "allow",
+            "key_exprs": key_exprs}
+
+
+def _owned(name: str) -> list[dict[str, object]]:
+    """Rules of what ``name`` alone may send in: its puts and its liveliness tokens."""
+    tokens = [f"{ROOT}/*/alive/{name}"]
+    if name == "world_sim":
+        tokens.append(f"{ROOT}/*/identity/world_sim/**")
+    rules = [_rule(f"token_{name}", ["liveliness_token"], ["ingress"], tokens)]
+    if name in PUBLISHERS:
+        rules.append(_rule(f"put_{name}", ["put", "delete"], ["ingress"],
+                           [f"{ROOT}/*/{chunk}" for chunk in PUBLISHERS[name]]))
+    if name == "world_sim":
+        rules.append(_rule("reply_world_sim", ["reply"], ["ingress"],
+                           [f"{ROOT}/*/world/scenario"]))
+    if name == "router":  # it checks each leaf on ingress and forwards as itself
+        rules.append(_rule("forward_router", ["put", "delete", "reply", "liveliness_token"],
+                           ["ingress"], [f"{ROOT}/**"]))
+    return rules
+
+
 def access_control(identities: Sequence[str] = IDENTITIES) -> dict[str, object]:
-    """Zenoh's ``access_control`` section: deny by default, each writer its own keys.
+    """Zenoh's ``access_control`` section: deny by default, each identity its own keys.
 
     Subjects are certificate common names (mTLS), so a process is whoever holds the key
     of its identity. Checks are on ingress, where the subject is the sender (on egress
-    it is the receiver): every identity may subscribe, query and declare liveliness;
-    only world_sim's replies (``world/scenario``) and the owners' puts in PUBLISHERS are
-    let in. An identity missing from ``identities`` (or no certificate) gets no link.
+    it is the receiver): every identity may subscribe and query; only the owners' puts
+    (PUBLISHERS), world_sim's replies on ``world/scenario`` and each process's own
+    liveliness tokens (``alive/<name>``, world_sim's identity) are let in. An identity
+    missing from ``identities`` (or no certificate of the run's CA) gets no link.
     """
-    def keys(chunks: Sequence[str]) -> list[str]:
-        return [f"{ROOT}/*/{chunk}" for chunk in chunks]
-
-    def rule(rule_id: str, messages: list[str], flows: list[str], key_exprs: list[str]
-             ) -> dict[str, object]:
-        return {"id": rule_id, "messages": messages, "flows": flows, "permission": "allow",
-                "key_exprs": key_exprs}
-
     everything = [f"{ROOT}/**"]
-    rules = [rule("declare", DECLARATIONS, ["ingress", "egress"], everything),
-             rule("send", ["put", "delete", "reply"], ["egress"], everything),
-             rule("reply_world_sim", ["reply"], ["ingress"], keys(["world/scenario"]))]
+    rules = [_rule("declare", DECLARATIONS, ["ingress", "egress"], everything),
+             _rule("send", ["put", "delete", "reply", "liveliness_token"], ["egress"],
+                   everything)]
     subjects: list[dict[str, object]] = [{"id": "everyone",
                                           "cert_common_names": list(identities)}]
     policies: list[dict[str, object]] = [{"rules": ["declare", "send"],
                                           "subjects": ["everyone"]}]
-    for name, chunks in PUBLISHERS.items():
-        rules.append(rule(f"put_{name}", ["put", "delete"], ["ingress"], keys(chunks)))
+    for name in identities:
+        owned = _owned(name)
+        rules += owned
         subjects.append({"id": name, "cert_common_names": [name]})
-        extra = ["reply_world_sim"] if name == "world_sim" else []
-        policies.append({"rules": [f"put_{name}", *extra], "subjects": [name]})
-    # A router checks each leaf on ingress and forwards as itself: the leaves let it in.
-    rules.append(rule("put_router", ["put", "delete", "reply"], ["ingress"], everything))
-    subjects.append({"id": "router", "cert_common_names": ["router"]})
-    policies.append({"rules": ["put_router"], "subjects": ["router"]})
+        policies.append({"rules": [r["id"] for r in owned], "subjects": [name]})
     return {"enabled": True, "default_permission": "deny", "rules": rules,
             "subjects": subjects, "policies": policies}
 

@@ -22,6 +22,7 @@ from compose.inprocess import run_episode
 from compose.launcher import UpResult, up
 from protocol.certs import make_certs
 from protocol.codec import decode, encode
+from protocol.identity import Identity
 from protocol.keys import RunKeys
 from protocol.mavlink import PLANNER_SYSTEM, UGV_SYSTEM, MavlinkWriter
 from protocol.messages import Track, TrackList, VehicleState, VelocityCommand, WorldTruth
@@ -52,8 +53,9 @@ class Intruder:
     """An outside Zenoh session that runs ``attack(session, keys)`` rounds until stopped."""
 
     def __init__(self, conf: zenoh.Config, keys: RunKeys,
-                 attack: Callable[[zenoh.Session, RunKeys, int], None]) -> None:
-        self.conf, self.keys, self.attack = conf, keys, attack
+                 attack: Callable[[zenoh.Session, RunKeys, int], None],
+                 tokens: tuple[str, ...] = ()) -> None:
+        self.conf, self.keys, self.attack, self.tokens = conf, keys, attack, tokens
         self.stop = threading.Event()
         self.rounds_linked = 0
         """Attack rounds sent while the session had a link to at least one process."""
@@ -74,10 +76,13 @@ class Intruder:
     def _run(self) -> None:
         with zenoh.open(self.conf) as session:
             sub = session.declare_subscriber(self.keys.world_truth, self._on_truth)
+            tokens = [session.liveliness().declare_token(t) for t in self.tokens]
             while not self.stop.wait(0.05):
                 if list(session.info.peers_zid()):
                     self.attack(session, self.keys, self.frames_seen)
                     self.rounds_linked += 1
+            for token in tokens:
+                token.undeclare()
             sub.undeclare()
 
 
@@ -153,7 +158,9 @@ def test_secure_run_delivers_nothing_forged(
     stranger = plain(endpoint)
     stranger.insert_json5("transport/link/tls/root_ca_certificate",
                           json.dumps(str(certs / "ca.pem")))
-    with (Intruder(insider, keys, forge_everything) as linked,
+    # An older world_sim's identity token would make the real one exit 2 as an impostor.
+    claims = (Identity(1, "0" * 32, "f" * 16).key(keys), keys.alive("ugv_planner"))
+    with (Intruder(insider, keys, forge_everything, claims) as linked,
           Intruder(stranger, keys, forge_everything) as outside):
         result = launch(run_name, tmp_path, show_logs, free_port, secure=certs)
 
