@@ -89,9 +89,13 @@ def zenoh_config(options: TransportOptions) -> zenoh.Config:
         if not path.is_file():
             raise CosimError(f"--zenoh-config: {path} does not exist")
         try:
-            return zenoh.Config.from_file(str(path))
+            conf = zenoh.Config.from_file(str(path))
         except zenoh.ZError as exc:
             raise CosimError(f"--zenoh-config: {path}: {exc}") from None
+        if options.secure is not None:  # the file's endpoints must be tls/ themselves
+            _secure(conf, TransportOptions(secure=options.secure, identity=options.identity,
+                                           listen=(), connect=()))
+        return conf
     if options.mode not in ("peer", "client", "router"):
         raise CosimError(f"--zenoh-mode: {options.mode!r} is not peer, client or router")
     conf = zenoh.Config()
