@@ -4,7 +4,9 @@ The launcher picks a free loopback port, starts world_sim listening on it and th
 connecting to it (Zenoh peers on loopback, multicast off: no router to install), or,
 with ``router=True``, a Zenoh router that every process joins as a client. It joins the
 run itself to stream a one-line status per second and to collect the episode, waits for
-world_sim's exit status (the outcome), then stops the rest with SIGINT.
+world_sim's exit status (the outcome), then stops the rest with SIGINT. Every child is
+watched (the recorder too: its death is exit 6, a recording that missed frames exit 7)
+and dies with the launcher (protocol.shell.die_with_parent), so no run outlives it.
 """
 
 from __future__ import annotations
