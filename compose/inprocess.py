@@ -52,6 +52,9 @@ class EpisodeResult:
     recording: Recording | None = None
     tracking: dict[str, float] = field(default_factory=dict)
     """Tracking metrics (RMSE, GOSPA, ...) when the tracker is in the loop."""
+    solvable: bool | None = None
+    """What a planner that searches with the world's future (the oracle) found: whether a
+    collision-free path existed for this robot model; None for every other planner."""
 
 
 def run_episode(scenario: Scenario, record: bool = False) -> EpisodeResult:
@@ -91,4 +94,5 @@ def run_episode(scenario: Scenario, record: bool = False) -> EpisodeResult:
         outcome=str(world.outcome), time=truth.t, ticks=truth.tick,
         path_length=world.path_length, min_separation=world.min_separation,
         planner_time=plan_s / max(frames, 1), observer_time=observe_s / max(frames, 1),
-        recording=rec, tracking=metrics.summary() if metrics is not None else {})
+        recording=rec, tracking=metrics.summary() if metrics is not None else {},
+        solvable=getattr(planner, "solvable", None))

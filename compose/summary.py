@@ -43,6 +43,8 @@ def summarise(rows: Sequence[dict[str, str]], keys: Sequence[str]) -> list[dict[
         summary["mean_time_success"] = _mean(r["time"] for r in wins)
         summary["mean_path_length_success"] = _mean(r["path_length"] for r in wins)
         summary["mean_min_separation"] = _mean(r["min_separation"] for r in members)
+        if "solvable" in members[0]:  # the oracle's share of solvable episodes
+            summary["solvable"] = _mean(r["solvable"] for r in members if r["solvable"])
         for metric in TRACKING_COLUMNS:
             if metric in members[0]:
                 summary[f"mean_{metric}"] = _mean(r[metric] for r in members

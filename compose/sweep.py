@@ -24,7 +24,7 @@ from compose.inprocess import run_episode
 from compose.overrides import parse_value
 from protocol.errors import ScenarioError
 from protocol.scenario import Scenario, with_overrides
-from ugv_planner.registry import make_planner
+from ugv_planner.registry import find_planner, make_planner
 
 __all__ = ["Grid", "SweepTask", "parse_range", "run_sweep", "tasks_of"]
 
@@ -34,6 +34,8 @@ RESULT_COLUMNS = ["outcome", "time", "path_length", "min_separation", "ticks"]
 TRACKING_COLUMNS = ["pos_rmse", "vel_rmse", "gospa", "id_switches", "false_track_rate",
                     "missed_target_rate"]
 """Filled when the cell runs the tracker, empty otherwise (uav_observer.TrackingMetrics)."""
+SOLVABLE_COLUMN = "solvable"
+"""1 or 0 when the cell's planner searches with the world's future (the oracle), else absent."""
 TIMING_COLUMNS = ["planner_time_us", "observer_time_us"]
 
 
@@ -103,6 +105,8 @@ def _episode(job: tuple[Scenario, SweepTask]) -> tuple[SweepTask, dict[str, Any]
                            "planner_time_us": round(r.planner_time * 1e6, 2),
                            "observer_time_us": round(r.observer_time * 1e6, 2)}
     row.update({k: round(v, 6) for k, v in r.tracking.items()})
+    if r.solvable is not None:
+        row[SOLVABLE_COLUMN] = int(r.solvable)
     return task, row
 
 
@@ -143,7 +147,10 @@ def run_sweep(base: Scenario, grid: Grid, trials: int, out: Path, workers: int,
     head = ["seed", "trial", *grid.keys]
     tracked = any(with_overrides(base, cell).sensor.perception == "tracker"
                   for cell in grid.cells())
-    columns = [*head, *RESULT_COLUMNS, *(TRACKING_COLUMNS if tracked else [])]
+    oracle = any(hasattr(find_planner(with_overrides(base, cell).planner.name), SOLVABLE_COLUMN)
+                 for cell in grid.cells())
+    columns = [*head, *RESULT_COLUMNS, *(TRACKING_COLUMNS if tracked else []),
+               *([SOLVABLE_COLUMN] if oracle else [])]
     results = _run_tasks(base, todo, workers, (episodes, timing), (head, columns), progress,
                          len(done))
     done.update(results)

@@ -9,6 +9,7 @@ import subprocess
 import sys
 from importlib.metadata import entry_points
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -61,3 +62,19 @@ def test_example_runs_in_the_planner_process_as_in_process(installed: None,
     planner_log = next(tmp_path.rglob("ugv_planner*.log")).read_text()
     assert "planning (potential" in planner_log
 
+
+
+def test_cosim_up_refuses_the_oracle_in_one_line(tmp_path: Path) -> None:
+    done = _cosim("up", str(PAPER), "--quiet", "--set", 'planner.name="oracle"',
+                  "--log-dir", str(tmp_path), timeout=60)
+    assert done.returncode == 2
+    assert done.stderr.strip().count("\n") == 0
+    assert "'oracle' sees the future of the world: it runs only in-process" in done.stderr
+
+
+def test_planner_process_refuses_the_oracle(cosim: Any) -> None:
+    scenario = cosim.scenario_file(with_overrides(load_scenario(PAPER),
+                                                  {"planner.name": "oracle"}))
+    planner = cosim.planner(scenario)
+    assert planner.popen.wait(60) == 2
+    assert "'oracle' sees the future of the world" in planner.log()

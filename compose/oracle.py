@@ -1,0 +1,195 @@
+"""The oracle: an upper bound that knows the obstacles' future motion (privileged).
+
+Obstacle motion depends only on the seed, never on the robot (Sec. II-B), so the oracle
+rebuilds the episode's :class:`~world_sim.trajectory.ObstacleField` from the scenario and
+searches, before the first frame, a collision-free path in space-time for the robot model
+in force: A* over frames, each node a robot state at a frame, each edge one frame of a
+constant setpoint from a fan (``headings`` directions at full and half speed, and
+standing still) moved by world_sim's own ``ugv_step`` and checked with the world's swept
+collision test plus ``clearance``; cost = frames, heuristic = remaining path length at
+full speed, weighted (``weight``) to find a path fast rather than the fastest one.
+States in the same ``cell`` (and, for the rover, the same velocity bin) at the same frame
+are merged. It then replays the setpoints. When the search exhausts its
+``max_expansions`` without reaching the goal, the episode counts as unsolvable for that
+robot model (``solvable = False``); the oracle then drives straight, so it still ends.
+
+It sees truth, so only the in-process runner and sweeps build it (``privileged``); the
+``ugv-planner`` process refuses it.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from protocol.mavlink import as_received_command
+from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
+from protocol.scenario import Scenario
+from world_sim.trajectory import ObstacleField
+from world_sim.ugv import UgvBody, initial_ugv, ugv_step
+from world_sim.world import segment_point_distance
+
+__all__ = ["OracleParams", "OraclePlanner", "search_path"]
+
+
+@dataclass(frozen=True, slots=True)
+class OracleParams:
+    """``[planner.params]`` of ``oracle``."""
+
+    clearance: float = 0.02
+    """Gap kept beyond contact (m): covers the float32 rounding of the MAVLink setpoints."""
+    headings: int = 16
+    cell: float = 0.1
+    """Positions closer than this at the same frame are one search state (m)."""
+    max_expansions: int = 30000
+    weight: float = 2.0
+    """Weighted A* (f = frames + weight h): finds a path with far fewer expansions, at the
+    price of a path up to ``weight`` times slower than the fastest."""
+
+    def __post_init__(self) -> None:
+        if self.clearance < 0:
+            raise ValueError(f"clearance: must be >= 0, got {self.clearance}")
+        if self.headings < 4:
+            raise ValueError(f"headings: must be >= 4, got {self.headings}")
+        if self.cell <= 0:
+            raise ValueError(f"cell: must be > 0, got {self.cell}")
+        if self.weight < 1:
+            raise ValueError(f"weight: must be >= 1, got {self.weight}")
+        if self.max_expansions < 1:
+            raise ValueError(f"max_expansions: must be >= 1, got {self.max_expansions}")
+
+
+@dataclass(frozen=True, slots=True)
+class _Node:
+    tick: int
+    body: UgvBody
+    waypoint: int
+    parent: _Node | None
+    setpoint: tuple[float, float]
+
+
+def _fan(speed: float, headings: int) -> list[tuple[float, float]]:
+    out = [(0.0, 0.0)]
+    for f in (1.0, 0.5):
+        for i in range(headings):
+            a = 2.0 * math.pi * i / headings
+            out.append((speed * f * math.cos(a), speed * f * math.sin(a)))
+    # the setpoints as the world receives them (float32 on the MAVLink wire)
+    rounded = (as_received_command(VelocityCommand(0, 0.0, vx, vy)) for vx, vy in out)
+    return [(c.vx, c.vy) for c in rounded]
+
+
+def _remaining(scenario: Scenario, x: float, y: float, waypoint: int) -> float:
+    points = [(x, y), *scenario.waypoints[waypoint:]]
+    return sum(math.dist(a, b) for a, b in itertools.pairwise(points))
+
+
+def search_path(scenario: Scenario, params: OracleParams) -> list[tuple[float, float]] | None:
+    """The setpoint of every frame of a collision-free path to the goal, or None."""
+    dt, speed = scenario.map.dt, scenario.ugv.max_speed
+    frames = int(math.floor(scenario.timeout / dt + 1e-9))
+    field = ObstacleField(scenario)
+    z = np.zeros((frames + 1, 0), dtype=np.complex128)
+    if field.count:
+        p, _, _ = field.sample(np.arange(frames + 1) * dt)
+        z = p[..., 0] + 1j * p[..., 1]
+    touch = scenario.ugv.radius + scenario.obstacles.radius + params.clearance
+    fan = _fan(min(speed, scenario.planner.speed), params.headings)
+    per_frame = speed * dt
+    start = _Node(0, initial_ugv(scenario.ugv), 0, None, (0.0, 0.0))
+    seen: set[tuple[int, ...]] = set()
+    order = itertools.count()
+    queue = [(0.0, 0, next(order), start)]
+    for _ in range(params.max_expansions):
+        if not queue:
+            return None
+        node = heapq.heappop(queue)[3]
+        key = _key(node, params.cell, scenario.ugv.model == "rover")
+        if key in seen or node.tick >= frames:
+            continue
+        seen.add(key)
+        for child in _children(node, fan, z, touch, scenario):
+            if child.waypoint == len(scenario.waypoints):
+                return _setpoints(child)
+            h = _remaining(scenario, child.body.x, child.body.y, child.waypoint) / per_frame
+            heapq.heappush(queue, (child.tick + params.weight * h, child.tick, next(order),
+                                   child))
+    return None
+
+
+def _key(node: _Node, cell: float, rover: bool) -> tuple[int, ...]:
+    b = node.body
+    key = (node.tick, node.waypoint, round(b.x / cell), round(b.y / cell))
+    return (*key, round(b.vx / 0.25), round(b.vy / 0.25)) if rover else key
+
+
+def _children(node: _Node, fan: list[tuple[float, float]], z: np.ndarray, touch: float,
+              scenario: Scenario) -> list[_Node]:
+    """The nodes one frame later, one per setpoint, that touch no obstacle (swept)."""
+    k = node.tick
+    t = k * scenario.map.dt
+    bodies = [ugv_step(node.body, VelocityCommand(k, t, vx, vy), k, scenario.ugv, scenario.map)
+              for vx, vy in fan]
+    a = complex(node.body.x, node.body.y)
+    ok = np.ones(len(fan), dtype=bool)
+    if z.shape[1]:
+        b = np.array([complex(body.x, body.y) for body in bodies])
+        d0 = z[k][None, :] - a
+        e = (z[k + 1][None, :] - b[:, None]) - d0
+        s = np.clip(-(d0 * e.conjugate()).real / ((e * e.conjugate()).real + 1e-300), 0.0, 1.0)
+        ok = (np.abs(d0 + s * e) >= touch).all(axis=1)
+    out = []
+    for i in np.flatnonzero(ok):
+        body = bodies[i]
+        waypoint = node.waypoint
+        tolerance = 0.9 * scenario.ugv.goal_tolerance  # a margin on the world's own test
+        while (waypoint < len(scenario.waypoints) and segment_point_distance(
+                (node.body.x, node.body.y), (body.x, body.y),
+                scenario.waypoints[waypoint]) <= tolerance):
+            waypoint += 1
+        out.append(_Node(k + 1, body, waypoint, node, fan[i]))
+    return out
+
+
+def _setpoints(node: _Node) -> list[tuple[float, float]]:
+    out: list[tuple[float, float]] = []
+    current: _Node | None = node
+    while current is not None and current.parent is not None:
+        out.append(current.setpoint)
+        current = current.parent
+    return out[::-1]
+
+
+class OraclePlanner:
+    """Replays the space-time path found before the first frame; ``solvable`` says if
+    there was one (None before the first frame)."""
+
+    Params = OracleParams
+    privileged = True
+    solvable: bool | None = None
+    """Whether the search found a path (the sweep's ``solvable`` column)."""
+
+    def __init__(self, scenario: Scenario, params: OracleParams) -> None:
+        self._scenario = scenario
+        self._params = params
+        self._setpoints: list[tuple[float, float]] | None = None
+
+    def plan(self, tracks: TrackList, ugv: VehicleState, tick: int,
+             t: float) -> tuple[VelocityCommand, PlanState]:
+        """The path's setpoint for ``tick`` (straight at the goal when there is no path)."""
+        if self.solvable is None:
+            self._setpoints = search_path(self._scenario, self._params)
+            self.solvable = self._setpoints is not None
+        if self._setpoints is not None:
+            vx, vy = self._setpoints[tick] if tick < len(self._setpoints) else (0.0, 0.0)
+        else:
+            gx, gy = self._scenario.waypoints[-1]
+            norm = math.hypot(gx - ugv.x, gy - ugv.y) or 1.0
+            speed = self._scenario.planner.speed
+            vx, vy = speed * (gx - ugv.x) / norm, speed * (gy - ugv.y) / norm
+        return (VelocityCommand(tick, t, vx, vy),
+                PlanState(tick, t, 0, 0, -1, (), 0, vx, vy))

@@ -1,0 +1,91 @@
+"""The velocity-space planners (vo, orca, sampling) on hand-made tracks: they keep
+straight when nothing is near, leave a head-on collision course, stop at the goal, and
+the sampling planner uses the covariance and the border mirroring it claims to."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from compose.inprocess import run_episode
+from protocol.messages import Track, TrackList, VehicleState
+from protocol.scenario import Scenario, with_overrides
+from ugv_planner.registry import make_planner
+from ugv_planner.sampling import _mirror
+from ugv_planner.velocity_space import Obstacles, time_to_collision
+
+GOAL = (10.0, 0.0)
+SCENARIO = Scenario(waypoints=(GOAL,))
+ZERO_COV = (0.0,) * 16
+
+
+def _track(x: float, y: float, vx: float = 0.0, vy: float = 0.0, ident: int = 1,
+           cov: tuple[float, ...] = ZERO_COV) -> Track:
+    return Track(id=ident, x=x, y=y, vx=vx, vy=vy, covariance=cov, radius=0.25)
+
+
+def _plan(name: str, tracks: tuple[Track, ...], at: tuple[float, float] = (0.0, 0.0),
+          **params: float) -> tuple[float, float, int]:
+    scenario = with_overrides(SCENARIO, {"planner.name": name, **{
+        f"planner.params.{k}": v for k, v in params.items()}})
+    planner = make_planner(scenario)
+    command, plan = planner.plan(TrackList(0, 0.0, 0, tracks), VehicleState(*at), 0, 0.0)
+    return command.vx, command.vy, plan.most_critical_obstacle
+
+
+def test_time_to_collision_head_on() -> None:
+    obstacles = Obstacles(np.array([[5.0, 0.0]]), np.array([[-1.0, 0.0]]), np.array([0.25]),
+                          np.zeros(1), np.zeros(1), np.array([3]))
+    tau = time_to_collision(np.zeros(2), np.array([[1.0, 0.0], [0.0, 1.0]]), obstacles,
+                            np.array([0.5]))
+    assert tau[0, 0] == pytest.approx((5.0 - 0.5) / 2.0)  # closing at 2 m/s
+    assert math.isinf(tau[1, 0])  # sideways at 1 m/s: the gap never closes to 0.5 m
+
+
+@pytest.mark.parametrize("name", ["vo", "orca", "sampling"])
+def test_straight_at_the_waypoint_when_nothing_is_near(name: str) -> None:
+    vx, vy, _ = _plan(name, ())
+    assert (vx, vy) == pytest.approx((2.0, 0.0), abs=1e-6)
+
+
+@pytest.mark.parametrize("name", ["vo", "orca", "sampling"])
+def test_leaves_a_head_on_collision_course(name: str) -> None:
+    vx, vy, _ = _plan(name, (_track(2.0, 0.0, vx=-1.5),))
+    # straight on, the bodies meet in under 0.5 s; the setpoint must turn away from it
+    assert abs(math.atan2(vy, vx)) > math.radians(20)
+
+
+@pytest.mark.parametrize("name", ["vo", "orca", "sampling"])
+def test_stops_at_the_goal(name: str) -> None:
+    assert _plan(name, (), at=GOAL)[:2] == (0.0, 0.0)
+
+
+def test_sampling_keeps_more_room_from_an_uncertain_track() -> None:
+    sure = _plan("sampling", (_track(3.0, 0.3),))
+    loose_cov = tuple(0.09 if i in (0, 5) else 0.0 for i in range(16))  # σ = 0.3 m per axis
+    loose = _plan("sampling", (_track(3.0, 0.3, cov=loose_cov),))
+    # holding the setpoint, the robot passes the track further off when it is less certain
+    assert _closest(loose[:2], (3.0, 0.3)) > _closest(sure[:2], (3.0, 0.3)) + 0.05
+
+
+def _closest(velocity: tuple[float, float], point: tuple[float, float]) -> float:
+    speed2 = velocity[0] ** 2 + velocity[1] ** 2
+    s = max(0.0, (point[0] * velocity[0] + point[1] * velocity[1]) / speed2)
+    return math.hypot(point[0] - s * velocity[0], point[1] - s * velocity[1])
+
+
+def test_mirror_folds_positions_like_the_world() -> None:
+    free = np.array([[10.5, 5.0], [-0.5, 11.0]])
+    out = _mirror(free, np.array([[0.25], [0.25]]), np.array([10.0, 10.0]))
+    # centres live in [0.25, 9.75]: 0.75 past a border comes back 0.75 inside it
+    assert out == pytest.approx(np.array([[9.0, 5.0], [1.0, 8.5]]))
+
+
+def test_sampling_beats_the_paper_on_fixed_seeds() -> None:
+    base = with_overrides(Scenario(), {"obstacles.count": 10})
+    wins = {name: sum(run_episode(with_overrides(base, {"planner.name": name, "seed": s}))
+                      .outcome == "success" for s in range(20)) for name in ("paper", "sampling")}
+    assert wins["sampling"] == 20
+    assert wins["paper"] <= 16

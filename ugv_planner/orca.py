@@ -1,0 +1,102 @@
+"""ORCA (van den Berg et al. 2011) through ``pyrvo``, the RVO2 library's Python binding.
+
+Each frame builds an RVO2 simulation of this instant: the robot as agent 0 with its
+telemetry position and velocity and the preferred velocity straight at the waypoint, and
+every confirmed track as an agent with the track's position and velocity (preferred = its
+own velocity, so it keeps going). One ``do_step`` gives the robot's ORCA velocity, which
+is the setpoint. RVO2 shares the avoidance between agents (reciprocity); the obstacles do
+not react (Sec. II-B), so the robot takes only half of each correction: the peer as people
+use it off the shelf. ``pip install -e ".[peers]"`` installs pyrvo.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from protocol.errors import ScenarioError
+from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
+from protocol.scenario import Scenario
+from ugv_planner.velocity_space import WaypointFollower, obstacles_now
+
+__all__ = ["OrcaParams", "OrcaPlanner"]
+
+
+@dataclass(frozen=True, slots=True)
+class OrcaParams:
+    """``[planner.params]`` of ``orca`` (RVO2's agent settings)."""
+
+    time_horizon: float = 2.0
+    """ORCA's τ against other agents (s)."""
+    margin: float = 0.1
+    """Added to the robot's radius in RVO2 (m)."""
+    max_neighbors: int = 10
+    neighbor_distance: float = 0.0
+    """Agents farther than this are ignored (m); 0 = ``planner.critical_radius``."""
+
+    def __post_init__(self) -> None:
+        if self.time_horizon <= 0:
+            raise ValueError(f"time_horizon: must be > 0, got {self.time_horizon}")
+        if self.margin < 0:
+            raise ValueError(f"margin: must be >= 0, got {self.margin}")
+        if self.max_neighbors < 1:
+            raise ValueError(f"max_neighbors: must be >= 1, got {self.max_neighbors}")
+        if self.neighbor_distance < 0:
+            raise ValueError(f"neighbor_distance: must be >= 0, got {self.neighbor_distance}")
+
+
+def _rvo() -> Any:
+    try:
+        import pyrvo
+    except ImportError:
+        raise ScenarioError("planner.name: 'orca' needs pyrvo: pip install -e \".[peers]\""
+                            ) from None
+    return pyrvo
+
+
+class OrcaPlanner:
+    """ORCA's velocity for the robot among the tracks, one RVO2 step per frame."""
+
+    Params = OrcaParams
+
+    def __init__(self, scenario: Scenario, params: OrcaParams) -> None:
+        self._rvo = _rvo()
+        self._params = params
+        self._speed = scenario.planner.speed
+        self._radius = scenario.ugv.radius + params.margin
+        self._dt = scenario.map.dt
+        self._neighbors = params.neighbor_distance or scenario.planner.critical_radius
+        self._route = WaypointFollower(scenario.waypoints, scenario.ugv.goal_tolerance)
+
+    def plan(self, tracks: TrackList, ugv: VehicleState, tick: int,
+             t: float) -> tuple[VelocityCommand, PlanState]:
+        """One RVO2 step from this instant; the robot's new velocity is the setpoint."""
+        preferred = self._route.preferred(ugv, self._speed)
+        if preferred is None:
+            return _outputs(tick, t, (0.0, 0.0), self._route.index)
+        obstacles = obstacles_now(tracks, t, self._dt)
+        p = self._params
+        sim = self._rvo.RVOSimulator(self._dt, self._neighbors, p.max_neighbors, p.time_horizon,
+                                     p.time_horizon, self._radius, self._speed)
+        sim.add_agent([ugv.x, ugv.y])
+        sim.set_agent_velocity(0, [ugv.vx, ugv.vy])
+        sim.set_agent_pref_velocity(0, [float(preferred[0]), float(preferred[1])])
+        for i in range(obstacles.count):
+            k = sim.add_agent([float(obstacles.p[i, 0]), float(obstacles.p[i, 1])])
+            velocity = [float(obstacles.v[i, 0]), float(obstacles.v[i, 1])]
+            sim.set_agent_radius(k, float(obstacles.radius[i]))
+            sim.set_agent_max_speed(k, float(np.hypot(*obstacles.v[i])) + 1e-6)
+            sim.set_agent_velocity(k, velocity)
+            sim.set_agent_pref_velocity(k, velocity)
+        sim.do_step()
+        v = sim.get_agent_velocity(0)
+        return _outputs(tick, t, (float(v.x), float(v.y)), self._route.index)
+
+
+def _outputs(tick: int, t: float, velocity: tuple[float, float],
+             waypoint_index: int) -> tuple[VelocityCommand, PlanState]:
+    vx, vy = velocity
+    return (VelocityCommand(tick, t, vx, vy),
+            PlanState(tick, t, 0, 0, -1, (), waypoint_index, vx, vy))

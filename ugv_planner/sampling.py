@@ -1,0 +1,195 @@
+"""A sampling planner in velocity space over the tracks' predicted motion (not in the paper).
+
+Each frame it scores a fan of constant setpoints (``headings`` directions at three speeds,
+standing still, and straight at the waypoint) by rolling the robot out over ``horizon``
+with its own model (the kinematic robot takes the setpoint at once; the rover reaches it at
+``ugv.max_acceleration``), kept inside the map as the world keeps it. Every confirmed track
+moves at its own velocity, mirrored at the map's borders as the world moves obstacles
+(Sec. II-B), from its sensor frame on. A track is a growing disc: the two radii plus
+``margin``, plus ``z`` standard deviations of its position and velocity covariance (the
+uncertainty the paper's planner ignores), plus ``0.5 accel τ²`` for the acceleration a
+constant-velocity prediction misses; τ counts from the sensor frame, so late tracks grow.
+Score = implied arrival time (when the rollout reaches the goal, else the horizon plus the
+remaining distance at cruise speed) + ``risk`` x the discounted depth of every intrusion
+into a disc + ``smooth`` x the change from the last setpoint; a setpoint whose first frame
+touches a body (swept) is excluded. The plan record names the most intruded track.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
+from protocol.scenario import Scenario
+from ugv_planner.velocity_space import (
+    FloatArray,
+    Obstacles,
+    WaypointFollower,
+    candidate_velocities,
+    obstacles_now,
+)
+
+__all__ = ["SamplingParams", "SamplingPlanner"]
+
+
+@dataclass(frozen=True, slots=True)
+class SamplingParams:
+    """``[planner.params]`` of ``sampling``."""
+
+    horizon: float = 1.5
+    """Rollout length (s)."""
+    step: float = 0.1
+    """Rollout resolution (s)."""
+    headings: int = 32
+    margin: float = 0.2
+    """Clearance beyond contact that every disc keeps (m)."""
+    z: float = 2.0
+    """Standard deviations of the track covariance added to a disc."""
+    accel: float = 0.3
+    """Unmodelled obstacle acceleration (m/s²) that grows each disc by 0.5 accel τ²."""
+    risk: float = 20.0
+    """Cost of one metre of intrusion, at τ = 0 (s/m)."""
+    discount: float = 0.8
+    """Intrusion cost weight lost per second of look-ahead (fraction, per s)."""
+    smooth: float = 0.05
+    """Cost of changing the setpoint (s per m/s)."""
+
+    def __post_init__(self) -> None:
+        for name in ("horizon", "step"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"{name}: must be > 0, got {getattr(self, name)}")
+        if self.step > self.horizon:
+            raise ValueError(f"step: must be <= horizon ({self.horizon}), got {self.step}")
+        if self.headings < 4:
+            raise ValueError(f"headings: must be >= 4, got {self.headings}")
+        for name in ("margin", "z", "accel", "risk", "smooth"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name}: must be >= 0, got {getattr(self, name)}")
+        if not 0 <= self.discount < 1:
+            raise ValueError(f"discount: must be in [0, 1), got {self.discount}")
+
+
+class SamplingPlanner:
+    """Scores constant setpoints by predicted arrival time and predicted intrusion."""
+
+    Params = SamplingParams
+
+    def __init__(self, scenario: Scenario, params: SamplingParams) -> None:
+        self._p = params
+        self._speed = scenario.planner.speed
+        self._robot_radius = scenario.ugv.radius
+        self._dt = scenario.map.dt
+        self._accel = (math.inf if scenario.ugv.model == "kinematic"
+                       else scenario.ugv.max_acceleration)
+        self._route = WaypointFollower(scenario.waypoints, scenario.ugv.goal_tolerance)
+        self._fan = candidate_velocities(self._speed, params.headings, (1.0, 0.6, 0.3))
+        self._tau = np.arange(1, int(round(params.horizon / params.step)) + 1) * params.step
+        self._weight = np.power(1.0 - params.discount, self._tau)
+        self._last = np.zeros(2)
+        self._size = np.array([scenario.map.width, scenario.map.height])
+
+    def plan(self, tracks: TrackList, ugv: VehicleState, tick: int,
+             t: float) -> tuple[VelocityCommand, PlanState]:
+        """The lowest-cost setpoint of the fan (straight at the waypoint added to it)."""
+        goal = self._route.goal(ugv)
+        if goal is None:
+            self._last = np.zeros(2)
+            return _outputs(tick, t, self._last, -1, self._route.index)
+        robot, g = np.array([ugv.x, ugv.y]), np.array(goal)
+        heading = g - robot
+        straight = heading * (self._speed / max(float(np.hypot(*heading)), 1e-9))
+        candidates = np.concatenate((straight[None, :], self._fan))
+        paths = self._rollout(robot, np.array([ugv.vx, ugv.vy]), candidates)  # (m, k, 2)
+        cost = self._arrival(paths, g) + self._p.smooth * np.linalg.norm(
+            candidates - self._last, axis=1)
+        obstacles = obstacles_now(tracks, t, self._dt)
+        nearest = -1
+        if obstacles.count:
+            intrusion, blocked, threat = self._intrusion(robot, paths, obstacles,
+                                                         t - tracks.source_tick * self._dt)
+            cost = cost + intrusion + np.where(blocked, 1e6, 0.0)
+        choice = int(np.argmin(cost))
+        if obstacles.count:
+            nearest = int(obstacles.ids[threat[choice]])
+        self._last = candidates[choice]
+        return _outputs(tick, t, self._last, nearest, self._route.index)
+
+    def _rollout(self, robot: FloatArray, v0: FloatArray, candidates: FloatArray) -> FloatArray:
+        """Robot centres at each τ for each held setpoint ``(m, k, 2)``: the setpoint is
+        reached at the model's acceleration, then held (p = p0 + v0 τ + a τ²/2, then v τ)."""
+        tau = self._tau[None, :, None]
+        if math.isinf(self._accel):
+            out: FloatArray = np.clip(robot + candidates[:, None, :] * tau, 0.0, self._size)
+            return out
+        dv = candidates - v0
+        span = np.linalg.norm(dv, axis=1)
+        ta = (span / self._accel)[:, None, None]
+        unit = dv / np.maximum(span, 1e-9)[:, None]
+        a = self._accel * unit[:, None, :]
+        early = v0 * tau + 0.5 * a * tau * tau
+        late = v0 * ta + 0.5 * a * ta * ta + candidates[:, None, :] * (tau - ta)
+        # the world keeps the centre inside the map
+        out = np.clip(robot + np.where(tau <= ta, early, late), 0.0, self._size)
+        return out  # noqa: RET504 - typed
+
+    def _arrival(self, paths: FloatArray, goal: FloatArray) -> FloatArray:
+        """Implied arrival time (s): when the rollout reaches the goal, else the horizon
+        plus the remaining distance at cruise speed."""
+        remaining = np.linalg.norm(paths - goal, axis=2)  # (m, k)
+        reached = remaining <= self._route.tolerance
+        first = np.where(reached.any(axis=1), self._tau[reached.argmax(axis=1)], np.inf)
+        out: FloatArray = np.minimum(first, self._tau[-1] + remaining[:, -1] / self._speed)
+        return out
+
+    def _intrusion(self, robot: FloatArray, paths: FloatArray, obstacles: Obstacles,
+                   age: float) -> tuple[FloatArray, NDArray[np.bool_], NDArray[np.intp]]:
+        """Discounted intrusion cost ``(m,)``, first-frame contact ``(m,)``, and the index of
+        the deepest-intruded track per candidate ``(m,)``."""
+        p = self._p
+        tau = self._tau[:, None]  # (k, 1)
+        # complex centres x + iy, mirrored at the borders as the world moves them (Sec. II-B):
+        # |path - centre| is then one abs over (m, k, n)
+        free = obstacles.p[None, :, :] + obstacles.v[None, :, :] * tau[..., None]  # (k, n, 2)
+        folded = _mirror(free, obstacles.radius[None, :, None], self._size)
+        centres = folded[..., 0] + 1j * folded[..., 1]
+        path = paths[..., 0] + 1j * paths[..., 1]  # (m, k)
+        gap = np.abs(path[:, :, None] - centres[None, :, :])  # (m, k, n)
+        seen = tau + max(age, 0.0)
+        spread = p.z * np.sqrt(obstacles.sigma_p ** 2 + (obstacles.sigma_v * seen) ** 2)
+        touch = obstacles.radius + self._robot_radius
+        disc = touch + p.margin + spread + 0.5 * p.accel * seen * seen  # (k, n)
+        depth = np.maximum(disc[None] - gap, 0.0)
+        cost = p.risk * np.einsum("mkn,k->m", depth, self._weight)
+        first = self._first_frame_gap(robot, paths[:, 0, :], obstacles)
+        blocked: NDArray[np.bool_] = np.asarray((first < touch + 0.02).any(axis=1))
+        threat: NDArray[np.intp] = depth.sum(axis=1).argmax(axis=1)
+        return cost, blocked, threat
+
+    def _first_frame_gap(self, robot: FloatArray, end: FloatArray,
+                         obstacles: Obstacles) -> FloatArray:
+        """Closest centre distance during the first rollout step ``(m, n)`` (swept)."""
+        d0 = obstacles.p - robot  # (n, 2)
+        e = (obstacles.v * self._p.step)[None, :, :] - (end - robot)[:, None, :]
+        s = np.clip(-np.einsum("nk,mnk->mn", d0, e) / (np.einsum("mnk,mnk->mn", e, e)
+                                                         + 1e-12), 0.0, 1.0)
+        out: FloatArray = np.linalg.norm(d0[None] + s[..., None] * e, axis=2)
+        return out
+
+
+def _mirror(free: FloatArray, radius: FloatArray, size: FloatArray) -> FloatArray:
+    """Free positions folded into [r, size - r] per axis (the world's mirroring)."""
+    span = np.maximum(size - 2.0 * radius, 1e-9)
+    u = np.mod(free - radius, 2.0 * span)
+    out: FloatArray = radius + np.where(u <= span, u, 2.0 * span - u)
+    return out
+
+
+def _outputs(tick: int, t: float, velocity: FloatArray, obstacle: int,
+             waypoint_index: int) -> tuple[VelocityCommand, PlanState]:
+    vx, vy = float(velocity[0]), float(velocity[1])
+    return (VelocityCommand(tick, t, vx, vy),
+            PlanState(tick, t, 0, 0, obstacle, (), waypoint_index, vx, vy))
