@@ -3,8 +3,9 @@
 world_sim declares ``cosim/<run>/identity/world_sim/<start_ns>/<zid>/<digest>`` beside its
 ``alive`` token: its start time, its Zenoh id and the digest of the scenario it serves.
 A second world_sim on the same run sees the first one's token: the later one exits 2,
-the earlier one logs a warning. A process given its own ``--scenario`` compares digests
-with world_sim's and exits 2 when they differ (its episode would not be the same one).
+the earlier one logs a warning. The observer and the planner compare the digest of the
+scenario they run (their own ``--scenario``, or ``--seed``/``--mode`` over the fetched
+one) with world_sim's and exit 2 when they differ (it would not be the same episode).
 Tokens can be forged on an unsecured run; under ``--secure`` only a holder of a run
 certificate can declare one.
 """

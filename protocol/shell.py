@@ -247,7 +247,7 @@ def run_process(name: str, args: argparse.Namespace, body: Callable[[Process], i
         keys = RunKeys(args.run)
         with open_session(transport_options(args, name)) as session:
             scenario = resolve_scenario(args, session, keys, stop)
-            if args.scenario is not None and name != "world_sim":
+            if name != "world_sim":  # its own file, or --seed/--mode over the fetched one
                 _check_world_scenario(session, keys, scenario)
             return body(Process(session, scenario, keys, stop, log))
     except Stopped:

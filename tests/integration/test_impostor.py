@@ -54,3 +54,15 @@ def test_an_observer_with_another_scenario_is_refused(cosim: Any) -> None:
     assert "differs from the one world_sim" in lines[0]
     same = cosim.observer(cosim.scenario_file(PAPER, "same"), name="uav_observer_same")
     live.wait_alive(["uav_observer"], [same, world])  # the same scenario is welcome
+
+
+def test_a_planner_with_another_seed_is_refused(cosim: Any) -> None:
+    live = cosim.liveliness()
+    world = cosim.world(cosim.scenario_file(PAPER))
+    live.wait_alive(["world_sim"], [world])
+    planner = cosim.start("ugv_planner", "ugv_planner.process", ["--seed", "99"])
+
+    assert planner.popen.wait(EXIT_WITHIN) == 2
+    lines = errors(planner.log())
+    assert len(lines) == 1, planner.log()
+    assert "differs from the one world_sim" in lines[0]
