@@ -37,6 +37,9 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--fix", action="append", default=[], metavar="KEY=VALUE",
                    help="override a field for the whole sweep (not an axis)")
     p.add_argument("--trials", type=int, default=200, help="episodes per cell (default: 200)")
+    p.add_argument("--random-layout", type=float, metavar="METRES",
+                   help="each trial draws its own start and goal (one leg), uniform in the "
+                        "map and at least METRES apart, from its seed")
     p.add_argument("--seed", type=int, help="base seed: trial i uses seed + i "
                                             "(default: the scenario's)")
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1,
@@ -83,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         rows = run_sweep(base, grid, args.trials, out, args.workers, args.resume,
-                         bar if args.progress else None)
+                         bar if args.progress else None, layout=args.random_layout)
     except KeyboardInterrupt:
         print(f"\ninterrupted: finished episodes are kept in {out / 'episodes.csv'}; "
               "run the same command with --resume to continue", file=sys.stderr)

@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from compose.inprocess import run_episode
+from compose.layout import random_layout
 from compose.overrides import parse_value
 from protocol.errors import ScenarioError
 from protocol.scenario import Scenario, with_overrides
@@ -95,9 +96,11 @@ def tasks_of(base: Scenario, grid: Grid, trials: int) -> list[SweepTask]:
     return tasks
 
 
-def _episode(job: tuple[Scenario, SweepTask]) -> tuple[SweepTask, dict[str, Any]]:
-    base, task = job
-    scenario = with_overrides(base, {**dict(task.cell), "seed": task.seed})
+def _episode(job: tuple[Scenario, SweepTask, float | None]
+             ) -> tuple[SweepTask, dict[str, Any]]:
+    base, task, layout = job
+    placed = random_layout(base, task.seed, layout) if layout is not None else {}
+    scenario = with_overrides(base, {**dict(task.cell), **placed, "seed": task.seed})
     r = run_episode(scenario)
     row: dict[str, Any] = {"outcome": r.outcome, "time": round(r.time, 6),
                            "path_length": round(r.path_length, 6),
@@ -134,8 +137,11 @@ def _drop_partial_line(path: Path) -> None:
 def run_sweep(base: Scenario, grid: Grid, trials: int, out: Path, workers: int,
               resume: bool = False,
               progress: Callable[[Iterable[Any], int, int], Iterable[Any]] | None = None,
-              ) -> list[dict[str, str]]:
-    """Run (or finish) a sweep into ``out``/episodes.csv; return the rows in grid order."""
+              layout: float | None = None) -> list[dict[str, str]]:
+    """Run (or finish) a sweep into ``out``/episodes.csv; return the rows in grid order.
+
+    ``layout``: draw each trial's start and goal at least this far apart
+    (:mod:`compose.layout`) instead of the scenario's own leg."""
     out.mkdir(parents=True, exist_ok=True)
     episodes, timing = out / "episodes.csv", out / "timing.csv"
     tasks = tasks_of(base, grid, trials)
@@ -151,15 +157,16 @@ def run_sweep(base: Scenario, grid: Grid, trials: int, out: Path, workers: int,
                  for cell in grid.cells())
     columns = [*head, *RESULT_COLUMNS, *(TRACKING_COLUMNS if tracked else []),
                *([SOLVABLE_COLUMN] if oracle else [])]
-    results = _run_tasks(base, todo, workers, (episodes, timing), (head, columns), progress,
-                         len(done))
+    results = _run_tasks((base, layout), todo, workers, (episodes, timing), (head, columns),
+                         progress, len(done))
     done.update(results)
     rows = [done[t.key()] for t in tasks if t.key() in done]
     _rewrite(episodes, rows)
     return rows
 
 
-def _run_tasks(base: Scenario, todo: list[SweepTask], workers: int, paths: tuple[Path, Path],
+def _run_tasks(base: tuple[Scenario, float | None], todo: list[SweepTask], workers: int,
+               paths: tuple[Path, Path],
                columns: tuple[list[str], list[str]],
                progress: Callable[[Iterable[Any], int, int], Iterable[Any]] | None,
                already: int) -> dict[tuple[str, ...], dict[str, str]]:
@@ -185,10 +192,10 @@ def _run_tasks(base: Scenario, todo: list[SweepTask], workers: int, paths: tuple
     return results
 
 
-def _execute(base: Scenario, todo: list[SweepTask], workers: int,
+def _execute(base: tuple[Scenario, float | None], todo: list[SweepTask], workers: int,
              progress: Callable[[Iterable[Any], int, int], Iterable[Any]] | None,
              already: int) -> Iterator[tuple[SweepTask, dict[str, Any]]]:
-    jobs = [(base, t) for t in todo]
+    jobs = [(base[0], t, base[1]) for t in todo]
     if workers <= 1:
         stream: Iterable[Any] = map(_episode, jobs)
         yield from (progress(stream, len(jobs), already) if progress else stream)

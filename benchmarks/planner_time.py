@@ -1,0 +1,61 @@
+"""Time each planner's ``plan`` per frame on recorded paper episodes (ideal perception).
+
+Records ``--episodes`` seeded episodes of the paper scenario at ``--obstacles`` with the
+sampling planner (so the frames are the situations a planner meets on the way), then
+replays every frame's tracks and robot state through a fresh instance of each planner and
+times each call. Prints median and 99th percentile per planner. For the README, never
+asserted.
+
+    python benchmarks/planner_time.py --obstacles 10 --episodes 20
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from compose.inprocess import run_episode
+from protocol.scenario import load_scenario, with_overrides
+from ugv_planner.registry import make_planner
+
+PAPER = Path(__file__).resolve().parents[1] / "compose" / "scenarios" / "paper.toml"
+
+
+def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--obstacles", type=int, default=10)
+    parser.add_argument("--episodes", type=int, default=20)
+    parser.add_argument("--planners", nargs="+",
+                        default=["paper", "straight", "vo", "orca", "sampling"])
+    return parser.parse_args(argv)
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    args = parse_args(argv)
+    base = with_overrides(load_scenario(PAPER), {"obstacles.count": args.obstacles,
+                                                 "planner.name": "sampling"})
+    episodes = [run_episode(with_overrides(base, {"seed": s}), record=True).recording
+                for s in range(args.episodes)]
+    for name in args.planners:
+        times: list[float] = []
+        for s, rec in enumerate(episodes):
+            assert rec is not None
+            planner = make_planner(with_overrides(base, {"seed": s, "planner.name": name}))
+            gc.disable()
+            for truth, tracks in zip(rec.truths, rec.tracks, strict=False):
+                t0 = time.perf_counter()
+                planner.plan(tracks, truth.ugv, truth.tick, truth.t)
+                times.append(time.perf_counter() - t0)
+            gc.enable()
+        us = np.array(times) * 1e6
+        print(f"{name:>9}: median {np.median(us):7.1f} us, p99 {np.percentile(us, 99):7.1f} us "
+              f"({us.size} frames, {args.obstacles} obstacles)")
+
+
+if __name__ == "__main__":
+    main()
