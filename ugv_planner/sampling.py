@@ -2,13 +2,14 @@
 
 Each frame it scores a fan of constant setpoints (``headings`` directions at three speeds,
 standing still, and straight at the waypoint) by rolling the robot out over ``horizon``
-with its own model (the kinematic robot takes the setpoint at once; the rover reaches it at
-``ugv.max_acceleration``), kept inside the map as the world keeps it. Every confirmed track
-moves at its own velocity, mirrored at the map's borders as the world moves obstacles
-(Sec. II-B), from its sensor frame on. A track is a growing disc: the two radii plus
-``margin``, plus ``z`` standard deviations of its position and velocity covariance (the
-uncertainty the paper's planner ignores), plus ``0.5 accel τ²`` for the acceleration a
-constant-velocity prediction misses; τ counts from the sensor frame, so late tracks grow.
+with its own model (the kinematic robot takes the setpoint at once; the rover reaches it
+within ``ugv.max_acceleration`` and ``ugv.max_yaw_rate``), kept inside the map as the
+world keeps it. Every confirmed track moves at its own velocity, mirrored at the map's
+borders as the world moves obstacles (Sec. II-B), from its sensor frame on. A track is a
+growing disc: the two radii plus ``margin`` (``rover_margin`` for the rover), plus ``z``
+standard deviations of its position and velocity covariance (the uncertainty the paper's
+planner ignores), plus ``0.5 accel τ²`` for the acceleration a constant-velocity
+prediction misses; τ counts from the sensor frame, so late tracks grow.
 Score = implied arrival time (when the rollout reaches the goal, else the horizon plus the
 remaining distance at cruise speed) + ``risk`` x the discounted depth of every intrusion
 into a disc + ``smooth`` x the change from the last setpoint; a setpoint whose first frame
@@ -17,7 +18,6 @@ touches a body (swept) is excluded. The plan record names the most intruded trac
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -46,7 +46,9 @@ class SamplingParams:
     """Rollout resolution (s)."""
     headings: int = 32
     margin: float = 0.2
-    """Clearance beyond contact that every disc keeps (m)."""
+    """Clearance beyond contact that every disc keeps (m), kinematic robot."""
+    rover_margin: float = 0.35
+    """The same for the rover (m): it cannot dodge within a frame, so it keeps more."""
     z: float = 2.0
     """Standard deviations of the track covariance added to a disc."""
     accel: float = 0.3
@@ -66,7 +68,7 @@ class SamplingParams:
             raise ValueError(f"step: must be <= horizon ({self.horizon}), got {self.step}")
         if self.headings < 4:
             raise ValueError(f"headings: must be >= 4, got {self.headings}")
-        for name in ("margin", "z", "accel", "risk", "smooth"):
+        for name in ("margin", "rover_margin", "z", "accel", "risk", "smooth"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name}: must be >= 0, got {getattr(self, name)}")
         if not 0 <= self.discount < 1:
@@ -83,8 +85,10 @@ class SamplingPlanner:
         self._speed = scenario.planner.speed
         self._robot_radius = scenario.ugv.radius
         self._dt = scenario.map.dt
-        self._accel = (math.inf if scenario.ugv.model == "kinematic"
-                       else scenario.ugv.max_acceleration)
+        u = scenario.ugv
+        self._rover = (None if u.model == "kinematic"
+                       else (u.max_acceleration, u.max_yaw_rate, u.max_speed))
+        self._margin = params.margin if self._rover is None else params.rover_margin
         self._route = WaypointFollower(scenario.waypoints, scenario.ugv.goal_tolerance)
         self._fan = candidate_velocities(self._speed, params.headings, (1.0, 0.6, 0.3))
         self._tau = np.arange(1, int(round(params.horizon / params.step)) + 1) * params.step
@@ -119,21 +123,36 @@ class SamplingPlanner:
         return _outputs(tick, t, self._last, nearest, self._route.index)
 
     def _rollout(self, robot: FloatArray, v0: FloatArray, candidates: FloatArray) -> FloatArray:
-        """Robot centres at each τ for each held setpoint ``(m, k, 2)``: the setpoint is
-        reached at the model's acceleration, then held (p = p0 + v0 τ + a τ²/2, then v τ)."""
-        tau = self._tau[None, :, None]
-        if math.isinf(self._accel):
+        """Robot centres at each τ for each held setpoint ``(m, k, 2)``, kept in the map.
+
+        Kinematic: p = p0 + v τ. Rover, step by step as its autopilot flies it
+        (world_sim/ugv.py): Δv clipped to a_max h, the heading turned by at most ω_max h,
+        the speed clipped to v_max, p += (v + v1) h / 2.
+        """
+        if self._rover is None:
+            tau = self._tau[None, :, None]
             out: FloatArray = np.clip(robot + candidates[:, None, :] * tau, 0.0, self._size)
             return out
-        dv = candidates - v0
-        span = np.linalg.norm(dv, axis=1)
-        ta = (span / self._accel)[:, None, None]
-        unit = dv / np.maximum(span, 1e-9)[:, None]
-        a = self._accel * unit[:, None, :]
-        early = v0 * tau + 0.5 * a * tau * tau
-        late = v0 * ta + 0.5 * a * ta * ta + candidates[:, None, :] * (tau - ta)
-        # the world keeps the centre inside the map
-        out = np.clip(robot + np.where(tau <= ta, early, late), 0.0, self._size)
+        a_max, w_max, v_max = self._rover
+        h = self._p.step
+        target = candidates[:, 0] + 1j * candidates[:, 1]
+        v = np.full(target.shape, complex(v0[0], v0[1]))
+        p = np.full(target.shape, complex(robot[0], robot[1]))
+        points = np.empty((target.size, self._tau.size), dtype=np.complex128)
+        for k in range(self._tau.size):
+            dv = target - v
+            dv = dv * np.minimum(1.0, a_max * h / np.maximum(np.abs(dv), 1e-12))
+            v1 = v + dv
+            moving = (np.abs(v) > 1e-9) & (np.abs(v1) > 1e-9)
+            turn = np.angle(v1 * np.conj(v))
+            limited = moving & (np.abs(turn) > w_max * h)
+            turned = np.abs(v1) * np.exp(1j * (np.angle(v) + np.sign(turn) * w_max * h))
+            v1 = np.where(limited, turned, v1)
+            v1 = v1 * np.minimum(1.0, v_max / np.maximum(np.abs(v1), 1e-12))
+            p = p + 0.5 * (v + v1) * h
+            v = v1
+            points[:, k] = p
+        out = np.clip(np.stack((points.real, points.imag), axis=-1), 0.0, self._size)
         return out  # noqa: RET504 - typed
 
     def _arrival(self, paths: FloatArray, goal: FloatArray) -> FloatArray:
@@ -161,7 +180,7 @@ class SamplingPlanner:
         seen = tau + max(age, 0.0)
         spread = p.z * np.sqrt(obstacles.sigma_p ** 2 + (obstacles.sigma_v * seen) ** 2)
         touch = obstacles.radius + self._robot_radius
-        disc = touch + p.margin + spread + 0.5 * p.accel * seen * seen  # (k, n)
+        disc = touch + self._margin + spread + 0.5 * p.accel * seen * seen  # (k, n)
         depth = np.maximum(disc[None] - gap, 0.0)
         cost = p.risk * np.einsum("mkn,k->m", depth, self._weight)
         first = self._first_frame_gap(robot, paths[:, 0, :], obstacles)

@@ -89,3 +89,14 @@ def test_sampling_beats_the_paper_on_fixed_seeds() -> None:
                       .outcome == "success" for s in range(20)) for name in ("paper", "sampling")}
     assert wins["sampling"] == 20
     assert wins["paper"] <= 16
+
+
+def test_sampling_rover_rollout_obeys_the_turn_limit() -> None:
+    rover = with_overrides(SCENARIO, {"planner.name": "sampling", "ugv.model": "rover"})
+    planner = make_planner(rover)
+    moving = np.array([2.0, 0.0])
+    paths = planner._rollout(np.array([1.0, 5.0]), moving, np.array([[-2.0, 0.0]]))
+    # asked to reverse at 2 m/s: after 0.1 s it has turned at most 90°/s x 0.1 s
+    step = paths[0, 0] - np.array([1.0, 5.0])
+    assert abs(math.atan2(step[1], step[0])) <= math.radians(9.0) + 1e-9
+    assert step[0] > 0.1  # still moving forwards
