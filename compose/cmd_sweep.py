@@ -11,6 +11,7 @@ from typing import Any
 
 from tqdm import tqdm
 
+from compose.compare import PLANNER, compare_sweep
 from compose.overrides import apply_overrides, parse_assignment
 from compose.summary import format_table, plot_fig5, summarise, write_summary
 from compose.sweep import Grid, parse_range, run_sweep
@@ -98,6 +99,9 @@ def run(args: argparse.Namespace) -> int:
     summary = summarise(rows, keys)
     write_summary(out / "summary.csv", summary)
     print(format_table(summary, keys))
+    if PLANNER in keys:
+        print(compare_sweep(out, keys, f"{base.name}: planners ({args.trials} trials per cell)"))
+        print(f"wrote {out / 'compare.csv'}, {out / 'compare.png'}")
     if keys:
         plot_fig5(out / "fig5.png", summary, keys, title=f"{base.name}: success ratio "
                                                          f"({args.trials} trials per cell)")

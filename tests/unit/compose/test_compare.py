@@ -1,0 +1,54 @@
+"""The planner comparison: success among the oracle's solvable seeds, time against
+straight on the seeds both finish, one line per cell and planner."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from compose.cli import main as cosim
+from compose.compare import compare
+
+KEYS = ["obstacles.count", "planner.name"]
+
+
+def _row(seed: int, name: str, outcome: str, time: float, solvable: str = "") -> dict[str, str]:
+    return {"seed": str(seed), "trial": str(seed), "obstacles.count": "5", "planner.name": name,
+            "outcome": outcome, "time": str(time), "path_length": "14.0",
+            "min_separation": "0.1", "ticks": "70", "solvable": solvable}
+
+
+ROWS = [
+    _row(1, "oracle", "success", 7.0, "1"), _row(2, "oracle", "collision", 3.0, "0"),
+    _row(3, "oracle", "success", 7.0, "1"),
+    _row(1, "straight", "success", 7.0), _row(2, "straight", "collision", 1.0),
+    _row(3, "straight", "collision", 2.0),
+    _row(1, "mine", "success", 7.7), _row(2, "mine", "collision", 2.0),
+    _row(3, "mine", "success", 8.0),
+]
+TIMING = [{"seed": r["seed"], "obstacles.count": "5", "planner.name": r["planner.name"],
+           "planner_time_us": str(10.0 * int(r["seed"]))} for r in ROWS]
+
+
+def test_success_of_solvable_and_time_against_straight() -> None:
+    lines = {s["planner.name"]: s for s in compare(ROWS, TIMING, KEYS)}
+    mine = lines["mine"]
+    assert mine["success"] == "0.6667"
+    assert mine["solvable"] == "0.6667"  # seeds 1 and 3
+    assert mine["success_of_solvable"] == "1.0000"  # it failed only on the unsolvable seed 2
+    assert mine["time_vs_straight"] == "1.1000"  # seed 1 only: both finished, 7.7 / 7.0
+    assert mine["median_planner_time_us"] == "20.0"
+    assert lines["straight"]["success_of_solvable"] == "0.5000"
+
+
+def test_sweep_over_planners_writes_the_comparison(tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    paper = Path(__file__).resolve().parents[3] / "compose" / "scenarios" / "paper.toml"
+    code = cosim(["sweep", str(paper), "--obstacles", "4", "--set",
+                  "planner.name=straight,oracle,sampling", "--trials", "2", "--workers", "1",
+                  "--no-progress", "--out", str(tmp_path)])
+    assert code == 0
+    assert (tmp_path / "compare.png").stat().st_size > 0
+    table = capsys.readouterr().out
+    assert "| 4 | sampling | 100.0 [" in table
