@@ -127,7 +127,9 @@ def plot_compare(path: Path, lines: list[dict[str, str]], x_key: str, title: str
                           float(s["success_hi"])) for s in mine if s[PLANNER] == name)
             xs, ys = [p[0] for p in pts], [p[1] for p in pts]
             err = [[p[1] - p[2] for p in pts], [p[3] - p[1] for p in pts]]
-            ax.errorbar(xs, ys, yerr=err, marker="o", capsize=3, label=name)
+            style = {"color": "k", "linestyle": "--", "marker": "s"} if name == "oracle" else {
+                "marker": "o"}
+            ax.errorbar(xs, ys, yerr=err, capsize=3, label=name, **style)
         ax.set_title(f"perception: {perception}" if perception else title)
         ax.set_xlabel(x_key)
         ax.grid(alpha=0.3)
