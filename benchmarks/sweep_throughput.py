@@ -31,7 +31,7 @@ FULL_EPISODES = 50_000
 def measure(base: Scenario, tasks: list[SweepTask], workers: int) -> tuple[float, int]:
     """Wall seconds and total frames for ``tasks`` on ``workers`` processes."""
     start = time.perf_counter()
-    frames = sum(int(row["ticks"]) for _, row in _execute(base, tasks, workers, None, 0))
+    frames = sum(int(row["ticks"]) for _, row in _execute((base, None), tasks, workers, None, 0))
     return time.perf_counter() - start, frames
 
 
@@ -39,7 +39,7 @@ def profile(base: Scenario, tasks: list[SweepTask], top: int) -> str:
     prof = cProfile.Profile()
     prof.enable()
     for task in tasks:
-        _episode((base, task))
+        _episode((base, task, None))
     prof.disable()
     out = io.StringIO()
     pstats.Stats(prof, stream=out).sort_stats("tottime").print_stats(top)
