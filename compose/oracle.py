@@ -45,7 +45,9 @@ class OracleParams:
     headings: int = 16
     cell: float = 0.1
     """Positions closer than this at the same frame are one search state (m)."""
-    max_expansions: int = 30000
+    max_expansions: int = 300_000
+    """Search budget (nodes). Most episodes need a few hundred; at 30,000 the search gave
+    up on 0.1-0.2 % of paper episodes that 200,000 solved."""
     weight: float = 2.0
     """Weighted A* (f = frames + weight h): finds a path with far fewer expansions, at the
     price of a path up to ``weight`` times slower than the fastest."""
