@@ -5,6 +5,7 @@ found by its entry point, run in ``cosim sweep`` and inside the ``ugv-planner`` 
 from __future__ import annotations
 
 import csv
+import importlib
 import subprocess
 import sys
 from importlib.metadata import entry_points
@@ -31,6 +32,9 @@ def installed() -> None:
         done = subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "-e",
                                str(EXAMPLE)], capture_output=True, text=True, timeout=600)
         assert done.returncode == 0, done.stdout + done.stderr
+        # this interpreter started before the install: its path does not hold it yet
+        sys.path.insert(0, str(EXAMPLE))
+        importlib.invalidate_caches()
 
 
 def _cosim(*args: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
