@@ -72,7 +72,8 @@ class ObservationSpec:
         parts = {"ugv": np.array([ugv.x, ugv.y, ugv.vx, ugv.vy], dtype=np.float32),
                  "goal": np.array([waypoint[0] - ugv.x, waypoint[1] - ugv.y], dtype=np.float32),
                  "tracks": table}
-        out = {key: np.clip(value, *self.bounds()[key]) for key, value in parts.items()}
+        bounds = self.bounds()
+        out = {key: np.clip(value, *bounds[key]) for key, value in parts.items()}
         out["mask"] = mask
         return out
 
