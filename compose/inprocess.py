@@ -11,9 +11,11 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import Any
 
+from compose.episode_links import EpisodeLinks, failsafe_stop
 from protocol.mavlink import as_received, as_received_command
-from protocol.messages import PlanState, TrackList, WorldEvent, WorldTruth
+from protocol.messages import PlanState, TrackList, VelocityCommand, WorldEvent, WorldTruth
 from protocol.scenario import Scenario
 from uav_observer import TrackingMetrics, footprint_of, make_observer, visible_obstacle_ids
 from ugv_planner import make_planner
@@ -55,6 +57,8 @@ class EpisodeResult:
     solvable: bool | None = None
     """What a planner that searches with the world's future (the oracle) found: whether a
     collision-free path existed for this robot model; None for every other planner."""
+    links: dict[str, int] = field(default_factory=dict)
+    """``links_*`` counts (lost, late, reordered per link) when a link is imperfect."""
 
 
 def run_episode(scenario: Scenario, record: bool = False) -> EpisodeResult:
@@ -64,6 +68,7 @@ def run_episode(scenario: Scenario, record: bool = False) -> EpisodeResult:
     planner = make_planner(scenario, privileged=True)
     rec = Recording() if record else None
     metrics = TrackingMetrics() if scenario.sensor.perception == "tracker" else None
+    links = None if scenario.links.perfect else EpisodeLinks(scenario)
     truth = world.truth
     plan_s = observe_s = 0.0
     frames = 0
@@ -72,7 +77,10 @@ def run_episode(scenario: Scenario, record: bool = False) -> EpisodeResult:
         uav = as_received(truth.uav)
         tracks = observer.update(truth.obstacles, uav, truth.tick, truth.t)
         t1 = time.perf_counter()
-        command, plan = planner.plan(tracks, as_received(truth.ugv), truth.tick, truth.t)
+        if links is None:
+            command, plan = planner.plan(tracks, as_received(truth.ugv), truth.tick, truth.t)
+        else:
+            command, plan = _plan_over_links(planner, links, tracks, truth)
         t2 = time.perf_counter()
         observe_s += t1 - t0
         plan_s += t2 - t1
@@ -84,7 +92,8 @@ def run_episode(scenario: Scenario, record: bool = False) -> EpisodeResult:
             rec.truths.append(truth)
             rec.tracks.append(tracks)
             rec.plans.append(plan)
-        truth, events = world.step(as_received_command(command))
+        sent = as_received_command(command)
+        truth, events = world.step(sent if links is None else links.deliver_command(sent))
         if rec is not None:
             rec.events.extend(events)
     if rec is not None:
@@ -95,4 +104,16 @@ def run_episode(scenario: Scenario, record: bool = False) -> EpisodeResult:
         path_length=world.path_length, min_separation=world.min_separation,
         planner_time=plan_s / max(frames, 1), observer_time=observe_s / max(frames, 1),
         recording=rec, tracking=metrics.summary() if metrics is not None else {},
-        solvable=getattr(planner, "solvable", None))
+        solvable=getattr(planner, "solvable", None),
+        links=links.counts() if links is not None else {})
+
+
+def _plan_over_links(planner: Any, links: EpisodeLinks, tracks: TrackList,
+                     truth: WorldTruth) -> tuple[VelocityCommand, PlanState]:
+    """Plan on what crossed the links by now, or stop as the planner's failsafe does."""
+    got_tracks, state, _reason = links.plan_inputs(tracks, as_received(truth.ugv), truth.t)
+    if got_tracks is None or state is None:
+        return failsafe_stop(truth.tick, truth.t)
+    result: tuple[VelocityCommand, PlanState] = planner.plan(got_tracks, state, truth.tick,
+                                                             truth.t)
+    return result

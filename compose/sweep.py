@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from compose.episode_links import LINK_COLUMNS, check_links_supported
 from compose.inprocess import run_episode
 from compose.layout import random_layout
 from compose.overrides import parse_value
@@ -90,7 +91,9 @@ def tasks_of(base: Scenario, grid: Grid, trials: int) -> list[SweepTask]:
     tasks: list[SweepTask] = []
     for cell in grid.cells():
         # fail fast on a bad key or value, a bad planner name or params, naming it
-        make_planner(with_overrides(base, cell), privileged=True)
+        scenario = with_overrides(base, cell)
+        make_planner(scenario, privileged=True)
+        check_links_supported(scenario)
         for trial in range(trials):
             tasks.append(SweepTask(len(tasks), tuple(cell.items()), trial, base.seed + trial))
     return tasks
@@ -108,6 +111,7 @@ def _episode(job: tuple[Scenario, SweepTask, float | None]
                            "planner_time_us": round(r.planner_time * 1e6, 2),
                            "observer_time_us": round(r.observer_time * 1e6, 2)}
     row.update({k: round(v, 6) for k, v in r.tracking.items()})
+    row.update(r.links)
     if r.solvable is not None:
         row[SOLVABLE_COLUMN] = int(r.solvable)
     return task, row
@@ -155,8 +159,9 @@ def run_sweep(base: Scenario, grid: Grid, trials: int, out: Path, workers: int,
                   for cell in grid.cells())
     oracle = any(hasattr(find_planner(with_overrides(base, cell).planner.name), SOLVABLE_COLUMN)
                  for cell in grid.cells())
+    linked = any(not with_overrides(base, cell).links.perfect for cell in grid.cells())
     columns = [*head, *RESULT_COLUMNS, *(TRACKING_COLUMNS if tracked else []),
-               *([SOLVABLE_COLUMN] if oracle else [])]
+               *([SOLVABLE_COLUMN] if oracle else []), *(LINK_COLUMNS if linked else [])]
     results = _run_tasks((base, layout), todo, workers, (episodes, timing), (head, columns),
                          progress, len(done))
     done.update(results)

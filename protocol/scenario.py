@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from protocol.errors import ScenarioError
+from protocol.links import LinksConfig
 from protocol.scenario_checks import check_ranges
 
 __all__ = [
@@ -220,6 +221,8 @@ class Scenario:
     tracker: TrackerConfig = field(default_factory=TrackerConfig)
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     timing: TimingConfig = field(default_factory=TimingConfig)
+    links: LinksConfig = field(default_factory=LinksConfig)
+    """Channel models of the four links (protocol/links.py); all perfect by default."""
     name: str = "scenario"
 
     @property

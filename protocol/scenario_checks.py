@@ -65,6 +65,7 @@ def check_ranges(s: Scenario) -> None:
              'needs planner.track_input = "state" (raw detections carry no velocity)')
     _check_sensor(s.sensor)
     _check_tracker(s.tracker)
+    _check_links(s)
 
 
 def _check_sensor(c: SensorConfig) -> None:
@@ -87,3 +88,18 @@ def _check_tracker(c: TrackerConfig) -> None:
     _require(c.delete_misses >= 1, "tracker.delete_misses", c.delete_misses, "must be >= 1")
     _require(c.max_position_variance > 0, "tracker.max_position_variance",
              c.max_position_variance, "must be > 0")
+
+
+def _check_links(s: Scenario) -> None:
+    for name in ("tracks", "command", "telemetry", "uav_pose"):
+        c, key = getattr(s.links, name), f"links.{name}"
+        for part in ("delay", "jitter", "bandwidth"):
+            _require(getattr(c, part) >= 0, f"{key}.{part}", getattr(c, part), "must be >= 0")
+        _require(0 <= c.loss < 1, f"{key}.loss", c.loss, "must be in [0, 1)")
+        _require(c.burst_length >= 1, f"{key}.burst_length", c.burst_length,
+                 "must be >= 1 (1 = independent losses)")
+        # Gilbert-Elliott needs P(good -> bad) = loss / (burst_length (1 - loss)) <= 1
+        _require(c.burst_length == 1 or c.loss <= c.burst_length / (1 + c.burst_length),
+                 f"{key}.loss", c.loss,
+                 f"must be <= burst_length / (1 + burst_length) with bursts of {c.burst_length}")
+        _require(c.queue >= 1, f"{key}.queue", c.queue, "must be >= 1")

@@ -1,0 +1,214 @@
+"""A seeded channel model per link: delay, jitter, bursty loss, reordering, bandwidth.
+
+The four links of the co-simulation (``[links.tracks]`` observer -> planner,
+``[links.command]`` planner -> autopilot, ``[links.telemetry]`` autopilot -> planner,
+``[links.uav_pose]`` drone -> observer) each pass their messages through one
+:class:`Channel`. It is pure (no clock, no I/O): time is simulation time, given by the
+caller, so the in-process runner and the process shells apply the same model to the same
+sequence of messages and get the same deliveries.
+
+Per message, in this order:
+
+1. **Drop-tail queue** (``bandwidth`` > 0): the message waits for the transmitter, which
+   sends ``bandwidth`` bytes per second; one that finds ``queue`` messages still waiting
+   or in transmission is dropped (counted as ``overflow``).
+2. **Loss on the air**: ``burst_length`` = 1 draws each loss independently with
+   probability ``loss``; above 1 a Gilbert-Elliott chain (Gilbert's special case: the bad
+   state loses everything, the good state nothing) with P(bad -> good) = 1 / burst_length
+   and P(good -> bad) = loss / (burst_length (1 - loss)), so the long-run share lost is
+   ``loss`` and a loss burst lasts ``burst_length`` messages on average (geometric).
+3. **Delay**: arrival = end of transmission + ``delay`` + J, with J exponential of mean
+   ``jitter`` (one-sided: a radio's queueing and retries add delay, never remove it).
+   Without ``reorder`` a message never overtakes an earlier one (arrival is at least the
+   previous arrival: FIFO); with it each keeps its own draw.
+
+Every message consumes two uniform draws whatever happens to it, so the loss pattern of a
+seed does not depend on the sizes or on the other settings. The stream of link ``i`` is
+``default_rng([seed, LINK_STREAM, i])``: it never touches the obstacle (stream 0), sensor
+(1) or layout (3) streams, so zero settings leave every episode as it was.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Generic, TypeVar
+
+import numpy as np
+
+__all__ = [
+    "LINK_NAMES",
+    "LINK_STREAM",
+    "Channel",
+    "Feed",
+    "LinkConfig",
+    "LinksConfig",
+    "link_rng",
+]
+
+T = TypeVar("T")
+LINK_STREAM = 7
+"""Second entry of every link's seed sequence."""
+LINK_NAMES = ("tracks", "command", "telemetry", "uav_pose")
+TIME_EPSILON = 1e-9
+"""A message due at a frame's time (to rounding) is delivered in that frame."""
+
+
+@dataclass(frozen=True, slots=True)
+class LinkConfig:
+    """One link's channel (``[links.<name>]``); all zero is a perfect link."""
+
+    delay: float = 0.0
+    """Fixed one-way delay (s)."""
+    jitter: float = 0.0
+    """Mean of the exponential extra delay (s); 0 = none."""
+    loss: float = 0.0
+    """Long-run share of messages lost, in [0, 1)."""
+    burst_length: float = 1.0
+    """Mean number of consecutive messages per loss burst; 1 = independent losses,
+    above 1 = Gilbert-Elliott."""
+    reorder: bool = False
+    """Let a message with a shorter draw overtake an earlier one."""
+    bandwidth: float = 0.0
+    """Bytes per second through the link; 0 = unlimited."""
+    queue: int = 8
+    """Drop-tail capacity (messages waiting or in transmission) when ``bandwidth`` > 0."""
+
+    @property
+    def perfect(self) -> bool:
+        """True when the link delivers every message at once, in order (the identity)."""
+        return (self.delay == 0 and self.jitter == 0 and self.loss == 0
+                and self.bandwidth == 0)
+
+
+@dataclass(frozen=True, slots=True)
+class LinksConfig:
+    """The four links of an episode (``[links]``)."""
+
+    tracks: LinkConfig = field(default_factory=LinkConfig)
+    """uav_observer -> ugv_planner (``uav/tracks``)."""
+    command: LinkConfig = field(default_factory=LinkConfig)
+    """ugv_planner -> the UGV's autopilot (setpoints on ``ugv/mavlink/command``)."""
+    telemetry: LinkConfig = field(default_factory=LinkConfig)
+    """The UGV's autopilot -> ugv_planner (``ugv/mavlink/telemetry``)."""
+    uav_pose: LinkConfig = field(default_factory=LinkConfig)
+    """The drone -> uav_observer (``uav/mavlink``)."""
+
+    @property
+    def perfect(self) -> bool:
+        return all(getattr(self, name).perfect for name in LINK_NAMES)
+
+
+def link_rng(seed: int, name: str) -> np.random.Generator:
+    """The random stream of link ``name`` for the scenario seed ``seed``."""
+    return np.random.default_rng([seed, LINK_STREAM, LINK_NAMES.index(name)])
+
+
+@dataclass(slots=True)
+class _InFlight(Generic[T]):
+    arrival: float
+    order: int
+    item: T
+
+
+class Channel(Generic[T]):
+    """One link's channel: :meth:`send` messages, collect them with :meth:`due`."""
+
+    def __init__(self, config: LinkConfig, rng: np.random.Generator) -> None:
+        self.config, self._rng = config, rng
+        # Gilbert-Elliott: start in the stationary distribution (P(bad) = loss)
+        self._bad = bool(rng.random() < config.loss) if config.burst_length > 1 else False
+        self._tx_ends: deque[float] = deque()
+        self._tx_free = -math.inf
+        self._last_arrival = -math.inf
+        self._in_flight: list[_InFlight[T]] = []
+        self._order = 0
+        self.counts = {"sent": 0, "lost": 0, "overflow": 0}
+
+    def send(self, item: T, t: float, size: int = 0) -> bool:
+        """Offer ``item`` at time ``t`` (s), ``size`` bytes; False when it is dropped."""
+        c = self.config
+        u_loss, u_jitter = self._rng.random(2)
+        self.counts["sent"] += 1
+        end = t
+        if c.bandwidth > 0:
+            while self._tx_ends and self._tx_ends[0] <= t:
+                self._tx_ends.popleft()
+            if len(self._tx_ends) >= c.queue:
+                self.counts["overflow"] += 1
+                return False
+            end = max(t, self._tx_free) + size / c.bandwidth
+            self._tx_free = end
+            self._tx_ends.append(end)
+        if self._lost(float(u_loss)):
+            self.counts["lost"] += 1
+            return False
+        # inverse CDF of the exponential: J = -jitter ln(1 - U)
+        arrival = end + c.delay - c.jitter * math.log1p(-float(u_jitter))
+        if not c.reorder:
+            arrival = max(arrival, self._last_arrival)
+        self._last_arrival = max(self._last_arrival, arrival)
+        self._in_flight.append(_InFlight(arrival, self._order, item))
+        self._order += 1
+        return True
+
+    def _lost(self, u: float) -> bool:
+        c = self.config
+        if c.burst_length <= 1:
+            return u < c.loss
+        r = 1.0 / c.burst_length
+        p = c.loss * r / (1.0 - c.loss)
+        self._bad = u >= r if self._bad else u < p
+        return self._bad
+
+    def due(self, now: float) -> list[T]:
+        """Messages that have arrived by ``now`` (s), in order of arrival."""
+        ready = [m for m in self._in_flight if m.arrival <= now + TIME_EPSILON]
+        if not ready:
+            return []
+        self._in_flight = [m for m in self._in_flight if m.arrival > now + TIME_EPSILON]
+        ready.sort(key=lambda m: (m.arrival, m.order))
+        return [m.item for m in ready]
+
+    @property
+    def pending(self) -> int:
+        """Messages in flight (sent, not yet due)."""
+        return len(self._in_flight)
+
+
+class Feed(Generic[T]):
+    """A link as its receiver uses it: the newest message delivered so far, and counts.
+
+    Each message goes in with the sender's stamp ``t``; :meth:`step` returns the newest
+    by that stamp among all delivered. A delivery older than one already held is counted
+    ``reordered`` (and not used); one older than ``late_after`` on arrival ``late``."""
+
+    def __init__(self, config: LinkConfig, rng: np.random.Generator, late_after: float) -> None:
+        self.channel: Channel[tuple[float, T]] = Channel(config, rng)
+        self.late_after = late_after
+        self.newest: tuple[float, T] | None = None
+        self.counts = {"delivered": 0, "late": 0, "reordered": 0}
+
+    def step(self, item: T, t: float, now: float, size: int = 0) -> tuple[float, T] | None:
+        """Send ``item`` stamped ``t``, collect what arrived by ``now``: the newest held."""
+        self.channel.send((t, item), t, size)
+        for sent, got in self.channel.due(now):
+            self.counts["delivered"] += 1
+            if now - sent > self.late_after + TIME_EPSILON:
+                self.counts["late"] += 1
+            if self.newest is not None and sent < self.newest[0]:
+                self.counts["reordered"] += 1
+                continue
+            self.newest = (sent, got)
+        return self.newest
+
+    def fresh(self, now: float, stale: float) -> T | None:
+        """The newest message when it is at most ``stale`` old at ``now``, else None."""
+        if self.newest is None or now - self.newest[0] > stale + TIME_EPSILON:
+            return None
+        return self.newest[1]
+
+    def summary(self) -> dict[str, int]:
+        """``sent, lost, overflow, delivered, late, reordered`` of this link so far."""
+        return {**self.channel.counts, **self.counts}
