@@ -1,10 +1,14 @@
 """recorder process: writes every message of a run to an MCAP file (and MAVLink to a .tlog).
 
 One MCAP channel per key, ``message_encoding`` "msgpack" or "mavlink2"; ``log_time`` is
-the receive time (ns, wall clock) and ``publish_time`` the message's ``stamp_ns`` when it
-decodes. The scenario is stored as the attachment ``scenario.msgpack`` (msgpack of
-:func:`protocol.scenario.to_dict`), so a replay can draw the map. The MAVLink streams
-also go to a ``.tlog`` (per frame: 8-byte big-endian microseconds, then the raw frame).
+simulation time (ns from t = 0: a message's own ``t``, else the newest frame's), or with
+``--log-time receive`` the receive time (ns, wall clock); ``publish_time`` is the
+message's ``stamp_ns`` when it decodes, else the receive time. Beside these raw channels
+(the bit-exact record) go Foxglove-schema channels (compose.foxglove_channels) that the
+Foxglove app decodes natively; ``--no-foxglove`` leaves them out. The scenario is stored
+as the attachment ``scenario.msgpack`` (msgpack of :func:`protocol.scenario.to_dict`), so
+a replay can draw the map. The MAVLink streams also go to a ``.tlog`` (per frame: 8-byte
+big-endian microseconds, then the raw frame).
 
 Crash safety: chunks are small (64 KiB) and the file object is flushed after every
 write, so each finished chunk is in the kernel at once; a crash loses at most the
@@ -31,6 +35,7 @@ from protocol.codec import decode
 from protocol.errors import CosimError, PeerUnavailable, ProtocolError
 from protocol.keys import RunKeys
 from protocol.mavlink import MavlinkParser
+from protocol.messages import WorldTruth
 from protocol.scenario import Scenario, to_dict
 from protocol.session import Inbox
 from protocol.shell import (
@@ -45,7 +50,8 @@ from protocol.shell import (
     transport_options,
 )
 
-__all__ = ["CHUNK_SIZE", "SCENARIO_ATTACHMENT", "McapRecorder", "add_arguments", "main", "run"]
+__all__ = ["CHUNK_SIZE", "SCENARIO_ATTACHMENT", "McapRecorder", "add_arguments", "main", "run",
+           "sim_ns"]
 
 log = logging.getLogger(__name__)
 
@@ -58,6 +64,23 @@ incomplete: frames received < frames published)."""
 MSGPACK = "msgpack"
 MAVLINK = "mavlink2"
 OPAQUE = "octet-stream"
+SIM_TIME = "sim"
+RECEIVE_TIME = "receive"
+
+
+def sim_ns(t: float) -> int:
+    """Simulation time (s) as a log time (ns)."""
+    return max(0, round(t * 1e9))
+
+
+def _foxglove_converter() -> Any | None:
+    """A converter, or None (one warning) when foxglove-sdk is not installed."""
+    try:
+        from compose.foxglove_channels import FoxgloveConverter
+    except ImportError as exc:
+        log.warning("no Foxglove channels (pip install -e \".[view]\"): %s", exc)
+        return None
+    return FoxgloveConverter()
 
 
 class McapRecorder:
@@ -67,7 +90,8 @@ class McapRecorder:
     """
 
     def __init__(self, path: str | Path, keys: RunKeys, tlog_path: str | Path | None = None,
-                 chunk_size: int = CHUNK_SIZE) -> None:
+                 chunk_size: int = CHUNK_SIZE, foxglove: bool = True,
+                 log_time: str = SIM_TIME) -> None:
         # Key -> message kind (protocol.codec.MESSAGE_KINDS) of the msgpack keys.
         self._kinds = {keys.world_truth: "world_truth", keys.world_events: "world_event",
                        keys.uav_tracks: "track_list", keys.ugv_plan: "plan_state"}
@@ -77,8 +101,14 @@ class McapRecorder:
         self._writer = Writer(self._file, chunk_size=chunk_size,
                               compression=CompressionType.ZSTD)
         self._writer.start(profile="", library="uav-ugv-cosim recorder")
-        self._writer.add_metadata("cosim", {"run": keys.run, "prefix": keys.prefix})
+        self._writer.add_metadata("cosim", {"run": keys.run, "prefix": keys.prefix,
+                                            "log_time": log_time})
         self._file.flush()
+        self._sim_log_time = log_time == SIM_TIME
+        self._sim_ns = 0
+        """Log time of messages that carry no time of their own: the newest frame's."""
+        self._foxglove = _foxglove_converter() if foxglove else None
+        self._fox_channels: dict[str, int] = {}
         self._channels: dict[str, int] = {}
         self._sequence: dict[str, int] = {}
         self._parser = MavlinkParser()
@@ -92,7 +122,10 @@ class McapRecorder:
     def add_scenario(self, scenario: Scenario, receive_ns: int) -> None:
         """Store the scenario as the ``scenario.msgpack`` attachment."""
         data = msgpack.packb(to_dict(scenario), use_bin_type=True)
-        self._writer.add_attachment(create_time=receive_ns, log_time=receive_ns,
+        if self._foxglove is not None:
+            self._foxglove.scenario = scenario
+        when = self._sim_ns if self._sim_log_time else receive_ns
+        self._writer.add_attachment(create_time=receive_ns, log_time=when,
                                     name=SCENARIO_ATTACHMENT, media_type="application/msgpack",
                                     data=data)
         self._file.flush()
@@ -103,10 +136,14 @@ class McapRecorder:
         if channel is None:
             channel = self._register(key)
         seq = self._sequence[key] = self._sequence[key] + 1
-        self._writer.add_message(channel_id=channel, log_time=receive_ns, data=payload,
-                                 publish_time=self._publish_time(key, payload, receive_ns),
-                                 sequence=seq)
+        message = self._decode(key, payload)
+        log_time = self._log_time(message, receive_ns)
+        stamp = int(getattr(message, "stamp_ns", -1))
+        self._writer.add_message(channel_id=channel, log_time=log_time, data=payload,
+                                 publish_time=stamp if stamp >= 0 else receive_ns, sequence=seq)
         self.messages += 1
+        if message is not None and self._foxglove is not None:
+            self._write_foxglove(self._foxglove.convert(message), log_time)
         # Only finished chunks reach the file object; flushing when nothing is buffered
         # costs no system call, so this pushes each chunk to the kernel as it completes.
         self._file.flush()
@@ -135,19 +172,45 @@ class McapRecorder:
         self._sequence[key] = 0
         return channel
 
-    def _publish_time(self, key: str, payload: bytes, receive_ns: int) -> int:
+    def _decode(self, key: str, payload: bytes) -> Any | None:
         kind = self._kinds.get(key)
         if kind is None:
-            return receive_ns
+            return None
         try:
             message: Any = decode(payload, kind)
-            stamp = int(message.stamp_ns)
-            if kind == "world_truth":
-                self.truth_ticks.add(int(message.tick))
         except ProtocolError as exc:
             log.debug("%s: recorded undecodable payload as is: %s", key, exc)
+            return None
+        if kind == "world_truth":
+            self.truth_ticks.add(int(message.tick))
+        return message
+
+    def _log_time(self, message: Any | None, receive_ns: int) -> int:
+        if not self._sim_log_time:
             return receive_ns
-        return stamp if stamp >= 0 else receive_ns
+        if isinstance(message, WorldTruth):
+            self._sim_ns = sim_ns(message.t)
+        return sim_ns(message.t) if message is not None else self._sim_ns
+
+    def _write_foxglove(self, outs: list[Any], log_time: int) -> None:
+        for out in outs:
+            channel = self._fox_channels.get(out.topic)
+            if channel is None:
+                channel = self._fox_channels[out.topic] = self._register_foxglove(out.topic)
+            # Receive-time recordings keep one time base for every channel.
+            when = out.log_time if self._sim_log_time else log_time
+            self._writer.add_message(channel_id=channel, log_time=when, publish_time=when,
+                                     data=out.data, sequence=0)
+        self._file.flush()
+
+    def _register_foxglove(self, topic: str) -> int:
+        from compose.foxglove_channels import TOPICS
+
+        t = TOPICS[topic]
+        schema = self._writer.register_schema(name=t.schema_name, encoding=t.schema_encoding,
+                                              data=t.schema_data)
+        return self._writer.register_channel(topic=t.name, message_encoding=t.message_encoding,
+                                             schema_id=schema)
 
     def _write_tlog(self, key: str, payload: bytes, receive_ns: int) -> None:
         assert self._tlog is not None
@@ -172,6 +235,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="tlog of the MAVLink streams (default: the --out path with .tlog)")
     parser.add_argument("--overwrite", action=argparse.BooleanOptionalAction, default=False,
                         help="replace existing output files (default: refuse)")
+    parser.add_argument("--log-time", choices=[SIM_TIME, RECEIVE_TIME], default=SIM_TIME,
+                        help="MCAP log time: simulation time (default) or receive time")
+    parser.add_argument("--foxglove", action=argparse.BooleanOptionalAction, default=True,
+                        help="also write Foxglove-schema channels (default: on)")
     parser.add_argument("--from-frame-0", action="store_true",
                         help="the run starts after this recorder joined (world_sim waits "
                              "for it): frames before the first one seen count as lost")
@@ -196,7 +263,8 @@ def run(args: argparse.Namespace) -> int:
     with open_session(transport_options(args, "recorder")) as session:
         scenario = (resolve_scenario(args, session, keys, stop)
                     if args.scenario is not None else None)  # a bad file fails before output
-        recorder = McapRecorder(out, keys, tlog)
+        recorder = McapRecorder(out, keys, tlog, foxglove=args.foxglove,
+                                log_time=args.log_time)
         try:
             if scenario is not None:
                 recorder.add_scenario(scenario, time.time_ns())

@@ -53,12 +53,14 @@ class RecordedRun:
     drops: Counter[str] = field(default_factory=Counter)
     """Payloads per key that failed to decode (msgpack) or parse (MAVLink)."""
     mavlink_frames: Counter[str] = field(default_factory=Counter)
+    foxglove: Counter[str] = field(default_factory=Counter)
+    """Messages per Foxglove-schema channel (compose.foxglove_channels)."""
     run: str | None = None
     complete: bool = False
     """True when the file has its footer (the recorder closed it)."""
     start_ns: int = 0
     end_ns: int = 0
-    """First and last receive time (ns, wall clock)."""
+    """First and last publish time of the raw messages (ns, wall clock)."""
 
     @property
     def outcome(self) -> str:
@@ -132,9 +134,14 @@ def _scenario_from(data: bytes, path: str | Path) -> Scenario:
 
 def _add_message(run: RecordedRun, channel: Channel, msg: Message, parser: MavlinkParser) -> None:
     key = channel.topic
+    if channel.schema_id != 0:  # a Foxglove channel: a view of the raw ones, not decoded here
+        run.foxglove[key] += 1
+        return
     run.counts[key] += 1
-    run.start_ns = msg.log_time if run.counts.total() == 1 else min(run.start_ns, msg.log_time)
-    run.end_ns = max(run.end_ns, msg.log_time)
+    # publish_time is wall clock in every recording (log_time may be simulation time).
+    wall = msg.publish_time
+    run.start_ns = wall if run.counts.total() == 1 else min(run.start_ns, wall)
+    run.end_ns = max(run.end_ns, wall)
     kind = channel.metadata.get("kind")
     try:
         if kind is not None:
@@ -166,6 +173,7 @@ def format_summary(path: str | Path, run: RecordedRun) -> str:
         *(f"  {key}: {n}" + (f" ({run.mavlink_frames[key]} MAVLink frames)"
                              if run.mavlink_frames[key] else "")
           for key, n in sorted(run.counts.items())),
+        f"Foxglove channels: {len(run.foxglove)} ({run.foxglove.total()} messages)",
         f"decode drops: {run.drops.total()}"
         + "".join(f"\n  {key}: {n}" for key, n in sorted(run.drops.items())),
     ]

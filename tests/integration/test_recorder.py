@@ -16,6 +16,7 @@ from pathlib import Path
 import msgpack
 import pytest
 import zenoh
+from mcap.reader import make_reader
 
 from compose.replay import read_recording
 from protocol.codec import encode
@@ -135,3 +136,15 @@ def test_recorder_process_records_truth_and_mavlink_until_sigint(
     for frame in expected:
         assert data[pos + 8:pos + 8 + len(frame)] == frame
         pos += 8 + len(frame)
+    # The Foxglove view beside the raw record: protobuf schemas, log time = simulation time.
+    with out.open("rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        assert summary is not None
+        schemas = {ch.topic: summary.schemas[ch.schema_id].name
+                   for ch in summary.channels.values() if ch.schema_id}
+        times = [m.log_time for _, ch, m in reader.iter_messages(topics=["/world/scene"])]
+    assert schemas["/world/scene"] == "foxglove.SceneUpdate"
+    assert schemas["/tf"] == "foxglove.FrameTransforms"
+    assert schemas["/ugv/path"] == "foxglove.PosesInFrame"
+    assert (min(times), max(times), len(times)) == (0, 900_000_000, 10)

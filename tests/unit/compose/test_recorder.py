@@ -45,7 +45,7 @@ def read_all(path: Path) -> list[tuple[str, str, bytes, int, int]]:
 
 def test_messages_read_back_with_keys_payloads_and_times(tmp_path: Path) -> None:
     out = tmp_path / "run.mcap"
-    rec = McapRecorder(out, KEYS, tmp_path / "run.tlog")
+    rec = McapRecorder(out, KEYS, tmp_path / "run.tlog", foxglove=False, log_time="receive")
     uav = MavlinkWriter(2, 1)
     frame = uav.heartbeat(mavutil.mavlink.MAV_TYPE_QUADROTOR)
     written = [(KEYS.world_truth, encode(truth(0)), T0), (KEYS.uav_mavlink, frame, T0 + 10),
@@ -69,7 +69,7 @@ def test_messages_read_back_with_keys_payloads_and_times(tmp_path: Path) -> None
 
 def test_undecodable_msgpack_is_recorded_as_is_with_receive_time(tmp_path: Path) -> None:
     out = tmp_path / "run.mcap"
-    rec = McapRecorder(out, KEYS)
+    rec = McapRecorder(out, KEYS, log_time="receive")
     rec.write(KEYS.world_truth, b"\xc1 not msgpack", T0)
     rec.close()
     assert read_all(out) == [(KEYS.world_truth, "msgpack", b"\xc1 not msgpack", T0, T0)]
@@ -78,7 +78,7 @@ def test_undecodable_msgpack_is_recorded_as_is_with_receive_time(tmp_path: Path)
 def test_crash_loses_at_most_the_last_chunk(tmp_path: Path) -> None:
     chunk_size = 1024
     out = tmp_path / "run.mcap"
-    rec = McapRecorder(out, KEYS, chunk_size=chunk_size)
+    rec = McapRecorder(out, KEYS, chunk_size=chunk_size, foxglove=False)
     payloads = [encode(truth(k)) for k in range(25)]  # 2 per chunk: the last is open
     for k, payload in enumerate(payloads):
         rec.write(KEYS.world_truth, payload, T0 + k)

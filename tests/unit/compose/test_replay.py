@@ -99,7 +99,10 @@ def test_read_recording_returns_the_scenario_and_every_message(tmp_path: Path,
     assert run.mavlink_frames == {KEYS.uav_mavlink: 60}
     assert run.drops.total() == 0
     assert run.sim_duration == pytest.approx(2.9)
-    assert run.wall_duration == pytest.approx(3.0, abs=1e-6)
+    # Wall time from the publish times: the producers' stamps (receive time for MAVLink).
+    assert run.wall_duration == pytest.approx(2.9, abs=1e-5)
+    assert run.foxglove["/world/scene"] == 30
+    assert run.foxglove["/uav/tracks"] == 30
 
 
 @pytest.mark.parametrize(("final", "outcome"), [
