@@ -11,16 +11,14 @@ scenario without links runs exactly as before.
 
 from __future__ import annotations
 
-import dataclasses
 from typing import Any
 
-from protocol.codec import encode
 from protocol.errors import ScenarioError
-from protocol.links import LINK_NAMES, Feed, link_rng
+from protocol.links import LINK_NAMES, Feed, PlannerLinks, link_rng
 from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
 from protocol.scenario import Scenario
 
-__all__ = ["LINK_COLUMNS", "EpisodeLinks", "check_links_supported", "message_size"]
+__all__ = ["LINK_COLUMNS", "EpisodeLinks", "check_links_supported", "failsafe_stop"]
 
 LINK_COLUMNS = [f"links_{name}_{what}" for name in LINK_NAMES[:3]
                 for what in ("lost", "late", "reordered")]
@@ -34,49 +32,26 @@ def check_links_supported(scenario: Scenario) -> None:
                             "links.command and links.telemetry are applied")
 
 
-def message_size(message: Any) -> int:
-    """Bytes on the wire for the bandwidth model; the wall-clock stamp is left out, so a
-    process and the in-process runner count the same size."""
-    return len(encode(dataclasses.replace(message, stamp_ns=0)))
-
-
 class EpisodeLinks:
     """The imperfect links of one episode (None for a perfect one)."""
 
     def __init__(self, scenario: Scenario) -> None:
         check_links_supported(scenario)
-        links, timing = scenario.links, scenario.timing
-        late = {"tracks": timing.tracks_stale, "telemetry": timing.telemetry_stale,
-                "command": scenario.ugv.setpoint_timeout}
+        links = scenario.links
 
         def feed(name: str) -> Feed[Any] | None:
             config = getattr(links, name)
             return None if config.perfect else Feed(config, link_rng(scenario.seed, name),
-                                                     late[name])
+                                                     scenario.ugv.setpoint_timeout)
 
-        self.tracks: Feed[TrackList] | None = feed("tracks")
-        self.telemetry: Feed[VehicleState] | None = feed("telemetry")
+        self.planner = PlannerLinks(scenario)
+        self.tracks, self.telemetry = self.planner.tracks, self.planner.telemetry
         self.command: Feed[VelocityCommand] | None = feed("command")
-        self.timing = timing
-        self.bandwidth = links.tracks.bandwidth > 0
 
     def plan_inputs(self, tracks: TrackList, ugv: VehicleState, t: float
                     ) -> tuple[TrackList | None, VehicleState | None, str]:
-        """What the planner has at ``t``: fresh tracks and state, or the failsafe reason."""
-        if self.telemetry is not None:
-            self.telemetry.step(ugv, t, t)
-            fresh_state = self.telemetry.fresh(t, self.timing.telemetry_stale)
-            if fresh_state is None:
-                return None, None, "telemetry stale"
-            ugv = fresh_state
-        if self.tracks is not None:
-            size = message_size(tracks) if self.bandwidth else 0
-            self.tracks.step(tracks, tracks.t, t, size)
-            fresh_tracks = self.tracks.fresh(t, self.timing.tracks_stale)
-            if fresh_tracks is None:
-                return None, None, "tracks stale"
-            tracks = fresh_tracks
-        return tracks, ugv, ""
+        """What the planner has at ``t`` (protocol.links.PlannerLinks, as the process)."""
+        return self.planner.plan_inputs(tracks, ugv, t)
 
     def deliver_command(self, command: VelocityCommand) -> VelocityCommand | None:
         """The setpoint that reaches the autopilot this frame, None when no newer one did."""

@@ -30,12 +30,19 @@ seed does not depend on the sizes or on the other settings. The stream of link `
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import deque
 from dataclasses import dataclass, field
-from typing import Generic, TypeVar
+from typing import TYPE_CHECKING, Any, Generic, TypeVar
 
 import numpy as np
+
+from protocol.codec import encode
+
+if TYPE_CHECKING:
+    from protocol.messages import TrackList, VehicleState
+    from protocol.scenario import Scenario
 
 __all__ = [
     "LINK_NAMES",
@@ -44,7 +51,9 @@ __all__ = [
     "Feed",
     "LinkConfig",
     "LinksConfig",
+    "PlannerLinks",
     "link_rng",
+    "message_size",
 ]
 
 T = TypeVar("T")
@@ -212,3 +221,48 @@ class Feed(Generic[T]):
     def summary(self) -> dict[str, int]:
         """``sent, lost, overflow, delivered, late, reordered`` of this link so far."""
         return {**self.channel.counts, **self.counts}
+
+
+def message_size(message: Any) -> int:
+    """Bytes on the wire for the bandwidth model; the wall-clock stamp is left out, so a
+    process and the in-process runner count the same size."""
+    return len(encode(dataclasses.replace(message, stamp_ns=0)))
+
+
+class PlannerLinks:
+    """The planner's two incoming links (tracks, own telemetry), as the planner uses them.
+
+    Frame by frame (time ``t``) the newest messages sent by then go in; out come the
+    newest delivered ones when they are fresh (``timing.tracks_stale``,
+    ``telemetry_stale``), or the failsafe's reason. Shared by the in-process runner and
+    the ``ugv-planner`` shell, so both stop the UGV in the same frames."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        links, self.timing = scenario.links, scenario.timing
+        self.tracks: Feed[TrackList] | None = None
+        self.telemetry: Feed[VehicleState] | None = None
+        if not links.tracks.perfect:
+            self.tracks = Feed(links.tracks, link_rng(scenario.seed, "tracks"),
+                               self.timing.tracks_stale)
+        if not links.telemetry.perfect:
+            self.telemetry = Feed(links.telemetry, link_rng(scenario.seed, "telemetry"),
+                                  self.timing.telemetry_stale)
+        self.bandwidth = links.tracks.bandwidth > 0
+
+    def plan_inputs(self, tracks: TrackList, ugv: VehicleState, t: float
+                    ) -> tuple[TrackList | None, VehicleState | None, str]:
+        """What the planner has at ``t``: fresh tracks and state, or the failsafe reason."""
+        if self.telemetry is not None:
+            self.telemetry.step(ugv, t, t)
+            fresh_state = self.telemetry.fresh(t, self.timing.telemetry_stale)
+            if fresh_state is None:
+                return None, None, "telemetry stale (link)"
+            ugv = fresh_state
+        if self.tracks is not None:
+            size = message_size(tracks) if self.bandwidth else 0
+            self.tracks.step(tracks, tracks.t, t, size)
+            fresh_tracks = self.tracks.fresh(t, self.timing.tracks_stale)
+            if fresh_tracks is None:
+                return None, None, "tracks stale (link)"
+            tracks = fresh_tracks
+        return tracks, ugv, ""

@@ -23,7 +23,9 @@ from collections.abc import Sequence
 import zenoh
 
 from protocol.codec import encode
+from protocol.errors import ScenarioError
 from protocol.keys import RunKeys
+from protocol.links import PlannerLinks
 from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
 from protocol.scenario import Scenario
 from protocol.session import LivelinessWatch
@@ -50,9 +52,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = p.parse_args(argv)
 
     def body(ctx: Process) -> int:
+        check_links(ctx.scenario)
         return PlannerShell(ctx.session, ctx.scenario, ctx.keys, ctx.stop, ctx.log).run()
 
     return run_process("ugv_planner", args, body)
+
+
+def check_links(scenario: Scenario) -> None:
+    """Refuse (exit 2) the links the processes do not apply yet, rather than ignore them."""
+    links = scenario.links
+    if not (links.command.perfect and links.uav_pose.perfect):
+        raise ScenarioError("links.command and links.uav_pose are applied only in-process "
+                            "so far (cosim run --inprocess, cosim sweep)")
+    if scenario.timing.mode == "realtime" and not links.perfect:
+        raise ScenarioError("links.* are applied in lockstep and in-process only so far")
 
 
 class PlannerShell:
@@ -63,6 +76,8 @@ class PlannerShell:
         self.session, self.scenario, self.keys, self.stop, self.log = (
             session, scenario, keys, stop, log)
         self.planner = make_planner(scenario)
+        # lockstep: the seeded link model where the frame is consumed (protocol/links.py)
+        self.links = None if scenario.links.perfect else PlannerLinks(scenario)
         self.link = UgvLink(session, keys, scenario.map.dt, log)
         # BLOCK: recorders must get every decision (DROP loses samples in bursts)
         self.plan_pub = session.declare_publisher(
@@ -111,7 +126,7 @@ class PlannerShell:
             tick, state, arrived = frame
             tracks = self.link.tracks.get(tick)
             if tracks is not None:
-                self._plan(tracks, state, tick)
+                self._plan_over_links(tracks, state, tick)
             elif self._observer_lost(watch):
                 # Without an observer the episode runs at wall time, so one can come back.
                 self.stop.wait(max(0.0, arrived + period - time.monotonic()))
@@ -145,6 +160,16 @@ class PlannerShell:
             else:
                 planned = tracks[0].tick
                 self._plan(tracks[0], state, tick)
+
+    def _plan_over_links(self, tracks: TrackList, state: VehicleState, tick: int) -> None:
+        if self.links is None:
+            self._plan(tracks, state, tick)
+            return
+        got, own, reason = self.links.plan_inputs(tracks, state, tick * self.scenario.map.dt)
+        if got is None or own is None:
+            self._failsafe(tick, reason)
+        else:
+            self._plan(got, own, tick)
 
     def _follow_observer(self, watch: LivelinessWatch) -> None:
         if not watch.is_alive(self.observer_key):
