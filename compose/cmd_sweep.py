@@ -26,7 +26,8 @@ def add_parser(sub: Any) -> None:
         "sweep", help="seeded Monte Carlo episodes over a parameter grid (Fig. 5)",
         description="Run TRIALS in-process episodes per cell of a grid and write "
                     "OUT/episodes.csv (one row per episode), OUT/timing.csv, "
-                    "OUT/summary.csv (ratios with 95 %% Wilson intervals) and OUT/fig5.png. "
+                    "OUT/summary.csv (ratios with 95 %% Wilson intervals) and the figure "
+                    "(OUT/fig5.png for an obstacle sweep, else OUT/success-vs-<key>.png). "
                     "Example: cosim sweep compose/scenarios/paper.toml --obstacles 1-10 "
                     "--critical-radius 2,3,4,5,6 --trials 200 --out results/")
     p.add_argument("scenario", help="base scenario TOML file")
@@ -50,6 +51,10 @@ def add_parser(sub: Any) -> None:
                    help="keep the episodes already in OUT/episodes.csv and run the rest")
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=True,
                    help="progress bar with ETA on stderr (default: on)")
+    p.add_argument("--plot-x", metavar="KEY",
+                   help="swept key on the figure's x axis (default: the numeric axis with "
+                        "the most values); the figure is OUT/fig5.png for obstacles.count, "
+                        "else OUT/success-vs-<key>.png")
     p.set_defaults(handler=run)
 
 
@@ -78,6 +83,9 @@ def run(args: argparse.Namespace) -> int:
         return 2
     base = apply_overrides(load_scenario(args.scenario), args.fix, args.seed)
     grid = grid_of(args)
+    if args.plot_x is not None and args.plot_x not in grid.keys:
+        raise ScenarioError(f"--plot-x {args.plot_x}: not a swept key (swept: "
+                            f"{', '.join(grid.keys) or 'none'})")
     out = Path(args.out)
 
     def bar(stream: Iterable[Any], total: int, already: int) -> Iterable[Any]:
@@ -103,7 +111,11 @@ def run(args: argparse.Namespace) -> int:
         print(compare_sweep(out, keys, f"{base.name}: planners ({args.trials} trials per cell)"))
         print(f"wrote {out / 'compare.csv'}, {out / 'compare.png'}")
     if keys:
-        plot_fig5(out / "fig5.png", summary, keys, title=f"{base.name}: success ratio "
-                                                         f"({args.trials} trials per cell)")
-        print(f"wrote {out / 'episodes.csv'}, {out / 'summary.csv'}, {out / 'fig5.png'}")
+        from compose.sweep_figure import figure_name, x_axis
+
+        x_key = args.plot_x or x_axis(summary, keys)
+        figure = out / figure_name(x_key)
+        plot_fig5(figure, summary, keys, x_key=x_key,
+                  title=f"{base.name}: success ({args.trials} trials per cell)")
+        print(f"wrote {out / 'episodes.csv'}, {out / 'summary.csv'}, {figure}")
     return 0
