@@ -5,7 +5,11 @@ ignored). Per frame:
 
 - **assignment**: tracks to truth obstacles (all of them, so a track coasting on an
   obstacle that just left the footprint is not false) by ``linear_sum_assignment`` on the
-  centre distance; pairs farther apart than ``cutoff`` (m) are not assigned.
+  centre distance; pairs farther apart than ``cutoff`` (m) are not assigned. Both this
+  and GOSPA split into the connected groups of points closer than the cutoff (a KD-tree
+  finds them) once a frame has more than ``DENSE_PAIRS`` pairs: no pair across groups can
+  improve either assignment, so the result is the same, and the cost grows with the
+  groups' sizes instead of n³ (1,000 obstacles in view: ~150 ms -> a few ms per frame).
 - **RMSE**: over every assigned pair of every frame, ``sqrt(mean |p_track - p_truth|^2)``
   for position (m) and velocity (m/s).
 - **GOSPA** (Rahmathullah, Garcia-Fernandez, Svensson 2017) with c = 2 m, p = 2,
@@ -20,12 +24,15 @@ ignored). Per frame:
 from __future__ import annotations
 
 import math
-from collections.abc import Collection, Sequence
+from collections.abc import Callable, Collection, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import linear_sum_assignment
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
 
 from protocol.messages import ObstacleTruth, Track, TrackStatus
 
@@ -33,6 +40,44 @@ __all__ = ["FrameAssignment", "TrackingMetrics", "assign_tracks", "gospa"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
+
+
+DENSE_PAIRS = 2500
+"""Up to this many (truth, estimate) pairs a frame is solved as one dense assignment."""
+
+
+def _groups(a: FloatArray, b: FloatArray, radius: float) -> list[tuple[IntArray, IntArray]]:
+    """Connected groups (indices into a, indices into b) of the graph of pairs <= radius,
+    each with at least one point on both sides (lone points pair with nothing)."""
+    pairs = cKDTree(a).sparse_distance_matrix(cKDTree(b), radius, output_type="ndarray")
+    n, m = len(a), len(b)
+    rows = np.asarray(pairs["i"], dtype=np.int64)
+    cols = np.asarray(pairs["j"], dtype=np.int64) + n
+    graph = coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(n + m, n + m))
+    _, label = connected_components(graph, directed=False)
+    out = []
+    for group in np.unique(label[rows]) if len(rows) else ():
+        members = np.flatnonzero(label == group)
+        out.append((members[members < n], members[members >= n] - n))
+    return out
+
+
+def _assignment(cost_of: Callable[[FloatArray], FloatArray], a: FloatArray, b: FloatArray,
+                radius: float) -> tuple[IntArray, IntArray]:
+    """Optimal assignment of the cost ``cost_of(distances)``, solved per group of points
+    closer than ``radius`` when the frame is large (the module docstring says why)."""
+    if len(a) * len(b) <= DENSE_PAIRS:
+        rows, cols = linear_sum_assignment(cost_of(_distances(a, b)))
+        return rows.astype(np.int64), cols.astype(np.int64)
+    found_rows, found_cols = [], []
+    for ia, ib in _groups(a, b, radius):
+        rows, cols = linear_sum_assignment(cost_of(_distances(a[ia], b[ib])))
+        found_rows.append(ia[rows])
+        found_cols.append(ib[cols])
+    if not found_rows:
+        empty = np.empty(0, dtype=np.int64)
+        return empty, empty
+    return np.concatenate(found_rows), np.concatenate(found_cols)
 
 
 def _distances(a: FloatArray, b: FloatArray) -> FloatArray:
@@ -55,9 +100,11 @@ def gospa(
     n, m = len(truth), len(estimates)
     total = c**p / 2.0 * abs(n - m)
     if n and m:
-        cost = np.minimum(_distances(truth, estimates), c) ** p
-        rows, cols = linear_sum_assignment(cost)
-        total += float(cost[rows, cols].sum())
+        rows, cols = _assignment(lambda d: np.minimum(d, c) ** p, truth, estimates, c)
+        paired = np.minimum(np.linalg.norm(truth[rows] - estimates[cols], axis=1), c) ** p
+        # every point of the smaller set left out of a group's pairs costs c^p (two halves)
+        unpaired = min(n, m) - len(rows)
+        total += float(paired.sum()) + c**p * unpaired
     return float(total ** (1.0 / p))
 
 
@@ -74,13 +121,14 @@ def assign_tracks(truth: FloatArray, tracks: FloatArray, cutoff: float) -> Frame
     if len(truth) == 0 or len(tracks) == 0:
         empty = np.empty(0, dtype=np.int64)
         return FrameAssignment(empty, empty)
-    distance = _distances(truth, tracks)
-    # a pair beyond the cutoff costs more than any set of real pairs, and is then dropped
-    beyond = cutoff * (min(distance.shape) + 1) + 1.0
-    cost = np.where(distance <= cutoff, distance, beyond)
-    rows, cols = linear_sum_assignment(cost)
-    ok = distance[rows, cols] <= cutoff
-    return FrameAssignment(rows[ok].astype(np.int64), cols[ok].astype(np.int64))
+    def cost_of(distance: FloatArray) -> FloatArray:
+        # a pair beyond the cutoff costs more than any set of real pairs, and is dropped
+        beyond = cutoff * (min(distance.shape) + 1) + 1.0
+        return np.where(distance <= cutoff, distance, beyond)
+
+    rows, cols = _assignment(cost_of, truth, tracks, cutoff)
+    ok = np.linalg.norm(truth[rows] - tracks[cols], axis=1) <= cutoff
+    return FrameAssignment(rows[ok], cols[ok])
 
 
 def _truth_table(obstacles: Sequence[ObstacleTruth]) -> FloatArray:

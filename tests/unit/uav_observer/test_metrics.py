@@ -85,3 +85,24 @@ def test_assignment_respects_the_cutoff() -> None:
 def test_empty_summary_is_nan() -> None:
     assert all(math.isnan(v) for k, v in TrackingMetrics().summary().items()
                if k != "id_switches")
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_grouped_assignment_equals_the_dense_one(seed: int,
+                                                 monkeypatch: pytest.MonkeyPatch) -> None:
+    # large frames are solved per group of points within the cutoff: same answer
+    from uav_observer import metrics
+
+    rng = np.random.default_rng(seed)
+    truth = rng.uniform(0.0, 40.0, size=(90, 2))
+    estimates = np.concatenate([truth[:70] + rng.normal(0.0, 0.6, size=(70, 2)),
+                                rng.uniform(0.0, 40.0, size=(15, 2))])
+    assert len(truth) * len(estimates) > metrics.DENSE_PAIRS
+    grouped_gospa = gospa(truth, estimates)
+    grouped = assign_tracks(truth, estimates, 2.0)
+    monkeypatch.setattr(metrics, "DENSE_PAIRS", 10**9)
+    assert grouped_gospa == pytest.approx(gospa(truth, estimates), rel=1e-12)
+    dense = assign_tracks(truth, estimates, 2.0)
+    assert sorted(zip(grouped.truth_index, grouped.track_index, strict=True)) == sorted(
+        zip(dense.truth_index, dense.track_index, strict=True))
+    assert len(dense.truth_index) >= 60  # most noisy copies are assigned to their truth
