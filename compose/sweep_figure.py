@@ -88,12 +88,13 @@ def _lines(summary: Sequence[dict[str, str]], x_key: str, others: Sequence[str],
     for s in summary:
         x = categories.index(s[x_key]) if categories else float(s[x_key])
         raw[tuple(s[k] for k in others)].append(
-            (x, *(100 * float(s[c]) for c in ("success", "success_lo", "success_hi"))))
+            (float(x), 100 * float(s["success"]), 100 * float(s["success_lo"]),
+             100 * float(s["success_hi"])))
     groups: dict[tuple[Point, ...], list[tuple[str, ...]]] = {}
     for combo, pts in raw.items():
         groups.setdefault(tuple(sorted(pts)), []).append(combo)
     out = []
-    for pts, combos in groups.items():
+    for series, combos in groups.items():
         parts = []
         for i, key in enumerate(others):
             vals = sorted({c[i] for c in combos}, key=lambda v: (not _is_number(v),
@@ -101,7 +102,7 @@ def _lines(summary: Sequence[dict[str, str]], x_key: str, others: Sequence[str],
             text = "/".join(vals)
             parts.append(f"{label_of(key)[0]} {_value(key, text)}"
                          + (" (identical)" if len(vals) > 1 else ""))
-        out.append((", ".join(parts), list(pts)))
+        out.append((", ".join(parts), list(series)))
     return sorted(out, key=lambda item: ("straight" in item[0], item[0]))
 
 
