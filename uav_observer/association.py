@@ -38,6 +38,7 @@ __all__ = [
     "GlobalNearestNeighbour",
     "assign_gated",
     "gate_pairs",
+    "nearby_pairs",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -95,7 +96,7 @@ def _empty_pairs() -> GatedPairs:
     return GatedPairs(ints, ints, np.empty(0), np.empty(0))
 
 
-def _nearby_pairs(a: FloatArray, b: FloatArray, radius: float) -> tuple[IntArray, IntArray]:
+def nearby_pairs(a: FloatArray, b: FloatArray, radius: float) -> tuple[IntArray, IntArray]:
     """All (i, j) with |a_i - b_j| <= radius, from two k-d trees."""
     found = cKDTree(a).sparse_distance_matrix(
         cKDTree(b), max_distance=radius * (1.0 + 1e-9) + 1e-12, output_type="ndarray"
@@ -121,7 +122,7 @@ def gate_pairs(
         # d2 <= gate implies |y|^2 <= gate * lambda_max(S): a Euclidean pre-gate
         lambda_max = (a + c) / 2.0 + np.hypot((a - c) / 2.0, b)
         radius = math.sqrt(gate * float(lambda_max.max()))
-        ti, dj = _nearby_pairs(predicted, detections.positions, radius)
+        ti, dj = nearby_pairs(predicted, detections.positions, radius)
     y = detections.positions[dj] - predicted[ti]
     # d2 = y^T S^-1 y, S^-1 = [[c, -b], [-b, a]] / det
     d2 = (c[ti] * y[:, 0] ** 2 - 2.0 * b[ti] * y[:, 0] * y[:, 1]

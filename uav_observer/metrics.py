@@ -32,9 +32,9 @@ from numpy.typing import NDArray
 from scipy.optimize import linear_sum_assignment
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
 
 from protocol.messages import ObstacleTruth, Track, TrackStatus
+from uav_observer.association import nearby_pairs
 
 __all__ = ["FrameAssignment", "TrackingMetrics", "assign_tracks", "gospa"]
 
@@ -49,10 +49,9 @@ DENSE_PAIRS = 2500
 def _groups(a: FloatArray, b: FloatArray, radius: float) -> list[tuple[IntArray, IntArray]]:
     """Connected groups (indices into a, indices into b) of the graph of pairs <= radius,
     each with at least one point on both sides (lone points pair with nothing)."""
-    pairs = cKDTree(a).sparse_distance_matrix(cKDTree(b), radius, output_type="ndarray")
+    rows, cols = nearby_pairs(a, b, radius)
     n, m = len(a), len(b)
-    rows = np.asarray(pairs["i"], dtype=np.int64)
-    cols = np.asarray(pairs["j"], dtype=np.int64) + n
+    cols = cols + n
     graph = coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(n + m, n + m))
     _, label = connected_components(graph, directed=False)
     out = []
