@@ -26,12 +26,16 @@ __all__ = [
     "FRAMES_PER_PAYLOAD",
     "FRAME_MAX",
     "PAYLOAD_MAX",
+    "UAV_SYSTEM",
+    "UGV_SYSTEM",
     "VELOCITY_ONLY",
     "CommandAck",
+    "Home",
     "MavlinkParser",
     "MavlinkWriter",
     "as_received",
     "as_received_command",
+    "check_link_url",
     "command_from",
     "state_from",
     "tick_of",
@@ -43,8 +47,21 @@ mav = mavlink2
 VELOCITY_ONLY = 0b110111000111
 """type_mask of SET_POSITION_TARGET_LOCAL_NED: use vx, vy, vz; ignore position, accel, yaw."""
 UGV_SYSTEM = 1
+"""MAVLink system id of the UGV (a GROUND_ROVER, component 1) on Zenoh and on the wire."""
 UAV_SYSTEM = 2
+"""MAVLink system id of the UAV (a QUADROTOR, component 1)."""
 PLANNER_SYSTEM = 255 - 10
+IGNORE_POSITION = 0b000000111
+IGNORE_VELOCITY_XY = 0b000011000
+IGNORE_ACCELERATION = 0b111000000
+SETPOINT_TYPES = ("SET_POSITION_TARGET_LOCAL_NED", "SET_POSITION_TARGET_GLOBAL_INT")
+GLOBAL_FRAMES = frozenset((
+    mavlink2.MAV_FRAME_GLOBAL_INT, mavlink2.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+    mavlink2.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT, mavlink2.MAV_FRAME_GLOBAL,
+    mavlink2.MAV_FRAME_GLOBAL_RELATIVE_ALT))
+EARTH_RADIUS = 6378137.0
+"""WGS-84 equatorial radius (m), for the flat-earth local-to-geodetic conversion."""
+LINK_SCHEMES = ("udpin", "udpout", "udp", "udpbcast", "tcp", "tcpin")
 FRAME_MAX = 280
 """Bytes of the largest MAVLink 2 frame (255-byte payload, header, CRC, signature)."""
 FRAMES_PER_PAYLOAD = 8
@@ -140,6 +157,45 @@ class MavlinkWriter:
         return self._pack(self._mav.command_ack_encode(command, result, 0, 0, target_system,
                                                        target_component))
 
+    def global_position(self, state: VehicleState, t: float, home: Home) -> bytes:
+        """GLOBAL_POSITION_INT of local NED ``state`` placed at ``home``."""
+        lat, lon, alt = home.to_global(state.x, state.y, state.z)
+        heading = round(math.degrees(state.yaw) % 360.0 * 100.0) % 36000
+        return self._pack(self._mav.global_position_int_encode(
+            time_boot_ms(t), lat, lon, alt, round(-state.z * 1000.0),
+            _cm(state.vx), _cm(state.vy), _cm(state.vz), heading))
+
+    def sys_status(self, voltage_mv: int = 12600, remaining: int = 100) -> bytes:
+        sensors = 0  # a simulated body has no sensors to report
+        return self._pack(self._mav.sys_status_encode(sensors, sensors, sensors, 0, voltage_mv,
+                                                      -1, remaining, 0, 0, 0, 0, 0, 0))
+
+    def statustext(self, text: str, severity: int = mavlink2.MAV_SEVERITY_WARNING) -> bytes:
+        return self._pack(self._mav.statustext_encode(severity, text[:50].encode()))
+
+    def param_value(self, name: str, value: float, count: int, index: int) -> bytes:
+        return self._pack(self._mav.param_value_encode(
+            name.encode()[:16], value, mavlink2.MAV_PARAM_TYPE_REAL32, count, index))
+
+    def autopilot_version(self) -> bytes:
+        caps = (mavlink2.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+                | mavlink2.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
+                | mavlink2.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
+                | mavlink2.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+                | mavlink2.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT)
+        return self._pack(self._mav.autopilot_version_encode(
+            caps, 0, 0, 0, 0, b"\0" * 8, b"\0" * 8, b"\0" * 8, 0, 0, 0))
+
+    def home_position(self, home: Home) -> bytes:
+        lat, lon, alt = home.to_global(0.0, 0.0, 0.0)
+        return self._pack(self._mav.home_position_encode(lat, lon, alt, 0.0, 0.0, 0.0,
+                                                         [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0))
+
+
+def _cm(v: float) -> int:
+    """A velocity (m/s) as GLOBAL_POSITION_INT's int16 cm/s, clipped."""
+    return max(-32768, min(32767, round(v * 100.0)))
+
 
 class MavlinkParser:
     """Turns one payload (one or more whole frames) into pymavlink messages.
@@ -197,19 +253,39 @@ def state_from(position: Any, attitude: Any | None = None) -> VehicleState:
 
 
 def velocity_command_from(msg: Any, dt: float) -> VelocityCommand:
-    """A :class:`VelocityCommand` from SET_POSITION_TARGET_LOCAL_NED (velocity only)."""
-    if msg.get_type() != "SET_POSITION_TARGET_LOCAL_NED":
-        raise ProtocolError(f"mavlink: expected SET_POSITION_TARGET_LOCAL_NED, got "
-                            f"{msg.get_type()}")
-    if msg.type_mask != VELOCITY_ONLY:
-        raise ProtocolError(f"mavlink: type_mask {msg.type_mask:#06x} is not velocity-only "
-                            f"({VELOCITY_ONLY:#06x})")
-    if msg.coordinate_frame != mavlink2.MAV_FRAME_LOCAL_NED:
-        raise ProtocolError(f"mavlink: coordinate_frame {msg.coordinate_frame} is not LOCAL_NED")
-    values = (float(msg.vx), float(msg.vy), float(msg.vz))
+    """A :class:`VelocityCommand` from SET_POSITION_TARGET_LOCAL_NED or _GLOBAL_INT.
+
+    Any type_mask whose vx and vy are used and whose position and acceleration are
+    ignored is a velocity setpoint (the yaw, yaw-rate and force bits do not matter:
+    MAVSDK sends 0x09C7, this project 0x0DC7); an ignored vz is 0. Position- or
+    acceleration-only masks, or masks that also set a position, are rejected: a rover
+    that drove their velocity part would not do what the sender asked.
+    """
+    kind = msg.get_type()
+    if kind not in SETPOINT_TYPES:
+        raise ProtocolError(f"mavlink: expected {' or '.join(SETPOINT_TYPES)}, got {kind}")
+    mask = int(msg.type_mask)
+    if mask & IGNORE_VELOCITY_XY or mask & IGNORE_POSITION != IGNORE_POSITION or (
+            mask & IGNORE_ACCELERATION != IGNORE_ACCELERATION):
+        raise ProtocolError(f"mavlink: type_mask {mask:#06x} is not a velocity setpoint "
+                            f"(velocity {_used(mask, 3)}, position {_used(mask, 0)}, "
+                            f"acceleration {_used(mask, 6)}; only velocity may be used)")
+    frame = int(msg.coordinate_frame)
+    if (frame not in GLOBAL_FRAMES) if kind.endswith("GLOBAL_INT") else (
+            frame != mavlink2.MAV_FRAME_LOCAL_NED):
+        raise ProtocolError(f"mavlink: coordinate_frame {frame} is not "
+                            f"{'a global frame' if kind.endswith('GLOBAL_INT') else 'LOCAL_NED'}")
+    vz = 0.0 if mask & 0b100000 else float(msg.vz)
+    values = (float(msg.vx), float(msg.vy), vz)
     if not all(math.isfinite(v) for v in values):
         raise ProtocolError("mavlink: setpoint velocity is not finite")
     return VelocityCommand(tick_of(msg.time_boot_ms, dt), msg.time_boot_ms / 1000.0, *values)
+
+
+def _used(mask: int, first_bit: int) -> str:
+    """How many of the three fields from ``first_bit`` a type_mask uses, in words."""
+    used = sum(not mask & (1 << (first_bit + i)) for i in range(3))
+    return {0: "ignored", 3: "used"}.get(used, f"{used} of 3 used")
 
 
 def command_from(msg: Any) -> tuple[int, tuple[float, ...]]:
@@ -218,3 +294,38 @@ def command_from(msg: Any) -> tuple[int, tuple[float, ...]]:
         raise ProtocolError(f"mavlink: expected COMMAND_LONG, got {msg.get_type()}")
     return int(msg.command), (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5,
                               msg.param6, msg.param7)
+
+
+@dataclass(frozen=True, slots=True)
+class Home:
+    """Geodetic origin of the map's local NED frame (deg, deg, m above mean sea level)."""
+
+    lat: float
+    lon: float
+    alt: float
+
+    def to_global(self, x: float, y: float, z: float) -> tuple[int, int, int]:
+        """(lat, lon in 1e-7 deg, alt in mm) of local NED (x, y, z): flat earth, which
+        is within a millimetre over a few hundred metres."""
+        lat = self.lat + math.degrees(x / EARTH_RADIUS)
+        lon = self.lon + math.degrees(y / (EARTH_RADIUS * math.cos(math.radians(self.lat))))
+        return round(lat * 1e7), round(lon * 1e7), round((self.alt - z) * 1000.0)
+
+
+def check_link_url(url: str) -> str:
+    """``url`` when it is a MAVLink link pymavlink can open, else ProtocolError (one line).
+
+    ``udpin:HOST:PORT``, ``udpout:``, ``udp:``, ``udpbcast:``, ``tcp:``, ``tcpin:`` with a
+    port in 1..65535, or a serial device ``/dev/...[,BAUD]``. Checked before anything is
+    opened: pymavlink takes an unknown scheme for a serial port and fails much later.
+    """
+    if url.startswith("/dev/"):
+        return url
+    scheme, _, rest = url.partition(":")
+    host, _, port = rest.rpartition(":")
+    if scheme not in LINK_SCHEMES:
+        raise ProtocolError(f"{url!r}: unknown MAVLink link scheme {scheme!r} (one of "
+                            f"{', '.join(LINK_SCHEMES)}, or a /dev/ serial device)")
+    if not host or not port.isdigit() or not 1 <= int(port) <= 65535:
+        raise ProtocolError(f"{url!r}: expected {scheme}:HOST:PORT with a port in 1-65535")
+    return url

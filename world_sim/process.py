@@ -14,17 +14,15 @@ import argparse
 import logging
 import threading
 import time
-from collections.abc import Sequence
-from typing import Any
+from collections.abc import Callable, Sequence
 
 import msgpack
 import zenoh
-from pymavlink.dialects.v20 import common as mavlink2
 
 from protocol.errors import ProtocolError
 from protocol.identity import Identity, IdentityWatch, scenario_digest
 from protocol.keys import RunKeys
-from protocol.mavlink import PAYLOAD_MAX, MavlinkParser, command_from, velocity_command_from
+from protocol.mavlink import PAYLOAD_MAX, UGV_SYSTEM, MavlinkParser, MavlinkWriter, check_link_url
 from protocol.messages import VelocityCommand, WorldTruth
 from protocol.scenario import Scenario, to_dict
 from protocol.session import Inbox, LivelinessWatch
@@ -36,14 +34,15 @@ from protocol.shell import (
     setup_logging,
 )
 from world_sim.shell.authority import Authority, parse_source
+from world_sim.shell.autopilot import Autopilot
 from world_sim.shell.latency import LatencyLog
+from world_sim.shell.mavlink_out import DEFAULT_HOME, MavlinkOut, parse_home
 from world_sim.shell.telemetry import Telemetry
 from world_sim.world import World
 
 __all__ = ["main"]
 
 EXIT = {"success": 0, "collision": 3, "timeout": 4}
-ARM_DISARM = mavlink2.MAV_CMD_COMPONENT_ARM_DISARM
 COMMAND_INBOX = 1024
 """Command payloads waiting at most (a flood drops the oldest, counted)."""
 
@@ -59,7 +58,21 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     p.add_argument("--gcs", type=_source, metavar="SYSTEM/COMPONENT",
                    help="MAVLink ids of a ground station that may always arm and disarm "
                         "(default: none; commands are taken only from whoever armed)")
+    p.add_argument("--mavlink-out", action="append", default=[], metavar="URL",
+                   help="also expose the UGV (system 1) and the UAV (system 2) as MAVLink "
+                        "vehicles on this link, repeatable (udpout:127.0.0.1:14550, "
+                        "udpin:0.0.0.0:14540, tcpin:127.0.0.1:5760)")
+    p.add_argument("--home", type=_home, default=DEFAULT_HOME, metavar="LAT,LON,ALT",
+                   help="geodetic origin of the map for GLOBAL_POSITION_INT on "
+                        "--mavlink-out (default: %(default)s)")
     return p.parse_args(argv)
+
+
+def _home(text: str) -> object:
+    try:
+        return parse_home(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _source(text: str) -> tuple[int, int]:
@@ -75,11 +88,21 @@ def main(argv: Sequence[str] | None = None) -> int:
         setup_logging("world_sim", args.log_level).error(
             "--scenario is required: world_sim is the scenario's source of truth")
         return 2
+    for url in args.mavlink_out:
+        try:
+            check_link_url(url)
+        except ProtocolError as exc:
+            setup_logging("world_sim", args.log_level).error("--mavlink-out %s", exc)
+            return 2
 
     def body(ctx: Process) -> int:
         waits = [ctx.keys.alive(n) for n in args.wait_for.split(",") if n]
         shell = WorldShell(ctx.session, ctx.scenario, ctx.keys, ctx.stop, ctx.log, args.gcs)
-        return shell.run(waits, args.start_timeout)
+        shell.links = MavlinkOut(args.mavlink_out, args.home, ctx.scenario.map.dt, ctx.log)
+        try:
+            return shell.run(waits, args.start_timeout)
+        finally:
+            shell.links.close()
 
     return run_process("world_sim", args, body)
 
@@ -97,10 +120,11 @@ class WorldShell:
         self.authority = Authority(log, gcs)
         self.parser = MavlinkParser()
         self.telemetry = Telemetry(session, keys, scenario)
-        self.armed = False
         self.latest: VelocityCommand | None = None
         self.counts = {"lockstep_timeouts": 0, "dropped": 0, "setpoints": 0, "ignored": 0,
                        "stalls": 0}
+        self.autopilot = Autopilot(scenario, self.authority, log, self.counts)
+        self.links = MavlinkOut([], DEFAULT_HOME, scenario.map.dt, log)
         self.latency = LatencyLog()
         self.warned: set[Identity] = set()
 
@@ -172,7 +196,8 @@ class WorldShell:
         while not self.world.done and not self.stop.is_set():
             if self._impostor():
                 return 2
-            self.telemetry.publish(truth, self.latest, self.armed)
+            self.telemetry.publish(truth, self.latest, self.autopilot.armed)
+            self.links.publish(truth, self.autopilot)
             self.latency.published(truth.tick)
             next_frame += period
             if self.scenario.timing.mode == "lockstep" and watch.is_alive(planner_key):
@@ -182,6 +207,8 @@ class WorldShell:
             else:
                 command = self._await_deadline(next_frame)
                 next_frame, command = self._no_catch_up(next_frame, period, truth, command)
+            if self.autopilot.holding:
+                command = VelocityCommand(truth.tick, truth.t, 0.0, 0.0)
             truth, events = self.world.step(command, time.time_ns())
             for event in events:
                 self.telemetry.publish_event(event)
@@ -189,7 +216,8 @@ class WorldShell:
                               event.tick, event.obstacle_id, event.waypoint_index)
         if self.stop.is_set():
             return 130
-        self.telemetry.publish(truth, self.latest, self.armed)
+        self.telemetry.publish(truth, self.latest, self.autopilot.armed)
+        self.links.publish(truth, self.autopilot)
         self.stop.wait(0.2)  # let the last frame and events leave before the session closes
         self.log.info("outcome %s at t=%.1f s", self.world.outcome, truth.t)
         return EXIT[str(self.world.outcome)]
@@ -236,7 +264,9 @@ class WorldShell:
         return newest
 
     def _handle_commands(self, timeout: float) -> list[VelocityCommand]:
-        """Parse waiting command payloads; ACK COMMAND_LONGs; return accepted setpoints."""
+        """Parse waiting command payloads and link messages; return accepted setpoints."""
+        if self.links:  # poll the links at least every 20 ms
+            timeout = min(timeout, 0.02)
         first = self.inbox.get(timeout) if timeout > 0 else None
         items = ([first] if first else []) + self.inbox.drain()
         setpoints = []
@@ -248,42 +278,17 @@ class WorldShell:
                 self.log.warning("dropped command payload: %s", exc)
                 continue
             for msg in messages:
-                kind = msg.get_type()
-                if kind == "COMMAND_LONG":
-                    self._on_command_long(msg)
-                elif kind == "SET_POSITION_TARGET_LOCAL_NED" and self.authority.may_command(
-                        (msg.get_srcSystem(), msg.get_srcComponent()), kind):
-                    setpoints.extend(self._on_setpoint(msg))
-        return setpoints
+                setpoints.append(self.autopilot.handle(msg, self._zenoh_reply))
+        setpoints += [self.autopilot.handle(msg, reply) for msg, reply in self.links.receive()]
+        for command in (c for c in setpoints if c is not None):
+            self.latest = command
+            self.latency.answered(command.tick)
+        return [c for c in setpoints if c is not None]
 
-    def _on_command_long(self, msg: Any) -> None:
-        command, params = command_from(msg)
-        if command != ARM_DISARM:
-            self.telemetry.publish_ack(command, mavlink2.MAV_RESULT_UNSUPPORTED)
-            return
-        arm = params[0] >= 0.5
-        if not self.authority.may_arm((msg.get_srcSystem(), msg.get_srcComponent()), arm):
-            self.telemetry.publish_ack(command, mavlink2.MAV_RESULT_DENIED)
-            return
-        if arm != self.armed:
-            self.log.info("%s", "armed" if arm else "disarmed")
-        self.armed = arm
-        self.telemetry.publish_ack(command, mavlink2.MAV_RESULT_ACCEPTED)
-
-    def _on_setpoint(self, msg: object) -> list[VelocityCommand]:
-        try:
-            command = velocity_command_from(msg, self.scenario.map.dt)
-        except ProtocolError as exc:
-            self.counts["dropped"] += 1
-            self.log.warning("dropped setpoint: %s", exc)
-            return []
-        if not self.armed:
-            self.counts["ignored"] += 1
-            return []
-        self.counts["setpoints"] += 1
-        self.latest = command
-        self.latency.answered(command.tick)
-        return [command]
+    def _zenoh_reply(self, system: int, build: Callable[[MavlinkWriter], bytes]) -> None:
+        """Replies to Zenoh commands go on the UGV's telemetry key (only it is addressed)."""
+        if system == UGV_SYSTEM:
+            self.telemetry.reply(build)
 
 
 if __name__ == "__main__":

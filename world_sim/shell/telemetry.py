@@ -10,6 +10,8 @@ almost always has its telemetry too.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import zenoh
 from pymavlink.dialects.v20 import common as mavlink2
 
@@ -61,3 +63,7 @@ class Telemetry:
     def publish_ack(self, command: int, result: int) -> None:
         """COMMAND_ACK with ``result`` (MAV_RESULT)."""
         self._ugv.put(self._ugv_tx.command_ack(command, result))
+
+    def reply(self, build: Callable[[MavlinkWriter], bytes]) -> None:
+        """An answer of the UGV's autopilot (``build`` with its writer) on the telemetry key."""
+        self._ugv.put(build(self._ugv_tx))

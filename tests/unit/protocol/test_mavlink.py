@@ -15,10 +15,12 @@ from pymavlink.dialects.v20 import common as mavlink2
 from protocol.errors import ProtocolError
 from protocol.mavlink import (
     VELOCITY_ONLY,
+    Home,
     MavlinkParser,
     MavlinkWriter,
     as_received,
     as_received_command,
+    check_link_url,
     command_from,
     state_from,
     tick_of,
@@ -359,10 +361,51 @@ def test_raw_velocity_setpoint_is_accepted() -> None:
 
 
 @pytest.mark.parametrize("mask", [0b110111111000, 0b110000000000, 0, 0b111111111111,
-                                  VELOCITY_ONLY & ~(1 << 10)])
+                                  0b110000111111, 0b110111000000, 0b110111010111])
 def test_velocity_command_from_rejects_a_non_velocity_type_mask(mask: int) -> None:
+    """Position-only, acceleration-only, position+velocity and no-velocity masks."""
     with pytest.raises(ProtocolError, match="type_mask"):
         velocity_command_from(_raw_setpoint(type_mask=mask), 0.1)
+
+
+@pytest.mark.parametrize("mask", [VELOCITY_ONLY, 0x09C7, 0x05C7, 0x01C7, 0x0FC7, 0x0DE7])
+def test_velocity_command_from_takes_any_velocity_mask_whatever_its_yaw_bits(mask: int) -> None:
+    """MAVSDK's set_velocity_ned sends 0x09C7 (yaw used); 0x0DE7 ignores vz (taken as 0)."""
+    cmd = velocity_command_from(_raw_setpoint(type_mask=mask), 0.1)
+    assert (cmd.vx, cmd.vz) == (1.0, 0.0)
+
+
+def test_global_int_velocity_setpoint_is_accepted() -> None:
+    msg = _one(mavlink2.MAVLink(None).set_position_target_global_int_encode(
+        200, 1, 1, mavlink2.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, 0x09C7, 0, 0, 0.0, 0.5, -0.25,
+        0.0, 0.0, 0.0, 0.0, 0.0, 0.0).pack(mavlink2.MAVLink(None)))
+    cmd = velocity_command_from(msg, 0.1)
+    assert (cmd.tick, cmd.vx, cmd.vy) == (2, 0.5, -0.25)
+
+
+@pytest.mark.parametrize(("url", "reason"), [
+    ("udpot:127.0.0.1:14550", "unknown MAVLink link scheme"),
+    ("udpout:127.0.0.1:70000", "port in 1-65535"), ("udpin:127.0.0.1:0", "port in 1-65535"),
+    ("tcp:localhost", "port in 1-65535"), ("14550", "unknown MAVLink link scheme")])
+def test_check_link_url_rejects_bad_urls_in_one_line(url: str, reason: str) -> None:
+    with pytest.raises(ProtocolError, match=reason) as info:
+        check_link_url(url)
+    assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("url", ["udpout:127.0.0.1:14550", "udpin:0.0.0.0:14540",
+                                 "tcpin:127.0.0.1:5760", "tcp:[::1]:5760", "/dev/ttyACM0,57600"])
+def test_check_link_url_accepts_what_pymavlink_opens(url: str) -> None:
+    assert check_link_url(url) == url
+
+
+def test_home_to_global_is_flat_earth_north_east_up() -> None:
+    home = Home(47.0, 8.0, 500.0)
+    lat, lon, alt = home.to_global(111.32, 0.0, -10.0)
+    assert lat == pytest.approx(47.001e7, abs=2e2)
+    assert (lon, alt) == (80_000_000, 510_000)
+    _, lon_east, _ = home.to_global(0.0, 100.0, 0.0)
+    assert lon_east > 80_000_000
 
 
 @pytest.mark.parametrize("frame", [mavlink2.MAV_FRAME_BODY_NED, mavlink2.MAV_FRAME_LOCAL_OFFSET_NED,
