@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import argparse
 import uuid
+from pathlib import Path
 from typing import Any
 
 from compose.inprocess import EpisodeResult, run_episode
 from compose.launcher import EXIT_CODES, up
 from compose.overrides import apply_overrides
-from compose.plot import plot_recorded
+from protocol.errors import CosimError
 from protocol.scenario import Scenario, load_scenario
 from ugv_planner.registry import make_planner
 
@@ -33,6 +34,12 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--tracks", action=argparse.BooleanOptionalAction, default=True,
                    help="overlay the tracks with covariance ellipses on --plot when the "
                         "tracker is in the loop (default: on)")
+    p.add_argument("--animate", metavar="GIF|MP4",
+                   help="render the episode frame by frame (.gif with pillow, .mp4 with ffmpeg)")
+    p.add_argument("--animate-stride", type=int, metavar="N",
+                   help="one animation frame per N episode frames (default: the smallest N "
+                        "that keeps it within 150 frames); the animation has "
+                        "ceil(frames / N) frames")
     p.set_defaults(handler=run)
 
 
@@ -44,17 +51,34 @@ def format_result(r: EpisodeResult) -> str:
 
 def run(args: argparse.Namespace) -> int:
     scenario = apply_overrides(load_scenario(args.scenario), args.set, args.seed)
+    if args.animate_stride is not None and args.animate_stride < 1:
+        raise CosimError("--animate-stride must be >= 1")
+    if args.animate and Path(args.animate).suffix.lower() not in (".gif", ".mp4"):
+        raise CosimError(f"--animate {args.animate}: write a .gif or an .mp4")
     if not args.inprocess:
         make_planner(scenario)  # one line, exit 2, before any process starts
         return _run_processes(scenario, args)
-    result = run_episode(scenario, record=bool(args.plot))
+    result = run_episode(scenario, record=bool(args.plot or args.animate))
     print(format_result(result))
-    if args.plot and result.recording is not None:
-        out = plot_recorded(args.plot, scenario, result.recording, tracks=args.tracks,
-                            title=f"{scenario.name} seed {scenario.seed}: {result.outcome} "
-                                  f"at {result.time:.1f} s")
-        print(f"plot written to {out}")
+    title = f"{scenario.name} seed {scenario.seed}: {result.outcome} at {result.time:.1f} s"
+    if result.recording is not None:
+        _draw(args, scenario, result.recording, title)
     return EXIT_CODES[result.outcome]
+
+
+def _draw(args: argparse.Namespace, scenario: Scenario, episode: Any, title: str) -> None:
+    """--plot and --animate of a recorded episode (matplotlib loads only here)."""
+    if args.plot:
+        from compose.plot import plot_recorded
+
+        out = plot_recorded(args.plot, scenario, episode, tracks=args.tracks, title=title)
+        print(f"plot written to {out}")
+    if args.animate:
+        from compose.animate import animate_episode
+
+        path, frames = animate_episode(args.animate, scenario, episode.truths, episode.plans,
+                                       title=title, stride=args.animate_stride)
+        print(f"animation written to {path} ({frames} frames of {len(episode.truths)})")
 
 
 def _run_processes(scenario: Scenario, args: argparse.Namespace) -> int:
@@ -63,9 +87,7 @@ def _run_processes(scenario: Scenario, args: argparse.Namespace) -> int:
     last = c.truths[-1] if c.truths else None
     print(f"outcome={result.outcome} time={last.t if last else 0.0:.1f}s "
           f"ticks={last.tick if last else 0} (processes; logs in {result.log_dir})")
-    if args.plot and c.truths:
-        out = plot_recorded(args.plot, scenario, c, tracks=args.tracks,
-                            title=f"{scenario.name} seed {scenario.seed} (processes): "
-                                  f"{result.outcome}")
-        print(f"plot written to {out}")
+    if c.truths:
+        _draw(args, scenario, c, f"{scenario.name} seed {scenario.seed} (processes): "
+                                 f"{result.outcome}")
     return EXIT_CODES.get(result.outcome, result.exit_code)

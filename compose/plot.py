@@ -1,12 +1,17 @@
-"""Trajectory pictures in the style of the paper's Fig. 6.
+"""Episode pictures in the style of the paper's Fig. 6, with time in them.
 
-Green dots: the UGV once per frame; black dots: the obstacles once per frame (far-apart
-dots mean fast motion); stars: waypoints; a red cross: a collision. Optionally the
-tracks the planner saw, with 2-sigma covariance ellipses, and its intermediate targets.
+Obstacles (small dots) and the UGV (large dots) once per frame, coloured by simulation time
+(one colour bar), so a dot's colour says when the body was there; at the moment of closest
+approach every obstacle is outlined where it was, the UGV drawn there and the gap named.
+The UAV's path and its sensor footprint (at closest approach), stars for waypoints, a red
+cross for a collision; optionally the tracks the planner saw, with 2-sigma covariance
+ellipses, and its intermediate targets. compose.animate renders the same episode frame by
+frame.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Protocol
@@ -17,13 +22,20 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.axes import Axes  # noqa: E402
+from matplotlib.collections import PathCollection  # noqa: E402
+from matplotlib.colors import Normalize  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
-from matplotlib.patches import Circle, Ellipse, Rectangle  # noqa: E402
+from matplotlib.patches import Circle, Ellipse, Polygon, Rectangle  # noqa: E402
 
 from protocol.messages import EventKind, PlanState, TrackList, WorldEvent, WorldTruth  # noqa: E402
 from protocol.scenario import Scenario  # noqa: E402
+from uav_observer import footprint_of  # noqa: E402
 
-__all__ = ["Episode", "episode_figure", "plot_episode", "plot_recorded"]
+__all__ = ["Episode", "closest_approach", "episode_figure", "plot_episode", "plot_recorded"]
+
+CMAP = "viridis"
+"""Time colours: dark early, yellow late."""
+UAV = "tab:brown"
 
 
 class Episode(Protocol):
@@ -57,14 +69,20 @@ def episode_figure(scenario: Scenario, truths: Sequence[WorldTruth],
     """The episode picture as a figure (the caller saves or renders and closes it)."""
     fig, ax = plt.subplots(figsize=(7, 7 * scenario.map.height / scenario.map.width + 1.2))
     _draw_map(ax, scenario)
-    _draw_obstacles(ax, truths)
+    end_t = truths[-1].t if truths else 1.0
+    norm = Normalize(0.0, max(end_t, 1e-9))
+    _draw_obstacles(ax, truths, norm)
+    _draw_uav(ax, truths, scenario)
     if tracks:
         _draw_tracks(ax, tracks)
-    _draw_ugv(ax, truths, scenario)
+    ugv = _draw_ugv(ax, truths, scenario, norm)
+    _draw_closest_approach(ax, truths, scenario, norm)
     _draw_plans(ax, plans)
     _draw_events(ax, events, truths, scenario)
+    if ugv is not None:
+        fig.colorbar(ugv, ax=ax, fraction=0.04, pad=0.02, label="time (s)")
     ax.set_title(title or scenario.name)
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=4, fontsize=8,
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=2, fontsize=7,
               frameon=False)
     fig.tight_layout()
     return fig
@@ -93,18 +111,68 @@ def _draw_map(ax: Axes, s: Scenario) -> None:
             label="waypoints")
 
 
-def _draw_obstacles(ax: Axes, truths: Sequence[WorldTruth]) -> None:
-    pts = np.array([(o.x, o.y) for tr in truths for o in tr.obstacles]).reshape(-1, 2)
-    ax.plot(pts[:, 0], pts[:, 1], ".", ms=2.5, color="k", label="obstacles (per frame)")
-    for o in truths[-1].obstacles if truths else ():
-        ax.add_patch(Circle((o.x, o.y), o.radius, color="k", alpha=0.35))
+def _draw_obstacles(ax: Axes, truths: Sequence[WorldTruth], norm: Normalize) -> None:
+    pts = np.array([(o.x, o.y, tr.t) for tr in truths for o in tr.obstacles]).reshape(-1, 3)
+    ax.scatter(pts[:, 0], pts[:, 1], c=pts[:, 2], s=7, cmap=CMAP, norm=norm, marker="s",
+               linewidths=0, label="obstacles (per frame, colour = time)")
 
 
-def _draw_ugv(ax: Axes, truths: Sequence[WorldTruth], s: Scenario) -> None:
-    pts = np.array([(tr.ugv.x, tr.ugv.y) for tr in truths]).reshape(-1, 2)
-    ax.plot(pts[:, 0], pts[:, 1], ".", ms=3.5, color="tab:green", label="UGV (per frame)")
-    if len(pts):
-        ax.add_patch(Circle(tuple(pts[-1]), s.ugv.radius, color="tab:green", alpha=0.5))
+def _draw_ugv(ax: Axes, truths: Sequence[WorldTruth], s: Scenario,
+              norm: Normalize) -> PathCollection | None:
+    pts = np.array([(tr.ugv.x, tr.ugv.y, tr.t) for tr in truths]).reshape(-1, 3)
+    if not len(pts):
+        return None
+    return ax.scatter(pts[:, 0], pts[:, 1], c=pts[:, 2], s=16, cmap=CMAP, norm=norm,
+                      edgecolors="tab:green", linewidths=0.6, label="UGV (per frame)")
+
+
+def closest_approach(truths: Sequence[WorldTruth], s: Scenario) -> tuple[int, int, float] | None:
+    """(frame index, obstacle id, body gap in m) of the episode's smallest gap."""
+    best: tuple[int, int, float] | None = None
+    for i, tr in enumerate(truths):
+        for o in tr.obstacles:
+            gap = math.hypot(tr.ugv.x - o.x, tr.ugv.y - o.y) - o.radius - s.ugv.radius
+            if best is None or gap < best[2]:
+                best = (i, o.id, gap)
+    return best
+
+
+def _draw_closest_approach(ax: Axes, truths: Sequence[WorldTruth], s: Scenario,
+                           norm: Normalize) -> None:
+    found = closest_approach(truths, s)
+    if found is None:
+        return
+    i, oid, gap = found
+    tr = truths[i]
+    colour = matplotlib.colormaps[CMAP](norm(tr.t))
+    for k, o in enumerate(tr.obstacles):
+        ax.add_patch(Circle((o.x, o.y), o.radius, fill=False, ls="--", lw=1.2, ec=colour,
+                            label=f"obstacles at closest approach (t={tr.t:.1f} s)"
+                            if k == 0 else None))
+    ax.add_patch(Circle((tr.ugv.x, tr.ugv.y), s.ugv.radius, fc=colour, ec="tab:green", lw=1.5,
+                        alpha=0.8, label="UGV at closest approach"))
+    near = next(o for o in tr.obstacles if o.id == oid)
+    ax.plot([tr.ugv.x, near.x], [tr.ugv.y, near.y], color="red", lw=1.2,
+            label=f"closest gap {gap:.2f} m (obstacle {oid})")
+    fp = footprint_of(s.sensor, tr.uav)
+    if fp.shape == "circle":
+        ax.add_patch(Circle((fp.x, fp.y), fp.size, fill=False, ls=":", lw=1, ec=UAV,
+                            label="UAV footprint at closest approach"))
+    else:
+        corners = np.array([(1, 1), (1, -1), (-1, -1), (-1, 1)], dtype=float) * fp.size
+        c, si = math.cos(fp.yaw), math.sin(fp.yaw)
+        rotated = corners @ np.array([[c, si], [-si, c]]) + (fp.x, fp.y)
+        ax.add_patch(Polygon(rotated, closed=True, fill=False, ls=":", lw=1, ec=UAV,
+                             label="UAV footprint at closest approach"))
+
+
+def _draw_uav(ax: Axes, truths: Sequence[WorldTruth], s: Scenario) -> None:
+    pts = np.array([(tr.uav.x, tr.uav.y) for tr in truths]).reshape(-1, 2)
+    if not len(pts):
+        return
+    moved = float(np.ptp(pts, axis=0).max()) > 0.05
+    ax.plot(pts[:, 0], pts[:, 1], "-" if moved else "^", color=UAV, lw=1, ms=7, alpha=0.8,
+            label="UAV path" if moved else "UAV (hovering)")
 
 
 def _draw_plans(ax: Axes, plans: Sequence[PlanState]) -> None:
@@ -118,7 +186,7 @@ def _draw_plans(ax: Axes, plans: Sequence[PlanState]) -> None:
 def _draw_tracks(ax: Axes, tracks: Sequence[TrackList]) -> None:
     pts = np.array([(tr.x, tr.y) for tl in tracks for tr in tl.tracks]).reshape(-1, 2)
     if len(pts):
-        ax.plot(pts[:, 0], pts[:, 1], ".", ms=2, color="tab:orange", alpha=0.6, label="tracks")
+        ax.plot(pts[:, 0], pts[:, 1], ".", ms=2, color="tab:orange", alpha=0.4, label="tracks")
     step = max(1, len(tracks) // 15)
     for tl in tracks[::step]:
         for tr in tl.tracks:
@@ -134,7 +202,7 @@ def _draw_ellipse(ax: Axes, centre: tuple[float, float], cov: np.ndarray) -> Non
     angle = float(np.degrees(np.arctan2(vecs[1, 1], vecs[0, 1])))
     # 2-sigma ellipse: axes are 2 * 2 * sqrt(eigenvalue).
     ax.add_patch(Ellipse(centre, 4 * np.sqrt(vals[1]), 4 * np.sqrt(vals[0]), angle=angle,
-                         fill=False, lw=0.6, color="tab:orange", alpha=0.8))
+                         fill=False, lw=0.5, color="tab:orange", alpha=0.45))
 
 
 def _draw_events(ax: Axes, events: Sequence[WorldEvent], truths: Sequence[WorldTruth],

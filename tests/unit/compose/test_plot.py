@@ -109,3 +109,20 @@ def test_plot_episode_without_collision_has_no_cross(tmp_path: Path,
     assert "collision" not in labels
     assert {"UGV (per frame)", "waypoints", "start"} <= labels
     assert fig.axes[0].get_title() == scenario.name
+
+
+def test_the_picture_has_time_colours_and_the_closest_approach(
+        tmp_path: Path, kept_figures: list[Figure]) -> None:
+    scenario = load_scenario(PAPER)
+    result = recorded(scenario)
+    rec = result.recording
+    assert rec is not None
+    plot_episode(tmp_path / "ep.png", scenario, rec.truths, rec.events, rec.plans)
+    fig, = kept_figures
+    assert fig.axes[1].get_ylabel() == "time (s)"  # the colour bar
+    labels = legend_labels(fig)
+    closest = next(label for label in labels if label.startswith("closest gap"))
+    # The gap drawn is the episode's minimum separation.
+    assert closest.startswith(f"closest gap {result.min_separation:.2f} m")
+    assert {"UAV (hovering)", "UGV at closest approach",
+            "UAV footprint at closest approach"} <= labels
