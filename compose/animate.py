@@ -75,14 +75,14 @@ def animate_episode(path: str | Path, scenario: Scenario, truths: Sequence[World
     ax.plot(*zip(*route, strict=True), ls="--", lw=0.8, color="tab:blue")
     ax.plot(*zip(*scenario.waypoints, strict=True), "*", ms=12, color="gold", mec="k")
     first = truths[0]
-    bodies = [ax.add_patch(Circle((o.x, o.y), o.radius, color="k", alpha=0.8))
-              for o in first.obstacles]
-    ugv = ax.add_patch(Circle((first.ugv.x, first.ugv.y), scenario.ugv.radius,
-                              color="tab:green"))
+    bodies = [Circle((o.x, o.y), o.radius, color="k", alpha=0.8) for o in first.obstacles]
+    ugv = Circle((first.ugv.x, first.ugv.y), scenario.ugv.radius, color="tab:green")
+    footprint = Polygon(_outline(footprint_of(scenario.sensor, first.uav)), closed=True,
+                        fill=False, ls=":", ec="tab:brown")
+    for patch in (*bodies, ugv, footprint):
+        ax.add_patch(patch)
     trail, = ax.plot([], [], "-", color="tab:green", lw=1.2)
     uav, = ax.plot([], [], "^", color="tab:brown", ms=8)
-    footprint = ax.add_patch(Polygon(_outline(footprint_of(scenario.sensor, first.uav)),
-                                     closed=True, fill=False, ls=":", ec="tab:brown"))
     target, = ax.plot([], [], "+", ms=10, mew=2, color="tab:purple")
     clock = ax.set_title("")
     by_tick = {p.tick: p for p in plans}
