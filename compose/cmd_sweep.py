@@ -49,6 +49,15 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--out", default="results", help="output folder (default: %(default)s)")
     p.add_argument("--resume", action="store_true",
                    help="keep the episodes already in OUT/episodes.csv and run the rest")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace the sweep already in OUT (without it, or --resume, a "
+                        "folder that holds one is refused)")
+    p.add_argument("--executor", choices=["local", "dask"], default="local",
+                   help="local: worker processes on this machine; dask: a dask.distributed "
+                        "cluster (pip install -e \".[cluster]\") (default: %(default)s)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="with --executor dask: the scheduler, e.g. tcp://10.0.0.5:8786 "
+                        "(default: a LocalCluster of --workers processes)")
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=True,
                    help="progress bar with ETA on stderr (default: on)")
     p.add_argument("--plot-x", metavar="KEY",
@@ -77,6 +86,19 @@ def grid_of(args: argparse.Namespace) -> Grid:
     return Grid(tuple(axes))
 
 
+def _check_sweep_flags(args: argparse.Namespace, out: Path) -> None:
+    """Refuse, in one line, what would lose work or cannot run."""
+    if args.workers < 1:
+        raise ScenarioError(f"--workers {args.workers}: must be >= 1")
+    if args.resume and args.overwrite:
+        raise ScenarioError("--resume and --overwrite: choose one")
+    if args.scheduler is not None and args.executor != "dask":
+        raise ScenarioError("--scheduler needs --executor dask")
+    if (out / "episodes.csv").exists() and not (args.resume or args.overwrite):
+        raise ScenarioError(f"{out} already holds a sweep: --resume to finish it, "
+                            "--overwrite to replace it, or another --out")
+
+
 def run(args: argparse.Namespace) -> int:
     if args.trials < 1:
         print("cosim sweep: error: --trials must be >= 1", file=sys.stderr)
@@ -87,6 +109,7 @@ def run(args: argparse.Namespace) -> int:
         raise ScenarioError(f"--plot-x {args.plot_x}: not a swept key (swept: "
                             f"{', '.join(grid.keys) or 'none'})")
     out = Path(args.out)
+    _check_sweep_flags(args, out)
 
     def bar(stream: Iterable[Any], total: int, already: int) -> Iterable[Any]:
         wrapped: Iterable[Any] = tqdm(stream, total=total + already, initial=already, unit="ep",
@@ -95,7 +118,8 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         rows = run_sweep(base, grid, args.trials, out, args.workers, args.resume,
-                         bar if args.progress else None, layout=args.random_layout)
+                         bar if args.progress else None, layout=args.random_layout,
+                         executor=args.executor, scheduler=args.scheduler)
     except KeyboardInterrupt:
         print(f"\ninterrupted: finished episodes are kept in {out / 'episodes.csv'}; "
               "run the same command with --resume to continue", file=sys.stderr)

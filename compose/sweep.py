@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import csv
 import itertools
+import json
 import multiprocessing
 import re
 import signal
@@ -25,7 +26,7 @@ from compose.inprocess import run_episode
 from compose.layout import random_layout
 from compose.overrides import parse_value
 from protocol.errors import ScenarioError
-from protocol.scenario import Scenario, with_overrides
+from protocol.scenario import Scenario, to_dict, with_overrides
 from ugv_planner.registry import find_planner, make_planner
 
 __all__ = ["Grid", "SweepTask", "parse_range", "run_sweep", "tasks_of"]
@@ -39,6 +40,10 @@ TRACKING_COLUMNS = ["pos_rmse", "vel_rmse", "gospa", "id_switches", "false_track
 SOLVABLE_COLUMN = "solvable"
 """1 or 0 when the cell's planner searches with the world's future (the oracle), else absent."""
 TIMING_COLUMNS = ["planner_time_us", "observer_time_us"]
+SWEEP_FILE = "sweep.json"
+"""What the episodes in a folder were run with (base scenario, grid, layout): --resume
+refuses another."""
+EXECUTORS = ("local", "dask")
 
 
 def parse_range(text: str) -> list[Any]:
@@ -141,15 +146,27 @@ def _drop_partial_line(path: Path) -> None:
 def run_sweep(base: Scenario, grid: Grid, trials: int, out: Path, workers: int,
               resume: bool = False,
               progress: Callable[[Iterable[Any], int, int], Iterable[Any]] | None = None,
-              layout: float | None = None) -> list[dict[str, str]]:
+              layout: float | None = None, executor: str = "local",
+              scheduler: str | None = None) -> list[dict[str, str]]:
     """Run (or finish) a sweep into ``out``/episodes.csv; return the rows in grid order.
 
     ``layout``: draw each trial's start and goal at least this far apart
-    (:mod:`compose.layout`) instead of the scenario's own leg."""
-    out.mkdir(parents=True, exist_ok=True)
+    (:mod:`compose.layout`) instead of the scenario's own leg. ``executor``: ``local``
+    (processes on this machine) or ``dask`` (:mod:`compose.sweep_dask`, ``scheduler`` an
+    address or None for a LocalCluster). Everything is checked before ``out`` is made."""
+    if workers < 1:
+        raise ScenarioError(f"workers: {workers} must be >= 1")
+    if executor not in EXECUTORS:
+        raise ScenarioError(f"executor: {executor!r} is not one of {', '.join(EXECUTORS)}")
     episodes, timing = out / "episodes.csv", out / "timing.csv"
     tasks = tasks_of(base, grid, trials)
+    identity = {"scenario": to_dict(base), "grid": [[k, list(v)] for k, v in grid.axes],
+                "layout": layout}
     done = _read_done(episodes, grid.keys) if resume else {}
+    if resume:
+        _check_resumable(out, identity, done, {t.key() for t in tasks})
+    out.mkdir(parents=True, exist_ok=True)
+    (out / SWEEP_FILE).write_text(json.dumps(identity, indent=1, default=str) + "\n")
     if not resume:
         for path in (episodes, timing):
             path.unlink(missing_ok=True)
@@ -162,15 +179,38 @@ def run_sweep(base: Scenario, grid: Grid, trials: int, out: Path, workers: int,
     linked = any(not with_overrides(base, cell).links.perfect for cell in grid.cells())
     columns = [*head, *RESULT_COLUMNS, *(TRACKING_COLUMNS if tracked else []),
                *([SOLVABLE_COLUMN] if oracle else []), *(LINK_COLUMNS if linked else [])]
-    results = _run_tasks((base, layout), todo, workers, (episodes, timing), (head, columns),
-                         progress, len(done))
+    results = _run_tasks((base, layout), todo, (workers, executor, scheduler),
+                         (episodes, timing), (head, columns), progress, len(done))
     done.update(results)
     rows = [done[t.key()] for t in tasks if t.key() in done]
     _rewrite(episodes, rows)
     return rows
 
 
-def _run_tasks(base: tuple[Scenario, float | None], todo: list[SweepTask], workers: int,
+def _check_resumable(out: Path, identity: dict[str, Any],
+                     done: dict[tuple[str, ...], dict[str, str]], wanted: set[tuple[str, ...]]
+                     ) -> None:
+    """Refuse to resume into episodes of another sweep (they would be dropped or mixed)."""
+    what = ("use the same arguments, --overwrite to replace them, or another --out")
+    stored = out / SWEEP_FILE
+    if stored.exists():
+        try:
+            before = json.loads(stored.read_text())
+        except (OSError, ValueError):
+            before = None
+        same = before is not None and json.dumps(before, sort_keys=True, default=str) == \
+            json.dumps(identity, sort_keys=True, default=str)
+        if not same:
+            raise ScenarioError(f"--resume: {out} holds a sweep of another scenario, grid or "
+                                f"layout; {what}")
+    foreign = [k for k in done if k not in wanted]
+    if foreign:
+        raise ScenarioError(f"--resume: {len(foreign)} of the {len(done)} episodes in "
+                            f"{out / 'episodes.csv'} are not in this grid; {what}")
+
+
+def _run_tasks(base: tuple[Scenario, float | None], todo: list[SweepTask],
+               how: tuple[int, str, str | None],
                paths: tuple[Path, Path],
                columns: tuple[list[str], list[str]],
                progress: Callable[[Iterable[Any], int, int], Iterable[Any]] | None,
@@ -184,11 +224,13 @@ def _run_tasks(base: tuple[Scenario, float | None], todo: list[SweepTask], worke
         t_writer = csv.writer(tf)
         if tf.tell() == 0:
             t_writer.writerow([*head, *TIMING_COLUMNS])
-        for task, row in _execute(base, todo, workers, progress, already):
+        for task, row in _execute(base, todo, how, progress, already):
             ident = [task.seed, task.trial, *(v for _, v in task.cell)]
             record: dict[str, Any] = dict.fromkeys(fieldnames, "")
             record.update(zip(head, ident, strict=True))
             record.update({k: v for k, v in row.items() if k not in TIMING_COLUMNS})
+            if LINK_COLUMNS[0] in fieldnames:  # a perfect link in a linked sweep counts 0
+                record.update({k: row.get(k, 0) for k in LINK_COLUMNS})
             e_writer.writerow(record)
             t_writer.writerow([*ident, *(row[k] for k in TIMING_COLUMNS)])
             ef.flush()
@@ -197,12 +239,20 @@ def _run_tasks(base: tuple[Scenario, float | None], todo: list[SweepTask], worke
     return results
 
 
-def _execute(base: tuple[Scenario, float | None], todo: list[SweepTask], workers: int,
+def _execute(base: tuple[Scenario, float | None], todo: list[SweepTask],
+             how: tuple[int, str, str | None],
              progress: Callable[[Iterable[Any], int, int], Iterable[Any]] | None,
              already: int) -> Iterator[tuple[SweepTask, dict[str, Any]]]:
     jobs = [(base[0], t, base[1]) for t in todo]
+    workers, executor, scheduler = how
+    if executor == "dask":
+        from compose.sweep_dask import run_on_dask
+
+        stream: Iterable[Any] = run_on_dask(_episode, jobs, scheduler, workers)
+        yield from (progress(stream, len(jobs), already) if progress else stream)
+        return
     if workers <= 1:
-        stream: Iterable[Any] = map(_episode, jobs)
+        stream = map(_episode, jobs)
         yield from (progress(stream, len(jobs), already) if progress else stream)
         return
     ctx = multiprocessing.get_context("fork")
