@@ -31,7 +31,8 @@ FULL_EPISODES = 50_000
 def measure(base: Scenario, tasks: list[SweepTask], workers: int) -> tuple[float, int]:
     """Wall seconds and total frames for ``tasks`` on ``workers`` processes."""
     start = time.perf_counter()
-    frames = sum(int(row["ticks"]) for _, row in _execute((base, None), tasks, workers, None, 0))
+    rows = _execute((base, None), tasks, (workers, "local", None), None, 0)
+    frames = sum(int(row["ticks"]) for _, row in rows)
     return time.perf_counter() - start, frames
 
 
