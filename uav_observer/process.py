@@ -23,10 +23,17 @@ import zenoh
 from protocol.codec import decode, encode
 from protocol.errors import ProtocolError
 from protocol.keys import RunKeys
+from protocol.mavlink import check_link_url
 from protocol.messages import VehicleState, WorldTruth
 from protocol.scenario import Scenario
 from protocol.session import Inbox
-from protocol.shell import Process, add_common_arguments, peak_rss_mib, run_process
+from protocol.shell import (
+    Process,
+    add_common_arguments,
+    peak_rss_mib,
+    run_process,
+    setup_logging,
+)
 from uav_observer.observer import make_observer
 from uav_observer.shell.uav_source import (
     PoseBook,
@@ -48,6 +55,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     add_common_arguments(p)
     add_uav_source_arguments(p)
     args = p.parse_args(argv)
+    if args.uav_link is not None:
+        try:
+            check_link_url(args.uav_link)
+        except ProtocolError as exc:  # before Zenoh: a typo is one line at once
+            setup_logging("uav_observer", args.log_level).error("--uav-link %s", exc)
+            return 2
 
     def body(ctx: Process) -> int:
         with open_uav_source(args, ctx.session, ctx.keys, ctx.scenario) as source:

@@ -23,15 +23,23 @@ from collections.abc import Sequence
 import zenoh
 
 from protocol.codec import encode
-from protocol.errors import ScenarioError
+from protocol.errors import ProtocolError, ScenarioError
 from protocol.keys import RunKeys
 from protocol.links import PlannerLinks
+from protocol.mavlink import check_link_url
 from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
 from protocol.scenario import Scenario
 from protocol.session import LivelinessWatch
-from protocol.shell import Process, add_common_arguments, peak_rss_mib, run_process
+from protocol.shell import (
+    Process,
+    add_common_arguments,
+    peak_rss_mib,
+    run_process,
+    setup_logging,
+)
 from ugv_planner.registry import make_planner
 from ugv_planner.shell.link import UgvLink
+from ugv_planner.shell.vehicle_link import VehicleLink
 
 __all__ = ["main"]
 
@@ -49,11 +57,22 @@ A frozen observer loses its token at the 1 s link lease and is caught sooner."""
 def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="ugv-planner", description=__doc__.splitlines()[0])
     add_common_arguments(p)
+    p.add_argument("--vehicle-link", metavar="URL",
+                   help="drive the vehicle on this MAVLink link (udpin:127.0.0.1:14550, "
+                        "tcp:HOST:5760, /dev/ttyACM0,57600) instead of the Zenoh keys")
     args = p.parse_args(argv)
+    if args.vehicle_link is not None:
+        try:
+            check_link_url(args.vehicle_link)
+        except ProtocolError as exc:
+            setup_logging("ugv_planner", args.log_level).error("--vehicle-link %s", exc)
+            return 2
 
     def body(ctx: Process) -> int:
         check_links(ctx.scenario)
-        return PlannerShell(ctx.session, ctx.scenario, ctx.keys, ctx.stop, ctx.log).run()
+        vehicle = None if args.vehicle_link is None else VehicleLink(args.vehicle_link, ctx.log)
+        return PlannerShell(ctx.session, ctx.scenario, ctx.keys, ctx.stop, ctx.log,
+                            vehicle).run()
 
     return run_process("ugv_planner", args, body)
 
@@ -72,13 +91,14 @@ class PlannerShell:
     """Wires the planner core to Zenoh and the UGV's MAVLink link."""
 
     def __init__(self, session: zenoh.Session, scenario: Scenario, keys: RunKeys,
-                 stop: threading.Event, log: logging.Logger) -> None:
+                 stop: threading.Event, log: logging.Logger,
+                 vehicle: VehicleLink | None = None) -> None:
         self.session, self.scenario, self.keys, self.stop, self.log = (
             session, scenario, keys, stop, log)
         self.planner = make_planner(scenario)
         # lockstep: the seeded link model where the frame is consumed (protocol/links.py)
         self.links = None if scenario.links.perfect else PlannerLinks(scenario)
-        self.link = UgvLink(session, keys, scenario.map.dt, log)
+        self.link = UgvLink(session, keys, scenario.map.dt, log, vehicle)
         # BLOCK: recorders must get every decision (DROP loses samples in bursts)
         self.plan_pub = session.declare_publisher(
             keys.ugv_plan, congestion_control=zenoh.CongestionControl.BLOCK)
@@ -151,7 +171,9 @@ class PlannerShell:
             deadline = time.monotonic() + period
             tick, state, arrived = newest
             now = time.monotonic()
-            if (now - arrived) * timing.speed_factor > timing.telemetry_stale:
+            if self.link.vehicle_lost():
+                self._failsafe(tick, "vehicle heartbeat lost")
+            elif (now - arrived) * timing.speed_factor > timing.telemetry_stale:
                 self._failsafe(tick, "telemetry stale")
             elif self._observer_lost(watch):
                 self._failsafe(tick, "observer lost")

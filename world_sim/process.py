@@ -179,6 +179,7 @@ class WorldShell:
             if watch.wait_for(waits, 0.05):
                 break
             self._handle_commands(0.0)  # ACK arming while the others come up
+            self.links.idle(self.world.truth, self.autopilot)
             if self.stop.is_set():
                 return 130
             if time.monotonic() > deadline:

@@ -32,15 +32,12 @@ All harmless in the observer process, which spawns nothing and builds its own fr
 from __future__ import annotations
 
 import argparse
-import bisect
 import dataclasses
 import logging
-import math
 from collections import deque
 from collections.abc import Iterable, Iterator, Sequence
 from contextlib import contextmanager
-from pathlib import Path
-from typing import Any, Protocol
+from typing import Protocol
 
 import zenoh
 
@@ -50,6 +47,7 @@ from protocol.mavlink import PAYLOAD_MAX, MavlinkParser, state_from, tick_of
 from protocol.messages import VehicleState
 from protocol.scenario import Scenario
 from protocol.session import Inbox
+from uav_observer.shell.mavlink_sources import MavlinkLinkSource, TlogUavSource
 
 __all__ = [
     "FakeUavSource",
@@ -143,146 +141,6 @@ class ZenohUavSource:
         return samples
 
 
-class _PoseFold:
-    """Folds LOCAL_POSITION_NED and ATTITUDE messages into poses (newest of each)."""
-
-    def __init__(self) -> None:
-        self.position: Any = None
-        self.attitude: Any = None
-        self.dropped = 0
-
-    def add(self, msg: Any) -> VehicleState | None:
-        """The pose after ``msg``, or None (no position yet, or an unreadable value)."""
-        if msg.get_type() == "ATTITUDE":
-            if not math.isfinite(msg.yaw):
-                self._drop("ATTITUDE holds a non-finite yaw")
-                return None
-            self.attitude = msg
-        else:
-            self.position = msg
-        if self.position is None:
-            return None
-        try:
-            return state_from(self.position, self.attitude)
-        except ProtocolError as exc:
-            self.position = None
-            self._drop(str(exc))
-            return None
-
-    def _drop(self, reason: str) -> None:
-        self.dropped += 1
-        log.warning("dropped a UAV pose message: %s", reason)
-
-
-def _mavutil() -> Any:
-    from pymavlink import mavutil  # lazy: see the module docstring for its side effects
-
-    return mavutil
-
-
-class MavlinkLinkSource:
-    """A real drone on a live MAVLink link, e.g. ``udpin:0.0.0.0:14550``.
-
-    A ``udpin:`` endpoint hears nothing until the drone (or a GCS forwarding it) sends to
-    it, and cannot send before that (stack-notes M7); the source only listens.
-    """
-
-    def __init__(self, url: str) -> None:
-        self.url = url
-        try:
-            self._conn = _mavutil().mavlink_connection(url, dialect="common")
-        except (OSError, ValueError) as exc:
-            raise CosimError(f"--uav-link {url}: {exc}") from None
-        self._fold = _PoseFold()
-
-    def __str__(self) -> str:
-        return f"MAVLink link {self.url}"
-
-    @property
-    def dropped(self) -> int:
-        return self._fold.dropped
-
-    def poll(self, t: float) -> list[PoseSample]:
-        samples: list[PoseSample] = []
-        while (msg := self._conn.recv_match(type=POSE_TYPES, blocking=False)) is not None:
-            pose = self._fold.add(msg)
-            if pose is not None:
-                samples.append((None, pose))
-        return samples
-
-    def close(self) -> None:
-        self._conn.close()
-
-
-def read_tlog_poses(path: Path) -> tuple[list[float], list[VehicleState], int]:
-    """(times (s) since the first LOCAL_POSITION_NED, poses, dropped) of a ``.tlog``.
-
-    Every LOCAL_POSITION_NED or ATTITUDE from the first position on gives a pose (newest
-    position, newest yaw), timed by the log's own receive stamps.
-    """
-    mavutil = _mavutil()
-    mavutil.set_dialect("common")
-    # mavlogfile, not mavlink_connection(path): the latter *executes* a path that contains
-    # "/bin/" or ends in ".elf", and treats a missing file as a serial port.
-    conn = mavutil.mavlogfile(str(path))
-    fold, stamps, poses = _PoseFold(), [], []
-    try:
-        while (msg := conn.recv_match(type=POSE_TYPES)) is not None:
-            pose = fold.add(msg)
-            if pose is not None:
-                stamps.append(float(msg._timestamp))
-                poses.append(pose)
-    finally:
-        conn.close()
-    if not poses:
-        raise CosimError(f"--uav-tlog {path}: no LOCAL_POSITION_NED in the log")
-    return [s - stamps[0] for s in stamps], poses, fold.dropped
-
-
-class TlogUavSource:
-    """A recorded flight replayed in simulation time (see the module docstring)."""
-
-    def __init__(self, path: Path | str, speed: float = 1.0, start_offset: float = 0.0) -> None:
-        self.path = Path(path)
-        if not self.path.is_file():
-            raise CosimError(f"--uav-tlog: {self.path} is not a file")
-        if not (speed > 0.0 and math.isfinite(speed)):
-            raise CosimError(f"--uav-tlog-speed: {speed} is not a positive number")
-        self.speed, self.start_offset = speed, start_offset
-        self.times, self.poses, self.dropped = read_tlog_poses(self.path)
-        if not 0.0 <= start_offset <= self.duration:
-            raise CosimError(f"--uav-tlog-start: {start_offset} s is outside the log's "
-                             f"poses (0 to {self.duration:.1f} s)")
-        self._index = -1
-
-    def __str__(self) -> str:
-        return (f"tlog {self.path} ({len(self.poses)} poses over {self.duration:.1f} s, "
-                f"start {self.start_offset:g} s, speed {self.speed:g})")
-
-    @property
-    def duration(self) -> float:
-        """Time (s) from the log's first pose to its last."""
-        return self.times[-1]
-
-    def index_at(self, t: float) -> int:
-        """Index of the log sample in force at simulation time ``t`` (s)."""
-        log_time = self.start_offset + self.speed * max(t, 0.0)
-        return max(bisect.bisect_right(self.times, log_time) - 1, 0)
-
-    def pose_at(self, t: float) -> VehicleState:
-        """The log's pose at simulation time ``t`` (s); the last one after the log ends."""
-        return self.poses[self.index_at(t)]
-
-    def poll(self, t: float) -> list[PoseSample]:
-        index = self.index_at(t)
-        if index == self._index:
-            return []
-        if index == len(self.poses) - 1:
-            log.info("tlog replay reached its last pose at t=%.1f s: holding it", t)
-        self._index = index
-        return [(None, self.poses[index])]
-
-
 class OriginShift:
     """A real source's poses moved from the drone's local NED onto the map.
 
@@ -355,6 +213,10 @@ def add_uav_source_arguments(parser: argparse.ArgumentParser) -> None:
                              "(default: 0)")
     parser.add_argument("--uav-tlog-speed", type=float, metavar="F",
                         help="log seconds per simulated second (default: 1)")
+    parser.add_argument("--source-system", type=int, metavar="N",
+                        help="MAVLink system id of the drone on --uav-link / in --uav-tlog "
+                             "(default: the first seen, logged; world_sim's UAV "
+                             "is 2)")
     parser.add_argument("--uav-origin", type=_origin, metavar="X,Y|auto",
                         help="map point (m) of a real drone's local NED origin (default: "
                              "0,0); auto puts its first pose on the scenario's hover point")
@@ -367,8 +229,9 @@ def open_uav_source(args: argparse.Namespace, session: zenoh.Session, keys: RunK
     if args.uav_tlog is None and (args.uav_tlog_start, args.uav_tlog_speed) != (None, None):
         raise CosimError("--uav-tlog-start and --uav-tlog-speed apply only to --uav-tlog")
     if args.uav_link is None and args.uav_tlog is None:
-        if args.uav_origin is not None:
-            raise CosimError("--uav-origin applies only to --uav-link or --uav-tlog")
+        if args.uav_origin is not None or args.source_system is not None:
+            raise CosimError("--uav-origin and --source-system apply only to --uav-link or "
+                             "--uav-tlog")
         inbox = Inbox(POSE_INBOX, PAYLOAD_MAX)
         sub = session.declare_subscriber(keys.uav_mavlink, inbox.callback)
         try:
@@ -379,10 +242,11 @@ def open_uav_source(args: argparse.Namespace, session: zenoh.Session, keys: RunK
     origin = None if args.uav_origin == "auto" else args.uav_origin or (0.0, 0.0)
     if args.uav_tlog is not None:
         replay = TlogUavSource(args.uav_tlog, 1.0 if args.uav_tlog_speed is None
-                               else args.uav_tlog_speed, args.uav_tlog_start or 0.0)
+                               else args.uav_tlog_speed, args.uav_tlog_start or 0.0,
+                               args.source_system)
         yield OriginShift(replay, origin, scenario.uav.hover_point)
         return
-    link = MavlinkLinkSource(args.uav_link)
+    link = MavlinkLinkSource(args.uav_link, args.source_system)
     try:
         yield OriginShift(link, origin, scenario.uav.hover_point)
     finally:

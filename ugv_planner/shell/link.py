@@ -29,6 +29,7 @@ from protocol.mavlink import (
 )
 from protocol.messages import TrackList, VehicleState, VelocityCommand
 from protocol.session import Inbox
+from ugv_planner.shell.vehicle_link import VehicleLink
 
 __all__ = ["UgvLink"]
 
@@ -49,13 +50,18 @@ class UgvLink:
     """Subscriptions and publishers of the planner process."""
 
     def __init__(self, session: zenoh.Session, keys: RunKeys, dt: float,
-                 log: logging.Logger) -> None:
-        self.keys, self.dt, self.log = keys, dt, log
+                 log: logging.Logger, vehicle: VehicleLink | None = None) -> None:
+        self.keys, self.dt, self.log, self.vehicle = keys, dt, log, vehicle
         self.inbox = Inbox(INBOX, max_payloads={keys.ugv_telemetry: PAYLOAD_MAX})
-        self._subs = [session.declare_subscriber(keys.ugv_telemetry, self.inbox.callback),
-                      session.declare_subscriber(keys.uav_tracks, self.inbox.callback)]
-        self._command = session.declare_publisher(
-            keys.ugv_command, congestion_control=zenoh.CongestionControl.BLOCK, express=True)
+        self._subs = [session.declare_subscriber(keys.uav_tracks, self.inbox.callback)]
+        if vehicle is None:  # else the vehicle's telemetry and commands use its link
+            self._subs.append(session.declare_subscriber(keys.ugv_telemetry,
+                                                         self.inbox.callback))
+            self._command: Any = session.declare_publisher(
+                keys.ugv_command, congestion_control=zenoh.CongestionControl.BLOCK,
+                express=True)
+        else:
+            self._command = _LinkPublisher(vehicle)
         self._tx = MavlinkWriter(PLANNER_SYSTEM, mavlink2.MAV_COMP_ID_ONBOARD_COMPUTER)
         self._parser = MavlinkParser()
         self.telemetry: dict[int, Frame] = {}
@@ -74,7 +80,9 @@ class UgvLink:
 
     def pump(self, timeout: float) -> None:
         """Wait up to ``timeout`` s for samples, then parse everything waiting."""
-        first = self.inbox.get(timeout)
+        first = self.inbox.get(timeout if self.vehicle is None else min(timeout, 0.01))
+        if self.vehicle is not None:
+            self._pump_vehicle(self.vehicle)
         for item in ([first] if first else []) + self.inbox.drain():
             try:
                 if item.key == self.keys.uav_tracks:
@@ -85,6 +93,18 @@ class UgvLink:
             except ProtocolError as exc:
                 self.counts["dropped"] += 1
                 self.log.warning("dropped a sample on %s: %s", item.key, exc)
+
+    def _pump_vehicle(self, vehicle: VehicleLink) -> None:
+        for group in vehicle.poll():
+            try:
+                self._on_telemetry(group)
+            except ProtocolError as exc:
+                self.counts["dropped"] += 1
+                self.log.warning("dropped telemetry from %s: %s", vehicle.url, exc)
+
+    def vehicle_lost(self) -> bool:
+        """The vehicle link's heartbeat is lost (never, on Zenoh)."""
+        return self.vehicle is not None and self.vehicle.heartbeat_lost()
 
     def _from_observer(self, source: str) -> bool:
         """Tracks only from the observer first seen (until it goes: forget_track_source)."""
@@ -216,3 +236,12 @@ class UgvLink:
     def close(self) -> None:
         for sub in self._subs:
             sub.undeclare()  # type: ignore[no-untyped-call]
+        if self.vehicle is not None:
+            self.vehicle.close()
+
+
+class _LinkPublisher:
+    """The Zenoh publisher's ``put`` onto a vehicle link."""
+
+    def __init__(self, vehicle: VehicleLink) -> None:
+        self.put = vehicle.send

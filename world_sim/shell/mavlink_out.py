@@ -17,6 +17,7 @@ effects: docs/stack-notes.md M1-M3; world_sim spawns nothing, so they are harmle
 from __future__ import annotations
 
 import logging
+import time
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
@@ -80,6 +81,7 @@ class MavlinkOut:
         self._tx = {system: MavlinkWriter(system, 1) for system in VEHICLES}
         self._period = {(v, m): p for v in VEHICLES for m, p in STREAMS.items()}
         self._due: dict[tuple[int, int], float] = {}
+        self._idle_at = 0.0
         self.received = 0
         if self.urls:
             log.info("MAVLink vehicles on %s: UGV system %d (GROUND_ROVER), UAV system %d "
@@ -115,6 +117,18 @@ class MavlinkOut:
             frames = b"".join(self._build(system, msg_id, state, truth.t, autopilot)
                               for msg_id in STREAMS if self._is_due(system, msg_id, truth.t))
             self._send(frames)
+
+    def idle(self, truth: WorldTruth, autopilot: Autopilot) -> None:
+        """Before frame 0: every stream once per wall second, so a ground station (or a
+        planner on ``udpin:``, which cannot send first) finds the vehicles and can arm."""
+        now = time.monotonic()
+        if not self._links or now < self._idle_at:
+            return
+        self._idle_at = now + 1.0
+        self._apply_requests(autopilot)
+        for system, state in ((UGV_SYSTEM, truth.ugv), (UAV_SYSTEM, truth.uav)):
+            self._send(b"".join(self._build(system, msg_id, state, truth.t, autopilot)
+                                for msg_id in STREAMS))
 
     def _apply_requests(self, autopilot: Autopilot) -> None:
         for system, msg_id, interval in autopilot.requested:
