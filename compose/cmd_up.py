@@ -41,6 +41,14 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--process-log-level", default="INFO",
                    choices=["DEBUG", "INFO", "WARNING", "ERROR"])
     p.add_argument("--quiet", action="store_true", help="no per-second status lines")
+    p.add_argument("--view", action="store_true",
+                   help="serve the run live to Foxglove on ws://127.0.0.1:VIEW_PORT (Foxglove "
+                        "app: Open connection -> Foxglove WebSocket); needs the [view] extra")
+    p.add_argument("--view-port", type=int, default=8765, metavar="PORT",
+                   help="the view's WebSocket port (default: %(default)s)")
+    p.add_argument("--view-rate", type=float, default=1.0, metavar="X",
+                   help="lockstep runs are played to the view at X times simulated speed, "
+                        "from the first client's subscription (default: %(default)s)")
 
 
 def add_parser(sub: Any) -> None:
@@ -86,13 +94,50 @@ def run_up(args: argparse.Namespace) -> int:
     print(f"run {run}: {scenario.name} seed {scenario.seed}, {scenario.obstacles.count} "
           f"obstacles, {scenario.timing.mode}{', secure' if secure else ''}")
     signal.signal(signal.SIGTERM, _interrupt)  # `timeout`, CI runners: stop like Ctrl-C
+    if args.view:
+        return _up_with_view(args, scenario, run, secure)
     result = up(scenario, run, record=args.record, router=args.router, log_dir=args.log_dir,
                 log_level=args.process_log_level, status=None if args.quiet else print,
                 secure=secure)
+    return _finish(args, result, scenario)
+
+
+def _finish(args: argparse.Namespace, result: UpResult, scenario: Scenario) -> int:
     _report(result, scenario, args.plot)
     if args.record and result.outcome != "error":
         print(f"recorded to {args.record}")
     return EXIT_CODES.get(result.outcome, result.exit_code)
+
+
+def _up_with_view(args: argparse.Namespace, scenario: Scenario, run: str,
+                  secure: Path | None) -> int:
+    """``up`` with the view process beside it, on a world_sim port chosen here."""
+    from compose.launcher import free_port
+    from compose.view_child import LINGER, finish_view, start_view
+
+    if secure is not None or args.router:
+        raise CosimError("--view works on the plain peer-to-peer run (no --secure, --router)")
+    if args.view_rate <= 0:
+        raise CosimError("--view-rate must be > 0")
+    logs = Path(args.log_dir or tempfile.mkdtemp(prefix=f"cosim-{run}-"))
+    logs.mkdir(parents=True, exist_ok=True)
+    port = free_port()
+    view = start_view(scenario, run, port, args.view_port, args.view_rate, logs,
+                      args.process_log_level)
+    print(f"view: ws://127.0.0.1:{args.view_port} (Foxglove app: Open connection -> "
+          f"Foxglove WebSocket; layout compose/foxglove/cosim-layout.json)", flush=True)
+    try:
+        result = up(scenario, run, record=args.record, log_dir=logs, port=port,
+                    log_level=args.process_log_level, status=None if args.quiet else print)
+        code = _finish(args, result, scenario)
+        end = result.collector.truths[-1].t if result.collector.truths else 0.0
+        print(f"view: showing the episode ({end:.1f} s at x{args.view_rate:g}), Ctrl-C to stop",
+              flush=True)
+        finish_view(view, result.outcome != "error", 60.0 + end / args.view_rate + LINGER)
+    except BaseException:
+        view.stop()
+        raise
+    return code
 
 
 def _interrupt(signum: int, _frame: FrameType | None) -> None:
