@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from compose.plot import plot_episode
 from compose.replay import format_summary, read_recording
 from protocol.errors import CosimError
 
@@ -22,13 +21,23 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--plot", metavar="PNG", help="draw the trajectories (paper Fig. 6 style)")
     p.add_argument("--tracks", action=argparse.BooleanOptionalAction, default=True,
                    help="overlay the recorded tracks on --plot (default: on)")
+    p.add_argument("--to-foxglove", metavar="MCAP",
+                   help="write a copy with the Foxglove channels (log time = simulation "
+                        "time), e.g. of a recording made before the recorder wrote them")
     p.set_defaults(handler=run)
 
 
 def run(args: argparse.Namespace) -> int:
     scenario, rec = read_recording(args.recording)
     print(format_summary(args.recording, rec))
+    if args.to_foxglove:
+        from compose.foxglove_convert import to_foxglove
+
+        raw, channels = to_foxglove(args.recording, args.to_foxglove)
+        print(f"wrote {args.to_foxglove}: {raw} raw messages, {channels} Foxglove channels")
     if args.plot:
+        from compose.plot import plot_episode
+
         if scenario is None:
             raise CosimError(f"{args.recording} holds no scenario, so there is no map to draw")
         end_t = rec.truths[-1].t if rec.truths else 0.0

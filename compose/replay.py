@@ -28,7 +28,7 @@ from protocol.mavlink import MavlinkParser
 from protocol.messages import EventKind, PlanState, TrackList, WorldEvent, WorldTruth
 from protocol.scenario import Scenario, from_dict
 
-__all__ = ["RecordedRun", "format_summary", "read_recording"]
+__all__ = ["RecordedRun", "format_summary", "read_recording", "whole_records"]
 
 log = logging.getLogger(__name__)
 
@@ -87,7 +87,7 @@ def read_recording(path: str | Path) -> tuple[Scenario | None, RecordedRun]:
     data = Path(path).read_bytes()
     if not data.startswith(MAGIC):
         raise CosimError(f"{path}: not an MCAP file")
-    whole, complete = _whole_records(data)
+    whole, complete = whole_records(data)
     result = RecordedRun(complete=complete)
     scenario: Scenario | None = None
     channels: dict[int, Channel] = {}
@@ -111,7 +111,7 @@ def read_recording(path: str | Path) -> tuple[Scenario | None, RecordedRun]:
     return scenario, result
 
 
-def _whole_records(data: bytes) -> tuple[bytes, bool]:
+def whole_records(data: bytes) -> tuple[bytes, bool]:
     """``data`` cut after its last whole record, and whether it reached the footer."""
     pos = len(MAGIC)
     while pos + RECORD_HEADER.size <= len(data):

@@ -81,3 +81,29 @@ def test_metrics_and_events_are_readable_json(recorded: tuple[Path, float, int, 
     assert metrics[-1]["t"] == pytest.approx(end_t)
     assert all(m["track_latency"] >= 0 for m in metrics[1:])
     assert events[-1]["kind"] == {"success": "goal_reached"}.get(outcome, outcome)
+
+
+def test_replay_to_foxglove_converts_a_raw_only_receive_time_recording(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from compose.cli import main
+
+    scenario = apply_overrides(load_scenario(PAPER), [], 4)
+    rec = run_episode(scenario, record=True).recording
+    assert rec is not None
+    old = tmp_path / "old.mcap"
+    recorder = McapRecorder(old, KEYS, foxglove=False, log_time="receive")  # as before
+    recorder.add_scenario(scenario, T0)
+    for k, truth in enumerate(rec.truths):
+        recorder.write(KEYS.world_truth, encode(truth), T0 + k * 1_000_000)
+    recorder.close()
+    new = tmp_path / "new.mcap"
+    assert main(["replay", str(old), "--to-foxglove", str(new)]) == 0
+    assert f"wrote {new}: {len(rec.truths)} raw messages" in capsys.readouterr().out
+    with new.open("rb") as f:
+        reader = make_reader(f)
+        raw = [m.data for _, _, m in reader.iter_messages(topics=[KEYS.world_truth])]
+    with new.open("rb") as f:
+        scene = [m.log_time for _, _, m in make_reader(f).iter_messages(topics=["/world/scene"])]
+    assert raw == [encode(t) for t in rec.truths]  # the raw record, byte for byte
+    assert (scene[0], scene[-1]) == (0, round(rec.truths[-1].t * 1e9))
+    assert main(["replay", str(old), "--to-foxglove", str(new)]) == 2  # never overwrites
