@@ -7,8 +7,8 @@ message's ``stamp_ns`` when it decodes, else the receive time. Beside these raw 
 (the bit-exact record) go Foxglove-schema channels (compose.foxglove_channels) that the
 Foxglove app decodes natively; ``--no-foxglove`` leaves them out. The scenario is stored
 as the attachment ``scenario.msgpack`` (msgpack of :func:`protocol.scenario.to_dict`), so
-a replay can draw the map. The MAVLink streams also go to a ``.tlog`` (per frame: 8-byte
-big-endian microseconds, then the raw frame).
+a replay can draw the map. The MAVLink streams also go to a ``.tlog`` and to one per
+vehicle (``run-ugv.tlog``, ``run-uav.tlog``), stamped with simulation time (compose.tlog).
 
 Crash safety: chunks are small (64 KiB) and the file object is flushed after every
 write, so each finished chunk is in the kernel at once; a crash loses at most the
@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import logging
-import struct
 import sys
 import threading
 import time
@@ -31,6 +30,7 @@ import msgpack
 import zenoh
 from mcap.writer import CompressionType, Writer
 
+from compose.tlog import TlogFiles, vehicle_paths
 from protocol.codec import decode
 from protocol.errors import CosimError, PeerUnavailable, ProtocolError
 from protocol.keys import RunKeys
@@ -97,7 +97,7 @@ class McapRecorder:
                        keys.uav_tracks: "track_list", keys.ugv_plan: "plan_state"}
         self._mavlink = frozenset((keys.uav_mavlink, keys.ugv_telemetry, keys.ugv_command))
         self._file: BinaryIO = open(path, "wb")  # noqa: SIM115 - closed in close()
-        self._tlog: BinaryIO | None = open(tlog_path, "wb") if tlog_path else None  # noqa: SIM115
+        self._tlog = TlogFiles(tlog_path, keys.uav_mavlink) if tlog_path else None
         self._writer = Writer(self._file, chunk_size=chunk_size,
                               compression=CompressionType.ZSTD)
         self._writer.start(profile="", library="uav-ugv-cosim recorder")
@@ -225,10 +225,7 @@ class McapRecorder:
             self.bad_mavlink += 1
             log.warning("%s: not written to the tlog: %s", key, exc)
             return
-        # tlog: big-endian microseconds; the low 2 bits carry a link id (0), as mavutil does.
-        stamp = struct.pack(">Q", (receive_ns // 1000) & ~3)
-        self._tlog.write(b"".join(stamp + bytes(f.get_msgbuf()) for f in frames))
-        self._tlog.flush()
+        self._tlog.write(key, frames, receive_ns)  # also per vehicle, in simulation time
         self.tlog_frames += len(frames)
 
 
@@ -257,7 +254,7 @@ def run(args: argparse.Namespace) -> int:
     keys = RunKeys(args.run)
     out = Path(args.out or f"{args.run}.mcap")
     tlog = Path(args.tlog) if args.tlog else out.with_suffix(".tlog")
-    for path in (out, tlog):
+    for path in (out, tlog, *vehicle_paths(tlog).values()):
         if path.exists() and not args.overwrite:
             raise CosimError(f"{path} exists; pass --overwrite to replace it")
         if not path.parent.is_dir():
@@ -284,8 +281,9 @@ def run(args: argparse.Namespace) -> int:
             token.undeclare()  # type: ignore[no-untyped-call]
         finally:
             recorder.close()
-    log.info("wrote %d messages to %s, %d MAVLink frames to %s (%d bad payloads)",
-             recorder.messages, out, recorder.tlog_frames, tlog, recorder.bad_mavlink)
+    log.info("wrote %d messages to %s, %d MAVLink frames to %s and per vehicle to %s (%d bad "
+             "payloads)", recorder.messages, out, recorder.tlog_frames, tlog,
+             " and ".join(str(p) for p in vehicle_paths(tlog).values()), recorder.bad_mavlink)
     return _report_frames(recorder.truth_ticks, inbox, args.from_frame_0)
 
 

@@ -25,6 +25,8 @@ log = logging.getLogger(__name__)
 
 PoseSample = tuple[int | None, VehicleState]
 POSE_TYPES = ["LOCAL_POSITION_NED", "ATTITUDE"]
+STAMP_SLACK = 1e-6
+"""Seconds a log stamp may read late: epoch seconds as floats carry ~0.2 us of rounding."""
 
 
 class SystemFilter:
@@ -187,7 +189,8 @@ class TlogUavSource:
     def index_at(self, t: float) -> int:
         """Index of the log sample in force at simulation time ``t`` (s)."""
         log_time = self.start_offset + self.speed * max(t, 0.0)
-        return max(bisect.bisect_right(self.times, log_time) - 1, 0)
+        # + STAMP_SLACK: tlog stamps are whole microseconds read back as float epoch seconds
+        return max(bisect.bisect_right(self.times, log_time + STAMP_SLACK) - 1, 0)
 
     def pose_at(self, t: float) -> VehicleState:
         """The log's pose at simulation time ``t`` (s); the last one after the log ends."""

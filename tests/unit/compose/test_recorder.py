@@ -132,8 +132,18 @@ def test_tlog_holds_every_mavlink_frame_for_mavutil(tmp_path: Path,
     assert msgs[1].x == pytest.approx(1.5)
     assert msgs[1].time_boot_ms == 1200
     assert [m.get_srcSystem() for m in msgs] == [2, 2, 1]
-    assert [m._timestamp for m in msgs] == pytest.approx([T0 * 1e-9, T0 * 1e-9, T0 * 1e-9 + 1e-3],
-                                                         abs=1e-5)
+    # simulation time from the first frame's receive time: t = 0 (no time_boot_ms yet), 1.2, 1.3
+    assert [m._timestamp for m in msgs] == pytest.approx([T0 * 1e-9, T0 * 1e-9 + 1.2,
+                                                          T0 * 1e-9 + 1.3], abs=1e-5)
+    for name, systems in (("run-uav.tlog", [2, 2]), ("run-ugv.tlog", [1])):
+        conn = mavutil.mavlogfile(str(tmp_path / name))
+        try:
+            per_vehicle = []
+            while (m := conn.recv_match(blocking=False)) is not None:
+                per_vehicle.append(m.get_srcSystem())
+        finally:
+            conn.close()
+        assert per_vehicle == systems, name
 
 
 @pytest.mark.parametrize(("name", "mode", "listen", "connect"), [
