@@ -17,6 +17,7 @@ from compose import (
     cmd_record,
     cmd_replay,
     cmd_run,
+    cmd_scenarios,
     cmd_sweep,
     cmd_tradeoff,
     cmd_tune,
@@ -27,7 +28,7 @@ from protocol.errors import CosimError, PeerUnavailable
 __all__ = ["build_parser", "main"]
 
 SUBCOMMANDS = (cmd_run, cmd_sweep, cmd_tradeoff, cmd_tune, cmd_up, cmd_record, cmd_replay,
-               cmd_certs)
+               cmd_scenarios, cmd_certs)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -65,9 +65,12 @@ def plot_episode(path: str | Path, scenario: Scenario, truths: Sequence[WorldTru
 
 def episode_figure(scenario: Scenario, truths: Sequence[WorldTruth],
                    events: Sequence[WorldEvent] = (), plans: Sequence[PlanState] = (),
-                   tracks: Sequence[TrackList] = (), title: str = "") -> Figure:
+                   tracks: Sequence[TrackList] = (), title: str = "", *,
+                   legend: bool = True) -> Figure:
     """The episode picture as a figure (the caller saves or renders and closes it)."""
-    fig, ax = plt.subplots(figsize=(7, 7 * scenario.map.height / scenario.map.width + 1.2))
+    # A long thin map (a corridor) still gets room for its title and colour bar.
+    aspect = max(scenario.map.height / scenario.map.width, 0.3)
+    fig, ax = plt.subplots(figsize=(7, 7 * aspect + (1.2 if legend else 0.6)))
     _draw_map(ax, scenario)
     end_t = truths[-1].t if truths else 1.0
     norm = Normalize(0.0, max(end_t, 1e-9))
@@ -82,8 +85,9 @@ def episode_figure(scenario: Scenario, truths: Sequence[WorldTruth],
     if ugv is not None:
         fig.colorbar(ugv, ax=ax, fraction=0.04, pad=0.02, label="time (s)")
     ax.set_title(title or scenario.name)
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=2, fontsize=7,
-              frameon=False)
+    if legend:
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=2, fontsize=7,
+                  frameon=False)
     fig.tight_layout()
     return fig
 
