@@ -67,7 +67,8 @@ def add_parser(sub: Any) -> None:
                        description="The paper's corner-to-corner mission as separate "
                                    "processes, the UGV planning on the helper drone's "
                                    "Kalman tracks (sensor.perception = tracker), drawn to "
-                                   "--plot (default: demo.png). Exit status 0 whenever the "
+                                   "--plot (default: demo.png), seed 1 (the avoidance at "
+                                   "work; --seed N for any other). Exit status 0 whenever the "
                                    "episode ran, whatever its outcome (cosim up reports the "
                                    "outcome in its exit status).")
     d.add_argument("--scenario", default=None, help="scenario (default: the paper's)")
@@ -162,11 +163,32 @@ def _secure_folder(args: argparse.Namespace) -> Path | None:
     return base / "certs"
 
 
+DEMO_SEED = 1
+"""The demo's default episode: with the tracker, the paper's planner detours around the
+obstacles and reaches the goal in 9.0 s, where the straight-line planner collides at 3.6 s
+(both checked in-process, which lockstep equals bit for bit)."""
+PICTURE = ("what {plot} shows: the UGV (green-edged dots) and the obstacles (small squares) "
+           "once per frame, coloured by time (colour bar); dashed circles are where every "
+           "obstacle was at the closest approach, the red line that gap; orange, the drone's "
+           "Kalman tracks with 2-sigma ellipses; purple +, the planner's intermediate "
+           "targets (its detours).")
+ABOUT_SEED = ("seed 1: the paper's planner detours and reaches the goal; without avoidance "
+              "(--set planner.name=straight) it collides at 3.6 s. With 5 obstacles and the "
+              "tracker about one episode in eight collides (87.5 % of 200): --seed 2 shows one.")
+
+
 def run_demo(args: argparse.Namespace) -> int:
+    default = args.scenario is None and args.seed is None and not args.set
     if args.scenario is None:
         args.scenario = str(resources.files("compose") / "scenarios" / "paper.toml")
+    if args.seed is None:
+        args.seed = DEMO_SEED
     args.set = ['sensor.perception="tracker"', *args.set]  # the user's --set wins
     code = run_up(args)
+    if code in EXIT_CODES.values():
+        print(PICTURE.format(plot=args.plot))
+        if default:
+            print(ABOUT_SEED)
     return 0 if code in EXIT_CODES.values() else code
 
 
