@@ -55,6 +55,11 @@ class RunKeys:
         return f"{self.prefix}/uav/tracks"
 
     @property
+    def uav_detections(self) -> str:
+        """Map-frame detections of a real detector (:class:`~protocol.messages.Detections`)."""
+        return f"{self.prefix}/uav/detections"
+
+    @property
     def uav_mavlink(self) -> str:
         return f"{self.prefix}/uav/mavlink"
 

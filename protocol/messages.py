@@ -13,6 +13,8 @@ from enum import StrEnum
 
 __all__ = [
     "SCHEMA_VERSION",
+    "Detection",
+    "Detections",
     "EventKind",
     "Message",
     "ObstacleTruth",
@@ -180,3 +182,31 @@ class PlanState:
 
 
 Message = WorldTruth | WorldEvent | TrackList | PlanState
+
+
+@dataclass(frozen=True, slots=True)
+class Detection:
+    """One obstacle a detector saw, in the map frame (local NED)."""
+
+    x: float
+    y: float
+    radius: float = 0.25
+    """Body radius (m)."""
+    covariance: tuple[float, ...] = ()
+    """2 x 2 position covariance (m^2, row-major: xx, xy, yx, yy); () when unknown."""
+
+
+@dataclass(frozen=True, slots=True)
+class Detections:
+    """One detector frame on ``uav/detections``: what a (real) detector saw at time ``t``.
+
+    ``t`` is simulation time (s) of the image the detections come from, ``tick`` its
+    frame; ``uav-observer --detections external`` tracks these instead of simulating a
+    sensor.
+    """
+
+    tick: int
+    t: float
+    stamp_ns: int
+    detections: tuple[Detection, ...]
+    schema_version: int = SCHEMA_VERSION

@@ -140,6 +140,16 @@ class TrackerObserver:
         return TrackList(tick=tick, t=t, stamp_ns=0, tracks=self._state.tracks,
                          source_tick=self._state.source_tick)
 
+    def update_external(self, frames: tuple[SensorFrame, ...], tick: int, t: float
+                        ) -> TrackList:
+        """One world frame with a real detector's frames instead of the sensor model:
+        they are tracked like sensed ones (``sensor.latency`` still applies)."""
+        s = self._scenario
+        self._state = advance(self._state, self._tracker, (*self._state.pending, *frames), t,
+                              s.sensor.latency, s.tracker.publish_tentative)
+        return TrackList(tick=tick, t=t, stamp_ns=0, tracks=self._state.tracks,
+                         source_tick=self._state.source_tick)
+
 
 def advance(
     state: ObserverState,

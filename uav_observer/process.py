@@ -24,7 +24,7 @@ from protocol.codec import decode, encode
 from protocol.errors import ProtocolError
 from protocol.keys import RunKeys
 from protocol.mavlink import check_link_url
-from protocol.messages import VehicleState, WorldTruth
+from protocol.messages import TrackList, VehicleState, WorldTruth
 from protocol.scenario import Scenario
 from protocol.session import Inbox
 from protocol.shell import (
@@ -34,7 +34,8 @@ from protocol.shell import (
     run_process,
     setup_logging,
 )
-from uav_observer.observer import make_observer
+from uav_observer.observer import TrackerObserver, make_observer
+from uav_observer.shell.detections import ExternalDetections
 from uav_observer.shell.uav_source import (
     PoseBook,
     UavPoseSource,
@@ -54,6 +55,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="uav-observer", description=__doc__.splitlines()[0])
     add_common_arguments(p)
     add_uav_source_arguments(p)
+    p.add_argument("--detections", choices=["simulated", "external"], default="simulated",
+                   help="simulated: the sensor model on world/truth (default); external: "
+                        "track a detector's frames on uav/detections")
     args = p.parse_args(argv)
     if args.uav_link is not None:
         try:
@@ -64,8 +68,16 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     def body(ctx: Process) -> int:
         with open_uav_source(args, ctx.session, ctx.keys, ctx.scenario) as source:
-            return ObserverShell(ctx.session, ctx.scenario, ctx.keys, ctx.stop, ctx.log,
-                                 source).run()
+            shell = ObserverShell(ctx.session, ctx.scenario, ctx.keys, ctx.stop, ctx.log,
+                                  source)
+            if args.detections == "external":
+                shell.external = ExternalDetections(ctx.session, ctx.keys, ctx.scenario)
+                shell.observer = TrackerObserver(ctx.scenario)
+            try:
+                return shell.run()
+            finally:
+                if shell.external is not None:
+                    shell.external.close()
 
     return run_process("uav_observer", args, body)
 
@@ -83,6 +95,8 @@ class ObserverShell:
         self.book = PoseBook()
         self.pending: list[tuple[WorldTruth, float]] = []
         self.counts = {"truths": 0, "track_lists": 0, "dropped": 0, "pose_late": 0}
+        self.external: ExternalDetections | None = None
+        """A real detector's frames instead of the sensor model (--detections external)."""
 
     def run(self) -> int:
         sub = self.session.declare_subscriber(self.keys.world_truth, self.inbox.callback)
@@ -92,6 +106,7 @@ class ObserverShell:
         source = zenoh.SourceInfo(pub.id, 0)
         token = self.session.liveliness().declare_token(self.keys.alive("uav_observer"))
         self.log.info("observing (%s perception, %s), pose source: %s",
+                      "external detections" if self.external else
                       self.scenario.sensor.perception, self.scenario.timing.mode, self.source)
         lockstep = self.scenario.timing.mode == "lockstep"
         try:
@@ -100,17 +115,25 @@ class ObserverShell:
                 if not self.pending:  # keep the pose queue drained, also before frame 0
                     self.book.add(self.source.poll(0.0))
                 for truth, pose in self._ready(lockstep):
-                    tracks = self.observer.update(truth.obstacles, pose, truth.tick, truth.t)
+                    tracks = self._update(truth, pose)
                     pub.put(encode(dataclasses.replace(
                         tracks, stamp_ns=time.time_ns(), source_stamp_ns=truth.stamp_ns)),
                         source_info=source)
                     self.counts["track_lists"] += 1
         finally:
-            self.log.info("counts %s", {**self.counts, "pose_dropped": self.source.dropped,
+            external = self.external.counts if self.external is not None else {}
+            self.log.info("counts %s", {**self.counts, **external,
+                                        "pose_dropped": self.source.dropped,
                                         **self.inbox.dropped, "peak_rss_mib": peak_rss_mib()})
             token.undeclare()  # type: ignore[no-untyped-call]
             sub.undeclare()  # type: ignore[no-untyped-call]
         return 0
+
+    def _update(self, truth: WorldTruth, pose: VehicleState) -> TrackList:
+        if self.external is None:
+            return self.observer.update(truth.obstacles, pose, truth.tick, truth.t)
+        assert isinstance(self.observer, TrackerObserver)
+        return self.observer.update_external(self.external.frames(pose), truth.tick, truth.t)
 
     def _pump(self, timeout: float) -> None:
         first = self.inbox.get(timeout)
