@@ -13,7 +13,6 @@ from typing import Any
 
 from compose.launcher import EXIT_CODES, UpResult, up
 from compose.overrides import apply_overrides
-from compose.plot import plot_recorded
 from protocol.errors import CosimError
 from protocol.keys import RunKeys
 from protocol.scenario import Scenario, load_scenario
@@ -199,6 +198,8 @@ def _report(result: UpResult, scenario: Scenario, plot: str | None) -> None:
     print(f"outcome={result.outcome}{when} frames={len(c.truths)} plans={len(c.plans)} "
           f"tracks={len(c.tracks)} (logs in {result.log_dir})")
     if plot and c.truths:
+        from compose.plot import plot_recorded  # matplotlib only when drawing
+
         out = plot_recorded(Path(plot), scenario, c,
                             title=f"{scenario.name} seed {scenario.seed} (processes): "
                                   f"{result.outcome}{when}")
