@@ -64,5 +64,7 @@ def test_the_planner_drives_world_sims_rover_over_a_udp_link(cosim: Any) -> None
         time.sleep(0.05)  # polling the log for the failsafe line, not synchronising
     assert "vehicle heartbeat lost for 3 s" in planner.log()
     assert "failsafe at tick" in planner.log()
+    assert "refused OFFBOARD" not in planner.log()  # DO_SET_MODE OFFBOARD was ACCEPTED
+    assert "no COMMAND_ACK for DO_SET_MODE" not in planner.log()
     assert planner.stop() == 0
     assert planner.counts()["telemetry"] > 0.8 * tap.last_tick()

@@ -34,6 +34,9 @@ from ugv_planner.shell.vehicle_link import VehicleLink
 __all__ = ["UgvLink"]
 
 ARM_DISARM = mavlink2.MAV_CMD_COMPONENT_ARM_DISARM
+SET_MODE = mavlink2.MAV_CMD_DO_SET_MODE
+OFFBOARD = 6.0
+"""PX4's custom main mode OFFBOARD (world_sim: GUIDED)."""
 Frame = tuple[int, VehicleState, float]
 """(tick, own state, monotonic arrival time)."""
 TIME_JUMP = 2.0
@@ -224,10 +227,28 @@ class UgvLink:
                 self.pump(0.05)
                 if (ARM_DISARM, mavlink2.MAV_RESULT_ACCEPTED) in self._acks:
                     self._want_armed = True
+                    if self.vehicle is not None:
+                        self._guided(stop)
                     return True
         if not stop.is_set():
             self.log.error("no COMMAND_ACK for ARM after %.0f s: is world_sim running?", timeout)
         return False
+
+    def _guided(self, stop: threading.Event) -> None:
+        """On a vehicle link, ask for GUIDED/OFFBOARD (DO_SET_MODE, PX4's OFFBOARD = 6, which
+        world_sim also takes; ArduPilot Rover calls it 15) and log what the vehicle says."""
+        flag = mavlink2.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+        self._command.put(self._tx.command_long(SET_MODE, (flag, OFFBOARD)))
+        deadline = time.monotonic() + 1.0
+        while time.monotonic() < deadline and not stop.is_set():
+            self.pump(0.05)
+            results = [r for c, r in self._acks if c == SET_MODE]
+            if results:
+                if results[-1] != mavlink2.MAV_RESULT_ACCEPTED:
+                    self.log.warning("the vehicle refused OFFBOARD/GUIDED (MAV_RESULT %d): set "
+                                     "it from the ground station", results[-1])
+                return
+        self.log.warning("no COMMAND_ACK for DO_SET_MODE OFFBOARD within 1 s")
 
     def disarm(self) -> None:
         self._want_armed = False
