@@ -45,6 +45,11 @@ _ARDUROVER = {15: "GUIDED", 4: "HOLD"}
 MAV = mavlink2
 ANSWERED = frozenset((MAV.MAV_CMD_REQUEST_MESSAGE, MAV.MAV_CMD_SET_MESSAGE_INTERVAL,
                       MAV.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES))
+REQUESTABLE = frozenset((MAV.MAVLINK_MSG_ID_HEARTBEAT, MAV.MAVLINK_MSG_ID_SYS_STATUS,
+                         MAV.MAVLINK_MSG_ID_LOCAL_POSITION_NED, MAV.MAVLINK_MSG_ID_ATTITUDE,
+                         MAV.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,
+                         MAV.MAVLINK_MSG_ID_AUTOPILOT_VERSION, MAV.MAVLINK_MSG_ID_HOME_POSITION))
+"""Messages REQUEST_MESSAGE / SET_MESSAGE_INTERVAL may name (the streams and two one-offs)."""
 LOG_EVERY = 100
 
 
@@ -107,8 +112,11 @@ class Autopilot:
         command = int(msg.command)
         p = (msg.param1, msg.param2, msg.param3, msg.param4)
         if command in ANSWERED:
-            self.requested.append((vehicle, *_request(command, p)))
-            result = MAV.MAV_RESULT_ACCEPTED
+            request = _request(command, p)
+            result = MAV.MAV_RESULT_ACCEPTED if request[0] in REQUESTABLE else (
+                MAV.MAV_RESULT_UNSUPPORTED)
+            if result == MAV.MAV_RESULT_ACCEPTED:
+                self.requested.append((vehicle, *request))
         elif vehicle == UAV_SYSTEM:
             result = MAV.MAV_RESULT_UNSUPPORTED  # the UAV flies the scenario
         elif command == MAV.MAV_CMD_COMPONENT_ARM_DISARM:

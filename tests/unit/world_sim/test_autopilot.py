@@ -105,5 +105,7 @@ def test_params_and_message_requests_are_answered_by_the_addressed_vehicle(
     assert values[0] == (2, "SYSID_THISMAV")
     assert [n for s, n in values if s == 1] == ["SYSID_THISMAV", "MAX_SPEED", "SP_TIMEOUT"]
     pilot.handle(gcs.command(MAV.MAV_CMD_SET_MESSAGE_INTERVAL, 32, 500_000), gcs.reply)
+    pilot.handle(gcs.command(MAV.MAV_CMD_REQUEST_MESSAGE, 147), gcs.reply)  # BATTERY_STATUS
     assert pilot.requested == [(1, 32, 0.5)]
-    assert gcs.acks() == [(MAV.MAV_CMD_SET_MESSAGE_INTERVAL, MAV.MAV_RESULT_ACCEPTED)]
+    assert gcs.acks() == [(MAV.MAV_CMD_SET_MESSAGE_INTERVAL, MAV.MAV_RESULT_ACCEPTED),
+                          (MAV.MAV_CMD_REQUEST_MESSAGE, MAV.MAV_RESULT_UNSUPPORTED)]
