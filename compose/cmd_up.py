@@ -13,6 +13,7 @@ from typing import Any
 
 from compose.launcher import EXIT_CODES, UpResult, up
 from compose.overrides import apply_overrides
+from compose.tlog import vehicle_paths
 from protocol.errors import CosimError
 from protocol.keys import RunKeys
 from protocol.scenario import Scenario, load_scenario
@@ -146,7 +147,8 @@ def _interrupt(signum: int, _frame: FrameType | None) -> None:
 
 def _check_output(path: Path) -> None:
     """Refuse --record targets the recorder would refuse, before anything starts."""
-    for each in (path, path.with_suffix(".tlog")):
+    tlog = path.with_suffix(".tlog")
+    for each in (path, tlog, *vehicle_paths(tlog).values()):
         if each.exists():
             raise CosimError(f"--record: {each} exists (remove it or record elsewhere)")
     if not path.parent.is_dir():

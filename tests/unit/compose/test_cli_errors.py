@@ -24,3 +24,14 @@ def test_a_missing_recording_is_one_line(tmp_path: Path,
     assert main(["replay", str(tmp_path / "none.mcap")]) == 2
     assert capsys.readouterr().err.strip() == (
         f"cosim replay: error: {tmp_path / 'none.mcap'}: no such file")
+
+
+def test_up_refuses_a_left_over_vehicle_tlog_in_one_line(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """The recorder writes run-uav.tlog beside run.tlog: a left-over one is refused up front."""
+    (tmp_path / "run-uav.tlog").write_bytes(b"")
+    scenario = Path(__file__).resolve().parents[3] / "compose" / "scenarios" / "paper.toml"
+    assert main(["up", str(scenario), "--record", str(tmp_path / "run.mcap")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1
+    assert "run-uav.tlog exists" in err[0]
