@@ -8,10 +8,9 @@ import os
 import sys
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from compose.overrides import apply_overrides
-from compose.sweep import Grid, parse_range, run_sweep
 from compose.tune import (
     DEFAULT_OBJECTIVE,
     METRICS,
@@ -25,6 +24,9 @@ from compose.tune import (
 )
 from protocol.errors import CosimError
 from protocol.scenario import Scenario, load_scenario, with_overrides
+
+if TYPE_CHECKING:
+    from compose.sweep import Grid
 
 __all__ = ["add_parser"]
 
@@ -76,6 +78,8 @@ def add_parser(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from compose.sweep import Grid, parse_range  # the episode machinery loads on use
+
     for flag in ("trials", "episodes"):
         if getattr(args, flag) < 1:
             raise CosimError(f"--{flag} must be >= 1")
@@ -132,6 +136,8 @@ def _run_trials(study: Any, args: argparse.Namespace, spaces: list[ParamSpace],
                 tuning: Scenario, grid: Grid, objective: Any, out: Path) -> None:
     import optuna
 
+    from compose.sweep import run_sweep
+
     done = len(_complete(study))
     if done:
         print(f"resuming study {args.study_name!r}: {done} trials stored", file=sys.stderr)
@@ -173,6 +179,8 @@ def _append(path: Path, row: Mapping[str, Any]) -> None:
 
 def _evaluate(args: argparse.Namespace, base: Scenario, grid: Grid, best: Mapping[str, Any],
               spaces: list[ParamSpace], objective: Any, out: Path) -> None:
+    from compose.sweep import run_sweep
+
     defaults = {s.key: current_value(base, s.key) for s in spaces}
     rows = []
     for label, settings in (("default", defaults), ("tuned", dict(best))):
