@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import signal
+import socket
 import tempfile
 import uuid
 from importlib import resources
@@ -45,7 +47,7 @@ def _common(p: argparse.ArgumentParser) -> None:
                    help="serve the run live to Foxglove on ws://127.0.0.1:VIEW_PORT (Foxglove "
                         "app: Open connection -> Foxglove WebSocket); needs the [view] extra")
     p.add_argument("--view-port", type=int, default=8765, metavar="PORT",
-                   help="the view's WebSocket port (default: %(default)s)")
+                   help="the view's WebSocket port (default: %(default)s; 0: any free one)")
     p.add_argument("--view-rate", type=float, default=1.0, metavar="X",
                    help="lockstep runs are played to the view at X times simulated speed, "
                         "from the first client's subscription (default: %(default)s)")
@@ -120,6 +122,10 @@ def _up_with_view(args: argparse.Namespace, scenario: Scenario, run: str,
         raise CosimError("--view works on the plain peer-to-peer run (no --secure, --router)")
     if args.view_rate <= 0:
         raise CosimError("--view-rate must be > 0")
+    if importlib.util.find_spec("foxglove") is None:
+        raise CosimError('--view needs foxglove-sdk: pip install -e ".[view]"')
+    args.view_port = args.view_port or free_port()
+    _check_port(args.view_port)
     logs = Path(args.log_dir or tempfile.mkdtemp(prefix=f"cosim-{run}-"))
     logs.mkdir(parents=True, exist_ok=True)
     port = free_port()
@@ -139,6 +145,15 @@ def _up_with_view(args: argparse.Namespace, scenario: Scenario, run: str,
         view.stop()
         raise
     return code
+
+
+def _check_port(port: int) -> None:
+    """Refuse a --view-port that is taken, before anything starts."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+        try:
+            sock.bind(("127.0.0.1", port))
+        except OSError as exc:
+            raise CosimError(f"--view-port {port}: {exc.strerror}") from None
 
 
 def _interrupt(signum: int, _frame: FrameType | None) -> None:

@@ -1,0 +1,31 @@
+"""Bad ``--view`` options are one line and exit 2 before any process starts."""
+
+from __future__ import annotations
+
+import socket
+from pathlib import Path
+
+import pytest
+
+from compose.cli import main
+
+PAPER = str(Path(__file__).resolve().parents[3] / "compose" / "scenarios" / "paper.toml")
+
+
+def test_a_taken_view_port_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        code = main(["up", PAPER, "--view", "--view-port", str(port),
+                     "--log-dir", str(tmp_path)])
+    assert code == 2
+    assert capsys.readouterr().err.startswith(f"cosim up: error: --view-port {port}: ")
+    assert not list(tmp_path.glob("*.log"))  # nothing was started
+
+
+@pytest.mark.parametrize("extra", [["--view-rate", "0"], ["--router"]])
+def test_view_rate_and_router_are_refused(extra: list[str], tmp_path: Path,
+                                          capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["demo", "--view", *extra, "--log-dir", str(tmp_path)]) == 2
+    assert "cosim demo: error: --view" in capsys.readouterr().err
