@@ -71,7 +71,11 @@ def overrides(draw: st.DrawFn) -> dict[str, Any]:
 @settings(max_examples=60, deadline=None)
 @given(base=st.sampled_from(SCENARIOS), changes=overrides())
 def test_with_overrides_variants_round_trip(base: Path, changes: dict[str, Any]) -> None:
-    scenario = with_overrides(load_scenario(base), changes)
+    loaded = load_scenario(base)
+    # Waypoints drawn on a 10 x 10 m square, scaled to the base's map (a corridor is 3 m wide).
+    w, h = loaded.map.width / 10, loaded.map.height / 10
+    changes = {**changes, "waypoints": [[x * w, y * h] for x, y in changes["waypoints"]]}
+    scenario = with_overrides(loaded, changes)
     again = parse_scenario(scenario_to_toml(scenario))
     assert again == scenario
     assert again.planner.critical_radius == changes["planner.critical_radius"]
