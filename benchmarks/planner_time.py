@@ -1,6 +1,6 @@
-"""Time each planner's ``plan`` per frame on recorded paper episodes (ideal perception).
+"""Time each planner's ``plan`` per frame on recorded episodes (ideal perception).
 
-Records ``--episodes`` seeded episodes of the paper scenario at ``--obstacles`` with the
+Records ``--episodes`` seeded episodes of ``--scenario`` (default: the paper's) at ``--obstacles`` with the
 sampling planner (so the frames are the situations a planner meets on the way), then
 replays every frame's tracks and robot state through a fresh instance of each planner and
 times each call. Prints median and 99th percentile per planner. For the README, never
@@ -28,6 +28,7 @@ PAPER = Path(__file__).resolve().parents[1] / "compose" / "scenarios" / "paper.t
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--scenario", default=str(PAPER), help="default: paper.toml")
     parser.add_argument("--obstacles", type=int, default=10)
     parser.add_argument("--episodes", type=int, default=20)
     parser.add_argument("--planners", nargs="+",
@@ -37,7 +38,7 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
 
 def main(argv: Sequence[str] | None = None) -> None:
     args = parse_args(argv)
-    base = with_overrides(load_scenario(PAPER), {"obstacles.count": args.obstacles,
+    base = with_overrides(load_scenario(args.scenario), {"obstacles.count": args.obstacles,
                                                  "planner.name": "sampling"})
     episodes = [run_episode(with_overrides(base, {"seed": s}), record=True).recording
                 for s in range(args.episodes)]
