@@ -1,10 +1,10 @@
 """Time each planner's ``plan`` per frame on recorded episodes (ideal perception).
 
-Records ``--episodes`` seeded episodes of ``--scenario`` (default: the paper's) at ``--obstacles`` with the
-sampling planner (so the frames are the situations a planner meets on the way), then
-replays every frame's tracks and robot state through a fresh instance of each planner and
-times each call. Prints median and 99th percentile per planner. For the README, never
-asserted.
+Records ``--episodes`` seeded episodes of ``--scenario`` (default: the paper's) at
+``--obstacles`` with the sampling planner, so the frames are the situations a planner
+meets on the way. Then replays every frame's tracks and robot state through a fresh
+instance of each planner and times each call. Prints the median and 99th percentile per
+planner. For the README, never asserted.
 
     python benchmarks/planner_time.py --obstacles 10 --episodes 20
 """
