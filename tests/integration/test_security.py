@@ -39,10 +39,12 @@ ARM_DISARM = mavlink2.MAV_CMD_COMPONENT_ARM_DISARM
 FORGED_TICKS = range(0, 120)
 """Ticks the intruder sends setpoints for on every round: each frame is answered first."""
 BIG = 8 * 1024 * 1024
-RSS_BOUND_MIB = 256
-"""Peak resident memory (MiB) of each process under the 8 MiB flood: a clean run peaks at
-142-150; Zenoh itself reassembles each 8 MiB message before the inbox drops it (one per key
-in flight: 7 x 8 MiB), measured 159-206."""
+RSS_BOUND_MIB = 384
+"""Peak resident memory (MiB) of each process under the 8 MiB flood. A clean run peaks at
+142-150; Zenoh reassembles each 8 MiB message before the inbox drops it, so payloads in
+flight add to that: 136-206 MiB measured on a quiet machine, 261-281 in full-suite runs
+on a loaded one (slower receivers hold more rounds of the flood at once). Before the
+bounds, one payload cost ~300 MiB per receiver and a flood grew without limit."""
 
 
 def trajectory(truths: list[WorldTruth]) -> list[tuple[Any, ...]]:
