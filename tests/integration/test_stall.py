@@ -38,17 +38,24 @@ def test_a_stalled_world_sim_continues_from_now(cosim: Any,
     world = nodes["world_sim"]
     tap.wait_for(lambda t: t.last_tick() >= STOP_AT, f"frame {STOP_AT}", list(nodes.values()))
 
+    # the planner is held too, so no fresh setpoint after the stall can move the UGV while
+    # the tap's link is still coming back: what is left is the autopilot's own behaviour
+    planner = nodes["ugv_planner"]
+    planner.signal(signal.SIGSTOP)
     world.signal(signal.SIGSTOP)
     threading.Event().wait(FREEZE)
     world.signal(signal.SIGCONT)
     resumed = tap.last_tick()
-    tap.wait_for(lambda t: t.last_tick() >= resumed + 20, "20 frames after the stall",
-                 list(nodes.values()))
+    try:
+        tap.wait_for(lambda t: t.last_tick() >= resumed + 20, "20 frames after the stall",
+                     list(nodes.values()))
+    finally:
+        planner.signal(signal.SIGCONT)
 
     truths = {t.tick: t for t in tap.truths()}
     after = sorted(k for k in truths if k >= STOP_AT)
     # The links time out during the stall (1 s lease), so frames right after it are lost
-    # to the tap; what matters is how far the UGV went over the gap, without a planner.
+    # to the tap; what matters is how far the UGV went over the gap, with no new setpoint.
     before, first = max(zip(after, after[1:], strict=False), key=lambda p: p[1] - p[0])
     driven = math.dist((truths[before].ugv.x, truths[before].ugv.y),
                        (truths[first].ugv.x, truths[first].ugv.y))
