@@ -46,7 +46,7 @@ from protocol.shell import (
     install_stop_handlers,
     open_session,
     resolve_scenario,
-    setup_logging,
+    run_logged,
     transport_options,
 )
 
@@ -346,16 +346,7 @@ def _record(session: zenoh.Session, keys: RunKeys, inbox: Inbox, recorder: McapR
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="recorder", description=__doc__.splitlines()[0])
     add_arguments(parser)
-    args = parser.parse_args(argv)
-    setup_logging("recorder", args.log_level)
-    try:
-        return run(args)
-    except PeerUnavailable as exc:
-        log.error("%s", exc)
-        return 5
-    except CosimError as exc:
-        log.error("%s", exc)
-        return 2
+    return run_logged("recorder", parser.parse_args(argv), run)
 
 
 if __name__ == "__main__":

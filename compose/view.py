@@ -26,7 +26,7 @@ from foxglove.websocket import ChannelView, Client, ServerListener
 
 from compose.foxglove_channels import TOPICS, FoxgloveConverter, Out
 from protocol.codec import decode
-from protocol.errors import CosimError, PeerUnavailable, ProtocolError
+from protocol.errors import CosimError, ProtocolError
 from protocol.keys import RunKeys
 from protocol.messages import EventKind, WorldEvent
 from protocol.session import Inbox, zenoh_config
@@ -36,7 +36,7 @@ from protocol.shell import (
     fetch_scenario,
     install_stop_handlers,
     resolve_scenario,
-    setup_logging,
+    run_logged,
     transport_options,
     zenoh_error,
 )
@@ -183,16 +183,7 @@ def _serve(inbox: Inbox, keys: RunKeys, converter: FoxgloveConverter, player: Pl
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="view", description=__doc__.splitlines()[0])
     add_arguments(parser)
-    args = parser.parse_args(argv)
-    setup_logging("view", args.log_level)
-    try:
-        return run(args)
-    except PeerUnavailable as exc:
-        log.error("%s", exc)
-        return 5
-    except CosimError as exc:
-        log.error("%s", exc)
-        return 2
+    return run_logged("view", parser.parse_args(argv), run)
 
 
 if __name__ == "__main__":

@@ -40,6 +40,7 @@ __all__ = [
     "open_session",
     "peak_rss_mib",
     "resolve_scenario",
+    "run_logged",
     "run_process",
     "setup_logging",
     "transport_options",
@@ -231,6 +232,21 @@ def _check_world_scenario(session: zenoh.Session, keys: RunKeys, scenario: Scena
         watch.undeclare()
     if reason is not None:
         raise CosimError(reason)
+
+
+def run_logged(name: str, args: argparse.Namespace,
+               run: Callable[[argparse.Namespace], int]) -> int:
+    """A helper process that manages its own session (recorder, view): log, run, and map
+    a missing peer to exit 5 and bad input to exit 2, each as one logged line."""
+    log = setup_logging(name, args.log_level)
+    try:
+        return run(args)
+    except PeerUnavailable as exc:
+        log.error("%s", exc)
+        return EXIT_PEER_UNAVAILABLE
+    except CosimError as exc:
+        log.error("%s", exc)
+        return EXIT_BAD_INPUT
 
 
 def run_process(name: str, args: argparse.Namespace, body: Callable[[Process], int]) -> int:
