@@ -25,21 +25,18 @@ from pathlib import Path
 from compose.collector import Collector
 from compose.toml_out import scenario_to_toml
 from protocol.certs import make_certs
-from protocol.errors import CosimError
+from protocol.errors import OUTCOME_EXIT, CosimError, ExitCode
 from protocol.keys import RunKeys
 from protocol.scenario import Scenario
 from protocol.shell import PARENT_ENV
-from world_sim.process import EXIT as WORLD_OUTCOME_CODES
 
 __all__ = ["Child", "UpResult", "free_port", "up"]
 
-EXIT_CODES = WORLD_OUTCOME_CODES
+EXIT_CODES = OUTCOME_EXIT
 """Exit status by outcome: world_sim's, and so that of `cosim run` and `cosim up`."""
-OUTCOMES = {code: outcome for outcome, code in EXIT_CODES.items()}
-CHILD_DIED = 6
-RECORDING_INCOMPLETE = 7
-"""The recorder missed frames world_sim published (or could not write)."""
-WORLD_EXIT_CODES = (0, 2, 3, 4, 5, 130)
+OUTCOMES: dict[int, str] = {code: outcome for outcome, code in EXIT_CODES.items()}
+WORLD_EXIT_CODES = frozenset({*OUTCOME_EXIT.values(), ExitCode.BAD_INPUT,
+                              ExitCode.PEER_UNAVAILABLE, ExitCode.STOPPED})
 """world_sim's documented exit codes; any other (a crash) is reported as CHILD_DIED."""
 ROUTER_START_TIMEOUT = 15.0
 STOP_GRACE = 5.0
@@ -195,12 +192,13 @@ def _supervise(children: list[Child], collector: Collector, logs: Path,
     outcome = OUTCOMES.get(code, "error")
     if outcome == "error":
         _warn(f"world_sim exited with code {code}; log tail ({world.log_path}):\n{world.tail()}")
-    exit_code = code if code in WORLD_EXIT_CODES else CHILD_DIED
+    exit_code = code if code in WORLD_EXIT_CODES else ExitCode.CHILD_DIED
     recorder = next((c for c in children if c.name == "recorder"), None)
     if recorder is not None and codes["recorder"] != 0:
         _warn(f"recorder: {_last_line(recorder)}")
-        return UpResult("error", RECORDING_INCOMPLETE if codes["recorder"] == 7 else CHILD_DIED,
-                        collector, logs, codes)
+        died = (ExitCode.RECORDING_INCOMPLETE
+                if codes["recorder"] == ExitCode.RECORDING_INCOMPLETE else ExitCode.CHILD_DIED)
+        return UpResult("error", died, collector, logs, codes)
     return UpResult(outcome, exit_code, collector, logs, codes)
 
 
@@ -219,4 +217,4 @@ def _abort(children: list[Child], collector: Collector, logs: Path, dead: Child,
     code = dead.popen.returncode
     _warn(f"{dead.name} died with exit code {code}; log tail ({dead.log_path}):\n{dead.tail()}")
     codes = stop_all(children)
-    return UpResult("error", CHILD_DIED, collector, logs, codes)
+    return UpResult("error", ExitCode.CHILD_DIED, collector, logs, codes)

@@ -32,7 +32,7 @@ from mcap.writer import CompressionType, Writer
 
 from compose.tlog import TlogFiles, vehicle_paths
 from protocol.codec import decode
-from protocol.errors import CosimError, PeerUnavailable, ProtocolError
+from protocol.errors import CosimError, ExitCode, PeerUnavailable, ProtocolError
 from protocol.keys import RunKeys
 from protocol.mavlink import MavlinkParser
 from protocol.messages import WorldTruth
@@ -287,10 +287,6 @@ def run(args: argparse.Namespace) -> int:
     return _report_frames(recorder.truth_ticks, inbox, args.from_frame_0)
 
 
-EXIT_INCOMPLETE = 7
-"""The recording misses frames that world_sim published."""
-
-
 def frames_published(ticks: set[int], from_frame_0: bool) -> int:
     """Frames world_sim published while recording: ticks are contiguous from 0."""
     if not ticks:
@@ -304,9 +300,9 @@ def _report_frames(ticks: set[int], inbox: Inbox, from_frame_0: bool) -> int:
             f"({inbox.overflows} samples dropped by a full inbox, {inbox.oversized} oversized)")
     if len(ticks) == published and not inbox.overflows:
         log.info("%s", line)
-        return 0
+        return ExitCode.SUCCESS
     log.error("incomplete recording: %s", line)
-    return EXIT_INCOMPLETE
+    return ExitCode.RECORDING_INCOMPLETE
 
 
 QUIET_WARNING = 10.0

@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 from collections.abc import Sequence
 
-from protocol.errors import CosimError
+from protocol.errors import CosimError, ExitCode
 from protocol.session import TransportOptions
 from protocol.shell import die_with_parent, install_stop_handlers, open_session, setup_logging
 
@@ -34,11 +34,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                                                 args.secure, "router"))
     except CosimError as exc:
         log.error("%s", exc)
-        return 2
+        return ExitCode.BAD_INPUT
     with session:
         log.info("router %s listening on %s", session.info.zid(), list(listen))
         stop.wait()
-    return 0
+    return ExitCode.SUCCESS
 
 
 if __name__ == "__main__":

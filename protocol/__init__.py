@@ -4,6 +4,7 @@ from protocol.codec import decode, encode
 from protocol.errors import (
     CosimError,
     DecodeError,
+    ExitCode,
     ProtocolError,
     ScenarioError,
     SchemaVersionError,
@@ -29,6 +30,7 @@ __all__ = [
     "CosimError",
     "DecodeError",
     "EventKind",
+    "ExitCode",
     "ObstacleTruth",
     "PlanState",
     "ProtocolError",

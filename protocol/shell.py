@@ -24,7 +24,7 @@ from types import FrameType
 import msgpack
 import zenoh
 
-from protocol.errors import CosimError, PeerUnavailable, ScenarioError
+from protocol.errors import CosimError, ExitCode, PeerUnavailable, ScenarioError
 from protocol.identity import IdentityWatch, check_digest
 from protocol.keys import RunKeys
 from protocol.scenario import Scenario, from_dict, load_scenario, with_overrides
@@ -123,7 +123,7 @@ def die_with_parent() -> None:
     libc = ctypes.CDLL(None, use_errno=True)
     libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
     if os.getppid() != int(parent):
-        raise SystemExit(EXIT_STOPPED)
+        raise SystemExit(ExitCode.STOPPED)
 
 
 def peak_rss_mib() -> int:
@@ -195,8 +195,6 @@ class Stopped(CosimError):
     """SIGINT or SIGTERM arrived before the process got going."""
 
 
-EXIT_BAD_INPUT, EXIT_PEER_UNAVAILABLE, EXIT_STOPPED = 2, 5, 130
-
 
 def open_session(options: TransportOptions) -> zenoh.Session:
     """``zenoh.open`` with its failures (port in use, bad endpoint) as a CosimError."""
@@ -243,10 +241,10 @@ def run_logged(name: str, args: argparse.Namespace,
         return run(args)
     except PeerUnavailable as exc:
         log.error("%s", exc)
-        return EXIT_PEER_UNAVAILABLE
+        return ExitCode.PEER_UNAVAILABLE
     except CosimError as exc:
         log.error("%s", exc)
-        return EXIT_BAD_INPUT
+        return ExitCode.BAD_INPUT
 
 
 def run_process(name: str, args: argparse.Namespace, body: Callable[[Process], int]) -> int:
@@ -267,10 +265,10 @@ def run_process(name: str, args: argparse.Namespace, body: Callable[[Process], i
                 _check_world_scenario(session, keys, scenario)
             return body(Process(session, scenario, keys, stop, log))
     except Stopped:
-        return EXIT_STOPPED
+        return ExitCode.STOPPED
     except PeerUnavailable as exc:
         log.error("%s", exc)
-        return EXIT_PEER_UNAVAILABLE
+        return ExitCode.PEER_UNAVAILABLE
     except CosimError as exc:
         log.error("%s", exc)
-        return EXIT_BAD_INPUT
+        return ExitCode.BAD_INPUT

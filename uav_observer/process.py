@@ -21,7 +21,7 @@ from collections.abc import Sequence
 import zenoh
 
 from protocol.codec import decode, encode
-from protocol.errors import ProtocolError
+from protocol.errors import ExitCode, ProtocolError
 from protocol.keys import RunKeys
 from protocol.mavlink import check_link_url
 from protocol.messages import TrackList, VehicleState, WorldTruth
@@ -64,7 +64,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             check_link_url(args.uav_link)
         except ProtocolError as exc:  # before Zenoh: a typo is one line at once
             setup_logging("uav_observer", args.log_level).error("--uav-link %s", exc)
-            return 2
+            return ExitCode.BAD_INPUT
 
     def body(ctx: Process) -> int:
         with open_uav_source(args, ctx.session, ctx.keys, ctx.scenario) as source:
@@ -127,7 +127,7 @@ class ObserverShell:
                                         **self.inbox.dropped, "peak_rss_mib": peak_rss_mib()})
             token.undeclare()  # type: ignore[no-untyped-call]
             sub.undeclare()  # type: ignore[no-untyped-call]
-        return 0
+        return ExitCode.SUCCESS
 
     def _update(self, truth: WorldTruth, pose: VehicleState) -> TrackList:
         if self.external is None:

@@ -23,7 +23,7 @@ from collections.abc import Sequence
 import zenoh
 
 from protocol.codec import encode
-from protocol.errors import ProtocolError, ScenarioError
+from protocol.errors import ExitCode, ProtocolError, ScenarioError
 from protocol.keys import RunKeys
 from protocol.links import PlannerLinks
 from protocol.mavlink import check_link_url
@@ -66,7 +66,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             check_link_url(args.vehicle_link)
         except ProtocolError as exc:
             setup_logging("ugv_planner", args.log_level).error("--vehicle-link %s", exc)
-            return 2
+            return ExitCode.BAD_INPUT
 
     def body(ctx: Process) -> int:
         check_links(ctx.scenario)
@@ -112,7 +112,7 @@ class PlannerShell:
         watch = LivelinessWatch(self.session, self.keys.alive_all)
         try:
             if not self.link.arm(self.stop, timeout=60.0):
-                return 130 if self.stop.is_set() else 5
+                return ExitCode.STOPPED if self.stop.is_set() else ExitCode.PEER_UNAVAILABLE
             # world_sim starts when this token appears: first make sure the observer is
             # seen (a seen token means a link, so frame 0's tracks are not missed).
             if not watch.wait_for([self.observer_key], OBSERVER_WAIT):
@@ -131,7 +131,7 @@ class PlannerShell:
                                         "peak_rss_mib": peak_rss_mib()})
             watch.undeclare()
             self.link.close()
-        return 0
+        return ExitCode.SUCCESS
 
     def _lockstep(self, watch: LivelinessWatch) -> None:
         """Answer each telemetry frame with the plan of the same frame's tracks."""

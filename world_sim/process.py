@@ -19,7 +19,7 @@ from collections.abc import Callable, Sequence
 import msgpack
 import zenoh
 
-from protocol.errors import ProtocolError
+from protocol.errors import ExitCode, ProtocolError
 from protocol.identity import Identity, IdentityWatch, scenario_digest
 from protocol.keys import RunKeys
 from protocol.mavlink import PAYLOAD_MAX, UGV_SYSTEM, MavlinkParser, MavlinkWriter, check_link_url
@@ -42,7 +42,6 @@ from world_sim.world import World
 
 __all__ = ["main"]
 
-EXIT = {"success": 0, "collision": 3, "timeout": 4}
 COMMAND_INBOX = 1024
 """Command payloads waiting at most (a flood drops the oldest, counted)."""
 
@@ -87,13 +86,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.scenario is None:
         setup_logging("world_sim", args.log_level).error(
             "--scenario is required: world_sim is the scenario's source of truth")
-        return 2
+        return ExitCode.BAD_INPUT
     for url in args.mavlink_out:
         try:
             check_link_url(url)
         except ProtocolError as exc:
             setup_logging("world_sim", args.log_level).error("--mavlink-out %s", exc)
-            return 2
+            return ExitCode.BAD_INPUT
 
     def body(ctx: Process) -> int:
         waits = [ctx.keys.alive(n) for n in args.wait_for.split(",") if n]
@@ -181,13 +180,13 @@ class WorldShell:
             self._handle_commands(0.0)  # ACK arming while the others come up
             self.links.idle(self.world.truth, self.autopilot)
             if self.stop.is_set():
-                return 130
+                return ExitCode.STOPPED
             if time.monotonic() > deadline:
                 missing = sorted(set(waits) - watch.alive())
                 self.log.error("not alive after %.0f s: %s", start_timeout, missing)
-                return 5
+                return ExitCode.PEER_UNAVAILABLE
         else:
-            return 2
+            return ExitCode.BAD_INPUT
         self.log.info("starting %s (%s, seed %d)", self.scenario.name,
                       self.scenario.timing.mode, self.scenario.seed)
         planner_key = self.keys.alive("ugv_planner")
@@ -196,7 +195,7 @@ class WorldShell:
         next_frame = time.monotonic()
         while not self.world.done and not self.stop.is_set():
             if self._impostor():
-                return 2
+                return ExitCode.BAD_INPUT
             self.telemetry.publish(truth, self.latest, self.autopilot.armed)
             self.links.publish(truth, self.autopilot)
             self.latency.published(truth.tick)
@@ -216,12 +215,12 @@ class WorldShell:
                 self.log.info("event %s tick %d obstacle %d waypoint %d", event.kind,
                               event.tick, event.obstacle_id, event.waypoint_index)
         if self.stop.is_set():
-            return 130
+            return ExitCode.STOPPED
         self.telemetry.publish(truth, self.latest, self.autopilot.armed)
         self.links.publish(truth, self.autopilot)
         self.stop.wait(0.2)  # let the last frame and events leave before the session closes
         self.log.info("outcome %s at t=%.1f s", self.world.outcome, truth.t)
-        return EXIT[str(self.world.outcome)]
+        return ExitCode.of_outcome(str(self.world.outcome))
 
     def _await_setpoint(self, tick: int, watch: LivelinessWatch, planner_key: str
                         ) -> VelocityCommand | None:

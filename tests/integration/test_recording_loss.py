@@ -20,8 +20,8 @@ import pytest
 import zenoh
 
 from compose.launcher import free_port
-from compose.recorder import EXIT_INCOMPLETE
 from protocol.codec import encode
+from protocol.errors import ExitCode
 from protocol.keys import RunKeys
 from protocol.mavlink import MavlinkWriter
 from protocol.messages import VehicleState, WorldTruth
@@ -40,10 +40,13 @@ def session() -> Iterator[tuple[zenoh.Session, str]]:
         yield s, endpoint
 
 
+INCOMPLETE = ExitCode.RECORDING_INCOMPLETE
+
+
 @pytest.mark.parametrize(("ticks", "from_zero", "code", "line"), [
     (range(10), True, 0, "frames received 10 of 10 published"),
-    (range(4, 10), True, EXIT_INCOMPLETE, "incomplete recording: frames received 6 of 10"),
-    ((0, 1, 2, 5, 6), False, EXIT_INCOMPLETE, "incomplete recording: frames received 5 of 7")])
+    (range(4, 10), True, INCOMPLETE, "incomplete recording: frames received 6 of 10"),
+    ((0, 1, 2, 5, 6), False, INCOMPLETE, "incomplete recording: frames received 5 of 7")])
 def test_the_recorder_reports_frames_received_vs_published(
         tmp_path: Path, session: tuple[zenoh.Session, str], ticks: tuple[int, ...],
         from_zero: bool, code: int, line: str) -> None:
