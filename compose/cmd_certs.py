@@ -6,6 +6,7 @@ import argparse
 from typing import Any
 
 from protocol.certs import IDENTITIES, make_certs
+from protocol.errors import ExitCode
 
 __all__ = ["add_parser"]
 
@@ -28,4 +29,4 @@ def run(args: argparse.Namespace) -> int:
     written = make_certs(args.dir, hosts=args.host)
     print(f"wrote {len(written)} files to {args.dir}: ca.pem and a certificate + key for "
           f"{', '.join(IDENTITIES)}")
-    return 0
+    return ExitCode.SUCCESS

@@ -5,8 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from compose.replay import format_summary, read_recording
-from protocol.errors import CosimError
+from protocol.errors import CosimError, ExitCode
 
 __all__ = ["add_parser"]
 
@@ -28,6 +27,8 @@ def add_parser(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from compose.replay import format_summary, read_recording  # mcap loads on use
+
     scenario, rec = read_recording(args.recording)
     print(format_summary(args.recording, rec))
     if args.to_foxglove:
@@ -46,4 +47,4 @@ def run(args: argparse.Namespace) -> int:
                            title=f"{scenario.name} run {rec.run or '?'}: {rec.outcome} "
                                  f"at {end_t:.1f} s")
         print(f"plot written to {out}")
-    return 0
+    return ExitCode.SUCCESS

@@ -5,14 +5,13 @@ from __future__ import annotations
 import argparse
 import uuid
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from compose.inprocess import EpisodeResult, run_episode
-from compose.launcher import EXIT_CODES, up
-from compose.overrides import apply_overrides
-from protocol.errors import CosimError
-from protocol.scenario import Scenario, load_scenario
-from ugv_planner.registry import make_planner
+from protocol.errors import OUTCOME_EXIT, CosimError
+
+if TYPE_CHECKING:  # the episode machinery (scipy, filterpy, zenoh) loads when run runs
+    from compose.inprocess import EpisodeResult
+    from protocol.scenario import Scenario
 
 __all__ = ["add_parser", "format_result"]
 
@@ -50,6 +49,11 @@ def format_result(r: EpisodeResult) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    from compose.inprocess import run_episode
+    from compose.overrides import apply_overrides
+    from protocol.scenario import load_scenario
+    from ugv_planner.registry import make_planner
+
     scenario = apply_overrides(load_scenario(args.scenario), args.set, args.seed)
     if args.animate_stride is not None and args.animate_stride < 1:
         raise CosimError("--animate-stride must be >= 1")
@@ -63,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
     title = f"{scenario.name} seed {scenario.seed}: {result.outcome} at {result.time:.1f} s"
     if result.recording is not None:
         _draw(args, scenario, result.recording, title)
-    return EXIT_CODES[result.outcome]
+    return OUTCOME_EXIT[result.outcome]
 
 
 def _draw(args: argparse.Namespace, scenario: Scenario, episode: Any, title: str) -> None:
@@ -82,6 +86,8 @@ def _draw(args: argparse.Namespace, scenario: Scenario, episode: Any, title: str
 
 
 def _run_processes(scenario: Scenario, args: argparse.Namespace) -> int:
+    from compose.launcher import up
+
     result = up(scenario, f"run-{uuid.uuid4().hex[:8]}", status=None)
     c = result.collector
     last = c.truths[-1] if c.truths else None
@@ -90,4 +96,4 @@ def _run_processes(scenario: Scenario, args: argparse.Namespace) -> int:
     if c.truths:
         _draw(args, scenario, c, f"{scenario.name} seed {scenario.seed} (processes): "
                                  f"{result.outcome}")
-    return EXIT_CODES.get(result.outcome, result.exit_code)
+    return OUTCOME_EXIT.get(result.outcome, result.exit_code)

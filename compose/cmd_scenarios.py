@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from compose.gallery import builtin, write_gallery
+from protocol.errors import ExitCode
 
 __all__ = ["add_parser"]
 
@@ -22,9 +22,11 @@ def add_parser(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from compose.gallery import builtin, write_gallery
+
     for entry in builtin():
         print(f"{entry.scenario.name:<14} {entry.path.name:<20} {entry.purpose}")
         print(f"{'':<14} {'':<20} {entry.facts()}")
     if args.gallery:
         print(f"wrote {write_gallery(Path(args.gallery))}")
-    return 0
+    return ExitCode.SUCCESS

@@ -7,16 +7,12 @@ import os
 import sys
 from collections.abc import Iterable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from tqdm import tqdm
+from protocol.errors import ExitCode, ScenarioError
 
-from compose.compare import PLANNER, compare_sweep
-from compose.overrides import apply_overrides, parse_assignment
-from compose.summary import format_table, plot_fig5, summarise, write_summary
-from compose.sweep import Grid, parse_range, run_sweep
-from protocol.errors import ScenarioError
-from protocol.scenario import load_scenario
+if TYPE_CHECKING:  # the sweep machinery (scipy, matplotlib) loads when run runs
+    from compose.sweep import Grid
 
 __all__ = ["add_parser"]
 
@@ -26,7 +22,7 @@ def add_parser(sub: Any) -> None:
         "sweep", help="seeded Monte Carlo episodes over a parameter grid (Fig. 5)",
         description="Run TRIALS in-process episodes per cell of a grid and write "
                     "OUT/episodes.csv (one row per episode), OUT/timing.csv, "
-                    "OUT/summary.csv (ratios with 95 %% Wilson intervals) and the figure "
+                    "OUT/summary.csv (ratios with 95 % Wilson intervals) and the figure "
                     "(OUT/fig5.png for an obstacle sweep, else OUT/success-vs-<key>.png). "
                     "Example: cosim sweep compose/scenarios/paper.toml --obstacles 1-10 "
                     "--critical-radius 2,3,4,5,6 --trials 200 --out results/")
@@ -68,6 +64,9 @@ def add_parser(sub: Any) -> None:
 
 
 def grid_of(args: argparse.Namespace) -> Grid:
+    from compose.overrides import parse_assignment
+    from compose.sweep import Grid, parse_range
+
     axes: list[tuple[str, tuple[Any, ...]]] = []
     if args.obstacles:
         axes.append(("obstacles.count", tuple(parse_range(args.obstacles))))
@@ -100,9 +99,17 @@ def _check_sweep_flags(args: argparse.Namespace, out: Path) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from compose.compare import PLANNER, compare_sweep
+    from compose.overrides import apply_overrides
+    from compose.summary import format_table, plot_fig5, summarise, write_summary
+    from compose.sweep import run_sweep
+    from protocol.scenario import load_scenario
+
     if args.trials < 1:
         print("cosim sweep: error: --trials must be >= 1", file=sys.stderr)
-        return 2
+        return ExitCode.BAD_INPUT
     base = apply_overrides(load_scenario(args.scenario), args.fix, args.seed)
     grid = grid_of(args)
     if args.plot_x is not None and args.plot_x not in grid.keys:
@@ -123,11 +130,11 @@ def run(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         print(f"\ninterrupted: finished episodes are kept in {out / 'episodes.csv'}; "
               "run the same command with --resume to continue", file=sys.stderr)
-        return 130
+        return ExitCode.STOPPED
     keys = grid.keys
     if not rows:
         print("cosim sweep: no episodes ran", file=sys.stderr)
-        return 2
+        return ExitCode.BAD_INPUT
     summary = summarise(rows, keys)
     write_summary(out / "summary.csv", summary)
     print(format_table(summary, keys))
@@ -142,4 +149,4 @@ def run(args: argparse.Namespace) -> int:
         plot_fig5(figure, summary, keys, x_key=x_key,
                   title=f"{base.name}: success ({args.trials} trials per cell)")
         print(f"wrote {out / 'episodes.csv'}, {out / 'summary.csv'}, {figure}")
-    return 0
+    return ExitCode.SUCCESS

@@ -6,8 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from compose.tradeoff import format_tradeoff, plot_tradeoff, read_summary, tradeoff
-from protocol.errors import CosimError
+from protocol.errors import CosimError, ExitCode
 
 __all__ = ["add_parser"]
 
@@ -31,6 +30,8 @@ def add_parser(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from compose.tradeoff import format_tradeoff, plot_tradeoff, read_summary, tradeoff
+
     paths = [Path(s) for s in args.summaries]
     labels = args.label.split(",") if args.label else [p.parent.name for p in paths]
     if len(labels) != len(paths):
@@ -41,4 +42,4 @@ def run(args: argparse.Namespace) -> int:
     print(format_tradeoff(labelled, args.vary, args.series))
     if args.plot:
         print(f"plot written to {plot_tradeoff(Path(args.plot), labelled, args.vary, args.series)}")
-    return 0
+    return ExitCode.SUCCESS

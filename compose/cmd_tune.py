@@ -22,7 +22,7 @@ from compose.tune import (
     parse_param,
     success_interval,
 )
-from protocol.errors import CosimError
+from protocol.errors import CosimError, ExitCode
 from protocol.scenario import Scenario, load_scenario, with_overrides
 
 if TYPE_CHECKING:
@@ -104,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
           + " ".join(f"{k}={v!r}" for k, v in best.params.items()) + f" -> {out / 'best.toml'}")
     if args.eval_episodes > 0:
         _evaluate(args, base, grid, best.params, spaces, objective, out)
-    return 0
+    return ExitCode.SUCCESS
 
 
 def _open_study(args: argparse.Namespace, out: Path, spaces: list[ParamSpace]) -> Any:

@@ -11,15 +11,14 @@ import uuid
 from importlib import resources
 from pathlib import Path
 from types import FrameType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from compose.launcher import EXIT_CODES, UpResult, up
-from compose.overrides import apply_overrides
 from compose.tlog import vehicle_paths
-from protocol.errors import CosimError
-from protocol.keys import RunKeys
-from protocol.scenario import Scenario, load_scenario
-from ugv_planner.registry import make_planner
+from protocol.errors import OUTCOME_EXIT, CosimError, ExitCode
+
+if TYPE_CHECKING:  # the launcher (Zenoh) and the planners load when a mission starts
+    from compose.launcher import UpResult
+    from protocol.scenario import Scenario
 
 __all__ = ["add_parser", "run_up"]
 
@@ -41,7 +40,8 @@ def _common(p: argparse.ArgumentParser) -> None:
                         "CERTS from `cosim certs` (default: new ones in the log folder)")
     p.add_argument("--log-dir", help="where the processes' logs go (default: a temp folder)")
     p.add_argument("--process-log-level", default="INFO",
-                   choices=["DEBUG", "INFO", "WARNING", "ERROR"])
+                   choices=["DEBUG", "INFO", "WARNING", "ERROR"],
+                   help="--log-level of every process the run starts (default: %(default)s)")
     p.add_argument("--quiet", action="store_true", help="no per-second status lines")
     p.add_argument("--view", action="store_true",
                    help="serve the run live to Foxglove on ws://127.0.0.1:VIEW_PORT (Foxglove "
@@ -74,12 +74,17 @@ def add_parser(sub: Any) -> None:
                                    "episode ran, whatever its outcome (cosim up reports the "
                                    "outcome in its exit status).")
     d.add_argument("--scenario", default=None, help="scenario (default: the paper's)")
-    d.add_argument("--plot", default="demo.png", metavar="PNG")
+    d.add_argument("--plot", default="demo.png", metavar="PNG",
+                   help="draw the episode here (default: %(default)s)")
     _common(d)
     d.set_defaults(handler=run_demo)
 
 
 def _scenario(path: str, args: argparse.Namespace) -> Scenario:
+    from compose.overrides import apply_overrides
+    from protocol.scenario import load_scenario
+    from ugv_planner.registry import make_planner
+
     scenario = apply_overrides(load_scenario(path), args.set, args.seed)
     if args.mode:
         scenario = apply_overrides(scenario, [f'timing.mode="{args.mode}"'])
@@ -88,6 +93,9 @@ def _scenario(path: str, args: argparse.Namespace) -> Scenario:
 
 
 def run_up(args: argparse.Namespace) -> int:
+    from compose.launcher import up
+    from protocol.keys import RunKeys
+
     scenario = _scenario(args.scenario, args)
     run = args.run or f"run-{uuid.uuid4().hex[:8]}"
     RunKeys(run)  # a bad name fails here, before anything starts
@@ -109,13 +117,13 @@ def _finish(args: argparse.Namespace, result: UpResult, scenario: Scenario) -> i
     _report(result, scenario, args.plot)
     if args.record and result.outcome != "error":
         print(f"recorded to {args.record}")
-    return EXIT_CODES.get(result.outcome, result.exit_code)
+    return OUTCOME_EXIT.get(result.outcome, result.exit_code)
 
 
 def _up_with_view(args: argparse.Namespace, scenario: Scenario, run: str,
                   secure: Path | None) -> int:
     """``up`` with the view process beside it, on a world_sim port chosen here."""
-    from compose.launcher import free_port
+    from compose.launcher import free_port, up
     from compose.view_child import LINGER, finish_view, start_view
 
     if secure is not None or args.router:
@@ -201,11 +209,11 @@ def run_demo(args: argparse.Namespace) -> int:
         args.seed = DEMO_SEED
     args.set = ['sensor.perception="tracker"', *args.set]  # the user's --set wins
     code = run_up(args)
-    if code in EXIT_CODES.values():
+    if code in OUTCOME_EXIT.values():
         print(PICTURE.format(plot=args.plot))
         if default:
             print(ABOUT_SEED)
-    return 0 if code in EXIT_CODES.values() else code
+    return ExitCode.SUCCESS if code in OUTCOME_EXIT.values() else code
 
 
 def _report(result: UpResult, scenario: Scenario, plot: str | None) -> None:
