@@ -2,8 +2,9 @@
 
 Each link is a :class:`protocol.links.Feed` on its own seeded stream. Per frame k (time
 t_k) the sender offers its message stamped with its own time, and the receiver uses the
-newest delivered: the planner stops the UGV (a failsafe command, as the process) when its
-newest tracks are older than ``timing.tracks_stale`` or its telemetry older than
+newest delivered: the observer looks where the newest drone pose it holds says (none
+yet: it senses nothing); the planner stops the UGV (a failsafe command, as the process)
+when its newest tracks are older than ``timing.tracks_stale`` or its telemetry older than
 ``timing.telemetry_stale``; the autopilot gets a setpoint only in a frame where a newer
 one arrived (otherwise its setpoint-loss timeout runs). A perfect link is skipped, so a
 scenario without links runs exactly as before.
@@ -11,42 +12,44 @@ scenario without links runs exactly as before.
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Iterable
 
-from protocol.errors import ScenarioError
-from protocol.links import LINK_NAMES, Feed, PlannerLinks, link_rng
+from protocol.links import LINK_NAMES, CommandLink, PlannerLinks, PoseLink
 from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
 from protocol.scenario import Scenario
 
-__all__ = ["LINK_COLUMNS", "EpisodeLinks", "check_links_supported", "failsafe_stop"]
+__all__ = ["LINK_COLUMNS", "POSE_COLUMNS", "EpisodeLinks", "failsafe_stop", "link_columns"]
 
-LINK_COLUMNS = [f"links_{name}_{what}" for name in LINK_NAMES[:3]
-                for what in ("lost", "late", "reordered")]
+_WHAT = ("lost", "late", "reordered")
+LINK_COLUMNS = [f"links_{name}_{what}" for name in LINK_NAMES[:3] for what in _WHAT]
 """Episode-row columns, filled when a cell has an imperfect link."""
+POSE_COLUMNS = [f"links_uav_pose_{what}" for what in _WHAT]
+"""Also there when a cell has an imperfect drone-pose link."""
 
 
-def check_links_supported(scenario: Scenario) -> None:
-    """Raise for a link this runner does not model yet (the drone's pose link)."""
-    if not scenario.links.uav_pose.perfect:
-        raise ScenarioError("links.uav_pose: not modelled yet; only links.tracks, "
-                            "links.command and links.telemetry are applied")
+def link_columns(scenarios: Iterable[Scenario]) -> list[str]:
+    """The ``links_*`` columns of a sweep over ``scenarios`` (none when all are perfect)."""
+    cells = list(scenarios)
+    if all(s.links.perfect for s in cells):
+        return []
+    return LINK_COLUMNS + (POSE_COLUMNS if any(not s.links.uav_pose.perfect for s in cells)
+                           else [])
 
 
 class EpisodeLinks:
     """The imperfect links of one episode (None for a perfect one)."""
 
     def __init__(self, scenario: Scenario) -> None:
-        check_links_supported(scenario)
-        links = scenario.links
-
-        def feed(name: str) -> Feed[Any] | None:
-            config = getattr(links, name)
-            return None if config.perfect else Feed(config, link_rng(scenario.seed, name),
-                                                     scenario.ugv.setpoint_timeout)
-
         self.planner = PlannerLinks(scenario)
         self.tracks, self.telemetry = self.planner.tracks, self.planner.telemetry
-        self.command: Feed[VelocityCommand] | None = feed("command")
+        self.autopilot = CommandLink(scenario)
+        self.command = self.autopilot.feed
+        self.observer = PoseLink(scenario)
+        self.uav_pose = self.observer.feed
+
+    def pose(self, uav: VehicleState, t: float) -> VehicleState | None:
+        """The drone pose the observer holds at ``t`` (protocol.links.PoseLink)."""
+        return self.observer.pose(uav, t)
 
     def plan_inputs(self, tracks: TrackList, ugv: VehicleState, t: float
                     ) -> tuple[TrackList | None, VehicleState | None, str]:
@@ -55,16 +58,14 @@ class EpisodeLinks:
 
     def deliver_command(self, command: VelocityCommand) -> VelocityCommand | None:
         """The setpoint that reaches the autopilot this frame, None when no newer one did."""
-        if self.command is None:
-            return command
-        held = self.command.newest
-        newest = self.command.step(command, command.t, command.t)
-        return None if newest is None or newest is held else newest[1]
+        return self.autopilot.deliver(command, command.t)
 
     def counts(self) -> dict[str, int]:
-        """``links_<name>_<lost|late|reordered>`` (lost includes queue overflow)."""
+        """``links_<name>_<lost|late|reordered>`` (lost includes queue overflow); the
+        drone-pose link's only when it is imperfect."""
         out: dict[str, int] = {}
-        for name in LINK_NAMES[:3]:
+        names = LINK_NAMES if self.uav_pose is not None else LINK_NAMES[:3]
+        for name in names:
             feed = getattr(self, name)
             c = feed.summary() if feed is not None else {}
             out[f"links_{name}_lost"] = c.get("lost", 0) + c.get("overflow", 0)

@@ -4,7 +4,8 @@ The loop is exactly the multi-process lockstep loop: truth of frame k -> observe
 tracks -> planner -> setpoint for frame k -> world advances to k + 1. Vehicle state and
 setpoints pass through :func:`protocol.mavlink.as_received` / ``as_received_command``
 (the float32 rounding of the MAVLink wire), so a lockstep run with the same seed gives
-the same trajectory bit for bit.
+the same trajectory bit for bit. The scenario's links (:mod:`compose.episode_links`) are
+applied where each message is consumed, as the processes apply them in lockstep.
 """
 
 from __future__ import annotations
@@ -15,9 +16,17 @@ from typing import Any
 
 from compose.episode_links import EpisodeLinks, failsafe_stop
 from protocol.mavlink import as_received, as_received_command
-from protocol.messages import PlanState, TrackList, VelocityCommand, WorldEvent, WorldTruth
+from protocol.messages import (
+    PlanState,
+    TrackList,
+    VehicleState,
+    VelocityCommand,
+    WorldEvent,
+    WorldTruth,
+)
 from protocol.scenario import Scenario
 from uav_observer import TrackingMetrics, footprint_of, make_observer, visible_obstacle_ids
+from uav_observer.observer import IdealObserver, TrackerObserver
 from ugv_planner import make_planner
 from world_sim import World
 
@@ -75,7 +84,9 @@ def run_episode(scenario: Scenario, record: bool = False) -> EpisodeResult:
     while not world.done:
         t0 = time.perf_counter()
         uav = as_received(truth.uav)
-        tracks = observer.update(truth.obstacles, uav, truth.tick, truth.t)
+        pose = uav if links is None else links.pose(uav, truth.t)
+        tracks = observe(observer, truth, pose)
+        uav = uav if pose is None else pose
         t1 = time.perf_counter()
         if links is None:
             command, plan = planner.plan(tracks, as_received(truth.ugv), truth.tick, truth.t)
@@ -106,6 +117,17 @@ def run_episode(scenario: Scenario, record: bool = False) -> EpisodeResult:
         recording=rec, tracking=metrics.summary() if metrics is not None else {},
         solvable=getattr(planner, "solvable", None),
         links=links.counts() if links is not None else {})
+
+
+def observe(observer: IdealObserver | TrackerObserver, truth: WorldTruth,
+            pose: VehicleState | None) -> TrackList:
+    """One observer frame with the drone pose it holds; before any pose has arrived over
+    ``links.uav_pose`` it cannot place a sensor frame, so it senses nothing (the tracker
+    predicts; ideal perception does not use the pose)."""
+    if pose is None and isinstance(observer, TrackerObserver):
+        return observer.update_external((), truth.tick, truth.t)
+    return observer.update(truth.obstacles, pose if pose is not None else as_received(truth.uav),
+                           truth.tick, truth.t)
 
 
 def _plan_over_links(planner: Any, links: EpisodeLinks, tracks: TrackList,

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from compose.episode_links import LINK_COLUMNS, check_links_supported
+from compose.episode_links import link_columns
 from compose.inprocess import run_episode
 from compose.layout import random_layout
 from compose.overrides import parse_value
@@ -98,7 +98,6 @@ def tasks_of(base: Scenario, grid: Grid, trials: int) -> list[SweepTask]:
         # fail fast on a bad key or value, a bad planner name or params, naming it
         scenario = with_overrides(base, cell)
         make_planner(scenario, privileged=True)
-        check_links_supported(scenario)
         for trial in range(trials):
             tasks.append(SweepTask(len(tasks), tuple(cell.items()), trial, base.seed + trial))
     return tasks
@@ -165,6 +164,10 @@ def run_sweep(base: Scenario, grid: Grid, trials: int, out: Path, workers: int,
     done = _read_done(episodes, grid.keys) if resume else {}
     if resume:
         _check_resumable(out, identity, done, {t.key() for t in tasks})
+    if executor == "dask":
+        from compose.sweep_dask import check_executor
+
+        check_executor(scheduler)
     out.mkdir(parents=True, exist_ok=True)
     (out / SWEEP_FILE).write_text(json.dumps(identity, indent=1, default=str) + "\n")
     if not resume:
@@ -176,9 +179,9 @@ def run_sweep(base: Scenario, grid: Grid, trials: int, out: Path, workers: int,
                   for cell in grid.cells())
     oracle = any(hasattr(find_planner(with_overrides(base, cell).planner.name), SOLVABLE_COLUMN)
                  for cell in grid.cells())
-    linked = any(not with_overrides(base, cell).links.perfect for cell in grid.cells())
+    links = link_columns(with_overrides(base, cell) for cell in grid.cells())
     columns = [*head, *RESULT_COLUMNS, *(TRACKING_COLUMNS if tracked else []),
-               *([SOLVABLE_COLUMN] if oracle else []), *(LINK_COLUMNS if linked else [])]
+               *([SOLVABLE_COLUMN] if oracle else []), *links]
     results = _run_tasks((base, layout), todo, (workers, executor, scheduler),
                          (episodes, timing), (head, columns), progress, len(done))
     done.update(results)
@@ -229,8 +232,8 @@ def _run_tasks(base: tuple[Scenario, float | None], todo: list[SweepTask],
             record: dict[str, Any] = dict.fromkeys(fieldnames, "")
             record.update(zip(head, ident, strict=True))
             record.update({k: v for k, v in row.items() if k not in TIMING_COLUMNS})
-            if LINK_COLUMNS[0] in fieldnames:  # a perfect link in a linked sweep counts 0
-                record.update({k: row.get(k, 0) for k in LINK_COLUMNS})
+            # a perfect link in a linked sweep counts 0
+            record.update({k: row.get(k, 0) for k in fieldnames if k.startswith("links_")})
             e_writer.writerow(record)
             t_writer.writerow([*ident, *(row[k] for k in TIMING_COLUMNS)])
             ef.flush()

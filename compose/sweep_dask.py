@@ -6,7 +6,9 @@ file is byte-identical to a local run's. A worker lost mid-sweep costs only the 
 it held: the scheduler re-runs them elsewhere (up to ``distributed``'s
 ``allowed-failures``), and an episode is a pure function of its seed, so the re-run gives
 the same row. Without ``--scheduler`` a ``LocalCluster`` of ``workers`` single-threaded
-processes on loopback is started and stopped with the sweep.
+processes on loopback is started and stopped with the sweep. :func:`check_executor` runs
+before the sweep makes its folder, so a missing dask.distributed or an unreachable
+scheduler leaves nothing behind.
 """
 
 from __future__ import annotations
@@ -16,31 +18,51 @@ from typing import Any
 
 from protocol.errors import CosimError
 
-__all__ = ["BATCH", "run_on_dask"]
+__all__ = ["BATCH", "CONNECT_TIMEOUT", "check_executor", "run_on_dask"]
 
 BATCH = 8
 """Episodes per future: enough to hide the scheduler's per-task cost (about 1 ms)."""
+CONNECT_TIMEOUT = 30.0
+"""Seconds to reach ``--scheduler`` before giving up."""
 
 
 def _batch(episode: Callable[[Any], Any], jobs: Sequence[Any]) -> list[Any]:
     return [episode(job) for job in jobs]
 
 
-def _client(scheduler: str | None, workers: int) -> tuple[Any, Any]:
+def _distributed() -> Any:
     try:
-        from distributed import Client, LocalCluster
+        import distributed
     except ImportError:
         raise CosimError("--executor dask needs dask.distributed: "
                          'pip install -e ".[cluster]"') from None
-    if scheduler is None:
-        cluster = LocalCluster(  # type: ignore[no-untyped-call]
-            n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-            dashboard_address=None)
-        return Client(cluster), cluster  # type: ignore[no-untyped-call]
+    return distributed
+
+
+def _connect(scheduler: str) -> Any:
     try:
-        return Client(scheduler, timeout=30), None  # type: ignore[no-untyped-call]
+        return _distributed().Client(scheduler, timeout=CONNECT_TIMEOUT)
     except (OSError, TimeoutError, ValueError) as exc:
         raise CosimError(f"--scheduler {scheduler}: cannot reach it: {exc}") from None
+
+
+def check_executor(scheduler: str | None) -> None:
+    """Raise CosimError unless dask.distributed is there and ``scheduler`` (when given)
+    answers; run before anything is written."""
+    _distributed()
+    if scheduler is not None:
+        _connect(scheduler).close()
+
+
+def _client(scheduler: str | None, workers: int) -> tuple[Any, Any]:
+    distributed = _distributed()
+    Client, LocalCluster = distributed.Client, distributed.LocalCluster
+    if scheduler is None:
+        cluster = LocalCluster(
+            n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+            dashboard_address=None)
+        return Client(cluster), cluster
+    return _connect(scheduler), None
 
 
 def run_on_dask(episode: Callable[[Any], Any], jobs: Sequence[Any], scheduler: str | None,

@@ -26,6 +26,12 @@ Every message consumes two uniform draws whatever happens to it, so the loss pat
 seed does not depend on the sizes or on the other settings. The stream of link ``i`` is
 ``default_rng([seed, LINK_STREAM, i])``: it never touches the obstacle (stream 0), sensor
 (1) or layout (3) streams, so zero settings leave every episode as it was.
+
+Where each link is consumed, frame by frame (lockstep and in-process, simulation time):
+:class:`PlannerLinks` (tracks, telemetry: the planner), :class:`CommandLink` (the
+autopilot), :class:`PoseLink` (the observer). In realtime mode a :class:`HeldMessages`
+on the sending side says which messages are due at wall time ``now``
+(:mod:`protocol.link_shim` puts them then).
 """
 
 from __future__ import annotations
@@ -41,19 +47,26 @@ import numpy as np
 from protocol.codec import encode
 
 if TYPE_CHECKING:
-    from protocol.messages import TrackList, VehicleState
+    from protocol.messages import TrackList, VehicleState, VelocityCommand
     from protocol.scenario import Scenario
 
 __all__ = [
     "LINK_NAMES",
     "LINK_STREAM",
     "Channel",
+    "CommandLink",
     "Feed",
+    "HeldMessages",
     "LinkConfig",
     "LinksConfig",
     "PlannerLinks",
+    "PoseLink",
+    "held_messages",
+    "late_after",
     "link_rng",
     "message_size",
+    "setpoint_size",
+    "state_size",
 ]
 
 T = TypeVar("T")
@@ -114,6 +127,17 @@ def link_rng(seed: int, name: str) -> np.random.Generator:
     return np.random.default_rng([seed, LINK_STREAM, LINK_NAMES.index(name)])
 
 
+def late_after(scenario: Scenario, name: str) -> float:
+    """Age (s) above which a message of link ``name`` counts ``late`` on arrival: the
+    receiver's own threshold (``timing.tracks_stale``, ``ugv.setpoint_timeout``,
+    ``timing.telemetry_stale`` for the UGV's telemetry and the drone's pose)."""
+    if name == "tracks":
+        return scenario.timing.tracks_stale
+    if name == "command":
+        return scenario.ugv.setpoint_timeout
+    return scenario.timing.telemetry_stale
+
+
 @dataclass(slots=True)
 class _InFlight(Generic[T]):
     arrival: float
@@ -171,6 +195,11 @@ class Channel(Generic[T]):
         self._bad = u >= r if self._bad else u < p
         return self._bad
 
+    @property
+    def next_arrival(self) -> float | None:
+        """Arrival time (s) of the next message in flight, None when none is."""
+        return min((m.arrival for m in self._in_flight), default=None)
+
     def due(self, now: float) -> list[T]:
         """Messages that have arrived by ``now`` (s), in order of arrival."""
         ready = [m for m in self._in_flight if m.arrival <= now + TIME_EPSILON]
@@ -202,14 +231,21 @@ class Feed(Generic[T]):
     def step(self, item: T, t: float, now: float, size: int = 0) -> tuple[float, T] | None:
         """Send ``item`` stamped ``t``, collect what arrived by ``now``: the newest held."""
         self.channel.send((t, item), t, size)
+        return self.collect(now)
+
+    def _take(self, sent: float, got: T, now: float) -> None:
+        self.counts["delivered"] += 1
+        if now - sent > self.late_after + TIME_EPSILON:
+            self.counts["late"] += 1
+        if self.newest is not None and sent < self.newest[0]:
+            self.counts["reordered"] += 1
+            return
+        self.newest = (sent, got)
+
+    def collect(self, now: float) -> tuple[float, T] | None:
+        """Collect what arrived by ``now`` without sending (a frame the sender missed)."""
         for sent, got in self.channel.due(now):
-            self.counts["delivered"] += 1
-            if now - sent > self.late_after + TIME_EPSILON:
-                self.counts["late"] += 1
-            if self.newest is not None and sent < self.newest[0]:
-                self.counts["reordered"] += 1
-                continue
-            self.newest = (sent, got)
+            self._take(sent, got, now)
         return self.newest
 
     def fresh(self, now: float, stale: float) -> T | None:
@@ -229,6 +265,21 @@ def message_size(message: Any) -> int:
     return len(encode(dataclasses.replace(message, stamp_ns=0)))
 
 
+def setpoint_size(command: VelocityCommand) -> int:
+    """Bytes of the SET_POSITION_TARGET_LOCAL_NED frame that carries ``command``."""
+    from protocol.mavlink import MavlinkWriter  # pymavlink only when bandwidth is modelled
+
+    return len(MavlinkWriter(1, 1).velocity_setpoint(command))
+
+
+def state_size(state: VehicleState, t: float) -> int:
+    """Bytes of the LOCAL_POSITION_NED + ATTITUDE frames that carry a vehicle's state."""
+    from protocol.mavlink import MavlinkWriter
+
+    writer = MavlinkWriter(1, 1)
+    return len(writer.local_position(state, t) + writer.attitude(state, t))
+
+
 class PlannerLinks:
     """The planner's two incoming links (tracks, own telemetry), as the planner uses them.
 
@@ -243,17 +294,18 @@ class PlannerLinks:
         self.telemetry: Feed[VehicleState] | None = None
         if not links.tracks.perfect:
             self.tracks = Feed(links.tracks, link_rng(scenario.seed, "tracks"),
-                               self.timing.tracks_stale)
+                               late_after(scenario, "tracks"))
         if not links.telemetry.perfect:
             self.telemetry = Feed(links.telemetry, link_rng(scenario.seed, "telemetry"),
-                                  self.timing.telemetry_stale)
+                                  late_after(scenario, "telemetry"))
         self.bandwidth = links.tracks.bandwidth > 0
+        self.telemetry_bandwidth = links.telemetry.bandwidth > 0
 
     def plan_inputs(self, tracks: TrackList, ugv: VehicleState, t: float
                     ) -> tuple[TrackList | None, VehicleState | None, str]:
         """What the planner has at ``t``: fresh tracks and state, or the failsafe reason."""
         if self.telemetry is not None:
-            self.telemetry.step(ugv, t, t)
+            self.telemetry.step(ugv, t, t, state_size(ugv, t) if self.telemetry_bandwidth else 0)
             fresh_state = self.telemetry.fresh(t, self.timing.telemetry_stale)
             if fresh_state is None:
                 return None, None, "telemetry stale (link)"
@@ -266,3 +318,108 @@ class PlannerLinks:
                 return None, None, "tracks stale (link)"
             tracks = fresh_tracks
         return tracks, ugv, ""
+
+
+class CommandLink:
+    """The command link as the UGV's autopilot receives it (lockstep and in-process).
+
+    Frame by frame the planner's setpoint for the frame goes in, stamped with its own
+    time; out comes the setpoint that reached the autopilot this frame, or None when no
+    newer one did (the one in force then stays until ``ugv.setpoint_timeout``). Shared by
+    the in-process runner and ``world-sim``, so both drive the UGV the same way."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        config = scenario.links.command
+        self.feed: Feed[VelocityCommand] | None = None
+        if not config.perfect:
+            self.feed = Feed(config, link_rng(scenario.seed, "command"),
+                             late_after(scenario, "command"))
+        self.bandwidth = config.bandwidth > 0
+
+    def deliver(self, command: VelocityCommand | None, t: float) -> VelocityCommand | None:
+        """The setpoint that reaches the autopilot at ``t``; ``command`` None is a frame
+        the planner sent nothing for (what is in flight still arrives)."""
+        if self.feed is None:
+            return command
+        held = self.feed.newest
+        if command is None:
+            newest = self.feed.collect(t)
+        else:
+            size = setpoint_size(command) if self.bandwidth else 0
+            newest = self.feed.step(command, command.t, t, size)
+        return None if newest is None or newest is held else newest[1]
+
+
+class PoseLink:
+    """The drone's pose link as the observer receives it (lockstep and in-process).
+
+    Frame by frame the drone's pose of the frame goes in; out comes the newest pose that
+    has arrived (its footprint is where the observer looks), or None before the first
+    one arrives (the observer cannot place a sensor frame then and senses nothing).
+    Shared by the in-process runner and ``uav-observer``."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        config = scenario.links.uav_pose
+        self.feed: Feed[VehicleState] | None = None
+        if not config.perfect:
+            self.feed = Feed(config, link_rng(scenario.seed, "uav_pose"),
+                             late_after(scenario, "uav_pose"))
+        self.bandwidth = config.bandwidth > 0
+
+    def pose(self, uav: VehicleState, t: float) -> VehicleState | None:
+        """The pose the observer holds at ``t``, the drone having sent ``uav`` at ``t``."""
+        if self.feed is None:
+            return uav
+        newest = self.feed.step(uav, t, t, state_size(uav, t) if self.bandwidth else 0)
+        return None if newest is None else newest[1]
+
+
+class HeldMessages(Generic[T]):
+    """Realtime mode: the sending side of a link, on the wall clock (``now`` passed in).
+
+    :meth:`offer` a message when it would be put; :meth:`due` gives the ones whose
+    arrival time has come (put them then, as they are: the sender's stamps stay, so the
+    receiver's age is honest); :meth:`next_due` is when the next one will be. Times are
+    wall seconds; the link's delays are simulated seconds, so ``speed_factor``
+    (simulated seconds per wall second) scales them."""
+
+    def __init__(self, config: LinkConfig, rng: np.random.Generator, late_after: float,
+                 speed_factor: float = 1.0) -> None:
+        self.channel: Channel[tuple[float, T]] = Channel(config, rng)
+        self.late_after, self.speed = late_after, speed_factor
+        self._newest_sent = -math.inf
+        self.counts = {"delivered": 0, "late": 0, "reordered": 0}
+
+    def offer(self, item: T, now: float, size: int = 0) -> bool:
+        """Send ``item`` at wall time ``now``; False when the link drops it."""
+        return self.channel.send((now * self.speed, item), now * self.speed, size)
+
+    def due(self, now: float) -> list[T]:
+        """The messages to put at wall time ``now``, in order of arrival."""
+        ready = self.channel.due(now * self.speed)
+        for sent, _item in ready:
+            self.counts["delivered"] += 1
+            if now * self.speed - sent > self.late_after + TIME_EPSILON:
+                self.counts["late"] += 1
+            if sent < self._newest_sent:
+                self.counts["reordered"] += 1
+            self._newest_sent = max(self._newest_sent, sent)
+        return [item for _sent, item in ready]
+
+    def next_due(self) -> float | None:
+        """Wall time of the next message in flight, None when none is."""
+        arrival = self.channel.next_arrival
+        return None if arrival is None else arrival / self.speed
+
+    def summary(self) -> dict[str, int]:
+        """``sent, lost, overflow, delivered, late, reordered`` of this link so far."""
+        return {**self.channel.counts, **self.counts}
+
+
+def held_messages(scenario: Scenario, name: str) -> HeldMessages[bytes] | None:
+    """The realtime sending side of link ``name``, None for a perfect link."""
+    config = getattr(scenario.links, name)
+    if config.perfect:
+        return None
+    return HeldMessages(config, link_rng(scenario.seed, name), late_after(scenario, name),
+                        scenario.timing.speed_factor)

@@ -62,3 +62,25 @@ def test_a_worker_killed_mid_sweep_costs_only_its_episodes(
     assert killed
     assert killed[0] < len(rows)  # the kill came while episodes were still out
     assert (tmp_path / "episodes.csv").read_bytes() == local_csv
+
+
+def test_an_unreachable_scheduler_leaves_no_folder(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    import socket
+
+    from compose import sweep_dask
+    from compose.cli import main
+
+    monkeypatch.setattr(sweep_dask, "CONNECT_TIMEOUT", 1.0)
+    with socket.socket() as s:  # a port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    out = tmp_path / "s"
+    code = main(["sweep", str(ROOT / "compose" / "scenarios" / "paper.toml"), "--trials", "2",
+                 "--obstacles", "1", "--no-progress", "--executor", "dask",
+                 "--scheduler", f"tcp://127.0.0.1:{port}", "--out", str(out)])
+    assert code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert any("--scheduler" in line and "cannot reach" in line for line in err)
+    assert not out.exists()
