@@ -10,6 +10,7 @@ decoded when first read, so the launcher does not compete with the stack for the
 from __future__ import annotations
 
 import math
+from contextlib import ExitStack
 from types import TracebackType
 from typing import Any
 
@@ -19,7 +20,14 @@ from protocol.codec import decode
 from protocol.errors import CosimError, ProtocolError
 from protocol.keys import RunKeys
 from protocol.messages import PlanState, TrackList, WorldEvent, WorldTruth
-from protocol.session import Inbox, LivelinessWatch, Received, TransportOptions, zenoh_config
+from protocol.session import (
+    Inbox,
+    LivelinessWatch,
+    Received,
+    TransportOptions,
+    take,
+    zenoh_config,
+)
 from protocol.shell import zenoh_error
 
 __all__ = ["Collector"]
@@ -43,45 +51,41 @@ class Collector:
             mode="client" if client else "peer", listen=listen, connect=(endpoint,),
             secure=secure, identity="launcher"))
         self.inbox = Inbox(INBOX)
-        self._kinds: dict[str, tuple[type[Any], list[Any]]] = {
-            keys.world_truth: (WorldTruth, []), keys.world_events: (WorldEvent, []),
-            keys.ugv_plan: (PlanState, []), keys.uav_tracks: (TrackList, [])}
+        self._kinds: dict[str, tuple[str, list[Any]]] = {
+            key: (kind, []) for key, kind in keys.message_kinds().items()}
         self._waiting: list[Received] = []
         self._drops = 0
 
     def __enter__(self) -> Collector:
+        self._stack = ExitStack()
         try:
-            self.session = zenoh.open(self._conf)
+            self.session = self._stack.enter_context(zenoh.open(self._conf))
         except zenoh.ZError as exc:
             raise CosimError(f"launcher: cannot join the run's Zenoh network: "
                              f"{zenoh_error(exc)}") from None
         k = self.keys
-        self._subs = [self.session.declare_subscriber(key, self.inbox.callback)
-                      for key in (k.world_truth, k.world_events, k.ugv_plan, k.uav_tracks)]
+        for key in (k.world_truth, k.world_events, k.ugv_plan, k.uav_tracks):
+            self._stack.enter_context(self.session.declare_subscriber(key, self.inbox.callback))
         # The launcher's token (world_sim waits for it) is declared once the others' tokens
         # are seen: a token seen means a link to its peer, so no early sample is missed.
-        self._watch = LivelinessWatch(self.session, k.alive_all)
-        self._token: zenoh.LivelinessToken | None = None
+        self._watch = self._stack.enter_context(LivelinessWatch(self.session, k.alive_all))
+        self._token = False
         return self
 
     def _declare_when_linked(self) -> None:
-        if self._token is None and self._watch.alive().issuperset(self._peers):
-            self._token = self.session.liveliness().declare_token(self.keys.alive("launcher"))
+        if not self._token and self._watch.alive().issuperset(self._peers):
+            self._stack.enter_context(
+                self.session.liveliness().declare_token(self.keys.alive("launcher")))
+            self._token = True
 
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
                  tb: TracebackType | None) -> None:
-        if self._token is not None:
-            self._token.undeclare()  # type: ignore[no-untyped-call]
-        self._watch.undeclare()
-        for sub in self._subs:
-            sub.undeclare()  # type: ignore[no-untyped-call]
-        self.session.close()  # type: ignore[no-untyped-call]
+        self._stack.close()  # token, watch, subscribers, then the session
 
     def pump(self, timeout: float) -> None:
         """Take what arrived (waiting up to ``timeout`` s); decoding waits for a reader."""
         self._declare_when_linked()
-        first = self.inbox.get(timeout)
-        self._waiting.extend(([first] if first else []) + self.inbox.drain())
+        self._waiting.extend(take(self.inbox, timeout))
 
     @property
     def truths(self) -> list[WorldTruth]:

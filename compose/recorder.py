@@ -92,9 +92,7 @@ class McapRecorder:
     def __init__(self, path: str | Path, keys: RunKeys, tlog_path: str | Path | None = None,
                  chunk_size: int = CHUNK_SIZE, foxglove: bool = True,
                  log_time: str = SIM_TIME) -> None:
-        # Key -> message kind (protocol.codec.MESSAGE_KINDS) of the msgpack keys.
-        self._kinds = {keys.world_truth: "world_truth", keys.world_events: "world_event",
-                       keys.uav_tracks: "track_list", keys.ugv_plan: "plan_state"}
+        self._kinds = keys.message_kinds()
         self._mavlink = frozenset((keys.uav_mavlink, keys.ugv_telemetry, keys.ugv_command))
         self._file: BinaryIO = open(path, "wb")  # noqa: SIM115 - closed in close()
         self._tlog = TlogFiles(tlog_path, keys.uav_mavlink) if tlog_path else None

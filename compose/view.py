@@ -154,8 +154,7 @@ def run(args: argparse.Namespace) -> int:
 def _serve(inbox: Inbox, keys: RunKeys, converter: FoxgloveConverter, player: Player,
            channels: dict[str, foxglove.Channel], listener: _Subscribed, stop: threading.Event,
            args: argparse.Namespace) -> None:
-    kinds = {keys.world_truth: "world_truth", keys.world_events: "world_event",
-             keys.uav_tracks: "track_list", keys.ugv_plan: "plan_state"}
+    kinds = keys.message_kinds()
     began = time.monotonic()
     final_queued = False
     while not stop.is_set():

@@ -14,7 +14,9 @@ from __future__ import annotations
 
 import hashlib
 import threading
+from contextlib import ExitStack
 from dataclasses import dataclass
+from typing import Self
 
 import msgpack
 import zenoh
@@ -62,8 +64,9 @@ class IdentityWatch:
         self._alive: set[Identity] = set()
         self._seen: set[Identity] = set()
         self._changed = threading.Condition()
-        self._sub = session.liveliness().declare_subscriber(
-            f"{keys.prefix}/identity/{WORLD}/**", self._on_sample, history=True)
+        self._stack = ExitStack()
+        self._stack.enter_context(session.liveliness().declare_subscriber(
+            f"{keys.prefix}/identity/{WORLD}/**", self._on_sample, history=True))
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
         try:
@@ -95,7 +98,14 @@ class IdentityWatch:
             return sorted(self._alive)
 
     def undeclare(self) -> None:
-        self._sub.undeclare()  # type: ignore[no-untyped-call]
+        """Undeclare the subscriber (as leaving the ``with`` block does)."""
+        self._stack.close()
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        self._stack.close()
 
 
 def check_digest(watch: IdentityWatch, scenario: Scenario, timeout: float) -> str | None:

@@ -75,6 +75,12 @@ class RunKeys:
     def ugv_plan(self) -> str:
         return f"{self.prefix}/ugv/plan"
 
+    def message_kinds(self) -> dict[str, str]:
+        """Key -> message kind (a name of :data:`protocol.codec.MESSAGE_KINDS`) of every
+        msgpack key: what a recorder, a viewer or a collector decodes each key as."""
+        return {self.world_truth: "world_truth", self.world_events: "world_event",
+                self.uav_tracks: "track_list", self.ugv_plan: "plan_state"}
+
     @property
     def alive_all(self) -> str:
         return f"{self.prefix}/alive/*"

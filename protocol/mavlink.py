@@ -26,6 +26,7 @@ from protocol.errors import ProtocolError
 from protocol.messages import VehicleState, VelocityCommand
 
 __all__ = [
+    "ARM_DISARM",
     "FRAMES_PER_PAYLOAD",
     "FRAME_MAX",
     "PAYLOAD_MAX",
@@ -55,6 +56,8 @@ UGV_SYSTEM = 1
 UAV_SYSTEM = 2
 """MAVLink system id of the UAV (a QUADROTOR, component 1)."""
 PLANNER_SYSTEM = 255 - 10
+ARM_DISARM = mavlink2.MAV_CMD_COMPONENT_ARM_DISARM
+"""COMMAND_LONG that arms (param1 = 1) or disarms (0) a vehicle: 400."""
 IGNORE_POSITION = 0b000000111
 IGNORE_VELOCITY_XY = 0b000011000
 IGNORE_ACCELERATION = 0b111000000

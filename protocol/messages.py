@@ -8,6 +8,7 @@ velocities in m/s. Sequences are tuples so that messages stay hashable and immut
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from enum import StrEnum
 
@@ -132,8 +133,9 @@ class Track:
 class TrackList:
     """The observer's output for one frame: published on ``uav/tracks``.
 
-    ``source_tick`` and ``source_stamp_ns`` identify the truth frame (or sensor frame)
-    the tracks were computed from, so the receiver can measure the pipeline's age.
+    ``source_tick``, ``source_t`` and ``source_stamp_ns`` identify the truth frame (or
+    sensor frame) the tracks were computed from, so the receiver can measure the
+    pipeline's age and stamp the positions with the time they were true.
     """
 
     tick: int
@@ -142,7 +144,14 @@ class TrackList:
     tracks: tuple[Track, ...]
     source_tick: int = 0
     source_stamp_ns: int = 0
+    source_t: float = math.nan
+    """Simulation time of the sensor frame (s), when the track positions were true; left
+    out (NaN), the list is fresh: ``t``."""
     schema_version: int = SCHEMA_VERSION
+
+    def __post_init__(self) -> None:
+        if math.isnan(self.source_t):
+            object.__setattr__(self, "source_t", self.t)
 
 
 @dataclass(frozen=True, slots=True)

@@ -17,8 +17,10 @@ import threading
 import time
 from collections import deque
 from collections.abc import Sequence
+from contextlib import ExitStack
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Self
 
 import zenoh
 
@@ -36,6 +38,7 @@ __all__ = [
     "TransportOptions",
     "access_control",
     "check_endpoint",
+    "take",
     "zenoh_config",
 ]
 
@@ -254,6 +257,13 @@ class Inbox:
         return {"inbox_overflows": self.overflows, "oversized": self.oversized}
 
 
+def take(inbox: Inbox, timeout: float) -> list[Received]:
+    """Wait up to ``timeout`` s for a first sample (0: do not wait), then take every
+    sample waiting: the drain loop of every process shell."""
+    first = inbox.get(timeout) if timeout > 0 else None
+    return ([first] if first is not None else []) + inbox.drain()
+
+
 class LivelinessWatch:
     """Which liveliness tokens under a key expression are alive right now."""
 
@@ -261,8 +271,9 @@ class LivelinessWatch:
         self._alive: set[str] = set()
         self._lock = threading.Lock()
         self._changed = threading.Condition(self._lock)
-        self._sub = session.liveliness().declare_subscriber(key_expr, self._on_sample,
-                                                            history=True)
+        self._stack = ExitStack()
+        self._stack.enter_context(session.liveliness().declare_subscriber(
+            key_expr, self._on_sample, history=True))
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
         with self._changed:
@@ -287,4 +298,11 @@ class LivelinessWatch:
             return self._changed.wait_for(lambda: self._alive.issuperset(keys), timeout)
 
     def undeclare(self) -> None:
-        self._sub.undeclare()  # type: ignore[no-untyped-call]
+        """Undeclare the subscriber (as leaving the ``with`` block does)."""
+        self._stack.close()
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        self._stack.close()

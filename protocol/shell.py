@@ -223,11 +223,8 @@ IDENTITY_WAIT = 3.0
 
 def _check_world_scenario(session: zenoh.Session, keys: RunKeys, scenario: Scenario) -> None:
     """Raise (exit 2) when world_sim serves another scenario than this ``--scenario``."""
-    watch = IdentityWatch(session, keys)
-    try:
+    with IdentityWatch(session, keys) as watch:
         reason = check_digest(watch, scenario, IDENTITY_WAIT)
-    finally:
-        watch.undeclare()
     if reason is not None:
         raise CosimError(reason)
 

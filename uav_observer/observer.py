@@ -76,7 +76,7 @@ class IdealObserver:
                   radius=o.radius, status=TrackStatus.CONFIRMED, hits=tick + 1, age=tick + 1)
             for o in obstacles
         )
-        return TrackList(tick=tick, t=t, stamp_ns=0, tracks=tracks, source_tick=tick)
+        return TrackList(tick=tick, t=t, stamp_ns=0, tracks=tracks, source_tick=tick, source_t=t)
 
 
 def to_protocol_tracks(tracks: TrackSet, publish_tentative: bool) -> tuple[Track, ...]:
@@ -137,8 +137,13 @@ class TrackerObserver:
             pending = (*pending, SensorFrame(tick, t, detections, footprint))
         self._state = advance(self._state, self._tracker, pending, t, s.sensor.latency,
                               s.tracker.publish_tentative)
+        return self._published(tick, t)
+
+    def _published(self, tick: int, t: float) -> TrackList:
+        last = self._state.last_frame  # None before the first sensor frame: time 0
         return TrackList(tick=tick, t=t, stamp_ns=0, tracks=self._state.tracks,
-                         source_tick=self._state.source_tick)
+                         source_tick=self._state.source_tick,
+                         source_t=0.0 if last is None else last.t)
 
     def update_external(self, frames: tuple[SensorFrame, ...], tick: int, t: float
                         ) -> TrackList:
@@ -147,8 +152,7 @@ class TrackerObserver:
         s = self._scenario
         self._state = advance(self._state, self._tracker, (*self._state.pending, *frames), t,
                               s.sensor.latency, s.tracker.publish_tentative)
-        return TrackList(tick=tick, t=t, stamp_ns=0, tracks=self._state.tracks,
-                         source_tick=self._state.source_tick)
+        return self._published(tick, t)
 
 
 def advance(

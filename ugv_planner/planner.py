@@ -104,14 +104,14 @@ def _still_held(held: HeldTarget | None, obstacle_id: int, case: Case, waypoint_
     return None if dx * dx + dy * dy <= tolerance * tolerance else held
 
 
-def observed_at(tracks: TrackList, dt: float | None) -> float:
-    """When the track positions were true (s): their sensor frame ``source_tick * dt``.
+def observed_at(tracks: TrackList) -> float:
+    """When the track positions were true (s): their sensor frame's ``source_t``.
 
     A slow sensor republishes its last list and a late one delivers old positions, so
     ``TrackList.t`` (the publication frame) would stamp stale positions as new and give
-    the cubic extrapolation a staircase. Without ``dt`` the list's own ``t`` is used.
+    the cubic extrapolation a staircase.
     """
-    return tracks.t if dt is None else tracks.source_tick * dt
+    return tracks.source_t
 
 
 def predicted_to(tracks: TrackList, t: float, observed: float) -> TrackList:
@@ -129,11 +129,11 @@ def predicted_to(tracks: TrackList, t: float, observed: float) -> TrackList:
 
 def paper_step(state: PaperState, tracks: TrackList, ugv: VehicleState, t: float,
                waypoints: Sequence[Vec], goal_tolerance: float,
-               config: PlannerConfig, dt: float | None = None) -> tuple[PaperState, Decision]:
+               config: PlannerConfig) -> tuple[PaperState, Decision]:
     """One frame of the paper's algorithm (Sec. II-A, Fig. 3) as a pure function."""
     robot = (ugv.x, ugv.y)
     index = advance_waypoint(state.waypoint_index, robot, waypoints, goal_tolerance)
-    observed = observed_at(tracks, dt)
+    observed = observed_at(tracks)
     if config.latency_compensation and config.track_input == "state":
         tracks, observed = predicted_to(tracks, t, observed), t
     memory = update_memory(state.memory, tracks.tracks, robot, observed,
@@ -170,18 +170,16 @@ class PaperPlanner:
     """The paper's local planner (Sec. II-A) over the global path ``waypoints``."""
 
     def __init__(self, config: PlannerConfig, waypoints: Sequence[Vec],
-                 goal_tolerance: float, dt: float | None = None) -> None:
+                 goal_tolerance: float) -> None:
         self._config = config
         self._waypoints = tuple(waypoints)
         self._goal_tolerance = goal_tolerance
-        self._dt = dt
         self._state = PaperState()
 
     @classmethod
     def from_scenario(cls, scenario: Scenario, params: None = None) -> PaperPlanner:
         """The plug-in constructor; its settings are ``[planner]``'s own fields."""
-        return cls(scenario.planner, scenario.waypoints, scenario.ugv.goal_tolerance,
-                   scenario.map.dt)
+        return cls(scenario.planner, scenario.waypoints, scenario.ugv.goal_tolerance)
 
     @property
     def state(self) -> PaperState:
@@ -192,7 +190,7 @@ class PaperPlanner:
              t: float) -> tuple[VelocityCommand, PlanState]:
         """One frame: see :func:`paper_step`."""
         self._state, decision = paper_step(self._state, tracks, ugv, t, self._waypoints,
-                                           self._goal_tolerance, self._config, self._dt)
+                                           self._goal_tolerance, self._config)
         return decision.outputs(tick, t)
 
 

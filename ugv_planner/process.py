@@ -3,11 +3,9 @@
 It arms the UGV (COMMAND_LONG, waits for the COMMAND_ACK) before it declares itself
 alive, then streams one SET_POSITION_TARGET_LOCAL_NED per frame. In ``lockstep`` mode it
 answers frame k (its telemetry) with the plan for frame k's tracks; in ``realtime`` mode
-it plans as soon as newer tracks arrive, and at least once per frame. Failsafe: it
-commands a stop while the observer's liveliness token is gone, and in realtime also
-while its tracks or telemetry are older than ``timing.tracks_stale`` /
-``telemetry_stale`` (lockstep waits for frame k's tracks instead, see
-LOCKSTEP_TRACK_WAIT), and resumes when they return. It never subscribes to
+it plans as soon as newer tracks arrive, and at least once per frame. It commands a stop
+while :func:`ugv_planner.failsafe.failsafe_reason` gives a reason (observer lost, tracks
+or telemetry stale) and resumes when it gives none. It never subscribes to
 ``world/truth``.
 """
 
@@ -19,6 +17,7 @@ import logging
 import threading
 import time
 from collections.abc import Sequence
+from contextlib import ExitStack
 
 import zenoh
 
@@ -37,6 +36,8 @@ from protocol.shell import (
     run_process,
     setup_logging,
 )
+from ugv_planner.failsafe import FailsafeConfig, FailsafeLatch, LatchChange, ObserverPresence
+from ugv_planner.failsafe import failsafe_reason as decide
 from ugv_planner.registry import make_planner
 from ugv_planner.shell.link import UgvLink
 from ugv_planner.shell.vehicle_link import VehicleLink
@@ -45,13 +46,6 @@ __all__ = ["main"]
 
 OBSERVER_WAIT = 5.0
 """Seconds the planner waits, once armed, to see the observer before it goes live."""
-OBSERVER_GRACE = 1.0
-"""Seconds after the first frame within which a never-seen observer is waited for."""
-LOCKSTEP_TRACK_WAIT = 0.75
-"""Lockstep waits for frame k's tracks while the observer is alive, up to this fraction of
-``timing.lockstep_timeout`` (wall time), so a slow observer under load costs time, not
-determinism; world_sim waits the whole timeout, so the planner always answers first.
-A frozen observer loses its token at the 1 s link lease and is caught sooner."""
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -88,7 +82,7 @@ def check_links(scenario: Scenario) -> None:
 
 
 class PlannerShell:
-    """Wires the planner core to Zenoh and the UGV's MAVLink link."""
+    """Wires the planner core and its failsafe to Zenoh and the UGV's MAVLink link."""
 
     def __init__(self, session: zenoh.Session, scenario: Scenario, keys: RunKeys,
                  stop: threading.Event, log: logging.Logger,
@@ -99,87 +93,93 @@ class PlannerShell:
         # lockstep: the seeded link model where the frame is consumed (protocol/links.py)
         self.links = None if scenario.links.perfect else PlannerLinks(scenario)
         self.link = UgvLink(session, keys, scenario.map.dt, log, vehicle)
-        # BLOCK: recorders must get every decision (DROP loses samples in bursts)
-        self.plan_pub = session.declare_publisher(
-            keys.ugv_plan, congestion_control=zenoh.CongestionControl.BLOCK)
         self.observer_key = keys.alive("uav_observer")
-        self.observer_seen = False
-        self.first_frame_at = 0.0
-        self.failsafe_reason = ""
+        self.failsafe = FailsafeConfig.from_timing(scenario.timing)
+        self.presence = ObserverPresence()
+        self.latch = FailsafeLatch()
         self.last_tick = -1
 
     def run(self) -> int:
-        watch = LivelinessWatch(self.session, self.keys.alive_all)
-        try:
+        with ExitStack() as stack:
+            stack.callback(self._close)
+            # BLOCK: recorders must get every decision (DROP loses samples in bursts)
+            self.plan_pub = stack.enter_context(self.session.declare_publisher(
+                self.keys.ugv_plan, congestion_control=zenoh.CongestionControl.BLOCK))
+            watch = stack.enter_context(LivelinessWatch(self.session, self.keys.alive_all))
             if not self.link.arm(self.stop, timeout=60.0):
                 return ExitCode.STOPPED if self.stop.is_set() else ExitCode.PEER_UNAVAILABLE
             # world_sim starts when this token appears: first make sure the observer is
             # seen (a seen token means a link, so frame 0's tracks are not missed).
             if not watch.wait_for([self.observer_key], OBSERVER_WAIT):
                 self.log.warning("no observer after %.0f s; going live without", OBSERVER_WAIT)
-            token = self.session.liveliness().declare_token(self.keys.alive("ugv_planner"))
-            self.log.info("armed; planning (%s, %s)", self.scenario.planner.name,
-                          self.scenario.timing.mode)
-            if self.scenario.timing.mode == "lockstep":
-                self._lockstep(watch)
-            else:
-                self._realtime(watch)
-            token.undeclare()  # type: ignore[no-untyped-call]
+            with self.session.liveliness().declare_token(self.keys.alive("ugv_planner")):
+                self.log.info("armed; planning (%s, %s)", self.scenario.planner.name,
+                              self.scenario.timing.mode)
+                if self.failsafe.lockstep:
+                    self._lockstep(watch)
+                else:
+                    self._realtime(watch)
             self.link.disarm()
-        finally:
-            self.log.info("counts %s", {**self.link.counts, **self.link.inbox.dropped,
-                                        "peak_rss_mib": peak_rss_mib()})
-            watch.undeclare()
-            self.link.close()
         return ExitCode.SUCCESS
+
+    def _close(self) -> None:
+        self.log.info("counts %s", {**self.link.counts, **self.link.inbox.dropped,
+                                    "peak_rss_mib": peak_rss_mib()})
+        self.link.close()
+
+    def _observer_lost(self, watch: LivelinessWatch, now: float) -> bool:
+        alive = watch.is_alive(self.observer_key)
+        if not alive:
+            self.link.forget_track_source()
+        self.presence = self.presence.update(alive, now)
+        return self.presence.lost(alive, now, self.failsafe.observer_grace)
 
     def _lockstep(self, watch: LivelinessWatch) -> None:
         """Answer each telemetry frame with the plan of the same frame's tracks."""
-        timing = self.scenario.timing
-        period = self.scenario.map.dt / timing.speed_factor
+        period = self.scenario.map.dt / self.scenario.timing.speed_factor
         while not self.stop.is_set():
             self.link.pump(0.02)
-            self._follow_observer(watch)
             frame = self.link.oldest_telemetry_after(self.last_tick)
             if frame is None:
+                if not watch.is_alive(self.observer_key):
+                    self.link.forget_track_source()
                 continue
             tick, state, arrived = frame
             tracks = self.link.tracks.get(tick)
+            now = time.monotonic()
+            lost = self._observer_lost(watch, now)
+            reason = decide(now, None if tracks is None else arrived, arrived, lost,
+                            self.failsafe)
             if tracks is not None:
                 self._plan_over_links(tracks, state, tick)
-            elif self._observer_lost(watch):
-                # Without an observer the episode runs at wall time, so one can come back.
-                self.stop.wait(max(0.0, arrived + period - time.monotonic()))
-                self._failsafe(tick, "observer lost")
-            elif time.monotonic() - arrived > LOCKSTEP_TRACK_WAIT * timing.lockstep_timeout:
-                self._failsafe(tick, "tracks stale")
+            elif reason is not None:
+                if lost:  # without an observer the episode runs at wall time
+                    self.stop.wait(max(0.0, arrived + period - time.monotonic()))
+                self._stop(tick, reason)
 
     def _realtime(self, watch: LivelinessWatch) -> None:
         """Plan as soon as newer tracks arrive, and at least once per frame period."""
-        timing = self.scenario.timing
-        period = self.scenario.map.dt / timing.speed_factor
+        period = self.scenario.map.dt / self.scenario.timing.speed_factor
         deadline = time.monotonic() + period
         planned = -1  # tick of the newest track list planned on
         while not self.stop.is_set():
             self.link.pump(max(0.0, deadline - time.monotonic()))
-            self._follow_observer(watch)
             tracks = self.link.newest_tracks()
             fresh = tracks is not None and tracks[0].tick > planned
             newest = self.link.newest_telemetry()
             if newest is None or (not fresh and time.monotonic() < deadline):
+                if not watch.is_alive(self.observer_key):
+                    self.link.forget_track_source()
                 continue
-            deadline = time.monotonic() + period
+            now = deadline = time.monotonic()
+            deadline += period
             tick, state, arrived = newest
-            now = time.monotonic()
-            if self.link.vehicle_lost():
-                self._failsafe(tick, "vehicle heartbeat lost")
-            elif (now - arrived) * timing.speed_factor > timing.telemetry_stale:
-                self._failsafe(tick, "telemetry stale")
-            elif self._observer_lost(watch):
-                self._failsafe(tick, "observer lost")
-            elif tracks is None or (now - tracks[1]) * timing.speed_factor > timing.tracks_stale:
-                self._failsafe(tick, "tracks stale")
-            else:
+            reason = decide(now, None if tracks is None else tracks[1], arrived,
+                            self._observer_lost(watch, now), self.failsafe,
+                            self.link.vehicle_lost())
+            if reason is not None:
+                self._stop(tick, reason)
+            elif tracks is not None:
                 planned = tracks[0].tick
                 self._plan(tracks[0], state, tick)
 
@@ -189,35 +189,21 @@ class PlannerShell:
             return
         got, own, reason = self.links.plan_inputs(tracks, state, tick * self.scenario.map.dt)
         if got is None or own is None:
-            self._failsafe(tick, reason)
+            self._stop(tick, reason)
         else:
             self._plan(got, own, tick)
 
-    def _follow_observer(self, watch: LivelinessWatch) -> None:
-        if not watch.is_alive(self.observer_key):
-            self.link.forget_track_source()
-
-    def _observer_lost(self, watch: LivelinessWatch) -> bool:
-        """The observer's token went away after it was seen, or never came within
-        OBSERVER_GRACE of the first frame (at start its token may reach this process a
-        moment after world_sim, which waited for it, sent frame 0)."""
-        alive = watch.is_alive(self.observer_key)
-        self.observer_seen = self.observer_seen or alive
-        now = time.monotonic()
-        self.first_frame_at = self.first_frame_at or now
-        return not alive and (self.observer_seen or now - self.first_frame_at > OBSERVER_GRACE)
-
     def _plan(self, tracks: TrackList, state: VehicleState, tick: int) -> None:
-        if self.failsafe_reason:
+        self.latch, change = self.latch.step("")
+        if change is LatchChange.CLEARED:
             self.log.warning("failsafe cleared at tick %d: resuming", tick)
-            self.failsafe_reason = ""
         command, plan = self.planner.plan(tracks, state, tick, tick * self.scenario.map.dt)
         self._send(command, plan)
 
-    def _failsafe(self, tick: int, reason: str) -> None:
-        if reason != self.failsafe_reason:
+    def _stop(self, tick: int, reason: str) -> None:
+        self.latch, change = self.latch.step(reason)
+        if change is LatchChange.ENTERED:
             self.log.warning("failsafe at tick %d: %s, commanding a stop", tick, reason)
-            self.failsafe_reason = reason
         t = tick * self.scenario.map.dt
         self._send(VelocityCommand(tick, t, 0.0, 0.0), PlanState(tick, t, 0, case=-1))
 

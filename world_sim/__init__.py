@@ -7,7 +7,7 @@ call :meth:`World.step` once per frame.
 from world_sim.collision import closest_approach, collides, separation
 from world_sim.trajectory import ObstacleField, ObstacleTrajectory, Segment, mirror, obstacle_rng
 from world_sim.uav import initial_uav, uav_step
-from world_sim.ugv import UgvBody, failsafe_active, initial_ugv, ugv_step
+from world_sim.ugv import UgvBody, arm_ugv, failsafe_active, initial_ugv, ugv_step
 from world_sim.world import Outcome, World, segment_point_distance
 
 __all__ = [
@@ -17,6 +17,7 @@ __all__ = [
     "Segment",
     "UgvBody",
     "World",
+    "arm_ugv",
     "closest_approach",
     "collides",
     "failsafe_active",

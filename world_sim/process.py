@@ -114,7 +114,7 @@ class WorldShell:
                  gcs: tuple[int, int] | None = None) -> None:
         self.session, self.scenario, self.keys, self.stop, self.log = (
             session, scenario, keys, stop, log)
-        self.world = World(scenario)
+        self.world = World(scenario, armed=False)  # until an ARM_DISARM is accepted
         self.inbox = Inbox(COMMAND_INBOX, PAYLOAD_MAX)
         self.authority = Authority(log, gcs)
         self.parser = MavlinkParser()
@@ -209,6 +209,7 @@ class WorldShell:
                 next_frame, command = self._no_catch_up(next_frame, period, truth, command)
             if self.autopilot.holding:
                 command = VelocityCommand(truth.tick, truth.t, 0.0, 0.0)
+            self.world.arm(self.autopilot.armed)
             truth, events = self.world.step(command, time.time_ns())
             for event in events:
                 self.telemetry.publish_event(event)

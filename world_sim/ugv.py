@@ -13,6 +13,11 @@ Two models (``ugv.model``), both with the same setpoint handling and failsafe:
   value; limiting the turn keeps |v1| and shrinks the angle to v0, so |v1 - v0| only
   shrinks: all limits hold together.
 
+Arming gate (``armed``): a disarmed body takes no setpoint and brakes to rest as on
+setpoint loss; arming starts it with no setpoint in force (rest, fresh at that frame),
+so nothing sent before a disarm comes back. The autopilot shell decides who may arm
+(MAVLink COMMAND_LONG ARM_DISARM) and feeds the result in with :func:`arm_ugv`.
+
 A setpoint stays in force until replaced. When none arrived for more than
 ``ugv.setpoint_timeout`` s of simulation time (the setpoint-loss failsafe, as PX4's
 COM_OF_LOSS_T) the body brakes to a stop: the rover at its maximum deceleration, the
@@ -23,14 +28,14 @@ Frames: x north, y east (NED); yaw = atan2(vy, vx) while moving.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from protocol.messages import VehicleState, VelocityCommand
 from protocol.scenario import MapConfig, UgvConfig
 
 __all__ = [
-    "TIME_EPSILON", "UgvBody", "clip_norm", "failsafe_active", "initial_ugv", "limit_turn",
-    "ugv_step",
+    "TIME_EPSILON", "UgvBody", "arm_ugv", "clip_norm", "failsafe_active", "initial_ugv",
+    "limit_turn", "ugv_step",
 ]
 
 TIME_EPSILON = 1e-9
@@ -53,6 +58,8 @@ class UgvBody:
     """Velocity setpoint in force (m/s)."""
     setpoint_tick: int = 0
     """Frame at which the setpoint in force arrived."""
+    armed: bool = True
+    """Disarmed, setpoints have no effect and the body brakes to rest."""
 
     @property
     def vehicle_state(self) -> VehicleState:
@@ -60,9 +67,21 @@ class UgvBody:
         return VehicleState(self.x, self.y, 0.0, self.vx, self.vy, 0.0, self.yaw)
 
 
-def initial_ugv(cfg: UgvConfig) -> UgvBody:
-    """The UGV at rest at its start, with no setpoint yet (a zero setpoint at tick 0)."""
-    return UgvBody(x=float(cfg.start[0]), y=float(cfg.start[1]))
+def initial_ugv(cfg: UgvConfig, armed: bool = True) -> UgvBody:
+    """The UGV at rest at its start, with no setpoint yet (a zero setpoint at tick 0).
+
+    In-process runs start armed; world_sim starts disarmed and waits for an ARM command.
+    """
+    return UgvBody(x=float(cfg.start[0]), y=float(cfg.start[1]), armed=armed)
+
+
+def arm_ugv(body: UgvBody, armed: bool, tick: int) -> UgvBody:
+    """The body armed or disarmed at frame ``tick``; arming clears the setpoint in force."""
+    if armed == body.armed:
+        return body
+    if armed:
+        return replace(body, armed=True, setpoint=(0.0, 0.0), setpoint_tick=tick)
+    return replace(body, armed=False)
 
 
 def clip_norm(x: float, y: float, limit: float) -> tuple[float, float]:
@@ -136,10 +155,15 @@ def ugv_step(
     ``command`` is the setpoint that arrived at frame ``tick`` (None: none arrived).
     The centre is kept in [0, width] x [0, height] (start and goal may be corners).
     """
-    setpoint, setpoint_tick = _accept(body, command, tick)
     dt = m.dt
-    # after the setpoint-loss timeout the target is rest: brake at max deceleration
-    target = (0.0, 0.0) if _setpoint_lost(setpoint_tick, tick, cfg, dt) else setpoint
+    if body.armed:
+        setpoint, setpoint_tick = _accept(body, command, tick)
+    else:  # the arming gate: a disarmed autopilot takes no setpoint
+        setpoint, setpoint_tick = body.setpoint, body.setpoint_tick
+    # disarmed, or after the setpoint-loss timeout, the target is rest: brake at max
+    # deceleration
+    stopped = not body.armed or _setpoint_lost(setpoint_tick, tick, cfg, dt)
+    target = (0.0, 0.0) if stopped else setpoint
     # the setpoint is first limited to v_max, so an over-fast one is reached in finite time
     target = clip_norm(target[0], target[1], cfg.max_speed)
     if cfg.model == "kinematic":
@@ -153,4 +177,4 @@ def ugv_step(
         x, vx = _clamp(body.x + 0.5 * (body.vx + vx) * dt, vx, m.width)
         y, vy = _clamp(body.y + 0.5 * (body.vy + vy) * dt, vy, m.height)
     yaw = math.atan2(vy, vx) if math.hypot(vx, vy) > _MOVING else body.yaw
-    return UgvBody(x, y, vx, vy, yaw, setpoint, setpoint_tick)
+    return UgvBody(x, y, vx, vy, yaw, setpoint, setpoint_tick, body.armed)

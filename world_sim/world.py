@@ -33,7 +33,7 @@ from protocol.scenario import Scenario
 from world_sim.collision import ComplexArray, as_complex, closest_approach, separation
 from world_sim.trajectory import ObstacleField
 from world_sim.uav import initial_uav, uav_step
-from world_sim.ugv import TIME_EPSILON, UgvBody, initial_ugv, ugv_step
+from world_sim.ugv import TIME_EPSILON, UgvBody, arm_ugv, initial_ugv, ugv_step
 
 __all__ = ["BLOCK_FRAMES", "Outcome", "World", "segment_point_distance"]
 
@@ -64,10 +64,10 @@ def segment_point_distance(
 class World:
     """Ground truth of one episode; tick 0 is t = 0, each ``step`` adds one frame."""
 
-    def __init__(self, scenario: Scenario) -> None:
+    def __init__(self, scenario: Scenario, armed: bool = True) -> None:
         self._scenario = scenario
         self._field = ObstacleField(scenario)
-        self._ugv: UgvBody = initial_ugv(scenario.ugv)
+        self._ugv: UgvBody = initial_ugv(scenario.ugv, armed)
         self._uav: VehicleState = initial_uav(scenario.uav, scenario.ugv.start)
         self._tick = 0
         self._waypoint_index = 0
@@ -122,6 +122,15 @@ class World:
     def t(self) -> float:
         """Current simulation time (s): tick * dt."""
         return self._tick * self._scenario.map.dt
+
+    @property
+    def armed(self) -> bool:
+        """Whether the UGV's autopilot is armed (it takes setpoints)."""
+        return self._ugv.armed
+
+    def arm(self, armed: bool) -> None:
+        """Arm or disarm the UGV from the current frame on (see ``world_sim.ugv``)."""
+        self._ugv = arm_ugv(self._ugv, armed, self._tick)
 
     @property
     def done(self) -> bool:

@@ -13,14 +13,14 @@ from typing import Any
 
 import pytest
 
-from protocol.mavlink import UGV_SYSTEM, MavlinkWriter
+from protocol.mavlink import ARM_DISARM, UGV_SYSTEM, MavlinkWriter
 from protocol.scenario import load_scenario
 
 pytestmark = pytest.mark.integration
 
 ROOT = Path(__file__).resolve().parents[2]
 PAPER = load_scenario(ROOT / "compose" / "scenarios" / "paper.toml")
-ARM_DISARM, ACCEPTED = 400, 0
+ACCEPTED = 0
 WINDOW = 1.5
 """Observation window (s) of the negative check, after the planner's other subscriptions
 are visible here: declarations propagate in about 0.5 s on this machine."""

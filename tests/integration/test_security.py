@@ -24,7 +24,7 @@ from protocol.certs import make_certs
 from protocol.codec import decode, encode
 from protocol.identity import Identity
 from protocol.keys import RunKeys
-from protocol.mavlink import PLANNER_SYSTEM, UGV_SYSTEM, MavlinkWriter
+from protocol.mavlink import ARM_DISARM, PLANNER_SYSTEM, UGV_SYSTEM, MavlinkWriter
 from protocol.messages import Track, TrackList, VehicleState, VelocityCommand, WorldTruth
 from protocol.scenario import Scenario, load_scenario, with_overrides
 from protocol.session import TransportOptions, zenoh_config
@@ -35,7 +35,7 @@ ROOT = Path(__file__).resolve().parents[2]
 PAPER = with_overrides(load_scenario(ROOT / "compose" / "scenarios" / "paper.toml"),
                        {"seed": 2})
 DT = PAPER.map.dt
-ARM_DISARM = mavlink2.MAV_CMD_COMPONENT_ARM_DISARM
+
 FORGED_TICKS = range(0, 120)
 """Ticks the intruder sends setpoints for on every round: each frame is answered first."""
 BIG = 8 * 1024 * 1024

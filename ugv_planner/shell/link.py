@@ -10,6 +10,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from contextlib import ExitStack
 from typing import Any
 
 import zenoh
@@ -19,6 +20,7 @@ from protocol.codec import decode
 from protocol.errors import ProtocolError
 from protocol.keys import RunKeys
 from protocol.mavlink import (
+    ARM_DISARM,
     PAYLOAD_MAX,
     PLANNER_SYSTEM,
     UGV_SYSTEM,
@@ -28,12 +30,11 @@ from protocol.mavlink import (
     tick_of,
 )
 from protocol.messages import TrackList, VehicleState, VelocityCommand
-from protocol.session import Inbox
+from protocol.session import Inbox, take
 from ugv_planner.shell.vehicle_link import VehicleLink
 
 __all__ = ["UgvLink"]
 
-ARM_DISARM = mavlink2.MAV_CMD_COMPONENT_ARM_DISARM
 SET_MODE = mavlink2.MAV_CMD_DO_SET_MODE
 OFFBOARD = 6.0
 """PX4's custom main mode OFFBOARD (world_sim: GUIDED)."""
@@ -56,10 +57,11 @@ class UgvLink:
                  log: logging.Logger, vehicle: VehicleLink | None = None) -> None:
         self.keys, self.dt, self.log, self.vehicle = keys, dt, log, vehicle
         self.inbox = Inbox(INBOX, max_payloads={keys.ugv_telemetry: PAYLOAD_MAX})
-        self._subs = [session.declare_subscriber(keys.uav_tracks, self.inbox.callback)]
+        self._subs = ExitStack()
+        self._subs.enter_context(session.declare_subscriber(keys.uav_tracks, self.inbox.callback))
         if vehicle is None:  # else the vehicle's telemetry and commands use its link
-            self._subs.append(session.declare_subscriber(keys.ugv_telemetry,
-                                                         self.inbox.callback))
+            self._subs.enter_context(session.declare_subscriber(keys.ugv_telemetry,
+                                                                self.inbox.callback))
             self._command: Any = session.declare_publisher(
                 keys.ugv_command, congestion_control=zenoh.CongestionControl.BLOCK,
                 express=True)
@@ -83,10 +85,10 @@ class UgvLink:
 
     def pump(self, timeout: float) -> None:
         """Wait up to ``timeout`` s for samples, then parse everything waiting."""
-        first = self.inbox.get(timeout if self.vehicle is None else min(timeout, 0.01))
+        items = take(self.inbox, timeout if self.vehicle is None else min(timeout, 0.01))
         if self.vehicle is not None:
             self._pump_vehicle(self.vehicle)
-        for item in ([first] if first else []) + self.inbox.drain():
+        for item in items:
             try:
                 if item.key == self.keys.uav_tracks:
                     if self._from_observer(item.source):
@@ -255,8 +257,7 @@ class UgvLink:
         self._command.put(self._tx.command_long(ARM_DISARM, (0.0,)))
 
     def close(self) -> None:
-        for sub in self._subs:
-            sub.undeclare()  # type: ignore[no-untyped-call]
+        self._subs.close()
         if self.vehicle is not None:
             self.vehicle.close()
 

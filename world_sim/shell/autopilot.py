@@ -24,6 +24,7 @@ from pymavlink.dialects.v20 import common as mavlink2
 
 from protocol.errors import ProtocolError
 from protocol.mavlink import (
+    ARM_DISARM,
     SETPOINT_TYPES,
     UAV_SYSTEM,
     UGV_SYSTEM,
@@ -70,7 +71,11 @@ def mode_of(base_mode: int, custom_mode: int, sub_mode: int = 0) -> str | None:
 
 
 class Autopilot:
-    """Armed state, mode and the answers of both vehicles; setpoints out of ``handle``."""
+    """Armed state, mode and the answers of both vehicles; setpoints out of ``handle``.
+
+    ``armed`` is what the last accepted ARM_DISARM said (the heartbeat reports it); the
+    shell feeds it to :meth:`World.arm`, whose body ignores setpoints while disarmed.
+    """
 
     def __init__(self, scenario: Scenario, authority: Authority, log: logging.Logger,
                  counts: dict[str, int]) -> None:
@@ -119,7 +124,7 @@ class Autopilot:
                 self.requested.append((vehicle, *request))
         elif vehicle == UAV_SYSTEM:
             result = MAV.MAV_RESULT_UNSUPPORTED  # the UAV flies the scenario
-        elif command == MAV.MAV_CMD_COMPONENT_ARM_DISARM:
+        elif command == ARM_DISARM:
             result = self._arm(source, p[0] >= 0.5)
         elif command == MAV.MAV_CMD_DO_SET_MODE:
             result = self._set_mode(vehicle, source, int(p[0]), int(p[1]), int(p[2]), reply)
@@ -175,10 +180,13 @@ class Autopilot:
                 text = "setpoint rejected: " + str(exc).removeprefix("mavlink: ")
                 reply(UGV_SYSTEM, lambda w: w.statustext(text))
             return None
-        if not self.armed or self.holding:
+        if self.holding:
             self.counts["ignored"] += 1
             return None
-        self.counts["setpoints"] += 1
+        if not self.armed:  # passed on: the body's arming gate ignores it (world_sim.ugv)
+            self.counts["ignored"] += 1
+        else:
+            self.counts["setpoints"] += 1
         return command
 
 

@@ -58,7 +58,8 @@ tracks = st.builds(Track, id=int64, x=finite, y=finite, vx=finite, vy=finite,
                    status=st.sampled_from(TrackStatus), hits=int64, age=int64)
 track_lists = st.builds(
     TrackList, tick=int64, t=finite, stamp_ns=stamp,
-    tracks=st.lists(tracks, max_size=4).map(tuple), source_tick=int64, source_stamp_ns=stamp)
+    tracks=st.lists(tracks, max_size=4).map(tuple), source_tick=int64, source_stamp_ns=stamp,
+    source_t=finite)
 plan_states = st.builds(
     PlanState, tick=int64, t=finite, stamp_ns=stamp, case=st.integers(-1, 6),
     most_critical_obstacle=int64,
@@ -87,7 +88,7 @@ SAMPLES: dict[type[Any], Any] = {
                            _state(), _state(5.0), waypoint_index=1),
     WorldEvent: WorldEvent(30, 3.0, 5, EventKind.COLLISION, obstacle_id=3, distance=0.45),
     TrackList: TrackList(12, 1.2, 99, (_track(7), _track(8, TrackStatus.TENTATIVE)),
-                         source_tick=11, source_stamp_ns=98),
+                         source_tick=11, source_stamp_ns=98, source_t=1.1),
     PlanState: PlanState(12, 1.2, 99, case=3, most_critical_obstacle=7,
                          intermediate_target=(4.5, 5.5), waypoint_index=0, vx=1.4, vy=1.4),
 }

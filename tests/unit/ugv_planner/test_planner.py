@@ -173,31 +173,32 @@ def test_make_planner_chooses_by_name() -> None:
 def test_observations_are_stamped_with_the_sensor_frame_not_the_publication() -> None:
     """A 5 Hz sensor republishes each list on the next 10 Hz frame: the memory must not
     store the repeat as a new observation (a staircase for the cubic extrapolation)."""
-    planner = PaperPlanner(PlannerConfig(), [TARGET], 0.2, dt=DT)
+    planner = PaperPlanner(PlannerConfig(), [TARGET], 0.2)
     for tick in range(8):
         source = tick - tick % 2  # sensor frames on even ticks, repeated on odd ones
         x = 2.0 - 0.05 * source
         track = Track(7, x, 0.8, -0.5, 0.0, (0.0,) * 16, 0.25)
-        planner.plan(TrackList(tick, tick * DT, 0, (track,), source_tick=source),
+        planner.plan(TrackList(tick, tick * DT, 0, (track,), source_tick=source,
+                               source_t=source * DT),
                      VehicleState(0.0, 0.0), tick, tick * DT)
     history = planner.state.memory[7]
     assert [round(o.t, 9) for o in history] == [0.0, 0.2, 0.4, 0.6]
     assert [o.x for o in history] == pytest.approx([2.0, 1.9, 1.8, 1.7])
-    legacy = PaperPlanner(PlannerConfig(), [TARGET], 0.2)  # no dt: stamped with TrackList.t
-    legacy.plan(TrackList(3, 0.3, 0, (Track(7, 2.0, 0.8, 0, 0, (0.0,) * 16, 0.25),),
-                          source_tick=1), VehicleState(0.0, 0.0), 3, 0.3)
-    assert legacy.state.memory[7][-1].t == 0.3
+    fresh = PaperPlanner(PlannerConfig(), [TARGET], 0.2)  # no source_t: the list is fresh
+    fresh.plan(TrackList(3, 0.3, 0, (Track(7, 2.0, 0.8, 0, 0, (0.0,) * 16, 0.25),)),
+               VehicleState(0.0, 0.0), 3, 0.3)
+    assert fresh.state.memory[7][-1].t == 0.3
 
 
 def test_latency_compensation_predicts_tracks_to_now() -> None:
     """Tracks from 0.3 s ago enter the memory moved by v * 0.3 s and stamped now; off
     (the paper), they enter as they are, stamped with their sensor frame."""
     track = Track(4, 2.0, 0.5, -1.0, 0.5, (0.0,) * 16, 0.25)
-    late = TrackList(10, 1.0, 0, (track,), source_tick=7)
-    on = PaperPlanner(PlannerConfig(latency_compensation=True), [TARGET], 0.2, dt=DT)
+    late = TrackList(10, 1.0, 0, (track,), source_tick=7, source_t=7 * DT)
+    on = PaperPlanner(PlannerConfig(latency_compensation=True), [TARGET], 0.2)
     on.plan(late, VehicleState(0.0, 0.0), 10, 1.0)
     seen = on.state.memory[4][-1]
     assert (seen.t, seen.x, seen.y) == pytest.approx((1.0, 1.7, 0.65))
-    off = PaperPlanner(PlannerConfig(), [TARGET], 0.2, dt=DT)
+    off = PaperPlanner(PlannerConfig(), [TARGET], 0.2)
     off.plan(late, VehicleState(0.0, 0.0), 10, 1.0)
     assert (off.state.memory[4][-1].t, off.state.memory[4][-1].x) == pytest.approx((0.7, 2.0))

@@ -1,4 +1,4 @@
-"""The UGV autopilot: the kinematic and rover models, setpoint-loss failsafe, map."""
+"""The UGV autopilot: the kinematic and rover models, setpoint-loss failsafe, arming, map."""
 
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from protocol.messages import VelocityCommand
-from protocol.scenario import MapConfig, UgvConfig
-from world_sim import UgvBody, failsafe_active, initial_ugv, ugv_step
+from protocol.scenario import MapConfig, Scenario, UgvConfig
+from world_sim import UgvBody, World, arm_ugv, failsafe_active, initial_ugv, ugv_step
 from world_sim.ugv import limit_turn
 
 CFG = UgvConfig(start=(50.0, 50.0), model="rover", max_speed=2.0, max_acceleration=2.0,
@@ -158,3 +158,48 @@ def test_wall_stops_the_outward_motion_and_yaw_follows_velocity() -> None:
     assert body.yaw == pytest.approx(math.pi / 2)
     state = body.vehicle_state
     assert (state.x, state.y, state.z, state.yaw) == (0.0, body.y, 0.0, body.yaw)
+
+
+# ------------------------------------------------------------------ the arming gate
+
+def test_a_disarmed_body_takes_no_setpoint() -> None:
+    body = initial_ugv(KINEMATIC, armed=False)
+    for tick in range(5):
+        body = ugv_step(body, cmd(tick, 1.0, 0.0), tick, KINEMATIC, BIG)
+    assert (body.x, body.y, body.vx, body.vy) == (50.0, 50.0, 0.0, 0.0)
+    assert (body.setpoint, body.setpoint_tick, body.armed) == ((0.0, 0.0), 0, False)
+
+
+def test_arming_starts_fresh_at_that_frame_and_the_next_setpoint_drives() -> None:
+    body = arm_ugv(initial_ugv(KINEMATIC, armed=False), True, 7)
+    assert (body.armed, body.setpoint, body.setpoint_tick) == (True, (0.0, 0.0), 7)
+    body = ugv_step(body, cmd(7, 1.0, 0.0), 7, KINEMATIC, BIG)
+    assert (body.vx, body.x) == (1.0, pytest.approx(50.1))
+    assert arm_ugv(body, True, 9) is body  # arming an armed body changes nothing
+
+
+def test_disarming_brakes_the_rover_at_max_deceleration_and_rearming_forgets_the_setpoint(
+        ) -> None:
+    body = UgvBody(x=50.0, y=50.0, vx=1.0, setpoint=(1.0, 0.0))
+    body = arm_ugv(body, False, 0)
+    speeds = []
+    for tick in range(6):
+        body = ugv_step(body, cmd(tick, 1.0, 0.0), tick, CFG, BIG)
+        speeds.append(body.vx)
+    assert speeds == pytest.approx([0.8, 0.6, 0.4, 0.2, 0.0, 0.0], abs=1e-12)
+    assert body.setpoint == (1.0, 0.0)  # the old one, not taken up again on arming:
+    body = ugv_step(arm_ugv(body, True, 6), None, 6, CFG, BIG)
+    assert (body.vx, body.setpoint) == (0.0, (0.0, 0.0))
+
+
+def test_the_world_starts_armed_in_process_and_disarmed_when_asked() -> None:
+    scenario = Scenario()
+    assert World(scenario).armed
+    world = World(scenario, armed=False)
+    go = VelocityCommand(0, 0.0, 1.0, 1.0)
+    truth, _ = world.step(go)
+    assert (truth.ugv.x, truth.ugv.y) == scenario.ugv.start
+    world.arm(True)
+    truth, _ = world.step(VelocityCommand(1, 0.1, 1.0, 1.0))
+    assert world.armed
+    assert truth.ugv.x > scenario.ugv.start[0]
