@@ -27,7 +27,8 @@ import zenoh
 from protocol.errors import CosimError, ExitCode, PeerUnavailable, ScenarioError
 from protocol.identity import IdentityWatch, check_digest
 from protocol.keys import RunKeys
-from protocol.scenario import Scenario, from_dict, load_scenario, with_overrides
+from protocol.overrides import apply_overrides, refuse_on_fetched
+from protocol.scenario import Scenario, from_dict, load_scenario
 from protocol.session import DEFAULT_ENDPOINT, TransportOptions, check_endpoint, zenoh_config
 
 __all__ = [
@@ -57,9 +58,13 @@ def add_common_arguments(parser: argparse.ArgumentParser, listens: bool = False)
                              "world_sim's world/scenario queryable")
     parser.add_argument("--run", default="default",
                         help="run name: every key lives under cosim/<run>/ (default: %(default)s)")
-    parser.add_argument("--seed", type=int, help="override the scenario's seed")
+    parser.add_argument("--seed", type=int,
+                        help="override the --scenario file's seed")
     parser.add_argument("--mode", choices=["lockstep", "realtime"],
-                        help="timing mode (default: the scenario's timing.mode)")
+                        help="override the --scenario file's timing.mode")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a field of the --scenario file, e.g. --set "
+                             "obstacles.count=8 (repeatable; as cosim run --set)")
     parser.add_argument("--zenoh-config", metavar="JSON5",
                         help="a Zenoh JSON5 config file; replaces --zenoh-mode/--listen/--connect")
     parser.add_argument("--zenoh-mode", default="peer", choices=["peer", "client"],
@@ -166,18 +171,11 @@ def fetch_scenario(session: zenoh.Session, keys: RunKeys, stop: threading.Event,
 
 def resolve_scenario(args: argparse.Namespace, session: zenoh.Session, keys: RunKeys,
                      stop: threading.Event) -> Scenario:
-    """The scenario from ``--scenario`` (plus --seed/--mode), or fetched from world_sim."""
-    if args.scenario is not None:
-        scenario = load_scenario(args.scenario)
-    else:
-        scenario = fetch_scenario(session, keys, stop)
-    overrides: dict[str, object] = {}
-    if args.seed is not None:
-        overrides["seed"] = args.seed
-    if args.mode is not None:
-        overrides["timing.mode"] = args.mode
-    return with_overrides(scenario, overrides) if overrides else scenario
-
+    """The ``--scenario`` file with --set/--seed/--mode applied, or world_sim's scenario
+    fetched as it is (overrides without --scenario are refused: world_sim decides)."""
+    if args.scenario is None:
+        return fetch_scenario(session, keys, stop)
+    return apply_overrides(load_scenario(args.scenario), args.set, args.seed, args.mode)
 
 
 @dataclass(frozen=True, slots=True)
@@ -256,6 +254,8 @@ def run_process(name: str, args: argparse.Namespace, body: Callable[[Process], i
     die_with_parent()
     try:
         keys = RunKeys(args.run)
+        if args.scenario is None:
+            refuse_on_fetched(args.set, args.seed, args.mode)
         with open_session(transport_options(args, name)) as session:
             scenario = resolve_scenario(args, session, keys, stop)
             if name != "world_sim":  # its own file, or --seed/--mode over the fetched one

@@ -6,12 +6,14 @@ is each process's exit status and log.
 
 from __future__ import annotations
 
+import threading
 from pathlib import Path
 from typing import Any
 
 import pytest
 
 from protocol.scenario import load_scenario, with_overrides
+from protocol.shell import fetch_scenario
 
 pytestmark = pytest.mark.integration
 
@@ -56,13 +58,41 @@ def test_an_observer_with_another_scenario_is_refused(cosim: Any) -> None:
     live.wait_alive(["uav_observer"], [same, world])  # the same scenario is welcome
 
 
-def test_a_planner_with_another_seed_is_refused(cosim: Any) -> None:
+def test_a_planner_with_its_own_file_and_another_seed_is_refused(cosim: Any) -> None:
     live = cosim.liveliness()
     world = cosim.world(cosim.scenario_file(PAPER))
     live.wait_alive(["world_sim"], [world])
-    planner = cosim.start("ugv_planner", "ugv_planner.process", ["--seed", "99"])
+    planner = cosim.start("ugv_planner", "ugv_planner.process",
+                          ["--scenario", str(cosim.scenario_file(PAPER, "mine")),
+                           "--seed", "99"])
 
     assert planner.popen.wait(EXIT_WITHIN) == 2
     lines = errors(planner.log())
     assert len(lines) == 1, planner.log()
     assert "differs from the one world_sim" in lines[0]
+
+
+@pytest.mark.parametrize("flags", [["--seed", "99"], ["--mode", "realtime"],
+                                   ["--set", "obstacles.count=8"]])
+def test_a_process_that_fetches_the_scenario_refuses_overrides(cosim: Any,
+                                                                flags: list[str]) -> None:
+    """world_sim is the authority: a fetching process cannot disagree with it."""
+    planner = cosim.start("ugv_planner", "ugv_planner.process", flags)
+
+    assert planner.popen.wait(EXIT_WITHIN) == 2
+    lines = errors(planner.log())
+    assert len(lines) == 1, planner.log()
+    assert f"{flags[0]} without --scenario" in lines[0]
+
+
+def test_world_sim_serves_its_file_with_set_applied(cosim: Any) -> None:
+    live = cosim.liveliness()
+    world = cosim.start("world_sim", "world_sim.process",
+                        ["--scenario", str(cosim.scenario_file(PAPER)), "--listen",
+                         "tcp/127.0.0.1:0", "--set", "obstacles.count=8", "--seed", "6",
+                         "--wait-for", "nobody_comes"])
+    live.wait_alive(["world_sim"], [world])
+
+    served = fetch_scenario(cosim.session, cosim.keys, threading.Event(), timeout=EXIT_WITHIN)
+    assert (served.obstacles.count, served.seed) == (8, 6)
+    assert served == with_overrides(PAPER, {"obstacles.count": 8, "seed": 6})
