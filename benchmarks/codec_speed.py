@@ -3,11 +3,12 @@
 Decode is timed on the fast path (exact, valid data) and, for comparison, on the full
 field-by-field checker that names the field of any rejection.
 
-    python benchmarks/codec_speed.py
+    python benchmarks/codec_speed.py [--counts 10 100] [--number 200]
 """
 
 from __future__ import annotations
 
+import argparse
 import sys
 import timeit
 from typing import Any
@@ -27,14 +28,20 @@ def samples(n: int) -> list[Any]:
             TrackList(1, 0.1, 5, tracks)]
 
 
-def best_us(fn: Any, number: int = 200) -> float:
+def best_us(fn: Any, number: int) -> float:
     return min(timeit.repeat(fn, number=number, repeat=5)) / number * 1e6
 
 
 def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--counts", type=int, nargs="+", default=[10, 100],
+                   help="items per message (default: 10 100)")
+    p.add_argument("--number", type=int, default=200,
+                   help="calls per timing; the best of 5 is kept (default: %(default)s)")
+    args = p.parse_args()
     print("| message | bytes | encode (us) | decode (us) | full checker decode (us) |")
     print("|---|---|---|---|---|")
-    for n in (10, 100):
+    for n in args.counts:
         for msg in samples(n):
             cls, payload = type(msg), encode(msg)
             check = _checker(cls)
@@ -43,9 +50,9 @@ def main() -> int:
                      ) -> Any:
                 return check(msgpack.unpackb(payload, raw=False), name)
             print(f"| {cls.__name__}, {n} items | {len(payload)} | "
-                  f"{best_us(lambda m=msg: encode(m)):.1f} | "
-                  f"{best_us(lambda p=payload, c=cls: decode(p, c)):.1f} | "
-                  f"{best_us(full):.1f} |")
+                  f"{best_us(lambda m=msg: encode(m), args.number):.1f} | "
+                  f"{best_us(lambda p=payload, c=cls: decode(p, c), args.number):.1f} | "
+                  f"{best_us(full, args.number):.1f} |")
     return 0
 
 

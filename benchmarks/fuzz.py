@@ -26,7 +26,8 @@ def row(result: FuzzResult) -> None:
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--cases", type=int, default=10_000, help="cases per kind (default: 10000)")
-    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--seed", type=int, default=1,
+                   help="hypothesis seed of every entry point (default: %(default)s)")
     args = p.parse_args()
     print("| entry point | message kind | cases | crashes | s |\n|---|---|---|---|---|")
     started = time.perf_counter()

@@ -1,13 +1,19 @@
-"""Multi-process loop rate: lockstep frames/s and truth -> tracks -> setpoint round trip.
+"""Multi-process loop rate: lockstep frames/s and truth -> setpoint round trip, against the floor.
 
-For 10 and 100 obstacles it runs a mission as real processes (``compose.launcher.up``)
-and reads world_sim's own measurement (frame k published -> setpoint for k received,
-one clock, so no clock sync is involved). Beside it, the floor: a raw Zenoh ping-pong
-between two Python processes with a payload of the truth message's size. With
-``--realtime`` it also runs realtime mode, where the figure is the latency the stack
-adds from truth to setpoint.
+The floor is measured in the same run: a raw Zenoh relay of three hops between three
+Python processes (A -> B -> C -> A, the lockstep frame's world_sim -> uav_observer ->
+ugv_planner -> world_sim), B and C republishing from their subscriber callbacks, A timing
+each round trip with a blocking ``recv()`` on its main thread. The payloads are those of
+the frame: a truth message of the same size out, a track list's size on the middle hop,
+a 65-byte MAVLink setpoint back.
 
-    python benchmarks/lockstep_rate.py
+Then, for each obstacle count, a lockstep mission as real processes
+(``compose.launcher.up``) and world_sim's own measurement (frame k published -> setpoint
+for k received, one clock); with ``--realtime``, a realtime x1 mission of at least
+``--realtime-frames`` frames, where the figure is the latency the stack adds from truth to
+setpoint. Every line carries the 1-minute load average.
+
+    python benchmarks/lockstep_rate.py [--counts 10 100] [--realtime-frames 3000]
 """
 
 from __future__ import annotations
@@ -22,6 +28,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import zenoh
@@ -29,100 +36,165 @@ import zenoh
 from compose.launcher import free_port, up
 from protocol.codec import encode
 from protocol.scenario import Scenario, load_scenario, with_overrides
+from uav_observer import make_observer
 from world_sim import World
 
 ROOT = Path(__file__).resolve().parent.parent
-PONGER = """
-import json, sys, threading, zenoh
+RELAY = """
+import json, sys, zenoh
 c = zenoh.Config(); c.insert_json5("mode", '"peer"')
 c.insert_json5("scouting/multicast/enabled", "false")
-c.insert_json5("listen/endpoints", json.dumps([sys.argv[1]]))
+c.insert_json5("listen/endpoints", '["tcp/127.0.0.1:0"]')
+c.insert_json5("connect/endpoints", json.dumps([sys.argv[1]]))
+into, out, size = sys.argv[2], sys.argv[3], int(sys.argv[4])
+reply = bytes(size)
 with zenoh.open(c) as s:
-    pub = s.declare_publisher("bench/pong", express=True)
-    s.declare_subscriber("bench/ping", lambda smp: pub.put(smp.payload.to_bytes()))
+    pub = s.declare_publisher(out, express=True,
+                              congestion_control=zenoh.CongestionControl.BLOCK)
+    s.declare_subscriber(into, lambda smp: pub.put(reply))
     print("ready", flush=True)
     sys.stdin.read()
 """
-LINE = re.compile(r"frames_per_s=([\d.]+) truth_to_setpoint_ms median=([\d.]+) p99=([\d.]+)")
+LINE = re.compile(r"frames=(\d+) frames_per_s=([\d.]+) truth_to_setpoint_ms "
+                  r"median=([\d.]+) p99=([\d.]+) n=(\d+)(?: worst\(ms@tick\)=(\S+))?")
+SETPOINT_BYTES = 65
 
 
-def bench_scenario(obstacles: int, mode: str, speed_factor: float) -> Scenario:
-    """A long collision-free-ish mission: a 40 x 40 m map, small bodies."""
-    return with_overrides(load_scenario(ROOT / "compose" / "scenarios" / "paper.toml"), {
+@dataclass(frozen=True)
+class Figure:
+    frames: int
+    per_s: float
+    median_ms: float
+    p99_ms: float
+    worst: str = ""
+
+
+def load() -> str:
+    return f"{os.getloadavg()[0]:.2f}"
+
+
+def bench_scenario(obstacles: int, mode: str, frames: int | None = None) -> Scenario:
+    """A long mission: a 40 x 40 m map, small bodies, the straight-line planner.
+
+    With ``frames`` the UGV drives slowly enough for the mission to last that many
+    frames (realtime: the p99 needs thousands)."""
+    changes: dict[str, object] = {
         "map.width": 40.0, "map.height": 40.0, "waypoints": [[40.0, 40.0]],
         "obstacles.count": obstacles, "obstacles.radius": 0.05, "ugv.radius": 0.05,
         "planner.safe_zone_distance": 0.05, "planner.name": "straight",
-        "timing.mode": mode, "timing.speed_factor": speed_factor})
+        "timing.mode": mode, "timing.speed_factor": 1.0}
+    if frames is not None:
+        base = load_scenario(ROOT / "compose" / "scenarios" / "paper.toml")
+        seconds = 1.1 * frames * base.map.dt
+        changes.update({"planner.speed": 40.0 * 2 ** 0.5 / seconds,
+                        "map.timeout_per_metre": 2.0 * seconds / (40.0 * 2 ** 0.5)})
+    return with_overrides(load_scenario(ROOT / "compose" / "scenarios" / "paper.toml"),
+                          changes)
 
 
-def ping_pong(payload: bytes, n: int) -> tuple[float, float]:
-    """Median and p99 round trip (ms) of a raw Zenoh peer-to-peer ping-pong."""
+def frame_payloads(obstacles: int) -> tuple[bytes, int]:
+    """Frame 0's truth message and the size of its track list (ideal perception)."""
+    scenario = bench_scenario(obstacles, "lockstep")
+    truth = World(scenario).truth
+    tracks = make_observer(scenario).update(truth.obstacles, truth.uav, truth.tick, truth.t)
+    return encode(truth), len(encode(tracks))
+
+
+def _conf(listen: list[str], connect: list[str]) -> zenoh.Config:
+    conf = zenoh.Config()
+    conf.insert_json5("mode", '"peer"')
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    conf.insert_json5("listen/endpoints", json.dumps(listen))
+    conf.insert_json5("connect/endpoints", json.dumps(connect))
+    return conf
+
+
+def relay_floor(truth: bytes, tracks_size: int, n: int) -> Figure:
+    """Round trip of a three-hop relay A -> B -> C -> A between Python processes."""
     endpoint = f"tcp/127.0.0.1:{free_port()}"
-    pong = subprocess.Popen([sys.executable, "-c", PONGER, endpoint], stdin=subprocess.PIPE,
-                            stdout=subprocess.PIPE, text=True)
-    try:
-        if pong.stdout is None or pong.stdout.readline().strip() != "ready":
-            raise SystemExit("the ponger process did not start")
-        conf = zenoh.Config()
-        conf.insert_json5("mode", '"peer"')
-        conf.insert_json5("scouting/multicast/enabled", "false")
-        conf.insert_json5("listen/endpoints", "[]")
-        conf.insert_json5("connect/endpoints", json.dumps([endpoint]))
-        with zenoh.open(conf) as s:
-            sub = s.declare_subscriber("bench/pong")
-            pub = s.declare_publisher("bench/ping", express=True)
-            deadline = time.monotonic() + 10
-            while sub.try_recv() is None and time.monotonic() < deadline:
-                pub.put(payload)  # until the route exists
+    with zenoh.open(_conf([endpoint], [])) as s:
+        sub = s.declare_subscriber("bench/hop3")
+        pub = s.declare_publisher("bench/hop1", express=True,
+                                  congestion_control=zenoh.CongestionControl.BLOCK)
+        relays = [subprocess.Popen([sys.executable, "-c", RELAY, endpoint, into, out, str(size)],
+                                   stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+                  for into, out, size in (("bench/hop1", "bench/hop2", tracks_size),
+                                          ("bench/hop2", "bench/hop3", SETPOINT_BYTES))]
+        try:
+            for relay in relays:
+                if relay.stdout is None or relay.stdout.readline().strip() != "ready":
+                    raise SystemExit("a relay process did not start")
+            deadline = time.monotonic() + 20
+            while sub.try_recv() is None:  # until every route exists
+                if time.monotonic() > deadline:
+                    raise SystemExit("the three-hop relay never closed")
+                pub.put(truth)
                 time.sleep(0.05)
+            time.sleep(0.2)
             while sub.try_recv() is not None:
                 pass
             rtts = []
-            for _ in range(n):
+            for i in range(n + 200):
                 t0 = time.perf_counter()
-                pub.put(payload)
+                pub.put(truth)
                 sub.recv()
-                rtts.append(time.perf_counter() - t0)
+                if i >= 200:  # warm-up
+                    rtts.append(time.perf_counter() - t0)
             sub.undeclare()  # type: ignore[no-untyped-call]
-    finally:
-        pong.communicate("")
+        finally:
+            for relay in relays:
+                relay.communicate("")
     q = statistics.quantiles(rtts, n=100, method="inclusive")
-    return statistics.median(rtts) * 1e3, q[98] * 1e3
+    return Figure(n, len(rtts) / sum(rtts), statistics.median(rtts) * 1e3, q[98] * 1e3)
 
 
-def mission(scenario: Scenario, label: str) -> tuple[float, float, float, int]:
+def mission(scenario: Scenario, label: str) -> Figure:
     with tempfile.TemporaryDirectory() as logs:
         result = up(scenario, f"bench-{label}", log_dir=logs, status=None)
         text = (Path(logs) / "world_sim.log").read_text()
     match = LINE.search(text)
     if match is None:
         raise SystemExit(f"no latency line in world_sim's log ({result.outcome}):\n{text}")
-    fps, median, p99 = (float(g) for g in match.groups())
-    return fps, median, p99, len(result.collector.truths)
+    frames, fps, median, p99, _, worst = match.groups()
+    return Figure(int(frames), float(fps), float(median), float(p99), worst or "")
 
 
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--counts", type=int, nargs="+", default=[10, 100])
-    p.add_argument("--pings", type=int, default=2000)
-    p.add_argument("--realtime", action=argparse.BooleanOptionalAction, default=True)
+    p.add_argument("--counts", type=int, nargs="+", default=[10, 100],
+                   help="obstacle counts (default: 10 100)")
+    p.add_argument("--pings", type=int, default=3000,
+                   help="timed round trips of the relay floor (default: %(default)s)")
+    p.add_argument("--realtime-frames", type=int, default=3000,
+                   help="frames of the realtime x1 mission, at the first count only "
+                        "(default: %(default)s, 5 min at dt = 0.1 s; 0 skips it)")
+    p.add_argument("--lockstep-frames", type=int, default=2000,
+                   help="frames of each lockstep mission (default: %(default)s)")
+    p.add_argument("--repeat", type=int, default=1,
+                   help="lockstep missions per count; each is a row (default: %(default)s)")
     args = p.parse_args()
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python "
           f"{platform.python_version()}, zenoh peers on loopback")
-    print("| setup | frames | frames/s | round trip median (ms) | p99 (ms) |")
-    print("|---|---|---|---|---|")
+    print("| setup | frames | frames/s | round trip median (ms) | p99 (ms) | x floor | load |")
+    print("|---|---|---|---|---|---|---|")
     for n in args.counts:
-        truth = encode(World(bench_scenario(n, "lockstep", 1.0)).truth)
-        median, p99 = ping_pong(truth, args.pings)
-        print(f"| raw Zenoh ping-pong, {len(truth)} B (a {n}-obstacle truth) | {args.pings} "
-              f"| - | {median:.3f} | {p99:.3f} |", flush=True)
-        fps, median, p99, frames = mission(bench_scenario(n, "lockstep", 1.0), f"ls{n}")
-        print(f"| lockstep, {n} obstacles | {frames} | {fps:.0f} | {median:.3f} | {p99:.3f} |",
+        truth, tracks_size = frame_payloads(n)
+        floor = relay_floor(truth, tracks_size, args.pings)
+        print(f"| floor: raw Zenoh 3-hop relay, {len(truth)} / {tracks_size} / "
+              f"{SETPOINT_BYTES} B | {floor.frames} | {floor.per_s:.0f} | "
+              f"{floor.median_ms:.3f} | {floor.p99_ms:.3f} | 1 | {load()} |", flush=True)
+        for k in range(args.repeat):
+            got = mission(bench_scenario(n, "lockstep", args.lockstep_frames), f"ls{n}-{k}")
+            print(f"| lockstep, {n} obstacles | {got.frames} | {got.per_s:.0f} | "
+                  f"{got.median_ms:.3f} | {got.p99_ms:.3f} | "
+                  f"{got.median_ms / floor.median_ms:.1f} | {load()} |", flush=True)
+    if args.realtime_frames > 0:
+        n = args.counts[0]
+        got = mission(bench_scenario(n, "realtime", args.realtime_frames), f"rt{n}")
+        print(f"| realtime x1, {n} obstacles (truth -> setpoint) | {got.frames} | "
+              f"{got.per_s:.1f} | {got.median_ms:.3f} | {got.p99_ms:.3f} | - | {load()} |",
               flush=True)
-        if args.realtime:
-            fps, median, p99, frames = mission(bench_scenario(n, "realtime", 1.0), f"rt{n}")
-            print(f"| realtime x1, {n} obstacles (truth -> setpoint latency) | {frames} "
-                  f"| {fps:.1f} | {median:.3f} | {p99:.3f} |", flush=True)
+        print(f"realtime worst frames (ms@tick): {got.worst}")
     return 0
 
 

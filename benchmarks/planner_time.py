@@ -29,10 +29,13 @@ PAPER = Path(__file__).resolve().parents[1] / "compose" / "scenarios" / "paper.t
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--scenario", default=str(PAPER), help="default: paper.toml")
-    parser.add_argument("--obstacles", type=int, default=10)
-    parser.add_argument("--episodes", type=int, default=20)
+    parser.add_argument("--obstacles", type=int, default=10,
+                        help="obstacles per episode (default: %(default)s)")
+    parser.add_argument("--episodes", type=int, default=20,
+                        help="seeded episodes per planner (default: %(default)s)")
     parser.add_argument("--planners", nargs="+",
-                        default=["paper", "straight", "vo", "orca", "sampling"])
+                        default=["paper", "straight", "vo", "orca", "sampling"],
+                        help="planner names to time (default: the five built-in ones)")
     return parser.parse_args(argv)
 
 

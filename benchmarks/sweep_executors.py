@@ -25,8 +25,10 @@ GRID = Grid((("obstacles.count", (3, 5)), ("links.tracks.loss", (0.0, 0.2))))
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--trials", type=int, default=50)
-    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--trials", type=int, default=50,
+                   help="episodes per cell (default: %(default)s)")
+    p.add_argument("--workers", type=int, default=2,
+                   help="worker processes of each executor (default: %(default)s)")
     args = p.parse_args()
     base = with_overrides(load_scenario(SCENARIO), {"sensor.perception": "tracker"})
     episodes = len(list(GRID.cells())) * args.trials

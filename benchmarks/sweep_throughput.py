@@ -50,7 +50,8 @@ def profile(base: Scenario, tasks: list[SweepTask], top: int) -> str:
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--trials", type=int, default=20, help="episodes per cell (default: 20)")
-    p.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    p.add_argument("--workers", type=int, default=os.cpu_count() or 1,
+                   help="worker processes (default: all cores, %(default)s)")
     p.add_argument("--profile", action="store_true", help="print a cProfile of one worker")
     args = p.parse_args()
     base = load_scenario(SCENARIO)
