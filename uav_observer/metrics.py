@@ -46,19 +46,41 @@ DENSE_PAIRS = 2500
 """Up to this many (truth, estimate) pairs a frame is solved as one dense assignment."""
 
 
-def _groups(a: FloatArray, b: FloatArray, radius: float) -> list[tuple[IntArray, IntArray]]:
-    """Connected groups (indices into a, indices into b) of the graph of pairs <= radius,
-    each with at least one point on both sides (lone points pair with nothing)."""
+Groups = list[tuple[IntArray, IntArray]]
+
+
+def _groups(a: FloatArray, b: FloatArray, radius: float
+            ) -> tuple[IntArray, IntArray, IntArray, Groups, IntArray]:
+    """Connected groups of the graph of pairs <= radius, each with at least one point on
+    both sides (lone points pair with nothing), in the order of their labels: the
+    one-to-one groups as index arrays into a and b (their only possible pair) with their
+    labels, and every larger group as (indices into a, into b) with their labels."""
     rows, cols = nearby_pairs(a, b, radius)
     n, m = len(a), len(b)
-    cols = cols + n
-    graph = coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(n + m, n + m))
-    _, label = connected_components(graph, directed=False)
-    out = []
-    for group in np.unique(label[rows]) if len(rows) else ():
-        members = np.flatnonzero(label == group)
-        out.append((members[members < n], members[members >= n] - n))
-    return out
+    empty = np.empty(0, dtype=np.int64)
+    if not len(rows):
+        return empty, empty, empty, [], empty
+    graph = coo_matrix((np.ones(len(rows)), (rows, cols + n)), shape=(n + m, n + m))
+    count, label = connected_components(graph, directed=False)
+    on_a = np.bincount(label[:n], minlength=count)
+    on_b = np.bincount(label[n:], minlength=count)
+    single = (on_a == 1) & (on_b == 1)
+    # each one-to-one group holds exactly one nearby pair: that pair is its assignment
+    lone = single[label[rows]]
+    order = np.argsort(label[rows[lone]], kind="stable")
+    single_a, single_b = rows[lone][order], cols[lone][order]
+    larger = np.flatnonzero((on_a > 0) & (on_b > 0) & ~single)
+    out: Groups = []
+    if len(larger):
+        # members of every larger group at once (sorted by label), not an O(n) scan each
+        keep = np.isin(label, larger)
+        members = np.flatnonzero(keep)
+        members = members[np.argsort(label[members], kind="stable")]
+        starts = np.flatnonzero(np.diff(label[members])) + 1
+        for group in np.split(members, starts):
+            out.append((group[group < n], group[group >= n] - n))
+    return (single_a.astype(np.int64), single_b.astype(np.int64),
+            label[single_a].astype(np.int64), out, larger.astype(np.int64))
 
 
 def _assignment(cost_of: Callable[[FloatArray], FloatArray], a: FloatArray, b: FloatArray,
@@ -68,15 +90,16 @@ def _assignment(cost_of: Callable[[FloatArray], FloatArray], a: FloatArray, b: F
     if len(a) * len(b) <= DENSE_PAIRS:
         rows, cols = linear_sum_assignment(cost_of(_distances(a, b)))
         return rows.astype(np.int64), cols.astype(np.int64)
-    found_rows, found_cols = [], []
-    for ia, ib in _groups(a, b, radius):
+    single_a, single_b, single_label, groups, group_label = _groups(a, b, radius)
+    found_rows, found_cols, labels = [single_a], [single_b], [single_label]
+    for (ia, ib), label in zip(groups, group_label.tolist(), strict=True):
         rows, cols = linear_sum_assignment(cost_of(_distances(a[ia], b[ib])))
         found_rows.append(ia[rows])
         found_cols.append(ib[cols])
-    if not found_rows:
-        empty = np.empty(0, dtype=np.int64)
-        return empty, empty
-    return np.concatenate(found_rows), np.concatenate(found_cols)
+        labels.append(np.full(len(rows), label, dtype=np.int64))
+    # in group order, as one solve per group in label order gives them
+    order = np.argsort(np.concatenate(labels), kind="stable")
+    return np.concatenate(found_rows)[order], np.concatenate(found_cols)[order]
 
 
 def _distances(a: FloatArray, b: FloatArray) -> FloatArray:
