@@ -2,8 +2,8 @@
 
 Each link is a :class:`protocol.links.Feed` on its own seeded stream. Per frame k (time
 t_k) the sender offers its message stamped with its own time, and the receiver uses the
-newest delivered: the observer looks where the newest drone pose it holds says (none
-yet: it senses nothing); the planner stops the UGV (a failsafe command, as the process)
+newest delivered: the observer places its sensor frame with the newest drone pose it
+holds (none yet: it senses nothing); the planner stops the UGV (a failsafe command, as the process)
 when its newest tracks are older than ``timing.tracks_stale`` or its telemetry older than
 ``timing.telemetry_stale``; the autopilot gets a setpoint only in a frame where a newer
 one arrived (otherwise its setpoint-loss timeout runs). A perfect link is skipped, so a
@@ -15,7 +15,13 @@ from __future__ import annotations
 from collections.abc import Iterable
 
 from protocol.links import LINK_NAMES, CommandLink, PlannerLinks, PoseLink
-from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
+from protocol.messages import (
+    ObstacleTruth,
+    PlanState,
+    TrackList,
+    VehicleState,
+    VelocityCommand,
+)
 from protocol.scenario import Scenario
 
 __all__ = ["LINK_COLUMNS", "POSE_COLUMNS", "EpisodeLinks", "failsafe_stop", "link_columns"]
@@ -47,9 +53,10 @@ class EpisodeLinks:
         self.observer = PoseLink(scenario)
         self.uav_pose = self.observer.feed
 
-    def pose(self, uav: VehicleState, t: float) -> VehicleState | None:
-        """The drone pose the observer holds at ``t`` (protocol.links.PoseLink)."""
-        return self.observer.pose(uav, t)
+    def observe(self, obstacles: tuple[ObstacleTruth, ...], uav: VehicleState, t: float
+                ) -> tuple[tuple[ObstacleTruth, ...], VehicleState] | None:
+        """What the observer senses at ``t`` (protocol.links.PoseLink, as the process)."""
+        return self.observer.observe(obstacles, uav, t)
 
     def plan_inputs(self, tracks: TrackList, ugv: VehicleState, t: float
                     ) -> tuple[TrackList | None, VehicleState | None, str]:

@@ -17,6 +17,7 @@ from typing import Any
 from compose.episode_links import EpisodeLinks, failsafe_stop
 from protocol.mavlink import as_received, as_received_command
 from protocol.messages import (
+    ObstacleTruth,
     PlanState,
     TrackList,
     VehicleState,
@@ -84,9 +85,11 @@ def run_episode(scenario: Scenario, record: bool = False) -> EpisodeResult:
     while not world.done:
         t0 = time.perf_counter()
         uav = as_received(truth.uav)
-        pose = uav if links is None else links.pose(uav, truth.t)
-        tracks = observe(observer, truth, pose)
-        uav = uav if pose is None else pose
+        if links is None:
+            tracks = observer.update(truth.obstacles, uav, truth.tick, truth.t)
+        else:
+            tracks = observe(observer, links.observe(truth.obstacles, uav, truth.t),
+                             truth.tick, truth.t)
         t1 = time.perf_counter()
         if links is None:
             command, plan = planner.plan(tracks, as_received(truth.ugv), truth.tick, truth.t)
@@ -119,15 +122,18 @@ def run_episode(scenario: Scenario, record: bool = False) -> EpisodeResult:
         links=links.counts() if links is not None else {})
 
 
-def observe(observer: IdealObserver | TrackerObserver, truth: WorldTruth,
-            pose: VehicleState | None) -> TrackList:
-    """One observer frame with the drone pose it holds; before any pose has arrived over
-    ``links.uav_pose`` it cannot place a sensor frame, so it senses nothing (the tracker
-    predicts; ideal perception does not use the pose)."""
-    if pose is None and isinstance(observer, TrackerObserver):
-        return observer.update_external((), truth.tick, truth.t)
-    return observer.update(truth.obstacles, pose if pose is not None else as_received(truth.uav),
-                           truth.tick, truth.t)
+def observe(observer: IdealObserver | TrackerObserver,
+            sensed: tuple[tuple[ObstacleTruth, ...], VehicleState] | None, tick: int,
+            t: float) -> TrackList:
+    """One observer frame over ``links.uav_pose`` (protocol.links.PoseLink.observe): the
+    obstacles as placed with the pose it holds; before any pose has arrived it cannot
+    place a sensor frame and senses nothing (the tracker predicts, ideal perception has
+    no tracks)."""
+    if sensed is None:
+        if isinstance(observer, TrackerObserver):
+            return observer.update_external((), tick, t)
+        return observer.update((), VehicleState(0, 0, 0, 0, 0, 0, 0), tick, t)
+    return observer.update(sensed[0], sensed[1], tick, t)
 
 
 def _plan_over_links(planner: Any, links: EpisodeLinks, tracks: TrackList,

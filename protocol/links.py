@@ -47,7 +47,7 @@ import numpy as np
 from protocol.codec import encode
 
 if TYPE_CHECKING:
-    from protocol.messages import TrackList, VehicleState, VelocityCommand
+    from protocol.messages import ObstacleTruth, TrackList, VehicleState, VelocityCommand
     from protocol.scenario import Scenario
 
 __all__ = [
@@ -61,6 +61,7 @@ __all__ = [
     "LinksConfig",
     "PlannerLinks",
     "PoseLink",
+    "georeferenced",
     "held_messages",
     "late_after",
     "link_rng",
@@ -353,9 +354,11 @@ class CommandLink:
 class PoseLink:
     """The drone's pose link as the observer receives it (lockstep and in-process).
 
-    Frame by frame the drone's pose of the frame goes in; out comes the newest pose that
-    has arrived (its footprint is where the observer looks), or None before the first
-    one arrives (the observer cannot place a sensor frame then and senses nothing).
+    Frame by frame the drone's pose of the frame goes in; the observer holds the newest
+    pose that has arrived and places its sensor frame with it: the camera sees from where
+    the drone really is, its detections land where the held pose says
+    (:func:`georeferenced`), so a stale pose shifts them by how far the drone moved
+    meanwhile. Before the first pose arrives it cannot place a frame and senses nothing.
     Shared by the in-process runner and ``uav-observer``."""
 
     def __init__(self, scenario: Scenario) -> None:
@@ -372,6 +375,33 @@ class PoseLink:
             return uav
         newest = self.feed.step(uav, t, t, state_size(uav, t) if self.bandwidth else 0)
         return None if newest is None else newest[1]
+
+    def observe(self, obstacles: tuple[ObstacleTruth, ...], uav: VehicleState, t: float
+                ) -> tuple[tuple[ObstacleTruth, ...], VehicleState] | None:
+        """What the observer's sensor model gets at ``t``: the obstacles as placed with
+        the held pose, and that pose; None before any pose has arrived."""
+        held = self.pose(uav, t)
+        if held is None:
+            return None
+        return georeferenced(obstacles, uav, held), held
+
+
+def georeferenced(obstacles: tuple[ObstacleTruth, ...], true_pose: VehicleState,
+                  held_pose: VehicleState) -> tuple[ObstacleTruth, ...]:
+    """``obstacles`` as a sensor on the drone at ``true_pose`` places them on the map with
+    ``held_pose``: the rigid motion (translation and yaw) from one pose to the other, so
+    what lies in the true footprint lies in the held one. Equal poses: unchanged."""
+    if (held_pose.x, held_pose.y, held_pose.yaw) == (true_pose.x, true_pose.y, true_pose.yaw):
+        return obstacles
+    turn = held_pose.yaw - true_pose.yaw
+    c, s = math.cos(turn), math.sin(turn)
+    placed = []
+    for o in obstacles:
+        dx, dy = o.x - true_pose.x, o.y - true_pose.y
+        placed.append(dataclasses.replace(
+            o, x=held_pose.x + c * dx - s * dy, y=held_pose.y + s * dx + c * dy,
+            vx=c * o.vx - s * o.vy, vy=s * o.vx + c * o.vy))
+    return tuple(placed)
 
 
 class HeldMessages(Generic[T]):

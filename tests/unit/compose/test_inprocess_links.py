@@ -41,13 +41,23 @@ def test_a_bad_pose_link_changes_what_the_tracker_sees_deterministically(
     assert set(a.links) == set(LINK_COLUMNS + POSE_COLUMNS)
 
 
-def test_ideal_perception_does_not_use_the_pose() -> None:
-    scenario = with_overrides(PAPER, {"seed": 2})
-    plain, posed = run_episode(scenario, True), run_episode(with_overrides(scenario, POSE_LINK),
-                                                            True)
-    assert plain.recording is not None
+def test_a_stale_pose_misplaces_what_a_following_drone_sees() -> None:
+    follow = load_scenario(ROOT / "compose" / "scenarios" / "follow-camera.toml")
+    fresh = run_episode(follow)
+    stale = run_episode(with_overrides(follow, {"links.uav_pose.delay": 0.5}))
+    # the drone moves with the robot: a pose 0.5 s old puts the detections metres off
+    assert stale.tracking["pos_rmse"] > 5 * fresh.tracking["pos_rmse"]
+
+
+def test_a_hovering_drone_s_stale_pose_is_its_pose() -> None:
+    scenario = with_overrides(PAPER, {"seed": 2, "sensor.perception": "tracker"})
+    posed = run_episode(with_overrides(scenario, {"links.uav_pose.delay": 0.3}), True)
+    plain = run_episode(scenario, True)
     assert posed.recording is not None
-    assert posed.recording.truths == plain.recording.truths
+    assert plain.recording is not None
+    # nothing is sensed until the first pose arrives (frame 3), then the same frames
+    assert posed.recording.tracks[3:] != plain.recording.tracks[3:]  # 3 fewer frames seen
+    assert posed.tracking["pos_rmse"] < 2 * plain.tracking["pos_rmse"]
 
 
 def test_a_lossy_command_link_holds_the_setpoint_then_brakes() -> None:

@@ -174,3 +174,36 @@ def test_realtime_sending_sides_exist_only_for_imperfect_links() -> None:
     assert command.late_after == scenario.ugv.setpoint_timeout
     assert held_messages(scenario, "tracks") is None
     assert np.isfinite(command.late_after)
+
+
+def test_georeferencing_with_a_held_pose_is_the_rigid_motion_between_the_poses() -> None:
+    import math
+
+    from protocol.links import georeferenced
+    from protocol.messages import ObstacleTruth
+    from uav_observer.sensor import footprint_of
+
+    obstacles = tuple(ObstacleTruth(i, float(x), float(y), 1.0, 0.5, 0.4)
+                      for i, (x, y) in enumerate([(3, 4), (-2, 1), (16, -3), (0.5, 0.5)]))
+    true = VehicleState(1.0, 2.0, -10.0, 1.0, 0.0, 0.0, 0.3)
+    assert georeferenced(obstacles, true, true) is obstacles
+    moved = VehicleState(2.5, 1.0, -10.0, 1.0, 0.0, 0.0, 0.3)
+    shifted = georeferenced(obstacles, true, moved)
+    assert [(round(o.x - p.x, 9), round(o.y - p.y, 9)) for o, p in
+            zip(shifted, obstacles, strict=True)] == [(1.5, -1.0)] * 4
+    assert [(o.vx, o.vy, o.radius, o.id) for o in shifted] == \
+        [(p.vx, p.vy, p.radius, p.id) for p in obstacles]
+    turned = VehicleState(2.5, 1.0, -10.0, 1.0, 0.0, 0.0, 0.3 + math.pi / 2)
+    placed = georeferenced(obstacles, true, turned)
+    # a quarter turn: the offset from the drone turns with it, and so does the velocity
+    assert abs(placed[0].x - (2.5 - (4 - 2.0))) < 1e-9
+    assert abs(placed[0].y - (1.0 + (3 - 1.0))) < 1e-9
+    assert abs(placed[0].vx + 0.5) < 1e-9
+    assert abs(placed[0].vy - 1.0) < 1e-9
+    # what the camera sees from the true pose lies in the held pose's footprint
+    camera = with_overrides(Scenario(), {"sensor.footprint": "camera"}).sensor
+    seen = footprint_of(camera, true).contains(np.array([(o.x, o.y) for o in obstacles]))
+    held = footprint_of(camera, turned).contains(np.array([(o.x, o.y) for o in placed]))
+    assert (seen == held).all()
+    assert seen.any()
+    assert not seen.all()

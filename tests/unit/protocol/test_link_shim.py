@@ -19,7 +19,7 @@ class FakeClock:
 
 
 def test_payloads_are_put_when_due_and_unchanged() -> None:
-    clock, sent = FakeClock(), []
+    clock, sent = FakeClock(), list[bytes]()
     held: HeldMessages[bytes] = HeldMessages(LinkConfig(delay=0.3), link_rng(1, "tracks"), 1.0)
     shim = LinkShim("tracks", sent.append, held, clock, thread=False)
     shim.put(b"stamp=1")
@@ -36,7 +36,7 @@ def test_payloads_are_put_when_due_and_unchanged() -> None:
 
 
 def test_lost_payloads_are_never_put() -> None:
-    clock, sent = FakeClock(), []
+    clock, sent = FakeClock(), list[bytes]()
     held: HeldMessages[bytes] = HeldMessages(LinkConfig(loss=0.5), link_rng(3, "command"), 1.0)
     shim = LinkShim("command", sent.append, held, clock, thread=False)
     for k in range(200):
