@@ -14,10 +14,8 @@ from contextlib import ExitStack
 from types import TracebackType
 from typing import Any
 
-import zenoh
-
 from protocol.codec import decode
-from protocol.errors import CosimError, ProtocolError
+from protocol.errors import ProtocolError
 from protocol.keys import RunKeys
 from protocol.messages import PlanState, TrackList, WorldEvent, WorldTruth
 from protocol.session import (
@@ -25,10 +23,9 @@ from protocol.session import (
     LivelinessWatch,
     Received,
     TransportOptions,
+    open_session,
     take,
-    zenoh_config,
 )
-from protocol.shell import zenoh_error
 
 __all__ = ["Collector"]
 
@@ -47,9 +44,9 @@ class Collector:
         self._peers = {keys.alive(n) for n in PEERS}
         scheme = endpoint.split("/", 1)[0]
         listen = () if client else (f"{scheme}/127.0.0.1:0",)
-        self._conf = zenoh_config(TransportOptions(
+        self._transport = TransportOptions(
             mode="client" if client else "peer", listen=listen, connect=(endpoint,),
-            secure=secure, identity="launcher"))
+            secure=secure, identity="launcher")
         self.inbox = Inbox(INBOX)
         self._kinds: dict[str, tuple[str, list[Any]]] = {
             key: (kind, []) for key, kind in keys.message_kinds().items()}
@@ -58,11 +55,7 @@ class Collector:
 
     def __enter__(self) -> Collector:
         self._stack = ExitStack()
-        try:
-            self.session = self._stack.enter_context(zenoh.open(self._conf))
-        except zenoh.ZError as exc:
-            raise CosimError(f"launcher: cannot join the run's Zenoh network: "
-                             f"{zenoh_error(exc)}") from None
+        self.session = self._stack.enter_context(open_session(self._transport))
         k = self.keys
         for key in (k.world_truth, k.world_events, k.ugv_plan, k.uav_tracks):
             self._stack.enter_context(self.session.declare_subscriber(key, self.inbox.callback))

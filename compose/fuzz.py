@@ -164,7 +164,7 @@ def _shells(scenario: Scenario) -> Iterator[dict[str, Any]]:
         stop = threading.Event()
         world = WorldShell(session, scenario, KEYS, stop, log)
         link = UgvLink(session, KEYS, scenario.map.dt, log)
-        source = ZenohUavSource(world.inbox.__class__(), scenario.map.dt)
+        source = ZenohUavSource(world.intake.inbox.__class__(), scenario.map.dt)
         observer = ObserverShell(session, scenario, KEYS, stop, log, source)
         try:
             yield {"world": world, "link": link, "observer": observer, "source": source}
@@ -200,7 +200,7 @@ def entry_points(samples: Samples, shells: dict[str, Any]) -> dict[str, dict[str
             "dict": (TREES, lambda d: _scenario_dict(d, samples.scenario))},
         "world_sim.commands": {
             kind: (payloads(samples.mavlink[kind]),
-                   feed(world.inbox, KEYS.ugv_command, lambda: world._handle_commands(0.0)))
+                   feed(world.intake.inbox, KEYS.ugv_command, lambda: world.intake.poll(0.0)))
             for kind in ("SET_POSITION_TARGET_LOCAL_NED", "COMMAND_LONG")},
         "ugv_planner.inbox": {
             "telemetry": (payloads(samples.telemetry),

@@ -23,6 +23,7 @@ import sys
 import threading
 import time
 from collections.abc import Sequence
+from contextlib import ExitStack
 from pathlib import Path
 from typing import Any, BinaryIO
 
@@ -268,15 +269,16 @@ def run(args: argparse.Namespace) -> int:
         try:
             if scenario is not None:
                 recorder.add_scenario(scenario, time.time_ns())
-            sub = session.declare_subscriber(keys.all, inbox.callback)
-            # Declared after the subscriber: once peers see the token, samples are recorded.
-            token = session.liveliness().declare_token(keys.alive("recorder"))
-            log.info("recording %s to %s and %s", keys.all, out, tlog)
-            _record(session, keys, inbox, recorder, stop, scenario is not None, args.give_up)
-            sub.undeclare()  # type: ignore[no-untyped-call]
-            for item in inbox.drain():
-                recorder.write(item.key, item.payload, item.receive_ns)
-            token.undeclare()  # type: ignore[no-untyped-call]
+            with ExitStack() as subscribed:
+                subscribed.enter_context(session.declare_subscriber(keys.all, inbox.callback))
+                # Declared after the subscriber: once peers see the token, samples are recorded.
+                with session.liveliness().declare_token(keys.alive("recorder")):
+                    log.info("recording %s to %s and %s", keys.all, out, tlog)
+                    _record(session, keys, inbox, recorder, stop, scenario is not None,
+                            args.give_up)
+                    subscribed.close()  # no more samples: write what is still queued
+                    for item in inbox.drain():
+                        recorder.write(item.key, item.payload, item.receive_ns)
         finally:
             recorder.close()
     log.info("wrote %d messages to %s, %d MAVLink frames to %s and per vehicle to %s (%d bad "

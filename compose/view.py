@@ -12,12 +12,14 @@ client's subscription (or after ``--wait`` seconds without one). The process exi
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import logging
 import sys
 import threading
 import time
 from collections import deque
 from collections.abc import Sequence
+from contextlib import ExitStack
 from typing import Any
 
 import foxglove
@@ -29,7 +31,7 @@ from protocol.codec import decode
 from protocol.errors import CosimError, ProtocolError
 from protocol.keys import RunKeys
 from protocol.messages import EventKind, WorldEvent
-from protocol.session import Inbox, zenoh_config
+from protocol.session import Inbox, open_session
 from protocol.shell import (
     add_common_arguments,
     die_with_parent,
@@ -38,7 +40,6 @@ from protocol.shell import (
     resolve_scenario,
     run_logged,
     transport_options,
-    zenoh_error,
 )
 
 __all__ = ["DEFAULT_PORT", "Player", "add_arguments", "main", "run"]
@@ -48,9 +49,6 @@ log = logging.getLogger(__name__)
 DEFAULT_PORT = 8765
 """Foxglove's usual WebSocket port."""
 FINAL = (EventKind.GOAL_REACHED, EventKind.COLLISION, EventKind.TIMEOUT)
-RETRY = '{"period_init_ms": 100, "period_max_ms": 500, "period_increase_factor": 1.5}'
-"""Connect retries while world_sim is not listening yet: a lockstep run does not wait
-for the view, so it links within 0.1 s of world_sim instead of Zenoh's 1-4 s."""
 
 
 class Player:
@@ -111,12 +109,8 @@ def _channels(context: foxglove.Context) -> dict[str, foxglove.Channel]:
 
 
 def _session(args: argparse.Namespace) -> zenoh.Session:
-    conf = zenoh_config(transport_options(args, "view"))
-    conf.insert_json5("connect/retry", RETRY)
-    try:
-        return zenoh.open(conf)
-    except zenoh.ZError as exc:
-        raise CosimError(f"cannot open the Zenoh session: {zenoh_error(exc)}") from None
+    # connect retries while world_sim is not listening yet (a lockstep run does not wait)
+    return open_session(dataclasses.replace(transport_options(args, "view"), connect_retry=True))
 
 
 def run(args: argparse.Namespace) -> int:
@@ -139,13 +133,12 @@ def run(args: argparse.Namespace) -> int:
         with _session(args) as session:
             scenario = (resolve_scenario(args, session, keys, stop) if args.scenario
                         else fetch_scenario(session, keys, stop))
-            subs = [session.declare_subscriber(k, inbox.callback) for k in
-                    (keys.world_truth, keys.world_events, keys.uav_tracks, keys.ugv_plan)]
-            player = Player(scenario.timing.mode == "realtime", args.rate)
-            _serve(inbox, keys, FoxgloveConverter(scenario), player, channels, listener,
-                   stop, args)
-            for sub in subs:
-                sub.undeclare()  # type: ignore[no-untyped-call]
+            with ExitStack() as subs:
+                for key in keys.message_kinds():
+                    subs.enter_context(session.declare_subscriber(key, inbox.callback))
+                player = Player(scenario.timing.mode == "realtime", args.rate)
+                _serve(inbox, keys, FoxgloveConverter(scenario), player, channels, listener,
+                       stop, args)
     finally:
         server.stop()
     return 0

@@ -4,8 +4,8 @@ world_sim declares ``cosim/<run>/identity/world_sim/<start_ns>/<zid>/<digest>`` 
 ``alive`` token: its start time, its Zenoh id and the digest of the scenario it serves.
 A second world_sim on the same run sees the first one's token: the later one exits 2,
 the earlier one logs a warning. The observer and the planner compare the digest of the
-scenario they run (their own ``--scenario``, or ``--seed``/``--mode`` over the fetched
-one) with world_sim's and exit 2 when they differ (it would not be the same episode).
+scenario they run (their own ``--scenario`` with its overrides) with world_sim's and exit
+2 when they differ (it would not be the same episode).
 Tokens can be forged on an unsecured run; under ``--secure`` only a holder of a run
 certificate can declare one.
 """
@@ -13,6 +13,7 @@ certificate can declare one.
 from __future__ import annotations
 
 import hashlib
+import logging
 import threading
 from contextlib import ExitStack
 from dataclasses import dataclass
@@ -25,7 +26,7 @@ from protocol.errors import CosimError
 from protocol.keys import RunKeys
 from protocol.scenario import Scenario, to_dict
 
-__all__ = ["Identity", "IdentityWatch", "scenario_digest"]
+__all__ = ["Identity", "IdentityWatch", "check_digest", "impostor", "scenario_digest"]
 
 WORLD = "world_sim"
 
@@ -119,3 +120,21 @@ def check_digest(watch: IdentityWatch, scenario: Scenario, timeout: float) -> st
     return (f"this scenario (digest {digest}) differs from the one world_sim {differing[0].zid} "
             f"serves on run {watch.keys.run} (digest {differing[0].digest}): same file, "
             "--seed and --mode on every process, or let it fetch world/scenario")
+
+
+def impostor(watch: IdentityWatch, me: Identity, warned: set[Identity],
+             log: logging.Logger) -> bool:
+    """True when an older world_sim serves ``me``'s run (``me`` must go); a newer one is
+    logged once (``warned`` remembers it)."""
+    run = watch.keys.run
+    for other in watch.others(me):
+        if other < me:
+            log.error("another world_sim (zid %s, scenario %s) already serves run %s: exiting",
+                      other.zid, other.digest, run)
+            return True
+    for other in watch.seen(me):
+        if other > me and other not in warned:
+            warned.add(other)
+            log.warning("a second world_sim (zid %s, scenario %s) joined run %s; it should "
+                        "exit", other.zid, other.digest, run)
+    return False

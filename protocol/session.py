@@ -26,7 +26,7 @@ import zenoh
 
 from protocol.certs import IDENTITIES, cert_paths
 from protocol.codec import MAX_PAYLOAD_BYTES
-from protocol.errors import CosimError
+from protocol.errors import CosimError, PeerUnavailable
 from protocol.keys import ROOT
 
 __all__ = [
@@ -38,14 +38,19 @@ __all__ = [
     "TransportOptions",
     "access_control",
     "check_endpoint",
+    "open_session",
     "take",
     "zenoh_config",
+    "zenoh_error",
 ]
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 """Where world_sim listens and the others connect when nothing else is said."""
 DEFAULT_SECURE_ENDPOINT = "tls/127.0.0.1:7447"
 LEASE_MS = 1000
+CONNECT_RETRY = '{"period_init_ms": 100, "period_max_ms": 500, "period_increase_factor": 1.5}'
+"""Connect retries while the peer is not listening yet: a viewer started with the run links
+within 0.1 s of world_sim instead of Zenoh's 1-4 s."""
 INBOX_SIZE = 1024
 """Samples an inbox holds before it drops the oldest."""
 MAX_PAYLOAD = MAX_PAYLOAD_BYTES
@@ -64,6 +69,8 @@ class TransportOptions:
     """Folder of the run's certificates (``cosim certs``): TLS with mutual auth + the ACL."""
     identity: str = ""
     """This process's name, the common name of its certificate (secure only)."""
+    connect_retry: bool = False
+    """Retry the connect endpoints (100 ms, backing off to 500 ms) until they answer."""
 
 
 _ENDPOINT = re.compile(r"(tcp|tls|udp|quic)/(\[[0-9a-fA-F:]+\]|[A-Za-z0-9_.-]+):(\d+)(#.*)?")
@@ -107,9 +114,32 @@ def zenoh_config(options: TransportOptions) -> zenoh.Config:
     conf.insert_json5("listen/endpoints", json.dumps(list(options.listen)))
     conf.insert_json5("connect/endpoints", json.dumps(list(options.connect)))
     conf.insert_json5("transport/link/tx/lease", str(LEASE_MS))
+    if options.connect_retry:
+        conf.insert_json5("connect/retry", CONNECT_RETRY)
     if options.secure is not None:
         _secure(conf, options)
     return conf
+
+
+def open_session(options: TransportOptions) -> zenoh.Session:
+    """``zenoh.open`` with its failures (port in use, bad endpoint) as a CosimError."""
+    try:
+        return zenoh.open(zenoh_config(options))
+    except zenoh.ZError as exc:
+        where = (f"config {options.config_file}" if options.config_file else
+                 f"{options.mode}, listen {list(options.listen)}, connect "
+                 f"{list(options.connect)}")
+        # A client that reaches no router is a missing peer (exit 5), not bad input.
+        kind = PeerUnavailable if "Unable to connect" in str(exc) else CosimError
+        raise kind(f"cannot open the Zenoh session ({where}): {zenoh_error(exc)}") from None
+
+
+_RUST_PLACE = re.compile(r"\s*at \S+\.rs:\d+(:\d+)?\.?")
+
+
+def zenoh_error(exc: BaseException) -> str:
+    """Zenoh's error text without the Rust source paths it appends ("at src/x.rs:12.")."""
+    return _RUST_PLACE.sub("", str(exc)).strip()
 
 
 def _secure(conf: zenoh.Config, options: TransportOptions) -> None:

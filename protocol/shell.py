@@ -11,28 +11,36 @@ import argparse
 import ctypes
 import logging
 import os
-import re
 import resource
 import signal
 import sys
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from types import FrameType
+from typing import TypeVar
 
 import msgpack
 import zenoh
 
-from protocol.errors import CosimError, ExitCode, PeerUnavailable, ScenarioError
+from protocol.errors import CosimError, ExitCode, PeerUnavailable, ProtocolError, ScenarioError
 from protocol.identity import IdentityWatch, check_digest
 from protocol.keys import RunKeys
 from protocol.overrides import apply_overrides, refuse_on_fetched
 from protocol.scenario import Scenario, from_dict, load_scenario
-from protocol.session import DEFAULT_ENDPOINT, TransportOptions, check_endpoint, zenoh_config
+from protocol.session import (
+    DEFAULT_ENDPOINT,
+    TransportOptions,
+    check_endpoint,
+    open_session,
+    zenoh_error,
+)
 
 __all__ = [
     "Process",
+    "argument_type",
+    "bad_link_url",
     "Stopped",
     "add_common_arguments",
     "die_with_parent",
@@ -49,6 +57,7 @@ __all__ = [
 ]
 
 log = logging.getLogger(__name__)
+T = TypeVar("T")
 
 
 def add_common_arguments(parser: argparse.ArgumentParser, listens: bool = False) -> None:
@@ -83,6 +92,30 @@ def add_common_arguments(parser: argparse.ArgumentParser, listens: bool = False)
     parser.add_argument("--log-level", default="INFO",
                         choices=["DEBUG", "INFO", "WARNING", "ERROR"],
                         help="logging threshold (default: %(default)s)")
+
+
+def argument_type(parse: Callable[[str], T]) -> Callable[[str], T]:
+    """An argparse ``type=`` from a parser that raises ValueError: the message, no trace."""
+    def convert(text: str) -> T:
+        try:
+            return parse(text)
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+    return convert
+
+
+def bad_link_url(name: str, level: str, flag: str, urls: Sequence[str]) -> bool:
+    """Log one line and return True when a MAVLink link URL of ``flag`` is malformed:
+    checked before Zenoh, so a typo is refused at once."""
+    from protocol.mavlink import check_link_url  # pymavlink: only for processes with links
+
+    for url in urls:
+        try:
+            check_link_url(url)
+        except ProtocolError as exc:
+            setup_logging(name, level).error("%s %s", flag, exc)
+            return True
+    return False
 
 
 def transport_options(args: argparse.Namespace, identity: str) -> TransportOptions:
@@ -192,27 +225,6 @@ class Process:
 class Stopped(CosimError):
     """SIGINT or SIGTERM arrived before the process got going."""
 
-
-
-def open_session(options: TransportOptions) -> zenoh.Session:
-    """``zenoh.open`` with its failures (port in use, bad endpoint) as a CosimError."""
-    try:
-        return zenoh.open(zenoh_config(options))
-    except zenoh.ZError as exc:
-        where = (f"config {options.config_file}" if options.config_file else
-                 f"{options.mode}, listen {list(options.listen)}, connect "
-                 f"{list(options.connect)}")
-        # A client that reaches no router is a missing peer (exit 5), not bad input.
-        kind = PeerUnavailable if "Unable to connect" in str(exc) else CosimError
-        raise kind(f"cannot open the Zenoh session ({where}): {zenoh_error(exc)}") from None
-
-
-_RUST_PLACE = re.compile(r"\s*at \S+\.rs:\d+(:\d+)?\.?")
-
-
-def zenoh_error(exc: BaseException) -> str:
-    """Zenoh's error text without the Rust source paths it appends ("at src/x.rs:12.")."""
-    return _RUST_PLACE.sub("", str(exc)).strip()
 
 
 IDENTITY_WAIT = 3.0

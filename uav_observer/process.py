@@ -17,22 +17,22 @@ import logging
 import threading
 import time
 from collections.abc import Sequence
+from contextlib import ExitStack
 
 import zenoh
 
 from protocol.codec import decode, encode
 from protocol.errors import ExitCode, ProtocolError
 from protocol.keys import RunKeys
-from protocol.mavlink import check_link_url
 from protocol.messages import TrackList, VehicleState, WorldTruth
 from protocol.scenario import Scenario
-from protocol.session import Inbox
+from protocol.session import Inbox, take
 from protocol.shell import (
     Process,
     add_common_arguments,
+    bad_link_url,
     peak_rss_mib,
     run_process,
-    setup_logging,
 )
 from uav_observer.observer import TrackerObserver, make_observer
 from uav_observer.shell.detections import ExternalDetections
@@ -59,25 +59,21 @@ def main(argv: Sequence[str] | None = None) -> int:
                    help="simulated: the sensor model on world/truth (default); external: "
                         "track a detector's frames on uav/detections")
     args = p.parse_args(argv)
-    if args.uav_link is not None:
-        try:
-            check_link_url(args.uav_link)
-        except ProtocolError as exc:  # before Zenoh: a typo is one line at once
-            setup_logging("uav_observer", args.log_level).error("--uav-link %s", exc)
-            return ExitCode.BAD_INPUT
+    links = [args.uav_link] if args.uav_link is not None else []
+    if bad_link_url("uav_observer", args.log_level, "--uav-link", links):
+        return ExitCode.BAD_INPUT
 
     def body(ctx: Process) -> int:
-        with open_uav_source(args, ctx.session, ctx.keys, ctx.scenario) as source:
+        with ExitStack() as stack:
+            source = stack.enter_context(open_uav_source(args, ctx.session, ctx.keys,
+                                                         ctx.scenario))
             shell = ObserverShell(ctx.session, ctx.scenario, ctx.keys, ctx.stop, ctx.log,
                                   source)
             if args.detections == "external":
-                shell.external = ExternalDetections(ctx.session, ctx.keys, ctx.scenario)
+                shell.external = stack.enter_context(
+                    ExternalDetections(ctx.session, ctx.keys, ctx.scenario))
                 shell.observer = TrackerObserver(ctx.scenario)
-            try:
-                return shell.run()
-            finally:
-                if shell.external is not None:
-                    shell.external.close()
+            return shell.run()
 
     return run_process("uav_observer", args, body)
 
@@ -99,17 +95,23 @@ class ObserverShell:
         """A real detector's frames instead of the sensor model (--detections external)."""
 
     def run(self) -> int:
-        sub = self.session.declare_subscriber(self.keys.world_truth, self.inbox.callback)
-        pub = self.session.declare_publisher(
-            self.keys.uav_tracks, congestion_control=zenoh.CongestionControl.BLOCK, express=True)
-        # source_info names this session, so the planner can tell its tracks from a forger's
-        source = zenoh.SourceInfo(pub.id, 0)
-        token = self.session.liveliness().declare_token(self.keys.alive("uav_observer"))
-        self.log.info("observing (%s perception, %s), pose source: %s",
-                      "external detections" if self.external else
-                      self.scenario.sensor.perception, self.scenario.timing.mode, self.source)
-        lockstep = self.scenario.timing.mode == "lockstep"
-        try:
+        with ExitStack() as stack:
+            stack.enter_context(self.session.declare_subscriber(self.keys.world_truth,
+                                                                self.inbox.callback))
+            pub = stack.enter_context(self.session.declare_publisher(
+                self.keys.uav_tracks, congestion_control=zenoh.CongestionControl.BLOCK,
+                express=True))
+            # source_info names this session, so the planner can tell its tracks from a
+            # forger's
+            source = zenoh.SourceInfo(pub.id, 0)
+            stack.enter_context(self.session.liveliness().declare_token(
+                self.keys.alive("uav_observer")))
+            stack.callback(self._log_counts)
+            self.log.info("observing (%s perception, %s), pose source: %s",
+                          "external detections" if self.external else
+                          self.scenario.sensor.perception, self.scenario.timing.mode,
+                          self.source)
+            lockstep = self.scenario.timing.mode == "lockstep"
             while not self.stop.is_set():
                 self._pump(0.005 if self.pending else 0.05)
                 if not self.pending:  # keep the pose queue drained, also before frame 0
@@ -120,14 +122,13 @@ class ObserverShell:
                         tracks, stamp_ns=time.time_ns(), source_stamp_ns=truth.stamp_ns)),
                         source_info=source)
                     self.counts["track_lists"] += 1
-        finally:
-            external = self.external.counts if self.external is not None else {}
-            self.log.info("counts %s", {**self.counts, **external,
-                                        "pose_dropped": self.source.dropped,
-                                        **self.inbox.dropped, "peak_rss_mib": peak_rss_mib()})
-            token.undeclare()  # type: ignore[no-untyped-call]
-            sub.undeclare()  # type: ignore[no-untyped-call]
         return ExitCode.SUCCESS
+
+    def _log_counts(self) -> None:
+        external = self.external.counts if self.external is not None else {}
+        self.log.info("counts %s", {**self.counts, **external,
+                                    "pose_dropped": self.source.dropped,
+                                    **self.inbox.dropped, "peak_rss_mib": peak_rss_mib()})
 
     def _update(self, truth: WorldTruth, pose: VehicleState) -> TrackList:
         if self.external is None:
@@ -136,8 +137,7 @@ class ObserverShell:
         return self.observer.update_external(self.external.frames(pose), truth.tick, truth.t)
 
     def _pump(self, timeout: float) -> None:
-        first = self.inbox.get(timeout)
-        for item in ([first] if first else []) + self.inbox.drain():
+        for item in take(self.inbox, timeout):
             try:
                 self.pending.append((decode(item.payload, WorldTruth), time.monotonic()))
                 self.counts["truths"] += 1

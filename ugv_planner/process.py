@@ -22,19 +22,18 @@ from contextlib import ExitStack
 import zenoh
 
 from protocol.codec import encode
-from protocol.errors import ExitCode, ProtocolError, ScenarioError
+from protocol.errors import ExitCode, ScenarioError
 from protocol.keys import RunKeys
 from protocol.links import PlannerLinks
-from protocol.mavlink import check_link_url
 from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
 from protocol.scenario import Scenario
 from protocol.session import LivelinessWatch
 from protocol.shell import (
     Process,
     add_common_arguments,
+    bad_link_url,
     peak_rss_mib,
     run_process,
-    setup_logging,
 )
 from ugv_planner.failsafe import FailsafeConfig, FailsafeLatch, LatchChange, ObserverPresence
 from ugv_planner.failsafe import failsafe_reason as decide
@@ -55,12 +54,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                    help="drive the vehicle on this MAVLink link (udpin:127.0.0.1:14550, "
                         "tcp:HOST:5760, /dev/ttyACM0,57600) instead of the Zenoh keys")
     args = p.parse_args(argv)
-    if args.vehicle_link is not None:
-        try:
-            check_link_url(args.vehicle_link)
-        except ProtocolError as exc:
-            setup_logging("ugv_planner", args.log_level).error("--vehicle-link %s", exc)
-            return ExitCode.BAD_INPUT
+    links = [args.vehicle_link] if args.vehicle_link is not None else []
+    if bad_link_url("ugv_planner", args.log_level, "--vehicle-link", links):
+        return ExitCode.BAD_INPUT
 
     def body(ctx: Process) -> int:
         check_links(ctx.scenario)

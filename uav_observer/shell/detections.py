@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import logging
 import math
+from contextlib import ExitStack
+from typing import Self
 
 import numpy as np
 import zenoh
@@ -65,7 +67,9 @@ class ExternalDetections:
     def __init__(self, session: zenoh.Session, keys: RunKeys, scenario: Scenario) -> None:
         self.scenario = scenario
         self.inbox = Inbox(INBOX)
-        self._sub = session.declare_subscriber(keys.uav_detections, self.inbox.callback)
+        self._stack = ExitStack()  # closed by leaving the ``with`` block
+        self._stack.enter_context(session.declare_subscriber(keys.uav_detections,
+                                                             self.inbox.callback))
         self.counts = {"detection_frames": 0, "bad_detections": 0}
 
     def __str__(self) -> str:
@@ -95,5 +99,11 @@ class ExternalDetections:
                                       np.full(len(radii), -1, dtype=np.int64))
         return SensorFrame(msg.tick, msg.t, detections, footprint_of(self.scenario.sensor, uav))
 
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        self.close()
+
     def close(self) -> None:
-        self._sub.undeclare()  # type: ignore[no-untyped-call]
+        self._stack.close()

@@ -233,11 +233,8 @@ def open_uav_source(args: argparse.Namespace, session: zenoh.Session, keys: RunK
             raise CosimError("--uav-origin and --source-system apply only to --uav-link or "
                              "--uav-tlog")
         inbox = Inbox(POSE_INBOX, PAYLOAD_MAX)
-        sub = session.declare_subscriber(keys.uav_mavlink, inbox.callback)
-        try:
+        with session.declare_subscriber(keys.uav_mavlink, inbox.callback):
             yield ZenohUavSource(inbox, scenario.map.dt)
-        finally:
-            sub.undeclare()  # type: ignore[no-untyped-call]
         return
     origin = None if args.uav_origin == "auto" else args.uav_origin or (0.0, 0.0)
     if args.uav_tlog is not None:
