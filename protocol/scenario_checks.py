@@ -1,4 +1,13 @@
-"""Range checks of a scenario: each failure names the dotted key, the value and why."""
+"""Range and cross-field checks of a scenario: each failure names the dotted key(s), the
+value and why.
+
+Cross-field checks refuse settings that would be silently ignored or cannot work
+together, naming both keys: the sensor model's ``sensor.latency``, noise, ``p_d`` and
+clutter under ``sensor.perception = "ideal"`` (which passes the truth and uses none of
+them), ``planner.latency_compensation`` without ``planner.track_input = "state"``, and a
+``planner.critical_radius`` larger than the circular footprint's ``sensor.sensing_radius``
+under the tracker (the drone cannot see the whole critical area).
+"""
 
 from __future__ import annotations
 
@@ -10,7 +19,11 @@ from protocol.errors import ScenarioError
 if TYPE_CHECKING:
     from protocol.scenario import MapConfig, Point, Scenario, SensorConfig, TrackerConfig
 
-__all__ = ["check_ranges"]
+__all__ = ["IDEAL_IGNORES", "check_cross_fields", "check_ranges"]
+
+IDEAL_IGNORES = ("latency", "position_noise", "radius_noise", "detection_probability",
+                 "clutter_rate")
+"""Sensor-model fields ``sensor.perception = "ideal"`` does not use."""
 
 
 def _require(ok: bool, key: str, value: Any, why: str) -> None:
@@ -60,12 +73,34 @@ def check_ranges(s: Scenario) -> None:
     _require(p.safe_zone_distance >= u.radius / 2, "planner.safe_zone_distance",
              p.safe_zone_distance, f"must be >= ugv.radius / 2 ({u.radius / 2}) (Sec. II-A)")
     _require(p.static_speed >= 0, "planner.static_speed", p.static_speed, "must be >= 0")
-    _require(not p.latency_compensation or p.track_input == "state",
-             "planner.latency_compensation", p.latency_compensation,
-             'needs planner.track_input = "state" (raw detections carry no velocity)')
     _check_sensor(s.sensor)
     _check_tracker(s.tracker)
     _check_links(s)
+    check_cross_fields(s)
+
+
+def check_cross_fields(s: Scenario) -> None:
+    """Raise :class:`ScenarioError` naming both keys of two settings that do not go together."""
+    from protocol.scenario import SensorConfig  # the module that imports this one
+
+    p, c = s.planner, s.sensor
+    _require(not p.latency_compensation or p.track_input == "state",
+             "planner.latency_compensation", p.latency_compensation,
+             f'needs planner.track_input = "state", not {p.track_input!r} (raw detections '
+             "carry no velocity to predict with)")
+    if c.perception == "ideal":
+        default = SensorConfig()
+        for name in IDEAL_IGNORES:
+            value = getattr(c, name)
+            _require(value == getattr(default, name), f"sensor.{name}", value,
+                     f'is ignored by sensor.perception = "ideal" (it passes the truth); set '
+                     f'sensor.perception = "tracker" or leave sensor.{name} at its default '
+                     f"{getattr(default, name)!r}")
+    _require(c.perception == "ideal" or c.footprint != "circle"
+             or p.critical_radius <= c.sensing_radius,
+             "planner.critical_radius", p.critical_radius,
+             f"must be <= sensor.sensing_radius ({c.sensing_radius}) with the tracker's "
+             "circular footprint: the drone cannot see the whole critical area")
 
 
 def _check_sensor(c: SensorConfig) -> None:

@@ -54,7 +54,8 @@ def test_equal_results_of_unequal_settings_keep_every_value_in_the_label() -> No
 def test_cosim_sweep_over_latency_at_5_obstacles_draws_latency_on_x(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     code = main(["sweep", PAPER, "--obstacles", "5", "--set", "sensor.latency=0,0.1,0.2",
-                 "--trials", "2", "--workers", "1", "--no-progress", "--out", str(tmp_path)])
+                 "--fix", "sensor.perception=tracker", "--trials", "2", "--workers", "1",
+                 "--no-progress", "--out", str(tmp_path)])
     assert code == 0
     figure = tmp_path / "success-vs-sensor-latency.png"
     assert figure.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -59,7 +59,9 @@ def overrides(draw: st.DrawFn) -> dict[str, Any]:
         "obstacles.count": draw(st.integers(0, 50)),
         "planner.name": draw(st.sampled_from(["paper", "straight"])),
         "planner.critical_radius": draw(st.floats(0.25, 1e6, allow_nan=False)),
-        "sensor.perception": draw(st.sampled_from(["ideal", "tracker"])),
+        # the tracker uses the noise, and sees the whole critical area
+        "sensor.perception": "tracker",
+        "sensor.sensing_radius": 1e6,
         "sensor.position_noise": draw(st.floats(0, 1e3, allow_nan=False)),
         "tracker.publish_tentative": draw(st.booleans()),
         "waypoints": [list(p) for p in draw(st.lists(point, min_size=1, max_size=5))],

@@ -240,7 +240,8 @@ def test_out_of_range_in_toml_names_the_key() -> None:
 ])
 def test_boundary_values_are_accepted(key: str, value: Any) -> None:
     section, name = key.split(".")
-    scenario = with_overrides(Scenario(), {key: value})
+    tracked = with_overrides(Scenario(), {"sensor.perception": "tracker"})  # uses p_d
+    scenario = with_overrides(tracked, {key: value})
     expected = tuple(value) if isinstance(value, list) else value
     assert getattr(getattr(scenario, section), name) == expected
 
@@ -287,6 +288,8 @@ overrides = st.fixed_dictionaries({
     "planner.speed": st.floats(min_value=0.01, max_value=5.0),
     "obstacles.count": st.integers(min_value=0, max_value=10_000),
     "map.dt": st.floats(min_value=1e-3, max_value=1.0),
+    "sensor.perception": st.just("tracker"),
+    "sensor.sensing_radius": st.just(10.0),
     "sensor.position_noise": st.floats(min_value=0.0, max_value=1.0),
     "sensor.detection_probability": st.floats(min_value=0.0, max_value=1.0),
 })
@@ -383,10 +386,38 @@ def test_timeout_scales_with_timeout_per_metre() -> None:
     assert s.timeout == pytest.approx(12.5)
 
 
+# ------------------------------------------------------------------ cross-field checks
+
 def test_latency_compensation_needs_the_state_input() -> None:
-    from protocol.scenario import Scenario, with_overrides
-    with pytest.raises(ScenarioError, match="planner.latency_compensation"):
-        with_overrides(Scenario(), {"planner.latency_compensation": True,
-                                    "planner.track_input": "measured"})
+    message = _override_error({"planner.latency_compensation": True,
+                               "planner.track_input": "measured"})
+    assert message.startswith("planner.latency_compensation: True")
+    assert 'planner.track_input = "state"' in message
     ok = with_overrides(Scenario(), {"planner.latency_compensation": True})
     assert ok.planner.latency_compensation
+
+
+@pytest.mark.parametrize(("key", "value"), [
+    ("sensor.latency", 0.2), ("sensor.position_noise", 0.2), ("sensor.radius_noise", 0.1),
+    ("sensor.detection_probability", 0.5), ("sensor.clutter_rate", 2.0)])
+def test_a_sensor_model_setting_under_ideal_perception_is_an_error_naming_both_keys(
+        key: str, value: float) -> None:
+    message = _override_error({key: value})
+    assert message.startswith(f"{key}: {value!r} is ignored by sensor.perception = \"ideal\"")
+    tracked = with_overrides(Scenario(), {"sensor.perception": "tracker", key: value})
+    assert getattr(tracked.sensor, key.split(".")[1]) == value
+
+
+def test_ideal_perception_accepts_the_sensor_settings_it_does_not_model() -> None:
+    ideal = with_overrides(Scenario(), {"sensor.sensing_radius": 2.0, "sensor.rate": 5.0})
+    assert ideal.sensor.perception == "ideal"
+
+
+def test_critical_radius_beyond_the_tracker_footprint_is_an_error_naming_both_keys() -> None:
+    wide = {"sensor.perception": "tracker", "planner.critical_radius": 9.0}
+    message = _override_error(wide)
+    assert message.startswith("planner.critical_radius: 9.0 must be <= sensor.sensing_radius")
+    assert with_overrides(Scenario(), {**wide, "sensor.sensing_radius": 9.0})
+    # the truth is seen everywhere, and the camera footprint has no sensing radius
+    assert with_overrides(Scenario(), {"planner.critical_radius": 9.0})
+    assert with_overrides(Scenario(), {**wide, "sensor.footprint": "camera"})
