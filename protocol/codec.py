@@ -22,7 +22,7 @@ import typing
 from collections.abc import Callable
 from enum import StrEnum
 from functools import cache
-from operator import attrgetter, itemgetter
+from operator import attrgetter
 from typing import Any, TypeVar
 
 import msgpack
@@ -55,8 +55,8 @@ def encode(msg: Any) -> bytes:
     if not dataclasses.is_dataclass(msg) or isinstance(msg, type):
         raise ProtocolError(f"encode: expected a message dataclass, got {type(msg).__name__}")
     try:
-        packed: bytes = msgpack.packb(msg, default=_plain, use_bin_type=True)
-    except (OverflowError, TypeError, ValueError) as exc:
+        packed: bytes = _packb(_plain_of(type(msg))(msg))
+    except (AttributeError, OverflowError, TypeError, ValueError) as exc:
         raise ProtocolError(f"{type(msg).__name__}: cannot encode: {exc}") from None
     if len(packed) > MAX_PAYLOAD_BYTES:
         raise ProtocolError(f"{type(msg).__name__}: payload of {len(packed)} bytes exceeds "
@@ -109,6 +109,41 @@ def _plain(value: Any) -> Any:
 @cache
 def _field_names(cls: type[Any]) -> tuple[str, ...]:
     return tuple(f.name for f in dataclasses.fields(cls))
+
+
+def _packb(value: Any) -> bytes:
+    """``msgpack.packb`` with :func:`_plain` for whatever is not plain yet."""
+    packed: bytes = msgpack.packb(value, default=_plain, use_bin_type=True)
+    return packed
+
+
+@cache
+def _plain_of(cls: type[Any]) -> Callable[[Any], dict[str, Any]]:
+    """A function: message -> the map of its fields, nested messages as maps too.
+
+    Generated once per class (one dict display, no per-field calls): msgpack packs the
+    result natively, as it would call :func:`_plain` for each dataclass otherwise. Any
+    other value it cannot pack (a numpy scalar) still goes through :func:`_plain`.
+    """
+    try:
+        hints = typing.get_type_hints(cls)
+    except (NameError, TypeError):  # not one of ours: msgpack asks _plain field by field
+        return _plain
+    env: dict[str, Any] = {}
+    items = []
+    for i, f in enumerate(dataclasses.fields(cls)):
+        hint, value = hints.get(f.name), f"o.{f.name}"
+        args = typing.get_args(hint)
+        if dataclasses.is_dataclass(hint):
+            env[f"p{i}"] = _plain_of(typing.cast(Any, hint))
+            value = f"p{i}({value})"
+        elif typing.get_origin(hint) is tuple and args and dataclasses.is_dataclass(args[0]):
+            env[f"p{i}"] = _plain_of(typing.cast(Any, args[0]))
+            value = f"list(map(p{i}, {value}))"
+        items.append(f"{f.name!r}: {value}")
+    exec("def plain(o):\n    return {" + ", ".join(items) + "}", env)  # noqa: S102
+    plain: Callable[[Any], dict[str, Any]] = env["plain"]
+    return plain
 
 
 class _Doubt(Exception):
@@ -182,30 +217,73 @@ def _fast_tuple(item: Fast) -> Fast:
 
 
 def _fast_dataclass(cls: type[Any]) -> Fast:
+    """The fast decoder of one message class, generated once as straight-line code.
+
+    It reads every field of an exact map, checks each value's exact type (an int where a
+    float belongs becomes a float), all floats of the message at once as finite (their
+    sum; an overflow of finite values only sends the map to the full checker), and
+    builds the frozen object with its slots' setters, then ``__post_init__``: what the
+    class's own ``__init__`` does, without its per-field ``object.__setattr__``.
+    """
     hints = typing.get_type_hints(cls)
     fields = dataclasses.fields(cls)
     if len(fields) < 2 or not all(f.init for f in fields):
         raise TypeError(f"{cls.__name__}: the fast decoder needs >= 2 init fields")
-    values = itemgetter(*(f.name for f in fields))  # a tuple, in declaration order
-    checks = tuple(_fast(hints[f.name]) for f in fields)
-    count = len(fields)
-    is_track = cls is Track
-
-    def check(value: Any) -> Any:
-        if type(value) is not dict or len(value) != count:
-            raise _Doubt
-        try:
-            raw = values(value)  # with len == count, every field present means no extras
-        except KeyError:
-            raise _Doubt from None
-        obj = cls(*[fn(v) for fn, v in zip(checks, raw, strict=True)])
-        if is_track:
-            try:
-                _check_track(obj, "")
-            except DecodeError:
-                raise _Doubt from None
-        return obj
+    env: dict[str, Any] = {"_Doubt": _Doubt, "isfinite": math.isfinite, "MAX": MAX_ITEMS,
+                           "new": object.__new__, "cls": cls, "floats": _fast_floats,
+                           "COV": COVARIANCE_LENGTH}
+    code = ["def check(value):",
+            f"    if type(value) is not dict or len(value) != {len(fields)}:",
+            "        raise _Doubt",
+            "    try:",
+            *(f"        v{i} = value[{f.name!r}]" for i, f in enumerate(fields)),
+            "    except KeyError:",  # with len == count, every field present: no extras
+            "        raise _Doubt from None"]
+    finite = []
+    for i, f in enumerate(fields):
+        code += _fast_field(hints[f.name], f"v{i}", i, env)
+        if hints[f.name] is float:
+            finite.append(f"v{i}")
+    if finite:
+        code += [f"    if not isfinite({' + '.join(finite)}):", "        raise _Doubt"]
+    if cls is Track:  # the array lengths of _check_track
+        at = {f.name: f"v{i}" for i, f in enumerate(fields)}
+        code += [f"    if len({at['covariance']}) != COV or len({at['measurement']}) not in "
+                 "(0, 2):", "        raise _Doubt"]
+    code.append("    obj = new(cls)")
+    for i, f in enumerate(fields):
+        env[f"set{i}"] = getattr(cls, f.name).__set__
+        code.append(f"    set{i}(obj, v{i})")
+    if hasattr(cls, "__post_init__"):
+        code.append("    obj.__post_init__()")
+    code.append("    return obj")
+    exec("\n".join(code), env)  # noqa: S102
+    check: Fast = env["check"]
     return check
+
+
+def _fast_field(hint: Any, v: str, i: int, env: dict[str, Any]) -> list[str]:
+    """The lines of :func:`_fast_dataclass` that check (and convert) field value ``v``."""
+    if hint is float:
+        return [f"    if type({v}) is not float:", f"        if type({v}) is not int:",
+                "            raise _Doubt", f"        {v} = float({v})"]
+    if hint in (int, str):
+        return [f"    if type({v}) is not {hint.__name__}:", "        raise _Doubt"]
+    if isinstance(hint, type) and issubclass(hint, StrEnum):
+        env[f"enum{i}"] = {e.value: e for e in hint}
+        return [f"    {v} = enum{i}.get({v}) if type({v}) is str else None",
+                f"    if {v} is None:", "        raise _Doubt"]
+    if typing.get_origin(hint) is tuple:
+        item = typing.get_args(hint)[0]
+        if item is float:
+            return [f"    {v} = floats({v})"]
+        env[f"sub{i}"] = _fast(item)
+        return [f"    if type({v}) is not list or len({v}) > MAX:", "        raise _Doubt",
+                f"    {v} = tuple(map(sub{i}, {v}))"]
+    if dataclasses.is_dataclass(hint):
+        env[f"sub{i}"] = _fast(typing.cast(Any, hint))
+        return [f"    {v} = sub{i}({v})"]
+    raise TypeError(f"no decoder for type {hint!r}")
 
 
 @cache

@@ -524,3 +524,35 @@ def test_track_measurement_is_empty_or_a_point() -> None:
                                       measurement=(1.0,)),))
     with pytest.raises(ProtocolError, match=r"tracks\[0\]\.measurement"):
         decode(encode(bad), TrackList)
+
+
+# ------------------------------------------------------------------ generated fast paths
+
+@given(messages)
+def test_encoding_is_what_msgpack_makes_of_the_fields(msg: Message) -> None:
+    """The generated encoder writes the bytes msgpack writes through the ``_plain`` hook."""
+    from protocol.codec import _plain as plain_hook
+
+    assert encode(msg) == msgpack.packb(msg, default=plain_hook, use_bin_type=True)
+
+
+@given(messages)
+def test_fast_decoder_builds_what_the_full_checker_builds(msg: Message) -> None:
+    from protocol.codec import _checker, _Doubt, _fast
+
+    raw = msgpack.unpackb(encode(msg), raw=False)
+    full = _checker(type(msg))(raw, "")
+    try:
+        fast = _fast(type(msg))(raw)
+    except _Doubt:  # only finite floats whose sum overflows are declined
+        assert decode(encode(msg), type(msg)) == msg
+        return
+    assert fast == full
+    assert [type(getattr(fast, f.name)) for f in dataclasses.fields(fast)] == [
+        type(getattr(full, f.name)) for f in dataclasses.fields(full)]
+
+
+def test_fast_decoder_sends_a_float_overflow_to_the_full_checker() -> None:
+    """Finite floats whose sum overflows are still accepted (by the full checker)."""
+    state = VehicleState(1e308, 1e308)
+    assert decode(encode(state), VehicleState) == state
