@@ -90,13 +90,3 @@ class RunKeys:
         if not _NODE_NAME.fullmatch(node):
             raise ProtocolError(f"node: {node!r} must be letters, digits, '_' or '-'")
         return f"{self.prefix}/alive/{node}"
-
-    def node_of(self, alive_key: str) -> str:
-        """The node name of a liveliness key of this run."""
-        head = f"{self.prefix}/alive/"
-        if not alive_key.startswith(head):
-            raise ProtocolError(f"key: {alive_key!r} is not a liveliness key of run {self.run!r}")
-        node = alive_key[len(head):]
-        if not _NODE_NAME.fullmatch(node):
-            raise ProtocolError(f"key: {alive_key!r} does not end in a node name")
-        return node

@@ -33,7 +33,6 @@ __all__ = [
     "UAV_SYSTEM",
     "UGV_SYSTEM",
     "VELOCITY_ONLY",
-    "CommandAck",
     "Home",
     "LinkSilence",
     "MavlinkParser",
@@ -101,14 +100,6 @@ def as_received_command(cmd: VelocityCommand) -> VelocityCommand:
     """``cmd`` after a SET_POSITION_TARGET_LOCAL_NED round trip (float32 velocities)."""
     return VelocityCommand(cmd.tick, time_boot_ms(cmd.t) / 1000.0, _f32(cmd.vx), _f32(cmd.vy),
                            _f32(cmd.vz))
-
-
-@dataclass(frozen=True, slots=True)
-class CommandAck:
-    """A COMMAND_ACK: which command, and MAV_RESULT."""
-
-    command: int
-    result: int
 
 
 class MavlinkWriter:

@@ -7,7 +7,6 @@ from ugv_planner.cases import (
     Reaction,
     classify,
     collision_estimate,
-    in_region_i,
     in_region_ii,
     react,
 )
@@ -43,7 +42,6 @@ __all__ = [
     "classify",
     "find_planner",
     "collision_estimate",
-    "in_region_i",
     "in_region_ii",
     "intermediate_targets",
     "make_path",

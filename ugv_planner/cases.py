@@ -68,7 +68,6 @@ __all__ = [
     "classify",
     "collision_estimate",
     "head_for",
-    "in_region_i",
     "in_region_ii",
     "inside_safe_zone",
     "react",
@@ -120,11 +119,6 @@ def in_region_ii(point: Vec, robot: Vec, target: Vec) -> bool:
     """Region II (Fig. 2): the robot-centred axis-aligned quadrant that holds the target."""
     return (_same_side(point[0] - robot[0], target[0] - robot[0])
             and _same_side(point[1] - robot[1], target[1] - robot[1]))
-
-
-def in_region_i(point: Vec, robot: Vec, target: Vec) -> bool:
-    """Region I (Fig. 2): the other three quadrants."""
-    return not in_region_ii(point, robot, target)
 
 
 def collision_estimate(history: History, path: RobotPath, r_osz: float,

@@ -19,14 +19,12 @@ from collections.abc import Sequence
 __all__ = [
     "Cubic",
     "Vec",
-    "circle_segment_intersection",
     "closest_point_on_segment",
     "cubic_eval",
     "cubic_extrapolate",
     "cubic_through",
     "first_root",
     "intermediate_targets",
-    "line_intersection",
     "point_segment_distance",
     "safe_zone_escape",
     "segment_parameter",
@@ -114,14 +112,6 @@ def _ray_parameters(p: Vec, d: Vec, q: Vec, e: Vec) -> tuple[float, float] | Non
     return (wx * e[1] - wy * e[0]) / cross, (wx * d[1] - wy * d[0]) / cross
 
 
-def line_intersection(p: Vec, d: Vec, q: Vec, e: Vec) -> Vec | None:
-    """Intersection of the lines p + a d and q + b e; None when they are parallel."""
-    params = _ray_parameters(p, d, q, e)
-    if params is None:
-        return None
-    return (p[0] + params[0] * d[0], p[1] + params[0] * d[1])
-
-
 def intermediate_targets(robot: Vec, target: Vec, centre: Vec, radius: float) -> tuple[Vec, Vec]:
     """The two intermediate targets of Fig. 4: ``(left, right)``.
 
@@ -183,24 +173,6 @@ def safe_zone_escape(robot: Vec, centre: Vec, velocity: Vec, target: Vec, speed:
     turn = math.copysign(widest, angle)
     c, s = math.cos(turn), math.sin(turn)
     return c * ux - s * uy, s * ux + c * uy
-
-
-def circle_segment_intersection(a: Vec, b: Vec, centre: Vec, radius: float) -> tuple[Vec, ...]:
-    """Points where segment a->b crosses the circle, ordered from a (0, 1 or 2 points)."""
-    dx, dy = b[0] - a[0], b[1] - a[1]
-    fx, fy = a[0] - centre[0], a[1] - centre[1]
-    # |a + u (b - a) - c|² = r²  ->  A u² + 2 B u + C = 0
-    qa = dx * dx + dy * dy
-    qb = fx * dx + fy * dy
-    qc = fx * fx + fy * fy - radius * radius
-    if qa == 0.0:
-        return ()
-    disc = qb * qb - qa * qc
-    if disc < 0.0:
-        return ()
-    root = math.sqrt(disc)
-    params = sorted({(-qb - root) / qa, (-qb + root) / qa})
-    return tuple((a[0] + u * dx, a[1] + u * dy) for u in params if 0.0 <= u <= 1.0)
 
 
 def _divided_differences(s: Sequence[float], values: Sequence[float]) -> list[float] | None:

@@ -60,11 +60,13 @@ class Observation:
 Memory = Mapping[int, tuple[Observation, ...]]
 
 
-def observe(track: Track, robot: Vec, t: float) -> Observation:
-    """The observation of ``track`` from the robot at ``robot`` (Fig. 2: r and φ)."""
-    dx, dy = track.x - robot[0], track.y - robot[1]
-    return Observation(t, math.hypot(dx, dy), math.atan2(dy, dx), track.x, track.y,
-                       track.vx, track.vy, track.radius)
+def observe(track: Track, robot: Vec, t: float, measured: bool = False) -> Observation:
+    """The observation of ``track`` from the robot at ``robot`` (Fig. 2: r and φ), at its
+    filtered position or, with ``measured``, at its last raw detection."""
+    x, y = position_of(track, measured)
+    dx, dy = x - robot[0], y - robot[1]
+    return Observation(t, math.hypot(dx, dy), math.atan2(dy, dx), x, y, track.vx, track.vy,
+                       track.radius)
 
 
 def position_of(track: Track, measured: bool) -> Vec:
@@ -89,13 +91,9 @@ def update_memory(memory: Memory, tracks: Iterable[Track], robot: Vec, t: float,
     for track in tracks:
         if track.status is not TrackStatus.CONFIRMED:
             continue
-        x, y = position_of(track, measured)
-        dx, dy = x - robot[0], y - robot[1]
-        r = math.hypot(dx, dy)
-        if not in_critical_area(r, critical_radius, track.radius):
+        observation = observe(track, robot, t, measured)
+        if not in_critical_area(observation.r, critical_radius, track.radius):
             continue
-        observation = Observation(t, r, math.atan2(dy, dx), x, y, track.vx, track.vy,
-                                  track.radius)
         history = memory.get(track.id, ())
         if history and history[-1].t >= t:
             history = history[:-1]

@@ -4,7 +4,7 @@ The core is pure (no I/O, clock or globals): build a :class:`World` from a scena
 call :meth:`World.step` once per frame.
 """
 
-from world_sim.collision import closest_approach, collides, separation
+from world_sim.collision import closest_approach, separation
 from world_sim.trajectory import ObstacleField, ObstacleTrajectory, Segment, mirror, obstacle_rng
 from world_sim.uav import initial_uav, uav_step
 from world_sim.ugv import UgvBody, arm_ugv, failsafe_active, initial_ugv, ugv_step
@@ -19,7 +19,6 @@ __all__ = [
     "World",
     "arm_ugv",
     "closest_approach",
-    "collides",
     "failsafe_active",
     "initial_uav",
     "initial_ugv",

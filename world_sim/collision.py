@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["as_complex", "closest_approach", "collides", "separation"]
+__all__ = ["as_complex", "closest_approach", "separation"]
 
 FloatArray = NDArray[np.float64]
 ComplexArray = NDArray[np.complex128]
@@ -50,12 +50,4 @@ def closest_approach(
 def separation(distance: FloatArray, robot_radius: float, obstacle_radius: float) -> FloatArray:
     """Gap between the bodies (m): centre distance minus both radii; < 0 means overlap."""
     out: FloatArray = distance - (robot_radius + obstacle_radius)
-    return out
-
-
-def collides(
-    distance: FloatArray, robot_radius: float, obstacle_radius: float
-) -> NDArray[np.bool_]:
-    """True where the bodies touch: centre distance < r_robot + r_obstacle."""
-    out: NDArray[np.bool_] = distance < robot_radius + obstacle_radius
     return out

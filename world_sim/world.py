@@ -104,11 +104,6 @@ class World:
         return self._scenario
 
     @property
-    def obstacle_field(self) -> ObstacleField:
-        """The obstacles' trajectories (for recorders and tests)."""
-        return self._field
-
-    @property
     def truth(self) -> WorldTruth:
         """Ground truth at the current tick."""
         return self._truth

@@ -103,9 +103,9 @@ def test_run_names_outside_the_alphabet_are_rejected(run: str) -> None:
 
 
 @given(run_names, node_names)
-def test_alive_and_node_of_round_trip(run: str, node: str) -> None:
+def test_alive_keys_live_under_alive_all(run: str, node: str) -> None:
     keys = RunKeys(run)
-    assert keys.node_of(keys.alive(node)) == node
+    assert keys.alive(node) == f"cosim/{run}/alive/{node}"
     assert zenoh.KeyExpr(keys.alive(node)).intersects(zenoh.KeyExpr(keys.alive_all))
 
 
@@ -113,20 +113,6 @@ def test_alive_and_node_of_round_trip(run: str, node: str) -> None:
 def test_invalid_node_name_is_rejected(node: str) -> None:
     with pytest.raises(ProtocolError, match="node"):
         RunKeys("r").alive(node)
-
-
-@pytest.mark.parametrize("key", ["cosim/other/alive/world_sim", "cosim/r/world/truth",
-                                 "cosim/r/alive", "cosim/ra/alive/x", "alive/world_sim"])
-def test_node_of_rejects_keys_of_another_run_or_kind(key: str) -> None:
-    with pytest.raises(ProtocolError):
-        RunKeys("r").node_of(key)
-
-
-@pytest.mark.parametrize("key", ["cosim/r/alive/", "cosim/r/alive/a/b", "cosim/r/alive/**"])
-def test_node_of_rejects_what_alive_would_not_build(key: str) -> None:
-    """Fails until node_of checks the tail with the same rule as alive() (_NODE_NAME)."""
-    with pytest.raises(ProtocolError):
-        RunKeys("r").node_of(key)
 
 
 def test_keys_are_values() -> None:

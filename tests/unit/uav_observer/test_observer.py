@@ -158,6 +158,7 @@ def test_package_exports_the_core_api() -> None:
             "TrackingMetrics", "sense"} <= set(uav_observer.__all__)
     assert all(hasattr(uav_observer, name) for name in uav_observer.__all__)
     assert "process" not in uav_observer.__all__   # the shell is not core API
+    assert len(uav_observer.__all__) <= 15  # what a user needs; stages from their modules
 
 
 def test_tracks_carry_their_last_raw_detection() -> None:

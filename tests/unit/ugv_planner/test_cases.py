@@ -18,7 +18,6 @@ from ugv_planner.cases import (
     case_2_heading,
     classify,
     collision_estimate,
-    in_region_i,
     in_region_ii,
 )
 from ugv_planner.critical import make_path
@@ -153,10 +152,10 @@ def test_region_ii_is_the_target_quadrant() -> None:
     assert in_region_ii((2.0, 3.0), robot, target)
     assert in_region_ii((1.0, 9.0), robot, target)  # on the axis: closed quadrant
     for point in ((0.0, 3.0), (2.0, 0.0), (0.0, 0.0)):
-        assert in_region_i(point, robot, target)
+        assert not in_region_ii(point, robot, target)
     # a target on an axis: region II is the half-plane towards it
     assert in_region_ii((5.0, -3.0), robot, (6.0, 1.0))
-    assert in_region_i((0.0, 3.0), robot, (6.0, 1.0))
+    assert not in_region_ii((0.0, 3.0), robot, (6.0, 1.0))
 
 
 def test_case_2_heading_picks_perpendicular_towards_target() -> None:
@@ -205,7 +204,7 @@ def test_classify_static_versus_moving_on_path() -> None:
     static = _history([(3.0, 0.05)] * 4)
     assert classify(static, path, config, 0.3) is Case.CASE_3
     moving = _history([(3.0, 0.35 - 0.1 * k) for k in range(4)], velocity=(0.0, -1.0))
-    assert in_region_i(moving[-1].position, path.robot, path.target)
+    assert not in_region_ii(moving[-1].position, path.robot, path.target)
     assert classify(moving, path, config, 0.3) is Case.CASE_4
 
 

@@ -9,14 +9,12 @@ from hypothesis import assume, given
 from hypothesis import strategies as st
 
 from ugv_planner.geometry import (
-    circle_segment_intersection,
     closest_point_on_segment,
     cubic_eval,
     cubic_extrapolate,
     cubic_through,
     first_root,
     intermediate_targets,
-    line_intersection,
     point_segment_distance,
     safe_zone_escape,
     segment_parameter,
@@ -120,8 +118,7 @@ def test_detour_heading_is_the_first_leg_of_the_shortest_path(
         turn = math.remainder(_heading(robot, detour) - _heading(robot, touch), math.tau)
         assert turn == pytest.approx(0.0, abs=1e-6)
         # and the straight leg to it never enters the circle
-        inside = circle_segment_intersection(robot, detour, centre, r * (1.0 - 1e-6))
-        assert inside == ()
+        assert point_segment_distance(centre, robot, detour) >= r * (1.0 - 1e-6)
 
 
 def test_tangents_meeting_behind_fall_back_to_the_robot_tangent_point() -> None:
@@ -152,24 +149,6 @@ def test_point_segment_distance_matches_brute_force(
     assert exact <= samples + 1e-9
     assert samples - exact <= math.dist(a, b) / (n - 1) + 1e-9
     assert math.dist(p, closest_point_on_segment(p, a, b)) == pytest.approx(exact)
-
-
-def test_line_intersection() -> None:
-    assert line_intersection((0.0, 0.0), (1.0, 1.0), (2.0, 0.0), (-1.0, 1.0)) == pytest.approx(
-        (1.0, 1.0))
-    assert line_intersection((0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (2.0, 0.0)) is None
-
-
-def test_circle_segment_intersection() -> None:
-    points = circle_segment_intersection((-3.0, 0.5), (3.0, 0.5), (0.0, 0.0), 1.0)
-    x = math.sqrt(1.0 - 0.25)
-    assert len(points) == 2
-    assert points[0] == pytest.approx((-x, 0.5))
-    assert points[1] == pytest.approx((x, 0.5))
-    half = circle_segment_intersection((-3.0, 0.5), (0.0, 0.5), (0.0, 0.0), 1.0)
-    assert len(half) == 1
-    assert half[0] == pytest.approx((-x, 0.5))
-    assert circle_segment_intersection((-3.0, 2.0), (3.0, 2.0), (0.0, 0.0), 1.0) == ()
 
 
 coefficient = st.floats(-5.0, 5.0)

@@ -6,7 +6,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from world_sim import closest_approach, collides, separation
+from world_sim import closest_approach, separation
 from world_sim.collision import as_complex
 
 R = 0.25
@@ -20,7 +20,7 @@ def approach(robot0: complex, robot1: complex, obs0: list[complex],
 def test_touching_and_not_touching_at_rest() -> None:
     d = approach(0j, 0j, [0.49 + 0j, 0.51j, 3 + 4j], [0.49 + 0j, 0.51j, 3 + 4j])
     np.testing.assert_allclose(d, [0.49, 0.51, 5.0])
-    assert collides(d, R, R).tolist() == [True, False, False]
+    assert (separation(d, R, R) < 0).tolist() == [True, False, False]
     np.testing.assert_allclose(separation(d, R, R), [-0.01, 0.01, 4.5])
 
 
@@ -28,7 +28,7 @@ def test_pass_through_between_frames_is_caught() -> None:
     # at both frame instants the centres are 1 m apart, but the obstacle crosses the robot
     d = approach(0j, 0j, [-1 + 0j, -1 + 0.6j], [1 + 0j, 1 + 0.6j])
     np.testing.assert_allclose(d, [0.0, 0.6], atol=1e-15)
-    assert collides(d, R, R).tolist() == [True, False]
+    assert (separation(d, R, R) < 0).tolist() == [True, False]
 
 
 def test_both_moving_head_on() -> None:
