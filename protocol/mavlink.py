@@ -120,60 +120,70 @@ class MavlinkWriter:
     def heartbeat(self, mav_type: int, state: int = mavlink2.MAV_STATE_ACTIVE,
                   base_mode: int = 0, custom_mode: int = 0) -> bytes:
         return self._pack(self._mav.heartbeat_encode(
-            mav_type, mavlink2.MAV_AUTOPILOT_GENERIC, base_mode, custom_mode, state))
+            type=mav_type, autopilot=mavlink2.MAV_AUTOPILOT_GENERIC, base_mode=base_mode,
+            custom_mode=custom_mode, system_status=state))
 
     def local_position(self, state: VehicleState, t: float) -> bytes:
         return self._pack(self._mav.local_position_ned_encode(
-            time_boot_ms(t), state.x, state.y, state.z, state.vx, state.vy, state.vz))
+            time_boot_ms=time_boot_ms(t), x=state.x, y=state.y, z=state.z, vx=state.vx,
+            vy=state.vy, vz=state.vz))
 
     def attitude(self, state: VehicleState, t: float) -> bytes:
-        return self._pack(self._mav.attitude_encode(time_boot_ms(t), 0.0, 0.0, state.yaw,
-                                                    0.0, 0.0, 0.0))
+        return self._pack(self._mav.attitude_encode(
+            time_boot_ms=time_boot_ms(t), roll=0.0, pitch=0.0, yaw=state.yaw, rollspeed=0.0,
+            pitchspeed=0.0, yawspeed=0.0))
 
     def velocity_setpoint(self, cmd: VelocityCommand, target_system: int = UGV_SYSTEM,
                           target_component: int = 1) -> bytes:
         return self._pack(self._mav.set_position_target_local_ned_encode(
-            time_boot_ms(cmd.t), target_system, target_component, mavlink2.MAV_FRAME_LOCAL_NED,
-            VELOCITY_ONLY, 0.0, 0.0, 0.0, cmd.vx, cmd.vy, cmd.vz, 0.0, 0.0, 0.0, 0.0, 0.0))
+            time_boot_ms=time_boot_ms(cmd.t), target_system=target_system,
+            target_component=target_component, **_velocity_only(cmd)))
 
     def position_target(self, cmd: VelocityCommand) -> bytes:
         """POSITION_TARGET_LOCAL_NED: the autopilot's echo of the setpoint in force."""
         return self._pack(self._mav.position_target_local_ned_encode(
-            time_boot_ms(cmd.t), mavlink2.MAV_FRAME_LOCAL_NED, VELOCITY_ONLY, 0.0, 0.0, 0.0,
-            cmd.vx, cmd.vy, cmd.vz, 0.0, 0.0, 0.0, 0.0, 0.0))
+            time_boot_ms=time_boot_ms(cmd.t), **_velocity_only(cmd)))
 
     def command_long(self, command: int, params: tuple[float, ...] = (),
                      target_system: int = UGV_SYSTEM, target_component: int = 1) -> bytes:
         if len(params) > 7:
             raise ProtocolError(f"params: COMMAND_LONG takes at most 7, got {len(params)}")
         p = (*params, *([0.0] * (7 - len(params))))
-        return self._pack(self._mav.command_long_encode(target_system, target_component,
-                                                        command, 0, *p))
+        return self._pack(self._mav.command_long_encode(
+            target_system=target_system, target_component=target_component, command=command,
+            confirmation=0, **{f"param{i + 1}": value for i, value in enumerate(p)}))
 
     def command_ack(self, command: int, result: int, target_system: int = 0,
                     target_component: int = 0) -> bytes:
-        return self._pack(self._mav.command_ack_encode(command, result, 0, 0, target_system,
-                                                       target_component))
+        return self._pack(self._mav.command_ack_encode(
+            command=command, result=result, progress=0, result_param2=0,
+            target_system=target_system, target_component=target_component))
 
     def global_position(self, state: VehicleState, t: float, home: Home) -> bytes:
         """GLOBAL_POSITION_INT of local NED ``state`` placed at ``home``."""
         lat, lon, alt = home.to_global(state.x, state.y, state.z)
         heading = round(math.degrees(state.yaw) % 360.0 * 100.0) % 36000
         return self._pack(self._mav.global_position_int_encode(
-            time_boot_ms(t), lat, lon, alt, round(-state.z * 1000.0),
-            _cm(state.vx), _cm(state.vy), _cm(state.vz), heading))
+            time_boot_ms=time_boot_ms(t), lat=lat, lon=lon, alt=alt,
+            relative_alt=round(-state.z * 1000.0), vx=_cm(state.vx), vy=_cm(state.vy),
+            vz=_cm(state.vz), hdg=heading))
 
     def sys_status(self, voltage_mv: int = 12600, remaining: int = 100) -> bytes:
         sensors = 0  # a simulated body has no sensors to report
-        return self._pack(self._mav.sys_status_encode(sensors, sensors, sensors, 0, voltage_mv,
-                                                      -1, remaining, 0, 0, 0, 0, 0, 0))
+        return self._pack(self._mav.sys_status_encode(
+            onboard_control_sensors_present=sensors, onboard_control_sensors_enabled=sensors,
+            onboard_control_sensors_health=sensors, load=0, voltage_battery=voltage_mv,
+            current_battery=-1, battery_remaining=remaining, drop_rate_comm=0, errors_comm=0,
+            errors_count1=0, errors_count2=0, errors_count3=0, errors_count4=0))
 
     def statustext(self, text: str, severity: int = mavlink2.MAV_SEVERITY_WARNING) -> bytes:
-        return self._pack(self._mav.statustext_encode(severity, text[:50].encode()))
+        return self._pack(self._mav.statustext_encode(severity=severity,
+                                                      text=text[:50].encode()))
 
     def param_value(self, name: str, value: float, count: int, index: int) -> bytes:
         return self._pack(self._mav.param_value_encode(
-            name.encode()[:16], value, mavlink2.MAV_PARAM_TYPE_REAL32, count, index))
+            param_id=name.encode()[:16], param_value=value,
+            param_type=mavlink2.MAV_PARAM_TYPE_REAL32, param_count=count, param_index=index))
 
     def autopilot_version(self) -> bytes:
         caps = (mavlink2.MAV_PROTOCOL_CAPABILITY_MAVLINK2
@@ -182,12 +192,23 @@ class MavlinkWriter:
                 | mavlink2.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
                 | mavlink2.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT)
         return self._pack(self._mav.autopilot_version_encode(
-            caps, 0, 0, 0, 0, b"\0" * 8, b"\0" * 8, b"\0" * 8, 0, 0, 0))
+            capabilities=caps, flight_sw_version=0, middleware_sw_version=0, os_sw_version=0,
+            board_version=0, flight_custom_version=b"\0" * 8,
+            middleware_custom_version=b"\0" * 8, os_custom_version=b"\0" * 8, vendor_id=0,
+            product_id=0, uid=0))
 
     def home_position(self, home: Home) -> bytes:
         lat, lon, alt = home.to_global(0.0, 0.0, 0.0)
-        return self._pack(self._mav.home_position_encode(lat, lon, alt, 0.0, 0.0, 0.0,
-                                                         [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0))
+        return self._pack(self._mav.home_position_encode(
+            latitude=lat, longitude=lon, altitude=alt, x=0.0, y=0.0, z=0.0,
+            q=[1.0, 0.0, 0.0, 0.0], approach_x=0.0, approach_y=0.0, approach_z=0.0))
+
+
+def _velocity_only(cmd: VelocityCommand) -> dict[str, Any]:
+    """The SET_/POSITION_TARGET_LOCAL_NED fields of a velocity setpoint (the rest ignored)."""
+    return {"coordinate_frame": mavlink2.MAV_FRAME_LOCAL_NED, "type_mask": VELOCITY_ONLY,
+            "x": 0.0, "y": 0.0, "z": 0.0, "vx": cmd.vx, "vy": cmd.vy, "vz": cmd.vz,
+            "afx": 0.0, "afy": 0.0, "afz": 0.0, "yaw": 0.0, "yaw_rate": 0.0}
 
 
 def _cm(v: float) -> int:
