@@ -6,7 +6,9 @@ pose. By default that is the simulated UAV's MAVLink telemetry on ``uav/mavlink`
 flight replayed in simulation time (``uav_observer.shell.uav_source``). In ``lockstep``
 mode every truth frame is processed in order with the pose of the same frame (a real
 drone's poses carry no frame: the newest is used, without waiting); in ``realtime`` mode
-only the newest frame, with the newest pose.
+only the newest frame, with the newest pose. ``links.uav_pose`` is applied in lockstep to
+the pose of each frame before the sensor frame is placed (protocol.links.PoseLink, as
+in-process); ``links.tracks`` in realtime on the track lists' sending side.
 """
 
 from __future__ import annotations
@@ -24,9 +26,11 @@ import zenoh
 from protocol.codec import decode, encode
 from protocol.errors import ExitCode, ProtocolError
 from protocol.keys import RunKeys
+from protocol.link_shim import LinkShim, shim_put
+from protocol.links import PoseLink
 from protocol.messages import TrackList, VehicleState, WorldTruth
 from protocol.scenario import Scenario
-from protocol.session import Inbox, take
+from protocol.session import WARM_SLICE, Inbox, take
 from protocol.shell import (
     Process,
     add_common_arguments,
@@ -87,12 +91,14 @@ class ObserverShell:
             session, scenario, keys, stop, log)
         self.source = source
         self.observer = make_observer(scenario)
-        self.inbox = Inbox(TRUTH_INBOX)
+        self.inbox = Inbox(TRUTH_INBOX, warm=WARM_SLICE)
         self.book = PoseBook()
         self.pending: list[tuple[WorldTruth, float]] = []
         self.counts = {"truths": 0, "track_lists": 0, "dropped": 0, "pose_late": 0}
         self.external: ExternalDetections | None = None
         """A real detector's frames instead of the sensor model (--detections external)."""
+        self.pose_link = PoseLink(scenario) if scenario.timing.mode == "lockstep" else None
+        self.tracks_link: LinkShim | None = None
 
     def run(self) -> int:
         with ExitStack() as stack:
@@ -104,9 +110,14 @@ class ObserverShell:
             # source_info names this session, so the planner can tell its tracks from a
             # forger's
             source = zenoh.SourceInfo(pub.id, 0)
+            # realtime: links.tracks on this, the sending side (lockstep: the planner's)
+            put, self.tracks_link = shim_put(
+                self.scenario, "tracks", lambda payload: pub.put(payload, source_info=source))
             stack.enter_context(self.session.liveliness().declare_token(
                 self.keys.alive("uav_observer")))
             stack.callback(self._log_counts)
+            if self.tracks_link is not None:
+                stack.callback(self.tracks_link.close)
             self.log.info("observing (%s perception, %s), pose source: %s",
                           "external detections" if self.external else
                           self.scenario.sensor.perception, self.scenario.timing.mode,
@@ -118,23 +129,40 @@ class ObserverShell:
                     self.book.add(self.source.poll(0.0))
                 for truth, pose in self._ready(lockstep):
                     tracks = self._update(truth, pose)
-                    pub.put(encode(dataclasses.replace(
-                        tracks, stamp_ns=time.time_ns(), source_stamp_ns=truth.stamp_ns)),
-                        source_info=source)
+                    put(encode(dataclasses.replace(
+                        tracks, stamp_ns=time.time_ns(), source_stamp_ns=truth.stamp_ns)))
                     self.counts["track_lists"] += 1
         return ExitCode.SUCCESS
 
     def _log_counts(self) -> None:
         external = self.external.counts if self.external is not None else {}
-        self.log.info("counts %s", {**self.counts, **external,
+        feed = self.pose_link.feed if self.pose_link is not None else None
+        links = {} if self.tracks_link is None else self.tracks_link.summary()
+        if feed is not None:
+            links.update({f"links_uav_pose_{k}": v for k, v in feed.summary().items()})
+        self.log.info("counts %s", {**self.counts, **external, **links,
                                     "pose_dropped": self.source.dropped,
                                     **self.inbox.dropped, "peak_rss_mib": peak_rss_mib()})
 
     def _update(self, truth: WorldTruth, pose: VehicleState) -> TrackList:
+        linked = self.pose_link is not None and self.pose_link.feed is not None
+        if self.external is None and linked:
+            return self._update_over_pose_link(truth, pose)
         if self.external is None:
             return self.observer.update(truth.obstacles, pose, truth.tick, truth.t)
         assert isinstance(self.observer, TrackerObserver)
         return self.observer.update_external(self.external.frames(pose), truth.tick, truth.t)
+
+    def _update_over_pose_link(self, truth: WorldTruth, pose: VehicleState) -> TrackList:
+        """Lockstep: place the frame with the newest pose ``links.uav_pose`` delivered;
+        none yet: sense nothing (as compose.inprocess.observe)."""
+        assert self.pose_link is not None
+        sensed = self.pose_link.observe(truth.obstacles, pose, truth.t)
+        if sensed is not None:
+            return self.observer.update(sensed[0], sensed[1], truth.tick, truth.t)
+        if isinstance(self.observer, TrackerObserver):
+            return self.observer.update_external((), truth.tick, truth.t)
+        return self.observer.update((), pose, truth.tick, truth.t)
 
     def _pump(self, timeout: float) -> None:
         for item in take(self.inbox, timeout):

@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import logging
+import math
 import threading
 import time
 from collections.abc import Sequence
@@ -22,8 +23,9 @@ from contextlib import ExitStack
 import zenoh
 
 from protocol.codec import encode
-from protocol.errors import ExitCode, ScenarioError
+from protocol.errors import ExitCode
 from protocol.keys import RunKeys
+from protocol.link_shim import shim_put
 from protocol.links import PlannerLinks
 from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
 from protocol.scenario import Scenario
@@ -43,6 +45,12 @@ from ugv_planner.shell.vehicle_link import VehicleLink
 
 __all__ = ["main"]
 
+TELEMETRY_WAIT = 0.005
+"""Realtime: seconds a fresh track list waits for the telemetry of its own frame."""
+REPLAN_PERIODS = 1.5
+"""Realtime: without fresh tracks the planner replans after this many frame periods; a
+whole period would fall due just as the next frame's tracks arrive and answer that frame
+with the old ones."""
 OBSERVER_WAIT = 5.0
 """Seconds the planner waits, once armed, to see the observer before it goes live."""
 
@@ -59,22 +67,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         return ExitCode.BAD_INPUT
 
     def body(ctx: Process) -> int:
-        check_links(ctx.scenario)
         vehicle = None if args.vehicle_link is None else VehicleLink(args.vehicle_link, ctx.log)
         return PlannerShell(ctx.session, ctx.scenario, ctx.keys, ctx.stop, ctx.log,
                             vehicle).run()
 
     return run_process("ugv_planner", args, body)
-
-
-def check_links(scenario: Scenario) -> None:
-    """Refuse (exit 2) the links the processes do not apply yet, rather than ignore them."""
-    links = scenario.links
-    if not (links.command.perfect and links.uav_pose.perfect):
-        raise ScenarioError("links.command and links.uav_pose are applied only in-process "
-                            "so far (cosim run --inprocess, cosim sweep)")
-    if scenario.timing.mode == "realtime" and not links.perfect:
-        raise ScenarioError("links.* are applied in lockstep and in-process only so far")
 
 
 class PlannerShell:
@@ -86,9 +83,15 @@ class PlannerShell:
         self.session, self.scenario, self.keys, self.stop, self.log = (
             session, scenario, keys, stop, log)
         self.planner = make_planner(scenario)
-        # lockstep: the seeded link model where the frame is consumed (protocol/links.py)
-        self.links = None if scenario.links.perfect else PlannerLinks(scenario)
+        # lockstep: the seeded link model where the frame is consumed (protocol/links.py);
+        # realtime: links.command on the setpoints' sending side (protocol/link_shim.py)
+        lockstep = scenario.timing.mode == "lockstep"
+        self.links = PlannerLinks(scenario) if lockstep and not scenario.links.perfect else None
         self.link = UgvLink(session, keys, scenario.map.dt, log, vehicle)
+        self.link.put_setpoint, self.command_link = shim_put(scenario, "command",
+                                                             self.link.put_setpoint)
+        # realtime: the observer's side held the tracks; their age is the sender's stamp's
+        self.link.tracks_aged_by_stamp = not (lockstep or scenario.links.tracks.perfect)
         self.observer_key = keys.alive("uav_observer")
         self.failsafe = FailsafeConfig.from_timing(scenario.timing)
         self.presence = ObserverPresence()
@@ -119,9 +122,20 @@ class PlannerShell:
         return ExitCode.SUCCESS
 
     def _close(self) -> None:
+        if self.command_link is not None:
+            self.command_link.close()
         self.log.info("counts %s", {**self.link.counts, **self.link.inbox.dropped,
-                                    "peak_rss_mib": peak_rss_mib()})
+                                    **self._link_counts(), "peak_rss_mib": peak_rss_mib()})
         self.link.close()
+
+    def _link_counts(self) -> dict[str, int]:
+        """``links_<name>_*``: lockstep's track and telemetry feeds, realtime's command side."""
+        counts = self.command_link.summary() if self.command_link is not None else {}
+        for name in ("tracks", "telemetry"):
+            feed = getattr(self.links, name, None)
+            if feed is not None:
+                counts.update({f"links_{name}_{k}": v for k, v in feed.summary().items()})
+        return counts
 
     def _observer_lost(self, watch: LivelinessWatch, now: float) -> bool:
         alive = watch.is_alive(self.observer_key)
@@ -154,21 +168,31 @@ class PlannerShell:
                 self._stop(tick, reason)
 
     def _realtime(self, watch: LivelinessWatch) -> None:
-        """Plan as soon as newer tracks arrive, and at least once per frame period."""
+        """Plan as soon as newer tracks arrive (with their frame's telemetry, waited for
+        up to TELEMETRY_WAIT), and at least every REPLAN_PERIODS frame periods."""
         period = self.scenario.map.dt / self.scenario.timing.speed_factor
         deadline = time.monotonic() + period
         planned = -1  # tick of the newest track list planned on
+        waiting = math.inf  # until when fresh tracks wait for their frame's telemetry
         while not self.stop.is_set():
-            self.link.pump(max(0.0, deadline - time.monotonic()))
+            self.link.pump(max(0.0, min(deadline, waiting) - time.monotonic()))
             tracks = self.link.newest_tracks()
             fresh = tracks is not None and tracks[0].tick > planned
             newest = self.link.newest_telemetry()
+            if (fresh and tracks is not None and newest is not None
+                    and newest[0] < tracks[0].tick):
+                # tracks of frame k before its telemetry (another link, another thread):
+                # planning now would answer frame k - 1 and leave k to the next deadline
+                waiting = min(waiting, time.monotonic() + TELEMETRY_WAIT)
+                if time.monotonic() < waiting:
+                    continue
+            waiting = math.inf
             if newest is None or (not fresh and time.monotonic() < deadline):
                 if not watch.is_alive(self.observer_key):
                     self.link.forget_track_source()
                 continue
             now = deadline = time.monotonic()
-            deadline += period
+            deadline += REPLAN_PERIODS * period
             tick, state, arrived = newest
             reason = decide(now, None if tracks is None else tracks[1], arrived,
                             self._observer_lost(watch, now), self.failsafe,

@@ -23,6 +23,7 @@ import zenoh
 from protocol.errors import ExitCode
 from protocol.identity import Identity, IdentityWatch, impostor, scenario_digest
 from protocol.keys import RunKeys
+from protocol.links import CommandLink
 from protocol.messages import VelocityCommand, WorldTruth
 from protocol.scenario import Scenario, to_dict
 from protocol.session import LivelinessWatch
@@ -108,6 +109,10 @@ class WorldShell:
         self.intake = CommandIntake(self.autopilot, self.links, self.telemetry, self.counts,
                                     log)
         self.warned: set[Identity] = set()
+        # lockstep: links.command where the setpoint is consumed (realtime: the planner's
+        # sending side), the same model and stream as in-process (protocol/links.py)
+        self.command_link = (CommandLink(scenario) if scenario.timing.mode == "lockstep"
+                             else None)
 
     def run(self, waits: list[str], start_timeout: float) -> int:
         self.me = Identity(time.time_ns(), str(self.session.zid()),
@@ -125,13 +130,22 @@ class WorldShell:
                 self.keys.alive("world_sim")))
             watch = stack.enter_context(LivelinessWatch(self.session, self.keys.alive_all))
             stack.callback(self._log_counts)
+            stack.callback(self.telemetry.close)
             refused = self._start(watch, waits, start_timeout)
             return refused if refused is not None else self._episode(watch)
 
     def _log_counts(self) -> None:
         self.log.info("counts %s", {**self.counts, "forged": self.authority.forged,
-                                    **self.intake.inbox.dropped, "peak_rss_mib": peak_rss_mib()})
+                                    **self.intake.inbox.dropped, **self._link_counts(),
+                                    "peak_rss_mib": peak_rss_mib()})
         self.log.info("%s", self.intake.latency.summary())
+
+    def _link_counts(self) -> dict[str, int]:
+        """``links_<name>_*``: lockstep's command feed, realtime's sending sides."""
+        feed = self.command_link.feed if self.command_link is not None else None
+        counts = {} if feed is None else {f"links_command_{k}": v
+                                          for k, v in feed.summary().items()}
+        return {**counts, **self.telemetry.link_counts()}
 
     def _impostor(self) -> bool:
         return impostor(self.identities, self.me, self.warned, self.log)
@@ -178,6 +192,8 @@ class WorldShell:
             else:
                 command = self.intake.await_deadline(next_frame, self.stop)
                 next_frame, command = self._no_catch_up(next_frame, period, truth, command)
+            if self.command_link is not None:
+                command = self._over_command_link(self.command_link, command, truth.t)
             if self.autopilot.holding:
                 command = VelocityCommand(truth.tick, truth.t, 0.0, 0.0)
             self.world.arm(self.autopilot.armed)
@@ -196,6 +212,16 @@ class WorldShell:
     def _publish(self, truth: WorldTruth) -> None:
         self.telemetry.publish(truth, self.intake.latest, self.autopilot.armed)
         self.links.publish(truth, self.autopilot)
+
+    def _over_command_link(self, link: CommandLink, command: VelocityCommand | None, t: float
+                           ) -> VelocityCommand | None:
+        """Lockstep: the setpoint that crossed ``links.command`` this frame, None when no
+        newer one did; the telemetry's echo is then the setpoint in force."""
+        if link.feed is None:
+            return command
+        command = link.deliver(command, t if command is None else command.t)
+        self.intake.latest = None if link.feed.newest is None else link.feed.newest[1]
+        return command
 
     def _no_catch_up(self, next_frame: float, period: float, truth: WorldTruth,
                      command: VelocityCommand | None

@@ -10,6 +10,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from collections.abc import Callable
 from contextlib import ExitStack
 from typing import Any
 
@@ -30,7 +31,7 @@ from protocol.mavlink import (
     tick_of,
 )
 from protocol.messages import TrackList, VehicleState, VelocityCommand
-from protocol.session import Inbox, take
+from protocol.session import WARM_SLICE, Inbox, take
 from ugv_planner.shell.vehicle_link import VehicleLink
 
 __all__ = ["UgvLink"]
@@ -56,7 +57,7 @@ class UgvLink:
     def __init__(self, session: zenoh.Session, keys: RunKeys, dt: float,
                  log: logging.Logger, vehicle: VehicleLink | None = None) -> None:
         self.keys, self.dt, self.log, self.vehicle = keys, dt, log, vehicle
-        self.inbox = Inbox(INBOX, max_payloads={keys.ugv_telemetry: PAYLOAD_MAX})
+        self.inbox = Inbox(INBOX, max_payloads={keys.ugv_telemetry: PAYLOAD_MAX}, warm=WARM_SLICE)
         self._subs = ExitStack()
         self._subs.enter_context(session.declare_subscriber(keys.uav_tracks, self.inbox.callback))
         if vehicle is None:  # else the vehicle's telemetry and commands use its link
@@ -68,6 +69,12 @@ class UgvLink:
         else:
             self._command = _LinkPublisher(vehicle)
         self._tx = MavlinkWriter(PLANNER_SYSTEM, mavlink2.MAV_COMP_ID_ONBOARD_COMPUTER)
+        self.put_setpoint: Callable[[bytes], object] = self._command.put
+        """Where setpoints go (in realtime through ``links.command``'s sending side)."""
+        self.tracks_aged_by_stamp = False
+        """Date a track list from its sender's stamp instead of its arrival (realtime with
+        a modelled track link: the link held it; the clocks are the same host's or
+        synchronised), at most TIME_JUMP back."""
         self._parser = MavlinkParser()
         self.telemetry: dict[int, Frame] = {}
         self.tracks: dict[int, TrackList] = {}
@@ -134,7 +141,11 @@ class UgvLink:
     def _on_tracks(self, tracks: TrackList) -> None:
         self.counts["tracks"] += 1
         self.tracks[tracks.tick] = tracks
-        self._newest_tracks = (tracks, time.monotonic())
+        arrived = time.monotonic()
+        if self.tracks_aged_by_stamp and tracks.stamp_ns:
+            age = (time.time_ns() - tracks.stamp_ns) / 1e9
+            arrived -= min(max(age, 0.0), TIME_JUMP)
+        self._newest_tracks = (tracks, arrived)
 
     def _on_telemetry(self, messages: list[Any]) -> None:
         if any((m.get_srcSystem(), m.get_srcComponent()) != (UGV_SYSTEM, 1) for m in messages):
@@ -216,7 +227,7 @@ class UgvLink:
             del self.tracks[k]
 
     def send_setpoint(self, command: VelocityCommand) -> None:
-        self._command.put(self._tx.velocity_setpoint(command))
+        self.put_setpoint(self._tx.velocity_setpoint(command))
         self.counts["setpoints"] += 1
 
     def arm(self, stop: threading.Event, timeout: float) -> bool:
