@@ -174,8 +174,8 @@ def test_sweep_resume_completes_to_the_same_file(tmp_path: Path) -> None:
 
 def test_sweep_over_planner_name_only(tmp_path: Path,
                                       capsys: pytest.CaptureFixture[str]) -> None:
-    # BUG: without --obstacles the first key (planner.name) is the Fig. 5 x axis and
-    # plot_fig5 raises ValueError on float("paper") after the CSVs are written.
+    # Regression: without --obstacles the first key (planner.name) is the Fig. 5 x axis;
+    # plot_fig5 once raised ValueError on float("paper") after the CSVs were written.
     code = exit_code(["sweep", PAPER, "--trials", "2", "--workers", "1", "--no-progress",
                       "--set", "planner.name=paper,straight", "--out", str(tmp_path)])
     assert code == 0
@@ -185,15 +185,15 @@ def test_sweep_over_planner_name_only(tmp_path: Path,
 
 def test_sweep_non_numeric_critical_radius_exits_2(tmp_path: Path,
                                                    capsys: pytest.CaptureFixture[str]) -> None:
-    # BUG: cmd_sweep.grid_of calls float() on each value, so ValueError escapes as a
-    # traceback instead of a one-line error with exit status 2.
+    # Regression: cmd_sweep.grid_of's float() on each value once let ValueError escape as
+    # a traceback instead of a one-line error with exit status 2.
     assert sweep(tmp_path, "--critical-radius", "abc") == 2
     assert "critical" in capsys.readouterr().err
 
 
 def test_sweep_empty_value_list_exits_2(tmp_path: Path,
                                         capsys: pytest.CaptureFixture[str]) -> None:
-    # BUG: "--set planner.name=" gives an empty axis, zero episodes, and write_summary
-    # raises IndexError on the empty summary.
+    # Regression: "--set planner.name=" once gave an empty axis, zero episodes, and an
+    # IndexError in write_summary on the empty summary.
     assert sweep(tmp_path, "--set", "planner.name=") == 2
     assert "planner.name" in capsys.readouterr().err

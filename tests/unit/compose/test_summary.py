@@ -150,8 +150,8 @@ def test_plot_fig5_writes_a_png(tmp_path: Path) -> None:
 
 
 def test_plot_fig5_with_a_non_numeric_axis_only(tmp_path: Path) -> None:
-    # BUG: with planner.name as the only swept key it becomes the x axis and
-    # float("paper") raises ValueError.
+    # Regression: with planner.name as the only swept key it is the x axis, where
+    # float("paper") once raised ValueError.
     rows = [{**row(1, 3.0, o), "planner.name": name}
             for name, o in (("paper", "success"), ("straight", "collision"))]
     out = plot_fig5(tmp_path / "fig5.png", summarise(rows, ["planner.name"]), ["planner.name"])

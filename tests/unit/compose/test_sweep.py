@@ -76,13 +76,13 @@ def test_parse_range_bad_ranges_raise(text: str) -> None:
 
 
 def test_parse_range_reads_float_with_negative_exponent() -> None:
-    # BUG: "1e-3" contains a dash, so it is taken for a range and rejected.
+    # Regression: "1e-3" contains a dash and was once taken for a range and rejected.
     assert parse_range("1e-3") == [0.001]
 
 
 @pytest.mark.parametrize("text", ["", ",", " , "])
 def test_parse_range_without_values_raises(text: str) -> None:
-    # BUG: an empty value list gives an empty axis, zero episodes and a crash later.
+    # Regression: an empty value list once gave an empty axis, zero episodes and a crash.
     with pytest.raises(ScenarioError):
         parse_range(text)
 
@@ -225,8 +225,8 @@ def test_resume_after_truncating_to_whole_rows(paper: Scenario, tmp_path: Path) 
 
 
 def test_resume_ignores_a_half_written_last_row(paper: Scenario, tmp_path: Path) -> None:
-    # BUG: a row cut mid-line (a crash while writing) is taken for a finished episode,
-    # so the resumed file keeps the broken row instead of running that episode again.
+    # Regression: a row cut mid-line (a crash while writing) was once taken for a finished
+    # episode, so the resumed file kept the broken row instead of running it again.
     run_sweep(paper, small_grid(), 3, tmp_path, workers=1)
     path = tmp_path / "episodes.csv"
     full = path.read_bytes()

@@ -86,8 +86,9 @@ def test_with_overrides_variants_round_trip(base: Path, changes: dict[str, Any])
 
 @pytest.mark.parametrize("name", ["\U0001F680 rover", "\U00010000"])
 def test_names_beyond_the_basic_plane_round_trip(name: str) -> None:
-    # BUG: json.dumps escapes U+10000 and above as a surrogate pair (\ud83d\ude80),
-    # which TOML rejects: "Escaped character is not a Unicode scalar value".
+    # Regression: json.dumps escapes U+10000 and above as a surrogate pair (\ud83d\ude80),
+    # which TOML rejects ("Escaped character is not a Unicode scalar value"); toml_out
+    # writes its own escapes instead.
     scenario = with_overrides(Scenario(), {"name": name})
     assert parse_scenario(scenario_to_toml(scenario)).name == name
 

@@ -394,11 +394,10 @@ def test_map_over_max_items_is_rejected() -> None:
 
 
 def test_array_over_max_items_error_names_the_field() -> None:
-    """Fails until codec.decode stops limiting arrays inside msgpack.unpackb.
+    """An array over MAX_ITEMS is rejected by the field check, which names the field.
 
-    The module promises that every rejection names the field; today msgpack's own
-    ``max_array_len`` fires first ("not valid msgpack: 10001 exceeds max_array_len") and
-    the field-naming check in ``_tuple_checker`` is unreachable.
+    msgpack's own ``max_array_len`` is not the limit: it would fire first with "not valid
+    msgpack: 10001 exceeds max_array_len" and no field name.
     """
     obstacle = _plain(WorldTruth)["obstacles"][0]
     message = _rejected(_set(WorldTruth, "obstacles", [obstacle] * (MAX_ITEMS + 1)), WorldTruth)

@@ -203,7 +203,7 @@ def test_garbage_is_rejected(payload: bytes) -> None:
 
 @pytest.mark.parametrize("msgid", [b"\xff\xff\xff", b"\x39\x30\x00"], ids=["16777215", "12345"])
 def test_frame_with_an_unknown_message_id_is_rejected(msgid: bytes) -> None:
-    """Fails until MavlinkParser.parse rejects pymavlink's MAVLink_unknown messages.
+    """MavlinkParser.parse rejects pymavlink's MAVLink_unknown messages.
 
     pymavlink cannot check the CRC of a message id it has no CRC_EXTRA for, so it returns
     an ``UNKNOWN_<id>`` message: 12 arbitrary bytes that start with 0xFD pass as a frame.
@@ -334,10 +334,10 @@ def test_as_received_command_velocities_and_tick_equal_the_wire(
 @given(ticks, dts, speed, speed)
 def test_as_received_command_equals_the_parse_of_velocity_setpoint(
         tick: int, dt: float, vx: float, vy: float) -> None:
-    """Fails until as_received_command rounds ``t`` as the wire does (time_boot_ms / 1000).
+    """as_received_command rounds ``t`` as the wire does (time_boot_ms / 1000).
 
-    Example: tick 3 at dt 0.1 has t = 0.30000000000000004 locally but 0.3 after the wire,
-    so an in-process run does not see exactly what the processes see.
+    Example: tick 3 at dt 0.1 has t = 0.30000000000000004 locally but 0.3 after the wire;
+    without the rounding an in-process run would not see exactly what the processes see.
     """
     cmd = VelocityCommand(tick=tick, t=tick * dt, vx=vx, vy=vy)
     wire = velocity_command_from(_one(_writer().velocity_setpoint(cmd)), dt)

@@ -167,7 +167,7 @@ def test_integer_is_accepted_for_a_float() -> None:
 
 
 def test_integer_too_large_for_a_float_is_a_scenario_error() -> None:
-    """Fails until _coerce catches OverflowError: math.isfinite(10**400) raises it."""
+    """An OverflowError (math.isfinite(10**400) raises it) is a ScenarioError too."""
     assert _error("[map]\nwidth = 1" + "0" * 400).startswith("map.width:")
 
 
@@ -272,7 +272,7 @@ def test_invalid_toml_raises(tmp_path: Path, text: str) -> None:
 
 
 def test_file_that_is_not_utf8_raises_scenario_error(tmp_path: Path) -> None:
-    """Fails until load_scenario catches UnicodeDecodeError (a ValueError, not an OSError)."""
+    """UnicodeDecodeError (a ValueError, not an OSError) is a ScenarioError too."""
     path = tmp_path / "binary.toml"
     path.write_bytes(b"\xff\xfe seed = 1\n")
     with pytest.raises(ScenarioError) as info:
@@ -351,7 +351,7 @@ def test_with_overrides_unknown_key_gives_the_hint(key: str, suggestion: str) ->
 
 
 def test_with_overrides_unknown_table_gives_the_hint() -> None:
-    """Fails until with_overrides adds _did_you_mean to "not a table of the scenario"."""
+    """with_overrides says "did you mean" for a table that is not in the scenario."""
     message = _override_error({"plannr.critical_radius": 4.0})
     assert "plannr" in message
     assert "did you mean 'planner'" in message
