@@ -30,7 +30,7 @@ from protocol.link_shim import LinkShim, shim_put
 from protocol.links import PoseLink
 from protocol.messages import TrackList, VehicleState, WorldTruth
 from protocol.scenario import Scenario
-from protocol.session import WARM_SLICE, Inbox, take
+from protocol.session import Inbox, take
 from protocol.shell import (
     Process,
     add_common_arguments,
@@ -91,7 +91,7 @@ class ObserverShell:
             session, scenario, keys, stop, log)
         self.source = source
         self.observer = make_observer(scenario)
-        self.inbox = Inbox(TRUTH_INBOX, warm=WARM_SLICE)
+        self.inbox = Inbox(TRUTH_INBOX)
         self.book = PoseBook()
         self.pending: list[tuple[WorldTruth, float]] = []
         self.counts = {"truths": 0, "track_lists": 0, "dropped": 0, "pose_late": 0}

@@ -31,7 +31,7 @@ from protocol.mavlink import (
     tick_of,
 )
 from protocol.messages import TrackList, VehicleState, VelocityCommand
-from protocol.session import WARM_SLICE, Inbox, take
+from protocol.session import Inbox, take
 from ugv_planner.shell.vehicle_link import VehicleLink
 
 __all__ = ["UgvLink"]
@@ -57,7 +57,7 @@ class UgvLink:
     def __init__(self, session: zenoh.Session, keys: RunKeys, dt: float,
                  log: logging.Logger, vehicle: VehicleLink | None = None) -> None:
         self.keys, self.dt, self.log, self.vehicle = keys, dt, log, vehicle
-        self.inbox = Inbox(INBOX, max_payloads={keys.ugv_telemetry: PAYLOAD_MAX}, warm=WARM_SLICE)
+        self.inbox = Inbox(INBOX, max_payloads={keys.ugv_telemetry: PAYLOAD_MAX})
         self._subs = ExitStack()
         self._subs.enter_context(session.declare_subscriber(keys.uav_tracks, self.inbox.callback))
         if vehicle is None:  # else the vehicle's telemetry and commands use its link
