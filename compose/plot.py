@@ -101,7 +101,8 @@ def plot_recorded(path: str | Path, scenario: Scenario, episode: Episode, title:
 
 
 def _draw_map(ax: Axes, s: Scenario) -> None:
-    # The paper's plane is (x, y) of local NED: x north drawn up, y east drawn right.
+    # The paper's plane as in its figures: x (local NED north) drawn right, y (east) up,
+    # so the picture is the map seen from below (the paper's Fig. 6 axes).
     ax.set_xlim(-0.3, s.map.width + 0.3)
     ax.set_ylim(-0.3, s.map.height + 0.3)
     ax.set_aspect("equal")
