@@ -12,6 +12,7 @@ and dies with the launcher (protocol.shell.die_with_parent), so no run outlives 
 from __future__ import annotations
 
 import os
+import shutil
 import signal
 import socket
 import subprocess
@@ -81,6 +82,8 @@ class UpResult:
     collector: Collector
     log_dir: Path
     exit_codes: dict[str, int] = field(default_factory=dict)
+    logs_kept: bool = True
+    """False when ``up`` made ``log_dir`` itself and removed it after a clean run."""
 
 
 def _wait_for_listener(child: Child, port: int, timeout: float) -> None:
@@ -122,6 +125,10 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
        secure: str | Path | None = None, port: int | None = None) -> UpResult:
     """Run one mission as separate processes; ``status`` gets the per-second lines.
 
+    Without ``log_dir`` the logs go to a new ``cosim-<run>-*`` folder in the temporary
+    directory, removed after a run whose processes all ended cleanly and kept (its path
+    on stderr) when one failed.
+
     ``secure`` is a folder of certificates (``cosim certs``; made in the log folder
     when it holds none): every link is then TLS with mutual authentication and every
     process enforces the run's ACL (protocol.session.access_control).
@@ -159,10 +166,22 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
                                   [*common, *joins, "--out", record, "--from-frame-0"], logs))
         with Collector(keys, endpoint, scenario.waypoints, client=router,
                        secure=None if certs is None else str(certs)) as collector:
-            return _supervise(children, collector, logs, status)
+            result = _supervise(children, collector, logs, status)
     except BaseException:
         stop_all(children)
         raise
+    if log_dir is None:
+        _tidy(result)
+    return result
+
+
+def _tidy(result: UpResult) -> None:
+    """Remove the temporary log folder of a clean run; say where a failed run's logs are."""
+    if result.outcome in OUTCOME_EXIT:
+        shutil.rmtree(result.log_dir, ignore_errors=True)
+        result.logs_kept = False
+    else:
+        _warn(f"logs kept in {result.log_dir}")
 
 
 def _certs(folder: Path) -> Path:
