@@ -10,7 +10,8 @@ ENV PYTHONUNBUFFERED=1 \
     MPLBACKEND=Agg
 
 WORKDIR /app
-# Every dependency ships as a manylinux wheel (STACK.md, section 1): no compiler needed.
+# The dependencies (pyproject.toml) are manylinux wheels or pure Python (filterpy): no
+# compiler needed.
 COPY pyproject.toml README.md ./
 COPY protocol ./protocol
 COPY world_sim ./world_sim
