@@ -1,7 +1,8 @@
 """A real drone's recorded flight drives the observer of a lockstep mission (docs/design.md).
 
 world_sim and ugv_planner run as usual; the observer takes its pose from a real
-ArduCopter .tlog (``../shared/data/``, skipped where absent) instead of ``uav/mavlink``.
+ArduCopter .tlog (``$COSIM_REAL_TLOG`` or ``../shared/data/``, skipped where absent)
+instead of ``uav/mavlink``.
 The segment replayed starts at 20 m altitude above the drone's home and heads north-west
 out of the 10 x 10 m map, so the footprint first covers the obstacles and then leaves them:
 every track must lie in the footprint of the logged pose of its frame.
@@ -23,7 +24,6 @@ from uav_observer.shell.uav_source import TlogUavSource
 pytestmark = pytest.mark.integration
 
 ROOT = Path(__file__).resolve().parents[2]
-TLOG = ROOT / ".." / "shared" / "data" / "real-arducopter-flight-ubc-2018-09-17.tlog"
 PAPER = load_scenario(ROOT / "compose" / "scenarios" / "paper.toml")
 SENSING_RADIUS = 6.0
 START, ORIGIN = 45.0, (5.0, 5.0)
@@ -37,17 +37,15 @@ MISSION_DEADLINE = 120.0
 
 
 def test_a_real_tlog_drives_the_observer_of_a_lockstep_mission(
-        cosim: Any, log_counts: Callable[[str], dict[str, int]]) -> None:
-    if not TLOG.is_file():
-        pytest.skip(f"real flight log {TLOG.resolve()} is absent (it lives outside the "
-                    "repository, in ../shared/data/)")
+        cosim: Any, log_counts: Callable[[str], dict[str, int]], real_flight_log: Path
+        ) -> None:
     scenario = with_overrides(PAPER, {"seed": 2, "sensor.perception": "tracker",
                                       "sensor.sensing_radius": SENSING_RADIUS})
     path = cosim.scenario_file(scenario)
     tap, live = cosim.tap(), cosim.liveliness()
     world = cosim.world(path)
     observer = cosim.start("uav_observer", "uav_observer.process", [
-        "--uav-tlog", str(TLOG), "--uav-tlog-start", str(START),
+        "--uav-tlog", str(real_flight_log), "--uav-tlog-start", str(START),
         "--uav-origin", f"{ORIGIN[0]},{ORIGIN[1]}"])
     planner = cosim.planner()
     nodes = [world, observer, planner]
@@ -65,7 +63,7 @@ def test_a_real_tlog_drives_the_observer_of_a_lockstep_mission(
     assert "pose source: tlog" in observer.log()
     assert "origin (5.0, 5.0)" in observer.log()
 
-    replay = TlogUavSource(TLOG, 1.0, START)
+    replay = TlogUavSource(real_flight_log, 1.0, START)
     t_of = {t.tick: t.t for t in truths}
     seen = 0
     for tracks in track_lists:

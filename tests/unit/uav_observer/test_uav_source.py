@@ -1,6 +1,7 @@
 """The drone pose sources of uav_observer.shell.uav_source, and the shell's pose selection.
 
-The .tlog tests replay a real ArduCopter flight from ``../shared/data/`` (see its README);
+The .tlog tests replay a real ArduCopter flight (``$COSIM_REAL_TLOG``, by default from
+``../shared/data/``, see its README);
 they skip where it is absent. mavutil changes process-wide state (docs/stack-notes.md
 M1-M3), so every test that touches it puts that state back.
 """
@@ -37,7 +38,6 @@ from uav_observer.shell.uav_source import (
 )
 
 ROOT = Path(__file__).resolve().parents[3]
-TLOG = ROOT / ".." / "shared" / "data" / "real-arducopter-flight-ubc-2018-09-17.tlog"
 PAPER = load_scenario(ROOT / "compose" / "scenarios" / "paper.toml")
 DEADLINE = 10.0
 
@@ -52,11 +52,8 @@ def mavutil_restored() -> Iterator[None]:
 
 
 @pytest.fixture(scope="module")
-def tlog(mavutil_restored: None) -> Path:
-    if not TLOG.is_file():
-        pytest.skip(f"real flight log {TLOG.resolve()} is absent (it lives outside the "
-                    "repository, in ../shared/data/)")
-    return TLOG
+def tlog(mavutil_restored: None, real_flight_log: Path) -> Path:
+    return real_flight_log
 
 
 @pytest.fixture(scope="module")
