@@ -52,25 +52,43 @@ def free_port() -> int:
 
 @dataclass
 class Child:
-    """One started process, its log file and how it ended."""
+    """One started process (its own process group), its log file and how it ended."""
 
     name: str
     popen: subprocess.Popen[bytes]
     log_path: Path
 
-    def tail(self, lines: int = 15) -> str:
-        text = self.log_path.read_text(errors="replace").splitlines()
-        return "\n".join(f"    {line}" for line in text[-lines:])
+    @property
+    def running(self) -> bool:
+        return self.popen.poll() is None
 
-    def stop(self) -> int:
-        if self.popen.poll() is None:
-            os.killpg(self.popen.pid, signal.SIGINT)
+    def signal(self, sig: signal.Signals) -> None:
+        """Send ``sig`` to the whole process group while it runs."""
+        if self.running:
+            os.killpg(self.popen.pid, sig)
+
+    def kill(self) -> int:
+        """SIGKILL the process group and reap it."""
+        self.signal(signal.SIGKILL)
+        return int(self.popen.wait())
+
+    def stop(self, grace: float = STOP_GRACE) -> int:
+        """SIGINT the process group (SIGCONT first: a stopped process cannot handle it),
+        SIGKILL after ``grace`` s; the exit status."""
+        if self.running:
+            self.signal(signal.SIGCONT)
+            self.signal(signal.SIGINT)
             try:
-                self.popen.wait(STOP_GRACE)
+                self.popen.wait(grace)
             except subprocess.TimeoutExpired:
-                os.killpg(self.popen.pid, signal.SIGKILL)
-                self.popen.wait()
+                self.kill()
         return int(self.popen.returncode)
+
+    def log(self) -> str:
+        return self.log_path.read_text(errors="replace") if self.log_path.exists() else ""
+
+    def tail(self, lines: int = 15) -> str:
+        return "\n".join(f"    {line}" for line in self.log().splitlines()[-lines:])
 
 
 @dataclass
@@ -114,8 +132,7 @@ def spawn(name: str, module: str, args: list[str], log_dir: Path) -> Child:
 def stop_all(children: list[Child]) -> dict[str, int]:
     """SIGINT every child at once, then reap each (SIGKILL after STOP_GRACE)."""
     for child in children:
-        if child.popen.poll() is None:
-            os.killpg(child.popen.pid, signal.SIGINT)
+        child.signal(signal.SIGINT)
     return {c.name: c.stop() for c in reversed(children)}
 
 
@@ -222,7 +239,7 @@ def _supervise(children: list[Child], collector: Collector, logs: Path,
 
 
 def _last_line(child: Child) -> str:
-    lines = child.log_path.read_text(errors="replace").splitlines()
+    lines = child.log().splitlines()
     errors = [line for line in lines if " ERROR " in line]
     return (errors or lines or [f"exited with code {child.popen.returncode}"])[-1]
 

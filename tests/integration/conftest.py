@@ -18,7 +18,6 @@ from __future__ import annotations
 import ast
 import os
 import re
-import signal
 import subprocess
 import sys
 import threading
@@ -31,6 +30,7 @@ from typing import Any
 import pytest
 import zenoh
 
+from compose.launcher import Child
 from compose.launcher import free_port as launcher_free_port
 from compose.toml_out import scenario_to_toml
 from protocol.codec import decode
@@ -39,12 +39,11 @@ from protocol.keys import RunKeys
 from protocol.mavlink import MavlinkParser, velocity_command_from
 from protocol.messages import PlanState, TrackList, VelocityCommand, WorldTruth
 from protocol.scenario import Scenario
-from protocol.session import TransportOptions, zenoh_config
+from protocol.session import LivelinessWatch, TransportOptions, zenoh_config
 
 ROOT = Path(__file__).resolve().parents[2]
 DEADLINE = 30.0
 """Default deadline (s) of every wait: generous, for a loaded 2-core machine."""
-STOP_GRACE = 5.0
 POLL = 0.02
 """Polling interval (s) of condition waits (not a synchronisation sleep)."""
 TESTER = "tester"
@@ -62,39 +61,8 @@ def read_counts(log: str) -> dict[str, int]:
     return {}
 
 
-class Node:
-    """One started process (a process group) and its log file."""
-
-    def __init__(self, name: str, popen: subprocess.Popen[bytes], log_path: Path) -> None:
-        self.name, self.popen, self.log_path = name, popen, log_path
-
-    @property
-    def running(self) -> bool:
-        return self.popen.poll() is None
-
-    def signal(self, sig: signal.Signals) -> None:
-        """Send ``sig`` to the whole process group."""
-        if self.running:
-            os.killpg(self.popen.pid, sig)
-
-    def kill(self) -> int:
-        """SIGKILL the process group and reap it."""
-        self.signal(signal.SIGKILL)
-        return self.popen.wait(DEADLINE)
-
-    def stop(self, grace: float = STOP_GRACE) -> int:
-        """SIGINT the process group; SIGKILL it after ``grace`` s."""
-        if self.running:
-            self.signal(signal.SIGCONT)  # a SIGSTOPped process cannot handle SIGINT
-            self.signal(signal.SIGINT)
-            try:
-                return self.popen.wait(grace)
-            except subprocess.TimeoutExpired:
-                return self.kill()
-        return int(self.popen.returncode)
-
-    def log(self) -> str:
-        return self.log_path.read_text(errors="replace") if self.log_path.exists() else ""
+class Node(Child):
+    """One started process: the launcher's :class:`Child`, plus what tests read of it."""
 
     def counts(self) -> dict[str, int]:
         return read_counts(self.log())
@@ -116,33 +84,19 @@ def _wait(condition: Callable[[], bool], what: str, timeout: float,
 
 
 class Liveliness:
-    """Which ``cosim/<run>/alive/**`` tokens are alive (liveliness subscriber, history)."""
+    """Which ``cosim/<run>/alive/*`` tokens are alive: the processes' own
+    :class:`~protocol.session.LivelinessWatch`, with waits that fail when a node dies."""
 
     def __init__(self, session: zenoh.Session, keys: RunKeys) -> None:
         self.keys = keys
-        self._alive: set[str] = set()
-        self._lock = threading.Lock()
-        self._changed = threading.Condition(self._lock)
-        self._sub = session.liveliness().declare_subscriber(f"{keys.prefix}/alive/**",
-                                                            self._on_sample, history=True)
-
-    def _on_sample(self, sample: zenoh.Sample) -> None:
-        with self._changed:
-            if sample.kind == zenoh.SampleKind.PUT:
-                self._alive.add(str(sample.key_expr))
-            else:
-                self._alive.discard(str(sample.key_expr))
-            self._changed.notify_all()
+        self.watch = LivelinessWatch(session, keys.alive_all)  # closed with the session
 
     def alive_within(self, node: str, timeout: float) -> bool:
         """Wait up to ``timeout`` s for ``node``'s token; whether it is alive."""
-        key = self.keys.alive(node)
-        with self._changed:
-            return self._changed.wait_for(lambda: key in self._alive, timeout)
+        return self.watch.wait_for([self.keys.alive(node)], timeout)
 
     def is_alive(self, node: str) -> bool:
-        with self._lock:
-            return self.keys.alive(node) in self._alive
+        return self.watch.is_alive(self.keys.alive(node))
 
     def wait_alive(self, names: Sequence[str], nodes: Sequence[Node] = (),
                    timeout: float = DEADLINE) -> None:

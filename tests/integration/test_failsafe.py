@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import math
 import signal
-import time
 from pathlib import Path
 from typing import Any
 
@@ -31,8 +30,8 @@ V, A = LONG.planner.speed, LONG.ugv.max_acceleration
 KILL_AT = 20
 """Frame after which a process is taken away: the UGV reached its cruise speed at 10."""
 LATE_KILL_AT = 100
-PACING_SLACK = 5.0
-"""Wall-time slack (s) on top of dt per frame once world_sim paces at wall time."""
+STALL = LATE_KILL_AT * DT
+"""The stall (s) a world_sim pacing from frame 0 would add after losing the planner."""
 REACTION_FRAMES = 3
 """The planner commands a stop within this many frames of losing its tracks."""
 BRAKE_FRAMES = math.ceil(V / A / DT - 1e-9)
@@ -109,18 +108,18 @@ def test_planner_loss_brakes_the_ugv_after_the_setpoint_timeout(cosim: Any) -> N
                  list(nodes.values()))
 
     planner.kill()
-    killed = time.monotonic()
     live.wait_gone("ugv_planner")
     last = tap.setpoints(DT)[-1]
     assert (last.vx, last.vy) == (V, 0.0)
-    # Without a planner world_sim paces at wall time (dt per frame) from the loss on, not
-    # from frame 0: a run that was ahead of the clock does not stall.
     done = last.tick + TIMEOUT_FRAMES + BRAKE_FRAMES + 5
-    tap.wait_for(lambda t: t.last_tick() >= done, f"frame {done}", [world, observer],
-                 timeout=(done - last.tick) * DT + PACING_SLACK)
-    assert time.monotonic() - killed < (done - last.tick) * DT + PACING_SLACK
+    tap.wait_for(lambda t: t.last_tick() >= done, f"frame {done}", [world, observer])
 
     truths = {t.tick: t for t in tap.truths()}
+    # Without a planner world_sim paces at wall time (dt per frame) from the loss on, not
+    # from frame 0: a run ahead of the clock (LATE_KILL_AT frames in about a second) does
+    # not stall for the ~LATE_KILL_AT dt it is ahead. world_sim's own stamps tell.
+    span = (truths[done].stamp_ns - truths[last.tick].stamp_ns) / 1e9
+    assert span < (done - last.tick) * DT + STALL / 2
     # The setpoint stays in force for setpoint_timeout of simulated time: cruise unchanged.
     for tick in range(last.tick + 1, last.tick + TIMEOUT_FRAMES + 1):
         assert (truths[tick].ugv.vx, truths[tick].ugv.vy) == (V, 0.0), tick

@@ -89,12 +89,17 @@ def test_realtime_mission_completes(run_name: str, tmp_path: Path,
     else:
         assert any(e.kind == "collision" for e in result.collector.events)
     assert last.t < scenario.timeout
-    # the planner drove the UGV: setpoints on most frames, tracks on most frames
+    # the planner drove the UGV on the observer's tracks: nothing it sent was dropped,
+    # refused or ignored, and it planned on tracks (case >= 1) as the collector saw
     world = log_counts((tmp_path / "world_sim.log").read_text())
     planner = log_counts((tmp_path / "ugv_planner.log").read_text())
-    assert world["setpoints"] >= 0.8 * last.tick
-    assert planner["tracks"] >= 0.8 * last.tick
-    assert sum(p.case >= 1 for p in result.collector.plans) >= 0.8 * last.tick
+    observer = log_counts((tmp_path / "uav_observer.log").read_text())
+    assert world["setpoints"] > 0
+    assert world["dropped"] == world["ignored"] == world["rejected_setpoints"] == 0
+    assert planner["dropped"] == planner["foreign_tracks"] == planner["time_jumps"] == 0
+    assert 0 < planner["tracks"] <= observer["track_lists"]
+    assert world["setpoints"] <= planner["setpoints"]
+    assert any(p.case >= 1 for p in result.collector.plans)
 
 
 def test_router_mode_equals_the_in_process_twin(

@@ -55,7 +55,7 @@ def test_outcome_is_one_of_three_and_figures_are_consistent(paper: Scenario, see
     assert r.time == pytest.approx(r.ticks * scenario.map.dt)
     assert r.time <= scenario.timeout + scenario.map.dt
     assert (r.min_separation < 0) == (r.outcome == "collision")
-    assert r.planner_time > 0
+    assert len(r.recording.plans) == r.ticks  # one decision per frame stepped
 
 
 def test_without_record_there_is_no_recording(paper: Scenario) -> None:
