@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import logging
+import math
 import threading
 import time
 from collections.abc import Sequence
@@ -44,6 +45,12 @@ from ugv_planner.shell.vehicle_link import VehicleLink
 
 __all__ = ["main"]
 
+TELEMETRY_WAIT = 0.005
+"""Realtime: seconds a fresh track list waits for the telemetry of its own frame."""
+REPLAN_PERIODS = 1.5
+"""Realtime: without fresh tracks the planner replans after this many frame periods; a
+whole period would fall due just as the next frame's tracks arrive and answer that frame
+with the old ones."""
 OBSERVER_WAIT = 5.0
 """Seconds the planner waits, once armed, to see the observer before it goes live."""
 
@@ -161,21 +168,31 @@ class PlannerShell:
                 self._stop(tick, reason)
 
     def _realtime(self, watch: LivelinessWatch) -> None:
-        """Plan as soon as newer tracks arrive, and at least once per frame period."""
+        """Plan as soon as newer tracks arrive (with their frame's telemetry, waited for
+        up to TELEMETRY_WAIT), and at least every REPLAN_PERIODS frame periods."""
         period = self.scenario.map.dt / self.scenario.timing.speed_factor
         deadline = time.monotonic() + period
         planned = -1  # tick of the newest track list planned on
+        waiting = math.inf  # until when fresh tracks wait for their frame's telemetry
         while not self.stop.is_set():
-            self.link.pump(max(0.0, deadline - time.monotonic()))
+            self.link.pump(max(0.0, min(deadline, waiting) - time.monotonic()))
             tracks = self.link.newest_tracks()
             fresh = tracks is not None and tracks[0].tick > planned
             newest = self.link.newest_telemetry()
+            if (fresh and tracks is not None and newest is not None
+                    and newest[0] < tracks[0].tick):
+                # tracks of frame k before its telemetry (another link, another thread):
+                # planning now would answer frame k - 1 and leave k to the next deadline
+                waiting = min(waiting, time.monotonic() + TELEMETRY_WAIT)
+                if time.monotonic() < waiting:
+                    continue
+            waiting = math.inf
             if newest is None or (not fresh and time.monotonic() < deadline):
                 if not watch.is_alive(self.observer_key):
                     self.link.forget_track_source()
                 continue
             now = deadline = time.monotonic()
-            deadline += period
+            deadline += REPLAN_PERIODS * period
             tick, state, arrived = newest
             reason = decide(now, None if tracks is None else tracks[1], arrived,
                             self._observer_lost(watch, now), self.failsafe,
