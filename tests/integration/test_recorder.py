@@ -10,6 +10,7 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Iterator
+from contextlib import ExitStack
 from dataclasses import replace
 from pathlib import Path
 
@@ -82,11 +83,13 @@ def test_recorder_process_records_truth_and_mavlink_until_sigint(
     keys = RunKeys(f"rec-{os.getpid()}-{time.monotonic_ns() % 1_000_000}")
     out, tlog = tmp_path / "run.mcap", tmp_path / "run.tlog"
     served = msgpack.packb(to_dict(replace(load_scenario(PAPER), name="served")))
-    queryable = zs.declare_queryable(keys.world_scenario,
-                                     lambda q: q.reply(keys.world_scenario, served))
+    declared = ExitStack()  # undeclared in the finally block
+    declared.enter_context(zs.declare_queryable(keys.world_scenario,
+                                                lambda q: q.reply(keys.world_scenario, served)))
     scenario_args = ["--scenario", str(PAPER)] if scenario_from == "file" else []
     watch = TokenWatch(keys.alive("recorder"))
-    token_sub = zs.liveliness().declare_subscriber(keys.alive("recorder"), watch, history=True)
+    declared.enter_context(zs.liveliness().declare_subscriber(keys.alive("recorder"), watch,
+                                                              history=True))
     stderr = (tmp_path / "recorder.stderr").open("wb")
     proc = subprocess.Popen(
         [sys.executable, "-m", "compose.recorder", "--run", keys.run, "--connect", endpoint,
@@ -117,8 +120,7 @@ def test_recorder_process_records_truth_and_mavlink_until_sigint(
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
         stderr.close()
-        token_sub.undeclare()  # type: ignore[no-untyped-call]
-        queryable.undeclare()  # type: ignore[no-untyped-call]
+        declared.close()
         print((tmp_path / "recorder.stderr").read_text())  # shown by pytest on failure
 
     scenario, run = read_recording(out)

@@ -14,6 +14,7 @@ import sys
 import threading
 import time
 from collections.abc import Iterator
+from contextlib import ExitStack
 from pathlib import Path
 
 import pytest
@@ -53,8 +54,9 @@ def test_the_recorder_reports_frames_received_vs_published(
     zs, endpoint = session
     keys = RunKeys(f"loss-{os.getpid()}-{time.monotonic_ns() % 1_000_000}")
     joined = threading.Event()
-    sub = zs.liveliness().declare_subscriber(keys.alive("recorder"),
-                                             lambda s: joined.set(), history=True)
+    declared = ExitStack()  # undeclared in the finally block
+    declared.enter_context(zs.liveliness().declare_subscriber(
+        keys.alive("recorder"), lambda s: joined.set(), history=True))
     log = tmp_path / "recorder.log"
     with log.open("wb") as out:
         proc = subprocess.Popen(
@@ -83,5 +85,5 @@ def test_the_recorder_reports_frames_received_vs_published(
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
-        sub.undeclare()  # type: ignore[no-untyped-call]
+        declared.close()
     assert line in log.read_text()
