@@ -15,9 +15,7 @@ from __future__ import annotations
 import hashlib
 import logging
 import threading
-from contextlib import ExitStack
 from dataclasses import dataclass
-from typing import Self
 
 import msgpack
 import zenoh
@@ -25,6 +23,7 @@ import zenoh
 from protocol.errors import CosimError
 from protocol.keys import RunKeys
 from protocol.scenario import Scenario, to_dict
+from protocol.session import Declarations
 
 __all__ = ["Identity", "IdentityWatch", "check_digest", "impostor", "scenario_digest"]
 
@@ -57,16 +56,16 @@ class Identity:
         return cls(int(parts[0]), parts[1], parts[2])
 
 
-class IdentityWatch:
+class IdentityWatch(Declarations):
     """The world_sim identities alive on a run (a liveliness subscriber with history)."""
 
     def __init__(self, session: zenoh.Session, keys: RunKeys) -> None:
+        super().__init__()
         self.keys = keys
         self._alive: set[Identity] = set()
         self._seen: set[Identity] = set()
         self._changed = threading.Condition()
-        self._stack = ExitStack()
-        self._stack.enter_context(session.liveliness().declare_subscriber(
+        self.declare(session.liveliness().declare_subscriber(
             f"{keys.prefix}/identity/{WORLD}/**", self._on_sample, history=True))
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
@@ -98,15 +97,6 @@ class IdentityWatch:
             self._changed.wait_for(lambda: bool(self._alive), timeout)
             return sorted(self._alive)
 
-    def undeclare(self) -> None:
-        """Undeclare the subscriber (as leaving the ``with`` block does)."""
-        self._stack.close()
-
-    def __enter__(self) -> Self:
-        return self
-
-    def __exit__(self, *_exc: object) -> None:
-        self._stack.close()
 
 
 def check_digest(watch: IdentityWatch, scenario: Scenario, timeout: float) -> str | None:

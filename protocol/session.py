@@ -17,10 +17,10 @@ import threading
 import time
 from collections import deque
 from collections.abc import Sequence
-from contextlib import ExitStack
+from contextlib import AbstractContextManager, ExitStack
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Self
+from typing import Self, TypeVar
 
 import zenoh
 
@@ -31,6 +31,7 @@ from protocol.keys import ROOT
 
 __all__ = [
     "DEFAULT_ENDPOINT",
+    "Declarations",
     "DEFAULT_SECURE_ENDPOINT",
     "Inbox",
     "LivelinessWatch",
@@ -53,6 +54,7 @@ CONNECT_RETRY = '{"period_init_ms": 100, "period_max_ms": 500, "period_increase_
 within 0.1 s of world_sim instead of Zenoh's 1-4 s."""
 INBOX_SIZE = 1024
 """Samples an inbox holds before it drops the oldest."""
+T = TypeVar("T")
 MAX_PAYLOAD = MAX_PAYLOAD_BYTES
 """Largest payload an inbox takes: the codec's own cap (bigger cannot decode)."""
 
@@ -294,16 +296,37 @@ def take(inbox: Inbox, timeout: float) -> list[Received]:
     return ([first] if first is not None else []) + inbox.drain()
 
 
-class LivelinessWatch:
+class Declarations:
+    """Zenoh declarations an object holds, undeclared together when its ``with`` block
+    ends (or by :meth:`undeclare`): no undeclare() by hand."""
+
+    def __init__(self) -> None:
+        self._stack = ExitStack()
+
+    def declare(self, declared: AbstractContextManager[T]) -> T:
+        """Hold ``declared`` (a subscriber, publisher, token ...) until undeclare."""
+        return self._stack.enter_context(declared)
+
+    def undeclare(self) -> None:
+        self._stack.close()
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        self.undeclare()
+
+
+class LivelinessWatch(Declarations):
     """Which liveliness tokens under a key expression are alive right now."""
 
     def __init__(self, session: zenoh.Session, key_expr: str) -> None:
+        super().__init__()
         self._alive: set[str] = set()
         self._lock = threading.Lock()
         self._changed = threading.Condition(self._lock)
-        self._stack = ExitStack()
-        self._stack.enter_context(session.liveliness().declare_subscriber(
-            key_expr, self._on_sample, history=True))
+        self.declare(session.liveliness().declare_subscriber(key_expr, self._on_sample,
+                                                             history=True))
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
         with self._changed:
@@ -326,13 +349,3 @@ class LivelinessWatch:
         """Block until every key in ``keys`` is alive, or ``timeout`` s pass."""
         with self._changed:
             return self._changed.wait_for(lambda: self._alive.issuperset(keys), timeout)
-
-    def undeclare(self) -> None:
-        """Undeclare the subscriber (as leaving the ``with`` block does)."""
-        self._stack.close()
-
-    def __enter__(self) -> Self:
-        return self
-
-    def __exit__(self, *_exc: object) -> None:
-        self._stack.close()

@@ -104,12 +104,12 @@ def argument_type(parse: Callable[[str], T]) -> Callable[[str], T]:
     return convert
 
 
-def bad_link_url(name: str, level: str, flag: str, urls: Sequence[str]) -> bool:
-    """Log one line and return True when a MAVLink link URL of ``flag`` is malformed:
-    checked before Zenoh, so a typo is refused at once."""
+def bad_link_url(name: str, level: str, flag: str, urls: str | Sequence[str] | None) -> bool:
+    """Log one line and return True when a MAVLink link URL of ``flag`` (one, several or
+    None) is malformed: checked before Zenoh, so a typo is refused at once."""
     from protocol.mavlink import check_link_url  # pymavlink: only for processes with links
 
-    for url in urls:
+    for url in [urls] if isinstance(urls, str) else urls or []:
         try:
             check_link_url(url)
         except ProtocolError as exc:
@@ -242,37 +242,39 @@ def _check_world_scenario(session: zenoh.Session, keys: RunKeys, scenario: Scena
 def run_logged(name: str, args: argparse.Namespace,
                run: Callable[[argparse.Namespace], int]) -> int:
     """A helper process that manages its own session (recorder, view): log, run, and map
-    a missing peer to exit 5 and bad input to exit 2, each as one logged line."""
+    its errors to exit statuses as :func:`run_process` does."""
     log = setup_logging(name, args.log_level)
-    try:
-        return run(args)
-    except PeerUnavailable as exc:
-        log.error("%s", exc)
-        return ExitCode.PEER_UNAVAILABLE
-    except CosimError as exc:
-        log.error("%s", exc)
-        return ExitCode.BAD_INPUT
+    return _exit_status(log, lambda: run(args))
 
 
 def run_process(name: str, args: argparse.Namespace, body: Callable[[Process], int]) -> int:
     """The life of every process: log, trap signals, open Zenoh, get the scenario, run.
 
-    Bad input (a bad ``--run``, scenario or endpoint, a port in use) is one logged line
-    and exit status 2, a missing world_sim 5, a signal before the start 130. The session
-    is closed whatever happens, which undeclares what the body declared.
+    The session is closed whatever happens, which undeclares what the body declared.
     """
     log = setup_logging(name, args.log_level)
     stop = install_stop_handlers()
     die_with_parent()
-    try:
+
+    def life() -> int:
         keys = RunKeys(args.run)
         if args.scenario is None:
             refuse_on_fetched(args.set, args.seed, args.mode)
         with open_session(transport_options(args, name)) as session:
             scenario = resolve_scenario(args, session, keys, stop)
-            if name != "world_sim":  # its own file, or --seed/--mode over the fetched one
+            if name != "world_sim":  # its own file (and overrides), or the fetched one
                 _check_world_scenario(session, keys, scenario)
             return body(Process(session, scenario, keys, stop, log))
+
+    return _exit_status(log, life)
+
+
+def _exit_status(log: logging.Logger, run: Callable[[], int]) -> int:
+    """``run()``, its expected errors as one logged line and an exit status: bad input (a
+    bad ``--run``, scenario or endpoint, a port in use) 2, a missing peer 5, a signal
+    before the start 130."""
+    try:
+        return run()
     except Stopped:
         return ExitCode.STOPPED
     except PeerUnavailable as exc:

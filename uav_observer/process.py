@@ -63,8 +63,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                    help="simulated: the sensor model on world/truth (default); external: "
                         "track a detector's frames on uav/detections")
     args = p.parse_args(argv)
-    links = [args.uav_link] if args.uav_link is not None else []
-    if bad_link_url("uav_observer", args.log_level, "--uav-link", links):
+    if bad_link_url("uav_observer", args.log_level, "--uav-link", args.uav_link):
         return ExitCode.BAD_INPUT
 
     def body(ctx: Process) -> int:

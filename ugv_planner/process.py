@@ -62,8 +62,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                    help="drive the vehicle on this MAVLink link (udpin:127.0.0.1:14550, "
                         "tcp:HOST:5760, /dev/ttyACM0,57600) instead of the Zenoh keys")
     args = p.parse_args(argv)
-    links = [args.vehicle_link] if args.vehicle_link is not None else []
-    if bad_link_url("ugv_planner", args.log_level, "--vehicle-link", links):
+    if bad_link_url("ugv_planner", args.log_level, "--vehicle-link", args.vehicle_link):
         return ExitCode.BAD_INPUT
 
     def body(ctx: Process) -> int:

@@ -14,8 +14,6 @@ from __future__ import annotations
 
 import logging
 import math
-from contextlib import ExitStack
-from typing import Self
 
 import numpy as np
 import zenoh
@@ -25,7 +23,7 @@ from protocol.errors import ProtocolError
 from protocol.keys import RunKeys
 from protocol.messages import Detection, Detections, VehicleState
 from protocol.scenario import Scenario
-from protocol.session import Inbox
+from protocol.session import Declarations, Inbox
 from uav_observer.sensor import Detections as SensedDetections
 from uav_observer.sensor import SensorFrame, footprint_of
 
@@ -61,15 +59,14 @@ def _check_one(d: Detection, path: str) -> None:
         raise ProtocolError(f"{path}.covariance: a negative variance")
 
 
-class ExternalDetections:
+class ExternalDetections(Declarations):
     """The subscription and the frames received since the last :meth:`frames` call."""
 
     def __init__(self, session: zenoh.Session, keys: RunKeys, scenario: Scenario) -> None:
+        super().__init__()
         self.scenario = scenario
         self.inbox = Inbox(INBOX)
-        self._stack = ExitStack()  # closed by leaving the ``with`` block
-        self._stack.enter_context(session.declare_subscriber(keys.uav_detections,
-                                                             self.inbox.callback))
+        self.declare(session.declare_subscriber(keys.uav_detections, self.inbox.callback))
         self.counts = {"detection_frames": 0, "bad_detections": 0}
 
     def __str__(self) -> str:
@@ -98,12 +95,3 @@ class ExternalDetections:
         detections = SensedDetections(positions.reshape(-1, 2), radii,
                                       np.full(len(radii), -1, dtype=np.int64))
         return SensorFrame(msg.tick, msg.t, detections, footprint_of(self.scenario.sensor, uav))
-
-    def __enter__(self) -> Self:
-        return self
-
-    def __exit__(self, *_exc: object) -> None:
-        self.close()
-
-    def close(self) -> None:
-        self._stack.close()
