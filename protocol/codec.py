@@ -30,7 +30,7 @@ import msgpack
 from protocol.errors import DecodeError, ProtocolError, SchemaVersionError
 from protocol.messages import SCHEMA_VERSION, PlanState, Track, TrackList, WorldEvent, WorldTruth
 
-__all__ = ["MAX_ITEMS", "MAX_PAYLOAD_BYTES", "MESSAGE_KINDS", "decode", "encode"]
+__all__ = ["MAX_ITEMS", "MAX_PAYLOAD_BYTES", "MESSAGE_KINDS", "builder", "decode", "encode"]
 
 MAX_PAYLOAD_BYTES = 4 * 1024 * 1024
 """Largest payload accepted (bytes): 10,000 obstacles fit with room to spare."""
@@ -144,6 +144,30 @@ def _plain_of(cls: type[Any]) -> Callable[[Any], dict[str, Any]]:
     exec("def plain(o):\n    return {" + ", ".join(items) + "}", env)  # noqa: S102
     plain: Callable[[Any], dict[str, Any]] = env["plain"]
     return plain
+
+
+@cache
+def builder(cls: type[M]) -> Callable[..., M]:
+    """A positional constructor of message class ``cls`` for values known to be right.
+
+    It fills the frozen object through its slots' setters, then runs ``__post_init__``,
+    as the class's ``__init__`` does, without its per-field ``object.__setattr__``
+    (~2x faster for a Track): for producers that build many messages a frame (the
+    ideal observer builds one Track per obstacle). It checks nothing, and every field
+    must be given.
+    """
+    names = [f.name for f in dataclasses.fields(typing.cast(Any, cls))]
+    env: dict[str, Any] = {"new": object.__new__, "cls": cls}
+    code = [f"def make({', '.join(names)}):", "    obj = new(cls)"]
+    for name in names:
+        env[f"set_{name}"] = getattr(cls, name).__set__
+        code.append(f"    set_{name}(obj, {name})")
+    if hasattr(cls, "__post_init__"):
+        code.append("    obj.__post_init__()")
+    code.append("    return obj")
+    exec("\n".join(code), env)  # noqa: S102
+    make: Callable[..., M] = env["make"]
+    return make
 
 
 class _Doubt(Exception):

@@ -30,6 +30,7 @@ from typing import Protocol
 
 import numpy as np
 
+from protocol.codec import builder
 from protocol.messages import ObstacleTruth, Track, TrackList, TrackStatus, VehicleState
 from protocol.scenario import Scenario
 from uav_observer.sensor import SensorFrame, sense, sensor_fires
@@ -50,6 +51,8 @@ SENSOR_STREAM = 1
 """The sensor's random stream: ``default_rng([scenario.seed, SENSOR_STREAM])``."""
 
 _ZERO_COVARIANCE = (0.0,) * 16
+_track = builder(Track)
+"""Track(id, x, y, vx, vy, covariance, radius, status, hits, age, measurement)."""
 _TIME_EPS = 1e-9
 
 
@@ -71,9 +74,10 @@ class IdealObserver:
 
         ``hits`` and ``age`` are ``tick + 1``: every obstacle has been seen on every frame.
         """
+        frames, confirmed = tick + 1, TrackStatus.CONFIRMED
         tracks = tuple(
-            Track(id=o.id, x=o.x, y=o.y, vx=o.vx, vy=o.vy, covariance=_ZERO_COVARIANCE,
-                  radius=o.radius, status=TrackStatus.CONFIRMED, hits=tick + 1, age=tick + 1)
+            _track(o.id, o.x, o.y, o.vx, o.vy, _ZERO_COVARIANCE, o.radius, confirmed, frames,
+                   frames, ())
             for o in obstacles
         )
         return TrackList(tick=tick, t=t, stamp_ns=0, tracks=tracks, source_tick=tick, source_t=t)
@@ -86,10 +90,10 @@ def to_protocol_tracks(tracks: TrackSet, publish_tentative: bool) -> tuple[Track
         return ()
     states = chosen.x[:, :4].tolist()
     covariances = chosen.P[:, :4, :4].reshape(-1, 16).tolist()
+    confirmed, tentative = TrackStatus.CONFIRMED, TrackStatus.TENTATIVE
     return tuple(
-        Track(id=track_id, x=s[0], y=s[1], vx=s[2], vy=s[3], covariance=tuple(cov),
-              radius=radius, status=TrackStatus.CONFIRMED if ok else TrackStatus.TENTATIVE,
-              hits=hits, age=age, measurement=tuple(z))
+        _track(track_id, s[0], s[1], s[2], s[3], tuple(cov), radius,
+               confirmed if ok else tentative, hits, age, tuple(z))
         for track_id, s, cov, radius, ok, hits, age, z in zip(
             chosen.ids.tolist(), states, covariances, chosen.radius.tolist(),
             chosen.confirmed.tolist(), chosen.hits.tolist(), chosen.age.tolist(),

@@ -555,3 +555,13 @@ def test_fast_decoder_sends_a_float_overflow_to_the_full_checker() -> None:
     """Finite floats whose sum overflows are still accepted (by the full checker)."""
     state = VehicleState(1e308, 1e308)
     assert decode(encode(state), VehicleState) == state
+
+
+def test_builder_makes_what_the_constructor_makes() -> None:
+    from protocol.codec import builder
+
+    values = (4, 1.0, 2.0, 0.5, -0.5, (0.0,) * 16, 0.25, TrackStatus.TENTATIVE, 2, 3, (1.0, 2.0))
+    assert builder(Track)(*values) == Track(*values)
+    built = builder(TrackList)(7, 0.7, 5, (), 7, 0, math.nan, SCHEMA_VERSION)
+    assert built == TrackList(7, 0.7, 5, (), 7, 0)
+    assert built.source_t == 0.7  # __post_init__ ran
