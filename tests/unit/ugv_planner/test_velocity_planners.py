@@ -63,9 +63,9 @@ def test_stops_at_the_goal(name: str) -> None:
 
 
 def test_sampling_keeps_more_room_from_an_uncertain_track() -> None:
-    sure = _plan("sampling", (_track(3.0, 0.3),))
+    sure = _plan("sampling", (_track(3.0, 0.3),), z=2.0)
     loose_cov = tuple(0.09 if i in (0, 5) else 0.0 for i in range(16))  # σ = 0.3 m per axis
-    loose = _plan("sampling", (_track(3.0, 0.3, cov=loose_cov),))
+    loose = _plan("sampling", (_track(3.0, 0.3, cov=loose_cov),), z=2.0)
     # holding the setpoint, the robot passes the track further off when it is less certain
     assert _closest(loose[:2], (3.0, 0.3)) > _closest(sure[:2], (3.0, 0.3)) + 0.05
 
