@@ -242,9 +242,16 @@ def _check_world_scenario(session: zenoh.Session, keys: RunKeys, scenario: Scena
 def run_logged(name: str, args: argparse.Namespace,
                run: Callable[[argparse.Namespace], int]) -> int:
     """A helper process that manages its own session (recorder, view): log, run, and map
-    its errors to exit statuses as :func:`run_process` does."""
+    its errors to exit statuses as :func:`run_process` does (overrides without
+    ``--scenario`` refused too)."""
     log = setup_logging(name, args.log_level)
-    return _exit_status(log, lambda: run(args))
+
+    def life() -> int:
+        if args.scenario is None:
+            refuse_on_fetched(args.set, args.seed, args.mode)
+        return run(args)
+
+    return _exit_status(log, life)
 
 
 def run_process(name: str, args: argparse.Namespace, body: Callable[[Process], int]) -> int:
