@@ -67,6 +67,7 @@ class Figure:
     median_ms: float
     p99_ms: float
     worst: str = ""
+    outcome: str = ""
 
 
 def load() -> str:
@@ -74,14 +75,15 @@ def load() -> str:
 
 
 def bench_scenario(obstacles: int, mode: str, frames: int | None = None) -> Scenario:
-    """A long mission: a 40 x 40 m map, small bodies, the straight-line planner.
+    """A long mission: a 40 x 40 m map, bodies of 1 cm (a collision would end it
+    early), the straight-line planner.
 
     With ``frames`` the UGV drives slowly enough for the mission to last that many
     frames (realtime: the p99 needs thousands)."""
     changes: dict[str, object] = {
         "map.width": 40.0, "map.height": 40.0, "waypoints": [[40.0, 40.0]],
-        "obstacles.count": obstacles, "obstacles.radius": 0.05, "ugv.radius": 0.05,
-        "planner.safe_zone_distance": 0.05, "planner.name": "straight",
+        "obstacles.count": obstacles, "obstacles.radius": 0.01, "ugv.radius": 0.01,
+        "planner.safe_zone_distance": 0.01, "planner.name": "straight",
         "timing.mode": mode, "timing.speed_factor": 1.0}
     if frames is not None:
         base = load_scenario(ROOT / "compose" / "scenarios" / "paper.toml")
@@ -156,7 +158,8 @@ def mission(scenario: Scenario, label: str) -> Figure:
     if match is None:
         raise SystemExit(f"no latency line in world_sim's log ({result.outcome}):\n{text}")
     frames, fps, median, p99, _, worst = match.groups()
-    return Figure(int(frames), float(fps), float(median), float(p99), worst or "")
+    return Figure(int(frames), float(fps), float(median), float(p99), worst or "",
+                  result.outcome)
 
 
 def main() -> int:
@@ -194,7 +197,7 @@ def main() -> int:
         print(f"| realtime x1, {n} obstacles (truth -> setpoint) | {got.frames} | "
               f"{got.per_s:.1f} | {got.median_ms:.3f} | {got.p99_ms:.3f} | - | {load()} |",
               flush=True)
-        print(f"realtime worst frames (ms@tick): {got.worst}")
+        print(f"realtime mission: {got.outcome}; worst frames (ms@tick): {got.worst}")
     return 0
 
 

@@ -7,7 +7,8 @@ An episode ends at the goal, at a collision or at the paper scenario's time limi
 (3 s per metre of path). IR-SIM (``pip install -e ".[bench]"``) runs its omnidirectional
 robot with the ``dash`` behaviour (straight to the goal) among obstacles that wander
 to random goals; each episode builds its environment from the YAML with its own seed,
-as ``run_episode`` builds its world from the scenario. This project runs
+as ``run_episode`` builds its world from the scenario; one untimed episode
+warms each up. This project runs
 ``compose.inprocess.run_episode`` on the paper scenario with its avoiding planner
 (``paper``) and, as the like-for-like of ``dash``, with ``straight``.
 
@@ -88,8 +89,9 @@ def irsim_episodes(n: int, episodes: int, max_steps: int, dt: float) -> Rate:
         world = Path(folder) / "peer.yaml"
         world.write_text(WORLD.format(n=n, dt=dt))
         steps = 0
-        start = time.perf_counter()
-        for seed in range(1, episodes + 1):
+        for seed in range(episodes + 1):  # seed 0: an untimed warm-up
+            if seed == 1:
+                steps, start = 0, time.perf_counter()
             env: Any = irsim.make(str(world), headless=True, log_level="ERROR", seed=seed)
             for _ in range(max_steps):
                 env.step()
@@ -103,6 +105,7 @@ def irsim_episodes(n: int, episodes: int, max_steps: int, dt: float) -> Rate:
 def our_episodes(n: int, episodes: int, planner: str) -> Rate:
     base = with_overrides(load_scenario(PAPER), {"obstacles.count": n,
                                                  "planner.name": planner})
+    run_episode(with_overrides(base, {"seed": 0}))  # an untimed warm-up
     steps = 0
     start = time.perf_counter()
     for seed in range(1, episodes + 1):
