@@ -32,6 +32,7 @@ from protocol.codec import decode, encode
 from protocol.errors import CosimError
 from protocol.keys import RunKeys
 from protocol.mavlink import (
+    ARM_DISARM,
     PLANNER_SYSTEM,
     MavlinkParser,
     MavlinkWriter,
@@ -114,9 +115,8 @@ class Samples:
             "ATTITUDE": [ugv.attitude(state, 0.2)],
             "SET_POSITION_TARGET_LOCAL_NED": [planner.velocity_setpoint(
                 VelocityCommand(k, 0.1 * k, 1.0, -1.0)) for k in range(5)],
-            "COMMAND_LONG": [planner.command_long(mavlink2.MAV_CMD_COMPONENT_ARM_DISARM,
-                                                  (1.0,))],
-            "COMMAND_ACK": [ugv.command_ack(400, 0)]}
+            "COMMAND_LONG": [planner.command_long(ARM_DISARM, (1.0,))],
+            "COMMAND_ACK": [ugv.command_ack(ARM_DISARM, 0)]}
         self.telemetry = [ugv.local_position(state, 0.1 * k) + ugv.attitude(state, 0.1 * k)
                           for k in range(5)]
         self.toml = scenario_to_toml(scenario).encode()
