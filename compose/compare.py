@@ -11,6 +11,7 @@ finish, path length, minimum separation, and the median planner time per frame (
 
 from __future__ import annotations
 
+import argparse
 import csv
 import statistics
 import sys
@@ -24,6 +25,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from compose.stats import wilson_interval  # noqa: E402
+from protocol.errors import ExitCode  # noqa: E402
 
 __all__ = ["compare", "compare_sweep", "format_compare", "plot_compare"]
 
@@ -156,17 +158,32 @@ def compare_sweep(out: Path, keys: Sequence[str], title: str) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = list(sys.argv[1:] if argv is None else argv)
-    if len(args) != 1:
-        print("usage: python -m compose.compare SWEEP_FOLDER", file=sys.stderr)
-        return 2
-    out = Path(args[0])
-    with (out / "episodes.csv").open(newline="") as f:
-        header = next(csv.reader(f))
+    parser = argparse.ArgumentParser(
+        prog="python -m compose.compare",
+        description="Rebuild compare.csv and compare.png of a finished sweep that swept "
+                    "planner.name, and print the table.")
+    parser.add_argument("sweep", type=Path, metavar="SWEEP_FOLDER",
+                        help="the --out folder of `cosim sweep` (holds episodes.csv)")
+    args = parser.parse_args(argv)
+    episodes = args.sweep / "episodes.csv"
+    try:
+        with episodes.open(newline="") as f:
+            header = next(csv.reader(f))
+    except (OSError, StopIteration) as exc:
+        print(f"compare: {episodes}: {exc or 'empty file'}", file=sys.stderr)
+        return ExitCode.BAD_INPUT
+    if "outcome" not in header:
+        print(f"compare: {episodes}: no outcome column, not a sweep's episodes.csv",
+              file=sys.stderr)
+        return ExitCode.BAD_INPUT
     keys = header[2:header.index("outcome")]
-    print(compare_sweep(out, keys, out.name))
-    return 0
+    if PLANNER not in keys:
+        print(f"compare: {episodes}: {PLANNER} was not swept (sweep it, e.g. "
+              f"--set {PLANNER}=paper,sampling)", file=sys.stderr)
+        return ExitCode.BAD_INPUT
+    print(compare_sweep(args.sweep, keys, args.sweep.name))
+    return ExitCode.SUCCESS
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    sys.exit(main())

@@ -9,6 +9,7 @@ import pytest
 
 from compose.cli import main as cosim
 from compose.compare import compare
+from compose.compare import main as compare_main
 
 KEYS = ["obstacles.count", "planner.name"]
 
@@ -52,3 +53,14 @@ def test_sweep_over_planners_writes_the_comparison(tmp_path: Path,
     assert (tmp_path / "compare.png").stat().st_size > 0
     table = capsys.readouterr().out
     assert "| 4 | sampling | 100.0 [" in table
+
+
+def test_rebuilding_refuses_what_is_not_a_planner_sweep(tmp_path: Path,
+                                                       capsys: pytest.CaptureFixture[str]) -> None:
+    assert compare_main([str(tmp_path / "missing")]) == 2
+    (tmp_path / "episodes.csv").write_text("seed,trial,obstacles.count,outcome\n1,0,3,success\n")
+    assert compare_main([str(tmp_path)]) == 2
+    lines = capsys.readouterr().err.splitlines()
+    assert len(lines) == 2
+    assert "No such file" in lines[0]
+    assert "planner.name was not swept" in lines[1]
