@@ -38,7 +38,6 @@ from protocol.shell import (
     peak_rss_mib,
     run_process,
 )
-from uav_observer.observer import TrackerObserver, make_observer
 from uav_observer.shell.detections import ExternalDetections
 from uav_observer.shell.uav_source import (
     PoseBook,
@@ -75,6 +74,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             if args.detections == "external":
                 shell.external = stack.enter_context(
                     ExternalDetections(ctx.session, ctx.keys, ctx.scenario))
+                from uav_observer.observer import TrackerObserver
+
                 shell.observer = TrackerObserver(ctx.scenario)
             return shell.run()
 
@@ -89,6 +90,9 @@ class ObserverShell:
         self.session, self.scenario, self.keys, self.stop, self.log = (
             session, scenario, keys, stop, log)
         self.source = source
+        # the tracker's scipy and filterpy load here, not for --help
+        from uav_observer.observer import make_observer
+
         self.observer = make_observer(scenario)
         self.inbox = Inbox(TRUTH_INBOX)
         self.book = PoseBook()
@@ -149,6 +153,8 @@ class ObserverShell:
             return self._update_over_pose_link(truth, pose)
         if self.external is None:
             return self.observer.update(truth.obstacles, pose, truth.tick, truth.t)
+        from uav_observer.observer import TrackerObserver
+
         assert isinstance(self.observer, TrackerObserver)
         return self.observer.update_external(self.external.frames(pose), truth.tick, truth.t)
 
@@ -159,6 +165,8 @@ class ObserverShell:
         sensed = self.pose_link.observe(truth.obstacles, pose, truth.t)
         if sensed is not None:
             return self.observer.update(sensed[0], sensed[1], truth.tick, truth.t)
+        from uav_observer.observer import TrackerObserver
+
         if isinstance(self.observer, TrackerObserver):
             return self.observer.update_external((), truth.tick, truth.t)
         return self.observer.update((), pose, truth.tick, truth.t)

@@ -121,3 +121,14 @@ def test_early_stop_status_is_the_exit_code() -> None:
     from protocol.errors import ExitCode
 
     assert cli.STOPPED_EARLY == ExitCode.STOPPED
+
+
+@pytest.mark.parametrize("module", ["world_sim.process", "uav_observer.process",
+                                    "ugv_planner.process", "compose.router"])
+def test_process_help_loads_no_scipy_nor_filterpy(module: str) -> None:
+    probe = (f"import json, sys\nfrom {module} import main\ntry:\n    main(['--help'])\n"
+             "except SystemExit:\n    pass\nprint(json.dumps(sorted(sys.modules)))")
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                          check=True)
+    loaded = set(json.loads(done.stdout.splitlines()[-1]))
+    assert not {m.split(".")[0] for m in loaded} & {"scipy", "filterpy", "matplotlib"}
