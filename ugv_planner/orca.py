@@ -76,7 +76,7 @@ class OrcaPlanner:
         preferred = self._route.preferred(ugv, self._speed)
         if preferred is None:
             return _outputs(tick, t, (0.0, 0.0), self._route.index)
-        obstacles = obstacles_now(tracks, t, self._dt)
+        obstacles = obstacles_now(tracks, t)
         p = self._params
         sim = self._rvo.RVOSimulator(self._dt, self._neighbors, p.max_neighbors, p.time_horizon,
                                      p.time_horizon, self._radius, self._speed)

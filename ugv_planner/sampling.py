@@ -96,7 +96,6 @@ class SamplingPlanner:
         self._p = params
         self._speed = scenario.planner.speed
         self._robot_radius = scenario.ugv.radius
-        self._dt = scenario.map.dt
         u = scenario.ugv
         self._rover = (None if u.model == "kinematic"
                        else (u.max_acceleration, u.max_yaw_rate, u.max_speed))
@@ -126,10 +125,10 @@ class SamplingPlanner:
         paths = self._rollout(robot, np.array([ugv.vx, ugv.vy]), candidates)  # (m, k, 2)
         cost = self._arrival(paths, g) + self._p.smooth * np.linalg.norm(
             candidates - self._last, axis=1)
-        obstacles = obstacles_now(tracks, t, self._dt)
+        obstacles = obstacles_now(tracks, t)
         nearest = -1
         if obstacles.count:
-            t_sensor = tracks.source_tick * self._dt
+            t_sensor = tracks.source_t
             accel = (np.zeros_like(obstacles.v) if self._accel is None else
                      self._accel.update(obstacles.ids, t_sensor, obstacles.v, obstacles.sigma_v))
             intrusion, blocked, threat = self._intrusion(robot, paths, obstacles, accel,

@@ -41,14 +41,14 @@ class Obstacles:
         return int(self.ids.size)
 
 
-def obstacles_now(tracks: TrackList, t: float, dt: float) -> Obstacles:
+def obstacles_now(tracks: TrackList, t: float) -> Obstacles:
     """The confirmed tracks moved at their own velocity from their sensor frame to ``t``."""
     kept = [k for k in tracks.tracks if k.status is TrackStatus.CONFIRMED]
     if not kept:
         empty = np.empty((0, 2))
         return Obstacles(empty, empty, np.empty(0), np.empty(0), np.empty(0),
                          np.empty(0, dtype=np.int64))
-    age = max(0.0, t - tracks.source_tick * dt)
+    age = max(0.0, t - tracks.source_t)
     state = np.array([(k.x, k.y, k.vx, k.vy, k.radius) for k in kept], dtype=np.float64)
     cov = np.array([k.covariance if len(k.covariance) == 16 else (0.0,) * 16 for k in kept],
                    dtype=np.float64).reshape(-1, 4, 4)

@@ -59,7 +59,6 @@ class VelocityObstaclePlanner:
         self._params = params
         self._speed = scenario.planner.speed
         self._robot_radius = scenario.ugv.radius
-        self._dt = scenario.map.dt
         self._route = WaypointFollower(scenario.waypoints, scenario.ugv.goal_tolerance)
         self._candidates = candidate_velocities(self._speed, params.headings, (1.0, 0.5))
 
@@ -69,7 +68,7 @@ class VelocityObstaclePlanner:
         preferred = self._route.preferred(ugv, self._speed)
         if preferred is None:
             return _outputs(tick, t, np.zeros(2), -1, self._route.index)
-        obstacles = obstacles_now(tracks, t, self._dt)
+        obstacles = obstacles_now(tracks, t)
         if obstacles.count == 0:
             return _outputs(tick, t, preferred, -1, self._route.index)
         candidates = np.concatenate((preferred[None, :], self._candidates))
