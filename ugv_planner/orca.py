@@ -19,6 +19,7 @@ import numpy as np
 from protocol.errors import ScenarioError
 from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
 from protocol.scenario import Scenario
+from ugv_planner.params import check_bounds
 from ugv_planner.velocity_space import WaypointFollower, obstacles_now
 
 __all__ = ["OrcaParams", "OrcaPlanner"]
@@ -37,14 +38,8 @@ class OrcaParams:
     """Agents farther than this are ignored (m); 0 = ``planner.critical_radius``."""
 
     def __post_init__(self) -> None:
-        if self.time_horizon <= 0:
-            raise ValueError(f"time_horizon: must be > 0, got {self.time_horizon}")
-        if self.margin < 0:
-            raise ValueError(f"margin: must be >= 0, got {self.margin}")
-        if self.max_neighbors < 1:
-            raise ValueError(f"max_neighbors: must be >= 1, got {self.max_neighbors}")
-        if self.neighbor_distance < 0:
-            raise ValueError(f"neighbor_distance: must be >= 0, got {self.neighbor_distance}")
+        check_bounds(self, positive=("time_horizon",),
+                     non_negative=("margin", "neighbor_distance"), at_least={"max_neighbors": 1})
 
 
 def _rvo() -> Any:

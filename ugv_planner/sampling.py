@@ -27,6 +27,7 @@ from numpy.typing import NDArray
 
 from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
 from protocol.scenario import Scenario
+from ugv_planner.params import check_bounds
 from ugv_planner.track_motion import AccelerationEstimator
 from ugv_planner.velocity_space import (
     FloatArray,
@@ -71,16 +72,11 @@ class SamplingParams:
     rarely holds much longer)."""
 
     def __post_init__(self) -> None:
-        for name in ("horizon", "step"):
-            if getattr(self, name) <= 0:
-                raise ValueError(f"{name}: must be > 0, got {getattr(self, name)}")
+        check_bounds(self, positive=("horizon", "step"),
+                     non_negative=("margin", "rover_margin", "z", "accel", "risk", "smooth",
+                                   "accel_horizon"), at_least={"headings": 4})
         if self.step > self.horizon:
             raise ValueError(f"step: must be <= horizon ({self.horizon}), got {self.step}")
-        if self.headings < 4:
-            raise ValueError(f"headings: must be >= 4, got {self.headings}")
-        for name in ("margin", "rover_margin", "z", "accel", "risk", "smooth", "accel_horizon"):
-            if getattr(self, name) < 0:
-                raise ValueError(f"{name}: must be >= 0, got {getattr(self, name)}")
         if not 0 <= self.discount < 1:
             raise ValueError(f"discount: must be in [0, 1), got {self.discount}")
         if self.accel_window == 1 or self.accel_window < 0:

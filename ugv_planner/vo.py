@@ -17,6 +17,7 @@ import numpy as np
 
 from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
 from protocol.scenario import Scenario
+from ugv_planner.params import check_bounds
 from ugv_planner.velocity_space import (
     FloatArray,
     WaypointFollower,
@@ -42,12 +43,8 @@ class VoParams:
     """Penalty weight of 1 / time to collision when nothing is admissible (m/s · s)."""
 
     def __post_init__(self) -> None:
-        if self.time_horizon <= 0:
-            raise ValueError(f"time_horizon: must be > 0, got {self.time_horizon}")
-        if self.margin < 0:
-            raise ValueError(f"margin: must be >= 0, got {self.margin}")
-        if self.headings < 4:
-            raise ValueError(f"headings: must be >= 4, got {self.headings}")
+        check_bounds(self, positive=("time_horizon",), non_negative=("margin", "weight"),
+                     at_least={"headings": 4})
 
 
 class VelocityObstaclePlanner:
