@@ -22,7 +22,8 @@ class _P:
     ("headings", 3, "headings: must be >= 4, got 3"),
 ])
 def test_the_first_field_out_of_range_is_named(field: str, value: float, message: str) -> None:
-    params = _P(**{field: value})
+    params = _P()
+    setattr(params, field, value)
     with pytest.raises(ValueError, match=f"^{message}$"):
         check_bounds(params, positive=("horizon",), non_negative=("margin",),
                      at_least={"headings": 4})
