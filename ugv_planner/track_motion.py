@@ -20,6 +20,7 @@ against their sensor times. Two things keep the slope honest:
 
 from __future__ import annotations
 
+import math
 from collections import deque
 
 import numpy as np
@@ -51,13 +52,13 @@ class AccelerationEstimator:
             kept = {int(i) for i in ids}
             for gone in [k for k in self._history if k not in kept]:
                 del self._history[gone]
-        out = np.zeros((ids.size, 2))
-        for row, track in enumerate(ids):
-            history = self._history.setdefault(int(track), deque(maxlen=self._window))
+        out: list[tuple[float, float]] = []
+        for row, track in enumerate(ids.tolist()):
+            history = self._history.setdefault(track, deque(maxlen=self._window))
             if fresh:
                 self._add(history, t_sensor, float(v[row, 0]), float(v[row, 1]))
-            out[row] = self._slope(history, float(sigma_v[row]))
-        return out
+            out.append(self._slope(history, float(sigma_v[row])))
+        return np.array(out, dtype=np.float64).reshape(-1, 2)
 
     def _add(self, history: deque[tuple[float, float, float]], t: float, vx: float,
              vy: float) -> None:
@@ -73,20 +74,23 @@ class AccelerationEstimator:
                 history.extend(mirrored)
         history.append((t, vx, vy))
 
-    def _slope(self, history: deque[tuple[float, float, float]], sigma_v: float) -> FloatArray:
-        if len(history) < 2:
-            return np.zeros(2)
-        samples = np.array(history)
-        t = samples[:, 0] - samples[:, 0].mean()
-        spread = float(t @ t)
+    def _slope(self, history: deque[tuple[float, float, float]],
+               sigma_v: float) -> tuple[float, float]:
+        # least squares on a handful of samples: plain floats beat array set-up here
+        m = len(history)
+        if m < 2:
+            return 0.0, 0.0
+        t_mean = sum(h[0] for h in history) / m
+        spread = sum((h[0] - t_mean) ** 2 for h in history)
         if spread <= 0.0:
-            return np.zeros(2)
-        slope = (t @ samples[:, 1:]) / spread
+            return 0.0, 0.0
+        ax = sum((h[0] - t_mean) * h[1] for h in history) / spread
+        ay = sum((h[0] - t_mean) * h[2] for h in history) / spread
         noise = sigma_v * sigma_v / spread
-        gain = self._limit ** 2 / (self._limit ** 2 + noise) if noise > 0 else 1.0
-        a = slope * gain
-        norm = float(np.hypot(a[0], a[1]))
+        limit2 = self._limit * self._limit
+        gain = limit2 / (limit2 + noise)
+        ax, ay = ax * gain, ay * gain
+        norm = math.hypot(ax, ay)
         if norm > self._limit:
-            a = a * (self._limit / norm)
-        out: FloatArray = a
-        return out
+            ax, ay = ax * (self._limit / norm), ay * (self._limit / norm)
+        return ax, ay
