@@ -193,8 +193,12 @@ def main() -> int:
                   f"{got.median_ms / floor.median_ms:.1f} | {load()} |", flush=True)
     if args.realtime_frames > 0:
         n = args.counts[0]
-        got = mission(bench_scenario(n, "realtime", args.realtime_frames), f"rt{n}")
-        print(f"| realtime x1, {n} obstacles (truth -> setpoint) | {got.frames} | "
+        # the paper's planner: the straight line collides before frame 3,000 here
+        # (in-process, seed 1 at frame 254); the avoiding planner reaches the goal
+        scenario = with_overrides(bench_scenario(n, "realtime", args.realtime_frames),
+                                  {"planner.name": "paper"})
+        got = mission(scenario, f"rt{n}")
+        print(f"| realtime x1, {n} obstacles, paper planner (truth -> setpoint) | {got.frames} | "
               f"{got.per_s:.1f} | {got.median_ms:.3f} | {got.p99_ms:.3f} | - | {load()} |",
               flush=True)
         print(f"realtime mission: {got.outcome}; worst frames (ms@tick): {got.worst}")
