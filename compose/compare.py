@@ -7,12 +7,14 @@ finish, path length, minimum separation, and the median planner time per frame (
 ``timing.csv``). Writes ``compare.csv`` and ``compare.png`` (one panel per perception).
 
     python -m compose.compare results/planners     # again, from a finished sweep
+    python -m compose.compare results/all --from results/paper results/sampling
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import shutil
 import statistics
 import sys
 from collections import defaultdict
@@ -25,7 +27,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from compose.stats import wilson_interval  # noqa: E402
-from protocol.errors import ExitCode  # noqa: E402
+from compose.sweep_merge import merge_sweeps  # noqa: E402
+from protocol.errors import ExitCode, ScenarioError  # noqa: E402
 
 __all__ = ["compare", "compare_sweep", "format_compare", "plot_compare"]
 
@@ -161,10 +164,28 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m compose.compare",
         description="Rebuild compare.csv and compare.png of a finished sweep that swept "
-                    "planner.name, and print the table.")
+                    "planner.name, and print the table; with --from, first merge several "
+                    "sweeps of the same worlds (e.g. one per planner) into SWEEP_FOLDER.")
     parser.add_argument("sweep", type=Path, metavar="SWEEP_FOLDER",
-                        help="the --out folder of `cosim sweep` (holds episodes.csv)")
+                        help="the --out folder of `cosim sweep` (holds episodes.csv), or "
+                             "with --from the new folder the merge writes")
+    parser.add_argument("--from", dest="sources", type=Path, nargs="+", metavar="SWEEP",
+                        help="sweep folders to merge first: a key one of them fixed "
+                             "(planner.name, sensor.perception) becomes a column")
     args = parser.parse_args(argv)
+    if args.sources:
+        try:
+            args.sweep.mkdir(parents=True, exist_ok=False)
+        except OSError as exc:
+            print(f"compare: {args.sweep}: {exc.strerror or exc} (the merge writes a new "
+                  f"folder)", file=sys.stderr)
+            return ExitCode.BAD_INPUT
+        try:
+            merge_sweeps(args.sources, args.sweep)
+        except ScenarioError as exc:
+            shutil.rmtree(args.sweep)
+            print(f"compare: {exc}", file=sys.stderr)
+            return ExitCode.BAD_INPUT
     episodes = args.sweep / "episodes.csv"
     try:
         with episodes.open(newline="") as f:
@@ -183,7 +204,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         return ExitCode.BAD_INPUT
     print(compare_sweep(args.sweep, keys, args.sweep.name))
     return ExitCode.SUCCESS
-
 
 if __name__ == "__main__":
     sys.exit(main())
