@@ -16,7 +16,7 @@ import re
 import threading
 import time
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from contextlib import AbstractContextManager, ExitStack
 from dataclasses import dataclass
 from pathlib import Path
@@ -247,8 +247,12 @@ class Inbox:
         self._maxsize, self._max_payload = maxsize, max_payload
         self._max_payloads = dict(max_payloads or {})
         self._ready = threading.Condition()
+        self._nudged = False
         self.overflows = 0
         self.oversized = 0
+        self.on_put: Callable[[], None] | None = None
+        """Called after each sample is queued (on the callback's thread): another
+        inbox's :meth:`nudge`, so a loop waiting there wakes for this one's samples."""
 
     def callback(self, sample: zenoh.Sample) -> None:
         """Subscriber callback: copy the payload out and return at once."""
@@ -268,13 +272,22 @@ class Inbox:
                 self.overflows += 1
             self._queue.append(item)
             self._ready.notify()
+        if self.on_put is not None:
+            self.on_put()
+
+    def nudge(self) -> None:
+        """End a :meth:`get` waiting now (or the next one) early, without a sample."""
+        with self._ready:
+            self._nudged = True
+            self._ready.notify()
 
     def get(self, timeout: float | None) -> Received | None:
-        """The next sample, or None after ``timeout`` seconds."""
+        """The next sample, or None after ``timeout`` seconds or a :meth:`nudge`."""
         with self._ready:
-            if not self._ready.wait_for(lambda: bool(self._queue), timeout):
+            if not self._ready.wait_for(lambda: bool(self._queue) or self._nudged, timeout):
                 return None
-            return self._queue.popleft()
+            self._nudged = False
+            return self._queue.popleft() if self._queue else None
 
     def drain(self) -> list[Received]:
         """Every sample waiting now, oldest first, without blocking."""

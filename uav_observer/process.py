@@ -97,6 +97,9 @@ class ObserverShell:
         self.inbox = Inbox(TRUTH_INBOX)
         self.book = PoseBook()
         self.pending: list[tuple[WorldTruth, float]] = []
+        poses = getattr(source, "inbox", None)
+        if isinstance(poses, Inbox):  # the simulated UAV's poses arrive on their own key
+            poses.on_put = self._pose_arrived
         self.counts = {"truths": 0, "track_lists": 0, "dropped": 0, "pose_late": 0}
         self.external: ExternalDetections | None = None
         """A real detector's frames instead of the sensor model (--detections external)."""
@@ -170,6 +173,14 @@ class ObserverShell:
         if isinstance(self.observer, TrackerObserver):
             return self.observer.update_external((), truth.tick, truth.t)
         return self.observer.update((), pose, truth.tick, truth.t)
+
+    def _pose_arrived(self) -> None:
+        """On the pose subscriber's thread: a frame waiting for its pose (on the truth
+        inbox, up to 5 ms) wakes now. The truth and the pose of a frame come through two
+        subscribers, each with its own callback thread, so the truth is often queued
+        first; waking only then keeps the loop asleep while no frame waits."""
+        if self.pending:
+            self.inbox.nudge()
 
     def _pump(self, timeout: float) -> None:
         for item in take(self.inbox, timeout):

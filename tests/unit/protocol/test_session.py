@@ -34,6 +34,30 @@ def test_a_full_inbox_drops_the_oldest_and_counts() -> None:
     assert inbox.get(0.0) is None
 
 
+def test_a_nudge_ends_a_wait_without_a_sample_and_on_put_can_nudge_another_inbox() -> None:
+    truths, poses = Inbox(), Inbox()
+    poses.on_put = truths.nudge
+    poses.put(item(7))  # a pose arrives: the loop waiting on the truths wakes
+    assert truths.get(None) is None  # would block forever without the nudge
+    assert [i.payload[0] for i in poses.drain()] == [7]
+    truths.put(item(1))
+    truths.nudge()
+    got = truths.get(None)
+    assert got is not None
+    assert got.payload == bytes([1])
+    assert truths.get(0.0) is None  # the nudge was used up by the get that returned
+
+
+def test_a_nudged_inbox_still_hands_out_what_waits() -> None:
+    inbox = Inbox()
+    inbox.put(item(3))
+    inbox.nudge()
+    got = inbox.get(None)
+    assert got is not None
+    assert got.payload == bytes([3])
+    assert inbox.get(0.0) is None
+
+
 @pytest.mark.parametrize("endpoint", ["tcp/127.0.0.1:7447", "tls/localhost:0",
                                       "tcp/[::1]:7447", "unixsock-stream//tmp/x.sock"])
 def test_good_endpoints_pass(endpoint: str) -> None:
