@@ -21,6 +21,7 @@ from enum import StrEnum
 
 import numpy as np
 
+from protocol.codec import builder
 from protocol.messages import (
     EventKind,
     ObstacleTruth,
@@ -40,6 +41,9 @@ __all__ = ["BLOCK_FRAMES", "Outcome", "World", "segment_point_distance"]
 BLOCK_FRAMES = 64
 """Obstacle frames evaluated together (they ignore the robot, Sec. II-B): one numpy call
 per block instead of per frame keeps ``World.step`` cheap."""
+_obstacle = builder(ObstacleTruth)
+"""ObstacleTruth's positional constructor through its slots' setters (~2x its ``__init__``):
+the same objects, for the hundreds a frame builds."""
 
 
 class Outcome(StrEnum):
@@ -230,9 +234,9 @@ class World:
 
     def _build_truth(self, stamp_ns: int) -> WorldTruth:
         r = self._scenario.obstacles.radius
-        obstacles = tuple(
-            ObstacleTruth(i, x, y, vx, vy, r) for i, (x, y, vx, vy) in enumerate(self._rows)
-        )
+        make = _obstacle  # slots' setters: a frame builds one per obstacle
+        obstacles = tuple([make(i, x, y, vx, vy, r)
+                           for i, (x, y, vx, vy) in enumerate(self._rows)])
         return WorldTruth(tick=self._tick, t=self.t, stamp_ns=stamp_ns, obstacles=obstacles,
                           ugv=self._ugv.vehicle_state, uav=self._uav,
                           waypoint_index=self._waypoint_index)
