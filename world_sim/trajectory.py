@@ -144,15 +144,21 @@ class ObstacleTrajectory:
         while t >= self._segments[-1].t1:
             last = self._segments[-1]
             self._segments.append(draw_segment(self._rng, last.t1, last.p1, last.v1, self._cfg))
-            self._table = None
 
     def table(self, t: float) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """Segment starts ``(m,)``, p0, v0 and a ``(m, 2)``, covering [0, t]."""
         self.extend_to(t)
-        if self._table is None:
-            segs = self._segments
-            self._table = (np.array([g.t0 for g in segs]), np.array([g.p0 for g in segs]),
-                           np.array([g.v0 for g in segs]), np.array([g.a for g in segs]))
+        done = 0 if self._table is None else self._table[0].size
+        if done < len(self._segments):  # only the segments drawn since are converted
+            new = self._segments[done:]
+            part = (np.array([g.t0 for g in new]), np.array([g.p0 for g in new]),
+                    np.array([g.v0 for g in new]), np.array([g.a for g in new]))
+            if self._table is not None:
+                old = self._table
+                part = (np.concatenate((old[0], part[0])), np.concatenate((old[1], part[1])),
+                        np.concatenate((old[2], part[2])), np.concatenate((old[3], part[3])))
+            self._table = part
+        assert self._table is not None
         return self._table
 
 
@@ -211,18 +217,27 @@ class ObstacleField:
         times = np.asarray(times, dtype=np.float64).reshape(-1)
         if times.size and float(times.min()) < 0.0:
             raise ValueError("trajectory times must be >= 0")
-        shape = (times.size, self.count, 2)
-        p, v, a = np.empty(shape), np.empty(shape), np.empty(shape)
-        horizon = float(times.max()) if times.size else 0.0
+        if not times.size or not self.count:
+            shape = (times.size, self.count, 2)
+            return np.empty(shape), np.empty(shape), np.empty(shape)
+        horizon = float(times.max())
+        # each obstacle's segment at each time, as rows of all obstacles' tables stacked;
+        # the arithmetic then runs once for all of them (the same operations per element
+        # as obstacle by obstacle: the same bits)
+        rows = np.empty((times.size, self.count), dtype=np.intp)
+        tables, offset = [], 0
         for i, trajectory in enumerate(self.trajectories):
-            t0, p0, v0, acc = trajectory.table(horizon)
-            k = np.searchsorted(t0, times, side="right") - 1
-            tau = (times - t0[k])[:, None]
-            # p = p0 + v0 τ + a τ² / 2,  v = v0 + a τ  (one quadratic segment, Eqs. 3-4)
-            p[:, i] = p0[k] + tau * (v0[k] + 0.5 * tau * acc[k])
-            v[:, i] = v0[k] + tau * acc[k]
-            a[:, i] = acc[k]
-        return p, v, a
+            table = trajectory.table(horizon)
+            rows[:, i] = np.searchsorted(table[0], times, side="right") - 1 + offset
+            offset += table[0].size
+            tables.append(table)
+        t0, p0, v0, acc = (np.concatenate(column) for column in zip(*tables, strict=True))
+        tau = (times[:, None] - t0[rows])[..., None]
+        acc_k, v0_k = acc[rows], v0[rows]
+        # p = p0 + v0 τ + a τ² / 2,  v = v0 + a τ  (one quadratic segment, Eqs. 3-4)
+        p: FloatArray = p0[rows] + tau * (v0_k + 0.5 * tau * acc_k)
+        v: FloatArray = v0_k + tau * acc_k
+        return p, v, acc_k
 
     def sample(self, times: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Mirrored positions, velocities, accelerations at ``times`` (K,): each (K, n, 2)."""

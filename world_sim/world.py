@@ -31,7 +31,7 @@ from protocol.messages import (
     WorldTruth,
 )
 from protocol.scenario import Scenario
-from world_sim.collision import ComplexArray, as_complex, closest_approach, separation
+from world_sim.collision import ComplexArray, FloatArray, as_complex, closest_approach, separation
 from world_sim.trajectory import ObstacleField
 from world_sim.uav import initial_uav, uav_step
 from world_sim.ugv import TIME_EPSILON, UgvBody, arm_ugv, initial_ugv, ugv_step
@@ -84,7 +84,7 @@ class World:
         self._obstacle_reach = scenario.obstacles.max_speed * scenario.map.dt + 1e-9
         self._block_start = 0
         self._block_z: ComplexArray = np.empty((0, 0), dtype=np.complex128)
-        self._block_rows: list[list[list[float]]] = []
+        self._block_rows: FloatArray = np.empty((0, 0, 4))
         self._z, self._rows = self._frame(0)
         gaps = separation(np.abs(self._z - complex(self._ugv.x, self._ugv.y)), *self._radii)
         self._min_separation = float(gaps.min()) if gaps.size else math.inf
@@ -98,8 +98,9 @@ class World:
             p, v, _ = self._field.sample(ticks * self._scenario.map.dt)  # t = tick dt
             self._block_start, j = tick, 0
             self._block_z = as_complex(p)
-            self._block_rows = np.concatenate((p, v), axis=-1).tolist()
-        return self._block_z[j], self._block_rows[j]
+            self._block_rows = np.concatenate((p, v), axis=-1)
+        # a frame's rows as floats when it comes (a block's at once stalled every 64th)
+        return self._block_z[j], self._block_rows[j].tolist()
 
     # ------------------------------------------------------------------ read-only state
     @property
