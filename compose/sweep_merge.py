@@ -54,7 +54,9 @@ def _load(src: Path) -> tuple[dict[str, Any], list[str]]:
         raise ScenarioError(f"--from {src}: not a finished sweep folder ({exc})") from exc
     if "outcome" not in header:
         raise ScenarioError(f"--from {src}: episodes.csv has no outcome column")
-    return meta["scenario"], header[2:header.index("outcome")]
+    # the random layout's distance is part of the worlds: compared with the scenario
+    return {**meta["scenario"], "--random-layout": meta.get("layout")}, \
+        header[2:header.index("outcome")]
 
 
 def _flatten(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:

@@ -47,3 +47,13 @@ def test_other_worlds_are_refused_and_leave_no_folder(tmp_path: Path,
     assert compare_main([str(merged), "--from", str(tmp_path / "a"), str(tmp_path / "b")]) == 2
     assert not merged.exists()
     assert "differ in ugv.radius (0.25 vs 0.3)" in capsys.readouterr().err
+
+
+def test_a_random_layout_is_not_the_corner_to_corner_mission(tmp_path: Path,
+                                                             capsys: pytest.CaptureFixture[str]
+                                                             ) -> None:
+    _sweep(tmp_path / "a", "--fix", "planner.name=paper")
+    _sweep(tmp_path / "b", "--fix", "planner.name=straight", "--random-layout", "8")
+    assert compare_main([str(tmp_path / "m"), "--from", str(tmp_path / "a"),
+                         str(tmp_path / "b")]) == 2
+    assert "differ in --random-layout (None vs 8.0)" in capsys.readouterr().err
