@@ -28,7 +28,7 @@ from foxglove.websocket import ChannelView, Client, ServerListener
 
 from compose.foxglove_channels import TOPICS, FoxgloveConverter, Out
 from protocol.codec import decode
-from protocol.errors import CosimError, ProtocolError
+from protocol.errors import CosimError, ExitCode, ProtocolError
 from protocol.keys import RunKeys
 from protocol.messages import EventKind, WorldEvent
 from protocol.session import Inbox, open_session
@@ -141,7 +141,7 @@ def run(args: argparse.Namespace) -> int:
                        stop, args)
     finally:
         server.stop()
-    return 0
+    return ExitCode.SUCCESS
 
 
 def _serve(inbox: Inbox, keys: RunKeys, converter: FoxgloveConverter, player: Player,
