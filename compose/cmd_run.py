@@ -92,7 +92,7 @@ def _run_processes(scenario: Scenario, args: argparse.Namespace) -> int:
     c = result.collector
     last = c.truths[-1] if c.truths else None
     print(f"outcome={result.outcome} time={last.t if last else 0.0:.1f}s "
-          f"ticks={last.tick if last else 0} (processes; logs in {result.log_dir})")
+          f"ticks={last.tick if last else 0} (processes; {result.logs})")
     if c.truths:
         _draw(args, scenario, c, f"{scenario.name} seed {scenario.seed} (processes): "
                                  f"{result.outcome}")

@@ -221,7 +221,7 @@ def _report(result: UpResult, scenario: Scenario, plot: str | None) -> None:
     last = c.truths[-1] if c.truths else None
     when = f" at t={last.t:.1f}s tick {last.tick}" if last else ""
     print(f"outcome={result.outcome}{when} frames={len(c.truths)} plans={len(c.plans)} "
-          f"tracks={len(c.tracks)} (logs in {result.log_dir})")
+          f"tracks={len(c.tracks)} ({result.logs})")
     if plot and c.truths:
         from compose.plot import plot_recorded  # matplotlib only when drawing
 

@@ -103,6 +103,13 @@ class UpResult:
     logs_kept: bool = True
     """False when ``up`` made ``log_dir`` itself and removed it after a clean run."""
 
+    @property
+    def logs(self) -> str:
+        """Where the processes' logs are, for a report line (not a removed folder)."""
+        if self.logs_kept:
+            return f"logs in {self.log_dir}"
+        return "logs removed after a clean run; cosim up --log-dir keeps them"
+
 
 def _wait_for_listener(child: Child, port: int, timeout: float) -> None:
     """Block until ``child`` accepts TCP on ``port``: Zenoh clients fail at once otherwise."""

@@ -32,6 +32,7 @@ def test_a_clean_run_leaves_no_log_folder(temp_dir: Path, run_name: str) -> None
     assert (result.outcome, result.exit_code) == ("success", ExitCode.SUCCESS)
     assert not result.logs_kept
     assert list(temp_dir.glob(f"cosim-{run_name}-*")) == []
+    assert str(result.log_dir) not in result.logs  # a report line names no removed folder
 
 
 def test_a_failed_run_keeps_its_logs_and_says_where(temp_dir: Path, run_name: str,
@@ -42,6 +43,7 @@ def test_a_failed_run_keeps_its_logs_and_says_where(temp_dir: Path, run_name: st
     assert result.outcome == "error"
     assert result.exit_codes["world_sim"] == ExitCode.PEER_UNAVAILABLE
     assert result.logs_kept
+    assert result.logs == f"logs in {result.log_dir}"
     assert result.log_dir.parent == temp_dir
     assert "not alive after" in (result.log_dir / "world_sim.log").read_text()
     assert f"logs kept in {result.log_dir}" in capsys.readouterr().err
