@@ -27,18 +27,13 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from compose.stats import wilson_interval  # noqa: E402
-from compose.sweep_merge import merge_sweeps  # noqa: E402
+from compose.sweep_merge import merge_sweeps, read_rows, swept_keys  # noqa: E402
 from protocol.errors import ExitCode, ScenarioError  # noqa: E402
 
 __all__ = ["compare", "compare_sweep", "format_compare", "plot_compare"]
 
 PLANNER = "planner.name"
 PERCEPTION = "sensor.perception"
-
-
-def _read(path: Path) -> list[dict[str, str]]:
-    with path.open(newline="") as f:
-        return list(csv.DictReader(f))
 
 
 def compare(rows: Sequence[dict[str, str]], timing: Sequence[dict[str, str]],
@@ -148,7 +143,7 @@ def plot_compare(path: Path, lines: list[dict[str, str]], x_key: str, title: str
 
 def compare_sweep(out: Path, keys: Sequence[str], title: str) -> str:
     """Read ``out``'s episodes and timing, write compare.csv and compare.png; the table."""
-    lines = compare(_read(out / "episodes.csv"), _read(out / "timing.csv"), keys)
+    lines = compare(read_rows(out / "episodes.csv"), read_rows(out / "timing.csv"), keys)
     with (out / "compare.csv").open("w", newline="") as f:
         fields = list(dict.fromkeys(k for s in lines for k in s))
         writer = csv.DictWriter(f, fieldnames=fields, restval="")
@@ -188,16 +183,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             return ExitCode.BAD_INPUT
     episodes = args.sweep / "episodes.csv"
     try:
-        with episodes.open(newline="") as f:
-            header = next(csv.reader(f))
-    except (OSError, StopIteration) as exc:
-        print(f"compare: {episodes}: {exc or 'empty file'}", file=sys.stderr)
+        keys = swept_keys(episodes)
+    except ScenarioError as exc:
+        print(f"compare: {exc}", file=sys.stderr)
         return ExitCode.BAD_INPUT
-    if "outcome" not in header:
-        print(f"compare: {episodes}: no outcome column, not a sweep's episodes.csv",
-              file=sys.stderr)
-        return ExitCode.BAD_INPUT
-    keys = header[2:header.index("outcome")]
     if PLANNER not in keys:
         print(f"compare: {episodes}: {PLANNER} was not swept (sweep it, e.g. "
               f"--set {PLANNER}=paper,sampling)", file=sys.stderr)

@@ -20,7 +20,7 @@ from typing import Any
 
 from protocol.errors import ScenarioError
 
-__all__ = ["ALWAYS_KEYS", "merge_sweeps"]
+__all__ = ["ALWAYS_KEYS", "merge_sweeps", "read_rows", "swept_keys"]
 
 ALWAYS_KEYS = ("sensor.perception", "planner.name")
 """Columns every merged sweep has, swept or not (compose/compare.py groups by them)."""
@@ -39,24 +39,35 @@ def merge_sweeps(sources: Sequence[Path], out: Path) -> list[str]:
     for (scenario, *_), src in zip(loaded[1:], sources[1:], strict=True):
         _check_same_worlds(reference, _flatten(scenario), keys, sources[0], src)
     for name in ("episodes.csv", "timing.csv"):
-        tables = [(scenario, _read(src / name)) for (scenario, *_), src in
+        tables = [(scenario, read_rows(src / name)) for (scenario, *_), src in
                   zip(loaded, sources, strict=True)]
         _write(out / name, keys, tables)
     return keys
 
 
+def swept_keys(episodes: Path) -> list[str]:
+    """The key columns of a sweep's ``episodes.csv`` (between trial and outcome)."""
+    try:
+        with episodes.open(newline="") as f:
+            header = next(csv.reader(f))
+    except (OSError, StopIteration) as exc:
+        raise ScenarioError(f"{episodes}: {exc or 'empty file'}") from exc
+    if "outcome" not in header:
+        raise ScenarioError(f"{episodes}: no outcome column, not a sweep's episodes.csv")
+    return header[2:header.index("outcome")]
+
+
 def _load(src: Path) -> tuple[dict[str, Any], list[str]]:
     try:
         meta = json.loads((src / "sweep.json").read_text())
-        with (src / "episodes.csv").open(newline="") as f:
-            header = next(csv.reader(f))
-    except (OSError, ValueError, StopIteration) as exc:
+    except (OSError, ValueError) as exc:
         raise ScenarioError(f"--from {src}: not a finished sweep folder ({exc})") from exc
-    if "outcome" not in header:
-        raise ScenarioError(f"--from {src}: episodes.csv has no outcome column")
+    try:
+        keys = swept_keys(src / "episodes.csv")
+    except ScenarioError as exc:
+        raise ScenarioError(f"--from {exc}") from exc
     # the random layout's distance is part of the worlds: compared with the scenario
-    return {**meta["scenario"], "--random-layout": meta.get("layout")}, \
-        header[2:header.index("outcome")]
+    return {**meta["scenario"], "--random-layout": meta.get("layout")}, keys
 
 
 def _flatten(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -79,7 +90,8 @@ def _check_same_worlds(a: dict[str, Any], b: dict[str, Any], keys: Sequence[str]
                                 f"({a.get(key)!r} vs {b.get(key)!r}): not the same worlds")
 
 
-def _read(path: Path) -> list[dict[str, str]]:
+def read_rows(path: Path) -> list[dict[str, str]]:
+    """A sweep CSV (episodes.csv, timing.csv) as rows of strings."""
     with path.open(newline="") as f:
         return list(csv.DictReader(f))
 
