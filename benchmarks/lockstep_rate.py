@@ -5,7 +5,9 @@ Python processes (A -> B -> C -> A, the lockstep frame's world_sim -> uav_observ
 ugv_planner -> world_sim), B and C republishing from their subscriber callbacks, A timing
 each round trip with a blocking ``recv()`` on its main thread. The payloads are those of
 the frame: a truth message of the same size out, a track list's size on the middle hop,
-a 65-byte MAVLink setpoint back.
+a 65-byte MAVLink setpoint back. The relay's sessions have the processes' Zenoh config
+(``protocol.session.zenoh_config``), the same transport as the missions of that count:
+``--transport auto`` is what ``cosim up`` picks (lowlatency up to 100 obstacles).
 
 Then, for each obstacle count, a lockstep mission as real processes
 (``compose.launcher.up``) and world_sim's own measurement (frame k published -> setpoint
@@ -19,7 +21,6 @@ setpoint. Every line carries the 1-minute load average.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import re
@@ -33,19 +34,18 @@ from pathlib import Path
 
 import zenoh
 
-from compose.launcher import free_port, up
+from compose.launcher import LOWLATENCY_MAX_OBSTACLES, free_port, up
 from protocol.codec import encode
 from protocol.scenario import Scenario, load_scenario, with_overrides
+from protocol.session import TransportOptions, zenoh_config
 from uav_observer import make_observer
 from world_sim import World
 
 ROOT = Path(__file__).resolve().parent.parent
 RELAY = """
-import json, sys, zenoh
-c = zenoh.Config(); c.insert_json5("mode", '"peer"')
-c.insert_json5("scouting/multicast/enabled", "false")
-c.insert_json5("listen/endpoints", '["tcp/127.0.0.1:0"]')
-c.insert_json5("connect/endpoints", json.dumps([sys.argv[1]]))
+import sys, zenoh
+from protocol.session import TransportOptions, zenoh_config
+c = zenoh_config(TransportOptions(connect=(sys.argv[1],), lowlatency=sys.argv[5] == "1"))
 into, out, size = sys.argv[2], sys.argv[3], int(sys.argv[4])
 reply = bytes(size)
 with zenoh.open(c) as s:
@@ -102,23 +102,16 @@ def frame_payloads(obstacles: int) -> tuple[bytes, int]:
     return encode(truth), len(encode(tracks))
 
 
-def _conf(listen: list[str], connect: list[str]) -> zenoh.Config:
-    conf = zenoh.Config()
-    conf.insert_json5("mode", '"peer"')
-    conf.insert_json5("scouting/multicast/enabled", "false")
-    conf.insert_json5("listen/endpoints", json.dumps(listen))
-    conf.insert_json5("connect/endpoints", json.dumps(connect))
-    return conf
-
-
-def relay_floor(truth: bytes, tracks_size: int, n: int) -> Figure:
+def relay_floor(truth: bytes, tracks_size: int, n: int, lowlatency: bool) -> Figure:
     """Round trip of a three-hop relay A -> B -> C -> A between Python processes."""
     endpoint = f"tcp/127.0.0.1:{free_port()}"
-    with zenoh.open(_conf([endpoint], [])) as s:
+    conf = zenoh_config(TransportOptions(listen=(endpoint,), lowlatency=lowlatency))
+    with zenoh.open(conf) as s:
         sub = s.declare_subscriber("bench/hop3")
         pub = s.declare_publisher("bench/hop1", express=True,
                                   congestion_control=zenoh.CongestionControl.BLOCK)
-        relays = [subprocess.Popen([sys.executable, "-c", RELAY, endpoint, into, out, str(size)],
+        relays = [subprocess.Popen([sys.executable, "-c", RELAY, endpoint, into, out, str(size),
+                                    "1" if lowlatency else "0"],
                                    stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
                   for into, out, size in (("bench/hop1", "bench/hop2", tracks_size),
                                           ("bench/hop2", "bench/hop3", SETPOINT_BYTES))]
@@ -150,9 +143,10 @@ def relay_floor(truth: bytes, tracks_size: int, n: int) -> Figure:
     return Figure(n, len(rtts) / sum(rtts), statistics.median(rtts) * 1e3, q[98] * 1e3)
 
 
-def mission(scenario: Scenario, label: str) -> Figure:
+def mission(scenario: Scenario, label: str, lowlatency: bool | None = None) -> Figure:
     with tempfile.TemporaryDirectory() as logs:
-        result = up(scenario, f"bench-{label}", log_dir=logs, status=None)
+        result = up(scenario, f"bench-{label}", log_dir=logs, status=None,
+                    lowlatency=lowlatency)
         text = (Path(logs) / "world_sim.log").read_text()
     match = LINE.search(text)
     if match is None:
@@ -175,20 +169,33 @@ def main() -> int:
                    help="frames of each lockstep mission (default: %(default)s)")
     p.add_argument("--repeat", type=int, default=1,
                    help="lockstep missions per count; each is a row (default: %(default)s)")
+    p.add_argument("--transport", choices=["auto", "default", "lowlatency"], default="auto",
+                   help="Zenoh transport of the floor and the missions: auto is what cosim "
+                        f"up picks (lowlatency up to {LOWLATENCY_MAX_OBSTACLES} obstacles; "
+                        "default: %(default)s)")
     args = p.parse_args()
+
+    def lowlatency(obstacles: int) -> bool:
+        if args.transport == "auto":
+            return obstacles <= LOWLATENCY_MAX_OBSTACLES
+        return bool(args.transport == "lowlatency")
+
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python "
           f"{platform.python_version()}, zenoh peers on loopback")
     print("| setup | frames | frames/s | round trip median (ms) | p99 (ms) | x floor | load |")
     print("|---|---|---|---|---|---|---|")
     for n in args.counts:
         truth, tracks_size = frame_payloads(n)
-        floor = relay_floor(truth, tracks_size, args.pings)
-        print(f"| floor: raw Zenoh 3-hop relay, {len(truth)} / {tracks_size} / "
+        fast = lowlatency(n)
+        transport = "lowlatency" if fast else "default transport"
+        floor = relay_floor(truth, tracks_size, args.pings, fast)
+        print(f"| floor: raw Zenoh 3-hop relay, {transport}, {len(truth)} / {tracks_size} / "
               f"{SETPOINT_BYTES} B | {floor.frames} | {floor.per_s:.0f} | "
               f"{floor.median_ms:.3f} | {floor.p99_ms:.3f} | 1 | {load()} |", flush=True)
         for k in range(args.repeat):
-            got = mission(bench_scenario(n, "lockstep", args.lockstep_frames), f"ls{n}-{k}")
-            print(f"| lockstep, {n} obstacles | {got.frames} | {got.per_s:.0f} | "
+            got = mission(bench_scenario(n, "lockstep", args.lockstep_frames), f"ls{n}-{k}",
+                          fast)
+            print(f"| lockstep, {n} obstacles, {transport} | {got.frames} | {got.per_s:.0f} | "
                   f"{got.median_ms:.3f} | {got.p99_ms:.3f} | "
                   f"{got.median_ms / floor.median_ms:.1f} | {load()} |", flush=True)
     if args.realtime_frames > 0:
@@ -197,8 +204,10 @@ def main() -> int:
         # (in-process, seed 1 at frame 254); the avoiding planner reaches the goal
         scenario = with_overrides(bench_scenario(n, "realtime", args.realtime_frames),
                                   {"planner.name": "paper"})
-        got = mission(scenario, f"rt{n}")
-        print(f"| realtime x1, {n} obstacles, paper planner (truth -> setpoint) | {got.frames} | "
+        got = mission(scenario, f"rt{n}", lowlatency(n))
+        transport = "lowlatency" if lowlatency(n) else "default transport"
+        print(f"| realtime x1, {n} obstacles, paper planner, {transport} (truth -> setpoint) "
+              f"| {got.frames} | "
               f"{got.per_s:.1f} | {got.median_ms:.3f} | {got.p99_ms:.3f} | - | {load()} |",
               flush=True)
         print(f"realtime mission: {got.outcome}; worst frames (ms@tick): {got.worst}")

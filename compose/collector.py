@@ -1,53 +1,53 @@
 """The launcher's own seat in the run: it watches truth, events and plans as they pass.
 
 It collects the episode (for plots and equivalence checks) and renders the once-per-second
-status line. Like every other process it only enqueues in callbacks. During the run it
-keeps the raw payloads and decodes only the newest ones for the status line; the lists are
-decoded when first read, so the launcher does not compete with the stack for the CPU
-(every frame's truth and tracks would cost it as much decoding as observer and planner).
+status line. Its subscribers deliver into Zenoh FIFO channels that :meth:`Collector.pump`
+drains, not into Python callbacks: a sample wakes no thread of the launcher (a callback
+woke its callback thread and its loop three times a frame, on the same two vCPUs as the
+stack). During the run it keeps the raw payloads and decodes only the newest ones for the
+status line; the lists are decoded when first read, so the launcher does not compete with
+the stack for the CPU (every frame's truth and tracks would cost it as much decoding as
+observer and planner).
 """
 
 from __future__ import annotations
 
 import math
+import time
 from contextlib import ExitStack
 from types import TracebackType
 from typing import Any
+
+import zenoh
 
 from protocol.codec import decode
 from protocol.errors import ProtocolError
 from protocol.keys import RunKeys
 from protocol.messages import PlanState, TrackList, WorldEvent, WorldTruth
-from protocol.session import (
-    Inbox,
-    LivelinessWatch,
-    Received,
-    TransportOptions,
-    open_session,
-    take,
-)
+from protocol.session import LivelinessWatch, Received, TransportOptions, open_session
 
 __all__ = ["Collector"]
 
 PEERS = ("world_sim", "uav_observer", "ugv_planner")
 """Processes whose samples the launcher collects."""
 INBOX = 100_000
-"""Samples the collector holds between pumps: whole episodes, so tests see every frame."""
+"""Samples a key's FIFO holds between pumps (a pump comes every 0.1 s): whole episodes, so
+tests see every frame. A full FIFO would hold up the publishers (Zenoh's gotcha Z2)."""
 
 
 class Collector:
     """A Zenoh session that records world truth, events, tracks and plans of one run."""
 
     def __init__(self, keys: RunKeys, endpoint: str, waypoints: tuple[tuple[float, float], ...],
-                 client: bool = False, secure: str | None = None) -> None:
+                 client: bool = False, secure: str | None = None,
+                 lowlatency: bool = False) -> None:
         self.keys, self.waypoints = keys, waypoints
         self._peers = {keys.alive(n) for n in PEERS}
         scheme = endpoint.split("/", 1)[0]
         listen = () if client else (f"{scheme}/127.0.0.1:0",)
         self._transport = TransportOptions(
             mode="client" if client else "peer", listen=listen, connect=(endpoint,),
-            secure=secure, identity="launcher")
-        self.inbox = Inbox(INBOX)
+            secure=secure, identity="launcher", lowlatency=lowlatency)
         self._kinds: dict[str, tuple[str, list[Any]]] = {
             key: (kind, []) for key, kind in keys.message_kinds().items()}
         self._waiting: list[Received] = []
@@ -57,8 +57,10 @@ class Collector:
         self._stack = ExitStack()
         self.session = self._stack.enter_context(open_session(self._transport))
         k = self.keys
-        for key in (k.world_truth, k.world_events, k.ugv_plan, k.uav_tracks):
-            self._stack.enter_context(self.session.declare_subscriber(key, self.inbox.callback))
+        self._subscribers = [
+            (key, self._stack.enter_context(self.session.declare_subscriber(
+                key, zenoh.handlers.FifoChannel(INBOX))))
+            for key in (k.world_truth, k.world_events, k.ugv_plan, k.uav_tracks)]
         # The launcher's token (world_sim waits for it) is declared once the others' tokens
         # are seen: a token seen means a link to its peer, so no early sample is missed.
         self._watch = self._stack.enter_context(LivelinessWatch(self.session, k.alive_all))
@@ -76,9 +78,13 @@ class Collector:
         self._stack.close()  # token, watch, subscribers, then the session
 
     def pump(self, timeout: float) -> None:
-        """Take what arrived (waiting up to ``timeout`` s); decoding waits for a reader."""
+        """Sleep ``timeout`` s, then take what arrived; decoding waits for a reader."""
         self._declare_when_linked()
-        self._waiting.extend(take(self.inbox, timeout))
+        if timeout > 0:
+            time.sleep(timeout)
+        for key, subscriber in self._subscribers:
+            while (sample := subscriber.try_recv()) is not None:
+                self._waiting.append(Received(key, sample.payload.to_bytes()))
 
     @property
     def truths(self) -> list[WorldTruth]:

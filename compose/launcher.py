@@ -31,7 +31,7 @@ from protocol.keys import RunKeys
 from protocol.scenario import Scenario
 from protocol.shell import PARENT_ENV
 
-__all__ = ["Child", "UpResult", "free_port", "up"]
+__all__ = ["Child", "LOWLATENCY_MAX_OBSTACLES", "UpResult", "free_port", "lowlatency_for", "up"]
 
 EXIT_CODES = OUTCOME_EXIT
 """Exit status by outcome: world_sim's, and so that of `cosim run` and `cosim up`."""
@@ -41,6 +41,17 @@ WORLD_EXIT_CODES = frozenset({*OUTCOME_EXIT.values(), ExitCode.BAD_INPUT,
 """world_sim's documented exit codes; any other (a crash) is reported as CHILD_DIED."""
 ROUTER_START_TIMEOUT = 15.0
 STOP_GRACE = 5.0
+LOWLATENCY_MAX_OBSTACLES = 100
+"""Worlds up to this many obstacles run on Zenoh's lowlatency transport: their largest
+payload, a frame's track list, is about 27 KB at 100 (267 bytes a track), inside what a
+lowlatency link carries (protocol.session.LOWLATENCY_PAYLOAD_MAX); bigger worlds take
+the default transport, which fragments."""
+
+
+def lowlatency_for(scenario: Scenario, router: bool = False) -> bool:
+    """Whether ``up`` puts a run on the lowlatency transport by default: peers only (no
+    router) and at most LOWLATENCY_MAX_OBSTACLES obstacles."""
+    return not router and scenario.obstacles.count <= LOWLATENCY_MAX_OBSTACLES
 
 
 def free_port() -> int:
@@ -146,7 +157,8 @@ def stop_all(children: list[Child]) -> dict[str, int]:
 def up(scenario: Scenario, run: str, record: str | None = None, router: bool = False,
        log_dir: str | Path | None = None, log_level: str = "INFO",
        status: Callable[[str], None] | None = print, start_timeout: float = 60.0,
-       secure: str | Path | None = None, port: int | None = None) -> UpResult:
+       secure: str | Path | None = None, port: int | None = None,
+       lowlatency: bool | None = None) -> UpResult:
     """Run one mission as separate processes; ``status`` gets the per-second lines.
 
     Without ``log_dir`` the logs go to a new ``cosim-<run>-*`` folder in the temporary
@@ -156,6 +168,10 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
     ``secure`` is a folder of certificates (``cosim certs``; made in the log folder
     when it holds none): every link is then TLS with mutual authentication and every
     process enforces the run's ACL (protocol.session.access_control).
+
+    ``lowlatency`` puts every process of the run, and the launcher's own session, on
+    Zenoh's lowlatency transport; None (the default) does so for worlds of up to
+    LOWLATENCY_MAX_OBSTACLES obstacles without a router.
     """
     keys = RunKeys(run)
     logs = Path(log_dir) if log_dir else Path(tempfile.mkdtemp(prefix=f"cosim-{run}-"))
@@ -168,6 +184,10 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
     certs = None if secure is None else _certs(Path(secure))
     if certs is not None:
         common += ["--secure", str(certs)]
+    if lowlatency is None:
+        lowlatency = lowlatency_for(scenario, router)
+    if lowlatency:
+        common.append("--zenoh-lowlatency")
     joins = ["--zenoh-mode", "client", "--connect", endpoint] if router else ["--connect", endpoint]
     children: list[Child] = []
     try:
@@ -189,7 +209,8 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
             children.append(spawn("recorder", "compose.recorder",
                                   [*common, *joins, "--out", record, "--from-frame-0"], logs))
         with Collector(keys, endpoint, scenario.waypoints, client=router,
-                       secure=None if certs is None else str(certs)) as collector:
+                       secure=None if certs is None else str(certs),
+                       lowlatency=lowlatency) as collector:
             result = _supervise(children, collector, logs, status)
     except BaseException:
         stop_all(children)

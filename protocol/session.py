@@ -50,6 +50,16 @@ DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 DEFAULT_SECURE_ENDPOINT = "tls/127.0.0.1:7447"
 LEASE_MS = 1000
 CONNECT_RETRY = '{"period_init_ms": 100, "period_max_ms": 500, "period_increase_factor": 1.5}'
+GREATER_ZID = '{"peer": {"to_peer": "greater-zid"}}'
+"""Gossip autoconnect of a lowlatency peer that listens: of two peers that learn of each
+other, only the one with the greater Zenoh id dials. With the default ``always`` both dial
+at once; the default transport sorts the two links out, the lowlatency one does not (a
+link's stream is read as garbage, "Batch len is invalid", and both transports close: 4 of
+15 four-peer meshes lost a pair). A peer that does not listen keeps ``always``: nobody can
+dial it, so it must dial everyone itself."""
+LOWLATENCY_PAYLOAD_MAX = 48 * 1024
+"""Largest payload (bytes) a lowlatency link carries: it does not fragment, and a sample
+that does not fit one batch (64 KiB, 48 KiB on some accepted links) is lost with its link."""
 """Connect retries while the peer is not listening yet: a viewer started with the run links
 within 0.1 s of world_sim instead of Zenoh's 1-4 s."""
 INBOX_SIZE = 1024
@@ -73,6 +83,11 @@ class TransportOptions:
     """This process's name, the common name of its certificate (secure only)."""
     connect_retry: bool = False
     """Retry the connect endpoints (100 ms, backing off to 500 ms) until they answer."""
+    lowlatency: bool = False
+    """Zenoh's lowlatency unicast transport (QoS off, as it requires): a sample is written
+    on the caller's thread instead of a queue and a tx thread, but no payload above
+    LOWLATENCY_PAYLOAD_MAX can be sent. A link between a lowlatency session and a default
+    one works (it falls back), so a viewer started by hand joins either kind of run."""
 
 
 _ENDPOINT = re.compile(r"(tcp|tls|udp|quic)/(\[[0-9a-fA-F:]+\]|[A-Za-z0-9_.-]+):(\d+)(#.*)?")
@@ -107,6 +122,8 @@ def zenoh_config(options: TransportOptions) -> zenoh.Config:
         if options.secure is not None:  # the file's endpoints must be tls/ themselves
             _secure(conf, TransportOptions(secure=options.secure, identity=options.identity,
                                            listen=(), connect=()))
+        if options.lowlatency:
+            _lowlatency(conf)
         return conf
     if options.mode not in ("peer", "client", "router"):
         raise CosimError(f"--zenoh-mode: {options.mode!r} is not peer, client or router")
@@ -120,7 +137,17 @@ def zenoh_config(options: TransportOptions) -> zenoh.Config:
         conf.insert_json5("connect/retry", CONNECT_RETRY)
     if options.secure is not None:
         _secure(conf, options)
+    if options.lowlatency:
+        _lowlatency(conf)
     return conf
+
+
+def _lowlatency(conf: zenoh.Config) -> None:
+    """The lowlatency transport, and what it needs: QoS off, one dialler per peer pair."""
+    conf.insert_json5("transport/unicast/lowlatency", "true")
+    conf.insert_json5("transport/unicast/qos/enabled", "false")
+    if json.loads(conf.get_json("listen/endpoints") or "null") != []:  # unset: it listens
+        conf.insert_json5("scouting/gossip/autoconnect_strategy", GREATER_ZID)
 
 
 def open_session(options: TransportOptions) -> zenoh.Session:

@@ -85,6 +85,10 @@ def add_common_arguments(parser: argparse.ArgumentParser, listens: bool = False)
     parser.add_argument("--connect", action="append", metavar="ENDPOINT",
                         help=f"Zenoh connect endpoint, repeatable (default: {default_connect})")
     parser.set_defaults(_default_listen=default_listen, _default_connect=default_connect)
+    parser.add_argument("--zenoh-lowlatency", action="store_true",
+                        help="Zenoh's lowlatency transport (QoS off): less latency per "
+                             "sample, but no payload above 48 KiB (about 180 tracks); "
+                             "cosim up picks it for worlds of up to 100 obstacles")
     parser.add_argument("--secure", metavar="DIR",
                         help="TLS with mutual auth and the run's ACL, with this process's "
                              "certificate from DIR (`cosim certs DIR`); endpoints default "
@@ -130,7 +134,8 @@ def transport_options(args: argparse.Namespace, identity: str) -> TransportOptio
     for endpoint in (*listen, *connect):
         check_endpoint(endpoint)
     return TransportOptions(args.zenoh_config, args.zenoh_mode, tuple(listen), tuple(connect),
-                            args.secure, identity)
+                            args.secure, identity,
+                            lowlatency=bool(getattr(args, "zenoh_lowlatency", False)))
 
 
 def _tls(endpoint: str) -> str:

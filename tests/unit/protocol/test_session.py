@@ -10,6 +10,7 @@ import pytest
 from protocol.certs import IDENTITIES, cert_paths, make_certs
 from protocol.errors import CosimError
 from protocol.session import (
+    GREATER_ZID,
     PUBLISHERS,
     Inbox,
     Received,
@@ -102,3 +103,28 @@ def test_secure_configs_need_tls_endpoints_and_certificates(tmp_path: Path) -> N
     conf = zenoh_config(TransportOptions(listen=("tls/127.0.0.1:0",), secure=str(tmp_path),
                                          identity="ugv_planner"))
     assert '"enable_mtls":true' in conf.get_json("transport/link/tls").replace(" ", "")
+
+
+def test_lowlatency_turns_qos_off_and_lets_only_the_greater_zid_of_listeners_dial() -> None:
+    plain = zenoh_config(TransportOptions())
+    assert plain.get_json("scouting/gossip/autoconnect_strategy") == "null"
+    assert plain.get_json("transport/unicast/lowlatency") == "false"
+    assert plain.get_json("transport/unicast/qos/enabled") == "true"
+    fast = zenoh_config(TransportOptions(lowlatency=True))
+    assert fast.get_json("transport/unicast/lowlatency") == "true"
+    assert fast.get_json("transport/unicast/qos/enabled") == "false"
+    assert fast.get_json("scouting/gossip/autoconnect_strategy") == GREATER_ZID.replace(" ", "")
+    # nobody can dial a peer without a listener: it dials everyone itself
+    deaf = zenoh_config(TransportOptions(listen=(), lowlatency=True))
+    assert deaf.get_json("scouting/gossip/autoconnect_strategy") == "null"
+
+
+def test_lowlatency_applies_on_top_of_a_config_file(tmp_path: Path) -> None:
+    path = tmp_path / "peer.json5"
+    path.write_text('{ mode: "peer", listen: { endpoints: ["tcp/127.0.0.1:0"] } }')
+    conf = zenoh_config(TransportOptions(config_file=str(path), lowlatency=True))
+    assert conf.get_json("transport/unicast/lowlatency") == "true"
+    assert conf.get_json("transport/unicast/qos/enabled") == "false"
+    assert conf.get_json("scouting/gossip/autoconnect_strategy") == GREATER_ZID.replace(" ", "")
+    as_written = zenoh_config(TransportOptions(config_file=str(path)))
+    assert as_written.get_json("transport/unicast/lowlatency") == "false"
