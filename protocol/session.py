@@ -4,9 +4,11 @@ Config defaults follow docs/stack-notes.md's gotchas: peer mode, multicast scout
 containers and sandboxes), ``listen`` always set to loopback (Z1), and a 1 s link lease
 so a frozen process is noticed in about a second rather than ten (Z7).
 
-Subscriber callbacks run on Zenoh's threads and must neither block nor call Zenoh; the
-:class:`Inbox` callback only appends ``(key, payload)`` to a thread-safe queue that the
-process loop drains (Z2: an unread handler stalls the whole session).
+Subscriber callbacks run on Zenoh's threads and must never block; the :class:`Inbox`
+callback appends ``(key, payload)`` to a thread-safe queue that the process loop drains
+(Z2: an unread handler stalls the whole session). A process may let the callback do the
+loop's work for a frame itself (:attr:`Inbox.direct`: decode, compute, ``put``, as the
+benchmark's relay floor does), under a lock it only tries, never waits for.
 """
 
 from __future__ import annotations
@@ -280,6 +282,11 @@ class Inbox:
         self.on_put: Callable[[], None] | None = None
         """Called after each sample is queued (on the callback's thread): another
         inbox's :meth:`nudge`, so a loop waiting there wakes for this one's samples."""
+        self.direct: Callable[[], bool] | None = None
+        """Tried after each sample is queued, on the callback's thread, instead of waking
+        the loop: True when it did the loop's work itself (under the loop's lock, so the
+        frame does not wait for one more thread to wake), False when it could not (the
+        loop is then woken, by a nudge)."""
 
     def callback(self, sample: zenoh.Sample) -> None:
         """Subscriber callback: copy the payload out and return at once."""
@@ -298,7 +305,10 @@ class Inbox:
                 self._queue.popleft()
                 self.overflows += 1
             self._queue.append(item)
-            self._ready.notify()
+            if self.direct is None:
+                self._ready.notify()
+        if self.direct is not None and not self.direct():
+            self.nudge()  # the handler may have drained the queue: wake the loop anyway
         if self.on_put is not None:
             self.on_put()
 
@@ -315,6 +325,14 @@ class Inbox:
                 return None
             self._nudged = False
             return self._queue.popleft() if self._queue else None
+
+    def wait(self, timeout: float | None) -> bool:
+        """Block until a sample waits or a :meth:`nudge` came (which it consumes), at most
+        ``timeout`` s; take nothing. False after the timeout."""
+        with self._ready:
+            woken = self._ready.wait_for(lambda: bool(self._queue) or self._nudged, timeout)
+            self._nudged = False
+            return woken
 
     def drain(self) -> list[Received]:
         """Every sample waiting now, oldest first, without blocking."""

@@ -18,7 +18,7 @@ import dataclasses
 import logging
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from contextlib import ExitStack
 
 import zenoh
@@ -103,8 +103,13 @@ class ObserverShell:
         self.counts = {"truths": 0, "track_lists": 0, "dropped": 0, "pose_late": 0}
         self.external: ExternalDetections | None = None
         """A real detector's frames instead of the sensor model (--detections external)."""
-        self.pose_link = PoseLink(scenario) if scenario.timing.mode == "lockstep" else None
+        self.lockstep = scenario.timing.mode == "lockstep"
+        self.pose_link = PoseLink(scenario) if self.lockstep else None
         self.tracks_link: LinkShim | None = None
+        self._busy = threading.Lock()
+        """Held by whichever thread runs the step (the loop's or a subscriber's)."""
+        self._failure: Exception | None = None
+        self._put: Callable[[bytes], object] = lambda _payload: None
 
     def run(self) -> int:
         with ExitStack() as stack:
@@ -128,17 +133,45 @@ class ObserverShell:
                           "external detections" if self.external else
                           self.scenario.sensor.perception, self.scenario.timing.mode,
                           self.source)
-            lockstep = self.scenario.timing.mode == "lockstep"
-            while not self.stop.is_set():
-                self._pump(0.005 if self.pending else 0.05)
-                if not self.pending:  # keep the pose queue drained, also before frame 0
-                    self.book.add(self.source.poll(0.0))
-                for truth, pose in self._ready(lockstep):
-                    tracks = self._update(truth, pose)
-                    put(encode(dataclasses.replace(
-                        tracks, stamp_ns=time.time_ns(), source_stamp_ns=truth.stamp_ns)))
-                    self.counts["track_lists"] += 1
+            self._put = put
+            self.inbox.direct = self._direct
+            try:
+                while not self.stop.is_set():
+                    self.inbox.wait(0.005 if self.pending else 0.05)
+                    with self._busy:
+                        self._step()
+                    if self._failure is not None:
+                        raise self._failure
+            finally:
+                self.inbox.direct = None
         return ExitCode.SUCCESS
+
+    def _step(self) -> None:
+        """Take the frames that arrived and answer every one whose pose is here (under
+        ``_busy``: on the loop's thread or, through :meth:`_direct`, a subscriber's)."""
+        self._pump(0.0)
+        if not self.pending:  # keep the pose queue drained, also before frame 0
+            self.book.add(self.source.poll(0.0))
+        for truth, pose in self._ready(self.lockstep):
+            tracks = self._update(truth, pose)
+            self._put(encode(dataclasses.replace(
+                tracks, stamp_ns=time.time_ns(), source_stamp_ns=truth.stamp_ns)))
+            self.counts["track_lists"] += 1
+
+    def _direct(self) -> bool:
+        """On a subscriber's thread, as a sample arrives: the loop's step done here, so
+        the track list goes out without waking the loop (one thread hand-over less on the
+        frame's critical path); False when the loop is busy with it (it is then woken)."""
+        if not self._busy.acquire(blocking=False):
+            return False
+        try:
+            self._step()
+            return True
+        except Exception as exc:  # the loop raises it: a subscriber's thread would hide it
+            self._failure = exc
+            return False
+        finally:
+            self._busy.release()
 
     def _log_counts(self) -> None:
         external = self.external.counts if self.external is not None else {}
@@ -176,10 +209,11 @@ class ObserverShell:
 
     def _pose_arrived(self) -> None:
         """On the pose subscriber's thread: a frame waiting for its pose (on the truth
-        inbox, up to 5 ms) wakes now. The truth and the pose of a frame come through two
-        subscribers, each with its own callback thread, so the truth is often queued
-        first; waking only then keeps the loop asleep while no frame waits."""
-        if self.pending:
+        inbox, up to 5 ms) is answered now, here or by the loop, woken. The truth and the
+        pose of a frame come through two subscribers, each with its own callback thread,
+        so the truth is often queued first; acting only then keeps the loop asleep while
+        no frame waits."""
+        if self.pending and not (self.inbox.direct is not None and self._direct()):
             self.inbox.nudge()
 
     def _pump(self, timeout: float) -> None:

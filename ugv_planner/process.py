@@ -96,6 +96,9 @@ class PlannerShell:
         self.presence = ObserverPresence()
         self.latch = FailsafeLatch()
         self.last_tick = -1
+        self._busy = threading.Lock()
+        """Held by whichever thread runs a lockstep step (the loop's or a subscriber's)."""
+        self._failure: Exception | None = None
 
     def run(self) -> int:
         with ExitStack() as stack:
@@ -144,27 +147,68 @@ class PlannerShell:
         return self.presence.lost(alive, now, self.failsafe.observer_grace)
 
     def _lockstep(self, watch: LivelinessWatch) -> None:
-        """Answer each telemetry frame with the plan of the same frame's tracks."""
+        """Answer each telemetry frame with the plan of the same frame's tracks.
+
+        On Zenoh, a frame whose telemetry and tracks are both here is answered on the
+        thread of the subscriber that brought the second of them (:meth:`_direct`),
+        without waking this loop; the loop does the rest (failsafe, pacing) under the
+        same lock."""
+        direct = self.link.vehicle is None
+        if direct:
+            self.link.inbox.direct = lambda: self._direct(watch)
+        try:
+            while not self.stop.is_set():
+                if direct:
+                    self.link.inbox.wait(0.02)
+                    with self._busy:
+                        self.link.pump(0.0)
+                        self._lockstep_frame(watch)
+                    if self._failure is not None:
+                        raise self._failure
+                else:
+                    self.link.pump(0.02)
+                    self._lockstep_frame(watch)
+        finally:
+            self.link.inbox.direct = None
+
+    def _lockstep_frame(self, watch: LivelinessWatch) -> None:
         period = self.scenario.map.dt / self.scenario.timing.speed_factor
-        while not self.stop.is_set():
-            self.link.pump(0.02)
-            frame = self.link.oldest_telemetry_after(self.last_tick)
-            if frame is None:
-                if not watch.is_alive(self.observer_key):
-                    self.link.forget_track_source()
-                continue
-            tick, state, arrived = frame
-            tracks = self.link.tracks.get(tick)
-            now = time.monotonic()
-            lost = self._observer_lost(watch, now)
-            reason = decide(now, None if tracks is None else arrived, arrived, lost,
-                            self.failsafe)
-            if tracks is not None:
-                self._plan_over_links(tracks, state, tick)
-            elif reason is not None:
-                if lost:  # without an observer the episode runs at wall time
-                    self.stop.wait(max(0.0, arrived + period - time.monotonic()))
-                self._stop(tick, reason)
+        frame = self.link.oldest_telemetry_after(self.last_tick)
+        if frame is None:
+            if not watch.is_alive(self.observer_key):
+                self.link.forget_track_source()
+            return
+        tick, state, arrived = frame
+        tracks = self.link.tracks.get(tick)
+        now = time.monotonic()
+        lost = self._observer_lost(watch, now)
+        reason = decide(now, None if tracks is None else arrived, arrived, lost,
+                        self.failsafe)
+        if tracks is not None:
+            self._plan_over_links(tracks, state, tick)
+        elif reason is not None:
+            if lost:  # without an observer the episode runs at wall time
+                self.stop.wait(max(0.0, arrived + period - time.monotonic()))
+            self._stop(tick, reason)
+
+    def _direct(self, watch: LivelinessWatch) -> bool:
+        """On a subscriber's thread, as a sample arrives: plan every frame whose
+        telemetry and tracks are both here; False (the loop is woken) when the loop holds
+        the lock or a frame lacks its tracks (the loop decides what that means)."""
+        if not self._busy.acquire(blocking=False):
+            return False
+        try:
+            self.link.pump(0.0)
+            while (frame := self.link.oldest_telemetry_after(self.last_tick)) is not None:
+                if frame[0] not in self.link.tracks:
+                    return False
+                self._lockstep_frame(watch)
+            return True
+        except Exception as exc:  # the loop raises it: a subscriber's thread would hide it
+            self._failure = exc
+            return False
+        finally:
+            self._busy.release()
 
     def _realtime(self, watch: LivelinessWatch) -> None:
         """Plan as soon as newer tracks arrive (with their frame's telemetry, waited for

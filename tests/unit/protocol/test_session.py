@@ -128,3 +128,26 @@ def test_lowlatency_applies_on_top_of_a_config_file(tmp_path: Path) -> None:
     assert conf.get_json("scouting/gossip/autoconnect_strategy") == GREATER_ZID.replace(" ", "")
     as_written = zenoh_config(TransportOptions(config_file=str(path)))
     assert as_written.get_json("transport/unicast/lowlatency") == "false"
+
+
+def test_a_direct_handler_that_did_the_work_wakes_nobody_and_one_that_could_not_nudges() -> None:
+    inbox = Inbox()
+    done: list[int] = []
+
+    def took_it() -> bool:
+        done.extend(i.payload[0] for i in inbox.drain())
+        return True
+
+    inbox.direct = took_it
+    inbox.put(item(1))
+    assert done == [1]
+    assert not inbox.wait(0.0)  # nothing left, no nudge: a waiting loop sleeps on
+
+    def busy() -> bool:
+        inbox.drain()  # even a handler that drained the queue and gave up wakes the loop
+        return False
+
+    inbox.direct = busy
+    inbox.put(item(2))
+    assert inbox.wait(0.0)
+    assert not inbox.wait(0.0)  # the nudge is consumed

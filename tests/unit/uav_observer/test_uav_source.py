@@ -279,3 +279,24 @@ def test_realtime_processes_only_the_newest_frame_with_the_newest_pose() -> None
     assert observer._ready(lockstep=False) == [(truth(2), p1)]
     assert observer.pending == []
     assert source.polled_at == [0.2]
+
+
+def test_a_frame_whose_pose_is_here_is_answered_on_the_arriving_sample_s_thread() -> None:
+    from protocol.codec import encode
+
+    observer = shell(FakeUavSource([[(0, pose(0.0, 0.0)), (1, pose(1.0, 1.0))]]))
+    sent: list[bytes] = []
+    observer._put = sent.append
+    observer.inbox.direct = observer._direct
+    observer.inbox.put(Received("truth", encode(truth(0))))
+    assert len(sent) == 1  # answered without the loop
+    assert observer.pending == []
+    assert not observer.inbox.wait(0.0)
+    with observer._busy:  # the loop is at it: the sample waits for the loop, woken
+        observer.inbox.put(Received("truth", encode(truth(1))))
+    assert len(sent) == 1
+    assert observer.inbox.wait(0.0)
+    with observer._busy:
+        observer._step()
+    assert len(sent) == 2
+    assert observer.counts["track_lists"] == 2
