@@ -7,7 +7,9 @@ each round trip with a blocking ``recv()`` on its main thread. The payloads are 
 the frame: a truth message of the same size out, a track list's size on the middle hop,
 a 65-byte MAVLink setpoint back. The relay's sessions have the processes' Zenoh config
 (``protocol.session.zenoh_config``), the same transport as the missions of that count:
-``--transport auto`` is what ``cosim up`` picks (lowlatency up to 100 obstacles).
+``--transport auto`` is what ``cosim up`` picks (lowlatency up to 100 obstacles); and
+the same placement: with ``--cpu auto`` (what ``cosim up`` does in lockstep) the three
+processes of the stack run on one CPU, and so do the relay's three.
 
 Then, for each obstacle count, a lockstep mission as real processes
 (``compose.launcher.up``) and world_sim's own measurement (frame k published -> setpoint
@@ -34,7 +36,7 @@ from pathlib import Path
 
 import zenoh
 
-from compose.launcher import LOWLATENCY_MAX_OBSTACLES, free_port, up
+from compose.launcher import LOWLATENCY_MAX_OBSTACLES, free_port, stack_cpu, up
 from protocol.codec import encode
 from protocol.scenario import Scenario, load_scenario, with_overrides
 from protocol.session import TransportOptions, zenoh_config
@@ -102,8 +104,21 @@ def frame_payloads(obstacles: int) -> tuple[bytes, int]:
     return encode(truth), len(encode(tracks))
 
 
-def relay_floor(truth: bytes, tracks_size: int, n: int, lowlatency: bool) -> Figure:
-    """Round trip of a three-hop relay A -> B -> C -> A between Python processes."""
+def relay_floor(truth: bytes, tracks_size: int, n: int, lowlatency: bool,
+                cpu: int | None) -> Figure:
+    """Round trip of a three-hop relay A -> B -> C -> A between Python processes, all
+    three on ``cpu`` when it is given."""
+    allowed = os.sched_getaffinity(0)
+    if cpu is not None:
+        os.sched_setaffinity(0, {cpu})  # before the session: its threads inherit it
+    try:
+        return _relay(truth, tracks_size, n, lowlatency, cpu)
+    finally:
+        os.sched_setaffinity(0, allowed)
+
+
+def _relay(truth: bytes, tracks_size: int, n: int, lowlatency: bool, cpu: int | None
+           ) -> Figure:
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     conf = zenoh_config(TransportOptions(listen=(endpoint,), lowlatency=lowlatency))
     with zenoh.open(conf) as s:
@@ -115,6 +130,9 @@ def relay_floor(truth: bytes, tracks_size: int, n: int, lowlatency: bool) -> Fig
                                    stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
                   for into, out, size in (("bench/hop1", "bench/hop2", tracks_size),
                                           ("bench/hop2", "bench/hop3", SETPOINT_BYTES))]
+        if cpu is not None:
+            for relay in relays:
+                os.sched_setaffinity(relay.pid, {cpu})
         try:
             for relay in relays:
                 if relay.stdout is None or relay.stdout.readline().strip() != "ready":
@@ -143,10 +161,11 @@ def relay_floor(truth: bytes, tracks_size: int, n: int, lowlatency: bool) -> Fig
     return Figure(n, len(rtts) / sum(rtts), statistics.median(rtts) * 1e3, q[98] * 1e3)
 
 
-def mission(scenario: Scenario, label: str, lowlatency: bool | None = None) -> Figure:
+def mission(scenario: Scenario, label: str, lowlatency: bool | None = None,
+            cpu: int | None = None) -> Figure:
     with tempfile.TemporaryDirectory() as logs:
         result = up(scenario, f"bench-{label}", log_dir=logs, status=None,
-                    lowlatency=lowlatency)
+                    lowlatency=lowlatency, cpu=cpu)
         text = (Path(logs) / "world_sim.log").read_text()
     match = LINE.search(text)
     if match is None:
@@ -173,6 +192,10 @@ def main() -> int:
                    help="Zenoh transport of the floor and the missions: auto is what cosim "
                         f"up picks (lowlatency up to {LOWLATENCY_MAX_OBSTACLES} obstacles; "
                         "default: %(default)s)")
+    p.add_argument("--cpu", choices=["auto", "none"], default="auto",
+                   help="placement of the stack's (and the relay's) three processes: auto "
+                        "is what cosim up does (lockstep: one CPU), none leaves them to "
+                        "the scheduler (default: %(default)s)")
     args = p.parse_args()
 
     def lowlatency(obstacles: int) -> bool:
@@ -187,14 +210,16 @@ def main() -> int:
     for n in args.counts:
         truth, tracks_size = frame_payloads(n)
         fast = lowlatency(n)
-        transport = "lowlatency" if fast else "default transport"
-        floor = relay_floor(truth, tracks_size, args.pings, fast)
+        cpu = stack_cpu(bench_scenario(n, "lockstep")) if args.cpu == "auto" else None
+        transport = ("lowlatency" if fast else "default transport") + (
+            f", one CPU ({cpu})" if cpu is not None else "")
+        floor = relay_floor(truth, tracks_size, args.pings, fast, cpu)
         print(f"| floor: raw Zenoh 3-hop relay, {transport}, {len(truth)} / {tracks_size} / "
               f"{SETPOINT_BYTES} B | {floor.frames} | {floor.per_s:.0f} | "
               f"{floor.median_ms:.3f} | {floor.p99_ms:.3f} | 1 | {load()} |", flush=True)
         for k in range(args.repeat):
             got = mission(bench_scenario(n, "lockstep", args.lockstep_frames), f"ls{n}-{k}",
-                          fast)
+                          fast, cpu)
             print(f"| lockstep, {n} obstacles, {transport} | {got.frames} | {got.per_s:.0f} | "
                   f"{got.median_ms:.3f} | {got.p99_ms:.3f} | "
                   f"{got.median_ms / floor.median_ms:.1f} | {load()} |", flush=True)
@@ -204,7 +229,8 @@ def main() -> int:
         # (in-process, seed 1 at frame 254); the avoiding planner reaches the goal
         scenario = with_overrides(bench_scenario(n, "realtime", args.realtime_frames),
                                   {"planner.name": "paper"})
-        got = mission(scenario, f"rt{n}", lowlatency(n))
+        cpu = stack_cpu(scenario) if args.cpu == "auto" else None  # realtime: None
+        got = mission(scenario, f"rt{n}", lowlatency(n), cpu)
         transport = "lowlatency" if lowlatency(n) else "default transport"
         print(f"| realtime x1, {n} obstacles, paper planner, {transport} (truth -> setpoint) "
               f"| {got.frames} | "

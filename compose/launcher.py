@@ -22,6 +22,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Literal
 
 from compose.collector import Collector
 from compose.toml_out import scenario_to_toml
@@ -31,7 +32,8 @@ from protocol.keys import RunKeys
 from protocol.scenario import Scenario
 from protocol.shell import PARENT_ENV
 
-__all__ = ["Child", "LOWLATENCY_MAX_OBSTACLES", "UpResult", "free_port", "lowlatency_for", "up"]
+__all__ = ["Child", "LOWLATENCY_MAX_OBSTACLES", "UpResult", "free_port", "lowlatency_for",
+           "stack_cpu", "up"]
 
 EXIT_CODES = OUTCOME_EXIT
 """Exit status by outcome: world_sim's, and so that of `cosim run` and `cosim up`."""
@@ -137,14 +139,35 @@ def _wait_for_listener(child: Child, port: int, timeout: float) -> None:
     raise CosimError(f"{child.name} did not listen on port {port} within {timeout:.0f} s")
 
 
-def spawn(name: str, module: str, args: list[str], log_dir: Path) -> Child:
-    """Start ``python -m module`` in its own process group, dying with this process."""
+def spawn(name: str, module: str, args: list[str], log_dir: Path,
+          cpu: int | None = None) -> Child:
+    """Start ``python -m module`` in its own process group, dying with this process;
+    with ``cpu``, on that CPU only (set before the interpreter has started a thread, so
+    Zenoh's threads inherit it)."""
     log_path = log_dir / f"{name}.log"
     env = {**os.environ, PARENT_ENV: str(os.getpid())}  # see protocol.shell.die_with_parent
     with log_path.open("wb") as log:
         popen = subprocess.Popen([sys.executable, "-m", module, *args], stdout=log,
                                  stderr=subprocess.STDOUT, start_new_session=True, env=env)
+    if cpu is not None:
+        os.sched_setaffinity(popen.pid, {cpu})
     return Child(name, popen, log_path)
+
+
+def stack_cpu(scenario: Scenario) -> int | None:
+    """The CPU ``up`` runs world_sim, uav_observer and ugv_planner on by default: in
+    lockstep, on a host where this process may use two CPUs or more, the first of them;
+    else None (where the scheduler likes).
+
+    A lockstep frame passes through the three processes one after another, so they never
+    need two CPUs at once, and a process waking another on the same CPU is much cheaper
+    than across CPUs (docs/performance.md: on 2 vCPUs it raised the lockstep frame rate
+    at 10 obstacles by about a fifth and cut the round trip's median by a third). The
+    launcher's own session and a recorder stay unpinned."""
+    allowed = sorted(os.sched_getaffinity(0))
+    if scenario.timing.mode != "lockstep" or len(allowed) < 2:
+        return None
+    return allowed[0]
 
 
 def stop_all(children: list[Child]) -> dict[str, int]:
@@ -158,7 +181,8 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
        log_dir: str | Path | None = None, log_level: str = "INFO",
        status: Callable[[str], None] | None = print, start_timeout: float = 60.0,
        secure: str | Path | None = None, port: int | None = None,
-       lowlatency: bool | None = None) -> UpResult:
+       lowlatency: bool | None = None, cpu: int | None | Literal["auto"] = "auto"
+       ) -> UpResult:
     """Run one mission as separate processes; ``status`` gets the per-second lines.
 
     Without ``log_dir`` the logs go to a new ``cosim-<run>-*`` folder in the temporary
@@ -172,6 +196,9 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
     ``lowlatency`` puts every process of the run, and the launcher's own session, on
     Zenoh's lowlatency transport; None (the default) does so for worlds of up to
     LOWLATENCY_MAX_OBSTACLES obstacles without a router.
+
+    ``cpu`` is the CPU world_sim, uav_observer and ugv_planner run on: "auto" (the
+    default) is :func:`stack_cpu`'s choice, None leaves them to the scheduler.
     """
     keys = RunKeys(run)
     logs = Path(log_dir) if log_dir else Path(tempfile.mkdtemp(prefix=f"cosim-{run}-"))
@@ -186,6 +213,8 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
         common += ["--secure", str(certs)]
     if lowlatency is None:
         lowlatency = lowlatency_for(scenario, router)
+    if cpu == "auto":
+        cpu = stack_cpu(scenario)
     if lowlatency:
         common.append("--zenoh-lowlatency")
     joins = ["--zenoh-mode", "client", "--connect", endpoint] if router else ["--connect", endpoint]
@@ -201,10 +230,10 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
         children.append(spawn("world_sim", "world_sim.process",
                               ["--scenario", str(scenario_file), *common, *world_join,
                                "--wait-for", ",".join(waits),
-                               "--start-timeout", str(start_timeout)], logs))
+                               "--start-timeout", str(start_timeout)], logs, cpu))
         for name, module in (("uav_observer", "uav_observer.process"),
                              ("ugv_planner", "ugv_planner.process")):
-            children.append(spawn(name, module, [*common, *joins], logs))
+            children.append(spawn(name, module, [*common, *joins], logs, cpu))
         if record:
             children.append(spawn("recorder", "compose.recorder",
                                   [*common, *joins, "--out", record, "--from-frame-0"], logs))

@@ -1,10 +1,14 @@
-"""Which Zenoh transport ``cosim up`` picks for a run, and that every process takes the flag."""
+"""Which Zenoh transport ``cosim up`` picks for a run (every process takes the flag), and
+where it places the stack's processes."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
-from compose.launcher import LOWLATENCY_MAX_OBSTACLES, lowlatency_for
+import pytest
+
+from compose.launcher import LOWLATENCY_MAX_OBSTACLES, lowlatency_for, spawn, stack_cpu
 from protocol.scenario import load_scenario, with_overrides
 from protocol.shell import transport_options
 from world_sim.process import parse_args
@@ -24,3 +28,24 @@ def test_small_worlds_without_a_router_run_on_the_lowlatency_transport() -> None
 def test_the_lowlatency_flag_reaches_the_transport_options() -> None:
     assert transport_options(parse_args(["--zenoh-lowlatency"]), "world_sim").lowlatency
     assert not transport_options(parse_args([]), "world_sim").lowlatency
+
+
+def test_lockstep_stacks_share_the_first_allowed_cpu_and_realtime_ones_are_not_pinned(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    lockstep = with_overrides(load_scenario(PAPER), {"timing.mode": "lockstep"})
+    realtime = with_overrides(lockstep, {"timing.mode": "realtime"})
+    monkeypatch.setattr(os, "sched_getaffinity", lambda _pid: {3, 1, 2})
+    assert stack_cpu(lockstep) == 1
+    assert stack_cpu(realtime) is None
+    monkeypatch.setattr(os, "sched_getaffinity", lambda _pid: {5})
+    assert stack_cpu(lockstep) is None  # one CPU: nothing to choose
+
+
+def test_a_spawned_child_runs_on_the_cpu_it_was_given(tmp_path: Path) -> None:
+    cpu = max(os.sched_getaffinity(0))
+    child = spawn("sleeper", "timeit", ["-n", "1", "-r", "1", "import time; time.sleep(30)"],
+                  tmp_path, cpu)
+    try:
+        assert os.sched_getaffinity(child.popen.pid) == {cpu}
+    finally:
+        child.kill()
