@@ -23,6 +23,7 @@ setpoint. Every line carries the 1-minute load average.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import platform
 import re
@@ -30,16 +31,12 @@ import statistics
 import subprocess
 import sys
 import tempfile
-import time
 from dataclasses import dataclass
 from pathlib import Path
-
-import zenoh
 
 from compose.launcher import LOWLATENCY_MAX_OBSTACLES, free_port, stack_cpu, up
 from protocol.codec import encode
 from protocol.scenario import Scenario, load_scenario, with_overrides
-from protocol.session import TransportOptions, zenoh_config
 from uav_observer import make_observer
 from world_sim import World
 
@@ -55,6 +52,37 @@ with zenoh.open(c) as s:
                               congestion_control=zenoh.CongestionControl.BLOCK)
     s.declare_subscriber(into, lambda smp: pub.put(reply))
     print("ready", flush=True)
+    sys.stdin.read()
+"""
+ORIGIN = """
+import json, sys, time, zenoh
+from protocol.session import TransportOptions, zenoh_config
+endpoint, n, size, fast = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4] == "1"
+truth = bytes(size)
+with zenoh.open(zenoh_config(TransportOptions(listen=(endpoint,), lowlatency=fast))) as s:
+    sub = s.declare_subscriber("bench/hop3")
+    pub = s.declare_publisher("bench/hop1", express=True,
+                              congestion_control=zenoh.CongestionControl.BLOCK)
+    print("ready", flush=True)
+    sys.stdin.readline()  # the relays are up
+    deadline = time.monotonic() + 20
+    while sub.try_recv() is None:  # until every route exists
+        if time.monotonic() > deadline:
+            print("the three-hop relay never closed", flush=True)
+            sys.exit(1)
+        pub.put(truth)
+        time.sleep(0.05)
+    time.sleep(0.2)
+    while sub.try_recv() is not None:
+        pass
+    rtts = []
+    for i in range(n + 200):
+        t0 = time.perf_counter()
+        pub.put(truth)
+        sub.recv()
+        if i >= 200:  # warm-up
+            rtts.append(time.perf_counter() - t0)
+    print(json.dumps(rtts), flush=True)
     sys.stdin.read()
 """
 LINE = re.compile(r"frames=(\d+) frames_per_s=([\d.]+) truth_to_setpoint_ms "
@@ -106,57 +134,37 @@ def frame_payloads(obstacles: int) -> tuple[bytes, int]:
 
 def relay_floor(truth: bytes, tracks_size: int, n: int, lowlatency: bool,
                 cpu: int | None) -> Figure:
-    """Round trip of a three-hop relay A -> B -> C -> A between Python processes, all
-    three on ``cpu`` when it is given."""
-    allowed = os.sched_getaffinity(0)
-    if cpu is not None:
-        os.sched_setaffinity(0, {cpu})  # before the session: its threads inherit it
-    try:
-        return _relay(truth, tracks_size, n, lowlatency, cpu)
-    finally:
-        os.sched_setaffinity(0, allowed)
-
-
-def _relay(truth: bytes, tracks_size: int, n: int, lowlatency: bool, cpu: int | None
-           ) -> Figure:
+    """Round trip of a three-hop relay A -> B -> C -> A between three Python processes
+    (none of them this one, whose Zenoh threads must not be pinned for the missions),
+    all three on ``cpu`` when it is given."""
     endpoint = f"tcp/127.0.0.1:{free_port()}"
-    conf = zenoh_config(TransportOptions(listen=(endpoint,), lowlatency=lowlatency))
-    with zenoh.open(conf) as s:
-        sub = s.declare_subscriber("bench/hop3")
-        pub = s.declare_publisher("bench/hop1", express=True,
-                                  congestion_control=zenoh.CongestionControl.BLOCK)
-        relays = [subprocess.Popen([sys.executable, "-c", RELAY, endpoint, into, out, str(size),
-                                    "1" if lowlatency else "0"],
-                                   stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
-                  for into, out, size in (("bench/hop1", "bench/hop2", tracks_size),
-                                          ("bench/hop2", "bench/hop3", SETPOINT_BYTES))]
-        if cpu is not None:
-            for relay in relays:
-                os.sched_setaffinity(relay.pid, {cpu})
-        try:
-            for relay in relays:
-                if relay.stdout is None or relay.stdout.readline().strip() != "ready":
-                    raise SystemExit("a relay process did not start")
-            deadline = time.monotonic() + 20
-            while sub.try_recv() is None:  # until every route exists
-                if time.monotonic() > deadline:
-                    raise SystemExit("the three-hop relay never closed")
-                pub.put(truth)
-                time.sleep(0.05)
-            time.sleep(0.2)
-            while sub.try_recv() is not None:
-                pass
-            rtts = []
-            for i in range(n + 200):
-                t0 = time.perf_counter()
-                pub.put(truth)
-                sub.recv()
-                if i >= 200:  # warm-up
-                    rtts.append(time.perf_counter() - t0)
-            sub.undeclare()  # type: ignore[no-untyped-call]
-        finally:
-            for relay in relays:
-                relay.communicate("")
+    fast = "1" if lowlatency else "0"
+
+    def start(*argv: str) -> subprocess.Popen[str]:
+        child = subprocess.Popen([sys.executable, "-c", *argv], stdin=subprocess.PIPE,
+                                 stdout=subprocess.PIPE, text=True)
+        if cpu is not None:  # before it opens Zenoh: its threads inherit the CPU
+            os.sched_setaffinity(child.pid, {cpu})
+        if child.stdout is None or child.stdout.readline().strip() != "ready":
+            raise SystemExit("a relay process did not start")
+        return child
+
+    origin = start(ORIGIN, endpoint, str(n), str(len(truth)), fast)
+    relays = [start(RELAY, endpoint, into, out, str(size), fast)
+              for into, out, size in (("bench/hop1", "bench/hop2", tracks_size),
+                                      ("bench/hop2", "bench/hop3", SETPOINT_BYTES))]
+    try:
+        assert origin.stdin is not None
+        assert origin.stdout is not None
+        origin.stdin.write("go\n")
+        origin.stdin.flush()
+        line = origin.stdout.readline()
+        if not line.startswith("["):
+            raise SystemExit(f"the three-hop relay failed: {line.strip()}")
+        rtts = json.loads(line)
+    finally:
+        for child in (*relays, origin):
+            child.communicate("")
     q = statistics.quantiles(rtts, n=100, method="inclusive")
     return Figure(n, len(rtts) / sum(rtts), statistics.median(rtts) * 1e3, q[98] * 1e3)
 
