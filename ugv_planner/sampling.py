@@ -12,6 +12,9 @@ as the world moves obstacles (Sec. II-B). A track is a growing disc: the two rad
 and velocity covariance (the uncertainty the paper's planner ignores), plus ``0.5 accel
 τ²`` for a change of segment the fit cannot foresee; τ counts from the sensor frame, so
 late tracks grow.
+With ``branches`` (``rover_branches``) set, a setpoint is held for ``branch_time`` only and
+then scored by its best continuation (the waypoint, standing still, or one of the headings
+at cruise speed): a contingency rollout, for a robot that cannot undo a setpoint at once.
 Score = implied arrival time (when the rollout reaches the goal, else the horizon plus the
 remaining distance at cruise speed) + ``risk`` x the discounted depth of every intrusion
 into a disc + ``smooth`` x the change from the last setpoint; a setpoint whose first frame
@@ -21,6 +24,7 @@ touches a body (swept) is excluded. The plan record names the most intruded trac
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -38,6 +42,8 @@ from ugv_planner.velocity_space import (
 )
 
 __all__ = ["SamplingParams", "SamplingPlanner"]
+
+ComplexArray = NDArray[np.complex128]
 
 
 @dataclass(frozen=True, slots=True)
@@ -70,15 +76,34 @@ class SamplingParams:
     """Time from the sensor frame (s) over which the fitted acceleration is extrapolated;
     constant velocity after it (a segment lasts 1-3 s, so the acceleration seen now
     rarely holds much longer)."""
+    branches: int = 0
+    """Kinematic robot: continuation headings tried after ``branch_time`` (0 = every
+    setpoint held for the whole horizon)."""
+    rover_branches: int = 0
+    """The same for the rover, which cannot undo a setpoint within a frame (a contingency
+    rollout: a setpoint is judged by the best way on from where it leads). Off by default:
+    8 gained 1-2.6 points with the tracker at 8-10 obstacles, 300 trials, for 3x the time
+    (README, "Comparing planners")."""
+    escape_ways: int = 1
+    """A branched setpoint scores the mean of its ``escape_ways`` best ways on: one that
+    leaves a single narrow escape counts for less than one that leaves several."""
+    branch_time: float = 0.5
+    """When the continuations start (s): the setpoint is held this long, then the best of
+    ``branches`` headings at cruise speed, standing still and straight at the waypoint."""
 
     def __post_init__(self) -> None:
-        check_bounds(self, positive=("horizon", "step"),
+        check_bounds(self, positive=("horizon", "step", "branch_time"),
                      non_negative=("margin", "rover_margin", "z", "accel", "risk", "smooth",
-                                   "accel_horizon"), at_least={"headings": 4})
+                                   "accel_horizon", "branches",
+                                   "rover_branches"),
+                     at_least={"headings": 4, "escape_ways": 1})
         if self.step > self.horizon:
             raise ValueError(f"step: must be <= horizon ({self.horizon}), got {self.step}")
         if not 0 <= self.discount < 1:
             raise ValueError(f"discount: must be in [0, 1), got {self.discount}")
+        if self.branch_time >= self.horizon:
+            raise ValueError(f"branch_time: must be < horizon ({self.horizon}), "
+                             f"got {self.branch_time}")
         if self.accel_window == 1 or self.accel_window < 0:
             raise ValueError(f"accel_window: must be 0 (off) or >= 2, got {self.accel_window}")
 
@@ -98,6 +123,10 @@ class SamplingPlanner:
         self._margin = params.margin if self._rover is None else params.rover_margin
         self._route = WaypointFollower(scenario.waypoints, scenario.ugv.goal_tolerance)
         self._fan = candidate_velocities(self._speed, params.headings, (1.0, 0.6, 0.3))
+        self._branches = params.branches if self._rover is None else params.rover_branches
+        self._branch_step = int(round(params.branch_time / params.step))
+        ways = candidate_velocities(self._speed, max(self._branches, 1), (1.0,))
+        self._ways = ways[:, 0] + 1j * ways[:, 1]  # the continuations, standing still last
         self._tau = np.arange(1, int(round(params.horizon / params.step)) + 1) * params.step
         self._weight = np.power(1.0 - params.discount, self._tau)
         self._last = np.zeros(2)
@@ -118,43 +147,72 @@ class SamplingPlanner:
         heading = g - robot
         straight = heading * (self._speed / max(float(np.hypot(*heading)), 1e-9))
         candidates = np.concatenate((straight[None, :], self._fan))
-        paths = self._rollout(robot, np.array([ugv.vx, ugv.vy]), candidates)  # (m, k, 2)
-        cost = self._arrival(paths, g) + self._p.smooth * np.linalg.norm(
-            candidates - self._last, axis=1)
+        roll = self._paths(robot, np.array([ugv.vx, ugv.vy]), candidates, g)
+        split = roll.ways
+        change = self._p.smooth * np.linalg.norm(candidates - self._last, axis=1)
+        cost = self._arrival(_real(roll.whole()), g) + np.repeat(change, split)
         obstacles = obstacles_now(tracks, t)
-        nearest = -1
+        threat = np.zeros(len(candidates) * split, dtype=np.intp)
         if obstacles.count:
             t_sensor = tracks.source_t
             accel = (np.zeros_like(obstacles.v) if self._accel is None else
                      self._accel.update(obstacles.ids, t_sensor, obstacles.v, obstacles.sigma_v))
-            intrusion, blocked, threat = self._intrusion(robot, paths, obstacles, accel,
+            intrusion, blocked, threat = self._intrusion(robot, roll, obstacles, accel,
                                                          t - t_sensor)
             cost = cost + intrusion + np.where(blocked, 1e6, 0.0)
-        choice = int(np.argmin(cost))
+        # each setpoint by the best way on after it (one way when there are no branches)
+        cost = cost.reshape(len(candidates), split)
+        way_on = cost.argmin(axis=1)
+        keep = min(self._p.escape_ways, split)
+        score = (cost.min(axis=1) if keep == 1 else
+                 np.partition(cost, keep - 1, axis=1)[:, :keep].mean(axis=1))
+        choice = int(np.argmin(score))
+        nearest = -1
         if obstacles.count:
-            nearest = int(obstacles.ids[threat[choice]])
+            nearest = int(obstacles.ids[threat[choice * split + way_on[choice]]])
         self._last = candidates[choice]
         return _outputs(tick, t, self._last, nearest, self._route.index)
 
-    def _rollout(self, robot: FloatArray, v0: FloatArray, candidates: FloatArray) -> FloatArray:
-        """Robot centres at each τ for each held setpoint ``(m, k, 2)``, kept in the map.
+    def _paths(self, robot: FloatArray, v0: FloatArray, candidates: FloatArray,
+               goal: FloatArray) -> Rollouts:
+        """Each candidate held for the horizon or, with branches, held for ``branch_time``
+        and then each of the continuations."""
+        p0 = np.full(len(candidates), complex(robot[0], robot[1]))
+        v = np.full(len(candidates), complex(v0[0], v0[1]))
+        target = candidates[:, 0] + 1j * candidates[:, 1]
+        if not self._branches:
+            points, _ = self._rollout(p0, v, target, self._tau.size)
+            return Rollouts(points, None, 1)
+        head, v = self._rollout(p0, v, target, self._branch_step)
+        end = head[:, -1]
+        heading = (goal[0] + 1j * goal[1]) - end
+        straight = heading * (self._speed / np.maximum(np.abs(heading), 1e-9))
+        ways = np.concatenate((straight[:, None],
+                               np.broadcast_to(self._ways, (end.size, self._ways.size))), axis=1)
+        b = ways.shape[1]
+        tail, _ = self._rollout(np.repeat(end, b), np.repeat(v, b), ways.ravel(),
+                                self._tau.size - self._branch_step)
+        return Rollouts(head, tail, b)
+
+    def _rollout(self, p: ComplexArray, v: ComplexArray, target: ComplexArray,
+                 steps: int) -> tuple[ComplexArray, ComplexArray]:
+        """Robot centres ``(M, steps)`` (complex x + iy) after each step of ``step`` s for
+        each held setpoint, kept in the map, and the velocities they end with.
 
         Kinematic: p = p0 + v τ. Rover, step by step as its autopilot flies it
         (world_sim/ugv.py): Δv clipped to a_max h, the heading turned by at most ω_max h,
         the speed clipped to v_max, p += (v + v1) h / 2, then the border's wall.
         """
-        if self._rover is None:
-            tau = self._tau[None, :, None]
-            out: FloatArray = np.clip(robot + candidates[:, None, :] * tau, 0.0, self._size)
-            return out
-        a_max, w_max, v_max = self._rover
         width, height = float(self._size[0]), float(self._size[1])
         h = self._p.step
-        target = candidates[:, 0] + 1j * candidates[:, 1]
-        v = np.full(target.shape, complex(v0[0], v0[1]))
-        p = np.full(target.shape, complex(robot[0], robot[1]))
-        points = np.empty((target.size, self._tau.size), dtype=np.complex128)
-        for k in range(self._tau.size):
+        if self._rover is None:
+            free = p[:, None] + target[:, None] * (h * np.arange(1, steps + 1))
+            kept: ComplexArray = (np.clip(free.real, 0.0, width)
+                                  + 1j * np.clip(free.imag, 0.0, height))
+            return kept, target
+        a_max, w_max, v_max = self._rover
+        points = np.empty((target.size, steps), dtype=np.complex128)
+        for k in range(steps):
             dv = target - v
             dv = dv * np.minimum(1.0, a_max * h / np.maximum(np.abs(dv), 1e-12))
             v1 = v + dv
@@ -174,8 +232,7 @@ class SamplingPlanner:
                           np.where(p.imag > height, np.minimum(v1.imag, 0.0), v1.imag))
             p, v = x + 1j * y, vx + 1j * vy
             points[:, k] = p
-        rolled: FloatArray = np.stack((points.real, points.imag), axis=-1)
-        return rolled
+        return points, v
 
     def _arrival(self, paths: FloatArray, goal: FloatArray) -> FloatArray:
         """Implied arrival time (s): when the rollout reaches the goal, else the horizon
@@ -201,11 +258,12 @@ class SamplingPlanner:
         out: FloatArray = start[None] + moved[1:]
         return out
 
-    def _intrusion(self, robot: FloatArray, paths: FloatArray, obstacles: Obstacles,
+    def _intrusion(self, robot: FloatArray, roll: Rollouts, obstacles: Obstacles,
                    accel: FloatArray, age: float
                    ) -> tuple[FloatArray, NDArray[np.bool_], NDArray[np.intp]]:
-        """Discounted intrusion cost ``(m,)``, first-frame contact ``(m,)``, and the index of
-        the deepest-intruded track per candidate ``(m,)``."""
+        """Discounted intrusion cost, first-frame contact, and the index of the
+        deepest-intruded track, per rollout ``(m b,)``. The held part of a candidate is
+        scored once for all its continuations."""
         p = self._p
         tau = self._tau[:, None]  # (k, 1)
         age = max(age, 0.0)
@@ -214,17 +272,24 @@ class SamplingPlanner:
         free = self._predict(obstacles, accel, age)  # (k, n, 2)
         folded = _mirror(free, obstacles.radius[None, :, None], self._size)
         centres = folded[..., 0] + 1j * folded[..., 1]
-        path = paths[..., 0] + 1j * paths[..., 1]  # (m, k)
-        gap = np.abs(path[:, :, None] - centres[None, :, :])  # (m, k, n)
         seen = tau + age
         spread = p.z * np.sqrt(obstacles.sigma_p ** 2 + (obstacles.sigma_v * seen) ** 2)
         touch = obstacles.radius + self._robot_radius
         disc = touch + self._margin + spread + 0.5 * p.accel * seen * seen  # (k, n)
-        depth = np.maximum(disc[None] - gap, 0.0)
-        cost = p.risk * np.einsum("mkn,k->m", depth, self._weight)
-        first = self._first_frame_gap(robot, paths[:, 0, :], obstacles)
-        blocked: NDArray[np.bool_] = np.asarray((first < touch + 0.02).any(axis=1))
-        threat: NDArray[np.intp] = depth.sum(axis=1).argmax(axis=1)
+        k1 = roll.head.shape[1]
+        depth = np.maximum(disc[None, :k1] - np.abs(roll.head[:, :, None] - centres[None, :k1]),
+                           0.0)  # (m, k1, n)
+        cost = p.risk * np.einsum("mkn,k->m", depth, self._weight[:k1])
+        reach = depth.sum(axis=1)  # (m, n)
+        if roll.tail is not None:
+            rest = np.maximum(disc[None, k1:] - np.abs(roll.tail[:, :, None]
+                                                       - centres[None, k1:]), 0.0)
+            cost = (np.repeat(cost, roll.ways)
+                    + p.risk * np.einsum("mkn,k->m", rest, self._weight[k1:]))
+            reach = np.repeat(reach, roll.ways, axis=0) + rest.sum(axis=1)
+        first = self._first_frame_gap(robot, _real(roll.head[:, 0]), obstacles)
+        blocked: NDArray[np.bool_] = np.repeat((first < touch + 0.02).any(axis=1), roll.ways)
+        threat: NDArray[np.intp] = reach.argmax(axis=1)
         return cost, blocked, threat
 
     def _first_frame_gap(self, robot: FloatArray, end: FloatArray,
@@ -243,6 +308,26 @@ def _mirror(free: FloatArray, radius: FloatArray, size: FloatArray) -> FloatArra
     span = np.maximum(size - 2.0 * radius, 1e-9)
     u = np.mod(free - radius, 2.0 * span)
     out: FloatArray = radius + np.where(u <= span, u, 2.0 * span - u)
+    return out
+
+
+class Rollouts(NamedTuple):
+    """Robot centres (complex x + iy) at each τ: ``head`` ``(m, k1)`` for each candidate
+    held, and ``tail`` ``(m ways, k - k1)`` for each way on after it (``None``: held for
+    the whole horizon, ``ways = 1``)."""
+
+    head: ComplexArray
+    tail: ComplexArray | None
+    ways: int
+
+    def whole(self) -> ComplexArray:
+        if self.tail is None:
+            return self.head
+        return np.concatenate((np.repeat(self.head, self.ways, axis=0), self.tail), axis=1)
+
+
+def _real(points: ComplexArray) -> FloatArray:
+    out: FloatArray = np.stack((points.real, points.imag), axis=-1)
     return out
 
 

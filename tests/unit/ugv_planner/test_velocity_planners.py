@@ -94,9 +94,49 @@ def test_sampling_beats_the_paper_on_fixed_seeds() -> None:
 def test_sampling_rover_rollout_obeys_the_turn_limit() -> None:
     rover = with_overrides(SCENARIO, {"planner.name": "sampling", "ugv.model": "rover"})
     planner = make_planner(rover)
-    moving = np.array([2.0, 0.0])
-    paths = planner._rollout(np.array([1.0, 5.0]), moving, np.array([[-2.0, 0.0]]))
+    points, _ = planner._rollout(np.array([1.0 + 5.0j]), np.array([2.0 + 0.0j]),
+                                 np.array([-2.0 + 0.0j]), 3)
     # asked to reverse at 2 m/s: after 0.1 s it has turned at most 90°/s x 0.1 s
-    step = paths[0, 0] - np.array([1.0, 5.0])
-    assert abs(math.atan2(step[1], step[0])) <= math.radians(9.0) + 1e-9
-    assert step[0] > 0.1  # still moving forwards
+    step = points[0, 0] - (1.0 + 5.0j)
+    assert abs(math.atan2(step.imag, step.real)) <= math.radians(9.0) + 1e-9
+    assert step.real > 0.1  # still moving forwards
+
+
+@pytest.mark.parametrize("model", ["kinematic", "rover"])
+def test_sampling_branches_hold_each_setpoint_then_try_every_way_on(model: str) -> None:
+    scenario = with_overrides(Scenario(waypoints=((9.0, 8.0),)), {
+        "planner.name": "sampling", "ugv.model": model, "planner.params.branches": 4,
+        "planner.params.rover_branches": 4})
+    planner = make_planner(scenario)
+    robot, v0, goal = np.array([1.0, 5.0]), np.array([1.0, 0.0]), np.array([9.0, 8.0])
+    candidates = np.array([[2.0, 0.0], [0.0, 2.0], [-1.0, 0.0]])
+    roll = planner._paths(robot, v0, candidates, goal)
+    paths, ways = roll.whole(), roll.ways
+    paths = np.stack((paths.real, paths.imag), axis=-1)
+    held = int(round(0.5 / 0.1))  # branch_time / step
+    assert ways == 4 + 2  # four headings, standing still, straight at the waypoint
+    assert paths.shape == (len(candidates) * ways, 15, 2)
+    alone, _ = planner._rollout(np.full(3, 1.0 + 5.0j), np.full(3, 1.0 + 0.0j),
+                                candidates[:, 0] + 1j * candidates[:, 1], held)
+    for i in range(len(candidates)):
+        rows = paths[i * ways:(i + 1) * ways]
+        # every way on starts where the held setpoint led ...
+        assert rows[:, :held, 0] == pytest.approx(np.broadcast_to(alone[i].real, (ways, held)))
+        assert rows[:, :held, 1] == pytest.approx(np.broadcast_to(alone[i].imag, (ways, held)))
+        # ... and they part after it (a reversal and a stop coincide for the rover)
+        assert len({(round(x, 6), round(y, 6)) for x, y in rows[:, -1, :]}) >= ways - 2
+    if model == "kinematic":
+        # straight at the waypoint (the first way) from where the held setpoint led
+        start = paths[ways, held - 1]
+        direction = (goal - start) / np.linalg.norm(goal - start)
+        assert paths[ways, held] - start == pytest.approx(direction * 2.0 * 0.1)
+        assert paths[2 * ways - 1, -1] == pytest.approx(start)  # standing still stays
+
+
+def test_sampling_without_branches_holds_each_setpoint_for_the_horizon() -> None:
+    scenario = with_overrides(SCENARIO, {"planner.name": "sampling"})
+    roll = make_planner(scenario)._paths(np.zeros(2), np.zeros(2), np.array([[1.0, 1.0]]),
+                                         np.array(GOAL))
+    assert roll.ways == 1
+    assert roll.tail is None
+    assert roll.whole()[0, -1] == pytest.approx(1.5 + 1.5j)
