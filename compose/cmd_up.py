@@ -20,7 +20,7 @@ if TYPE_CHECKING:  # the launcher (Zenoh) and the planners load when a mission s
     from compose.launcher import UpResult
     from protocol.scenario import Scenario
 
-__all__ = ["add_parser", "run_up"]
+__all__ = ["add_parser", "placement", "run_up"]
 
 
 
@@ -42,6 +42,15 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--process-log-level", default="INFO",
                    choices=["DEBUG", "INFO", "WARNING", "ERROR"],
                    help="--log-level of every process the run starts (default: %(default)s)")
+    p.add_argument("--transport", choices=["auto", "lowlatency", "default"], default="auto",
+                   help="Zenoh transport of every process: lowlatency (no fragmentation: "
+                        "track lists up to ~50 kB), default, or auto (lowlatency for peer "
+                        "runs of up to 100 obstacles; default: %(default)s)")
+    p.add_argument("--cpu", default="auto", metavar="auto|none|N",
+                   help="the CPU a lockstep run's three processes share: auto (the first "
+                        "this process may use, on a host with two or more), none (where "
+                        "the scheduler likes, e.g. for two runs at once), or its number "
+                        "(default: %(default)s)")
     p.add_argument("--quiet", action="store_true", help="no per-second status lines")
     p.add_argument("--view", action="store_true",
                    help="serve the run live to Foxglove on ws://127.0.0.1:VIEW_PORT (Foxglove "
@@ -97,6 +106,7 @@ def run_up(args: argparse.Namespace) -> int:
     from protocol.keys import RunKeys
 
     scenario = _scenario(args.scenario, args)
+    where = placement(args)  # a bad --cpu fails here, before anything starts
     run = args.run or f"run-{uuid.uuid4().hex[:8]}"
     RunKeys(run)  # a bad name fails here, before anything starts
     if args.record:
@@ -109,7 +119,7 @@ def run_up(args: argparse.Namespace) -> int:
         return _up_with_view(args, scenario, run, secure)
     result = up(scenario, run, record=args.record, router=args.router, log_dir=args.log_dir,
                 log_level=args.process_log_level, status=None if args.quiet else print,
-                secure=secure)
+                secure=secure, **where)
     return _finish(args, result, scenario)
 
 
@@ -143,7 +153,8 @@ def _up_with_view(args: argparse.Namespace, scenario: Scenario, run: str,
           f"Foxglove WebSocket; layout compose/foxglove/cosim-layout.json)", flush=True)
     try:
         result = up(scenario, run, record=args.record, log_dir=logs, port=port,
-                    log_level=args.process_log_level, status=None if args.quiet else print)
+                    log_level=args.process_log_level, status=None if args.quiet else print,
+                    **placement(args))
         code = _finish(args, result, scenario)
         end = result.collector.truths[-1].t if result.collector.truths else 0.0
         print(f"view: showing the episode ({end:.1f} s at x{args.view_rate:g}), Ctrl-C to stop",
@@ -153,6 +164,25 @@ def _up_with_view(args: argparse.Namespace, scenario: Scenario, run: str,
         view.stop()
         raise
     return code
+
+
+def placement(args: argparse.Namespace) -> dict[str, Any]:
+    """``up``'s ``lowlatency`` and ``cpu`` from ``--transport`` and ``--cpu``."""
+    import os
+
+    lowlatency = {"auto": None, "lowlatency": True, "default": False}[args.transport]
+    if args.cpu in ("auto", "none"):
+        return {"lowlatency": lowlatency, "cpu": None if args.cpu == "none" else "auto"}
+    allowed = sorted(os.sched_getaffinity(0))
+    try:
+        cpu = int(args.cpu)
+    except ValueError:
+        raise CosimError(f"--cpu: expected auto, none or a CPU number, got {args.cpu!r}") \
+            from None
+    if cpu not in allowed:
+        raise CosimError(f"--cpu {cpu}: not a CPU this process may use "
+                         f"({', '.join(map(str, allowed))})")
+    return {"lowlatency": lowlatency, "cpu": cpu}
 
 
 def _check_port(port: int) -> None:

@@ -35,3 +35,28 @@ def test_up_refuses_a_left_over_vehicle_tlog_in_one_line(
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1
     assert "run-uav.tlog exists" in err[0]
+
+
+@pytest.mark.parametrize(("cpu", "says"), [("9999", "--cpu 9999: not a CPU this process may use"),
+                                           ("fast", "--cpu: expected auto, none or a CPU")])
+def test_up_refuses_a_bad_cpu_in_one_line_before_anything_starts(
+        cpu: str, says: str, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["up", "compose/scenarios/paper.toml", "--cpu", cpu]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1
+    assert says in err[0]
+
+
+def test_up_placement_maps_the_flags_onto_the_launcher() -> None:
+    import argparse
+    import os
+
+    from compose.cmd_up import placement
+
+    def flags(transport: str, cpu: str) -> dict[str, object]:
+        return placement(argparse.Namespace(transport=transport, cpu=cpu))
+
+    assert flags("auto", "auto") == {"lowlatency": None, "cpu": "auto"}
+    assert flags("default", "none") == {"lowlatency": False, "cpu": None}
+    first = min(os.sched_getaffinity(0))
+    assert flags("lowlatency", str(first)) == {"lowlatency": True, "cpu": first}
