@@ -37,6 +37,7 @@ __all__ = [
     "DEFAULT_SECURE_ENDPOINT",
     "Inbox",
     "LivelinessWatch",
+    "SharedStep",
     "Received",
     "TransportOptions",
     "access_control",
@@ -259,6 +260,34 @@ class Received:
     """Wall clock (ns) when the callback saw the sample: recorders log it."""
     source: str = ""
     """Zenoh id of the publisher when it declared one (``source_info``), else ''."""
+
+
+class SharedStep:
+    """A process loop's step that a subscriber's thread may also run (:attr:`Inbox.direct`),
+    one thread at a time: the loop runs it ``with step.lock``, the subscriber through
+    :meth:`attempt`, which never waits and keeps the step's exception for the loop."""
+
+    def __init__(self) -> None:
+        self.lock = threading.Lock()
+        self.failure: Exception | None = None
+
+    def attempt(self, work: Callable[[], bool]) -> bool:
+        """``work()`` when the lock is free; False when it is not or ``work`` raised (kept
+        for :meth:`raise_failure`: a subscriber's thread would hide it)."""
+        if not self.lock.acquire(blocking=False):
+            return False
+        try:
+            return work()
+        except Exception as exc:
+            self.failure = exc
+            return False
+        finally:
+            self.lock.release()
+
+    def raise_failure(self) -> None:
+        """Raise, on the loop's thread, what a subscriber's attempt raised."""
+        if self.failure is not None:
+            raise self.failure
 
 
 class Inbox:

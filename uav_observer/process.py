@@ -30,7 +30,7 @@ from protocol.link_shim import LinkShim, shim_put
 from protocol.links import PoseLink
 from protocol.messages import TrackList, VehicleState, WorldTruth
 from protocol.scenario import Scenario
-from protocol.session import Inbox, take
+from protocol.session import Inbox, SharedStep, take
 from protocol.shell import (
     Process,
     add_common_arguments,
@@ -106,9 +106,8 @@ class ObserverShell:
         self.lockstep = scenario.timing.mode == "lockstep"
         self.pose_link = PoseLink(scenario) if self.lockstep else None
         self.tracks_link: LinkShim | None = None
-        self._busy = threading.Lock()
+        self._busy = SharedStep()
         """Held by whichever thread runs the step (the loop's or a subscriber's)."""
-        self._failure: Exception | None = None
         self._put: Callable[[bytes], object] = lambda _payload: None
 
     def run(self) -> int:
@@ -138,10 +137,9 @@ class ObserverShell:
             try:
                 while not self.stop.is_set():
                     self.inbox.wait(0.005 if self.pending else 0.05)
-                    with self._busy:
+                    with self._busy.lock:
                         self._step()
-                    if self._failure is not None:
-                        raise self._failure
+                    self._busy.raise_failure()
             finally:
                 self.inbox.direct = None
         return ExitCode.SUCCESS
@@ -162,16 +160,12 @@ class ObserverShell:
         """On a subscriber's thread, as a sample arrives: the loop's step done here, so
         the track list goes out without waking the loop (one thread hand-over less on the
         frame's critical path); False when the loop is busy with it (it is then woken)."""
-        if not self._busy.acquire(blocking=False):
-            return False
-        try:
-            self._step()
-            return True
-        except Exception as exc:  # the loop raises it: a subscriber's thread would hide it
-            self._failure = exc
-            return False
-        finally:
-            self._busy.release()
+        return self._busy.attempt(self._stepped)
+
+    def _stepped(self) -> bool:
+        """The step, as :meth:`SharedStep.attempt` takes it: always done once it runs."""
+        self._step()
+        return True
 
     def _log_counts(self) -> None:
         external = self.external.counts if self.external is not None else {}

@@ -29,7 +29,7 @@ from protocol.link_shim import shim_put
 from protocol.links import PlannerLinks
 from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
 from protocol.scenario import Scenario
-from protocol.session import LivelinessWatch
+from protocol.session import LivelinessWatch, SharedStep
 from protocol.shell import (
     Process,
     add_common_arguments,
@@ -96,9 +96,8 @@ class PlannerShell:
         self.presence = ObserverPresence()
         self.latch = FailsafeLatch()
         self.last_tick = -1
-        self._busy = threading.Lock()
+        self._busy = SharedStep()
         """Held by whichever thread runs a lockstep step (the loop's or a subscriber's)."""
-        self._failure: Exception | None = None
 
     def run(self) -> int:
         with ExitStack() as stack:
@@ -160,11 +159,10 @@ class PlannerShell:
             while not self.stop.is_set():
                 if direct:
                     self.link.inbox.wait(0.02)
-                    with self._busy:
+                    with self._busy.lock:
                         self.link.pump(0.0)
                         self._lockstep_frame(watch)
-                    if self._failure is not None:
-                        raise self._failure
+                    self._busy.raise_failure()
                 else:
                     self.link.pump(0.02)
                     self._lockstep_frame(watch)
@@ -195,20 +193,15 @@ class PlannerShell:
         """On a subscriber's thread, as a sample arrives: plan every frame whose
         telemetry and tracks are both here; False (the loop is woken) when the loop holds
         the lock or a frame lacks its tracks (the loop decides what that means)."""
-        if not self._busy.acquire(blocking=False):
-            return False
-        try:
+        def frames() -> bool:
             self.link.pump(0.0)
             while (frame := self.link.oldest_telemetry_after(self.last_tick)) is not None:
                 if frame[0] not in self.link.tracks:
                     return False
                 self._lockstep_frame(watch)
             return True
-        except Exception as exc:  # the loop raises it: a subscriber's thread would hide it
-            self._failure = exc
-            return False
-        finally:
-            self._busy.release()
+
+        return self._busy.attempt(frames)
 
     def _realtime(self, watch: LivelinessWatch) -> None:
         """Plan as soon as newer tracks arrive (with their frame's telemetry, waited for

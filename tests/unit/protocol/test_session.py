@@ -151,3 +151,23 @@ def test_a_direct_handler_that_did_the_work_wakes_nobody_and_one_that_could_not_
     inbox.put(item(2))
     assert inbox.wait(0.0)
     assert not inbox.wait(0.0)  # the nudge is consumed
+
+
+def test_a_shared_step_runs_on_one_thread_at_a_time_and_hands_its_failure_to_the_loop() -> None:
+    from protocol.session import SharedStep
+
+    step = SharedStep()
+    ran: list[str] = []
+    assert step.attempt(lambda: ran.append("subscriber") is None)
+    with step.lock:  # the loop is running it: a subscriber does not wait, nor run it
+        assert not step.attempt(lambda: ran.append("blocked") is None)
+    assert ran == ["subscriber"]
+    step.raise_failure()  # nothing failed yet
+
+    def broken() -> bool:
+        raise RuntimeError("decode failed")
+
+    assert not step.attempt(broken)
+    assert not step.lock.locked()
+    with pytest.raises(RuntimeError, match="decode failed"):
+        step.raise_failure()
