@@ -292,11 +292,11 @@ def test_a_frame_whose_pose_is_here_is_answered_on_the_arriving_sample_s_thread(
     assert len(sent) == 1  # answered without the loop
     assert observer.pending == []
     assert not observer.inbox.wait(0.0)
-    with observer._busy:  # the loop is at it: the sample waits for the loop, woken
+    with observer._busy.lock:  # the loop is at it: the sample waits for the loop, woken
         observer.inbox.put(Received("truth", encode(truth(1))))
     assert len(sent) == 1
     assert observer.inbox.wait(0.0)
-    with observer._busy:
+    with observer._busy.lock:
         observer._step()
     assert len(sent) == 2
     assert observer.counts["track_lists"] == 2
