@@ -120,6 +120,11 @@ def plot_compare(path: Path, lines: list[dict[str, str]], x_key: str, title: str
     perceptions = sorted({s.get(PERCEPTION, "") for s in lines})
     fig, axes = plt.subplots(1, len(perceptions), figsize=(6 * len(perceptions), 4.5),
                              squeeze=False, sharey=True)
+    # one colour per planner in every panel; the oracle's open squares let a planner at
+    # 100 % show through them
+    names = [n for n in dict.fromkeys(s[PLANNER] for s in lines) if n != "oracle"]
+    cycle = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    colour = {n: cycle[i % len(cycle)] for i, n in enumerate(names)}
     for ax, perception in zip(axes[0], perceptions, strict=True):
         mine = [s for s in lines if s.get(PERCEPTION, "") == perception]
         for name in dict.fromkeys(s[PLANNER] for s in mine):
@@ -127,14 +132,16 @@ def plot_compare(path: Path, lines: list[dict[str, str]], x_key: str, title: str
                           float(s["success_hi"])) for s in mine if s[PLANNER] == name)
             xs, ys = [p[0] for p in pts], [p[1] for p in pts]
             err = [[p[1] - p[2] for p in pts], [p[3] - p[1] for p in pts]]
-            style = {"color": "k", "linestyle": "--", "marker": "s"} if name == "oracle" else {
-                "marker": "o"}
+            style: dict[str, object] = (
+                {"color": "k", "linestyle": "--", "marker": "s", "markerfacecolor": "none",
+                 "zorder": 1} if name == "oracle" else
+                {"color": colour[name], "marker": "o", "zorder": 2})
             ax.errorbar(xs, ys, yerr=err, capsize=3, label=name, **style)
         ax.set_title(f"perception: {perception}" if perception else title)
         ax.set_xlabel(x_key)
         ax.grid(alpha=0.3)
+        ax.legend(fontsize="small")
     axes[0][0].set_ylabel("success ratio (95 % CI)")
-    axes[0][-1].legend(fontsize="small")
     fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
