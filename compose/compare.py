@@ -115,8 +115,14 @@ def format_compare(lines: list[dict[str, str]], keys: Sequence[str]) -> str:
     return "\n".join(out)
 
 
-def plot_compare(path: Path, lines: list[dict[str, str]], x_key: str, title: str) -> None:
-    """Success against ``x_key``, one line per planner, one panel per perception."""
+DASHES = ("-", "--", ":", "-.")
+"""Line styles of a planner's lines for successive values of the other swept keys."""
+
+
+def plot_compare(path: Path, lines: list[dict[str, str]], x_key: str, title: str,
+                 series: Sequence[str] = ()) -> None:
+    """Success against ``x_key``, one line per planner and value of the other swept keys
+    ``series`` (one colour per planner, one dash per value), one panel per perception."""
     perceptions = sorted({s.get(PERCEPTION, "") for s in lines})
     fig, axes = plt.subplots(1, len(perceptions), figsize=(6 * len(perceptions), 4.5),
                              squeeze=False, sharey=True)
@@ -125,18 +131,23 @@ def plot_compare(path: Path, lines: list[dict[str, str]], x_key: str, title: str
     names = [n for n in dict.fromkeys(s[PLANNER] for s in lines) if n != "oracle"]
     cycle = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     colour = {n: cycle[i % len(cycle)] for i, n in enumerate(names)}
+    dashes: dict[tuple[str, ...], int] = {}
     for ax, perception in zip(axes[0], perceptions, strict=True):
         mine = [s for s in lines if s.get(PERCEPTION, "") == perception]
-        for name in dict.fromkeys(s[PLANNER] for s in mine):
+        for name, *rest in dict.fromkeys((s[PLANNER], *(_value(s[k]) for k in series))
+                                         for s in mine):
             pts = sorted((float(s[x_key]), float(s["success"]), float(s["success_lo"]),
-                          float(s["success_hi"])) for s in mine if s[PLANNER] == name)
+                          float(s["success_hi"])) for s in mine
+                         if s[PLANNER] == name and [_value(s[k]) for k in series] == rest)
             xs, ys = [p[0] for p in pts], [p[1] for p in pts]
             err = [[p[1] - p[2] for p in pts], [p[3] - p[1] for p in pts]]
+            label = ", ".join([name, *(f"{k}={v}" for k, v in zip(series, rest, strict=True))])
             style: dict[str, object] = (
                 {"color": "k", "linestyle": "--", "marker": "s", "markerfacecolor": "none",
                  "zorder": 1} if name == "oracle" else
-                {"color": colour[name], "marker": "o", "zorder": 2})
-            ax.errorbar(xs, ys, yerr=err, capsize=3, label=name, **style)
+                {"color": colour[name], "marker": "o", "zorder": 2,
+                 "linestyle": DASHES[dashes.setdefault(tuple(rest), len(dashes)) % 4]})
+            ax.errorbar(xs, ys, yerr=err, capsize=3, label=label, **style)
         ax.set_title(f"perception: {perception}" if perception else title)
         ax.set_xlabel(x_key)
         ax.grid(alpha=0.3)
@@ -146,6 +157,14 @@ def plot_compare(path: Path, lines: list[dict[str, str]], x_key: str, title: str
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def _value(text: str) -> str:
+    """A swept value as one spelling: 0 and 0.0 (a merged sweep may have both) are one."""
+    try:
+        return f"{float(text):g}"
+    except ValueError:
+        return text
 
 
 def compare_sweep(out: Path, keys: Sequence[str], title: str) -> str:
@@ -158,7 +177,8 @@ def compare_sweep(out: Path, keys: Sequence[str], title: str) -> str:
         writer.writerows(lines)
     x_key = next((k for k in keys if k not in (PLANNER, PERCEPTION)), None)
     if x_key is not None:
-        plot_compare(out / "compare.png", lines, x_key, title)
+        series = [k for k in keys if k not in (PLANNER, PERCEPTION, x_key)]
+        plot_compare(out / "compare.png", lines, x_key, title, series)
     return format_compare(lines, keys)
 
 

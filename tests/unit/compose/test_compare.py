@@ -64,3 +64,31 @@ def test_rebuilding_refuses_what_is_not_a_planner_sweep(tmp_path: Path,
     assert len(lines) == 2
     assert "No such file" in lines[0]
     assert "planner.name was not swept" in lines[1]
+
+
+def test_the_figure_draws_a_line_per_value_of_another_swept_key(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import matplotlib.pyplot as plt
+
+    from compose.compare import plot_compare
+
+    def line(planner: str, n: int, latency: str, success: float) -> dict[str, str]:
+        return {"planner.name": planner, "obstacles.count": str(n), "sensor.latency": latency,
+                "success": str(success), "success_lo": str(success - 0.01),
+                "success_hi": str(success + 0.01)}
+
+    lines = [line("vo", n, "0.0", 0.9) for n in (1, 2)]
+    lines += [line("sampling", n, lat, s) for n in (1, 2) for lat, s in (("0", 1.0), ("0.3", 0.95))]
+    shown: list[list[str]] = []
+    close = plt.close
+
+    def legend_then_close(fig: plt.Figure) -> None:
+        shown.append([t.get_text() for ax in fig.axes for t in ax.get_legend().get_texts()])
+        close(fig)
+
+    monkeypatch.setattr(plt, "close", legend_then_close)
+    plot_compare(tmp_path / "c.png", lines, "obstacles.count", "t", ["sensor.latency"])
+    assert (tmp_path / "c.png").stat().st_size > 0
+    # 0 and 0.0 are one value; each (planner, latency) is its own line
+    assert shown == [["vo, sensor.latency=0", "sampling, sensor.latency=0",
+                      "sampling, sensor.latency=0.3"]]
