@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
+import os
 import signal
 import socket
 import tempfile
@@ -116,7 +117,7 @@ def run_up(args: argparse.Namespace) -> int:
           f"obstacles, {scenario.timing.mode}{', secure' if secure else ''}")
     signal.signal(signal.SIGTERM, _interrupt)  # `timeout`, CI runners: stop like Ctrl-C
     if args.view:
-        return _up_with_view(args, scenario, run, secure)
+        return _up_with_view(args, scenario, run, secure, where)
     result = up(scenario, run, record=args.record, router=args.router, log_dir=args.log_dir,
                 log_level=args.process_log_level, status=None if args.quiet else print,
                 secure=secure, **where)
@@ -131,7 +132,7 @@ def _finish(args: argparse.Namespace, result: UpResult, scenario: Scenario) -> i
 
 
 def _up_with_view(args: argparse.Namespace, scenario: Scenario, run: str,
-                  secure: Path | None) -> int:
+                  secure: Path | None, where: dict[str, Any]) -> int:
     """``up`` with the view process beside it, on a world_sim port chosen here."""
     from compose.launcher import free_port, up
     from compose.view_child import LINGER, finish_view, start_view
@@ -154,7 +155,7 @@ def _up_with_view(args: argparse.Namespace, scenario: Scenario, run: str,
     try:
         result = up(scenario, run, record=args.record, log_dir=logs, port=port,
                     log_level=args.process_log_level, status=None if args.quiet else print,
-                    **placement(args))
+                    **where)
         code = _finish(args, result, scenario)
         end = result.collector.truths[-1].t if result.collector.truths else 0.0
         print(f"view: showing the episode ({end:.1f} s at x{args.view_rate:g}), Ctrl-C to stop",
@@ -168,8 +169,6 @@ def _up_with_view(args: argparse.Namespace, scenario: Scenario, run: str,
 
 def placement(args: argparse.Namespace) -> dict[str, Any]:
     """``up``'s ``lowlatency`` and ``cpu`` from ``--transport`` and ``--cpu``."""
-    import os
-
     lowlatency = {"auto": None, "lowlatency": True, "default": False}[args.transport]
     if args.cpu in ("auto", "none"):
         return {"lowlatency": lowlatency, "cpu": None if args.cpu == "none" else "auto"}
