@@ -7,11 +7,14 @@ within ``ugv.max_acceleration`` and ``ugv.max_yaw_rate``), kept inside the map a
 world keeps it. Every confirmed track moves from its sensor frame on at its own velocity
 and at the acceleration fitted on its velocity history (ugv_planner/track_motion.py) for
 ``accel_horizon`` s, its speed held to the obstacles' limit, mirrored at the map's borders
-as the world moves obstacles (Sec. II-B). A track is a growing disc: the two radii plus
-``margin`` (``rover_margin`` for the rover), plus ``z`` standard deviations of its position
-and velocity covariance (the uncertainty the paper's planner ignores), plus ``0.5 accel
-τ²`` for a change of segment the fit cannot foresee; τ counts from the sensor frame, so
-late tracks grow.
+as the world moves obstacles (Sec. II-B). A track whose velocity is uncertain (σ_v > 0)
+moves on from now at ``velocity_scale`` (``rover_velocity_scale``) of that motion: its
+filtered velocity carries the sensor's noise, and a prediction that follows it in full
+sends the predicted centres jumping from frame to frame. A track is a growing disc: the
+two radii plus ``margin`` (``rover_margin`` for the rover), plus ``z`` standard deviations
+of its position and velocity covariance (the uncertainty the paper's planner ignores),
+plus ``0.5 accel τ²`` for a change of segment the fit cannot foresee; τ counts from the
+sensor frame, so late tracks grow.
 With ``branches`` (``rover_branches``) set, a setpoint is held for ``branch_time`` only and
 then scored by its best continuation (the waypoint, standing still, or one of the headings
 at cruise speed): a contingency rollout, for a robot that cannot undo a setpoint at once.
@@ -23,6 +26,7 @@ touches a body (swept) is excluded. The plan record names the most intruded trac
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -90,12 +94,19 @@ class SamplingParams:
     branch_time: float = 0.5
     """When the continuations start (s): the setpoint is held this long, then the best of
     ``branches`` headings at cruise speed, standing still and straight at the waypoint."""
+    velocity_scale: float = 1.0
+    """Kinematic robot: a track with velocity uncertainty (σ_v > 0) is predicted on from
+    now at this fraction of its filtered velocity and fitted acceleration (1 = as filtered;
+    ideal tracks are never scaled)."""
+    rover_velocity_scale: float = 1.0
+    """The same for the rover."""
 
     def __post_init__(self) -> None:
         check_bounds(self, positive=("horizon", "step", "branch_time"),
                      non_negative=("margin", "rover_margin", "z", "accel", "risk", "smooth",
                                    "accel_horizon", "branches",
-                                   "rover_branches"),
+                                   "rover_branches", "velocity_scale",
+                                   "rover_velocity_scale"),
                      at_least={"headings": 4, "escape_ways": 1})
         if self.step > self.horizon:
             raise ValueError(f"step: must be <= horizon ({self.horizon}), got {self.step}")
@@ -124,6 +135,8 @@ class SamplingPlanner:
         self._route = WaypointFollower(scenario.waypoints, scenario.ugv.goal_tolerance)
         self._fan = candidate_velocities(self._speed, params.headings, (1.0, 0.6, 0.3))
         self._branches = params.branches if self._rover is None else params.rover_branches
+        self._velocity_scale = (params.velocity_scale if self._rover is None
+                                else params.rover_velocity_scale)
         self._branch_step = int(round(params.branch_time / params.step))
         ways = candidate_velocities(self._speed, max(self._branches, 1), (1.0,))
         self._ways = ways[:, 0] + 1j * ways[:, 1]  # the continuations, standing still last
@@ -211,26 +224,41 @@ class SamplingPlanner:
                                   + 1j * np.clip(free.imag, 0.0, height))
             return kept, target
         a_max, w_max, v_max = self._rover
+        cos_w, turn_left = math.cos(w_max * h), complex(math.cos(w_max * h), math.sin(w_max * h))
         points = np.empty((target.size, steps), dtype=np.complex128)
+        # no step moves a centre by more than ``reach``: the first ``clear`` cannot meet a wall
+        reach = max(v_max, float(np.abs(v).max())) * h
+        room = min(float(p.real.min()), width - float(p.real.max()),
+                   float(p.imag.min()), height - float(p.imag.max()))
+        clear = int(room // reach)
         for k in range(steps):
             dv = target - v
-            dv = dv * np.minimum(1.0, a_max * h / np.maximum(np.abs(dv), 1e-12))
-            v1 = v + dv
-            moving = (np.abs(v) > 1e-9) & (np.abs(v1) > 1e-9)
-            turn = np.angle(v1 * np.conj(v))
-            limited = moving & (np.abs(turn) > w_max * h)
-            turned = np.abs(v1) * np.exp(1j * (np.angle(v) + np.sign(turn) * w_max * h))
-            v1 = np.where(limited, turned, v1)
-            v1 = v1 * np.minimum(1.0, v_max / np.maximum(np.abs(v1), 1e-12))
+            v1 = v + dv * np.minimum(1.0, a_max * h / np.maximum(np.abs(dv), 1e-12))
+            # turn limit: v1 conj(v) = |v1| |v| e^{i turn}; past ω_max h, v1 keeps its speed
+            # and takes v's heading turned by ω_max h towards it (standing still never turns)
+            c = v1 * np.conj(v)
+            limited = c.real < np.abs(c) * cos_w
+            if limited.any():
+                turn = np.where(c.imag >= 0.0, turn_left, turn_left.conjugate())
+                v1 = np.where(limited, v * (np.abs(v1) / np.maximum(np.abs(v), 1e-12)) * turn,
+                              v1)
+            speed = np.abs(v1)
+            if speed.max() > v_max:
+                v1 = v1 * np.minimum(1.0, v_max / np.maximum(speed, 1e-12))
             p = p + 0.5 * (v + v1) * h
-            # the border is a wall, as the world has it: the centre clamped, the outward
-            # velocity dropped (so a setpoint into the wall crawls along it, as it does)
-            x, y = np.clip(p.real, 0.0, width), np.clip(p.imag, 0.0, height)
-            vx = np.where(p.real < 0.0, np.maximum(v1.real, 0.0),
-                          np.where(p.real > width, np.minimum(v1.real, 0.0), v1.real))
-            vy = np.where(p.imag < 0.0, np.maximum(v1.imag, 0.0),
-                          np.where(p.imag > height, np.minimum(v1.imag, 0.0), v1.imag))
-            p, v = x + 1j * y, vx + 1j * vy
+            v = v1
+            x, y = p.real, p.imag
+            if k >= clear and (x.min() < 0.0 or x.max() > width
+                               or y.min() < 0.0 or y.max() > height):
+                # the border is a wall, as the world has it: the centre clamped, the outward
+                # velocity dropped (so a setpoint into the wall crawls along it, as it does)
+                vx = np.where(x < 0.0, np.maximum(v.real, 0.0),
+                              np.where(x > width, np.minimum(v.real, 0.0), v.real))
+                vy = np.where(y < 0.0, np.maximum(v.imag, 0.0),
+                              np.where(y > height, np.minimum(v.imag, 0.0), v.imag))
+                p = (np.minimum(np.maximum(x, 0.0), width)
+                     + 1j * np.minimum(np.maximum(y, 0.0), height))
+                v = vx + 1j * vy
             points[:, k] = p
         return points, v
 
@@ -255,7 +283,14 @@ class SamplingPlanner:
         step = np.diff(seen)[:, None, None]
         moved = np.cumsum(0.5 * (v[1:] + v[:-1]) * step, axis=0)  # from the sensor frame
         start = obstacles.p - obstacles.v * age  # the sensor-frame centre
-        out: FloatArray = start[None] + moved[1:]
+        # from now on (moved[0] is now) a noisy track moves at a fraction of its motion
+        slower = (1.0 - self._gain(obstacles))[None, :, None]
+        out: FloatArray = start[None] + moved[1:] - slower * (moved[1:] - moved[0])
+        return out
+
+    def _gain(self, obstacles: Obstacles) -> FloatArray:
+        """Each track's velocity scale: ``velocity_scale`` if its velocity is uncertain."""
+        out: FloatArray = np.where(obstacles.sigma_v > 0.0, self._velocity_scale, 1.0)
         return out
 
     def _intrusion(self, robot: FloatArray, roll: Rollouts, obstacles: Obstacles,
@@ -296,7 +331,8 @@ class SamplingPlanner:
                          obstacles: Obstacles) -> FloatArray:
         """Closest centre distance during the first rollout step ``(m, n)`` (swept)."""
         d0 = obstacles.p - robot  # (n, 2)
-        e = (obstacles.v * self._p.step)[None, :, :] - (end - robot)[:, None, :]
+        moved = obstacles.v * (self._gain(obstacles) * self._p.step)[:, None]
+        e = moved[None, :, :] - (end - robot)[:, None, :]
         s = np.clip(-np.einsum("nk,mnk->mn", d0, e) / (np.einsum("mnk,mnk->mn", e, e)
                                                          + 1e-12), 0.0, 1.0)
         out: FloatArray = np.linalg.norm(d0[None] + s[..., None] * e, axis=2)

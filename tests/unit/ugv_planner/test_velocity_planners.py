@@ -140,3 +140,24 @@ def test_sampling_without_branches_holds_each_setpoint_for_the_horizon() -> None
     assert roll.ways == 1
     assert roll.tail is None
     assert roll.whole()[0, -1] == pytest.approx(1.5 + 1.5j)
+
+
+@pytest.mark.parametrize(("model", "key"), [("kinematic", "velocity_scale"),
+                                            ("rover", "rover_velocity_scale")])
+def test_sampling_predicts_a_noisy_track_on_at_its_velocity_scale(model: str, key: str) -> None:
+    scenario = with_overrides(SCENARIO, {"planner.name": "sampling", "ugv.model": model,
+                                         f"planner.params.{key}": 0.5})
+    planner = make_planner(scenario)
+    now = np.array([[3.0, 4.0], [6.0, 4.0]])
+    v = np.array([[1.0, 0.5], [1.0, 0.5]])
+    # the first track's velocity is uncertain (σ_v > 0), the second is ideal
+    obstacles = Obstacles(now, v, np.full(2, 0.25), np.zeros(2), np.array([0.3, 0.0]),
+                          np.array([1, 2]))
+    centres = planner._predict(obstacles, np.zeros((2, 2)), 0.2)
+    tau = planner._tau[:, None]
+    # moved to now at the filtered velocity, then on at half of it; the ideal one at all
+    assert centres[:, 0] == pytest.approx(now[0] + 0.5 * v[0] * tau)
+    assert centres[:, 1] == pytest.approx(now[1] + v[1] * tau)
+    plain = make_planner(with_overrides(scenario, {f"planner.params.{key}": 1.0}))
+    assert plain._predict(obstacles, np.zeros((2, 2)), 0.2)[:, 0] == pytest.approx(
+        now[0] + v[0] * tau)
