@@ -30,6 +30,7 @@ from protocol.certs import IDENTITIES, cert_paths
 from protocol.codec import MAX_PAYLOAD_BYTES
 from protocol.errors import CosimError, PeerUnavailable
 from protocol.keys import ROOT
+from protocol.trace import TRACE, mark
 
 __all__ = [
     "DEFAULT_ENDPOINT",
@@ -320,6 +321,8 @@ class Inbox:
     def callback(self, sample: zenoh.Sample) -> None:
         """Subscriber callback: copy the payload out and return at once."""
         key = str(sample.key_expr)
+        if TRACE:
+            mark("in " + key.rsplit("/", 1)[-1])
         if len(sample.payload) > self._max_payloads.get(key, self._max_payload):
             with self._ready:
                 self.oversized += 1

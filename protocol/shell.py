@@ -24,6 +24,7 @@ from typing import TypeVar
 import msgpack
 import zenoh
 
+from protocol import trace
 from protocol.errors import CosimError, ExitCode, PeerUnavailable, ProtocolError, ScenarioError
 from protocol.identity import IdentityWatch, check_digest
 from protocol.keys import RunKeys
@@ -278,7 +279,9 @@ def run_process(name: str, args: argparse.Namespace, body: Callable[[Process], i
                 _check_world_scenario(session, keys, scenario)
             return body(Process(session, scenario, keys, stop, log))
 
-    return _exit_status(log, life)
+    status = _exit_status(log, life)
+    trace.dump(name)  # COSIM_TRACE only
+    return status
 
 
 def _exit_status(log: logging.Logger, run: Callable[[], int]) -> int:

@@ -38,6 +38,7 @@ from protocol.shell import (
     peak_rss_mib,
     run_process,
 )
+from protocol.trace import TRACE, frame, mark
 from uav_observer.shell.detections import ExternalDetections
 from uav_observer.shell.uav_source import (
     PoseBook,
@@ -147,13 +148,23 @@ class ObserverShell:
     def _step(self) -> None:
         """Take the frames that arrived and answer every one whose pose is here (under
         ``_busy``: on the loop's thread or, through :meth:`_direct`, a subscriber's)."""
+        if TRACE:
+            mark("step")
         self._pump(0.0)
         if not self.pending:  # keep the pose queue drained, also before frame 0
             self.book.add(self.source.poll(0.0))
         for truth, pose in self._ready(self.lockstep):
             tracks = self._update(truth, pose)
-            self._put(encode(dataclasses.replace(
-                tracks, stamp_ns=time.time_ns(), source_stamp_ns=truth.stamp_ns)))
+            if TRACE:
+                mark("updated")
+            payload = encode(dataclasses.replace(
+                tracks, stamp_ns=time.time_ns(), source_stamp_ns=truth.stamp_ns))
+            if TRACE:
+                mark("encoded")
+                frame(truth.tick)  # before the put: what comes after is the next frame's
+            self._put(payload)
+            if TRACE:
+                mark("put", truth.tick)
             self.counts["track_lists"] += 1
 
     def _direct(self) -> bool:
@@ -212,8 +223,12 @@ class ObserverShell:
 
     def _pump(self, timeout: float) -> None:
         for item in take(self.inbox, timeout):
+            if TRACE:
+                mark("decode")
             try:
                 self.pending.append((decode(item.payload, WorldTruth), time.monotonic()))
+                if TRACE:
+                    mark("decoded")
                 self.counts["truths"] += 1
             except ProtocolError as exc:
                 self.counts["dropped"] += 1
@@ -226,7 +241,11 @@ class ObserverShell:
         ready = []
         while self.pending:
             truth, arrived = self.pending[0]
+            if TRACE:
+                mark("pose")
             pose = self._pose_for(truth, arrived, lockstep)
+            if TRACE:
+                mark("posed")
             if pose is None:
                 break
             ready.append((truth, pose))

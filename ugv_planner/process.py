@@ -37,6 +37,7 @@ from protocol.shell import (
     peak_rss_mib,
     run_process,
 )
+from protocol.trace import TRACE, frame, mark
 from ugv_planner.failsafe import FailsafeConfig, FailsafeLatch, LatchChange, ObserverPresence
 from ugv_planner.failsafe import failsafe_reason as decide
 from ugv_planner.registry import make_planner
@@ -194,10 +195,18 @@ class PlannerShell:
         telemetry and tracks are both here; False (the loop is woken) when the loop holds
         the lock or a frame lacks its tracks (the loop decides what that means)."""
         def frames() -> bool:
+            if TRACE:
+                mark("decode")
             self.link.pump(0.0)
+            if TRACE:
+                mark("decoded")
             while (frame := self.link.oldest_telemetry_after(self.last_tick)) is not None:
                 if frame[0] not in self.link.tracks:
-                    return False
+                    # the frame's telemetry came first, as it mostly does: nothing to do
+                    # until its tracks come, and waking the loop only to find that out
+                    # costs a thread's wake-up in the frame (the loop's own 20 ms wait
+                    # still decides the failsafe); without an observer the loop decides
+                    return watch.is_alive(self.observer_key)
                 self._lockstep_frame(watch)
             return True
 
@@ -254,6 +263,9 @@ class PlannerShell:
         if change is LatchChange.CLEARED:
             self.log.warning("failsafe cleared at tick %d: resuming", tick)
         command, plan = self.planner.plan(tracks, state, tick, tick * self.scenario.map.dt)
+        if TRACE:
+            mark("planned")
+            frame(tick)  # before the put: what comes after is the next frame's
         self._send(command, plan)
 
     def _stop(self, tick: int, reason: str) -> None:
@@ -264,10 +276,16 @@ class PlannerShell:
         self._send(VelocityCommand(tick, t, 0.0, 0.0), PlanState(tick, t, 0, case=-1))
 
     def _send(self, command: VelocityCommand, plan: PlanState) -> None:
+        if TRACE:
+            mark("send", command.tick)
         self.link.send_setpoint(command)
+        if TRACE:
+            mark("put", command.tick)
         self.plan_pub.put(encode(dataclasses.replace(plan, stamp_ns=time.time_ns())))
         self.last_tick = command.tick
         self.link.forget_through(command.tick)
+        if TRACE:
+            mark("after", command.tick)
 
 
 if __name__ == "__main__":

@@ -36,6 +36,7 @@ from protocol.shell import (
     run_process,
     setup_logging,
 )
+from protocol.trace import TRACE, frame, mark
 from world_sim.shell.authority import Authority, parse_source
 from world_sim.shell.autopilot import Autopilot
 from world_sim.shell.intake import CommandIntake
@@ -100,7 +101,12 @@ class WorldShell:
             session, scenario, keys, stop, log)
         self.world = World(scenario, armed=False)  # until an ARM_DISARM is accepted
         self.authority = Authority(log, gcs)
-        self.telemetry = Telemetry(session, keys, scenario)
+        # lockstep: the threads the frame's pose and telemetry woke (the observer's pose
+        # callback, the planner's telemetry callback) run before the truth goes out, not
+        # inside the frame's round trip, when the stack shares one CPU (cosim up's
+        # placement); with a CPU to spare the yield returns at once
+        self.telemetry = Telemetry(session, keys, scenario,
+                                   yield_before_truth=scenario.timing.mode == "lockstep")
         self.counts = {"lockstep_timeouts": 0, "dropped": 0, "setpoints": 0, "ignored": 0,
                        "stalls": 0}
         self.autopilot = Autopilot(scenario, self.authority, log, self.counts)
@@ -180,13 +186,20 @@ class WorldShell:
         while not self.world.done and not self.stop.is_set():
             if self._impostor():
                 return ExitCode.BAD_INPUT
+            if TRACE:
+                mark("publish", truth.tick)
             self._publish(truth)
             self.intake.latency.published(truth.tick)
+            if TRACE:
+                mark("published", truth.tick)
             next_frame += period
             if timing.mode == "lockstep" and watch.is_alive(planner_key):
                 command = self.intake.await_setpoint(
                     truth.tick, timing.lockstep_timeout,
                     lambda: watch.is_alive(planner_key), self.stop)
+                if TRACE:  # the setpoint's arrival ("in command") belongs to this frame
+                    mark("got", truth.tick)
+                    frame(truth.tick)
                 # the planner paces lockstep; should it go, pace at wall time from now on
                 next_frame = time.monotonic()
             else:
@@ -198,6 +211,8 @@ class WorldShell:
                 command = VelocityCommand(truth.tick, truth.t, 0.0, 0.0)
             self.world.arm(self.autopilot.armed)
             truth, events = self.world.step(command, time.time_ns())
+            if TRACE:
+                mark("stepped", truth.tick - 1)
             for event in events:
                 self.telemetry.publish_event(event)
                 self.log.info("event %s tick %d obstacle %d waypoint %d", event.kind,

@@ -5,13 +5,15 @@ with HEARTBEAT at 1 Hz and LOCAL_POSITION_NED + ATTITUDE every frame, sent as on
 payload so a receiver gets pose and heading of the same instant. The UGV also echoes
 the setpoint in force (POSITION_TARGET_LOCAL_NED) and answers COMMAND_LONG with
 COMMAND_ACK. Telemetry goes out before truth, so a consumer that has frame k's truth
-almost always has its telemetry too. In realtime mode the UGV's per-frame telemetry and
-the drone's pose go through ``links.telemetry`` and ``links.uav_pose`` on this, their
+almost always has its telemetry too (in lockstep world_sim yields the CPU between the
+two, so their consumers run before the truth's). In realtime mode the UGV's per-frame
+telemetry and the drone's pose go through ``links.telemetry`` and ``links.uav_pose`` on this, their
 sending side (protocol/link_shim.py); heartbeats and ACKs go straight.
 """
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 
 import zenoh
@@ -30,7 +32,11 @@ __all__ = ["Telemetry"]
 class Telemetry:
     """Publishers of world_sim, declared once."""
 
-    def __init__(self, session: zenoh.Session, keys: RunKeys, scenario: Scenario) -> None:
+    def __init__(self, session: zenoh.Session, keys: RunKeys, scenario: Scenario,
+                 yield_before_truth: bool = False) -> None:
+        self.yield_before_truth = yield_before_truth
+        """Give the CPU away (``sched_yield``) between the frame's telemetry and its
+        truth (world_sim sets it in lockstep, see there)."""
         block = zenoh.CongestionControl.BLOCK
 
         def publisher(key: str) -> zenoh.Publisher:
@@ -61,7 +67,10 @@ class Telemetry:
         if setpoint is not None:
             ugv += self._ugv_tx.position_target(setpoint)
         self._ugv_state(ugv)
-        self._truth.put(encode(truth))
+        payload = encode(truth)
+        if self.yield_before_truth:
+            os.sched_yield()
+        self._truth.put(payload)
 
     def link_counts(self) -> dict[str, int]:
         """``links_<telemetry|uav_pose>_*`` of the realtime sending side (else none)."""

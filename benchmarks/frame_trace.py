@@ -1,0 +1,139 @@
+"""Where a lockstep frame's round trip goes: per process, per step, on one clock.
+
+Runs lockstep missions as ``cosim up`` does (``benchmarks/lockstep_rate.py``'s scenario)
+with ``COSIM_TRACE`` set, so world_sim, uav_observer and ugv_planner mark each frame's
+steps (``protocol.trace``: ``perf_counter_ns``, CLOCK_MONOTONIC, one clock for the
+host's processes), and prints the median of each interval of the round trip
+(world_sim's truth ``put`` returned -> the setpoint for that frame taken by its loop):
+
+- the three hops' transit, from the sender's ``put`` returning to the receiver's
+  subscriber callback starting (the relay floor's hops measure the same plus the relay's
+  own ``put``);
+- in each receiver, callback -> step (a hand-over or a lock), decode, work, encode,
+  ``put``.
+
+The marks cost about 0.1 us each (a dozen per frame and process); with ``COSIM_TRACE``
+unset they are not made.
+
+    python benchmarks/frame_trace.py [--obstacles 10] [--cpu auto|none] [--repeat 1]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import sys
+import tempfile
+from collections import defaultdict
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from lockstep_rate import LINE, bench_scenario  # noqa: E402
+
+from compose.launcher import LOWLATENCY_MAX_OBSTACLES, stack_cpu, up  # noqa: E402
+
+Marks = dict[int, dict[str, int]]
+"""tick -> stage -> ns (the stage's last mark in that frame)."""
+
+# (label, process, stage from, process, stage to); "in*" is the last input's callback
+ROWS = [
+    ("hop 1: truth put returned -> observer's last input callback", "w", "published",
+     "o", "in*"),
+    ("observer: callback -> step (lock / hand-over)", "o", "in*", "o", "step"),
+    ("observer: step -> decode (inbox take)", "o", "step", "o", "decode"),
+    ("observer: decode the truth", "o", "decode", "o", "decoded"),
+    ("observer: -> pose (bookkeeping)", "o", "decoded", "o", "pose"),
+    ("observer: parse the UAV pose (MAVLink)", "o", "pose", "o", "posed"),
+    ("observer: update (ideal observer)", "o", "posed", "o", "updated"),
+    ("observer: stamp + encode the track list", "o", "updated", "o", "encoded"),
+    ("hop 2: tracks put called -> planner's tracks callback", "o", "encoded",
+     "p", "in tracks"),
+    ("planner: callback -> step (lock / hand-over)", "p", "in tracks", "p", "decode"),
+    ("planner: take + decode the track list", "p", "decode", "p", "decoded"),
+    ("planner: frame logic + plan", "p", "decoded", "p", "planned"),
+    ("planner: -> send", "p", "planned", "p", "send"),
+    ("hop 3: setpoint packed and put -> world_sim's command callback", "p", "send",
+     "w", "in command"),
+    ("world_sim: callback -> loop has the setpoint (wake, parse)", "w", "in command",
+     "w", "got"),
+    ("round trip (world_sim's truth_to_setpoint)", "w", "published", "w", "got"),
+    ("observer: put call returned (after what it woke ran, on one CPU)", "o",
+     "encoded", "o", "put"),
+    ("planner: pack + put call returned", "p", "send", "p", "put"),
+    ("off the round trip: planner after its put (plan put, bookkeeping)", "p", "put",
+     "p", "after"),
+    ("off the round trip: world_sim step", "w", "got", "w", "stepped"),
+    ("off the round trip: world_sim's three puts (+ MAVLink packing)", "w", "publish",
+     "w", "published"),
+]
+
+
+def marks_of(path: Path) -> Marks:
+    frames: Marks = defaultdict(dict)
+    for tick, stage, ns in json.loads(path.read_text()):
+        got = frames[tick]
+        got[stage] = max(ns, got.get(stage, ns))
+    for got in frames.values():
+        inputs = [ns for stage, ns in got.items() if stage.startswith("in ")]
+        if inputs:
+            got["in*"] = max(inputs)
+    return frames
+
+
+def traced_mission(obstacles: int, frames: int, cpu: str, label: str
+                   ) -> tuple[dict[str, Marks], str]:
+    scenario = bench_scenario(obstacles, "lockstep", frames)
+    with tempfile.TemporaryDirectory() as folder:
+        os.environ["COSIM_TRACE"] = str(Path(folder) / "trace")
+        try:
+            result = up(scenario, f"trace-{label}", log_dir=folder, status=None,
+               lowlatency=obstacles <= LOWLATENCY_MAX_OBSTACLES,
+               cpu=stack_cpu(scenario) if cpu == "auto" else None)
+        finally:
+            del os.environ["COSIM_TRACE"]
+        traces = {short: marks_of(Path(folder) / "trace" / f"{name}.json")
+                  for short, name in (("w", "world_sim"), ("o", "uav_observer"),
+                                      ("p", "ugv_planner"))}
+        match = LINE.search((Path(folder) / "world_sim.log").read_text())
+        line = (match.group(0) if match else "no latency line") + f" ({result.outcome})"
+    return traces, line
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--obstacles", type=int, default=10)
+    p.add_argument("--cpu", choices=["auto", "none"], default="auto",
+                   help="auto: the stack on one CPU, as cosim up runs lockstep; none: "
+                        "left to the scheduler")
+    p.add_argument("--frames", type=int, default=2000,
+                   help="frames of each mission (default: %(default)s)")
+    p.add_argument("--repeat", type=int, default=1, help="missions (default: 1)")
+    args = p.parse_args()
+    for i in range(args.repeat):
+        by, line = traced_mission(args.obstacles, args.frames, args.cpu, f"{args.cpu}{i}")
+        ticks = sorted(set(by["w"]) & set(by["o"]) & set(by["p"]))[20:]  # warm-up
+        print(f"{args.obstacles} obstacles, cpu {args.cpu}, {len(ticks)} frames, load "
+              f"{os.getloadavg()[0]:.2f}; {line}")
+        direct = sum(1 for k in ticks if by["p"][k].get("decoded", 0) > by["p"][k].get(
+            "in tracks", 0))
+        print(f"planner answered on the tracks' callback thread in {direct} of {len(ticks)}")
+        print("| interval | median (us) | mean (us) | p90 (us) |")
+        print("|---|---|---|---|")
+        for label, pa, sa, pb, sb in ROWS:
+            d = [(by[pb][k][sb] - by[pa][k][sa]) / 1e3 for k in ticks
+                 if sa in by[pa][k] and sb in by[pb][k]]
+            if len(d) < 10:
+                print(f"| {label} | - | - | - |")
+                continue
+            q = statistics.quantiles(d, n=10)
+            print(f"| {label} | {statistics.median(d):.1f} | {statistics.fmean(d):.1f} | "
+                  f"{q[8]:.1f} |")
+        print(flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
