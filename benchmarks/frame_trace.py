@@ -13,19 +13,24 @@ host's processes), and prints the median of each interval of the round trip
   ``put``.
 
 The marks cost about 0.1 us each (a dozen per frame and process); with ``COSIM_TRACE``
-unset they are not made.
+unset they are not made. ``--in-process`` first times the same steps warm in this one
+process (what a frame's Python work costs without the processes around it).
 
     python benchmarks/frame_trace.py [--obstacles 10] [--cpu auto|none] [--repeat 1]
+                                     [--in-process]
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import statistics
 import sys
 import tempfile
+import time
+import timeit
 from collections import defaultdict
 from pathlib import Path
 
@@ -102,6 +107,59 @@ def traced_mission(obstacles: int, frames: int, cpu: str, label: str
     return traces, line
 
 
+def in_process_work(obstacles: int) -> list[tuple[str, float]]:
+    """The critical path's Python steps, each timed warm in this process (us, the best
+    of 7 runs of 500), on frame 0 of the benchmark's scenario."""
+    from pymavlink.dialects.v20 import common as mavlink2
+
+    from protocol.codec import decode, encode
+    from protocol.mavlink import (
+        PLANNER_SYSTEM,
+        UAV_SYSTEM,
+        MavlinkParser,
+        MavlinkWriter,
+        state_from,
+        velocity_command_from,
+    )
+    from protocol.messages import TrackList, WorldTruth
+    from uav_observer import make_observer
+    from ugv_planner.registry import make_planner
+    from world_sim import World
+
+    scenario = bench_scenario(obstacles, "lockstep")
+    truth = World(scenario).truth
+    observer, planner = make_observer(scenario), make_planner(scenario)
+    tracks = observer.update(truth.obstacles, truth.uav, truth.tick, truth.t)
+    truth_bytes, tracks_bytes = encode(truth), encode(tracks)
+    uav = MavlinkWriter(UAV_SYSTEM, 1)
+    pose_bytes = uav.local_position(truth.uav, truth.t) + uav.attitude(truth.uav, truth.t)
+    command, _ = planner.plan(tracks, truth.ugv, truth.tick, truth.t)
+    tx = MavlinkWriter(PLANNER_SYSTEM, mavlink2.MAV_COMP_ID_ONBOARD_COMPUTER)
+    setpoint = tx.velocity_setpoint(command)
+    parser = MavlinkParser()
+
+    def pose() -> object:
+        by_type = {m.get_type(): m for m in parser.parse(pose_bytes)}
+        return state_from(by_type["LOCAL_POSITION_NED"], by_type.get("ATTITUDE"))
+
+    steps = [
+        ("observer: decode the truth", lambda: decode(truth_bytes, WorldTruth)),
+        ("observer: parse the UAV pose (MAVLink)", pose),
+        ("observer: update (ideal observer)",
+         lambda: observer.update(truth.obstacles, truth.uav, truth.tick, truth.t)),
+        ("observer: stamp + encode the track list",
+         lambda: encode(dataclasses.replace(tracks, stamp_ns=time.time_ns()))),
+        ("planner: decode the track list", lambda: decode(tracks_bytes, TrackList)),
+        (f"planner: plan ({scenario.planner.name})",
+         lambda: planner.plan(tracks, truth.ugv, truth.tick, truth.t)),
+        ("planner: pack the setpoint", lambda: tx.velocity_setpoint(command)),
+        ("world_sim: parse the setpoint", lambda: velocity_command_from(
+            parser.parse(setpoint)[0], scenario.map.dt)),
+    ]
+    return [(label, min(timeit.repeat(work, number=500, repeat=7)) / 500 * 1e6)
+            for label, work in steps]
+
+
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--obstacles", type=int, default=10)
@@ -111,7 +169,16 @@ def main() -> int:
     p.add_argument("--frames", type=int, default=2000,
                    help="frames of each mission (default: %(default)s)")
     p.add_argument("--repeat", type=int, default=1, help="missions (default: 1)")
+    p.add_argument("--in-process", action="store_true",
+                   help="first time the critical path's steps warm in this process")
     args = p.parse_args()
+    if args.in_process:
+        work = in_process_work(args.obstacles)
+        print(f"in-process, warm, {args.obstacles} obstacles, load "
+              f"{os.getloadavg()[0]:.2f}\n| step | us (best of 7 x 500) |\n|---|---|")
+        for label, us in work:
+            print(f"| {label} | {us:.1f} |")
+        print(f"| sum | {sum(us for _, us in work):.1f} |\n", flush=True)
     for i in range(args.repeat):
         by, line = traced_mission(args.obstacles, args.frames, args.cpu, f"{args.cpu}{i}")
         ticks = sorted(set(by["w"]) & set(by["o"]) & set(by["p"]))[20:]  # warm-up
