@@ -162,7 +162,8 @@ def in_process_work(obstacles: int) -> list[tuple[str, float]]:
 
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--obstacles", type=int, default=10)
+    p.add_argument("--obstacles", type=int, default=10,
+                   help="obstacles of the traced missions (default: %(default)s)")
     p.add_argument("--cpu", choices=["auto", "none"], default="auto",
                    help="auto: the stack on one CPU, as cosim up runs lockstep; none: "
                         "left to the scheduler")
