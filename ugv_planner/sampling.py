@@ -99,8 +99,11 @@ class SamplingParams:
     """Kinematic robot: a track with velocity uncertainty (σ_v > 0) is predicted on from
     now at this fraction of its filtered velocity and fitted acceleration (1 = as filtered;
     ideal tracks are never scaled)."""
-    rover_velocity_scale: float = 1.0
-    """The same for the rover."""
+    rover_velocity_scale: float = 0.6
+    """The same for the rover, which cannot undo a setpoint within a frame: with the tracker
+    0.6 gained 5 points at 8-9 obstacles and 3 at 10 (300 trials; 0.5 and 0.7 did less),
+    more than the 0.86 that would only weigh the velocity's noise against the obstacles'
+    speeds (README, "Comparing planners")."""
     wall: float = 0.0
     """Kinematic robot: cost of one metre inside ``wall_margin`` of the map's border, at
     τ = 0 (s/m), discounted like an intrusion and fading within ``wall_margin`` of the
