@@ -252,13 +252,15 @@ class SamplingPlanner:
             dv = target - v
             v1 = v + dv * np.minimum(1.0, a_max * h / np.maximum(np.abs(dv), 1e-12))
             # turn limit: v1 conj(v) = |v1| |v| e^{i turn}; past ω_max h, v1 keeps its speed
-            # and takes v's heading turned by ω_max h towards it (standing still never turns)
+            # and takes v's heading turned by ω_max h towards it, only while moving before
+            # and after (world_sim/ugv.py's limit_turn)
             c = v1 * np.conj(v)
             limited = c.real < np.abs(c) * cos_w
             if limited.any():
+                speed0, speed1 = np.abs(v), np.abs(v1)
+                limited &= (speed0 > 1e-9) & (speed1 > 1e-9)
                 turn = np.where(c.imag >= 0.0, turn_left, turn_left.conjugate())
-                v1 = np.where(limited, v * (np.abs(v1) / np.maximum(np.abs(v), 1e-12)) * turn,
-                              v1)
+                v1 = np.where(limited, v * (speed1 / np.maximum(speed0, 1e-12)) * turn, v1)
             speed = np.abs(v1)
             if speed.max() > v_max:
                 v1 = v1 * np.minimum(1.0, v_max / np.maximum(speed, 1e-12))

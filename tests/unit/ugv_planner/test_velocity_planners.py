@@ -102,6 +102,18 @@ def test_sampling_rover_rollout_obeys_the_turn_limit() -> None:
     assert step.real > 0.1  # still moving forwards
 
 
+
+def test_sampling_rover_rollout_sets_off_anywhere_from_rest() -> None:
+    rover = with_overrides(SCENARIO, {"planner.name": "sampling", "ugv.model": "rover"})
+    planner = make_planner(rover)
+    # a velocity left by rounding (1e-17 m/s up) is rest, as world_sim has it: no turn limit
+    points, _ = planner._rollout(np.array([5.0 + 5.0j, 5.0 + 5.0j]),
+                                 np.array([1e-17j, 0.0j]), np.array([-2.0, -2.0 + 0.0j]), 2)
+    assert points[0] == pytest.approx(points[1])
+    assert points[0, 1].real == pytest.approx(4.96)  # 0.01 + 0.03 m at 2 m/s² to -x
+    assert abs(points[0, 1].imag - 5.0) < 1e-9
+
+
 @pytest.mark.parametrize("model", ["kinematic", "rover"])
 def test_sampling_branches_hold_each_setpoint_then_try_every_way_on(model: str) -> None:
     scenario = with_overrides(Scenario(waypoints=((9.0, 8.0),)), {
