@@ -20,8 +20,7 @@ then scored by its best continuation (the waypoint, standing still, or one of th
 at cruise speed): a contingency rollout, for a robot that cannot undo a setpoint at once.
 Score = implied arrival time (when the rollout reaches the goal, else the horizon plus the
 remaining distance at cruise speed) + ``risk`` x the discounted depth of every intrusion
-into a disc + ``smooth`` x the change from the last setpoint (+ ``wall`` x the discounted
-depth inside ``wall_margin`` of the border, where set); a setpoint whose first frame
+into a disc + ``smooth`` x the change from the last setpoint; a setpoint whose first frame
 touches a body (swept) is excluded. The plan record names the most intruded track.
 """
 
@@ -104,22 +103,13 @@ class SamplingParams:
     0.6 gained 5 points at 8-9 obstacles and 3 at 10 (300 trials; 0.5 and 0.7 did less),
     more than the 0.86 that would only weigh the velocity's noise against the obstacles'
     speeds (README, "Comparing planners")."""
-    wall: float = 0.0
-    """Kinematic robot: cost of one metre inside ``wall_margin`` of the map's border, at
-    τ = 0 (s/m), discounted like an intrusion and fading within ``wall_margin`` of the
-    waypoint. A robot on the border cannot step outwards, and the world bounces obstacles
-    along it, so there is less room to get away."""
-    rover_wall: float = 0.0
-    """The same for the rover."""
-    wall_margin: float = 1.0
-    """How far from the border the ``wall`` cost reaches (m)."""
 
     def __post_init__(self) -> None:
-        check_bounds(self, positive=("horizon", "step", "branch_time", "wall_margin"),
+        check_bounds(self, positive=("horizon", "step", "branch_time"),
                      non_negative=("margin", "rover_margin", "z", "accel", "risk", "smooth",
                                    "accel_horizon", "branches",
                                    "rover_branches", "velocity_scale",
-                                   "rover_velocity_scale", "wall", "rover_wall"),
+                                   "rover_velocity_scale"),
                      at_least={"headings": 4, "escape_ways": 1})
         if self.step > self.horizon:
             raise ValueError(f"step: must be <= horizon ({self.horizon}), got {self.step}")
@@ -150,7 +140,6 @@ class SamplingPlanner:
         self._branches = params.branches if self._rover is None else params.rover_branches
         self._velocity_scale = (params.velocity_scale if self._rover is None
                                 else params.rover_velocity_scale)
-        self._wall = params.wall if self._rover is None else params.rover_wall
         self._branch_step = int(round(params.branch_time / params.step))
         ways = candidate_velocities(self._speed, max(self._branches, 1), (1.0,))
         self._ways = ways[:, 0] + 1j * ways[:, 1]  # the continuations, standing still last
@@ -177,10 +166,7 @@ class SamplingPlanner:
         roll = self._paths(robot, np.array([ugv.vx, ugv.vy]), candidates, g)
         split = roll.ways
         change = self._p.smooth * np.linalg.norm(candidates - self._last, axis=1)
-        paths = _real(roll.whole())
-        cost = self._arrival(paths, g) + np.repeat(change, split)
-        if self._wall:
-            cost = cost + self._near_wall(paths, g)
+        cost = self._arrival(_real(roll.whole()), g) + np.repeat(change, split)
         obstacles = obstacles_now(tracks, t)
         threat = np.zeros(len(candidates) * split, dtype=np.intp)
         if obstacles.count:
@@ -288,16 +274,6 @@ class SamplingPlanner:
         reached = remaining <= self._route.tolerance
         first = np.where(reached.any(axis=1), self._tau[reached.argmax(axis=1)], np.inf)
         out: FloatArray = np.minimum(first, self._tau[-1] + remaining[:, -1] / self._speed)
-        return out
-
-    def _near_wall(self, paths: FloatArray, goal: FloatArray) -> FloatArray:
-        """Discounted depth inside ``wall_margin`` of the border per rollout ``(m,)``, s:
-        none at the waypoint, full from ``wall_margin`` away from it."""
-        margin = self._p.wall_margin
-        gap = np.minimum(paths, self._size - paths).min(axis=2)  # (m, k)
-        depth = np.maximum(margin - gap, 0.0)
-        depth *= np.minimum(np.linalg.norm(paths - goal, axis=2) / margin, 1.0)
-        out: FloatArray = self._wall * (depth @ self._weight)
         return out
 
     def _predict(self, obstacles: Obstacles, accel: FloatArray, age: float) -> FloatArray:

@@ -174,20 +174,3 @@ def test_sampling_predicts_a_noisy_track_on_at_its_velocity_scale(model: str, ke
     assert plain._predict(obstacles, np.zeros((2, 2)), 0.2)[:, 0] == pytest.approx(
         now[0] + v[0] * tau)
 
-
-def test_sampling_wall_cost_grows_towards_the_border_and_fades_at_the_waypoint() -> None:
-    scenario = with_overrides(Scenario(waypoints=((10.0, 10.0),)), {
-        "planner.name": "sampling", "ugv.model": "rover", "planner.params.rover_wall": 2.0})
-    planner = make_planner(scenario)
-    tau = planner._tau
-    # three straight rollouts along the bottom border: on it, 0.5 m and 1.5 m inside
-    paths = np.stack([np.stack((2.0 + tau, np.full_like(tau, y)), axis=-1)
-                      for y in (0.0, 0.5, 1.5)])
-    cost = planner._near_wall(paths, np.array([10.0, 10.0]))
-    assert cost[0] > cost[1] > 0.0
-    assert cost[2] == 0.0  # beyond wall_margin (1 m) of every border
-    # at the waypoint itself the border is where the robot must go
-    at_goal = np.broadcast_to(np.array([10.0, 10.0]), (1, tau.size, 2))
-    assert planner._near_wall(at_goal, np.array([10.0, 10.0]))[0] == 0.0
-    # the kinematic robot's wall cost is its own setting (0 by default)
-    assert make_planner(with_overrides(scenario, {"ugv.model": "kinematic"}))._wall == 0.0
