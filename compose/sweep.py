@@ -121,8 +121,12 @@ def _episode(job: tuple[Scenario, SweepTask, float | None]
     return task, row
 
 
-def _ignore_sigint() -> None:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
+def _worker_signals() -> None:
+    """A pool worker leaves Ctrl-C to the parent and dies on SIGTERM, whatever handler it
+    inherited by fork: Pool.terminate() joins its workers, and a worker whose inherited
+    handler only sets a flag would hang it."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 def _read_done(path: Path, keys: Sequence[str]) -> dict[tuple[str, ...], dict[str, str]]:
@@ -259,7 +263,7 @@ def _execute(base: tuple[Scenario, float | None], todo: list[SweepTask],
         yield from (progress(stream, len(jobs), already) if progress else stream)
         return
     ctx = multiprocessing.get_context("fork")
-    with ctx.Pool(workers, initializer=_ignore_sigint) as pool:
+    with ctx.Pool(workers, initializer=_worker_signals) as pool:
         stream = pool.imap_unordered(_episode, jobs, chunksize=8)
         yield from (progress(stream, len(jobs), already) if progress else stream)
 

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import csv
+import multiprocessing
+import signal
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import Any
@@ -188,6 +190,23 @@ def test_rerun_into_the_same_folder_replaces_the_rows(paper: Scenario, tmp_path:
 
 
 # ---------------------------------------------------------------- interrupt and resume
+
+def _handlers() -> tuple[Any, Any]:
+    return signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
+
+
+def test_pool_workers_leave_ctrl_c_to_the_parent_and_die_on_sigterm() -> None:
+    # a handler that only sets a flag, as a process shell installs one; a forked worker that
+    # kept it would survive Pool.terminate() and hang the interrupted sweep joining it
+    previous = signal.signal(signal.SIGTERM, lambda *_: None)
+    try:
+        ctx = multiprocessing.get_context("fork")
+        with ctx.Pool(1, initializer=sweep_module._worker_signals) as pool:
+            got = pool.apply(_handlers)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    assert got == (signal.SIG_IGN, signal.SIG_DFL)
+
 
 @pytest.mark.parametrize("workers", [1, 2])
 def test_interrupted_sweep_keeps_rows_and_resume_completes(
