@@ -43,9 +43,12 @@ def test_a_local_cluster_gives_the_local_episodes_byte_for_byte(
 def test_a_worker_killed_mid_sweep_costs_only_its_episodes(
         base: Scenario, local_csv: bytes, tmp_path: Path) -> None:
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  host="127.0.0.1", dashboard_address=None) as cluster, \
-            distributed.Client(cluster) as client:
-        pids = client.run(os.getpid)
+                                  host="127.0.0.1", dashboard_address=None) as cluster:
+        # the workers' pids from a client of our own, closed before the sweep opens its
+        # own: with both alive, a future's result once failed in the full suite with
+        # "bound to a different event loop"
+        with distributed.Client(cluster) as client:
+            pids = client.run(os.getpid)
         killed: list[int] = []
 
         def kill_after_first(stream: Iterable[Any], total: int, _already: int
