@@ -115,13 +115,17 @@ def run_up(args: argparse.Namespace) -> int:
     secure = _secure_folder(args)
     print(f"run {run}: {scenario.name} seed {scenario.seed}, {scenario.obstacles.count} "
           f"obstacles, {scenario.timing.mode}{', secure' if secure else ''}")
-    signal.signal(signal.SIGTERM, _interrupt)  # `timeout`, CI runners: stop like Ctrl-C
-    if args.view:
-        return _up_with_view(args, scenario, run, secure, where)
-    result = up(scenario, run, record=args.record, router=args.router, log_dir=args.log_dir,
-                log_level=args.process_log_level, status=None if args.quiet else print,
-                secure=secure, **where)
-    return _finish(args, result, scenario)
+    # `timeout`, CI runners: stop like Ctrl-C; the caller's handler comes back after
+    previous = signal.signal(signal.SIGTERM, _interrupt)
+    try:
+        if args.view:
+            return _up_with_view(args, scenario, run, secure, where)
+        result = up(scenario, run, record=args.record, router=args.router,
+                    log_dir=args.log_dir, log_level=args.process_log_level,
+                    status=None if args.quiet else print, secure=secure, **where)
+        return _finish(args, result, scenario)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def _finish(args: argparse.Namespace, result: UpResult, scenario: Scenario) -> int:

@@ -196,8 +196,8 @@ def _handlers() -> tuple[Any, Any]:
 
 
 def test_pool_workers_leave_ctrl_c_to_the_parent_and_die_on_sigterm() -> None:
-    # a handler that only sets a flag, as a process shell installs one; a forked worker that
-    # kept it would survive Pool.terminate() and hang the interrupted sweep joining it
+    # whatever handler the parent holds (here one that ignores SIGTERM), a forked worker
+    # must not keep it: Pool.terminate() sends SIGTERM and then joins every worker
     previous = signal.signal(signal.SIGTERM, lambda *_: None)
     try:
         ctx = multiprocessing.get_context("fork")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 import socket
 from pathlib import Path
 
@@ -22,6 +23,18 @@ def test_a_taken_view_port_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture
     assert code == 2
     assert capsys.readouterr().err.startswith(f"cosim up: error: --view-port {port}: ")
     assert not list(tmp_path.glob("*.log"))  # nothing was started
+
+
+def test_cosim_up_gives_back_the_sigterm_handler_it_found(tmp_path: Path) -> None:
+    # run in-process (as tests and notebooks do), `cosim up` must not leave its handler
+    # behind: a sweep's forked workers would inherit it
+    before = signal.getsignal(signal.SIGTERM)
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        main(["up", PAPER, "--view", "--view-port", str(taken.getsockname()[1]),
+              "--log-dir", str(tmp_path)])
+    assert signal.getsignal(signal.SIGTERM) is before
 
 
 @pytest.mark.parametrize("extra", [["--view-rate", "0"], ["--router"]])
