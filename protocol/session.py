@@ -54,6 +54,8 @@ DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 DEFAULT_SECURE_ENDPOINT = "tls/127.0.0.1:7447"
 LEASE_MS = 1000
 CONNECT_RETRY = '{"period_init_ms": 100, "period_max_ms": 500, "period_increase_factor": 1.5}'
+"""Connect retries while the peer is not listening yet: a viewer started with the run links
+within 0.1 s of world_sim instead of Zenoh's 1-4 s."""
 GREATER_ZID = '{"peer": {"to_peer": "greater-zid"}}'
 """Gossip autoconnect of a lowlatency peer that listens: of two peers that learn of each
 other, only the one with the greater Zenoh id dials. With the default ``always`` both dial
@@ -64,8 +66,6 @@ dial it, so it must dial everyone itself."""
 LOWLATENCY_PAYLOAD_MAX = 48 * 1024
 """Largest payload (bytes) a lowlatency link carries: it does not fragment, and a sample
 that does not fit one batch (64 KiB, 48 KiB on some accepted links) is lost with its link."""
-"""Connect retries while the peer is not listening yet: a viewer started with the run links
-within 0.1 s of world_sim instead of Zenoh's 1-4 s."""
 INBOX_SIZE = 1024
 """Samples an inbox holds before it drops the oldest."""
 T = TypeVar("T")
