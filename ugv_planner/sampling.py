@@ -94,10 +94,12 @@ class SamplingParams:
     branch_time: float = 0.5
     """When the continuations start (s): the setpoint is held this long, then the best of
     ``branches`` headings at cruise speed, standing still and straight at the waypoint."""
-    velocity_scale: float = 1.0
+    velocity_scale: float = 0.6
     """Kinematic robot: a track with velocity uncertainty (σ_v > 0) is predicted on from
     now at this fraction of its filtered velocity and fitted acceleration (1 = as filtered;
-    ideal tracks are never scaled)."""
+    ideal tracks are never scaled). With the tracker and 0.3 s latency 0.6 gained 1.2-2.1
+    points at 9-10 obstacles (1,000 trials); without latency it was within noise (README,
+    "Comparing planners")."""
     rover_velocity_scale: float = 0.6
     """The same for the rover, which cannot undo a setpoint within a frame: with the tracker
     0.6 gained 5 points at 8-9 obstacles and 3 at 10 (300 trials; 0.5 and 0.7 did less),
