@@ -146,6 +146,11 @@ class TrackerConfig:
     max_position_variance: float = 4.0
     """Delete a track whose position variance (m²) grows past this."""
     publish_tentative: bool = False
+    mirror_at_border: bool = False
+    """Reflect a track's predicted state (position, velocity, acceleration, covariance) at
+    the line r from each border where the world mirrors obstacles (Sec. II-B), so a track
+    follows a bounce instead of predicting through the wall. Off by default: on the rover
+    it halved id switches but did not move success (README, "Comparing planners")."""
 
 
 @dataclass(frozen=True, slots=True)

@@ -1,24 +1,55 @@
 """Stage 1, predict: every track moves one step of the motion model.
 
 Vectorised over tracks; the same equations as filterpy's ``KalmanFilter.predict``
-(the tests check the two agree to 1e-9).
+(the tests check the two agree to 1e-9). With ``bounds`` a prior that crosses the line
+where the world mirrors obstacles (r from a border) is reflected back across it, as
+world_sim folds trajectories: that axis's position is mirrored and its velocity and
+acceleration flip sign, so the covariance becomes J P J with J = -1 on those entries.
 """
 
 from __future__ import annotations
 
-from uav_observer.kalman import MotionModel
+import numpy as np
+
+from uav_observer.kalman import FloatArray, MotionModel
 from uav_observer.tracks import TrackSet
 
 __all__ = ["predict_tracks"]
 
 
-def predict_tracks(tracks: TrackSet, model: MotionModel) -> TrackSet:
-    """Prior of each track after ``model.dt`` seconds."""
+def predict_tracks(tracks: TrackSet, model: MotionModel,
+                   bounds: tuple[float, float] | None = None) -> TrackSet:
+    """Prior of each track after ``model.dt`` seconds, reflected inside the map
+    ``bounds`` = (width, height) (m) when given."""
     if len(tracks) == 0:
         return tracks
     # x = F x, for each row
     x = tracks.x @ model.F.T
     # P = F P F^T + Q
     P = model.F @ tracks.P @ model.F.T + model.Q
+    if bounds is not None:
+        x, P = _reflect(x, P, tracks.radius, bounds)
     return TrackSet(tracks.ids, x, P, tracks.radius, tracks.hits, tracks.history, tracks.misses,
                     tracks.age, tracks.confirmed, tracks.z)
+
+
+def _reflect(x: FloatArray, P: FloatArray, radius: FloatArray,
+             bounds: tuple[float, float]) -> tuple[FloatArray, FloatArray]:
+    """States ``(n, d)`` and covariances ``(n, d, d)`` folded into [r, size - r] per axis
+    (one reflection: a step never crosses the whole map)."""
+    d = x.shape[1]
+    for axis, size in enumerate(bounds):
+        lo, hi = radius, size - radius
+        below, above = x[:, axis] < lo, x[:, axis] > hi
+        crossed = below | above
+        if not crossed.any():
+            continue
+        x = x.copy()
+        x[:, axis] = np.where(below, 2.0 * lo - x[:, axis],
+                              np.where(above, 2.0 * hi - x[:, axis], x[:, axis]))
+        sign = np.where(crossed, -1.0, 1.0)
+        x[:, axis + 2::2] *= sign[:, None]  # velocity (and acceleration) of this axis
+        j = np.ones((len(x), d))
+        j[:, axis::2] = sign[:, None]
+        P = P * j[:, :, None] * j[:, None, :]
+    return x, P

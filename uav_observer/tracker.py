@@ -48,6 +48,8 @@ class Tracker:
         default_factory=lambda: GlobalNearestNeighbour.from_probability(0.99)
     )
     initiator: Initiator = field(default_factory=OnePointInitiator)
+    bounds: tuple[float, float] | None = None
+    """Map (width, height) (m) to reflect predictions in (``tracker.mirror_at_border``)."""
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> Tracker:
@@ -59,6 +61,8 @@ class Tracker:
             management=TrackManagement.from_config(tracker),
             associator=GlobalNearestNeighbour.from_probability(tracker.gate_probability),
             initiator=OnePointInitiator(o.max_speed, o.max_acceleration, tracker.confirm_hits),
+            bounds=((scenario.map.width, scenario.map.height) if tracker.mirror_at_border
+                    else None),
         )
 
     def initial_state(self) -> TrackerState:
@@ -75,7 +79,7 @@ class Tracker:
     def update(self, state: TrackerState, detections: Detections, t: float) -> TrackerState:
         """One sensor frame at time ``t`` (s): the five stages."""
         model = self.motion_model(state, t)
-        predicted = predict_tracks(state.tracks, model)
+        predicted = predict_tracks(state.tracks, model, self.bounds)
         association = self.associator(predicted, detections, model)
         updated = update_tracks(predicted, detections, association, model, self.management)
         unused = detections.select(association.unassigned_detections())

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 
 import numpy as np
@@ -46,3 +47,31 @@ def test_track_arrays_are_read_only(make_tracks: MakeTracks) -> None:
     tracks = make_tracks(np.random.default_rng(3), 2, 4)
     with pytest.raises(ValueError, match="read-only"):
         tracks.x[0, 0] = 1.0
+
+
+@pytest.mark.parametrize("kind", ["cv", "ca"])
+def test_a_prior_across_the_mirror_line_is_folded_back_as_the_world_folds_it(
+        kind: str, make_tracks: MakeTracks) -> None:
+    kin = Kinematics(kind)  # type: ignore[arg-type]
+    model = kin.motion_model(0.1)
+    x = np.zeros((3, kin.dim))
+    x[:, :4] = [[0.30, 5.0, -2.0, 0.5],   # out through the left side (r = 0.25)
+                [5.0, 9.70, 0.3, 1.5],    # out through the top (10 - r = 9.75)
+                [5.0, 5.0, 1.0, 1.0]]     # stays inside
+    if kin.dim == 6:
+        x[:, 4:] = [0.5, -0.4]
+    tracks = dataclasses.replace(make_tracks(np.random.default_rng(4), 3, kin.dim), x=x)
+    free = predict_tracks(tracks, model)
+    folded = predict_tracks(tracks, model, (10.0, 10.0))
+    assert free.x[0, 0] < 0.25
+    assert free.x[1, 1] > 9.75
+    for i, axis, line in ((0, 0, 0.25), (1, 1, 9.75)):
+        sign = np.ones(kin.dim)
+        sign[axis::2] = -1.0  # position, velocity (and acceleration) of the crossed axis
+        expected = free.x[i] * sign
+        expected[axis] = 2.0 * line - free.x[i, axis]
+        np.testing.assert_allclose(folded.x[i], expected, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(folded.P[i], free.P[i] * np.outer(sign, sign), rtol=0,
+                                   atol=1e-12)
+    np.testing.assert_array_equal(folded.x[2], free.x[2])
+    np.testing.assert_array_equal(folded.P[2], free.P[2])

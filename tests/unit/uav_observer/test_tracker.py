@@ -243,3 +243,27 @@ def test_tracker_config_drives_the_stages() -> None:
     assert tracker.management.confirm_hits == 2
     assert tracker.management.delete_misses == 5
     assert tracker.associator.gate == pytest.approx(chi2.ppf(0.9, 2))  # type: ignore[attr-defined]
+
+
+@pytest.mark.parametrize("mirror", [False, True])
+def test_a_track_follows_a_bounce_only_when_it_mirrors_at_the_border(mirror: bool) -> None:
+    # a target at 2 m/s reflected off the left side (x = r = 0.25), as world_sim moves it
+    scenario = Scenario(sensor=SensorConfig(perception="tracker", position_noise=0.01),
+                        tracker=TrackerConfig(mirror_at_border=mirror))
+    tracker = Tracker.from_scenario(scenario)
+    assert tracker.bounds == ((scenario.map.width, scenario.map.height) if mirror else None)
+    free = 1.25 - 2.0 * DT * np.arange(14)  # reaches the line at frame 5
+    x = np.where(free < 0.25, 0.5 - free, free)
+    frames = [np.array([[xi, 5.0]]) for xi in x]
+    last = run(tracker, frames)[-1].tracks
+    confirmed = last.select(last.confirmed)
+    if mirror:
+        # one track all along, already moving away from the wall
+        assert len(confirmed) == 1
+        assert int(confirmed.ids[0]) == 1
+        assert confirmed.x[0, 2] > 1.0
+    else:
+        # the unmirrored track predicts on through the wall, misses the bounced detections
+        # and is deleted; a new track takes over
+        assert 1 not in confirmed.ids.tolist()
+        assert len(confirmed) == 1
