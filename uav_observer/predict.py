@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from protocol.border import fold
 from uav_observer.kalman import FloatArray, MotionModel
 from uav_observer.tracks import TrackSet
 
@@ -36,18 +37,15 @@ def predict_tracks(tracks: TrackSet, model: MotionModel,
 def _reflect(x: FloatArray, P: FloatArray, radius: FloatArray,
              bounds: tuple[float, float]) -> tuple[FloatArray, FloatArray]:
     """States ``(n, d)`` and covariances ``(n, d, d)`` folded into [r, size - r] per axis
-    (one reflection: a step never crosses the whole map)."""
+    as the world folds obstacles (protocol.border)."""
     d = x.shape[1]
     for axis, size in enumerate(bounds):
         lo, hi = radius, size - radius
-        below, above = x[:, axis] < lo, x[:, axis] > hi
-        crossed = below | above
-        if not crossed.any():
+        if not ((x[:, axis] < lo) | (x[:, axis] > hi)).any():
             continue
         x = x.copy()
-        x[:, axis] = np.where(below, 2.0 * lo - x[:, axis],
-                              np.where(above, 2.0 * hi - x[:, axis], x[:, axis]))
-        sign = np.where(crossed, -1.0, 1.0)
+        x[:, axis], flipped = fold(x[:, axis], lo, hi)
+        sign = np.where(flipped, -1.0, 1.0)
         x[:, axis + 2::2] *= sign[:, None]  # velocity (and acceleration) of this axis
         j = np.ones((len(x), d))
         j[:, axis::2] = sign[:, None]

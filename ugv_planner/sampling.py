@@ -33,6 +33,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from protocol.border import fold
 from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
 from protocol.scenario import Scenario
 from ugv_planner.params import check_bounds
@@ -348,10 +349,7 @@ class SamplingPlanner:
 
 def _mirror(free: FloatArray, radius: FloatArray, size: FloatArray) -> FloatArray:
     """Free positions folded into [r, size - r] per axis (the world's mirroring)."""
-    span = np.maximum(size - 2.0 * radius, 1e-9)
-    u = np.mod(free - radius, 2.0 * span)
-    out: FloatArray = radius + np.where(u <= span, u, 2.0 * span - u)
-    return out
+    return fold(free, radius, size - radius)[0]
 
 
 class Rollouts(NamedTuple):

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from protocol.border import fold
 from protocol.errors import ScenarioError
 from protocol.scenario import ObstacleConfig, Scenario
 
@@ -170,11 +171,8 @@ def mirror(
     s = (p - lo) mod 2L with L = hi - lo; x = lo + s, or lo + 2L - s (a mirrored leg,
     where velocity and acceleration flip sign). |v| and |a| are preserved.
     """
-    span = hi - lo
-    s = np.mod(p - lo, 2.0 * span)
-    flip = s > span
-    sign = np.where(flip, -1.0, 1.0)
-    folded: FloatArray = lo + np.where(flip, 2.0 * span - s, s)
+    folded, flipped = fold(p, lo, hi)
+    sign = np.where(flipped, -1.0, 1.0)
     return folded, sign * v, sign * a
 
 
