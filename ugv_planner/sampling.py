@@ -107,12 +107,20 @@ class SamplingParams:
     more than the 0.86 that would only weigh the velocity's noise against the obstacles'
     speeds (README, "Comparing planners")."""
 
+    rover_scenarios: float = 0.0
+    """Rover, experimental (0 = off): instead of growing each disc by the velocity's
+    covariance, predict every noisy track five times, at its velocity and moved by
+    ± ``rover_scenarios`` σ_v / √2 along x and along y, and charge the mean intrusion of
+    the five. 3 gave 96.1 / 95.5 / 95.1 % at 8 / 9 / 10 obstacles with the tracker
+    (1,000 trials, against 95.7 / 95.4 / 93.3); off until every rover row is re-run with
+    it (README, "Comparing planners")."""
+
     def __post_init__(self) -> None:
         check_bounds(self, positive=("horizon", "step", "branch_time"),
                      non_negative=("margin", "rover_margin", "z", "accel", "risk", "smooth",
                                    "accel_horizon", "branches",
                                    "rover_branches", "velocity_scale",
-                                   "rover_velocity_scale"),
+                                   "rover_velocity_scale", "rover_scenarios"),
                      at_least={"headings": 4, "escape_ways": 1})
         if self.step > self.horizon:
             raise ValueError(f"step: must be <= horizon ({self.horizon}), got {self.step}")
@@ -322,6 +330,11 @@ class SamplingPlanner:
         k1 = roll.head.shape[1]
         depth = np.maximum(disc[None, :k1] - np.abs(roll.head[:, :, None] - centres[None, :k1]),
                            0.0)  # (m, k1, n)
+        c = 0.0 if self._rover is None else p.rover_scenarios
+        if c and roll.tail is None and (obstacles.sigma_v > 0.0).any():
+            # the disc without the velocity's spread, which the scenarios stand for
+            core = touch + self._margin + p.z * obstacles.sigma_p + 0.5 * p.accel * seen * seen
+            depth = self._scenario_depth(roll.head, centres, core, obstacles, accel, age, c)
         cost = p.risk * np.einsum("mkn,k->m", depth, self._weight[:k1])
         reach = depth.sum(axis=1)  # (m, n)
         if roll.tail is not None:
@@ -334,6 +347,29 @@ class SamplingPlanner:
         blocked: NDArray[np.bool_] = np.repeat((first < touch + 0.02).any(axis=1), roll.ways)
         threat: NDArray[np.intp] = reach.argmax(axis=1)
         return cost, blocked, threat
+
+    def _scenario_depth(self, head: ComplexArray, centres: ComplexArray, core: FloatArray,
+                        obstacles: Obstacles, accel: FloatArray, age: float,
+                        c: float) -> FloatArray:
+        """Mean intrusion ``(m, k, n)`` into discs of radius ``core`` around the predicted
+        centres and around four more predictions, the velocity moved by ± c σ_v / √2 on
+        each axis (from the sensor frame on)."""
+        start = obstacles.p - obstacles.v * age
+        depth = np.maximum(core[None] - np.abs(head[:, :, None] - centres[None]), 0.0)
+        shift = c * obstacles.sigma_v / math.sqrt(2.0)
+        for axis in (0, 1):
+            for sign in (1.0, -1.0):
+                v = obstacles.v.copy()
+                v[:, axis] += sign * shift
+                moved = Obstacles(start + v * age, v, obstacles.radius, obstacles.sigma_p,
+                                  obstacles.sigma_v, obstacles.ids)
+                folded = _mirror(self._predict(moved, accel, age),
+                                 obstacles.radius[None, :, None], self._size)
+                other = folded[..., 0] + 1j * folded[..., 1]
+                depth = depth + np.maximum(core[None] - np.abs(head[:, :, None] - other[None]),
+                                           0.0)
+        out: FloatArray = depth / 5.0
+        return out
 
     def _first_frame_gap(self, robot: FloatArray, end: FloatArray,
                          obstacles: Obstacles) -> FloatArray:

@@ -174,3 +174,37 @@ def test_sampling_predicts_a_noisy_track_on_at_its_velocity_scale(model: str, ke
     assert plain._predict(obstacles, np.zeros((2, 2)), 0.2)[:, 0] == pytest.approx(
         now[0] + v[0] * tau)
 
+
+
+def test_rover_scenarios_charge_a_noisy_track_where_its_velocity_may_take_it() -> None:
+    scenario = with_overrides(SCENARIO, {"planner.name": "sampling", "ugv.model": "rover",
+                                         "planner.params.rover_scenarios": 3.0})
+    planner = make_planner(scenario)
+    # a noisy track at rest (σ_v = 0.5 m/s); one rollout sits on it, one 1.5 m to its +x side
+    obstacles = Obstacles(np.array([[5.0, 5.0]]), np.zeros((1, 2)), np.array([0.25]),
+                          np.zeros(1), np.array([0.5]), np.array([1]))
+    k = planner._tau.size
+    head = np.array([[5.0 + 5.0j] * k, [6.5 + 5.0j] * k])
+    centres = np.full((k, 1), 5.0 + 5.0j)
+    seen = planner._tau[:, None]
+    core = 0.5 + 0.35 + 0.5 * 0.3 * seen * seen
+    depth = planner._scenario_depth(head, centres, core, obstacles, np.zeros((1, 2)), 0.0, 3.0)
+    # the side rollout is clear of the nominal disc and reached only by the +x scenario,
+    # which moves at 0.6 (rover_velocity_scale) of 3 σ_v / √2 from now: 1/5 of its depth
+    plus_x = 5.0 + 0.6 * 3.0 * 0.5 / math.sqrt(2.0) * seen[:, 0]
+    expected = np.maximum(core[:, 0] - np.abs(6.5 - plus_x), 0.0) / 5.0
+    assert depth[1, :, 0] == pytest.approx(expected)
+    assert expected[-1] > 0.0
+    assert depth[0, :, 0] == pytest.approx(
+        (core[:, 0] + sum(np.maximum(core[:, 0] - 0.6 * 3.0 * 0.5 / math.sqrt(2.0)
+                                     * seen[:, 0], 0.0) for _ in range(4))) / 5.0)
+
+
+def test_rover_scenarios_leave_ideal_tracks_alone() -> None:
+    tracks = TrackList(0, 0.0, 0, (_track(3.0, 0.3, -1.0, 0.0),))
+    commands = []
+    for c in (0.0, 3.0):
+        scenario = with_overrides(SCENARIO, {"planner.name": "sampling", "ugv.model": "rover",
+                                             "planner.params.rover_scenarios": c})
+        commands.append(make_planner(scenario).plan(tracks, VehicleState(0.0, 0.0), 0, 0.0)[0])
+    assert commands[0] == commands[1]
