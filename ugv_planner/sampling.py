@@ -106,7 +106,6 @@ class SamplingParams:
     0.6 gained 5 points at 8-9 obstacles and 3 at 10 (300 trials; 0.5 and 0.7 did less),
     more than the 0.86 that would only weigh the velocity's noise against the obstacles'
     speeds (README, "Comparing planners")."""
-
     rover_scenarios: float = 0.0
     """Rover, experimental (0 = off): instead of growing each disc by the velocity's
     covariance, predict every noisy track five times, at its velocity and moved by
@@ -318,23 +317,20 @@ class SamplingPlanner:
         p = self._p
         tau = self._tau[:, None]  # (k, 1)
         age = max(age, 0.0)
-        # complex centres x + iy, mirrored at the borders as the world moves them (Sec. II-B):
-        # |path - centre| is then one abs over (m, k, n)
-        free = self._predict(obstacles, accel, age)  # (k, n, 2)
-        folded = _mirror(free, obstacles.radius[None, :, None], self._size)
-        centres = folded[..., 0] + 1j * folded[..., 1]
+        centres = self._centres(obstacles, accel, age)
         seen = tau + age
         spread = p.z * np.sqrt(obstacles.sigma_p ** 2 + (obstacles.sigma_v * seen) ** 2)
         touch = obstacles.radius + self._robot_radius
         disc = touch + self._margin + spread + 0.5 * p.accel * seen * seen  # (k, n)
         k1 = roll.head.shape[1]
-        depth = np.maximum(disc[None, :k1] - np.abs(roll.head[:, :, None] - centres[None, :k1]),
-                           0.0)  # (m, k1, n)
         c = 0.0 if self._rover is None else p.rover_scenarios
         if c and roll.tail is None and (obstacles.sigma_v > 0.0).any():
             # the disc without the velocity's spread, which the scenarios stand for
             core = touch + self._margin + p.z * obstacles.sigma_p + 0.5 * p.accel * seen * seen
             depth = self._scenario_depth(roll.head, centres, core, obstacles, accel, age, c)
+        else:
+            depth = np.maximum(disc[None, :k1] - np.abs(roll.head[:, :, None]
+                                                        - centres[None, :k1]), 0.0)  # (m, k1, n)
         cost = p.risk * np.einsum("mkn,k->m", depth, self._weight[:k1])
         reach = depth.sum(axis=1)  # (m, n)
         if roll.tail is not None:
@@ -347,6 +343,14 @@ class SamplingPlanner:
         blocked: NDArray[np.bool_] = np.repeat((first < touch + 0.02).any(axis=1), roll.ways)
         threat: NDArray[np.intp] = reach.argmax(axis=1)
         return cost, blocked, threat
+
+    def _centres(self, obstacles: Obstacles, accel: FloatArray, age: float) -> ComplexArray:
+        """Predicted centres ``(k, n)`` as complex x + iy, mirrored at the borders as the
+        world moves obstacles (Sec. II-B): |path - centre| is then one abs over (m, k, n)."""
+        folded = _mirror(self._predict(obstacles, accel, age),
+                         obstacles.radius[None, :, None], self._size)
+        out: ComplexArray = folded[..., 0] + 1j * folded[..., 1]
+        return out
 
     def _scenario_depth(self, head: ComplexArray, centres: ComplexArray, core: FloatArray,
                         obstacles: Obstacles, accel: FloatArray, age: float,
@@ -363,9 +367,7 @@ class SamplingPlanner:
                 v[:, axis] += sign * shift
                 moved = Obstacles(start + v * age, v, obstacles.radius, obstacles.sigma_p,
                                   obstacles.sigma_v, obstacles.ids)
-                folded = _mirror(self._predict(moved, accel, age),
-                                 obstacles.radius[None, :, None], self._size)
-                other = folded[..., 0] + 1j * folded[..., 1]
+                other = self._centres(moved, accel, age)
                 depth = depth + np.maximum(core[None] - np.abs(head[:, :, None] - other[None]),
                                            0.0)
         out: FloatArray = depth / 5.0
