@@ -106,13 +106,13 @@ class SamplingParams:
     0.6 gained 5 points at 8-9 obstacles and 3 at 10 (300 trials; 0.5 and 0.7 did less),
     more than the 0.86 that would only weigh the velocity's noise against the obstacles'
     speeds (README, "Comparing planners")."""
-    rover_scenarios: float = 0.0
-    """Rover, experimental (0 = off): instead of growing each disc by the velocity's
-    covariance, predict every noisy track five times, at its velocity and moved by
-    ± ``rover_scenarios`` σ_v / √2 along x and along y, and charge the mean intrusion of
-    the five. 3 gave 96.1 / 95.5 / 95.1 % at 8 / 9 / 10 obstacles with the tracker
-    (1,000 trials, against 95.7 / 95.4 / 93.3); off until every rover row is re-run with
-    it (README, "Comparing planners")."""
+    rover_scenarios: float = 3.0
+    """Rover (0 = off): instead of growing each disc by the velocity's covariance, predict
+    every noisy track five times, at its velocity and moved by ± ``rover_scenarios``
+    σ_v / √2 along x and along y, and charge the mean intrusion of the five. 3 gave
+    96.1 / 95.5 / 95.1 % at 8 / 9 / 10 obstacles with the tracker (1,000 trials, against
+    95.7 / 95.4 / 93.3 with the grown discs) and reached the goal sooner (README,
+    "Comparing planners")."""
 
     def __post_init__(self) -> None:
         check_bounds(self, positive=("horizon", "step", "branch_time"),
@@ -357,20 +357,20 @@ class SamplingPlanner:
                         c: float) -> FloatArray:
         """Mean intrusion ``(m, k, n)`` into discs of radius ``core`` around the predicted
         centres and around four more predictions, the velocity moved by ± c σ_v / √2 on
-        each axis (from the sensor frame on)."""
+        each axis (from the sensor frame on); the four are predicted as one ``4 n`` set."""
+        n = len(obstacles.radius)
         start = obstacles.p - obstacles.v * age
-        depth = np.maximum(core[None] - np.abs(head[:, :, None] - centres[None]), 0.0)
         shift = c * obstacles.sigma_v / math.sqrt(2.0)
-        for axis in (0, 1):
-            for sign in (1.0, -1.0):
-                v = obstacles.v.copy()
-                v[:, axis] += sign * shift
-                moved = Obstacles(start + v * age, v, obstacles.radius, obstacles.sigma_p,
-                                  obstacles.sigma_v, obstacles.ids)
-                other = self._centres(moved, accel, age)
-                depth = depth + np.maximum(core[None] - np.abs(head[:, :, None] - other[None]),
-                                           0.0)
-        out: FloatArray = depth / 5.0
+        v = np.repeat(obstacles.v[None], 4, axis=0)  # (4, n, 2): +x, -x, +y, -y
+        for j, (axis, sign) in enumerate(((0, 1.0), (0, -1.0), (1, 1.0), (1, -1.0))):
+            v[j, :, axis] += sign * shift
+        moved = Obstacles((start[None] + v * age).reshape(-1, 2), v.reshape(-1, 2),
+                          np.tile(obstacles.radius, 4), np.tile(obstacles.sigma_p, 4),
+                          np.tile(obstacles.sigma_v, 4), np.tile(obstacles.ids, 4))
+        every = np.concatenate((centres, self._centres(moved, np.tile(accel, (4, 1)), age)),
+                               axis=1)  # (k, 5 n)
+        gap = np.abs(head[:, :, None] - every[None]).reshape(*head.shape, 5, n)
+        out: FloatArray = np.maximum(core[None, :, None] - gap, 0.0).sum(axis=2) / 5.0
         return out
 
     def _first_frame_gap(self, robot: FloatArray, end: FloatArray,

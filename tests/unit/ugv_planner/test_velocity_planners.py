@@ -200,6 +200,36 @@ def test_rover_scenarios_charge_a_noisy_track_where_its_velocity_may_take_it() -
                                      * seen[:, 0], 0.0) for _ in range(4))) / 5.0)
 
 
+def test_rover_scenarios_keep_each_track_with_its_own_predictions() -> None:
+    planner = make_planner(with_overrides(SCENARIO, {"planner.name": "sampling",
+                                                     "ugv.model": "rover"}))
+    obstacles = Obstacles(np.array([[3.0, 4.0], [6.0, 5.0]]), np.array([[0.5, 0.0],
+                                                                        [0.0, -0.8]]),
+                          np.array([0.25, 0.4]), np.array([0.05, 0.1]), np.array([0.3, 0.6]),
+                          np.array([1, 2]))
+    accel, age, c = np.array([[0.1, 0.0], [0.0, 0.2]]), 0.3, planner._p.rover_scenarios
+    k = planner._tau.size
+    head = np.array([np.linspace(0, 5, k) + 4.0j, np.full(k, 6.5 + 5.0j)])
+    core = np.array([[0.9, 1.2]]) + 0.1 * planner._tau[:, None]
+    centres = planner._centres(obstacles, accel, age)
+    expected = np.maximum(core[None] - np.abs(head[:, :, None] - centres[None]), 0.0)
+    start = obstacles.p - obstacles.v * age
+    for axis in (0, 1):
+        for sign in (1.0, -1.0):  # one obstacle set per scenario, as written out by hand
+            v = obstacles.v.copy()
+            v[:, axis] += sign * c * obstacles.sigma_v / math.sqrt(2.0)
+            other = planner._centres(Obstacles(start + v * age, v, obstacles.radius,
+                                               obstacles.sigma_p, obstacles.sigma_v,
+                                               obstacles.ids), accel, age)
+            expected = expected + np.maximum(core[None] - np.abs(head[:, :, None]
+                                                                 - other[None]), 0.0)
+    depth = planner._scenario_depth(head, centres, core, obstacles, accel, age, c)
+    assert c == 3.0  # the rover's default
+    assert depth.shape == (2, k, 2)
+    assert depth == pytest.approx(expected / 5.0)
+    assert (depth[:, :, 0] != depth[:, :, 1]).any()
+
+
 def test_rover_scenarios_leave_ideal_tracks_alone() -> None:
     tracks = TrackList(0, 0.0, 0, (_track(3.0, 0.3, -1.0, 0.0),))
     commands = []
