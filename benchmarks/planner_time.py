@@ -1,12 +1,15 @@
-"""Time each planner's ``plan`` per frame on recorded episodes (ideal perception).
+"""Time each planner's ``plan`` per frame on recorded episodes.
 
 Records ``--episodes`` seeded episodes of ``--scenario`` (default: the paper's) at
 ``--obstacles`` with the sampling planner, so the frames are the situations a planner
 meets on the way. Then replays every frame's tracks and robot state through a fresh
 instance of each planner and times each call. Prints the median and 99th percentile per
-planner. For the README, never asserted.
+planner. ``--perception tracker`` times them on the UAV's tracks (noisy, with covariance)
+instead of the scenario's own perception. For the README, never asserted.
 
     python benchmarks/planner_time.py --obstacles 10 --episodes 20
+    python benchmarks/planner_time.py --scenario compose/scenarios/paper-rover.toml \
+        --perception tracker --planners sampling
 """
 
 from __future__ import annotations
@@ -36,13 +39,17 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--planners", nargs="+",
                         default=["paper", "straight", "vo", "orca", "sampling"],
                         help="planner names to time (default: the five built-in ones)")
+    parser.add_argument("--perception", choices=("ideal", "tracker"), default=None,
+                        help="the tracks the planners see (default: the scenario's)")
     return parser.parse_args(argv)
 
 
 def main(argv: Sequence[str] | None = None) -> None:
     args = parse_args(argv)
-    base = with_overrides(load_scenario(args.scenario), {"obstacles.count": args.obstacles,
-                                                 "planner.name": "sampling"})
+    fields: dict[str, object] = {"obstacles.count": args.obstacles, "planner.name": "sampling"}
+    if args.perception is not None:
+        fields["sensor.perception"] = args.perception
+    base = with_overrides(load_scenario(args.scenario), fields)
     episodes = [run_episode(with_overrides(base, {"seed": s}), record=True).recording
                 for s in range(args.episodes)]
     for name in args.planners:

@@ -329,13 +329,11 @@ class SamplingPlanner:
             core = touch + self._margin + p.z * obstacles.sigma_p + 0.5 * p.accel * seen * seen
             depth = self._scenario_depth(roll.head, centres, core, obstacles, accel, age, c)
         else:
-            depth = np.maximum(disc[None, :k1] - np.abs(roll.head[:, :, None]
-                                                        - centres[None, :k1]), 0.0)  # (m, k1, n)
+            depth = _depth(roll.head, centres[:k1], disc[:k1])  # (m, k1, n)
         cost = p.risk * np.einsum("mkn,k->m", depth, self._weight[:k1])
         reach = depth.sum(axis=1)  # (m, n)
         if roll.tail is not None:
-            rest = np.maximum(disc[None, k1:] - np.abs(roll.tail[:, :, None]
-                                                       - centres[None, k1:]), 0.0)
+            rest = _depth(roll.tail, centres[k1:], disc[k1:])
             cost = (np.repeat(cost, roll.ways)
                     + p.risk * np.einsum("mkn,k->m", rest, self._weight[k1:]))
             reach = np.repeat(reach, roll.ways, axis=0) + rest.sum(axis=1)
@@ -369,8 +367,8 @@ class SamplingPlanner:
                           np.tile(obstacles.sigma_v, 4), np.tile(obstacles.ids, 4))
         every = np.concatenate((centres, self._centres(moved, np.tile(accel, (4, 1)), age)),
                                axis=1)  # (k, 5 n)
-        gap = np.abs(head[:, :, None] - every[None]).reshape(*head.shape, 5, n)
-        out: FloatArray = np.maximum(core[None, :, None] - gap, 0.0).sum(axis=2) / 5.0
+        depth = _depth(head, every, np.tile(core, (1, 5))).reshape(*head.shape, 5, n)
+        out: FloatArray = depth.sum(axis=2) / 5.0
         return out
 
     def _first_frame_gap(self, robot: FloatArray, end: FloatArray,
@@ -383,6 +381,22 @@ class SamplingPlanner:
                                                          + 1e-12), 0.0, 1.0)
         out: FloatArray = np.linalg.norm(d0[None] + s[..., None] * e, axis=2)
         return out
+
+
+def _depth(points: ComplexArray, centres: ComplexArray, radius: FloatArray) -> FloatArray:
+    """Intrusion ``max(radius - |point - centre|, 0)`` of each of ``(M, K)`` rollout points
+    into each of ``(K, N)`` discs, ``(M, K, N)``. Only the discs some point can reach are
+    computed: by the triangle inequality about the points' mean at each step, a centre
+    farther than the points' spread plus its radius is missed by all, an exact zero."""
+    anchor = points.mean(axis=0)  # (K,)
+    spread = np.abs(points - anchor).max(axis=0)
+    near = ((np.abs(centres - anchor[:, None]) - spread[:, None]) < radius + 1e-9).any(axis=0)
+    if near.all():
+        return np.maximum(radius[None] - np.abs(points[:, :, None] - centres[None]), 0.0)
+    out = np.zeros((*points.shape, centres.shape[1]))
+    out[:, :, near] = np.maximum(radius[None][:, :, near]
+                                 - np.abs(points[:, :, None] - centres[None][:, :, near]), 0.0)
+    return out
 
 
 def _mirror(free: FloatArray, radius: FloatArray, size: FloatArray) -> FloatArray:

@@ -13,7 +13,7 @@ from compose.inprocess import run_episode
 from protocol.messages import Track, TrackList, VehicleState
 from protocol.scenario import Scenario, with_overrides
 from ugv_planner.registry import make_planner
-from ugv_planner.sampling import _mirror
+from ugv_planner.sampling import _depth, _mirror
 from ugv_planner.velocity_space import Obstacles, time_to_collision
 
 GOAL = (10.0, 0.0)
@@ -238,3 +238,16 @@ def test_rover_scenarios_leave_ideal_tracks_alone() -> None:
                                              "planner.params.rover_scenarios": c})
         commands.append(make_planner(scenario).plan(tracks, VehicleState(0.0, 0.0), 0, 0.0)[0])
     assert commands[0] == commands[1]
+
+
+def test_depth_skips_only_discs_no_rollout_point_can_reach() -> None:
+    rng = np.random.default_rng(4)
+    points = rng.uniform(0, 3, (40, 15)) + 1j * rng.uniform(0, 3, (40, 15))
+    # discs on the points' cloud, just past its reach, and far off
+    centres = np.array([1.5 + 1.5j, 3.9 + 1.5j, 9.0 + 9.0j])[None].repeat(15, axis=0)
+    radius = np.full((15, 3), 0.9)
+    dense = np.maximum(radius[None] - np.abs(points[:, :, None] - centres[None]), 0.0)
+    depth = _depth(points, centres, radius)
+    assert np.array_equal(depth, dense)
+    assert depth[:, :, 0].max() > 0.0
+    assert not depth[:, :, 2].any()
