@@ -14,7 +14,8 @@ sends the predicted centres jumping from frame to frame. A track is a growing di
 two radii plus ``margin`` (``rover_margin`` for the rover), plus ``z`` standard deviations
 of its position and velocity covariance (the uncertainty the paper's planner ignores),
 plus ``0.5 accel τ²`` for a change of segment the fit cannot foresee; τ counts from the
-sensor frame, so late tracks grow.
+sensor frame, so late tracks grow; on the rover also by ``0.5 A age²`` (``rover_stale``),
+what an obstacle at its acceleration limit A can have done since its sensor frame.
 With ``branches`` (``rover_branches``) set, a setpoint is held for ``branch_time`` only and
 then scored by its best continuation (the waypoint, standing still, or one of the headings
 at cruise speed): a contingency rollout, for a robot that cannot undo a setpoint at once.
@@ -64,6 +65,11 @@ class SamplingParams:
     """Clearance beyond contact that every disc keeps (m), kinematic robot."""
     rover_margin: float = 0.35
     """The same for the rover (m): it cannot dodge within a frame, so it keeps more."""
+    rover_stale: float = 1.0
+    """Rover: every disc also grows by this multiple of 0.5 A age², the farthest an obstacle
+    at its acceleration limit A can have strayed from its track's motion since the sensor
+    frame, ``age`` s ago (0 without latency, so only late tracks grow). With 0.3 s latency
+    1 gained about 3 points at 9-10 obstacles (README, "Comparing planners")."""
     z: float = 1.0
     """Standard deviations of the track covariance added to a disc."""
     accel: float = 0.3
@@ -116,8 +122,8 @@ class SamplingParams:
 
     def __post_init__(self) -> None:
         check_bounds(self, positive=("horizon", "step", "branch_time"),
-                     non_negative=("margin", "rover_margin", "z", "accel", "risk", "smooth",
-                                   "accel_horizon", "branches",
+                     non_negative=("margin", "rover_margin", "rover_stale", "z", "accel", "risk",
+                                   "smooth", "accel_horizon", "branches",
                                    "rover_branches", "velocity_scale",
                                    "rover_velocity_scale", "rover_scenarios"),
                      at_least={"headings": 4, "escape_ways": 1})
@@ -159,6 +165,7 @@ class SamplingPlanner:
         self._size = np.array([scenario.map.width, scenario.map.height])
         o = scenario.obstacles
         self._obstacle_speed = o.max_speed
+        self._obstacle_accel = o.max_acceleration
         self._accel = (AccelerationEstimator(o.max_acceleration, params.accel_window)
                        if params.accel_window else None)
 
@@ -321,12 +328,16 @@ class SamplingPlanner:
         seen = tau + age
         spread = p.z * np.sqrt(obstacles.sigma_p ** 2 + (obstacles.sigma_v * seen) ** 2)
         touch = obstacles.radius + self._robot_radius
-        disc = touch + self._margin + spread + 0.5 * p.accel * seen * seen  # (k, n)
+        # what an obstacle at its limit can have done since the sensor frame (rover only)
+        stale = (0.0 if self._rover is None
+                 else p.rover_stale * 0.5 * self._obstacle_accel * age * age)
+        disc = touch + stale + self._margin + spread + 0.5 * p.accel * seen * seen  # (k, n)
         k1 = roll.head.shape[1]
         c = 0.0 if self._rover is None else p.rover_scenarios
         if c and roll.tail is None and (obstacles.sigma_v > 0.0).any():
             # the disc without the velocity's spread, which the scenarios stand for
-            core = touch + self._margin + p.z * obstacles.sigma_p + 0.5 * p.accel * seen * seen
+            core = (touch + stale + self._margin + p.z * obstacles.sigma_p
+                    + 0.5 * p.accel * seen * seen)
             depth = self._scenario_depth(roll.head, centres, core, obstacles, accel, age, c)
         else:
             depth = _depth(roll.head, centres[:k1], disc[:k1])  # (m, k1, n)

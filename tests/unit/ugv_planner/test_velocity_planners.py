@@ -13,7 +13,7 @@ from compose.inprocess import run_episode
 from protocol.messages import Track, TrackList, VehicleState
 from protocol.scenario import Scenario, with_overrides
 from ugv_planner.registry import make_planner
-from ugv_planner.sampling import _depth, _mirror
+from ugv_planner.sampling import Rollouts, _depth, _mirror
 from ugv_planner.velocity_space import Obstacles, time_to_collision
 
 GOAL = (10.0, 0.0)
@@ -251,3 +251,25 @@ def test_depth_skips_only_discs_no_rollout_point_can_reach() -> None:
     assert np.array_equal(depth, dense)
     assert depth[:, :, 0].max() > 0.0
     assert not depth[:, :, 2].any()
+
+
+def test_rover_discs_grow_by_what_an_obstacle_can_do_since_a_late_sensor_frame() -> None:
+    rover = with_overrides(SCENARIO, {"planner.name": "sampling", "ugv.model": "rover"})
+    planner, plain = (make_planner(rover),
+                      make_planner(with_overrides(rover, {"planner.params.rover_stale": 0.0})))
+    # a track at rest with no covariance; every rollout point just outside its largest disc
+    obstacles = Obstacles(np.array([[5.0, 5.0]]), np.zeros((1, 2)), np.array([0.25]),
+                          np.zeros(1), np.zeros(1), np.array([1]))
+    p, k = planner._p, planner._tau.size
+    seen = planner._tau + 0.3
+    disc = 0.25 + 0.25 + p.rover_margin + 0.5 * p.accel * seen * seen
+    gap = disc[-1] + 1e-3
+    roll = Rollouts(np.full((1, k), 5.0 + gap + 5.0j), None, 1)
+    robot, accel = np.array([0.0, 0.0]), np.zeros((1, 2))
+    for age in (0.0, 0.3):
+        assert plain._intrusion(robot, roll, obstacles, accel, age)[0][0] == 0.0
+    assert planner._intrusion(robot, roll, obstacles, accel, 0.0)[0][0] == 0.0
+    stale = 0.5 * SCENARIO.obstacles.max_acceleration * 0.3 ** 2
+    expected = p.risk * np.sum(planner._weight * np.maximum(disc + stale - gap, 0.0))
+    assert expected > 0.0
+    assert planner._intrusion(robot, roll, obstacles, accel, 0.3)[0][0] == pytest.approx(expected)
