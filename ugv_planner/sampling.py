@@ -15,7 +15,9 @@ two radii plus ``margin`` (``rover_margin`` for the rover), plus ``z`` standard 
 of its position and velocity covariance (the uncertainty the paper's planner ignores),
 plus ``0.5 accel τ²`` for a change of segment the fit cannot foresee; τ counts from the
 sensor frame, so late tracks grow; on the rover also by ``0.5 A age²`` (``rover_stale``),
-what an obstacle at its acceleration limit A can have done since its sensor frame.
+what an obstacle at its acceleration limit A can have done since its sensor frame. On the
+rover a noisy track is five discs without the velocity's spread instead, its velocity
+moved by ± ``rover_scenarios`` σ_v / √2 along x and y, charged by their mean intrusion.
 With ``branches`` (``rover_branches``) set, a setpoint is held for ``branch_time`` only and
 then scored by its best continuation (the waypoint, standing still, or one of the headings
 at cruise speed): a contingency rollout, for a robot that cannot undo a setpoint at once.
@@ -118,7 +120,7 @@ class SamplingParams:
     σ_v / √2 along x and along y, and charge the mean intrusion of the five. 3 gave
     96.1 / 95.5 / 95.1 % at 8 / 9 / 10 obstacles with the tracker (1,000 trials, against
     95.7 / 95.4 / 93.3 with the grown discs) and reached the goal sooner (README,
-    "Comparing planners")."""
+    "Comparing planners"). Contingency rollouts (``rover_branches``) keep the grown discs."""
 
     def __post_init__(self) -> None:
         check_bounds(self, positive=("horizon", "step", "branch_time"),
