@@ -71,7 +71,8 @@ class SamplingParams:
     """Rover: every disc also grows by this multiple of 0.5 A age², the farthest an obstacle
     at its acceleration limit A can have strayed from its track's motion since the sensor
     frame, ``age`` s ago (0 without latency, so only late tracks grow). With 0.3 s latency
-    1 gained about 3 points at 9-10 obstacles (README, "Comparing planners")."""
+    1 gained 0.6 / 2.5 / 0.7 points at 8 / 9 / 10 obstacles (1,000 trials) and took about
+    1 s longer to the goal (README, "Comparing planners")."""
     z: float = 1.0
     """Standard deviations of the track covariance added to a disc."""
     accel: float = 0.3
