@@ -135,6 +135,11 @@ class TrackerConfig:
     """The multi-target Kalman tracker (uav_observer)."""
 
     model: Literal["cv", "ca"] = "cv"
+    process_noise: float = 1.0
+    """Process noise as a multiple of the obstacles' acceleration limit A: the CV model's
+    white acceleration has σ = this x A, the CA model's acceleration drifts by this x A per
+    second (uav_observer/kalman.py). Below 1 the velocity is smoother and lags a change of
+    segment longer."""
     gate_probability: float = 0.99
     """Chi-square gate on the Mahalanobis distance."""
     confirm_hits: int = 3

@@ -115,6 +115,7 @@ def _check_sensor(c: SensorConfig) -> None:
 
 
 def _check_tracker(c: TrackerConfig) -> None:
+    _require(c.process_noise > 0, "tracker.process_noise", c.process_noise, "must be > 0")
     _require(0 < c.gate_probability < 1, "tracker.gate_probability", c.gate_probability,
              "must be in (0, 1)")
     _require(c.confirm_window >= 1, "tracker.confirm_window", c.confirm_window, "must be >= 1")

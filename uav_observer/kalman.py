@@ -13,6 +13,8 @@ Process noise (filterpy ``Q_discrete_white_noise``, ``order_by_dim=False``):
 - CA: discrete Wiener-process acceleration; the acceleration's increment per frame has
   standard deviation ``A * dt / 1 s``: it may drift by about A within a second.
 
+``tracker.process_noise`` multiplies A in both (1 by default).
+
 Measurement noise: positions only, ``R = sigma^2 I`` with ``sigma`` the sensor's
 ``position_noise`` floored at :data:`MIN_POSITION_NOISE`, so a noise-free sensor still gives
 a well-posed filter.
@@ -77,6 +79,8 @@ class Kinematics:
     """A (m/s²), Eq. (4)."""
     position_noise: float = 0.05
     """Sensor position noise standard deviation (m), before the floor."""
+    process_noise: float = 1.0
+    """Multiple of ``max_acceleration`` the process noise is built on (1 = the above)."""
 
     @property
     def dim(self) -> int:
@@ -90,11 +94,12 @@ class Kinematics:
 
     def process_variance(self, dt: float) -> float:
         """The ``var`` handed to ``Q_discrete_white_noise`` for a step ``dt`` (s)."""
+        a = self.max_acceleration * self.process_noise
         if self.model == "cv":
             # sigma_a = A: piecewise-constant white acceleration, (m/s²)²
-            return self.max_acceleration**2
+            return a**2
         # acceleration increment per step: A * dt / (1 s), (m/s²)²
-        return (self.max_acceleration * dt) ** 2
+        return (a * dt) ** 2
 
     def motion_model(self, dt: float) -> MotionModel:
         """F, Q, H, R for a step of ``dt`` (s); dt <= 0 gives F = I, Q = 0."""

@@ -57,7 +57,7 @@ class Tracker:
         o, tracker = scenario.obstacles, scenario.tracker
         return cls(
             kinematics=Kinematics(tracker.model, o.max_acceleration,
-                                  scenario.sensor.position_noise),
+                                  scenario.sensor.position_noise, tracker.process_noise),
             management=TrackManagement.from_config(tracker),
             associator=GlobalNearestNeighbour.from_probability(tracker.gate_probability),
             initiator=OnePointInitiator(o.max_speed, o.max_acceleration, tracker.confirm_hits),

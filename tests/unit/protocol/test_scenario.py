@@ -205,6 +205,7 @@ OUT_OF_RANGE = [
     ("tracker.confirm_window", 0),
     ("tracker.delete_misses", 0),
     ("tracker.max_position_variance", 0.0),
+    ("tracker.process_noise", 0.0),
     ("timing.tracks_stale", 0.0),
     ("timing.speed_factor", -1.0),
     ("waypoints", []),

@@ -2,11 +2,17 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from filterpy.common import Q_discrete_white_noise
 
+from protocol.scenario import load_scenario, with_overrides
 from uav_observer.kalman import MIN_POSITION_NOISE, Kinematics, reference_filter, reference_update
+from uav_observer.tracker import Tracker
+
+PAPER = Path(__file__).resolve().parents[3] / "compose" / "scenarios" / "paper.toml"
 
 
 def test_cv_matrices_in_x_y_vx_vy_order() -> None:
@@ -30,6 +36,17 @@ def test_ca_matrices() -> None:
     expected_Q = Q_discrete_white_noise(dim=3, dt=0.1, var=(2.0 * 0.1) ** 2, block_size=2,
                                         order_by_dim=False)
     np.testing.assert_allclose(model.Q, expected_Q)
+
+
+@pytest.mark.parametrize("kind", ["cv", "ca"])
+def test_tracker_process_noise_scales_the_acceleration_limit(kind: str) -> None:
+    """tracker.process_noise = 0.5 with A = 2 builds the model of A = 1, from the scenario."""
+    base = with_overrides(load_scenario(PAPER), {"tracker.model": kind})
+    half = Tracker.from_scenario(with_overrides(base, {"tracker.process_noise": 0.5}))
+    one = Kinematics(kind, max_acceleration=1.0)  # type: ignore[arg-type]
+    np.testing.assert_array_equal(half.kinematics.motion_model(0.1).Q, one.motion_model(0.1).Q)
+    default = Tracker.from_scenario(base).kinematics.motion_model(0.1).Q
+    assert default[2, 2] == pytest.approx(4.0 * half.kinematics.motion_model(0.1).Q[2, 2])
 
 
 def test_measurement_noise_is_floored() -> None:
