@@ -9,7 +9,10 @@ mirroring plays no part), it predicts the obstacle's position ahead with:
 - the obstacle's true velocity, and its true velocity and current acceleration (bounds);
 - filterpy Kalman filters run on the detections the tracks carry (``Track.measurement``):
   constant velocity with white acceleration of ``sigma_a``, and constant acceleration
-  whose acceleration drifts by ``A`` per second (uav_observer/kalman.py's models).
+  whose acceleration drifts by ``A`` per second (uav_observer/kalman.py's models);
+- filterpy's interacting multiple model (``IMMEstimator``) of two such constant-acceleration
+  filters, one whose acceleration holds (a segment) and one whose acceleration jumps (a
+  change of segment), predicting with and without its acceleration.
 
 Prints the RMS error of each against the truth. For the README, never asserted.
 
@@ -25,6 +28,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
+from filterpy.kalman import IMMEstimator
 
 from compose.inprocess import run_episode
 from protocol.messages import ObstacleTruth, TrackStatus
@@ -35,6 +39,10 @@ ROVER = Path(__file__).resolve().parents[1] / "compose" / "scenarios" / "paper-r
 FILTERS: dict[str, tuple[Literal["cv", "ca"], float]] = {
     "CV, sigma_a 0.5": ("cv", 0.5), "CV, sigma_a 1": ("cv", 1.0), "CV, sigma_a 2": ("cv", 2.0),
     "CA, A 1": ("ca", 1.0), "CA, A 2": ("ca", 2.0), "CA, A 4": ("ca", 4.0)}
+IMM = (0.2, 6.0, 0.05)
+"""The IMM's two acceleration drifts (m/s² per s) and the chance per frame of leaving the
+first model (the second is left five times as often)."""
+IMM_NAME = "IMM, CA A 0.2 / 6"
 
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
@@ -63,15 +71,28 @@ class _Filters:
             p0 = np.diag([noise ** 2] * 2 + [4.0] * (m.dim - 2))
             self.kf[name] = reference_filter(m, x0, p0)
 
+        low, high, leave = IMM
+        pair = []
+        for a in (low, high):
+            m = Kinematics("ca", a, noise).motion_model(dt)
+            x0 = np.zeros(m.dim)
+            x0[:2] = z
+            pair.append(reference_filter(m, x0, np.diag([noise ** 2] * 2 + [4.0] * 4)))
+        switch = np.array([[1.0 - leave, leave], [5.0 * leave, 1.0 - 5.0 * leave]])
+        self.imm = IMMEstimator(pair, np.array([0.5, 0.5]), switch)
+
     def step(self, z: tuple[float, ...] | None) -> None:
         for name, kf in self.kf.items():
             kf.predict()
             if z is not None:
                 reference_update(kf, np.asarray(z), self.models[name])
+        self.imm.predict()
+        if z is not None:  # each filter holds its own H and R; z as a (2, 1) column (F1)
+            self.imm.update(np.asarray(z, dtype=np.float64).reshape(2, 1))
 
-    def ahead(self, name: str, tau: float) -> tuple[float, float]:
-        x = self.kf[name].x.ravel()
-        ax, ay = (x[4], x[5]) if x.size == 6 else (0.0, 0.0)
+    def ahead(self, name: str, tau: float, accelerate: bool = True) -> tuple[float, float]:
+        x = (self.imm.x if name == IMM_NAME else self.kf[name].x).ravel()
+        ax, ay = (x[4], x[5]) if x.size == 6 and accelerate else (0.0, 0.0)
         return (x[0] + x[2] * tau + 0.5 * ax * tau * tau,
                 x[1] + x[3] * tau + 0.5 * ay * tau * tau)
 
@@ -136,6 +157,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                          o.y + o.vy * tau + 0.5 * ay * tau * tau), f)
                     for name in FILTERS:
                         add(f"filter on detections, {name}", s, filters[k.id].ahead(name, tau), f)
+                    add(f"{IMM_NAME}, with its acceleration", s,
+                        filters[k.id].ahead(IMM_NAME, tau), f)
+                    add(f"{IMM_NAME}, at its velocity", s,
+                        filters[k.id].ahead(IMM_NAME, tau, accelerate=False), f)
     print(f"{args.episodes} episodes of {Path(args.scenario).name} at {args.obstacles} "
           f"obstacles, obstacles >= {args.border} m from the edges")
     near, far = steps[0] * dt, steps[1] * dt
