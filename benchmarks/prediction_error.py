@@ -33,7 +33,7 @@ from filterpy.kalman import IMMEstimator
 from compose.inprocess import run_episode
 from protocol.messages import ObstacleTruth, TrackStatus
 from protocol.scenario import load_scenario, with_overrides
-from uav_observer.kalman import Kinematics, reference_filter, reference_update
+from uav_observer.kalman import Kinematics, MotionModel, reference_filter, reference_update
 
 ROVER = Path(__file__).resolve().parents[1] / "compose" / "scenarios" / "paper-rover.toml"
 FILTERS: dict[str, tuple[Literal["cv", "ca"], float]] = {
@@ -62,22 +62,17 @@ class _Filters:
     """One filterpy filter per model for one track, fed its new detections."""
 
     def __init__(self, z: tuple[float, ...], noise: float, dt: float) -> None:
+        def start(m: MotionModel) -> Any:
+            """A filter at the first detection, its derivatives unknown (variance 4)."""
+            x0 = np.zeros(m.dim)
+            x0[:2] = z
+            return reference_filter(m, x0, np.diag([noise ** 2] * 2 + [4.0] * (m.dim - 2)))
+
         self.models = {name: Kinematics(kind, a, noise).motion_model(dt)
                        for name, (kind, a) in FILTERS.items()}
-        self.kf: dict[str, Any] = {}
-        for name, m in self.models.items():
-            x0 = np.zeros(m.dim)
-            x0[:2] = z
-            p0 = np.diag([noise ** 2] * 2 + [4.0] * (m.dim - 2))
-            self.kf[name] = reference_filter(m, x0, p0)
-
+        self.kf: dict[str, Any] = {name: start(m) for name, m in self.models.items()}
         low, high, leave = IMM
-        pair = []
-        for a in (low, high):
-            m = Kinematics("ca", a, noise).motion_model(dt)
-            x0 = np.zeros(m.dim)
-            x0[:2] = z
-            pair.append(reference_filter(m, x0, np.diag([noise ** 2] * 2 + [4.0] * 4)))
+        pair = [start(Kinematics("ca", a, noise).motion_model(dt)) for a in (low, high)]
         switch = np.array([[1.0 - leave, leave], [5.0 * leave, 1.0 - 5.0 * leave]])
         self.imm = IMMEstimator(pair, np.array([0.5, 0.5]), switch)
 

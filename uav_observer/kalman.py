@@ -80,7 +80,7 @@ class Kinematics:
     position_noise: float = 0.05
     """Sensor position noise standard deviation (m), before the floor."""
     process_noise: float = 1.0
-    """Multiple of ``max_acceleration`` the process noise is built on (1 = the above)."""
+    """The process noise is built on ``a = process_noise * max_acceleration``."""
 
     @property
     def dim(self) -> int:
@@ -96,9 +96,9 @@ class Kinematics:
         """The ``var`` handed to ``Q_discrete_white_noise`` for a step ``dt`` (s)."""
         a = self.max_acceleration * self.process_noise
         if self.model == "cv":
-            # sigma_a = A: piecewise-constant white acceleration, (m/s²)²
+            # sigma_a = a: piecewise-constant white acceleration, (m/s²)²
             return a**2
-        # acceleration increment per step: A * dt / (1 s), (m/s²)²
+        # acceleration increment per step: a * dt / (1 s), (m/s²)²
         return (a * dt) ** 2
 
     def motion_model(self, dt: float) -> MotionModel:
