@@ -2,7 +2,7 @@
 
 Runs lockstep missions as ``cosim up`` does (``benchmarks/lockstep_rate.py``'s scenario)
 with ``COSIM_TRACE`` set, so world_sim, uav_observer and ugv_planner mark each frame's
-steps (``protocol.trace``: ``perf_counter_ns``, CLOCK_MONOTONIC, one clock for the
+steps (``protocol.shell.trace``: ``perf_counter_ns``, CLOCK_MONOTONIC, one clock for the
 host's processes), and prints the median of each interval of the round trip
 (world_sim's truth ``put`` returned -> the setpoint for that frame taken by its loop):
 
@@ -38,7 +38,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from lockstep_rate import LINE, bench_scenario  # noqa: E402
 
-from compose.launcher import LOWLATENCY_MAX_OBSTACLES, stack_cpu, up  # noqa: E402
+from compose.run.launcher import LOWLATENCY_MAX_OBSTACLES, stack_cpu, up  # noqa: E402
 
 Marks = dict[int, dict[str, int]]
 """tick -> stage -> ns (the stage's last mark in that frame)."""

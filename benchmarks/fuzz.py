@@ -1,6 +1,6 @@
 """Fuzz every entry point that takes network or file input: 10,000 cases per message kind.
 
-Entry points and inputs are in compose/fuzz.py (hypothesis, fixed seed): the codec, the
+Entry points and inputs are in compose/study/fuzz.py (hypothesis, fixed seed): the codec, the
 MAVLink parser and converters, the scenario loader, and each process shell's inbox
 handler. Prints one row per entry point and kind (cases, crashes, seconds) and exits 1
 if anything crashed. The README quotes its figures.
@@ -14,7 +14,7 @@ import argparse
 import sys
 import time
 
-from compose.fuzz import FuzzResult, fuzz
+from compose.study.fuzz import FuzzResult, fuzz
 
 
 def row(result: FuzzResult) -> None:

@@ -6,13 +6,13 @@ ugv_planner -> world_sim), B and C republishing from their subscriber callbacks,
 each round trip with a blocking ``recv()`` on its main thread. The payloads are those of
 the frame: a truth message of the same size out, a track list's size on the middle hop,
 a 65-byte MAVLink setpoint back. The relay's sessions have the processes' Zenoh config
-(``protocol.session.zenoh_config``), the same transport as the missions of that count:
+(``protocol.shell.session.zenoh_config``), the same transport as the missions of that count:
 ``--transport auto`` is what ``cosim up`` picks (lowlatency up to 100 obstacles); and
 the same placement: with ``--cpu auto`` (what ``cosim up`` does in lockstep) the three
 processes of the stack run on one CPU, and so do the relay's three.
 
 Then, for each obstacle count, a lockstep mission as real processes
-(``compose.launcher.up``) and world_sim's own measurement (frame k published -> setpoint
+(``compose.run.launcher.up``) and world_sim's own measurement (frame k published -> setpoint
 for k received, one clock); with ``--realtime``, a realtime x1 mission of at least
 ``--realtime-frames`` frames, where the figure is the latency the stack adds from truth to
 setpoint. Every line carries the 1-minute load average.
@@ -34,7 +34,7 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from compose.launcher import LOWLATENCY_MAX_OBSTACLES, free_port, stack_cpu, up
+from compose.run.launcher import LOWLATENCY_MAX_OBSTACLES, free_port, stack_cpu, up
 from protocol.codec import encode
 from protocol.scenario import Scenario, load_scenario, with_overrides
 from uav_observer import make_observer
@@ -43,7 +43,7 @@ from world_sim import World
 ROOT = Path(__file__).resolve().parent.parent
 RELAY = """
 import sys, zenoh
-from protocol.session import TransportOptions, zenoh_config
+from protocol.shell.session import TransportOptions, zenoh_config
 c = zenoh_config(TransportOptions(connect=(sys.argv[1],), lowlatency=sys.argv[5] == "1"))
 into, out, size = sys.argv[2], sys.argv[3], int(sys.argv[4])
 reply = bytes(size)
@@ -56,7 +56,7 @@ with zenoh.open(c) as s:
 """
 ORIGIN = """
 import json, sys, time, zenoh
-from protocol.session import TransportOptions, zenoh_config
+from protocol.shell.session import TransportOptions, zenoh_config
 endpoint, n, size, fast = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4] == "1"
 truth = bytes(size)
 with zenoh.open(zenoh_config(TransportOptions(listen=(endpoint,), lowlatency=fast))) as s:

@@ -9,7 +9,7 @@ robot with the ``dash`` behaviour (straight to the goal) among obstacles that wa
 to random goals; each episode builds its environment from the YAML with its own seed,
 as ``run_episode`` builds its world from the scenario; one untimed episode
 warms each up. This project runs
-``compose.inprocess.run_episode`` on the paper scenario with its avoiding planner
+``compose.run.inprocess.run_episode`` on the paper scenario with its avoiding planner
 (``paper``) and, as the like-for-like of ``dash``, with ``straight``.
 
     python benchmarks/peer_irsim.py [--counts 10 50] [--episodes 30]
@@ -29,7 +29,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from compose.inprocess import run_episode
+from compose.run.inprocess import run_episode
 from protocol.scenario import load_scenario, with_overrides
 
 PAPER = Path(__file__).resolve().parent.parent / "compose" / "scenarios" / "paper.toml"

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from compose.inprocess import run_episode
+from compose.run.inprocess import run_episode
 from protocol.scenario import load_scenario, with_overrides
 from ugv_planner.registry import make_planner
 

@@ -30,7 +30,7 @@ from typing import Any, Literal
 import numpy as np
 from filterpy.kalman import IMMEstimator
 
-from compose.inprocess import run_episode
+from compose.run.inprocess import run_episode
 from protocol.messages import ObstacleTruth, TrackStatus
 from protocol.scenario import load_scenario, with_overrides
 from uav_observer.kalman import Kinematics, MotionModel, reference_filter, reference_update

@@ -9,7 +9,7 @@ tracked. Each count runs seeded in-process episodes until ``--frames`` frames ar
 (the time limit is shortened; a big map would otherwise take thousands of frames); a
 frame's time excludes building the world (sampled obstacle trajectories), which is
 reported per episode beside it. Lockstep runs the same scenario (ideal perception) as
-real processes over Zenoh (``compose.launcher.up``) and takes world_sim's own frames/s;
+real processes over Zenoh (``compose.run.launcher.up``) and takes world_sim's own frames/s;
 it gets fewer frames as the world grows (``--lockstep-work`` obstacle-frames, at least 20
 frames). The exponent b of time per frame ~ n^b is a least-squares fit on log axes.
 
@@ -30,8 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
-from compose.inprocess import run_episode
-from compose.launcher import up
+from compose.run.inprocess import run_episode
+from compose.run.launcher import up
 from protocol.scenario import Scenario, load_scenario, with_overrides
 from world_sim import World
 

@@ -16,7 +16,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from compose.sweep import Grid, run_sweep
+from compose.study.sweep import Grid, run_sweep
 from protocol.scenario import load_scenario, with_overrides
 
 SCENARIO = Path(__file__).resolve().parent.parent / "compose" / "scenarios" / "paper.toml"

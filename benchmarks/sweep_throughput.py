@@ -19,7 +19,7 @@ import sys
 import time
 from pathlib import Path
 
-from compose.sweep import Grid, SweepTask, _episode, _execute, tasks_of
+from compose.study.sweep import Grid, SweepTask, _episode, _execute, tasks_of
 from protocol.scenario import Scenario, load_scenario
 
 SCENARIO = Path(__file__).resolve().parent.parent / "compose" / "scenarios" / "paper.toml"

@@ -1,5 +1,5 @@
 import sys
 
-from compose.cli import main
+from compose.cli.main import main
 
 sys.exit(main())

@@ -29,7 +29,7 @@ from protocol.codec import decode, encode
 from protocol.errors import ProtocolError
 from protocol.keys import RunKeys
 from protocol.messages import Detection, Detections, WorldTruth
-from protocol.session import TransportOptions, zenoh_config
+from protocol.shell.session import TransportOptions, zenoh_config
 
 
 def detect(truth: WorldTruth, rng: np.random.Generator, noise: float, reach: float

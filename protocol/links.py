@@ -31,7 +31,7 @@ Where each link is consumed, frame by frame (lockstep and in-process, simulation
 :class:`PlannerLinks` (tracks, telemetry: the planner), :class:`CommandLink` (the
 autopilot), :class:`PoseLink` (the observer). In realtime mode a :class:`HeldMessages`
 on the sending side says which messages are due at wall time ``now``
-(:mod:`protocol.link_shim` puts them then).
+(:mod:`protocol.shell.link_shim` puts them then).
 """
 
 from __future__ import annotations

@@ -191,7 +191,8 @@ def _module(name: str, source: str, is_package: bool = False) -> Module:
 @pytest.mark.parametrize(("name", "source", "is_package", "target"), [
     ("world_sim.world", "from ugv_planner import x", False, "ugv_planner"),
     ("world_sim", "import uav_observer.tracker", True, "uav_observer.tracker"),
-    ("world_sim.world", "def f():\n    import compose.launcher\n", False, "compose.launcher"),
+    ("world_sim.world", "def f():\n    import compose.run.launcher\n", False,
+     "compose.run.launcher"),
     ("world_sim.world", "class A:\n    def g(self):\n        from compose import x\n", False,
      "compose"),
     ("ugv_planner.planner", "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n"
@@ -204,7 +205,8 @@ def _module(name: str, source: str, is_package: bool = False) -> Module:
      False, "ugv_planner.cases"),
     ("uav_observer.tracker", "m = __import__('world_sim')", False, "world_sim"),
     ("protocol.codec", "import world_sim", False, "world_sim"),
-    ("protocol.session", "from compose.launcher import run", False, "compose.launcher"),
+    ("protocol.shell.session", "from compose.run.launcher import run", False,
+     "compose.run.launcher"),
     ("protocol", "from ugv_planner.planner import Planner", True, "ugv_planner.planner"),
     ("ugv_planner.cases.case1", "from ...ugv_planner import geometry", False, BEYOND_TOP),
 ])
@@ -222,7 +224,7 @@ def test_checker_reports_a_forbidden_import(name: str, source: str, is_package: 
     ("ugv_planner.cases.case1", "from .. import geometry\nfrom ..geometry import tangent",
      False),
     ("uav_observer.tracker", "import world_simulator\nimport composer", False),
-    ("compose.inprocess", "import world_sim, uav_observer, ugv_planner", False),
+    ("compose.run.inprocess", "import world_sim, uav_observer, ugv_planner", False),
 ])
 def test_checker_accepts_allowed_imports(name: str, source: str, is_package: bool) -> None:
     assert dependency_violations([_module(name, source, is_package)]) == []
@@ -270,7 +272,8 @@ def test_other_modules_are_cores(name: str) -> None:
 
 
 def test_protocol_is_not_held_to_the_core_io_rule() -> None:
-    assert io_violations([_module("protocol.session", "import zenoh\nimport threading")]) == []
+    shell = _module("protocol.shell.session", "import zenoh\nimport threading")
+    assert io_violations([shell]) == []
 
 
 def test_walk_reads_a_package_tree(tmp_path: Path) -> None:

@@ -26,19 +26,19 @@ import zenoh
 from protocol.codec import decode, encode
 from protocol.errors import ExitCode, ProtocolError
 from protocol.keys import RunKeys
-from protocol.link_shim import LinkShim, shim_put
 from protocol.links import PoseLink
 from protocol.messages import TrackList, VehicleState, WorldTruth
 from protocol.scenario import Scenario
-from protocol.session import Inbox, SharedStep, take
-from protocol.shell import (
+from protocol.shell.link_shim import LinkShim, shim_put
+from protocol.shell.process import (
     Process,
     add_common_arguments,
     bad_link_url,
     peak_rss_mib,
     run_process,
 )
-from protocol.trace import TRACE, frame, mark
+from protocol.shell.session import Inbox, SharedStep, take
+from protocol.shell.trace import TRACE, frame, mark
 from uav_observer.shell.detections import ExternalDetections
 from uav_observer.shell.uav_source import (
     PoseBook,
@@ -201,7 +201,7 @@ class ObserverShell:
 
     def _update_over_pose_link(self, truth: WorldTruth, pose: VehicleState) -> TrackList:
         """Lockstep: place the frame with the newest pose ``links.uav_pose`` delivered;
-        none yet: sense nothing (as compose.inprocess.observe)."""
+        none yet: sense nothing (as compose.run.inprocess.observe)."""
         assert self.pose_link is not None
         sensed = self.pose_link.observe(truth.obstacles, pose, truth.t)
         if sensed is not None:

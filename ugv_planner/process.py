@@ -25,19 +25,19 @@ import zenoh
 from protocol.codec import encode
 from protocol.errors import ExitCode
 from protocol.keys import RunKeys
-from protocol.link_shim import shim_put
 from protocol.links import PlannerLinks
 from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
 from protocol.scenario import Scenario
-from protocol.session import LivelinessWatch, SharedStep
-from protocol.shell import (
+from protocol.shell.link_shim import shim_put
+from protocol.shell.process import (
     Process,
     add_common_arguments,
     bad_link_url,
     peak_rss_mib,
     run_process,
 )
-from protocol.trace import TRACE, frame, mark
+from protocol.shell.session import LivelinessWatch, SharedStep
+from protocol.shell.trace import TRACE, frame, mark
 from ugv_planner.failsafe import FailsafeConfig, FailsafeLatch, LatchChange, ObserverPresence
 from ugv_planner.failsafe import failsafe_reason as decide
 from ugv_planner.registry import make_planner
@@ -84,7 +84,7 @@ class PlannerShell:
             session, scenario, keys, stop, log)
         self.planner = make_planner(scenario)
         # lockstep: the seeded link model where the frame is consumed (protocol/links.py);
-        # realtime: links.command on the setpoints' sending side (protocol/link_shim.py)
+        # realtime: links.command on the setpoints' sending side (protocol/shell/link_shim.py)
         lockstep = scenario.timing.mode == "lockstep"
         self.links = PlannerLinks(scenario) if lockstep and not scenario.links.perfect else None
         self.link = UgvLink(session, keys, scenario.map.dt, log, vehicle)

@@ -21,13 +21,12 @@ import msgpack
 import zenoh
 
 from protocol.errors import ExitCode
-from protocol.identity import Identity, IdentityWatch, impostor, scenario_digest
 from protocol.keys import RunKeys
 from protocol.links import CommandLink
 from protocol.messages import VelocityCommand, WorldTruth
 from protocol.scenario import Scenario, to_dict
-from protocol.session import LivelinessWatch
-from protocol.shell import (
+from protocol.shell.identity import Identity, IdentityWatch, impostor, scenario_digest
+from protocol.shell.process import (
     Process,
     add_common_arguments,
     argument_type,
@@ -36,7 +35,8 @@ from protocol.shell import (
     run_process,
     setup_logging,
 )
-from protocol.trace import TRACE, frame, mark
+from protocol.shell.session import LivelinessWatch
+from protocol.shell.trace import TRACE, frame, mark
 from world_sim.shell.authority import Authority, parse_source
 from world_sim.shell.autopilot import Autopilot
 from world_sim.shell.intake import CommandIntake

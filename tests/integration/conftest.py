@@ -30,16 +30,16 @@ from typing import Any
 import pytest
 import zenoh
 
-from compose.launcher import Child
-from compose.launcher import free_port as launcher_free_port
-from compose.toml_out import scenario_to_toml
+from compose.run.launcher import Child
+from compose.run.launcher import free_port as launcher_free_port
+from compose.run.toml_out import scenario_to_toml
 from protocol.codec import decode
 from protocol.errors import ProtocolError
 from protocol.keys import RunKeys
 from protocol.mavlink import MavlinkParser, velocity_command_from
 from protocol.messages import PlanState, TrackList, VelocityCommand, WorldTruth
 from protocol.scenario import Scenario
-from protocol.session import LivelinessWatch, TransportOptions, zenoh_config
+from protocol.shell.session import LivelinessWatch, TransportOptions, zenoh_config
 
 ROOT = Path(__file__).resolve().parents[2]
 DEADLINE = 30.0
@@ -85,7 +85,7 @@ def _wait(condition: Callable[[], bool], what: str, timeout: float,
 
 class Liveliness:
     """Which ``cosim/<run>/alive/*`` tokens are alive: the processes' own
-    :class:`~protocol.session.LivelinessWatch`, with waits that fail when a node dies."""
+    :class:`~protocol.shell.session.LivelinessWatch`, with waits that fail when a node dies."""
 
     def __init__(self, session: zenoh.Session, keys: RunKeys) -> None:
         self.keys = keys

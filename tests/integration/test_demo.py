@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from compose.cli import main
+from compose.cli.main import main
 
 pytestmark = pytest.mark.integration
 

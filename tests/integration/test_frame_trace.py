@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from compose.launcher import up
+from compose.run.launcher import up
 from protocol.scenario import load_scenario, with_overrides
 
 pytestmark = pytest.mark.integration

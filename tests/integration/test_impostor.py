@@ -13,7 +13,7 @@ from typing import Any
 import pytest
 
 from protocol.scenario import load_scenario, with_overrides
-from protocol.shell import fetch_scenario
+from protocol.shell.process import fetch_scenario
 
 pytestmark = pytest.mark.integration
 

@@ -12,7 +12,7 @@ from typing import Any
 
 import pytest
 
-from compose.inprocess import run_episode
+from compose.run.inprocess import run_episode
 from protocol.messages import WorldTruth
 from protocol.scenario import load_scenario, with_overrides
 

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from compose.toml_out import scenario_to_toml
+from compose.run.toml_out import scenario_to_toml
 from protocol.scenario import load_scenario, with_overrides
 
 pytestmark = pytest.mark.integration
@@ -124,7 +124,8 @@ def test_a_signal_to_cosim_up_leaves_no_process_alive(
     up = cosim_up(["--record", str(tmp_path / "run.mcap")])
     kids = up.wait_started(4)
     assert sorted(c.split(" -m ")[1].split()[0] for c in kids.values()) == [
-        "compose.recorder", "uav_observer.process", "ugv_planner.process", "world_sim.process"]
+        "compose.record.recorder", "uav_observer.process", "ugv_planner.process",
+        "world_sim.process"]
 
     os.kill(up.popen.pid, sig)
     left = wait_gone([up.popen.pid, *kids], GONE_WITHIN)
@@ -141,7 +142,7 @@ def test_a_killed_recorder_fails_the_run_and_its_file_replays(
     record = tmp_path / "run.mcap"
     up = cosim_up(["--record", str(record)])
     kids = up.wait_started(4)
-    recorder = next(p for p, c in kids.items() if "compose.recorder" in c)
+    recorder = next(p for p, c in kids.items() if "compose.record.recorder" in c)
     deadline = time.monotonic() + DEADLINE
     while record.stat().st_size < WHOLE_CHUNKS:
         assert time.monotonic() < deadline, "the recording does not grow"

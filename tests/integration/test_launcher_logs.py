@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from compose.launcher import up
+from compose.run.launcher import up
 from protocol.errors import ExitCode
 from protocol.scenario import load_scenario, with_overrides
 

@@ -9,8 +9,8 @@ from typing import Any
 
 import pytest
 
-from compose.inprocess import run_episode
-from compose.launcher import up
+from compose.run.inprocess import run_episode
+from compose.run.launcher import up
 from protocol.messages import WorldTruth
 from protocol.scenario import Scenario, load_scenario, with_overrides
 

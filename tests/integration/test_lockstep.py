@@ -1,6 +1,6 @@
 """Lockstep as real processes equals the in-process runner, bit for bit; realtime completes.
 
-The missions are started by the real launcher (``compose.launcher.up``), which spawns
+The missions are started by the real launcher (``compose.run.launcher.up``), which spawns
 world_sim, uav_observer and ugv_planner as OS processes and collects the episode.
 """
 
@@ -12,8 +12,8 @@ from typing import Any
 
 import pytest
 
-from compose.inprocess import run_episode
-from compose.launcher import UpResult, up
+from compose.run.inprocess import run_episode
+from compose.run.launcher import UpResult, up
 from protocol.messages import PlanState, WorldTruth
 from protocol.scenario import Scenario, load_scenario, with_overrides
 

@@ -1,4 +1,4 @@
-"""Zenoh's lowlatency transport as the processes configure it (protocol.session).
+"""Zenoh's lowlatency transport as the processes configure it (protocol.shell.session).
 
 Four peers started at once, one listening and three connecting to it, learn of each
 other by gossip and link pairwise. With both sides of a pair dialling at once (gossip's
@@ -14,12 +14,12 @@ import time
 
 import zenoh
 
-from compose.launcher import free_port
-from protocol.session import TransportOptions, zenoh_config
+from compose.run.launcher import free_port
+from protocol.shell.session import TransportOptions, zenoh_config
 
 PEER = """
 import sys, time, zenoh
-from protocol.session import TransportOptions, zenoh_config
+from protocol.shell.session import TransportOptions, zenoh_config
 endpoint, name, listens = sys.argv[1], sys.argv[2], sys.argv[3] == "1"
 options = (TransportOptions(listen=(endpoint,), lowlatency=True) if listens
            else TransportOptions(connect=(endpoint,), lowlatency=True))

@@ -22,8 +22,8 @@ from typing import Any
 import pytest
 import zenoh
 
-from compose.inprocess import run_episode
-from compose.toml_out import scenario_to_toml
+from compose.run.inprocess import run_episode
+from compose.run.toml_out import scenario_to_toml
 from protocol.codec import decode
 from protocol.keys import RunKeys
 from protocol.messages import WorldTruth
@@ -128,7 +128,7 @@ def test_three_hosts_through_a_router_equal_the_single_host_run(
     lock = threading.Lock()
     keys = RunKeys(run_name)
     try:
-        procs["router"] = _start(["-m", "compose.router", "--zenoh-config", str(router_cfg)],
+        procs["router"] = _start(["-m", "compose.run.router", "--zenoh-config", str(router_cfg)],
                                  tmp_path / "router.log")
         conf = zenoh.Config.from_file(str(client))
         with zenoh.open(conf) as session:

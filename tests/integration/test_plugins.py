@@ -14,7 +14,7 @@ from typing import Any
 
 import pytest
 
-from compose.inprocess import run_episode
+from compose.run.inprocess import run_episode
 from protocol.scenario import load_scenario, with_overrides
 
 pytestmark = pytest.mark.integration

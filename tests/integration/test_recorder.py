@@ -19,13 +19,13 @@ import pytest
 import zenoh
 from mcap.reader import make_reader
 
-from compose.replay import read_recording
+from compose.record.replay import read_recording
 from protocol.codec import encode
 from protocol.keys import RunKeys
 from protocol.mavlink import MavlinkWriter
 from protocol.messages import ObstacleTruth, VehicleState, VelocityCommand, WorldTruth
 from protocol.scenario import load_scenario, to_dict
-from protocol.session import TransportOptions, zenoh_config
+from protocol.shell.session import TransportOptions, zenoh_config
 
 pytestmark = pytest.mark.integration
 
@@ -92,7 +92,7 @@ def test_recorder_process_records_truth_and_mavlink_until_sigint(
                                                               history=True))
     stderr = (tmp_path / "recorder.stderr").open("wb")
     proc = subprocess.Popen(
-        [sys.executable, "-m", "compose.recorder", "--run", keys.run, "--connect", endpoint,
+        [sys.executable, "-m", "compose.record.recorder", "--run", keys.run, "--connect", endpoint,
          *scenario_args, "--out", str(out), "--log-level", "DEBUG"],
         cwd=ROOT, stdout=subprocess.DEVNULL, stderr=stderr, start_new_session=True)
     try:

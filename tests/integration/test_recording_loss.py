@@ -20,13 +20,13 @@ from pathlib import Path
 import pytest
 import zenoh
 
-from compose.launcher import free_port
+from compose.run.launcher import free_port
 from protocol.codec import encode
 from protocol.errors import ExitCode
 from protocol.keys import RunKeys
 from protocol.mavlink import MavlinkWriter
 from protocol.messages import VehicleState, WorldTruth
-from protocol.session import TransportOptions, zenoh_config
+from protocol.shell.session import TransportOptions, zenoh_config
 
 pytestmark = pytest.mark.integration
 
@@ -60,7 +60,8 @@ def test_the_recorder_reports_frames_received_vs_published(
     log = tmp_path / "recorder.log"
     with log.open("wb") as out:
         proc = subprocess.Popen(
-            [sys.executable, "-m", "compose.recorder", "--run", keys.run, "--connect", endpoint,
+            [sys.executable, "-m", "compose.record.recorder", "--run", keys.run,
+             "--connect", endpoint,
              "--out", str(tmp_path / "run.mcap"), "--log-level", "INFO",
              *(["--from-frame-0"] if from_zero else [])],
             cwd=ROOT, stdout=out, stderr=subprocess.STDOUT, start_new_session=True)

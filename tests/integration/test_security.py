@@ -18,16 +18,16 @@ import pytest
 import zenoh
 from pymavlink.dialects.v20 import common as mavlink2
 
-from compose.inprocess import run_episode
-from compose.launcher import UpResult, up
-from protocol.certs import make_certs
+from compose.run.inprocess import run_episode
+from compose.run.launcher import UpResult, up
 from protocol.codec import decode, encode
-from protocol.identity import Identity
 from protocol.keys import RunKeys
 from protocol.mavlink import ARM_DISARM, PLANNER_SYSTEM, UGV_SYSTEM, MavlinkWriter
 from protocol.messages import Track, TrackList, VehicleState, VelocityCommand, WorldTruth
 from protocol.scenario import Scenario, load_scenario, with_overrides
-from protocol.session import TransportOptions, zenoh_config
+from protocol.shell.certs import make_certs
+from protocol.shell.identity import Identity
+from protocol.shell.session import TransportOptions, zenoh_config
 
 pytestmark = pytest.mark.integration
 

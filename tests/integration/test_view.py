@@ -67,7 +67,7 @@ def test_cosim_up_view_advertises_the_channels_and_streams_binary_data(tmp_path:
     port = free_port()
     logs = tmp_path / "logs"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "compose.cli", "up", str(PAPER), "--seed", "4", "--quiet",
+        [sys.executable, "-m", "compose.cli.main", "up", str(PAPER), "--seed", "4", "--quiet",
          "--view", "--view-port", str(port), "--view-rate", "4", "--log-dir", str(logs)],
         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True)
     try:

@@ -23,7 +23,7 @@ from protocol.errors import ProtocolError
 from protocol.keys import RunKeys
 from protocol.messages import Detection, Detections, VehicleState
 from protocol.scenario import Scenario
-from protocol.session import Declarations, Inbox
+from protocol.shell.session import Declarations, Inbox
 from uav_observer.sensor import Detections as SensedDetections
 from uav_observer.sensor import SensorFrame, footprint_of
 

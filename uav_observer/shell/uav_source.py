@@ -46,7 +46,7 @@ from protocol.keys import RunKeys
 from protocol.mavlink import PAYLOAD_MAX, MavlinkParser, state_from, tick_of
 from protocol.messages import VehicleState
 from protocol.scenario import Scenario
-from protocol.session import Inbox
+from protocol.shell.session import Inbox
 from uav_observer.shell.mavlink_sources import MavlinkLinkSource, TlogUavSource
 
 __all__ = [

@@ -1,6 +1,6 @@
 """The planner's side of the wire: own telemetry and tracks in, setpoints and commands out.
 
-Samples arrive through an :class:`~protocol.session.Inbox` (callbacks only enqueue) and
+Samples arrive through an :class:`~protocol.shell.session.Inbox` (callbacks only enqueue) and
 are parsed here, in the process loop. Telemetry and tracks are kept by frame index so
 lockstep can pair frame k's tracks with frame k's own state.
 """
@@ -31,7 +31,7 @@ from protocol.mavlink import (
     tick_of,
 )
 from protocol.messages import TrackList, VehicleState, VelocityCommand
-from protocol.session import Inbox, take
+from protocol.shell.session import Inbox, take
 from ugv_planner.shell.vehicle_link import VehicleLink
 
 __all__ = ["UgvLink"]

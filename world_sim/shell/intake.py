@@ -1,7 +1,7 @@
 """What reaches world_sim's autopilot, and the waits of the two timing modes.
 
 Command payloads arrive on ``ugv/mavlink/command`` through an
-:class:`~protocol.session.Inbox` (the callback only enqueues) and from the
+:class:`~protocol.shell.session.Inbox` (the callback only enqueues) and from the
 ``--mavlink-out`` links; they are parsed here, in the process loop, and handed to the
 :class:`~world_sim.shell.autopilot.Autopilot`, whose answers go back where the message
 came from. Lockstep waits for the setpoint of frame k; realtime sleeps until the frame
@@ -18,7 +18,7 @@ from collections.abc import Callable
 from protocol.errors import ProtocolError
 from protocol.mavlink import PAYLOAD_MAX, UGV_SYSTEM, MavlinkParser, MavlinkWriter
 from protocol.messages import VelocityCommand
-from protocol.session import Inbox, take
+from protocol.shell.session import Inbox, take
 from world_sim.shell.autopilot import Autopilot
 from world_sim.shell.latency import LatencyLog
 from world_sim.shell.mavlink_out import MavlinkOut

@@ -8,7 +8,7 @@ COMMAND_ACK. Telemetry goes out before truth, so a consumer that has frame k's t
 almost always has its telemetry too (in lockstep world_sim yields the CPU between the
 two, so their consumers run before the truth's). In realtime mode the UGV's per-frame
 telemetry and the drone's pose go through ``links.telemetry`` and ``links.uav_pose`` on this, their
-sending side (protocol/link_shim.py); heartbeats and ACKs go straight.
+sending side (protocol/shell/link_shim.py); heartbeats and ACKs go straight.
 """
 
 from __future__ import annotations
@@ -21,10 +21,10 @@ from pymavlink.dialects.v20 import common as mavlink2
 
 from protocol.codec import encode
 from protocol.keys import RunKeys
-from protocol.link_shim import shim_put
 from protocol.mavlink import UAV_SYSTEM, UGV_SYSTEM, MavlinkWriter
 from protocol.messages import VelocityCommand, WorldEvent, WorldTruth
 from protocol.scenario import Scenario
+from protocol.shell.link_shim import shim_put
 
 __all__ = ["Telemetry"]
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 from my_planner import PotentialFieldPlanner
 
-from compose.inprocess import run_episode
+from compose.run.inprocess import run_episode
 from protocol.errors import ScenarioError
 from protocol.messages import Track, TrackList, VehicleState
 from protocol.scenario import Scenario, with_overrides

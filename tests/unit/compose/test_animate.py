@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 from PIL import Image
 
-from compose.animate import stride_for
-from compose.cli import main
+from compose.cli.main import main
+from compose.record.animate import stride_for
 
 PAPER = str(Path(__file__).resolve().parents[3] / "compose" / "scenarios" / "paper.toml")
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from compose.cli import main
+from compose.cli.main import main
 
 
 def test_an_os_error_is_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -51,7 +51,7 @@ def test_up_placement_maps_the_flags_onto_the_launcher() -> None:
     import argparse
     import os
 
-    from compose.cmd_up import placement
+    from compose.cli.up import placement
 
     def flags(transport: str, cpu: str) -> dict[str, object]:
         return placement(argparse.Namespace(transport=transport, cpu=cpu))

@@ -10,13 +10,13 @@ import sys
 
 import pytest
 
-from compose import cli
+import compose.cli.main as cli
 
-HEAVY = ("scipy", "matplotlib", "filterpy", "mcap", "optuna", "compose.inprocess",
-         "compose.sweep", "compose.summary")
+HEAVY = ("scipy", "matplotlib", "filterpy", "mcap", "optuna", "compose.run.inprocess",
+         "compose.study.sweep", "compose.study.summary")
 PROBE = """
 import json, sys
-from compose.cli import main
+from compose.cli.main import main
 try:
     main(sys.argv[1:])
 except SystemExit:
@@ -34,7 +34,7 @@ def modules_after(argv: list[str]) -> set[str]:
 
 def test_top_level_help_imports_no_subcommand() -> None:
     loaded = modules_after(["--help"])
-    assert not [m for m in loaded if m.startswith("compose.cmd_")]
+    assert not [m for m in loaded if m.startswith("compose.cli.") and m != "compose.cli.main"]
     assert "zenoh" not in loaded
     assert "numpy" not in loaded
 
@@ -107,7 +107,7 @@ def test_ctrl_c_while_the_subcommand_loads_is_one_line(
 
 def test_ctrl_c_while_the_handler_imports_is_one_line(
         monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
-    from compose import cmd_scenarios
+    from compose.cli import scenarios as cmd_scenarios
 
     def interrupted(args: argparse.Namespace) -> int:
         raise KeyboardInterrupt
@@ -124,7 +124,7 @@ def test_early_stop_status_is_the_exit_code() -> None:
 
 
 @pytest.mark.parametrize("module", ["world_sim.process", "uav_observer.process",
-                                    "ugv_planner.process", "compose.router"])
+                                    "ugv_planner.process", "compose.run.router"])
 def test_process_help_loads_no_scipy_nor_filterpy(module: str) -> None:
     probe = (f"import json, sys\nfrom {module} import main\ntry:\n    main(['--help'])\n"
              "except SystemExit:\n    pass\nprint(json.dumps(sorted(sys.modules)))")

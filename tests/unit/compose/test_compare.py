@@ -7,9 +7,9 @@ from pathlib import Path
 
 import pytest
 
-from compose.cli import main as cosim
-from compose.compare import compare
-from compose.compare import main as compare_main
+from compose.cli.main import main as cosim
+from compose.study.compare import compare
+from compose.study.compare import main as compare_main
 
 KEYS = ["obstacles.count", "planner.name"]
 
@@ -70,7 +70,7 @@ def test_the_figure_draws_a_line_per_value_of_another_swept_key(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     import matplotlib.pyplot as plt
 
-    from compose.compare import plot_compare
+    from compose.study.compare import plot_compare
 
     def line(planner: str, n: int, latency: str, success: float) -> dict[str, str]:
         return {"planner.name": planner, "obstacles.count": str(n), "sensor.latency": latency,

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from compose.cmd_up import DEMO_SEED
-from compose.inprocess import run_episode
-from compose.overrides import apply_overrides
+from compose.cli.overrides import apply_overrides
+from compose.cli.up import DEMO_SEED
+from compose.run.inprocess import run_episode
 from protocol.scenario import load_scenario
 
 PAPER = Path(__file__).resolve().parents[3] / "compose" / "scenarios" / "paper.toml"

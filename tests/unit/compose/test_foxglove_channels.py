@@ -8,9 +8,9 @@ from pathlib import Path
 import pytest
 from mcap.reader import make_reader
 
-from compose.inprocess import run_episode
-from compose.overrides import apply_overrides
-from compose.recorder import McapRecorder
+from compose.cli.overrides import apply_overrides
+from compose.record.recorder import McapRecorder
+from compose.run.inprocess import run_episode
 from protocol.codec import encode
 from protocol.keys import RunKeys
 from protocol.scenario import load_scenario
@@ -85,7 +85,7 @@ def test_metrics_and_events_are_readable_json(recorded: tuple[Path, float, int, 
 
 def test_replay_to_foxglove_converts_a_raw_only_receive_time_recording(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    from compose.cli import main
+    from compose.cli.main import main
 
     scenario = apply_overrides(load_scenario(PAPER), [], 4)
     rec = run_episode(scenario, record=True).recording

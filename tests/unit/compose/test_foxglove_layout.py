@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import json
 
-from compose.foxglove_channels import TOPICS
-from compose.foxglove_layout import LAYOUT_FILE, PLOTTED, SCENES, build_layout
+from compose.record.foxglove_channels import TOPICS
+from compose.record.foxglove_layout import LAYOUT_FILE, PLOTTED, SCENES, build_layout
 
 
 def test_the_shipped_layout_is_current() -> None:
-    assert LAYOUT_FILE.read_text() == build_layout(), "run python -m compose.foxglove_layout"
+    assert LAYOUT_FILE.read_text() == build_layout(), "run python -m compose.record.foxglove_layout"
 
 
 def test_the_layout_opens_the_3d_panel_and_plots_existing_fields() -> None:

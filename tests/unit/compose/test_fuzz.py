@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from compose.fuzz import fuzz
+from compose.study.fuzz import fuzz
 
 CASES = 60
 

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from compose.cli import main
-from compose.gallery import builtin, purpose_of, write_gallery
+from compose.cli.main import main
+from compose.record.gallery import builtin, purpose_of, write_gallery
 
 DOCS = Path(__file__).resolve().parents[3] / "docs"
 

@@ -12,17 +12,17 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from compose.cli import main
-from compose.gym_env import CosimEnv, Reward
-from compose.inprocess import run_episode
-from compose.policy import head_for_goal, sidestep
+from compose.cli.main import main
+from compose.run.inprocess import run_episode
+from compose.study.gym_env import CosimEnv, Reward
+from compose.study.policy import head_for_goal, sidestep
 from protocol.errors import ScenarioError
 from protocol.scenario import load_scenario, with_overrides
 from ugv_planner.registry import make_planner
 
 ROOT = Path(__file__).resolve().parents[3]
 PAPER = ROOT / "compose" / "scenarios" / "paper.toml"
-POLICY_PLANNER = "compose.policy:PolicyPlanner"
+POLICY_PLANNER = "compose.study.policy:PolicyPlanner"
 
 
 def _rollout(env: CosimEnv, seed: int, policy: Callable[[Any], Any]
@@ -39,12 +39,12 @@ def _rollout(env: CosimEnv, seed: int, policy: Callable[[Any], Any]
 
 
 def test_passes_the_gymnasium_checker() -> None:
-    env = gymnasium.make("compose.gym_env:Cosim-v0", render_mode="rgb_array")
+    env = gymnasium.make("compose.study.gym_env:Cosim-v0", render_mode="rgb_array")
     check_env(env.unwrapped, skip_render_check=False)
 
 
 def test_made_by_id_after_importing_gymnasium_only() -> None:
-    env = gymnasium.make("compose.gym_env:Cosim-v0", overrides={"obstacles.count": 2})
+    env = gymnasium.make("compose.study.gym_env:Cosim-v0", overrides={"obstacles.count": 2})
     obs, _ = env.reset(seed=5)
     assert obs["tracks"].shape == (16, 5)
     assert int(obs["mask"].sum()) == 2  # ideal perception: both obstacles are tracks
@@ -110,7 +110,7 @@ def test_a_policy_runs_the_same_as_a_planner_plug_in(perception: str) -> None:
         _rollout(env, seed, sidestep)
         through_env = [(t.ugv.x, t.ugv.y) for t in env._truths]
         scenario = with_overrides(base, {"seed": seed, "planner.name": POLICY_PLANNER,
-                                         "planner.params.policy": "compose.policy:sidestep"})
+                                         "planner.params.policy": "compose.study.policy:sidestep"})
         result = run_episode(scenario, record=True)
         assert result.recording is not None
         as_planner = [(t.ugv.x, t.ugv.y) for t in result.recording.truths]
@@ -122,7 +122,7 @@ def test_policy_planner_from_the_command_line(capsys: pytest.CaptureFixture[str]
     _, _, info = _rollout(env, 7, sidestep)
     code = main(["run", str(PAPER), "--inprocess", "--seed", "7", "--set",
                  f"planner.name={POLICY_PLANNER}", "--set",
-                 'planner.params.policy="compose.policy:sidestep"'])
+                 'planner.params.policy="compose.study.policy:sidestep"'])
     out = capsys.readouterr().out
     assert f"outcome={info['outcome']}" in out
     assert f"ticks={info['tick']}" in out
@@ -131,6 +131,6 @@ def test_policy_planner_from_the_command_line(capsys: pytest.CaptureFixture[str]
 
 def test_a_bad_policy_is_named() -> None:
     scenario = with_overrides(load_scenario(PAPER), {
-        "planner.name": POLICY_PLANNER, "planner.params.policy": "compose.policy:nothing"})
+        "planner.name": POLICY_PLANNER, "planner.params.policy": "compose.study.policy:nothing"})
     with pytest.raises(ScenarioError, match=r"planner\.params\.policy: cannot load"):
         make_planner(scenario)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from compose.inprocess import run_episode
+from compose.run.inprocess import run_episode
 from protocol.messages import EventKind
 from protocol.scenario import Scenario, load_scenario, with_overrides
 

@@ -6,9 +6,9 @@ from pathlib import Path
 
 import pytest
 
-from compose.episode_links import LINK_COLUMNS, POSE_COLUMNS
-from compose.inprocess import run_episode
-from compose.sweep import Grid, run_sweep
+from compose.run.episode_links import LINK_COLUMNS, POSE_COLUMNS
+from compose.run.inprocess import run_episode
+from compose.study.sweep import Grid, run_sweep
 from protocol.scenario import Scenario, load_scenario, with_overrides
 
 ROOT = Path(__file__).resolve().parents[3]

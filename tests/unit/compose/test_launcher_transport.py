@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from compose.launcher import LOWLATENCY_MAX_OBSTACLES, lowlatency_for, spawn, stack_cpu
+from compose.run.launcher import LOWLATENCY_MAX_OBSTACLES, lowlatency_for, spawn, stack_cpu
 from protocol.scenario import load_scenario, with_overrides
-from protocol.shell import transport_options
+from protocol.shell.process import transport_options
 from world_sim.process import parse_args
 
 PAPER = Path(__file__).resolve().parents[3] / "compose" / "scenarios" / "paper.toml"

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from compose.layout import random_layout
-from compose.sweep import Grid, run_sweep
+from compose.run.layout import random_layout
+from compose.study.sweep import Grid, run_sweep
 from protocol.errors import ScenarioError
 from protocol.scenario import Scenario
 

@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from compose.inprocess import run_episode
-from compose.oracle import OracleParams, search_path
-from compose.sweep import Grid, run_sweep
+from compose.run.inprocess import run_episode
+from compose.study.oracle import OracleParams, search_path
+from compose.study.sweep import Grid, run_sweep
 from protocol.errors import ScenarioError
 from protocol.scenario import Scenario, load_scenario, with_overrides
 from ugv_planner.registry import make_planner

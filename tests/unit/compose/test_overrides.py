@@ -7,7 +7,7 @@ from typing import Any
 
 import pytest
 
-from compose.overrides import apply_overrides, parse_assignment, parse_value
+from compose.cli.overrides import apply_overrides, parse_assignment, parse_value
 from protocol.errors import ScenarioError
 from protocol.scenario import Scenario, load_scenario
 

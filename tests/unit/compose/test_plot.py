@@ -10,8 +10,8 @@ import matplotlib.pyplot as plt
 import pytest
 from matplotlib.figure import Figure
 
-from compose.inprocess import EpisodeResult, run_episode
-from compose.plot import plot_episode
+from compose.record.plot import plot_episode
+from compose.run.inprocess import EpisodeResult, run_episode
 from protocol.scenario import Scenario, load_scenario, with_overrides
 
 ROOT = Path(__file__).resolve().parents[3]

@@ -16,7 +16,7 @@ from mcap.exceptions import EndOfFile
 from mcap.reader import NonSeekingReader, make_reader
 from pymavlink import mavutil
 
-from compose.recorder import McapRecorder
+from compose.record.recorder import McapRecorder
 from protocol.codec import encode
 from protocol.keys import RunKeys
 from protocol.mavlink import MavlinkWriter

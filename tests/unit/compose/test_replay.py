@@ -9,9 +9,9 @@ from pathlib import Path
 
 import pytest
 
-from compose import cmd_replay
-from compose.recorder import McapRecorder
-from compose.replay import format_summary, read_recording
+from compose.cli import replay as cmd_replay
+from compose.record.recorder import McapRecorder
+from compose.record.replay import format_summary, read_recording
 from protocol.codec import encode
 from protocol.errors import CosimError
 from protocol.keys import RunKeys
@@ -122,7 +122,7 @@ def test_a_corrupt_payload_is_counted_as_a_drop(tmp_path: Path,
     record(path, None, 5, EventKind.TIMEOUT,
            extra=[(KEYS.world_truth, b"\xc1\x00garbage"), (KEYS.world_truth, future),
                   (KEYS.ugv_command, b"\xfd\x09not a frame")])
-    with caplog.at_level(logging.WARNING, logger="compose.replay"):
+    with caplog.at_level(logging.WARNING, logger="compose.record.replay"):
         _, run = read_recording(path)
     assert len(run.truths) == 5
     assert run.drops == {KEYS.world_truth: 2, KEYS.ugv_command: 1}

@@ -10,8 +10,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from compose.stats import wilson_interval
-from compose.summary import format_table, plot_fig5, summarise, write_summary
+from compose.study.stats import wilson_interval
+from compose.study.summary import format_table, plot_fig5, summarise, write_summary
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 Z2 = 1.959963984540054 ** 2

@@ -11,10 +11,10 @@ from typing import Any
 
 import pytest
 
-from compose import sweep as sweep_module
-from compose.inprocess import run_episode
-from compose.summary import summarise
-from compose.sweep import Grid, parse_range, run_sweep, tasks_of
+from compose.run.inprocess import run_episode
+from compose.study import sweep as sweep_module
+from compose.study.summary import summarise
+from compose.study.sweep import Grid, parse_range, run_sweep, tasks_of
 from protocol.errors import ScenarioError
 from protocol.scenario import Scenario, load_scenario, with_overrides
 

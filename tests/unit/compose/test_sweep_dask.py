@@ -11,7 +11,7 @@ from typing import Any
 
 import pytest
 
-from compose.sweep import Grid, run_sweep
+from compose.study.sweep import Grid, run_sweep
 from protocol.scenario import Scenario, load_scenario, with_overrides
 
 distributed = pytest.importorskip("distributed")
@@ -72,8 +72,8 @@ def test_an_unreachable_scheduler_leaves_no_folder(
         capsys: pytest.CaptureFixture[str]) -> None:
     import socket
 
-    from compose import sweep_dask
-    from compose.cli import main
+    from compose.cli.main import main
+    from compose.study import sweep_dask
 
     monkeypatch.setattr(sweep_dask, "CONNECT_TIMEOUT", 1.0)
     with socket.socket() as s:  # a port nobody listens on

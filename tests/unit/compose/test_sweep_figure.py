@@ -6,9 +6,9 @@ from pathlib import Path
 
 import pytest
 
-from compose.cli import main
-from compose.summary import summarise
-from compose.sweep_figure import _lines, figure_name, x_axis
+from compose.cli.main import main
+from compose.study.summary import summarise
+from compose.study.sweep_figure import _lines, figure_name, x_axis
 
 PAPER = str(Path(__file__).resolve().parents[3] / "compose" / "scenarios" / "paper.toml")
 

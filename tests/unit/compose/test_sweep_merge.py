@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from compose.cli import main as cosim
-from compose.compare import main as compare_main
+from compose.cli.main import main as cosim
+from compose.study.compare import main as compare_main
 
 PAPER = Path(__file__).resolve().parents[3] / "compose" / "scenarios" / "paper.toml"
 

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from compose.cli import main
-from compose.sweep import Grid, run_sweep
+from compose.cli.main import main
+from compose.study.sweep import Grid, run_sweep
 from protocol.errors import ScenarioError
 from protocol.scenario import load_scenario, with_overrides
 

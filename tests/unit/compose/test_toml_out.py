@@ -12,7 +12,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from compose.toml_out import scenario_to_toml
+from compose.run.toml_out import scenario_to_toml
 from protocol.scenario import Scenario, load_scenario, parse_scenario, with_overrides
 
 ROOT = Path(__file__).resolve().parents[3]

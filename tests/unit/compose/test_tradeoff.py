@@ -7,9 +7,9 @@ from pathlib import Path
 
 import pytest
 
-from compose.cli import main
-from compose.summary import summarise, write_summary
-from compose.tradeoff import format_tradeoff, read_summary, tradeoff
+from compose.cli.main import main
+from compose.study.summary import summarise, write_summary
+from compose.study.tradeoff import format_tradeoff, read_summary, tradeoff
 from protocol.errors import ScenarioError
 
 

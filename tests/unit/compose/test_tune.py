@@ -9,8 +9,8 @@ from typing import Any
 
 import pytest
 
-from compose.cli import main
-from compose.tune import (
+from compose.cli.main import main
+from compose.study.tune import (
     ParamSpace,
     aggregate,
     compile_objective,

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from compose.cli import main
+from compose.cli.main import main
 
 PAPER = str(Path(__file__).resolve().parents[3] / "compose" / "scenarios" / "paper.toml")
 

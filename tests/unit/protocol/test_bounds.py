@@ -6,13 +6,13 @@ from pathlib import Path
 
 import pytest
 
-from compose.recorder import frames_published
+from compose.record.recorder import frames_published
 from protocol.errors import ProtocolError
-from protocol.identity import Identity, scenario_digest
 from protocol.keys import RunKeys
 from protocol.mavlink import FRAMES_PER_PAYLOAD, PAYLOAD_MAX, MavlinkParser, MavlinkWriter
 from protocol.messages import VehicleState
 from protocol.scenario import load_scenario, with_overrides
+from protocol.shell.identity import Identity, scenario_digest
 
 ROOT = Path(__file__).resolve().parents[3]
 PAPER = load_scenario(ROOT / "compose" / "scenarios" / "paper.toml")

@@ -5,9 +5,9 @@ from __future__ import annotations
 import threading
 import time
 
-from protocol.link_shim import LinkShim, shim_put
 from protocol.links import HeldMessages, LinkConfig, link_rng
 from protocol.scenario import Scenario, with_overrides
+from protocol.shell.link_shim import LinkShim, shim_put
 
 
 class FakeClock:

@@ -7,9 +7,9 @@ from pathlib import Path
 
 import pytest
 
-from protocol.certs import IDENTITIES, cert_paths, make_certs
 from protocol.errors import CosimError
-from protocol.session import (
+from protocol.shell.certs import IDENTITIES, cert_paths, make_certs
+from protocol.shell.session import (
     GREATER_ZID,
     PUBLISHERS,
     Inbox,
@@ -154,7 +154,7 @@ def test_a_direct_handler_that_did_the_work_wakes_nobody_and_one_that_could_not_
 
 
 def test_a_shared_step_runs_on_one_thread_at_a_time_and_hands_its_failure_to_the_loop() -> None:
-    from protocol.session import SharedStep
+    from protocol.shell.session import SharedStep
 
     step = SharedStep()
     ran: list[str] = []

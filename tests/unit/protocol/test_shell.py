@@ -12,8 +12,8 @@ import pytest
 
 from protocol.errors import CosimError, PeerUnavailable
 from protocol.keys import RunKeys
-from protocol.session import TransportOptions
-from protocol.shell import Stopped, fetch_scenario, open_session
+from protocol.shell.process import Stopped, fetch_scenario, open_session
+from protocol.shell.session import TransportOptions
 
 ROOT = Path(__file__).resolve().parents[3]
 LONE = TransportOptions(listen=(), connect=())

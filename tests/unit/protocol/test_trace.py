@@ -1,4 +1,4 @@
-"""protocol.trace: marks kept per frame, written on request, nothing without COSIM_TRACE."""
+"""protocol.shell.trace: marks kept per frame, written on request, nothing without COSIM_TRACE."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from protocol import trace
+from protocol.shell import trace
 
 
 @pytest.fixture

@@ -26,7 +26,7 @@ from protocol.keys import RunKeys
 from protocol.mavlink import MavlinkWriter
 from protocol.messages import VehicleState, WorldTruth
 from protocol.scenario import load_scenario
-from protocol.session import Inbox, Received
+from protocol.shell.session import Inbox, Received
 from uav_observer.process import POSE_WAIT, ObserverShell
 from uav_observer.shell.uav_source import (
     FakeUavSource,

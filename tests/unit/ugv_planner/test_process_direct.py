@@ -15,7 +15,7 @@ from protocol.keys import RunKeys
 from protocol.mavlink import UGV_SYSTEM, MavlinkParser, MavlinkWriter
 from protocol.messages import TrackList, VehicleState
 from protocol.scenario import load_scenario, with_overrides
-from protocol.session import Received
+from protocol.shell.session import Received
 from ugv_planner.process import PlannerShell
 
 ROOT = Path(__file__).resolve().parents[3]

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from compose.cli import main as cosim
+from compose.cli.main import main as cosim
 from protocol.errors import ScenarioError
 from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
 from protocol.scenario import Scenario, with_overrides

@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from compose.inprocess import run_episode
+from compose.run.inprocess import run_episode
 from protocol.messages import Track, TrackList, VehicleState
 from protocol.scenario import Scenario, with_overrides
 from ugv_planner.registry import make_planner

@@ -1,0 +1,32 @@
+"""``cosim certs DIR``: the CA and per-process certificates of a secured run."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from protocol.errors import ExitCode
+from protocol.shell.certs import IDENTITIES, make_certs
+
+__all__ = ["add_parser"]
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser("certs", help="make the TLS certificates of a --secure run",
+                       description="Write ca.pem and <identity>.pem/.key for "
+                                   f"{', '.join(IDENTITIES)} into DIR (EC P-256, valid 30 "
+                                   "days, names localhost, 127.0.0.1 and every --host). The "
+                                   "common name of each certificate is the identity the ACL "
+                                   "knows it by. Pass DIR to every process with --secure DIR.")
+    p.add_argument("dir", help="folder to write (created if missing)")
+    p.add_argument("--host", action="append", default=[], metavar="NAME",
+                   help="another DNS name or IP address the processes connect to "
+                        "(repeatable; for runs across hosts)")
+    p.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    written = make_certs(args.dir, hosts=args.host)
+    print(f"wrote {len(written)} files to {args.dir}: ca.pem and a certificate + key for "
+          f"{', '.join(IDENTITIES)}")
+    return ExitCode.SUCCESS

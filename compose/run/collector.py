@@ -1,0 +1,147 @@
+"""The launcher's own seat in the run: it watches truth, events and plans as they pass.
+
+It collects the episode (for plots and equivalence checks) and renders the once-per-second
+status line. Its subscribers deliver into Zenoh FIFO channels that :meth:`Collector.pump`
+drains, not into Python callbacks: a sample wakes no thread of the launcher (a callback
+woke its callback thread and its loop three times a frame, on the same two vCPUs as the
+stack). During the run it keeps the raw payloads and decodes only the newest ones for the
+status line; the lists are decoded when first read, so the launcher does not compete with
+the stack for the CPU (every frame's truth and tracks would cost it as much decoding as
+observer and planner).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from contextlib import ExitStack
+from types import TracebackType
+from typing import Any
+
+import zenoh
+
+from protocol.codec import decode
+from protocol.errors import ProtocolError
+from protocol.keys import RunKeys
+from protocol.messages import PlanState, TrackList, WorldEvent, WorldTruth
+from protocol.shell.session import LivelinessWatch, Received, TransportOptions, open_session
+
+__all__ = ["Collector"]
+
+PEERS = ("world_sim", "uav_observer", "ugv_planner")
+"""Processes whose samples the launcher collects."""
+INBOX = 100_000
+"""Samples a key's FIFO holds between pumps (a pump comes every 0.1 s): whole episodes, so
+tests see every frame. A full FIFO would hold up the publishers (Zenoh's gotcha Z2)."""
+
+
+class Collector:
+    """A Zenoh session that records world truth, events, tracks and plans of one run."""
+
+    def __init__(self, keys: RunKeys, endpoint: str, waypoints: tuple[tuple[float, float], ...],
+                 client: bool = False, secure: str | None = None,
+                 lowlatency: bool = False) -> None:
+        self.keys, self.waypoints = keys, waypoints
+        self._peers = {keys.alive(n) for n in PEERS}
+        scheme = endpoint.split("/", 1)[0]
+        listen = () if client else (f"{scheme}/127.0.0.1:0",)
+        self._transport = TransportOptions(
+            mode="client" if client else "peer", listen=listen, connect=(endpoint,),
+            secure=secure, identity="launcher", lowlatency=lowlatency)
+        self._kinds: dict[str, tuple[str, list[Any]]] = {
+            key: (kind, []) for key, kind in keys.message_kinds().items()}
+        self._waiting: list[Received] = []
+        self._drops = 0
+
+    def __enter__(self) -> Collector:
+        self._stack = ExitStack()
+        self.session = self._stack.enter_context(open_session(self._transport))
+        k = self.keys
+        self._subscribers = [
+            (key, self._stack.enter_context(self.session.declare_subscriber(
+                key, zenoh.handlers.FifoChannel(INBOX))))
+            for key in (k.world_truth, k.world_events, k.ugv_plan, k.uav_tracks)]
+        # The launcher's token (world_sim waits for it) is declared once the others' tokens
+        # are seen: a token seen means a link to its peer, so no early sample is missed.
+        self._watch = self._stack.enter_context(LivelinessWatch(self.session, k.alive_all))
+        self._token = False
+        return self
+
+    def _declare_when_linked(self) -> None:
+        if not self._token and self._watch.alive().issuperset(self._peers):
+            self._stack.enter_context(
+                self.session.liveliness().declare_token(self.keys.alive("launcher")))
+            self._token = True
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        self._stack.close()  # token, watch, subscribers, then the session
+
+    def pump(self, timeout: float) -> None:
+        """Sleep ``timeout`` s, then take what arrived; decoding waits for a reader."""
+        self._declare_when_linked()
+        if timeout > 0:
+            time.sleep(timeout)
+        for key, subscriber in self._subscribers:
+            while (sample := subscriber.try_recv()) is not None:
+                self._waiting.append(Received(key, sample.payload.to_bytes()))
+
+    @property
+    def truths(self) -> list[WorldTruth]:
+        return self._decoded(self.keys.world_truth)
+
+    @property
+    def events(self) -> list[WorldEvent]:
+        return self._decoded(self.keys.world_events)
+
+    @property
+    def plans(self) -> list[PlanState]:
+        return self._decoded(self.keys.ugv_plan)
+
+    @property
+    def tracks(self) -> list[TrackList]:
+        return self._decoded(self.keys.uav_tracks)
+
+    @property
+    def drops(self) -> int:
+        """Payloads that did not decode."""
+        self._decode_waiting()
+        return self._drops
+
+    def _decoded(self, key: str) -> list[Any]:
+        self._decode_waiting()
+        return self._kinds[key][1]
+
+    def _decode_waiting(self) -> None:
+        for item in self._waiting:
+            cls, into = self._kinds[item.key]
+            try:
+                into.append(decode(item.payload, cls))
+            except ProtocolError:
+                self._drops += 1
+        self._waiting.clear()
+
+    def _newest(self, key: str) -> Any | None:
+        """The newest message on ``key`` that decodes, without decoding the rest."""
+        cls, done = self._kinds[key]
+        for item in reversed(self._waiting):
+            if item.key == key:
+                try:
+                    return decode(item.payload, cls)
+                except ProtocolError:
+                    continue
+        return done[-1] if done else None
+
+    def status_line(self) -> str:
+        truth: WorldTruth | None = self._newest(self.keys.world_truth)
+        if truth is None:
+            return "waiting for the first frame..."
+        plan: PlanState | None = self._newest(self.keys.ugv_plan)
+        tracks: TrackList | None = self._newest(self.keys.uav_tracks)
+        ugv = (truth.ugv.x, truth.ugv.y)
+        nearest = min((math.dist(ugv, (o.x, o.y)) - o.radius for o in truth.obstacles),
+                      default=math.inf)
+        goal = math.dist(ugv, self.waypoints[min(truth.waypoint_index, len(self.waypoints) - 1)])
+        return (f"tick {truth.tick:5d} t={truth.t:6.1f}s case {plan.case if plan else '-':>2} "
+                f"nearest obstacle {nearest:5.2f} m  waypoint {truth.waypoint_index} "
+                f"at {goal:5.2f} m  tracks {len(tracks.tracks) if tracks else 0}")

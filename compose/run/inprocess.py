@@ -1,0 +1,147 @@
+"""One episode with the three cores wired together in one process, no network.
+
+The loop is exactly the multi-process lockstep loop: truth of frame k -> observer ->
+tracks -> planner -> setpoint for frame k -> world advances to k + 1. Vehicle state and
+setpoints pass through :func:`protocol.mavlink.as_received` / ``as_received_command``
+(the float32 rounding of the MAVLink wire), so a lockstep run with the same seed gives
+the same trajectory bit for bit. The scenario's links (:mod:`compose.run.episode_links`) are
+applied where each message is consumed, as the processes apply them in lockstep.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+from compose.run.episode_links import EpisodeLinks, failsafe_stop
+from protocol.mavlink import as_received, as_received_command
+from protocol.messages import (
+    ObstacleTruth,
+    PlanState,
+    TrackList,
+    VehicleState,
+    VelocityCommand,
+    WorldEvent,
+    WorldTruth,
+)
+from protocol.scenario import Scenario
+from uav_observer import TrackingMetrics, footprint_of, make_observer, visible_obstacle_ids
+from uav_observer.observer import IdealObserver, TrackerObserver
+from ugv_planner import make_planner
+from world_sim import World
+
+__all__ = ["EpisodeResult", "Recording", "run_episode"]
+
+
+@dataclass(slots=True)
+class Recording:
+    """Everything an episode produced, frame by frame (for plots and equivalence tests)."""
+
+    truths: list[WorldTruth] = field(default_factory=list)
+    tracks: list[TrackList] = field(default_factory=list)
+    plans: list[PlanState] = field(default_factory=list)
+    events: list[WorldEvent] = field(default_factory=list)
+
+
+@dataclass(frozen=True, slots=True)
+class EpisodeResult:
+    """Outcome and figures of merit of one episode."""
+
+    outcome: str
+    """``success``, ``collision`` or ``timeout``."""
+    time: float
+    """Simulation time at the end (s)."""
+    ticks: int
+    path_length: float
+    """Distance the UGV drove (m)."""
+    min_separation: float
+    """Smallest body-to-body gap over the episode (m); negative means overlap."""
+    planner_time: float
+    """Mean wall time of one ``plan`` call (s)."""
+    observer_time: float
+    """Mean wall time of one observer ``update`` call (s)."""
+    recording: Recording | None = None
+    tracking: dict[str, float] = field(default_factory=dict)
+    """Tracking metrics (RMSE, GOSPA, ...) when the tracker is in the loop."""
+    solvable: bool | None = None
+    """What a planner that searches with the world's future (the oracle) found: whether a
+    collision-free path existed for this robot model; None for every other planner."""
+    links: dict[str, int] = field(default_factory=dict)
+    """``links_*`` counts (lost, late, reordered per link) when a link is imperfect."""
+
+
+def run_episode(scenario: Scenario, record: bool = False) -> EpisodeResult:
+    """Run ``scenario`` to success, collision or timeout."""
+    world = World(scenario)
+    observer = make_observer(scenario)
+    planner = make_planner(scenario, privileged=True)
+    rec = Recording() if record else None
+    metrics = TrackingMetrics() if scenario.sensor.perception == "tracker" else None
+    links = None if scenario.links.perfect else EpisodeLinks(scenario)
+    truth = world.truth
+    plan_s = observe_s = 0.0
+    frames = 0
+    while not world.done:
+        t0 = time.perf_counter()
+        uav = as_received(truth.uav)
+        if links is None:
+            tracks = observer.update(truth.obstacles, uav, truth.tick, truth.t)
+        else:
+            tracks = observe(observer, links.observe(truth.obstacles, uav, truth.t),
+                             truth.tick, truth.t)
+        t1 = time.perf_counter()
+        if links is None:
+            command, plan = planner.plan(tracks, as_received(truth.ugv), truth.tick, truth.t)
+        else:
+            command, plan = _plan_over_links(planner, links, tracks, truth)
+        t2 = time.perf_counter()
+        observe_s += t1 - t0
+        plan_s += t2 - t1
+        frames += 1
+        if metrics is not None:
+            seen = visible_obstacle_ids(truth.obstacles, footprint_of(scenario.sensor, uav))
+            metrics.add(truth.obstacles, tracks.tracks, seen)
+        if rec is not None:
+            rec.truths.append(truth)
+            rec.tracks.append(tracks)
+            rec.plans.append(plan)
+        sent = as_received_command(command)
+        truth, events = world.step(sent if links is None else links.deliver_command(sent))
+        if rec is not None:
+            rec.events.extend(events)
+    if rec is not None:
+        rec.truths.append(truth)
+    assert world.outcome is not None  # done implies an outcome
+    return EpisodeResult(
+        outcome=str(world.outcome), time=truth.t, ticks=truth.tick,
+        path_length=world.path_length, min_separation=world.min_separation,
+        planner_time=plan_s / max(frames, 1), observer_time=observe_s / max(frames, 1),
+        recording=rec, tracking=metrics.summary() if metrics is not None else {},
+        solvable=getattr(planner, "solvable", None),
+        links=links.counts() if links is not None else {})
+
+
+def observe(observer: IdealObserver | TrackerObserver,
+            sensed: tuple[tuple[ObstacleTruth, ...], VehicleState] | None, tick: int,
+            t: float) -> TrackList:
+    """One observer frame over ``links.uav_pose`` (protocol.links.PoseLink.observe): the
+    obstacles as placed with the pose it holds; before any pose has arrived it cannot
+    place a sensor frame and senses nothing (the tracker predicts, ideal perception has
+    no tracks)."""
+    if sensed is None:
+        if isinstance(observer, TrackerObserver):
+            return observer.update_external((), tick, t)
+        return observer.update((), VehicleState(0, 0, 0, 0, 0, 0, 0), tick, t)
+    return observer.update(sensed[0], sensed[1], tick, t)
+
+
+def _plan_over_links(planner: Any, links: EpisodeLinks, tracks: TrackList,
+                     truth: WorldTruth) -> tuple[VelocityCommand, PlanState]:
+    """Plan on what crossed the links by now, or stop as the planner's failsafe does."""
+    got_tracks, state, _reason = links.plan_inputs(tracks, as_received(truth.ugv), truth.t)
+    if got_tracks is None or state is None:
+        return failsafe_stop(truth.tick, truth.t)
+    result: tuple[VelocityCommand, PlanState] = planner.plan(got_tracks, state, truth.tick,
+                                                             truth.t)
+    return result

@@ -1,0 +1,313 @@
+"""``cosim up``: start world_sim, uav_observer and ugv_planner as OS processes and run a mission.
+
+The launcher picks a free loopback port, starts world_sim listening on it and the others
+connecting to it (Zenoh peers on loopback, multicast off: no router to install), or,
+with ``router=True``, a Zenoh router that every process joins as a client. It joins the
+run itself to stream a one-line status per second and to collect the episode, waits for
+world_sim's exit status (the outcome), then stops the rest with SIGINT. Every child is
+watched (the recorder too: its death is exit 6, a recording that missed frames exit 7)
+and dies with the launcher (protocol.shell.process.die_with_parent), so no run outlives it.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+
+from compose.run.collector import Collector
+from compose.run.toml_out import scenario_to_toml
+from protocol.errors import OUTCOME_EXIT, CosimError, ExitCode
+from protocol.keys import RunKeys
+from protocol.scenario import Scenario
+from protocol.shell.certs import make_certs
+from protocol.shell.process import PARENT_ENV
+
+__all__ = ["Child", "LOWLATENCY_MAX_OBSTACLES", "UpResult", "free_port", "lowlatency_for",
+           "stack_cpu", "up"]
+
+EXIT_CODES = OUTCOME_EXIT
+"""Exit status by outcome: world_sim's, and so that of `cosim run` and `cosim up`."""
+OUTCOMES: dict[int, str] = {code: outcome for outcome, code in EXIT_CODES.items()}
+WORLD_EXIT_CODES = frozenset({*OUTCOME_EXIT.values(), ExitCode.BAD_INPUT,
+                              ExitCode.PEER_UNAVAILABLE, ExitCode.STOPPED})
+"""world_sim's documented exit codes; any other (a crash) is reported as CHILD_DIED."""
+ROUTER_START_TIMEOUT = 15.0
+STOP_GRACE = 5.0
+LOWLATENCY_MAX_OBSTACLES = 100
+"""Worlds up to this many obstacles run on Zenoh's lowlatency transport: their largest
+payload, a frame's track list, is about 27 KB at 100 (267 bytes a track), inside what a
+lowlatency link carries (protocol.shell.session.LOWLATENCY_PAYLOAD_MAX); bigger worlds take
+the default transport, which fragments."""
+
+
+def lowlatency_for(scenario: Scenario, router: bool = False) -> bool:
+    """Whether ``up`` puts a run on the lowlatency transport by default: peers only (no
+    router) and at most LOWLATENCY_MAX_OBSTACLES obstacles."""
+    return not router and scenario.obstacles.count <= LOWLATENCY_MAX_OBSTACLES
+
+
+def free_port() -> int:
+    """A TCP port on 127.0.0.1 that was free a moment ago."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@dataclass
+class Child:
+    """One started process (its own process group), its log file and how it ended."""
+
+    name: str
+    popen: subprocess.Popen[bytes]
+    log_path: Path
+
+    @property
+    def running(self) -> bool:
+        return self.popen.poll() is None
+
+    def signal(self, sig: signal.Signals) -> None:
+        """Send ``sig`` to the whole process group while it runs."""
+        if self.running:
+            os.killpg(self.popen.pid, sig)
+
+    def kill(self) -> int:
+        """SIGKILL the process group and reap it."""
+        self.signal(signal.SIGKILL)
+        return int(self.popen.wait())
+
+    def stop(self, grace: float = STOP_GRACE) -> int:
+        """SIGINT the process group (SIGCONT first: a stopped process cannot handle it),
+        SIGKILL after ``grace`` s; the exit status."""
+        if self.running:
+            self.signal(signal.SIGCONT)
+            self.signal(signal.SIGINT)
+            try:
+                self.popen.wait(grace)
+            except subprocess.TimeoutExpired:
+                self.kill()
+        return int(self.popen.returncode)
+
+    def log(self) -> str:
+        return self.log_path.read_text(errors="replace") if self.log_path.exists() else ""
+
+    def tail(self, lines: int = 15) -> str:
+        return "\n".join(f"    {line}" for line in self.log().splitlines()[-lines:])
+
+
+@dataclass
+class UpResult:
+    """What ``cosim up`` saw: the outcome, the exit code and the collected episode."""
+
+    outcome: str
+    exit_code: int
+    collector: Collector
+    log_dir: Path
+    exit_codes: dict[str, int] = field(default_factory=dict)
+    logs_kept: bool = True
+    """False when ``up`` made ``log_dir`` itself and removed it after a clean run."""
+
+    @property
+    def logs(self) -> str:
+        """Where the processes' logs are, for a report line (not a removed folder)."""
+        if self.logs_kept:
+            return f"logs in {self.log_dir}"
+        return "logs removed after a clean run; cosim up --log-dir keeps them"
+
+
+def _wait_for_listener(child: Child, port: int, timeout: float) -> None:
+    """Block until ``child`` accepts TCP on ``port``: Zenoh clients fail at once otherwise."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if child.popen.poll() is not None:
+            raise CosimError(f"{child.name} exited with code {child.popen.returncode} before "
+                             f"listening on port {port}:\n{child.tail()}")
+        with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+            if s.connect_ex(("127.0.0.1", port)) == 0:
+                return
+        time.sleep(0.05)
+    child.stop()
+    raise CosimError(f"{child.name} did not listen on port {port} within {timeout:.0f} s")
+
+
+def spawn(name: str, module: str, args: list[str], log_dir: Path,
+          cpu: int | None = None) -> Child:
+    """Start ``python -m module`` in its own process group, dying with this process;
+    with ``cpu``, on that CPU only (set before the interpreter has started a thread, so
+    Zenoh's threads inherit it)."""
+    log_path = log_dir / f"{name}.log"
+    env = {**os.environ, PARENT_ENV: str(os.getpid())}  # see protocol.shell.process.die_with_parent
+    with log_path.open("wb") as log:
+        popen = subprocess.Popen([sys.executable, "-m", module, *args], stdout=log,
+                                 stderr=subprocess.STDOUT, start_new_session=True, env=env)
+    if cpu is not None:
+        os.sched_setaffinity(popen.pid, {cpu})
+    return Child(name, popen, log_path)
+
+
+def stack_cpu(scenario: Scenario) -> int | None:
+    """The CPU ``up`` runs world_sim, uav_observer and ugv_planner on by default: in
+    lockstep, on a host where this process may use two CPUs or more, the first of them;
+    else None (where the scheduler likes).
+
+    A lockstep frame passes through the three processes one after another, so they never
+    need two CPUs at once, and a process waking another on the same CPU is much cheaper
+    than across CPUs (docs/performance.md: on 2 vCPUs it raised the lockstep frame rate
+    at 10 obstacles by about a fifth and cut the round trip's median by a third). The
+    launcher's own session and a recorder stay unpinned."""
+    allowed = sorted(os.sched_getaffinity(0))
+    if scenario.timing.mode != "lockstep" or len(allowed) < 2:
+        return None
+    return allowed[0]
+
+
+def stop_all(children: list[Child]) -> dict[str, int]:
+    """SIGINT every child at once, then reap each (SIGKILL after STOP_GRACE)."""
+    for child in children:
+        child.signal(signal.SIGINT)
+    return {c.name: c.stop() for c in reversed(children)}
+
+
+def up(scenario: Scenario, run: str, record: str | None = None, router: bool = False,
+       log_dir: str | Path | None = None, log_level: str = "INFO",
+       status: Callable[[str], None] | None = print, start_timeout: float = 60.0,
+       secure: str | Path | None = None, port: int | None = None,
+       lowlatency: bool | None = None, cpu: int | None | Literal["auto"] = "auto"
+       ) -> UpResult:
+    """Run one mission as separate processes; ``status`` gets the per-second lines.
+
+    Without ``log_dir`` the logs go to a new ``cosim-<run>-*`` folder in the temporary
+    directory, removed after a run whose processes all ended cleanly and kept (its path
+    on stderr) when one failed.
+
+    ``secure`` is a folder of certificates (``cosim certs``; made in the log folder
+    when it holds none): every link is then TLS with mutual authentication and every
+    process enforces the run's ACL (protocol.shell.session.access_control).
+
+    ``lowlatency`` puts every process of the run, and the launcher's own session, on
+    Zenoh's lowlatency transport; None (the default) does so for worlds of up to
+    LOWLATENCY_MAX_OBSTACLES obstacles without a router.
+
+    ``cpu`` is the CPU world_sim, uav_observer and ugv_planner run on: "auto" (the
+    default) is :func:`stack_cpu`'s choice, None leaves them to the scheduler.
+    """
+    keys = RunKeys(run)
+    logs = Path(log_dir) if log_dir else Path(tempfile.mkdtemp(prefix=f"cosim-{run}-"))
+    logs.mkdir(parents=True, exist_ok=True)
+    scenario_file = logs / "scenario.toml"
+    scenario_file.write_text(scenario_to_toml(scenario))
+    port = port or free_port()
+    endpoint = f"{'tls' if secure is not None else 'tcp'}/127.0.0.1:{port}"
+    common = ["--run", run, "--log-level", log_level]
+    certs = None if secure is None else _certs(Path(secure))
+    if certs is not None:
+        common += ["--secure", str(certs)]
+    if lowlatency is None:
+        lowlatency = lowlatency_for(scenario, router)
+    if cpu == "auto":
+        cpu = stack_cpu(scenario)
+    if lowlatency:
+        common.append("--zenoh-lowlatency")
+    joins = ["--zenoh-mode", "client", "--connect", endpoint] if router else ["--connect", endpoint]
+    children: list[Child] = []
+    try:
+        if router:
+            children.append(spawn("router", "compose.run.router",
+                                  ["--listen", endpoint, "--log-level", log_level,
+                                   *(["--secure", str(certs)] if certs else [])], logs))
+            _wait_for_listener(children[-1], port, ROUTER_START_TIMEOUT)
+        waits = ["uav_observer", "ugv_planner", "launcher"] + (["recorder"] if record else [])
+        world_join = joins if router else ["--listen", endpoint]
+        children.append(spawn("world_sim", "world_sim.process",
+                              ["--scenario", str(scenario_file), *common, *world_join,
+                               "--wait-for", ",".join(waits),
+                               "--start-timeout", str(start_timeout)], logs, cpu))
+        for name, module in (("uav_observer", "uav_observer.process"),
+                             ("ugv_planner", "ugv_planner.process")):
+            children.append(spawn(name, module, [*common, *joins], logs, cpu))
+        if record:
+            children.append(spawn("recorder", "compose.record.recorder",
+                                  [*common, *joins, "--out", record, "--from-frame-0"], logs))
+        with Collector(keys, endpoint, scenario.waypoints, client=router,
+                       secure=None if certs is None else str(certs),
+                       lowlatency=lowlatency) as collector:
+            result = _supervise(children, collector, logs, status)
+    except BaseException:
+        stop_all(children)
+        raise
+    if log_dir is None:
+        _tidy(result)
+    return result
+
+
+def _tidy(result: UpResult) -> None:
+    """Remove the temporary log folder of a clean run; say where a failed run's logs are."""
+    if result.outcome in OUTCOME_EXIT:
+        shutil.rmtree(result.log_dir, ignore_errors=True)
+        result.logs_kept = False
+    else:
+        _warn(f"logs kept in {result.log_dir}")
+
+
+def _certs(folder: Path) -> Path:
+    """``folder`` if it holds a run's certificates, else new ones made in it."""
+    if not (folder / "ca.pem").is_file():
+        make_certs(folder)
+    return folder
+
+
+def _supervise(children: list[Child], collector: Collector, logs: Path,
+               status: Callable[[str], None] | None) -> UpResult:
+    world = next(c for c in children if c.name == "world_sim")
+    next_status = time.monotonic() + 1.0
+    while world.popen.poll() is None:
+        collector.pump(0.1)
+        for child in children:
+            code = child.popen.poll()
+            if child is not world and code is not None:
+                return _abort(children, collector, logs, child, status)
+        if status is not None and time.monotonic() >= next_status:
+            next_status += 1.0
+            status(collector.status_line())
+    code = int(world.popen.returncode)
+    collector.pump(0.3)
+    codes = stop_all(children)
+    codes["world_sim"] = code
+    outcome = OUTCOMES.get(code, "error")
+    if outcome == "error":
+        _warn(f"world_sim exited with code {code}; log tail ({world.log_path}):\n{world.tail()}")
+    exit_code = code if code in WORLD_EXIT_CODES else ExitCode.CHILD_DIED
+    recorder = next((c for c in children if c.name == "recorder"), None)
+    if recorder is not None and codes["recorder"] != 0:
+        _warn(f"recorder: {_last_line(recorder)}")
+        died = (ExitCode.RECORDING_INCOMPLETE
+                if codes["recorder"] == ExitCode.RECORDING_INCOMPLETE else ExitCode.CHILD_DIED)
+        return UpResult("error", died, collector, logs, codes)
+    return UpResult(outcome, exit_code, collector, logs, codes)
+
+
+def _last_line(child: Child) -> str:
+    lines = child.log().splitlines()
+    errors = [line for line in lines if " ERROR " in line]
+    return (errors or lines or [f"exited with code {child.popen.returncode}"])[-1]
+
+
+def _warn(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)
+
+
+def _abort(children: list[Child], collector: Collector, logs: Path, dead: Child,
+           status: Callable[[str], None] | None) -> UpResult:
+    code = dead.popen.returncode
+    _warn(f"{dead.name} died with exit code {code}; log tail ({dead.log_path}):\n{dead.tail()}")
+    codes = stop_all(children)
+    return UpResult("error", ExitCode.CHILD_DIED, collector, logs, codes)

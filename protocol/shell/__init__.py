@@ -1,0 +1,1 @@
+"""The I/O half of protocol: Zenoh sessions, process shells, identities, certificates."""
