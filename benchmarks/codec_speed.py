@@ -11,11 +11,12 @@ from __future__ import annotations
 import argparse
 import sys
 import timeit
-from typing import Any
+from collections.abc import Hashable
+from typing import Any, cast
 
 import msgpack
 
-from protocol.codec import _checker, decode, encode
+from protocol.codec import checker, decode, encode
 from protocol.messages import ObstacleTruth, Track, TrackList, VehicleState, WorldTruth
 
 
@@ -44,7 +45,7 @@ def main() -> int:
     for n in args.counts:
         for msg in samples(n):
             cls, payload = type(msg), encode(msg)
-            check = _checker(cls)
+            check = checker(cast(Hashable, cls))
 
             def full(payload: bytes = payload, check: Any = check, name: str = cls.__name__
                      ) -> Any:

@@ -19,7 +19,7 @@ import sys
 import time
 from pathlib import Path
 
-from compose.study.sweep import Grid, SweepTask, _episode, _execute, tasks_of
+from compose.study.sweep import Grid, SweepTask, episode_row, execute, tasks_of
 from protocol.scenario import Scenario, load_scenario
 
 SCENARIO = Path(__file__).resolve().parent.parent / "compose" / "scenarios" / "paper.toml"
@@ -31,7 +31,7 @@ FULL_EPISODES = 50_000
 def measure(base: Scenario, tasks: list[SweepTask], workers: int) -> tuple[float, int]:
     """Wall seconds and total frames for ``tasks`` on ``workers`` processes."""
     start = time.perf_counter()
-    rows = _execute((base, None), tasks, (workers, "local", None), None, 0)
+    rows = execute((base, None), tasks, (workers, "local", None), None, 0)
     frames = sum(int(row["ticks"]) for _, row in rows)
     return time.perf_counter() - start, frames
 
@@ -40,7 +40,7 @@ def profile(base: Scenario, tasks: list[SweepTask], top: int) -> str:
     prof = cProfile.Profile()
     prof.enable()
     for task in tasks:
-        _episode((base, task, None))
+        episode_row((base, task, None))
     prof.disable()
     out = io.StringIO()
     pstats.Stats(prof, stream=out).sort_stats("tottime").print_stats(top)

@@ -87,7 +87,7 @@ def decode(data: bytes | bytearray | memoryview, kind: type[M] | str) -> M:
     try:
         fast: M = _fast(hint)(raw)
     except _Doubt:
-        slow: M = _checker(hint)(raw, name)
+        slow: M = checker(hint)(raw, name)
         return slow
     return fast
 
@@ -179,7 +179,7 @@ Fast = Callable[[Any], Any]
 
 @cache
 def _fast(hint: Any) -> Fast:
-    """Like :func:`_checker`, but for exact data only, raising :class:`_Doubt` otherwise."""
+    """Like :func:`checker`, but for exact data only, raising :class:`_Doubt` otherwise."""
     if dataclasses.is_dataclass(hint):
         return _fast_dataclass(typing.cast(type[Any], hint))
     if typing.get_origin(hint) is tuple:
@@ -311,7 +311,7 @@ def _fast_field(hint: Any, v: str, i: int, env: dict[str, Any]) -> list[str]:
 
 
 @cache
-def _checker(hint: Any) -> Check:
+def checker(hint: Any) -> Check:
     """Build (once per type) a function that validates plain data against ``hint``."""
     if dataclasses.is_dataclass(hint):
         return _dataclass_checker(typing.cast(type[Any], hint))
@@ -363,7 +363,7 @@ def _tuple_checker(hint: Any) -> Check:
     args = typing.get_args(hint)
     if len(args) != 2 or args[1] is not Ellipsis:
         raise TypeError(f"only tuple[X, ...] fields are supported, got {hint!r}")
-    item = _checker(args[0])
+    item = checker(args[0])
 
     def check(value: Any, path: str) -> tuple[Any, ...]:
         if not isinstance(value, list | tuple):
@@ -376,7 +376,7 @@ def _tuple_checker(hint: Any) -> Check:
 
 def _dataclass_checker(cls: type[Any]) -> Check:
     hints = typing.get_type_hints(cls)
-    fields = [(f.name, _checker(hints[f.name])) for f in dataclasses.fields(cls)]
+    fields = [(f.name, checker(hints[f.name])) for f in dataclasses.fields(cls)]
     names = {name for name, _ in fields}
 
     def check(value: Any, path: str) -> Any:

@@ -29,3 +29,14 @@ def real_flight_log() -> Path:
         pytest.skip(f"real flight log {path} is absent: set {REAL_TLOG_ENV}=/path/to/"
                     f"{REAL_TLOG_DEFAULT.name} (default: ../shared/data/ beside the repository)")
     return path
+
+
+INTEGRATION_DIR = Path(__file__).resolve().parent / "integration"
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Everything under tests/integration/ is ``integration``, so ``-m "not integration"``
+    is the fast subset (unit, architecture, regression) whatever a new file forgets."""
+    for item in items:
+        if INTEGRATION_DIR in Path(str(item.fspath)).parents:
+            item.add_marker(pytest.mark.integration)

@@ -4,7 +4,13 @@
   ``protocol`` (and libraries), never another component or ``compose``.
 - ``protocol`` imports no component and not ``compose``.
 - Functional core, thin shell: a component's core modules (all but ``process.py`` and
-  anything under a ``shell`` or ``process`` name) import no I/O module.
+  anything under a ``shell`` or ``process`` name) import no I/O module, and neither does
+  ``protocol``'s pure half (everything outside ``protocol/shell/``); no core imports a
+  ``protocol.shell`` module either.
+- Private stays private: no module of the project's packages or its benchmarks imports a
+  ``_private`` name from another top-level package, or reads a ``_private`` attribute of
+  anything but ``self``/``cls`` (tests are exempt: a unit test may look inside the one
+  module it tests).
 
 Every ``import`` and ``from ... import`` counts, wherever it is (inside functions, under
 ``if TYPE_CHECKING``, in ``try``), relative imports are resolved against the importing
@@ -130,12 +136,46 @@ def is_shell(module_name: str) -> bool:
     return any(part in SHELL_NAMES for part in module_name.split(".")[1:])
 
 
+def _is_io(target: str) -> bool:
+    return target.partition(".")[0] in IO_MODULES or is_shell(target) and target.startswith(
+        f"{PROTOCOL}.")
+
+
 def io_violations(modules: list[Module]) -> list[Import]:
     found = []
     for module in modules:
-        if module.name.partition(".")[0] in COMPONENTS and not is_shell(module.name):
-            found += [imp for imp in imports_of(module) if imp.top in IO_MODULES]
+        if module.name.partition(".")[0] in {*COMPONENTS, PROTOCOL} and not is_shell(module.name):
+            found += [imp for imp in imports_of(module) if _is_io(imp.target)]
     return found
+
+
+OWN_TOPS = frozenset({*COMPONENTS, PROTOCOL, COMPOSE})
+THIRD_PARTY_PRIVATE = frozenset({"_timestamp"})
+"""Private attributes of libraries' objects that their own docs tell users to read
+(pymavlink's message ``_timestamp``)."""
+
+
+def private_violations(modules: list[Module]) -> list[Import]:
+    """``from other_package import _x`` and ``obj._x`` on anything but ``self``/``cls``."""
+    found = []
+    for module in modules:
+        top = module.name.partition(".")[0]
+        for node in ast.walk(ast.parse(module.source)):
+            if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                theirs = node.module.partition(".")[0]
+                found += [Import(module.name, f"{node.module}.{a.name}", node.lineno)
+                          for a in node.names if _private(a.name)
+                          and theirs in OWN_TOPS and theirs != top]
+            elif (isinstance(node, ast.Attribute) and _private(node.attr)
+                  and node.attr not in THIRD_PARTY_PRIVATE
+                  and not (isinstance(node.value, ast.Name) and node.value.id in {"self", "cls"})):
+                found.append(Import(module.name, f"{ast.unparse(node.value)}.{node.attr}",
+                                    node.lineno))
+    return found
+
+
+def _private(name: str) -> bool:
+    return name.startswith("_") and not name.startswith("__")
 
 
 # ------------------------------------------------------------------ walking the repository
@@ -174,12 +214,18 @@ def test_package_imports_no_other_component_nor_compose(package: str) -> None:
     assert not violations, _report(f"{package} breaks the component rule", violations)
 
 
-@pytest.mark.parametrize("package", COMPONENTS)
+@pytest.mark.parametrize("package", [*COMPONENTS, PROTOCOL])
 def test_cores_import_no_io_module(package: str) -> None:
     violations = io_violations(walk(package))
     cores = [m.name for m in walk(package) if not is_shell(m.name)]
     print(f"{package} cores checked: {', '.join(cores) or '(none yet)'}")
     assert not violations, _report(f"{package} cores import I/O modules", violations)
+
+
+@pytest.mark.parametrize("package", [*COMPONENTS, PROTOCOL, COMPOSE, "benchmarks"])
+def test_no_module_reaches_into_another_packages_private_names(package: str) -> None:
+    violations = private_violations(walk(package))
+    assert not violations, _report(f"{package} reaches into private names", violations)
 
 
 # ------------------------------------------------------------------ the checker can fail
@@ -271,9 +317,31 @@ def test_other_modules_are_cores(name: str) -> None:
     assert not is_shell(name)
 
 
-def test_protocol_is_not_held_to_the_core_io_rule() -> None:
+def test_protocol_shell_is_not_held_to_the_core_io_rule() -> None:
     shell = _module("protocol.shell.session", "import zenoh\nimport threading")
     assert io_violations([shell]) == []
+
+
+@pytest.mark.parametrize(("name", "source", "target"), [
+    ("protocol.codec", "import logging", "logging"),
+    ("protocol.mavlink", "from protocol.shell.session import open_session",
+     "protocol.shell.session"),
+    ("ugv_planner.planner", "from protocol.shell import trace", "protocol.shell"),
+])
+def test_the_pure_half_and_cores_may_not_reach_io(name: str, source: str, target: str) -> None:
+    assert [v.target for v in io_violations([_module(name, source)])] == [target]
+
+
+@pytest.mark.parametrize(("name", "source", "found"), [
+    ("compose.study.fuzz", "def f(observer):\n    observer._pump(0.0)\n", ["observer._pump"]),
+    ("benchmarks.codec_speed", "from protocol.codec import _checker\n",
+     ["protocol.codec._checker"]),
+    ("compose.run.x", "from compose.study.sweep import _episode\n", []),
+    ("ugv_planner.x", "class A:\n    def f(self):\n        return self._p, cls._q\n", []),
+    ("ugv_planner.x", "def f(m):\n    return m._timestamp, m.__dict__\n", []),
+])
+def test_private_names_rule_can_fail(name: str, source: str, found: list[str]) -> None:
+    assert [v.target for v in private_violations([_module(name, source)])] == found
 
 
 def test_walk_reads_a_package_tree(tmp_path: Path) -> None:

@@ -150,10 +150,10 @@ class ObserverShell:
         ``_busy``: on the loop's thread or, through :meth:`_direct`, a subscriber's)."""
         if TRACE:
             mark("step")
-        self._pump(0.0)
+        self.pump(0.0)
         if not self.pending:  # keep the pose queue drained, also before frame 0
             self.book.add(self.source.poll(0.0))
-        for truth, pose in self._ready(self.lockstep):
+        for truth, pose in self.ready(self.lockstep):
             tracks = self._update(truth, pose)
             if TRACE:
                 mark("updated")
@@ -221,7 +221,7 @@ class ObserverShell:
         if self.pending and not (self.inbox.direct is not None and self._direct()):
             self.inbox.nudge()
 
-    def _pump(self, timeout: float) -> None:
+    def pump(self, timeout: float) -> None:
         for item in take(self.inbox, timeout):
             if TRACE:
                 mark("decode")
@@ -234,7 +234,7 @@ class ObserverShell:
                 self.counts["dropped"] += 1
                 self.log.warning("dropped a sample on %s: %s", item.key, exc)
 
-    def _ready(self, lockstep: bool) -> list[tuple[WorldTruth, VehicleState]]:
+    def ready(self, lockstep: bool) -> list[tuple[WorldTruth, VehicleState]]:
         """Truth frames to process now, each with the drone pose to use."""
         if not lockstep and self.pending:
             del self.pending[:-1]  # realtime: only the newest frame

@@ -186,8 +186,8 @@ def entry_points(samples: Samples, shells: dict[str, Any]) -> dict[str, dict[str
         return target
 
     def observe() -> None:
-        observer._pump(0.0)
-        observer._ready(True)
+        observer.pump(0.0)
+        observer.ready(True)
         del observer.pending[:-2]
 
     return {

@@ -103,7 +103,7 @@ def tasks_of(base: Scenario, grid: Grid, trials: int) -> list[SweepTask]:
     return tasks
 
 
-def _episode(job: tuple[Scenario, SweepTask, float | None]
+def episode_row(job: tuple[Scenario, SweepTask, float | None]
              ) -> tuple[SweepTask, dict[str, Any]]:
     base, task, layout = job
     placed = random_layout(base, task.seed, layout) if layout is not None else {}
@@ -231,7 +231,7 @@ def _run_tasks(base: tuple[Scenario, float | None], todo: list[SweepTask],
         t_writer = csv.writer(tf)
         if tf.tell() == 0:
             t_writer.writerow([*head, *TIMING_COLUMNS])
-        for task, row in _execute(base, todo, how, progress, already):
+        for task, row in execute(base, todo, how, progress, already):
             ident = [task.seed, task.trial, *(v for _, v in task.cell)]
             record: dict[str, Any] = dict.fromkeys(fieldnames, "")
             record.update(zip(head, ident, strict=True))
@@ -246,7 +246,7 @@ def _run_tasks(base: tuple[Scenario, float | None], todo: list[SweepTask],
     return results
 
 
-def _execute(base: tuple[Scenario, float | None], todo: list[SweepTask],
+def execute(base: tuple[Scenario, float | None], todo: list[SweepTask],
              how: tuple[int, str, str | None],
              progress: Callable[[Iterable[Any], int, int], Iterable[Any]] | None,
              already: int) -> Iterator[tuple[SweepTask, dict[str, Any]]]:
@@ -255,16 +255,16 @@ def _execute(base: tuple[Scenario, float | None], todo: list[SweepTask],
     if executor == "dask":
         from compose.study.sweep_dask import run_on_dask
 
-        stream: Iterable[Any] = run_on_dask(_episode, jobs, scheduler, workers)
+        stream: Iterable[Any] = run_on_dask(episode_row, jobs, scheduler, workers)
         yield from (progress(stream, len(jobs), already) if progress else stream)
         return
     if workers <= 1:
-        stream = map(_episode, jobs)
+        stream = map(episode_row, jobs)
         yield from (progress(stream, len(jobs), already) if progress else stream)
         return
     ctx = multiprocessing.get_context("fork")
     with ctx.Pool(workers, initializer=_worker_signals) as pool:
-        stream = pool.imap_unordered(_episode, jobs, chunksize=8)
+        stream = pool.imap_unordered(episode_row, jobs, chunksize=8)
         yield from (progress(stream, len(jobs), already) if progress else stream)
 
 

@@ -85,7 +85,7 @@ def add_common_arguments(parser: argparse.ArgumentParser, listens: bool = False)
                         help=f"Zenoh listen endpoint, repeatable (default: {default_listen})")
     parser.add_argument("--connect", action="append", metavar="ENDPOINT",
                         help=f"Zenoh connect endpoint, repeatable (default: {default_connect})")
-    parser.set_defaults(_default_listen=default_listen, _default_connect=default_connect)
+    parser.set_defaults(zenoh_default_listen=default_listen, zenoh_default_connect=default_connect)
     parser.add_argument("--zenoh-lowlatency", action="store_true",
                         help="Zenoh's lowlatency transport (QoS off): less latency per "
                              "sample, but no payload above 48 KiB (about 180 tracks); "
@@ -128,8 +128,8 @@ def transport_options(args: argparse.Namespace, identity: str) -> TransportOptio
     def default(endpoints: list[str]) -> list[str]:
         return [_tls(e) for e in endpoints] if args.secure else endpoints
 
-    listen = args.listen if args.listen is not None else default(args._default_listen)
-    connect = args.connect if args.connect is not None else default(args._default_connect)
+    listen = args.listen if args.listen is not None else default(args.zenoh_default_listen)
+    connect = args.connect if args.connect is not None else default(args.zenoh_default_connect)
     if args.zenoh_mode == "client":
         listen = []
     for endpoint in (*listen, *connect):

@@ -16,8 +16,9 @@ from pathlib import Path
 from typing import Any
 
 from protocol.errors import CosimError, ProtocolError
-from protocol.mavlink import LinkSilence, check_link_url, state_from
+from protocol.mavlink import check_link_url, state_from
 from protocol.messages import VehicleState
+from protocol.shell.silence import LinkSilence
 
 __all__ = ["MavlinkLinkSource", "SystemFilter", "TlogUavSource", "read_tlog_poses"]
 

@@ -18,7 +18,8 @@ import time
 from typing import Any
 
 from protocol.errors import CosimError
-from protocol.mavlink import UGV_SYSTEM, LinkSilence, check_link_url
+from protocol.mavlink import UGV_SYSTEM, check_link_url
+from protocol.shell.silence import LinkSilence
 
 __all__ = ["HEARTBEAT_LOSS", "VehicleLink"]
 

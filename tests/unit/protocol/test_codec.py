@@ -537,10 +537,10 @@ def test_encoding_is_what_msgpack_makes_of_the_fields(msg: Message) -> None:
 
 @given(messages)
 def test_fast_decoder_builds_what_the_full_checker_builds(msg: Message) -> None:
-    from protocol.codec import _checker, _Doubt, _fast
+    from protocol.codec import _Doubt, _fast, checker
 
     raw = msgpack.unpackb(encode(msg), raw=False)
-    full = _checker(type(msg))(raw, "")
+    full = checker(type(msg))(raw, "")
     try:
         fast = _fast(type(msg))(raw)
     except _Doubt:  # only finite floats whose sum overflows are declined

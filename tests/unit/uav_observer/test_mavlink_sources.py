@@ -11,8 +11,9 @@ from pathlib import Path
 import pytest
 
 from protocol.errors import CosimError
-from protocol.mavlink import LinkSilence, MavlinkWriter
+from protocol.mavlink import MavlinkWriter
 from protocol.messages import VehicleState
+from protocol.shell.silence import LinkSilence
 from uav_observer.shell.mavlink_sources import MavlinkLinkSource, TlogUavSource
 
 ROOT = Path(__file__).resolve().parents[3]

@@ -240,7 +240,7 @@ def test_lockstep_with_a_real_source_uses_the_newest_pose_without_waiting() -> N
     chosen = []
     for tick in range(3):
         observer.pending.append((truth(tick), time.monotonic()))
-        chosen += observer._ready(lockstep=True)
+        chosen += observer.ready(lockstep=True)
     assert chosen == [(truth(0), p1), (truth(1), p1), (truth(2), p3)]
     assert source.polled_at == [0.0, 0.1, 0.2]  # polled at each frame's own time
     assert observer.counts["pose_late"] == 0
@@ -250,25 +250,25 @@ def test_lockstep_with_the_simulated_uav_pairs_each_frame_with_its_own_pose() ->
     p0, p1, p2 = pose(0.0, 0.0), pose(1.0, 1.0), pose(2.0, 2.0)
     observer = shell(FakeUavSource([[(0, p0), (1, p1), (2, p2)]]))
     observer.pending += [(truth(0), time.monotonic()), (truth(1), time.monotonic())]
-    assert observer._ready(lockstep=True) == [(truth(0), p0), (truth(1), p1)]
+    assert observer.ready(lockstep=True) == [(truth(0), p0), (truth(1), p1)]
 
 
 def test_lockstep_with_the_simulated_uav_waits_for_a_missing_pose_then_uses_the_newest() -> None:
     p0 = pose(0.0, 0.0)
     observer = shell(FakeUavSource([[(0, p0)]]))
     observer.pending.append((truth(1), time.monotonic()))
-    assert observer._ready(lockstep=True) == []
+    assert observer.ready(lockstep=True) == []
     assert len(observer.pending) == 1
     observer.pending[0] = (truth(1), time.monotonic() - 2 * POSE_WAIT)
-    assert observer._ready(lockstep=True) == [(truth(1), p0)]
+    assert observer.ready(lockstep=True) == [(truth(1), p0)]
     assert observer.counts["pose_late"] == 1
 
 
 def test_no_frame_is_processed_before_the_first_pose() -> None:
     observer = shell(FakeUavSource([[], [(None, pose(1.0, 1.0))]]))
     observer.pending.append((truth(0), time.monotonic()))
-    assert observer._ready(lockstep=True) == []
-    assert observer._ready(lockstep=True) == [(truth(0), pose(1.0, 1.0))]
+    assert observer.ready(lockstep=True) == []
+    assert observer.ready(lockstep=True) == [(truth(0), pose(1.0, 1.0))]
 
 
 def test_realtime_processes_only_the_newest_frame_with_the_newest_pose() -> None:
@@ -276,7 +276,7 @@ def test_realtime_processes_only_the_newest_frame_with_the_newest_pose() -> None
     source = FakeUavSource([[(None, p0), (None, p1)]])
     observer = shell(source)
     observer.pending += [(truth(k), time.monotonic()) for k in range(3)]
-    assert observer._ready(lockstep=False) == [(truth(2), p1)]
+    assert observer.ready(lockstep=False) == [(truth(2), p1)]
     assert observer.pending == []
     assert source.polled_at == [0.2]
 
