@@ -80,13 +80,19 @@ class UgvConfig:
 
 @dataclass(frozen=True, slots=True)
 class UavConfig:
-    """The helper drone body: hovers over a point or follows the UGV."""
+    """The helper drone body: hovers over a point, follows the UGV, or surveys the map."""
 
-    mode: Literal["hover", "follow"] = "hover"
+    mode: Literal["hover", "follow", "survey"] = "hover"
+    """``survey``: a lawnmower over the whole map (lanes along x, ``survey_spacing`` apart,
+    from the map's corner at the origin) at ``max_speed``, then to the hover point, so the
+    observer can map the terrain before and while the UGV drives."""
     hover_point: Point = (5.0, 5.0)
     altitude: float = 12.0
     """Height above ground (m); the NED z is its negative."""
     max_speed: float = 8.0
+    survey_spacing: float = 4.0
+    """Distance between survey lanes (m); keep it below the footprint's width so lanes
+    overlap."""
 
 
 @dataclass(frozen=True, slots=True)

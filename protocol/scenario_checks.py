@@ -68,6 +68,7 @@ def check_ranges(s: Scenario) -> None:
     _require(0 < lo <= hi, "obstacles.segment_duration", o.segment_duration,
              "must be [min, max] with 0 < min <= max")
     _require(o.start_clearance >= 0, "obstacles.start_clearance", o.start_clearance, "must be >= 0")
+    _require(s.uav.survey_spacing > 0, "uav.survey_spacing", s.uav.survey_spacing, "must be > 0")
     _require(p.critical_radius >= u.radius, "planner.critical_radius", p.critical_radius,
              f"must be >= ugv.radius ({u.radius}) (Sec. II-A: r_robot <= r_ca)")
     _require(p.safe_zone_distance >= u.radius / 2, "planner.safe_zone_distance",

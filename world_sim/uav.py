@@ -1,7 +1,10 @@
-"""The helper drone's body: hover over a point, or follow the UGV's ground point.
+"""The helper drone's body: hover over a point, follow the UGV, or survey the map.
 
 The UAV flies at z = -altitude (NED, z down). In ``follow`` mode it moves straight
-towards the point above the UGV, at most ``uav.max_speed`` dt per frame.
+towards the point above the UGV, at most ``uav.max_speed`` dt per frame. In ``survey``
+mode it flies a lawnmower route over the map (:func:`survey_route`) at ``max_speed`` and
+then goes to the hover point: its goal at time t is the route's point at arc length
+``max_speed * t``, so the survey is a function of time alone (no hidden leg counter).
 """
 
 from __future__ import annotations
@@ -9,22 +12,59 @@ from __future__ import annotations
 import math
 
 from protocol.messages import VehicleState
-from protocol.scenario import UavConfig
+from protocol.scenario import MapConfig, UavConfig
 
-__all__ = ["initial_uav", "uav_step"]
+__all__ = ["initial_uav", "survey_point", "survey_route", "uav_step"]
+
+Point = tuple[float, float]
 
 
-def initial_uav(cfg: UavConfig, ugv_start: tuple[float, float]) -> VehicleState:
-    """At rest at altitude over the hover point, or over the UGV's start in follow mode."""
-    x, y = cfg.hover_point if cfg.mode == "hover" else ugv_start
+def survey_route(cfg: UavConfig, area: MapConfig) -> tuple[Point, ...]:
+    """Lanes along x, ``survey_spacing`` apart and half a spacing in from the borders,
+    flown boustrophedon from the origin's corner, ending at the hover point."""
+    half = cfg.survey_spacing / 2.0
+    lanes = max(1, math.ceil(area.height / cfg.survey_spacing))
+    xs = (min(half, area.width / 2.0), max(area.width - half, area.width / 2.0))
+    route: list[Point] = []
+    for k in range(lanes):
+        y = min(half + k * cfg.survey_spacing, area.height - half)
+        a, b = xs if k % 2 == 0 else xs[::-1]
+        route += [(a, y), (b, y)]
+    route.append((float(cfg.hover_point[0]), float(cfg.hover_point[1])))
+    return tuple(route)
+
+
+def survey_point(route: tuple[Point, ...], s: float) -> Point:
+    """The point at arc length ``s`` (m) along ``route`` (its end beyond it)."""
+    for a, b in zip(route, route[1:], strict=False):
+        leg = math.dist(a, b)
+        if s <= leg:
+            f = s / leg if leg > 0.0 else 0.0
+            return a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])
+        s -= leg
+    return route[-1]
+
+
+def initial_uav(cfg: UavConfig, ugv_start: Point, route: tuple[Point, ...] = ()) -> VehicleState:
+    """At rest at altitude over the hover point, over the UGV's start in follow mode, or
+    at the start of the survey route."""
+    if cfg.mode == "survey" and route:
+        x, y = route[0]
+    else:
+        x, y = cfg.hover_point if cfg.mode == "hover" else ugv_start
     return VehicleState(x=float(x), y=float(y), z=-cfg.altitude)
 
 
 def uav_step(
-    uav: VehicleState, ugv_ground: tuple[float, float], cfg: UavConfig, dt: float
+    uav: VehicleState, ugv_ground: Point, cfg: UavConfig, dt: float,
+    t: float = 0.0, route: tuple[Point, ...] = (),
 ) -> VehicleState:
-    """Advance the drone one frame of ``dt`` (s) given the UGV's ground point (m)."""
-    goal = cfg.hover_point if cfg.mode == "hover" else ugv_ground
+    """Advance the drone one frame of ``dt`` (s) to time ``t`` (s) given the UGV's ground
+    point (m); ``route`` is the survey route in survey mode."""
+    if cfg.mode == "survey" and route:
+        goal = survey_point(route, cfg.max_speed * t)
+    else:
+        goal = cfg.hover_point if cfg.mode == "hover" else ugv_ground
     dx, dy = goal[0] - uav.x, goal[1] - uav.y
     dist = math.hypot(dx, dy)
     if dist == 0.0 and uav.vx == 0.0 and uav.vy == 0.0:

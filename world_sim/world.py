@@ -33,7 +33,7 @@ from protocol.messages import (
 from protocol.scenario import Scenario
 from world_sim.collision import ComplexArray, FloatArray, as_complex, closest_approach, separation
 from world_sim.trajectory import ObstacleField
-from world_sim.uav import initial_uav, uav_step
+from world_sim.uav import initial_uav, survey_route, uav_step
 from world_sim.ugv import TIME_EPSILON, UgvBody, arm_ugv, initial_ugv, ugv_step
 
 __all__ = ["BLOCK_FRAMES", "Outcome", "World", "segment_point_distance"]
@@ -72,7 +72,9 @@ class World:
         self._scenario = scenario
         self._field = ObstacleField(scenario)
         self._ugv: UgvBody = initial_ugv(scenario.ugv, armed)
-        self._uav: VehicleState = initial_uav(scenario.uav, scenario.ugv.start)
+        self._survey = (survey_route(scenario.uav, scenario.map)
+                        if scenario.uav.mode == "survey" else ())
+        self._uav: VehicleState = initial_uav(scenario.uav, scenario.ugv.start, self._survey)
         self._tick = 0
         self._waypoint_index = 0
         self._outcome: Outcome | None = None
@@ -168,7 +170,8 @@ class World:
         self._ugv = ugv_step(before, command, self._tick, s.ugv, s.map)
         self._tick += 1
         t = self.t
-        self._uav = uav_step(self._uav, (self._ugv.x, self._ugv.y), s.uav, s.map.dt)
+        self._uav = uav_step(self._uav, (self._ugv.x, self._ugv.y), s.uav, s.map.dt, t,
+                             self._survey)
         z, rows = self._frame(self._tick)
         a, b = (before.x, before.y), (self._ugv.x, self._ugv.y)
         self._path_length += math.dist(a, b)

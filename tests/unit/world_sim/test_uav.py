@@ -4,8 +4,21 @@ from __future__ import annotations
 
 import math
 
-from protocol.scenario import UavConfig
+import numpy as np
+import pytest
+
+from protocol.scenario import MapConfig, UavConfig
 from world_sim import initial_uav, uav_step
+from world_sim.uav import survey_point, survey_route
+
+
+def _distance_to_route(route: tuple[tuple[float, float], ...], p: np.ndarray) -> float:
+    best = math.inf
+    for a, b in zip(route, route[1:], strict=False):
+        a_, d = np.asarray(a), np.subtract(b, a)
+        f = 0.0 if not d.any() else float(np.clip(np.dot(p - a_, d) / np.dot(d, d), 0, 1))
+        best = min(best, float(np.linalg.norm(p - (a_ + f * d))))
+    return best
 
 
 def test_hover_holds_the_point_at_altitude() -> None:
@@ -30,3 +43,39 @@ def test_follow_closes_in_at_the_speed_limit_then_sits_above() -> None:
     assert distances[0] == 10.0 - 0.8
     assert distances[-1] == 0.0
     assert uav.z == -15.0
+
+
+def _survey_cfg(spacing: float = 4.0) -> UavConfig:
+    return UavConfig(mode="survey", hover_point=(5.0, 5.0), max_speed=8.0,
+                     survey_spacing=spacing)
+
+
+@pytest.mark.parametrize("spacing", [1.0, 3.0, 4.0, 7.5])
+def test_the_survey_route_passes_near_every_point(spacing: float) -> None:
+    area = MapConfig(width=20.0, height=12.0)
+    route = survey_route(_survey_cfg(spacing), area)
+    assert route[-1] == (5.0, 5.0)
+    rng = np.random.default_rng(0)
+    for p in rng.uniform((0.0, 0.0), (area.width, area.height), (200, 2)):
+        assert _distance_to_route(route[:-1], p) <= spacing / 2 * math.sqrt(2) + 1e-9
+
+
+def test_the_surveying_drone_keeps_its_speed_limit_and_ends_on_station() -> None:
+    cfg, area = _survey_cfg(), MapConfig(width=10.0, height=10.0)
+    route = survey_route(cfg, area)
+    uav = initial_uav(cfg, (0.0, 0.0), route)
+    assert (uav.x, uav.y) == route[0]
+    length = sum(math.dist(a, b) for a, b in zip(route, route[1:], strict=False))
+    frames = math.ceil(length / (cfg.max_speed * 0.1)) + 20
+    for k in range(1, frames):
+        before = uav
+        uav = uav_step(uav, (0.0, 0.0), cfg, 0.1, k * 0.1, route)
+        assert math.dist((before.x, before.y), (uav.x, uav.y)) <= cfg.max_speed * 0.1 + 1e-9
+    assert (uav.x, uav.y) == pytest.approx(cfg.hover_point)
+
+
+def test_survey_point_walks_the_route_by_arc_length() -> None:
+    route = ((0.0, 0.0), (4.0, 0.0), (4.0, 3.0))
+    assert survey_point(route, 2.0) == (2.0, 0.0)
+    assert survey_point(route, 5.5) == (4.0, 1.5)
+    assert survey_point(route, 99.0) == (4.0, 3.0)
