@@ -1,0 +1,72 @@
+"""r_ca from the environmental density, as the paper prescribes (Sec. IV, Fig. 5).
+
+Fig. 5 gives the success ratio against the number of obstacles on the paper's map for
+each critical radius, and the paper concludes that the radius should be chosen for the
+density of the environment. A :class:`RadiusTable` is that figure as data: success per
+(density, radius), where density = obstacles per free m². :func:`choose_radius`
+interpolates each radius's success linearly in density (held flat beyond the table's
+ends) and takes the best; a tie goes to the smaller radius, which detours less.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["RadiusChoice", "RadiusTable", "choose_radius", "parse_table"]
+
+
+@dataclass(frozen=True, slots=True)
+class RadiusTable:
+    """``success[i, j]``: success ratio at ``densities[i]`` (1/m², increasing) with
+    critical radius ``radii[j]`` (m, increasing)."""
+
+    densities: NDArray[np.float64]
+    radii: NDArray[np.float64]
+    success: NDArray[np.float64]
+
+
+@dataclass(frozen=True, slots=True)
+class RadiusChoice:
+    """The radius chosen (m) for ``density`` (1/m²), with its interpolated success."""
+
+    radius: float
+    density: float
+    success: float
+
+
+def choose_radius(table: RadiusTable, density: float, fallback: float) -> RadiusChoice:
+    """The best radius of ``table`` at ``density``; ``fallback`` while the density is not
+    known yet (NaN: the drone has seen nothing)."""
+    if not math.isfinite(density):
+        return RadiusChoice(fallback, density, math.nan)
+    scores = [float(np.interp(density, table.densities, table.success[:, j]))
+              for j in range(table.radii.size)]
+    best = int(np.argmax(scores))  # the first maximum: the smaller radius on a tie
+    return RadiusChoice(float(table.radii[best]), density, scores[best])
+
+
+def parse_table(text: str, free_area: float, count_key: str = "obstacles.count",
+                radius_key: str = "planner.params.critical_radius") -> RadiusTable:
+    """A table from a sweep summary CSV (one row per count and radius, a ``success``
+    column), the counts turned into densities over ``free_area`` (m²)."""
+    rows = list(csv.DictReader(io.StringIO(text)))
+    if not rows:
+        raise ValueError("the radius table has no rows")
+    missing = {count_key, radius_key, "success"} - set(rows[0])
+    if missing:
+        raise ValueError(f"the radius table lacks column(s) {', '.join(sorted(missing))}")
+    counts = sorted({float(r[count_key]) for r in rows})
+    radii = sorted({float(r[radius_key]) for r in rows})
+    success = np.full((len(counts), len(radii)), math.nan)
+    for r in rows:
+        success[counts.index(float(r[count_key])), radii.index(float(r[radius_key]))] = float(
+            r["success"])
+    if np.isnan(success).any():
+        raise ValueError("the radius table is not a full grid of counts x radii")
+    return RadiusTable(np.asarray(counts) / free_area, np.asarray(radii), success)
