@@ -6,7 +6,7 @@ import argparse
 from typing import Any
 
 from protocol.errors import ExitCode
-from protocol.shell.certs import IDENTITIES, make_certs
+from protocol.shell.certs import LEAVES, make_certs
 
 __all__ = ["add_parser"]
 
@@ -14,7 +14,7 @@ __all__ = ["add_parser"]
 def add_parser(sub: Any) -> None:
     p = sub.add_parser("certs", help="make the TLS certificates of a --secure run",
                        description="Write ca.pem and <identity>.pem/.key for "
-                                   f"{', '.join(IDENTITIES)} into DIR (EC P-256, valid 30 "
+                                   f"{', '.join(LEAVES)} (and the router with --router) into DIR (EC P-256, valid 30 "
                                    "days, names localhost, 127.0.0.1 and every --host). The "
                                    "common name of each certificate is the identity the ACL "
                                    "knows it by. Pass DIR to every process with --secure DIR.")
@@ -22,11 +22,15 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--host", action="append", default=[], metavar="NAME",
                    help="another DNS name or IP address the processes connect to "
                         "(repeatable; for runs across hosts)")
+    p.add_argument("--router", action=argparse.BooleanOptionalAction, default=False,
+                   help="also the router's certificate, for a run through cosim-router "
+                        "(only clients let it forward; a run without a router needs none)")
     p.set_defaults(handler=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    written = make_certs(args.dir, hosts=args.host)
+    written = make_certs(args.dir, hosts=args.host, router=args.router)
+    names = [*LEAVES, *(["router"] if args.router else [])]
     print(f"wrote {len(written)} files to {args.dir}: ca.pem and a certificate + key for "
-          f"{', '.join(IDENTITIES)}")
+          f"{', '.join(names)}")
     return ExitCode.SUCCESS

@@ -208,7 +208,7 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
     port = port or free_port()
     endpoint = f"{'tls' if secure is not None else 'tcp'}/127.0.0.1:{port}"
     common = ["--run", run, "--log-level", log_level]
-    certs = None if secure is None else _certs(Path(secure))
+    certs = None if secure is None else _certs(Path(secure), router)
     if certs is not None:
         common += ["--secure", str(certs)]
     if lowlatency is None:
@@ -258,10 +258,14 @@ def _tidy(result: UpResult) -> None:
         _warn(f"logs kept in {result.log_dir}")
 
 
-def _certs(folder: Path) -> Path:
-    """``folder`` if it holds a run's certificates, else new ones made in it."""
+def _certs(folder: Path, router: bool) -> Path:
+    """``folder`` if it holds a run's certificates, else new ones made in it; the
+    router's only for a run with a router (it is no use, and a risk, without one)."""
     if not (folder / "ca.pem").is_file():
-        make_certs(folder)
+        make_certs(folder, router=router)
+    elif router and not (folder / "router.pem").is_file():
+        raise CosimError(f"--secure {folder}: router.pem is missing for --router (make the "
+                         "files with `cosim certs DIR --router`)")
     return folder
 
 

@@ -18,10 +18,13 @@ from typing import Any
 
 from protocol.errors import CosimError
 
-__all__ = ["IDENTITIES", "CertPaths", "cert_paths", "make_certs"]
+__all__ = ["IDENTITIES", "LEAVES", "CertPaths", "cert_paths", "make_certs"]
 
-IDENTITIES = ("world_sim", "uav_observer", "ugv_planner", "recorder", "launcher", "router")
-"""Every process identity a run can have; each gets a certificate with this CN."""
+LEAVES = ("world_sim", "uav_observer", "ugv_planner", "recorder", "launcher")
+"""The process identities of every run; each gets a certificate with this CN."""
+IDENTITIES = (*LEAVES, "router")
+"""Every identity a run can have: the router's certificate is made only for a run that
+has a router (``make_certs(router=True)``), as only clients let it forward anything."""
 VALID_DAYS = 30
 
 
@@ -45,9 +48,10 @@ def cert_paths(folder: str | Path, identity: str) -> CertPaths:
     return paths
 
 
-def make_certs(folder: str | Path, identities: Iterable[str] = IDENTITIES,
-               hosts: Iterable[str] = ()) -> list[Path]:
-    """Write ``ca.pem`` and ``<identity>.pem/.key`` for each identity; the paths written.
+def make_certs(folder: str | Path, identities: Iterable[str] = LEAVES,
+               hosts: Iterable[str] = (), router: bool = False) -> list[Path]:
+    """Write ``ca.pem`` and ``<identity>.pem/.key`` for each identity (and the router's
+    with ``router``); the paths written.
 
     Every certificate names localhost and 127.0.0.1, plus ``hosts`` (DNS names or IP
     addresses that processes connect to across hosts: TLS checks the name connected to).
@@ -61,6 +65,7 @@ def make_certs(folder: str | Path, identities: Iterable[str] = IDENTITIES,
     if base.exists() and not base.is_dir():
         raise CosimError(f"{base} is a file, not a folder")
     base.mkdir(parents=True, exist_ok=True)
+    identities = [*identities, *(["router"] if router else [])]
     now = datetime.datetime.now(datetime.UTC)
     ca_key = ec.generate_private_key(ec.SECP256R1())
     ca_name = x509.Name([x509.NameAttribute(NameOID.COMMON_NAME, "cosim run CA")])

@@ -187,7 +187,8 @@ def _secure(conf: zenoh.Config, options: TransportOptions) -> None:
            "connect_certificate": str(paths.certificate), "connect_private_key": str(paths.key),
            "verify_name_on_connect": True}
     conf.insert_json5("transport/link/tls", json.dumps(tls))
-    conf.insert_json5("access_control", json.dumps(access_control()))
+    mode = json.loads(conf.get_json("mode") or '"peer"') or "peer"
+    conf.insert_json5("access_control", json.dumps(access_control(mode=mode)))
 
 
 PUBLISHERS = {
@@ -196,6 +197,12 @@ PUBLISHERS = {
     "ugv_planner": ("ugv/mavlink/command", "ugv/plan"),
 }
 """Who may put what (keys under ``cosim/<run>/``); every other put is denied."""
+FORWARDS = ("world/**", "ugv/mavlink/telemetry", "uav/mavlink", "uav/tracks",
+            "ugv/mavlink/command", "ugv/plan")
+"""What the router may bring in to a client (the leaves' keys, checked by the router on
+its own ingress): a client's only link is to the router, so everything reaches it as the
+router's. Nowhere else may the router's certificate put anything."""
+ROUTER = "router"
 DECLARATIONS = ["declare_subscriber", "declare_queryable", "query",
                 "declare_liveliness_subscriber", "liveliness_query"]
 
@@ -218,13 +225,22 @@ def _owned(name: str) -> list[dict[str, object]]:
     if name == "world_sim":
         rules.append(_rule("reply_world_sim", ["reply"], ["ingress"],
                            [f"{ROOT}/*/world/scenario"]))
-    if name == "router":  # it checks each leaf on ingress and forwards as itself
-        rules.append(_rule("forward_router", ["put", "delete", "reply", "liveliness_token"],
-                           ["ingress"], [f"{ROOT}/**"]))
     return rules
 
 
-def access_control(identities: Sequence[str] = IDENTITIES) -> dict[str, object]:
+def _forwarded() -> list[dict[str, object]]:
+    """Rules of what a client lets its router bring in: the leaves' puts, world_sim's
+    replies and every leaf's liveliness tokens, never a key no leaf owns."""
+    tokens = [f"{ROOT}/*/alive/*", f"{ROOT}/*/identity/world_sim/**"]
+    return [_rule("forward_router", ["put", "delete"], ["ingress"],
+                  [f"{ROOT}/*/{chunk}" for chunk in FORWARDS]),
+            _rule("forward_router_reply", ["reply"], ["ingress"],
+                  [f"{ROOT}/*/world/scenario"]),
+            _rule("forward_router_tokens", ["liveliness_token"], ["ingress"], tokens)]
+
+
+def access_control(identities: Sequence[str] = IDENTITIES, mode: str = "peer"
+                   ) -> dict[str, object]:
     """Zenoh's ``access_control`` section: deny by default, each identity its own keys.
 
     Subjects are certificate common names (mTLS), so a process is whoever holds the key
@@ -233,17 +249,23 @@ def access_control(identities: Sequence[str] = IDENTITIES) -> dict[str, object]:
     (PUBLISHERS), world_sim's replies on ``world/scenario`` and each process's own
     liveliness tokens (``alive/<name>``, world_sim's identity) are let in. An identity
     missing from ``identities`` (or no certificate of the run's CA) gets no link.
+
+    The router's certificate is a subject only of a ``client`` (``mode``), whose one link
+    is the router: it may bring in the leaves' keys (FORWARDS), having checked each leaf
+    on its own ingress. A peer or the router itself lets nothing in from it, so in a run
+    without a router, or dialling the router, that certificate commands nothing.
     """
     everything = [f"{ROOT}/**"]
+    leaves = [name for name in identities if name != ROUTER]
+    trusted = [*leaves, ROUTER] if mode == "client" and ROUTER in identities else leaves
     rules = [_rule("declare", DECLARATIONS, ["ingress", "egress"], everything),
              _rule("send", ["put", "delete", "reply", "liveliness_token"], ["egress"],
                    everything)]
-    subjects: list[dict[str, object]] = [{"id": "everyone",
-                                          "cert_common_names": list(identities)}]
+    subjects: list[dict[str, object]] = [{"id": "everyone", "cert_common_names": trusted}]
     policies: list[dict[str, object]] = [{"rules": ["declare", "send"],
                                           "subjects": ["everyone"]}]
-    for name in identities:
-        owned = _owned(name)
+    for name in trusted:
+        owned = _forwarded() if name == ROUTER else _owned(name)
         rules += owned
         subjects.append({"id": name, "cert_common_names": [name]})
         policies.append({"rules": [r["id"] for r in owned], "subjects": [name]})

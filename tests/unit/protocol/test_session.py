@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from protocol.errors import CosimError
-from protocol.shell.certs import IDENTITIES, cert_paths, make_certs
+from protocol.shell.certs import LEAVES, cert_paths, make_certs
 from protocol.shell.session import (
     GREATER_ZID,
     PUBLISHERS,
@@ -88,7 +88,34 @@ def test_the_acl_denies_by_default_and_lets_each_owner_put_its_keys() -> None:
     assert set(PUBLISHERS) == {"world_sim", "uav_observer", "ugv_planner"}
     subjects = {s["id"]: s for s in acl["subjects"]}  # type: ignore[attr-defined]
     assert subjects["ugv_planner"]["cert_common_names"] == ["ugv_planner"]
-    assert set(subjects["everyone"]["cert_common_names"]) == set(IDENTITIES)
+    assert set(subjects["everyone"]["cert_common_names"]) == set(LEAVES)
+
+
+@pytest.mark.parametrize("mode", ["peer", "router"])
+def test_the_router_certificate_is_nobody_to_a_peer_or_the_router(mode: str) -> None:
+    acl = access_control(mode=mode)
+    names = [n for s in acl["subjects"] for n in s["cert_common_names"]]  # type: ignore[attr-defined]
+    assert "router" not in names
+    assert not [r for r in acl["rules"] if "router" in str(r["id"])]  # type: ignore[attr-defined]
+
+
+def test_a_client_lets_its_router_forward_the_leaves_keys_only() -> None:
+    acl = access_control(mode="client")
+    policy = next(p for p in acl["policies"]  # type: ignore[attr-defined]
+                  if p["subjects"] == ["router"])
+    rules = [r for r in acl["rules"] if r["id"] in policy["rules"]]  # type: ignore[attr-defined]
+    puts = {k for r in rules if "put" in r["messages"] for k in r["key_exprs"]}
+    owned = {f"cosim/*/{k}" for keys in PUBLISHERS.values() for k in keys}
+    assert puts == owned
+    assert "cosim/**" not in {k for r in rules for k in r["key_exprs"]}
+
+
+def test_the_router_certificate_is_made_only_when_asked(tmp_path: Path) -> None:
+    make_certs(tmp_path / "peer")
+    assert not (tmp_path / "peer" / "router.pem").exists()
+    assert (tmp_path / "peer" / "ugv_planner.pem").is_file()
+    make_certs(tmp_path / "routed", router=True)
+    assert (tmp_path / "routed" / "router.key").stat().st_mode & 0o077 == 0
 
 
 def test_secure_configs_need_tls_endpoints_and_certificates(tmp_path: Path) -> None:
