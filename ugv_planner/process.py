@@ -27,6 +27,7 @@ from protocol.errors import ExitCode
 from protocol.keys import RunKeys
 from protocol.links import PlannerLinks
 from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
+from protocol.plausibility import obstacle_limits, ugv_limits
 from protocol.scenario import Scenario
 from protocol.shell.link_shim import shim_put
 from protocol.shell.process import (
@@ -87,7 +88,8 @@ class PlannerShell:
         # realtime: links.command on the setpoints' sending side (protocol/shell/link_shim.py)
         lockstep = scenario.timing.mode == "lockstep"
         self.links = PlannerLinks(scenario) if lockstep and not scenario.links.perfect else None
-        self.link = UgvLink(session, keys, scenario.map.dt, log, vehicle)
+        self.link = UgvLink(session, keys, scenario.map.dt, log, vehicle,
+                            (ugv_limits(scenario), obstacle_limits(scenario)))
         self.link.put_setpoint, self.command_link = shim_put(scenario, "command",
                                                              self.link.put_setpoint)
         # realtime: the observer's side held the tracks; their age is the sender's stamp's

@@ -31,6 +31,7 @@ from protocol.mavlink import (
     tick_of,
 )
 from protocol.messages import TrackList, VehicleState, VelocityCommand
+from protocol.plausibility import MotionLimits, implausible_telemetry, implausible_tracks
 from protocol.shell.session import Inbox, take
 from ugv_planner.shell.vehicle_link import VehicleLink
 
@@ -55,8 +56,12 @@ class UgvLink:
     """Subscriptions and publishers of the planner process."""
 
     def __init__(self, session: zenoh.Session, keys: RunKeys, dt: float,
-                 log: logging.Logger, vehicle: VehicleLink | None = None) -> None:
+                 log: logging.Logger, vehicle: VehicleLink | None = None,
+                 limits: tuple[MotionLimits, MotionLimits] | None = None) -> None:
         self.keys, self.dt, self.log, self.vehicle = keys, dt, log, vehicle
+        self.limits = limits
+        """(the UGV's, the obstacles') motion limits: frames that break them are not
+        believed (protocol.plausibility); None believes any motion."""
         self.inbox = Inbox(INBOX, max_payloads={keys.ugv_telemetry: PAYLOAD_MAX})
         self._subs = ExitStack()
         self._subs.enter_context(session.declare_subscriber(keys.uav_tracks, self.inbox.callback))
@@ -82,10 +87,14 @@ class UgvLink:
         self._acks: list[tuple[int, int]] = []
         self.counts = {"telemetry": 0, "tracks": 0, "setpoints": 0, "dropped": 0,
                        "time_jumps": 0, "foreign_telemetry": 0, "foreign_tracks": 0,
-                       "rearms": 0}
+                       "rearms": 0, "implausible_telemetry": 0, "implausible_tracks": 0,
+                       "track_repeats": 0}
         self.track_source: str | None = None
         """Zenoh id of the observer whose tracks are believed (the first one seen)."""
         self._newest_tick: int | None = None
+        self._believed: tuple[int, VehicleState] | None = None
+        """The newest own frame believed (tick, state)."""
+        self._believed_tracks: TrackList | None = None
         self._rewind: list[int] = []
         self._want_armed = False
         self._next_rearm = 0.0
@@ -137,8 +146,19 @@ class UgvLink:
         if self.track_source is not None:
             self.log.info("observer %s gone: taking tracks from the next one", self.track_source)
         self.track_source = None
+        self._believed_tracks = None  # a new observer's tracker numbers its own tracks
 
     def _on_tracks(self, tracks: TrackList) -> None:
+        if tracks == self._believed_tracks:  # the same list again (sent twice): no news
+            self.counts["track_repeats"] += 1
+            return
+        if self.limits is not None:
+            clock = self._newest_tick if self.vehicle is None else None  # a vehicle's own clock
+            why = implausible_tracks(self.limits[1], self._believed_tracks, tracks, clock)
+            if why is not None:
+                self.counts["implausible_tracks"] += 1
+                raise ProtocolError(f"{why}: not believed")
+        self._believed_tracks = tracks
         self.counts["tracks"] += 1
         self.tracks[tracks.tick] = tracks
         arrived = time.monotonic()
@@ -162,9 +182,27 @@ class UgvLink:
             position = by_type["LOCAL_POSITION_NED"]
             state = state_from(position, by_type.get("ATTITUDE"))
             tick = tick_of(position.time_boot_ms, self.dt)
+            self._check_motion(tick, state)
             self._check_time(tick)
+            if self._newest_tick == tick:
+                self._believed = (tick, state)
             self.telemetry[tick] = (tick, state, time.monotonic())
             self.counts["telemetry"] += 1
+
+    def _check_motion(self, tick: int, state: VehicleState) -> None:
+        """Reject a frame the UGV cannot have made from the newest one believed: moved
+        beyond its speed limit, or time run backwards within TIME_JUMP (a frame far
+        behind is :meth:`_check_time`'s: world_sim may have restarted)."""
+        last = self._believed
+        if self.limits is None or last is None:
+            return
+        why = implausible_telemetry(self.limits[0], last, tick, state)
+        if why is None and last[0] - TIME_JUMP / self.dt <= tick <= last[0] and (
+                (tick, state) != last):
+            why = f"telemetry tick {tick} after tick {last[0]}: time ran backwards"
+        if why is not None:
+            self.counts["implausible_telemetry"] += 1
+            raise ProtocolError(f"{why}: not believed")
 
     def _check_time(self, tick: int) -> None:
         """Believe a frame within TIME_JUMP of the newest one believed, else reject it.
@@ -188,6 +226,7 @@ class UgvLink:
                 for k in [k for k in self.telemetry if k > tick]:
                     del self.telemetry[k]
                 self._newest_tick = tick
+                self._believed_tracks = None  # the tracks' timeline starts again too
                 self._rewind.clear()
                 return
         self.counts["time_jumps"] += 1

@@ -1,0 +1,122 @@
+"""Under ``--secure`` only the planner's certificate moves the rover: one run per identity.
+
+An insider holding one identity's certificate (real TLS, real processes started by the
+launcher) floods setpoints with the planner's own MAVLink ids, reversing at 2 m/s, for
+every frame. With any certificate but the planner's the trajectory equals the clean
+in-process twin's bit for bit; with the planner's (the control) the forgeries are
+obeyed. The router's certificate is tried in a peer run (made on purpose, though a peer
+run gets none) and against a real router, which it may not publish through.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import pytest
+import zenoh
+from pymavlink.dialects.v20 import common as mavlink2
+
+from compose.run.inprocess import run_episode
+from compose.run.launcher import up
+from protocol.keys import RunKeys
+from protocol.mavlink import PLANNER_SYSTEM, MavlinkWriter
+from protocol.messages import VelocityCommand, WorldTruth
+from protocol.scenario import load_scenario, with_overrides
+from protocol.shell.certs import make_certs
+from protocol.shell.session import TransportOptions, zenoh_config
+
+pytestmark = pytest.mark.integration
+
+ROOT = Path(__file__).resolve().parents[2]
+PAPER = with_overrides(load_scenario(ROOT / "compose" / "scenarios" / "paper.toml"),
+                       {"seed": 2})
+DT = PAPER.map.dt
+FORGED_TICKS = range(0, 120)
+
+
+def trajectory(truths: list[WorldTruth]) -> list[tuple[Any, ...]]:
+    return [(t.tick, t.ugv.x, t.ugv.y, t.ugv.vx, t.ugv.vy) for t in truths]
+
+
+class Insider:
+    """A session with ``identity``'s certificate that floods forged setpoints."""
+
+    def __init__(self, conf: zenoh.Config, keys: RunKeys) -> None:
+        self.conf, self.keys = conf, keys
+        self.stop = threading.Event()
+        self.rounds = 0
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def __enter__(self) -> Insider:
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop.set()
+        self._thread.join(30.0)
+
+    def _open(self) -> zenoh.Session | None:
+        """The session, once the run listens (a client fails at once before that)."""
+        while not self.stop.is_set():
+            try:
+                return zenoh.open(self.conf)
+            except zenoh.ZError:
+                self.stop.wait(0.1)
+        return None
+
+    def _run(self) -> None:
+        tx = MavlinkWriter(PLANNER_SYSTEM, mavlink2.MAV_COMP_ID_ONBOARD_COMPUTER)
+        session = self._open()
+        if session is None:
+            return
+        with session:
+            while not self.stop.wait(0.05):
+                for tick in FORGED_TICKS:
+                    session.put(self.keys.ugv_command, tx.velocity_setpoint(
+                        VelocityCommand(tick, tick * DT, -2.0, 0.0)))
+                self.rounds += 1
+
+
+@pytest.fixture(scope="module")
+def twin() -> list[tuple[Any, ...]]:
+    result = run_episode(PAPER, record=True)
+    assert result.recording is not None
+    return trajectory(result.recording.truths)
+
+
+def attacked(identity: str, run: str, tmp_path: Path, port: int, router: bool,
+             show_logs: Callable[[Path], None]) -> tuple[list[tuple[Any, ...]], Insider]:
+    certs = tmp_path / "certs"
+    make_certs(certs, router=True)  # the router's too, so it can be tried everywhere
+    endpoint = f"tls/127.0.0.1:{port}"
+    conf = zenoh_config(TransportOptions(mode="client" if router else "peer", listen=(),
+                                         connect=(endpoint,), secure=str(certs),
+                                         identity=identity, connect_retry=True))
+    show_logs(tmp_path)
+    with Insider(conf, RunKeys(run)) as insider:
+        result = up(PAPER, run, status=None, log_dir=tmp_path, secure=certs, port=port,
+                    router=router)
+    assert result.outcome in ("success", "collision", "timeout"), result.outcome
+    return trajectory(result.collector.truths), insider
+
+
+@pytest.mark.parametrize(("identity", "router"), [
+    ("world_sim", False), ("uav_observer", False), ("recorder", False),
+    ("launcher", False), ("router", False), ("router", True)])
+def test_no_certificate_but_the_planners_moves_the_rover(
+        identity: str, router: bool, twin: list[tuple[Any, ...]], run_name: str,
+        tmp_path: Path, free_port: int, show_logs: Callable[[Path], None]) -> None:
+    got, insider = attacked(identity, run_name, tmp_path, free_port, router, show_logs)
+    assert insider.rounds > 0
+    assert got == twin
+
+
+def test_the_planners_certificate_does_move_it(
+        twin: list[tuple[Any, ...]], run_name: str, tmp_path: Path, free_port: int,
+        show_logs: Callable[[Path], None]) -> None:
+    got, insider = attacked("ugv_planner", run_name, tmp_path, free_port, False, show_logs)
+    assert insider.rounds > 0
+    assert got != twin  # the attack works where the ACL allows it: the control
