@@ -40,6 +40,10 @@ detection inside the gate (99 % is 3.03 σ), a coasting track's estimate jumps f
 DETECTION_SIGMAS = 6.0
 """Ideal or external tracks carry no covariance: this many sensor σ of slack."""
 
+REALTIME_GAP = 2.0
+"""Seconds of frames realtime telemetry may skip (a loaded host drops some); lockstep's
+frames are contiguous, so there the next frame is the only one believed ahead."""
+
 Verdict = str | None
 """Why a frame is not believed (one line for the log), or None: believe it."""
 
@@ -56,11 +60,15 @@ class MotionLimits:
     """s per tick."""
     max_variance: float = 0.0
     """m²: the largest position variance a track may claim (the tracker deletes beyond)."""
+    max_gap: int = 0
+    """Ticks a frame may run ahead of the last one believed; 0: any."""
 
 
 def ugv_limits(scenario: Scenario) -> MotionLimits:
-    """The UGV's body: its speed limit, float32 slack."""
-    return MotionLimits(scenario.ugv.max_speed, TELEMETRY_ALLOWANCE, scenario.map.dt)
+    """The UGV's body: its speed limit, float32 slack, and the frames a clock may skip."""
+    dt = scenario.map.dt
+    gap = 1 if scenario.timing.mode == "lockstep" else round(REALTIME_GAP / dt)
+    return MotionLimits(scenario.ugv.max_speed, TELEMETRY_ALLOWANCE, dt, max_gap=gap)
 
 
 def obstacle_limits(scenario: Scenario) -> MotionLimits:
@@ -85,6 +93,9 @@ def implausible_telemetry(limits: MotionLimits, last: tuple[int, VehicleState] |
     to handle (a repeat, or world_sim's restart)."""
     if last is None or tick <= last[0]:
         return None
+    if limits.max_gap and tick - last[0] > limits.max_gap:
+        return (f"telemetry tick {tick} jumped {(tick - last[0]) * limits.dt:.1f} s ahead of "
+                f"tick {last[0]} (at most {limits.max_gap * limits.dt:.1f} s)")
     distance = math.hypot(state.x - last[1].x, state.y - last[1].y)
     why = _step(limits, tick - last[0], distance)
     return None if why is None else f"telemetry tick {tick}: {why}"

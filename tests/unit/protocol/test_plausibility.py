@@ -15,7 +15,7 @@ from protocol.plausibility import (
     obstacle_limits,
     ugv_limits,
 )
-from protocol.scenario import load_scenario
+from protocol.scenario import load_scenario, with_overrides
 
 ROOT = Path(__file__).resolve().parents[3]
 PAPER = load_scenario(ROOT / "compose" / "scenarios" / "paper.toml")
@@ -25,7 +25,8 @@ COV = (0.01, 0, 0, 0, 0, 0.01, 0, 0, 0, 0, 1.0, 0, 0, 0, 0, 1.0)
 
 coordinate = st.floats(-50.0, 50.0)
 heading = st.floats(0.0, 2 * math.pi)
-ticks = st.integers(1, 30)
+ticks = st.integers(1, 20)
+"""Frames between two lists or realtime frames: within what realtime may skip (2 s)."""
 
 
 def moved(x: float, y: float, angle: float, distance: float) -> tuple[float, float]:
@@ -36,8 +37,11 @@ def moved(x: float, y: float, angle: float, distance: float) -> tuple[float, flo
 def test_telemetry_within_the_speed_limit_always_passes(
         x: float, y: float, angle: float, fraction: float, steps: int, tick: int) -> None:
     nx, ny = moved(x, y, angle, fraction * UGV.max_speed * steps * DT)
-    assert implausible_telemetry(UGV, (tick, VehicleState(x, y)), tick + steps,
+    limits = ugv_limits(with_overrides(PAPER, {"timing.mode": "realtime"}))
+    assert implausible_telemetry(limits, (tick, VehicleState(x, y)), tick + steps,
                                  VehicleState(nx, ny)) is None
+    assert implausible_telemetry(UGV, (tick, VehicleState(x, y)), tick + 1,
+                                 VehicleState(*moved(x, y, angle, fraction * 2.0 * DT))) is None
 
 
 @given(coordinate, coordinate, heading, st.floats(1e-3, 100.0), ticks)
@@ -50,10 +54,14 @@ def test_telemetry_beyond_the_bound_is_rejected(
     assert "telemetry tick" in why
 
 
-def test_the_finding_goal_early_telemetry_is_rejected() -> None:
+def test_telemetry_early_at_the_goal_is_rejected() -> None:
     # 1.5 s ahead, at the goal 10 m away: 3 m is as far as 2 m/s goes in 1.5 s
     why = implausible_telemetry(UGV, (20, VehicleState(2.0, 2.0)), 35, VehicleState(10.0, 10.0))
     assert why is not None
+    # 1.5 s ahead and near enough to be reachable: lockstep's clock does not skip frames
+    near = implausible_telemetry(UGV, (20, VehicleState(9.0, 9.0)), 35, VehicleState(10.0, 10.0))
+    assert near is not None
+    assert "jumped" in near
 
 
 def track_list(tick: int, *tracks: Track) -> TrackList:
@@ -100,7 +108,6 @@ def test_a_list_from_the_future_is_rejected(clock: int, ahead: int) -> None:
 
 def test_genuine_episodes_pass_every_frame() -> None:
     from compose.run.inprocess import run_episode
-    from protocol.scenario import with_overrides
 
     for name, seed in (("patrol", 1), ("paper", 2), ("follow-camera", 3)):
         scenario = with_overrides(load_scenario(ROOT / "compose" / "scenarios" / f"{name}.toml"),
