@@ -14,8 +14,9 @@ __all__ = ["add_parser"]
 def add_parser(sub: Any) -> None:
     p = sub.add_parser("certs", help="make the TLS certificates of a --secure run",
                        description="Write ca.pem and <identity>.pem/.key for "
-                                   f"{', '.join(LEAVES)} (and the router with --router) into DIR (EC P-256, valid 30 "
-                                   "days, names localhost, 127.0.0.1 and every --host). The "
+                                   f"{', '.join(LEAVES)} (and the router with --router) "
+                                   "into DIR (EC P-256, valid 30 days, names localhost, "
+                                   "127.0.0.1 and every --host). The "
                                    "common name of each certificate is the identity the ACL "
                                    "knows it by. Pass DIR to every process with --secure DIR.")
     p.add_argument("dir", help="folder to write (created if missing)")
