@@ -211,7 +211,8 @@ def test_future_stamped_telemetry_does_not_freeze_the_planner(
 
     assert intruder.rounds_linked > 0
     planner = counts(tmp_path, "ugv_planner", log_counts)
-    assert planner["time_jumps"] > 0
+    # a day ahead is a jump lockstep's clock cannot make: the plausibility check's
+    assert planner["implausible_telemetry"] > 0
     assert trajectory(result.collector.truths) == trajectory(twin.recording.truths)
     assert sum(p.case == -1 for p in result.collector.plans) == 0  # never a failsafe stop
 
