@@ -23,13 +23,16 @@ from typing import Any, Literal
 from protocol.errors import ScenarioError
 from protocol.links import LinksConfig
 from protocol.scenario_checks import check_ranges
+from protocol.terrain import GlobalPathConfig, TerrainConfig, resolve_terrain
 
 __all__ = [
+    "GlobalPathConfig",
     "MapConfig",
     "ObstacleConfig",
     "PlannerConfig",
     "Scenario",
     "SensorConfig",
+    "TerrainConfig",
     "TimingConfig",
     "TrackerConfig",
     "UavConfig",
@@ -233,6 +236,10 @@ class Scenario:
     timing: TimingConfig = field(default_factory=TimingConfig)
     links: LinksConfig = field(default_factory=LinksConfig)
     """Channel models of the four links (protocol/links.py); all perfect by default."""
+    terrain: TerrainConfig = field(default_factory=TerrainConfig)
+    """Static geometry (protocol/terrain.py); none by default."""
+    global_path: GlobalPathConfig = field(default_factory=GlobalPathConfig)
+    """Waypoints planned around the terrain (ugv_planner/global_path.py); off by default."""
     name: str = "scenario"
 
     @property
@@ -281,7 +288,7 @@ def from_dict(data: Mapping[str, Any]) -> Scenario:
     """Build a validated :class:`Scenario` from plain data (TOML or msgpack)."""
     scenario: Scenario = _build(Scenario, data, "")
     check_ranges(scenario)
-    return scenario
+    return resolve_terrain(scenario)
 
 
 def to_dict(scenario: Scenario) -> dict[str, Any]:
