@@ -102,7 +102,10 @@ class WorldEvent:
     waypoint_index: int = -1
     """Waypoint reached, -1 when none."""
     distance: float = 0.0
-    """Centre distance at a collision (m), distance to goal at a timeout (m)."""
+    """Centre distance at a collision (m), distance to goal at a timeout (m); at a
+    collision with terrain, the gap between the bodies (m, < 0)."""
+    terrain_id: str = ""
+    """Static item hit at a collision (``terrain.discs[0]``), "" when none."""
     schema_version: int = SCHEMA_VERSION
 
 

@@ -22,7 +22,9 @@ obstacle's draws happen in the same order whatever times are queried.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -30,6 +32,9 @@ from numpy.typing import ArrayLike, NDArray
 from protocol.border import fold
 from protocol.errors import ScenarioError
 from protocol.scenario import ObstacleConfig, Scenario
+
+if TYPE_CHECKING:
+    from world_sim.bounce import TerrainBounce
 
 __all__ = [
     "START_ATTEMPTS",
@@ -105,15 +110,17 @@ def draw_segment(
 
 def draw_start(
     rng: np.random.Generator, lo: FloatArray, hi: FloatArray,
-    keep_out: FloatArray, clearance: float,
+    keep_out: FloatArray, clearance: float, free: Callable[[FloatArray], bool] | None = None,
 ) -> FloatArray:
-    """Rejection-sample a centre uniform in [lo, hi] at least ``clearance`` from ``keep_out``.
+    """Rejection-sample a centre uniform in [lo, hi] at least ``clearance`` from ``keep_out``
+    (and, with terrain, where ``free`` says the body is out of it).
 
     ``keep_out`` is ``(m, 2)``: the UGV start and every waypoint.
     """
     for _ in range(START_ATTEMPTS):
         p = rng.uniform(lo, hi)
-        if keep_out.size == 0 or np.min(np.hypot(*(keep_out - p).T)) >= clearance:
+        if ((keep_out.size == 0 or np.min(np.hypot(*(keep_out - p).T)) >= clearance)
+                and (free is None or free(p))):
             return p
     raise ScenarioError(
         f"obstacles.start_clearance: a centre distance of {clearance!r} m (the clearance plus "
@@ -125,14 +132,17 @@ def draw_start(
 class ObstacleTrajectory:
     """One obstacle's free trajectory; segments are drawn lazily as time advances."""
 
-    def __init__(self, rng: np.random.Generator, p0: FloatArray, cfg: ObstacleConfig) -> None:
+    def __init__(self, rng: np.random.Generator, p0: FloatArray, cfg: ObstacleConfig,
+                 bounce: Callable[[Segment], list[Segment]] | None = None) -> None:
         # initial speed uniform in [0, V], direction uniform
         speed = cfg.max_speed * rng.random()
         heading = 2.0 * math.pi * rng.random()
         v0 = np.array([speed * math.cos(heading), speed * math.sin(heading)])
         self._rng = rng
         self._cfg = cfg
-        self._segments = [draw_segment(rng, 0.0, p0, v0, cfg)]
+        self._bounce = bounce
+        self._segments: list[Segment] = []
+        self._add(draw_segment(rng, 0.0, p0, v0, cfg))
         self._table: tuple[FloatArray, FloatArray, FloatArray, FloatArray] | None = None
 
     @property
@@ -144,7 +154,14 @@ class ObstacleTrajectory:
         """Draw segments until one covers time t (s)."""
         while t >= self._segments[-1].t1:
             last = self._segments[-1]
-            self._segments.append(draw_segment(self._rng, last.t1, last.p1, last.v1, self._cfg))
+            self._add(draw_segment(self._rng, last.t1, last.p1, last.v1, self._cfg))
+
+    def _add(self, segment: Segment) -> None:
+        # with terrain, the drawn segment as cut and reflected at it (world_sim/terrain.py)
+        if self._bounce is None:
+            self._segments.append(segment)
+        else:
+            self._segments.extend(self._bounce(segment))
 
     def table(self, t: float) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """Segment starts ``(m,)``, p0, v0 and a ``(m, 2)``, covering [0, t]."""
@@ -182,6 +199,8 @@ class ObstacleField:
     The body stays inside the map: the centre is reflected in [r, width - r] x
     [r, height - r]. Starts are uniform in that box and at least
     ``start_clearance + ugv.radius + obstacle.radius`` from the UGV start and every waypoint.
+    With terrain, starts are drawn in free space too and segments bounce off terrain and
+    border alike (world_sim/terrain.py), so no fold is applied.
     """
 
     def __init__(self, scenario: Scenario) -> None:
@@ -194,6 +213,11 @@ class ObstacleField:
         self.hi = np.array([m.width - r, m.height - r])
         keep_out = np.array([scenario.ugv.start, *scenario.waypoints], dtype=np.float64)
         clearance = cfg.start_clearance + scenario.ugv.radius + r
+        self._bounce: TerrainBounce | None = None
+        if not scenario.terrain.empty:
+            from world_sim.bounce import TerrainBounce  # it builds on this module's Segment
+
+            self._bounce = TerrainBounce(scenario)
         self.trajectories: tuple[ObstacleTrajectory, ...] = tuple(
             self._make(obstacle_rng(scenario.seed, i), keep_out, clearance, cfg)
             for i in range(cfg.count)
@@ -203,7 +227,11 @@ class ObstacleField:
         self, rng: np.random.Generator, keep_out: FloatArray, clearance: float,
         cfg: ObstacleConfig,
     ) -> ObstacleTrajectory:
-        return ObstacleTrajectory(rng, draw_start(rng, self.lo, self.hi, keep_out, clearance), cfg)
+        if self._bounce is None:
+            start = draw_start(rng, self.lo, self.hi, keep_out, clearance)
+            return ObstacleTrajectory(rng, start, cfg)
+        start = draw_start(rng, self.lo, self.hi, keep_out, clearance, self._bounce.is_free)
+        return ObstacleTrajectory(rng, start, cfg, self._bounce.split)
 
     @property
     def count(self) -> int:
@@ -239,6 +267,8 @@ class ObstacleField:
 
     def sample(self, times: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Mirrored positions, velocities, accelerations at ``times`` (K,): each (K, n, 2)."""
+        if self._bounce is not None:  # bounced at the border as at terrain already
+            return self.free_sample(times)
         return mirror(*self.free_sample(times), self.lo, self.hi)
 
     def positions_velocities(self, t: float) -> tuple[FloatArray, FloatArray]:

@@ -5,8 +5,9 @@ drone moves, the obstacles follow their mirrored trajectories (Sec. II-B), and t
 episode is judged. Time is ``tick * dt`` (never an accumulated sum), so it is exact.
 Events, in the order they are judged within a frame:
 
-- COLLISION: the bodies touched at the closest approach within the frame (Sec. II-A);
-  the episode ends and no waypoint is judged in that frame.
+- COLLISION: the bodies touched at the closest approach within the frame (Sec. II-A),
+  or the UGV's swept body touched static terrain (``terrain_id`` names the item,
+  world_sim/terrain.py); the episode ends and no waypoint is judged in that frame.
 - WAYPOINT_REACHED: the UGV centre came within ``ugv.goal_tolerance`` of the current
   waypoint during the frame (closest point of its straight move); it then heads for
   the next. Every waypoint, the last included, reports one.
@@ -31,7 +32,9 @@ from protocol.messages import (
     WorldTruth,
 )
 from protocol.scenario import Scenario
+from protocol.terrain import terrain_items
 from world_sim.collision import ComplexArray, FloatArray, as_complex, closest_approach, separation
+from world_sim.terrain import StaticTerrain
 from world_sim.trajectory import ObstacleField
 from world_sim.uav import initial_uav, uav_step
 from world_sim.ugv import TIME_EPSILON, UgvBody, arm_ugv, initial_ugv, ugv_step
@@ -71,6 +74,9 @@ class World:
     def __init__(self, scenario: Scenario, armed: bool = True) -> None:
         self._scenario = scenario
         self._field = ObstacleField(scenario)
+        m = scenario.map
+        self._terrain = (None if scenario.terrain.empty else StaticTerrain(
+            terrain_items(scenario.terrain, scenario.seed, m.width, m.height), m.width, m.height))
         self._ugv: UgvBody = initial_ugv(scenario.ugv, armed)
         self._uav: VehicleState = initial_uav(scenario.uav, scenario.ugv.start)
         self._tick = 0
@@ -172,7 +178,8 @@ class World:
         z, rows = self._frame(self._tick)
         a, b = (before.x, before.y), (self._ugv.x, self._ugv.y)
         self._path_length += math.dist(a, b)
-        events = self._judge_collision(a, b, z, t, stamp_ns)
+        events = self._judge_collision(a, b, z, t, stamp_ns) or self._judge_terrain(a, b, t,
+                                                                                   stamp_ns)
         events += self._judge_waypoints(a, b, t, stamp_ns)
         events += self._judge_timeout(b, t, stamp_ns)
         self._z, self._rows = z, rows
@@ -201,6 +208,17 @@ class World:
         self._outcome = Outcome.COLLISION
         return (WorldEvent(tick=self._tick, t=t, stamp_ns=stamp_ns, kind=EventKind.COLLISION,
                            obstacle_id=i, distance=float(dist[i])),)
+
+    def _judge_terrain(self, a: tuple[float, float], b: tuple[float, float], t: float,
+                       stamp_ns: int) -> tuple[WorldEvent, ...]:
+        if self._terrain is None:
+            return ()
+        hit = self._terrain.swept_contact(a, b, self._radii[0])
+        if hit is None:
+            return ()
+        self._outcome = Outcome.COLLISION
+        return (WorldEvent(tick=self._tick, t=t, stamp_ns=stamp_ns, kind=EventKind.COLLISION,
+                           distance=hit[1], terrain_id=hit[0]),)
 
     def _judge_waypoints(
         self, a: tuple[float, float], b: tuple[float, float], t: float, stamp_ns: int

@@ -1,0 +1,104 @@
+"""Static terrain in the truth: the UGV's swept body against it, and obstacles bouncing off it.
+
+Collision: the UGV's body swept over a frame (its centre's straight move from a to b,
+as ``world_sim.collision`` interpolates it) touches an item when the segment comes closer
+than ``radius + ugv.radius`` to the item's core (protocol/terrain.py): exact for discs,
+walls and polygons, judged with shapely on the items an STR-tree puts near the move.
+
+Obstacles (Sec. II-B) stay in free space. The paper mirrors a trajectory at the map's
+border "like the snake game"; at terrain we apply the same rule where the border is not
+straight: when a segment's centre comes within ``r_obstacle`` of an item (or of the
+border), the segment is cut at that instant and the rest of it is reflected in the
+tangent line there, velocity and acceleration alike: v' = v - 2 (v·n) n, a' = a - 2 (a·n) n,
+with n the unit normal from the item's nearest point. A reflection preserves |v| and |a|,
+so the rest of the segment keeps Eqs. (3)-(4) (v'(t) is the reflection of the uncut
+v(t)); only the normal component of the velocity flips at the instant of contact, as it
+does at the border. On a straight side this is exactly the border's fold, so with
+terrain the border is one more item and the box fold is not applied on top. Contact is
+found on a grid of ``CONTACT_STEP`` s and refined by bisection on the signed gap, so a
+centre is never inside an inflated item at any time; no random draw is made, so the
+obstacles' seeded streams stay what they are.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+from shapely.geometry import LineString, Point
+from shapely.strtree import STRtree
+
+from protocol.terrain import TerrainItem, item_geometry
+
+__all__ = ["BISECT_STEPS", "CONTACT_STEP", "MAX_BOUNCES", "StaticTerrain"]
+
+FloatArray = NDArray[np.float64]
+
+CONTACT_STEP = 0.01
+"""Grid (s) on which a segment is searched for its first contact before bisection."""
+MAX_BOUNCES = 32
+"""Reflections within one drawn segment before the obstacle stops for the rest of it
+(a centre wedged between items that keep sending it back)."""
+BISECT_STEPS = 40
+"""Bisection steps on the contact time: a 3 s segment is resolved to ~3e-12 s."""
+
+
+class StaticTerrain:
+    """The items of a scenario's terrain, indexed for distance queries (m)."""
+
+    def __init__(self, items: tuple[TerrainItem, ...], width: float, height: float) -> None:
+        pairs = [item_geometry(i) for i in items]
+        self.ids = tuple(i.id for i in items)
+        self.cores = np.array([c for c, _ in pairs], dtype=object)
+        self.radii = np.array([r for _, r in pairs], dtype=np.float64)
+        self.size = (width, height)
+        self._tree = STRtree(list(self.cores))
+        self._reach = float(self.radii.max()) if items else 0.0
+
+    def swept_contact(self, a: tuple[float, float], b: tuple[float, float],
+                      robot_radius: float) -> tuple[str, float] | None:
+        """The item the body touches moving from ``a`` to ``b`` and its gap (m, < 0)."""
+        move = LineString([a, b]) if a != b else Point(a)
+        near = self._tree.query(move, predicate="dwithin", distance=self._reach + robot_radius)
+        if not near.size:
+            return None
+        gaps = shapely.distance(self.cores[near], move) - self.radii[near] - robot_radius
+        j = int(np.argmin(gaps))
+        return (self.ids[near[j]], float(gaps[j])) if gaps[j] < 0.0 else None
+
+    def gaps(self, points: FloatArray, clearance: float) -> FloatArray:
+        """Signed gap (m) of each centre ``(k, 2)`` to the nearest item or border side,
+        less ``clearance`` (a body's radius): < 0 means inside."""
+        w, h = self.size
+        x, y = points[:, 0], points[:, 1]
+        out: FloatArray = np.minimum.reduce([x, w - x, y, h - y]) - clearance
+        if not self.ids:
+            return out
+        pts: NDArray[np.object_] = np.asarray(shapely.points(points), dtype=object)
+        window = shapely.multipoints(pts).envelope  # a point when there is one
+        near = self._tree.query(window, predicate="dwithin", distance=self._reach + clearance)
+        if near.size:
+            d = shapely.distance(self.cores[near][:, None], pts[None, :])
+            out = np.minimum(out, (d - self.radii[near][:, None]).min(axis=0) - clearance)
+        return out
+
+    def normal(self, p: FloatArray, clearance: float) -> FloatArray:
+        """Unit normal at ``p`` pointing away from the nearest item or border side."""
+        w, h = self.size
+        sides = ((p[0], (1.0, 0.0)), (w - p[0], (-1.0, 0.0)), (p[1], (0.0, 1.0)),
+                 (h - p[1], (0.0, -1.0)))
+        gap, n = min(sides, key=lambda s: s[0])
+        if self.ids:
+            here = Point(p)
+            d = shapely.distance(self.cores, here) - self.radii
+            j = int(np.argmin(d))
+            if d[j] < gap:
+                q = shapely.get_coordinates(shapely.shortest_line(self.cores[j], here))[0]
+                away = p - q
+                length = math.hypot(away[0], away[1])
+                if length > 0.0:
+                    unit: FloatArray = away / length
+                    return unit
+        return np.array(n, dtype=np.float64)
