@@ -77,7 +77,7 @@ class StaticTerrain:
         if not self.ids:
             return out
         pts: NDArray[np.object_] = np.asarray(shapely.points(points), dtype=object)
-        window = shapely.multipoints(pts).envelope  # a point when there is one
+        window = shapely.envelope(shapely.multipoints(pts))  # a point when there is one
         near = self._tree.query(window, predicate="dwithin", distance=self._reach + clearance)
         if near.size:
             d = shapely.distance(self.cores[near][:, None], pts[None, :])
