@@ -65,6 +65,9 @@ class ExitCode(IntEnum):
     """A process the launcher started (the recorder too) died or crashed."""
     RECORDING_INCOMPLETE = 7
     """The recorder missed frames world_sim published (or could not write them)."""
+    NO_GLOBAL_PATH = 8
+    """``global_path.enabled`` and the terrain leaves no path at the required clearance
+    from the start to a waypoint (ugv_planner/global_path.py): nothing was driven."""
     STOPPED = 130
     """SIGINT or SIGTERM (128 + SIGINT, the shell's convention)."""
 
@@ -75,5 +78,5 @@ class ExitCode(IntEnum):
 
 
 OUTCOME_EXIT = {"success": ExitCode.SUCCESS, "collision": ExitCode.COLLISION,
-                "timeout": ExitCode.TIMEOUT}
+                "timeout": ExitCode.TIMEOUT, "no_global_path": ExitCode.NO_GLOBAL_PATH}
 """Exit status by episode outcome (world_sim's, so that of ``cosim run`` and ``cosim up``)."""

@@ -51,6 +51,11 @@ class RunKeys:
         return f"{self.prefix}/world/scenario"
 
     @property
+    def world_terrain(self) -> str:
+        """Queryable: the static map (protocol.terrain.TerrainMap) world_sim serves."""
+        return f"{self.prefix}/world/terrain"
+
+    @property
     def uav_tracks(self) -> str:
         return f"{self.prefix}/uav/tracks"
 

@@ -22,10 +22,12 @@ from typing import Protocol
 
 from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
 from protocol.scenario import PlannerConfig, Scenario
+from protocol.terrain import TerrainMap
 from ugv_planner.cases import Case, Reaction, classify, head_for, react
 from ugv_planner.critical import make_path, most_critical_obstacle
 from ugv_planner.geometry import Vec
 from ugv_planner.memory import Observation, update_memory
+from ugv_planner.terrain_view import TerrainPoints
 from ugv_planner.waypoints import advance_waypoint, at_goal
 
 __all__ = [
@@ -175,6 +177,11 @@ class PaperPlanner:
         self._waypoints = tuple(waypoints)
         self._goal_tolerance = goal_tolerance
         self._state = PaperState()
+        self._terrain: TerrainPoints | None = None
+
+    def see_terrain(self, terrain: TerrainMap) -> None:
+        """Treat the map's boundary points in the critical area as static obstacles."""
+        self._terrain = TerrainPoints(terrain, 0.25) if terrain.items else None
 
     @classmethod
     def from_scenario(cls, scenario: Scenario, params: None = None) -> PaperPlanner:
@@ -189,6 +196,8 @@ class PaperPlanner:
     def plan(self, tracks: TrackList, ugv: VehicleState, tick: int,
              t: float) -> tuple[VelocityCommand, PlanState]:
         """One frame: see :func:`paper_step`."""
+        if self._terrain is not None:
+            tracks = self._terrain.tracks(tracks, (ugv.x, ugv.y), self._config.critical_radius)
         self._state, decision = paper_step(self._state, tracks, ugv, t, self._waypoints,
                                            self._goal_tolerance, self._config)
         return decision.outputs(tick, t)

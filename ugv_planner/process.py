@@ -40,8 +40,10 @@ from protocol.shell.session import LivelinessWatch, SharedStep
 from protocol.shell.trace import TRACE, frame, mark
 from ugv_planner.failsafe import FailsafeConfig, FailsafeLatch, LatchChange, ObserverPresence
 from ugv_planner.failsafe import failsafe_reason as decide
-from ugv_planner.registry import make_planner
+from ugv_planner.global_path import NoGlobalPath
+from ugv_planner.registry import make_planner, make_planner_on
 from ugv_planner.shell.link import UgvLink
+from ugv_planner.shell.terrain import fetch_terrain
 from ugv_planner.shell.vehicle_link import VehicleLink
 
 __all__ = ["main"]
@@ -68,8 +70,13 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     def body(ctx: Process) -> int:
         vehicle = None if args.vehicle_link is None else VehicleLink(args.vehicle_link, ctx.log)
-        return PlannerShell(ctx.session, ctx.scenario, ctx.keys, ctx.stop, ctx.log,
-                            vehicle).run()
+        try:
+            shell = PlannerShell(ctx.session, ctx.scenario, ctx.keys, ctx.stop, ctx.log,
+                                 vehicle)
+        except NoGlobalPath as exc:
+            ctx.log.error("%s", exc)
+            return ExitCode.NO_GLOBAL_PATH
+        return shell.run()
 
     return run_process("ugv_planner", args, body)
 
@@ -82,7 +89,9 @@ class PlannerShell:
                  vehicle: VehicleLink | None = None) -> None:
         self.session, self.scenario, self.keys, self.stop, self.log = (
             session, scenario, keys, stop, log)
-        self.planner = make_planner(scenario)
+        self.planner = (make_planner(scenario) if scenario.terrain.empty
+                        and not scenario.global_path.enabled else
+                        make_planner_on(scenario, fetch_terrain(session, keys, stop)))
         # lockstep: the seeded link model where the frame is consumed (protocol/links.py);
         # realtime: links.command on the setpoints' sending side (protocol/shell/link_shim.py)
         lockstep = scenario.timing.mode == "lockstep"

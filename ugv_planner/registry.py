@@ -24,9 +24,12 @@ from typing import Any
 
 from protocol.errors import ScenarioError
 from protocol.scenario import Scenario, build_table
+from protocol.terrain import TerrainMap
+from ugv_planner.global_path import planned_scenario
 from ugv_planner.planner import Planner
 
-__all__ = ["BUILTIN", "ENTRY_POINT_GROUP", "find_planner", "make_planner", "planner_params"]
+__all__ = ["BUILTIN", "ENTRY_POINT_GROUP", "find_planner", "make_planner", "make_planner_on",
+           "planner_params"]
 
 ENTRY_POINT_GROUP = "uav_ugv_cosim.planners"
 BUILTIN = {
@@ -121,4 +124,16 @@ def make_planner(scenario: Scenario, privileged: bool = False) -> Planner:
     params = planner_params(cls, scenario)
     factory = getattr(cls, "from_scenario", None)
     planner: Planner = factory(scenario, params) if factory is not None else cls(scenario, params)
+    return planner
+
+
+def make_planner_on(scenario: Scenario, terrain: TerrainMap,
+                    privileged: bool = False) -> Planner:
+    """:func:`make_planner` on the map ``terrain``: over the global path when
+    ``global_path.enabled`` (raises ``NoGlobalPath``), and told the map if the plug-in has
+    ``see_terrain(terrain)``; a map without items leaves the planner as it was."""
+    planner = make_planner(planned_scenario(scenario, terrain), privileged)
+    see = getattr(planner, "see_terrain", None)
+    if see is not None and terrain.items:
+        see(terrain)
     return planner

@@ -39,7 +39,9 @@ from numpy.typing import NDArray
 from protocol.border import fold
 from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
 from protocol.scenario import Scenario
+from protocol.terrain import TerrainMap
 from ugv_planner.params import check_bounds
+from ugv_planner.terrain_view import TerrainView, terrain_cost
 from ugv_planner.track_motion import AccelerationEstimator
 from ugv_planner.velocity_space import (
     FloatArray,
@@ -171,6 +173,11 @@ class SamplingPlanner:
         self._obstacle_accel = o.max_acceleration
         self._accel = (AccelerationEstimator(o.max_acceleration, params.accel_window)
                        if params.accel_window else None)
+        self._terrain: TerrainView | None = None
+
+    def see_terrain(self, terrain: TerrainMap) -> None:
+        """Reject rollouts into the static map from now on (ugv_planner/terrain_view.py)."""
+        self._terrain = TerrainView(terrain, self._robot_radius + 0.02) if terrain.items else None
 
     def plan(self, tracks: TrackList, ugv: VehicleState, tick: int,
              t: float) -> tuple[VelocityCommand, PlanState]:
@@ -187,6 +194,7 @@ class SamplingPlanner:
         split = roll.ways
         change = self._p.smooth * np.linalg.norm(candidates - self._last, axis=1)
         cost = self._arrival(_real(roll.whole()), g) + np.repeat(change, split)
+        cost = cost + terrain_cost(self._terrain, roll.whole(), self._weight)
         obstacles = obstacles_now(tracks, t)
         threat = np.zeros(len(candidates) * split, dtype=np.intp)
         if obstacles.count:

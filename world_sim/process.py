@@ -20,6 +20,7 @@ from contextlib import ExitStack
 import msgpack
 import zenoh
 
+from protocol.codec import encode
 from protocol.errors import ExitCode
 from protocol.keys import RunKeys
 from protocol.links import CommandLink
@@ -130,6 +131,10 @@ class WorldShell:
             stack.enter_context(self.session.declare_queryable(
                 self.keys.world_scenario,
                 lambda q: q.reply(self.keys.world_scenario, scenario_bytes)))
+            terrain_bytes = encode(self.world.terrain_map)  # "true map" mode
+            stack.enter_context(self.session.declare_queryable(
+                self.keys.world_terrain,
+                lambda q: q.reply(self.keys.world_terrain, terrain_bytes)))
             stack.enter_context(self.session.declare_subscriber(self.keys.ugv_command,
                                                                 self.intake.inbox.callback))
             stack.enter_context(self.session.liveliness().declare_token(

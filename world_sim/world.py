@@ -32,7 +32,7 @@ from protocol.messages import (
     WorldTruth,
 )
 from protocol.scenario import Scenario
-from protocol.terrain import terrain_items
+from protocol.terrain import TerrainMap, terrain_items, terrain_map
 from world_sim.collision import ComplexArray, FloatArray, as_complex, closest_approach, separation
 from world_sim.terrain import StaticTerrain
 from world_sim.trajectory import ObstacleField
@@ -75,8 +75,9 @@ class World:
         self._scenario = scenario
         self._field = ObstacleField(scenario)
         m = scenario.map
-        self._terrain = (None if scenario.terrain.empty else StaticTerrain(
-            terrain_items(scenario.terrain, scenario.seed, m.width, m.height), m.width, m.height))
+        items = terrain_items(scenario.terrain, scenario.seed, m.width, m.height)
+        self._terrain_map = terrain_map(items, m.width, m.height)
+        self._terrain = None if not items else StaticTerrain(items, m.width, m.height)
         self._ugv: UgvBody = initial_ugv(scenario.ugv, armed)
         self._uav: VehicleState = initial_uav(scenario.uav, scenario.ugv.start)
         self._tick = 0
@@ -113,6 +114,11 @@ class World:
     def scenario(self) -> Scenario:
         """The scenario in force."""
         return self._scenario
+
+    @property
+    def terrain_map(self) -> TerrainMap:
+        """The true static map ("true map" mode: what ``world/terrain`` serves)."""
+        return self._terrain_map
 
     @property
     def truth(self) -> WorldTruth:

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import sys
 import uuid
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from protocol.errors import OUTCOME_EXIT, CosimError
+from protocol.errors import OUTCOME_EXIT, CosimError, ExitCode
 
 if TYPE_CHECKING:  # the episode machinery (scipy, filterpy, zenoh) loads when run runs
     from compose.run.inprocess import EpisodeResult
@@ -50,7 +51,7 @@ def format_result(r: EpisodeResult) -> str:
 
 def run(args: argparse.Namespace) -> int:
     from compose.cli.overrides import apply_overrides
-    from compose.run.inprocess import run_episode
+    from compose.run.inprocess import no_global_path, run_episode
     from protocol.scenario import load_scenario
     from ugv_planner.registry import make_planner
 
@@ -61,6 +62,9 @@ def run(args: argparse.Namespace) -> int:
         raise CosimError(f"--animate {args.animate}: write a .gif or an .mp4")
     if not args.inprocess:
         make_planner(scenario)  # one line, exit 2, before any process starts
+        if (problem := no_global_path(scenario)) is not None:
+            print(problem, file=sys.stderr)
+            return ExitCode.NO_GLOBAL_PATH
         return _run_processes(scenario, args)
     result = run_episode(scenario, record=bool(args.plot or args.animate))
     print(format_result(result))

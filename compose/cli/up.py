@@ -7,6 +7,7 @@ import importlib.util
 import os
 import signal
 import socket
+import sys
 import tempfile
 import uuid
 from importlib import resources
@@ -103,6 +104,7 @@ def _scenario(path: str, args: argparse.Namespace) -> Scenario:
 
 
 def run_up(args: argparse.Namespace) -> int:
+    from compose.run.inprocess import no_global_path
     from compose.run.launcher import up
     from protocol.keys import RunKeys
 
@@ -113,6 +115,9 @@ def run_up(args: argparse.Namespace) -> int:
     if args.record:
         _check_output(Path(args.record))
     secure = _secure_folder(args)
+    if (problem := no_global_path(scenario)) is not None:
+        print(problem, file=sys.stderr)
+        return ExitCode.NO_GLOBAL_PATH
     print(f"run {run}: {scenario.name} seed {scenario.seed}, {scenario.obstacles.count} "
           f"obstacles, {scenario.timing.mode}{', secure' if secure else ''}")
     # `timeout`, CI runners: stop like Ctrl-C; the caller's handler comes back after

@@ -10,6 +10,7 @@ applied where each message is consumed, as the processes apply them in lockstep.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -28,10 +29,11 @@ from protocol.messages import (
 from protocol.scenario import Scenario
 from uav_observer import TrackingMetrics, footprint_of, make_observer, visible_obstacle_ids
 from uav_observer.observer import IdealObserver, TrackerObserver
-from ugv_planner import make_planner
+from ugv_planner.global_path import NoGlobalPath, planned_scenario
+from ugv_planner.registry import make_planner_on
 from world_sim import World
 
-__all__ = ["EpisodeResult", "Recording", "run_episode"]
+__all__ = ["EpisodeResult", "Recording", "no_global_path", "run_episode"]
 
 
 @dataclass(slots=True)
@@ -49,7 +51,7 @@ class EpisodeResult:
     """Outcome and figures of merit of one episode."""
 
     outcome: str
-    """``success``, ``collision`` or ``timeout``."""
+    """``success``, ``collision``, ``timeout`` or ``no_global_path`` (nothing driven)."""
     time: float
     """Simulation time at the end (s)."""
     ticks: int
@@ -75,7 +77,11 @@ def run_episode(scenario: Scenario, record: bool = False) -> EpisodeResult:
     """Run ``scenario`` to success, collision or timeout."""
     world = World(scenario)
     observer = make_observer(scenario)
-    planner = make_planner(scenario, privileged=True)
+    try:
+        planner = make_planner_on(scenario, world.terrain_map, privileged=True)
+    except NoGlobalPath:
+        return EpisodeResult("no_global_path", 0.0, 0, 0.0, math.inf, 0.0, 0.0,
+                             Recording([world.truth]) if record else None)
     rec = Recording() if record else None
     metrics = TrackingMetrics() if scenario.sensor.perception == "tracker" else None
     links = None if scenario.links.perfect else EpisodeLinks(scenario)
@@ -145,3 +151,15 @@ def _plan_over_links(planner: Any, links: EpisodeLinks, tracks: TrackList,
     result: tuple[VelocityCommand, PlanState] = planner.plan(got_tracks, state, truth.tick,
                                                              truth.t)
     return result
+
+
+def no_global_path(scenario: Scenario) -> str | None:
+    """The one line why ``global_path.enabled`` finds no path on the true map, else None:
+    checked before processes start, so that none waits for a path that cannot come."""
+    if not scenario.global_path.enabled:
+        return None
+    try:
+        planned_scenario(scenario, World(scenario).terrain_map)
+    except NoGlobalPath as exc:
+        return str(exc)
+    return None

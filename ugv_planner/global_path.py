@@ -1,0 +1,160 @@
+"""The global path: waypoints planned on the terrain map (the paper's Introduction: "global
+path planning with any well-known algorithm"; "extracted waypoints are provided to the
+robot", and the local planner travels between them).
+
+Steps, as a pure function of the :class:`~protocol.terrain.TerrainMap`:
+
+1. ``inflated_terrain``: every item grown by the clearance c = ``ugv.radius`` +
+   ``global_path.margin``; a centre outside it keeps the robot's body c - r_robot clear.
+2. ``occupancy_grid``: cells of ``global_path.resolution`` whose centre is inside.
+3. ``grid_search``: Dijkstra (scipy.sparse.csgraph) over the 8-connected free cells, edge
+   cost the distance between centres, from the cell nearest the start to the one nearest
+   the goal that each see their point in a straight line.
+4. ``shortcut``: line-of-sight shortcutting, greedily: from each kept point, the farthest
+   next point of the grid path it sees in a straight line over free space.
+
+No path (the goal's region is cut off) is :class:`NoGlobalPath`, with its own exit
+status (protocol.ExitCode.NO_GLOBAL_PATH); nothing waits for a path that cannot come.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import scipy.sparse as sparse
+import shapely
+from numpy.typing import NDArray
+from scipy.sparse.csgraph import dijkstra
+from shapely.geometry import LineString
+from shapely.geometry.base import BaseGeometry
+
+from protocol.errors import CosimError
+from protocol.scenario import Scenario
+from protocol.terrain import TerrainMap, item_geometry
+
+__all__ = ["NoGlobalPath", "global_waypoints", "inflated_terrain", "occupancy_grid",
+           "planned_scenario", "shortcut"]
+
+Point = tuple[float, float]
+_SLACK = 1e-3
+"""Added to the clearance (m) so that the polygons' chords of a circle err on the safe side."""
+
+
+class NoGlobalPath(CosimError):
+    """No collision-free path at the required clearance between two points."""
+
+
+def inflated_terrain(terrain: TerrainMap, clearance: float) -> BaseGeometry:
+    """The union of every item grown by ``clearance`` (m), prepared for repeated tests."""
+    parts = []
+    for item in terrain.items:
+        core, radius = item_geometry(item)
+        parts.append(core.buffer(radius + clearance + _SLACK, quad_segs=32))
+    union = shapely.union_all(parts)
+    shapely.prepare(union)
+    return union
+
+
+def occupancy_grid(blocked: BaseGeometry, width: float, height: float,
+                   resolution: float) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
+    """Occupied cells ``(ny, nx)`` and their centres ``(ny, nx, 2)`` (m)."""
+    nx, ny = max(1, round(width / resolution)), max(1, round(height / resolution))
+    xs = (np.arange(nx) + 0.5) * (width / nx)
+    ys = (np.arange(ny) + 0.5) * (height / ny)
+    gx, gy = np.meshgrid(xs, ys)
+    occupied = np.asarray(shapely.contains_xy(blocked, gx, gy), dtype=bool)
+    return occupied, np.stack((gx, gy), axis=-1)
+
+
+def _grid_graph(free: NDArray[np.bool_], pitch: tuple[float, float]) -> sparse.csr_matrix:
+    """The 8-connected graph of the free cells, weighted by the distance between centres."""
+    ny, nx = free.shape
+    index = np.arange(ny * nx).reshape(ny, nx)
+    rows, cols, weights = [], [], []
+    for dy, dx in ((0, 1), (1, 0), (1, 1), (1, -1)):
+        x0, x1 = max(0, -dx), nx - max(0, dx)
+        a = index[0:ny - dy, x0:x1].ravel()
+        b = index[dy:ny, x0 + dx:x1 + dx].ravel()
+        keep = free.ravel()[a] & free.ravel()[b]
+        rows.append(a[keep])
+        cols.append(b[keep])
+        weights.append(np.full(int(keep.sum()), math.hypot(dx * pitch[0], dy * pitch[1])))
+    r, c, w = np.concatenate(rows), np.concatenate(cols), np.concatenate(weights)
+    both = (np.concatenate((w, w)), (np.concatenate((r, c)), np.concatenate((c, r))))
+    return sparse.csr_matrix(both, shape=(ny * nx, ny * nx))
+
+
+def _pitch(centres: NDArray[np.float64]) -> tuple[float, float]:
+    ny, nx = centres.shape[:2]
+    px = float(centres[0, 1, 0] - centres[0, 0, 0]) if nx > 1 else 1.0
+    py = float(centres[1, 0, 1] - centres[0, 0, 1]) if ny > 1 else 1.0
+    return px, py
+
+
+def _sees(blocked: BaseGeometry, a: Point, b: Point) -> bool:
+    return a == b or not blocked.intersects(LineString([a, b]))
+
+
+def _anchor(blocked: BaseGeometry, point: Point, free: NDArray[np.bool_],
+            centres: NDArray[np.float64]) -> int:
+    """The free cell nearest ``point`` that sees it in a straight line, or -1."""
+    flat = centres.reshape(-1, 2)
+    order = np.argsort(np.hypot(*(flat - point).T))
+    for k in order[:400]:
+        if free.ravel()[k] and _sees(blocked, point, (float(flat[k, 0]), float(flat[k, 1]))):
+            return int(k)
+    return -1
+
+
+def shortcut(blocked: BaseGeometry, path: list[Point]) -> list[Point]:
+    """Line-of-sight shortcutting: from each kept point, the farthest next one in sight."""
+    out, i = [path[0]], 0
+    while i < len(path) - 1:
+        j = i + 1
+        while j + 1 < len(path) and _sees(blocked, path[i], path[j + 1]):
+            j += 1
+        out.append(path[j])
+        i = j
+    return out
+
+
+def global_waypoints(terrain: TerrainMap, start: Point, goal: Point, clearance: float,
+                     resolution: float) -> tuple[Point, ...]:
+    """Waypoints from ``start`` (excluded) to ``goal`` (the last) keeping ``clearance`` (m)
+    between the robot's centre and every item; raises :class:`NoGlobalPath`."""
+    blocked = inflated_terrain(terrain, clearance) if terrain.items else None
+    if blocked is None or _sees(blocked, start, goal):
+        return (goal,)
+    occupied, centres = occupancy_grid(blocked, terrain.width, terrain.height, resolution)
+    free = ~occupied
+    a, b = _anchor(blocked, start, free, centres), _anchor(blocked, goal, free, centres)
+    if a < 0 or b < 0:
+        raise NoGlobalPath(f"no global path from {start} to {goal}: "
+                           f"{'start' if a < 0 else 'goal'} is walled in at clearance "
+                           f"{clearance:g} m")
+    dist, pred = dijkstra(_grid_graph(free, _pitch(centres)), indices=a, return_predecessors=True)
+    if not math.isfinite(dist[b]):
+        raise NoGlobalPath(f"no global path from {start} to {goal} at clearance "
+                           f"{clearance:g} m")
+    flat, cells = centres.reshape(-1, 2), [b]
+    while cells[-1] != a:
+        cells.append(int(pred[cells[-1]]))
+    path = [start, *((float(flat[k, 0]), float(flat[k, 1])) for k in reversed(cells)), goal]
+    return tuple(shortcut(blocked, path)[1:])
+
+
+def planned_scenario(scenario: Scenario, terrain: TerrainMap) -> Scenario:
+    """The scenario as the planner follows it: with ``global_path.enabled`` its waypoints
+    are the global path from the start through each given waypoint in turn."""
+    g = scenario.global_path
+    if not g.enabled:
+        return scenario
+    clearance = scenario.ugv.radius + g.margin
+    points: list[Point] = []
+    here = scenario.ugv.start
+    for w in scenario.waypoints:
+        points += global_waypoints(terrain, here, w, clearance, g.resolution)
+        here = w
+    return dataclasses.replace(scenario, waypoints=tuple(points))

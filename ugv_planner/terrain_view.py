@@ -1,0 +1,92 @@
+"""How the local planners see the terrain map ("true map" mode: the map world_sim serves).
+
+- The sampling planner rejects rollouts into terrain: a rollout point whose centre lies
+  within ``ugv.radius`` (+ a small margin) of an item is inside the item grown by that
+  much, tested on the prepared union of the grown items (protocol/terrain.py's cores;
+  the circles' chords err on the safe side). A rollout's cost grows by
+  ``TERRAIN_PENALTY`` times the discount weight of its first point inside, so a wall far
+  ahead costs less than one now; one whose first point is inside is blocked.
+- The paper's planner treats terrain boundary points inside the critical area as
+  zero-velocity obstacles (docs/paper.md, "Terrain"): points every ``spacing`` along each
+  item's outline, each a disc of radius ``spacing / 2``, so neighbouring safe zones
+  overlap and a detour around one does not cut through the item behind it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+
+from protocol.messages import Track, TrackList, TrackStatus
+from protocol.terrain import TerrainMap, item_geometry
+from ugv_planner.global_path import inflated_terrain
+
+__all__ = ["TERRAIN_ID_BASE", "TERRAIN_PENALTY", "TerrainPoints", "TerrainView",
+           "terrain_cost"]
+
+TERRAIN_ID_BASE = 1_000_000
+"""Track ids of terrain boundary points start here, clear of the observer's ids."""
+TERRAIN_PENALTY = 1e3
+"""Cost (s of arrival time) of a rollout that enters terrain now, discounted with τ."""
+_COVARIANCE = (0.0,) * 16
+
+
+class TerrainView:
+    """The terrain grown by the robot's ``clearance`` (m), for rollout tests."""
+
+    def __init__(self, terrain: TerrainMap, clearance: float) -> None:
+        self.blocked = inflated_terrain(terrain, clearance)
+
+    def inside(self, points: NDArray[np.complex128]) -> NDArray[np.bool_]:
+        """Which centres (complex x + iy, any shape) would put the body in terrain."""
+        out: NDArray[np.bool_] = np.asarray(
+            shapely.contains_xy(self.blocked, points.real, points.imag), dtype=bool)
+        return out
+
+
+def terrain_cost(view: TerrainView | None, points: NDArray[np.complex128],
+                 weight: NDArray[np.float64]) -> NDArray[np.float64] | float:
+    """Cost ``(m,)`` of rollouts ``(m, k)`` for entering terrain; 0 without terrain."""
+    if view is None:
+        return 0.0
+    inside = view.inside(points)
+    hit = inside.any(axis=1)
+    first = inside.argmax(axis=1)
+    out: NDArray[np.float64] = np.where(
+        hit, TERRAIN_PENALTY * weight[first] + np.where(first == 0, 1e6, 0.0), 0.0)
+    return out
+
+
+class TerrainPoints:
+    """Boundary points of the terrain, every ``spacing`` (m) along each outline."""
+
+    def __init__(self, terrain: TerrainMap, spacing: float) -> None:
+        rings = []
+        for item in terrain.items:
+            core, radius = item_geometry(item)
+            outline = shapely.get_exterior_ring(core.buffer(radius, quad_segs=16) if radius > 0
+                                                else core)
+            assert outline is not None  # a polygon always has an exterior ring
+            n = max(3, int(np.ceil(outline.length / spacing)))
+            rings.append(shapely.get_coordinates(
+                shapely.line_interpolate_point(outline, np.linspace(0.0, 1.0, n,
+                                                                    endpoint=False),
+                                               normalized=True)))
+        self.points = np.concatenate(rings) if rings else np.empty((0, 2))
+        self.radius = spacing / 2.0
+
+    def tracks(self, tracks: TrackList, robot: tuple[float, float],
+               critical_radius: float) -> TrackList:
+        """``tracks`` with the points inside the critical area added as static obstacles."""
+        d = np.hypot(self.points[:, 0] - robot[0], self.points[:, 1] - robot[1])
+        near = np.flatnonzero(d <= critical_radius - self.radius)
+        if not near.size:
+            return tracks
+        added = tuple(Track(TERRAIN_ID_BASE + int(k), float(self.points[k, 0]),
+                            float(self.points[k, 1]), 0.0, 0.0, _COVARIANCE, self.radius,
+                            TrackStatus.CONFIRMED, measurement=(float(self.points[k, 0]),
+                                                                float(self.points[k, 1])))
+                      for k in near)
+        return TrackList(tracks.tick, tracks.t, tracks.stamp_ns, tracks.tracks + added,
+                         tracks.source_tick, tracks.source_stamp_ns, tracks.source_t)
