@@ -1,0 +1,88 @@
+"""ugv_planner.global_path: near-shortest collision-free waypoints, a clear "no path"."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import networkx as nx
+import numpy as np
+import pytest
+import shapely
+from shapely.geometry import LineString, Point
+
+from protocol.terrain import TerrainItem, TerrainMap, item_geometry
+from ugv_planner.global_path import NoGlobalPath, global_waypoints
+
+CLEARANCE = 0.4
+SIZE = 12.0
+
+
+def random_map(seed: int) -> TerrainMap:
+    rng = np.random.default_rng(seed)
+    items = []
+    for k in range(8):
+        c = rng.uniform(2.0, 10.0, 2)
+        if k % 2:
+            items.append(TerrainItem(f"d{k}", "disc", (float(c[0]), float(c[1])),
+                                     float(rng.uniform(0.3, 1.0))))
+        else:
+            h = float(rng.uniform(0.3, 1.0))
+            items.append(TerrainItem(f"p{k}", "polygon", (c[0] - h, c[1] - h, c[0] + h,
+                                                          c[1] - h, c[0], c[1] + h)))
+    return TerrainMap(0, 0.0, 0, tuple(items), SIZE, SIZE)
+
+
+def visibility_length(terrain: TerrainMap, start: tuple[float, float],
+                      goal: tuple[float, float]) -> float:
+    """Shortest path over the inflated obstacles' vertices (networkx), independently."""
+    grown = [item_geometry(i)[0].buffer(item_geometry(i)[1] + CLEARANCE, quad_segs=4)
+             for i in terrain.items]
+    union = shapely.union_all(grown)
+    # vertices pushed out a hair so that edges along a boundary do not count as crossing
+    nodes = [start, goal]
+    for poly in getattr(union, "geoms", [union]):
+        ring = poly.exterior
+        for x, y in ring.coords[:-1]:
+            p = Point(x, y)
+            if 0 <= x <= SIZE and 0 <= y <= SIZE and union.distance(p) == 0:
+                nodes.append((x, y))
+    shrunk = union.buffer(-1e-6)
+    shapely.prepare(shrunk)
+    g = nx.Graph()
+    for a, b in itertools.combinations(range(len(nodes)), 2):
+        if not shrunk.intersects(LineString([nodes[a], nodes[b]])):
+            g.add_edge(a, b, weight=math.dist(nodes[a], nodes[b]))
+    return float(nx.shortest_path_length(g, 0, 1, weight="weight"))
+
+
+def path_length(start: tuple[float, float], waypoints: tuple[tuple[float, float], ...]) -> float:
+    points = (start, *waypoints)
+    return sum(math.dist(a, b) for a, b in itertools.pairwise(points))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_path_is_free_and_within_ten_percent_of_the_shortest(seed: int) -> None:
+    terrain = random_map(seed)
+    start, goal = (0.5, 0.5), (11.5, 11.5)
+    waypoints = global_waypoints(terrain, start, goal, CLEARANCE, 0.1)
+    assert waypoints[-1] == goal
+    cores = [item_geometry(i) for i in terrain.items]
+    for a, b in itertools.pairwise((start, *waypoints)):
+        line = LineString([a, b])
+        assert min(c.distance(line) - r for c, r in cores) >= CLEARANCE
+    shortest = visibility_length(terrain, start, goal)
+    assert path_length(start, waypoints) <= 1.10 * shortest
+    assert path_length(start, waypoints) >= shortest - 1e-3
+
+
+def test_a_clear_line_is_one_waypoint() -> None:
+    terrain = TerrainMap(0, 0.0, 0, (TerrainItem("d", "disc", (6.0, 2.0), 0.5),), SIZE, SIZE)
+    assert global_waypoints(terrain, (1.0, 6.0), (11.0, 6.0), CLEARANCE, 0.1) == ((11.0, 6.0),)
+
+
+def test_a_walled_in_goal_is_no_global_path() -> None:
+    ring = TerrainItem("w", "wall", (8.0, 8.0, 11.0, 8.0, 11.0, 11.0, 8.0, 11.0, 8.0, 8.0), 0.1)
+    terrain = TerrainMap(0, 0.0, 0, (ring,), SIZE, SIZE)
+    with pytest.raises(NoGlobalPath, match="no global path from"):
+        global_waypoints(terrain, (1.0, 1.0), (9.5, 9.5), CLEARANCE, 0.1)
