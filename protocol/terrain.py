@@ -315,7 +315,10 @@ def resolve_terrain(s: Scenario) -> Scenario:
     items = terrain_items(t, s.seed, s.map.width, s.map.height)
     keep = s.ugv.radius + t.clearance
     if t.random.place_endpoints:
-        start, goal = place_endpoints(t.random, s.seed, items, s.map.width, s.map.height, keep)
+        # connected at the global path's clearance too, with a grid cell to spare
+        joined = s.ugv.radius + max(t.clearance, g.margin + g.resolution)
+        start, goal = place_endpoints(t.random, s.seed, items, s.map.width, s.map.height,
+                                      joined)
         s = dataclasses.replace(s, ugv=dataclasses.replace(s.ugv, start=start),
                                 waypoints=(goal,))
     check_clear(items, "ugv.start", s.ugv.start, keep)

@@ -113,3 +113,17 @@ def test_router_mode_equals_the_in_process_twin(
     assert result.outcome == twin.outcome
     assert result.exit_codes["router"] == 0  # it ran the whole mission and stopped cleanly
     assert trajectory(result.collector.truths) == trajectory(twin.recording.truths)
+
+
+@pytest.mark.parametrize("planner", ["sampling", "paper"])
+def test_lockstep_equals_in_process_on_terrain(
+        planner: str, run_name: str, tmp_path: Path, show_logs: Callable[[Path], None]) -> None:
+    forest = load_scenario(ROOT / "compose" / "scenarios" / "forest.toml")
+    scenario = with_overrides(forest, {"planner.name": planner})
+    twin = run_episode(scenario, record=True)
+    assert twin.recording is not None
+
+    result = launch(scenario, run_name, tmp_path, show_logs)
+
+    assert result.outcome == twin.outcome
+    assert trajectory(result.collector.truths) == trajectory(twin.recording.truths)
