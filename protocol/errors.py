@@ -80,3 +80,8 @@ class ExitCode(IntEnum):
 OUTCOME_EXIT = {"success": ExitCode.SUCCESS, "collision": ExitCode.COLLISION,
                 "timeout": ExitCode.TIMEOUT, "no_global_path": ExitCode.NO_GLOBAL_PATH}
 """Exit status by episode outcome (world_sim's, so that of ``cosim run`` and ``cosim up``)."""
+
+
+class NoGlobalPath(CosimError):
+    """No collision-free path at the required clearance between two points (the
+    global planner's outcome, exit status :attr:`ExitCode.NO_GLOBAL_PATH`)."""

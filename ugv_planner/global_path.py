@@ -30,7 +30,7 @@ from scipy.sparse.csgraph import dijkstra
 from shapely.geometry import LineString
 from shapely.geometry.base import BaseGeometry
 
-from protocol.errors import CosimError
+from protocol.errors import NoGlobalPath
 from protocol.scenario import Scenario
 from protocol.terrain import TerrainMap, item_geometry
 
@@ -40,10 +40,6 @@ __all__ = ["NoGlobalPath", "global_waypoints", "inflated_terrain", "occupancy_gr
 Point = tuple[float, float]
 _SLACK = 1e-3
 """Added to the clearance (m) so that the polygons' chords of a circle err on the safe side."""
-
-
-class NoGlobalPath(CosimError):
-    """No collision-free path at the required clearance between two points."""
 
 
 def inflated_terrain(terrain: TerrainMap, clearance: float) -> BaseGeometry:

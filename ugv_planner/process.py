@@ -23,7 +23,7 @@ from contextlib import ExitStack
 import zenoh
 
 from protocol.codec import encode
-from protocol.errors import ExitCode
+from protocol.errors import ExitCode, NoGlobalPath
 from protocol.keys import RunKeys
 from protocol.links import PlannerLinks
 from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
@@ -41,7 +41,6 @@ from protocol.shell.session import LivelinessWatch, SharedStep
 from protocol.shell.trace import TRACE, frame, mark
 from ugv_planner.failsafe import FailsafeConfig, FailsafeLatch, LatchChange, ObserverPresence
 from ugv_planner.failsafe import failsafe_reason as decide
-from ugv_planner.global_path import NoGlobalPath
 from ugv_planner.registry import make_planner, make_planner_on
 from ugv_planner.shell.link import UgvLink
 from ugv_planner.shell.terrain import fetch_terrain

@@ -35,7 +35,8 @@ def test_default_scenario_round_trips_and_is_complete() -> None:
     assert parse_scenario(text) == Scenario()
     data = tomllib.loads(text)
     assert set(data) == {"seed", "waypoints", "name", "map", "ugv", "uav", "obstacles",
-                         "sensor", "tracker", "planner", "timing", "links"}
+                         "sensor", "tracker", "planner", "timing", "links", "terrain",
+                         "global_path"}
 
 
 def test_non_finite_float_is_refused() -> None:
