@@ -39,6 +39,7 @@ from protocol.shell.process import (
 )
 from protocol.shell.session import Inbox, SharedStep, take
 from protocol.shell.trace import TRACE, frame, mark
+from protocol.shell.world_end import WorldEnd
 from uav_observer.shell.detections import ExternalDetections
 from uav_observer.shell.uav_source import (
     PoseBook,
@@ -68,6 +69,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     def body(ctx: Process) -> int:
         with ExitStack() as stack:
+            # run on its own, it ends with the world_sim it serves (the launcher's SIGINT
+            # comes after that anyway)
+            world = stack.enter_context(WorldEnd(ctx.session, ctx.keys, ctx.stop))
             source = stack.enter_context(open_uav_source(args, ctx.session, ctx.keys,
                                                          ctx.scenario))
             shell = ObserverShell(ctx.session, ctx.scenario, ctx.keys, ctx.stop, ctx.log,
@@ -78,7 +82,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 from uav_observer.observer import TrackerObserver
 
                 shell.observer = TrackerObserver(ctx.scenario)
-            return shell.run()
+            code = shell.run()
+            return code if world.status is None else world.status
 
     return run_process("uav_observer", args, body)
 

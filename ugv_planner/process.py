@@ -38,6 +38,7 @@ from protocol.shell.process import (
 )
 from protocol.shell.session import LivelinessWatch, SharedStep
 from protocol.shell.trace import TRACE, frame, mark
+from protocol.shell.world_end import WorldEnd
 from ugv_planner.failsafe import FailsafeConfig, FailsafeLatch, LatchChange, ObserverPresence
 from ugv_planner.failsafe import failsafe_reason as decide
 from ugv_planner.registry import make_planner
@@ -68,8 +69,11 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     def body(ctx: Process) -> int:
         vehicle = None if args.vehicle_link is None else VehicleLink(args.vehicle_link, ctx.log)
-        return PlannerShell(ctx.session, ctx.scenario, ctx.keys, ctx.stop, ctx.log,
-                            vehicle).run()
+        # run on its own, it ends with the world_sim it serves
+        with WorldEnd(ctx.session, ctx.keys, ctx.stop) as world:
+            code = PlannerShell(ctx.session, ctx.scenario, ctx.keys, ctx.stop, ctx.log,
+                                vehicle).run()
+        return code if world.status is None else world.status
 
     return run_process("ugv_planner", args, body)
 
