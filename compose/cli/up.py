@@ -3,26 +3,18 @@
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import os
-import signal
-import socket
-import tempfile
-import uuid
-from importlib import resources
+from collections.abc import Sequence
 from pathlib import Path
-from types import FrameType
 from typing import TYPE_CHECKING, Any
 
-from compose.record.tlog import vehicle_paths
 from protocol.errors import OUTCOME_EXIT, CosimError, ExitCode
 
 if TYPE_CHECKING:  # the launcher (Zenoh) and the planners load when a mission starts
-    from compose.run.launcher import UpResult
+    from compose.run.mission import UpOptions
     from protocol.scenario import Scenario
 
-__all__ = ["add_parser", "placement", "run_up"]
-
+__all__ = ["add_parser", "options_of", "placement", "run_up"]
 
 
 def _common(p: argparse.ArgumentParser) -> None:
@@ -38,7 +30,8 @@ def _common(p: argparse.ArgumentParser) -> None:
                    help="start a Zenoh router and join every process to it as a client")
     p.add_argument("--secure", nargs="?", const="", metavar="CERTS",
                    help="TLS with mutual auth on every link and an ACL per process identity; "
-                        "CERTS from `cosim certs` (default: new ones in the log folder)")
+                        "CERTS: a `cosim certs` folder (default: new ones in the log "
+                        "folder's certs/, their private keys removed when the run ends)")
     p.add_argument("--log-dir", help="where the processes' logs go (default: a temp folder)")
     p.add_argument("--process-log-level", default="INFO",
                    choices=["DEBUG", "INFO", "WARNING", "ERROR"],
@@ -61,6 +54,9 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--view-rate", type=float, default=1.0, metavar="X",
                    help="lockstep runs are played to the view at X times simulated speed, "
                         "from the first client's subscription (default: %(default)s)")
+    p.add_argument("--view-wait", type=float, default=60.0, metavar="S",
+                   help="lockstep: play the view after S s without a client (0: at once; "
+                        "default: %(default)s)")
 
 
 def add_parser(sub: Any) -> None:
@@ -71,7 +67,8 @@ def add_parser(sub: Any) -> None:
                                    "0 success, 3 collision, 4 timeout, 2 bad input, "
                                    "5 a peer never came up, 6 a process died, "
                                    "7 the recording missed frames, 130 interrupted.")
-    p.add_argument("scenario", help="scenario TOML file")
+    p.add_argument("scenario", help="scenario TOML file, or the name of a shipped one "
+                                    "(cosim scenarios), e.g. paper")
     p.add_argument("--plot", metavar="PNG", help="draw the episode at the end")
     _common(p)
     p.set_defaults(handler=run_up)
@@ -83,92 +80,50 @@ def add_parser(sub: Any) -> None:
                                    "work; --seed N for any other). Exit status 0 whenever the "
                                    "episode ran, whatever its outcome (cosim up reports the "
                                    "outcome in its exit status).")
-    d.add_argument("--scenario", default=None, help="scenario (default: the paper's)")
+    d.add_argument("--scenario", default=None,
+                   help="scenario TOML file or shipped name (default: paper)")
     d.add_argument("--plot", default="demo.png", metavar="PNG",
                    help="draw the episode here (default: %(default)s)")
     _common(d)
     d.set_defaults(handler=run_demo)
 
 
-def _scenario(path: str, args: argparse.Namespace) -> Scenario:
+def _scenario(text: str, sets: Sequence[str], seed: int | None, mode: str | None
+              ) -> Scenario:
     from compose.cli.overrides import apply_overrides
-    from protocol.scenario import load_scenario
+    from compose.run.shipped import load_named
     from ugv_planner.registry import make_planner
 
-    scenario = apply_overrides(load_scenario(path), args.set, args.seed)
-    if args.mode:
-        scenario = apply_overrides(scenario, [f'timing.mode="{args.mode}"'])
+    scenario = apply_overrides(load_named(text), sets, seed)
+    if mode:
+        scenario = apply_overrides(scenario, [f'timing.mode="{mode}"'])
     make_planner(scenario)  # a bad plug-in name or params fails here, before anything starts
     return scenario
 
 
+def options_of(args: argparse.Namespace) -> UpOptions:
+    """The flags of ``up`` / ``demo`` as the mission's options (a bad --cpu fails here)."""
+    from compose.run.mission import UpOptions, ViewOptions
+
+    where = placement(args)
+    view = (ViewOptions(port=args.view_port, rate=args.view_rate, wait=args.view_wait)
+            if args.view else None)
+    return UpOptions(run=args.run, record=_path(args.record), router=args.router,
+                     secure=args.secure is not None, certs=_path(args.secure or None),
+                     log_dir=_path(args.log_dir), log_level=args.process_log_level,
+                     lowlatency=where["lowlatency"], cpu=where["cpu"], quiet=args.quiet,
+                     view=view, plot=_path(args.plot))
+
+
+def _path(text: str | None) -> Path | None:
+    return None if text is None else Path(text)
+
+
 def run_up(args: argparse.Namespace) -> int:
-    from compose.run.launcher import up
-    from protocol.keys import RunKeys
+    from compose.run import mission
 
-    scenario = _scenario(args.scenario, args)
-    where = placement(args)  # a bad --cpu fails here, before anything starts
-    run = args.run or f"run-{uuid.uuid4().hex[:8]}"
-    RunKeys(run)  # a bad name fails here, before anything starts
-    if args.record:
-        _check_output(Path(args.record))
-    secure = _secure_folder(args)
-    print(f"run {run}: {scenario.name} seed {scenario.seed}, {scenario.obstacles.count} "
-          f"obstacles, {scenario.timing.mode}{', secure' if secure else ''}")
-    # `timeout`, CI runners: stop like Ctrl-C; the caller's handler comes back after
-    previous = signal.signal(signal.SIGTERM, _interrupt)
-    try:
-        if args.view:
-            return _up_with_view(args, scenario, run, secure, where)
-        result = up(scenario, run, record=args.record, router=args.router,
-                    log_dir=args.log_dir, log_level=args.process_log_level,
-                    status=None if args.quiet else print, secure=secure, **where)
-        return _finish(args, result, scenario)
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-
-
-def _finish(args: argparse.Namespace, result: UpResult, scenario: Scenario) -> int:
-    _report(result, scenario, args.plot)
-    if args.record and result.outcome != "error":
-        print(f"recorded to {args.record}")
-    return OUTCOME_EXIT.get(result.outcome, result.exit_code)
-
-
-def _up_with_view(args: argparse.Namespace, scenario: Scenario, run: str,
-                  secure: Path | None, where: dict[str, Any]) -> int:
-    """``up`` with the view process beside it, on a world_sim port chosen here."""
-    from compose.run.launcher import free_port, up
-    from compose.run.view_child import LINGER, finish_view, start_view
-
-    if secure is not None or args.router:
-        raise CosimError("--view works on the plain peer-to-peer run (no --secure, --router)")
-    if args.view_rate <= 0:
-        raise CosimError("--view-rate must be > 0")
-    if importlib.util.find_spec("foxglove") is None:
-        raise CosimError('--view needs foxglove-sdk: pip install -e ".[view]"')
-    args.view_port = args.view_port or free_port()
-    _check_port(args.view_port)
-    logs = Path(args.log_dir or tempfile.mkdtemp(prefix=f"cosim-{run}-"))
-    logs.mkdir(parents=True, exist_ok=True)
-    port = free_port()
-    view = start_view(scenario, run, port, args.view_port, args.view_rate, logs,
-                      args.process_log_level)
-    print(f"view: ws://127.0.0.1:{args.view_port} (Foxglove app: Open connection -> "
-          f"Foxglove WebSocket; layout compose/foxglove/cosim-layout.json)", flush=True)
-    try:
-        result = up(scenario, run, record=args.record, log_dir=logs, port=port,
-                    log_level=args.process_log_level, status=None if args.quiet else print,
-                    **where)
-        code = _finish(args, result, scenario)
-        end = result.collector.truths[-1].t if result.collector.truths else 0.0
-        print(f"view: showing the episode ({end:.1f} s at x{args.view_rate:g}), Ctrl-C to stop",
-              flush=True)
-        finish_view(view, result.outcome != "error", 60.0 + end / args.view_rate + LINGER)
-    except BaseException:
-        view.stop()
-        raise
-    return code
+    scenario = _scenario(args.scenario, args.set, args.seed, args.mode)
+    return mission.run_up(scenario, options_of(args))
 
 
 def placement(args: argparse.Namespace) -> dict[str, Any]:
@@ -188,38 +143,6 @@ def placement(args: argparse.Namespace) -> dict[str, Any]:
     return {"lowlatency": lowlatency, "cpu": cpu}
 
 
-def _check_port(port: int) -> None:
-    """Refuse a --view-port that is taken, before anything starts."""
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
-        try:
-            sock.bind(("127.0.0.1", port))
-        except OSError as exc:
-            raise CosimError(f"--view-port {port}: {exc.strerror}") from None
-
-
-def _interrupt(signum: int, _frame: FrameType | None) -> None:
-    raise KeyboardInterrupt(signal.Signals(signum).name)
-
-
-def _check_output(path: Path) -> None:
-    """Refuse --record targets the recorder would refuse, before anything starts."""
-    tlog = path.with_suffix(".tlog")
-    for each in (path, tlog, *vehicle_paths(tlog).values()):
-        if each.exists():
-            raise CosimError(f"--record: {each} exists (remove it or record elsewhere)")
-    if not path.parent.is_dir():
-        raise CosimError(f"--record: folder {path.parent} does not exist")
-
-
-def _secure_folder(args: argparse.Namespace) -> Path | None:
-    if args.secure is None:
-        return None
-    if args.secure:
-        return Path(args.secure)
-    base = Path(args.log_dir) if args.log_dir else Path(tempfile.mkdtemp(prefix="cosim-certs-"))
-    return base / "certs"
-
-
 DEMO_SEED = 1
 """The demo's default episode: with the tracker, the paper's planner detours around the
 obstacles and reaches the goal in 9.0 s, where the straight-line planner collides at 3.6 s
@@ -230,35 +153,23 @@ PICTURE = ("what {plot} shows: the UGV (green-edged dots) and the obstacles (sma
            "Kalman tracks with 2-sigma ellipses; purple +, the planner's intermediate "
            "targets (its detours).")
 ABOUT_SEED = ("seed 1: the paper's planner detours and reaches the goal; without avoidance "
-              "(--set planner.name=straight) it collides at 3.6 s. With 5 obstacles and the "
-              "tracker about one episode in eight collides (87.5 % of 200): --seed 2 shows one.")
+              "(--set planner.name=straight) it collides. Other seeds collide now and then "
+              "(--seed 2 shows one); the success ratios over many seeds are in "
+              "docs/results/.")
 
 
 def run_demo(args: argparse.Namespace) -> int:
+    from compose.run import mission
+
     default = args.scenario is None and args.seed is None and not args.set
-    if args.scenario is None:
-        args.scenario = str(resources.files("compose") / "scenarios" / "paper.toml")
-    if args.seed is None:
-        args.seed = DEMO_SEED
-    args.set = ['sensor.perception="tracker"', *args.set]  # the user's --set wins
-    code = run_up(args)
+    sets = ['sensor.perception="tracker"', *args.set]  # the user's --set wins
+    seed = DEMO_SEED if args.seed is None else args.seed
+    from compose.run.shipped import shipped
+
+    scenario = _scenario(args.scenario or str(shipped()["paper"]), sets, seed, args.mode)
+    code = mission.run_up(scenario, options_of(args))
     if code in OUTCOME_EXIT.values():
         print(PICTURE.format(plot=args.plot))
         if default:
             print(ABOUT_SEED)
     return ExitCode.SUCCESS if code in OUTCOME_EXIT.values() else code
-
-
-def _report(result: UpResult, scenario: Scenario, plot: str | None) -> None:
-    c = result.collector
-    last = c.truths[-1] if c.truths else None
-    when = f" at t={last.t:.1f}s tick {last.tick}" if last else ""
-    print(f"outcome={result.outcome}{when} frames={len(c.truths)} plans={len(c.plans)} "
-          f"tracks={len(c.tracks)} ({result.logs})")
-    if plot and c.truths:
-        from compose.record.plot import plot_recorded  # matplotlib only when drawing
-
-        out = plot_recorded(Path(plot), scenario, c,
-                            title=f"{scenario.name} seed {scenario.seed} (processes): "
-                                  f"{result.outcome}{when}")
-        print(f"plot written to {out}")

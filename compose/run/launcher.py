@@ -31,9 +31,10 @@ from protocol.keys import RunKeys
 from protocol.scenario import Scenario
 from protocol.shell.certs import make_certs
 from protocol.shell.process import PARENT_ENV
+from protocol.shell.world_end import FINAL_EVENTS
 
-__all__ = ["Child", "LOWLATENCY_MAX_OBSTACLES", "UpResult", "free_port", "lowlatency_for",
-           "stack_cpu", "up"]
+__all__ = ["Child", "LOWLATENCY_MAX_OBSTACLES", "UpResult", "check_certs", "free_port",
+           "lowlatency_for", "stack_cpu", "up"]
 
 EXIT_CODES = OUTCOME_EXIT
 """Exit status by outcome: world_sim's, and so that of `cosim run` and `cosim up`."""
@@ -181,17 +182,19 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
        log_dir: str | Path | None = None, log_level: str = "INFO",
        status: Callable[[str], None] | None = print, start_timeout: float = 60.0,
        secure: str | Path | None = None, port: int | None = None,
-       lowlatency: bool | None = None, cpu: int | None | Literal["auto"] = "auto"
-       ) -> UpResult:
+       lowlatency: bool | None = None, cpu: int | None | Literal["auto"] = "auto",
+       new_certs: bool = False) -> UpResult:
     """Run one mission as separate processes; ``status`` gets the per-second lines.
 
     Without ``log_dir`` the logs go to a new ``cosim-<run>-*`` folder in the temporary
     directory, removed after a run whose processes all ended cleanly and kept (its path
     on stderr) when one failed.
 
-    ``secure`` is a folder of certificates (``cosim certs``; made in the log folder
-    when it holds none): every link is then TLS with mutual authentication and every
-    process enforces the run's ACL (protocol.shell.session.access_control).
+    ``secure`` is a folder of certificates (``cosim certs``; refused when it holds no
+    CA), or with ``new_certs`` they are made for this run in the log folder's
+    ``certs/``, and their private keys removed when the run ends: every link is then TLS
+    with mutual authentication and every process enforces the run's ACL
+    (protocol.shell.session.access_control).
 
     ``lowlatency`` puts every process of the run, and the launcher's own session, on
     Zenoh's lowlatency transport; None (the default) does so for worlds of up to
@@ -208,7 +211,12 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
     port = port or free_port()
     endpoint = f"{'tls' if secure is not None else 'tcp'}/127.0.0.1:{port}"
     common = ["--run", run, "--log-level", log_level]
-    certs = None if secure is None else _certs(Path(secure))
+    if new_certs and secure is not None:
+        raise CosimError("up: secure (a certificates folder) or new_certs, not both")
+    certs = None if secure is None else check_certs(Path(secure))
+    if new_certs:
+        certs = logs / "certs"
+        make_certs(certs)
     if certs is not None:
         common += ["--secure", str(certs)]
     if lowlatency is None:
@@ -244,6 +252,9 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
     except BaseException:
         stop_all(children)
         raise
+    finally:
+        if new_certs and certs is not None:
+            _remove_keys(certs)
     if log_dir is None:
         _tidy(result)
     return result
@@ -258,23 +269,38 @@ def _tidy(result: UpResult) -> None:
         _warn(f"logs kept in {result.log_dir}")
 
 
-def _certs(folder: Path) -> Path:
-    """``folder`` if it holds a run's certificates, else new ones made in it."""
+def check_certs(folder: Path) -> Path:
+    """``folder`` if it is a ``cosim certs`` output (it holds the CA); else one line
+    saying how to make one. A missing or unrelated folder is never filled silently."""
+    if not folder.is_dir():
+        raise CosimError(f"--secure {folder}: no such folder; make the certificates with "
+                         f"`cosim certs {folder}`")
     if not (folder / "ca.pem").is_file():
-        make_certs(folder)
+        raise CosimError(f"--secure {folder}: not a `cosim certs` folder (no ca.pem); make "
+                         f"the certificates with `cosim certs {folder}`")
     return folder
+
+
+def _remove_keys(folder: Path) -> None:
+    """The private keys of a run's own certificates go with the run."""
+    for key in folder.glob("*.key"):
+        key.unlink(missing_ok=True)
 
 
 def _supervise(children: list[Child], collector: Collector, logs: Path,
                status: Callable[[str], None] | None) -> UpResult:
     world = next(c for c in children if c.name == "world_sim")
     next_status = time.monotonic() + 1.0
+    ended: set[str] = set()
     while world.popen.poll() is None:
         collector.pump(0.1)
         for child in children:
             code = child.popen.poll()
-            if child is not world and code is not None:
+            if child is world or code is None or child.name in ended:
+                continue
+            if not _ended_with_episode(child, code, collector):
                 return _abort(children, collector, logs, child, status)
+            ended.add(child.name)
         if status is not None and time.monotonic() >= next_status:
             next_status += 1.0
             status(collector.status_line())
@@ -293,6 +319,19 @@ def _supervise(children: list[Child], collector: Collector, logs: Path,
                 if codes["recorder"] == ExitCode.RECORDING_INCOMPLETE else ExitCode.CHILD_DIED)
         return UpResult("error", died, collector, logs, codes)
     return UpResult(outcome, exit_code, collector, logs, codes)
+
+
+FOLLOWERS = frozenset({"uav_observer", "ugv_planner"})
+"""The processes that end by themselves with world_sim's episode (protocol.shell.world_end)."""
+
+
+def _ended_with_episode(child: Child, code: int, collector: Collector) -> bool:
+    """Whether ``child`` exited with the episode's status after world_sim's final event
+    (before world_sim's own exit was seen): it ended with the episode, it did not die."""
+    if child.name not in FOLLOWERS or code not in OUTCOME_EXIT.values():
+        return False
+    collector.pump(0.1)  # the final event reached the child: it is on its way here too
+    return any(event.kind in FINAL_EVENTS for event in collector.events)
 
 
 def _last_line(child: Child) -> str:

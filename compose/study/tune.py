@@ -18,9 +18,9 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
-from compose.cli.overrides import parse_value
 from compose.study.stats import wilson_interval
 from protocol.errors import ScenarioError
+from protocol.overrides import parse_value
 from protocol.scenario import Scenario, to_dict, with_overrides
 
 __all__ = [

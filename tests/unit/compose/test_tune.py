@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import csv
+import re
+import subprocess
+import sys
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -103,7 +106,7 @@ def test_tiny_study_resumes_writes_the_overlay_and_evaluates(
     assert "resuming study 'cosim-tune': 2 trials stored" in captured.err
     with (out / "trials.csv").open() as f:
         trials = list(csv.DictReader(f))
-    assert [t["trial"] for t in trials] == ["0", "1", "2"]
+    assert [t["trial"] for t in trials] == ["1", "2", "3"]
     assert len({t["planner.critical_radius"] for t in trials}) == 3  # no repeated start
     best = tomllib.loads((out / "best.toml").read_text())["planner"]
     assert 1.5 <= best["critical_radius"] <= 5.0
@@ -125,3 +128,36 @@ def test_changed_ranges_on_a_stored_study_are_one_line(
                  "--episodes", "2", "--eval-episodes", "0", "--workers", "1", "--out", str(out)])
     assert code == 2
     assert "was made with other --param ranges" in capsys.readouterr().err
+
+
+def test_the_best_trial_has_the_number_its_progress_line_had(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "tune"
+    assert main(["tune", str(PAPER), "--obstacles", "4", "--param",
+                 "planner.critical_radius=1.5:5", "--trials", "3", "--episodes", "3",
+                 "--eval-episodes", "0", "--workers", "1", "--out", str(out)]) == 0
+    captured = capsys.readouterr()
+    progress = dict(re.findall(r"^trial (\d+)/3: .* objective (\S+) \(best", captured.err,
+                               re.MULTILINE))
+    assert sorted(progress) == ["1", "2", "3"]
+    best = re.search(r"^best \(trial (\d+)\)", captured.out, re.MULTILINE)
+    assert best is not None
+    assert float(progress[best[1]]) == max(float(v) for v in progress.values())
+    assert f"(trial {best[1]})" in (out / "best.toml").read_text()
+    with (out / "trials.csv").open() as f:
+        assert [row["trial"] for row in csv.DictReader(f)] == ["1", "2", "3"]
+    assert sorted(p.name for p in (out / "trials").iterdir()) == ["0001", "0002", "0003"]
+
+
+def test_without_optuna_tune_names_the_extra_and_writes_nothing(tmp_path: Path) -> None:
+    out = tmp_path / "tune"
+    shim = ("import sys; sys.modules['optuna'] = None; "  # import optuna -> ImportError
+            "from compose.cli.main import main; sys.exit(main(sys.argv[1:]))")
+    done = subprocess.run(
+        [sys.executable, "-c", shim, "tune", str(PAPER), "--param",
+         "planner.critical_radius=1:6", "--out", str(out)],
+        cwd=ROOT, capture_output=True, text=True, check=False)
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.strip() == ('cosim tune: error: cosim tune needs Optuna: '
+                                   'pip install -e ".[tune]"')
+    assert not out.exists()
