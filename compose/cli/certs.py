@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import Any
 
-from protocol.errors import ExitCode
+from protocol.errors import CosimError, ExitCode
 from protocol.shell.certs import IDENTITIES, make_certs
 
 __all__ = ["add_parser"]
@@ -22,11 +23,22 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--host", action="append", default=[], metavar="NAME",
                    help="another DNS name or IP address the processes connect to "
                         "(repeatable; for runs across hosts)")
+    p.add_argument("--force", action="store_true",
+                   help="replace the CA already in DIR (every certificate made from it stops "
+                        "working; default: refuse)")
     p.set_defaults(handler=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    written = make_certs(args.dir, hosts=args.host)
-    print(f"wrote {len(written)} files to {args.dir}: ca.pem and a certificate + key for "
+    return write_certs(Path(args.dir), hosts=tuple(args.host), force=args.force)
+
+
+def write_certs(folder: Path, hosts: tuple[str, ...] = (), force: bool = False) -> int:
+    """Make the run's certificates in ``folder``; refuse to replace a CA unless ``force``."""
+    if (folder / "ca.pem").exists() and not force:
+        raise CosimError(f"{folder}: holds a CA already (ca.pem); --force replaces it and "
+                         "every certificate made from it")
+    written = make_certs(folder, hosts=hosts)
+    print(f"wrote {len(written)} files to {folder}: ca.pem and a certificate + key for "
           f"{', '.join(IDENTITIES)}")
     return ExitCode.SUCCESS

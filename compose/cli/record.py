@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import argparse
+import logging
 from typing import Any
 
 from compose.record import recorder
@@ -14,6 +16,14 @@ def add_parser(sub: Any) -> None:
                        description="Join run --run over Zenoh and write every message on "
                                    "cosim/<run>/** to an MCAP file (one channel per key), "
                                    "the MAVLink streams also to a .tlog. Stops on SIGINT or "
-                                   "SIGTERM, closing both files.")
+                                   "SIGTERM, closing both files. At the default --log-level "
+                                   "(INFO) it says when it starts recording and, at the end, "
+                                   "how many messages and frames it wrote.")
     recorder.add_arguments(p)
-    p.set_defaults(handler=recorder.run)
+    p.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """The recorder under cosim's logging: its own --log-level, not cosim's --log-level."""
+    logging.getLogger(recorder.__name__).setLevel(args.log_level)
+    return recorder.run(args)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import uuid
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -13,7 +14,7 @@ if TYPE_CHECKING:  # the episode machinery (scipy, filterpy, zenoh) loads when r
     from compose.run.inprocess import EpisodeResult
     from protocol.scenario import Scenario
 
-__all__ = ["add_parser", "format_result"]
+__all__ = ["Drawing", "add_parser", "check_drawing", "format_result", "run_one"]
 
 
 def add_parser(sub: Any) -> None:
@@ -22,7 +23,8 @@ def add_parser(sub: Any) -> None:
                                    "(success / collision / timeout), time, path length and "
                                    "minimum separation. Exit status: 0 success, 3 collision, "
                                    "4 timeout, 2 bad input.")
-    p.add_argument("scenario", help="scenario TOML file, e.g. compose/scenarios/paper.toml")
+    p.add_argument("scenario", help="scenario TOML file, e.g. compose/scenarios/paper.toml, "
+                                    "or a shipped one's name, e.g. paper")
     p.add_argument("--inprocess", action="store_true",
                    help="wire the cores together in this process (no Zenoh); without it "
                         "the episode runs as separate processes, as `cosim up --quiet`")
@@ -48,44 +50,82 @@ def format_result(r: EpisodeResult) -> str:
             f"planner_time={r.planner_time * 1e6:.0f}us/frame")
 
 
+@dataclass(frozen=True, slots=True)
+class Drawing:
+    """What to draw of the episode: --plot, --tracks, --animate, --animate-stride."""
+
+    plot: Path | None = None
+    tracks: bool = True
+    animate: Path | None = None
+    stride: int | None = None
+
+    @property
+    def wanted(self) -> bool:
+        return self.plot is not None or self.animate is not None
+
+
 def run(args: argparse.Namespace) -> int:
     from compose.cli.overrides import apply_overrides
+    from compose.run.shipped import load_named
+
+    scenario = apply_overrides(load_named(args.scenario), args.set, args.seed)
+    drawing = Drawing(plot=None if args.plot is None else Path(args.plot), tracks=args.tracks,
+                      animate=None if args.animate is None else Path(args.animate),
+                      stride=args.animate_stride)
+    check_drawing(drawing)
+    return run_one(scenario, drawing, inprocess=args.inprocess)
+
+
+def check_drawing(drawing: Drawing) -> None:
+    """Refuse, before the episode runs, what the drawing would refuse after it."""
+    if drawing.stride is not None and drawing.stride < 1:
+        raise CosimError(f"--animate-stride {drawing.stride}: must be >= 1")
+    if drawing.animate is None:
+        return
+    suffix = drawing.animate.suffix.lower()
+    if suffix not in (".gif", ".mp4"):
+        raise CosimError(f"--animate {drawing.animate}: write a .gif or an .mp4")
+    if suffix == ".mp4":
+        from matplotlib import animation  # only for an .mp4
+
+        if not animation.FFMpegWriter.isAvailable():
+            raise CosimError(f"--animate {drawing.animate}: an .mp4 needs ffmpeg on PATH "
+                             "(install it, or write a .gif)")
+
+
+def run_one(scenario: Scenario, drawing: Drawing, inprocess: bool) -> int:
+    """One episode (in this process, or as separate processes), printed and drawn."""
     from compose.run.inprocess import run_episode
-    from protocol.scenario import load_scenario
     from ugv_planner.registry import make_planner
 
-    scenario = apply_overrides(load_scenario(args.scenario), args.set, args.seed)
-    if args.animate_stride is not None and args.animate_stride < 1:
-        raise CosimError("--animate-stride must be >= 1")
-    if args.animate and Path(args.animate).suffix.lower() not in (".gif", ".mp4"):
-        raise CosimError(f"--animate {args.animate}: write a .gif or an .mp4")
-    if not args.inprocess:
+    if not inprocess:
         make_planner(scenario)  # one line, exit 2, before any process starts
-        return _run_processes(scenario, args)
-    result = run_episode(scenario, record=bool(args.plot or args.animate))
+        return _run_processes(scenario, drawing)
+    result = run_episode(scenario, record=drawing.wanted)
     print(format_result(result))
     title = f"{scenario.name} seed {scenario.seed}: {result.outcome} at {result.time:.1f} s"
     if result.recording is not None:
-        _draw(args, scenario, result.recording, title)
+        _draw(drawing, scenario, result.recording, title)
     return OUTCOME_EXIT[result.outcome]
 
 
-def _draw(args: argparse.Namespace, scenario: Scenario, episode: Any, title: str) -> None:
+def _draw(drawing: Drawing, scenario: Scenario, episode: Any, title: str) -> None:
     """--plot and --animate of a recorded episode (matplotlib loads only here)."""
-    if args.plot:
+    if drawing.plot is not None:
         from compose.record.plot import plot_recorded
 
-        out = plot_recorded(args.plot, scenario, episode, tracks=args.tracks, title=title)
+        out = plot_recorded(drawing.plot, scenario, episode, tracks=drawing.tracks,
+                            title=title)
         print(f"plot written to {out}")
-    if args.animate:
+    if drawing.animate is not None:
         from compose.record.animate import animate_episode
 
-        path, frames = animate_episode(args.animate, scenario, episode.truths, episode.plans,
-                                       title=title, stride=args.animate_stride)
+        path, frames = animate_episode(drawing.animate, scenario, episode.truths,
+                                       episode.plans, title=title, stride=drawing.stride)
         print(f"animation written to {path} ({frames} frames of {len(episode.truths)})")
 
 
-def _run_processes(scenario: Scenario, args: argparse.Namespace) -> int:
+def _run_processes(scenario: Scenario, drawing: Drawing) -> int:
     from compose.run.launcher import up
 
     result = up(scenario, f"run-{uuid.uuid4().hex[:8]}", status=None)
@@ -94,6 +134,6 @@ def _run_processes(scenario: Scenario, args: argparse.Namespace) -> int:
     print(f"outcome={result.outcome} time={last.t if last else 0.0:.1f}s "
           f"ticks={last.tick if last else 0} (processes; {result.logs})")
     if c.truths:
-        _draw(args, scenario, c, f"{scenario.name} seed {scenario.seed} (processes): "
-                                 f"{result.outcome}")
+        _draw(drawing, scenario, c, f"{scenario.name} seed {scenario.seed} (processes): "
+                                    f"{result.outcome}")
     return OUTCOME_EXIT.get(result.outcome, result.exit_code)

@@ -26,7 +26,7 @@ def add_parser(sub: Any) -> None:
                     "(OUT/fig5.png for an obstacle sweep, else OUT/success-vs-<key>.png). "
                     "Example: cosim sweep compose/scenarios/paper.toml --obstacles 1-10 "
                     "--critical-radius 2,3,4,5,6 --trials 200 --out results/")
-    p.add_argument("scenario", help="base scenario TOML file")
+    p.add_argument("scenario", help="base scenario TOML file, or a shipped one's name")
     p.add_argument("--obstacles", metavar="RANGE", help="obstacle counts, e.g. 1-10 or 1,5,10")
     p.add_argument("--critical-radius", metavar="LIST", help="r_ca values (m), e.g. 2,3,4,5,6")
     p.add_argument("--set", action="append", default=[], metavar="KEY=V1,V2",
@@ -102,15 +102,15 @@ def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from compose.cli.overrides import apply_overrides
+    from compose.run.shipped import load_named
     from compose.study.compare import PLANNER, compare_sweep
     from compose.study.summary import format_table, plot_fig5, summarise, write_summary
     from compose.study.sweep import run_sweep
-    from protocol.scenario import load_scenario
 
     if args.trials < 1:
         print("cosim sweep: error: --trials must be >= 1", file=sys.stderr)
         return ExitCode.BAD_INPUT
-    base = apply_overrides(load_scenario(args.scenario), args.fix, args.seed)
+    base = apply_overrides(load_named(args.scenario), args.fix, args.seed)
     grid = grid_of(args)
     if args.plot_x is not None and args.plot_x not in grid.keys:
         raise ScenarioError(f"--plot-x {args.plot_x}: not a swept key (swept: "

@@ -6,13 +6,12 @@ grid: same seeds, so the same worlds), time to goal against ``straight`` on the 
 finish, path length, minimum separation, and the median planner time per frame (from
 ``timing.csv``). Writes ``compare.csv`` and ``compare.png`` (one panel per perception).
 
-    python -m compose.study.compare results/planners     # again, from a finished sweep
-    python -m compose.study.compare results/all --from results/paper results/sampling
+    cosim compare results/planners     # again, from a finished sweep
+    cosim compare results/all --from results/paper results/sampling
 """
 
 from __future__ import annotations
 
-import argparse
 import csv
 import shutil
 import statistics
@@ -25,12 +24,14 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
 
 from compose.study.stats import wilson_interval  # noqa: E402
 from compose.study.sweep_merge import merge_sweeps, read_rows, swept_keys  # noqa: E402
-from protocol.errors import ExitCode, ScenarioError  # noqa: E402
+from protocol.errors import ScenarioError  # noqa: E402
 
-__all__ = ["compare", "compare_sweep", "format_compare", "plot_compare"]
+__all__ = ["compare", "compare_figure", "compare_sweep", "format_compare", "main",
+           "plot_compare", "rebuild"]
 
 PLANNER = "planner.name"
 PERCEPTION = "sensor.perception"
@@ -121,8 +122,17 @@ DASHES = ("-", "--", ":", "-.")
 
 def plot_compare(path: Path, lines: list[dict[str, str]], x_key: str, title: str,
                  series: Sequence[str] = ()) -> None:
-    """Success against ``x_key``, one line per planner and value of the other swept keys
-    ``series`` (one colour per planner, one dash per value), one panel per perception."""
+    """Write :func:`compare_figure` to ``path``."""
+    fig = compare_figure(lines, x_key, title, series)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def compare_figure(lines: list[dict[str, str]], x_key: str, title: str,
+                   series: Sequence[str] = ()) -> Figure:
+    """Success (%, as Fig. 5) against ``x_key``, one line per planner and value of the
+    other swept keys ``series`` (one colour per planner, one dash per value), one panel
+    per perception; ``title`` once, above the panels."""
     perceptions = sorted({s.get(PERCEPTION, "") for s in lines})
     fig, axes = plt.subplots(1, len(perceptions), figsize=(6 * len(perceptions), 4.5),
                              squeeze=False, sharey=True)
@@ -136,8 +146,10 @@ def plot_compare(path: Path, lines: list[dict[str, str]], x_key: str, title: str
         mine = [s for s in lines if s.get(PERCEPTION, "") == perception]
         for name, *rest in dict.fromkeys((s[PLANNER], *(_value(s[k]) for k in series))
                                          for s in mine):
-            pts = sorted((float(s[x_key]), float(s["success"]), float(s["success_lo"]),
-                          float(s["success_hi"])) for s in mine
+            # (x, success, low, high), the ratios in %
+            pts = sorted((float(s[x_key]), 100 * float(s["success"]),
+                          100 * float(s["success_lo"]), 100 * float(s["success_hi"]))
+                         for s in mine
                          if s[PLANNER] == name and [_value(s[k]) for k in series] == rest)
             xs, ys = [p[0] for p in pts], [p[1] for p in pts]
             err = [[p[1] - p[2] for p in pts], [p[3] - p[1] for p in pts]]
@@ -148,15 +160,16 @@ def plot_compare(path: Path, lines: list[dict[str, str]], x_key: str, title: str
                 {"color": colour[name], "marker": "o", "zorder": 2,
                  "linestyle": DASHES[dashes.setdefault(tuple(rest), len(dashes)) % 4]})
             ax.errorbar(xs, ys, yerr=err, capsize=3, label=label, **style)
-        ax.set_title(f"perception: {perception}" if perception else title)
+        if perception:
+            ax.set_title(f"perception: {perception}")
         ax.set_xlabel(x_key)
+        ax.set_ylim(0, 105)
         ax.grid(alpha=0.3)
         ax.legend(fontsize="small")
-    axes[0][0].set_ylabel("success ratio (95 % CI)")
+    axes[0][0].set_ylabel("success (%, 95 % CI)")
     fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    return fig
 
 
 def _value(text: str) -> str:
@@ -182,44 +195,34 @@ def compare_sweep(out: Path, keys: Sequence[str], title: str) -> str:
     return format_compare(lines, keys)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        prog="python -m compose.study.compare",
-        description="Rebuild compare.csv and compare.png of a finished sweep that swept "
-                    "planner.name, and print the table; with --from, first merge several "
-                    "sweeps of the same worlds (e.g. one per planner) into SWEEP_FOLDER.")
-    parser.add_argument("sweep", type=Path, metavar="SWEEP_FOLDER",
-                        help="the --out folder of `cosim sweep` (holds episodes.csv), or "
-                             "with --from the new folder the merge writes")
-    parser.add_argument("--from", dest="sources", type=Path, nargs="+", metavar="SWEEP",
-                        help="sweep folders to merge first: a key one of them fixed "
-                             "(planner.name, sensor.perception) becomes a column")
-    args = parser.parse_args(argv)
-    if args.sources:
+def rebuild(sweep: Path, sources: Sequence[Path] = ()) -> str:
+    """compare.csv and compare.png of the finished sweep in ``sweep`` (with ``sources``,
+    first merged into that new folder); the table. Raises ScenarioError (one line)."""
+    if sources:
         try:
-            args.sweep.mkdir(parents=True, exist_ok=False)
+            sweep.mkdir(parents=True, exist_ok=False)
         except OSError as exc:
-            print(f"compare: {args.sweep}: {exc.strerror or exc} (the merge writes a new "
-                  f"folder)", file=sys.stderr)
-            return ExitCode.BAD_INPUT
+            raise ScenarioError(f"{sweep}: {exc.strerror or exc} (the merge writes a new "
+                                "folder)") from None
         try:
-            merge_sweeps(args.sources, args.sweep)
-        except ScenarioError as exc:
-            shutil.rmtree(args.sweep)
-            print(f"compare: {exc}", file=sys.stderr)
-            return ExitCode.BAD_INPUT
-    episodes = args.sweep / "episodes.csv"
-    try:
-        keys = swept_keys(episodes)
-    except ScenarioError as exc:
-        print(f"compare: {exc}", file=sys.stderr)
-        return ExitCode.BAD_INPUT
+            merge_sweeps(list(sources), sweep)
+        except ScenarioError:
+            shutil.rmtree(sweep)
+            raise
+    episodes = sweep / "episodes.csv"
+    keys = swept_keys(episodes)
     if PLANNER not in keys:
-        print(f"compare: {episodes}: {PLANNER} was not swept (sweep it, e.g. "
-              f"--set {PLANNER}=paper,sampling)", file=sys.stderr)
-        return ExitCode.BAD_INPUT
-    print(compare_sweep(args.sweep, keys, args.sweep.name))
-    return ExitCode.SUCCESS
+        raise ScenarioError(f"{episodes}: {PLANNER} was not swept (sweep it, e.g. "
+                            f"--set {PLANNER}=paper,sampling)")
+    return compare_sweep(sweep, keys, sweep.name)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m compose.study.compare``: ``cosim compare`` (compose.cli.compare)."""
+    from compose.cli.main import main as cosim
+
+    return cosim(["compare", *(sys.argv[1:] if argv is None else argv)])
+
 
 if __name__ == "__main__":
     sys.exit(main())

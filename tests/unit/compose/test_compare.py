@@ -53,6 +53,10 @@ def test_sweep_over_planners_writes_the_comparison(tmp_path: Path,
     assert (tmp_path / "compare.png").stat().st_size > 0
     table = capsys.readouterr().out
     assert "| 4 | sampling | 100.0 [" in table
+    (tmp_path / "compare.csv").unlink()
+    assert cosim(["compare", str(tmp_path)]) == 0  # rebuilt by the subcommand
+    assert "| 4 | sampling | 100.0 [" in capsys.readouterr().out
+    assert (tmp_path / "compare.csv").is_file()
 
 
 def test_rebuilding_refuses_what_is_not_a_planner_sweep(tmp_path: Path,
@@ -64,6 +68,8 @@ def test_rebuilding_refuses_what_is_not_a_planner_sweep(tmp_path: Path,
     assert len(lines) == 2
     assert "No such file" in lines[0]
     assert "planner.name was not swept" in lines[1]
+    assert cosim(["compare", str(tmp_path)]) == 2
+    assert capsys.readouterr().err.startswith("cosim compare: error: ")
 
 
 def test_the_figure_draws_a_line_per_value_of_another_swept_key(
@@ -92,3 +98,25 @@ def test_the_figure_draws_a_line_per_value_of_another_swept_key(
     # 0 and 0.0 are one value; each (planner, latency) is its own line
     assert shown == [["vo, sensor.latency=0", "sampling, sensor.latency=0",
                       "sampling, sensor.latency=0.3"]]
+
+
+def test_the_figure_has_one_title_and_success_in_percent_as_fig_5(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import matplotlib.pyplot as plt
+
+    from compose.study.compare import plot_compare
+
+    lines = [{"planner.name": "paper", "obstacles.count": str(n), "success": "0.5",
+              "success_lo": "0.4", "success_hi": "0.6"} for n in (1, 2)]
+    figures: list[plt.Figure] = []
+    close = plt.close
+    monkeypatch.setattr(plt, "close", figures.append)  # keep the figure to read it
+    plot_compare(tmp_path / "c.png", lines, "obstacles.count", "paper: planners")
+    (fig,) = figures
+    ax = fig.axes[0]
+    titles = [ax.get_title(), fig.get_suptitle()]
+    assert titles.count("paper: planners") == 1
+    assert list(ax.lines[0].get_ydata()) == [50.0, 50.0]
+    assert "%" in ax.get_ylabel()
+    assert ax.get_ylim()[1] > 100
+    close(fig)
