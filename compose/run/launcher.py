@@ -208,15 +208,15 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
     logs.mkdir(parents=True, exist_ok=True)
     scenario_file = logs / "scenario.toml"
     scenario_file.write_text(scenario_to_toml(scenario))
-    port = port or free_port()
-    endpoint = f"{'tls' if secure is not None else 'tcp'}/127.0.0.1:{port}"
-    common = ["--run", run, "--log-level", log_level]
     if new_certs and secure is not None:
         raise CosimError("up: secure (a certificates folder) or new_certs, not both")
     certs = None if secure is None else check_certs(Path(secure))
     if new_certs:
         certs = logs / "certs"
         make_certs(certs)
+    port = port or free_port()
+    endpoint = f"{'tls' if certs is not None else 'tcp'}/127.0.0.1:{port}"
+    common = ["--run", run, "--log-level", log_level]
     if certs is not None:
         common += ["--secure", str(certs)]
     if lowlatency is None:
