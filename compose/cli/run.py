@@ -79,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
 def check_drawing(drawing: Drawing) -> None:
     """Refuse, before the episode runs, what the drawing would refuse after it."""
     if drawing.stride is not None and drawing.stride < 1:
-        raise CosimError(f"--animate-stride {drawing.stride}: must be >= 1")
+        raise CosimError("--animate-stride must be >= 1")
     if drawing.animate is None:
         return
     suffix = drawing.animate.suffix.lower()

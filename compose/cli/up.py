@@ -145,8 +145,9 @@ def placement(args: argparse.Namespace) -> dict[str, Any]:
 
 DEMO_SEED = 1
 """The demo's default episode: with the tracker, the paper's planner detours around the
-obstacles and reaches the goal in 9.0 s, where the straight-line planner collides at 3.6 s
-(both checked in-process, which lockstep equals bit for bit)."""
+obstacles and reaches the goal, where the straight-line planner collides
+(tests/unit/compose/test_demo_seed.py checks both in-process, which lockstep equals bit
+for bit)."""
 PICTURE = ("what {plot} shows: the UGV (green-edged dots) and the obstacles (small squares) "
            "once per frame, coloured by time (colour bar); dashed circles are where every "
            "obstacle was at the closest approach, the red line that gap; orange, the drone's "

@@ -38,7 +38,7 @@ def find_scenario(text: str) -> Path:
         return names[text]
     close = difflib.get_close_matches(path.stem, list(names), n=1)
     hint = f" (did you mean {close[0]!r}?)" if close else ""
-    raise ScenarioError(f"scenario {text!r}: no such file and not a shipped scenario{hint}; "
+    raise ScenarioError(f"scenario {text!r}: file not found, nor a shipped scenario{hint}; "
                         f"shipped: {', '.join(names)}")
 
 

@@ -2,17 +2,20 @@
 
 A process started on its own (``uav-observer``, ``ugv-planner``) has no launcher to stop
 it, so it watches world_sim itself: the final event on ``world/events`` (collision, goal
-reached, timeout) ends it at once with the episode's exit status; world_sim's liveliness
+reached, timeout) ends it :data:`FINAL_LINGER` s later (time for its failsafe to act and
+say so) with the episode's exit status; world_sim's liveliness
 token going away after it was seen, with no final event, ends it with
 :data:`ExitCode.PEER_UNAVAILABLE` once the token has stayed away for
 :data:`VANISH_GRACE` seconds. The grace is there because a token also drops while
 world_sim is merely stalled (a stopped process, a link that lost its lease) and comes back
-when it resumes; only a world_sim that stays gone has ended.
+when it resumes; only a world_sim that stays gone has ended. Under ``cosim up`` (the
+launcher's PARENT_ENV set) the watch stays off: the launcher stops its processes itself.
 """
 
 from __future__ import annotations
 
 import logging
+import os
 import threading
 
 import zenoh
@@ -21,10 +24,13 @@ from protocol.codec import decode
 from protocol.errors import OUTCOME_EXIT, ExitCode, ProtocolError
 from protocol.keys import RunKeys
 from protocol.messages import EventKind, WorldEvent
+from protocol.shell.process import PARENT_ENV
 from protocol.shell.session import Declarations
 
-__all__ = ["FINAL_EVENTS", "VANISH_GRACE", "WorldEnd"]
+__all__ = ["FINAL_EVENTS", "FINAL_LINGER", "VANISH_GRACE", "WorldEnd"]
 
+FINAL_LINGER = 5.0
+"""Seconds a process lives on after the final event (its failsafe's last words)."""
 VANISH_GRACE = 5.0
 """Seconds world_sim's token must stay away before the process takes it as gone."""
 FINAL_EVENTS = {EventKind.GOAL_REACHED: OUTCOME_EXIT["success"],
@@ -47,16 +53,22 @@ class WorldEnd(Declarations):
         self._lock = threading.Lock()
         self._seen = False
         self._timer: threading.Timer | None = None
+        """Runs out VANISH_GRACE after world_sim's token went away."""
+        self._final: threading.Timer | None = None
+        """Runs out FINAL_LINGER after the final event."""
         self.status: int | None = None
         """The episode's exit status, PEER_UNAVAILABLE when world_sim vanished without one."""
+        if PARENT_ENV in os.environ:
+            return
         self.declare(session.declare_subscriber(keys.world_events, self._on_event))
         self.declare(session.liveliness().declare_subscriber(self._key, self._on_token,
                                                              history=True))
 
     def undeclare(self) -> None:
         with self._lock:
-            if self._timer is not None:
-                self._timer.cancel()
+            for timer in (self._timer, self._final):
+                if timer is not None:
+                    timer.cancel()
         super().undeclare()
 
     def _on_event(self, sample: zenoh.Sample) -> None:
@@ -67,8 +79,12 @@ class WorldEnd(Declarations):
             return
         status = FINAL_EVENTS.get(event.kind)
         if status is not None:
-            self._end(int(status), f"world_sim's episode ended ({event.kind} at "
-                                   f"t={event.t:.1f} s)")
+            why = f"world_sim's episode ended ({event.kind} at t={event.t:.1f} s)"
+            with self._lock:
+                if self._final is None:
+                    self._final = threading.Timer(FINAL_LINGER, self._end, (int(status), why))
+                    self._final.daemon = True
+                    self._final.start()
 
     def _on_token(self, sample: zenoh.Sample) -> None:
         with self._lock:
@@ -77,7 +93,7 @@ class WorldEnd(Declarations):
                 if self._timer is not None:
                     self._timer.cancel()
                     self._timer = None
-            elif self._seen and self._timer is None and self.status is None:
+            elif self._seen and self._timer is None and self._final is None:
                 # a callback must not block: the grace runs on a timer's thread
                 self._timer = threading.Timer(self._grace, self._vanished)
                 self._timer.daemon = True

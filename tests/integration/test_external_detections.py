@@ -47,7 +47,7 @@ def test_a_fake_detector_drives_the_tracker_and_bad_payloads_are_counted(cosim: 
     except subprocess.TimeoutExpired:
         pytest.fail(f"the mission did not end within {MISSION_DEADLINE:.0f} s")
     detector.check_running()
-    assert observer.stop() == 0
+    assert observer.stop() in (0, world.popen.returncode)  # stopped, or ended with the episode
 
     truths = {t.tick: t for t in tap.truths()}
     confirmed = [(tl.tick, tr) for tl in tap.tracks() for tr in tl.tracks

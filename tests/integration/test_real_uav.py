@@ -87,7 +87,7 @@ def test_a_real_tlog_drives_the_observer_of_a_lockstep_mission(
     assert unseen > 0
     first, last = replay.pose_at(truths[0].t), replay.pose_at(truths[-1].t)
     assert math.hypot(last.x - first.x, last.y - first.y) > 5.0  # the drone flew on
-    assert observer.stop() == 0
+    assert observer.stop() in (0, world.popen.returncode)  # stopped, or ended with the episode
     observed = log_counts(observer.log())
     assert observed["pose_late"] == 0  # a real source never waits for "the frame's pose"
     assert observed["track_lists"] >= len(truths) - 1

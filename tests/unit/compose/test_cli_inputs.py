@@ -55,7 +55,7 @@ def test_an_unknown_name_lists_the_shipped_ones(command: list[str],
                                                 capsys: pytest.CaptureFixture[str]) -> None:
     assert main([*command, "papr"]) == 2
     line = _one_line(capsys)
-    assert "'papr': no such file and not a shipped scenario (did you mean 'paper'?)" in line
+    assert "'papr': file not found, nor a shipped scenario (did you mean 'paper'?)" in line
     assert "shipped: " + ", ".join(shipped()) in line
 
 
