@@ -39,6 +39,7 @@ from protocol.shell.process import (
 )
 from protocol.shell.session import LivelinessWatch, SharedStep
 from protocol.shell.trace import TRACE, frame, mark
+from protocol.shell.world_end import WorldEnd
 from ugv_planner.failsafe import FailsafeConfig, FailsafeLatch, LatchChange, ObserverPresence
 from ugv_planner.failsafe import failsafe_reason as decide
 from ugv_planner.registry import make_planner, make_planner_on
@@ -76,7 +77,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         except NoGlobalPath as exc:
             ctx.log.error("%s", exc)
             return ExitCode.NO_GLOBAL_PATH
-        return shell.run()
+        # run on its own, it ends with the world_sim it serves
+        with WorldEnd(ctx.session, ctx.keys, ctx.stop) as world:
+            code = shell.run()
+        return code if world.status is None else world.status
 
     return run_process("ugv_planner", args, body)
 

@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import Any
 
-from protocol.errors import ExitCode
+from protocol.errors import CosimError, ExitCode
 from protocol.shell.certs import LEAVES, make_certs
 
 __all__ = ["add_parser"]
@@ -26,12 +27,25 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--router", action=argparse.BooleanOptionalAction, default=False,
                    help="also the router's certificate, for a run through cosim-router "
                         "(only clients let it forward; a run without a router needs none)")
+    p.add_argument("--force", action="store_true",
+                   help="replace the CA already in DIR (every certificate made from it stops "
+                        "working; default: refuse)")
     p.set_defaults(handler=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    written = make_certs(args.dir, hosts=args.host, router=args.router)
-    names = [*LEAVES, *(["router"] if args.router else [])]
-    print(f"wrote {len(written)} files to {args.dir}: ca.pem and a certificate + key for "
+    return write_certs(Path(args.dir), hosts=tuple(args.host), router=args.router,
+                       force=args.force)
+
+
+def write_certs(folder: Path, hosts: tuple[str, ...] = (), router: bool = False,
+                force: bool = False) -> int:
+    """Make the run's certificates in ``folder``; refuse to replace a CA unless ``force``."""
+    if (folder / "ca.pem").exists() and not force:
+        raise CosimError(f"{folder}: holds a CA already (ca.pem); --force replaces it and "
+                         "every certificate made from it")
+    written = make_certs(folder, hosts=hosts, router=router)
+    names = [*LEAVES, *(["router"] if router else [])]
+    print(f"wrote {len(written)} files to {folder}: ca.pem and a certificate + key for "
           f"{', '.join(names)}")
     return ExitCode.SUCCESS
