@@ -21,18 +21,20 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.sparse as sparse
 import shapely
 from numpy.typing import NDArray
-from scipy.sparse.csgraph import dijkstra
 from shapely.geometry import LineString
 from shapely.geometry.base import BaseGeometry
 
 from protocol.errors import NoGlobalPath
 from protocol.scenario import Scenario
 from protocol.terrain import TerrainMap, item_geometry
+
+if TYPE_CHECKING:
+    from scipy.sparse import csr_matrix
 
 __all__ = ["NoGlobalPath", "global_waypoints", "inflated_terrain", "occupancy_grid",
            "planned_scenario", "shortcut"]
@@ -64,8 +66,10 @@ def occupancy_grid(blocked: BaseGeometry, width: float, height: float,
     return occupied, np.stack((gx, gy), axis=-1)
 
 
-def _grid_graph(free: NDArray[np.bool_], pitch: tuple[float, float]) -> sparse.csr_matrix:
+def _grid_graph(free: NDArray[np.bool_], pitch: tuple[float, float]) -> csr_matrix:
     """The 8-connected graph of the free cells, weighted by the distance between centres."""
+    from scipy import sparse  # scipy loads only when a global path is planned
+
     ny, nx = free.shape
     index = np.arange(ny * nx).reshape(ny, nx)
     rows, cols, weights = [], [], []
@@ -130,6 +134,8 @@ def global_waypoints(terrain: TerrainMap, start: Point, goal: Point, clearance: 
         raise NoGlobalPath(f"no global path from {start} to {goal}: "
                            f"{'start' if a < 0 else 'goal'} is walled in at clearance "
                            f"{clearance:g} m")
+    from scipy.sparse.csgraph import dijkstra
+
     dist, pred = dijkstra(_grid_graph(free, _pitch(centres)), indices=a, return_predecessors=True)
     if not math.isfinite(dist[b]):
         raise NoGlobalPath(f"no global path from {start} to {goal} at clearance "

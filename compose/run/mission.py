@@ -73,7 +73,7 @@ def run_up(scenario: Scenario, options: UpOptions) -> int:
     if options.record is not None:
         _check_output(options.record)
     if options.certs is not None:
-        check_certs(options.certs)
+        check_certs(options.certs, options.router)
     print(f"run {run}: {scenario.name} seed {scenario.seed}, {scenario.obstacles.count} "
           f"obstacles, {scenario.timing.mode}{', secure' if options.secure else ''}")
     # `timeout`, CI runners: stop like Ctrl-C; the caller's handler comes back after

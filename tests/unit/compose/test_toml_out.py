@@ -9,10 +9,11 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from compose.run.toml_out import scenario_to_toml
+from protocol.errors import ScenarioError
 from protocol.scenario import Scenario, load_scenario, parse_scenario, with_overrides
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -78,7 +79,11 @@ def test_with_overrides_variants_round_trip(base: Path, changes: dict[str, Any])
     # Waypoints drawn on a 10 x 10 m square, scaled to the base's map (a corridor is 3 m wide).
     w, h = loaded.map.width / 10, loaded.map.height / 10
     changes = {**changes, "waypoints": [[x * w, y * h] for x, y in changes["waypoints"]]}
-    scenario = with_overrides(loaded, changes)
+    try:
+        scenario = with_overrides(loaded, changes)
+    except ScenarioError as exc:  # a waypoint drawn inside a building is refused, rightly
+        assert "terrain." in str(exc)  # noqa: PT017
+        assume(False)
     again = parse_scenario(scenario_to_toml(scenario))
     assert again == scenario
     assert again.planner.critical_radius == changes["planner.critical_radius"]
