@@ -112,7 +112,13 @@ class SensorConfig:
 
     perception: Literal["ideal", "tracker"] = "ideal"
     """``ideal`` passes the truth (the paper's assumption); ``tracker`` runs the UAV observer."""
-    footprint: Literal["circle", "camera"] = "circle"
+    footprint: str = "circle"
+    """Which sensor model places the frame: ``circle`` (a disc of ``sensing_radius``),
+    ``camera`` (a nadir camera's square, ``field_of_view``), a ``"package.module:Class"``
+    or a name in the ``uav_ugv_cosim.sensors`` entry point group. Checked when the sensor
+    is built (uav_observer.sensors), not here: sensor models live outside ``protocol``."""
+    params: dict[str, Any] = field(default_factory=dict)
+    """The sensor model's own settings (its ``Params``); the built-ins take none."""
     sensing_radius: float = 8.0
     """Radius (m) of the circular footprint around the UAV's ground point."""
     field_of_view: float = 1.5707963267948966

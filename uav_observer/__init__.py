@@ -11,6 +11,7 @@ from importlib import import_module
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
+    from uav_observer.footprint import Footprint
     from uav_observer.metrics import TrackingMetrics
     from uav_observer.observer import (
         IdealObserver,
@@ -20,19 +21,20 @@ if TYPE_CHECKING:
         make_observer,
     )
     from uav_observer.sensor import (
-        Footprint,
         SensorFrame,
         footprint_of,
         sense,
         visible_obstacle_ids,
     )
+    from uav_observer.sensors import Sensor, make_sensor
     from uav_observer.tracker import Tracker, TrackerState
 
 _HOME = {"TrackingMetrics": "metrics", "IdealObserver": "observer", "Observer": "observer",
          "ObserverState": "observer", "TrackerObserver": "observer",
-         "make_observer": "observer", "Footprint": "sensor", "SensorFrame": "sensor",
+         "make_observer": "observer", "Footprint": "footprint", "SensorFrame": "sensor",
          "footprint_of": "sensor", "sense": "sensor", "visible_obstacle_ids": "sensor",
-         "Tracker": "tracker", "TrackerState": "tracker"}
+         "Tracker": "tracker", "TrackerState": "tracker", "Sensor": "sensors",
+         "make_sensor": "sensors"}
 """Where each export lives: the package loads it (and scipy, filterpy) on first use, so
 ``uav-observer --help`` does not wait for them."""
 
@@ -50,6 +52,7 @@ __all__ = [
     "IdealObserver",
     "Observer",
     "ObserverState",
+    "Sensor",
     "SensorFrame",
     "Tracker",
     "TrackerObserver",
@@ -57,6 +60,7 @@ __all__ = [
     "TrackingMetrics",
     "footprint_of",
     "make_observer",
+    "make_sensor",
     "sense",
     "visible_obstacle_ids",
 ]

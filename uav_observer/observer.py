@@ -34,6 +34,7 @@ from protocol.codec import builder
 from protocol.messages import ObstacleTruth, Track, TrackList, TrackStatus, VehicleState
 from protocol.scenario import Scenario
 from uav_observer.sensor import SensorFrame, sense, sensor_fires
+from uav_observer.sensors import make_sensor
 from uav_observer.tracker import Tracker, TrackerState
 from uav_observer.tracks import TrackSet
 
@@ -123,6 +124,7 @@ class TrackerObserver:
         self._scenario = scenario
         self._tracker = tracker if tracker is not None else Tracker.from_scenario(scenario)
         self._rng = np.random.default_rng([scenario.seed, SENSOR_STREAM])
+        self._sensor = make_sensor(scenario.sensor)
         self._state = ObserverState(self._tracker.initial_state())
 
     @property
@@ -137,7 +139,8 @@ class TrackerObserver:
         s = self._scenario
         pending = self._state.pending
         if sensor_fires(tick, s.map.dt, s.sensor.rate):
-            detections, footprint = sense(obstacles, uav, s.sensor, self._rng, s.obstacles.radius)
+            detections, footprint = sense(obstacles, uav, s.sensor, self._rng,
+                                          s.obstacles.radius, self._sensor)
             pending = (*pending, SensorFrame(tick, t, detections, footprint))
         self._state = advance(self._state, self._tracker, pending, t, s.sensor.latency,
                               s.tracker.publish_tentative)
@@ -181,7 +184,9 @@ def advance(
 
 
 def make_observer(scenario: Scenario) -> IdealObserver | TrackerObserver:
-    """The observer ``scenario.sensor.perception`` asks for."""
+    """The observer ``scenario.sensor.perception`` asks for; a ``sensor.footprint`` that
+    names no sensor model is refused here even for ideal perception (the pictures draw it)."""
+    make_sensor(scenario.sensor)
     if scenario.sensor.perception == "ideal":
         return IdealObserver()
     return TrackerObserver(scenario)

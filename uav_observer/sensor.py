@@ -4,16 +4,10 @@ Pure functions; the only randomness is the :class:`numpy.random.Generator` passe
 which the observer builds as ``numpy.random.default_rng([scenario.seed, 1])`` (stream 1;
 the obstacle motion uses other streams, so sensor settings never change the world).
 
-Footprint (what the drone sees, on the ground plane):
-
-- ``"circle"``: a disc of radius ``sensor.sensing_radius`` (m) around the UAV's ground
-  point (x, y).
-- ``"camera"``: a nadir (straight-down, gimbal-stabilised) camera with full field of view
-  ``sensor.field_of_view`` and a square image: a square of half-side
-  ``h = altitude * tan(fov / 2)`` centred on the ground point and turned by the UAV's
-  yaw (its sides run along and across the heading). Altitude is ``-uav.z``
-  (NED, z < 0 is up); at or below the ground the footprint is empty. Roll and pitch
-  are ignored (the gimbal levels the camera).
+Footprint (what the drone sees, on the ground plane): the sensor model named by
+``sensor.footprint`` places it for the UAV's pose (:mod:`uav_observer.sensors`: the
+built-in ``circle`` and ``camera``, or a user's own); :mod:`uav_observer.footprint` holds
+the shapes.
 
 Per sensor frame, every true obstacle whose centre lies in the footprint is detected
 with probability ``p_d``; a detection is the centre plus N(0, sigma^2 I) noise
@@ -28,13 +22,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
 from protocol.messages import ObstacleTruth, VehicleState
 from protocol.scenario import SensorConfig
+from uav_observer.footprint import Footprint
+from uav_observer.sensors import Sensor, make_sensor
 
 __all__ = [
     "Detections",
@@ -52,56 +47,6 @@ IntArray = NDArray[np.int64]
 
 _TIME_EPS = 1e-9
 """Tolerance (s, or frames) on floating-point frame times such as 3 * 0.1."""
-
-
-@dataclass(frozen=True, slots=True)
-class Footprint:
-    """The ground area the sensor sees.
-
-    ``shape`` is ``"circle"`` (radius ``size``) or ``"square"`` (half-side ``size``, sides
-    along and across ``yaw``), centred on (``x``, ``y``) (m).
-    """
-
-    shape: Literal["circle", "square"]
-    x: float
-    y: float
-    size: float
-    yaw: float = 0.0
-
-    @property
-    def area(self) -> float:
-        """Area (m²)."""
-        if self.shape == "circle":
-            return math.pi * self.size**2
-        return (2.0 * self.size) ** 2
-
-    def contains(self, points: FloatArray) -> NDArray[np.bool_]:
-        """Which of ``points`` (shape (n, 2), m) lie inside (boundary included)."""
-        d = np.asarray(points, dtype=np.float64).reshape(-1, 2) - (self.x, self.y)
-        if self.shape == "circle":
-            inside: NDArray[np.bool_] = (d[:, 0] ** 2 + d[:, 1] ** 2) <= self.size**2
-            return inside
-        c, s = math.cos(self.yaw), math.sin(self.yaw)
-        # along = c dx + s dy, across = -s dx + c dy (body axes of the UAV)
-        along = d[:, 0] * c + d[:, 1] * s
-        across = -d[:, 0] * s + d[:, 1] * c
-        return (np.abs(along) <= self.size) & (np.abs(across) <= self.size)
-
-    def sample(self, rng: np.random.Generator, n: int) -> FloatArray:
-        """``n`` points uniform over the footprint, shape (n, 2) (m)."""
-        if n == 0:
-            return np.empty((0, 2))
-        if self.shape == "circle":
-            # r = R sqrt(u) makes the density uniform over the disc's area
-            r = self.size * np.sqrt(rng.random(n))
-            phi = rng.uniform(0.0, 2.0 * math.pi, n)
-            return np.column_stack((self.x + r * np.cos(phi), self.y + r * np.sin(phi)))
-        along = rng.uniform(-self.size, self.size, n)
-        across = rng.uniform(-self.size, self.size, n)
-        c, s = math.cos(self.yaw), math.sin(self.yaw)
-        return np.column_stack(
-            (self.x + along * c - across * s, self.y + along * s + across * c)
-        )
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -148,12 +93,9 @@ class SensorFrame:
 
 
 def footprint_of(config: SensorConfig, uav: VehicleState) -> Footprint:
-    """The footprint for the UAV's pose (see the module docstring)."""
-    if config.footprint == "circle":
-        return Footprint("circle", uav.x, uav.y, config.sensing_radius)
-    altitude = -uav.z if uav.z < 0.0 else 0.0
-    half_side = altitude * math.tan(config.field_of_view / 2.0)
-    return Footprint("square", uav.x, uav.y, half_side, uav.yaw)
+    """The footprint for the UAV's pose, from the sensor model ``config`` names (a caller
+    asking every frame builds the model once: :func:`uav_observer.sensors.make_sensor`)."""
+    return make_sensor(config).footprint(uav)
 
 
 def sensor_fires(tick: int, dt: float, rate: float) -> bool:
@@ -195,12 +137,14 @@ def sense(
     config: SensorConfig,
     rng: np.random.Generator,
     clutter_radius: float,
+    sensor: Sensor | None = None,
 ) -> tuple[Detections, Footprint]:
     """One sensor frame: the detections of ``obstacles`` seen from ``uav``, and the footprint.
 
-    ``clutter_radius`` (m) is the radius reported for clutter (the obstacles' nominal one).
+    ``clutter_radius`` (m) is the radius reported for clutter (the obstacles' nominal one);
+    ``sensor`` is the model ``config`` names, built once by the caller (None: built here).
     """
-    footprint = footprint_of(config, uav)
+    footprint = (sensor if sensor is not None else make_sensor(config)).footprint(uav)
     states, radii = obstacle_arrays(obstacles)
     n = len(obstacles)
     # draws for every obstacle, in truth order: detect?, position noise, radius noise
@@ -212,7 +156,7 @@ def sense(
     positions = states[keep, :2] + position_noise[keep]
     measured_radii = np.maximum(radii[keep] + radius_noise[keep], 0.0)
     # clutter: Poisson count, uniform in the footprint
-    n_clutter = int(rng.poisson(config.clutter_rate)) if footprint.size > 0 else 0
+    n_clutter = int(rng.poisson(config.clutter_rate)) if footprint.area > 0 else 0
     clutter = footprint.sample(rng, n_clutter)
     clutter_radii = np.maximum(clutter_radius + rng.normal(0.0, 1.0, n_clutter)
                                * config.radius_noise, 0.0)

@@ -52,6 +52,7 @@ def run(args: argparse.Namespace) -> int:
     from compose.cli.overrides import apply_overrides
     from compose.run.inprocess import run_episode
     from protocol.scenario import load_scenario
+    from uav_observer.sensors import make_sensor
     from ugv_planner.registry import make_planner
 
     scenario = apply_overrides(load_scenario(args.scenario), args.set, args.seed)
@@ -61,6 +62,7 @@ def run(args: argparse.Namespace) -> int:
         raise CosimError(f"--animate {args.animate}: write a .gif or an .mp4")
     if not args.inprocess:
         make_planner(scenario)  # one line, exit 2, before any process starts
+        make_sensor(scenario.sensor)  # likewise a bad sensor.footprint
         return _run_processes(scenario, args)
     result = run_episode(scenario, record=bool(args.plot or args.animate))
     print(format_result(result))

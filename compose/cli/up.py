@@ -93,12 +93,14 @@ def add_parser(sub: Any) -> None:
 def _scenario(path: str, args: argparse.Namespace) -> Scenario:
     from compose.cli.overrides import apply_overrides
     from protocol.scenario import load_scenario
+    from uav_observer.sensors import make_sensor
     from ugv_planner.registry import make_planner
 
     scenario = apply_overrides(load_scenario(path), args.set, args.seed)
     if args.mode:
         scenario = apply_overrides(scenario, [f'timing.mode="{args.mode}"'])
     make_planner(scenario)  # a bad plug-in name or params fails here, before anything starts
+    make_sensor(scenario.sensor)  # likewise a bad sensor.footprint
     return scenario
 
 

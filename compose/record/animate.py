@@ -23,7 +23,7 @@ from matplotlib.patches import Circle, Polygon, Rectangle  # noqa: E402
 from protocol.errors import CosimError  # noqa: E402
 from protocol.messages import PlanState, WorldTruth  # noqa: E402
 from protocol.scenario import Scenario  # noqa: E402
-from uav_observer import Footprint, footprint_of  # noqa: E402
+from uav_observer import make_sensor  # noqa: E402
 
 __all__ = ["MAX_FRAMES", "animate_episode", "stride_for"]
 
@@ -34,15 +34,6 @@ MAX_FRAMES = 150
 def stride_for(frames: int, max_frames: int = MAX_FRAMES) -> int:
     """The smallest stride that shows ``frames`` episode frames in ``max_frames``."""
     return max(1, math.ceil(frames / max_frames))
-
-
-def _outline(fp: Footprint) -> list[tuple[float, float]]:
-    if fp.shape == "circle":
-        return [(fp.x + fp.size * math.cos(a), fp.y + fp.size * math.sin(a))
-                for a in (2 * math.pi * i / 48 for i in range(48))]
-    c, s = math.cos(fp.yaw), math.sin(fp.yaw)
-    return [(fp.x + fp.size * (u * c - v * s), fp.y + fp.size * (u * s + v * c))
-            for u, v in ((1, 1), (1, -1), (-1, -1), (-1, 1))]
 
 
 def _writer(path: Path, fps: int) -> animation.AbstractMovieWriter:
@@ -77,7 +68,8 @@ def animate_episode(path: str | Path, scenario: Scenario, truths: Sequence[World
     first = truths[0]
     bodies = [Circle((o.x, o.y), o.radius, color="k", alpha=0.8) for o in first.obstacles]
     ugv = Circle((first.ugv.x, first.ugv.y), scenario.ugv.radius, color="tab:green")
-    footprint = Polygon(_outline(footprint_of(scenario.sensor, first.uav)), closed=True,
+    sensor = make_sensor(scenario.sensor)
+    footprint = Polygon(sensor.footprint(first.uav).outline(), closed=True,
                         fill=False, ls=":", ec="tab:brown")
     for patch in (*bodies, ugv, footprint):
         ax.add_patch(patch)
@@ -94,7 +86,7 @@ def animate_episode(path: str | Path, scenario: Scenario, truths: Sequence[World
         ugv.set_center((tr.ugv.x, tr.ugv.y))
         trail.set_data([t.ugv.x for t in truths[:k + 1]], [t.ugv.y for t in truths[:k + 1]])
         uav.set_data([tr.uav.x], [tr.uav.y])
-        footprint.set_xy(_outline(footprint_of(scenario.sensor, tr.uav)))
+        footprint.set_xy(sensor.footprint(tr.uav).outline())
         plan = by_tick.get(tr.tick)
         aim = plan.intermediate_target if plan and len(plan.intermediate_target) == 2 else ()
         target.set_data(aim[:1], aim[1:])

@@ -210,15 +210,8 @@ class FoxgloveConverter:
 
     def _footprint(self, tr: WorldTruth, stamp: Timestamp) -> SceneEntity:
         assert self.scenario is not None
-        fp = footprint_of(self.scenario.sensor, tr.uav)
-        if fp.shape == "circle":
-            pts = [(fp.x + fp.size * math.cos(a), fp.y + fp.size * math.sin(a))
-                   for a in (2 * math.pi * i / 48 for i in range(48))]
-        else:
-            c, s = math.cos(fp.yaw), math.sin(fp.yaw)
-            corners = ((1, 1), (1, -1), (-1, -1), (-1, 1))
-            pts = [(fp.x + fp.size * (u * c - v * s), fp.y + fp.size * (u * s + v * c))
-                   for u, v in corners]
+        outline = footprint_of(self.scenario.sensor, tr.uav).outline()
+        pts = [(float(x), float(y)) for x, y in outline]
         return SceneEntity(timestamp=stamp, frame_id=NED, id="uav_footprint",
                            lines=[_loop(pts, _rgba(0.6, 0.2, 0.8, 0.8), z=-0.01)])
 

@@ -26,6 +26,8 @@ from matplotlib.collections import PathCollection  # noqa: E402
 from matplotlib.colors import Normalize  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.patches import Circle, Ellipse, Polygon, Rectangle  # noqa: E402
+from matplotlib.path import Path as MplPath  # noqa: E402
+from matplotlib.transforms import Bbox  # noqa: E402
 
 from protocol.messages import EventKind, PlanState, TrackList, WorldEvent, WorldTruth  # noqa: E402
 from protocol.scenario import Scenario  # noqa: E402
@@ -159,16 +161,18 @@ def _draw_closest_approach(ax: Axes, truths: Sequence[WorldTruth], s: Scenario,
     near = next(o for o in tr.obstacles if o.id == oid)
     ax.plot([tr.ugv.x, near.x], [tr.ugv.y, near.y], color="red", lw=1.2,
             label=f"closest gap {gap:.2f} m (obstacle {oid})")
-    fp = footprint_of(s.sensor, tr.uav)
-    if fp.shape == "circle":
-        ax.add_patch(Circle((fp.x, fp.y), fp.size, fill=False, ls=":", lw=1, ec=UAV,
-                            label="UAV footprint at closest approach"))
-    else:
-        corners = np.array([(1, 1), (1, -1), (-1, -1), (-1, 1)], dtype=float) * fp.size
-        c, si = math.cos(fp.yaw), math.sin(fp.yaw)
-        rotated = corners @ np.array([[c, si], [-si, c]]) + (fp.x, fp.y)
-        ax.add_patch(Polygon(rotated, closed=True, fill=False, ls=":", lw=1, ec=UAV,
-                             label="UAV footprint at closest approach"))
+    _draw_footprint(ax, footprint_of(s.sensor, tr.uav).outline())
+
+
+def _draw_footprint(ax: Axes, outline: np.ndarray) -> None:
+    """The footprint's outline, in the legend only when some of it is in the picture: a
+    footprint wider than the map (the paper's 8 m disc over 10 x 10 m) draws nothing."""
+    x0, x1 = ax.get_xlim()
+    y0, y1 = ax.get_ylim()
+    shown = MplPath(np.vstack((outline, outline[:1])), closed=True).intersects_bbox(
+        Bbox.from_extents(x0, y0, x1, y1), filled=False)
+    ax.add_patch(Polygon(outline, closed=True, fill=False, ls=":", lw=1, ec=UAV,
+                         label="UAV footprint at closest approach" if shown else None))
 
 
 def _draw_uav(ax: Axes, truths: Sequence[WorldTruth], s: Scenario) -> None:

@@ -124,5 +124,27 @@ def test_the_picture_has_time_colours_and_the_closest_approach(
     closest = next(label for label in labels if label.startswith("closest gap"))
     # The gap drawn is the episode's minimum separation.
     assert closest.startswith(f"closest gap {result.min_separation:.2f} m")
-    assert {"UAV (hovering)", "UGV at closest approach",
-            "UAV footprint at closest approach"} <= labels
+    assert {"UAV (hovering)", "UGV at closest approach"} <= labels
+
+
+def _footprint_entries(fig: Figure) -> list[str]:
+    legend = fig.axes[0].get_legend()
+    assert legend is not None
+    return [t.get_text() for t in legend.get_texts() if "footprint" in t.get_text()]
+
+
+def test_the_legend_lists_the_footprint_only_when_it_is_in_the_picture() -> None:
+    from compose.record.plot import episode_figure
+
+    # the demo's 8 m disc over the 10 x 10 m map from its centre lies wholly outside it
+    wide = with_overrides(load_scenario(PAPER), {"sensor.perception": "tracker"})
+    result = recorded(wide)
+    assert result.recording is not None
+    fig = episode_figure(wide, result.recording.truths)
+    assert _footprint_entries(fig) == []
+    plt.close(fig)
+    narrow = with_overrides(wide, {"sensor.sensing_radius": 4.0,
+                                   "planner.critical_radius": 3.0})
+    fig = episode_figure(narrow, result.recording.truths)
+    assert _footprint_entries(fig) == ["UAV footprint at closest approach"]
+    plt.close(fig)

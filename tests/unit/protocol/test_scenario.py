@@ -154,7 +154,7 @@ def test_unknown_key_in_a_file_names_the_file_and_the_key(tmp_path: Path) -> Non
     ('[planner]\nname = 3', "planner.name"),
     ('[planner]\nparams = 3', "planner.params"),
     ("[uav]\nmode = 1", "uav.mode"),
-    ('[sensor]\nfootprint = "Circle"', "sensor.footprint"),
+    ('[sensor]\nfootprint = 3', "sensor.footprint"),
 ])
 def test_wrong_type_names_the_key(text: str, key: str) -> None:
     assert _error(text).startswith(f"{key}:")

@@ -9,7 +9,8 @@ import pytest
 
 from protocol.messages import ObstacleTruth, VehicleState
 from protocol.scenario import SensorConfig
-from uav_observer.sensor import Footprint, footprint_of, sense, sensor_fires
+from uav_observer.footprint import Disc, Footprint, Square
+from uav_observer.sensor import footprint_of, sense, sensor_fires
 
 UAV = VehicleState(x=5.0, y=5.0, z=-12.0)
 
@@ -38,8 +39,8 @@ def test_camera_footprint_is_a_square_turned_by_yaw() -> None:
     uav = VehicleState(x=0.0, y=0.0, z=-2.0, yaw=math.pi / 4)
     footprint = footprint_of(config, uav)
     # half-side = altitude * tan(fov / 2) = 2 * tan(45 deg) = 2
-    assert footprint.shape == "square"
-    assert footprint.size == pytest.approx(2.0)
+    assert isinstance(footprint, Square)
+    assert footprint.half_side == pytest.approx(2.0)
     # corners of the turned square lie on the axes at 2 sqrt(2); an unturned corner is out
     inside = footprint.contains(np.array([[2.8, 0.0], [0.0, -2.8], [1.9, 1.9], [0.0, 0.0]]))
     assert inside.tolist() == [True, True, False, True]
@@ -48,15 +49,15 @@ def test_camera_footprint_is_a_square_turned_by_yaw() -> None:
 def test_camera_footprint_is_empty_on_the_ground() -> None:
     footprint = footprint_of(SensorConfig(footprint="camera", clutter_rate=5.0),
                              VehicleState(x=0.0, y=0.0, z=0.0))
-    assert footprint.size == 0.0
+    assert footprint.area == 0.0
     detections, _ = sense(grid_obstacles(3, 0.1, (0.0, 0.0)), VehicleState(x=0.0, y=0.0),
                           SensorConfig(footprint="camera", clutter_rate=5.0),
                           np.random.default_rng(0), 0.25)
     assert len(detections) == 1  # only an obstacle exactly under the drone
 
 
-@pytest.mark.parametrize("footprint", [Footprint("circle", 1.0, 2.0, 3.0),
-                                       Footprint("square", 1.0, 2.0, 3.0, 0.7)])
+@pytest.mark.parametrize("footprint", [Disc(1.0, 2.0, 3.0),
+                                       Square(1.0, 2.0, 3.0, 0.7)])
 def test_clutter_is_uniform_inside_the_footprint(footprint: Footprint) -> None:
     points = footprint.sample(np.random.default_rng(1), 20_000)
     assert footprint.contains(points).all()
