@@ -7,20 +7,20 @@ The four links of the co-simulation (``[links.tracks]`` observer -> planner,
 caller, so the in-process runner and the process shells apply the same model to the same
 sequence of messages and get the same deliveries.
 
-Per message, in this order:
+Per message, the channel's stages (:mod:`protocol.link_stages`) in this order:
 
 1. **Drop-tail queue** (``bandwidth`` > 0): the message waits for the transmitter, which
    sends ``bandwidth`` bytes per second; one that finds ``queue`` messages still waiting
    or in transmission is dropped (counted as ``overflow``).
-2. **Loss on the air**: ``burst_length`` = 1 draws each loss independently with
-   probability ``loss``; above 1 a Gilbert-Elliott chain (Gilbert's special case: the bad
-   state loses everything, the good state nothing) with P(bad -> good) = 1 / burst_length
-   and P(good -> bad) = loss / (burst_length (1 - loss)), so the long-run share lost is
-   ``loss`` and a loss burst lasts ``burst_length`` messages on average (geometric).
-3. **Delay**: arrival = end of transmission + ``delay`` + J, with J exponential of mean
-   ``jitter`` (one-sided: a radio's queueing and retries add delay, never remove it).
-   Without ``reorder`` a message never overtakes an earlier one (arrival is at least the
-   previous arrival: FIFO); with it each keeps its own draw.
+2. **Loss on the air** (``loss`` > 0): independent, or in bursts of ``burst_length``
+   messages on average (Gilbert-Elliott).
+3. **Delay** (``delay``) and **jitter** (``jitter``, exponential, one-sided).
+4. The user's own faults (``[links.<name>.faults.<fault>]``), in the order written.
+
+Without ``reorder`` (or a stage that reorders) a message never overtakes an earlier one
+(arrival is at least the previous arrival: FIFO); with it each keeps its own draw. A link
+with no stage is perfect: every consumer below runs the same code for it, and the
+identity channel hands each message over in the frame it was sent.
 
 Every message consumes two uniform draws whatever happens to it, so the loss pattern of a
 seed does not depend on the sizes or on the other settings. The stream of link ``i`` is
@@ -38,13 +38,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections import deque
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Generic, TypeVar
 
 import numpy as np
 
 from protocol.codec import encode
+from protocol.link_stages import LINK_STREAM, Offer, Stage, builtin_stages, fault_stages
 
 if TYPE_CHECKING:
     from protocol.messages import ObstacleTruth, TrackList, VehicleState, VelocityCommand
@@ -59,20 +59,23 @@ __all__ = [
     "HeldMessages",
     "LinkConfig",
     "LinksConfig",
+    "Offer",
     "PlannerLinks",
     "PoseLink",
+    "Stage",
+    "check_links",
     "georeferenced",
     "held_messages",
     "late_after",
+    "link_feed",
     "link_rng",
+    "link_stages",
     "message_size",
     "setpoint_size",
     "state_size",
 ]
 
 T = TypeVar("T")
-LINK_STREAM = 7
-"""Second entry of every link's seed sequence."""
 LINK_NAMES = ("tracks", "command", "telemetry", "uav_pose")
 TIME_EPSILON = 1e-9
 """A message due at a frame's time (to rounding) is delivered in that frame."""
@@ -80,7 +83,7 @@ TIME_EPSILON = 1e-9
 
 @dataclass(frozen=True, slots=True)
 class LinkConfig:
-    """One link's channel (``[links.<name>]``); all zero is a perfect link."""
+    """One link's channel (``[links.<name>]``); all zero (no stage) is a perfect link."""
 
     delay: float = 0.0
     """Fixed one-way delay (s)."""
@@ -97,12 +100,16 @@ class LinkConfig:
     """Bytes per second through the link; 0 = unlimited."""
     queue: int = 8
     """Drop-tail capacity (messages waiting or in transmission) when ``bandwidth`` > 0."""
+    faults: dict[str, Any] = field(default_factory=dict)
+    """The user's own stages, ``[links.<name>.faults.<fault>]`` with each one's params
+    (docs/extending/link-faults.md); checked when the channel is built."""
 
     @property
     def perfect(self) -> bool:
-        """True when the link delivers every message at once, in order (the identity)."""
-        return (self.delay == 0 and self.jitter == 0 and self.loss == 0
-                and self.bandwidth == 0)
+        """No stage: the link delivers every message at once, in order (the identity).
+        Derived from the stages; the consumers never branch on it, only what is reported
+        (the ``links_*`` columns) does."""
+        return not builtin_stages(self, None) and not self.faults
 
 
 @dataclass(frozen=True, slots=True)
@@ -128,6 +135,20 @@ def link_rng(seed: int, name: str) -> np.random.Generator:
     return np.random.default_rng([seed, LINK_STREAM, LINK_NAMES.index(name)])
 
 
+def link_stages(scenario: Scenario, name: str, rng: np.random.Generator) -> list[Stage]:
+    """The stages of link ``name``: the built-in ones (from ``rng``, the link's stream),
+    then the user's faults on their own streams."""
+    config: LinkConfig = getattr(scenario.links, name)
+    return [*builtin_stages(config, rng),
+            *fault_stages(config, f"links.{name}", scenario.seed, LINK_NAMES.index(name))]
+
+
+def check_links(scenario: Scenario) -> None:
+    """Build every link's stages once, so a bad fault fails before anything starts."""
+    for name in LINK_NAMES:
+        link_stages(scenario, name, link_rng(scenario.seed, name))
+
+
 def late_after(scenario: Scenario, name: str) -> float:
     """Age (s) above which a message of link ``name`` counts ``late`` on arrival: the
     receiver's own threshold (``timing.tracks_stale``, ``ugv.setpoint_timeout``,
@@ -147,54 +168,44 @@ class _InFlight(Generic[T]):
 
 
 class Channel(Generic[T]):
-    """One link's channel: :meth:`send` messages, collect them with :meth:`due`."""
+    """One link's channel: :meth:`send` messages, collect them with :meth:`due`.
 
-    def __init__(self, config: LinkConfig, rng: np.random.Generator) -> None:
+    ``stages`` default to the ones ``config``'s fields ask for (:func:`link_stages` adds
+    the user's faults)."""
+
+    def __init__(self, config: LinkConfig, rng: np.random.Generator,
+                 stages: list[Stage] | None = None) -> None:
         self.config, self._rng = config, rng
-        # Gilbert-Elliott: start in the stationary distribution (P(bad) = loss)
-        self._bad = bool(rng.random() < config.loss) if config.burst_length > 1 else False
-        self._tx_ends: deque[float] = deque()
-        self._tx_free = -math.inf
+        self.stages = builtin_stages(config, rng) if stages is None else stages
+        self.keeps_order = not (config.reorder or any(s.reorders for s in self.stages))
+        self.needs_size = any(s.needs_size for s in self.stages)
         self._last_arrival = -math.inf
         self._in_flight: list[_InFlight[T]] = []
         self._order = 0
         self.counts = {"sent": 0, "lost": 0, "overflow": 0}
 
+    @property
+    def perfect(self) -> bool:
+        """No stage: the identity."""
+        return not self.stages
+
     def send(self, item: T, t: float, size: int = 0) -> bool:
         """Offer ``item`` at time ``t`` (s), ``size`` bytes; False when it is dropped."""
-        c = self.config
         u_loss, u_jitter = self._rng.random(2)
         self.counts["sent"] += 1
-        end = t
-        if c.bandwidth > 0:
-            while self._tx_ends and self._tx_ends[0] <= t:
-                self._tx_ends.popleft()
-            if len(self._tx_ends) >= c.queue:
-                self.counts["overflow"] += 1
+        offer, arrival = Offer(t, size, (float(u_loss), float(u_jitter))), t
+        for stage in self.stages:
+            passed = stage.pass_message(arrival, offer)
+            if passed is None:
+                self.counts[stage.drop_count] = self.counts.get(stage.drop_count, 0) + 1
                 return False
-            end = max(t, self._tx_free) + size / c.bandwidth
-            self._tx_free = end
-            self._tx_ends.append(end)
-        if self._lost(float(u_loss)):
-            self.counts["lost"] += 1
-            return False
-        # inverse CDF of the exponential: J = -jitter ln(1 - U)
-        arrival = end + c.delay - c.jitter * math.log1p(-float(u_jitter))
-        if not c.reorder:
+            arrival = passed
+        if self.keeps_order:
             arrival = max(arrival, self._last_arrival)
         self._last_arrival = max(self._last_arrival, arrival)
         self._in_flight.append(_InFlight(arrival, self._order, item))
         self._order += 1
         return True
-
-    def _lost(self, u: float) -> bool:
-        c = self.config
-        if c.burst_length <= 1:
-            return u < c.loss
-        r = 1.0 / c.burst_length
-        p = c.loss * r / (1.0 - c.loss)
-        self._bad = u >= r if self._bad else u < p
-        return self._bad
 
     @property
     def next_arrival(self) -> float | None:
@@ -223,8 +234,9 @@ class Feed(Generic[T]):
     by that stamp among all delivered. A delivery older than one already held is counted
     ``reordered`` (and not used); one older than ``late_after`` on arrival ``late``."""
 
-    def __init__(self, config: LinkConfig, rng: np.random.Generator, late_after: float) -> None:
-        self.channel: Channel[tuple[float, T]] = Channel(config, rng)
+    def __init__(self, config: LinkConfig, rng: np.random.Generator, late_after: float,
+                 stages: list[Stage] | None = None) -> None:
+        self.channel: Channel[tuple[float, T]] = Channel(config, rng, stages)
         self.late_after = late_after
         self.newest: tuple[float, T] | None = None
         self.counts = {"delivered": 0, "late": 0, "reordered": 0}
@@ -281,6 +293,13 @@ def state_size(state: VehicleState, t: float) -> int:
     return len(writer.local_position(state, t) + writer.attitude(state, t))
 
 
+def link_feed(scenario: Scenario, name: str) -> Feed[Any]:
+    """Link ``name`` as its receiver uses it, on the link's stream, with every stage."""
+    rng = link_rng(scenario.seed, name)
+    return Feed(getattr(scenario.links, name), rng, late_after(scenario, name),
+                link_stages(scenario, name, rng))
+
+
 class PlannerLinks:
     """The planner's two incoming links (tracks, own telemetry), as the planner uses them.
 
@@ -290,35 +309,24 @@ class PlannerLinks:
     the ``ugv-planner`` shell, so both stop the UGV in the same frames."""
 
     def __init__(self, scenario: Scenario) -> None:
-        links, self.timing = scenario.links, scenario.timing
-        self.tracks: Feed[TrackList] | None = None
-        self.telemetry: Feed[VehicleState] | None = None
-        if not links.tracks.perfect:
-            self.tracks = Feed(links.tracks, link_rng(scenario.seed, "tracks"),
-                               late_after(scenario, "tracks"))
-        if not links.telemetry.perfect:
-            self.telemetry = Feed(links.telemetry, link_rng(scenario.seed, "telemetry"),
-                                  late_after(scenario, "telemetry"))
-        self.bandwidth = links.tracks.bandwidth > 0
-        self.telemetry_bandwidth = links.telemetry.bandwidth > 0
+        self.timing = scenario.timing
+        self.tracks: Feed[TrackList] = link_feed(scenario, "tracks")
+        self.telemetry: Feed[VehicleState] = link_feed(scenario, "telemetry")
 
     def plan_inputs(self, tracks: TrackList, ugv: VehicleState, t: float
                     ) -> tuple[TrackList | None, VehicleState | None, str]:
         """What the planner has at ``t``: fresh tracks and state, or the failsafe reason."""
-        if self.telemetry is not None:
-            self.telemetry.step(ugv, t, t, state_size(ugv, t) if self.telemetry_bandwidth else 0)
-            fresh_state = self.telemetry.fresh(t, self.timing.telemetry_stale)
-            if fresh_state is None:
-                return None, None, "telemetry stale (link)"
-            ugv = fresh_state
-        if self.tracks is not None:
-            size = message_size(tracks) if self.bandwidth else 0
-            self.tracks.step(tracks, tracks.t, t, size)
-            fresh_tracks = self.tracks.fresh(t, self.timing.tracks_stale)
-            if fresh_tracks is None:
-                return None, None, "tracks stale (link)"
-            tracks = fresh_tracks
-        return tracks, ugv, ""
+        sized = self.telemetry.channel.needs_size
+        self.telemetry.step(ugv, t, t, state_size(ugv, t) if sized else 0)
+        fresh_state = self.telemetry.fresh(t, self.timing.telemetry_stale)
+        if fresh_state is None:
+            return None, None, "telemetry stale (link)"
+        size = message_size(tracks) if self.tracks.channel.needs_size else 0
+        self.tracks.step(tracks, tracks.t, t, size)
+        fresh_tracks = self.tracks.fresh(t, self.timing.tracks_stale)
+        if fresh_tracks is None:
+            return None, None, "tracks stale (link)"
+        return fresh_tracks, fresh_state, ""
 
 
 class CommandLink:
@@ -330,23 +338,16 @@ class CommandLink:
     the in-process runner and ``world-sim``, so both drive the UGV the same way."""
 
     def __init__(self, scenario: Scenario) -> None:
-        config = scenario.links.command
-        self.feed: Feed[VelocityCommand] | None = None
-        if not config.perfect:
-            self.feed = Feed(config, link_rng(scenario.seed, "command"),
-                             late_after(scenario, "command"))
-        self.bandwidth = config.bandwidth > 0
+        self.feed: Feed[VelocityCommand] = link_feed(scenario, "command")
 
     def deliver(self, command: VelocityCommand | None, t: float) -> VelocityCommand | None:
         """The setpoint that reaches the autopilot at ``t``; ``command`` None is a frame
         the planner sent nothing for (what is in flight still arrives)."""
-        if self.feed is None:
-            return command
         held = self.feed.newest
         if command is None:
             newest = self.feed.collect(t)
         else:
-            size = setpoint_size(command) if self.bandwidth else 0
+            size = setpoint_size(command) if self.feed.channel.needs_size else 0
             newest = self.feed.step(command, command.t, t, size)
         return None if newest is None or newest is held else newest[1]
 
@@ -362,18 +363,12 @@ class PoseLink:
     Shared by the in-process runner and ``uav-observer``."""
 
     def __init__(self, scenario: Scenario) -> None:
-        config = scenario.links.uav_pose
-        self.feed: Feed[VehicleState] | None = None
-        if not config.perfect:
-            self.feed = Feed(config, link_rng(scenario.seed, "uav_pose"),
-                             late_after(scenario, "uav_pose"))
-        self.bandwidth = config.bandwidth > 0
+        self.feed: Feed[VehicleState] = link_feed(scenario, "uav_pose")
 
     def pose(self, uav: VehicleState, t: float) -> VehicleState | None:
         """The pose the observer holds at ``t``, the drone having sent ``uav`` at ``t``."""
-        if self.feed is None:
-            return uav
-        newest = self.feed.step(uav, t, t, state_size(uav, t) if self.bandwidth else 0)
+        size = state_size(uav, t) if self.feed.channel.needs_size else 0
+        newest = self.feed.step(uav, t, t, size)
         return None if newest is None else newest[1]
 
     def observe(self, obstacles: tuple[ObstacleTruth, ...], uav: VehicleState, t: float
@@ -414,8 +409,8 @@ class HeldMessages(Generic[T]):
     (simulated seconds per wall second) scales them."""
 
     def __init__(self, config: LinkConfig, rng: np.random.Generator, late_after: float,
-                 speed_factor: float = 1.0) -> None:
-        self.channel: Channel[tuple[float, T]] = Channel(config, rng)
+                 speed_factor: float = 1.0, stages: list[Stage] | None = None) -> None:
+        self.channel: Channel[tuple[float, T]] = Channel(config, rng, stages)
         self.late_after, self.speed = late_after, speed_factor
         self._newest_sent = -math.inf
         self.counts = {"delivered": 0, "late": 0, "reordered": 0}
@@ -446,10 +441,8 @@ class HeldMessages(Generic[T]):
         return {**self.channel.counts, **self.counts}
 
 
-def held_messages(scenario: Scenario, name: str) -> HeldMessages[bytes] | None:
-    """The realtime sending side of link ``name``, None for a perfect link."""
-    config = getattr(scenario.links, name)
-    if config.perfect:
-        return None
-    return HeldMessages(config, link_rng(scenario.seed, name), late_after(scenario, name),
-                        scenario.timing.speed_factor)
+def held_messages(scenario: Scenario, name: str) -> HeldMessages[bytes]:
+    """The realtime sending side of link ``name``, with every stage."""
+    rng = link_rng(scenario.seed, name)
+    return HeldMessages(getattr(scenario.links, name), rng, late_after(scenario, name),
+                        scenario.timing.speed_factor, link_stages(scenario, name, rng))

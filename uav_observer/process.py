@@ -189,8 +189,7 @@ class ObserverShell:
                                     **self.inbox.dropped, "peak_rss_mib": peak_rss_mib()})
 
     def _update(self, truth: WorldTruth, pose: VehicleState) -> TrackList:
-        linked = self.pose_link is not None and self.pose_link.feed is not None
-        if self.external is None and linked:
+        if self.external is None and self.pose_link is not None:
             return self._update_over_pose_link(truth, pose)
         if self.external is None:
             return self.observer.update(truth.obstacles, pose, truth.tick, truth.t)

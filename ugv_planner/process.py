@@ -86,7 +86,7 @@ class PlannerShell:
         # lockstep: the seeded link model where the frame is consumed (protocol/links.py);
         # realtime: links.command on the setpoints' sending side (protocol/shell/link_shim.py)
         lockstep = scenario.timing.mode == "lockstep"
-        self.links = PlannerLinks(scenario) if lockstep and not scenario.links.perfect else None
+        self.links = PlannerLinks(scenario) if lockstep else None
         self.link = UgvLink(session, keys, scenario.map.dt, log, vehicle)
         self.link.put_setpoint, self.command_link = shim_put(scenario, "command",
                                                              self.link.put_setpoint)

@@ -232,8 +232,6 @@ class WorldShell:
                            ) -> VelocityCommand | None:
         """Lockstep: the setpoint that crossed ``links.command`` this frame, None when no
         newer one did; the telemetry's echo is then the setpoint in force."""
-        if link.feed is None:
-            return command
         command = link.deliver(command, t if command is None else command.t)
         self.intake.latest = None if link.feed.newest is None else link.feed.newest[1]
         return command

@@ -51,6 +51,7 @@ def format_result(r: EpisodeResult) -> str:
 def run(args: argparse.Namespace) -> int:
     from compose.cli.overrides import apply_overrides
     from compose.run.inprocess import run_episode
+    from protocol.links import check_links
     from protocol.scenario import load_scenario
     from uav_observer.sensors import make_sensor
     from ugv_planner.registry import make_planner
@@ -63,6 +64,7 @@ def run(args: argparse.Namespace) -> int:
     if not args.inprocess:
         make_planner(scenario)  # one line, exit 2, before any process starts
         make_sensor(scenario.sensor)  # likewise a bad sensor.footprint
+        check_links(scenario)  # and a bad link fault
         return _run_processes(scenario, args)
     result = run_episode(scenario, record=bool(args.plot or args.animate))
     print(format_result(result))

@@ -92,6 +92,7 @@ def add_parser(sub: Any) -> None:
 
 def _scenario(path: str, args: argparse.Namespace) -> Scenario:
     from compose.cli.overrides import apply_overrides
+    from protocol.links import check_links
     from protocol.scenario import load_scenario
     from uav_observer.sensors import make_sensor
     from ugv_planner.registry import make_planner
@@ -101,6 +102,7 @@ def _scenario(path: str, args: argparse.Namespace) -> Scenario:
         scenario = apply_overrides(scenario, [f'timing.mode="{args.mode}"'])
     make_planner(scenario)  # a bad plug-in name or params fails here, before anything starts
     make_sensor(scenario.sensor)  # likewise a bad sensor.footprint
+    check_links(scenario)  # and a bad link fault
     return scenario
 
 

@@ -6,8 +6,9 @@ newest delivered: the observer places its sensor frame with the newest drone pos
 holds (none yet: it senses nothing); the planner stops the UGV (a failsafe command, as the process)
 when its newest tracks are older than ``timing.tracks_stale`` or its telemetry older than
 ``timing.telemetry_stale``; the autopilot gets a setpoint only in a frame where a newer
-one arrived (otherwise its setpoint-loss timeout runs). A perfect link is skipped, so a
-scenario without links runs exactly as before.
+one arrived (otherwise its setpoint-loss timeout runs). A perfect link (no stage) runs
+the same code and hands every message over in its own frame, so a scenario without links
+runs as if there were none.
 """
 
 from __future__ import annotations
@@ -43,7 +44,7 @@ def link_columns(scenarios: Iterable[Scenario]) -> list[str]:
 
 
 class EpisodeLinks:
-    """The imperfect links of one episode (None for a perfect one)."""
+    """The four links of one episode."""
 
     def __init__(self, scenario: Scenario) -> None:
         self.planner = PlannerLinks(scenario)
@@ -68,13 +69,14 @@ class EpisodeLinks:
         return self.autopilot.deliver(command, command.t)
 
     def counts(self) -> dict[str, int]:
-        """``links_<name>_<lost|late|reordered>`` (lost includes queue overflow); the
-        drone-pose link's only when it is imperfect."""
+        """``links_<name>_<lost|late|reordered>`` (lost includes queue overflow) when a
+        link has a stage; the drone-pose link's only when it has one."""
+        if all(getattr(self, name).channel.perfect for name in LINK_NAMES):
+            return {}
         out: dict[str, int] = {}
-        names = LINK_NAMES if self.uav_pose is not None else LINK_NAMES[:3]
+        names = LINK_NAMES if not self.uav_pose.channel.perfect else LINK_NAMES[:3]
         for name in names:
-            feed = getattr(self, name)
-            c = feed.summary() if feed is not None else {}
+            c = getattr(self, name).summary()
             out[f"links_{name}_lost"] = c.get("lost", 0) + c.get("overflow", 0)
             out[f"links_{name}_late"] = c.get("late", 0)
             out[f"links_{name}_reordered"] = c.get("reordered", 0)

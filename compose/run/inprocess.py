@@ -68,7 +68,7 @@ class EpisodeResult:
     """What a planner that searches with the world's future (the oracle) found: whether a
     collision-free path existed for this robot model; None for every other planner."""
     links: dict[str, int] = field(default_factory=dict)
-    """``links_*`` counts (lost, late, reordered per link) when a link is imperfect."""
+    """``links_*`` counts (lost, late, reordered per link) when a link has a stage."""
 
 
 def run_episode(scenario: Scenario, record: bool = False) -> EpisodeResult:
@@ -78,23 +78,17 @@ def run_episode(scenario: Scenario, record: bool = False) -> EpisodeResult:
     planner = make_planner(scenario, privileged=True)
     rec = Recording() if record else None
     metrics = TrackingMetrics() if scenario.sensor.perception == "tracker" else None
-    links = None if scenario.links.perfect else EpisodeLinks(scenario)
+    links = EpisodeLinks(scenario)
     truth = world.truth
     plan_s = observe_s = 0.0
     frames = 0
     while not world.done:
         t0 = time.perf_counter()
         uav = as_received(truth.uav)
-        if links is None:
-            tracks = observer.update(truth.obstacles, uav, truth.tick, truth.t)
-        else:
-            tracks = observe(observer, links.observe(truth.obstacles, uav, truth.t),
-                             truth.tick, truth.t)
+        tracks = observe(observer, links.observe(truth.obstacles, uav, truth.t),
+                         truth.tick, truth.t)
         t1 = time.perf_counter()
-        if links is None:
-            command, plan = planner.plan(tracks, as_received(truth.ugv), truth.tick, truth.t)
-        else:
-            command, plan = _plan_over_links(planner, links, tracks, truth)
+        command, plan = _plan_over_links(planner, links, tracks, truth)
         t2 = time.perf_counter()
         observe_s += t1 - t0
         plan_s += t2 - t1
@@ -107,7 +101,7 @@ def run_episode(scenario: Scenario, record: bool = False) -> EpisodeResult:
             rec.tracks.append(tracks)
             rec.plans.append(plan)
         sent = as_received_command(command)
-        truth, events = world.step(sent if links is None else links.deliver_command(sent))
+        truth, events = world.step(links.deliver_command(sent))
         if rec is not None:
             rec.events.extend(events)
     if rec is not None:
@@ -119,7 +113,7 @@ def run_episode(scenario: Scenario, record: bool = False) -> EpisodeResult:
         planner_time=plan_s / max(frames, 1), observer_time=observe_s / max(frames, 1),
         recording=rec, tracking=metrics.summary() if metrics is not None else {},
         solvable=getattr(planner, "solvable", None),
-        links=links.counts() if links is not None else {})
+        links=links.counts())
 
 
 def observe(observer: IdealObserver | TrackerObserver,

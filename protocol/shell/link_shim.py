@@ -5,8 +5,8 @@ link's :class:`protocol.links.HeldMessages` at the wall time it is sent, is drop
 the link loses it, and is put, as it was encoded (the sender's stamps stay, so the age a
 receiver reads from them is honest), when its arrival time comes. One daemon thread per
 link sleeps until the next message is due; the model decides, the thread only waits and
-puts. :func:`shim_put` gives the plain ``put`` for a perfect link, so a scenario without
-links sends exactly as before.
+puts. A message due at once (always, on a link without a stage) is put by the sender's
+own call, so a scenario without links sends as it would without the shim.
 """
 
 from __future__ import annotations
@@ -40,10 +40,15 @@ class LinkShim:
             self._thread.start()
 
     def put(self, payload: bytes) -> None:
-        """Send ``payload`` now: it is put when the link delivers it, or never."""
+        """Send ``payload`` now: it is put when the link delivers it, or never; here and
+        now when it (and whatever else) is due already."""
         with self._cond:
-            self._held.offer(payload, self._clock(), len(payload))
+            now = self._clock()
+            self._held.offer(payload, now, len(payload))
+            ready = self._held.due(now)
             self._cond.notify()
+        for due in ready:
+            self._put(due)
 
     def put_due(self) -> int:
         """Put every payload due by now; how many (the thread calls this)."""
@@ -84,10 +89,9 @@ class LinkShim:
 
 
 def shim_put(scenario: Scenario, name: str, put: Put) -> tuple[Put, LinkShim | None]:
-    """``put`` through link ``name`` in realtime mode; the plain ``put`` (and None) for a
-    perfect link or in lockstep, where the link is applied where the frame is consumed."""
-    held = held_messages(scenario, name) if scenario.timing.mode == "realtime" else None
-    if held is None:
+    """``put`` through link ``name`` in realtime mode; the plain ``put`` (and None) in
+    lockstep, where the link is applied where the frame is consumed."""
+    if scenario.timing.mode != "realtime":
         return put, None
-    shim = LinkShim(name, put, held)
+    shim = LinkShim(name, put, held_messages(scenario, name))
     return shim.put, shim

@@ -28,7 +28,7 @@ def _command(k: int) -> VelocityCommand:
 
 def test_a_perfect_command_link_hands_every_setpoint_over() -> None:
     link = CommandLink(Scenario())
-    assert link.feed is None
+    assert link.feed.channel.perfect  # no stage: the same code, the identity
     assert [link.deliver(_command(k), k * DT) for k in range(5)] == [_command(k)
                                                                     for k in range(5)]
     assert link.deliver(None, 0.5) is None
@@ -164,15 +164,16 @@ def test_held_messages_lose_reorder_and_count_like_the_feed() -> None:
     assert len(out) == got["delivered"]
 
 
-def test_realtime_sending_sides_exist_only_for_imperfect_links() -> None:
-    assert held_messages(Scenario(), "tracks") is None
+def test_realtime_sending_sides_carry_their_links_stages() -> None:
+    assert held_messages(Scenario(), "tracks").channel.perfect
     scenario = with_overrides(Scenario(), {"links.command.loss": 0.1,
                                            "timing.speed_factor": 2.0})
     command = held_messages(scenario, "command")
     assert command is not None
     assert command.speed == 2.0
     assert command.late_after == scenario.ugv.setpoint_timeout
-    assert held_messages(scenario, "tracks") is None
+    assert held_messages(scenario, "tracks").channel.perfect
+    assert not command.channel.perfect
     assert np.isfinite(command.late_after)
 
 
