@@ -26,7 +26,7 @@ from protocol.messages import (
     WorldTruth,
 )
 from protocol.scenario import Scenario
-from uav_observer import TrackingMetrics, footprint_of, make_observer, visible_obstacle_ids
+from uav_observer import TrackingMetrics, make_observer, make_sensor, visible_obstacle_ids
 from uav_observer.observer import IdealObserver, TrackerObserver
 from ugv_planner import make_planner
 from world_sim import World
@@ -78,6 +78,7 @@ def run_episode(scenario: Scenario, record: bool = False) -> EpisodeResult:
     planner = make_planner(scenario, privileged=True)
     rec = Recording() if record else None
     metrics = TrackingMetrics() if scenario.sensor.perception == "tracker" else None
+    sensor = make_sensor(scenario.sensor)
     links = EpisodeLinks(scenario)
     truth = world.truth
     plan_s = observe_s = 0.0
@@ -94,7 +95,7 @@ def run_episode(scenario: Scenario, record: bool = False) -> EpisodeResult:
         plan_s += t2 - t1
         frames += 1
         if metrics is not None:
-            seen = visible_obstacle_ids(truth.obstacles, footprint_of(scenario.sensor, uav))
+            seen = visible_obstacle_ids(truth.obstacles, sensor.footprint(uav))
             metrics.add(truth.obstacles, tracks.tracks, seen)
         if rec is not None:
             rec.truths.append(truth)
