@@ -97,10 +97,14 @@ def check_drawing(drawing: Drawing) -> None:
 def run_one(scenario: Scenario, drawing: Drawing, inprocess: bool) -> int:
     """One episode (in this process, or as separate processes), printed and drawn."""
     from compose.run.inprocess import no_global_path, run_episode
+    from protocol.links import check_links
+    from uav_observer.sensors import make_sensor
     from ugv_planner.registry import make_planner
 
     if not inprocess:
         make_planner(scenario)  # one line, exit 2, before any process starts
+        make_sensor(scenario.sensor)  # likewise a bad sensor.footprint
+        check_links(scenario)  # and a bad link fault
         if (problem := no_global_path(scenario)) is not None:
             print(problem, file=sys.stderr)
             return ExitCode.NO_GLOBAL_PATH

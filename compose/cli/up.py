@@ -93,12 +93,16 @@ def _scenario(text: str, sets: Sequence[str], seed: int | None, mode: str | None
               ) -> Scenario:
     from compose.cli.overrides import apply_overrides
     from compose.run.shipped import load_named
+    from protocol.links import check_links
+    from uav_observer.sensors import make_sensor
     from ugv_planner.registry import make_planner
 
     scenario = apply_overrides(load_named(text), sets, seed)
     if mode:
         scenario = apply_overrides(scenario, [f'timing.mode="{mode}"'])
     make_planner(scenario)  # a bad plug-in name or params fails here, before anything starts
+    make_sensor(scenario.sensor)  # likewise a bad sensor.footprint
+    check_links(scenario)  # and a bad link fault
     return scenario
 
 
