@@ -40,6 +40,7 @@ __all__ = [
     "as_received",
     "as_received_command",
     "check_link_url",
+    "check_param",
     "command_from",
     "state_from",
     "tick_of",
@@ -271,14 +272,16 @@ def state_from(position: Any, attitude: Any | None = None) -> VehicleState:
     return VehicleState(*(float(v) for v in values))
 
 
-def velocity_command_from(msg: Any, dt: float) -> VelocityCommand:
+def velocity_command_from(msg: Any, dt: float, speed_limit: float = math.inf
+                          ) -> VelocityCommand:
     """A :class:`VelocityCommand` from SET_POSITION_TARGET_LOCAL_NED or _GLOBAL_INT.
 
     Any type_mask whose vx and vy are used and whose position and acceleration are
     ignored is a velocity setpoint (the yaw, yaw-rate and force bits do not matter:
     MAVSDK sends 0x09C7, this project 0x0DC7); an ignored vz is 0. Position- or
     acceleration-only masks, or masks that also set a position, are rejected: a rover
-    that drove their velocity part would not do what the sender asked.
+    that drove their velocity part would not do what the sender asked. So is a speed
+    above ``speed_limit`` (m/s): no planner asks for 1e30 m/s, so it is an attack or a bug.
     """
     kind = msg.get_type()
     if kind not in SETPOINT_TYPES:
@@ -298,6 +301,9 @@ def velocity_command_from(msg: Any, dt: float) -> VelocityCommand:
     values = (float(msg.vx), float(msg.vy), vz)
     if not all(math.isfinite(v) for v in values):
         raise ProtocolError("mavlink: setpoint velocity is not finite")
+    if math.hypot(*values) > speed_limit:
+        raise ProtocolError(f"mavlink: setpoint speed {math.hypot(*values):.3g} m/s exceeds "
+                            f"the limit of {speed_limit:g} m/s")
     return VelocityCommand(tick_of(msg.time_boot_ms, dt), msg.time_boot_ms / 1000.0, *values)
 
 
@@ -305,6 +311,25 @@ def _used(mask: int, first_bit: int) -> str:
     """How many of the three fields from ``first_bit`` a type_mask uses, in words."""
     used = sum(not mask & (1 << (first_bit + i)) for i in range(3))
     return {0: "ignored", 3: "used"}.get(used, f"{used} of 3 used")
+
+
+def check_param(msg: Any, index: int, low: float, high: float, integral: bool = True,
+                what: str = "") -> float:
+    """``param<index>`` of a COMMAND_LONG / COMMAND_INT when it is finite, in [low, high]
+    and (``integral``) a whole number, else ProtocolError naming the field and the value.
+
+    Checked before the value is used: ``int(nan)`` raises ValueError, and a command id
+    or mode taken from an infinity or 1e30 would mean nothing.
+    """
+    value = float(getattr(msg, f"param{index}"))
+    field = f"{msg.get_type()} {int(msg.command)} param{index}"
+    if not math.isfinite(value):
+        raise ProtocolError(f"mavlink: {field}: {value!r} is not finite ({what or 'a number'})")
+    if not low <= value <= high or (integral and value != math.floor(value)):
+        kind = "a whole number" if integral else "a value"
+        raise ProtocolError(f"mavlink: {field}: {value!r} is not {kind} in "
+                            f"[{low:g}, {high:g}] ({what or 'its range'})")
+    return value
 
 
 def command_from(msg: Any) -> tuple[int, tuple[float, ...]]:

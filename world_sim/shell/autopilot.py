@@ -12,12 +12,19 @@ PX4's custom-mode encoding (main mode 6 OFFBOARD, 4 AUTO -> HOLD) or ArduPilot R
 (15 GUIDED, 4 HOLD), or as the GUIDED flag of the base mode. The heartbeat reports PX4's
 encoding (MAVSDK reads a generic autopilot that way). Arming, setpoints and modes obey
 :class:`~world_sim.shell.authority.Authority`: the first to arm commands.
+
+Every parameter a command uses is checked (finite, in range, whole where it is an id or
+a mode) before it is used; a bad one is refused with MAV_RESULT_DENIED, counted
+(``refused_commands``) and logged with a rate limit (:class:`Refusals`). A stream
+request (SET_MESSAGE_INTERVAL, REQUEST_MESSAGE) applies only to the link it came on, and
+may not slow or stop what a planner or observer on that link needs (``NEEDED``).
 """
 
 from __future__ import annotations
 
 import logging
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 from pymavlink.dialects.v20 import common as mavlink2
@@ -29,13 +36,16 @@ from protocol.mavlink import (
     UAV_SYSTEM,
     UGV_SYSTEM,
     MavlinkWriter,
+    check_param,
     velocity_command_from,
 )
 from protocol.messages import VelocityCommand
 from protocol.scenario import Scenario
 from world_sim.shell.authority import Authority, Source
+from world_sim.shell.refusals import Refusals
 
-__all__ = ["MODES", "Autopilot", "Reply", "mode_of", "px4_custom_mode"]
+__all__ = ["MODES", "NEEDED", "Autopilot", "Reply", "StreamRequest", "mode_of",
+           "px4_custom_mode"]
 
 Reply = Callable[[int, Callable[[MavlinkWriter], bytes]], None]
 """reply(vehicle system id, build): send ``build(writer of that vehicle)`` back to the sender."""
@@ -51,7 +61,29 @@ REQUESTABLE = frozenset((MAV.MAVLINK_MSG_ID_HEARTBEAT, MAV.MAVLINK_MSG_ID_SYS_ST
                          MAV.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,
                          MAV.MAVLINK_MSG_ID_AUTOPILOT_VERSION, MAV.MAVLINK_MSG_ID_HOME_POSITION))
 """Messages REQUEST_MESSAGE / SET_MESSAGE_INTERVAL may name (the streams and two one-offs)."""
-LOG_EVERY = 100
+NEEDED = {MAV.MAVLINK_MSG_ID_HEARTBEAT: 1.0, MAV.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 0.0,
+          MAV.MAVLINK_MSG_ID_ATTITUDE: 0.0}
+"""Stream -> longest period (s; 0: every frame) a ``--vehicle-link`` planner or observer
+needs: the pose every frame, the heartbeat its failsafe watches."""
+MESSAGE_ID_MAX = (1 << 24) - 1
+"""MAVLink 2 message ids are 24 bits."""
+INTERVAL_MAX_US = 3600e6
+"""Longest stream period SET_MESSAGE_INTERVAL may ask for (us): an hour."""
+MODE_MAX = float((1 << 32) - 1)
+"""custom_mode is a uint32."""
+SPEED_LIMIT = 2.0
+"""Setpoints faster than this many times ``ugv.max_speed`` are refused, not clipped."""
+
+
+@dataclass(frozen=True, slots=True)
+class StreamRequest:
+    """What a SET_MESSAGE_INTERVAL / REQUEST_MESSAGE asked of the link ``reply`` leads to."""
+
+    reply: Reply
+    vehicle: int
+    message: int
+    interval: float | None
+    """Period (s) of the stream; -1: off; 0: its default; None: send it once now."""
 
 
 def px4_custom_mode(mode: str) -> int:
@@ -84,9 +116,10 @@ class Autopilot:
         self.mode = "GUIDED"
         self.params = {"SYSID_THISMAV": float(UGV_SYSTEM), "MAX_SPEED": scenario.ugv.max_speed,
                        "SP_TIMEOUT": scenario.ugv.setpoint_timeout}
-        self.requested: list[tuple[int, int, float]] = []
-        """(vehicle, message id, interval in s; 0 once, < 0 off) asked for, for the streams."""
-        for key in ("setpoints", "ignored", "rejected_setpoints"):
+        self.requested: list[StreamRequest] = []
+        """Stream requests since the links last took them (:meth:`take_requests`)."""
+        self.refusals = Refusals(log, counts)
+        for key in ("setpoints", "ignored", "rejected_setpoints", "refused_commands"):
             counts.setdefault(key, 0)
 
     @property
@@ -113,24 +146,50 @@ class Autopilot:
             return self._setpoint(msg, reply)
         return None
 
+    def take_requests(self) -> list[StreamRequest]:
+        """The stream requests since the last call (the links apply those of their own)."""
+        requests, self.requested = self.requested, []
+        return requests
+
     def _command(self, msg: Any, vehicle: int, source: Source, reply: Reply) -> None:
         command = int(msg.command)
-        p = (msg.param1, msg.param2, msg.param3, msg.param4)
-        if command in ANSWERED:
-            request = _request(command, p)
-            result = MAV.MAV_RESULT_ACCEPTED if request[0] in REQUESTABLE else (
-                MAV.MAV_RESULT_UNSUPPORTED)
-            if result == MAV.MAV_RESULT_ACCEPTED:
-                self.requested.append((vehicle, *request))
-        elif vehicle == UAV_SYSTEM:
-            result = MAV.MAV_RESULT_UNSUPPORTED  # the UAV flies the scenario
-        elif command == ARM_DISARM:
-            result = self._arm(source, p[0] >= 0.5)
-        elif command == MAV.MAV_CMD_DO_SET_MODE:
-            result = self._set_mode(vehicle, source, int(p[0]), int(p[1]), int(p[2]), reply)
-        else:
-            result = MAV.MAV_RESULT_UNSUPPORTED
+        try:
+            result = self._dispatch(msg, command, vehicle, source, reply)
+        except ProtocolError as exc:
+            result = int(MAV.MAV_RESULT_DENIED)
+            self.refusals.refuse("refused_commands", f"system {source[0]} component "
+                                 f"{source[1]}: {str(exc).removeprefix('mavlink: ')}")
         reply(vehicle, lambda w: w.command_ack(command, result, *source))
+
+    def _dispatch(self, msg: Any, command: int, vehicle: int, source: Source,
+                  reply: Reply) -> int:
+        """The COMMAND_ACK result of ``command``; ProtocolError for a bad parameter."""
+        if command in ANSWERED:
+            return self._request(_request_of(msg, command, vehicle, reply))
+        if vehicle == UAV_SYSTEM:
+            return int(MAV.MAV_RESULT_UNSUPPORTED)  # the UAV flies the scenario
+        if command == ARM_DISARM:
+            return self._arm(source, check_param(msg, 1, 0, 1, what="1 arm, 0 disarm") == 1)
+        if command == MAV.MAV_CMD_DO_SET_MODE:
+            base = int(check_param(msg, 1, 0, 255, what="base mode"))
+            custom = int(check_param(msg, 2, 0, MODE_MAX, what="custom mode"))
+            sub = int(check_param(msg, 3, 0, MODE_MAX, what="custom sub mode"))
+            return self._set_mode(vehicle, source, base, custom, sub, reply)
+        return int(MAV.MAV_RESULT_UNSUPPORTED)
+
+    def _request(self, request: StreamRequest) -> int:
+        """Accept a stream request, unless it names no stream or would starve ``NEEDED``."""
+        if request.message not in REQUESTABLE:
+            return int(MAV.MAV_RESULT_UNSUPPORTED)
+        interval, needed = request.interval, NEEDED.get(request.message)
+        longest = None if needed is None else max(needed, self.scenario.map.dt)
+        if interval is not None and longest is not None and (
+                interval < 0.0 or interval > longest + 1e-9):
+            asked = "off" if interval < 0.0 else f"{interval:g} s"
+            raise ProtocolError(f"mavlink: SET_MESSAGE_INTERVAL {request.message}: {asked} "
+                                f"would starve a stream a planner needs (at most {longest:g} s)")
+        self.requested.append(request)
+        return int(MAV.MAV_RESULT_ACCEPTED)
 
     def _arm(self, source: Source, arm: bool) -> int:
         if not self.authority.may_arm(source, arm):
@@ -171,13 +230,11 @@ class Autopilot:
 
     def _setpoint(self, msg: Any, reply: Reply) -> VelocityCommand | None:
         try:
-            command = velocity_command_from(msg, self.scenario.map.dt)
+            command = velocity_command_from(msg, self.scenario.map.dt,
+                                            SPEED_LIMIT * self.scenario.ugv.max_speed)
         except ProtocolError as exc:
-            self.counts["rejected_setpoints"] += 1
-            if self.counts["rejected_setpoints"] % LOG_EVERY == 1:
-                self.log.warning("rejected setpoint (%d so far): %s",
-                                 self.counts["rejected_setpoints"], exc)
-                text = "setpoint rejected: " + str(exc).removeprefix("mavlink: ")
+            text = "setpoint rejected: " + str(exc).removeprefix("mavlink: ")
+            if self.refusals.refuse("rejected_setpoints", text):
                 reply(UGV_SYSTEM, lambda w: w.statustext(text))
             return None
         if self.holding:
@@ -195,10 +252,17 @@ def _param_value(name: str, value: float, count: int, index: int
     return lambda w: w.param_value(name, value, count, index)
 
 
-def _request(command: int, p: tuple[float, ...]) -> tuple[int, float]:
-    """(message id, interval s) of REQUEST_MESSAGE (once: 0), SET_MESSAGE_INTERVAL (us)."""
-    if command == MAV.MAV_CMD_SET_MESSAGE_INTERVAL:
-        return int(p[0]), -1.0 if p[1] < 0 else p[1] / 1e6
+def _request_of(msg: Any, command: int, vehicle: int, reply: Reply) -> StreamRequest:
+    """The request of SET_MESSAGE_INTERVAL (param2 in us: -1 off, 0 default),
+    REQUEST_MESSAGE (once) or REQUEST_AUTOPILOT_CAPABILITIES; ProtocolError on a bad param."""
     if command == MAV.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
-        return int(MAV.MAVLINK_MSG_ID_AUTOPILOT_VERSION), 0.0
-    return int(p[0]), 0.0
+        return StreamRequest(reply, vehicle, int(MAV.MAVLINK_MSG_ID_AUTOPILOT_VERSION), None)
+    message = int(check_param(msg, 1, 0, MESSAGE_ID_MAX, what="a message id"))
+    if command == MAV.MAV_CMD_REQUEST_MESSAGE:
+        return StreamRequest(reply, vehicle, message, None)
+    interval = check_param(msg, 2, -1.0, INTERVAL_MAX_US, integral=False,
+                           what="us; -1 off, 0 default")
+    if -1.0 < interval < 0.0:
+        raise ProtocolError(f"mavlink: SET_MESSAGE_INTERVAL param2: {interval!r} us is "
+                            f"neither -1 (off), 0 (default) nor a period")
+    return StreamRequest(reply, vehicle, message, -1.0 if interval < 0 else interval / 1e6)

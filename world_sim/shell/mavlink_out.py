@@ -6,9 +6,12 @@ sequence numbers: the UGV as system 1 (GROUND_ROVER), the UAV as system 2 (QUADR
 component 1 (the autopilot) each. Streams, per vehicle, in simulation time: HEARTBEAT and
 SYS_STATUS at 1 Hz, LOCAL_POSITION_NED, ATTITUDE and GLOBAL_POSITION_INT (from the
 ``--home`` geodetic origin) every frame; SET_MESSAGE_INTERVAL changes a stream's period
-(rounded to frames), REQUEST_MESSAGE sends one at once. The frames are those of
-:mod:`protocol.mavlink`, as on Zenoh. Incoming messages go to
-:class:`~world_sim.shell.autopilot.Autopilot` with a reply path back to their link.
+(rounded to frames) on the link it came on only, REQUEST_MESSAGE sends one at once to
+whoever asked. Each link has its own schedule and its own sequence numbers, as each
+MAVLink instance of an autopilot does, so one ground station cannot silence the streams
+of a planner on another link. The frames are those of :mod:`protocol.mavlink`, as on
+Zenoh. Incoming messages go to :class:`~world_sim.shell.autopilot.Autopilot` with a
+reply path back to their link.
 
 pymavlink's ``mavutil`` opens the links (imported here only, for its process-wide side
 effects: docs/stack-notes.md M1-M3; world_sim spawns nothing, so they are harmless).
@@ -26,7 +29,7 @@ from pymavlink.dialects.v20 import common as mavlink2
 from protocol.errors import CosimError
 from protocol.mavlink import UAV_SYSTEM, UGV_SYSTEM, Home, MavlinkWriter, check_link_url
 from protocol.messages import VehicleState, WorldTruth
-from world_sim.shell.autopilot import Autopilot, Reply, px4_custom_mode
+from world_sim.shell.autopilot import Autopilot, Reply, StreamRequest, px4_custom_mode
 
 __all__ = ["DEFAULT_HOME", "MavlinkOut", "parse_home"]
 
@@ -65,22 +68,34 @@ def _open(url: str) -> Any:
     return conn
 
 
+class _Link:
+    """One open link: a writer per vehicle, its stream schedule, the way back to it."""
+
+    def __init__(self, conn: Any) -> None:
+        self.conn = conn
+        self.tx = {system: MavlinkWriter(system, 1) for system in VEHICLES}
+        self.period = {(v, m): p for v in VEHICLES for m, p in STREAMS.items()}
+        self.due: dict[tuple[int, int], float] = {}
+
+        def reply(system: int, build: Callable[[MavlinkWriter], bytes]) -> None:
+            conn.write(build(self.tx[system]))
+
+        self.reply: Reply = reply
+
+
 class MavlinkOut:
-    """The links, a writer per vehicle, and the stream schedule."""
+    """The links, each with its writers and stream schedule."""
 
     def __init__(self, urls: Sequence[str], home: Home, dt: float, log: logging.Logger) -> None:
         self.home, self.dt, self.log = home, dt, log
         self.urls = list(urls)
-        self._links: list[Any] = []
+        self._links: list[_Link] = []
         try:
             for url in self.urls:
-                self._links.append(_open(url))
+                self._links.append(_Link(_open(url)))
         except CosimError:
             self.close()
             raise
-        self._tx = {system: MavlinkWriter(system, 1) for system in VEHICLES}
-        self._period = {(v, m): p for v in VEHICLES for m, p in STREAMS.items()}
-        self._due: dict[tuple[int, int], float] = {}
         self._idle_at = 0.0
         self.received = 0
         if self.urls:
@@ -94,29 +109,24 @@ class MavlinkOut:
         """Messages waiting on every link, each with the way back to its link."""
         for link in self._links:
             for _ in range(RECEIVE_MAX):
-                msg = link.recv_msg()
+                msg = link.conn.recv_msg()
                 if msg is None:
                     break
                 if msg.get_type() == "BAD_DATA":
                     continue
                 self.received += 1
-                yield msg, self._reply_to(link)
-
-    def _reply_to(self, link: Any) -> Reply:
-        def reply(system: int, build: Callable[[MavlinkWriter], bytes]) -> None:
-            link.write(build(self._tx[system]))
-
-        return reply
+                yield msg, link.reply
 
     def publish(self, truth: WorldTruth, autopilot: Autopilot) -> None:
-        """The streams due at ``truth.t``, then one-off requests, to every link."""
-        if not self._links:
-            return
+        """One-off requests, then the streams due at ``truth.t`` on each link."""
         self._apply_requests(autopilot)
-        for system, state in ((UGV_SYSTEM, truth.ugv), (UAV_SYSTEM, truth.uav)):
-            frames = b"".join(self._build(system, msg_id, state, truth.t, autopilot)
-                              for msg_id in STREAMS if self._is_due(system, msg_id, truth.t))
-            self._send(frames)
+        for link in self._links:
+            for system, state in ((UGV_SYSTEM, truth.ugv), (UAV_SYSTEM, truth.uav)):
+                frames = b"".join(self._build(link, system, msg_id, state, truth.t, autopilot)
+                                  for msg_id in STREAMS
+                                  if self._is_due(link, system, msg_id, truth.t))
+                if frames:
+                    link.conn.write(frames)
 
     def idle(self, truth: WorldTruth, autopilot: Autopilot) -> None:
         """Before frame 0: every stream once per wall second, so a ground station (or a
@@ -126,42 +136,45 @@ class MavlinkOut:
             return
         self._idle_at = now + 1.0
         self._apply_requests(autopilot)
-        for system, state in ((UGV_SYSTEM, truth.ugv), (UAV_SYSTEM, truth.uav)):
-            self._send(b"".join(self._build(system, msg_id, state, truth.t, autopilot)
-                                for msg_id in STREAMS))
+        for link in self._links:
+            for system, state in ((UGV_SYSTEM, truth.ugv), (UAV_SYSTEM, truth.uav)):
+                link.conn.write(b"".join(self._build(link, system, msg_id, state, truth.t,
+                                                     autopilot) for msg_id in STREAMS))
 
     def _apply_requests(self, autopilot: Autopilot) -> None:
-        for system, msg_id, interval in autopilot.requested:
-            if interval == 0.0:
-                self._send(self._one_off(system, msg_id, autopilot))
-            elif (system, msg_id) in self._period:
-                self._period[system, msg_id] = interval
-                self._due.pop((system, msg_id), None)
-        autopilot.requested.clear()
+        """Each request on the link it came from; one-offs answer whoever asked (a
+        Zenoh request too, whose streams are every frame and stay so)."""
+        for request in autopilot.take_requests():
+            link = next((k for k in self._links if k.reply is request.reply), None)
+            if request.interval is None:
+                self._one_off(link, request)
+            elif link is not None and (key := (request.vehicle, request.message)) in link.period:
+                link.period[key] = (STREAMS[request.message] if request.interval == 0.0
+                                    else request.interval)
+                link.due.pop(key, None)
 
-    def _one_off(self, system: int, msg_id: int, autopilot: Autopilot) -> bytes:
-        tx = self._tx[system]
+    def _one_off(self, link: _Link | None, request: StreamRequest) -> None:
+        msg_id = request.message
         if msg_id == MAV.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
-            return tx.autopilot_version()
-        if msg_id == MAV.MAVLINK_MSG_ID_HOME_POSITION:
-            return tx.home_position(self.home)
-        if msg_id in STREAMS:
-            self._due[system, msg_id] = -1.0  # the next frame sends it
-        return b""
+            request.reply(request.vehicle, lambda w: w.autopilot_version())
+        elif msg_id == MAV.MAVLINK_MSG_ID_HOME_POSITION:
+            request.reply(request.vehicle, lambda w: w.home_position(self.home))
+        elif link is not None and msg_id in STREAMS:
+            link.due[request.vehicle, msg_id] = -1.0  # the next frame sends it
 
-    def _is_due(self, system: int, msg_id: int, t: float) -> bool:
-        period = self._period[system, msg_id]
-        due = self._due.get((system, msg_id), -1.0)
+    def _is_due(self, link: _Link, system: int, msg_id: int, t: float) -> bool:
+        period = link.period[system, msg_id]
+        due = link.due.get((system, msg_id), -1.0)
         if period < 0.0 or t + 1e-9 < due:
             return False
-        self._due[system, msg_id] = t + max(period, self.dt) - self.dt / 2
+        link.due[system, msg_id] = t + max(period, self.dt) - self.dt / 2
         return True
 
-    def _build(self, system: int, msg_id: int, state: VehicleState, t: float,
+    def _build(self, link: _Link, system: int, msg_id: int, state: VehicleState, t: float,
                autopilot: Autopilot) -> bytes:
-        tx = self._tx[system]
+        tx = link.tx[system]
         if msg_id == MAV.MAVLINK_MSG_ID_HEARTBEAT:
-            return self._heartbeat(system, autopilot)
+            return self._heartbeat(tx, system, autopilot)
         if msg_id == MAV.MAVLINK_MSG_ID_SYS_STATUS:
             return tx.sys_status()
         if msg_id == MAV.MAVLINK_MSG_ID_LOCAL_POSITION_NED:
@@ -170,24 +183,19 @@ class MavlinkOut:
             return tx.attitude(state, t)
         return tx.global_position(state, t, self.home)
 
-    def _heartbeat(self, system: int, autopilot: Autopilot) -> bytes:
+    def _heartbeat(self, tx: MavlinkWriter, system: int, autopilot: Autopilot) -> bytes:
         base = MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
         if system == UAV_SYSTEM:  # always flying its scenario
-            return self._tx[system].heartbeat(VEHICLES[system], base_mode=base | (
+            return tx.heartbeat(VEHICLES[system], base_mode=base | (
                 MAV.MAV_MODE_FLAG_SAFETY_ARMED | MAV.MAV_MODE_FLAG_AUTO_ENABLED))
         if not autopilot.holding:
             base |= MAV.MAV_MODE_FLAG_GUIDED_ENABLED
         if autopilot.armed:
             base |= MAV.MAV_MODE_FLAG_SAFETY_ARMED
-        return self._tx[system].heartbeat(VEHICLES[system], base_mode=base,
-                                          custom_mode=px4_custom_mode(autopilot.mode))
-
-    def _send(self, frames: bytes) -> None:
-        if frames:
-            for link in self._links:
-                link.write(frames)
+        return tx.heartbeat(VEHICLES[system], base_mode=base,
+                            custom_mode=px4_custom_mode(autopilot.mode))
 
     def close(self) -> None:
         for link in self._links:
-            link.close()
+            link.conn.close()
         self._links.clear()

@@ -11,7 +11,7 @@ from pymavlink.dialects.v20 import common as mavlink2
 from protocol.mavlink import MavlinkParser, MavlinkWriter
 from protocol.scenario import Scenario
 from world_sim.shell.authority import Authority
-from world_sim.shell.autopilot import Autopilot, mode_of, px4_custom_mode
+from world_sim.shell.autopilot import Autopilot, StreamRequest, mode_of, px4_custom_mode
 
 MAV = mavlink2
 GCS, OTHER = (245, 190), (250, 1)
@@ -104,8 +104,8 @@ def test_params_and_message_requests_are_answered_by_the_addressed_vehicle(
     values = [(system, m.param_id) for system, m in gcs.answers]
     assert values[0] == (2, "SYSID_THISMAV")
     assert [n for s, n in values if s == 1] == ["SYSID_THISMAV", "MAX_SPEED", "SP_TIMEOUT"]
-    pilot.handle(gcs.command(MAV.MAV_CMD_SET_MESSAGE_INTERVAL, 32, 500_000), gcs.reply)
+    pilot.handle(gcs.command(MAV.MAV_CMD_SET_MESSAGE_INTERVAL, 33, 500_000), gcs.reply)
     pilot.handle(gcs.command(MAV.MAV_CMD_REQUEST_MESSAGE, 147), gcs.reply)  # BATTERY_STATUS
-    assert pilot.requested == [(1, 32, 0.5)]
+    assert pilot.requested == [StreamRequest(gcs.reply, 1, 33, 0.5)]
     assert gcs.acks() == [(MAV.MAV_CMD_SET_MESSAGE_INTERVAL, MAV.MAV_RESULT_ACCEPTED),
                           (MAV.MAV_CMD_REQUEST_MESSAGE, MAV.MAV_RESULT_UNSUPPORTED)]
