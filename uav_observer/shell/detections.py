@@ -4,8 +4,10 @@ A detector (a camera pipeline on the drone, or ``examples/detector_publisher.py`
 publishes :class:`~protocol.messages.Detections` (msgpack, map frame, simulation time);
 the observer tracks them with its Kalman tracker instead of simulating the sensor.
 Payloads that do not decode, or that hold a non-finite or negative value, a covariance
-that is not 4 values, or more than MAX_DETECTIONS detections, are dropped, counted
-(``bad_detections``) and logged (the first, then every LOG_EVERY-th). The tracker uses
+that is not 4 values, more than MAX_DETECTIONS detections, or a detection outside the
+map by more than a map's size (or with a radius above a map's size), are dropped,
+counted (``bad_detections``) and logged (the first, then every LOG_EVERY-th): a finite
+x = 1e300 passes every other check and would put a track 1e299 m away. The tracker uses
 its configured measurement noise (``sensor.position_noise``); the covariance is checked,
 not yet used.
 """
@@ -22,7 +24,7 @@ from protocol.codec import decode
 from protocol.errors import ProtocolError
 from protocol.keys import RunKeys
 from protocol.messages import Detection, Detections, VehicleState
-from protocol.scenario import Scenario
+from protocol.scenario import MapConfig, Scenario
 from protocol.shell.session import Declarations, Inbox
 from uav_observer.sensor import Detections as SensedDetections
 from uav_observer.sensor import SensorFrame, footprint_of
@@ -36,8 +38,9 @@ MAX_DETECTIONS = 1000
 LOG_EVERY = 100
 
 
-def check_detections(msg: Detections) -> None:
-    """ProtocolError naming the first value a tracker must not take."""
+def check_detections(msg: Detections, world: MapConfig | None = None) -> None:
+    """ProtocolError naming the first value a tracker must not take; with ``world``, also
+    a detection farther off the map than its size, or bigger than it."""
     if not (math.isfinite(msg.t) and msg.t >= 0.0):
         raise ProtocolError(f"Detections.t: {msg.t} is not a finite time >= 0")
     if len(msg.detections) > MAX_DETECTIONS:
@@ -45,6 +48,19 @@ def check_detections(msg: Detections) -> None:
                             f"{MAX_DETECTIONS})")
     for i, d in enumerate(msg.detections):
         _check_one(d, f"Detections.detections[{i}]")
+        if world is not None:
+            _check_in_map(d, world, f"Detections.detections[{i}]")
+
+
+def _check_in_map(d: Detection, world: MapConfig, path: str) -> None:
+    margin = max(world.width, world.height)
+    for name, value, size in (("x", d.x, world.width), ("y", d.y, world.height)):
+        if not -margin <= value <= size + margin:
+            raise ProtocolError(f"{path}.{name}: {value:g} m is off the map [0, {size:g}] "
+                                f"by more than {margin:g} m")
+    if d.radius > margin:
+        raise ProtocolError(f"{path}.radius: {d.radius:g} m is bigger than the map "
+                            f"({margin:g} m)")
 
 
 def _check_one(d: Detection, path: str) -> None:
@@ -78,7 +94,7 @@ class ExternalDetections(Declarations):
         for item in self.inbox.drain():
             try:
                 msg = decode(item.payload, Detections)
-                check_detections(msg)
+                check_detections(msg, self.scenario.map)
             except ProtocolError as exc:
                 self.counts["bad_detections"] += 1
                 if self.counts["bad_detections"] % LOG_EVERY == 1:

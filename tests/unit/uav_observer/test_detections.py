@@ -36,6 +36,18 @@ def test_too_many_detections_are_refused() -> None:
         check_detections(Detections(0, 0.0, 0, (Detection(0.0, 0.0),) * (MAX_DETECTIONS + 1)))
 
 
+@pytest.mark.parametrize(("detection", "field"), [
+    (Detection(1e300, 1.0), "x"), (Detection(1.0, -1e6), "y"), (Detection(31.0, 5.0), "x"),
+    (Detection(5.0, 5.0, 1e30), "radius")])
+def test_absurd_but_finite_detections_are_refused_by_the_map(detection: Detection,
+                                                             field: str) -> None:
+    """A 10 x 10 m map takes detections within 10 m of its edge and radii up to 10 m."""
+    world = Scenario().map
+    check_detections(Detections(0, 0.0, 0, (Detection(-9.5, 19.5, 9.0),)), world)
+    with pytest.raises(ProtocolError, match=rf"detections\[1\]\.{field}: .* m"):
+        check_detections(Detections(0, 0.0, 0, (Detection(0.0, 0.0), detection)), world)
+
+
 def test_external_frames_confirm_a_track_at_the_detected_place() -> None:
     """Five frames of one detection at (3, 4): M/N = 3/5 confirms a track there."""
     scenario = with_overrides(Scenario(), {"sensor.perception": "tracker"})

@@ -58,8 +58,8 @@ def test_any_float_in_any_parameter_gets_one_ack_and_no_crash(
         answers.extend(parser.parse(build(MavlinkWriter(system, 1))))
 
     if armed_first:
-        pilot.handle(parser.parse(_command(tx, "COMMAND_LONG", ARM_DISARM, 1, [1.0] + [0.0] * 6))[0],
-                     reply)
+        arm = _command(tx, "COMMAND_LONG", ARM_DISARM, 1, [1.0] + [0.0] * 6)
+        pilot.handle(parser.parse(arm)[0], reply)
     before, answers[:] = (pilot.armed, pilot.mode, list(pilot.requested)), []
     msg = parser.parse(_command(tx, kind, command, target, params))[0]
     assert pilot.handle(msg, reply) is None
