@@ -12,6 +12,7 @@ and dies with the launcher (protocol.shell.process.die_with_parent), so no run o
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import signal
 import socket
@@ -41,6 +42,9 @@ OUTCOMES: dict[int, str] = {code: outcome for outcome, code in EXIT_CODES.items(
 WORLD_EXIT_CODES = frozenset({*OUTCOME_EXIT.values(), ExitCode.BAD_INPUT,
                               ExitCode.PEER_UNAVAILABLE, ExitCode.STOPPED})
 """world_sim's documented exit codes; any other (a crash) is reported as CHILD_DIED."""
+COUNTED = frozenset({"world_sim", "uav_observer", "ugv_planner"})
+"""The children that log a ``counts {...}`` line when they end."""
+_COUNTS = re.compile(r" counts \{.*\}\s*$")
 ROUTER_START_TIMEOUT = 15.0
 STOP_GRACE = 5.0
 LOWLATENCY_MAX_OBSTACLES = 100
@@ -85,17 +89,22 @@ class Child:
         self.signal(signal.SIGKILL)
         return int(self.popen.wait())
 
-    def stop(self, grace: float = STOP_GRACE) -> int:
-        """SIGINT the process group (SIGCONT first: a stopped process cannot handle it),
-        SIGKILL after ``grace`` s; the exit status."""
+    def stop(self, grace: float = STOP_GRACE, signalled: bool = False) -> int:
+        """SIGINT the process group (SIGCONT first: a stopped process cannot handle it;
+        no second SIGINT when ``signalled``), SIGKILL after ``grace`` s; the exit status."""
         if self.running:
             self.signal(signal.SIGCONT)
-            self.signal(signal.SIGINT)
+            if not signalled:
+                self.signal(signal.SIGINT)
             try:
                 self.popen.wait(grace)
             except subprocess.TimeoutExpired:
                 self.kill()
         return int(self.popen.returncode)
+
+    def counted(self) -> bool:
+        """Whether the process logged its final ``counts {...}`` line."""
+        return any(_COUNTS.search(line) for line in self.log().splitlines()[-50:])
 
     def log(self) -> str:
         return self.log_path.read_text(errors="replace") if self.log_path.exists() else ""
@@ -171,10 +180,20 @@ def stack_cpu(scenario: Scenario) -> int | None:
 
 
 def stop_all(children: list[Child]) -> dict[str, int]:
-    """SIGINT every child at once, then reap each (SIGKILL after STOP_GRACE)."""
+    """SIGINT every child once, all at once, then reap each (SIGKILL after STOP_GRACE);
+    a child that ended without its counts line is reported (it lost its counts).
+
+    One SIGINT only: a second one, while a process is already shutting down, gains
+    nothing and used to arrive as it wrote its counts."""
     for child in children:
+        child.signal(signal.SIGCONT)
         child.signal(signal.SIGINT)
-    return {c.name: c.stop() for c in reversed(children)}
+    codes = {c.name: c.stop(signalled=True) for c in reversed(children)}
+    for child in children:
+        if child.name in COUNTED and not child.counted():
+            _warn(f"{child.name} ended (exit {codes[child.name]}) without its counts line; "
+                  f"log tail ({child.log_path}):\n{child.tail(5)}")
+    return codes
 
 
 def up(scenario: Scenario, run: str, record: str | None = None, router: bool = False,
