@@ -4,9 +4,12 @@ Entry points: the msgpack codec, the MAVLink parser (and the converters after it
 scenario loader, and the inbox handler of each process shell (world_sim's commands, the
 planner's telemetry and tracks, the observer's truth and UAV pose). Each gets, per
 message kind, random bytes, valid payloads with bytes flipped, cut or spliced, and
-random msgpack trees. An expected rejection (:class:`~protocol.errors.CosimError`) is
-fine; anything else raised is a crash. Used by ``benchmarks/fuzz.py`` (10,000 cases per
-kind) and, a fixed-seed slice, by the tests. Needs ``hypothesis`` (the test extra).
+random msgpack trees; world_sim's commands also get well-formed COMMAND_LONG and
+COMMAND_INT frames of every command it answers (and any other id) with any float32 in
+every parameter (NaN, infinities, subnormals, the largest), from any system. An
+expected rejection (:class:`~protocol.errors.CosimError`) is fine; anything else raised
+is a crash. Used by ``benchmarks/fuzz.py`` (10,000 cases per kind) and, a fixed-seed
+slice, by the tests. Needs ``hypothesis`` (the test extra).
 """
 
 from __future__ import annotations
@@ -93,6 +96,32 @@ TREES = st.recursive(
 
 def payloads(valid: list[bytes]) -> st.SearchStrategy[bytes]:
     return st.binary(max_size=512) | mutated(valid) | TREES
+
+
+ANSWERED_COMMANDS = (mavlink2.MAV_CMD_REQUEST_MESSAGE, mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL,
+                     mavlink2.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, ARM_DISARM,
+                     mavlink2.MAV_CMD_DO_SET_MODE)
+ANY_FLOAT = st.floats(width=32) | st.sampled_from(
+    [float("nan"), float("inf"), float("-inf"), 1e-45, 3.4028235e38, -3.4028235e38, -1.0])
+
+
+def _command_frame(kind: str, command: int, source: tuple[int, int], target: int,
+                   params: list[float]) -> bytes:
+    tx = mavlink2.MAVLink(None, srcSystem=source[0], srcComponent=source[1])
+    if kind == "COMMAND_LONG":
+        msg = tx.command_long_encode(target, 1, command, 0, *params)
+    else:
+        msg = tx.command_int_encode(target, 1, 0, command, 0, 0, *params[:4], 0, 0, params[6])
+    return bytes(msg.pack(tx))
+
+
+def command_floats(kind: str) -> st.SearchStrategy[bytes]:
+    """Well-formed ``kind`` frames: an answered command (or any id), any float32 in every
+    parameter, from any system and component, to either vehicle or all."""
+    return st.builds(_command_frame, st.just(kind),
+                     st.sampled_from(ANSWERED_COMMANDS) | st.integers(0, 65535),
+                     st.tuples(st.integers(1, 255), st.integers(0, 255)),
+                     st.sampled_from([0, 1, 2]), st.lists(ANY_FLOAT, min_size=7, max_size=7))
 
 
 class Samples:
@@ -201,7 +230,10 @@ def entry_points(samples: Samples, shells: dict[str, Any]) -> dict[str, dict[str
         "world_sim.commands": {
             kind: (payloads(samples.mavlink[kind]),
                    feed(world.intake.inbox, KEYS.ugv_command, lambda: world.intake.poll(0.0)))
-            for kind in ("SET_POSITION_TARGET_LOCAL_NED", "COMMAND_LONG")},
+            for kind in ("SET_POSITION_TARGET_LOCAL_NED", "COMMAND_LONG")} | {
+            f"{kind} floats": (command_floats(kind), feed(
+                world.intake.inbox, KEYS.ugv_command, lambda: world.intake.poll(0.0)))
+            for kind in ("COMMAND_LONG", "COMMAND_INT")},
         "ugv_planner.inbox": {
             "telemetry": (payloads(samples.telemetry),
                           feed(link.inbox, KEYS.ugv_telemetry, lambda: link.pump(0.0))),
