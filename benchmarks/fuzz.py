@@ -3,8 +3,9 @@
 Entry points and inputs are in compose/study/fuzz.py (hypothesis, fixed seed): the codec, the
 MAVLink parser and converters, the scenario loader, and each process shell's inbox
 handler, world_sim's with COMMAND_LONG / COMMAND_INT frames holding any float32 (NaN,
-infinities, subnormals, the largest) in every parameter as well. Prints one row per entry point and kind (cases, crashes, seconds) and exits 1
-if anything crashed. The README quotes its figures.
+infinities, subnormals, the largest) in every parameter as well. Prints one row per
+entry point and kind (cases, crashes, seconds) and exits 1 if anything crashed. The
+README quotes its figures.
 
     python benchmarks/fuzz.py [--cases 10000] [--seed 1]
 """
