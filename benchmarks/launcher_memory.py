@@ -75,10 +75,12 @@ def growth(first: tracemalloc.Snapshot, last: tracemalloc.Snapshot, top: int = 8
 
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--scenario", default=str(ROOT / "compose" / "scenarios" / "paper.toml"))
+    p.add_argument("--scenario", default=str(ROOT / "compose" / "scenarios" / "paper.toml"),
+                   help="scenario TOML (default: the paper's)")
     p.add_argument("--obstacles", type=int, default=100, help="obstacles.count (default: 100)")
-    p.add_argument("--mode", choices=["lockstep", "realtime"], default="realtime")
-    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--mode", choices=["lockstep", "realtime"], default="realtime",
+                   help="timing.mode (default: realtime)")
+    p.add_argument("--seed", type=int, default=1, help="scenario seed (default: 1)")
     p.add_argument("--interval", type=float, default=1.0, help="s between samples")
     p.add_argument("--out", default="launcher_memory.csv", help="CSV (t, process, rss_mib)")
     p.add_argument("--tracemalloc", action="store_true",

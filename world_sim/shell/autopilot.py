@@ -234,7 +234,7 @@ class Autopilot:
                                             SPEED_LIMIT * self.scenario.ugv.max_speed)
         except ProtocolError as exc:
             text = "setpoint rejected: " + str(exc).removeprefix("mavlink: ")
-            if self.refusals.refuse("rejected_setpoints", text):
+            if self.refusals.refuse("rejected_setpoints", str(exc), "rejected setpoint"):
                 reply(UGV_SYSTEM, lambda w: w.statustext(text))
             return None
         if self.holding:

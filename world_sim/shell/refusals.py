@@ -24,12 +24,13 @@ class Refusals:
         self.log, self.counts, self.every, self.clock = log, counts, every, clock
         self._next: dict[str, float] = {}
 
-    def refuse(self, kind: str, why: str) -> bool:
-        """Count a refusal under the key ``kind``; log ``why`` when due (True then)."""
+    def refuse(self, kind: str, why: str, what: str = "") -> bool:
+        """Count a refusal under the key ``kind``; log ``what`` (default: the key in
+        words) and ``why`` when due (True then)."""
         seen = self.counts[kind] = self.counts.get(kind, 0) + 1
         now = self.clock()
         if seen > 1 and now < self._next.get(kind, -float("inf")):
             return False
         self._next[kind] = now + self.every
-        self.log.warning("%s (%d so far): %s", kind.replace("_", " "), seen, why)
+        self.log.warning("%s (%d so far): %s", what or kind.replace("_", " "), seen, why)
         return True
