@@ -52,6 +52,15 @@ def _common(p: argparse.ArgumentParser) -> None:
                         "this process may use, on a host with two or more), none (where "
                         "the scheduler likes, e.g. for two runs at once), or its number "
                         "(default: %(default)s)")
+    p.add_argument("--ros2", nargs="?", const=0, type=int, metavar="DOMAIN",
+                   help="bridge the run to ROS 2 on this DDS domain (default 0): cosim-ros2, "
+                        "needs the [ros2] extra (docs/ros2.md)")
+    p.add_argument("--commander", choices=["planner", "ros2"], default="planner",
+                   help="who drives the UGV: ugv_planner, or /cmd_vel through the ROS 2 "
+                        "bridge (no planner is started; default: %(default)s)")
+    p.add_argument("--ros2-readers", type=int, default=0, metavar="N",
+                   help="frame 0 waits until N DDS readers match the bridge's topics "
+                        "(default: %(default)s)")
     p.add_argument("--quiet", action="store_true", help="no per-second status lines")
     p.add_argument("--view", action="store_true",
                    help="serve the run live to Foxglove on ws://127.0.0.1:VIEW_PORT (Foxglove "
@@ -113,6 +122,7 @@ def run_up(args: argparse.Namespace) -> int:
     if args.record:
         _check_output(Path(args.record))
     secure = _secure_folder(args)
+    where.update(_ros2(args, secure))  # a bad --ros2 fails here, before anything starts
     print(f"run {run}: {scenario.name} seed {scenario.seed}, {scenario.obstacles.count} "
           f"obstacles, {scenario.timing.mode}{', secure' if secure else ''}")
     # `timeout`, CI runners: stop like Ctrl-C; the caller's handler comes back after
@@ -186,6 +196,27 @@ def placement(args: argparse.Namespace) -> dict[str, Any]:
         raise CosimError(f"--cpu {cpu}: not a CPU this process may use "
                          f"({', '.join(map(str, allowed))})")
     return {"lowlatency": lowlatency, "cpu": cpu}
+
+
+def _ros2(args: argparse.Namespace, secure: Path | None) -> dict[str, Any]:
+    """``up``'s ``ros2`` (the bridge's arguments) and ``planner`` from --ros2, --commander."""
+    if args.ros2 is None:
+        if args.commander == "ros2":
+            raise CosimError("--commander ros2 needs --ros2 [DOMAIN]: the bridge commands")
+        return {}
+    if secure is not None:
+        raise CosimError("--ros2 works on runs without --secure (the bridge has no identity)")
+    if importlib.util.find_spec("cyclonedds") is None:
+        raise CosimError('--ros2 needs cyclonedds: pip install -e ".[ros2]"')
+    from ros2_bridge.process import parse_domain
+
+    try:
+        parse_domain(str(args.ros2))
+    except ValueError as exc:
+        raise CosimError(f"--ros2 {exc}") from None
+    bridge = ["--domain", str(args.ros2), "--wait-readers", str(args.ros2_readers)]
+    return {"ros2": bridge + (["--command"] if args.commander == "ros2" else []),
+            "planner": args.commander == "planner"}
 
 
 def _check_port(port: int) -> None:

@@ -181,8 +181,8 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
        log_dir: str | Path | None = None, log_level: str = "INFO",
        status: Callable[[str], None] | None = print, start_timeout: float = 60.0,
        secure: str | Path | None = None, port: int | None = None,
-       lowlatency: bool | None = None, cpu: int | None | Literal["auto"] = "auto"
-       ) -> UpResult:
+       lowlatency: bool | None = None, cpu: int | None | Literal["auto"] = "auto",
+       ros2: list[str] | None = None, planner: bool = True) -> UpResult:
     """Run one mission as separate processes; ``status`` gets the per-second lines.
 
     Without ``log_dir`` the logs go to a new ``cosim-<run>-*`` folder in the temporary
@@ -199,6 +199,10 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
 
     ``cpu`` is the CPU world_sim, uav_observer and ugv_planner run on: "auto" (the
     default) is :func:`stack_cpu`'s choice, None leaves them to the scheduler.
+
+    ``ros2`` starts the ROS 2 bridge (``cosim-ros2``) with these extra arguments, and
+    frame 0 waits for it; ``planner=False`` starts no ugv_planner (the bridge, started
+    with ``--command``, is then the UGV's commander).
     """
     keys = RunKeys(run)
     logs = Path(log_dir) if log_dir else Path(tempfile.mkdtemp(prefix=f"cosim-{run}-"))
@@ -226,6 +230,8 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
                                    *(["--secure", str(certs)] if certs else [])], logs))
             _wait_for_listener(children[-1], port, ROUTER_START_TIMEOUT)
         waits = ["uav_observer", "ugv_planner", "launcher"] + (["recorder"] if record else [])
+        waits = [w for w in waits if planner or w != "ugv_planner"]
+        waits += ["ros2_bridge"] if ros2 is not None else []
         world_join = joins if router else ["--listen", endpoint]
         children.append(spawn("world_sim", "world_sim.process",
                               ["--scenario", str(scenario_file), *common, *world_join,
@@ -233,7 +239,11 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
                                "--start-timeout", str(start_timeout)], logs, cpu))
         for name, module in (("uav_observer", "uav_observer.process"),
                              ("ugv_planner", "ugv_planner.process")):
-            children.append(spawn(name, module, [*common, *joins], logs, cpu))
+            if planner or name != "ugv_planner":
+                children.append(spawn(name, module, [*common, *joins], logs, cpu))
+        if ros2 is not None:
+            children.append(spawn("ros2_bridge", "ros2_bridge.process",
+                                  [*common, *joins, *ros2], logs))
         if record:
             children.append(spawn("recorder", "compose.record.recorder",
                                   [*common, *joins, "--out", record, "--from-frame-0"], logs))

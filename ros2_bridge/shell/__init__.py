@@ -1,0 +1,1 @@
+"""The bridge's I/O: the DDS participant and the MAVLink commander on Zenoh."""
