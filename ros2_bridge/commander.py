@@ -3,14 +3,15 @@
 A ROS 2 controller (Nav2's, teleop) commands a body twist: ``linear.x`` forward,
 ``linear.y`` left (m/s), ``angular.z`` yaw rate counter-clockwise (rad/s), REP 103. The
 UGV's autopilot takes a NED velocity, so the twist is turned into the map frame at the
-heading the body will have half-way through the frame (the yaw rate's effect over dt):
+heading the yaw rate gives at the end of the frame:
 
-    psi_m = psi - w dt / 2            (NED yaw turns clockwise; ROS's w counter-clockwise)
-    vx = vf cos(psi_m) + vl sin(psi_m)
-    vy = vf sin(psi_m) - vl cos(psi_m)
+    psi_1 = psi - w dt                (NED yaw turns clockwise; ROS's w counter-clockwise)
+    vx = vf cos(psi_1) + vl sin(psi_1)
+    vy = vf sin(psi_1) - vl cos(psi_1)
 
-The body's heading follows its velocity (world_sim.ugv), so a pure rotation (vf = vl = 0)
-holds the heading and a turn is driven by steering the velocity. A twist with a
+The body's heading follows its velocity (world_sim.ugv), so with psi_1 it turns at w (a
+half-frame lead, psi - w dt / 2, would be the unicycle's chord but turn it at w / 2);
+a pure rotation (vf = vl = 0) holds the heading, as the body cannot turn in place. A twist with a
 non-finite component is rejected; the newest good one stays in force for ``hold``
 seconds of simulation time, then the setpoint is a stop (a silent controller brakes the
 robot, as Nav2's velocity smoother does on its timeout). Speeds above the UGV's limit are
@@ -49,7 +50,7 @@ class CmdVel:
 
 def map_velocity(cmd: CmdVel, state: VehicleState, dt: float) -> tuple[float, float]:
     """The NED velocity (vx, vy) of ``cmd`` for a body at ``state`` over one frame of ``dt``."""
-    psi = state.yaw - cmd.yaw_rate * dt / 2
+    psi = state.yaw - cmd.yaw_rate * dt
     c, s = math.cos(psi), math.sin(psi)
     return cmd.forward * c + cmd.left * s, cmd.forward * s - cmd.left * c
 

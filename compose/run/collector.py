@@ -40,9 +40,9 @@ class Collector:
 
     def __init__(self, keys: RunKeys, endpoint: str, waypoints: tuple[tuple[float, float], ...],
                  client: bool = False, secure: str | None = None,
-                 lowlatency: bool = False) -> None:
+                 lowlatency: bool = False, peers: tuple[str, ...] = PEERS) -> None:
         self.keys, self.waypoints = keys, waypoints
-        self._peers = {keys.alive(n) for n in PEERS}
+        self._peers = {keys.alive(n) for n in peers}
         scheme = endpoint.split("/", 1)[0]
         listen = () if client else (f"{scheme}/127.0.0.1:0",)
         self._transport = TransportOptions(

@@ -249,7 +249,9 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
                                   [*common, *joins, "--out", record, "--from-frame-0"], logs))
         with Collector(keys, endpoint, scenario.waypoints, client=router,
                        secure=None if certs is None else str(certs),
-                       lowlatency=lowlatency) as collector:
+                       lowlatency=lowlatency,
+                       peers=tuple(w for w in waits if w not in ("launcher", "recorder"))
+                       ) as collector:
             result = _supervise(children, collector, logs, status)
     except BaseException:
         stop_all(children)

@@ -1,0 +1,301 @@
+"""A plain Cyclone DDS participant, standing in for a ROS 2 node, against a real run.
+
+The participant declares the ROS 2 types itself (below, from the ``.msg`` definitions,
+not the project's ``ros2_bridge.msgs``), as a node on rmw_cyclonedds would see them:
+``pkg::msg::dds_::Name_`` on ``rt/<topic>``. Discovery is pinned to loopback without
+multicast (CYCLONEDDS_URI, inherited by the bridge) and every test has its own domain.
+"""
+
+# no ``from __future__ import annotations``: cyclonedds resolves field types at run time
+
+import math
+import os
+import threading
+import uuid
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pytest
+from cyclonedds.core import Policy, Qos
+from cyclonedds.domain import DomainParticipant
+from cyclonedds.idl import IdlStruct
+from cyclonedds.idl.types import array, float64, int32, sequence, uint32
+from cyclonedds.pub import DataWriter
+from cyclonedds.sub import DataReader
+from cyclonedds.topic import Topic
+
+from compose.record.replay import read_recording
+from compose.run.inprocess import run_episode
+from compose.run.launcher import up
+from protocol.scenario import load_scenario, with_overrides
+
+pytestmark = pytest.mark.integration
+
+ROOT = Path(__file__).resolve().parents[2]
+PAPER = load_scenario(ROOT / "compose" / "scenarios" / "paper.toml")
+LOOPBACK = """<CycloneDDS><Domain Id="any"><General><Interfaces>
+<NetworkInterface name="lo"/></Interfaces><AllowMulticast>false</AllowMulticast></General>
+<Discovery><Peers><Peer address="127.0.0.1"/></Peers><ParticipantIndex>auto</ParticipantIndex>
+<MaxAutoParticipantIndex>50</MaxAutoParticipantIndex></Discovery></Domain></CycloneDDS>"""
+
+
+@dataclass
+class Time(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
+    sec: int32 = 0
+    nanosec: uint32 = 0
+
+
+@dataclass
+class Header(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
+    stamp: Time = field(default_factory=Time)
+    frame_id: str = ""
+
+
+@dataclass
+class Clock(IdlStruct, typename="rosgraph_msgs::msg::dds_::Clock_"):
+    clock: Time = field(default_factory=Time)
+
+
+@dataclass
+class Vector3(IdlStruct, typename="geometry_msgs::msg::dds_::Vector3_"):
+    x: float64 = 0.0
+    y: float64 = 0.0
+    z: float64 = 0.0
+
+
+@dataclass
+class Point(IdlStruct, typename="geometry_msgs::msg::dds_::Point_"):
+    x: float64 = 0.0
+    y: float64 = 0.0
+    z: float64 = 0.0
+
+
+@dataclass
+class Quaternion(IdlStruct, typename="geometry_msgs::msg::dds_::Quaternion_"):
+    x: float64 = 0.0
+    y: float64 = 0.0
+    z: float64 = 0.0
+    w: float64 = 1.0
+
+
+@dataclass
+class Pose(IdlStruct, typename="geometry_msgs::msg::dds_::Pose_"):
+    position: Point = field(default_factory=Point)
+    orientation: Quaternion = field(default_factory=Quaternion)
+
+
+@dataclass
+class PoseStamped(IdlStruct, typename="geometry_msgs::msg::dds_::PoseStamped_"):
+    header: Header = field(default_factory=Header)
+    pose: Pose = field(default_factory=Pose)
+
+
+@dataclass
+class PoseWithCovariance(IdlStruct, typename="geometry_msgs::msg::dds_::PoseWithCovariance_"):
+    pose: Pose = field(default_factory=Pose)
+    covariance: array[float64, 36] = field(default_factory=lambda: [0.0] * 36)
+
+
+@dataclass
+class Twist(IdlStruct, typename="geometry_msgs::msg::dds_::Twist_"):
+    linear: Vector3 = field(default_factory=Vector3)
+    angular: Vector3 = field(default_factory=Vector3)
+
+
+@dataclass
+class TwistWithCovariance(IdlStruct,
+                          typename="geometry_msgs::msg::dds_::TwistWithCovariance_"):
+    twist: Twist = field(default_factory=Twist)
+    covariance: array[float64, 36] = field(default_factory=lambda: [0.0] * 36)
+
+
+@dataclass
+class Transform(IdlStruct, typename="geometry_msgs::msg::dds_::Transform_"):
+    translation: Vector3 = field(default_factory=Vector3)
+    rotation: Quaternion = field(default_factory=Quaternion)
+
+
+@dataclass
+class TransformStamped(IdlStruct, typename="geometry_msgs::msg::dds_::TransformStamped_"):
+    header: Header = field(default_factory=Header)
+    child_frame_id: str = ""
+    transform: Transform = field(default_factory=Transform)
+
+
+@dataclass
+class TFMessage(IdlStruct, typename="tf2_msgs::msg::dds_::TFMessage_"):
+    transforms: sequence[TransformStamped] = field(default_factory=list)
+
+
+@dataclass
+class Odometry(IdlStruct, typename="nav_msgs::msg::dds_::Odometry_"):
+    header: Header = field(default_factory=Header)
+    child_frame_id: str = ""
+    pose: PoseWithCovariance = field(default_factory=PoseWithCovariance)
+    twist: TwistWithCovariance = field(default_factory=TwistWithCovariance)
+
+
+@dataclass
+class ObjectHypothesis(IdlStruct, typename="vision_msgs::msg::dds_::ObjectHypothesis_"):
+    class_id: str = ""
+    score: float64 = 0.0
+
+
+@dataclass
+class ObjectHypothesisWithPose(IdlStruct,
+                               typename="vision_msgs::msg::dds_::ObjectHypothesisWithPose_"):
+    hypothesis: ObjectHypothesis = field(default_factory=ObjectHypothesis)
+    pose: PoseWithCovariance = field(default_factory=PoseWithCovariance)
+
+
+@dataclass
+class BoundingBox3D(IdlStruct, typename="vision_msgs::msg::dds_::BoundingBox3D_"):
+    center: Pose = field(default_factory=Pose)
+    size: Vector3 = field(default_factory=Vector3)
+
+
+@dataclass
+class Detection3D(IdlStruct, typename="vision_msgs::msg::dds_::Detection3D_"):
+    header: Header = field(default_factory=Header)
+    results: sequence[ObjectHypothesisWithPose] = field(default_factory=list)
+    bbox: BoundingBox3D = field(default_factory=BoundingBox3D)
+    id: str = ""
+
+
+@dataclass
+class Detection3DArray(IdlStruct, typename="vision_msgs::msg::dds_::Detection3DArray_"):
+    header: Header = field(default_factory=Header)
+    detections: sequence[Detection3D] = field(default_factory=list)
+
+
+RELIABLE = Policy.Reliability.Reliable(max_blocking_time=100_000_000)
+
+
+def ns(stamp: Time) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def sim_ns(t: float) -> int:
+    return round(t * 1e9)
+
+
+@pytest.fixture
+def domain(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> int:
+    """A DDS domain of this test's own, discovered on loopback only."""
+    uri = tmp_path / "cyclonedds.xml"
+    uri.write_text(LOOPBACK)
+    monkeypatch.setenv("CYCLONEDDS_URI", uri.as_uri())
+    return 100 + (os.getpid() * 7 + uuid.uuid4().int) % 120
+
+
+class Node:
+    """The stand-in ROS 2 node: readers of the bridge's topics, a /cmd_vel writer."""
+
+    def __init__(self, domain: int) -> None:
+        self.participant = DomainParticipant(domain)
+        keep = Qos(RELIABLE, Policy.History.KeepLast(100_000))
+        self.readers: dict[str, DataReader[Any]] = {}
+        for name, kind in (("rt/clock", Clock), ("rt/tf", TFMessage), ("rt/ugv/odom", Odometry),
+                           ("rt/uav/pose", PoseStamped), ("rt/uav/tracks", Detection3DArray)):
+            self.readers[name] = DataReader(self.participant,
+                                            Topic(self.participant, name, kind), qos=keep)
+        static = Qos(RELIABLE, Policy.Durability.TransientLocal, Policy.History.KeepLast(1))
+        self.readers["rt/tf_static"] = DataReader(
+            self.participant, Topic(self.participant, "rt/tf_static", TFMessage), qos=static)
+        self.cmd_vel = DataWriter(self.participant, Topic(self.participant, "rt/cmd_vel", Twist),
+                                  qos=Qos(RELIABLE, Policy.History.KeepLast(10)))
+        self.received: dict[str, list[Any]] = {name: [] for name in self.readers}
+
+    def take_all(self) -> None:
+        for name, reader in self.readers.items():
+            self.received[name] += reader.take(N=100_000)
+
+
+def test_a_dds_node_sees_odometry_and_tracks_frame_for_frame(
+        domain: int, run_name: str, tmp_path: Path, show_logs: Callable[[Path], None],
+        log_counts: Callable[[str], dict[str, int]]) -> None:
+    scenario = with_overrides(PAPER, {"seed": 2, "sensor.perception": "tracker"})
+    twin = run_episode(scenario, record=True)
+    assert twin.recording is not None
+    node = Node(domain)
+    show_logs(tmp_path)
+    mcap = tmp_path / "run.mcap"
+
+    result = up(scenario, run_name, record=str(mcap), status=None, log_dir=tmp_path,
+                ros2=["--domain", str(domain), "--wait-readers", "1"])
+    node.take_all()
+
+    _, recorded = read_recording(mcap)
+    assert result.outcome == twin.outcome
+    # the bridge is a listener: the run equals its in-process twin, bit for bit
+    assert [(t.tick, t.ugv.x, t.ugv.y) for t in recorded.truths] == [
+        (t.tick, t.ugv.x, t.ugv.y) for t in twin.recording.truths]
+    odom = node.received["rt/ugv/odom"]
+    assert [ns(o.header.stamp) for o in odom] == [sim_ns(t.t) for t in recorded.truths]
+    for o, truth in zip(odom, recorded.truths, strict=True):
+        assert (o.header.frame_id, o.child_frame_id) == ("odom", "base_link")
+        p, q = o.pose.pose.position, o.pose.pose.orientation
+        assert (p.x, p.y) == (truth.ugv.y, truth.ugv.x)  # ENU from NED
+        assert math.isclose(2 * math.atan2(q.z, q.w), math.pi / 2 - truth.ugv.yaw,
+                            abs_tol=1e-9)
+    tracks = node.received["rt/uav/tracks"]
+    assert [ns(d.header.stamp) for d in tracks] == [sim_ns(t.t) for t in recorded.tracks]
+    for array_, track_list in zip(tracks, recorded.tracks, strict=True):
+        assert [d.id for d in array_.detections] == [str(t.id) for t in track_list.tracks]
+        for d, track in zip(array_.detections, track_list.tracks, strict=True):
+            pose = d.results[0].pose
+            assert (pose.pose.position.x, pose.pose.position.y) == (track.y, track.x)
+            assert (pose.covariance[0], pose.covariance[7]) == (track.covariance[5],
+                                                                track.covariance[0])
+    assert sum(len(d.detections) for d in tracks) > 0
+    assert [ns(c.clock) for c in node.received["rt/clock"]] == [
+        sim_ns(t.t) for t in recorded.truths]
+    assert [len(m.transforms) for m in node.received["rt/tf"]] == [2] * len(recorded.truths)
+    static = node.received["rt/tf_static"]
+    assert [(s.header.frame_id, s.child_frame_id) for s in static[0].transforms] == [
+        ("map", "odom")]
+    bridge = log_counts((tmp_path / "ros2_bridge.log").read_text())
+    assert bridge["frames"] == len(recorded.truths)
+    assert bridge["dropped"] == bridge["inbox_overflows"] == 0
+
+
+def test_cmd_vel_drives_the_rover_and_bad_twists_are_not_obeyed(
+        domain: int, run_name: str, tmp_path: Path, show_logs: Callable[[Path], None],
+        log_counts: Callable[[str], dict[str, int]]) -> None:
+    # the goal 3 m north of the start, straight ahead of the rover's initial heading
+    scenario = with_overrides(PAPER, {"obstacles.count": 0, "waypoints": [[3.0, 0.0]]})
+    node = Node(domain)
+    show_logs(tmp_path)
+    stop = threading.Event()
+    bad = [Twist(linear=Vector3(x=math.nan)), Twist(angular=Vector3(z=math.inf))] * 3
+
+    def drive() -> None:
+        while not node.cmd_vel.get_matched_subscriptions() and not stop.wait(0.01):
+            pass  # the bad twists go to the bridge, not into a volatile void
+        while not stop.wait(0.05):  # a controller's 20 Hz
+            node.cmd_vel.write(bad.pop() if bad else Twist(linear=Vector3(x=1.0)))
+
+    driver = threading.Thread(target=drive)
+    driver.start()
+    try:
+        result = up(scenario, run_name, status=None, log_dir=tmp_path, planner=False,
+                    ros2=["--domain", str(domain), "--command"])
+    finally:
+        stop.set()
+        driver.join()
+    node.take_all()
+
+    assert result.outcome == "success"
+    assert "ugv_planner" not in result.exit_codes
+    first, last = result.collector.truths[0].ugv, result.collector.truths[-1].ugv
+    assert math.hypot(last.x - first.x, last.y - first.y) >= 1.0
+    odom = node.received["rt/ugv/odom"]
+    assert odom[-1].pose.pose.position.y - odom[0].pose.pose.position.y >= 1.0  # ENU north
+    bridge = log_counts((tmp_path / "ros2_bridge.log").read_text())
+    world = log_counts((tmp_path / "world_sim.log").read_text())
+    assert bridge["cmd_vel_rejected"] == 6
+    # one setpoint per frame; the last answers the final frame, after the goal
+    assert bridge["setpoints"] == world["setpoints"] + 1 == len(result.collector.truths)
+    assert world["rejected_setpoints"] == world["forged"] == 0
