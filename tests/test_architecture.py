@@ -28,7 +28,7 @@ from pathlib import Path
 import pytest
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
-COMPONENTS = ("world_sim", "uav_observer", "ugv_planner")
+COMPONENTS = ("world_sim", "uav_observer", "ugv_planner", "ros2_bridge")
 PROTOCOL = "protocol"
 COMPOSE = "compose"
 IO_MODULES = frozenset({"zenoh", "socket", "subprocess", "time", "logging", "os", "threading",
