@@ -133,9 +133,13 @@ def lockstep_rate(scenario: Scenario, bridge: bool) -> float:
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--counts", type=int, nargs="+", default=[10, 100])
-    p.add_argument("--seeds", type=int, nargs="+", default=[1, 2])
-    p.add_argument("--out", type=Path, default=ROOT / "docs" / "results" / "ros2-bridge")
+    p.add_argument("--counts", type=int, nargs="+", default=[10, 100],
+                   help="obstacle counts (default: %(default)s)")
+    p.add_argument("--seeds", type=int, nargs="+", default=[1, 2],
+                   help="seeds of the lockstep missions, per count and setting "
+                        "(default: %(default)s)")
+    p.add_argument("--out", type=Path, default=ROOT / "docs" / "results" / "ros2-bridge",
+                   help="folder of results.csv and manifest.json (default: %(default)s)")
     args = p.parse_args()
     uri = Path(tempfile.mkdtemp()) / "cyclonedds.xml"
     uri.write_text(LOOPBACK)
