@@ -250,7 +250,8 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
         with Collector(keys, endpoint, scenario.waypoints, client=router,
                        secure=None if certs is None else str(certs),
                        lowlatency=lowlatency,
-                       peers=tuple(w for w in waits if w not in ("launcher", "recorder"))
+                       peers=("world_sim", *(w for w in waits
+                                             if w not in ("launcher", "recorder")))
                        ) as collector:
             result = _supervise(children, collector, logs, status)
     except BaseException:
