@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import os
 import sys
 from collections.abc import Sequence
@@ -45,6 +46,15 @@ def _common(p: argparse.ArgumentParser) -> None:
                    help="the CPU a lockstep run's three processes share: auto (the first "
                         "this process may use, on a host with two or more), none (where "
                         "the scheduler likes, e.g. for two runs at once), or its number "
+                        "(default: %(default)s)")
+    p.add_argument("--ros2", nargs="?", const=0, type=int, metavar="DOMAIN",
+                   help="bridge the run to ROS 2 on this DDS domain (default 0): cosim-ros2, "
+                        "needs the [ros2] extra (docs/ros2.md)")
+    p.add_argument("--commander", choices=["planner", "ros2"], default="planner",
+                   help="who drives the UGV: ugv_planner, or /cmd_vel through the ROS 2 "
+                        "bridge (no planner is started; default: %(default)s)")
+    p.add_argument("--ros2-readers", type=int, default=0, metavar="N",
+                   help="frame 0 waits until N DDS readers match the bridge's topics "
                         "(default: %(default)s)")
     p.add_argument("--quiet", action="store_true", help="no per-second status lines")
     p.add_argument("--view", action="store_true",
@@ -111,13 +121,16 @@ def options_of(args: argparse.Namespace) -> UpOptions:
     from compose.run.mission import UpOptions, ViewOptions
 
     where = placement(args)
+    bridge = _ros2(args, args.secure is not None)  # a bad --ros2 fails here too
     view = (ViewOptions(port=args.view_port, rate=args.view_rate, wait=args.view_wait)
             if args.view else None)
     return UpOptions(run=args.run, record=_path(args.record), router=args.router,
                      secure=args.secure is not None, certs=_path(args.secure or None),
                      log_dir=_path(args.log_dir), log_level=args.process_log_level,
                      lowlatency=where["lowlatency"], cpu=where["cpu"], quiet=args.quiet,
-                     view=view, plot=_path(args.plot))
+                     view=view, plot=_path(args.plot),
+                     ros2=None if bridge.get("ros2") is None else tuple(bridge["ros2"]),
+                     planner=bridge.get("planner", True))
 
 
 def _path(text: str | None) -> Path | None:
@@ -151,6 +164,28 @@ def placement(args: argparse.Namespace) -> dict[str, Any]:
         raise CosimError(f"--cpu {cpu}: not a CPU this process may use "
                          f"({', '.join(map(str, allowed))})")
     return {"lowlatency": lowlatency, "cpu": cpu}
+
+
+def _ros2(args: argparse.Namespace, secure: bool) -> dict[str, Any]:
+    """``up``'s ``ros2`` (the bridge's arguments) and ``planner`` from --ros2, --commander."""
+    if args.ros2 is None:
+        if args.commander == "ros2":
+            raise CosimError("--commander ros2 needs --ros2 [DOMAIN]: the bridge commands")
+        return {}
+    if secure:
+        raise CosimError("--ros2 works on runs without --secure (the bridge has no identity)")
+    if importlib.util.find_spec("cyclonedds") is None:
+        raise CosimError('--ros2 needs cyclonedds: pip install -e ".[ros2]"')
+    from ros2_bridge.process import parse_domain
+
+    try:
+        parse_domain(str(args.ros2))
+    except ValueError as exc:
+        raise CosimError(f"--ros2 {exc}") from None
+    bridge = ["--domain", str(args.ros2), "--wait-readers", str(args.ros2_readers)]
+    return {"ros2": bridge + (["--command"] if args.commander == "ros2" else []),
+            "planner": args.commander == "planner"}
+
 
 
 DEMO_SEED = 1

@@ -61,6 +61,10 @@ class UpOptions:
     quiet: bool = False
     view: ViewOptions | None = None
     plot: Path | None = None
+    ros2: tuple[str, ...] | None = None
+    """The ROS 2 bridge's arguments (``cosim-ros2``); None: no bridge."""
+    planner: bool = True
+    """False when another commander (the ROS 2 bridge) drives the rover."""
 
 
 def run_up(scenario: Scenario, options: UpOptions) -> int:
@@ -85,7 +89,9 @@ def run_up(scenario: Scenario, options: UpOptions) -> int:
                     log_dir=options.log_dir, log_level=options.log_level,
                     status=None if options.quiet else print, secure=options.certs,
                     new_certs=options.secure and options.certs is None,
-                    lowlatency=options.lowlatency, cpu=options.cpu)
+                    lowlatency=options.lowlatency, cpu=options.cpu,
+                    ros2=None if options.ros2 is None else list(options.ros2),
+                    planner=options.planner)
         return _finish(options, result, scenario)
     finally:
         signal.signal(signal.SIGTERM, previous)
@@ -132,7 +138,9 @@ def _up_with_view(scenario: Scenario, run: str, options: UpOptions, view: ViewOp
     try:
         result = up(scenario, run, record=_text(options.record), log_dir=logs, port=port,
                     log_level=options.log_level, status=None if options.quiet else print,
-                    lowlatency=options.lowlatency, cpu=options.cpu)
+                    lowlatency=options.lowlatency, cpu=options.cpu,
+                    ros2=None if options.ros2 is None else list(options.ros2),
+                    planner=options.planner)
         clean = result.outcome in OUTCOME_EXIT
         result.logs_kept = not (temporary and clean)
         code = _finish(options, result, scenario)
