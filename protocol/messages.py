@@ -169,18 +169,21 @@ class VelocityCommand:
     vz: float = 0.0
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, kw_only=True)
 class PlanState:
     """The planner's decision for one frame: published on ``ugv/plan`` for recorders.
 
     ``case`` is the paper's case 1..6 (0 for planners without cases, -1 for a failsafe
     stop); ``most_critical_obstacle`` is a track id or -1; ``intermediate_target`` is
-    empty when the robot heads for the waypoint itself.
+    empty when the robot heads for the waypoint itself. Built by keyword only (nine
+    fields of which five are numbers: a positional call misplaces one silently), or by
+    :meth:`stopped`.
     """
 
     tick: int
     t: float
-    stamp_ns: int
+    stamp_ns: int = 0
+    """Wall-clock stamp (ns); 0 from a planner core: its shell stamps it when it sends."""
     case: int
     most_critical_obstacle: int = -1
     intermediate_target: tuple[float, ...] = field(default=())
@@ -188,6 +191,11 @@ class PlanState:
     vx: float = 0.0
     vy: float = 0.0
     schema_version: int = SCHEMA_VERSION
+
+    @classmethod
+    def stopped(cls, tick: int, t: float, stamp_ns: int = 0) -> PlanState:
+        """A failsafe stop (case -1, zero velocity): no decision was made this frame."""
+        return cls(tick=tick, t=t, stamp_ns=stamp_ns, case=-1)
 
 
 Message = WorldTruth | WorldEvent | TrackList | PlanState

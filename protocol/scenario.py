@@ -2,7 +2,7 @@
 
 Defaults follow docs/paper.md (10 x 10 m, V = A = 2, dt = 0.1 s, radii 0.25 m, r_ca = 3 m).
 Loading rejects unknown keys with a "did you mean" hint, wrong types and out-of-range
-values, naming the dotted key (``planner.critical_radius``) in a :class:`ScenarioError`.
+values, naming the dotted key (``obstacles.max_speed``) in a :class:`ScenarioError`.
 A missing file raises; there is no silent fallback to defaults.
 """
 
@@ -154,8 +154,9 @@ class TrackerConfig:
     mirror_at_border: bool = False
     """Reflect a track's predicted state (position, velocity, acceleration, covariance) at
     the line r from each border where the world mirrors obstacles (Sec. II-B), so a track
-    follows a bounce instead of predicting through the wall. Off by default: on the rover
-    it halved id switches but did not move success (README, "Comparing planners")."""
+    follows a bounce instead of predicting through the wall. Off by default: what it does
+    to id switches and to success on the rover is measured in docs/results/planners/
+    (``rover-sampling-tracker-mirror-summary.csv``)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -168,36 +169,18 @@ class PlannerConfig:
     Checked when the planner is built (ugv_planner.registry), not here: plug-ins live outside
     ``protocol``."""
     params: dict[str, Any] = field(default_factory=dict)
-    """The plug-in's own settings (``[planner.params]``), validated by the plug-in."""
-    critical_radius: float = 3.0
-    """r_ca (m)."""
-    safe_zone_distance: float = 0.5
-    """d_sz (m): r_osz = r_obstacle + d_sz. The paper leaves it free (>= r_robot / 2); 0.5 =
-    2 r_robot leaves r_robot of clearance beyond contact, chosen by the study in
-    docs/paper.md (success against time to goal)."""
+    """The plug-in's own settings (``[planner.params]``), validated by the plug-in: the
+    paper planner's r_ca and d_sz live here (``planner.params.critical_radius``), as every
+    other plug-in's knobs do (docs/planners.md)."""
     speed: float = 2.0
     """Commanded cruise speed (m/s); the paper keeps it constant and high."""
-    approach: Literal["intended", "literal"] = "intended"
-    """How "approaching" is judged (docs/paper.md step 2)."""
-    track_input: Literal["state", "measured"] = "state"
-    """``state``: positions and velocities of the (filtered) track state; ``measured``:
-    each track's last raw detection (``Track.measurement``) and no velocity, so the
-    effect of the cubic extrapolation on sensor noise can be measured."""
-    case_2_side: Literal["target", "away"] = "target"
-    """Case 2's perpendicular: ``target``, the one closer to the target direction (the
-    paper, as docs/paper.md reads it); ``away``, the one opposite to the obstacle's motion
-    across the line of sight (falls back to ``target`` when that motion is slow)."""
-    latency_compensation: bool = False
-    """Predict each track from its sensor frame to now with its velocity (constant
-    velocity) before it enters the observation memory; not in the paper. Needs
-    ``track_input = "state"`` (raw detections carry no velocity)."""
-    static_speed: float = 0.05
-    """An obstacle slower than this over its stored samples is static (m/s)."""
-    hold_targets: bool = False
-    """Hold a detour's intermediate target until it is reached (not the paper's: it decides
-    afresh each frame); off by default, chosen by the study in docs/paper.md."""
-    target_tolerance: float = 0.2
-    """A held intermediate target is reached when the centre is this close (m)."""
+
+
+MOVED_KEYS = {f"planner.{key}": f"planner.params.{key}" for key in (
+    "critical_radius", "safe_zone_distance", "approach", "track_input", "case_2_side",
+    "latency_compensation", "static_speed", "hold_targets", "target_tolerance")}
+"""Keys that left ``[planner]`` for the paper planner's ``[planner.params]``: refused,
+naming the new home, rather than silently ignored."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -290,20 +273,27 @@ def to_dict(scenario: Scenario) -> dict[str, Any]:
 
 
 def with_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenario:
-    """Return a copy with dotted keys replaced, e.g. ``{"planner.critical_radius": 4.0}``."""
+    """Return a copy with dotted keys replaced, e.g. ``{"obstacles.count": 8}``.
+
+    Under ``planner.params`` (the plug-in's free table) any key, and any sub-table
+    (``planner.params.rover.margin``), may be set: the plug-in checks them when it is built.
+    """
     data = to_dict(scenario)
     for key, value in overrides.items():
+        _refuse_moved(key)
         node = data
         parts = key.split(".")
         for i, part in enumerate(parts[:-1]):
             child = node.get(part)
+            if child is None and i >= 2 and parts[:2] == ["planner", "params"]:
+                child = node[part] = {}
             if not isinstance(child, dict):
                 tables = [k for k, v in node.items() if isinstance(v, dict)]
                 hint = _did_you_mean(part, tables) if tables else ""
                 raise ScenarioError(f"{'.'.join(parts[: i + 1])}: not a table of the "
                                     f"scenario{hint}")
             node = child
-        if parts[-1] not in node and parts[:-1] != ["planner", "params"]:
+        if parts[-1] not in node and parts[:2] != ["planner", "params"]:
             hint = _did_you_mean(parts[-1], list(node))
             raise ScenarioError(f"{key}: unknown key{hint}")
         node[parts[-1]] = value
@@ -320,6 +310,12 @@ def _plain(value: Any) -> Any:
     return value
 
 
+def _refuse_moved(key: str, moved: Mapping[str, str] = MOVED_KEYS) -> None:
+    if key in moved:
+        raise ScenarioError(f"{key}: moved to {moved[key]} (a planner's own settings live "
+                            "in [planner.params])")
+
+
 def _did_you_mean(name: str, options: list[str]) -> str:
     close = difflib.get_close_matches(name, options, n=1)
     return f" (did you mean {close[0]!r}?)" if close else f" (known keys: {', '.join(options)})"
@@ -331,13 +327,15 @@ def _fields_of(cls: type[Any]) -> tuple[dict[str, Any], list[str]]:
     return typing.get_type_hints(cls), [f.name for f in dataclasses.fields(cls)]
 
 
-def _build(cls: type[Any], data: Any, path: str) -> Any:
+def _build(cls: type[Any], data: Any, path: str,
+           moved: Mapping[str, str] = MOVED_KEYS) -> Any:
     if not isinstance(data, Mapping):
         raise ScenarioError(f"{path or 'scenario'}: expected a table, got {type(data).__name__}")
     hints, names = _fields_of(typing.cast(Any, cls))
     for key in data:
         if key not in names:
             where = f"{path}.{key}" if path else str(key)
+            _refuse_moved(where, moved)
             raise ScenarioError(f"{where}: unknown key{_did_you_mean(str(key), names)}")
     kwargs = {}
     for name in names:
@@ -394,10 +392,14 @@ def _coerce_table(value: Any, path: str) -> dict[str, Any]:
     return {str(k): _plain(v) for k, v in value.items()}
 
 
-def build_table(cls: type[Any], data: Any, path: str) -> Any:
+def build_table(cls: type[Any], data: Any, path: str,
+                moved: Mapping[str, str] | None = None) -> Any:
     """Build the frozen dataclass ``cls`` from ``data`` with the scenario's checks (unknown
-    keys with "did you mean", types), errors naming ``path.key``: for plug-in settings."""
-    return _build(cls, data, path)
+    keys with "did you mean", types), errors naming ``path.key``: for plug-in settings.
+
+    ``moved`` maps retired dotted keys (``planner.params.rover_margin``) to their new
+    home, so an old file gets one line saying where the key went."""
+    return _build(cls, data, path, MOVED_KEYS if moved is None else moved)
 
 
 def _coerce_tuple(hint: Any, value: Any, path: str) -> tuple[Any, ...]:

@@ -4,9 +4,8 @@ value and why.
 Cross-field checks refuse settings that would be silently ignored or cannot work
 together, naming both keys: the sensor model's ``sensor.latency``, noise, ``p_d`` and
 clutter under ``sensor.perception = "ideal"`` (which passes the truth and uses none of
-them), ``planner.latency_compensation`` without ``planner.track_input = "state"``, and a
-``planner.critical_radius`` larger than the circular footprint's ``sensor.sensing_radius``
-under the tracker (the drone cannot see the whole critical area).
+them). A planner's own knobs (``[planner.params]``) are checked by the planner when it
+is built (ugv_planner.registry), the paper's r_ca against the footprint included.
 """
 
 from __future__ import annotations
@@ -55,7 +54,7 @@ def check_ranges(s: Scenario) -> None:
                        ("obstacles.radius", o.radius), ("obstacles.max_speed", o.max_speed),
                        ("obstacles.max_acceleration", o.max_acceleration),
                        ("uav.altitude", s.uav.altitude), ("uav.max_speed", s.uav.max_speed),
-                       ("planner.speed", p.speed), ("planner.target_tolerance", p.target_tolerance),
+                       ("planner.speed", p.speed),
                        ("sensor.sensing_radius", s.sensor.sensing_radius),
                        ("sensor.rate", s.sensor.rate),
                        ("timing.speed_factor", s.timing.speed_factor),
@@ -68,11 +67,6 @@ def check_ranges(s: Scenario) -> None:
     _require(0 < lo <= hi, "obstacles.segment_duration", o.segment_duration,
              "must be [min, max] with 0 < min <= max")
     _require(o.start_clearance >= 0, "obstacles.start_clearance", o.start_clearance, "must be >= 0")
-    _require(p.critical_radius >= u.radius, "planner.critical_radius", p.critical_radius,
-             f"must be >= ugv.radius ({u.radius}) (Sec. II-A: r_robot <= r_ca)")
-    _require(p.safe_zone_distance >= u.radius / 2, "planner.safe_zone_distance",
-             p.safe_zone_distance, f"must be >= ugv.radius / 2 ({u.radius / 2}) (Sec. II-A)")
-    _require(p.static_speed >= 0, "planner.static_speed", p.static_speed, "must be >= 0")
     _check_sensor(s.sensor)
     _check_tracker(s.tracker)
     _check_links(s)
@@ -83,11 +77,7 @@ def check_cross_fields(s: Scenario) -> None:
     """Raise :class:`ScenarioError` naming both keys of two settings that do not go together."""
     from protocol.scenario import SensorConfig  # the module that imports this one
 
-    p, c = s.planner, s.sensor
-    _require(not p.latency_compensation or p.track_input == "state",
-             "planner.latency_compensation", p.latency_compensation,
-             f'needs planner.track_input = "state", not {p.track_input!r} (raw detections '
-             "carry no velocity to predict with)")
+    c = s.sensor
     if c.perception == "ideal":
         default = SensorConfig()
         for name in IDEAL_IGNORES:
@@ -96,11 +86,6 @@ def check_cross_fields(s: Scenario) -> None:
                      f'is ignored by sensor.perception = "ideal" (it passes the truth); set '
                      f'sensor.perception = "tracker" or leave sensor.{name} at its default '
                      f"{getattr(default, name)!r}")
-    _require(c.perception == "ideal" or c.footprint != "circle"
-             or p.critical_radius <= c.sensing_radius,
-             "planner.critical_radius", p.critical_radius,
-             f"must be <= sensor.sensing_radius ({c.sensing_radius}) with the tracker's "
-             "circular footprint: the drone cannot see the whole critical area")
 
 
 def _check_sensor(c: SensorConfig) -> None:

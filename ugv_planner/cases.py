@@ -36,7 +36,6 @@ from dataclasses import dataclass
 from enum import IntEnum
 from typing import TYPE_CHECKING, Literal
 
-from protocol.scenario import PlannerConfig
 from ugv_planner.critical import (
     RobotPath,
     distance_to_path,
@@ -57,6 +56,7 @@ from ugv_planner.geometry import (
 
 if TYPE_CHECKING:
     from ugv_planner.memory import Observation
+    from ugv_planner.paper_params import PaperParams
 
 __all__ = [
     "Case",
@@ -148,14 +148,14 @@ def collision_estimate(history: History, path: RobotPath, r_osz: float,
     return CollisionEstimate(touch - now, point, along / path.speed)
 
 
-def classify(history: History, path: RobotPath, config: PlannerConfig, t: float) -> Case:
+def classify(history: History, path: RobotPath, params: PaperParams, t: float) -> Case:
     """The case of the most critical obstacle whose observations are ``history`` (Fig. 3)."""
     last = history[-1]
     if in_region_ii(last.position, path.robot, path.target):
         return Case.CASE_2
-    r_osz = safe_zone_radius(last.radius, config.safe_zone_distance)
+    r_osz = safe_zone_radius(last.radius, params.safe_zone_distance)
     if distance_to_path(last.position, path) < r_osz:
-        static = is_static(history, config.track_input, config.static_speed)
+        static = is_static(history, params.track_input, params.static_speed)
         return Case.CASE_3 if static else Case.CASE_4
     estimate = collision_estimate(history, path, r_osz, t)
     if estimate is None or estimate.robot_time < estimate.obstacle_time:
@@ -219,9 +219,9 @@ def _via_length(robot: Vec, point: Vec, target: Vec) -> float:
 
 
 def _intermediate_target(case: Case, history: History, path: RobotPath,
-                         config: PlannerConfig) -> Vec:
+                         params: PaperParams) -> Vec:
     last = history[-1]
-    r_osz = safe_zone_radius(last.radius, config.safe_zone_distance)
+    r_osz = safe_zone_radius(last.radius, params.safe_zone_distance)
     left, right = intermediate_targets(path.robot, path.target, last.position, r_osz)
     left_first = _via_length(path.robot, left, path.target) <= _via_length(
         path.robot, right, path.target)
@@ -230,8 +230,8 @@ def _intermediate_target(case: Case, history: History, path: RobotPath,
         return shorter
     if case is Case.CASE_6:
         return longer
-    velocity = obstacle_velocity(history, config.track_input)
-    side = came_from_side(history, path, config.approach, velocity)
+    velocity = obstacle_velocity(history, params.track_input)
+    side = came_from_side(history, path, params.approach, velocity)
     if side == 0:
         return shorter
     return left if side > 0 else right
@@ -243,14 +243,14 @@ def _heading_to(robot: Vec, point: Vec, fallback: Vec) -> Vec:
     return (dx / norm, dy / norm) if norm > 0.0 else fallback
 
 
-def inside_safe_zone(history: History, path: RobotPath, config: PlannerConfig) -> bool:
+def inside_safe_zone(history: History, path: RobotPath, params: PaperParams) -> bool:
     """The robot's centre is already inside the obstacle's safe zone (r < r_osz)."""
     last = history[-1]
-    return last.r < safe_zone_radius(last.radius, config.safe_zone_distance)
+    return last.r < safe_zone_radius(last.radius, params.safe_zone_distance)
 
 
 def react(case: Case, history: History | None, path: RobotPath,
-          config: PlannerConfig) -> Reaction:
+          params: PaperParams) -> Reaction:
     """The reaction of Fig. 4 for ``case`` (``history`` may be None for case 1).
 
     A robot already inside the safe zone (not a state the paper's reactions cover) takes
@@ -258,17 +258,17 @@ def react(case: Case, history: History | None, path: RobotPath,
     """
     if case in (Case.CASE_1, Case.CASE_5) or history is None:
         return Reaction(path.direction)
-    if inside_safe_zone(history, path, config):
-        velocity = obstacle_velocity(history, config.track_input)
+    if inside_safe_zone(history, path, params):
+        velocity = obstacle_velocity(history, params.track_input)
         return Reaction(safe_zone_escape(path.robot, history[-1].position, velocity,
                                          path.target, path.speed))
     if case is Case.CASE_2:
         heading = case_2_heading(history[-1].position, path.robot, path.direction)
-        if config.case_2_side == "away":
-            velocity = obstacle_velocity(history, config.track_input)
+        if params.case_2_side == "away":
+            velocity = obstacle_velocity(history, params.track_input)
             heading = case_2_away_heading(history[-1].position, path.robot, velocity, heading)
         return Reaction(heading)
-    point = _intermediate_target(case, history, path, config)
+    point = _intermediate_target(case, history, path, params)
     return Reaction(_heading_to(path.robot, point, path.direction), point)
 
 

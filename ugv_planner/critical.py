@@ -28,11 +28,11 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Literal
 
-from protocol.scenario import PlannerConfig
 from ugv_planner.geometry import Vec, point_segment_distance, segment_parameter
 
 if TYPE_CHECKING:
     from ugv_planner.memory import Observation
+    from ugv_planner.paper_params import PaperParams
 
 __all__ = [
     "OBSERVATIONS_NEEDED",
@@ -172,7 +172,7 @@ def is_static(history: History, track_input: Literal["state", "measured"],
 
 
 def most_critical_obstacle(memory: Mapping[int, History], path: RobotPath,
-                           config: PlannerConfig) -> tuple[int, History] | None:
+                           params: PaperParams) -> tuple[int, History] | None:
     """Step 4: of the obstacles passing steps 1-3, the one with the smallest current r.
 
     Ties go to the smaller id so the choice does not depend on the track order.
@@ -184,10 +184,10 @@ def most_critical_obstacle(memory: Mapping[int, History], path: RobotPath,
         last = history[-1]
         if best is not None and (last.r, track_id) >= (best[0], best[1]):
             continue
-        velocity = obstacle_velocity(history, config.track_input)
-        if not is_approaching(history, path, config.approach, velocity):
+        velocity = obstacle_velocity(history, params.track_input)
+        if not is_approaching(history, path, params.approach, velocity):
             continue
-        r_osz = safe_zone_radius(last.radius, config.safe_zone_distance)
-        if is_approaching_path(history, path, config.approach, velocity, r_osz):
+        r_osz = safe_zone_radius(last.radius, params.safe_zone_distance)
+        if is_approaching_path(history, path, params.approach, velocity, r_osz):
             best = (last.r, track_id, history)
     return None if best is None else (best[1], best[2])

@@ -4,7 +4,7 @@ Sec. II-A: "At each frame, the gathered data is kept in the robot for dynamic ob
 within the critical area, but only the last four data are stored." Each observation is
 the paper's (r, φ) relative to the robot with its time, plus the obstacle's absolute
 position (x, y) at that time (for the extrapolations of Sec. II-A 2.2) and the track's
-velocity (used only when ``PlannerConfig.track_input == "state"``, see ``critical.py``).
+velocity (used only when ``PaperParams.track_input == "state"``, see ``critical.py``).
 
 The memory is a plain mapping ``track id -> tuple of observations, oldest first``;
 :func:`update_memory` never mutates its input and returns a new dict. An id that is
@@ -83,7 +83,7 @@ def update_memory(memory: Memory, tracks: Iterable[Track], robot: Vec, t: float,
 
     Only CONFIRMED tracks inside the critical area (r <= r_ca - r_obstacle) are stored;
     each keeps at most :data:`MEMORY_LENGTH` observations. With ``measured`` the
-    positions are the tracks' raw detections (``PlannerConfig.track_input``). An
+    positions are the tracks' raw detections (``PaperParams.track_input``). An
     observation whose time is not later than the last stored one replaces it, so times
     stay strictly increasing.
     """

@@ -12,7 +12,7 @@ use it off the shelf. ``pip install -e ".[peers]"`` installs pyrvo.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -20,6 +20,7 @@ from protocol.errors import ScenarioError
 from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
 from protocol.scenario import Scenario
 from ugv_planner.params import check_bounds
+from ugv_planner.planner import Capability
 from ugv_planner.velocity_space import WaypointFollower, obstacles_now
 
 __all__ = ["OrcaParams", "OrcaPlanner"]
@@ -34,12 +35,14 @@ class OrcaParams:
     margin: float = 0.1
     """Added to the robot's radius in RVO2 (m)."""
     max_neighbors: int = 10
-    neighbor_distance: float = 0.0
-    """Agents farther than this are ignored (m); 0 = ``planner.critical_radius``."""
+    """Agents RVO2 considers at most."""
+    neighbor_distance: float = 3.0
+    """Agents farther than this are ignored (m): the paper planner's r_ca by default, so the
+    two see the same neighbourhood."""
 
     def __post_init__(self) -> None:
-        check_bounds(self, positive=("time_horizon",),
-                     non_negative=("margin", "neighbor_distance"), at_least={"max_neighbors": 1})
+        check_bounds(self, positive=("time_horizon", "neighbor_distance"),
+                     non_negative=("margin",), at_least={"max_neighbors": 1})
 
 
 def _rvo() -> Any:
@@ -55,6 +58,7 @@ class OrcaPlanner:
     """ORCA's velocity for the robot among the tracks, one RVO2 step per frame."""
 
     Params = OrcaParams
+    capabilities: ClassVar[frozenset[Capability]] = frozenset()
 
     def __init__(self, scenario: Scenario, params: OrcaParams) -> None:
         self._rvo = _rvo()
@@ -62,7 +66,7 @@ class OrcaPlanner:
         self._speed = scenario.planner.speed
         self._radius = scenario.ugv.radius + params.margin
         self._dt = scenario.map.dt
-        self._neighbors = params.neighbor_distance or scenario.planner.critical_radius
+        self._neighbors = params.neighbor_distance
         self._route = WaypointFollower(scenario.waypoints, scenario.ugv.goal_tolerance)
 
     def plan(self, tracks: TrackList, ugv: VehicleState, tick: int,
@@ -94,4 +98,4 @@ def _outputs(tick: int, t: float, velocity: tuple[float, float],
              waypoint_index: int) -> tuple[VelocityCommand, PlanState]:
     vx, vy = velocity
     return (VelocityCommand(tick, t, vx, vy),
-            PlanState(tick, t, 0, 0, -1, (), waypoint_index, vx, vy))
+            PlanState(tick=tick, t=t, case=0, waypoint_index=waypoint_index, vx=vx, vy=vy))

@@ -6,9 +6,9 @@ give the same outputs, bit for bit. Tracks whose status is not CONFIRMED are ign
 planner does not care whether ideal perception or the tracker produced them.
 
 The decision is made afresh every frame, as in the paper: case 6 aims around "the
-dynamic obstacle's current position" (docs/paper.md). ``planner.hold_targets = true`` (not
-the paper's, off by default) instead holds a detour point of case 3, 4 or 6 until it is
-reached (``planner.target_tolerance``) or the situation changes: another most critical
+dynamic obstacle's current position" (docs/paper.md). ``planner.params.hold_targets = true``
+(not the paper's, off by default) instead holds a detour point of case 3, 4 or 6 until it
+is reached (``planner.params.target_tolerance``) or the situation changes: another most critical
 obstacle, the path clears (case 1), the obstacle no longer blocks (case 5), it turns into a
 case 2 obstacle, or the waypoint changes.
 """
@@ -16,19 +16,22 @@ case 2 obstacle, or the waypoint changes.
 from __future__ import annotations
 
 import dataclasses
+import enum
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import ClassVar, Protocol
 
 from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
-from protocol.scenario import PlannerConfig, Scenario
+from protocol.scenario import Scenario
 from ugv_planner.cases import Case, Reaction, classify, head_for, react
 from ugv_planner.critical import make_path, most_critical_obstacle
 from ugv_planner.geometry import Vec
 from ugv_planner.memory import Observation, update_memory
+from ugv_planner.paper_params import PaperParams
 from ugv_planner.waypoints import advance_waypoint, at_goal
 
 __all__ = [
+    "Capability",
     "Decision",
     "HeldTarget",
     "PaperPlanner",
@@ -41,6 +44,17 @@ __all__ = [
 _DETOUR_CASES = (Case.CASE_3, Case.CASE_4, Case.CASE_6)
 
 
+class Capability(enum.Enum):
+    """What a plug-in declares about itself in ``capabilities``, for the tools around it."""
+
+    PRIVILEGED = "privileged"
+    """It sees more than the tracks (the world's future): built only in-process (the
+    in-process runner, sweeps), refused by the ``ugv-planner`` process."""
+    SOLVABLE = "solvable"
+    """After its first frame it says, as ``solvable: bool``, whether a collision-free path
+    existed: sweeps add the ``solvable`` column and comparisons the success among those."""
+
+
 class Planner(Protocol):
     """What every UGV planner core offers: one decision per frame, no I/O.
 
@@ -49,6 +63,9 @@ class Planner(Protocol):
     the truth; it keeps its own state between calls; it returns the velocity setpoint for
     the frame and the plan record recorders see. Same inputs in the same order give the
     same outputs (no clock, no unseeded randomness, no I/O).
+
+    A plug-in may declare ``capabilities`` (a ``frozenset`` of :class:`Capability`); the
+    registry reads the declaration, none if it has none.
     """
 
     def plan(self, tracks: TrackList, ugv: VehicleState, tick: int,
@@ -90,8 +107,10 @@ class Decision:
         vx, vy = self.velocity
         target = () if self.intermediate_target is None else self.intermediate_target
         return (VelocityCommand(tick, t, vx, vy),
-                PlanState(tick, t, 0, self.case, self.most_critical_obstacle, target,
-                          self.waypoint_index, vx, vy))
+                PlanState(tick=tick, t=t, case=self.case,
+                          most_critical_obstacle=self.most_critical_obstacle,
+                          intermediate_target=target, waypoint_index=self.waypoint_index,
+                          vx=vx, vy=vy))
 
 
 def _still_held(held: HeldTarget | None, obstacle_id: int, case: Case, waypoint_index: int,
@@ -128,58 +147,63 @@ def predicted_to(tracks: TrackList, t: float, observed: float) -> TrackList:
 
 
 def paper_step(state: PaperState, tracks: TrackList, ugv: VehicleState, t: float,
-               waypoints: Sequence[Vec], goal_tolerance: float,
-               config: PlannerConfig) -> tuple[PaperState, Decision]:
+               waypoints: Sequence[Vec], goal_tolerance: float, speed: float,
+               params: PaperParams) -> tuple[PaperState, Decision]:
     """One frame of the paper's algorithm (Sec. II-A, Fig. 3) as a pure function."""
     robot = (ugv.x, ugv.y)
     index = advance_waypoint(state.waypoint_index, robot, waypoints, goal_tolerance)
     observed = observed_at(tracks)
-    if config.latency_compensation and config.track_input == "state":
+    if params.latency_compensation and params.track_input == "state":
         tracks, observed = predicted_to(tracks, t, observed), t
     memory = update_memory(state.memory, tracks.tracks, robot, observed,
-                           config.critical_radius, config.track_input == "measured")
+                           params.critical_radius, params.track_input == "measured")
     if at_goal(index, robot, waypoints, goal_tolerance):
         return PaperState(memory, index), Decision(Case.CASE_1, (0.0, 0.0), index)
-    path = make_path(robot, waypoints[index], config.speed)
-    found = most_critical_obstacle(memory, path, config)
+    path = make_path(robot, waypoints[index], speed)
+    found = most_critical_obstacle(memory, path, params)
     if found is None:
-        reaction = react(Case.CASE_1, None, path, config)
-        return PaperState(memory, index), _decision(Case.CASE_1, reaction, index, -1, config)
+        reaction = react(Case.CASE_1, None, path, params)
+        return PaperState(memory, index), _decision(Case.CASE_1, reaction, index, -1, speed)
     obstacle_id, history = found
-    case = classify(history, path, config, t)
-    held = (_still_held(state.held, obstacle_id, case, index, robot, config.target_tolerance)
-            if config.hold_targets else None)
+    case = classify(history, path, params, t)
+    held = (_still_held(state.held, obstacle_id, case, index, robot, params.target_tolerance)
+            if params.hold_targets else None)
     if held is not None:
         reaction = head_for(path, held.point)
     else:
-        reaction = react(case, history, path, config)
-        if config.hold_targets and reaction.intermediate_target is not None:
+        reaction = react(case, history, path, params)
+        if params.hold_targets and reaction.intermediate_target is not None:
             held = HeldTarget(obstacle_id, reaction.intermediate_target, index)
-    decision = _decision(case, reaction, index, obstacle_id, config)
+    decision = _decision(case, reaction, index, obstacle_id, speed)
     return PaperState(memory, index, held), decision
 
 
 def _decision(case: Case, reaction: Reaction, index: int, obstacle_id: int,
-              config: PlannerConfig) -> Decision:
+              speed: float) -> Decision:
     hx, hy = reaction.heading
-    velocity = (config.speed * hx, config.speed * hy)
+    velocity = (speed * hx, speed * hy)
     return Decision(int(case), velocity, index, obstacle_id, reaction.intermediate_target)
 
 
 class PaperPlanner:
-    """The paper's local planner (Sec. II-A) over the global path ``waypoints``."""
+    """The paper's local planner (Sec. II-A) over the global path ``waypoints`` at ``speed``."""
 
-    def __init__(self, config: PlannerConfig, waypoints: Sequence[Vec],
-                 goal_tolerance: float) -> None:
-        self._config = config
+    Params = PaperParams
+    capabilities: ClassVar[frozenset[Capability]] = frozenset()
+
+    def __init__(self, params: PaperParams, waypoints: Sequence[Vec], goal_tolerance: float,
+                 speed: float = 2.0) -> None:
+        self._params = params
+        self._speed = speed
         self._waypoints = tuple(waypoints)
         self._goal_tolerance = goal_tolerance
         self._state = PaperState()
 
     @classmethod
-    def from_scenario(cls, scenario: Scenario, params: None = None) -> PaperPlanner:
-        """The plug-in constructor; its settings are ``[planner]``'s own fields."""
-        return cls(scenario.planner, scenario.waypoints, scenario.ugv.goal_tolerance)
+    def from_scenario(cls, scenario: Scenario, params: PaperParams) -> PaperPlanner:
+        """The plug-in constructor: ``[planner.params]`` and ``planner.speed``."""
+        return cls(params, scenario.waypoints, scenario.ugv.goal_tolerance,
+                   scenario.planner.speed)
 
     @property
     def state(self) -> PaperState:
@@ -190,16 +214,17 @@ class PaperPlanner:
              t: float) -> tuple[VelocityCommand, PlanState]:
         """One frame: see :func:`paper_step`."""
         self._state, decision = paper_step(self._state, tracks, ugv, t, self._waypoints,
-                                           self._goal_tolerance, self._config)
+                                           self._goal_tolerance, self._speed, self._params)
         return decision.outputs(tick, t)
 
 
 class StraightPlanner:
     """The lower baseline: no avoidance, straight at the current waypoint at ``speed``."""
 
-    def __init__(self, config: PlannerConfig, waypoints: Sequence[Vec],
-                 goal_tolerance: float) -> None:
-        self._speed = config.speed
+    capabilities: ClassVar[frozenset[Capability]] = frozenset()
+
+    def __init__(self, speed: float, waypoints: Sequence[Vec], goal_tolerance: float) -> None:
+        self._speed = speed
         self._waypoints = tuple(waypoints)
         self._goal_tolerance = goal_tolerance
         self._index = 0
@@ -207,7 +232,7 @@ class StraightPlanner:
     @classmethod
     def from_scenario(cls, scenario: Scenario, params: None = None) -> StraightPlanner:
         """The plug-in constructor (no settings beyond ``planner.speed``)."""
-        return cls(scenario.planner, scenario.waypoints, scenario.ugv.goal_tolerance)
+        return cls(scenario.planner.speed, scenario.waypoints, scenario.ugv.goal_tolerance)
 
     def plan(self, tracks: TrackList, ugv: VehicleState, tick: int,
              t: float) -> tuple[VelocityCommand, PlanState]:

@@ -273,7 +273,7 @@ class PlannerShell:
         if change is LatchChange.ENTERED:
             self.log.warning("failsafe at tick %d: %s, commanding a stop", tick, reason)
         t = tick * self.scenario.map.dt
-        self._send(VelocityCommand(tick, t, 0.0, 0.0), PlanState(tick, t, 0, case=-1))
+        self._send(VelocityCommand(tick, t, 0.0, 0.0), PlanState.stopped(tick, t))
 
     def _send(self, command: VelocityCommand, plan: PlanState) -> None:
         if TRACE:

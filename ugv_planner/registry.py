@@ -5,13 +5,16 @@ A plug-in is a class with ``plan(tracks, ugv, tick, t) -> (VelocityCommand, Plan
 settings: ``cls.from_scenario(scenario, params)`` if it defines it, else
 ``cls(scenario, params)``. Its settings are the frozen dataclass ``cls.Params`` (none if it
 has no ``Params``), filled from ``[planner.params]`` with the scenario's checks, so a bad
-key is named ``planner.params.<key>``. ``planner.name`` is found, in this order, as a
+key is named ``planner.params.<key>``; a ``Params.check_scenario(scenario)`` method, if
+there is one, checks them against the rest of the scenario, and ``Params.MOVED`` maps
+retired keys to their new home. ``planner.name`` is found, in this order, as a
 built-in short name, as ``"package.module:Class"``, or in the entry point group
 ``uav_ugv_cosim.planners``. Every failure is one :class:`ScenarioError` line naming it.
 
-A class marked ``privileged = True`` (the oracle, which sees the future of the world) is
-built only where the caller allows it: the in-process runner and sweeps, never the
-``ugv-planner`` process.
+What a plug-in is, beyond the protocol, it declares in ``capabilities`` (a frozenset of
+:class:`~ugv_planner.planner.Capability`, none if absent): a PRIVILEGED one (the oracle,
+which sees the future of the world) is built only where the caller allows it, the
+in-process runner and sweeps, never the ``ugv-planner`` process.
 """
 
 from __future__ import annotations
@@ -24,9 +27,10 @@ from typing import Any
 
 from protocol.errors import ScenarioError
 from protocol.scenario import Scenario, build_table
-from ugv_planner.planner import Planner
+from ugv_planner.planner import Capability, Planner
 
-__all__ = ["BUILTIN", "ENTRY_POINT_GROUP", "find_planner", "make_planner", "planner_params"]
+__all__ = ["BUILTIN", "ENTRY_POINT_GROUP", "capabilities_of", "find_planner", "make_planner",
+           "planner_params"]
 
 ENTRY_POINT_GROUP = "uav_ugv_cosim.planners"
 BUILTIN = {
@@ -89,6 +93,17 @@ def _check_protocol(cls: Any, where: str) -> None:
     params = getattr(cls, "Params", None)
     if params is not None and not (inspect.isclass(params) and dataclasses.is_dataclass(params)):
         raise ScenarioError(f"{where}: {cls.__qualname__}.Params must be a dataclass")
+    declared: object = getattr(cls, "capabilities", frozenset())
+    if not (isinstance(declared, frozenset)
+            and all(isinstance(c, Capability) for c in declared)):
+        raise ScenarioError(f"{where}: {cls.__qualname__}.capabilities must be a frozenset of "
+                            f"ugv_planner.Capability, got {declared!r}")
+
+
+def capabilities_of(cls: type[Any]) -> frozenset[Capability]:
+    """What the plug-in class declares it is (none when it declares nothing)."""
+    declared: frozenset[Capability] = getattr(cls, "capabilities", frozenset())
+    return declared
 
 
 def planner_params(cls: type[Any], scenario: Scenario) -> Any:
@@ -101,10 +116,16 @@ def planner_params(cls: type[Any], scenario: Scenario) -> Any:
             raise ScenarioError(f"planner.params.{key}: unknown key (planner "
                                 f"{scenario.planner.name!r} takes no params)")
         return None
+    moved = {f"planner.params.{old}": f"planner.params.{new}"
+             for old, new in getattr(params_cls, "MOVED", {}).items()}
     try:
-        return build_table(params_cls, raw, "planner.params")
+        params = build_table(params_cls, raw, "planner.params", moved)
+        check = getattr(params, "check_scenario", None)
+        if check is not None:
+            check(scenario)
     except (ValueError, TypeError) as exc:  # the plug-in's own range checks
         raise ScenarioError(f"planner.params.{exc}") from None
+    return params
 
 
 def make_planner(scenario: Scenario, privileged: bool = False) -> Planner:
@@ -114,7 +135,7 @@ def make_planner(scenario: Scenario, privileged: bool = False) -> Planner:
     in-process runner passes it.
     """
     cls = find_planner(scenario.planner.name)
-    if getattr(cls, "privileged", False) and not privileged:
+    if Capability.PRIVILEGED in capabilities_of(cls) and not privileged:
         raise ScenarioError(f"planner.name: {scenario.planner.name!r} sees the future of the "
                             "world: it runs only in-process (cosim run --inprocess, "
                             "cosim sweep), not in the ugv-planner process")

@@ -8,19 +8,21 @@ world keeps it. Every confirmed track moves from its sensor frame on at its own 
 and at the acceleration fitted on its velocity history (ugv_planner/track_motion.py) for
 ``accel_horizon`` s, its speed held to the obstacles' limit, mirrored at the map's borders
 as the world moves obstacles (Sec. II-B). A track whose velocity is uncertain (σ_v > 0)
-moves on from now at ``velocity_scale`` (``rover_velocity_scale``) of that motion: its
-filtered velocity carries the sensor's noise, and a prediction that follows it in full
-sends the predicted centres jumping from frame to frame. A track is a growing disc: the
-two radii plus ``margin`` (``rover_margin`` for the rover), plus ``z`` standard deviations
-of its position and velocity covariance (the uncertainty the paper's planner ignores),
-plus ``0.5 accel τ²`` for a change of segment the fit cannot foresee; τ counts from the
-sensor frame, so late tracks grow; on the rover also by ``0.5 A age²`` (``rover_stale``),
-what an obstacle at its acceleration limit A can have done since its sensor frame. On the
-rover a noisy track is five discs without the velocity's spread instead, its velocity
-moved by ± ``rover_scenarios`` σ_v / √2 along x and y, charged by their mean intrusion.
-With ``branches`` (``rover_branches``) set, a setpoint is held for ``branch_time`` only and
-then scored by its best continuation (the waypoint, standing still, or one of the headings
-at cruise speed): a contingency rollout, for a robot that cannot undo a setpoint at once.
+moves on from now at ``velocity_scale`` of that motion: its filtered velocity carries the
+sensor's noise, and a prediction that follows it in full sends the predicted centres
+jumping from frame to frame. A track is a growing disc: the two radii plus ``margin``,
+plus ``z`` standard deviations of its position and velocity covariance (the uncertainty
+the paper's planner ignores), plus ``0.5 accel τ²`` for a change of segment the fit cannot
+foresee; τ counts from the sensor frame, so late tracks grow; and by ``stale`` x
+``0.5 A age²``, what an obstacle at its acceleration limit A can have done since its
+sensor frame. With ``scenarios`` set, a noisy track is five discs without the velocity's
+spread instead, its velocity moved by ± ``scenarios`` σ_v / √2 along x and y, charged by
+their mean intrusion. With ``branches`` set, a setpoint is held for ``branch_time`` only
+and then scored by its best continuation (the waypoint, standing still, or one of the
+headings at cruise speed): a contingency rollout, for a robot that cannot undo a setpoint
+at once. The knobs that depend on how the robot moves (``margin``, ``velocity_scale``,
+``branches``, ``stale``, ``scenarios``) are the kinematic robot's at the top of
+``[planner.params]`` and the rover's in ``[planner.params.rover]``.
 Score = implied arrival time (when the rollout reaches the goal, else the horizon plus the
 remaining distance at cruise speed) + ``risk`` x the discounted depth of every intrusion
 into a disc + ``smooth`` x the change from the last setpoint; a setpoint whose first frame
@@ -30,8 +32,8 @@ touches a body (swept) is excluded. The plan record names the most intruded trac
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import NamedTuple
+from dataclasses import dataclass, field
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -40,6 +42,7 @@ from protocol.border import fold
 from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
 from protocol.scenario import Scenario
 from ugv_planner.params import check_bounds
+from ugv_planner.planner import Capability
 from ugv_planner.track_motion import AccelerationEstimator
 from ugv_planner.velocity_space import (
     FloatArray,
@@ -49,30 +52,63 @@ from ugv_planner.velocity_space import (
     obstacles_now,
 )
 
-__all__ = ["SamplingParams", "SamplingPlanner"]
+__all__ = ["ModelKnobs", "SamplingParams", "SamplingPlanner"]
 
 ComplexArray = NDArray[np.complex128]
 
 
+_MODEL_FIELDS = ("margin", "velocity_scale", "branches", "stale", "scenarios")
+
+
+@dataclass(frozen=True, slots=True)
+class ModelKnobs:
+    """``[planner.params.rover]`` of ``sampling``: the knobs that depend on how the robot
+    moves, with the rover's defaults. A rover cannot undo a setpoint within a frame, so it
+    keeps more clearance and weighs where a noisy track may go (measured in
+    docs/results/planners/, the ``rover-sampling-*`` summaries)."""
+
+    margin: float = 0.35
+    """Clearance beyond contact that every disc keeps (m): it cannot dodge within a frame,
+    so it keeps more than the kinematic robot."""
+    velocity_scale: float = 0.6
+    """A track with velocity uncertainty (σ_v > 0) is predicted on from now at this fraction
+    of its filtered velocity and fitted acceleration (1 = as filtered; ideal tracks are
+    never scaled): below 1 the prediction weighs the velocity's noise against the
+    obstacles' speeds, and a setpoint that cannot be undone at once follows it less."""
+    branches: int = 0
+    """Continuation headings tried after ``branch_time`` (0 = every setpoint held for the
+    whole horizon): a contingency rollout judges a setpoint by the best way on from where it
+    leads. Off by default: it costs several times the planning time."""
+    stale: float = 1.0
+    """Every disc also grows by this multiple of 0.5 A age², the farthest an obstacle at its
+    acceleration limit A can have strayed from its track's motion since the sensor frame,
+    ``age`` s ago (0 without latency, so only late tracks grow)."""
+    scenarios: float = 3.0
+    """0 = off. Instead of growing each disc by the velocity's covariance, predict every
+    noisy track five times, at its velocity and moved by ± ``scenarios`` σ_v / √2 along x
+    and along y, and charge the mean intrusion of the five: a track is charged where its
+    velocity may take it rather than as one wide disc. Contingency rollouts (``branches``)
+    keep the grown discs."""
+
+    def __post_init__(self) -> None:
+        check_bounds(self, non_negative=_MODEL_FIELDS)
+
+
 @dataclass(frozen=True, slots=True)
 class SamplingParams:
-    """``[planner.params]`` of ``sampling``."""
+    """``[planner.params]`` of ``sampling``; the rover's own knobs in ``rover``. The
+    measured effect of each knob is in docs/results/planners/."""
+
+    MOVED: ClassVar[dict[str, str]] = {f"rover_{name}": f"rover.{name}"
+                                       for name in _MODEL_FIELDS}
+    """The per-model twins that became the ``rover`` sub-table."""
 
     horizon: float = 1.5
     """Rollout length (s)."""
     step: float = 0.1
     """Rollout resolution (s)."""
     headings: int = 32
-    margin: float = 0.2
-    """Clearance beyond contact that every disc keeps (m), kinematic robot."""
-    rover_margin: float = 0.35
-    """The same for the rover (m): it cannot dodge within a frame, so it keeps more."""
-    rover_stale: float = 1.0
-    """Rover: every disc also grows by this multiple of 0.5 A age², the farthest an obstacle
-    at its acceleration limit A can have strayed from its track's motion since the sensor
-    frame, ``age`` s ago (0 without latency, so only late tracks grow). With 0.3 s latency
-    1 gained 0.6 / 2.5 / 0.7 points at 8 / 9 / 10 obstacles (1,000 trials) and took about
-    1 s longer to the goal (README, "Comparing planners")."""
+    """Directions of the fan, each at three speeds."""
     z: float = 1.0
     """Standard deviations of the track covariance added to a disc."""
     accel: float = 0.3
@@ -90,45 +126,33 @@ class SamplingParams:
     """Time from the sensor frame (s) over which the fitted acceleration is extrapolated;
     constant velocity after it (a segment lasts 1-3 s, so the acceleration seen now
     rarely holds much longer)."""
-    branches: int = 0
-    """Kinematic robot: continuation headings tried after ``branch_time`` (0 = every
-    setpoint held for the whole horizon)."""
-    rover_branches: int = 0
-    """The same for the rover, which cannot undo a setpoint within a frame (a contingency
-    rollout: a setpoint is judged by the best way on from where it leads). Off by default:
-    8 gained 1-2.6 points with the tracker at 8-10 obstacles, 300 trials, for 3x the time
-    (README, "Comparing planners")."""
     escape_ways: int = 1
     """A branched setpoint scores the mean of its ``escape_ways`` best ways on: one that
     leaves a single narrow escape counts for less than one that leaves several."""
     branch_time: float = 0.5
     """When the continuations start (s): the setpoint is held this long, then the best of
     ``branches`` headings at cruise speed, standing still and straight at the waypoint."""
+    margin: float = 0.2
+    """Kinematic robot: clearance beyond contact that every disc keeps (m)."""
     velocity_scale: float = 0.6
-    """Kinematic robot: a track with velocity uncertainty (σ_v > 0) is predicted on from
-    now at this fraction of its filtered velocity and fitted acceleration (1 = as filtered;
-    ideal tracks are never scaled). With the tracker and 0.3 s latency 0.6 gained 1.2-2.1
-    points at 9-10 obstacles (1,000 trials); without latency it was within noise (README,
-    "Comparing planners")."""
-    rover_velocity_scale: float = 0.6
-    """The same for the rover, which cannot undo a setpoint within a frame: with the tracker
-    0.6 gained 5 points at 8-9 obstacles and 3 at 10 (300 trials; 0.5 and 0.7 did less),
-    more than the 0.86 that would only weigh the velocity's noise against the obstacles'
-    speeds (README, "Comparing planners")."""
-    rover_scenarios: float = 3.0
-    """Rover (0 = off): instead of growing each disc by the velocity's covariance, predict
-    every noisy track five times, at its velocity and moved by ± ``rover_scenarios``
-    σ_v / √2 along x and along y, and charge the mean intrusion of the five. 3 gave
-    96.1 / 95.5 / 95.1 % at 8 / 9 / 10 obstacles with the tracker (1,000 trials, against
-    95.7 / 95.4 / 93.3 with the grown discs) and reached the goal sooner (README,
-    "Comparing planners"). Contingency rollouts (``rover_branches``) keep the grown discs."""
+    """Kinematic robot: a noisy track's predicted fraction of its motion from now on, as
+    ``rover.velocity_scale``; it matters most with latency (docs/results/planners/)."""
+    branches: int = 0
+    """Kinematic robot: continuation headings after ``branch_time`` (0 = none), as
+    ``rover.branches``."""
+    stale: float = 0.0
+    """Kinematic robot: disc growth by 0.5 A age², as ``rover.stale``; off, since it can
+    dodge within a frame."""
+    scenarios: float = 0.0
+    """Kinematic robot: velocity scenarios instead of the grown discs, as
+    ``rover.scenarios``; off."""
+    rover: ModelKnobs = field(default_factory=ModelKnobs)
+    """The same five knobs for ``ugv.model = "rover"`` (``[planner.params.rover]``)."""
 
     def __post_init__(self) -> None:
         check_bounds(self, positive=("horizon", "step", "branch_time"),
-                     non_negative=("margin", "rover_margin", "rover_stale", "z", "accel", "risk",
-                                   "smooth", "accel_horizon", "branches",
-                                   "rover_branches", "velocity_scale",
-                                   "rover_velocity_scale", "rover_scenarios"),
+                     non_negative=("z", "accel", "risk", "smooth", "accel_horizon",
+                                   *_MODEL_FIELDS),
                      at_least={"headings": 4, "escape_ways": 1})
         if self.step > self.horizon:
             raise ValueError(f"step: must be <= horizon ({self.horizon}), got {self.step}")
@@ -140,25 +164,31 @@ class SamplingParams:
         if self.accel_window == 1 or self.accel_window < 0:
             raise ValueError(f"accel_window: must be 0 (off) or >= 2, got {self.accel_window}")
 
+    def knobs(self, model: str) -> ModelKnobs:
+        """The robot model's knobs: ``rover`` for the rover, the top-level ones otherwise."""
+        if model == "rover":
+            return self.rover
+        return ModelKnobs(self.margin, self.velocity_scale, self.branches, self.stale,
+                          self.scenarios)
+
 
 class SamplingPlanner:
     """Scores constant setpoints by predicted arrival time and predicted intrusion."""
 
     Params = SamplingParams
+    capabilities: ClassVar[frozenset[Capability]] = frozenset()
 
     def __init__(self, scenario: Scenario, params: SamplingParams) -> None:
         self._p = params
+        self._knobs = knobs = params.knobs(scenario.ugv.model)
         self._speed = scenario.planner.speed
         self._robot_radius = scenario.ugv.radius
         u = scenario.ugv
         self._rover = (None if u.model == "kinematic"
                        else (u.max_acceleration, u.max_yaw_rate, u.max_speed))
-        self._margin = params.margin if self._rover is None else params.rover_margin
         self._route = WaypointFollower(scenario.waypoints, scenario.ugv.goal_tolerance)
         self._fan = candidate_velocities(self._speed, params.headings, (1.0, 0.6, 0.3))
-        self._branches = params.branches if self._rover is None else params.rover_branches
-        self._velocity_scale = (params.velocity_scale if self._rover is None
-                                else params.rover_velocity_scale)
+        self._branches = knobs.branches
         self._branch_step = int(round(params.branch_time / params.step))
         ways = candidate_velocities(self._speed, max(self._branches, 1), (1.0,))
         self._ways = ways[:, 0] + 1j * ways[:, 1]  # the continuations, standing still last
@@ -315,7 +345,7 @@ class SamplingPlanner:
 
     def _gain(self, obstacles: Obstacles) -> FloatArray:
         """Each track's velocity scale: ``velocity_scale`` if its velocity is uncertain."""
-        out: FloatArray = np.where(obstacles.sigma_v > 0.0, self._velocity_scale, 1.0)
+        out: FloatArray = np.where(obstacles.sigma_v > 0.0, self._knobs.velocity_scale, 1.0)
         return out
 
     def _intrusion(self, robot: FloatArray, roll: Rollouts, obstacles: Obstacles,
@@ -331,15 +361,15 @@ class SamplingPlanner:
         seen = tau + age
         spread = p.z * np.sqrt(obstacles.sigma_p ** 2 + (obstacles.sigma_v * seen) ** 2)
         touch = obstacles.radius + self._robot_radius
-        # what an obstacle at its limit can have done since the sensor frame (rover only)
-        stale = (0.0 if self._rover is None
-                 else p.rover_stale * 0.5 * self._obstacle_accel * age * age)
-        disc = touch + stale + self._margin + spread + 0.5 * p.accel * seen * seen  # (k, n)
+        knobs = self._knobs
+        # what an obstacle at its limit can have done since the sensor frame
+        stale = knobs.stale * 0.5 * self._obstacle_accel * age * age
+        disc = touch + stale + knobs.margin + spread + 0.5 * p.accel * seen * seen  # (k, n)
         k1 = roll.head.shape[1]
-        c = 0.0 if self._rover is None else p.rover_scenarios
+        c = knobs.scenarios
         if c and roll.tail is None and (obstacles.sigma_v > 0.0).any():
             # the disc without the velocity's spread, which the scenarios stand for
-            core = (touch + stale + self._margin + p.z * obstacles.sigma_p
+            core = (touch + stale + knobs.margin + p.z * obstacles.sigma_p
                     + 0.5 * p.accel * seen * seen)
             depth = self._scenario_depth(roll.head, centres, core, obstacles, accel, age, c)
         else:
@@ -442,4 +472,5 @@ def _outputs(tick: int, t: float, velocity: FloatArray, obstacle: int,
              waypoint_index: int) -> tuple[VelocityCommand, PlanState]:
     vx, vy = float(velocity[0]), float(velocity[1])
     return (VelocityCommand(tick, t, vx, vy),
-            PlanState(tick, t, 0, 0, obstacle, (), waypoint_index, vx, vy))
+            PlanState(tick=tick, t=t, case=0, most_critical_obstacle=obstacle,
+                      waypoint_index=waypoint_index, vx=vx, vy=vy))

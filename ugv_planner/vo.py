@@ -12,12 +12,14 @@ The obstacles are assumed not to react (they do not, Sec. II-B).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
 from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
 from protocol.scenario import Scenario
 from ugv_planner.params import check_bounds
+from ugv_planner.planner import Capability
 from ugv_planner.velocity_space import (
     FloatArray,
     WaypointFollower,
@@ -51,6 +53,7 @@ class VelocityObstaclePlanner:
     """Sampled velocity obstacles over constant-velocity tracks (case 0 in the plan record)."""
 
     Params = VoParams
+    capabilities: ClassVar[frozenset[Capability]] = frozenset()
 
     def __init__(self, scenario: Scenario, params: VoParams) -> None:
         self._params = params
@@ -87,4 +90,5 @@ def _outputs(tick: int, t: float, velocity: FloatArray, obstacle: int,
              waypoint_index: int) -> tuple[VelocityCommand, PlanState]:
     vx, vy = float(velocity[0]), float(velocity[1])
     return (VelocityCommand(tick, t, vx, vy),
-            PlanState(tick, t, 0, 0, obstacle, (), waypoint_index, vx, vy))
+            PlanState(tick=tick, t=t, case=0, most_critical_obstacle=obstacle,
+                      waypoint_index=waypoint_index, vx=vx, vy=vy))

@@ -83,4 +83,4 @@ class EpisodeLinks:
 
 def failsafe_stop(tick: int, t: float) -> tuple[VelocityCommand, PlanState]:
     """The planner's stop command and its plan record (case -1), as the process sends."""
-    return VelocityCommand(tick, t, 0.0, 0.0), PlanState(tick, t, 0, case=-1)
+    return VelocityCommand(tick, t, 0.0, 0.0), PlanState.stopped(tick, t)

@@ -29,6 +29,8 @@ from protocol.scenario import Scenario
 from uav_observer import TrackingMetrics, footprint_of, make_observer, visible_obstacle_ids
 from uav_observer.observer import IdealObserver, TrackerObserver
 from ugv_planner import make_planner
+from ugv_planner.planner import Capability
+from ugv_planner.registry import capabilities_of
 from world_sim import World
 
 __all__ = ["EpisodeResult", "Recording", "run_episode"]
@@ -118,8 +120,16 @@ def run_episode(scenario: Scenario, record: bool = False) -> EpisodeResult:
         path_length=world.path_length, min_separation=world.min_separation,
         planner_time=plan_s / max(frames, 1), observer_time=observe_s / max(frames, 1),
         recording=rec, tracking=metrics.summary() if metrics is not None else {},
-        solvable=getattr(planner, "solvable", None),
+        solvable=_solvable(planner),
         links=links.counts() if links is not None else {})
+
+
+def _solvable(planner: Any) -> bool | None:
+    """What a planner declaring ``Capability.SOLVABLE`` found; None for every other."""
+    if Capability.SOLVABLE not in capabilities_of(type(planner)):
+        return None
+    found: bool | None = planner.solvable
+    return found
 
 
 def observe(observer: IdealObserver | TrackerObserver,

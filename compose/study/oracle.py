@@ -13,8 +13,8 @@ are merged. It then replays the setpoints. When the search exhausts its
 ``max_expansions`` without reaching the goal, the episode counts as unsolvable for that
 robot model (``solvable = False``); the oracle then drives straight, so it still ends.
 
-It sees truth, so only the in-process runner and sweeps build it (``privileged``); the
-``ugv-planner`` process refuses it.
+It sees truth, so only the in-process runner and sweeps build it (it declares
+``Capability.PRIVILEGED``); the ``ugv-planner`` process refuses it.
 """
 
 from __future__ import annotations
@@ -23,12 +23,14 @@ import heapq
 import itertools
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
 from protocol.mavlink import as_received_command
 from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
 from protocol.scenario import Scenario
+from ugv_planner.planner import Capability
 from world_sim.trajectory import ObstacleField
 from world_sim.ugv import UgvBody, initial_ugv, ugv_step
 from world_sim.world import segment_point_distance
@@ -171,7 +173,8 @@ class OraclePlanner:
     there was one (None before the first frame)."""
 
     Params = OracleParams
-    privileged = True
+    capabilities: ClassVar[frozenset[Capability]] = frozenset(
+        {Capability.PRIVILEGED, Capability.SOLVABLE})
     solvable: bool | None = None
     """Whether the search found a path (the sweep's ``solvable`` column)."""
 
@@ -194,4 +197,4 @@ class OraclePlanner:
             speed = self._scenario.planner.speed
             vx, vy = speed * (gx - ugv.x) / norm, speed * (gy - ugv.y) / norm
         return (VelocityCommand(tick, t, vx, vy),
-                PlanState(tick, t, 0, 0, -1, (), 0, vx, vy))
+                PlanState(tick=tick, t=t, case=0, vx=vx, vy=vy))

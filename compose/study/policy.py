@@ -15,12 +15,13 @@ import importlib
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
 from protocol.messages import PlanState, TrackList, TrackStatus, VehicleState, VelocityCommand
 from protocol.scenario import Scenario
+from ugv_planner.planner import Capability
 from ugv_planner.waypoints import advance_waypoint, at_goal
 
 __all__ = ["ObservationSpec", "PolicyPlanner", "head_for_goal", "setpoint_of", "sidestep"]
@@ -138,6 +139,7 @@ class PolicyPlanner:
     """A policy of the Gymnasium environment as a planner plug-in (the Planner protocol)."""
 
     Params = PolicyParams
+    capabilities: ClassVar[frozenset[Capability]] = frozenset()
 
     def __init__(self, scenario: Scenario, params: PolicyParams) -> None:
         self._policy = load_policy(params.policy)
@@ -157,4 +159,5 @@ class PolicyPlanner:
         else:
             obs = self._spec.observe(tracks, ugv, self._waypoints[self._index])
             command = setpoint_of(self._policy(obs), self._speed, tick, t)
-        return command, PlanState(tick, t, 0, 0, -1, (), self._index, command.vx, command.vy)
+        return command, PlanState(tick=tick, t=t, case=0, waypoint_index=self._index,
+                                  vx=command.vx, vy=command.vy)

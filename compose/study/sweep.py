@@ -27,7 +27,8 @@ from compose.run.inprocess import run_episode
 from compose.run.layout import random_layout
 from protocol.errors import ScenarioError
 from protocol.scenario import Scenario, to_dict, with_overrides
-from ugv_planner.registry import find_planner, make_planner
+from ugv_planner.planner import Capability
+from ugv_planner.registry import capabilities_of, find_planner, make_planner
 
 __all__ = ["Grid", "SweepTask", "parse_range", "run_sweep", "tasks_of"]
 
@@ -181,7 +182,8 @@ def run_sweep(base: Scenario, grid: Grid, trials: int, out: Path, workers: int,
     head = ["seed", "trial", *grid.keys]
     tracked = any(with_overrides(base, cell).sensor.perception == "tracker"
                   for cell in grid.cells())
-    oracle = any(hasattr(find_planner(with_overrides(base, cell).planner.name), SOLVABLE_COLUMN)
+    oracle = any(Capability.SOLVABLE
+                 in capabilities_of(find_planner(with_overrides(base, cell).planner.name))
                  for cell in grid.cells())
     links = link_columns(with_overrides(base, cell) for cell in grid.cells())
     columns = [*head, *RESULT_COLUMNS, *(TRACKING_COLUMNS if tracked else []),

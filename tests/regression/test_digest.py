@@ -53,20 +53,20 @@ def _cases() -> list[Case]:
                                             "oracle") for model in MODELS]
     cases += [Case(name, model, "tracker") for name in ("paper", "sampling") for model in MODELS]
     # every knob the paper planner has, away from its default, so moving them is checked
-    knobs = {"planner.critical_radius": 4.0, "planner.safe_zone_distance": 0.4,
-             "planner.approach": "literal", "planner.case_2_side": "away",
-             "planner.static_speed": 0.1, "planner.hold_targets": True,
-             "planner.target_tolerance": 0.3}
+    knobs = {"planner.params.critical_radius": 4.0, "planner.params.safe_zone_distance": 0.4,
+             "planner.params.approach": "literal", "planner.params.case_2_side": "away",
+             "planner.params.static_speed": 0.1, "planner.params.hold_targets": True,
+             "planner.params.target_tolerance": 0.3}
     cases += [Case("paper", model, variant="knobs", seeds=10, overrides=knobs)
               for model in MODELS]
     late = {"sensor.latency": 0.3}
     cases += [Case("paper", "kinematic", "tracker", 10, "latency-compensation",
-                   {**late, "planner.latency_compensation": True}),
+                   {**late, "planner.params.latency_compensation": True}),
               Case("paper", "kinematic", "tracker", 10, "measured",
-                   {"planner.track_input": "measured"}),
+                   {"planner.params.track_input": "measured"}),
               Case("sampling", "rover", "tracker", 6, "latency", late),
               Case("sampling", "rover", "tracker", 4, "branches",
-                   {"planner.params.rover_branches": 4}),
+                   {"planner.params.rover.branches": 4}),
               Case("orca", "kinematic", seeds=10, variant="neighbors",
                    overrides={"planner.params.neighbor_distance": 2.0})]
     return cases
@@ -114,7 +114,7 @@ def studies_to_rerun(planner: str, model: str, results: Path = RESULTS) -> str:
     """The studies whose manifest lists ``planner`` and ``model``, as one sentence."""
     manifests = sorted(results.glob("*/manifest.toml"))
     if not manifests:
-        return f"no study manifest exists yet under {results}/ (none to re-run)"
+        return f"no study manifest exists yet under {_shown(results)}/ (none to re-run)"
     hits = []
     for path in manifests:
         with path.open("rb") as f:
@@ -122,8 +122,12 @@ def studies_to_rerun(planner: str, model: str, results: Path = RESULTS) -> str:
         if planner in data.get("planners", []) and model in data.get("robots", []):
             hits.append(str(path.relative_to(results.parent.parent)))
     if not hits:
-        return f"no study under {results}/ lists planner {planner!r} with robot {model!r}"
+        return f"no study under {_shown(results)}/ lists planner {planner!r} with robot {model!r}"
     return "the studies to re-run: " + ", ".join(hits)
+
+
+def _shown(results: Path) -> Path:
+    return results.relative_to(results.parent.parent)
 
 
 def _golden() -> dict[str, str]:
