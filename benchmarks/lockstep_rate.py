@@ -113,7 +113,7 @@ def bench_scenario(obstacles: int, mode: str, frames: int | None = None) -> Scen
     changes: dict[str, object] = {
         "map.width": 40.0, "map.height": 40.0, "waypoints": [[40.0, 40.0]],
         "obstacles.count": obstacles, "obstacles.radius": 0.01, "ugv.radius": 0.01,
-        "planner.safe_zone_distance": 0.01, "planner.name": "straight",
+        "planner.name": "straight",
         "timing.mode": mode, "timing.speed_factor": 1.0}
     if frames is not None:
         base = load_scenario(ROOT / "compose" / "scenarios" / "paper.toml")

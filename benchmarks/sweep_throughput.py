@@ -24,7 +24,7 @@ from protocol.scenario import Scenario, load_scenario
 
 SCENARIO = Path(__file__).resolve().parent.parent / "compose" / "scenarios" / "paper.toml"
 GRID = Grid((("obstacles.count", tuple(range(1, 11))),
-             ("planner.critical_radius", (2.0, 3.0, 4.0, 5.0, 6.0))))
+             ("planner.params.critical_radius", (2.0, 3.0, 4.0, 5.0, 6.0))))
 FULL_EPISODES = 50_000
 
 

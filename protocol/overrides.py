@@ -29,7 +29,7 @@ def parse_assignment(text: str) -> tuple[str, str]:
     """Split ``key=value``; the value stays text (a sweep splits it on commas)."""
     key, sep, value = text.partition("=")
     if not sep or not key.strip():
-        raise ScenarioError(f"--set {text!r}: expected key=value, e.g. planner.critical_radius=4")
+        raise ScenarioError(f"--set {text!r}: expected key=value, e.g. obstacles.count=8")
     return key.strip(), value.strip()
 
 

@@ -30,7 +30,7 @@ from protocol.scenario import Scenario, build_table
 from ugv_planner.planner import Capability, Planner
 
 __all__ = ["BUILTIN", "ENTRY_POINT_GROUP", "capabilities_of", "find_planner", "make_planner",
-           "planner_params"]
+           "planner_params", "resolved_params"]
 
 ENTRY_POINT_GROUP = "uav_ugv_cosim.planners"
 BUILTIN = {
@@ -126,6 +126,13 @@ def planner_params(cls: type[Any], scenario: Scenario) -> Any:
     except (ValueError, TypeError) as exc:  # the plug-in's own range checks
         raise ScenarioError(f"planner.params.{exc}") from None
     return params
+
+
+def resolved_params(scenario: Scenario) -> dict[str, Any]:
+    """``[planner.params]`` as the named planner reads it, every default filled in, as plain
+    data (nested tables as dicts): what a tuner or a listing shows as the current value."""
+    params = planner_params(find_planner(scenario.planner.name), scenario)
+    return {} if params is None else dataclasses.asdict(params)
 
 
 def make_planner(scenario: Scenario, privileged: bool = False) -> Planner:

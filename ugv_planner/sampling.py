@@ -91,7 +91,10 @@ class ModelKnobs:
     keep the grown discs."""
 
     def __post_init__(self) -> None:
-        check_bounds(self, non_negative=_MODEL_FIELDS)
+        try:
+            check_bounds(self, non_negative=_MODEL_FIELDS)
+        except ValueError as exc:  # named as the registry names it: planner.params.rover.<key>
+            raise ValueError(f"rover.{exc}") from None
 
 
 @dataclass(frozen=True, slots=True)

@@ -28,7 +28,8 @@ def add_parser(sub: Any) -> None:
                     "--critical-radius 2,3,4,5,6 --trials 200 --out results/")
     p.add_argument("scenario", help="base scenario TOML file")
     p.add_argument("--obstacles", metavar="RANGE", help="obstacle counts, e.g. 1-10 or 1,5,10")
-    p.add_argument("--critical-radius", metavar="LIST", help="r_ca values (m), e.g. 2,3,4,5,6")
+    p.add_argument("--critical-radius", metavar="LIST", help="r_ca values (m) of the paper planner "
+                   "(planner.params.critical_radius), e.g. 2,3,4,5,6")
     p.add_argument("--set", action="append", default=[], metavar="KEY=V1,V2",
                    help="sweep any scenario field over values (repeatable), "
                         "e.g. --set planner.name=paper,straight")
@@ -75,7 +76,7 @@ def grid_of(args: argparse.Namespace) -> Grid:
         if not all(isinstance(v, int | float) and not isinstance(v, bool) for v in values):
             raise ScenarioError(f"--critical-radius {args.critical_radius!r}: expected numbers "
                                 "in metres, e.g. 2,3,4,5,6")
-        axes.append(("planner.critical_radius", tuple(float(v) for v in values)))
+        axes.append(("planner.params.critical_radius", tuple(float(v) for v in values)))
     for text in args.set:
         key, listed = parse_assignment(text)
         try:

@@ -18,7 +18,8 @@ def add_parser(sub: Any) -> None:
                     "one swept key, over all other keys (each cell weighs the same), print "
                     "success and time to goal as a table and draw them. Example: cosim "
                     "tradeoff tune/summary.csv held-out/summary.csv --label tuning,held-out "
-                    "--vary planner.safe_zone_distance --series planner.hold_targets "
+                    "--vary planner.params.safe_zone_distance "
+                    "--series planner.params.hold_targets "
                     "--plot tradeoff.png")
     p.add_argument("summaries", nargs="+", metavar="SUMMARY", help="summary.csv files")
     p.add_argument("--vary", required=True, metavar="KEY", help="the swept key on the x axis")

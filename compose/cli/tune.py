@@ -46,8 +46,9 @@ def add_parser(sub: Any) -> None:
                     "seeds never used for tuning (OUT/evaluation.csv).\n\nObjective names: "
                     + "; ".join(f"{k}: {v}" for k, v in METRICS.items())
                     + "\n\nExample: cosim tune compose/scenarios/paper.toml --obstacles 3,6,9 "
-                      "--param planner.critical_radius=1:6 "
-                      "--param planner.safe_zone_distance=0.125:1.0 --param planner.speed=0.5:2 "
+                      "--param planner.params.critical_radius=1:6 "
+                      "--param planner.params.safe_zone_distance=0.125:1.0 "
+                      "--param planner.speed=0.5:2 "
                       "--trials 40 --episodes 50 --out results/tune")
     p.add_argument("scenario", help="base scenario TOML file")
     p.add_argument("--param", action="append", required=True, metavar="KEY=LO:HI|A,B",

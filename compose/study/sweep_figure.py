@@ -24,8 +24,8 @@ __all__ = ["LABELS", "figure_name", "label_of", "plot_sweep", "x_axis"]
 
 LABELS = {
     "obstacles.count": ("obstacles", "number of obstacles"),
-    "planner.critical_radius": ("r_ca", "critical radius r_ca (m)"),
-    "planner.safe_zone_distance": ("d_sz", "safe-zone distance d_sz (m)"),
+    "planner.params.critical_radius": ("r_ca", "critical radius r_ca (m)"),
+    "planner.params.safe_zone_distance": ("d_sz", "safe-zone distance d_sz (m)"),
     "planner.speed": ("speed", "robot speed (m/s)"),
     "planner.name": ("planner", "planner"),
     "sensor.latency": ("latency", "track latency (s)"),
@@ -34,11 +34,11 @@ LABELS = {
     "sensor.position_noise": ("sigma", "position noise sigma (m)"),
     "sensor.perception": ("perception", "perception"),
     "obstacles.max_speed": ("V", "obstacle max speed V (m/s)"),
-    "planner.latency_compensation": ("latency compensation", "latency compensation"),
-    "planner.case_2_side": ("case-2 side", "case-2 side"),
+    "planner.params.latency_compensation": ("latency compensation", "latency compensation"),
+    "planner.params.case_2_side": ("case-2 side", "case-2 side"),
 }
 """Short legend name and axis label per swept key; others use their last part."""
-UNITS = {"planner.critical_radius": " m", "planner.safe_zone_distance": " m",
+UNITS = {"planner.params.critical_radius": " m", "planner.params.safe_zone_distance": " m",
          "sensor.latency": " s", "sensor.rate": " Hz", "sensor.position_noise": " m",
          "planner.speed": " m/s", "obstacles.max_speed": " m/s"}
 PAPER_BANDS = ((1, 4, 85, 100, "paper: >85 % (1-4)"), (5, 7, 70, 90, "paper: 70-90 % (5-7)"))

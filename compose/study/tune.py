@@ -22,6 +22,7 @@ from compose.cli.overrides import parse_value
 from compose.study.stats import wilson_interval
 from protocol.errors import ScenarioError
 from protocol.scenario import Scenario, to_dict, with_overrides
+from ugv_planner.registry import make_planner, resolved_params
 
 __all__ = [
     "DEFAULT_OBJECTIVE",
@@ -81,7 +82,7 @@ def parse_param(text: str, base: Scenario) -> ParamSpace:
     key, spec = key.strip(), spec.strip()
     if not sep or not key or not spec:
         raise ScenarioError(f"--param {text!r}: expected KEY=LO:HI or KEY=A,B,C, e.g. "
-                            "planner.critical_radius=1:6")
+                            "planner.params.critical_radius=1:6")
     if ":" in spec:
         space = _range(key, spec, current_value(base, key))
         ends: Sequence[Any] = (space.low, space.high)
@@ -93,13 +94,18 @@ def parse_param(text: str, base: Scenario) -> ParamSpace:
             raise ScenarioError(f"--param {key}: give at least two choices, e.g. a,b")
         space, ends = ParamSpace(key, "categorical", choices=choices), choices
     for value in ends:
-        with_overrides(base, {key: value})  # raises naming the key and the value
+        changed = with_overrides(base, {key: value})  # raises naming the key and the value
+        if key.startswith("planner."):
+            make_planner(changed, privileged=True)  # a plug-in checks its own params
     return space
 
 
 def current_value(base: Scenario, key: str) -> Any:
-    """The value of dotted ``key`` in ``base`` (None when it is not there yet)."""
+    """The value of dotted ``key`` in ``base`` (None when it is not there yet); a planner's
+    ``planner.params.*`` reads as its plug-in resolves it, defaults included."""
     node: Any = to_dict(base)
+    if key.startswith("planner.params."):
+        node["planner"]["params"] = resolved_params(base)
     for part in key.split("."):
         if not isinstance(node, dict) or part not in node:
             return None

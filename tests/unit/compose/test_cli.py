@@ -85,9 +85,10 @@ def test_run_exit_code_per_outcome(extra: list[str], outcome: str,
 
 
 def test_run_bad_set_key_exits_2_with_a_hint(capsys: pytest.CaptureFixture[str]) -> None:
-    assert exit_code(["run", PAPER, "--inprocess", "--set", "planner.critcal_radius=4"]) == 2
+    assert exit_code(["run", PAPER, "--inprocess", "--set",
+                      "planner.params.critcal_radius=4"]) == 2
     err = capsys.readouterr().err
-    assert "planner.critcal_radius" in err
+    assert "planner.params.critcal_radius" in err
     assert "did you mean 'critical_radius'" in err
 
 

@@ -10,6 +10,7 @@ import pytest
 from compose.cli.overrides import apply_overrides, parse_assignment, parse_value
 from protocol.errors import ScenarioError
 from protocol.scenario import Scenario, load_scenario
+from ugv_planner.registry import make_planner
 
 ROOT = Path(__file__).resolve().parents[3]
 PAPER = ROOT / "compose" / "scenarios" / "paper.toml"
@@ -57,13 +58,15 @@ def test_parse_assignment_rejects_missing_key_or_sign(text: str) -> None:
 
 
 def test_apply_overrides_sets_fields_and_seed(paper: Scenario) -> None:
-    s = apply_overrides(paper, ["obstacles.count=8", "planner.name=straight",
-                                "planner.critical_radius=4", "waypoints=[[5.0, 5.0], [9, 1]]"],
-                        seed=42)
+    s = apply_overrides(paper, ["obstacles.count=8", "planner.speed=1",
+                                "planner.params.critical_radius=4",
+                                "waypoints=[[5.0, 5.0], [9, 1]]"], seed=42)
     assert s.obstacles.count == 8
-    assert s.planner.name == "straight"
-    assert s.planner.critical_radius == 4.0
-    assert type(s.planner.critical_radius) is float
+    assert (s.planner.speed, type(s.planner.speed)) == (1.0, float)
+    # a plug-in's params are typed when the plug-in builds them
+    assert s.planner.params["critical_radius"] == 4
+    built = make_planner(s)._params.critical_radius  # type: ignore[attr-defined]
+    assert (built, type(built)) == (4.0, float)
     assert s.waypoints == ((5.0, 5.0), (9.0, 1.0))
     assert s.seed == 42
     assert s.map == paper.map
@@ -87,11 +90,12 @@ def test_apply_overrides_does_not_change_the_input(paper: Scenario) -> None:
 
 
 @pytest.mark.parametrize(("assignment", "pattern"), [
-    ("planner.critcal_radius=4", r"planner\.critcal_radius: unknown key.*'critical_radius'"),
+    ("planner.critcal_radius=4", r"planner\.critcal_radius: unknown key.*speed"),
+    ("planner.critical_radius=4", r"planner\.critical_radius: moved to "
+                                  r"planner\.params\.critical_radius"),
     ("planer.speed=1", r"planer: not a table.*'planner'"),
     ("obstacles.count=many", r"obstacles\.count: expected an integer"),
     ("obstacles.count=-1", r"obstacles\.count"),
-    ("planner.critical_radius=0.1", r"planner\.critical_radius.*ugv\.radius"),
 ])
 def test_apply_overrides_bad_input_names_the_key(paper: Scenario, assignment: str,
                                                  pattern: str) -> None:

@@ -50,7 +50,7 @@ def tracks(tick: int) -> TrackList:
 
 
 def plan(tick: int) -> PlanState:
-    return PlanState(tick, tick * 0.1, T0 + tick * DT_NS + 2000, case=2,
+    return PlanState(tick=tick, t=tick * 0.1, stamp_ns=T0 + tick * DT_NS + 2000, case=2,
                      most_critical_obstacle=1, intermediate_target=(0.5 * tick * 0.1 + 1.0, 0.0))
 
 

@@ -27,12 +27,12 @@ def png_size(path: Path) -> tuple[int, int]:
 
 def row(count: int, r_ca: float, outcome: str, time: float = 7.5, length: float = 14.0,
         sep: float = 0.1) -> dict[str, str]:
-    return {"seed": "1", "obstacles.count": str(count), "planner.critical_radius": str(r_ca),
+    return {"seed": "1", "obstacles.count": str(count), "planner.params.critical_radius": str(r_ca),
             "outcome": outcome, "time": str(time), "path_length": str(length),
             "min_separation": str(sep)}
 
 
-KEYS = ["obstacles.count", "planner.critical_radius"]
+KEYS = ["obstacles.count", "planner.params.critical_radius"]
 
 
 # ---------------------------------------------------------------- Wilson interval
@@ -133,7 +133,7 @@ def test_write_summary_round_trips(tmp_path: Path) -> None:
 def test_format_table_has_a_header_a_rule_and_one_line_per_cell() -> None:
     lines = format_table(summarise(sample_rows(), KEYS), KEYS).splitlines()
     assert len(lines) == 2 + 2
-    assert lines[0].startswith("| obstacles.count | planner.critical_radius | n |")
+    assert lines[0].startswith("| obstacles.count | planner.params.critical_radius | n |")
     assert lines[1] == "|" + "---|" * 6
     lo, hi = wilson_interval(3, 4)
     assert lines[2] == f"| 1 | 3.0 | 4 | 0.750 [{lo:.3f}, {hi:.3f}] | 0.250 | 0.000 |"

@@ -30,7 +30,7 @@ def paper() -> Scenario:
 
 
 def small_grid() -> Grid:
-    return Grid((("obstacles.count", (1, 3)), ("planner.critical_radius", (3.0,))))
+    return Grid((("obstacles.count", (1, 3)), ("planner.params.critical_radius", (3.0,))))
 
 
 def read_rows(path: Path) -> list[dict[str, str]]:
@@ -120,8 +120,8 @@ def test_bad_key_fails_before_any_episode(paper: Scenario, tmp_path: Path,
                                           monkeypatch: pytest.MonkeyPatch) -> None:
     ran: list[Scenario] = []
     monkeypatch.setattr(sweep_module, "run_episode", lambda s, record=False: ran.append(s))
-    grid = Grid((("obstacles.count", (1,)), ("planner.critcal_radius", (3.0,))))
-    with pytest.raises(ScenarioError, match=r"planner\.critcal_radius.*critical_radius"):
+    grid = Grid((("obstacles.count", (1,)), ("planner.params.critcal_radius", (3.0,))))
+    with pytest.raises(ScenarioError, match=r"planner\.params\.critcal_radius.*critical_radius"):
         run_sweep(paper, grid, 2, tmp_path, workers=1)
     assert ran == []
     assert not (tmp_path / "episodes.csv").exists()
@@ -144,7 +144,7 @@ def test_csv_has_one_row_per_episode_with_its_figures(paper: Scenario, tmp_path:
     on_disk = read_rows(tmp_path / "episodes.csv")
     assert on_disk == rows
     assert len(rows) == 2 * 3
-    for column in ("seed", "trial", "obstacles.count", "planner.critical_radius", "outcome",
+    for column in ("seed", "trial", "obstacles.count", "planner.params.critical_radius", "outcome",
                    "time", "path_length", "min_separation"):
         assert column in rows[0]
     assert {r["outcome"] for r in rows} <= {"success", "collision", "timeout"}
@@ -156,7 +156,7 @@ def test_csv_row_matches_the_episode_run_alone(paper: Scenario, tmp_path: Path) 
     rows = run_sweep(paper, small_grid(), 2, tmp_path, workers=1)
     row = rows[3]  # obstacles.count 3, trial 1
     alone = run_episode(with_overrides(paper, {"obstacles.count": 3,
-                                               "planner.critical_radius": 3.0,
+                                               "planner.params.critical_radius": 3.0,
                                                "seed": paper.seed + 1}))
     assert row["outcome"] == alone.outcome
     assert float(row["time"]) == pytest.approx(alone.time, abs=1e-6)
@@ -282,15 +282,20 @@ def test_sweep_over_perception_mixes_tracker_and_ideal_rows(paper: Scenario,
 
 def test_paper_success_ratio_is_ahead_of_straight_in_every_cell(paper: Scenario,
                                                                 tmp_path: Path) -> None:
-    grid = Grid((("obstacles.count", (2, 5, 8)), ("planner.critical_radius", (2.0, 4.0)),
-                 ("planner.name", ("paper", "straight"))))
-    summary = summarise(run_sweep(paper, grid, 30, tmp_path, workers=2), grid.keys)
-    ratio = {(s["obstacles.count"], s["planner.critical_radius"], s["planner.name"]):
-             float(s["success"]) for s in summary}
-    assert len(ratio) == 12
+    # r_ca is the paper planner's own knob (planner.params): straight takes none
+    def ratios(scenario: Scenario, grid: Grid, out: Path) -> dict[tuple[str, ...], float]:
+        rows = summarise(run_sweep(scenario, grid, 30, out, workers=2), grid.keys)
+        return {tuple(s[k] for k in grid.keys): float(s["success"]) for s in rows}
+
+    counts = ("obstacles.count", (2, 5, 8))
+    paper_ratio = ratios(paper, Grid((counts, ("planner.params.critical_radius", (2.0, 4.0)))),
+                         tmp_path / "paper")
+    straight = ratios(with_overrides(paper, {"planner.name": "straight"}), Grid((counts,)),
+                      tmp_path / "straight")
+    assert len(paper_ratio) == 6
     for count in ("2", "5", "8"):
         for radius in ("2.0", "4.0"):
-            assert ratio[(count, radius, "paper")] > ratio[(count, radius, "straight")], ratio
+            assert paper_ratio[(count, radius)] > straight[(count,)], (paper_ratio, straight)
 
 
 def test_parse_range_keeps_dashed_words_as_values() -> None:

@@ -28,22 +28,22 @@ def test_the_numeric_axis_with_most_values_is_x_even_when_obstacles_are_swept() 
     assert figure_name("sensor.latency") == "success-vs-sensor-latency.png"
     assert figure_name("obstacles.count") == "fig5.png"
     fig5 = [r for n in ("1", "2", "3") for rca in ("2.0", "3.0")
-            for r in cell("sc", **{"obstacles.count": n, "planner.critical_radius": rca})]
-    assert x_axis(summarise(fig5, ["obstacles.count", "planner.critical_radius"]),
-                  ["obstacles.count", "planner.critical_radius"]) == "obstacles.count"
+            for r in cell("sc", **{"obstacles.count": n, "planner.params.critical_radius": rca})]
+    assert x_axis(summarise(fig5, ["obstacles.count", "planner.params.critical_radius"]),
+                  ["obstacles.count", "planner.params.critical_radius"]) == "obstacles.count"
 
 
 def test_equal_results_of_unequal_settings_keep_every_value_in_the_label() -> None:
-    keys = ["obstacles.count", "planner.name", "planner.critical_radius"]
+    keys = ["obstacles.count", "planner.name", "planner.params.critical_radius"]
     rows = []
     for n in ("1", "2"):
         for rca in ("2.0", "3.0"):
             rows += cell("ss", **{"obstacles.count": n, "planner.name": "paper",
-                                  "planner.critical_radius": rca})
+                                  "planner.params.critical_radius": rca})
             rows += cell("sc", **{"obstacles.count": n, "planner.name": "straight",
-                                  "planner.critical_radius": rca})
+                                  "planner.params.critical_radius": rca})
     lines = _lines(summarise(rows, keys), "obstacles.count",
-                   ["planner.name", "planner.critical_radius"], [])
+                   ["planner.name", "planner.params.critical_radius"], [])
     labels = [label for label, _ in lines]
     assert labels == ["planner paper, r_ca 2.0/3.0 m (identical)",
                       "planner straight, r_ca 2.0/3.0 m (identical)"]

@@ -58,7 +58,7 @@ def overrides(draw: st.DrawFn) -> dict[str, Any]:
                              max_size=20)),
         "obstacles.count": draw(st.integers(0, 50)),
         "planner.name": draw(st.sampled_from(["paper", "straight"])),
-        "planner.critical_radius": draw(st.floats(0.25, 1e6, allow_nan=False)),
+        "planner.params.critical_radius": draw(st.floats(0.25, 1e6, allow_nan=False)),
         # the tracker uses the noise, and sees the whole critical area
         "sensor.perception": "tracker",
         "sensor.sensing_radius": 1e6,
@@ -80,7 +80,7 @@ def test_with_overrides_variants_round_trip(base: Path, changes: dict[str, Any])
     scenario = with_overrides(loaded, changes)
     again = parse_scenario(scenario_to_toml(scenario))
     assert again == scenario
-    assert again.planner.critical_radius == changes["planner.critical_radius"]
+    assert again.planner.params["critical_radius"] == changes["planner.params.critical_radius"]
     assert again.name == changes["name"]
 
 

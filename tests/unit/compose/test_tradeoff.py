@@ -22,19 +22,20 @@ def _rows() -> list[dict[str, str]]:
             (1, 0.25, "true", "SSCC", 7.0), (2, 0.25, "true", "SCCC", 9.0),
             (1, 0.5, "true", "SSSC", 7.2), (2, 0.5, "true", "CCCC", 0.0)):
         for o in outcomes:
-            rows.append({"obstacles.count": str(count), "planner.safe_zone_distance": str(d_sz),
-                         "planner.hold_targets": hold,
+            rows.append({"obstacles.count": str(count),
+                         "planner.params.safe_zone_distance": str(d_sz),
+                         "planner.params.hold_targets": hold,
                          "outcome": "success" if o == "S" else "collision",
                          "time": str(time), "path_length": "14.2", "min_separation": "0.6"})
     return rows
 
 
-KEYS = ["obstacles.count", "planner.safe_zone_distance", "planner.hold_targets"]
+KEYS = ["obstacles.count", "planner.params.safe_zone_distance", "planner.params.hold_targets"]
 
 
 def test_points_average_each_cell_equally() -> None:
-    points = tradeoff(summarise(_rows(), KEYS), "planner.safe_zone_distance",
-                      "planner.hold_targets")
+    points = tradeoff(summarise(_rows(), KEYS), "planner.params.safe_zone_distance",
+                      "planner.params.hold_targets")
     found = {(p.series, p.value): p for p in points}
     assert [(p.series, p.value) for p in points] == [
         ("false", "0.25"), ("false", "0.5"), ("true", "0.25"), ("true", "0.5")]
@@ -48,17 +49,18 @@ def test_points_average_each_cell_equally() -> None:
 
 def test_no_success_at_all_gives_nan_time() -> None:
     rows = [r for r in _rows() if r["obstacles.count"] == "2"
-            and r["planner.hold_targets"] == "true" and r["planner.safe_zone_distance"] == "0.5"]
-    (point,) = tradeoff(summarise(rows, KEYS), "planner.safe_zone_distance")
+            and r["planner.params.hold_targets"] == "true"
+            and r["planner.params.safe_zone_distance"] == "0.5"]
+    (point,) = tradeoff(summarise(rows, KEYS), "planner.params.safe_zone_distance")
     assert point.success == 0.0
     assert math.isnan(point.time)
 
 
 def test_table_has_a_column_pair_per_set() -> None:
-    points = tradeoff(summarise(_rows(), KEYS), "planner.safe_zone_distance",
-                      "planner.hold_targets")
+    points = tradeoff(summarise(_rows(), KEYS), "planner.params.safe_zone_distance",
+                      "planner.params.hold_targets")
     table = format_tradeoff([("tuning", points), ("held-out", points[:2])],
-                            "planner.safe_zone_distance", "planner.hold_targets")
+                            "planner.params.safe_zone_distance", "planner.params.hold_targets")
     lines = table.splitlines()
     assert "success tuning (%)" in lines[0]
     assert "time held-out (s)" in lines[0]
@@ -78,8 +80,8 @@ def test_cli_prints_the_table_and_draws(tmp_path: Path, capsys: pytest.CaptureFi
     write_summary(path, summarise(_rows(), KEYS))
     assert len(read_summary(path)) == 8
     png = tmp_path / "tradeoff.png"
-    code = main(["tradeoff", str(path), "--vary", "planner.safe_zone_distance",
-                 "--series", "planner.hold_targets", "--plot", str(png)])
+    code = main(["tradeoff", str(path), "--vary", "planner.params.safe_zone_distance",
+                 "--series", "planner.params.hold_targets", "--plot", str(png)])
     assert code == 0
     out = capsys.readouterr().out
     assert "| true | 0.5 | 37.5 | 7.20 |" in out

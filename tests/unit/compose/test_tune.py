@@ -30,22 +30,22 @@ def paper() -> Scenario:
 
 
 def test_ranges_take_the_fields_type(paper: Scenario) -> None:
-    assert parse_param("planner.critical_radius=1:6", paper) == ParamSpace(
-        "planner.critical_radius", "float", 1.0, 6.0)
+    assert parse_param("planner.params.critical_radius=1:6", paper) == ParamSpace(
+        "planner.params.critical_radius", "float", 1.0, 6.0)
     assert parse_param("obstacles.count=2:8", paper).kind == "int"
     assert parse_param("planner.speed=0.5:2:log", paper).log
-    space = parse_param("planner.case_2_side=target,away", paper)
+    space = parse_param("planner.params.case_2_side=target,away", paper)
     assert (space.kind, space.choices) == ("categorical", ("target", "away"))
 
 
 @pytest.mark.parametrize(("text", "message"), [
-    ("planner.critical_radiu=1:6", "did you mean 'critical_radius'"),
-    ("planner.critical_radius=6:1", "LO < HI"),
+    ("planner.params.critical_radiu=1:6", "did you mean 'critical_radius'"),
+    ("planner.params.critical_radius=6:1", "LO < HI"),
     ("planner.speed=0:2:log", "LO > 0"),
-    ("planner.safe_zone_distance=0.01:1", "safe_zone_distance"),  # below r_robot / 2
-    ("planner.case_2_side=target,sideways", "'sideways' is not one of"),
-    ("planner.critical_radius", "expected KEY=LO:HI"),
-    ("planner.case_2_side=away", "at least two choices"),
+    ("planner.params.safe_zone_distance=0.01:1", "safe_zone_distance"),  # below r_robot / 2
+    ("planner.params.case_2_side=target,sideways", "'sideways' is not one of"),
+    ("planner.params.critical_radius", "expected KEY=LO:HI"),
+    ("planner.params.case_2_side=away", "at least two choices"),
 ])
 def test_bad_params_name_the_key(paper: Scenario, text: str, message: str) -> None:
     with pytest.raises(ScenarioError, match=message):
@@ -79,17 +79,26 @@ def test_aggregate_pools_the_episodes() -> None:
 
 
 def test_overlay_reads_back_onto_the_scenario(paper: Scenario) -> None:
-    settings: dict[str, Any] = {"planner.critical_radius": 2.5, "planner.case_2_side": "away",
-                                "obstacles.count": 7, "planner.hold_targets": True}
+    settings: dict[str, Any] = {"planner.params.critical_radius": 2.5,
+                                "planner.params.case_2_side": "away",
+                                "obstacles.count": 7, "planner.params.hold_targets": True}
     data = tomllib.loads(overlay_toml(settings, header="a study\nof two lines"))
-    flat = {f"{table}.{k}": v for table, values in data.items() for k, v in values.items()}
+
+    def flatten(node: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for k, v in node.items():
+            out.update(flatten(v, f"{prefix}{k}.") if isinstance(v, dict) else {prefix + k: v})
+        return out
+
+    flat = flatten(data)
     assert flat == settings
-    assert with_overrides(paper, flat).planner.case_2_side == "away"
+    assert with_overrides(paper, flat).planner.params["case_2_side"] == "away"
 
 
 def _tune(out: Path, trials: int) -> int:
     return main(["tune", str(PAPER), "--obstacles", "4", "--param",
-                 "planner.critical_radius=1.5:5", "--param", "planner.case_2_side=target,away",
+                 "planner.params.critical_radius=1.5:5", "--param",
+                 "planner.params.case_2_side=target,away",
                  "--trials", str(trials), "--episodes", "4", "--eval-episodes", "4",
                  "--workers", "1", "--out", str(out)])
 
@@ -104,8 +113,8 @@ def test_tiny_study_resumes_writes_the_overlay_and_evaluates(
     with (out / "trials.csv").open() as f:
         trials = list(csv.DictReader(f))
     assert [t["trial"] for t in trials] == ["0", "1", "2"]
-    assert len({t["planner.critical_radius"] for t in trials}) == 3  # no repeated start
-    best = tomllib.loads((out / "best.toml").read_text())["planner"]
+    assert len({t["planner.params.critical_radius"] for t in trials}) == 3  # no repeated start
+    best = tomllib.loads((out / "best.toml").read_text())["planner"]["params"]
     assert 1.5 <= best["critical_radius"] <= 5.0
     assert best["case_2_side"] in ("target", "away")
     with (out / "evaluation.csv").open() as f:
@@ -113,7 +122,7 @@ def test_tiny_study_resumes_writes_the_overlay_and_evaluates(
     assert [(r["settings"], r["seeds"]) for r in evaluation] == [
         ("default", "tuning (100001+)"), ("default", "held-out (200001+)"),
         ("tuned", "tuning (100001+)"), ("tuned", "held-out (200001+)")]
-    assert evaluation[0]["value:planner.critical_radius"] == "3.0"
+    assert evaluation[0]["value:planner.params.critical_radius"] == "3.0"
     assert "| tuned | held-out (200001+) | 4 |" in captured.out
 
 
@@ -121,7 +130,8 @@ def test_changed_ranges_on_a_stored_study_are_one_line(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "tune"
     assert _tune(out, 1) == 0
-    code = main(["tune", str(PAPER), "--param", "planner.critical_radius=1:2", "--trials", "2",
+    code = main(["tune", str(PAPER), "--param", "planner.params.critical_radius=1:2",
+                 "--trials", "2",
                  "--episodes", "2", "--eval-episodes", "0", "--workers", "1", "--out", str(out)])
     assert code == 2
     assert "was made with other --param ranges" in capsys.readouterr().err

@@ -89,7 +89,7 @@ SAMPLES: dict[type[Any], Any] = {
     WorldEvent: WorldEvent(30, 3.0, 5, EventKind.COLLISION, obstacle_id=3, distance=0.45),
     TrackList: TrackList(12, 1.2, 99, (_track(7), _track(8, TrackStatus.TENTATIVE)),
                          source_tick=11, source_stamp_ns=98, source_t=1.1),
-    PlanState: PlanState(12, 1.2, 99, case=3, most_critical_obstacle=7,
+    PlanState: PlanState(tick=12, t=1.2, stamp_ns=99, case=3, most_critical_obstacle=7,
                          intermediate_target=(4.5, 5.5), waypoint_index=0, vx=1.4, vy=1.4),
 }
 
@@ -169,7 +169,7 @@ def test_every_track_status_round_trips(status: TrackStatus) -> None:
 
 @pytest.mark.parametrize("target", [(), (4.5, 5.5)], ids=["without", "with"])
 def test_plan_state_intermediate_target_round_trips(target: tuple[float, ...]) -> None:
-    plan = PlanState(5, 0.5, 6, case=2, intermediate_target=target)
+    plan = PlanState(tick=5, t=0.5, stamp_ns=6, case=2, intermediate_target=target)
     assert decode(encode(plan), PlanState).intermediate_target == target
 
 
@@ -190,10 +190,11 @@ def test_an_integer_is_accepted_for_a_float_field() -> None:
 
 
 def test_numpy_scalars_encode_as_plain_numbers() -> None:
-    plan = PlanState(np.int64(5), np.float64(0.5), np.int64(6), case=np.int32(2),  # type: ignore[arg-type]
+    plan = PlanState(tick=np.int64(5), t=np.float64(0.5),  # type: ignore[arg-type]
+                     stamp_ns=np.int64(6), case=np.int32(2),  # type: ignore[arg-type]
                      vx=np.float32(1.5), vy=np.float64(-2.0))  # type: ignore[arg-type]
     decoded = decode(encode(plan), PlanState)
-    assert decoded == PlanState(5, 0.5, 6, case=2, vx=1.5, vy=-2.0)
+    assert decoded == PlanState(tick=5, t=0.5, stamp_ns=6, case=2, vx=1.5, vy=-2.0)
     assert type(decoded.tick) is int
     assert type(decoded.vx) is float
 

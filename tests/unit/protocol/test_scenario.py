@@ -88,8 +88,7 @@ def test_defaults_are_the_papers() -> None:
     assert s.ugv.max_acceleration == s.obstacles.max_acceleration == 2.0  # A
     assert s.map.dt == 0.1
     assert s.ugv.radius == s.obstacles.radius == 0.25
-    assert s.planner.critical_radius == 3.0                          # r_ca
-    assert s.planner.safe_zone_distance >= s.ugv.radius / 2          # d_sz >= r_robot / 2
+    assert s.planner.params == {}              # the paper planner's defaults: r_ca = 3 m
 
 
 def test_empty_toml_and_empty_dict_give_the_defaults() -> None:
@@ -103,7 +102,7 @@ def test_empty_toml_and_empty_dict_give_the_defaults() -> None:
     ("sede = 1", "sede", "seed"),
     ("waypoint = [[1.0, 1.0]]", "waypoint", "waypoints"),
     ("[plannr]\nspeed = 1.0", "plannr", "planner"),
-    ("[planner]\ncritical_radus = 3.0", "planner.critical_radus", "critical_radius"),
+    ("[planner]\nsped = 3.0", "planner.sped", "speed"),
     ("[map]\nwidht = 10.0", "map.widht", "width"),
     ("[tracker]\nconfirm_hit = 3", "tracker.confirm_hit", "confirm_hits"),
     ("[sensor]\nlatncy = 0.1", "sensor.latncy", "latency"),
@@ -190,10 +189,7 @@ OUT_OF_RANGE = [
     ("obstacles.segment_duration", [0.0, 1.0]),
     ("obstacles.start_clearance", -0.1),
     ("uav.altitude", 0.0),
-    ("planner.critical_radius", 0.1),
-    ("planner.safe_zone_distance", 0.1),
     ("planner.speed", 0.0),
-    ("planner.static_speed", -0.01),
     ("sensor.sensing_radius", 0.0),
     ("sensor.field_of_view", 4.0),
     ("sensor.detection_probability", 1.5),
@@ -224,13 +220,11 @@ def test_waypoint_outside_the_map_is_named_by_index() -> None:
 
 
 def test_out_of_range_in_toml_names_the_key() -> None:
-    assert _error("[planner]\ncritical_radius = 0.2").startswith("planner.critical_radius:")
+    assert _error("[planner]\nspeed = -0.2").startswith("planner.speed:")
 
 
 @pytest.mark.parametrize(("key", "value"), [
     ("map.dt", 1.0),
-    ("planner.critical_radius", 0.25),
-    ("planner.safe_zone_distance", 0.125),
     ("sensor.detection_probability", 0.0),
     ("sensor.detection_probability", 1.0),
     ("tracker.confirm_hits", 5),
@@ -285,7 +279,7 @@ def test_file_that_is_not_utf8_raises_scenario_error(tmp_path: Path) -> None:
 
 overrides = st.fixed_dictionaries({
     "seed": st.integers(min_value=0, max_value=2**32 - 1),
-    "planner.critical_radius": st.floats(min_value=0.25, max_value=10.0),
+    "planner.params.critical_radius": st.floats(min_value=0.25, max_value=10.0),
     "planner.speed": st.floats(min_value=0.01, max_value=5.0),
     "obstacles.count": st.integers(min_value=0, max_value=10_000),
     "map.dt": st.floats(min_value=1e-3, max_value=1.0),
@@ -300,7 +294,7 @@ overrides = st.fixed_dictionaries({
 def test_to_dict_from_dict_round_trip(values: dict[str, Any]) -> None:
     scenario = with_overrides(Scenario(), values)
     assert from_dict(to_dict(scenario)) == scenario
-    assert scenario.planner.critical_radius == values["planner.critical_radius"]
+    assert scenario.planner.params["critical_radius"] == values["planner.params.critical_radius"]
     assert scenario.obstacles.count == values["obstacles.count"]
 
 
@@ -321,16 +315,16 @@ def test_to_dict_is_plain_data() -> None:
 
     data = to_dict(load_scenario(SCENARIO_DIR / "patrol.toml"))
     assert plain(data)
-    assert data["planner"]["critical_radius"] == 3.0
+    assert data["planner"]["speed"] == 2.0
 
 
 # ------------------------------------------------------------------ with_overrides
 
 def test_with_overrides_returns_a_copy() -> None:
     base = Scenario()
-    changed = with_overrides(base, {"planner.critical_radius": 4.0, "seed": 9})
-    assert (changed.planner.critical_radius, changed.seed) == (4.0, 9)
-    assert (base.planner.critical_radius, base.seed) == (3.0, 0)
+    changed = with_overrides(base, {"planner.speed": 1.5, "seed": 9})
+    assert (changed.planner.speed, changed.seed) == (1.5, 9)
+    assert (base.planner.speed, base.seed) == (2.0, 0)
     assert changed.map == base.map
 
 
@@ -341,7 +335,7 @@ def test_with_overrides_can_replace_a_whole_table() -> None:
 
 
 @pytest.mark.parametrize(("key", "suggestion"), [
-    ("planner.critical_radis", "critical_radius"),
+    ("planner.sped", "speed"),
     ("sed", "seed"),
     ("timing.lockstep_timout", "lockstep_timeout"),
 ])
@@ -353,7 +347,7 @@ def test_with_overrides_unknown_key_gives_the_hint(key: str, suggestion: str) ->
 
 def test_with_overrides_unknown_table_gives_the_hint() -> None:
     """with_overrides says "did you mean" for a table that is not in the scenario."""
-    message = _override_error({"plannr.critical_radius": 4.0})
+    message = _override_error({"plannr.speed": 4.0})
     assert "plannr" in message
     assert "did you mean 'planner'" in message
 
@@ -363,8 +357,7 @@ def test_with_overrides_below_a_value_is_rejected() -> None:
 
 
 def test_with_overrides_checks_the_type() -> None:
-    assert _override_error({"planner.critical_radius": "big"}).startswith(
-        "planner.critical_radius:")
+    assert _override_error({"planner.speed": "big"}).startswith("planner.speed:")
 
 
 # ------------------------------------------------------------------ timeout, path_length
@@ -389,15 +382,6 @@ def test_timeout_scales_with_timeout_per_metre() -> None:
 
 # ------------------------------------------------------------------ cross-field checks
 
-def test_latency_compensation_needs_the_state_input() -> None:
-    message = _override_error({"planner.latency_compensation": True,
-                               "planner.track_input": "measured"})
-    assert message.startswith("planner.latency_compensation: True")
-    assert 'planner.track_input = "state"' in message
-    ok = with_overrides(Scenario(), {"planner.latency_compensation": True})
-    assert ok.planner.latency_compensation
-
-
 @pytest.mark.parametrize(("key", "value"), [
     ("sensor.latency", 0.2), ("sensor.position_noise", 0.2), ("sensor.radius_noise", 0.1),
     ("sensor.detection_probability", 0.5), ("sensor.clutter_rate", 2.0)])
@@ -414,11 +398,3 @@ def test_ideal_perception_accepts_the_sensor_settings_it_does_not_model() -> Non
     assert ideal.sensor.perception == "ideal"
 
 
-def test_critical_radius_beyond_the_tracker_footprint_is_an_error_naming_both_keys() -> None:
-    wide = {"sensor.perception": "tracker", "planner.critical_radius": 9.0}
-    message = _override_error(wide)
-    assert message.startswith("planner.critical_radius: 9.0 must be <= sensor.sensing_radius")
-    assert with_overrides(Scenario(), {**wide, "sensor.sensing_radius": 9.0})
-    # the truth is seen everywhere, and the camera footprint has no sensing radius
-    assert with_overrides(Scenario(), {"planner.critical_radius": 9.0})
-    assert with_overrides(Scenario(), {**wide, "sensor.footprint": "camera"})

@@ -10,7 +10,6 @@ from typing import Any
 import pytest
 
 from protocol.messages import PlanState, VelocityCommand
-from protocol.scenario import PlannerConfig
 from ugv_planner import PaperPlanner
 from ugv_planner.cases import (
     Case,
@@ -23,6 +22,7 @@ from ugv_planner.cases import (
 from ugv_planner.critical import make_path
 from ugv_planner.geometry import intermediate_targets
 from ugv_planner.memory import Observation
+from ugv_planner.paper_params import PaperParams
 
 TARGET = (10.0, -0.5)  # the conftest's default waypoint: region II is x >= 0, y <= 0
 DT = 0.1
@@ -36,7 +36,7 @@ R_OSZ = 0.25 + D_SZ
 
 def _planner(approach: str = "intended", track_input: str = "state",
              target: tuple[float, float] = TARGET) -> PaperPlanner:
-    config = dataclasses.replace(PlannerConfig(), approach=approach, track_input=track_input,
+    config = dataclasses.replace(PaperParams(), approach=approach, track_input=track_input,
                                  safe_zone_distance=D_SZ)
     return PaperPlanner(config, [target], 0.2)
 
@@ -200,7 +200,7 @@ def test_collision_estimate_linear_crossing() -> None:
 
 def test_classify_static_versus_moving_on_path() -> None:
     path = make_path((0.0, 0.0), (10.0, -1.0), 2.0)
-    config = PlannerConfig()
+    config = PaperParams()
     static = _history([(3.0, 0.05)] * 4)
     assert classify(static, path, config, 0.3) is Case.CASE_3
     moving = _history([(3.0, 0.35 - 0.1 * k) for k in range(4)], velocity=(0.0, -1.0))

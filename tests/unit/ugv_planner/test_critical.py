@@ -7,7 +7,6 @@ import math
 
 import pytest
 
-from protocol.scenario import PlannerConfig
 from ugv_planner.critical import (
     in_critical_area,
     is_approaching,
@@ -20,6 +19,7 @@ from ugv_planner.critical import (
     safe_zone_radius,
 )
 from ugv_planner.memory import Observation
+from ugv_planner.paper_params import PaperParams
 
 PATH = make_path((0.0, 0.0), (10.0, 0.0), 2.0)
 
@@ -81,7 +81,7 @@ def test_static_threshold() -> None:
 
 
 def test_most_critical_is_nearest_qualifying_obstacle() -> None:
-    config = PlannerConfig()
+    config = PaperParams()
     near_receding = _history([(1.0 + 0.2 * k, 0.1) for k in range(4)], velocity=(2.0, 0.0))
     near = _history([(2.0, 0.1)] * 4)
     far = _history([(2.5, -0.1)] * 4)
@@ -95,7 +95,7 @@ def test_most_critical_is_nearest_qualifying_obstacle() -> None:
 
 
 def test_most_critical_tie_goes_to_smaller_id() -> None:
-    config = dataclasses.replace(PlannerConfig(), approach="literal")
+    config = dataclasses.replace(PaperParams(), approach="literal")
     a = _history([(2.0, 0.1)] * 4, robots=[(-0.3 + 0.1 * k, 0.0) for k in range(4)])
     b = _history([(2.0, -0.1)] * 4, robots=[(-0.3 + 0.1 * k, 0.0) for k in range(4)])
     for memory in ({8: a, 5: b}, {5: b, 8: a}):

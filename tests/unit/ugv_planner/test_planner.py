@@ -17,9 +17,10 @@ from protocol.messages import (
     VehicleState,
     VelocityCommand,
 )
-from protocol.scenario import PlannerConfig, Scenario
+from protocol.scenario import Scenario
 from ugv_planner import PaperPlanner, StraightPlanner, make_planner
 from ugv_planner.geometry import intermediate_targets
+from ugv_planner.paper_params import PaperParams
 
 TARGET = (10.0, -0.5)  # the conftest's default waypoint: region II is x >= 0, y <= 0
 DT = 0.1
@@ -35,7 +36,7 @@ def obstacle(mover: MoverFactory) -> Any:
 
 def _planner(waypoints: list[tuple[float, float]] | None = None,
              hold_targets: bool = False) -> PaperPlanner:
-    config = PlannerConfig(safe_zone_distance=0.25, hold_targets=hold_targets)
+    config = PaperParams(safe_zone_distance=0.25, hold_targets=hold_targets)
     return PaperPlanner(config, waypoints or [TARGET], 0.2)
 
 
@@ -147,14 +148,14 @@ def _episode(planner: PaperPlanner) -> list[object]:
 
 
 def test_deterministic_bit_for_bit() -> None:
-    first = _episode(PaperPlanner(PlannerConfig(), [(10.0, 10.0)], 0.2))
-    second = _episode(PaperPlanner(PlannerConfig(), [(10.0, 10.0)], 0.2))
+    first = _episode(PaperPlanner(PaperParams(), [(10.0, 10.0)], 0.2))
+    second = _episode(PaperPlanner(PaperParams(), [(10.0, 10.0)], 0.2))
     assert first == second
     assert {s.case for _, s in first} - {1} != set()  # it did have to react
 
 
 def test_straight_planner_ignores_obstacles(mover: MoverFactory) -> None:
-    planner = StraightPlanner(PlannerConfig(), [(3.0, 4.0)], 0.2)
+    planner = StraightPlanner(2.0, [(3.0, 4.0)], 0.2)
     command, state = _frame(planner, 0, (0.0, 0.0), [mover(1, (0.6, 0.8))])
     assert (command.vx, command.vy) == pytest.approx((1.2, 1.6))
     assert (state.case, state.most_critical_obstacle, state.intermediate_target) == (0, -1, ())
@@ -173,7 +174,7 @@ def test_make_planner_chooses_by_name() -> None:
 def test_observations_are_stamped_with_the_sensor_frame_not_the_publication() -> None:
     """A 5 Hz sensor republishes each list on the next 10 Hz frame: the memory must not
     store the repeat as a new observation (a staircase for the cubic extrapolation)."""
-    planner = PaperPlanner(PlannerConfig(), [TARGET], 0.2)
+    planner = PaperPlanner(PaperParams(), [TARGET], 0.2)
     for tick in range(8):
         source = tick - tick % 2  # sensor frames on even ticks, repeated on odd ones
         x = 2.0 - 0.05 * source
@@ -184,7 +185,7 @@ def test_observations_are_stamped_with_the_sensor_frame_not_the_publication() ->
     history = planner.state.memory[7]
     assert [round(o.t, 9) for o in history] == [0.0, 0.2, 0.4, 0.6]
     assert [o.x for o in history] == pytest.approx([2.0, 1.9, 1.8, 1.7])
-    fresh = PaperPlanner(PlannerConfig(), [TARGET], 0.2)  # no source_t: the list is fresh
+    fresh = PaperPlanner(PaperParams(), [TARGET], 0.2)  # no source_t: the list is fresh
     fresh.plan(TrackList(3, 0.3, 0, (Track(7, 2.0, 0.8, 0, 0, (0.0,) * 16, 0.25),)),
                VehicleState(0.0, 0.0), 3, 0.3)
     assert fresh.state.memory[7][-1].t == 0.3
@@ -195,10 +196,10 @@ def test_latency_compensation_predicts_tracks_to_now() -> None:
     (the paper), they enter as they are, stamped with their sensor frame."""
     track = Track(4, 2.0, 0.5, -1.0, 0.5, (0.0,) * 16, 0.25)
     late = TrackList(10, 1.0, 0, (track,), source_tick=7, source_t=7 * DT)
-    on = PaperPlanner(PlannerConfig(latency_compensation=True), [TARGET], 0.2)
+    on = PaperPlanner(PaperParams(latency_compensation=True), [TARGET], 0.2)
     on.plan(late, VehicleState(0.0, 0.0), 10, 1.0)
     seen = on.state.memory[4][-1]
     assert (seen.t, seen.x, seen.y) == pytest.approx((1.0, 1.7, 0.65))
-    off = PaperPlanner(PlannerConfig(), [TARGET], 0.2)
+    off = PaperPlanner(PaperParams(), [TARGET], 0.2)
     off.plan(late, VehicleState(0.0, 0.0), 10, 1.0)
     assert (off.state.memory[4][-1].t, off.state.memory[4][-1].x) == pytest.approx((0.7, 2.0))

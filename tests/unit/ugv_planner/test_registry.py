@@ -15,7 +15,8 @@ from protocol.errors import ScenarioError
 from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
 from protocol.scenario import Scenario, with_overrides
 from ugv_planner import PaperPlanner, StraightPlanner
-from ugv_planner.registry import find_planner, make_planner
+from ugv_planner.planner import Capability
+from ugv_planner.registry import BUILTIN, capabilities_of, find_planner, make_planner
 
 PAPER = str(Path(__file__).resolve().parents[3] / "compose" / "scenarios" / "paper.toml")
 
@@ -37,7 +38,7 @@ class _Good:
 
     def plan(self, tracks: TrackList, ugv: VehicleState, tick: int,
              t: float) -> tuple[VelocityCommand, PlanState]:
-        return VelocityCommand(tick, t, 1.0, 0.0), PlanState(tick, t, 0, 0)
+        return VelocityCommand(tick, t, 1.0, 0.0), PlanState(tick=tick, t=t, case=0)
 
 
 class _NoPlan:
@@ -45,13 +46,22 @@ class _NoPlan:
 
 
 class _Seer(_Good):
-    privileged = True
+    capabilities = frozenset({Capability.PRIVILEGED})
+
+
+class _Sniffed(_Good):
+    privileged = True  # an attribute, not a declaration: ignored
+
+
+class _BadDeclaration(_Good):
+    capabilities = {"privileged"}
 
 
 @pytest.fixture(autouse=True)
 def fake_plugins(monkeypatch: pytest.MonkeyPatch) -> None:
     module = types.ModuleType("fake_plugins")
     module.Good, module.NoPlan, module.Seer = _Good, _NoPlan, _Seer  # type: ignore[attr-defined]
+    module.Sniffed, module.Bad = _Sniffed, _BadDeclaration  # type: ignore[attr-defined]
     monkeypatch.setitem(sys.modules, "fake_plugins", module)
 
 
@@ -81,8 +91,12 @@ def test_module_class_path_with_typed_params() -> None:
                                               r"\(did you mean 'horizon'\?\)"),
     (_named("fake_plugins:Good", horizon="far"), r"^planner\.params\.horizon: expected a number"),
     (_named("fake_plugins:Good", horizon=-1.0), r"^planner\.params\.horizon: must be > 0"),
-    (_named("paper", horizon=1.0), r"^planner\.params\.horizon: unknown key \(planner 'paper' "
-                                   r"takes no params\)"),
+    (_named("straight", horizon=1.0), r"^planner\.params\.horizon: unknown key \(planner "
+                                      r"'straight' takes no params\)"),
+    (_named("paper", horizon=1.0), r"^planner\.params\.horizon: unknown key \(known keys: "
+                                   r"critical_radius"),
+    (_named("fake_plugins:Bad"), r"^planner\.name: .*capabilities must be a frozenset of "
+                                 r"ugv_planner\.Capability"),
 ])
 def test_bad_plugin_is_one_line_naming_it(scenario: Scenario, pattern: str) -> None:
     with pytest.raises(ScenarioError, match=pattern) as info:
@@ -94,6 +108,17 @@ def test_privileged_plugin_only_where_allowed() -> None:
     with pytest.raises(ScenarioError, match="runs only in-process"):
         make_planner(_named("fake_plugins:Seer"))
     assert isinstance(make_planner(_named("fake_plugins:Seer"), privileged=True), _Seer)
+    assert capabilities_of(_Seer) == {Capability.PRIVILEGED}
+    assert capabilities_of(_Sniffed) == frozenset()
+    assert isinstance(make_planner(_named("fake_plugins:Sniffed")), _Sniffed)
+
+
+def test_builtins_declare_their_capabilities() -> None:
+    from compose.study.oracle import OraclePlanner
+
+    for name in BUILTIN:
+        assert capabilities_of(find_planner(name)) == frozenset(), name
+    assert capabilities_of(OraclePlanner) == {Capability.PRIVILEGED, Capability.SOLVABLE}
 
 
 def test_find_planner_returns_the_class() -> None:

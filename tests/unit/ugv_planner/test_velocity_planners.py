@@ -118,7 +118,7 @@ def test_sampling_rover_rollout_sets_off_anywhere_from_rest() -> None:
 def test_sampling_branches_hold_each_setpoint_then_try_every_way_on(model: str) -> None:
     scenario = with_overrides(Scenario(waypoints=((9.0, 8.0),)), {
         "planner.name": "sampling", "ugv.model": model, "planner.params.branches": 4,
-        "planner.params.rover_branches": 4})
+        "planner.params.rover.branches": 4})
     planner = make_planner(scenario)
     robot, v0, goal = np.array([1.0, 5.0]), np.array([1.0, 0.0]), np.array([9.0, 8.0])
     candidates = np.array([[2.0, 0.0], [0.0, 2.0], [-1.0, 0.0]])
@@ -155,7 +155,7 @@ def test_sampling_without_branches_holds_each_setpoint_for_the_horizon() -> None
 
 
 @pytest.mark.parametrize(("model", "key"), [("kinematic", "velocity_scale"),
-                                            ("rover", "rover_velocity_scale")])
+                                            ("rover", "rover.velocity_scale")])
 def test_sampling_predicts_a_noisy_track_on_at_its_velocity_scale(model: str, key: str) -> None:
     scenario = with_overrides(SCENARIO, {"planner.name": "sampling", "ugv.model": model,
                                          f"planner.params.{key}": 0.5})
@@ -178,7 +178,7 @@ def test_sampling_predicts_a_noisy_track_on_at_its_velocity_scale(model: str, ke
 
 def test_rover_scenarios_charge_a_noisy_track_where_its_velocity_may_take_it() -> None:
     scenario = with_overrides(SCENARIO, {"planner.name": "sampling", "ugv.model": "rover",
-                                         "planner.params.rover_scenarios": 3.0})
+                                         "planner.params.rover.scenarios": 3.0})
     planner = make_planner(scenario)
     # a noisy track at rest (σ_v = 0.5 m/s); one rollout sits on it, one 1.5 m to its +x side
     obstacles = Obstacles(np.array([[5.0, 5.0]]), np.zeros((1, 2)), np.array([0.25]),
@@ -190,7 +190,7 @@ def test_rover_scenarios_charge_a_noisy_track_where_its_velocity_may_take_it() -
     core = 0.5 + 0.35 + 0.5 * 0.3 * seen * seen
     depth = planner._scenario_depth(head, centres, core, obstacles, np.zeros((1, 2)), 0.0, 3.0)
     # the side rollout is clear of the nominal disc and reached only by the +x scenario,
-    # which moves at 0.6 (rover_velocity_scale) of 3 σ_v / √2 from now: 1/5 of its depth
+    # which moves at 0.6 (rover.velocity_scale) of 3 σ_v / √2 from now: 1/5 of its depth
     plus_x = 5.0 + 0.6 * 3.0 * 0.5 / math.sqrt(2.0) * seen[:, 0]
     expected = np.maximum(core[:, 0] - np.abs(6.5 - plus_x), 0.0) / 5.0
     assert depth[1, :, 0] == pytest.approx(expected)
@@ -207,7 +207,7 @@ def test_rover_scenarios_keep_each_track_with_its_own_predictions() -> None:
                                                                         [0.0, -0.8]]),
                           np.array([0.25, 0.4]), np.array([0.05, 0.1]), np.array([0.3, 0.6]),
                           np.array([1, 2]))
-    accel, age, c = np.array([[0.1, 0.0], [0.0, 0.2]]), 0.3, planner._p.rover_scenarios
+    accel, age, c = np.array([[0.1, 0.0], [0.0, 0.2]]), 0.3, planner._p.rover.scenarios
     k = planner._tau.size
     head = np.array([np.linspace(0, 5, k) + 4.0j, np.full(k, 6.5 + 5.0j)])
     core = np.array([[0.9, 1.2]]) + 0.1 * planner._tau[:, None]
@@ -235,7 +235,7 @@ def test_rover_scenarios_leave_ideal_tracks_alone() -> None:
     commands = []
     for c in (0.0, 3.0):
         scenario = with_overrides(SCENARIO, {"planner.name": "sampling", "ugv.model": "rover",
-                                             "planner.params.rover_scenarios": c})
+                                             "planner.params.rover.scenarios": c})
         commands.append(make_planner(scenario).plan(tracks, VehicleState(0.0, 0.0), 0, 0.0)[0])
     assert commands[0] == commands[1]
 
@@ -256,13 +256,13 @@ def test_depth_skips_only_discs_no_rollout_point_can_reach() -> None:
 def test_rover_discs_grow_by_what_an_obstacle_can_do_since_a_late_sensor_frame() -> None:
     rover = with_overrides(SCENARIO, {"planner.name": "sampling", "ugv.model": "rover"})
     planner, plain = (make_planner(rover),
-                      make_planner(with_overrides(rover, {"planner.params.rover_stale": 0.0})))
+                      make_planner(with_overrides(rover, {"planner.params.rover.stale": 0.0})))
     # a track at rest with no covariance; every rollout point just outside its largest disc
     obstacles = Obstacles(np.array([[5.0, 5.0]]), np.zeros((1, 2)), np.array([0.25]),
                           np.zeros(1), np.zeros(1), np.array([1]))
     p, k = planner._p, planner._tau.size
     seen = planner._tau + 0.3
-    disc = 0.25 + 0.25 + p.rover_margin + 0.5 * p.accel * seen * seen
+    disc = 0.25 + 0.25 + p.rover.margin + 0.5 * p.accel * seen * seen
     gap = disc[-1] + 1e-3
     roll = Rollouts(np.full((1, k), 5.0 + gap + 5.0j), None, 1)
     robot, accel = np.array([0.0, 0.0]), np.zeros((1, 2))

@@ -119,7 +119,7 @@ def test_shared_ids_move_the_same_whatever_the_count(seed: int, small: int, extr
 
 def test_motion_ignores_robot_planner_and_sensor() -> None:
     base = scenario(3)
-    other = dataclasses.replace(base, planner=PlannerConfig(critical_radius=5.0),
+    other = dataclasses.replace(base, planner=PlannerConfig(params={"critical_radius": 5.0}),
                                 sensor=SensorConfig(position_noise=0.5, clutter_rate=3.0))
     rng = np.random.default_rng(0)
     runs = []
