@@ -13,7 +13,9 @@ from ugv_planner.cases import (
 from ugv_planner.critical import RobotPath, make_path, most_critical_obstacle
 from ugv_planner.geometry import Vec, intermediate_targets
 from ugv_planner.memory import Observation, update_memory
+from ugv_planner.paper_params import PaperParams
 from ugv_planner.planner import (
+    Capability,
     Decision,
     HeldTarget,
     PaperPlanner,
@@ -26,10 +28,12 @@ from ugv_planner.registry import find_planner, make_planner
 from ugv_planner.waypoints import advance_waypoint, at_goal
 
 __all__ = [
+    "Capability",
     "Case",
     "Decision",
     "HeldTarget",
     "Observation",
+    "PaperParams",
     "PaperPlanner",
     "PaperState",
     "Planner",

@@ -34,6 +34,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "record": ("compose.cli.record", "record every message of a run to MCAP (+ .tlog)"),
     "replay": ("compose.cli.replay", "summarise (and draw) a recorded run"),
     "scenarios": ("compose.cli.scenarios", "list the built-in scenarios"),
+    "planners": ("compose.cli.planners",
+                 "list the planner plug-ins, their capabilities and params"),
     "certs": ("compose.cli.certs", "make the TLS certificates of a --secure run"),
 }
 """Subcommand -> (module with ``add_parser``, the one-line help ``cosim --help`` shows)."""

@@ -2,17 +2,21 @@
 
 The robot is pulled towards its current waypoint and pushed away from every confirmed
 track within ``influence`` (m) of it, the push growing as 1/d - 1/influence (Khatib 1986).
-It is here to show the plug-in contract (docs/planners.md), not to win: install with
-``pip install -e examples/my_planner`` and run ``--set planner.name=potential``.
+It is here to show the plug-in contract (docs/extending/planners.md), not to win: install
+with ``pip install -e examples/my_planner`` and run ``--set planner.name=potential``
+(or, uninstalled, ``--set planner.name=my_planner:PotentialFieldPlanner`` with
+``examples/my_planner`` on ``PYTHONPATH``).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 from protocol.messages import PlanState, TrackList, TrackStatus, VehicleState, VelocityCommand
 from protocol.scenario import Scenario
+from ugv_planner import Capability
 
 __all__ = ["PotentialFieldPlanner"]
 
@@ -38,6 +42,8 @@ class PotentialFieldPlanner:
     """Follows the Planner protocol: tracks + own state in, setpoint + plan record out."""
 
     Params = Params
+    capabilities: ClassVar[frozenset[Capability]] = frozenset()
+    """What it is beyond the protocol: nothing (it sees only the tracks, as it should)."""
 
     def __init__(self, scenario: Scenario, params: Params) -> None:
         self._params = params
@@ -52,8 +58,8 @@ class PotentialFieldPlanner:
         """Pull to the waypoint plus push from near tracks, at cruise speed."""
         goal = self._current_goal(ugv)
         if goal is None:
-            return VelocityCommand(tick, t, 0.0, 0.0), PlanState(tick, t, 0, 0, -1, (),
-                                                                 self._index)
+            return (VelocityCommand(tick, t, 0.0, 0.0),
+                    PlanState(tick=tick, t=t, case=0, waypoint_index=self._index))
         gx, gy = goal[0] - ugv.x, goal[1] - ugv.y
         norm = math.hypot(gx, gy) or 1.0
         fx, fy = gx / norm, gy / norm
@@ -72,7 +78,8 @@ class PotentialFieldPlanner:
         scale = self._speed / (math.hypot(fx, fy) or 1.0)
         vx, vy = fx * scale, fy * scale
         return (VelocityCommand(tick, t, vx, vy),
-                PlanState(tick, t, 0, 0, nearest, (), self._index, vx, vy))
+                PlanState(tick=tick, t=t, case=0, most_critical_obstacle=nearest,
+                          waypoint_index=self._index, vx=vx, vy=vy))
 
     def _current_goal(self, ugv: VehicleState) -> tuple[float, float] | None:
         while self._index < len(self._waypoints):
