@@ -86,3 +86,9 @@ def test_the_example_plugin_runs_an_episode_uninstalled(monkeypatch: pytest.Monk
     assert first.recording.plans == second.recording.plans
     assert {p.case for p in first.recording.plans} == {0}
     assert any(p.most_critical_obstacle >= 0 for p in first.recording.plans)
+
+
+def test_the_extending_page_shows_the_example_as_it_is() -> None:
+    page = (EXAMPLE.parents[2] / "docs" / "extending" / "planners.md").read_text()
+    block = page.split("```python\n", 1)[1].split("```", 1)[0]
+    assert block == (EXAMPLE / "__init__.py").read_text()
