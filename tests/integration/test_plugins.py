@@ -6,8 +6,10 @@ from __future__ import annotations
 
 import csv
 import importlib
+import os
 import subprocess
 import sys
+from collections.abc import Iterator
 from importlib.metadata import entry_points
 from pathlib import Path
 from typing import Any
@@ -26,15 +28,25 @@ COSIM = [sys.executable, "-m", "compose"]
 
 
 @pytest.fixture(scope="module")
-def installed() -> None:
-    """Install the example the way its README says, unless it already is."""
+def installed() -> Iterator[None]:
+    """Install the example the way its README says, unless it already is; either way the
+    entry point loads this checkout's example (first on the path, here and in the
+    processes started), not a copy installed from another checkout."""
     if not any(ep.name == "potential" for ep in entry_points(group="uav_ugv_cosim.planners")):
         done = subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "-e",
                                str(EXAMPLE)], capture_output=True, text=True, timeout=600)
         assert done.returncode == 0, done.stdout + done.stderr
-        # this interpreter started before the install: its path does not hold it yet
-        sys.path.insert(0, str(EXAMPLE))
-        importlib.invalidate_caches()
+    sys.path.insert(0, str(EXAMPLE))
+    importlib.invalidate_caches()
+    sys.modules.pop("my_planner", None)
+    before = os.environ.get("PYTHONPATH")
+    os.environ["PYTHONPATH"] = os.pathsep.join(p for p in (str(EXAMPLE), before) if p)
+    yield
+    sys.path.remove(str(EXAMPLE))
+    if before is None:
+        os.environ.pop("PYTHONPATH")
+    else:
+        os.environ["PYTHONPATH"] = before
 
 
 def _cosim(*args: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
