@@ -144,7 +144,7 @@ def test_the_legend_lists_the_footprint_only_when_it_is_in_the_picture() -> None
     assert _footprint_entries(fig) == []
     plt.close(fig)
     narrow = with_overrides(wide, {"sensor.sensing_radius": 4.0,
-                                   "planner.critical_radius": 3.0})
+                                   "planner.params.critical_radius": 3.0})
     fig = episode_figure(narrow, result.recording.truths)
     assert _footprint_entries(fig) == ["UAV footprint at closest approach"]
     plt.close(fig)

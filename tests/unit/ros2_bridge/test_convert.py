@@ -72,11 +72,11 @@ def test_track_covariance_lands_in_the_enu_position_block() -> None:
 
 
 def test_path_is_the_intermediate_target_then_the_waypoints_ahead() -> None:
-    plan = PlanState(5, 0.5, 0, case=2, intermediate_target=(3.0, 1.0), waypoint_index=1)
+    plan = PlanState(tick=5, t=0.5, case=2, intermediate_target=(3.0, 1.0), waypoint_index=1)
     path = path_of(plan, ((2.0, 2.0), (8.0, 9.0), (10.0, 10.0)))
     assert [(p.pose.position.x, p.pose.position.y) for p in path.poses] == [
         (1.0, 3.0), (9.0, 8.0), (10.0, 10.0)]
-    straight = PlanState(5, 0.5, 0, case=1, waypoint_index=2)
+    straight = PlanState(tick=5, t=0.5, case=1, waypoint_index=2)
     assert len(path_of(straight, ((2.0, 2.0), (8.0, 9.0), (10.0, 10.0))).poses) == 1
 
 
