@@ -35,6 +35,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "replay": ("compose.cli.replay", "summarise (and draw) a recorded run"),
     "scenarios": ("compose.cli.scenarios", "list the built-in scenarios"),
     "certs": ("compose.cli.certs", "make the TLS certificates of a --secure run"),
+    "report": ("compose.cli.report", "generate a results page from a study's manifest and CSVs"),
 }
 """Subcommand -> (module with ``add_parser``, the one-line help ``cosim --help`` shows)."""
 LOG_LEVELS = ["DEBUG", "INFO", "WARNING", "ERROR"]
