@@ -203,8 +203,8 @@ def _pivot(rows: list[dict[str, str]], table: Table) -> list[str]:
     for r in rows:
         cell = (key(r, table.rows), key(r, table.columns))
         if cell in cells:
-            raise CosimError(f"{table.csv}: table {table.title!r}: several rows at "
-                             f"{dict(zip(table.rows + table.columns, cell[0] + cell[1]))}; "
+            at = dict(zip(table.rows + table.columns, cell[0] + cell[1], strict=True))
+            raise CosimError(f"{table.csv}: table {table.title!r}: several rows at {at}; "
                              "narrow it with `where`")
         cells[cell] = _number(r[table.value], table.scale, table.digits)
     header = [table.row_title or " / ".join(table.rows)]
