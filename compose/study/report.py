@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import csv
 import math
+import posixpath
+import re
 import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -277,8 +279,19 @@ def render_index(studies: Sequence[tuple[str, Manifest]]) -> str:
              "them by `cosim report docs/results`.", ""]
     for name, manifest in studies:
         first = manifest.summary.strip().split("\n\n")[0].replace("\n", " ")
-        lines += [f"- [{manifest.title}]({name}/{PAGE}): {first}"]
+        lines += [f"- [{manifest.title}]({name}/{PAGE}): {_relink(first, name)}"]
     return "\n".join(lines) + "\n"
+
+
+def _relink(text: str, folder: str) -> str:
+    """A study's prose as seen from the folder above it: its relative links re-rooted."""
+    def move(match: re.Match[str]) -> str:
+        target = match.group(1)
+        if "://" in target or target.startswith("#"):
+            return match.group(0)
+        return f"]({posixpath.normpath(posixpath.join(folder, target))})"
+
+    return re.sub(r"\]\(([^)\s]+)\)", move, text)
 
 
 def _pages(root: Path) -> dict[Path, str]:

@@ -1,0 +1,70 @@
+site_name: uav-ugv-cosim
+site_description: Zenoh-connected UAV-UGV co-simulation for dynamic obstacle avoidance with helper-drone tracks
+docs_dir: docs
+strict: true
+theme:
+  name: material
+  features:
+    - navigation.sections
+    - navigation.indexes
+    - content.code.copy
+hooks:
+  - docs/_hooks/reference.py
+exclude_docs: |
+  _hooks/
+markdown_extensions:
+  - tables
+  - admonition
+  - toc:
+      permalink: true
+  - pymdownx.superfences
+  - pymdownx.highlight
+validation:
+  omitted_files: warn
+  absolute_links: warn
+  unrecognized_links: warn
+  anchors: warn
+nav:
+  - Home: index.md
+  - Guide:
+      - Quickstart: guide/quickstart.md
+      - Scenario files: guide/scenarios.md
+      - Scenario reference: guide/scenario-reference.md
+      - Scenario gallery: scenarios.md
+      - Commands: guide/commands.md
+      - Command and exit-code reference: guide/cli-reference.md
+      - Processes and keys: guide/processes.md
+      - Real vehicles and ground stations: guide/real-vehicles.md
+      - Recording and viewing: guide/recording.md
+      - Security: security.md
+      - Tuning and Gymnasium: tuning.md
+      - Extending:
+          - extending/index.md
+  - Results:
+      - results/index.md
+      - Fig. 5: results/fig5/index.md
+      - Fig. 5 with the tracker: results/fig5-tracker/index.md
+      - The rover on Fig. 5: results/rover-fig5/index.md
+      - Case-2 escape: results/case2-away/index.md
+      - Ideal vs tracker: results/perception/index.md
+      - Track input: results/track-input/index.md
+      - Latency, detection, rate: results/sensor-degradation/index.md
+      - Links: results/links/index.md
+      - Planners, paper scenario: results/planners-paper/index.md
+      - Planners, rover: results/planners-rover/index.md
+      - Planners, random layouts: results/planners-random/index.md
+      - Planners, 20 x 20 m: results/planners-20x20/index.md
+      - The rover with latency: results/rover-latency/index.md
+      - Choosing d_sz: results/safe-zone-study/index.md
+      - Tuning: results/tune-study/index.md
+      - Scaling: results/scaling/index.md
+      - Performance: results/performance/index.md
+      - An episode: results/episode/index.md
+  - Developers:
+      - Design: design.md
+      - Style: style.md
+      - The paper as implemented: paper.md
+      - Stack notes: stack-notes.md
+      - How to extend (planners): planners.md
+      - Experiments: experiments.md
+      - Performance notes: performance.md
