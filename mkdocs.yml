@@ -66,5 +66,6 @@ nav:
       - The paper as implemented: paper.md
       - Stack notes: stack-notes.md
       - How to extend (planners): planners.md
+      - The sampling planner: sampling.md
       - Experiments: experiments.md
       - Performance notes: performance.md
