@@ -152,10 +152,12 @@ def _check(folder: Path, manifest: Manifest, where: str) -> None:
 
 
 def _number(text: str, scale: float, digits: int) -> str:
-    """A CSV cell as the page shows it: numbers scaled and fixed to ``digits`` decimals,
-    an empty cell as a dash, anything else as written."""
+    """A CSV cell as the page shows it: numbers scaled and fixed to ``digits`` decimals
+    (a count, unscaled, as written), an empty cell as a dash, anything else as written."""
     if text == "":
         return MISSING
+    if scale == 1 and re.fullmatch(r"-?\d+", text):
+        return text
     try:
         value = float(text)
     except ValueError:
