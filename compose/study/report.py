@@ -63,6 +63,9 @@ class Table:
     digits: int = 1
     row_title: str = ""
     column_format: str = "{}"
+    mean: bool = False
+    """Average the rows that fall in one cell (each row weighs the same: the mean over the
+    keys left out of ``rows`` and ``columns``), instead of refusing them."""
     note: str = ""
 
 
@@ -191,6 +194,17 @@ def _same(cell: str, wanted: str) -> bool:
         return False
 
 
+def _mean(values: list[str]) -> str:
+    """One cell's value: the row's own text, or the mean of several (floats summed in
+    the CSV's order, so the same file gives the same digits)."""
+    if len(values) == 1:
+        return values[0]
+    try:
+        return repr(math.fsum(float(v) for v in values) / len(values))
+    except ValueError:
+        raise CosimError(f"cannot average {values!r}: not numbers") from None
+
+
 def _markdown(header: Sequence[str], body: Sequence[Sequence[str]]) -> list[str]:
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     return lines + ["| " + " | ".join(row) + " |" for row in body]
@@ -203,14 +217,16 @@ def _pivot(rows: list[dict[str, str]], table: Table) -> list[str]:
 
     row_keys = list(dict.fromkeys(key(r, table.rows) for r in rows))
     col_keys = list(dict.fromkeys(key(r, table.columns) for r in rows))
-    cells: dict[tuple[tuple[str, ...], tuple[str, ...]], str] = {}
+    grouped: dict[tuple[tuple[str, ...], tuple[str, ...]], list[str]] = {}
     for r in rows:
         cell = (key(r, table.rows), key(r, table.columns))
-        if cell in cells:
+        if cell in grouped and not table.mean:
             at = dict(zip(table.rows + table.columns, cell[0] + cell[1], strict=True))
             raise CosimError(f"{table.csv}: table {table.title!r}: several rows at {at}; "
-                             "narrow it with `where`")
-        cells[cell] = _number(r[table.value], table.scale, table.digits)
+                             "narrow it with `where`, or average them with `mean = true`")
+        grouped.setdefault(cell, []).append(r[table.value])
+    cells = {cell: _number(_mean(values), table.scale, table.digits)
+             for cell, values in grouped.items()}
     header = [table.row_title or " / ".join(table.rows)]
     header += [table.column_format.format(" / ".join(c)) for c in col_keys]
     body = [[" / ".join(rk)] + [cells.get((rk, ck), MISSING) for ck in col_keys]

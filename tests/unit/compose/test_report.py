@@ -109,3 +109,17 @@ def test_a_bad_manifest_is_one_line_naming_what(
     assert main(["report", str(study)]) == 2
     assert says in _one_line(capsys)
     assert not (study / "index.md").exists()
+
+
+def test_rows_sharing_a_cell_are_refused_unless_averaged(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Dropping ``planner.name`` from the rows puts paper and vo at 1 obstacle in one cell."""
+    by_count = MANIFEST.replace('rows = ["planner.name"]', 'rows = ["n"]')
+    summary = SUMMARY.replace("obstacles.count,", "n,obstacles.count,").replace("\n1,", "\n3,1,")
+    summary = summary.replace("\n2,", "\n3,2,")
+    study = _study(tmp_path / "shared", by_count, summary)
+    assert main(["report", str(study)]) == 2
+    assert "several rows at {'n': '3', 'obstacles.count': '1'}" in _one_line(capsys)
+    _study(study, by_count + "mean = true\n", summary)
+    assert main(["report", str(study)]) == 0
+    assert "| 3 | 83.3 | 33.3 |" in (study / "index.md").read_text(encoding="utf-8")
