@@ -21,8 +21,6 @@ import os
 import textwrap
 from typing import Any
 
-from mkdocs.structure.files import File, Files
-
 PROCESSES = ("world_sim.process", "uav_observer.process", "ugv_planner.process",
              "compose.run.router")
 
@@ -136,7 +134,11 @@ def cli_reference() -> str:
     return "\n".join(lines) + "\n"
 
 
-def on_files(files: Files, config: Any) -> Files:
+def on_files(files: Any, config: Any) -> Any:
+    """Add the generated pages to the site (mkdocs is imported here only, so the
+    generators above run without it)."""
+    from mkdocs.structure.files import File
+
     os.environ["COLUMNS"] = "100"  # argparse wraps at the terminal's width: fix it
     for uri, text in (("guide/scenario-reference.md", scenario_reference()),
                       ("guide/cli-reference.md", cli_reference())):
