@@ -18,7 +18,8 @@ HOOK = Path(__file__).resolve().parents[3] / "docs" / "_hooks" / "reference.py"
 
 def _hook() -> ModuleType:
     spec = importlib.util.spec_from_file_location("docs_reference_hook", HOOK)
-    assert spec is not None and spec.loader is not None
+    assert spec is not None
+    assert spec.loader is not None
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
