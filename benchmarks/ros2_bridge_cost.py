@@ -139,7 +139,8 @@ def main() -> None:
                    help="seeds of the lockstep missions, per count and setting "
                         "(default: %(default)s)")
     p.add_argument("--out", type=Path, default=ROOT / "docs" / "results" / "ros2-bridge",
-                   help="folder of results.csv and manifest.json (default: %(default)s)")
+                   help="folder of results.csv and run.json, the machine and its load "
+                        "(default: %(default)s)")
     args = p.parse_args()
     uri = Path(tempfile.mkdtemp()) / "cyclonedds.xml"
     uri.write_text(LOOPBACK)
@@ -174,7 +175,7 @@ def write_results(out: Path, rows: list[dict[str, Any]]) -> None:
         writer.writerows(rows)
     commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], text=True,
                             capture_output=True, check=False).stdout.strip()
-    (out / "manifest.json").write_text(json.dumps({
+    (out / "run.json").write_text(json.dumps({
         "command": "python benchmarks/ros2_bridge_cost.py " + " ".join(sys.argv[1:]),
         "commit": commit, "cpus": os.cpu_count(), "python": platform.python_version(),
         "load_average_1min": os.getloadavg()[0],

@@ -38,6 +38,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
                  "list the planner plug-ins, their capabilities and params"),
     "certs": ("compose.cli.certs", "make the TLS certificates of a --secure run"),
     "compare": ("compose.cli.compare", "planners side by side from a sweep over planner.name"),
+    "report": ("compose.cli.report", "generate a results page from a study's manifest and CSVs"),
 }
 """Subcommand -> (module with ``add_parser``, the one-line help ``cosim --help`` shows)."""
 LOG_LEVELS = ["DEBUG", "INFO", "WARNING", "ERROR"]
