@@ -116,17 +116,21 @@ def implausible_tracks(limits: MotionLimits, last: TrackList | None, tracks: Tra
     """Why ``tracks`` cannot follow the last list believed, or None.
 
     ``clock`` is the newest frame of the run believed (world_sim's telemetry): a list
-    from a later sensor frame is from the future. A list from a sensor frame at or before
-    the last believed one is a second list for it, or out of order; each track that was
-    in the last list may move at most its bound."""
+    from a later sensor frame is from the future. A list from the last believed sensor
+    frame is believed only if it repeats that frame's tracks (an observer publishes a list
+    every frame: between sensor frames, and while it is still blind, it repeats its last
+    one); a different list for that frame is a second list, one from an earlier frame is
+    out of order. Each track that was in the last list may move at most its bound."""
     tick = tracks.source_tick
     if clock is not None and tick > clock + 1:
         return f"track list of frame {tick} is ahead of the run's frame {clock}"
     if last is None:
         return None
-    if tick <= last.source_tick:
-        return (f"track list of frame {tick} after frame {last.source_tick}: "
-                "a second list, or out of order")
+    if tick == last.source_tick:
+        return None if tracks.tracks == last.tracks else (
+            f"a second, different track list for sensor frame {tick}")
+    if tick < last.source_tick:
+        return f"track list of frame {tick} after frame {last.source_tick}: out of order"
     before = {t.id: t for t in last.tracks}
     ticks = tick - last.source_tick
     for track in tracks.tracks:

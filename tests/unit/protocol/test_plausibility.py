@@ -94,10 +94,28 @@ def test_a_track_jumping_beyond_the_bound_is_rejected(
     assert "track 3" in why
 
 
-@given(st.integers(0, 100), st.integers(0, 100))
-def test_a_second_or_older_list_is_rejected(last_tick: int, back: int) -> None:
+@given(st.integers(0, 100), st.integers(1, 100))
+def test_an_older_list_is_rejected(last_tick: int, back: int) -> None:
     last = track_list(last_tick)
     assert implausible_tracks(OBSTACLES, last, track_list(last_tick - back), None) is not None
+
+
+@given(st.integers(0, 100), st.integers(1, 50))
+def test_a_list_repeating_its_sensor_frame_is_believed_a_different_one_is_not(
+        source: int, later: int) -> None:
+    # an observer publishes every frame: between sensor frames (and while blind, with no
+    # tracks at all) it repeats the last sensor frame's list under the new frame's tick
+    genuine = Track(3, 1.0, 2.0, 0.5, 0.0, COV, 0.25)
+    last = track_list(source, genuine)
+    again = TrackList(source + later, (source + later) * DT, 0, (genuine,), source_tick=source)
+    assert implausible_tracks(OBSTACLES, last, again, source + later) is None
+    phantom = Track(99, 4.0, 4.0, 0.0, 0.0, COV, 0.25)
+    forged = TrackList(source + later, (source + later) * DT, 0, (genuine, phantom),
+                       source_tick=source)
+    why = implausible_tracks(OBSTACLES, last, forged, source + later)
+    assert why is not None
+    assert "second, different" in why
+    assert implausible_tracks(OBSTACLES, track_list(0), track_list(0), 0) is None  # blind
 
 
 @given(st.integers(0, 100), st.integers(2, 1000))
