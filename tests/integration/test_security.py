@@ -121,9 +121,12 @@ def flood_big(session: zenoh.Session, keys: RunKeys, frames: int) -> None:
     if frames < 5:
         return
     big = bytes(BIG)
-    for key in (keys.world_truth, keys.world_events, keys.uav_tracks, keys.uav_mavlink,
-                keys.ugv_telemetry, keys.ugv_command, keys.ugv_plan):
-        session.put(key, big)
+    # world_sim's one inbound key first: a round of 56 MiB takes a while, and each process
+    # must get its share before the short episode ends
+    for key in (keys.ugv_command, keys.world_truth, keys.uav_tracks, keys.uav_mavlink,
+                keys.ugv_telemetry, keys.world_events, keys.ugv_plan):
+        # BLOCK: the flood must reach every process, not be dropped by a congested sender
+        session.put(key, big, congestion_control=zenoh.CongestionControl.BLOCK)
 
 
 def plain(endpoint: str) -> zenoh.Config:
