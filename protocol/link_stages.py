@@ -19,19 +19,17 @@ gets its own stream, ``default_rng([seed, LINK_STREAM, i, crc32(name)])``
 
 from __future__ import annotations
 
-import dataclasses
-import importlib
 import inspect
 import math
 import zlib
 from collections import deque
 from dataclasses import dataclass
-from importlib.metadata import entry_points
 from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
 from protocol.errors import ScenarioError
+from protocol.plugins import check_params, find_plugin
 
 if TYPE_CHECKING:
     from protocol.links import LinkConfig
@@ -185,35 +183,10 @@ def fault_stages(config: LinkConfig, where: str, seed: int, link: int) -> list[S
 
 def find_fault(name: str, where: str) -> type[Any]:
     """The stage class called ``name``: ``"package.module:Class"`` or an entry point."""
-    if ":" in name:
-        module_name, _, attr = name.partition(":")
-        try:
-            cls = getattr(importlib.import_module(module_name), attr)
-        except (ImportError, AttributeError) as exc:
-            raise ScenarioError(f"{where}: cannot load {name!r}: {exc}") from None
-    else:
-        found = [ep for ep in entry_points(group=ENTRY_POINT_GROUP) if ep.name == name]
-        if not found:
-            raise ScenarioError(f"{where}: unknown link fault{_known(name)}")
-        try:
-            cls = found[0].load()
-        except Exception as exc:  # a broken plug-in package: one line, not a traceback
-            raise ScenarioError(f"{where}: entry point {found[0].value!r} failed to load: "
-                                f"{type(exc).__name__}: {exc}") from None
+    cls = find_plugin(name, kind="link fault", where=where, group=ENTRY_POINT_GROUP,
+                      builtin={})
     if not inspect.isclass(cls) or not callable(getattr(cls, "pass_message", None)):
         raise ScenarioError(f"{where}: not a link fault (it needs pass_message(arrival, offer))")
-    params = getattr(cls, "Params", None)
-    if params is not None and not dataclasses.is_dataclass(params):
-        raise ScenarioError(f"{where}: {cls.__qualname__}.Params must be a dataclass")
+    check_params(cls, where)
     found_cls: type[Any] = cls
     return found_cls
-
-
-def _known(name: str) -> str:
-    import difflib
-
-    names = sorted(ep.name for ep in entry_points(group=ENTRY_POINT_GROUP))
-    close = difflib.get_close_matches(name, names, n=1)
-    hint = f"; did you mean {close[0]!r}?" if close else ""
-    listed = f" (installed: {', '.join(names)})" if names else " (none installed)"
-    return f"{hint}{listed}; or 'package.module:Class'"

@@ -13,16 +13,13 @@ failure is one :class:`ScenarioError` line naming ``sensor.footprint`` or the ke
 
 from __future__ import annotations
 
-import dataclasses
-import difflib
-import importlib
 import inspect
 import math
-from importlib.metadata import entry_points
 from typing import Any, Protocol
 
 from protocol.errors import ScenarioError
 from protocol.messages import VehicleState
+from protocol.plugins import check_params, find_plugin
 from protocol.scenario import SensorConfig, build_table
 from uav_observer.footprint import Disc, Footprint, Square
 
@@ -70,45 +67,13 @@ BUILTIN: dict[str, type[Any]] = {"circle": CircleSensor, "camera": CameraSensor}
 def find_sensor(name: str) -> type[Any]:
     """The sensor class called ``name``, checked against the protocol."""
     where = f"sensor.footprint: {name!r}"
-    if name in BUILTIN:
-        return BUILTIN[name]
-    cls = _load(name, where) if ":" in name else _from_entry_point(name, where)
+    cls = find_plugin(name, kind="sensor", where=where, group=ENTRY_POINT_GROUP,
+                      builtin=BUILTIN)
     if not inspect.isclass(cls) or not callable(getattr(cls, "footprint", None)):
         raise ScenarioError(f"{where}: not a sensor class (it needs a footprint(uav) method)")
-    params = getattr(cls, "Params", None)
-    if params is not None and not (inspect.isclass(params) and dataclasses.is_dataclass(params)):
-        raise ScenarioError(f"{where}: {cls.__qualname__}.Params must be a dataclass")
+    check_params(cls, where)
     found: type[Any] = cls
     return found
-
-
-def _from_entry_point(name: str, where: str) -> Any:
-    found = [ep for ep in entry_points(group=ENTRY_POINT_GROUP) if ep.name == name]
-    if not found:
-        known = [*BUILTIN, *sorted(ep.name for ep in entry_points(group=ENTRY_POINT_GROUP))]
-        close = difflib.get_close_matches(name, known, n=1)
-        hint = f"did you mean {close[0]!r}? " if close else ""
-        raise ScenarioError(f"{where}: unknown sensor ({hint}known: {', '.join(known)}; "
-                            "or 'package.module:Class')")
-    try:
-        return found[0].load()
-    except Exception as exc:  # a broken plug-in package: one line, not a traceback
-        raise ScenarioError(f"{where}: entry point {found[0].value!r} failed to load: "
-                            f"{type(exc).__name__}: {exc}") from None
-
-
-def _load(path: str, where: str) -> Any:
-    module_name, _, attr = path.partition(":")
-    if not module_name or not attr:
-        raise ScenarioError(f"{where}: expected 'package.module:Class'")
-    try:
-        module = importlib.import_module(module_name)
-    except ImportError as exc:
-        raise ScenarioError(f"{where}: cannot import {module_name!r}: {exc}") from None
-    try:
-        return getattr(module, attr)
-    except AttributeError:
-        raise ScenarioError(f"{where}: module {module_name!r} has no {attr!r}") from None
 
 
 def make_sensor(config: SensorConfig) -> Sensor:

@@ -20,12 +20,11 @@ in-process runner and sweeps, never the ``ugv-planner`` process.
 from __future__ import annotations
 
 import dataclasses
-import importlib
 import inspect
-from importlib.metadata import entry_points
 from typing import Any
 
 from protocol.errors import ScenarioError
+from protocol.plugins import check_params, find_plugin
 from protocol.scenario import Scenario, build_table
 from protocol.terrain import TerrainMap
 from ugv_planner.global_path import planned_scenario
@@ -48,42 +47,11 @@ BUILTIN = {
 def find_planner(name: str) -> type[Any]:
     """The plug-in class called ``name``, checked against the protocol."""
     where = f"planner.name: {name!r}"
-    if name in BUILTIN:
-        cls = _load(BUILTIN[name], where)
-    elif ":" in name:
-        cls = _load(name, where)
-    else:
-        found = [ep for ep in entry_points(group=ENTRY_POINT_GROUP) if ep.name == name]
-        if not found:
-            raise ScenarioError(f"{where}: unknown planner (built-in: {', '.join(BUILTIN)}"
-                                f"{_installed()}; or 'package.module:Class')")
-        try:
-            cls = found[0].load()
-        except Exception as exc:  # a broken plug-in package: one line, not a traceback
-            raise ScenarioError(f"{where}: entry point {found[0].value!r} failed to load: "
-                                f"{type(exc).__name__}: {exc}") from None
+    cls = find_plugin(name, kind="planner", where=where, group=ENTRY_POINT_GROUP,
+                      builtin=BUILTIN)
     _check_protocol(cls, where)
     found_cls: type[Any] = cls
     return found_cls
-
-
-def _installed() -> str:
-    names = sorted(ep.name for ep in entry_points(group=ENTRY_POINT_GROUP))
-    return f"; installed: {', '.join(names)}" if names else ""
-
-
-def _load(path: str, where: str) -> Any:
-    module_name, _, attr = path.partition(":")
-    if not module_name or not attr:
-        raise ScenarioError(f"{where}: expected 'package.module:Class'")
-    try:
-        module = importlib.import_module(module_name)
-    except ImportError as exc:
-        raise ScenarioError(f"{where}: cannot import {module_name!r}: {exc}") from None
-    try:
-        return getattr(module, attr)
-    except AttributeError:
-        raise ScenarioError(f"{where}: module {module_name!r} has no {attr!r}") from None
 
 
 def _check_protocol(cls: Any, where: str) -> None:
@@ -92,9 +60,7 @@ def _check_protocol(cls: Any, where: str) -> None:
     if not callable(getattr(cls, "plan", None)):
         raise ScenarioError(f"{where}: {cls.__qualname__} does not follow the Planner "
                             "protocol: no plan(tracks, ugv, tick, t) method")
-    params = getattr(cls, "Params", None)
-    if params is not None and not (inspect.isclass(params) and dataclasses.is_dataclass(params)):
-        raise ScenarioError(f"{where}: {cls.__qualname__}.Params must be a dataclass")
+    check_params(cls, where)
     declared: object = getattr(cls, "capabilities", frozenset())
     if not (isinstance(declared, frozenset)
             and all(isinstance(c, Capability) for c in declared)):

@@ -82,7 +82,7 @@ def test_module_class_path_with_typed_params() -> None:
 
 
 @pytest.mark.parametrize(("scenario", "pattern"), [
-    (_named("nosuch"), r"^planner\.name: 'nosuch': unknown planner \(built-in: paper, "),
+    (_named("nosuch"), r"^planner\.name: 'nosuch': unknown planner \(known: paper, "),
     (_named("fake_plugins:NoPlan"), r"'fake_plugins:NoPlan': _NoPlan does not follow the "
                                     r"Planner protocol: no plan"),
     (_named("fake_plugins:Gone"), r"module 'fake_plugins' has no 'Gone'"),
