@@ -6,9 +6,14 @@ pose. By default that is the simulated UAV's MAVLink telemetry on ``uav/mavlink`
 flight replayed in simulation time (``uav_observer.shell.uav_source``). In ``lockstep``
 mode every truth frame is processed in order with the pose of the same frame (a real
 drone's poses carry no frame: the newest is used, without waiting); in ``realtime`` mode
-only the newest frame, with the newest pose. ``links.uav_pose`` is applied in lockstep to
-the pose of each frame before the sensor frame is placed (protocol.links.PoseLink, as
-in-process); ``links.tracks`` in realtime on the track lists' sending side.
+only the newest frame, with the newest pose. In lockstep a frame comes again when world_sim
+got no setpoint for it (a link dropped while a process was stopped): a frame already
+answered is not processed twice, its track list goes out again (the planner ignores a
+list it had); the pose of a frame is waited for as long as it takes (logged after
+:data:`POSE_WAIT`), since a wall-clock bound would change the run. ``links.uav_pose`` is
+applied in lockstep to the pose of each frame before the sensor frame is placed
+(protocol.links.PoseLink, as in-process); ``links.tracks`` in realtime on the track
+lists' sending side.
 """
 
 from __future__ import annotations
@@ -53,7 +58,8 @@ __all__ = ["main"]
 TRUTH_INBOX = 256
 """Truth frames waiting at most (a flood drops the oldest, counted)."""
 POSE_WAIT = 0.5
-"""Lockstep: how long (s) a truth frame waits for the simulated UAV's pose of the same frame."""
+"""Lockstep: after this long (s) without the simulated UAV's pose of a truth frame, say so
+(and count it); the frame still waits for it. Realtime does not wait."""
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -106,7 +112,14 @@ class ObserverShell:
         poses = getattr(source, "inbox", None)
         if isinstance(poses, Inbox):  # the simulated UAV's poses arrive on their own key
             poses.on_put = self._pose_arrived
-        self.counts = {"truths": 0, "track_lists": 0, "dropped": 0, "pose_late": 0}
+        self.counts = {"truths": 0, "track_lists": 0, "dropped": 0, "pose_late": 0,
+                       "repeated_truths": 0}
+        self.answered: tuple[int, bytes] | None = None
+        """Lockstep: the newest frame answered and its track list, to send again."""
+        self.repeat = False
+        """Lockstep: the answered frame came again since its list last went out."""
+        self.pose_noted = -1
+        """Lockstep: the newest tick whose late pose was logged."""
         self.external: ExternalDetections | None = None
         """A real detector's frames instead of the sensor model (--detections external)."""
         self.lockstep = scenario.timing.mode == "lockstep"
@@ -171,6 +184,10 @@ class ObserverShell:
             if TRACE:
                 mark("put", truth.tick)
             self.counts["track_lists"] += 1
+            self.answered, self.repeat = (truth.tick, payload), False
+        if self.repeat and self.answered is not None:
+            self.repeat = False
+            self._put(self.answered[1])
 
     def _direct(self) -> bool:
         """On a subscriber's thread, as a sample arrives: the loop's step done here, so
@@ -230,13 +247,28 @@ class ObserverShell:
             if TRACE:
                 mark("decode")
             try:
-                self.pending.append((decode(item.payload, WorldTruth), time.monotonic()))
+                truth = decode(item.payload, WorldTruth)
                 if TRACE:
                     mark("decoded")
+                if self._seen(truth.tick):
+                    continue
+                self.pending.append((truth, time.monotonic()))
                 self.counts["truths"] += 1
             except ProtocolError as exc:
                 self.counts["dropped"] += 1
                 self.log.warning("dropped a sample on %s: %s", item.key, exc)
+
+    def _seen(self, tick: int) -> bool:
+        """Lockstep: a frame already answered or waiting (sent again); the answered
+        newest one makes its list go out again."""
+        if not self.lockstep:
+            return False
+        answered = -1 if self.answered is None else self.answered[0]
+        if tick > answered and all(t.tick != tick for t, _ in self.pending):
+            return False
+        self.counts["repeated_truths"] += 1
+        self.repeat = self.repeat or tick == answered
+        return True
 
     def ready(self, lockstep: bool) -> list[tuple[WorldTruth, VehicleState]]:
         """Truth frames to process now, each with the drone pose to use."""
@@ -264,9 +296,12 @@ class ObserverShell:
         if pose is not None or self.book.newest is None:
             return pose
         if lockstep and self.book.timed:
-            if time.monotonic() - arrived < POSE_WAIT:
-                return None
-            self.counts["pose_late"] += 1
+            if time.monotonic() - arrived >= POSE_WAIT and self.pose_noted < truth.tick:
+                self.pose_noted = truth.tick
+                self.counts["pose_late"] += 1
+                self.log.warning("waiting for the UAV pose of tick %d (lockstep does not "
+                                 "go on without it)", truth.tick)
+            return None
         return self.book.newest
 
 

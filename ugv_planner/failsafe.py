@@ -5,6 +5,12 @@ tracks and telemetry and whether the observer's liveliness token is alive; it an
 with the reason to command a stop, or None (plan on the tracks; in lockstep, wait for
 them when they have not come yet). No clock, no I/O: every transition is a unit test.
 
+In lockstep no wall-clock reason ever stops the UGV: a process stalled in wall time
+(SIGSTOP, a starved CPU, a link that lost its lease) changes nothing in simulation time,
+so the planner waits for frame k's tracks however long it takes, and only says why
+(:func:`lockstep_wait_reason`, for its log). A process that died for good ends the run
+at world_sim, which gives up waiting for the setpoint (exit 5).
+
 - ``vehicle heartbeat lost``: a vehicle link (``--vehicle-link``) stopped beating.
 - ``telemetry stale`` (realtime): the newest own telemetry is older than
   ``timing.telemetry_stale`` simulated seconds.
@@ -12,8 +18,8 @@ them when they have not come yet). No clock, no I/O: every transition is a unit 
   within ``observer_grace`` s of the first frame (at start its token may reach the
   planner a moment after world_sim, which waited for it, sent frame 0).
 - ``tracks stale``: realtime, the newest tracks are older than ``timing.tracks_stale``
-  simulated seconds (or none came); lockstep, frame k's tracks have not come within
-  ``track_wait`` wall seconds of frame k's telemetry.
+  simulated seconds (or none came); lockstep (a wait, not a stop), frame k's tracks have
+  not come within ``track_wait`` wall seconds of frame k's telemetry.
 """
 
 from __future__ import annotations
@@ -32,15 +38,14 @@ __all__ = [
     "LatchChange",
     "ObserverPresence",
     "failsafe_reason",
+    "lockstep_wait_reason",
 ]
 
 OBSERVER_GRACE = 1.0
 """Seconds after the first frame within which a never-seen observer is waited for."""
 LOCKSTEP_TRACK_WAIT = 0.75
-"""Lockstep waits for frame k's tracks while the observer is alive, up to this fraction of
-``timing.lockstep_timeout`` (wall time), so a slow observer under load costs time, not
-determinism; world_sim waits the whole timeout, so the planner always answers first.
-A frozen observer loses its token at the 1 s link lease and is caught sooner."""
+"""Lockstep: after this fraction of ``timing.lockstep_timeout`` (wall time) without frame
+k's tracks the planner says it is still waiting (it never stops for it)."""
 
 
 class FailsafeReason(StrEnum):
@@ -103,13 +108,7 @@ def failsafe_reason(now: float, last_tracks: float | None, last_telemetry: float
     frame arrived (wall s).
     """
     if config.lockstep:
-        if last_tracks is not None:
-            return None
-        if observer_lost:
-            return FailsafeReason.OBSERVER_LOST
-        if now - last_telemetry > config.track_wait:
-            return FailsafeReason.TRACKS_STALE
-        return None  # wait for frame k's tracks
+        return None  # plan on frame k's tracks, or wait for them: never a wall-clock stop
     if vehicle_lost:
         return FailsafeReason.VEHICLE_LOST
     # ages in simulated seconds: (now - arrival) x speed_factor
@@ -118,6 +117,17 @@ def failsafe_reason(now: float, last_tracks: float | None, last_telemetry: float
     if observer_lost:
         return FailsafeReason.OBSERVER_LOST
     if last_tracks is None or (now - last_tracks) * config.speed_factor > config.tracks_stale:
+        return FailsafeReason.TRACKS_STALE
+    return None
+
+
+def lockstep_wait_reason(now: float, last_telemetry: float, observer_lost: bool,
+                         config: FailsafeConfig) -> FailsafeReason | None:
+    """Lockstep, frame k's tracks not here: what realtime would stop for, to log while
+    waiting (None: not waited long enough to say so)."""
+    if observer_lost:
+        return FailsafeReason.OBSERVER_LOST
+    if now - last_telemetry > config.track_wait:
         return FailsafeReason.TRACKS_STALE
     return None
 

@@ -5,8 +5,10 @@ alive, then streams one SET_POSITION_TARGET_LOCAL_NED per frame. In ``lockstep``
 answers frame k (its telemetry) with the plan for frame k's tracks; in ``realtime`` mode
 it plans as soon as newer tracks arrive, and at least once per frame. It commands a stop
 while :func:`ugv_planner.failsafe.failsafe_reason` gives a reason (observer lost, tracks
-or telemetry stale) and resumes when it gives none. It never subscribes to
-``world/truth``.
+or telemetry stale) and resumes when it gives none; in lockstep it never does (a wall-clock
+stall must not change the run): it waits for frame k's tracks, logging why, and sends frame
+k's setpoint again when world_sim publishes frame k again (the setpoint was lost on a
+link that dropped). It never subscribes to ``world/truth``.
 """
 
 from __future__ import annotations
@@ -40,7 +42,13 @@ from protocol.shell.process import (
 from protocol.shell.session import LivelinessWatch, SharedStep
 from protocol.shell.trace import TRACE, frame, mark
 from protocol.shell.world_end import WorldEnd
-from ugv_planner.failsafe import FailsafeConfig, FailsafeLatch, LatchChange, ObserverPresence
+from ugv_planner.failsafe import (
+    FailsafeConfig,
+    FailsafeLatch,
+    LatchChange,
+    ObserverPresence,
+    lockstep_wait_reason,
+)
 from ugv_planner.failsafe import failsafe_reason as decide
 from ugv_planner.registry import make_planner, make_planner_on
 from ugv_planner.shell.link import UgvLink
@@ -111,6 +119,11 @@ class PlannerShell:
         self.presence = ObserverPresence()
         self.latch = FailsafeLatch()
         self.last_tick = -1
+        self.last_sent: tuple[VelocityCommand, float] | None = None
+        """Lockstep: the newest setpoint and when it went (monotonic s), to send again."""
+        self.waiting = ""
+        """Lockstep: the reason logged for the frame waited on ('' while none is)."""
+        self.counts = {"lockstep_waits": 0, "resent_setpoints": 0}
         self._busy = SharedStep()
         """Held by whichever thread runs a lockstep step (the loop's or a subscriber's)."""
 
@@ -140,8 +153,9 @@ class PlannerShell:
     def _close(self) -> None:
         if self.command_link is not None:
             self.command_link.close()
-        self.log.info("counts %s", {**self.link.counts, **self.link.inbox.dropped,
-                                    **self._link_counts(), "peak_rss_mib": peak_rss_mib()})
+        self.log.info("counts %s", {**self.link.counts, **self.counts,
+                                    **self.link.inbox.dropped, **self._link_counts(),
+                                    "peak_rss_mib": peak_rss_mib()})
         self.link.close()
 
     def _link_counts(self) -> dict[str, int]:
@@ -185,24 +199,36 @@ class PlannerShell:
             self.link.inbox.direct = None
 
     def _lockstep_frame(self, watch: LivelinessWatch) -> None:
-        period = self.scenario.map.dt / self.scenario.timing.speed_factor
         frame = self.link.oldest_telemetry_after(self.last_tick)
         if frame is None:
             if not watch.is_alive(self.observer_key):
                 self.link.forget_track_source()
+            self._resend_setpoint()
             return
         tick, state, arrived = frame
         tracks = self.link.tracks.get(tick)
         now = time.monotonic()
         lost = self._observer_lost(watch, now)
-        reason = decide(now, None if tracks is None else arrived, arrived, lost,
-                        self.failsafe)
         if tracks is not None:
             self._plan_over_links(tracks, state, tick)
-        elif reason is not None:
-            if lost:  # without an observer the episode runs at wall time
-                self.stop.wait(max(0.0, arrived + period - time.monotonic()))
-            self._stop(tick, reason)
+            return
+        reason = lockstep_wait_reason(now, arrived, lost, self.failsafe)
+        if reason is not None and reason != self.waiting:
+            self.waiting = reason
+            self.counts["lockstep_waits"] += 1
+            self.log.warning("waiting for the tracks of tick %d: %s (lockstep does not stop "
+                             "on a wall-clock wait)", tick, reason)
+
+    def _resend_setpoint(self) -> None:
+        """Frame k's telemetry came again after k was answered: world_sim has not got the
+        setpoint (lost while a link was down); the same one goes again, once per copy."""
+        frame = self.link.telemetry.get(self.last_tick)
+        if self.last_sent is None or frame is None or frame[2] <= self.last_sent[1]:
+            return
+        command = self.last_sent[0]
+        self.link.send_setpoint(command)
+        self.last_sent = (command, time.monotonic())
+        self.counts["resent_setpoints"] += 1
 
     def _direct(self, watch: LivelinessWatch) -> bool:
         """On a subscriber's thread, as a sample arrives: plan every frame whose
@@ -293,6 +319,7 @@ class PlannerShell:
         if TRACE:
             mark("send", command.tick)
         self.link.send_setpoint(command)
+        self.last_sent, self.waiting = (command, time.monotonic()), ""
         if TRACE:
             mark("put", command.tick)
         self.plan_pub.put(encode(dataclasses.replace(plan, stamp_ns=time.time_ns())))

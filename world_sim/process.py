@@ -1,8 +1,12 @@
 """world-sim process: serves the scenario, publishes truth and MAVLink telemetry, obeys setpoints.
 
 It plays the UGV's autopilot (guided/offboard mode) and the UAV. In ``lockstep`` mode it
-publishes frame k and advances only when the setpoint for frame k arrives, or after
-``timing.lockstep_timeout`` (counted); while no planner is alive it paces at wall time.
+publishes frame k and advances only when the setpoint for frame k arrives, however long
+that takes in wall time once the planner has been seen (a stalled process changes nothing
+in simulation time): it logs every ``timing.lockstep_timeout``, publishes frame k again
+every :data:`RESEND` s (links that dropped meanwhile lost it; receivers ignore a frame
+they had) and ends the run with exit 5 after ``--give-up`` s of waiting, its own stalls
+not counted. Until a planner is seen it paces at wall time.
 In ``realtime`` mode it steps every ``dt / speed_factor`` wall seconds with whatever
 setpoint arrived last. Exit status: 0 success, 3 collision, 4 timeout, 2 bad input,
 5 peers never came, 130 stopped by a signal.
@@ -11,10 +15,12 @@ setpoint arrived last. Exit status: 0 success, 3 collision, 4 timeout, 2 bad inp
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import hashlib
 import logging
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from contextlib import ExitStack
 
 import msgpack
@@ -40,12 +46,23 @@ from protocol.shell.session import LivelinessWatch
 from protocol.shell.trace import TRACE, frame, mark
 from world_sim.shell.authority import Authority, parse_source
 from world_sim.shell.autopilot import Autopilot
-from world_sim.shell.intake import CommandIntake
+from world_sim.shell.intake import LINK_POLL, CommandIntake
 from world_sim.shell.mavlink_out import DEFAULT_HOME, MavlinkOut, parse_home
 from world_sim.shell.telemetry import Telemetry
 from world_sim.world import World
 
-__all__ = ["main"]
+__all__ = ["RESEND", "main"]
+
+RESEND = 0.5
+"""Lockstep: wall seconds between publications of a frame whose setpoint has not come.
+Shorter than the 1 s link lease, so a link that came back gets the frame soon."""
+OWN_STALL = 0.25
+"""A gap this long (s) between two polls of the wait is world_sim's own stall (SIGSTOP, a
+starved CPU): it counts neither as waiting for the planner nor towards ``--give-up``."""
+
+
+class GaveUp(Exception):
+    """Lockstep waited ``--give-up`` s for a setpoint: the planner has gone for good."""
 
 
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
@@ -67,7 +84,19 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
                    metavar="LAT,LON,ALT",
                    help="geodetic origin of the map for GLOBAL_POSITION_INT on "
                         "--mavlink-out (default: %(default)s)")
+    p.add_argument("--give-up", type=argument_type(_positive), default=60.0,
+                   metavar="SECONDS",
+                   help="lockstep: end the run (exit 5) after waiting this long for one "
+                        "frame's setpoint, world_sim's own stalls not counted "
+                        "(default: %(default)s)")
     return p.parse_args(argv)
+
+
+def _positive(text: str) -> float:
+    value = float(text)
+    if not value > 0.0 or value == float("inf"):
+        raise ValueError(f"{text!r} is not a positive finite number of seconds")
+    return value
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -85,6 +114,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         try:
             shell = WorldShell(ctx.session, ctx.scenario, ctx.keys, ctx.stop, ctx.log,
                                args.gcs, links)
+            shell.give_up = args.give_up
             return shell.run(waits, args.start_timeout)
         finally:
             links.close()
@@ -109,7 +139,11 @@ class WorldShell:
         self.telemetry = Telemetry(session, keys, scenario,
                                    yield_before_truth=scenario.timing.mode == "lockstep")
         self.counts = {"lockstep_timeouts": 0, "dropped": 0, "setpoints": 0, "ignored": 0,
-                       "stalls": 0}
+                       "stalls": 0, "resent_frames": 0}
+        self.give_up = 60.0
+        """Lockstep: seconds one frame's setpoint is waited for before the run ends."""
+        self.trajectory = hashlib.sha256()
+        """Every frame's truth without its wall stamp: equal digests, equal runs."""
         self.autopilot = Autopilot(scenario, self.authority, log, self.counts)
         self.links = links if links is not None else MavlinkOut([], DEFAULT_HOME,
                                                                 scenario.map.dt, log)
@@ -143,7 +177,12 @@ class WorldShell:
             stack.callback(self._log_counts)
             stack.callback(self.telemetry.close)
             refused = self._start(watch, waits, start_timeout)
-            return refused if refused is not None else self._episode(watch)
+            if refused is not None:
+                return refused
+            try:
+                return self._episode(watch)
+            except GaveUp:
+                return ExitCode.PEER_UNAVAILABLE
 
     def _log_counts(self) -> None:
         self.log.info("counts %s", {**self.counts, "forged": self.authority.forged,
@@ -188,6 +227,7 @@ class WorldShell:
         truth = self.world.truth
         period = self.scenario.map.dt / timing.speed_factor
         next_frame = time.monotonic()
+        planner_seen = False
         while not self.world.done and not self.stop.is_set():
             if self._impostor():
                 return ExitCode.BAD_INPUT
@@ -198,10 +238,9 @@ class WorldShell:
             if TRACE:
                 mark("published", truth.tick)
             next_frame += period
-            if timing.mode == "lockstep" and watch.is_alive(planner_key):
-                command = self.intake.await_setpoint(
-                    truth.tick, timing.lockstep_timeout,
-                    lambda: watch.is_alive(planner_key), self.stop)
+            planner_seen = planner_seen or watch.is_alive(planner_key)
+            if timing.mode == "lockstep" and planner_seen:
+                command = self._await_setpoint(truth, lambda: watch.is_alive(planner_key))
                 if TRACE:  # the setpoint's arrival ("in command") belongs to this frame
                     mark("got", truth.tick)
                     frame(truth.tick)
@@ -227,11 +266,50 @@ class WorldShell:
         self._publish(truth)
         self.stop.wait(0.2)  # let the last frame and events leave before the session closes
         self.log.info("outcome %s at t=%.1f s", self.world.outcome, truth.t)
+        self.log.info("trajectory digest %s", self.trajectory.hexdigest())
         return ExitCode.of_outcome(str(self.world.outcome))
 
     def _publish(self, truth: WorldTruth) -> None:
+        self.trajectory.update(encode(dataclasses.replace(truth, stamp_ns=0)))
         self.telemetry.publish(truth, self.intake.latest, self.autopilot.armed)
         self.links.publish(truth, self.autopilot)
+
+    def _await_setpoint(self, truth: WorldTruth, planner_alive: Callable[[], bool]
+                        ) -> VelocityCommand | None:
+        """Lockstep: frame ``truth.tick``'s setpoint, waited for as long as it takes (None
+        only on a stop); raises :class:`GaveUp` after ``give_up`` s of waiting.
+
+        No wall-clock bound may step the world without it: that would make a stalled
+        process change the trajectory. Every RESEND s the frame goes out again (truth and
+        telemetry, not the --mavlink-out links): a link that dropped while a process was
+        stopped lost it, and each receiver ignores a frame it already had."""
+        waited, last, logged, resend = 0.0, time.monotonic(), 0.0, RESEND
+        while not self.stop.is_set():
+            for command in self.intake.poll(LINK_POLL):
+                if command.tick == truth.tick:
+                    return command
+            now = time.monotonic()
+            waited += min(now - last, OWN_STALL)  # world_sim's own stall is not waiting
+            last = now
+            if waited >= resend:
+                resend = waited + RESEND
+                self.counts["resent_frames"] += 1
+                self.telemetry.publish(truth, self.intake.latest, self.autopilot.armed)
+            if waited - logged >= self.scenario.timing.lockstep_timeout:
+                logged = waited
+                self._log_wait(truth.tick, waited, planner_alive())
+        return None
+
+    def _log_wait(self, tick: int, waited: float, alive: bool) -> None:
+        """Once per ``timing.lockstep_timeout`` of waiting; the end after ``give_up``."""
+        self.counts["lockstep_timeouts"] += 1
+        if waited >= self.give_up:
+            self.log.error("no setpoint for tick %d after %.0f s (--give-up): the planner is "
+                           "gone, ending the run", tick, waited)
+            raise GaveUp
+        self.log.warning("no setpoint for tick %d after %.1f s (planner %s): waiting; lockstep "
+                         "does not step without it", tick, waited,
+                         "alive" if alive else "not seen now")
 
     def _over_command_link(self, link: CommandLink, command: VelocityCommand | None, t: float
                            ) -> VelocityCommand | None:

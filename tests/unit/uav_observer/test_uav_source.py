@@ -253,15 +253,29 @@ def test_lockstep_with_the_simulated_uav_pairs_each_frame_with_its_own_pose() ->
     assert observer.ready(lockstep=True) == [(truth(0), p0), (truth(1), p1)]
 
 
-def test_lockstep_with_the_simulated_uav_waits_for_a_missing_pose_then_uses_the_newest() -> None:
-    p0 = pose(0.0, 0.0)
-    observer = shell(FakeUavSource([[(0, p0)]]))
+def test_lockstep_with_the_simulated_uav_waits_for_a_missing_pose_however_long() -> None:
+    """A wall-clock bound would place the frame with another frame's pose after a stall."""
+    p0, p1 = pose(0.0, 0.0), pose(1.0, 1.0)
+    observer = shell(FakeUavSource([[(0, p0)], [], [], [(1, p1)]]))
     observer.pending.append((truth(1), time.monotonic()))
     assert observer.ready(lockstep=True) == []
     assert len(observer.pending) == 1
-    observer.pending[0] = (truth(1), time.monotonic() - 2 * POSE_WAIT)
-    assert observer.ready(lockstep=True) == [(truth(1), p0)]
+    observer.pending[0] = (truth(1), time.monotonic() - 20 * POSE_WAIT)
+    assert observer.ready(lockstep=True) == []  # late, said once, still waiting
+    assert observer.ready(lockstep=True) == []
     assert observer.counts["pose_late"] == 1
+    assert observer.ready(lockstep=True) == [(truth(1), p1)]
+
+
+def test_lockstep_a_frame_sent_again_is_not_processed_twice() -> None:
+    observer = shell(FakeUavSource([]))
+    observer.answered = (4, b"tracks of 4")
+    assert observer._seen(3) and observer._seen(4)
+    assert observer.repeat  # the answered frame's list goes out again
+    observer.pending.append((truth(5), time.monotonic()))
+    assert observer._seen(5)
+    assert not observer._seen(6)
+    assert observer.counts["repeated_truths"] == 3
 
 
 def test_no_frame_is_processed_before_the_first_pose() -> None:

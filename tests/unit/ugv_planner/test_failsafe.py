@@ -15,6 +15,7 @@ from ugv_planner.failsafe import (
     LatchChange,
     ObserverPresence,
     failsafe_reason,
+    lockstep_wait_reason,
 )
 
 REALTIME = FailsafeConfig(lockstep=False, tracks_stale=0.5, telemetry_stale=0.4,
@@ -69,13 +70,18 @@ def test_lockstep_plans_whenever_the_frames_tracks_are_there() -> None:
     assert failsafe_reason(NOW, NOW - 9.0, NOW - 9.0, True, LOCKSTEP) is None
 
 
-def test_lockstep_waits_for_the_frames_tracks_then_calls_them_stale() -> None:
-    assert failsafe_reason(NOW, None, NOW - 1.49, False, LOCKSTEP) is None  # still waiting
-    assert failsafe_reason(NOW, None, NOW - 1.51, False, LOCKSTEP) == FailsafeReason.TRACKS_STALE
+@pytest.mark.parametrize(("telemetry", "lost"), [
+    (NOW - 1.49, False), (NOW - 1.51, False), (NOW - 60.0, False), (NOW, True),
+    (NOW - 60.0, True)])
+def test_lockstep_never_stops_for_a_wall_clock_wait(telemetry: float, lost: bool) -> None:
+    """A stalled observer (its token drops at the link lease) costs time, not a stop."""
+    assert failsafe_reason(NOW, None, telemetry, lost, LOCKSTEP) is None
 
 
-def test_lockstep_stops_at_once_when_the_observer_is_lost() -> None:
-    assert failsafe_reason(NOW, None, NOW, True, LOCKSTEP) == FailsafeReason.OBSERVER_LOST
+def test_lockstep_says_why_it_waits() -> None:
+    assert lockstep_wait_reason(NOW, NOW - 1.49, False, LOCKSTEP) is None
+    assert lockstep_wait_reason(NOW, NOW - 1.51, False, LOCKSTEP) == FailsafeReason.TRACKS_STALE
+    assert lockstep_wait_reason(NOW, NOW, True, LOCKSTEP) == FailsafeReason.OBSERVER_LOST
 
 
 def test_lockstep_ignores_the_vehicle_heartbeat_and_telemetry_age() -> None:
