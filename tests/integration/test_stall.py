@@ -1,13 +1,19 @@
-"""A frozen world_sim in realtime (SIGSTOP for 3 s) must not burst frames on a stale setpoint.
+"""Wall-clock stalls (SIGSTOP for 3 s) of one process.
 
-Before the fix world_sim caught up the 30 frames it owed as fast as it could, faster than
-the planner can answer, on the setpoint in force before the stall; now it goes on from
-the moment it wakes, and brakes, as an autopilot whose setpoint timed out in wall time.
+Realtime: a frozen world_sim must not burst frames on a stale setpoint. Before the fix
+world_sim caught up the 30 frames it owed as fast as it could, faster than the planner can
+answer, on the setpoint in force before the stall; now it goes on from the moment it
+wakes, and brakes, as an autopilot whose setpoint timed out in wall time.
+
+Lockstep: a stall of any process changes nothing in simulation time. World_sim waits for
+frame k's setpoint however long it takes, the planner waits for frame k's tracks instead
+of stopping, and frames lost on a link that dropped meanwhile (the 1 s lease) come again.
 """
 
 from __future__ import annotations
 
 import math
+import re
 import signal
 import threading
 from pathlib import Path
@@ -15,6 +21,7 @@ from typing import Any
 
 import pytest
 
+from protocol.messages import PlanState
 from protocol.scenario import load_scenario, with_overrides
 
 pytestmark = pytest.mark.integration
@@ -63,3 +70,60 @@ def test_a_stalled_world_sim_continues_from_now(cosim: Any,
     world.stop()
     assert log_counts(world.log())["stalls"] >= 1
     assert "late: continuing from now" in world.log()
+
+
+# ------------------------------------------------------------------ lockstep
+
+MISSION = with_overrides(load_scenario(ROOT / "compose" / "scenarios" / "paper.toml"), {
+    "obstacles.count": 6, "map.width": 40.0, "ugv.start": [0.0, 5.0],
+    "waypoints": [[36.0, 5.0]], "timing.mode": "lockstep"})
+"""Long enough (about 180 frames) to stall in the middle; obstacles make the plans (and so
+the trajectory) depend on every track list."""
+STALL_AT = 40
+"""Frame after which a process is stopped."""
+_DIGEST = re.compile(r"trajectory digest ([0-9a-f]{64})")
+
+
+def _episode(cosim: Any, prefix: str, stalled: str | None
+             ) -> tuple[str, int, list[PlanState], dict[str, Any]]:
+    """One lockstep run, ``stalled`` SIGSTOPped for FREEZE s at STALL_AT: world_sim's
+    trajectory digest, its exit status, the plans the tap saw and the nodes."""
+    tap, live, nodes = cosim.mission(MISSION, run=f"{cosim.run}-{prefix}", prefix=prefix)
+    every = list(nodes.values())
+    world = nodes["world_sim"]
+    if stalled is not None:
+        tap.wait_for(lambda t: t.last_tick() >= STALL_AT, f"frame {STALL_AT}", every)
+        assert world.running, "the mission ended before the stall: make it longer"
+        nodes[stalled].signal(signal.SIGSTOP)
+        threading.Event().wait(FREEZE)
+        nodes[stalled].signal(signal.SIGCONT)
+        # every process is back (its token, dropped at the 1 s lease, comes again)
+        live.wait_alive(list(nodes), every)
+        for node in every:
+            node.check_running()
+    status = world.popen.wait(timeout=120.0)
+    match = _DIGEST.search(world.log())
+    assert match is not None, world.log()
+    return match.group(1), status, tap.plans(), nodes
+
+
+@pytest.mark.parametrize("stalled", ["world_sim", "uav_observer", "ugv_planner"])
+def test_a_stall_in_lockstep_changes_nothing(cosim: Any, log_counts: Any,
+                                             stalled: str) -> None:
+    """SIGSTOP for FREEZE s of any process: the same trajectory as the clean run, every
+    process alive through it, no failsafe stop, and world_sim does not take its own stall
+    for a missing setpoint."""
+    clean, clean_status, _plans, _nodes = _episode(cosim, "clean-", None)
+    digest, status, plans, nodes = _episode(cosim, "stall-", stalled)
+    assert (digest, status) == (clean, clean_status)
+    assert plans
+    assert all(p.case >= 1 for p in plans)
+    planner_log, world_log = nodes["ugv_planner"].log(), nodes["world_sim"].log()
+    assert "failsafe at tick" not in planner_log
+    if stalled == "world_sim":
+        assert "no setpoint for tick" not in world_log
+    else:  # the wait is said, in the process that waits
+        assert "no setpoint for tick" in world_log
+    nodes["ugv_planner"].stop()
+    assert log_counts(nodes["ugv_planner"].log())["lockstep_waits"] >= (
+        stalled == "uav_observer")
