@@ -206,10 +206,11 @@ class TimingConfig:
     speed_factor: float = 1.0
     """Realtime mode: simulated seconds per wall second."""
     lockstep_timeout: float = 2.0
-    """Lockstep: advance without a command after this long (s of wall time), counted."""
+    """Lockstep: world_sim logs (and counts) every this long (s of wall time) it waits for a
+    frame's setpoint; it never advances without it (world-sim ``--give-up`` ends the run)."""
     tracks_stale: float = 0.5
     """Realtime: the planner stops the UGV when its newest tracks are older than this (s).
-    Lockstep waits for each frame's tracks while the observer is alive."""
+    Lockstep waits for each frame's tracks, however long (a stall changes nothing)."""
     telemetry_stale: float = 0.5
     """Realtime: the planner stops the UGV when its own telemetry is older than this (s)."""
 

@@ -3,17 +3,25 @@
 The mission is long and empty (no obstacles, a 55 m straight leg at 2 m/s), so the UGV
 cruises at exactly (2, 0) m/s when a process is taken away at frame ``KILL_AT`` and the
 episode is far from over while the test watches the truth stream.
+
+Realtime keeps the wall-clock failsafes (stale tracks, a lost observer: the planner stops
+the UGV; a lost planner: the autopilot's setpoint timeout brakes it). Lockstep has none (a
+stall changes nothing in simulation time, tests/integration/test_stall.py): a process
+that died is waited for, a new one takes over where it left off, and world_sim ends a run
+whose planner stays away with exit 5 after ``--give-up`` s.
 """
 
 from __future__ import annotations
 
 import math
 import signal
+import sys
 from pathlib import Path
 from typing import Any
 
 import pytest
 
+from protocol.errors import ExitCode
 from protocol.messages import PlanState, WorldTruth
 from protocol.scenario import load_scenario, with_overrides
 
@@ -29,11 +37,11 @@ DT = LONG.map.dt
 V, A = LONG.planner.speed, LONG.ugv.max_acceleration
 KILL_AT = 20
 """Frame after which a process is taken away: the UGV reached its cruise speed at 10."""
-LATE_KILL_AT = 100
-STALL = LATE_KILL_AT * DT
-"""The stall (s) a world_sim pacing from frame 0 would add after losing the planner."""
-REACTION_FRAMES = 3
-"""The planner commands a stop within this many frames of losing its tracks."""
+REALTIME = with_overrides(LONG, {"timing.mode": "realtime"})
+REACTION_FRAMES = 3 + math.ceil(REALTIME.timing.tracks_stale / DT)
+"""Realtime: the planner commands a stop within this many frames of its last tracks."""
+GIVE_UP = 3.0
+"""world_sim's ``--give-up`` (s) in the planner-loss test."""
 BRAKE_FRAMES = math.ceil(V / A / DT - 1e-9)
 """Frames from V to rest at the autopilot's deceleration A (V / A seconds)."""
 TIMEOUT_FRAMES = round(LONG.ugv.setpoint_timeout / DT)
@@ -49,116 +57,104 @@ def first_failsafe(plans: list[PlanState]) -> PlanState | None:
     return next((p for p in plans if p.case == -1), None)
 
 
-def assert_brakes_at_max_deceleration(speeds: dict[int, float], first: int) -> None:
-    """From truth ``first`` on, the speed falls by A dt per frame to 0 and stays there."""
-    v0 = speeds[first]
-    assert v0 == pytest.approx(V, abs=SLOW)
-    for k in range(1, BRAKE_FRAMES + 1):
-        assert speeds[first + k] == pytest.approx(max(0.0, v0 - k * A * DT), abs=SLOW), k
-    assert all(v < SLOW for tick, v in speeds.items() if tick >= first + BRAKE_FRAMES)
-
-
-def test_observer_loss_commands_a_stop_and_a_new_observer_resumes(cosim: Any) -> None:
+def test_lockstep_waits_for_a_lost_observer_and_a_new_one_takes_over(cosim: Any) -> None:
     tap, live, nodes = cosim.mission(LONG)
     world, observer, planner = nodes["world_sim"], nodes["uav_observer"], nodes["ugv_planner"]
     tap.wait_for(lambda t: t.last_tick() >= KILL_AT, f"frame {KILL_AT}", list(nodes.values()))
 
     observer.kill()
-    kill_tick = tap.last_tick()
     live.wait_gone("uav_observer")
-    at_rest = kill_tick + REACTION_FRAMES + BRAKE_FRAMES
-    tap.wait_for(lambda t: t.last_tick() >= at_rest + 3, f"frame {at_rest + 3}",
-                 [world, planner])
+    tap.wait_for(lambda t: "waiting for the tracks of tick" in planner.log(),
+                 "the planner saying it waits", [world, planner])
+    tap.wait_for(lambda t: "no setpoint for tick" in world.log(),
+                 "world_sim saying it waits", [world, planner])
+    waited = tap.last_tick()
+    # world_sim did not step without the planner's answer: no frame after the last setpoint's
+    assert waited <= max(c.tick for c in tap.setpoints(DT)) + 1
 
-    plans = tap.plans()
-    first = first_failsafe(plans)
-    assert first is not None, "the planner never commanded a failsafe stop"
-    assert first.tick <= kill_tick + REACTION_FRAMES
-    assert all(p.case >= 1 for p in plans if p.tick < first.tick)
-    assert all(p.case == -1 and p.vx == p.vy == 0.0 for p in plans if p.tick >= first.tick)
-    stops = [c for c in tap.setpoints(DT) if c.tick >= first.tick]
-    assert stops
-    assert all(c.vx == c.vy == 0.0 for c in stops)
-    speeds = {t.tick: speed(t) for t in tap.truths()}
-    # the stop command answers frame first.tick: the next frame is the first one slower
-    assert_brakes_at_max_deceleration(speeds, first.tick)
-    assert first.tick + BRAKE_FRAMES <= at_rest
-
-    restart_tick = tap.last_tick()
     new_observer = cosim.observer(name="uav_observer_2")  # fetches world/scenario
     live.wait_alive(["uav_observer"], [new_observer, world, planner])
-
-    def resumed(t: Any) -> bool:
-        moving = any(tr.tick > restart_tick and speed(tr) > 1.0 for tr in t.truths())
-        return moving and any(p.tick > restart_tick and p.case >= 1 for p in t.plans())
-
-    tap.wait_for(resumed, "a resumed plan and a moving UGV", [new_observer, world, planner])
-    after = [p for p in tap.plans() if p.tick > restart_tick]
-    back = next(p for p in after if p.case >= 1)
-    assert math.hypot(back.vx, back.vy) > 0.0
-    assert all(p.case == -1 for p in after if p.tick < back.tick)
-    assert "failsafe cleared" in planner.log()
+    # the frame waited on comes again (world_sim sends it while it waits): the new
+    # observer answers it and the run goes on where it stopped
+    tap.wait_for(lambda t: t.last_tick() >= waited + 20, f"frame {waited + 20}",
+                 [new_observer, world, planner])
+    assert not any(p.case == -1 for p in tap.plans())
+    speeds = {t.tick: speed(t) for t in tap.truths()}
+    assert speeds[waited + 20] == pytest.approx(V, abs=SLOW)  # never braked
+    assert "failsafe at tick" not in planner.log()
 
 
-def test_planner_loss_brakes_the_ugv_after_the_setpoint_timeout(cosim: Any) -> None:
-    tap, live, nodes = cosim.mission(LONG)
+def test_lockstep_ends_the_run_when_the_planner_stays_away(cosim: Any) -> None:
+    path = cosim.scenario_file(LONG)
+    tap, live = cosim.tap(), cosim.liveliness()
+    nodes = {"world_sim": cosim.start("world_sim", "world_sim.process", [
+                 "--scenario", str(path), "--listen", "tcp/127.0.0.1:0",
+                 "--wait-for", "uav_observer,ugv_planner,tester", "--give-up", str(GIVE_UP)]),
+             "uav_observer": cosim.observer(), "ugv_planner": cosim.planner()}
+    live.wait_alive(list(nodes), list(nodes.values()))
+    cosim.declare_tester()
     world, observer, planner = nodes["world_sim"], nodes["uav_observer"], nodes["ugv_planner"]
-    # late enough that lockstep is far ahead of the wall clock (10 s of frames in ~1 s)
-    tap.wait_for(lambda t: t.last_tick() >= LATE_KILL_AT, f"frame {LATE_KILL_AT}",
-                 list(nodes.values()))
+    tap.wait_for(lambda t: t.last_tick() >= KILL_AT, f"frame {KILL_AT}", list(nodes.values()))
+
+    planner.kill()
+    assert world.popen.wait(timeout=60.0) == ExitCode.PEER_UNAVAILABLE
+    assert "(--give-up): the planner is gone, ending the run" in world.log()
+    last = max(c.tick for c in tap.setpoints(DT))
+    assert max(t.tick for t in tap.truths()) <= last + 1  # no frame without its setpoint
+    assert observer.running or observer.popen.returncode == ExitCode.PEER_UNAVAILABLE
+
+
+@pytest.mark.parametrize("value", ["0", "-1", "nan", "inf", "soon"])
+def test_a_bad_give_up_is_refused_in_one_line(value: str, tmp_path: Any) -> None:
+    import subprocess
+
+    done = subprocess.run([sys.executable, "-m", "world_sim.process", "--scenario",
+                           str(ROOT / "compose" / "scenarios" / "paper.toml"),
+                           "--give-up", value], capture_output=True, text=True, timeout=60)
+    assert done.returncode == ExitCode.BAD_INPUT
+    assert "--give-up" in done.stderr
+    assert "Traceback" not in done.stderr
+
+
+def test_realtime_planner_loss_brakes_the_ugv_after_the_setpoint_timeout(cosim: Any) -> None:
+    tap, live, nodes = cosim.mission(REALTIME)
+    world, observer, planner = nodes["world_sim"], nodes["uav_observer"], nodes["ugv_planner"]
+    tap.wait_for(lambda t: t.last_tick() >= KILL_AT, f"frame {KILL_AT}", list(nodes.values()))
 
     planner.kill()
     live.wait_gone("ugv_planner")
-    last = tap.setpoints(DT)[-1]
-    assert (last.vx, last.vy) == (V, 0.0)
-    done = last.tick + TIMEOUT_FRAMES + BRAKE_FRAMES + 5
-    tap.wait_for(lambda t: t.last_tick() >= done, f"frame {done}", [world, observer])
-
-    truths = {t.tick: t for t in tap.truths()}
-    # Without a planner world_sim paces at wall time (dt per frame) from the loss on, not
-    # from frame 0: a run ahead of the clock (LATE_KILL_AT frames in about a second) does
-    # not stall for the ~LATE_KILL_AT dt it is ahead. world_sim's own stamps tell.
-    span = (truths[done].stamp_ns - truths[last.tick].stamp_ns) / 1e9
-    assert span < (done - last.tick) * DT + STALL / 2
-    # The setpoint stays in force for setpoint_timeout of simulated time: cruise unchanged.
-    for tick in range(last.tick + 1, last.tick + TIMEOUT_FRAMES + 1):
-        assert (truths[tick].ugv.vx, truths[tick].ugv.vy) == (V, 0.0), tick
-    # Then the autopilot brakes at A. The first slower frame is timeout + 2 frames after
-    # the last setpoint (world_sim may have received one frame more or less than the tap).
-    brake = next(k for k in sorted(truths) if k > last.tick and speed(truths[k]) < V - SLOW)
-    expected = last.tick + TIMEOUT_FRAMES + 2
-    assert expected - 1 <= brake <= expected + 1
-    assert_brakes_at_max_deceleration({k: speed(t) for k, t in truths.items()}, brake - 1)
+    last = max(c.tick for c in tap.setpoints(DT))
+    at_rest = last + TIMEOUT_FRAMES + BRAKE_FRAMES + 5
+    tap.wait_for(lambda t: t.last_tick() >= at_rest, f"frame {at_rest}", [world, observer])
+    speeds = {t.tick: speed(t) for t in tap.truths()}
+    # the setpoint stays in force for the timeout (wall time at speed 1), then it brakes
+    assert speeds[last + TIMEOUT_FRAMES // 2] == pytest.approx(V, abs=SLOW)
+    assert all(v < SLOW for k, v in speeds.items() if k >= at_rest)
     assert world.running
 
 
-def test_frozen_observer_is_noticed(cosim: Any) -> None:
-    tap, live, nodes = cosim.mission(LONG)
+def test_realtime_frozen_observer_stops_the_ugv_until_it_resumes(cosim: Any) -> None:
+    tap, live, nodes = cosim.mission(REALTIME)
     world, observer, planner = nodes["world_sim"], nodes["uav_observer"], nodes["ugv_planner"]
     tap.wait_for(lambda t: t.last_tick() >= KILL_AT, f"frame {KILL_AT}", list(nodes.values()))
 
     observer.signal(signal.SIGSTOP)
-    stop_tick = tap.last_tick()
-    tap.wait_for(lambda t: first_failsafe(t.plans()) is not None, "a failsafe plan",
-                 [world, planner], timeout=10.0)
-    first = first_failsafe(tap.plans())
-    assert first is not None
-    # The frozen observer's last track lists were sent before it stopped; under load the
-    # tap may see them (and the truths) later than the planner, so the reaction is
-    # measured from the last frame with tracks, not from the tap's newest truth.
-    last_tracked = max(t.tick for t in tap.tracks())
-    assert stop_tick - REACTION_FRAMES <= last_tracked
-    assert first.tick <= last_tracked + REACTION_FRAMES
-    # A frozen process keeps its liveliness token until the 1 s lease: the planner notices
-    # the missing tracks (a lockstep wait bound) or the lease expiring, whichever is first.
-    reasons = (f"failsafe at tick {first.tick}: tracks stale",
-               f"failsafe at tick {first.tick}: observer lost")
-    tap.wait_for(lambda t: any(r in planner.log() for r in reasons), "the failsafe log line",
-                 [world, planner], timeout=10.0)
-
-    observer.signal(signal.SIGCONT)
+    try:
+        tap.wait_for(lambda t: first_failsafe(t.plans()) is not None, "a failsafe plan",
+                     [world, planner])
+        first = first_failsafe(tap.plans())
+        assert first is not None
+        last_tracked = max(t.tick for t in tap.tracks())
+        assert first.tick <= last_tracked + REACTION_FRAMES
+        reasons = (f"failsafe at tick {first.tick}: tracks stale",
+                   f"failsafe at tick {first.tick}: observer lost")
+        tap.wait_for(lambda t: any(r in planner.log() for r in reasons),
+                     "the failsafe log line", [world, planner])
+    finally:
+        observer.signal(signal.SIGCONT)
     tap.wait_for(lambda t: any(p.tick > first.tick and p.case >= 1 for p in t.plans()),
                  "a resumed plan", [world, observer, planner])
     stopped = [p for p in tap.plans() if p.tick >= first.tick]
     back = next(p for p in stopped if p.case >= 1)
     assert all(p.case == -1 and p.vx == p.vy == 0.0 for p in stopped if p.tick < back.tick)
+    assert "failsafe cleared" in planner.log()
