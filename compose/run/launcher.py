@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Literal
 
 from compose.run.collector import Collector
+from compose.run.ports import PortTaken, free_port, lost_port, retry_port_taken
 from compose.run.toml_out import scenario_to_toml
 from protocol.errors import OUTCOME_EXIT, CosimError, ExitCode
 from protocol.keys import RunKeys
@@ -59,13 +60,6 @@ def lowlatency_for(scenario: Scenario, router: bool = False) -> bool:
     """Whether ``up`` puts a run on the lowlatency transport by default: peers only (no
     router) and at most LOWLATENCY_MAX_OBSTACLES obstacles."""
     return not router and scenario.obstacles.count <= LOWLATENCY_MAX_OBSTACLES
-
-
-def free_port() -> int:
-    """A TCP port on 127.0.0.1 that was free a moment ago."""
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 @dataclass
@@ -138,6 +132,8 @@ def _wait_for_listener(child: Child, port: int, timeout: float) -> None:
     """Block until ``child`` accepts TCP on ``port``: Zenoh clients fail at once otherwise."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
+        if lost_port(child.popen, child.log):
+            raise PortTaken(f"{child.name}: {_last_line(child)}")
         if child.popen.poll() is not None:
             raise CosimError(f"{child.name} exited with code {child.popen.returncode} before "
                              f"listening on port {port}:\n{child.tail()}")
@@ -197,6 +193,7 @@ def stop_all(children: list[Child]) -> dict[str, int]:
     return codes
 
 
+@retry_port_taken
 def up(scenario: Scenario, run: str, record: str | None = None, router: bool = False,
        log_dir: str | Path | None = None, log_level: str = "INFO",
        status: Callable[[str], None] | None = print, start_timeout: float = 60.0,
@@ -226,6 +223,9 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
     ``ros2`` starts the ROS 2 bridge (``cosim-ros2``) with these extra arguments, and
     frame 0 waits for it; ``planner=False`` starts no ugv_planner (the bridge, started
     with ``--command``, is then the UGV's commander).
+
+    Without ``port`` one is chosen free, and chosen again when another process takes it
+    before the run's listener binds it (compose.run.ports).
     """
     keys = RunKeys(run)
     logs = Path(log_dir) if log_dir else Path(tempfile.mkdtemp(prefix=f"cosim-{run}-"))
@@ -238,6 +238,7 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
     if new_certs:
         certs = logs / "certs"
         make_certs(certs, router=router)
+    chosen = port is None
     port = port or free_port()
     endpoint = f"{'tls' if certs is not None else 'tcp'}/127.0.0.1:{port}"
     common = ["--run", run, "--log-level", log_level]
@@ -282,8 +283,17 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
                                              if w not in ("launcher", "recorder")))
                        ) as collector:
             result = _supervise(children, collector, logs, status)
-    except BaseException:
+        if lost_port(children[0].popen, children[0].log):
+            raise PortTaken(f"{children[0].name}: {_last_line(children[0])}")
+    except BaseException as exc:
         stop_all(children)
+        if isinstance(exc, CosimError) and children and lost_port(children[0].popen,
+                                                                  children[0].log):
+            # the listener found its port taken (the collector may have met the taker)
+            if log_dir is None:
+                shutil.rmtree(logs, ignore_errors=True)
+            why = f"{children[0].name}: {_last_line(children[0])}"
+            raise (PortTaken(why) if chosen else CosimError(why)) from None
         raise
     finally:
         if new_certs and certs is not None:
