@@ -7,7 +7,7 @@ rss_mib). With ``--tracemalloc`` it also prints the launcher's top allocation gr
 (by source line) between the first frame and the end, to find what keeps growing.
 
     python benchmarks/launcher_memory.py [--obstacles 100] [--mode realtime]
-        [--interval 1.0] [--out launcher_memory.csv] [--tracemalloc]
+        [--interval 1.0] [--out launcher_memory.csv] [--tracemalloc] [--set KEY=VALUE ...]
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from compose.run.launcher import UpResult, up
+from protocol.overrides import apply_overrides
 from protocol.scenario import load_scenario, with_overrides
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -83,11 +84,14 @@ def main() -> int:
     p.add_argument("--seed", type=int, default=1, help="scenario seed (default: 1)")
     p.add_argument("--interval", type=float, default=1.0, help="s between samples")
     p.add_argument("--out", default="launcher_memory.csv", help="CSV (t, process, rss_mib)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="a scenario override, repeatable (e.g. map.width=200)")
     p.add_argument("--tracemalloc", action="store_true",
                    help="print the launcher's allocation growth by source line")
     args = p.parse_args()
-    scenario = with_overrides(load_scenario(args.scenario), {
-        "seed": args.seed, "obstacles.count": args.obstacles, "timing.mode": args.mode})
+    scenario = apply_overrides(with_overrides(load_scenario(args.scenario), {
+        "seed": args.seed, "obstacles.count": args.obstacles, "timing.mode": args.mode}),
+        args.set)
     if args.tracemalloc:
         tracemalloc.start(1)
     done: dict[str, Any] = {}

@@ -4,10 +4,11 @@ It collects the episode (for plots and equivalence checks) and renders the once-
 status line. Its subscribers deliver into Zenoh FIFO channels that :meth:`Collector.pump`
 drains, not into Python callbacks: a sample wakes no thread of the launcher (a callback
 woke its callback thread and its loop three times a frame, on the same two vCPUs as the
-stack). During the run it keeps the raw payloads and decodes only the newest ones for the
-status line; the lists are decoded when first read, so the launcher does not compete with
-the stack for the CPU (every frame's truth and tracks would cost it as much decoding as
-observer and planner).
+stack). Its memory stays flat over a long run (compose/run/compact.py): each pump decodes
+the truths that came into compact arrays (every frame is kept, for the plot and the
+equivalence checks) and keeps at most ``track_lists`` raw track-list payloads, evenly
+spread over the run (the plot's), decoded when read; events and plans are small and kept
+whole.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from typing import Any
 
 import zenoh
 
+from compose.run.compact import TRACK_LISTS_KEPT, ThinnedPayloads, TruthFrames
 from protocol.codec import decode
 from protocol.errors import ProtocolError
 from protocol.keys import RunKeys
@@ -40,7 +42,8 @@ class Collector:
 
     def __init__(self, keys: RunKeys, endpoint: str, waypoints: tuple[tuple[float, float], ...],
                  client: bool = False, secure: str | None = None,
-                 lowlatency: bool = False, peers: tuple[str, ...] = PEERS) -> None:
+                 lowlatency: bool = False, peers: tuple[str, ...] = PEERS,
+                 track_lists: int = TRACK_LISTS_KEPT) -> None:
         self.keys, self.waypoints = keys, waypoints
         self._peers = {keys.alive(n) for n in peers}
         scheme = endpoint.split("/", 1)[0]
@@ -52,6 +55,8 @@ class Collector:
             key: (kind, []) for key, kind in keys.message_kinds().items()}
         self._waiting: list[Received] = []
         self._drops = 0
+        self._truths = TruthFrames()
+        self._tracks = ThinnedPayloads(track_lists)
 
     def __enter__(self) -> Collector:
         self._stack = ExitStack()
@@ -84,11 +89,18 @@ class Collector:
             time.sleep(timeout)
         for key, subscriber in self._subscribers:
             while (sample := subscriber.try_recv()) is not None:
-                self._waiting.append(Received(key, sample.payload.to_bytes()))
+                payload = sample.payload.to_bytes()
+                if key == self.keys.uav_tracks:
+                    self._tracks.append(payload)
+                else:
+                    self._waiting.append(Received(key, payload))
+        self._decode_waiting()
 
     @property
     def truths(self) -> list[WorldTruth]:
-        return self._decoded(self.keys.world_truth)
+        """Every frame's truth (built anew from the compact store at each read)."""
+        self._decode_waiting()
+        return list(self._truths)
 
     @property
     def events(self) -> list[WorldEvent]:
@@ -100,13 +112,15 @@ class Collector:
 
     @property
     def tracks(self) -> list[TrackList]:
-        return self._decoded(self.keys.uav_tracks)
+        """The kept track lists: all of a short run, at most ``track_lists`` evenly spread
+        over a long one."""
+        return self._tracks.decoded()[0]
 
     @property
     def drops(self) -> int:
-        """Payloads that did not decode."""
+        """Payloads that did not decode (of the track lists: of those kept)."""
         self._decode_waiting()
-        return self._drops
+        return self._drops + self._tracks.decoded()[1]
 
     def _decoded(self, key: str) -> list[Any]:
         self._decode_waiting()
@@ -116,20 +130,27 @@ class Collector:
         for item in self._waiting:
             cls, into = self._kinds[item.key]
             try:
-                into.append(decode(item.payload, cls))
+                message: Any = decode(item.payload, cls)
             except ProtocolError:
                 self._drops += 1
+                continue
+            if isinstance(message, WorldTruth):
+                self._truths.append(message)
+            else:
+                into.append(message)
         self._waiting.clear()
 
     def _newest(self, key: str) -> Any | None:
-        """The newest message on ``key`` that decodes, without decoding the rest."""
-        cls, done = self._kinds[key]
-        for item in reversed(self._waiting):
-            if item.key == key:
-                try:
-                    return decode(item.payload, cls)
-                except ProtocolError:
-                    continue
+        """The newest message on ``key`` (pump decoded all but the track lists)."""
+        if key == self.keys.world_truth:
+            return self._truths.frame(-1) if len(self._truths) else None
+        if key == self.keys.uav_tracks:
+            payload = self._tracks.newest()
+            try:
+                return None if payload is None else decode(payload, TrackList)
+            except ProtocolError:
+                return None
+        done = self._kinds[key][1]
         return done[-1] if done else None
 
     def status_line(self) -> str:
