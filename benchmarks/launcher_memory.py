@@ -8,6 +8,10 @@ rss_mib). With ``--tracemalloc`` it also prints the launcher's top allocation gr
 
     python benchmarks/launcher_memory.py [--obstacles 100] [--mode realtime]
         [--interval 1.0] [--out launcher_memory.csv] [--tracemalloc] [--set KEY=VALUE ...]
+
+With ``--summary FILE --label NAME`` it appends one row per process (label, process,
+RSS once the run is under way, at ``--settled`` s, RSS at the end, the growth between
+them) to FILE; ``--from-csv`` summarises a CSV written earlier instead of running.
 """
 
 from __future__ import annotations
@@ -74,6 +78,22 @@ def growth(first: tracemalloc.Snapshot, last: tracemalloc.Snapshot, top: int = 8
                      f"{s.traceback[0].filename}:{s.traceback[0].lineno}" for s in stats)
 
 
+def summarise(rows: list[tuple[float, str, float]], args: argparse.Namespace) -> None:
+    """Append (label, process, rss_settled_mib, rss_end_mib, growth_mib, seconds) rows."""
+    new = not Path(args.summary).exists()
+    with open(args.summary, "a", newline="") as f:
+        writer = csv.writer(f)
+        if new:
+            writer.writerow(["label", "process", "rss_settled_mib", "rss_end_mib",
+                             "growth_mib", "seconds"])
+        for name in sorted({n for _, n, _ in rows}):
+            mine = [(t, rss) for t, n, rss in rows if n == name]
+            start = next(((t, rss) for t, rss in mine if t >= args.settled), mine[0])
+            end = mine[-1]
+            writer.writerow([args.label, name, f"{start[1]:.1f}", f"{end[1]:.1f}",
+                             f"{end[1] - start[1]:.1f}", f"{end[0] - start[0]:.0f}"])
+
+
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--scenario", default=str(ROOT / "compose" / "scenarios" / "paper.toml"),
@@ -86,9 +106,20 @@ def main() -> int:
     p.add_argument("--out", default="launcher_memory.csv", help="CSV (t, process, rss_mib)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="a scenario override, repeatable (e.g. map.width=200)")
+    p.add_argument("--summary", help="append per-process growth rows to this CSV")
+    p.add_argument("--label", default="run", help="the summary rows' label")
+    p.add_argument("--settled", type=float, default=10.0,
+                   help="s after the start from which growth is measured (default: 10)")
+    p.add_argument("--from-csv", help="summarise this earlier CSV instead of running")
     p.add_argument("--tracemalloc", action="store_true",
                    help="print the launcher's allocation growth by source line")
     args = p.parse_args()
+    if args.from_csv:
+        with open(args.from_csv, newline="") as f:
+            samples = [(float(r["t"]), r["process"], float(r["rss_mib"]))
+                       for r in csv.DictReader(f)]
+        summarise(samples, args)
+        return 0
     scenario = apply_overrides(with_overrides(load_scenario(args.scenario), {
         "seed": args.seed, "obstacles.count": args.obstacles, "timing.mode": args.mode}),
         args.set)
@@ -114,6 +145,8 @@ def main() -> int:
         writer = csv.writer(f)
         writer.writerow(["t", "process", "rss_mib"])
         writer.writerows((f"{t:.1f}", name, f"{rss:.1f}") for t, name, rss in rows)
+    if args.summary:
+        summarise(rows, args)
     result: UpResult | None = done.get("result")
     print(f"{len(rows)} samples to {args.out}; outcome "
           f"{result.outcome if result else 'none'}, {len(result.collector.truths) if result else 0}"
