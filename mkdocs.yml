@@ -65,6 +65,7 @@ nav:
       - Performance: results/performance/index.md
       - An episode: results/episode/index.md
       - The ROS 2 bridge: results/ros2-bridge/index.md
+      - Launcher memory: results/launcher-memory/index.md
   - Developers:
       - Design: design.md
       - Style: style.md
