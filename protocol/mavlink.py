@@ -21,6 +21,7 @@ from pymavlink.dialects.v20 import common as mavlink2
 
 from protocol.errors import ProtocolError
 from protocol.messages import VehicleState, VelocityCommand
+from protocol.signing import Signing
 
 __all__ = [
     "ARM_DISARM",
@@ -103,11 +104,19 @@ class MavlinkWriter:
     """Builds frames as one MAVLink system/component, with its own sequence number.
 
     ``pack()`` alone leaves ``seq`` at 0 (docs/stack-notes.md, M4); this class counts it, so a
-    receiver can detect loss the MAVLink way.
+    receiver can detect loss the MAVLink way. With ``signing`` every frame is signed
+    (protocol.signing), its timestamps counting up from ``timestamp`` (the shell's wall
+    clock, :func:`protocol.signing.signing_timestamp`) by one per frame.
     """
 
-    def __init__(self, system: int, component: int) -> None:
+    def __init__(self, system: int, component: int, signing: Signing | None = None,
+                 timestamp: int = 0) -> None:
         self._mav = mavlink2.MAVLink(None, srcSystem=system, srcComponent=component)
+        if signing is not None:
+            self._mav.signing.secret_key = signing.key
+            self._mav.signing.link_id = signing.link_id
+            self._mav.signing.sign_outgoing = True
+            self._mav.signing.timestamp = timestamp
 
     def _pack(self, msg: Any) -> bytes:
         frame: bytes = msg.pack(self._mav)

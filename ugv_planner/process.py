@@ -33,13 +33,16 @@ from protocol.shell.link_shim import shim_put
 from protocol.shell.process import (
     Process,
     add_common_arguments,
+    argument_type,
     bad_link_url,
     peak_rss_mib,
     run_process,
 )
 from protocol.shell.session import LivelinessWatch, SharedStep
+from protocol.shell.signing_key import read_key
 from protocol.shell.trace import TRACE, frame, mark
 from protocol.shell.world_end import WorldEnd
+from protocol.signing import Signing
 from ugv_planner.failsafe import FailsafeConfig, FailsafeLatch, LatchChange, ObserverPresence
 from ugv_planner.failsafe import failsafe_reason as decide
 from ugv_planner.registry import make_planner, make_planner_on
@@ -65,6 +68,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--vehicle-link", metavar="URL",
                    help="drive the vehicle on this MAVLink link (udpin:127.0.0.1:14550, "
                         "tcp:HOST:5760, /dev/ttyACM0,57600) instead of the Zenoh keys")
+    p.add_argument("--mavlink-key", type=argument_type(read_key), metavar="FILE",
+                   help="MAVLink 2 signing key (32 bytes, or 64 hex digits; mode 0600): sign "
+                        "every setpoint and command (default: unsigned)")
     args = p.parse_args(argv)
     if bad_link_url("ugv_planner", args.log_level, "--vehicle-link", args.vehicle_link):
         return ExitCode.BAD_INPUT
@@ -77,6 +83,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         except NoGlobalPath as exc:
             ctx.log.error("%s", exc)
             return ExitCode.NO_GLOBAL_PATH
+        if args.mavlink_key is not None:
+            shell.link.sign_with(Signing(args.mavlink_key))
         # run on its own, it ends with the world_sim it serves
         with WorldEnd(ctx.session, ctx.keys, ctx.stop) as world:
             code = shell.run()

@@ -37,7 +37,9 @@ from protocol.shell.process import (
     setup_logging,
 )
 from protocol.shell.session import LivelinessWatch
+from protocol.shell.signing_key import read_key
 from protocol.shell.trace import TRACE, frame, mark
+from protocol.signing import Signing
 from world_sim.shell.authority import Authority, parse_source
 from world_sim.shell.autopilot import Autopilot
 from world_sim.shell.intake import CommandIntake
@@ -67,6 +69,10 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
                    metavar="LAT,LON,ALT",
                    help="geodetic origin of the map for GLOBAL_POSITION_INT on "
                         "--mavlink-out (default: %(default)s)")
+    p.add_argument("--mavlink-key", type=argument_type(read_key), metavar="FILE",
+                   help="MAVLink 2 signing key (32 bytes, or 64 hex digits; mode 0600): obey "
+                        "only frames signed with it, on Zenoh and on --mavlink-out, and sign "
+                        "what the links send (default: no signing)")
     return p.parse_args(argv)
 
 
@@ -81,10 +87,14 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     def body(ctx: Process) -> int:
         waits = [ctx.keys.alive(n) for n in args.wait_for.split(",") if n]
-        links = MavlinkOut(args.mavlink_out, args.home, ctx.scenario.map.dt, ctx.log)
+        signing = None if args.mavlink_key is None else Signing(args.mavlink_key)
+        links = MavlinkOut(args.mavlink_out, args.home, ctx.scenario.map.dt, ctx.log, signing)
         try:
             shell = WorldShell(ctx.session, ctx.scenario, ctx.keys, ctx.stop, ctx.log,
                                args.gcs, links)
+            if args.mavlink_key is not None:
+                shell.intake.require_signing(args.mavlink_key)
+                ctx.log.info("MAVLink signing required of every command")
             return shell.run(waits, args.start_timeout)
         finally:
             links.close()

@@ -32,6 +32,7 @@ from protocol.keys import RunKeys
 from protocol.scenario import Scenario
 from protocol.shell.certs import make_certs
 from protocol.shell.process import PARENT_ENV
+from protocol.shell.signing_key import new_key_file
 from protocol.shell.world_end import FINAL_EVENTS
 
 __all__ = ["Child", "LOWLATENCY_MAX_OBSTACLES", "UpResult", "check_certs", "free_port",
@@ -49,6 +50,8 @@ _COUNTS = re.compile(r" counts \{.*\}\s*$")
 ROUTER_START_TIMEOUT = 15.0
 STOP_GRACE = 5.0
 LOWLATENCY_MAX_OBSTACLES = 100
+MAVLINK_KEY = "mavlink.key"
+"""The run's MAVLink signing key, in its log folder while it runs."""
 """Worlds up to this many obstacles run on Zenoh's lowlatency transport: their largest
 payload, a frame's track list, is about 27 KB at 100 (267 bytes a track), inside what a
 lowlatency link carries (protocol.shell.session.LOWLATENCY_PAYLOAD_MAX); bigger worlds take
@@ -203,7 +206,7 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
        secure: str | Path | None = None, port: int | None = None,
        lowlatency: bool | None = None, cpu: int | None | Literal["auto"] = "auto",
        new_certs: bool = False, ros2: list[str] | None = None,
-       planner: bool = True) -> UpResult:
+       planner: bool = True, sign: bool = True) -> UpResult:
     """Run one mission as separate processes; ``status`` gets the per-second lines.
 
     Without ``log_dir`` the logs go to a new ``cosim-<run>-*`` folder in the temporary
@@ -215,6 +218,13 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
     ``certs/``, and their private keys removed when the run ends: every link is then TLS
     with mutual authentication and every process enforces the run's ACL
     (protocol.shell.session.access_control).
+
+    The planner signs its MAVLink setpoints and commands with a key made for this run
+    (``mavlink.key`` in the log folder, mode 0600, removed when the run ends; its path,
+    never the key, on the command lines) and world_sim obeys only frames signed with it,
+    so copying the planner's MAVLink ids does nothing even on an unsecured network.
+    ``sign=False``, or a run commanded by the ROS 2 bridge (``planner=False``; the bridge
+    does not sign), is unsigned.
 
     ``lowlatency`` puts every process of the run, and the launcher's own session, on
     Zenoh's lowlatency transport; None (the default) does so for worlds of up to
@@ -250,6 +260,8 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
     if lowlatency:
         common.append("--zenoh-lowlatency")
     joins = ["--zenoh-mode", "client", "--connect", endpoint] if router else ["--connect", endpoint]
+    signed = planner and sign
+    signing = ["--mavlink-key", str(new_key_file(logs / MAVLINK_KEY))] if signed else []
     children: list[Child] = []
     try:
         if router:
@@ -263,12 +275,13 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
         world_join = joins if router else ["--listen", endpoint]
         children.append(spawn("world_sim", "world_sim.process",
                               ["--scenario", str(scenario_file), *common, *world_join,
-                               "--wait-for", ",".join(waits),
+                               *signing, "--wait-for", ",".join(waits),
                                "--start-timeout", str(start_timeout)], logs, cpu))
         for name, module in (("uav_observer", "uav_observer.process"),
                              ("ugv_planner", "ugv_planner.process")):
             if planner or name != "ugv_planner":
-                children.append(spawn(name, module, [*common, *joins], logs, cpu))
+                extra = signing if name == "ugv_planner" else []
+                children.append(spawn(name, module, [*common, *joins, *extra], logs, cpu))
         if ros2 is not None:
             children.append(spawn("ros2_bridge", "ros2_bridge.process",
                                   [*common, *joins, *ros2], logs))
@@ -286,6 +299,7 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
         stop_all(children)
         raise
     finally:
+        (logs / MAVLINK_KEY).unlink(missing_ok=True)
         if new_certs and certs is not None:
             _remove_keys(certs)
     if log_dir is None:

@@ -2,7 +2,9 @@
 
 Samples arrive through an :class:`~protocol.shell.session.Inbox` (callbacks only enqueue) and
 are parsed here, in the process loop. Telemetry and tracks are kept by frame index so
-lockstep can pair frame k's tracks with frame k's own state.
+lockstep can pair frame k's tracks with frame k's own state. With a signing key
+(``ugv-planner --mavlink-key``, :meth:`UgvLink.sign_with`) every setpoint and command is
+a signed MAVLink 2 frame, on Zenoh and on a vehicle link alike.
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ from protocol.mavlink import (
 from protocol.messages import TrackList, VehicleState, VelocityCommand
 from protocol.plausibility import MotionLimits, implausible_telemetry, implausible_tracks
 from protocol.shell.session import Inbox, take
+from protocol.signing import Signing, signing_timestamp
 from ugv_planner.shell.vehicle_link import VehicleLink
 
 __all__ = ["UgvLink"]
@@ -264,6 +267,12 @@ class UgvLink:
             del self.telemetry[k]
         for k in [k for k in self.tracks if k <= tick]:
             del self.tracks[k]
+
+    def sign_with(self, signing: Signing) -> None:
+        """Sign every frame sent from now on, timestamps from the wall clock (they only
+        order the frames for the receiver's replay check; the simulation never sees them)."""
+        self._tx = MavlinkWriter(PLANNER_SYSTEM, mavlink2.MAV_COMP_ID_ONBOARD_COMPUTER,
+                                 signing, signing_timestamp(time.time()))
 
     def send_setpoint(self, command: VelocityCommand) -> None:
         self.put_setpoint(self._tx.velocity_setpoint(command))

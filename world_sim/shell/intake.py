@@ -4,7 +4,10 @@ Command payloads arrive on ``ugv/mavlink/command`` through an
 :class:`~protocol.shell.session.Inbox` (the callback only enqueues) and from the
 ``--mavlink-out`` links; they are parsed here, in the process loop, and handed to the
 :class:`~world_sim.shell.autopilot.Autopilot`, whose answers go back where the message
-came from. Lockstep waits for the setpoint of frame k; realtime sleeps until the frame
+came from. With a signing key (``world-sim --mavlink-key``) only frames signed with it,
+newer than the last of their stream, reach the autopilot; the rest are refused,
+counted (``unsigned``, ``bad_signature``, ``replayed``) and logged with a rate limit.
+Lockstep waits for the setpoint of frame k; realtime sleeps until the frame
 is due and takes the newest setpoint that arrived meanwhile.
 """
 
@@ -14,11 +17,13 @@ import logging
 import threading
 import time
 from collections.abc import Callable
+from typing import Any
 
 from protocol.errors import ProtocolError
 from protocol.mavlink import PAYLOAD_MAX, UGV_SYSTEM, MavlinkParser, MavlinkWriter
 from protocol.messages import VelocityCommand
 from protocol.shell.session import Inbox, take
+from protocol.signing import SignatureCheck, signing_timestamp
 from world_sim.shell.autopilot import Autopilot
 from world_sim.shell.latency import LatencyLog
 from world_sim.shell.mavlink_out import MavlinkOut
@@ -44,6 +49,24 @@ class CommandIntake:
         self.latency = LatencyLog()
         self.latest: VelocityCommand | None = None
         """The newest setpoint accepted (telemetry echoes it)."""
+        self.signatures: SignatureCheck | None = None
+        """Set (:meth:`require_signing`): only frames signed with the run's key are obeyed."""
+
+    def require_signing(self, key: bytes) -> None:
+        """Obey only frames signed with ``key``, on Zenoh and on every --mavlink-out link."""
+        self.signatures = SignatureCheck(key)
+        for kind in ("unsigned", "bad_signature", "replayed"):
+            self.counts.setdefault(kind, 0)
+
+    def _signed(self, msg: Any) -> bool:
+        """Whether ``msg`` passes the signature check (always, without a key)."""
+        if self.signatures is None:
+            return True
+        refusal = self.signatures.refusal(msg, signing_timestamp(time.time()))
+        if refusal is None:
+            return True
+        self.autopilot.refusals.refuse(refusal.kind, refusal.why, f"refused {refusal.kind} frame")
+        return False
 
     def poll(self, timeout: float) -> list[VelocityCommand]:
         """Parse waiting command payloads and link messages; return accepted setpoints."""
@@ -57,8 +80,10 @@ class CommandIntake:
                 self.counts["dropped"] += 1
                 self.log.warning("dropped command payload: %s", exc)
                 continue
-            setpoints += [self.autopilot.handle(msg, self._zenoh_reply) for msg in messages]
-        setpoints += [self.autopilot.handle(msg, reply) for msg, reply in self.links.receive()]
+            setpoints += [self.autopilot.handle(msg, self._zenoh_reply) for msg in messages
+                          if self._signed(msg)]
+        setpoints += [self.autopilot.handle(msg, reply) for msg, reply in self.links.receive()
+                      if self._signed(msg)]
         accepted = [c for c in setpoints if c is not None]
         for command in accepted:
             self.latest = command

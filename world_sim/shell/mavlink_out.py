@@ -10,8 +10,9 @@ SYS_STATUS at 1 Hz, LOCAL_POSITION_NED, ATTITUDE and GLOBAL_POSITION_INT (from t
 whoever asked. Each link has its own schedule and its own sequence numbers, as each
 MAVLink instance of an autopilot does, so one ground station cannot silence the streams
 of a planner on another link. The frames are those of :mod:`protocol.mavlink`, as on
-Zenoh. Incoming messages go to :class:`~world_sim.shell.autopilot.Autopilot` with a
-reply path back to their link.
+Zenoh. With a signing key (``--mavlink-key``) the vehicles sign what they send on the
+links, so a ground station that holds the key can require it. Incoming messages go to
+:class:`~world_sim.shell.autopilot.Autopilot` with a reply path back to their link.
 
 pymavlink's ``mavutil`` opens the links (imported here only, for its process-wide side
 effects: docs/stack-notes.md M1-M3; world_sim spawns nothing, so they are harmless).
@@ -29,6 +30,7 @@ from pymavlink.dialects.v20 import common as mavlink2
 from protocol.errors import CosimError
 from protocol.mavlink import UAV_SYSTEM, UGV_SYSTEM, Home, MavlinkWriter, check_link_url
 from protocol.messages import VehicleState, WorldTruth
+from protocol.signing import Signing, signing_timestamp
 from world_sim.shell.autopilot import Autopilot, Reply, StreamRequest, px4_custom_mode
 
 __all__ = ["DEFAULT_HOME", "MavlinkOut", "parse_home"]
@@ -71,9 +73,10 @@ def _open(url: str) -> Any:
 class _Link:
     """One open link: a writer per vehicle, its stream schedule, the way back to it."""
 
-    def __init__(self, conn: Any) -> None:
+    def __init__(self, conn: Any, signing: Signing | None = None) -> None:
         self.conn = conn
-        self.tx = {system: MavlinkWriter(system, 1) for system in VEHICLES}
+        stamp = signing_timestamp(time.time())
+        self.tx = {system: MavlinkWriter(system, 1, signing, stamp) for system in VEHICLES}
         self.period = {(v, m): p for v in VEHICLES for m, p in STREAMS.items()}
         self.due: dict[tuple[int, int], float] = {}
 
@@ -86,13 +89,14 @@ class _Link:
 class MavlinkOut:
     """The links, each with its writers and stream schedule."""
 
-    def __init__(self, urls: Sequence[str], home: Home, dt: float, log: logging.Logger) -> None:
+    def __init__(self, urls: Sequence[str], home: Home, dt: float, log: logging.Logger,
+                 signing: Signing | None = None) -> None:
         self.home, self.dt, self.log = home, dt, log
         self.urls = list(urls)
         self._links: list[_Link] = []
         try:
             for url in self.urls:
-                self._links.append(_Link(_open(url)))
+                self._links.append(_Link(_open(url), signing))
         except CosimError:
             self.close()
             raise
