@@ -88,7 +88,8 @@ def twin() -> list[tuple[Any, ...]]:
 
 
 def attacked(identity: str, run: str, tmp_path: Path, port: int, router: bool,
-             show_logs: Callable[[Path], None]) -> tuple[list[tuple[Any, ...]], Insider]:
+             show_logs: Callable[[Path], None], sign: bool = True
+             ) -> tuple[list[tuple[Any, ...]], Insider]:
     certs = tmp_path / "certs"
     make_certs(certs, router=True)  # the router's too, so it can be tried everywhere
     endpoint = f"tls/127.0.0.1:{port}"
@@ -98,7 +99,7 @@ def attacked(identity: str, run: str, tmp_path: Path, port: int, router: bool,
     show_logs(tmp_path)
     with Insider(conf, RunKeys(run)) as insider:
         result = up(PAPER, run, status=None, log_dir=tmp_path, secure=certs, port=port,
-                    router=router)
+                    router=router, sign=sign)
     assert result.outcome in ("success", "collision", "timeout"), result.outcome
     return trajectory(result.collector.truths), insider
 
@@ -114,9 +115,13 @@ def test_no_certificate_but_the_planners_moves_the_rover(
     assert got == twin
 
 
-def test_the_planners_certificate_does_move_it(
-        twin: list[tuple[Any, ...]], run_name: str, tmp_path: Path, free_port: int,
-        show_logs: Callable[[Path], None]) -> None:
-    got, insider = attacked("ugv_planner", run_name, tmp_path, free_port, False, show_logs)
+@pytest.mark.parametrize("sign", [False, True])
+def test_the_planners_certificate_moves_it_only_without_signing(
+        sign: bool, twin: list[tuple[Any, ...]], run_name: str, tmp_path: Path,
+        free_port: int, show_logs: Callable[[Path], None]) -> None:
+    got, insider = attacked("ugv_planner", run_name, tmp_path, free_port, False, show_logs,
+                            sign)
     assert insider.rounds > 0
-    assert got != twin  # the attack works where the ACL allows it: the control
+    # unsigned, the attack works where the ACL allows it (the control); signed, the
+    # certificate without the run's MAVLink key moves nothing
+    assert (got == twin) is sign

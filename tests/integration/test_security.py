@@ -138,9 +138,11 @@ def twin() -> Any:
 
 
 def launch(run: str, tmp_path: Path, show_logs: Callable[[Path], None], port: int,
-           secure: Path | None = None, scenario: Scenario = PAPER) -> UpResult:
+           secure: Path | None = None, scenario: Scenario = PAPER, sign: bool = True
+           ) -> UpResult:
     show_logs(tmp_path)
-    return up(scenario, run, status=None, log_dir=tmp_path, secure=secure, port=port)
+    return up(scenario, run, status=None, log_dir=tmp_path, secure=secure, port=port,
+              sign=sign)
 
 
 def counts(tmp_path: Path, name: str, log_counts: Callable[[str], dict[str, int]]
@@ -258,7 +260,8 @@ def test_unsecured_the_planner_re_arms_after_a_forged_disarm(
         run_name: str, tmp_path: Path, free_port: int,
         show_logs: Callable[[Path], None], log_counts: Callable[[str], dict[str, int]]) -> None:
     keys, endpoint = RunKeys(run_name), f"tcp/127.0.0.1:{free_port}"
-    # The planner's own ids: the one forgery the autopilot cannot tell (--secure can).
+    # The planner's own ids, unsigned: the one forgery an autopilot without the run's
+    # signing key cannot tell (signing and --secure can; tests/integration/test_signing.py).
     tx = MavlinkWriter(PLANNER_SYSTEM, mavlink2.MAV_COMP_ID_ONBOARD_COMPUTER)
     sent: list[int] = []
 
@@ -268,7 +271,7 @@ def test_unsecured_the_planner_re_arms_after_a_forged_disarm(
             sent.append(frames)
 
     with Intruder(plain(endpoint), keys, disarm_once):
-        result = launch(run_name, tmp_path, show_logs, free_port)
+        result = launch(run_name, tmp_path, show_logs, free_port, sign=False)
 
     assert sent
     world_log = (tmp_path / "world_sim.log").read_text()

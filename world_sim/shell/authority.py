@@ -6,7 +6,8 @@ else. A setpoint or COMMAND_LONG from any other system/component is dropped, cou
 and logged (the first from each source, then every ``LOG_EVERY``-th). The configured GCS
 (``--gcs SYSTEM/COMPONENT``) may always arm or disarm; once it disarms, only it may arm
 again. This stops forgers with another id; a forger who copies the planner's ids is
-stopped only by ``--secure`` (docs/security.md).
+stopped by MAVLink 2 signing (``--mavlink-key``, checked before this rule in
+world_sim.shell.intake) and by ``--secure`` (docs/security.md).
 """
 
 from __future__ import annotations
