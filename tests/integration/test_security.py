@@ -186,8 +186,10 @@ def test_unsecured_commands_from_another_system_are_dropped(
         twin: Any, run_name: str, tmp_path: Path, free_port: int,
         show_logs: Callable[[Path], None], log_counts: Callable[[str], dict[str, int]]) -> None:
     keys, endpoint = RunKeys(run_name), f"tcp/127.0.0.1:{free_port}"
+    # unsigned, so the commander rule is what refuses them (signed, the signature check
+    # would, first: tests/integration/test_signing.py)
     with Intruder(plain(endpoint), keys, forge_commands(42, 1)) as intruder:
-        result = launch(run_name, tmp_path, show_logs, free_port)
+        result = launch(run_name, tmp_path, show_logs, free_port, sign=False)
 
     assert intruder.rounds_linked > 0
     world = counts(tmp_path, "world_sim", log_counts)

@@ -4,6 +4,7 @@ world_sim exposes the vehicles with ``--mavlink-out udpout:...``; the planner li
 that port and commands the rover there, so nothing of the rover travels on the Zenoh
 command key (a tap checks). Realtime, one obstacle, the UAV's tracks on Zenoh as usual.
 When world_sim ends, the planner sees the vehicle's heartbeat go and commands a stop.
+Signed, both hold the same ``--mavlink-key`` and world_sim obeys only signed frames.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from typing import Any
 import pytest
 
 from protocol.scenario import load_scenario, with_overrides
+from protocol.shell.signing_key import new_key_file
 
 pytestmark = pytest.mark.integration
 
@@ -31,8 +33,11 @@ def free_udp_port() -> int:
         return port
 
 
-def test_the_planner_drives_world_sims_rover_over_a_udp_link(cosim: Any) -> None:
+@pytest.mark.parametrize("signed", [False, True])
+def test_the_planner_drives_world_sims_rover_over_a_udp_link(cosim: Any, signed: bool,
+                                                             tmp_path: Path) -> None:
     port = free_udp_port()
+    key = ["--mavlink-key", str(new_key_file(tmp_path / "mavlink.key"))] if signed else []
     paper = load_scenario(ROOT / "compose" / "scenarios" / "paper.toml")
     scenario = with_overrides(paper, {"seed": 1, "obstacles.count": 1,
                                       "timing.mode": "realtime",
@@ -42,10 +47,10 @@ def test_the_planner_drives_world_sims_rover_over_a_udp_link(cosim: Any) -> None
     world = cosim.start("world_sim", "world_sim.process", [
         "--scenario", str(path), "--listen", "tcp/127.0.0.1:0",
         "--wait-for", "uav_observer,ugv_planner,tester",
-        "--mavlink-out", f"udpout:127.0.0.1:{port}"])
+        "--mavlink-out", f"udpout:127.0.0.1:{port}", *key])
     observer = cosim.observer()
     planner = cosim.start("ugv_planner", "ugv_planner.process",
-                          ["--vehicle-link", f"udpin:127.0.0.1:{port}"])
+                          ["--vehicle-link", f"udpin:127.0.0.1:{port}", *key])
     live.wait_alive(["world_sim", "uav_observer", "ugv_planner"], [world, observer, planner])
     cosim.declare_tester()
     try:
@@ -58,6 +63,9 @@ def test_the_planner_drives_world_sims_rover_over_a_udp_link(cosim: Any) -> None
     world_counts = world.counts()
     assert world_counts["setpoints"] > 0.8 * tap.last_tick()
     assert world_counts["forged"] == world_counts["rejected_setpoints"] == 0
+    if signed:
+        assert world_counts["unsigned"] == world_counts["bad_signature"] == 0
+        assert world_counts["replayed"] == 0
     deadline = time.monotonic() + 30.0
     while "vehicle heartbeat lost" not in planner.log() and time.monotonic() < deadline:
         planner.check_running()
