@@ -50,12 +50,12 @@ _COUNTS = re.compile(r" counts \{.*\}\s*$")
 ROUTER_START_TIMEOUT = 15.0
 STOP_GRACE = 5.0
 LOWLATENCY_MAX_OBSTACLES = 100
-MAVLINK_KEY = "mavlink.key"
-"""The run's MAVLink signing key, in its log folder while it runs."""
 """Worlds up to this many obstacles run on Zenoh's lowlatency transport: their largest
 payload, a frame's track list, is about 27 KB at 100 (267 bytes a track), inside what a
 lowlatency link carries (protocol.shell.session.LOWLATENCY_PAYLOAD_MAX); bigger worlds take
 the default transport, which fragments."""
+MAVLINK_KEY = "mavlink.key"
+"""The run's MAVLink signing key, in its log folder while it runs."""
 
 
 def lowlatency_for(scenario: Scenario, router: bool = False) -> bool:
