@@ -270,7 +270,8 @@ def test_lockstep_with_the_simulated_uav_waits_for_a_missing_pose_however_long()
 def test_lockstep_a_frame_sent_again_is_not_processed_twice() -> None:
     observer = shell(FakeUavSource([]))
     observer.answered = (4, b"tracks of 4")
-    assert observer._seen(3) and observer._seen(4)
+    assert observer._seen(3)
+    assert observer._seen(4)
     assert observer.repeat  # the answered frame's list goes out again
     observer.pending.append((truth(5), time.monotonic()))
     assert observer._seen(5)
