@@ -1,0 +1,73 @@
+"""Run a benchmark against an older commit's code, side by side with this checkout's.
+
+A benchmark that takes ``--baseline REF`` exports REF's packages (``git archive``) into a
+temporary folder and runs itself twice as a child process with ``--json``: once with that
+folder first on ``PYTHONPATH`` (the old code) and once with this checkout (the new code),
+alternating ``rounds`` times so the machine's load falls on both alike. The benchmark
+script itself is this checkout's in both runs; only the code it times differs.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import tarfile
+import tempfile
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = ("protocol", "world_sim", "uav_observer", "ugv_planner", "compose")
+
+Rows = list[dict[str, Any]]
+
+
+def export_tree(ref: str, into: Path) -> Path:
+    """REF's packages unpacked under ``into``; raises CalledProcessError on a bad ref."""
+    archive = into / "tree.tar"
+    subprocess.run(["git", "-C", str(ROOT), "archive", "--format=tar", "-o", str(archive),
+                    ref, *PACKAGES], check=True)
+    with tarfile.open(archive) as tar:
+        tar.extractall(into / "tree", filter="data")
+    return into / "tree"
+
+
+def run_side(script: Path, tree: Path, argv: Sequence[str]) -> Rows:
+    """The rows ``script --json argv`` prints with ``tree``'s code first on the path."""
+    env = {**os.environ, "PYTHONPATH": str(tree)}
+    done = subprocess.run([sys.executable, str(script), *argv, "--json"], env=env,
+                          check=True, capture_output=True, text=True)
+    rows: Rows = json.loads(done.stdout.strip().splitlines()[-1])
+    return rows
+
+
+def side_by_side(script: Path, ref: str, argv: Sequence[str], rounds: int,
+                 key: Callable[[dict[str, Any]], tuple[Any, ...]]) -> list[tuple[Rows, Rows]]:
+    """``rounds`` pairs of (old rows, new rows), the two sides alternating."""
+    pairs = []
+    with tempfile.TemporaryDirectory(prefix="cosim-baseline-") as tmp:
+        tree = export_tree(ref, Path(tmp))
+        for _ in range(rounds):
+            old = run_side(script, tree, argv)
+            new = run_side(script, ROOT, argv)
+            if [key(r) for r in old] != [key(r) for r in new]:
+                raise SystemExit("baseline: the two sides measured different cases")
+            pairs.append((old, new))
+    return pairs
+
+
+def without(argv: Sequence[str], flags: Sequence[str]) -> list[str]:
+    """``argv`` less each of ``flags`` and the one value after it (the parent's own)."""
+    out: list[str] = []
+    skip = False
+    for arg in argv:
+        if skip:
+            skip = False
+        elif arg in flags:
+            skip = True
+        elif not any(arg.startswith(f + "=") for f in flags):
+            out.append(arg)
+    return out
