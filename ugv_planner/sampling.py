@@ -225,17 +225,20 @@ class SamplingPlanner:
         candidates = np.concatenate((straight[None, :], self._fan))
         roll = self._paths(robot, np.array([ugv.vx, ugv.vy]), candidates, g)
         split = roll.ways
-        change = self._p.smooth * np.linalg.norm(candidates - self._last, axis=1)
-        cost = self._arrival(_real(roll.whole()), g) + np.repeat(change, split)
-        cost = cost + terrain_cost(self._terrain, roll.whole(), self._weight)
+        d = candidates - self._last
+        change = self._p.smooth * np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])
+        cost = self._arrival(roll.whole(), g) + (change if split == 1 else
+                                                 np.repeat(change, split))
+        if self._terrain is not None:
+            cost = cost + terrain_cost(self._terrain, roll.whole(), self._weight)
         obstacles = obstacles_now(tracks, t)
-        threat = np.zeros(len(candidates) * split, dtype=np.intp)
+        deepest = None
         if obstacles.count:
             t_sensor = tracks.source_t
             accel = (np.zeros_like(obstacles.v) if self._accel is None else
                      self._accel.update(obstacles.ids, t_sensor, obstacles.v, obstacles.sigma_v))
-            intrusion, blocked, threat = self._intrusion(robot, roll, obstacles, accel,
-                                                         t - t_sensor)
+            intrusion, blocked, deepest = self._intrusion(robot, roll, obstacles, accel,
+                                                          t - t_sensor)
             cost = cost + intrusion + np.where(blocked, 1e6, 0.0)
         # each setpoint by the best way on after it (one way when there are no branches)
         cost = cost.reshape(len(candidates), split)
@@ -245,8 +248,8 @@ class SamplingPlanner:
                  np.partition(cost, keep - 1, axis=1)[:, :keep].mean(axis=1))
         choice = int(np.argmin(score))
         nearest = -1
-        if obstacles.count:
-            nearest = int(obstacles.ids[threat[choice * split + way_on[choice]]])
+        if deepest is not None:
+            nearest = int(obstacles.ids[deepest.track(int(choice * split + way_on[choice]))])
         self._last = candidates[choice]
         return _outputs(tick, t, self._last, nearest, self._route.index)
 
@@ -328,10 +331,11 @@ class SamplingPlanner:
             points[:, k] = p
         return points, v
 
-    def _arrival(self, paths: FloatArray, goal: FloatArray) -> FloatArray:
+    def _arrival(self, paths: ComplexArray, goal: FloatArray) -> FloatArray:
         """Implied arrival time (s): when the rollout reaches the goal, else the horizon
         plus the remaining distance at cruise speed."""
-        remaining = np.linalg.norm(paths - goal, axis=2)  # (m, k)
+        dx, dy = paths.real - goal[0], paths.imag - goal[1]
+        remaining = np.sqrt(dx * dx + dy * dy)  # (m, k), as the norm of (dx, dy) sums it
         reached = remaining <= self._route.tolerance
         first = np.where(reached.any(axis=1), self._tau[reached.argmax(axis=1)], np.inf)
         out: FloatArray = np.minimum(first, self._tau[-1] + remaining[:, -1] / self._speed)
@@ -344,7 +348,7 @@ class SamplingPlanner:
         seen = np.concatenate(([0.0, age], age + self._tau))  # (k + 2,)
         pushed = np.minimum(seen, self._p.accel_horizon)
         v = obstacles.v[None, :, :] + accel[None, :, :] * pushed[:, None, None]
-        speed = np.linalg.norm(v, axis=2, keepdims=True)
+        speed = np.sqrt(v[..., :1] * v[..., :1] + v[..., 1:] * v[..., 1:])
         v = v * np.minimum(1.0, self._obstacle_speed / np.maximum(speed, 1e-12))
         step = np.diff(seen)[:, None, None]
         moved = np.cumsum(0.5 * (v[1:] + v[:-1]) * step, axis=0)  # from the sensor frame
@@ -361,10 +365,10 @@ class SamplingPlanner:
 
     def _intrusion(self, robot: FloatArray, roll: Rollouts, obstacles: Obstacles,
                    accel: FloatArray, age: float
-                   ) -> tuple[FloatArray, NDArray[np.bool_], NDArray[np.intp]]:
-        """Discounted intrusion cost, first-frame contact, and the index of the
-        deepest-intruded track, per rollout ``(m b,)``. The held part of a candidate is
-        scored once for all its continuations."""
+                   ) -> tuple[FloatArray, NDArray[np.bool_], Intrusions]:
+        """Discounted intrusion cost and first-frame contact per rollout ``(m b,)``, and the
+        intrusions that name a rollout's deepest-intruded track. The held part of a
+        candidate is scored once for all its continuations."""
         p = self._p
         tau = self._tau[:, None]  # (k, 1)
         age = max(age, 0.0)
@@ -386,16 +390,16 @@ class SamplingPlanner:
         else:
             depth = _depth(roll.head, centres[:k1], disc[:k1])  # (m, k1, n)
         cost = p.risk * np.einsum("mkn,k->m", depth, self._weight[:k1])
-        reach = depth.sum(axis=1)  # (m, n)
+        rest = None
         if roll.tail is not None:
             rest = _depth(roll.tail, centres[k1:], disc[k1:])
             cost = (np.repeat(cost, roll.ways)
                     + p.risk * np.einsum("mkn,k->m", rest, self._weight[k1:]))
-            reach = np.repeat(reach, roll.ways, axis=0) + rest.sum(axis=1)
-        first = self._first_frame_gap(robot, _real(roll.head[:, 0]), obstacles)
-        blocked: NDArray[np.bool_] = np.repeat((first < touch + 0.02).any(axis=1), roll.ways)
-        threat: NDArray[np.intp] = reach.argmax(axis=1)
-        return cost, blocked, threat
+        first = self._first_frame_gap(robot, roll.head[:, 0], obstacles)
+        blocked: NDArray[np.bool_] = np.asarray((first < touch + 0.02).any(axis=1))
+        if roll.ways > 1:
+            blocked = np.repeat(blocked, roll.ways)
+        return cost, blocked, Intrusions(depth, rest, roll.ways)
 
     def _centres(self, obstacles: Obstacles, accel: FloatArray, age: float) -> ComplexArray:
         """Predicted centres ``(k, n)`` as complex x + iy, mirrored at the borders as the
@@ -426,31 +430,33 @@ class SamplingPlanner:
         out: FloatArray = depth.sum(axis=2) / 5.0
         return out
 
-    def _first_frame_gap(self, robot: FloatArray, end: FloatArray,
+    def _first_frame_gap(self, robot: FloatArray, end: ComplexArray,
                          obstacles: Obstacles) -> FloatArray:
-        """Closest centre distance during the first rollout step ``(m, n)`` (swept)."""
-        d0 = obstacles.p - robot  # (n, 2)
-        moved = obstacles.v * (self._gain(obstacles) * self._p.step)[:, None]
-        e = moved[None, :, :] - (end - robot)[:, None, :]
-        s = np.clip(-np.einsum("nk,mnk->mn", d0, e) / (np.einsum("mnk,mnk->mn", e, e)
-                                                         + 1e-12), 0.0, 1.0)
-        out: FloatArray = np.linalg.norm(d0[None] + s[..., None] * e, axis=2)
+        """Closest centre distance during the first rollout step ``(m, n)`` (swept): with
+        d = p_o - p_r and e the obstacle's step less the robot's, at s = clip(-d·e / |e|²)."""
+        dx, dy = obstacles.p[:, 0] - robot[0], obstacles.p[:, 1] - robot[1]  # (n,)
+        gain = self._gain(obstacles) * self._p.step
+        ex = (obstacles.v[:, 0] * gain)[None, :] - (end.real - robot[0])[:, None]  # (m, n)
+        ey = (obstacles.v[:, 1] * gain)[None, :] - (end.imag - robot[1])[:, None]
+        s = np.clip(-(dx * ex + dy * ey) / ((ex * ex + ey * ey) + 1e-12), 0.0, 1.0)
+        gx, gy = dx + s * ex, dy + s * ey
+        out: FloatArray = np.sqrt(gx * gx + gy * gy)
         return out
 
 
 def _depth(points: ComplexArray, centres: ComplexArray, radius: FloatArray) -> FloatArray:
     """Intrusion ``max(radius - |point - centre|, 0)`` of each of ``(M, K)`` rollout points
-    into each of ``(K, N)`` discs, ``(M, K, N)``. Only the discs some point can reach are
-    computed: by the triangle inequality about the points' mean at each step, a centre
-    farther than the points' spread plus its radius is missed by all, an exact zero."""
+    into each of ``(K, N)`` discs, ``(M, K, N)``. Only the (step, disc) pairs some point can
+    reach are computed: by the triangle inequality about the points' mean at that step, a
+    centre farther than the points' spread plus its radius is missed by all, an exact zero."""
     anchor = points.mean(axis=0)  # (K,)
     spread = np.abs(points - anchor).max(axis=0)
-    near = ((np.abs(centres - anchor[:, None]) - spread[:, None]) < radius + 1e-9).any(axis=0)
+    near = (np.abs(centres - anchor[:, None]) - spread[:, None]) < radius + 1e-9  # (K, N)
     if near.all():
         return np.maximum(radius[None] - np.abs(points[:, :, None] - centres[None]), 0.0)
     out = np.zeros((*points.shape, centres.shape[1]))
-    out[:, :, near] = np.maximum(radius[None][:, :, near]
-                                 - np.abs(points[:, :, None] - centres[None][:, :, near]), 0.0)
+    k, n = np.nonzero(near)
+    out[:, k, n] = np.maximum(radius[k, n] - np.abs(points[:, k] - centres[k, n]), 0.0)
     return out
 
 
@@ -472,6 +478,22 @@ class Rollouts(NamedTuple):
         if self.tail is None:
             return self.head
         return np.concatenate((np.repeat(self.head, self.ways, axis=0), self.tail), axis=1)
+
+
+class Intrusions(NamedTuple):
+    """The depths ``(m, k1, n)`` of the held parts and ``(m ways, k - k1, n)`` of the ways
+    on (``None``: no branches): the deepest track is summed for the chosen rollout only."""
+
+    head: FloatArray
+    tail: FloatArray | None
+    ways: int
+
+    def track(self, rollout: int) -> int:
+        """Index of the track with the largest summed intrusion along ``rollout``."""
+        reach = self.head[rollout // self.ways].sum(axis=0)  # (n,)
+        if self.tail is not None:
+            reach = reach + self.tail[rollout].sum(axis=0)
+        return int(reach.argmax())
 
 
 def _real(points: ComplexArray) -> FloatArray:

@@ -80,12 +80,19 @@ class AccelerationEstimator:
         m = len(history)
         if m < 2:
             return 0.0, 0.0
-        t_mean = sum(h[0] for h in history) / m
-        spread = sum((h[0] - t_mean) ** 2 for h in history)
+        t_sum = 0.0
+        for h in history:
+            t_sum += h[0]
+        t_mean = t_sum / m
+        spread = sx = sy = 0.0  # summed in the samples' order, one pass
+        for t, vx, vy in history:
+            dt = t - t_mean
+            spread += dt ** 2
+            sx += dt * vx
+            sy += dt * vy
         if spread <= 0.0:
             return 0.0, 0.0
-        ax = sum((h[0] - t_mean) * h[1] for h in history) / spread
-        ay = sum((h[0] - t_mean) * h[2] for h in history) / spread
+        ax, ay = sx / spread, sy / spread
         noise = sigma_v * sigma_v / spread
         limit2 = self._limit * self._limit
         gain = limit2 / (limit2 + noise)
