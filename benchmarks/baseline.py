@@ -5,10 +5,15 @@ temporary folder and runs itself twice as a child process with ``--json``: once 
 folder first on ``PYTHONPATH`` (the old code) and once with this checkout (the new code),
 alternating ``rounds`` times so the machine's load falls on both alike. The benchmark
 script itself is this checkout's in both runs; only the code it times differs.
+
+Run on its own, it exports REF's packages into a folder, to time or read by hand:
+
+    python benchmarks/baseline.py dc7604e --into /tmp/old
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import subprocess
@@ -29,7 +34,7 @@ def export_tree(ref: str, into: Path) -> Path:
     """REF's packages unpacked under ``into``; raises CalledProcessError on a bad ref."""
     archive = into / "tree.tar"
     subprocess.run(["git", "-C", str(ROOT), "archive", "--format=tar", "-o", str(archive),
-                    ref, *PACKAGES], check=True)
+                    ref, *PACKAGES], check=True, capture_output=True)
     with tarfile.open(archive) as tar:
         tar.extractall(into / "tree", filter="data")
     return into / "tree"
@@ -60,14 +65,34 @@ def side_by_side(script: Path, ref: str, argv: Sequence[str], rounds: int,
 
 
 def without(argv: Sequence[str], flags: Sequence[str]) -> list[str]:
-    """``argv`` less each of ``flags`` and the one value after it (the parent's own)."""
+    """``argv`` less each of ``flags`` and the values after it (the parent's own)."""
     out: list[str] = []
     skip = False
     for arg in argv:
-        if skip:
-            skip = False
-        elif arg in flags:
-            skip = True
-        elif not any(arg.startswith(f + "=") for f in flags):
+        if arg.startswith("--"):
+            skip = arg in flags
+            if skip or any(arg.startswith(f + "=") for f in flags):
+                continue
+        if not skip:
             out.append(arg)
     return out
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("ref", help="the commit (or branch, tag) whose packages to export")
+    parser.add_argument("--into", type=Path, required=True,
+                        help="an empty or new folder; the packages go in its tree/ folder")
+    args = parser.parse_args(argv)
+    args.into.mkdir(parents=True, exist_ok=True)
+    try:
+        tree = export_tree(args.ref, args.into)
+    except subprocess.CalledProcessError:
+        print(f"ref: {args.ref!r} is not a commit of {ROOT}", file=sys.stderr)
+        return 2
+    print(tree)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -97,9 +97,18 @@ def _key(row: dict[str, Any]) -> tuple[Any, ...]:
 
 
 def compare(args: argparse.Namespace, argv: Sequence[str]) -> Rows:
-    """Old and new side by side: the lower of each side's per-round medians, and the ratio."""
-    pairs = side_by_side(Path(__file__), args.baseline,
-                         without(argv, ("--baseline", "--rounds", "--csv")), args.rounds, _key)
+    """Old and new side by side, case by case: the lower of each side's per-round medians,
+    and the ratio."""
+    common = without(argv, ("--baseline", "--rounds", "--csv", "--scenario", "--perception"))
+    pairs: list[tuple[Rows, Rows]] = [([], []) for _ in range(args.rounds)]
+    for scenario in args.scenario:  # one case at a time, so each pair runs close together
+        for perception in args.perception:
+            case = [*common, "--scenario", scenario]
+            case += [] if perception is None else ["--perception", perception]
+            for k, (old, new) in enumerate(side_by_side(Path(__file__), args.baseline, case,
+                                                        args.rounds, _key)):
+                pairs[k][0].extend(old)
+                pairs[k][1].extend(new)
     rows: Rows = []
     for j, first in enumerate(pairs[0][0]):
         old = min(pair[0][j]["median_us"] for pair in pairs)
