@@ -63,6 +63,7 @@ nav:
       - Tuning: results/tune-study/index.md
       - Scaling: results/scaling/index.md
       - Performance: results/performance/index.md
+      - Performance 2, the sampling planner: results/performance-2/index.md
       - An episode: results/episode/index.md
       - The ROS 2 bridge: results/ros2-bridge/index.md
   - Developers:
