@@ -37,6 +37,9 @@ MAX_PAYLOAD_BYTES = 4 * 1024 * 1024
 MAX_ITEMS = 10_000
 """Largest array accepted in any field."""
 COVARIANCE_LENGTH = 16
+_ADDED_FIELDS = frozenset({"blind"})
+"""Fields added to a message after its schema version shipped: a payload from an older
+build lacks them and decodes with their default."""
 
 MESSAGE_KINDS: dict[str, type[Any]] = {
     "world_truth": WorldTruth,
@@ -189,7 +192,7 @@ def _fast(hint: Any) -> Fast:
         return _fast_enum(hint)
     if hint is float:
         return _fast_float
-    if hint in (int, str):
+    if hint in (int, str, bool):
         return _fast_exact(hint)
     raise TypeError(f"no decoder for type {hint!r}")
 
@@ -291,7 +294,7 @@ def _fast_field(hint: Any, v: str, i: int, env: dict[str, Any]) -> list[str]:
     if hint is float:
         return [f"    if type({v}) is not float:", f"        if type({v}) is not int:",
                 "            raise _Doubt", f"        {v} = float({v})"]
-    if hint in (int, str):
+    if hint in (int, str, bool):
         return [f"    if type({v}) is not {hint.__name__}:", "        raise _Doubt"]
     if isinstance(hint, type) and issubclass(hint, StrEnum):
         env[f"enum{i}"] = {e.value: e for e in hint}
@@ -326,6 +329,8 @@ def checker(hint: Any) -> Check:
         return _check_int
     if hint is str:
         return _check_str
+    if hint is bool:
+        return _check_bool
     raise TypeError(f"no decoder for type {hint!r}")  # a programming error, not bad input
 
 
@@ -340,6 +345,12 @@ def _check_float(value: Any, path: str) -> float:
 def _check_int(value: Any, path: str) -> int:
     if isinstance(value, bool) or not isinstance(value, int):
         raise DecodeError(f"{path}: expected an integer, got {type(value).__name__}")
+    return value
+
+
+def _check_bool(value: Any, path: str) -> bool:
+    if not isinstance(value, bool):
+        raise DecodeError(f"{path}: expected true or false, got {value!r}")
     return value
 
 
@@ -378,13 +389,17 @@ def _dataclass_checker(cls: type[Any]) -> Check:
     hints = typing.get_type_hints(cls)
     fields = [(f.name, checker(hints[f.name])) for f in dataclasses.fields(cls)]
     names = {name for name, _ in fields}
+    # fields added later with a default (TrackList.blind): an older payload lacks them
+    optional = {f.name for f in dataclasses.fields(cls)
+                if f.default is not dataclasses.MISSING and f.name in _ADDED_FIELDS}
 
     def check(value: Any, path: str) -> Any:
         if not isinstance(value, dict):
             raise DecodeError(f"{path}: expected a map, got {type(value).__name__}")
-        if len(value) != len(fields) or not names.issuperset(value):
+        if not names.issuperset(value) or not names - optional <= set(value):
             _explain_fields(value, names, path)
-        obj = cls(**{name: fn(value[name], f"{path}.{name}") for name, fn in fields})
+        obj = cls(**{name: fn(value[name], f"{path}.{name}") for name, fn in fields
+                     if name in value})
         if cls is Track:
             _check_track(obj, path)
         return obj

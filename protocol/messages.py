@@ -151,6 +151,10 @@ class TrackList:
     """Simulation time of the sensor frame (s), when the track positions were true; left
     out (NaN), the list is fresh: ``t``."""
     schema_version: int = SCHEMA_VERSION
+    blind: bool = False
+    """True while the source has not yet had a first sensor frame: an empty list then
+    means "nothing seen yet", not "nothing there". Last, so positional construction and
+    a payload from an older build (it decodes as False) keep working."""
 
     def __post_init__(self) -> None:
         if math.isnan(self.source_t):

@@ -29,6 +29,7 @@ __all__ = [
     "GlobalPathConfig",
     "MapConfig",
     "ObstacleConfig",
+    "OnboardConfig",
     "PlannerConfig",
     "Scenario",
     "SensorConfig",
@@ -191,6 +192,39 @@ class PlannerConfig:
     """Commanded cruise speed (m/s); the paper keeps it constant and high."""
 
 
+@dataclass(frozen=True, slots=True)
+class OnboardConfig:
+    """The UGV's own range sensor and which platforms' perception the planner reads.
+
+    The paper's second source of detections: an onboard sensor whose sensing region is a
+    circle of r_sensing^max, reporting range-bearing pairs [r, φ] (uav_observer/onboard.py).
+    """
+
+    platforms: Literal["drone", "onboard", "fused"] = "drone"
+    """Whose tracks the planner reads: ``drone`` the helper drone's alone (the onboard
+    sensor is not simulated at all), ``onboard`` the UGV's sensor alone, ``fused`` the
+    drone's track list fused with the onboard tracks (uav_observer/fusion.py)."""
+    perception: Literal["ideal", "tracker"] = "tracker"
+    """``ideal``: every obstacle the sensor can see, as a confirmed track with its true
+    state (no noise, misses or latency); ``tracker``: detections through the tracker."""
+    max_range: float = 4.0
+    """r_sensing^max (m): an obstacle's centre must lie within this of the UGV's centre."""
+    field_of_view: float = 6.283185307179586
+    """Full field of view (rad) centred on the UGV's heading; 2π sees all round."""
+    occlusion: bool = True
+    """Hide an obstacle whose line of sight from the UGV crosses another obstacle's body
+    or the static terrain."""
+    range_noise: float = 0.02
+    """Standard deviation of the measured range r (m)."""
+    bearing_noise: float = 0.005
+    """Standard deviation of the measured bearing φ (rad)."""
+    detection_probability: float = 0.95
+    rate: float = 10.0
+    """Sensor frames per second."""
+    latency: float = 0.02
+    """Delay (s) between a sensor frame and the tracks computed from it."""
+
+
 MOVED_KEYS = {f"planner.{key}": f"planner.params.{key}" for key in (
     "critical_radius", "safe_zone_distance", "approach", "track_input", "case_2_side",
     "latency_compensation", "static_speed", "hold_targets", "target_tolerance")}
@@ -235,6 +269,8 @@ class Scenario:
     """Static geometry (protocol/terrain.py); none by default."""
     global_path: GlobalPathConfig = field(default_factory=GlobalPathConfig)
     """Waypoints planned around the terrain (ugv_planner/global_path.py); off by default."""
+    onboard: OnboardConfig = field(default_factory=OnboardConfig)
+    """The UGV's own sensor and the platforms the planner reads (drone only by default)."""
     name: str = "scenario"
 
     @property

@@ -71,6 +71,7 @@ def check_ranges(s: Scenario) -> None:
     _check_sensor(s.sensor)
     _check_tracker(s.tracker)
     _check_links(s)
+    _check_onboard(s)
     check_cross_fields(s)
 
 
@@ -98,6 +99,19 @@ def _check_sensor(c: SensorConfig) -> None:
     _require(c.clutter_rate >= 0, "sensor.clutter_rate", c.clutter_rate, "must be >= 0")
     _require(c.radius_noise >= 0, "sensor.radius_noise", c.radius_noise, "must be >= 0")
     _require(c.latency >= 0, "sensor.latency", c.latency, "must be >= 0")
+
+
+def _check_onboard(s: Scenario) -> None:
+    c = s.onboard
+    _require(c.max_range > 0, "onboard.max_range", c.max_range, "must be > 0")
+    _require(0 < c.field_of_view <= 2 * math.pi, "onboard.field_of_view", c.field_of_view,
+             "must be in (0, 2 pi] rad")
+    for name in ("range_noise", "bearing_noise", "latency"):
+        value = getattr(c, name)
+        _require(value >= 0, f"onboard.{name}", value, "must be >= 0")
+    _require(0 <= c.detection_probability <= 1, "onboard.detection_probability",
+             c.detection_probability, "must be in [0, 1]")
+    _require(c.rate > 0, "onboard.rate", c.rate, "must be > 0")
 
 
 def _check_tracker(c: TrackerConfig) -> None:

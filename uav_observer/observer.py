@@ -19,8 +19,8 @@ On a world frame where no sensor frame reaches the tracker (the sensor did not f
 its frame is still in the FIFO), the observer republishes the last list's tracks
 unchanged, with the new ``tick`` and ``t`` and the old ``source_tick``: no prediction, so
 a track's state always belongs to its ``source_tick``. Before the first sensor frame has
-reached the tracker the list is empty with ``source_tick = 0``. ``hits`` and ``age``
-count sensor frames. ``stamp_ns`` is 0: the process shell stamps it.
+reached the tracker the list is empty with ``source_tick = 0`` and ``blind`` set.
+``hits`` and ``age`` count sensor frames. ``stamp_ns`` is 0: the process shell stamps it.
 """
 
 from __future__ import annotations
@@ -150,7 +150,7 @@ class TrackerObserver:
         last = self._state.last_frame  # None before the first sensor frame: time 0
         return TrackList(tick=tick, t=t, stamp_ns=0, tracks=self._state.tracks,
                          source_tick=self._state.source_tick,
-                         source_t=0.0 if last is None else last.t)
+                         source_t=0.0 if last is None else last.t, blind=last is None)
 
     def update_external(self, frames: tuple[SensorFrame, ...], tick: int, t: float
                         ) -> TrackList:

@@ -29,6 +29,7 @@ from protocol.messages import (
 from protocol.scenario import Scenario
 from uav_observer import TrackingMetrics, make_observer, make_sensor, visible_obstacle_ids
 from uav_observer.observer import IdealObserver, TrackerObserver
+from uav_observer.onboard import UgvPerception
 from ugv_planner.global_path import NoGlobalPath, planned_scenario
 from ugv_planner.planner import Capability
 from ugv_planner.registry import capabilities_of, make_planner_on
@@ -87,6 +88,9 @@ def run_episode(scenario: Scenario, record: bool = False) -> EpisodeResult:
     metrics = TrackingMetrics() if scenario.sensor.perception == "tracker" else None
     sensor = make_sensor(scenario.sensor)
     links = EpisodeLinks(scenario)
+    # perception on the robot (onboard.platforms), fed the drone's list as it arrived
+    ugv_side = (UgvPerception(scenario, world.terrain_map)
+                if scenario.onboard.platforms != "drone" else None)
     truth = world.truth
     plan_s = observe_s = 0.0
     frames = 0
@@ -96,7 +100,7 @@ def run_episode(scenario: Scenario, record: bool = False) -> EpisodeResult:
         tracks = observe(observer, links.observe(truth.obstacles, uav, truth.t),
                          truth.tick, truth.t)
         t1 = time.perf_counter()
-        command, plan = _plan_over_links(planner, links, tracks, truth)
+        command, plan = _plan_over_links(planner, links, tracks, truth, ugv_side)
         t2 = time.perf_counter()
         observe_s += t1 - t0
         plan_s += t2 - t1
@@ -147,9 +151,14 @@ def observe(observer: IdealObserver | TrackerObserver,
 
 
 def _plan_over_links(planner: Any, links: EpisodeLinks, tracks: TrackList,
-                     truth: WorldTruth) -> tuple[VelocityCommand, PlanState]:
-    """Plan on what crossed the links by now, or stop as the planner's failsafe does."""
-    got_tracks, state, _reason = links.plan_inputs(tracks, as_received(truth.ugv), truth.t)
+                     truth: WorldTruth, ugv_side: UgvPerception | None = None
+                     ) -> tuple[VelocityCommand, PlanState]:
+    """Plan on what crossed the links by now, or stop as the planner's failsafe does;
+    with ``ugv_side`` the planner reads its list, the drone's list fused on the robot."""
+    ugv = as_received(truth.ugv)
+    got_tracks, state, _reason = links.plan_inputs(tracks, ugv, truth.t)
+    if ugv_side is not None:  # steps every frame; a stale link still stops the robot
+        got_tracks = ugv_side.update(got_tracks, truth.obstacles, ugv, truth.tick, truth.t)
     if got_tracks is None or state is None:
         return failsafe_stop(truth.tick, truth.t)
     result: tuple[VelocityCommand, PlanState] = planner.plan(got_tracks, state, truth.tick,
