@@ -563,6 +563,17 @@ def test_builder_makes_what_the_constructor_makes() -> None:
 
     values = (4, 1.0, 2.0, 0.5, -0.5, (0.0,) * 16, 0.25, TrackStatus.TENTATIVE, 2, 3, (1.0, 2.0))
     assert builder(Track)(*values) == Track(*values)
-    built = builder(TrackList)(7, 0.7, 5, (), 7, 0, math.nan, SCHEMA_VERSION)
+    built = builder(TrackList)(7, 0.7, 5, (), 7, 0, math.nan, SCHEMA_VERSION, False)
     assert built == TrackList(7, 0.7, 5, (), 7, 0)
     assert built.source_t == 0.7  # __post_init__ ran
+
+
+def test_track_list_blind_round_trips_and_an_older_payload_decodes_as_seen() -> None:
+    blind = TrackList(tick=0, t=0.0, stamp_ns=0, tracks=(), blind=True)
+    assert decode(encode(blind), TrackList).blind
+    older = msgpack.unpackb(encode(TrackList(tick=1, t=0.1, stamp_ns=0, tracks=())))
+    del older["blind"]
+    assert decode(msgpack.packb(older), TrackList).blind is False
+    older["blind"] = 1
+    with pytest.raises(DecodeError, match=r"TrackList\.blind: expected true or false"):
+        decode(msgpack.packb(older), TrackList)

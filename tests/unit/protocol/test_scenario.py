@@ -398,3 +398,27 @@ def test_ideal_perception_accepts_the_sensor_settings_it_does_not_model() -> Non
     assert ideal.sensor.perception == "ideal"
 
 
+
+
+@pytest.mark.parametrize(("key", "value", "why"), [
+    ("onboard.max_range", 0.0, "must be > 0"),
+    ("onboard.field_of_view", 7.0, "must be in (0, 2 pi] rad"),
+    ("onboard.range_noise", -0.1, "must be >= 0"),
+    ("onboard.detection_probability", 1.5, "must be in [0, 1]"),
+    ("onboard.rate", 0.0, "must be > 0"),
+    ("onboard.latency", -1.0, "must be >= 0"),
+])
+def test_onboard_values_out_of_range_name_the_key(key: str, value: float, why: str) -> None:
+    with pytest.raises(ScenarioError) as info:
+        with_overrides(Scenario(), {key: value})
+    assert str(info.value) == f"{key}: {value!r} {why}"
+
+
+def test_onboard_platforms_are_named_and_drone_is_the_default() -> None:
+    assert Scenario().onboard.platforms == "drone"
+    assert parse_scenario('[onboard]\nplatforms = "fused"\n').onboard.platforms == "fused"
+    with pytest.raises(ScenarioError, match=r"onboard.platforms: 'ugv' is not one of"):
+        parse_scenario('[onboard]\nplatforms = "ugv"\n')
+    with pytest.raises(ScenarioError, match=r"onboard.max_rang: unknown key \(did you mean "
+                                            r"'max_range'\?\)"):
+        parse_scenario("[onboard]\nmax_rang = 3.0\n")
