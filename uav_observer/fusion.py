@@ -94,16 +94,14 @@ class TrackFusion:
 
     def stacked(self, tracks: TrackList, t: float) -> _Stacked:
         """``tracks`` as arrays, each predicted from its ``source_t`` to ``t``."""
-        tau = max(t - tracks.source_t, 0.0)
-        xs, Ps = [], []
-        for k in tracks.tracks:
-            x, P = predict_track(np.array([k.x, k.y, k.vx, k.vy]),
-                                 np.array(k.covariance).reshape(4, 4), tau, self.kinematics)
-            xs.append(x)
-            Ps.append(P)
         n = len(tracks.tracks)
-        return _Stacked(tracks.tracks, np.array(xs).reshape(n, 4),
-                        np.array(Ps).reshape(n, 4, 4))
+        x = np.array([(k.x, k.y, k.vx, k.vy) for k in tracks.tracks]).reshape(n, 4)
+        P = np.array([k.covariance for k in tracks.tracks]).reshape(n, 4, 4)
+        if n == 0:
+            return _Stacked((), x, P)
+        # one age for the whole list: x' = F x, P' = F P Fᵀ + Q for every track at once
+        model = self.kinematics.motion_model(max(t - tracks.source_t, 0.0))
+        return _Stacked(tracks.tracks, x @ model.F.T, model.F @ P @ model.F.T + model.Q)
 
     def associate(self, onboard: _Stacked, drone: _Stacked) -> list[tuple[int, int]]:
         """Gated global nearest neighbour pairs (onboard index, drone index)."""

@@ -27,7 +27,7 @@ from typing import Literal
 
 from compose.run.collector import Collector
 from compose.run.toml_out import scenario_to_toml
-from protocol.errors import OUTCOME_EXIT, CosimError, ExitCode
+from protocol.errors import OUTCOME_EXIT, CosimError, ExitCode, ScenarioError
 from protocol.keys import RunKeys
 from protocol.scenario import Scenario
 from protocol.shell.certs import make_certs
@@ -227,6 +227,10 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
     frame 0 waits for it; ``planner=False`` starts no ugv_planner (the bridge, started
     with ``--command``, is then the UGV's commander).
     """
+    if scenario.onboard.platforms != "drone":  # no robot-side observer process yet
+        raise ScenarioError(f"onboard.platforms: {scenario.onboard.platforms!r} runs "
+                            "in-process only (cosim run --inprocess, cosim sweep); the "
+                            'process stack reads the drone\'s tracks: set "drone"')
     keys = RunKeys(run)
     logs = Path(log_dir) if log_dir else Path(tempfile.mkdtemp(prefix=f"cosim-{run}-"))
     logs.mkdir(parents=True, exist_ok=True)
