@@ -38,6 +38,7 @@ nav:
       - Recording and viewing: guide/recording.md
       - Security: security.md
       - Tuning and Gymnasium: tuning.md
+      - The robot's own sensor: guide/onboard.md
       - ROS 2: ros2.md
       - Extending:
           - extending/index.md
@@ -53,6 +54,7 @@ nav:
       - Ideal vs tracker: results/perception/index.md
       - Track input: results/track-input/index.md
       - Latency, detection, rate: results/sensor-degradation/index.md
+      - Onboard sensor and fusion: results/onboard/index.md
       - Links: results/links/index.md
       - Planners, paper scenario: results/planners-paper/index.md
       - Planners, rover: results/planners-rover/index.md
