@@ -6,7 +6,9 @@ every confirmed track as an agent with the track's position and velocity (prefer
 own velocity, so it keeps going). One ``do_step`` gives the robot's ORCA velocity, which
 is the setpoint. RVO2 shares the avoidance between agents (reciprocity); the obstacles do
 not react (Sec. II-B), so the robot takes only half of each correction: the peer as people
-use it off the shelf. ``pip install -e ".[peers]"`` installs pyrvo.
+use it off the shelf. On a terrain map (``Capability.TERRAIN``) the outlines within RVO2's
+obstacle range (τ · speed + radius) are its static obstacles, which it avoids alone
+(ugv_planner/terrain_view.py). ``pip install -e ".[peers]"`` installs pyrvo.
 """
 
 from __future__ import annotations
@@ -19,8 +21,10 @@ import numpy as np
 from protocol.errors import ScenarioError
 from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
 from protocol.scenario import Scenario
+from protocol.terrain import TerrainMap
 from ugv_planner.params import check_bounds
 from ugv_planner.planner import Capability
+from ugv_planner.terrain_view import TerrainPolygons
 from ugv_planner.velocity_space import WaypointFollower, obstacles_now
 
 __all__ = ["OrcaParams", "OrcaPlanner"]
@@ -58,7 +62,7 @@ class OrcaPlanner:
     """ORCA's velocity for the robot among the tracks, one RVO2 step per frame."""
 
     Params = OrcaParams
-    capabilities: ClassVar[frozenset[Capability]] = frozenset()
+    capabilities: ClassVar[frozenset[Capability]] = frozenset({Capability.TERRAIN})
 
     def __init__(self, scenario: Scenario, params: OrcaParams) -> None:
         self._rvo = _rvo()
@@ -68,6 +72,11 @@ class OrcaPlanner:
         self._dt = scenario.map.dt
         self._neighbors = params.neighbor_distance
         self._route = WaypointFollower(scenario.waypoints, scenario.ugv.goal_tolerance)
+        self._terrain: TerrainPolygons | None = None
+
+    def see_terrain(self, terrain: TerrainMap) -> None:
+        """Give RVO2 the map's outlines as static obstacles from now on."""
+        self._terrain = TerrainPolygons(terrain) if terrain.items else None
 
     def plan(self, tracks: TrackList, ugv: VehicleState, tick: int,
              t: float) -> tuple[VelocityCommand, PlanState]:
@@ -89,6 +98,11 @@ class OrcaPlanner:
             sim.set_agent_max_speed(k, float(np.hypot(*obstacles.v[i])) + 1e-6)
             sim.set_agent_velocity(k, velocity)
             sim.set_agent_pref_velocity(k, velocity)
+        if self._terrain is not None:
+            reach = p.time_horizon * self._speed + self._radius
+            for ring in self._terrain.near((ugv.x, ugv.y), reach):
+                sim.add_obstacle(ring)
+            sim.process_obstacles()
         sim.do_step()
         v = sim.get_agent_velocity(0)
         return _outputs(tick, t, (float(v.x), float(v.y)), self._route.index)

@@ -10,6 +10,10 @@
   zero-velocity obstacles (docs/paper.md, "Terrain"): points every ``spacing`` along each
   item's outline, each a disc of radius ``spacing / 2``, so neighbouring safe zones
   overlap and a detour around one does not cut through the item behind it.
+- ``vo`` takes the same boundary points, within reach of its time horizon, as
+  zero-velocity obstacles; ``orca`` gives RVO2 the terrain's outlines as static obstacle
+  polygons (:class:`TerrainPolygons`: counter-clockwise, as RVO2 requires; circles as
+  circumscribed polygons so that the chords err on the safe side).
 """
 
 from __future__ import annotations
@@ -22,14 +26,16 @@ from protocol.messages import Track, TrackList, TrackStatus
 from protocol.terrain import TerrainMap, item_geometry
 from ugv_planner.global_path import inflated_terrain
 
-__all__ = ["TERRAIN_ID_BASE", "TERRAIN_PENALTY", "TerrainPoints", "TerrainView",
-           "terrain_cost"]
+__all__ = ["TERRAIN_ID_BASE", "TERRAIN_PENALTY", "TerrainPoints", "TerrainPolygons",
+           "TerrainView", "terrain_cost"]
 
 TERRAIN_ID_BASE = 1_000_000
 """Track ids of terrain boundary points start here, clear of the observer's ids."""
 TERRAIN_PENALTY = 1e3
 """Cost (s of arrival time) of a rollout that enters terrain now, discounted with τ."""
 _COVARIANCE = (0.0,) * 16
+_QUAD_SEGS = 4
+"""Segments per quarter circle of an ORCA obstacle outline (16 for a disc)."""
 
 
 class TerrainView:
@@ -90,3 +96,29 @@ class TerrainPoints:
                       for k in near)
         return TrackList(tracks.tick, tracks.t, tracks.stamp_ns, tracks.tracks + added,
                          tracks.source_tick, tracks.source_stamp_ns, tracks.source_t)
+
+
+class TerrainPolygons:
+    """The terrain's outlines as RVO2 obstacles: the union of the items, each part's
+    exterior ring counter-clockwise, without the closing vertex (holes are enclosed free
+    pockets the robot cannot reach, left out)."""
+
+    def __init__(self, terrain: TerrainMap) -> None:
+        grow = 1.0 / np.cos(np.pi / (4 * _QUAD_SEGS))  # circumscribe the circles
+        parts = []
+        for item in terrain.items:
+            core, radius = item_geometry(item)
+            parts.append(core.buffer(radius * grow, quad_segs=_QUAD_SEGS) if radius > 0
+                         else core)
+        union = shapely.union_all(parts)
+        polygons = list(getattr(union, "geoms", [union]))
+        solid = [shapely.Polygon(shapely.get_exterior_ring(g)) for g in polygons
+                 if not g.is_empty]
+        self.shapes = shapely.orient_polygons(np.array(solid), exterior_cw=False)
+        self.rings = [shapely.get_coordinates(shapely.get_exterior_ring(g))[:-1].tolist()
+                      for g in self.shapes]
+
+    def near(self, robot: tuple[float, float], reach: float) -> list[list[list[float]]]:
+        """The outlines within ``reach`` (m) of ``robot``, in a fixed order."""
+        d = shapely.distance(self.shapes, shapely.Point(robot))
+        return [self.rings[k] for k in np.flatnonzero(d <= reach)]

@@ -6,7 +6,9 @@ still) and keeps the admissible ones: outside every track's velocity obstacle wi
 admissible velocity closest to the preferred one (straight at the waypoint at cruise
 speed); when none is admissible, the one with the smallest penalty
 ``weight / τ_c + |v - v_pref|`` (τ_c its time to collision), as in RVO's sampling.
-The obstacles are assumed not to react (they do not, Sec. II-B).
+The obstacles are assumed not to react (they do not, Sec. II-B). On a terrain map
+(``Capability.TERRAIN``) the terrain's boundary points within reach of the horizon join
+the tracks as zero-velocity obstacles (ugv_planner/terrain_view.py).
 """
 
 from __future__ import annotations
@@ -18,8 +20,10 @@ import numpy as np
 
 from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
 from protocol.scenario import Scenario
+from protocol.terrain import TerrainMap
 from ugv_planner.params import check_bounds
 from ugv_planner.planner import Capability
+from ugv_planner.terrain_view import TerrainPoints
 from ugv_planner.velocity_space import (
     FloatArray,
     WaypointFollower,
@@ -53,7 +57,7 @@ class VelocityObstaclePlanner:
     """Sampled velocity obstacles over constant-velocity tracks (case 0 in the plan record)."""
 
     Params = VoParams
-    capabilities: ClassVar[frozenset[Capability]] = frozenset()
+    capabilities: ClassVar[frozenset[Capability]] = frozenset({Capability.TERRAIN})
 
     def __init__(self, scenario: Scenario, params: VoParams) -> None:
         self._params = params
@@ -61,6 +65,11 @@ class VelocityObstaclePlanner:
         self._robot_radius = scenario.ugv.radius
         self._route = WaypointFollower(scenario.waypoints, scenario.ugv.goal_tolerance)
         self._candidates = candidate_velocities(self._speed, params.headings, (1.0, 0.5))
+        self._terrain: TerrainPoints | None = None
+
+    def see_terrain(self, terrain: TerrainMap) -> None:
+        """Treat the map's boundary points as zero-velocity obstacles from now on."""
+        self._terrain = TerrainPoints(terrain, 0.25) if terrain.items else None
 
     def plan(self, tracks: TrackList, ugv: VehicleState, tick: int,
              t: float) -> tuple[VelocityCommand, PlanState]:
@@ -68,6 +77,10 @@ class VelocityObstaclePlanner:
         preferred = self._route.preferred(ugv, self._speed)
         if preferred is None:
             return _outputs(tick, t, np.zeros(2), -1, self._route.index)
+        if self._terrain is not None:
+            ahead = (self._params.time_horizon * self._speed + self._robot_radius
+                     + self._params.margin + self._terrain.radius)
+            tracks = self._terrain.tracks(tracks, (ugv.x, ugv.y), ahead + self._terrain.radius)
         obstacles = obstacles_now(tracks, t)
         if obstacles.count == 0:
             return _outputs(tick, t, preferred, -1, self._route.index)

@@ -72,6 +72,8 @@ class EpisodeResult:
     collision-free path existed for this robot model; None for every other planner."""
     links: dict[str, int] = field(default_factory=dict)
     """``links_*`` counts (lost, late, reordered per link) when a link has a stage."""
+    terrain_id: str = ""
+    """The static item the UGV hit (``terrain.discs[0]``, ...); empty if it hit none."""
 
 
 def run_episode(scenario: Scenario, record: bool = False) -> EpisodeResult:
@@ -90,6 +92,7 @@ def run_episode(scenario: Scenario, record: bool = False) -> EpisodeResult:
     truth = world.truth
     plan_s = observe_s = 0.0
     frames = 0
+    hit = ""
     while not world.done:
         t0 = time.perf_counter()
         uav = as_received(truth.uav)
@@ -110,6 +113,7 @@ def run_episode(scenario: Scenario, record: bool = False) -> EpisodeResult:
             rec.plans.append(plan)
         sent = as_received_command(command)
         truth, events = world.step(links.deliver_command(sent))
+        hit = hit or next((e.terrain_id for e in events if e.terrain_id), "")
         if rec is not None:
             rec.events.extend(events)
     if rec is not None:
@@ -121,7 +125,7 @@ def run_episode(scenario: Scenario, record: bool = False) -> EpisodeResult:
         planner_time=plan_s / max(frames, 1), observer_time=observe_s / max(frames, 1),
         recording=rec, tracking=metrics.summary() if metrics is not None else {},
         solvable=_solvable(planner),
-        links=links.counts())
+        links=links.counts(), terrain_id=hit)
 
 
 def _solvable(planner: Any) -> bool | None:

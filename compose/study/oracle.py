@@ -13,6 +13,12 @@ are merged. It then replays the setpoints. When the search exhausts its
 ``max_expansions`` without reaching the goal, the episode counts as unsolvable for that
 robot model (``solvable = False``); the oracle then drives straight, so it still ends.
 
+On a terrain map (``Capability.TERRAIN``, the true map world_sim serves) an edge is also
+dropped when its straight move comes within ``ugv.radius + clearance`` of an item (the
+world's own swept test, on the grown union), so "solvable" never counts a path through
+terrain. With ``global_path.enabled`` it passes the global path's waypoints in turn, as
+the local planners do.
+
 It sees truth, so only the in-process runner and sweeps build it (it declares
 ``Capability.PRIVILEGED``); the ``ugv-planner`` process refuses it.
 """
@@ -26,10 +32,14 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
+import shapely
+from shapely.geometry.base import BaseGeometry
 
 from protocol.mavlink import as_received_command
 from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
 from protocol.scenario import Scenario
+from protocol.terrain import TerrainMap
+from ugv_planner.global_path import inflated_terrain
 from ugv_planner.planner import Capability
 from world_sim.trajectory import ObstacleField
 from world_sim.ugv import UgvBody, initial_ugv, ugv_step
@@ -92,8 +102,10 @@ def _remaining(scenario: Scenario, x: float, y: float, waypoint: int) -> float:
     return sum(math.dist(a, b) for a, b in itertools.pairwise(points))
 
 
-def search_path(scenario: Scenario, params: OracleParams) -> list[tuple[float, float]] | None:
-    """The setpoint of every frame of a collision-free path to the goal, or None."""
+def search_path(scenario: Scenario, params: OracleParams, blocked: BaseGeometry | None = None
+                ) -> list[tuple[float, float]] | None:
+    """The setpoint of every frame of a collision-free path to the goal, or None; with
+    ``blocked`` (the terrain grown by the body and the clearance), around it."""
     dt, speed = scenario.map.dt, scenario.ugv.max_speed
     frames = int(math.floor(scenario.timeout / dt + 1e-9))
     field = ObstacleField(scenario)
@@ -116,7 +128,7 @@ def search_path(scenario: Scenario, params: OracleParams) -> list[tuple[float, f
         if key in seen or node.tick >= frames:
             continue
         seen.add(key)
-        for child in _children(node, fan, z, touch, scenario):
+        for child in _children(node, fan, z, touch, scenario, blocked):
             if child.waypoint == len(scenario.waypoints):
                 return _setpoints(child)
             h = _remaining(scenario, child.body.x, child.body.y, child.waypoint) / per_frame
@@ -132,8 +144,9 @@ def _key(node: _Node, cell: float, rover: bool) -> tuple[int, ...]:
 
 
 def _children(node: _Node, fan: list[tuple[float, float]], z: np.ndarray, touch: float,
-              scenario: Scenario) -> list[_Node]:
-    """The nodes one frame later, one per setpoint, that touch no obstacle (swept)."""
+              scenario: Scenario, blocked: BaseGeometry | None) -> list[_Node]:
+    """The nodes one frame later, one per setpoint, that touch no obstacle nor terrain
+    (swept)."""
     k = node.tick
     t = k * scenario.map.dt
     bodies = [ugv_step(node.body, VelocityCommand(k, t, vx, vy), k, scenario.ugv, scenario.map)
@@ -146,6 +159,8 @@ def _children(node: _Node, fan: list[tuple[float, float]], z: np.ndarray, touch:
         e = (z[k + 1][None, :] - b[:, None]) - d0
         s = np.clip(-(d0 * e.conjugate()).real / ((e * e.conjugate()).real + 1e-300), 0.0, 1.0)
         ok = (np.abs(d0 + s * e) >= touch).all(axis=1)
+    if blocked is not None:
+        ok &= ~_into_terrain(blocked, (node.body.x, node.body.y), bodies)
     out = []
     for i in np.flatnonzero(ok):
         body = bodies[i]
@@ -157,6 +172,16 @@ def _children(node: _Node, fan: list[tuple[float, float]], z: np.ndarray, touch:
             waypoint += 1
         out.append(_Node(k + 1, body, waypoint, node, fan[i]))
     return out
+
+
+def _into_terrain(blocked: BaseGeometry, a: tuple[float, float],
+                  bodies: list[UgvBody]) -> np.ndarray:
+    """Which straight moves from ``a`` to each body's position enter ``blocked``."""
+    ends = np.array([(body.x, body.y) for body in bodies])
+    starts = np.broadcast_to(np.asarray(a, dtype=np.float64), ends.shape)
+    moves = shapely.linestrings(np.stack((starts, ends + 1e-9), axis=1))
+    hit: np.ndarray = np.asarray(shapely.intersects(blocked, moves), dtype=bool)
+    return hit
 
 
 def _setpoints(node: _Node) -> list[tuple[float, float]]:
@@ -174,7 +199,7 @@ class OraclePlanner:
 
     Params = OracleParams
     capabilities: ClassVar[frozenset[Capability]] = frozenset(
-        {Capability.PRIVILEGED, Capability.SOLVABLE})
+        {Capability.PRIVILEGED, Capability.SOLVABLE, Capability.TERRAIN})
     solvable: bool | None = None
     """Whether the search found a path (the sweep's ``solvable`` column)."""
 
@@ -182,12 +207,18 @@ class OraclePlanner:
         self._scenario = scenario
         self._params = params
         self._setpoints: list[tuple[float, float]] | None = None
+        self._blocked: BaseGeometry | None = None
+
+    def see_terrain(self, terrain: TerrainMap) -> None:
+        """Search around the map's items (grown by the body and the clearance)."""
+        self._blocked = (inflated_terrain(terrain, self._scenario.ugv.radius
+                                          + self._params.clearance) if terrain.items else None)
 
     def plan(self, tracks: TrackList, ugv: VehicleState, tick: int,
              t: float) -> tuple[VelocityCommand, PlanState]:
         """The path's setpoint for ``tick`` (straight at the goal when there is no path)."""
         if self.solvable is None:
-            self._setpoints = search_path(self._scenario, self._params)
+            self._setpoints = search_path(self._scenario, self._params, self._blocked)
             self.solvable = self._setpoints is not None
         if self._setpoints is not None:
             vx, vy = self._setpoints[tick] if tick < len(self._setpoints) else (0.0, 0.0)

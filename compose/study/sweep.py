@@ -119,6 +119,8 @@ def episode_row(job: tuple[Scenario, SweepTask, float | None]
     row.update(r.links)
     if r.solvable is not None:
         row[SOLVABLE_COLUMN] = int(r.solvable)
+    if not scenario.terrain.empty:
+        row["terrain_collision"] = int(bool(r.terrain_id))
     return task, row
 
 

@@ -25,7 +25,7 @@ def test_lists_every_builtin_and_the_oracle_with_its_capabilities(
     assert cosim(["planners", "--brief"]) == 0
     lines = {line.split()[0]: line for line in capsys.readouterr().out.splitlines()}
     assert set(BUILTIN) | {"oracle"} <= set(lines)
-    assert "[capabilities: privileged, solvable]" in lines["oracle"]
+    assert "[capabilities: privileged, solvable, terrain]" in lines["oracle"]
     assert "compose.study.oracle:OraclePlanner" in lines["oracle"]
     assert "[capabilities: terrain]" in lines["paper"]
     assert "[capabilities: none]" in lines["straight"]

@@ -116,11 +116,12 @@ def test_privileged_plugin_only_where_allowed() -> None:
 def test_builtins_declare_their_capabilities() -> None:
     from compose.study.oracle import OraclePlanner
 
-    seeing = {"paper", "sampling"}  # they take the terrain map
+    seeing = {"paper", "sampling", "orca", "vo"}  # they take the terrain map
     for name in BUILTIN:
         expected = {Capability.TERRAIN} if name in seeing else set()
         assert capabilities_of(find_planner(name)) == expected, name
-    assert capabilities_of(OraclePlanner) == {Capability.PRIVILEGED, Capability.SOLVABLE}
+    assert capabilities_of(OraclePlanner) == {Capability.PRIVILEGED, Capability.SOLVABLE,
+                                              Capability.TERRAIN}
 
 
 def test_find_planner_returns_the_class() -> None:
