@@ -4,9 +4,10 @@ Obstacles (small dots) and the UGV (large dots) once per frame, coloured by simu
 (one colour bar), so a dot's colour says when the body was there; at the moment of closest
 approach every obstacle is outlined where it was, the UGV drawn there and the gap named.
 The UAV's path and its sensor footprint (at closest approach), stars for waypoints, a red
-cross for a collision; optionally the tracks the planner saw, with 2-sigma covariance
-ellipses, and its intermediate targets. compose.record.animate renders the same episode frame by
-frame.
+cross for a collision; static terrain filled grey and the global path's waypoints as
+diamonds (compose.record.terrain_layer); optionally the tracks the planner saw, with
+2-sigma covariance ellipses, and its intermediate targets. compose.record.animate renders
+the same episode frame by frame.
 """
 
 from __future__ import annotations
@@ -29,6 +30,12 @@ from matplotlib.patches import Circle, Ellipse, Polygon, Rectangle  # noqa: E402
 from matplotlib.path import Path as MplPath  # noqa: E402
 from matplotlib.transforms import Bbox  # noqa: E402
 
+from compose.record.terrain_layer import (  # noqa: E402
+    draw_global_path,
+    draw_terrain,
+    planned_waypoints,
+    scenario_terrain,
+)
 from protocol.messages import EventKind, PlanState, TrackList, WorldEvent, WorldTruth  # noqa: E402
 from protocol.scenario import Scenario  # noqa: E402
 from uav_observer import footprint_of  # noqa: E402
@@ -112,7 +119,12 @@ def _draw_map(ax: Axes, s: Scenario) -> None:
     ax.set_ylabel("y (m)")
     ax.add_patch(Rectangle((0, 0), s.map.width, s.map.height, fill=False, lw=1, color="0.4"))
     path = np.array([s.ugv.start, *s.waypoints])
-    ax.plot(path[:, 0], path[:, 1], ls="--", lw=0.8, color="tab:blue", label="global path")
+    if s.terrain.empty:
+        draw_global_path(ax, s.ugv.start, s.waypoints)
+    else:
+        terrain = scenario_terrain(s)
+        draw_terrain(ax, terrain)
+        draw_global_path(ax, s.ugv.start, planned_waypoints(s, terrain))
     ax.plot(*s.ugv.start, marker="o", ms=8, color="tab:blue", ls="none", label="start")
     ax.plot(path[1:, 0], path[1:, 1], marker="*", ms=14, color="gold", mec="k", ls="none",
             label="waypoints")

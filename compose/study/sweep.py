@@ -39,6 +39,8 @@ TRACKING_COLUMNS = ["pos_rmse", "vel_rmse", "gospa", "id_switches", "false_track
                     "missed_target_rate"]
 """Filled when the cell runs the tracker, empty otherwise (uav_observer.TrackingMetrics)."""
 SOLVABLE_COLUMN = "solvable"
+TERRAIN_COLUMN = "terrain_collision"
+"""1 when the episode's collision was with static terrain (its event names the item)."""
 """1 or 0 when the cell's planner searches with the world's future (the oracle), else absent."""
 TIMING_COLUMNS = ["planner_time_us", "observer_time_us"]
 SWEEP_FILE = "sweep.json"
@@ -120,7 +122,7 @@ def episode_row(job: tuple[Scenario, SweepTask, float | None]
     if r.solvable is not None:
         row[SOLVABLE_COLUMN] = int(r.solvable)
     if not scenario.terrain.empty:
-        row["terrain_collision"] = int(bool(r.terrain_id))
+        row[TERRAIN_COLUMN] = int(bool(r.terrain_id))
     return task, row
 
 
@@ -188,8 +190,10 @@ def run_sweep(base: Scenario, grid: Grid, trials: int, out: Path, workers: int,
                  in capabilities_of(find_planner(with_overrides(base, cell).planner.name))
                  for cell in grid.cells())
     links = link_columns(with_overrides(base, cell) for cell in grid.cells())
+    terrain = any(not with_overrides(base, cell).terrain.empty for cell in grid.cells())
     columns = [*head, *RESULT_COLUMNS, *(TRACKING_COLUMNS if tracked else []),
-               *([SOLVABLE_COLUMN] if oracle else []), *links]
+               *([SOLVABLE_COLUMN] if oracle else []), *([TERRAIN_COLUMN] if terrain else []),
+               *links]
     results = _run_tasks((base, layout), todo, (workers, executor, scheduler),
                          (episodes, timing), (head, columns), progress, len(done))
     done.update(results)
