@@ -20,6 +20,12 @@ from matplotlib import animation  # noqa: E402
 from matplotlib.artist import Artist  # noqa: E402
 from matplotlib.patches import Circle, Polygon, Rectangle  # noqa: E402
 
+from compose.record.terrain_layer import (  # noqa: E402
+    draw_global_path,
+    draw_terrain,
+    planned_waypoints,
+    scenario_terrain,
+)
 from protocol.errors import CosimError  # noqa: E402
 from protocol.messages import PlanState, WorldTruth  # noqa: E402
 from protocol.scenario import Scenario  # noqa: E402
@@ -62,8 +68,12 @@ def animate_episode(path: str | Path, scenario: Scenario, truths: Sequence[World
     ax.set(xlim=(-0.3, w + 0.3), ylim=(-0.3, h + 0.3), aspect="equal", xlabel="x (m)",
            ylabel="y (m)")
     ax.add_patch(Rectangle((0, 0), w, h, fill=False, lw=1, color="0.4"))
-    route = [scenario.ugv.start, *scenario.waypoints]
-    ax.plot(*zip(*route, strict=True), ls="--", lw=0.8, color="tab:blue")
+    if scenario.terrain.empty:
+        draw_global_path(ax, scenario.ugv.start, scenario.waypoints)
+    else:
+        terrain = scenario_terrain(scenario)
+        draw_terrain(ax, terrain)
+        draw_global_path(ax, scenario.ugv.start, planned_waypoints(scenario, terrain))
     ax.plot(*zip(*scenario.waypoints, strict=True), "*", ms=12, color="gold", mec="k")
     first = truths[0]
     bodies = [Circle((o.x, o.y), o.radius, color="k", alpha=0.8) for o in first.obstacles]

@@ -19,6 +19,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+import shapely
 from foxglove.messages import (
     Color,
     CylinderPrimitive,
@@ -39,8 +40,10 @@ from foxglove.messages import (
 )
 
 from compose.record.recorder import sim_ns
+from compose.record.terrain_layer import planned_waypoints, scenario_terrain
 from protocol.messages import EventKind, PlanState, TrackList, WorldEvent, WorldTruth
 from protocol.scenario import Scenario
+from protocol.terrain import item_geometry
 from uav_observer import footprint_of
 
 __all__ = ["TOPICS", "FoxgloveConverter", "Out", "Topic", "sim_ns"]
@@ -155,6 +158,22 @@ def _ellipse(x: float, y: float, cov: Sequence[float]) -> list[tuple[float, floa
     return pts
 
 
+def _static_parts(s: Scenario) -> tuple[list[LinePrimitive], list[tuple[float, float]]]:
+    """Each terrain item's outline (grey) and the route through the planned waypoints."""
+    if s.terrain.empty:
+        return [], [s.ugv.start, *s.waypoints]
+    terrain = scenario_terrain(s)
+    outlines = []
+    for item in terrain.items:
+        core, radius = item_geometry(item)
+        shape = core.buffer(radius, quad_segs=8) if radius > 0 else core
+        for part in getattr(shape, "geoms", [shape]):
+            ring = shapely.get_coordinates(part.exterior)[:-1]
+            outlines.append(_loop([(float(x), float(y)) for x, y in ring],
+                                  _rgba(0.45, 0.45, 0.45), z=-0.02, thickness=0.06))
+    return outlines, [s.ugv.start, *planned_waypoints(s, terrain)]
+
+
 @dataclass(slots=True)
 class FoxgloveConverter:
     """Turns protocol messages into Foxglove messages; keeps what later frames need."""
@@ -164,6 +183,8 @@ class FoxgloveConverter:
     last_truth: WorldTruth | None = None
     last_tracks: TrackList | None = None
     last_case: int = 0
+    static: tuple[list[LinePrimitive], list[tuple[float, float]]] | None = None
+    """The terrain outlines and the planned route, computed once per scenario."""
 
     def convert(self, message: Any) -> list[Out]:
         """The Foxglove messages for one decoded protocol message (none for others)."""
@@ -219,15 +240,17 @@ class FoxgloveConverter:
         assert self.scenario is not None
         s = self.scenario
         w, h = s.map.width, s.map.height
-        route = [s.ugv.start, *s.waypoints]
+        if self.static is None:
+            self.static = _static_parts(s)
+        outlines, route = self.static
         path = LinePrimitive(type=LinePrimitiveLineType.LineStrip, pose=_pose(0, 0),
                              thickness=0.03, color=_rgba(0.2, 0.4, 0.9, 0.8),
                              points=[Point3(x=x, y=y, z=-0.01) for x, y in route])
         goals = [SpherePrimitive(pose=_pose(x, y, -0.1), size=Vector3(x=0.3, y=0.3, z=0.3),
                                  color=_rgba(1.0, 0.8, 0.0)) for x, y in s.waypoints]
         border = _loop([(0, 0), (w, 0), (w, h), (0, h)], _rgba(0.5, 0.5, 0.5))
-        return SceneEntity(timestamp=stamp, frame_id=NED, id="map", lines=[border, path],
-                           spheres=goals)
+        return SceneEntity(timestamp=stamp, frame_id=NED, id="map",
+                           lines=[border, path, *outlines], spheres=goals)
 
     def _transforms(self, tr: WorldTruth) -> FrameTransforms:
         stamp = _stamp(tr.t)

@@ -104,3 +104,17 @@ def test_sweep_rows_count_terrain_collisions_apart(tmp_path: Path) -> None:
     assert rows["straight"]["outcome"] == "collision"
     assert rows["straight"]["terrain_collision"] == "1"
     assert rows["vo"]["terrain_collision"] == "0"
+
+
+def test_foxglove_map_carries_terrain_outlines_and_the_planned_route() -> None:
+    from compose.record.foxglove_channels import FoxgloveConverter
+    from world_sim import World
+
+    scenario = load_scenario(FOREST)
+    converter = FoxgloveConverter(scenario=scenario)
+    assert converter.convert(World(scenario).truth)
+    assert converter.static is not None
+    outlines, route = converter.static
+    terrain = scenario_terrain(scenario)
+    assert len(outlines) == len(terrain.items)
+    assert route == [scenario.ugv.start, *planned_waypoints(scenario, terrain)]
