@@ -86,7 +86,8 @@ def write_gallery(docs: Path) -> Path:
              "Each thumbnail is one in-process episode with the scenario's own seed, drawn "
              "by `cosim scenarios --gallery docs` (which wrote this page): dots coloured by "
              "time (the colour bar), dashed outlines where the obstacles were at the closest "
-             "approach and a red line for the gap, the UAV's footprint dotted; "
+             "approach and a red line for the gap, the UAV's footprint dotted, static "
+             "terrain filled grey and the global path's waypoints as blue diamonds; "
              "`cosim run ... --plot` draws the same picture with its legend.", ""]
     for entry in builtin():
         name = entry.scenario.name

@@ -3,8 +3,10 @@
 Per cell (every swept key but the planner) and planner: success with its Wilson 95 %
 interval, success among the episodes the oracle found solvable (when the oracle is in the
 grid: same seeds, so the same worlds), time to goal against ``straight`` on the seeds both
-finish, path length, minimum separation, and the median planner time per frame (from
-``timing.csv``). Writes ``compare.csv`` and ``compare.png`` (one panel per perception).
+finish, path length, minimum separation, the median planner time per frame (from
+``timing.csv``) and, on terrain, the episodes that ended against static terrain
+(``terrain_collisions``, a count, apart from the collisions with moving obstacles).
+Writes ``compare.csv`` and ``compare.png`` (one panel per perception).
 
     cosim compare results/planners     # again, from a finished sweep
     cosim compare results/all --from results/paper results/sampling
@@ -87,6 +89,8 @@ def _line(head: dict[str, str], members: list[dict[str, str]], solvable: set[str
     line["mean_path_length_success"] = _mean([float(r["path_length"]) for r in wins])
     line["mean_min_separation"] = _mean([float(r["min_separation"]) for r in members])
     line["median_planner_time_us"] = f"{statistics.median(plan_us):.1f}" if plan_us else ""
+    if "terrain_collision" in members[0]:
+        line["terrain_collisions"] = str(sum(r["terrain_collision"] == "1" for r in members))
     return line
 
 

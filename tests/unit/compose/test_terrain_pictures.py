@@ -93,7 +93,8 @@ def test_occupancy_grid_lands_on_its_cells(ax: Axes) -> None:
     (image,) = ax.get_images()
     assert image.get_extent() == [1.0, 4.0, 2.0, 4.0]
     rgba = np.asarray(image.get_array())
-    assert rgba[1, 2, 3] > 0 and rgba[0, 0, 3] == 0  # only the occupied cell shows
+    assert rgba[1, 2, 3] > 0  # the occupied cell shows
+    assert rgba[0, 0, 3] == 0  # a free one does not
 
 
 def test_sweep_rows_count_terrain_collisions_apart(tmp_path: Path) -> None:
@@ -118,3 +119,18 @@ def test_foxglove_map_carries_terrain_outlines_and_the_planned_route() -> None:
     terrain = scenario_terrain(scenario)
     assert len(outlines) == len(terrain.items)
     assert route == [scenario.ugv.start, *planned_waypoints(scenario, terrain)]
+
+
+def test_compare_counts_terrain_collisions_per_planner() -> None:
+    from compose.study.compare import compare
+
+    def row(seed: int, planner: str, outcome: str, terrain: int) -> dict[str, str]:
+        return {"seed": str(seed), "planner.name": planner, "outcome": outcome, "time": "5.0",
+                "path_length": "9.0", "min_separation": "1.0",
+                "terrain_collision": str(terrain)}
+
+    rows = [row(1, "paper", "collision", 1), row(2, "paper", "collision", 0),
+            row(1, "sampling", "success", 0), row(2, "sampling", "success", 0)]
+    lines = {line["planner.name"]: line for line in compare(rows, [], ["planner.name"])}
+    assert lines["paper"]["terrain_collisions"] == "1"
+    assert lines["sampling"]["terrain_collisions"] == "0"
