@@ -159,7 +159,12 @@ def make_planner_on(scenario: Scenario, terrain: TerrainMap,
     """:func:`make_planner` on the map ``terrain``: over the global path when
     ``global_path.enabled`` (raises ``NoGlobalPath``), and told the map if the plug-in
     declares ``Capability.TERRAIN``; a map without items leaves the planner as it was."""
-    planner = make_planner(planned_scenario(scenario, terrain), privileged)
+    planned = planned_scenario(scenario, terrain)
+    if Capability.PRIVILEGED in capabilities_of(find_planner(scenario.planner.name)):
+        # it sees the world as it is: the waypoints the world judges (and its obstacles
+        # keep out of), not the global path's
+        planned = scenario
+    planner = make_planner(planned, privileged)
     if Capability.TERRAIN in capabilities_of(type(planner)) and terrain.items:
         planner.see_terrain(terrain)  # type: ignore[attr-defined]
     return planner

@@ -16,8 +16,9 @@ robot model (``solvable = False``); the oracle then drives straight, so it still
 On a terrain map (``Capability.TERRAIN``, the true map world_sim serves) an edge is also
 dropped when its straight move comes within ``ugv.radius + clearance`` of an item (the
 world's own swept test, on the grown union), so "solvable" never counts a path through
-terrain. With ``global_path.enabled`` it passes the global path's waypoints in turn, as
-the local planners do.
+terrain. With ``global_path.enabled`` it still searches to the scenario's own waypoints
+(those the world judges, which the obstacles' starts keep out of), not the global
+path's: the registry builds a privileged plug-in on the world's scenario.
 
 It sees truth, so only the in-process runner and sweeps build it (it declares
 ``Capability.PRIVILEGED``); the ``ugv-planner`` process refuses it.

@@ -35,6 +35,7 @@ class _Good:
 
     def __init__(self, scenario: Scenario, params: _Params) -> None:
         self.params = params
+        self.waypoints = scenario.waypoints
 
     def plan(self, tracks: TrackList, ugv: VehicleState, tick: int,
              t: float) -> tuple[VelocityCommand, PlanState]:
@@ -138,3 +139,21 @@ def test_cli_bad_name_is_exit_2_and_one_line(command: str, tmp_path: object,
     assert code == 2
     assert err.count("\n") == 1
     assert "planner.name: 'nosuch': unknown planner" in err
+
+
+def test_privileged_plugin_is_built_on_the_worlds_waypoints_not_the_global_path() -> None:
+    from protocol.scenario import load_scenario
+    from ugv_planner.registry import make_planner_on
+    from world_sim import World
+
+    forest = load_scenario(Path(__file__).resolve().parents[3] / "compose" / "scenarios"
+                           / "forest.toml")
+    terrain = World(forest).terrain_map
+    local = make_planner_on(with_overrides(forest, {"planner.name": "fake_plugins:Good"}),
+                            terrain)
+    seer = make_planner_on(with_overrides(forest, {"planner.name": "fake_plugins:Seer"}),
+                           terrain, privileged=True)
+    assert isinstance(local, _Good)
+    assert isinstance(seer, _Seer)
+    assert len(local.waypoints) > len(forest.waypoints)  # the global path's
+    assert seer.waypoints == forest.waypoints  # the ones the world judges
