@@ -115,7 +115,7 @@ def test_router_mode_equals_the_in_process_twin(
     assert trajectory(result.collector.truths) == trajectory(twin.recording.truths)
 
 
-@pytest.mark.parametrize("planner", ["sampling", "paper"])
+@pytest.mark.parametrize("planner", ["sampling", "paper", "orca", "vo"])
 def test_lockstep_equals_in_process_on_terrain(
         planner: str, run_name: str, tmp_path: Path, show_logs: Callable[[Path], None]) -> None:
     forest = load_scenario(ROOT / "compose" / "scenarios" / "forest.toml")
