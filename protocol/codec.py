@@ -189,7 +189,7 @@ def _fast(hint: Any) -> Fast:
         return _fast_enum(hint)
     if hint is float:
         return _fast_float
-    if hint in (int, str):
+    if hint in (int, str, bytes):
         return _fast_exact(hint)
     raise TypeError(f"no decoder for type {hint!r}")
 
@@ -291,7 +291,7 @@ def _fast_field(hint: Any, v: str, i: int, env: dict[str, Any]) -> list[str]:
     if hint is float:
         return [f"    if type({v}) is not float:", f"        if type({v}) is not int:",
                 "            raise _Doubt", f"        {v} = float({v})"]
-    if hint in (int, str):
+    if hint in (int, str, bytes):
         return [f"    if type({v}) is not {hint.__name__}:", "        raise _Doubt"]
     if isinstance(hint, type) and issubclass(hint, StrEnum):
         env[f"enum{i}"] = {e.value: e for e in hint}
@@ -326,6 +326,8 @@ def checker(hint: Any) -> Check:
         return _check_int
     if hint is str:
         return _check_str
+    if hint is bytes:
+        return _check_bytes
     raise TypeError(f"no decoder for type {hint!r}")  # a programming error, not bad input
 
 
@@ -346,6 +348,12 @@ def _check_int(value: Any, path: str) -> int:
 def _check_str(value: Any, path: str) -> str:
     if not isinstance(value, str):
         raise DecodeError(f"{path}: expected a string, got {type(value).__name__}")
+    return value
+
+
+def _check_bytes(value: Any, path: str) -> bytes:
+    if not isinstance(value, bytes):
+        raise DecodeError(f"{path}: expected bytes, got {type(value).__name__}")
     return value
 
 

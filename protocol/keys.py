@@ -60,6 +60,16 @@ class RunKeys:
         return f"{self.prefix}/uav/tracks"
 
     @property
+    def uav_map(self) -> str:
+        """The drone's occupancy grid (protocol.maps.OccupancyMap), on each new version."""
+        return f"{self.prefix}/uav/map"
+
+    @property
+    def uav_density(self) -> str:
+        """The drone's density estimate (protocol.maps.DensityEstimate)."""
+        return f"{self.prefix}/uav/density"
+
+    @property
     def uav_detections(self) -> str:
         """Map-frame detections of a real detector (:class:`~protocol.messages.Detections`)."""
         return f"{self.prefix}/uav/detections"

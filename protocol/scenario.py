@@ -22,6 +22,7 @@ from typing import Any, Literal
 
 from protocol.errors import ScenarioError
 from protocol.links import LinksConfig
+from protocol.maps import MappingConfig
 from protocol.scenario_checks import check_ranges
 from protocol.terrain import GlobalPathConfig, TerrainConfig, resolve_terrain
 
@@ -235,6 +236,8 @@ class Scenario:
     """Static geometry (protocol/terrain.py); none by default."""
     global_path: GlobalPathConfig = field(default_factory=GlobalPathConfig)
     """Waypoints planned around the terrain (ugv_planner/global_path.py); off by default."""
+    mapping: MappingConfig = field(default_factory=MappingConfig)
+    """The drone's terrain map and density estimate (protocol/maps.py), made in survey mode."""
     name: str = "scenario"
 
     @property

@@ -71,7 +71,25 @@ def check_ranges(s: Scenario) -> None:
     _check_sensor(s.sensor)
     _check_tracker(s.tracker)
     _check_links(s)
+    _check_mapping(s)
     check_cross_fields(s)
+
+
+def _check_mapping(s: Scenario) -> None:
+    """``[mapping]`` ranges, and the drone's map asked for without the survey that makes it."""
+    m = s.mapping
+    _require(m.resolution > 0, "mapping.resolution", m.resolution, "must be > 0")
+    _require(0 < m.false_probability < m.hit_probability < 1, "mapping.hit_probability",
+             (m.hit_probability, m.false_probability),
+             "with mapping.false_probability must satisfy 0 < false < hit < 1")
+    _require(m.publish_every > 0, "mapping.publish_every", m.publish_every, "must be > 0")
+    _require(m.density_window > 0, "mapping.density_window", m.density_window, "must be > 0")
+    if s.global_path.map == "drone":
+        _require(s.uav.mode == "survey", "global_path.map", "drone",
+                 f'needs uav.mode = "survey" (the drone maps only while it surveys), not '
+                 f"{s.uav.mode!r}")
+        _require(s.global_path.enabled, "global_path.map", "drone",
+                 "needs global_path.enabled = true (there is no path to plan otherwise)")
 
 
 def check_cross_fields(s: Scenario) -> None:

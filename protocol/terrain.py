@@ -25,7 +25,7 @@ import dataclasses
 import functools
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 import shapely
@@ -114,6 +114,10 @@ class GlobalPathConfig:
     """Clearance (m) beyond ``ugv.radius`` the path keeps from terrain."""
     resolution: float = 0.1
     """Grid cell (m) of the search before the line-of-sight shortcut."""
+    map: Literal["true", "drone"] = "true"
+    """Which map the path is planned on: ``true``, the scenario's terrain (the ablation);
+    ``drone``, the drone's occupancy map (``uav/map``, needs ``uav.mode = "survey"``),
+    replanned on each new map version (ugv_planner/drone_path.py)."""
 
 
 @dataclass(frozen=True, slots=True)

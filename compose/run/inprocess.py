@@ -16,6 +16,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from compose.run.episode_links import EpisodeLinks, failsafe_stop
+from compose.run.survey_run import build_planner, mapping_metrics, survey_frame
+from protocol.maps import DensityEstimate, OccupancyMap
 from protocol.mavlink import as_received, as_received_command
 from protocol.messages import (
     ObstacleTruth,
@@ -29,9 +31,10 @@ from protocol.messages import (
 from protocol.scenario import Scenario
 from uav_observer import TrackingMetrics, make_observer, make_sensor, visible_obstacle_ids
 from uav_observer.observer import IdealObserver, TrackerObserver
+from uav_observer.survey import Surveyor
 from ugv_planner.global_path import NoGlobalPath, planned_scenario
 from ugv_planner.planner import Capability
-from ugv_planner.registry import capabilities_of, make_planner_on
+from ugv_planner.registry import capabilities_of
 from world_sim import World
 
 __all__ = ["EpisodeResult", "Recording", "no_global_path", "run_episode"]
@@ -45,6 +48,10 @@ class Recording:
     tracks: list[TrackList] = field(default_factory=list)
     plans: list[PlanState] = field(default_factory=list)
     events: list[WorldEvent] = field(default_factory=list)
+    maps: list[OccupancyMap] = field(default_factory=list)
+    """The drone's maps as published on ``uav/map`` (survey mode)."""
+    densities: list[DensityEstimate] = field(default_factory=list)
+    """The drone's density estimates as published on ``uav/density`` (survey mode)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -72,6 +79,11 @@ class EpisodeResult:
     collision-free path existed for this robot model; None for every other planner."""
     links: dict[str, int] = field(default_factory=dict)
     """``links_*`` counts (lost, late, reordered per link) when a link has a stage."""
+    mapping: dict[str, float] = field(default_factory=dict)
+    """Survey mode: the drone's final map against the truth (``map_coverage``,
+    ``map_agreement``), its last density estimate against the true density
+    (``density``, ``density_error``, ``true_density``) and the global path's
+    ``replans`` on the drone's map (compose.run.survey_run.mapping_metrics)."""
 
 
 def run_episode(scenario: Scenario, record: bool = False) -> EpisodeResult:
@@ -79,10 +91,16 @@ def run_episode(scenario: Scenario, record: bool = False) -> EpisodeResult:
     world = World(scenario)
     observer = make_observer(scenario)
     try:
-        planner = make_planner_on(scenario, world.terrain_map, privileged=True)
+        planner = build_planner(scenario, world.terrain_map)
+        return _run(scenario, world, observer, planner, record)
     except NoGlobalPath:
         return EpisodeResult("no_global_path", 0.0, 0, 0.0, math.inf, 0.0, 0.0,
                              Recording([world.truth]) if record else None)
+
+
+def _run(scenario: Scenario, world: World, observer: IdealObserver | TrackerObserver,
+         planner: Any, record: bool) -> EpisodeResult:
+    survey = Surveyor(scenario, world.terrain_map) if scenario.uav.mode == "survey" else None
     rec = Recording() if record else None
     metrics = TrackingMetrics() if scenario.sensor.perception == "tracker" else None
     sensor = make_sensor(scenario.sensor)
@@ -93,8 +111,10 @@ def run_episode(scenario: Scenario, record: bool = False) -> EpisodeResult:
     while not world.done:
         t0 = time.perf_counter()
         uav = as_received(truth.uav)
-        tracks = observe(observer, links.observe(truth.obstacles, uav, truth.t),
-                         truth.tick, truth.t)
+        sensed = links.observe(truth.obstacles, uav, truth.t)
+        tracks = observe(observer, sensed, truth.tick, truth.t)
+        if survey is not None:
+            survey_frame(survey, planner, sensed, tracks, truth, rec)
         t1 = time.perf_counter()
         command, plan = _plan_over_links(planner, links, tracks, truth)
         t2 = time.perf_counter()
@@ -121,7 +141,8 @@ def run_episode(scenario: Scenario, record: bool = False) -> EpisodeResult:
         planner_time=plan_s / max(frames, 1), observer_time=observe_s / max(frames, 1),
         recording=rec, tracking=metrics.summary() if metrics is not None else {},
         solvable=_solvable(planner),
-        links=links.counts())
+        links=links.counts(),
+        mapping=mapping_metrics(scenario, survey, planner) if survey is not None else {})
 
 
 def _solvable(planner: Any) -> bool | None:

@@ -1,0 +1,96 @@
+"""The drone's map and density on the wire: ``uav/map`` and ``uav/density``.
+
+The paper builds "an initial global map ... with the help of other robots, such as UAVs"
+and acquires "the environmental density ... during the initial global path
+construction" (Introduction, Conclusion). The observer publishes both:
+
+- :class:`OccupancyMap`: a grid of ``shape`` (rows along x, columns along y) cells of
+  ``resolution`` m from ``origin``; ``occupied`` and ``known`` are the cells' two bits,
+  bit-packed row-major (``numpy.packbits``, big bit order), so a 20 x 20 m map at 0.25 m
+  is 1,600 bytes whatever it shows. ``version`` counts the maps that differed from the
+  one before; a receiver replans only on a new version.
+- :class:`DensityEstimate`: confirmed tracks per free m² over the observer's window,
+  its standard error and the number of frames behind it (NaN before any frame).
+
+:class:`MappingConfig` is the scenario's ``[mapping]`` table: the drone's detector of
+static terrain and how often the map is published. Mapping runs when ``uav.mode =
+"survey"``; every other scenario runs as it did before maps existed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["MAP_STREAM", "DensityEstimate", "MappingConfig", "OccupancyMap", "pack_cells",
+           "unpack_cells"]
+
+MAP_STREAM = 7
+"""The terrain detector's generator is ``default_rng([seed, MAP_STREAM])``: apart from the
+sensor's stream, so mapping does not move a detection's draws."""
+
+
+@dataclass(frozen=True, slots=True)
+class MappingConfig:
+    """``[mapping]``: the drone's terrain detector (uav_observer/survey.py)."""
+
+    resolution: float = 0.25
+    """Grid cell (m)."""
+    hit_probability: float = 0.9
+    """Chance a frame reports an occupied cell in the footprint as occupied."""
+    false_probability: float = 0.05
+    """Chance a frame reports a free cell in the footprint as occupied."""
+    publish_every: float = 1.0
+    """Period (s) at which the map is compared with the last published one and, if it
+    differs, published as a new version."""
+    density_window: float = 10.0
+    """Length (s) of the window of sensor frames the density is estimated over."""
+
+
+@dataclass(frozen=True, slots=True)
+class OccupancyMap:
+    """The drone's occupancy grid (module docstring); ``cells_*`` are packed bits."""
+
+    tick: int
+    t: float
+    stamp_ns: int
+    version: int
+    resolution: float
+    """(m)"""
+    origin: tuple[float, ...]
+    """(x, y) of the corner of cell [0, 0] (m)."""
+    shape: tuple[int, ...]
+    """(rows along x, columns along y)."""
+    occupied: bytes
+    known: bytes
+    schema_version: int = 1
+
+
+@dataclass(frozen=True, slots=True)
+class DensityEstimate:
+    """Moving obstacles per free m² (``value``, 1/m²) with its standard error."""
+
+    tick: int
+    t: float
+    stamp_ns: int
+    value: float
+    error: float
+    frames: int
+    schema_version: int = 1
+
+
+def pack_cells(cells: NDArray[np.bool_]) -> bytes:
+    """Row-major bits of a boolean grid."""
+    return np.packbits(np.asarray(cells, dtype=bool).ravel()).tobytes()
+
+
+def unpack_cells(data: bytes, shape: tuple[int, ...]) -> NDArray[np.bool_]:
+    """The boolean grid of ``shape`` packed by :func:`pack_cells`; ``ValueError`` if the
+    byte count does not fit the shape."""
+    count = shape[0] * shape[1] if len(shape) == 2 else -1
+    if count < 0 or len(data) != (count + 7) // 8:
+        raise ValueError(f"{len(data)} bytes cannot hold a grid of shape {shape}")
+    bits = np.unpackbits(np.frombuffer(data, dtype=np.uint8), count=count)
+    return bits.astype(bool).reshape(shape)

@@ -1,0 +1,164 @@
+"""The global path on the drone's map (``global_path.map = "drone"``), replanned as it grows.
+
+The paper's pipeline: the UAV maps, the global path is planned on its map, and the local
+planner travels between the extracted waypoints (Introduction). :class:`DroneMapPlanner`
+wraps the scenario's local planner:
+
+1. Until a map covering ``MIN_COVERAGE`` of the grid has arrived it holds the UGV still
+   (``PlanState.stopped``): planning on a first glimpse would send it into terrain the
+   drone has not looked at yet.
+2. ``drone_terrain``: the cells believed occupied become terrain, each cell's square grown
+   by half a cell (a terrain edge can lie that far beyond the squares of the cells whose
+   centres it covers). **Unknown cells count as free**: after the survey they are a few
+   border cells the footprint missed, and counting them occupied would wall in starts
+   and goals near the border; the local planner still avoids what the map shows.
+3. The global path (:func:`~ugv_planner.global_path.global_waypoints`) from the UGV's
+   position through the scenario's waypoints not reached yet; the local planner is built
+   on it (and told the map if it declares ``Capability.TERRAIN``).
+4. On each new map version it replans when the new map blocks a remaining leg of the
+   current path (the leg from the UGV to its current waypoint included), or when the new
+   path is shorter than the remaining one by more than ``REPLAN_GAIN``. A replan rebuilds
+   the local planner, so its memory of the obstacles starts afresh.
+
+No path on the drone's map for the first plan is :class:`~protocol.errors.NoGlobalPath`
+(raised from :meth:`DroneMapPlanner.plan`), as on the true map; a replan that finds none
+(the UGV inside the clearance of an item just mapped, say) keeps the path in force.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+import numpy as np
+import shapely
+from shapely.geometry import LineString, box
+
+from protocol.errors import NoGlobalPath
+from protocol.maps import OccupancyMap, unpack_cells
+from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
+from protocol.scenario import Scenario
+from protocol.terrain import TerrainItem, TerrainMap
+from ugv_planner.global_path import global_waypoints, inflated_terrain
+from ugv_planner.planner import Capability
+from ugv_planner.registry import capabilities_of, make_planner
+
+__all__ = ["MIN_COVERAGE", "REPLAN_GAIN", "DroneMapPlanner", "drone_terrain"]
+
+Point = tuple[float, float]
+MIN_COVERAGE = 0.9
+"""Share of the grid's cells the drone must have seen before the first path is planned."""
+REPLAN_GAIN = 0.1
+"""Replan on a free path when the new one is shorter than the remaining one by this share."""
+
+
+def drone_terrain(m: OccupancyMap, width: float, height: float) -> TerrainMap:
+    """The cells believed occupied as polygon items (step 2 of the module docstring)."""
+    occupied = unpack_cells(m.occupied, m.shape)
+    r, (x0, y0) = m.resolution, m.origin
+    squares = [box(x0 + i * r, y0 + j * r, x0 + (i + 1) * r, y0 + (j + 1) * r)
+               for i, j in zip(*np.nonzero(occupied), strict=True)]
+    if not squares:
+        return TerrainMap(m.tick, m.t, 0, (), width, height, source="drone")
+    grown = shapely.union_all(squares).buffer(r / 2.0, join_style="mitre")
+    polygons = list(getattr(grown, "geoms", [grown]))
+    items = tuple(
+        TerrainItem(f"uav/map[{k}]", "polygon",
+                    tuple(float(v) for xy in p.exterior.coords[:-1] for v in xy))
+        for k, p in enumerate(polygons))
+    return TerrainMap(m.tick, m.t, 0, items, width, height, source="drone")
+
+
+def coverage(m: OccupancyMap) -> float:
+    """Share of the grid's cells seen at least once."""
+    return float(unpack_cells(m.known, m.shape).mean())
+
+
+def _length(here: Point, path: tuple[Point, ...]) -> float:
+    points = (here, *path)
+    return sum(math.dist(a, b) for a, b in zip(points, points[1:], strict=False))
+
+
+class DroneMapPlanner:
+    """The scenario's local planner over the global path on the drone's map."""
+
+    def __init__(self, scenario: Scenario, privileged: bool = False) -> None:
+        self._scenario = scenario
+        self._privileged = privileged
+        self._clearance = scenario.ugv.radius + scenario.global_path.margin
+        self._inner: Any = None
+        self._path: tuple[Point, ...] = ()
+        self._index = 0
+        self._goals_done = 0
+        self._pending: OccupancyMap | None = None
+        self._version = 0
+        self.replans = 0
+        """How many times the path was planned (the first time included)."""
+
+    @property
+    def path(self) -> tuple[Point, ...]:
+        """The waypoints of the global path in force (empty before the first map)."""
+        return self._path
+
+    def see_map(self, m: OccupancyMap) -> None:
+        """A map from ``uav/map``: kept for the next frame if it is a new version."""
+        if m.version > self._version:
+            self._pending = m
+
+    def plan(self, tracks: TrackList, ugv: VehicleState, tick: int,
+             t: float) -> tuple[VelocityCommand, PlanState]:
+        here = (ugv.x, ugv.y)
+        self._count_goals(here)
+        if self._pending is not None:
+            self._consider(self._pending, here)
+            self._pending = None
+        if self._inner is None:
+            return VelocityCommand(tick=tick, t=t, vx=0.0, vy=0.0), PlanState.stopped(tick, t)
+        command, plan = self._inner.plan(tracks, ugv, tick, t)
+        self._index = plan.waypoint_index
+        return command, plan
+
+    def _count_goals(self, here: Point) -> None:
+        goals = self._scenario.waypoints
+        tol = self._scenario.ugv.goal_tolerance
+        while (self._goals_done < len(goals) - 1
+               and math.dist(here, goals[self._goals_done]) <= tol):
+            self._goals_done += 1
+
+    def _consider(self, m: OccupancyMap, here: Point) -> None:
+        """Step 4: replan on ``m`` if it blocks the path or offers a clearly shorter one."""
+        if self._inner is None and coverage(m) < MIN_COVERAGE:
+            return
+        self._version = m.version
+        s = self._scenario
+        terrain = drone_terrain(m, s.map.width, s.map.height)
+        try:
+            new = self._global_path(terrain, here)
+        except NoGlobalPath:
+            if self._inner is None:
+                raise
+            return  # e.g. the UGV is inside a newly mapped item's clearance: keep going
+        remaining = self._path[self._index:]
+        if self._inner is not None and not self._blocked(terrain, here, remaining) and (
+                _length(here, new) > (1.0 - REPLAN_GAIN) * _length(here, remaining)):
+            return
+        self._path, self._index = new, 0
+        self._inner = make_planner(dataclasses.replace(s, waypoints=new), self._privileged)
+        if Capability.TERRAIN in capabilities_of(type(self._inner)) and terrain.items:
+            self._inner.see_terrain(terrain)
+        self.replans += 1
+
+    def _global_path(self, terrain: TerrainMap, here: Point) -> tuple[Point, ...]:
+        g = self._scenario.global_path
+        points: list[Point] = []
+        for w in self._scenario.waypoints[self._goals_done:]:
+            points += global_waypoints(terrain, here, w, self._clearance, g.resolution)
+            here = w
+        return tuple(points)
+
+    def _blocked(self, terrain: TerrainMap, here: Point, remaining: tuple[Point, ...]) -> bool:
+        if not terrain.items or not remaining:
+            return False
+        blocked = inflated_terrain(terrain, self._clearance - 1e-3)
+        return bool(blocked.intersects(LineString([here, *remaining])))
