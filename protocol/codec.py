@@ -3,7 +3,9 @@
 A payload is a msgpack map of field name -> value (nested messages are maps, enums are
 their string values, tuples are arrays). Decoding checks everything a peer could get
 wrong: schema version, missing or extra fields, types, non-finite floats, array lengths
-and the payload size. Every rejection is a :class:`~protocol.errors.DecodeError` (a
+and the payload size. A field added after recordings were made (metadata
+``protocol.messages.ADDED_LATER``) may be absent: it decodes to its default, so an older
+recording still replays. Every rejection is a :class:`~protocol.errors.DecodeError` (a
 :class:`~protocol.errors.ProtocolError`) whose message names the field and the reason.
 
 Speed (benchmarks/codec_speed.py): encoding lets msgpack's C packer walk the message and
@@ -386,13 +388,15 @@ def _dataclass_checker(cls: type[Any]) -> Check:
     hints = typing.get_type_hints(cls)
     fields = [(f.name, checker(hints[f.name])) for f in dataclasses.fields(cls)]
     names = {name for name, _ in fields}
+    later = {f.name for f in dataclasses.fields(cls) if f.metadata.get("added_later")}
 
     def check(value: Any, path: str) -> Any:
         if not isinstance(value, dict):
             raise DecodeError(f"{path}: expected a map, got {type(value).__name__}")
-        if len(value) != len(fields) or not names.issuperset(value):
-            _explain_fields(value, names, path)
-        obj = cls(**{name: fn(value[name], f"{path}.{name}") for name, fn in fields})
+        if not names.issuperset(value) or not names - later <= set(value):
+            _explain_fields(value, names, path, names - later)
+        obj = cls(**{name: fn(value[name], f"{path}.{name}") for name, fn in fields
+                     if name in value})
         if cls is Track:
             _check_track(obj, path)
         return obj
@@ -409,9 +413,10 @@ def _check_track(track: Track, path: str) -> None:
                           f"{len(track.measurement)} values")
 
 
-def _explain_fields(value: dict[Any, Any], names: set[str], path: str) -> None:
+def _explain_fields(value: dict[Any, Any], names: set[str], path: str,
+                    required: set[str]) -> None:
     extra = sorted(map(str, set(value) - names))
     if extra:
         raise DecodeError(f"{path}.{extra[0]}: unexpected field")
-    missing = sorted(names - set(value))
+    missing = sorted(required - set(value))
     raise DecodeError(f"{path}.{missing[0]}: missing field")

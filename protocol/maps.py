@@ -14,7 +14,8 @@ construction" (Introduction, Conclusion). The observer publishes both:
 
 :class:`MappingConfig` is the scenario's ``[mapping]`` table: the drone's detector of
 static terrain and how often the map is published. Mapping runs when ``uav.mode =
-"survey"``; every other scenario runs as it did before maps existed.
+"survey"`` or ``mapping.enabled`` (:func:`mapping_on`); every other scenario runs as it
+did before maps existed.
 """
 
 from __future__ import annotations
@@ -24,7 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["MAP_STREAM", "DensityEstimate", "MappingConfig", "OccupancyMap", "pack_cells",
+__all__ = ["MAP_STREAM", "DensityEstimate", "MappingConfig", "OccupancyMap", "mapping_on",
+           "pack_cells",
            "unpack_cells"]
 
 MAP_STREAM = 7
@@ -35,6 +37,10 @@ sensor's stream, so mapping does not move a detection's draws."""
 @dataclass(frozen=True, slots=True)
 class MappingConfig:
     """``[mapping]``: the drone's terrain detector (uav_observer/survey.py)."""
+
+    enabled: bool = False
+    """Map and estimate the density without surveying (the drone where ``uav.mode`` puts
+    it); survey mode maps whatever this says."""
 
     resolution: float = 0.25
     """Grid cell (m)."""
@@ -79,6 +85,11 @@ class DensityEstimate:
     error: float
     frames: int
     schema_version: int = 1
+
+
+def mapping_on(uav_mode: str, enabled: bool) -> bool:
+    """Whether the observer maps and estimates the density: in survey mode, or when asked."""
+    return uav_mode == "survey" or enabled
 
 
 def pack_cells(cells: NDArray[np.bool_]) -> bytes:

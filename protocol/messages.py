@@ -12,6 +12,10 @@ import math
 from dataclasses import dataclass, field
 from enum import StrEnum
 
+ADDED_LATER = {"added_later": True}
+"""Field metadata: a field added after recordings were made; a payload without it decodes
+to its default (protocol.codec), so older recordings still replay."""
+
 __all__ = [
     "SCHEMA_VERSION",
     "Detection",
@@ -193,6 +197,11 @@ class PlanState:
     waypoint_index: int = 0
     vx: float = 0.0
     vy: float = 0.0
+    critical_radius: float = field(default=0.0, metadata=ADDED_LATER)
+    """The r_ca the decision used (m); 0 for planners without one."""
+    density: float = field(default=-1.0, metadata=ADDED_LATER)
+    """The environmental density r_ca was chosen for (1/m², ``critical_radius = "auto"``);
+    -1 when none was (a fixed r_ca, or no estimate yet)."""
     schema_version: int = SCHEMA_VERSION
 
     @classmethod

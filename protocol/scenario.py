@@ -402,9 +402,22 @@ def _coerce(hint: Any, value: Any, path: str) -> Any:
         if not isinstance(value, str):
             raise ScenarioError(f"{path}: expected a string, got {value!r}")
         return value
-    if isinstance(hint, types.UnionType):  # pragma: no cover - no such field yet
-        raise ScenarioError(f"{path}: unsupported union type")
+    if isinstance(hint, types.UnionType) or origin is typing.Union:
+        return _coerce_union(hint, value, path)
     raise ScenarioError(f"{path}: unsupported field type {hint!r}")  # pragma: no cover
+
+
+def _coerce_union(hint: Any, value: Any, path: str) -> Any:
+    """The first member of ``hint`` (``float | Literal["auto"]``, say) that takes ``value``."""
+    for option in typing.get_args(hint):
+        try:
+            return _coerce(option, value, path)
+        except ScenarioError:
+            continue
+    wanted = [" or ".join(map(repr, typing.get_args(o))) if typing.get_origin(o) is Literal
+              else {float: "a number", int: "an integer", str: "a string",
+                    bool: "true or false"}.get(o, str(o)) for o in typing.get_args(hint)]
+    raise ScenarioError(f"{path}: expected {' or '.join(wanted)}, got {value!r}")
 
 
 def _coerce_table(value: Any, path: str) -> dict[str, Any]:

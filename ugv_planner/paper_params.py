@@ -14,16 +14,22 @@ from typing import Literal
 from protocol.scenario import Scenario
 from ugv_planner.params import check_bounds
 
-__all__ = ["PaperParams"]
+__all__ = ["AUTO_FALLBACK", "PaperParams"]
+
+AUTO_FALLBACK = 3.0
+"""r_ca (m) of ``critical_radius = "auto"`` before any density estimate: the fixed default."""
 
 
 @dataclass(frozen=True, slots=True)
 class PaperParams:
     """``[planner.params]`` of ``paper``."""
 
-    critical_radius: float = 3.0
+    critical_radius: float | Literal["auto"] = 3.0
     """r_ca (m): obstacles farther than this from the robot are not considered (Sec. II-A 1);
-    the paper's Fig. 5 sweeps it from 2 to 6 m."""
+    the paper's Fig. 5 sweeps it from 2 to 6 m. ``"auto"``: chosen from the drone's density
+    estimate with the Fig. 5 table (ugv_planner.critical_radius.paper_table), as the paper
+    prescribes; ``AUTO_FALLBACK`` until the first estimate arrives. Needs the drone's
+    density: ``uav.mode = "survey"`` or ``mapping.enabled``."""
     safe_zone_distance: float = 0.5
     """d_sz (m): r_osz = r_obstacle + d_sz. The paper leaves it free (>= r_robot / 2); 0.5 =
     2 r_robot leaves r_robot of clearance beyond contact, chosen by the study in
@@ -53,25 +59,53 @@ class PaperParams:
     """A held intermediate target is reached when the centre is this close (m)."""
 
     def __post_init__(self) -> None:
-        check_bounds(self, positive=("critical_radius", "target_tolerance"),
+        check_bounds(self, positive=("target_tolerance",) if self.auto else (
+                         "critical_radius", "target_tolerance"),
                      non_negative=("safe_zone_distance", "static_speed"))
         if self.latency_compensation and self.track_input != "state":
             raise ValueError(f'latency_compensation: True needs track_input = "state", not '
                              f"{self.track_input!r} (raw detections carry no velocity to "
                              "predict with)")
 
+    @property
+    def auto(self) -> bool:
+        """``critical_radius = "auto"``."""
+        return self.critical_radius == "auto"
+
+    @property
+    def radius(self) -> float:
+        """r_ca as a number (m): the planner resolves ``"auto"`` before its first step."""
+        if isinstance(self.critical_radius, str):
+            raise ValueError('critical_radius: "auto" is not resolved to a radius yet')
+        return self.critical_radius
+
     def check_scenario(self, scenario: Scenario) -> None:
         """Raise ``ValueError("<key>: ...")`` for a knob the rest of the scenario rules out."""
+        if self.auto:
+            self._check_auto(scenario)
+            return
+        self._check_radius(scenario, self.radius)
+
+    def _check_auto(self, scenario: Scenario) -> None:
+        from ugv_planner.critical_radius import paper_table  # the table loads only for auto
+
+        if scenario.uav.mode != "survey" and not scenario.mapping.enabled:
+            raise ValueError('critical_radius: "auto" needs the drone\'s density estimate: '
+                             'set uav.mode = "survey" or mapping.enabled = true')
+        for radius in (AUTO_FALLBACK, *paper_table().radii.tolist()):
+            self._check_radius(scenario, radius)
+
+    def _check_radius(self, scenario: Scenario, radius: float) -> None:
         r = scenario.ugv.radius
-        if self.critical_radius < r:
-            raise ValueError(f"critical_radius: {self.critical_radius!r} must be >= ugv.radius "
+        if radius < r:
+            raise ValueError(f"critical_radius: {radius!r} must be >= ugv.radius "
                              f"({r}) (Sec. II-A: r_robot <= r_ca)")
         if self.safe_zone_distance < r / 2:
             raise ValueError(f"safe_zone_distance: {self.safe_zone_distance!r} must be >= "
                              f"ugv.radius / 2 ({r / 2}) (Sec. II-A)")
         c = scenario.sensor
         if (c.perception == "tracker" and c.footprint == "circle"
-                and self.critical_radius > c.sensing_radius):
-            raise ValueError(f"critical_radius: {self.critical_radius!r} must be <= "
+                and radius > c.sensing_radius):
+            raise ValueError(f"critical_radius: {radius!r} must be <= "
                              f"sensor.sensing_radius ({c.sensing_radius}) with the tracker's "
                              "circular footprint: the drone cannot see the whole critical area")

@@ -21,14 +21,16 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import ClassVar, Protocol
 
+from protocol.maps import DensityEstimate
 from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
 from protocol.scenario import Scenario
 from protocol.terrain import TerrainMap
 from ugv_planner.cases import Case, Reaction, classify, head_for, react
 from ugv_planner.critical import make_path, most_critical_obstacle
+from ugv_planner.critical_radius import choose_radius, paper_table
 from ugv_planner.geometry import Vec
 from ugv_planner.memory import Observation, update_memory
-from ugv_planner.paper_params import PaperParams
+from ugv_planner.paper_params import AUTO_FALLBACK, PaperParams
 from ugv_planner.terrain_view import TerrainPoints
 from ugv_planner.waypoints import advance_waypoint, at_goal
 
@@ -107,15 +109,17 @@ class Decision:
     most_critical_obstacle: int = -1
     intermediate_target: Vec | None = None
 
-    def outputs(self, tick: int, t: float) -> tuple[VelocityCommand, PlanState]:
-        """The command and the plan record (``stamp_ns = 0``: the shell stamps it)."""
+    def outputs(self, tick: int, t: float, critical_radius: float = 0.0,
+                density: float = -1.0) -> tuple[VelocityCommand, PlanState]:
+        """The command and the plan record (``stamp_ns = 0``: the shell stamps it), with
+        the r_ca used and the density it was chosen for (PlanState's fields)."""
         vx, vy = self.velocity
         target = () if self.intermediate_target is None else self.intermediate_target
         return (VelocityCommand(tick, t, vx, vy),
                 PlanState(tick=tick, t=t, case=self.case,
                           most_critical_obstacle=self.most_critical_obstacle,
                           intermediate_target=target, waypoint_index=self.waypoint_index,
-                          vx=vx, vy=vy))
+                          vx=vx, vy=vy, critical_radius=critical_radius, density=density))
 
 
 def _still_held(held: HeldTarget | None, obstacle_id: int, case: Case, waypoint_index: int,
@@ -161,7 +165,7 @@ def paper_step(state: PaperState, tracks: TrackList, ugv: VehicleState, t: float
     if params.latency_compensation and params.track_input == "state":
         tracks, observed = predicted_to(tracks, t, observed), t
     memory = update_memory(state.memory, tracks.tracks, robot, observed,
-                           params.critical_radius, params.track_input == "measured")
+                           params.radius, params.track_input == "measured")
     if at_goal(index, robot, waypoints, goal_tolerance):
         return PaperState(memory, index), Decision(Case.CASE_1, (0.0, 0.0), index)
     path = make_path(robot, waypoints[index], speed)
@@ -198,12 +202,29 @@ class PaperPlanner:
 
     def __init__(self, params: PaperParams, waypoints: Sequence[Vec], goal_tolerance: float,
                  speed: float = 2.0) -> None:
-        self._params = params
+        self._auto = params.auto
+        self._params = (dataclasses.replace(params, critical_radius=AUTO_FALLBACK)
+                        if params.auto else params)
+        self._density = -1.0
         self._speed = speed
         self._waypoints = tuple(waypoints)
         self._goal_tolerance = goal_tolerance
         self._state = PaperState()
         self._terrain: TerrainPoints | None = None
+
+    def see_density(self, estimate: DensityEstimate) -> None:
+        """With ``critical_radius = "auto"``, r_ca for the drone's new density estimate
+        (ugv_planner.critical_radius.choose_radius on the shipped Fig. 5 table)."""
+        if not self._auto:
+            return
+        choice = choose_radius(paper_table(), estimate.value, AUTO_FALLBACK)
+        self._params = dataclasses.replace(self._params, critical_radius=choice.radius)
+        self._density = estimate.value
+
+    @property
+    def critical_radius(self) -> float:
+        """The r_ca in force (m)."""
+        return self._params.radius
 
     def see_terrain(self, terrain: TerrainMap) -> None:
         """Treat the map's boundary points in the critical area as static obstacles."""
@@ -224,10 +245,10 @@ class PaperPlanner:
              t: float) -> tuple[VelocityCommand, PlanState]:
         """One frame: see :func:`paper_step`."""
         if self._terrain is not None:
-            tracks = self._terrain.tracks(tracks, (ugv.x, ugv.y), self._params.critical_radius)
+            tracks = self._terrain.tracks(tracks, (ugv.x, ugv.y), self._params.radius)
         self._state, decision = paper_step(self._state, tracks, ugv, t, self._waypoints,
                                            self._goal_tolerance, self._speed, self._params)
-        return decision.outputs(tick, t)
+        return decision.outputs(tick, t, self.critical_radius, self._density)
 
 
 class StraightPlanner:

@@ -17,7 +17,7 @@ from typing import Any
 
 from compose.run.episode_links import EpisodeLinks, failsafe_stop
 from compose.run.survey_run import build_planner, mapping_metrics, survey_frame
-from protocol.maps import DensityEstimate, OccupancyMap
+from protocol.maps import DensityEstimate, OccupancyMap, mapping_on
 from protocol.mavlink import as_received, as_received_command
 from protocol.messages import (
     ObstacleTruth,
@@ -100,7 +100,8 @@ def run_episode(scenario: Scenario, record: bool = False) -> EpisodeResult:
 
 def _run(scenario: Scenario, world: World, observer: IdealObserver | TrackerObserver,
          planner: Any, record: bool) -> EpisodeResult:
-    survey = Surveyor(scenario, world.terrain_map) if scenario.uav.mode == "survey" else None
+    survey = (Surveyor(scenario, world.terrain_map)
+              if mapping_on(scenario.uav.mode, scenario.mapping.enabled) else None)
     rec = Recording() if record else None
     metrics = TrackingMetrics() if scenario.sensor.perception == "tracker" else None
     sensor = make_sensor(scenario.sensor)
