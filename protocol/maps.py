@@ -10,7 +10,8 @@ construction" (Introduction, Conclusion). The observer publishes both:
   is 1,600 bytes whatever it shows. ``version`` counts the maps that differed from the
   one before; a receiver replans only on a new version.
 - :class:`DensityEstimate`: confirmed tracks per free m² over the observer's window,
-  its standard error and the number of frames behind it (NaN before any frame).
+  its standard error and the number of frames behind it; ``value`` and ``error`` are -1
+  while there is no estimate yet (the codec refuses NaN).
 
 :class:`MappingConfig` is the scenario's ``[mapping]`` table: the drone's detector of
 static terrain and how often the map is published. Mapping runs when ``uav.mode =
@@ -20,12 +21,14 @@ did before maps existed.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["MAP_STREAM", "DensityEstimate", "MappingConfig", "OccupancyMap", "mapping_on",
+__all__ = ["MAP_STREAM", "DensityEstimate", "MappingConfig", "OccupancyMap", "map_beat",
+           "mapping_on",
            "pack_cells",
            "unpack_cells"]
 
@@ -48,6 +51,12 @@ class MappingConfig:
     """Chance a frame reports an occupied cell in the footprint as occupied."""
     false_probability: float = 0.05
     """Chance a frame reports a free cell in the footprint as occupied."""
+    min_looks: int = 5
+    """A cell enters the published map (known, and occupied if so believed) after this
+    many frames have seen it: one look's false report would otherwise be terrain."""
+    occupied_log_odds: float = 3.0
+    """A known cell is published as occupied when its log-odds exceed this (3: about 95 %
+    belief): a free cell's run of two or three false reports stays free."""
     publish_every: float = 1.0
     """Period (s) at which the map is compared with the last published one and, if it
     differs, published as a new version."""
@@ -76,7 +85,8 @@ class OccupancyMap:
 
 @dataclass(frozen=True, slots=True)
 class DensityEstimate:
-    """Moving obstacles per free m² (``value``, 1/m²) with its standard error."""
+    """Moving obstacles per free m² (``value``, 1/m²) with its standard error (-1 and -1:
+    no estimate yet)."""
 
     tick: int
     t: float
@@ -85,6 +95,17 @@ class DensityEstimate:
     error: float
     frames: int
     schema_version: int = 1
+
+
+def map_beat(tick: int, dt: float, publish_every: float) -> bool:
+    """Whether frame ``tick`` (of ``dt`` s) publishes the map and the density: frame 0 and
+    the first frame at or after each further multiple of ``publish_every`` (s). Both the
+    observer and a lockstep planner compute it, so the planner knows when to wait."""
+    if tick <= 0:
+        return tick == 0
+    # beats elapsed by time tick*dt, and by the frame before (1e-9: float slack)
+    now = math.floor(tick * dt / publish_every + 1e-9)
+    return now > math.floor((tick - 1) * dt / publish_every + 1e-9)
 
 
 def mapping_on(uav_mode: str, enabled: bool) -> bool:

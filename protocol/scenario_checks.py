@@ -82,6 +82,7 @@ def _check_mapping(s: Scenario) -> None:
     _require(0 < m.false_probability < m.hit_probability < 1, "mapping.hit_probability",
              (m.hit_probability, m.false_probability),
              "with mapping.false_probability must satisfy 0 < false < hit < 1")
+    _require(m.min_looks >= 1, "mapping.min_looks", m.min_looks, "must be >= 1")
     _require(m.publish_every > 0, "mapping.publish_every", m.publish_every, "must be > 0")
     _require(m.density_window > 0, "mapping.density_window", m.density_window, "must be > 0")
     if s.global_path.map == "drone":

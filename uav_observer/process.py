@@ -20,6 +20,7 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 from contextlib import ExitStack
+from typing import TYPE_CHECKING
 
 import zenoh
 
@@ -27,6 +28,7 @@ from protocol.codec import decode, encode
 from protocol.errors import ExitCode, ProtocolError
 from protocol.keys import RunKeys
 from protocol.links import PoseLink
+from protocol.maps import mapping_on
 from protocol.messages import TrackList, VehicleState, WorldTruth
 from protocol.scenario import Scenario
 from protocol.shell.link_shim import LinkShim, shim_put
@@ -47,6 +49,9 @@ from uav_observer.shell.uav_source import (
     add_uav_source_arguments,
     open_uav_source,
 )
+
+if TYPE_CHECKING:
+    from uav_observer.shell.survey import SurveyShell
 
 __all__ = ["main"]
 
@@ -115,6 +120,10 @@ class ObserverShell:
         self._busy = SharedStep()
         """Held by whichever thread runs the step (the loop's or a subscriber's)."""
         self._put: Callable[[bytes], object] = lambda _payload: None
+        self.survey: SurveyShell | None = None
+        """The drone's map and density (uav.mode = "survey" or mapping.enabled)."""
+        self._pose_used: VehicleState | None = None
+        """The pose the last frame was placed with (None: none had arrived)."""
 
     def run(self) -> int:
         with ExitStack() as stack:
@@ -134,6 +143,11 @@ class ObserverShell:
             stack.callback(self._log_counts)
             if self.tracks_link is not None:
                 stack.callback(self.tracks_link.close)
+            if mapping_on(self.scenario.uav.mode, self.scenario.mapping.enabled):
+                from uav_observer.shell.survey import SurveyShell
+
+                self.survey = stack.enter_context(SurveyShell(
+                    self.session, self.keys, self.scenario, self.stop))
             self.log.info("observing (%s perception, %s), pose source: %s",
                           "external detections" if self.external else
                           self.scenario.sensor.perception, self.scenario.timing.mode,
@@ -160,6 +174,8 @@ class ObserverShell:
             self.book.add(self.source.poll(0.0))
         for truth, pose in self.ready(self.lockstep):
             tracks = self._update(truth, pose)
+            if self.survey is not None:
+                self.survey.frame(self._pose_used, tracks, truth)
             if TRACE:
                 mark("updated")
             payload = encode(dataclasses.replace(
@@ -189,11 +205,13 @@ class ObserverShell:
         links = {} if self.tracks_link is None else self.tracks_link.summary()
         if feed is not None:
             links.update({f"links_uav_pose_{k}": v for k, v in feed.summary().items()})
-        self.log.info("counts %s", {**self.counts, **external, **links,
+        survey = self.survey.counts if self.survey is not None else {}
+        self.log.info("counts %s", {**self.counts, **external, **links, **survey,
                                     "pose_dropped": self.source.dropped,
                                     **self.inbox.dropped, "peak_rss_mib": peak_rss_mib()})
 
     def _update(self, truth: WorldTruth, pose: VehicleState) -> TrackList:
+        self._pose_used = pose
         if self.external is None and self.pose_link is not None:
             return self._update_over_pose_link(truth, pose)
         if self.external is None:
@@ -208,6 +226,7 @@ class ObserverShell:
         none yet: sense nothing (as compose.run.inprocess.observe)."""
         assert self.pose_link is not None
         sensed = self.pose_link.observe(truth.obstacles, pose, truth.t)
+        self._pose_used = None if sensed is None else sensed[1]
         if sensed is not None:
             return self.observer.update(sensed[0], sensed[1], truth.tick, truth.t)
         from uav_observer.observer import TrackerObserver

@@ -14,11 +14,12 @@ report: the detector model then adds its errors, exactly as the sensor model rea
 true obstacles to simulate detections.
 
 The map is published on a fixed beat, every ``mapping.publish_every`` seconds from t = 0
-(:func:`map_beat`), whether or not it changed, so a receiver in lockstep knows at which
-frames to wait for one; ``version`` grows only when the believed map (occupied and known
-bits) differs from the last one, and a receiver replans only on a new version. The
-density goes out on the same beat once it is finite (the codec refuses NaN, and "nothing
-seen yet" is the absence of a message).
+(:func:`protocol.maps.map_beat`), whether or not it changed, so a receiver in lockstep
+knows at which frames to wait for one; ``version`` grows only when the believed map
+(occupied and known bits) differs from the last one, and a receiver replans only on a
+new version. A cell is published once ``mapping.min_looks`` frames have seen it. The
+density goes out on the same beat; before it is finite (fewer than two frames with free
+area) its ``value`` and ``error`` are -1 (the codec refuses NaN).
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
-from protocol.maps import MAP_STREAM, DensityEstimate, OccupancyMap, pack_cells
+from protocol.maps import MAP_STREAM, DensityEstimate, OccupancyMap, map_beat, pack_cells
 from protocol.messages import TrackList, TrackStatus, VehicleState
 from protocol.scenario import Scenario
 from protocol.terrain import TerrainMap, item_geometry
@@ -39,13 +40,7 @@ from uav_observer.mapping import BoolArray, GridGeometry, OccupancyBelief, obser
 from uav_observer.sensor import sensor_fires
 from uav_observer.sensors import make_sensor
 
-__all__ = ["SurveyOutput", "Surveyor", "map_beat", "map_geometry", "true_cells"]
-
-
-def map_beat(tick: int, dt: float, publish_every: float) -> bool:
-    """Whether frame ``tick`` publishes the map: the first frame at or after each multiple
-    of ``publish_every`` (s), as :func:`~uav_observer.sensor.sensor_fires` does for rates."""
-    return sensor_fires(tick, dt, 1.0 / publish_every)
+__all__ = ["SurveyOutput", "Surveyor", "map_geometry", "true_cells"]
 
 
 def map_geometry(scenario: Scenario) -> GridGeometry:
@@ -70,7 +65,7 @@ def true_cells(terrain: TerrainMap, geometry: GridGeometry) -> BoolArray:
 
 @dataclass(frozen=True, slots=True)
 class SurveyOutput:
-    """What one frame publishes: a new map version and a density, each maybe None."""
+    """What one frame publishes: the map and the density on a beat, None otherwise."""
 
     map: OccupancyMap | None = None
     density: DensityEstimate | None = None
@@ -117,7 +112,7 @@ class Surveyor:
         if not map_beat(tick, s.map.dt, s.mapping.publish_every):
             return SurveyOutput()
         density = self._density(tick, t)
-        if density is not None:
+        if density.value >= 0.0:
             self._last_density = density
         return SurveyOutput(self._new_version(tick, t), density)
 
@@ -132,8 +127,17 @@ class Surveyor:
         free = seen & ~self._belief.occupied()
         self._window.append((int(inside.sum()), float(free.sum()) * m.resolution**2))
 
+    def published_cells(self) -> tuple[BoolArray, BoolArray]:
+        """The cells the map publishes as (occupied, known): known when seen at least
+        ``mapping.min_looks`` times, occupied when known and their log-odds exceed
+        ``mapping.occupied_log_odds``."""
+        m = self._scenario.mapping
+        known = self._belief.looks >= m.min_looks
+        return (self._belief.log_odds > m.occupied_log_odds) & known, known
+
     def _new_version(self, tick: int, t: float) -> OccupancyMap:
-        occupied, known = pack_cells(self._belief.occupied()), pack_cells(self._belief.known())
+        cells = self.published_cells()
+        occupied, known = pack_cells(cells[0]), pack_cells(cells[1])
         last = self._published
         same = last is not None and last.occupied == occupied and last.known == known
         version = 1 if last is None else last.version + (0 if same else 1)
@@ -143,11 +147,10 @@ class Surveyor:
             origin=g.origin, shape=g.shape, occupied=occupied, known=known)
         return self._published
 
-    def _density(self, tick: int, t: float) -> DensityEstimate | None:
+    def _density(self, tick: int, t: float) -> DensityEstimate:
         counts = [c for c, _ in self._window]
         areas = [a for _, a in self._window]
         d = estimate_density(counts, areas, max(1, round(self._scenario.sensor.rate)))
-        if not (math.isfinite(d.value) and math.isfinite(d.error)):
-            return None
-        return DensityEstimate(tick=tick, t=t, stamp_ns=0, value=d.value, error=d.error,
-                               frames=d.frames)
+        known = math.isfinite(d.value) and math.isfinite(d.error)
+        return DensityEstimate(tick=tick, t=t, stamp_ns=0, value=d.value if known else -1.0,
+                               error=d.error if known else -1.0, frames=d.frames)

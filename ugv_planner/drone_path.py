@@ -36,7 +36,7 @@ import shapely
 from shapely.geometry import LineString, box
 
 from protocol.errors import NoGlobalPath
-from protocol.maps import OccupancyMap, unpack_cells
+from protocol.maps import DensityEstimate, OccupancyMap, unpack_cells
 from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
 from protocol.scenario import Scenario
 from protocol.terrain import TerrainItem, TerrainMap
@@ -93,6 +93,7 @@ class DroneMapPlanner:
         self._goals_done = 0
         self._pending: OccupancyMap | None = None
         self._version = 0
+        self._density: DensityEstimate | None = None
         self.replans = 0
         """How many times the path was planned (the first time included)."""
 
@@ -105,6 +106,13 @@ class DroneMapPlanner:
         """A map from ``uav/map``: kept for the next frame if it is a new version."""
         if m.version > self._version:
             self._pending = m
+
+    def see_density(self, estimate: DensityEstimate) -> None:
+        """The drone's density, for a local planner that chooses r_ca from it (kept for
+        the planners built on later replans)."""
+        self._density = estimate
+        if self._inner is not None and hasattr(self._inner, "see_density"):
+            self._inner.see_density(estimate)
 
     def plan(self, tracks: TrackList, ugv: VehicleState, tick: int,
              t: float) -> tuple[VelocityCommand, PlanState]:
@@ -147,6 +155,8 @@ class DroneMapPlanner:
         self._inner = make_planner(dataclasses.replace(s, waypoints=new), self._privileged)
         if Capability.TERRAIN in capabilities_of(type(self._inner)) and terrain.items:
             self._inner.see_terrain(terrain)
+        if self._density is not None and hasattr(self._inner, "see_density"):
+            self._inner.see_density(self._density)
         self.replans += 1
 
     def _global_path(self, terrain: TerrainMap, here: Point) -> tuple[Point, ...]:

@@ -215,7 +215,7 @@ class PaperPlanner:
     def see_density(self, estimate: DensityEstimate) -> None:
         """With ``critical_radius = "auto"``, r_ca for the drone's new density estimate
         (ugv_planner.critical_radius.choose_radius on the shipped Fig. 5 table)."""
-        if not self._auto:
+        if not self._auto or estimate.value < 0.0:
             return
         choice = choose_radius(paper_table(), estimate.value, AUTO_FALLBACK)
         self._params = dataclasses.replace(self._params, critical_radius=choice.radius)

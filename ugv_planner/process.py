@@ -19,6 +19,7 @@ import threading
 import time
 from collections.abc import Sequence
 from contextlib import ExitStack
+from typing import Any
 
 import zenoh
 
@@ -26,6 +27,7 @@ from protocol.codec import encode
 from protocol.errors import ExitCode, NoGlobalPath
 from protocol.keys import RunKeys
 from protocol.links import PlannerLinks
+from protocol.maps import mapping_on
 from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
 from protocol.plausibility import obstacle_limits, ugv_limits
 from protocol.scenario import Scenario
@@ -40,9 +42,11 @@ from protocol.shell.process import (
 from protocol.shell.session import LivelinessWatch, SharedStep
 from protocol.shell.trace import TRACE, frame, mark
 from protocol.shell.world_end import WorldEnd
+from ugv_planner.drone_path import DroneMapPlanner
 from ugv_planner.failsafe import FailsafeConfig, FailsafeLatch, LatchChange, ObserverPresence
 from ugv_planner.failsafe import failsafe_reason as decide
 from ugv_planner.registry import make_planner, make_planner_on
+from ugv_planner.shell.drone_map import SurveyFeed
 from ugv_planner.shell.link import UgvLink
 from ugv_planner.shell.terrain import fetch_terrain
 from ugv_planner.shell.vehicle_link import VehicleLink
@@ -57,6 +61,17 @@ whole period would fall due just as the next frame's tracks arrive and answer th
 with the old ones."""
 OBSERVER_WAIT = 5.0
 """Seconds the planner waits, once armed, to see the observer before it goes live."""
+
+
+def build_planner(scenario: Scenario, session: zenoh.Session, keys: RunKeys,
+                  stop: threading.Event) -> Any:
+    """The planner on the drone's map (``global_path.map = "drone"``: it never reads the
+    true terrain), on the true map served on ``world/terrain``, or on none."""
+    if scenario.global_path.map == "drone":
+        return DroneMapPlanner(scenario)
+    if scenario.terrain.empty and not scenario.global_path.enabled:
+        return make_planner(scenario)
+    return make_planner_on(scenario, fetch_terrain(session, keys, stop))
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -79,7 +94,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             return ExitCode.NO_GLOBAL_PATH
         # run on its own, it ends with the world_sim it serves
         with WorldEnd(ctx.session, ctx.keys, ctx.stop) as world:
-            code = shell.run()
+            try:
+                code = shell.run()
+            except NoGlobalPath as exc:  # on the drone's map, found once it has come
+                ctx.log.error("%s", exc)
+                return ExitCode.NO_GLOBAL_PATH
         return code if world.status is None else world.status
 
     return run_process("ugv_planner", args, body)
@@ -93,9 +112,7 @@ class PlannerShell:
                  vehicle: VehicleLink | None = None) -> None:
         self.session, self.scenario, self.keys, self.stop, self.log = (
             session, scenario, keys, stop, log)
-        self.planner = (make_planner(scenario) if scenario.terrain.empty
-                        and not scenario.global_path.enabled else
-                        make_planner_on(scenario, fetch_terrain(session, keys, stop)))
+        self.planner = build_planner(scenario, session, keys, stop)
         # lockstep: the seeded link model where the frame is consumed (protocol/links.py);
         # realtime: links.command on the setpoints' sending side (protocol/shell/link_shim.py)
         lockstep = scenario.timing.mode == "lockstep"
@@ -111,6 +128,9 @@ class PlannerShell:
         self.presence = ObserverPresence()
         self.latch = FailsafeLatch()
         self.last_tick = -1
+        self.survey = (SurveyFeed(session, keys, scenario, log, self.link.inbox)
+                       if mapping_on(scenario.uav.mode, scenario.mapping.enabled) else None)
+        """The drone's map and density (uav/map, uav/density) when the observer makes them."""
         self._busy = SharedStep()
         """Held by whichever thread runs a lockstep step (the loop's or a subscriber's)."""
 
@@ -121,6 +141,8 @@ class PlannerShell:
             self.plan_pub = stack.enter_context(self.session.declare_publisher(
                 self.keys.ugv_plan, congestion_control=zenoh.CongestionControl.BLOCK))
             watch = stack.enter_context(LivelinessWatch(self.session, self.keys.alive_all))
+            if self.survey is not None:
+                stack.enter_context(self.survey)
             if not self.link.arm(self.stop, timeout=60.0):
                 return ExitCode.STOPPED if self.stop.is_set() else ExitCode.PEER_UNAVAILABLE
             # world_sim starts when this token appears: first make sure the observer is
@@ -140,7 +162,8 @@ class PlannerShell:
     def _close(self) -> None:
         if self.command_link is not None:
             self.command_link.close()
-        self.log.info("counts %s", {**self.link.counts, **self.link.inbox.dropped,
+        survey = self.survey.counts if self.survey is not None else {}
+        self.log.info("counts %s", {**self.link.counts, **self.link.inbox.dropped, **survey,
                                     **self._link_counts(), "peak_rss_mib": peak_rss_mib()})
         self.link.close()
 
@@ -184,25 +207,33 @@ class PlannerShell:
         finally:
             self.link.inbox.direct = None
 
-    def _lockstep_frame(self, watch: LivelinessWatch) -> None:
+    def _lockstep_frame(self, watch: LivelinessWatch) -> bool:
+        """Answer the oldest frame not answered yet, if it can be; False when it waits
+        (for its tracks, or on a beat for the drone's map and density)."""
         period = self.scenario.map.dt / self.scenario.timing.speed_factor
         frame = self.link.oldest_telemetry_after(self.last_tick)
         if frame is None:
             if not watch.is_alive(self.observer_key):
                 self.link.forget_track_source()
-            return
+            return False
         tick, state, arrived = frame
         tracks = self.link.tracks.get(tick)
+        if tracks is not None and self.survey is not None and not self.survey.ready(tick,
+                                                                                   arrived):
+            return False
         now = time.monotonic()
         lost = self._observer_lost(watch, now)
         reason = decide(now, None if tracks is None else arrived, arrived, lost,
                         self.failsafe)
         if tracks is not None:
             self._plan_over_links(tracks, state, tick)
-        elif reason is not None:
+            return True
+        if reason is not None:
             if lost:  # without an observer the episode runs at wall time
                 self.stop.wait(max(0.0, arrived + period - time.monotonic()))
             self._stop(tick, reason)
+            return True
+        return False
 
     def _direct(self, watch: LivelinessWatch) -> bool:
         """On a subscriber's thread, as a sample arrives: plan every frame whose
@@ -221,7 +252,8 @@ class PlannerShell:
                     # costs a thread's wake-up in the frame (the loop's own 20 ms wait
                     # still decides the failsafe); without an observer the loop decides
                     return watch.is_alive(self.observer_key)
-                self._lockstep_frame(watch)
+                if not self._lockstep_frame(watch):
+                    return False  # a beat's map is late: the loop, nudged, retries
             return True
 
         return self._busy.attempt(frames)
@@ -276,6 +308,8 @@ class PlannerShell:
         self.latch, change = self.latch.step("")
         if change is LatchChange.CLEARED:
             self.log.warning("failsafe cleared at tick %d: resuming", tick)
+        if self.survey is not None:
+            self.survey.deliver(self.planner, tick)
         command, plan = self.planner.plan(tracks, state, tick, tick * self.scenario.map.dt)
         if TRACE:
             mark("planned")

@@ -15,7 +15,6 @@ from typing import TYPE_CHECKING, Any
 from protocol.messages import ObstacleTruth, TrackList, VehicleState, WorldTruth
 from protocol.scenario import Scenario
 from protocol.terrain import TerrainMap
-from uav_observer.mapping import map_quality
 from uav_observer.survey import Surveyor
 from ugv_planner.drone_path import DroneMapPlanner
 from ugv_planner.registry import make_planner_on
@@ -39,15 +38,15 @@ def survey_frame(survey: Surveyor, planner: Any,
                  tracks: TrackList, truth: WorldTruth, rec: Recording | None) -> None:
     """One frame of the survey (module docstring)."""
     out = survey.update(None if sensed is None else sensed[1], tracks, truth.tick, truth.t)
-    if out.map is not None and isinstance(planner, DroneMapPlanner):
+    if out.map is not None and hasattr(planner, "see_map"):
         planner.see_map(out.map)
+    if out.density is not None and hasattr(planner, "see_density"):
+        planner.see_density(out.density)
     if rec is not None:
         if out.map is not None:
             rec.maps.append(out.map)
         if out.density is not None:
             rec.densities.append(out.density)
-    if out.density is not None and hasattr(planner, "see_density"):
-        planner.see_density(out.density)
 
 
 def true_density(scenario: Scenario, survey: Surveyor) -> float:
@@ -57,10 +56,13 @@ def true_density(scenario: Scenario, survey: Surveyor) -> float:
 
 
 def mapping_metrics(scenario: Scenario, survey: Surveyor, planner: Any) -> dict[str, float]:
-    """The episode's map and density figures (``EpisodeResult.mapping``)."""
-    quality = map_quality(survey.belief, survey.truth)
+    """The episode's map and density figures (``EpisodeResult.mapping``): the map as last
+    published (cells seen ``mapping.min_looks`` times) against the true cells."""
+    occupied, known = survey.published_cells()
+    agree = occupied[known] == survey.truth[known]
     density = survey.last_density
-    out = {"map_coverage": quality.coverage, "map_agreement": quality.agreement,
+    out = {"map_coverage": float(known.mean()),
+           "map_agreement": float(agree.mean()) if agree.size else math.nan,
            "true_density": true_density(scenario, survey),
            "density": math.nan if density is None else density.value,
            "density_error": math.nan if density is None else density.error}
