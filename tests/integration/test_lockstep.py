@@ -127,3 +127,33 @@ def test_lockstep_equals_in_process_on_terrain(
 
     assert result.outcome == twin.outcome
     assert trajectory(result.collector.truths) == trajectory(twin.recording.truths)
+
+
+def test_lockstep_equals_in_process_on_the_drones_map(
+        run_name: str, tmp_path: Path, show_logs: Callable[[Path], None],
+        log_counts: Callable[[str], dict[str, int]]) -> None:
+    """terrain-random as shipped (survey, global path on the drone's map, sampling) with
+    ``critical_radius = "auto"`` for the paper planner: maps, densities, replans and the
+    chosen r_ca cross Zenoh and the trajectory and decisions equal the in-process run."""
+    shipped = load_scenario(ROOT / "compose" / "scenarios" / "terrain-random.toml")
+    scenario = with_overrides(shipped, {"seed": 4, "planner.name": "paper",
+                                        "planner.params.critical_radius": "auto"})
+    twin = run_episode(scenario, record=True)
+    assert twin.recording is not None
+    assert twin.mapping["replans"] >= 1  # it did plan on the drone's map
+    assert twin.recording.maps and twin.recording.densities
+
+    result = launch(scenario, run_name, tmp_path, show_logs)
+
+    assert result.outcome == twin.outcome
+    assert trajectory(result.collector.truths) == trajectory(twin.recording.truths)
+    frames = twin.ticks
+    assert decisions(result.collector.plans[:frames]) == decisions(twin.recording.plans)
+    chosen = [(p.critical_radius, p.density) for p in twin.recording.plans]
+    assert [(p.critical_radius, p.density)
+            for p in result.collector.plans[:frames]] == chosen
+    assert any(d >= 0 for _, d in chosen)  # r_ca was chosen from a density estimate
+    planner = log_counts((tmp_path / "ugv_planner.log").read_text())
+    observer = log_counts((tmp_path / "uav_observer.log").read_text())
+    assert planner["maps"] == observer["maps"] >= len(twin.recording.maps)
+    assert planner["survey_late"] == planner["survey_dropped"] == 0
