@@ -141,7 +141,8 @@ def test_lockstep_equals_in_process_on_the_drones_map(
     twin = run_episode(scenario, record=True)
     assert twin.recording is not None
     assert twin.mapping["replans"] >= 1  # it did plan on the drone's map
-    assert twin.recording.maps and twin.recording.densities
+    assert twin.recording.maps
+    assert twin.recording.densities
 
     result = launch(scenario, run_name, tmp_path, show_logs)
 

@@ -1,0 +1,118 @@
+"""The global path on the drone's map: waiting for it, planning on it, replanning."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from shapely.geometry import LineString, box
+
+from protocol.errors import ScenarioError
+from protocol.maps import DensityEstimate, OccupancyMap, pack_cells
+from protocol.messages import TrackList, VehicleState
+from protocol.scenario import Scenario, with_overrides
+from ugv_planner.drone_path import DroneMapPlanner, drone_terrain
+from ugv_planner.registry import make_planner
+
+SCENARIO = with_overrides(Scenario(), {
+    "map.width": 10.0, "map.height": 10.0, "ugv.start": [1.0, 5.0], "waypoints": [[9.0, 5.0]],
+    "uav.mode": "survey", "global_path.enabled": True, "global_path.map": "drone",
+    "planner.name": "straight"})
+R = 0.25
+SHAPE = (40, 40)
+NO_TRACKS = TrackList(tick=0, t=0.0, stamp_ns=0, tracks=(), source_tick=0, source_t=0.0)
+
+
+def _map(version: int, occupied: np.ndarray, known: np.ndarray | None = None) -> OccupancyMap:
+    known = np.ones(SHAPE, bool) if known is None else known
+    return OccupancyMap(tick=0, t=0.0, stamp_ns=0, version=version, resolution=R,
+                        origin=(0.0, 0.0), shape=SHAPE, occupied=pack_cells(occupied),
+                        known=pack_cells(known))
+
+
+def _wall(x: float, y0: float, y1: float) -> np.ndarray:
+    """Cells of a wall across x = ``x`` from y0 to y1 (rows along x, columns along y)."""
+    cells = np.zeros(SHAPE, bool)
+    cells[int(x / R), int(y0 / R):int(y1 / R)] = True
+    return cells
+
+
+def _plan(planner: DroneMapPlanner, x: float = 1.0, y: float = 5.0, tick: int = 0):
+    return planner.plan(NO_TRACKS, VehicleState(x=x, y=y), tick, tick * 0.1)
+
+
+def test_it_holds_the_ugv_until_a_map_covers_the_grid() -> None:
+    planner = DroneMapPlanner(SCENARIO)
+    command, plan = _plan(planner)
+    assert (command.vx, command.vy, plan.case) == (0.0, 0.0, -1)
+    half = np.zeros(SHAPE, bool)
+    half[:20] = True  # half the grid seen: not enough
+    planner.see_map(_map(1, np.zeros(SHAPE, bool), half))
+    assert _plan(planner)[1].case == -1
+    planner.see_map(_map(2, np.zeros(SHAPE, bool)))
+    command, plan = _plan(planner)
+    assert plan.case != -1
+    assert command.vx > 0.0  # straight for the goal on an empty map
+    assert planner.path == ((9.0, 5.0),)
+
+
+def test_the_path_goes_around_what_the_drone_mapped() -> None:
+    planner = DroneMapPlanner(SCENARIO)
+    planner.see_map(_map(1, _wall(5.0, 2.0, 8.0)))
+    _plan(planner)
+    line = LineString([(1.0, 5.0), *planner.path])
+    assert not line.intersects(box(5.0, 2.0, 5.0 + R, 8.0).buffer(SCENARIO.ugv.radius))
+    assert planner.path[-1] == (9.0, 5.0)
+    assert len(planner.path) > 1
+
+
+def test_a_new_version_that_blocks_the_leg_replans_and_one_that_does_not_keeps_it() -> None:
+    planner = DroneMapPlanner(SCENARIO)
+    planner.see_map(_map(1, np.zeros(SHAPE, bool)))
+    _plan(planner)
+    assert (planner.replans, planner.path) == (1, ((9.0, 5.0),))
+    far = np.zeros(SHAPE, bool)
+    far[2, 35] = True  # a new cell far off the straight leg
+    planner.see_map(_map(2, far))
+    _plan(planner, tick=1)
+    assert planner.replans == 1  # nothing on the way: the path stands
+    planner.see_map(_map(3, far | _wall(6.0, 3.0, 7.0)))
+    _plan(planner, x=2.0, tick=2)
+    assert planner.replans == 2
+    assert planner.path != ((9.0, 5.0),)
+    planner.see_map(_map(3, np.zeros(SHAPE, bool)))  # an old version is ignored
+    _plan(planner, x=2.0, tick=3)
+    assert planner.replans == 2
+
+
+def test_drone_terrain_grows_each_occupied_cell_by_half_a_cell() -> None:
+    cells = np.zeros(SHAPE, bool)
+    cells[8, 8] = True  # the square [2, 2.25] x [2, 2.25]
+    terrain = drone_terrain(_map(1, cells), 10.0, 10.0)
+    assert len(terrain.items) == 1
+    xs, ys = terrain.items[0].points[::2], terrain.items[0].points[1::2]
+    assert (min(xs), max(xs), min(ys), max(ys)) == pytest.approx((1.875, 2.375, 1.875, 2.375))
+    assert terrain.source == "drone"
+
+
+AUTO = with_overrides(Scenario(), {"mapping.enabled": True, "planner.name": "paper",
+                                   "planner.params.critical_radius": "auto"})
+
+
+def test_auto_radius_follows_the_density_through_the_shipped_table() -> None:
+    planner = make_planner(AUTO)
+    plan = planner.plan(NO_TRACKS, VehicleState(x=0.0, y=0.0), 0, 0.0)[1]
+    assert (plan.critical_radius, plan.density) == (3.0, -1.0)  # the fallback, no estimate
+    planner.see_density(DensityEstimate(tick=1, t=0.1, stamp_ns=0, value=0.01, error=0.001,
+                                        frames=2))
+    plan = planner.plan(NO_TRACKS, VehicleState(x=0.0, y=0.0), 1, 0.1)[1]
+    assert (plan.critical_radius, plan.density) == (4.0, 0.01)  # Fig. 5's best at n = 1
+    planner.see_density(DensityEstimate(tick=2, t=0.2, stamp_ns=0, value=-1.0, error=-1.0,
+                                        frames=1))
+    assert planner.plan(NO_TRACKS, VehicleState(x=0.0, y=0.0), 2, 0.2)[1].critical_radius == 4.0
+
+
+def test_auto_radius_without_a_density_is_one_line_naming_the_key() -> None:
+    with pytest.raises(ScenarioError, match=r'^planner\.params\.critical_radius: "auto" needs'):
+        make_planner(with_overrides(AUTO, {"mapping.enabled": False}))
+    with pytest.raises(ScenarioError, match=r"critical_radius: expected a number or 'auto'"):
+        make_planner(with_overrides(AUTO, {"planner.params.critical_radius": "fast"}))
