@@ -13,8 +13,10 @@ wraps the scenario's local planner:
    border cells the footprint missed, and counting them occupied would wall in starts
    and goals near the border; the local planner still avoids what the map shows.
 3. The global path (:func:`~ugv_planner.global_path.global_waypoints`) from the UGV's
-   position through the scenario's waypoints not reached yet; the local planner is built
-   on it (and told the map if it declares ``Capability.TERRAIN``).
+   position through the scenario's waypoints not reached yet, at the clearance
+   ``ugv.radius + global_path.margin``, or, if that finds none, with ``NARROW_CLEARANCE``
+   of the margin (the growth of step 2 already keeps part of it); the local planner is
+   built on it (and told the map if it declares ``Capability.TERRAIN``).
 4. On each new map version it replans when the new map blocks a remaining leg of the
    current path (the leg from the UGV to its current waypoint included), or when the new
    path is shorter than the remaining one by more than ``REPLAN_GAIN``. A replan rebuilds
@@ -51,6 +53,9 @@ MIN_COVERAGE = 0.9
 """Share of the grid's cells the drone must have seen before the first path is planned."""
 REPLAN_GAIN = 0.1
 """Replan on a free path when the new one is shorter than the remaining one by this share."""
+NARROW_CLEARANCE = 1.0 / 3.0
+"""Share of ``global_path.margin`` kept when the full margin finds no path on the drone's
+map: the cells' half-cell growth (step 2) can close a gap the true map leaves open."""
 
 
 def drone_terrain(m: OccupancyMap, width: float, height: float) -> TerrainMap:
@@ -160,10 +165,20 @@ class DroneMapPlanner:
         self.replans += 1
 
     def _global_path(self, terrain: TerrainMap, here: Point) -> tuple[Point, ...]:
+        """Step 3 at the clearance, else at ``NARROW_CLEARANCE`` of it."""
+        try:
+            return self._path_at(terrain, here, self._clearance)
+        except NoGlobalPath:
+            narrow = self._scenario.ugv.radius + NARROW_CLEARANCE * (
+                self._clearance - self._scenario.ugv.radius)
+            return self._path_at(terrain, here, narrow)
+
+    def _path_at(self, terrain: TerrainMap, here: Point, clearance: float
+                 ) -> tuple[Point, ...]:
         g = self._scenario.global_path
         points: list[Point] = []
         for w in self._scenario.waypoints[self._goals_done:]:
-            points += global_waypoints(terrain, here, w, self._clearance, g.resolution)
+            points += global_waypoints(terrain, here, w, clearance, g.resolution)
             here = w
         return tuple(points)
 
