@@ -112,6 +112,12 @@ class DroneMapPlanner:
         if m.version > self._version:
             self._pending = m
 
+    @property
+    def critical_radius(self) -> float | None:
+        """The r_ca of the local planner in force, if it has one."""
+        radius = getattr(self._inner, "critical_radius", None)
+        return None if radius is None else float(radius)
+
     def see_density(self, estimate: DensityEstimate) -> None:
         """The drone's density, for a local planner that chooses r_ca from it (kept for
         the planners built on later replans)."""

@@ -83,7 +83,8 @@ class EpisodeResult:
     """Survey mode: the drone's final map against the truth (``map_coverage``,
     ``map_agreement``), its last density estimate against the true density
     (``density``, ``density_error``, ``true_density``) and the global path's
-    ``replans`` on the drone's map (compose.run.survey_run.mapping_metrics)."""
+    ``replans`` on the drone's map, the ``critical_radius`` last used by a planner that
+    has one (compose.run.survey_run.mapping_metrics)."""
 
 
 def run_episode(scenario: Scenario, record: bool = False) -> EpisodeResult:

@@ -66,6 +66,10 @@ def mapping_metrics(scenario: Scenario, survey: Surveyor, planner: Any) -> dict[
            "true_density": true_density(scenario, survey),
            "density": math.nan if density is None else density.value,
            "density_error": math.nan if density is None else density.error}
+    radius = getattr(planner, "critical_radius", None)
     if isinstance(planner, DroneMapPlanner):
         out["replans"] = float(planner.replans)
+        radius = planner.critical_radius
+    if radius is not None:
+        out["critical_radius"] = float(radius)
     return out

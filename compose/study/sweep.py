@@ -26,6 +26,7 @@ from compose.run.episode_links import link_columns
 from compose.run.inprocess import run_episode
 from compose.run.layout import random_layout
 from protocol.errors import ScenarioError
+from protocol.maps import mapping_on
 from protocol.scenario import Scenario, to_dict, with_overrides
 from ugv_planner.planner import Capability
 from ugv_planner.registry import capabilities_of, find_planner, make_planner
@@ -38,6 +39,11 @@ RESULT_COLUMNS = ["outcome", "time", "path_length", "min_separation", "ticks"]
 TRACKING_COLUMNS = ["pos_rmse", "vel_rmse", "gospa", "id_switches", "false_track_rate",
                     "missed_target_rate"]
 """Filled when the cell runs the tracker, empty otherwise (uav_observer.TrackingMetrics)."""
+MAPPING_COLUMNS = ["map_coverage", "map_agreement", "true_density", "density",
+                   "density_error", "critical_radius", "replans"]
+"""Filled when the cell's drone maps (survey mode or mapping.enabled: the map's quality,
+the density estimate, the r_ca last used, the global path's replans on the drone's map),
+empty otherwise (compose.run.inprocess.EpisodeResult.mapping)."""
 SOLVABLE_COLUMN = "solvable"
 """1 or 0 when the cell's planner searches with the world's future (the oracle), else absent."""
 TIMING_COLUMNS = ["planner_time_us", "observer_time_us"]
@@ -116,6 +122,7 @@ def episode_row(job: tuple[Scenario, SweepTask, float | None]
                            "planner_time_us": round(r.planner_time * 1e6, 2),
                            "observer_time_us": round(r.observer_time * 1e6, 2)}
     row.update({k: round(v, 6) for k, v in r.tracking.items()})
+    row.update({k: round(v, 6) for k, v in r.mapping.items()})
     row.update(r.links)
     if r.solvable is not None:
         row[SOLVABLE_COLUMN] = int(r.solvable)
@@ -186,7 +193,10 @@ def run_sweep(base: Scenario, grid: Grid, trials: int, out: Path, workers: int,
                  in capabilities_of(find_planner(with_overrides(base, cell).planner.name))
                  for cell in grid.cells())
     links = link_columns(with_overrides(base, cell) for cell in grid.cells())
+    mapped = any(mapping_on(c.uav.mode, c.mapping.enabled)
+                 for c in (with_overrides(base, cell) for cell in grid.cells()))
     columns = [*head, *RESULT_COLUMNS, *(TRACKING_COLUMNS if tracked else []),
+               *(MAPPING_COLUMNS if mapped else []),
                *([SOLVABLE_COLUMN] if oracle else []), *links]
     results = _run_tasks((base, layout), todo, (workers, executor, scheduler),
                          (episodes, timing), (head, columns), progress, len(done))
