@@ -34,6 +34,7 @@ nav:
       - Commands: guide/commands.md
       - Command and exit-code reference: guide/cli-reference.md
       - Processes and keys: guide/processes.md
+      - The drone's map and r_ca: guide/drone-map.md
       - Real vehicles and ground stations: guide/real-vehicles.md
       - Recording and viewing: guide/recording.md
       - Security: security.md
@@ -65,6 +66,7 @@ nav:
       - Performance: results/performance/index.md
       - An episode: results/episode/index.md
       - The ROS 2 bridge: results/ros2-bridge/index.md
+      - The drone's map: results/drone-map/index.md
   - Developers:
       - Design: design.md
       - Style: style.md

@@ -99,6 +99,8 @@ class DroneMapPlanner:
         self._pending: OccupancyMap | None = None
         self._version = 0
         self._density: DensityEstimate | None = None
+        self._path_clearance = self._clearance
+        """The clearance the path in force was planned with (a blocked leg is judged by it)."""
         self.replans = 0
         """How many times the path was planned (the first time included)."""
 
@@ -153,7 +155,7 @@ class DroneMapPlanner:
         s = self._scenario
         terrain = drone_terrain(m, s.map.width, s.map.height)
         try:
-            new = self._global_path(terrain, here)
+            new, clearance = self._global_path(terrain, here)
         except NoGlobalPath:
             if self._inner is None:
                 raise
@@ -162,7 +164,7 @@ class DroneMapPlanner:
         if self._inner is not None and not self._blocked(terrain, here, remaining) and (
                 _length(here, new) > (1.0 - REPLAN_GAIN) * _length(here, remaining)):
             return
-        self._path, self._index = new, 0
+        self._path, self._index, self._path_clearance = new, 0, clearance
         self._inner = make_planner(dataclasses.replace(s, waypoints=new), self._privileged)
         if Capability.TERRAIN in capabilities_of(type(self._inner)) and terrain.items:
             self._inner.see_terrain(terrain)
@@ -170,14 +172,16 @@ class DroneMapPlanner:
             self._inner.see_density(self._density)
         self.replans += 1
 
-    def _global_path(self, terrain: TerrainMap, here: Point) -> tuple[Point, ...]:
-        """Step 3 at the clearance, else at ``NARROW_CLEARANCE`` of it."""
+    def _global_path(self, terrain: TerrainMap, here: Point
+                     ) -> tuple[tuple[Point, ...], float]:
+        """Step 3 at the clearance, else at ``NARROW_CLEARANCE`` of its margin; with the
+        clearance used."""
         try:
-            return self._path_at(terrain, here, self._clearance)
+            return self._path_at(terrain, here, self._clearance), self._clearance
         except NoGlobalPath:
             narrow = self._scenario.ugv.radius + NARROW_CLEARANCE * (
                 self._clearance - self._scenario.ugv.radius)
-            return self._path_at(terrain, here, narrow)
+            return self._path_at(terrain, here, narrow), narrow
 
     def _path_at(self, terrain: TerrainMap, here: Point, clearance: float
                  ) -> tuple[Point, ...]:
@@ -191,5 +195,5 @@ class DroneMapPlanner:
     def _blocked(self, terrain: TerrainMap, here: Point, remaining: tuple[Point, ...]) -> bool:
         if not terrain.items or not remaining:
             return False
-        blocked = inflated_terrain(terrain, self._clearance - 1e-3)
+        blocked = inflated_terrain(terrain, self._path_clearance - 1e-3)
         return bool(blocked.intersects(LineString([here, *remaining])))
