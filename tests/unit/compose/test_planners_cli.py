@@ -34,7 +34,7 @@ def test_lists_every_builtin_and_the_oracle_with_its_capabilities(
 def test_shows_params_defaults_and_docstrings(capsys: pytest.CaptureFixture[str]) -> None:
     assert cosim(["planners", "paper", "sampling"]) == 0
     out = capsys.readouterr().out
-    assert "planner.params.critical_radius (float) = 3.0" in out
+    assert "planner.params.critical_radius (float | Literal['auto']) = 3.0" in out
     assert "r_ca (m): obstacles farther than this" in out
     assert "planner.params.rover.margin (float) = 0.35" in out
     assert "planner.params.margin (float) = 0.2" in out

@@ -37,7 +37,7 @@ def test_default_scenario_round_trips_and_is_complete() -> None:
     data = tomllib.loads(text)
     assert set(data) == {"seed", "waypoints", "name", "map", "ugv", "uav", "obstacles",
                          "sensor", "tracker", "planner", "timing", "links", "terrain",
-                         "global_path"}
+                         "global_path", "mapping"}
 
 
 def test_non_finite_float_is_refused() -> None:
