@@ -3,7 +3,9 @@
 A payload is a msgpack map of field name -> value (nested messages are maps, enums are
 their string values, tuples are arrays). Decoding checks everything a peer could get
 wrong: schema version, missing or extra fields, types, non-finite floats, array lengths
-and the payload size. Every rejection is a :class:`~protocol.errors.DecodeError` (a
+and the payload size. A field added after recordings were made (metadata
+``protocol.messages.ADDED_LATER``) may be absent: it decodes to its default, so an older
+recording still replays. Every rejection is a :class:`~protocol.errors.DecodeError` (a
 :class:`~protocol.errors.ProtocolError`) whose message names the field and the reason.
 
 Speed (benchmarks/codec_speed.py): encoding lets msgpack's C packer walk the message and
@@ -192,7 +194,7 @@ def _fast(hint: Any) -> Fast:
         return _fast_enum(hint)
     if hint is float:
         return _fast_float
-    if hint in (int, str, bool):
+    if hint in (int, str, bool, bytes):
         return _fast_exact(hint)
     raise TypeError(f"no decoder for type {hint!r}")
 
@@ -294,7 +296,7 @@ def _fast_field(hint: Any, v: str, i: int, env: dict[str, Any]) -> list[str]:
     if hint is float:
         return [f"    if type({v}) is not float:", f"        if type({v}) is not int:",
                 "            raise _Doubt", f"        {v} = float({v})"]
-    if hint in (int, str, bool):
+    if hint in (int, str, bool, bytes):
         return [f"    if type({v}) is not {hint.__name__}:", "        raise _Doubt"]
     if isinstance(hint, type) and issubclass(hint, StrEnum):
         env[f"enum{i}"] = {e.value: e for e in hint}
@@ -331,6 +333,8 @@ def checker(hint: Any) -> Check:
         return _check_str
     if hint is bool:
         return _check_bool
+    if hint is bytes:
+        return _check_bytes
     raise TypeError(f"no decoder for type {hint!r}")  # a programming error, not bad input
 
 
@@ -357,6 +361,12 @@ def _check_bool(value: Any, path: str) -> bool:
 def _check_str(value: Any, path: str) -> str:
     if not isinstance(value, str):
         raise DecodeError(f"{path}: expected a string, got {type(value).__name__}")
+    return value
+
+
+def _check_bytes(value: Any, path: str) -> bytes:
+    if not isinstance(value, bytes):
+        raise DecodeError(f"{path}: expected bytes, got {type(value).__name__}")
     return value
 
 
@@ -389,15 +399,17 @@ def _dataclass_checker(cls: type[Any]) -> Check:
     hints = typing.get_type_hints(cls)
     fields = [(f.name, checker(hints[f.name])) for f in dataclasses.fields(cls)]
     names = {name for name, _ in fields}
-    # fields added later with a default (TrackList.blind): an older payload lacks them
-    optional = {f.name for f in dataclasses.fields(cls)
-                if f.default is not dataclasses.MISSING and f.name in _ADDED_FIELDS}
+    # fields added later with a default (TrackList.blind, the survey's fields): an older
+    # payload lacks them
+    later = {f.name for f in dataclasses.fields(cls)
+             if f.default is not dataclasses.MISSING
+             and (f.name in _ADDED_FIELDS or f.metadata.get("added_later"))}
 
     def check(value: Any, path: str) -> Any:
         if not isinstance(value, dict):
             raise DecodeError(f"{path}: expected a map, got {type(value).__name__}")
-        if not names.issuperset(value) or not names - optional <= set(value):
-            _explain_fields(value, names, path)
+        if not names.issuperset(value) or not names - later <= set(value):
+            _explain_fields(value, names, path, names - later)
         obj = cls(**{name: fn(value[name], f"{path}.{name}") for name, fn in fields
                      if name in value})
         if cls is Track:
@@ -416,9 +428,10 @@ def _check_track(track: Track, path: str) -> None:
                           f"{len(track.measurement)} values")
 
 
-def _explain_fields(value: dict[Any, Any], names: set[str], path: str) -> None:
+def _explain_fields(value: dict[Any, Any], names: set[str], path: str,
+                    required: set[str]) -> None:
     extra = sorted(map(str, set(value) - names))
     if extra:
         raise DecodeError(f"{path}.{extra[0]}: unexpected field")
-    missing = sorted(names - set(value))
+    missing = sorted(required - set(value))
     raise DecodeError(f"{path}.{missing[0]}: missing field")

@@ -22,6 +22,7 @@ from typing import Any, Literal
 
 from protocol.errors import ScenarioError
 from protocol.links import LinksConfig
+from protocol.maps import MappingConfig
 from protocol.scenario_checks import check_ranges
 from protocol.terrain import GlobalPathConfig, TerrainConfig, resolve_terrain
 
@@ -272,6 +273,8 @@ class Scenario:
     """Waypoints planned around the terrain (ugv_planner/global_path.py); off by default."""
     onboard: OnboardConfig = field(default_factory=OnboardConfig)
     """The UGV's own sensor and the platforms the planner reads (drone only by default)."""
+    mapping: MappingConfig = field(default_factory=MappingConfig)
+    """The drone's terrain map and density estimate (protocol/maps.py), made in survey mode."""
     name: str = "scenario"
 
     @property
@@ -436,9 +439,22 @@ def _coerce(hint: Any, value: Any, path: str) -> Any:
         if not isinstance(value, str):
             raise ScenarioError(f"{path}: expected a string, got {value!r}")
         return value
-    if isinstance(hint, types.UnionType):  # pragma: no cover - no such field yet
-        raise ScenarioError(f"{path}: unsupported union type")
+    if isinstance(hint, types.UnionType) or origin is typing.Union:
+        return _coerce_union(hint, value, path)
     raise ScenarioError(f"{path}: unsupported field type {hint!r}")  # pragma: no cover
+
+
+def _coerce_union(hint: Any, value: Any, path: str) -> Any:
+    """The first member of ``hint`` (``float | Literal["auto"]``, say) that takes ``value``."""
+    for option in typing.get_args(hint):
+        try:
+            return _coerce(option, value, path)
+        except ScenarioError:
+            continue
+    wanted = [" or ".join(map(repr, typing.get_args(o))) if typing.get_origin(o) is Literal
+              else {float: "a number", int: "an integer", str: "a string",
+                    bool: "true or false"}.get(o, str(o)) for o in typing.get_args(hint)]
+    raise ScenarioError(f"{path}: expected {' or '.join(wanted)}, got {value!r}")
 
 
 def _coerce_table(value: Any, path: str) -> dict[str, Any]:
