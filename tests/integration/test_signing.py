@@ -80,8 +80,10 @@ class Forger:
         unsigned = MavlinkWriter(PLANNER_SYSTEM, COMPONENT)
         wrong = MavlinkWriter(PLANNER_SYSTEM, COMPONENT, Signing(bytes(32)), (1 << 48) - 10**6)
         with zenoh.open(self.conf) as session:
+            # the planner's genuine frames only, not this session's own forgeries
             sub = session.declare_subscriber(
-                self.keys.ugv_command, lambda s: self.overheard.append(s.payload.to_bytes()))
+                self.keys.ugv_command, lambda s: self.overheard.append(s.payload.to_bytes()),
+                allowed_origin=zenoh.Locality.REMOTE)
             while not self.stop.wait(ROUND):
                 if not list(session.info.peers_zid()):
                     continue
