@@ -18,6 +18,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import shapely
 from numpy.typing import NDArray
@@ -94,8 +96,7 @@ class TerrainPoints:
                             TrackStatus.CONFIRMED, measurement=(float(self.points[k, 0]),
                                                                 float(self.points[k, 1])))
                       for k in near)
-        return TrackList(tracks.tick, tracks.t, tracks.stamp_ns, tracks.tracks + added,
-                         tracks.source_tick, tracks.source_stamp_ns, tracks.source_t)
+        return dataclasses.replace(tracks, tracks=tracks.tracks + added)  # every other field kept
 
 
 class TerrainPolygons:
