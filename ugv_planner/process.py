@@ -44,6 +44,7 @@ from protocol.shell.process import (
 )
 from protocol.shell.session import LivelinessWatch, SharedStep
 from protocol.shell.signing_key import read_key
+from protocol.shell.terrain import fetch_terrain
 from protocol.shell.trace import TRACE, frame, mark
 from protocol.shell.world_end import WorldEnd
 from protocol.signing import Signing
@@ -59,7 +60,6 @@ from ugv_planner.failsafe import failsafe_reason as decide
 from ugv_planner.registry import make_planner, make_planner_on
 from ugv_planner.shell.drone_map import SurveyFeed
 from ugv_planner.shell.link import UgvLink
-from ugv_planner.shell.terrain import fetch_terrain
 from ugv_planner.shell.vehicle_link import VehicleLink
 
 __all__ = ["main"]

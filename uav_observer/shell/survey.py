@@ -18,34 +18,17 @@ from typing import Self, TypeVar
 
 import zenoh
 
-from protocol.codec import decode, encode
-from protocol.errors import DecodeError, PeerUnavailable, ScenarioError
+from protocol.codec import encode
 from protocol.keys import RunKeys
 from protocol.maps import DensityEstimate, OccupancyMap
 from protocol.messages import TrackList, VehicleState, WorldTruth
 from protocol.scenario import Scenario
-from protocol.terrain import TerrainMap
+from protocol.shell.terrain import fetch_terrain
 from uav_observer.survey import Surveyor
 
-__all__ = ["SurveyShell", "fetch_true_terrain"]
+__all__ = ["SurveyShell"]
 
 M = TypeVar("M", OccupancyMap, DensityEstimate)
-
-
-def fetch_true_terrain(session: zenoh.Session, keys: RunKeys, stop: threading.Event,
-                       timeout: float = 30.0) -> TerrainMap:
-    """Ask ``world/terrain`` until it answers (or ``timeout`` s)."""
-    deadline = time.monotonic() + timeout
-    while not stop.is_set() and time.monotonic() < deadline:
-        for reply in session.get(keys.world_terrain, timeout=1.0):
-            if reply.ok is None:
-                continue
-            try:
-                return decode(reply.ok.payload.to_bytes(), TerrainMap)
-            except DecodeError as exc:
-                raise ScenarioError(f"{keys.world_terrain}: unreadable reply: {exc}") from None
-        stop.wait(0.2)
-    raise PeerUnavailable(f"no terrain map on {keys.world_terrain} after {timeout:.0f} s")
 
 
 class SurveyShell:
@@ -54,7 +37,7 @@ class SurveyShell:
     def __init__(self, session: zenoh.Session, keys: RunKeys, scenario: Scenario,
                  stop: threading.Event) -> None:
         self._session, self._keys = session, keys
-        self.surveyor = Surveyor(scenario, fetch_true_terrain(session, keys, stop))
+        self.surveyor = Surveyor(scenario, fetch_terrain(session, keys, stop))
         self._stack = ExitStack()
         self._map_pub: zenoh.Publisher | None = None
         self._density_pub: zenoh.Publisher | None = None

@@ -1,7 +1,7 @@
-"""The planner's terrain input: the static map world_sim serves on ``world/terrain``.
+"""The static map world_sim serves on ``world/terrain``, fetched by whoever needs it.
 
-"True map" mode: world_sim answers with the scenario's terrain; a map built by the drone
-would answer on the same key with the same message type (protocol.terrain.TerrainMap).
+The planner plans on it in "true map" mode; the drone's observer reads it only to
+simulate what its detector reports while it surveys (protocol.terrain.TerrainMap).
 """
 
 from __future__ import annotations
