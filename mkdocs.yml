@@ -68,6 +68,7 @@ nav:
       - Scaling: results/scaling/index.md
       - Performance: results/performance/index.md
       - Performance 2, the sampling planner: results/performance-2/index.md
+      - The lockstep loop, pass by pass: results/lockstep-passes/index.md
       - An episode: results/episode/index.md
       - The ROS 2 bridge: results/ros2-bridge/index.md
       - Launcher memory: results/launcher-memory/index.md
