@@ -15,11 +15,11 @@ Defaults follow the ``.msg`` files (a zero stamp, an identity quaternion, empty 
 from dataclasses import dataclass, field
 
 from cyclonedds.idl import IdlStruct
-from cyclonedds.idl.types import array, float64, int32, sequence, uint32
+from cyclonedds.idl.types import array, float32, float64, int8, int32, sequence, uint32
 
 __all__ = [
-    "BoundingBox3D", "Clock", "Detection3D", "Detection3DArray", "Header",
-    "ObjectHypothesis", "ObjectHypothesisWithPose", "Odometry", "Path",
+    "BoundingBox3D", "Clock", "Detection3D", "Detection3DArray", "Header", "MapMetaData",
+    "ObjectHypothesis", "ObjectHypothesisWithPose", "OccupancyGrid", "Odometry", "Path",
     "Point", "Pose", "PoseStamped", "PoseWithCovariance", "Quaternion", "TFMessage", "Time",
     "Transform", "TransformStamped", "Twist", "TwistStamped", "TwistWithCovariance", "Vector3",
 ]
@@ -149,6 +149,28 @@ class Odometry(IdlStruct, typename="nav_msgs::msg::dds_::Odometry_"):
 class Path(IdlStruct, typename="nav_msgs::msg::dds_::Path_"):
     header: Header = field(default_factory=Header)
     poses: sequence[PoseStamped] = field(default_factory=list)
+
+
+@dataclass
+class MapMetaData(IdlStruct, typename="nav_msgs::msg::dds_::MapMetaData_"):
+    """The grid's geometry: ``width`` cells along the origin's x, ``height`` along its y."""
+
+    map_load_time: Time = field(default_factory=Time)
+    resolution: float32 = 0.0
+    """(m/cell)"""
+    width: uint32 = 0
+    height: uint32 = 0
+    origin: Pose = field(default_factory=Pose)
+    """Pose of cell (0, 0)'s corner in ``header.frame_id``."""
+
+
+@dataclass
+class OccupancyGrid(IdlStruct, typename="nav_msgs::msg::dds_::OccupancyGrid_"):
+    """Row-major from the origin: 0..100 occupancy probability (%), -1 unknown."""
+
+    header: Header = field(default_factory=Header)
+    info: MapMetaData = field(default_factory=MapMetaData)
+    data: sequence[int8] = field(default_factory=list)
 
 
 @dataclass

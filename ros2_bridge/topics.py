@@ -4,7 +4,8 @@ ROS 2 puts topic ``/x`` on the DDS topic ``rt/x`` (design.ros2.org, "Topic and S
 name mapping to DDS"). The QoS is what the ROS 2 publishers of the same data use
 (docs/ros2.md has the sources): rclcpp's default profile (reliable, volatile, keep last
 10) for streams, tf2's dynamic broadcaster (keep last 100) for ``/tf``, and transient
-local (keep last 1) for what a late joiner must still get: ``/tf_static``. A
+local (keep last 1) for what a late joiner must still get: ``/tf_static`` and ``/map``
+(map_server's and slam_toolbox's map QoS). A
 reliable writer matches best-effort readers too (``/clock`` readers, SensorDataQoS), so
 every writer here is reliable.
 """
@@ -18,6 +19,7 @@ from cyclonedds.core import Policy, Qos
 from ros2_bridge.msgs import (
     Clock,
     Detection3DArray,
+    OccupancyGrid,
     Odometry,
     Path,
     PoseStamped,
@@ -64,7 +66,8 @@ ODOM = Topic("/ugv/odom", Odometry)
 UAV_POSE = Topic("/uav/pose", PoseStamped)
 TRACKS = Topic("/uav/tracks", Detection3DArray)
 PLAN = Topic("/ugv/plan", Path)
-PUBLISHED = {t.name: t for t in (CLOCK, TF, TF_STATIC, ODOM, UAV_POSE, TRACKS, PLAN)}
+MAP = Topic("/map", OccupancyGrid, depth=1, transient_local=True)
+PUBLISHED = {t.name: t for t in (CLOCK, TF, TF_STATIC, ODOM, UAV_POSE, TRACKS, PLAN, MAP)}
 """What the bridge writes, by ROS 2 name."""
 CMD_VEL = (Topic("/cmd_vel", Twist), Topic("/cmd_vel", TwistStamped))
 """What it reads: /cmd_vel as Twist (Nav2 up to Jazzy's default) or TwistStamped."""

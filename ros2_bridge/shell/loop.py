@@ -18,6 +18,7 @@ import zenoh
 from protocol.codec import decode
 from protocol.errors import ExitCode, ProtocolError
 from protocol.keys import RunKeys
+from protocol.maps import OccupancyMap
 from protocol.mavlink import PAYLOAD_MAX
 from protocol.messages import PlanState, TrackList, WorldTruth
 from protocol.scenario import Scenario
@@ -33,6 +34,7 @@ from ros2_bridge.convert import (
     transforms_of,
     uav_pose_of,
 )
+from ros2_bridge.grid import grid_of
 from ros2_bridge.shell.dds import DdsSide
 from ros2_bridge.shell.mavlink_command import MavlinkCommander
 
@@ -62,11 +64,16 @@ class BridgeShell:
         """A /cmd_vel was accepted since the last setpoint went out."""
         self.now = 0.0
         """Simulation time of the newest frame (s)."""
-        self.counts = {"frames": 0, "tracks": 0, "plans": 0, "dropped": 0, "cmd_vel": 0,
+        self.map_version = 0
+        """Version of the drone's map last written on /map (0: none yet)."""
+        self.counts = {"frames": 0, "tracks": 0, "plans": 0, "maps": 0, "dropped": 0,
+                       "cmd_vel": 0,
                        "cmd_vel_rejected": 0, "cmd_vel_superseded": 0, "setpoints": 0}
 
     def run(self, wait_readers: int, start_timeout: float) -> int:
         keys = [self.keys.world_truth, self.keys.uav_tracks, self.keys.ugv_plan]
+        if not self.scenario.terrain.empty:  # the drone maps terrain only where there is some
+            keys.append(self.keys.uav_map)
         if self.commander is not None:
             keys.append(self.keys.ugv_telemetry)
         with ExitStack() as stack:
@@ -125,8 +132,23 @@ class BridgeShell:
             plan = decode(item.payload, PlanState)
             self.dds.write("/ugv/plan", path_of(plan, self.scenario.waypoints))
             self.counts["plans"] += 1
+        elif item.key == self.keys.uav_map:
+            self._on_map(decode(item.payload, OccupancyMap))
         elif self.commander is not None:
             self.commander.on_telemetry(item.payload)
+
+    def _on_map(self, occupancy: OccupancyMap) -> None:
+        """Write a new version of the drone's map; the observer repeats an unchanged one
+        on every beat, which /map (transient local) already holds."""
+        if occupancy.version <= self.map_version:
+            return
+        try:
+            grid = grid_of(occupancy)
+        except ValueError as exc:
+            raise ProtocolError(f"uav/map: {exc}") from None
+        self.dds.write("/map", grid)
+        self.map_version = occupancy.version
+        self.counts["maps"] += 1
 
     def _on_truth(self, truth: WorldTruth) -> None:
         self.now = truth.t

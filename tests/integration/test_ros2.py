@@ -21,14 +21,17 @@ import pytest
 from cyclonedds.core import Policy, Qos
 from cyclonedds.domain import DomainParticipant
 from cyclonedds.idl import IdlStruct
-from cyclonedds.idl.types import array, float64, int32, sequence, uint32
+from cyclonedds.idl.types import array, float32, float64, int8, int32, sequence, uint32
 from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
+from mcap.reader import make_reader
 
 from compose.record.replay import read_recording
 from compose.run.inprocess import run_episode
 from compose.run.launcher import up
+from protocol.codec import decode
+from protocol.maps import OccupancyMap, unpack_cells
 from protocol.scenario import load_scenario, with_overrides
 
 pytestmark = pytest.mark.integration
@@ -170,6 +173,22 @@ class Detection3DArray(IdlStruct, typename="vision_msgs::msg::dds_::Detection3DA
     detections: sequence[Detection3D] = field(default_factory=list)
 
 
+@dataclass
+class MapMetaData(IdlStruct, typename="nav_msgs::msg::dds_::MapMetaData_"):
+    map_load_time: Time = field(default_factory=Time)
+    resolution: float32 = 0.0
+    width: uint32 = 0
+    height: uint32 = 0
+    origin: Pose = field(default_factory=Pose)
+
+
+@dataclass
+class OccupancyGrid(IdlStruct, typename="nav_msgs::msg::dds_::OccupancyGrid_"):
+    header: Header = field(default_factory=Header)
+    info: MapMetaData = field(default_factory=MapMetaData)
+    data: sequence[int8] = field(default_factory=list)
+
+
 RELIABLE = Policy.Reliability.Reliable(max_blocking_time=100_000_000)
 
 
@@ -204,6 +223,10 @@ class Node:
         static = Qos(RELIABLE, Policy.Durability.TransientLocal, Policy.History.KeepLast(1))
         self.readers["rt/tf_static"] = DataReader(
             self.participant, Topic(self.participant, "rt/tf_static", TFMessage), qos=static)
+        # every version of the map, and the last one even when matched late
+        maps = Qos(RELIABLE, Policy.Durability.TransientLocal, Policy.History.KeepLast(1000))
+        self.readers["rt/map"] = DataReader(
+            self.participant, Topic(self.participant, "rt/map", OccupancyGrid), qos=maps)
         self.cmd_vel = DataWriter(self.participant, Topic(self.participant, "rt/cmd_vel", Twist),
                                   qos=Qos(RELIABLE, Policy.History.KeepLast(10)))
         self.received: dict[str, list[Any]] = {name: [] for name in self.readers}
@@ -256,9 +279,67 @@ def test_a_dds_node_sees_odometry_and_tracks_frame_for_frame(
     static = node.received["rt/tf_static"]
     assert [(s.header.frame_id, s.child_frame_id) for s in static[0].transforms] == [
         ("map", "odom")]
+    assert node.received["rt/map"] == []  # no terrain, no map
     bridge = log_counts((tmp_path / "ros2_bridge.log").read_text())
     assert bridge["frames"] == len(recorded.truths)
-    assert bridge["dropped"] == bridge["inbox_overflows"] == 0
+    assert bridge["dropped"] == bridge["inbox_overflows"] == bridge["maps"] == 0
+
+
+def recorded_maps(mcap: Path) -> dict[int, OccupancyMap]:
+    """The drone's maps as the recorder wrote them (its raw ``uav/map`` channel), by
+    version."""
+    maps: dict[int, OccupancyMap] = {}
+    with mcap.open("rb") as f:
+        for _, channel, message in make_reader(f).iter_messages():
+            if channel.topic.endswith("/uav/map"):
+                occupancy = decode(message.data, OccupancyMap)
+                maps.setdefault(occupancy.version, occupancy)
+    return maps
+
+
+def expected_cells(occupancy: OccupancyMap) -> list[int]:
+    shape = tuple(occupancy.shape)
+    occupied = unpack_cells(occupancy.occupied, shape).ravel().tolist()
+    known = unpack_cells(occupancy.known, shape).ravel().tolist()
+    return [(100 if o else 0) if k else -1 for o, k in zip(occupied, known, strict=True)]
+
+
+def test_the_drones_map_arrives_on_map_cell_for_cell(
+        domain: int, run_name: str, tmp_path: Path, show_logs: Callable[[Path], None],
+        log_counts: Callable[[str], dict[str, int]]) -> None:
+    forest = load_scenario(ROOT / "compose" / "scenarios" / "forest.toml")
+    scenario = with_overrides(forest, {"uav.mode": "survey", "map.timeout_per_metre": 0.5})
+    node = Node(domain)
+    show_logs(tmp_path)
+    mcap = tmp_path / "run.mcap"
+
+    up(scenario, run_name, record=str(mcap), status=None, log_dir=tmp_path,
+       ros2=["--domain", str(domain), "--wait-readers", "1"])
+    node.take_all()
+
+    maps = recorded_maps(mcap)
+    grids = node.received["rt/map"]
+    assert len(maps) >= 2
+    versions = sorted(maps)
+    # one grid per new version, in order, the newest last (a late reader gets it too)
+    assert len(grids) <= len(maps)
+    assert [ns(g.header.stamp) for g in grids] == [
+        sim_ns(maps[v].t) for v in versions[len(versions) - len(grids):]]
+    for grid in grids:
+        occupancy = next(m for m in maps.values() if sim_ns(m.t) == ns(grid.header.stamp))
+        rows, cols = occupancy.shape
+        assert (grid.info.height, grid.info.width) == (rows, cols)
+        assert grid.info.resolution == occupancy.resolution
+        assert (grid.info.origin.position.x, grid.info.origin.position.y) == (
+            occupancy.origin[1], occupancy.origin[0])  # ENU from NED
+        assert grid.header.frame_id == "map"
+        assert list(grid.data) == expected_cells(occupancy)
+    last = list(grids[-1].data)
+    assert last.count(100) > 0
+    assert last.count(0) > 0
+    bridge = log_counts((tmp_path / "ros2_bridge.log").read_text())
+    assert bridge["maps"] == len(maps)
+    assert bridge["dropped"] == 0
 
 
 def test_cmd_vel_drives_the_rover_and_bad_twists_are_not_obeyed(
