@@ -16,6 +16,13 @@ non-finite component is rejected; the newest good one stays in force for ``hold`
 seconds of simulation time, then the setpoint is a stop (a silent controller brakes the
 robot, as Nav2's velocity smoother does on its timeout). Speeds above the UGV's limit are
 clipped by the autopilot, as for MAVLink setpoints.
+
+A twist is in force from when it arrived (simulation time of the newest frame), or, for
+a TwistStamped stamped in simulation time (``use_sim_time``), from its stamp: a stamp
+ahead of the frame waits for it, so a script of stamped twists sent before the run
+drives a lockstep run the same way every time, however the frames and DDS interleave.
+A zero stamp (unset) or one more than ``SCHEDULE_LEAD`` ahead (a wall clock's) counts as
+arrival; a stamp more than ``hold`` behind the frame is already stale.
 """
 
 from __future__ import annotations
@@ -25,10 +32,21 @@ from dataclasses import dataclass, replace
 
 from protocol.messages import VehicleState, VelocityCommand
 
-__all__ = ["CMD_VEL_HOLD", "CmdVel", "CmdVelGate", "map_velocity"]
+__all__ = ["CMD_VEL_HOLD", "SCHEDULE_LEAD", "SCHEDULE_MAX", "CmdVel", "CmdVelGate",
+           "map_velocity", "ns_of"]
 
 CMD_VEL_HOLD = 0.5
 """Seconds of simulation time a /cmd_vel stays in force without a newer one."""
+SCHEDULE_LEAD = 3600.0
+"""A stamp at most this far (s) ahead of the newest frame is simulation time."""
+SCHEDULE_MAX = 256
+"""Twists waiting for their stamp, at most: a flood of future stamps drops the farthest."""
+NS = 1_000_000_000
+
+
+def ns_of(t: float) -> int:
+    """Simulation time (s) in integer ns, as stamps carry it (exact comparisons)."""
+    return round(t * NS)
 
 
 @dataclass(frozen=True, slots=True)
@@ -38,6 +56,8 @@ class CmdVel:
     forward: float
     left: float
     yaw_rate: float
+    stamp_ns: int = 0
+    """TwistStamped's header stamp (ns of simulation time); 0: unstamped."""
 
     def problem(self) -> str | None:
         """Why the twist must not be obeyed, or None."""
@@ -57,11 +77,13 @@ def map_velocity(cmd: CmdVel, state: VehicleState, dt: float) -> tuple[float, fl
 
 @dataclass(frozen=True, slots=True)
 class CmdVelGate:
-    """The twist in force and when (simulation time) it came; a step returns a new gate."""
+    """The twists and when (ns of simulation time) each is in force from, in that order;
+    a step returns a new gate."""
 
     hold: float = CMD_VEL_HOLD
-    latest: CmdVel | None = None
-    since: float = -math.inf
+    schedule: tuple[tuple[int, int, CmdVel], ...] = ()
+    """(start ns, arrival order, twist), sorted: of two with one start the later wins."""
+    arrivals: int = 0
 
     def offer(self, cmd: CmdVel, t: float) -> tuple[CmdVelGate, str | None]:
         """Take ``cmd`` (arrived at simulation time ``t``) unless it is bad: the new gate
@@ -69,12 +91,30 @@ class CmdVelGate:
         problem = cmd.problem()
         if problem is not None:
             return self, problem
-        return replace(self, latest=cmd, since=t), None
+        now = ns_of(t)
+        start = cmd.stamp_ns if 0 < cmd.stamp_ns <= now + ns_of(SCHEDULE_LEAD) else now
+        schedule = sorted((*self.schedule, (start, self.arrivals, cmd)))
+        return replace(self, schedule=tuple(schedule[:SCHEDULE_MAX]),
+                       arrivals=self.arrivals + 1), None
+
+    def in_force(self, t: float) -> tuple[int, CmdVel] | None:
+        """The twist in force at ``t`` and its start: the latest started by then."""
+        now = ns_of(t)
+        started = [(start, cmd) for start, _, cmd in self.schedule if start <= now]
+        return started[-1] if started else None
+
+    def pruned(self, t: float) -> CmdVelGate:
+        """This gate without the twists that no frame from ``t`` on can use."""
+        now = ns_of(t)
+        started = [e for e in self.schedule if e[0] <= now]
+        return replace(self, schedule=(*started[-1:], *(e for e in self.schedule
+                                                         if e[0] > now)))
 
     def setpoint(self, tick: int, t: float, state: VehicleState, dt: float
                  ) -> VelocityCommand:
         """The setpoint answering frame ``tick``: the twist in force, or a stop when none
-        is or it is older than ``hold``."""
-        if self.latest is None or t - self.since > self.hold:
+        is or it started more than ``hold`` ago."""
+        force = self.in_force(t)
+        if force is None or ns_of(t) - force[0] > ns_of(self.hold):
             return VelocityCommand(tick, t, 0.0, 0.0)
-        return VelocityCommand(tick, t, *map_velocity(self.latest, state, dt))
+        return VelocityCommand(tick, t, *map_velocity(force[1], state, dt))

@@ -15,6 +15,8 @@ import argparse
 from collections.abc import Sequence
 
 from protocol.shell.process import Process, add_common_arguments, argument_type, run_process
+from protocol.shell.signing_key import read_key
+from protocol.signing import Signing
 
 __all__ = ["main"]
 
@@ -52,6 +54,11 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
                    help="drive the UGV from /cmd_vel (geometry_msgs/Twist or TwistStamped): "
                         "arm it and send one setpoint per frame; the run must have no "
                         "ugv_planner (default: listen only)")
+    p.add_argument("--mavlink-key", type=argument_type(read_key), metavar="FILE",
+                   help="with --command: MAVLink 2 signing key (32 bytes, or 64 hex digits; "
+                        "mode 0600), the run's (cosim up makes one): sign the ARM and every "
+                        "setpoint, for a world_sim that obeys only signed frames "
+                        "(default: unsigned)")
     p.add_argument("--wait-readers", type=int, default=0, metavar="N",
                    help="before going live (world_sim waits for it), wait until N DDS "
                         "readers match /clock, /tf, /ugv/odom, /uav/pose and /uav/tracks, "
@@ -69,8 +76,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         from ros2_bridge.shell.loop import BridgeShell
 
         dds = DdsSide(args.domain, args.command)
+        signing = None if args.mavlink_key is None else Signing(args.mavlink_key)
         return BridgeShell(ctx.session, ctx.scenario, ctx.keys, ctx.stop, ctx.log, dds,
-                           args.command).run(args.wait_readers, args.start_timeout)
+                           args.command, signing).run(args.wait_readers, args.start_timeout)
 
     return run_process("ros2_bridge", args, body)
 

@@ -6,7 +6,8 @@ that takes in wall time once the planner has been seen (a stalled process change
 in simulation time): it logs every ``timing.lockstep_timeout``, publishes frame k again
 every :data:`RESEND` s (links that dropped meanwhile lost it; receivers ignore a frame
 they had) and ends the run with exit 5 after ``--give-up`` s of waiting, its own stalls
-not counted. Until a planner is seen it paces at wall time.
+not counted. Until a planner is seen it paces at wall time. The planner is the
+``--commander``: ugv_planner, or the ROS 2 bridge when it commands.
 In ``realtime`` mode it steps every ``dt / speed_factor`` wall seconds with whatever
 setpoint arrived last. Exit status: 0 success, 3 collision, 4 timeout, 2 bad input,
 5 peers never came, 130 stopped by a signal.
@@ -122,6 +123,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             shell = WorldShell(ctx.session, ctx.scenario, ctx.keys, ctx.stop, ctx.log,
                                args.gcs, links)
             shell.give_up = args.give_up
+            shell.commander = args.commander
             if args.mavlink_key is not None:
                 shell.intake.require_signing(args.mavlink_key)
                 ctx.log.info("MAVLink signing required of every command")
@@ -151,6 +153,8 @@ class WorldShell:
         self.counts = {"lockstep_timeouts": 0, "dropped": 0, "setpoints": 0, "ignored": 0,
                        "stalls": 0, "resent_frames": 0}
         self.give_up = 60.0
+        self.commander = "ugv_planner"
+        """Whose liveliness token and setpoints pace lockstep (``--commander``)."""
         """Lockstep: seconds one frame's setpoint is waited for before the run ends."""
         self.trajectory = hashlib.sha256()
         """Every frame's truth without its wall stamp: equal digests, equal runs."""
@@ -233,7 +237,7 @@ class WorldShell:
         self.log.info("starting %s (%s, seed %d)", self.scenario.name,
                       self.scenario.timing.mode, self.scenario.seed)
         timing = self.scenario.timing
-        planner_key = self.keys.alive("ugv_planner")
+        planner_key = self.keys.alive(self.commander)
         truth = self.world.truth
         period = self.scenario.map.dt / timing.speed_factor
         next_frame = time.monotonic()

@@ -172,8 +172,6 @@ def _ros2(args: argparse.Namespace, secure: bool) -> dict[str, Any]:
         if args.commander == "ros2":
             raise CosimError("--commander ros2 needs --ros2 [DOMAIN]: the bridge commands")
         return {}
-    if secure:
-        raise CosimError("--ros2 works on runs without --secure (the bridge has no identity)")
     if importlib.util.find_spec("cyclonedds") is None:
         raise CosimError('--ros2 needs cyclonedds: pip install -e ".[ros2]"')
     from ros2_bridge.process import parse_domain

@@ -220,8 +220,8 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
     (``mavlink.key`` in the log folder, mode 0600, removed when the run ends; its path,
     never the key, on the command lines) and world_sim obeys only frames signed with it,
     so copying the planner's MAVLink ids does nothing even on an unsecured network.
-    ``sign=False``, or a run commanded by the ROS 2 bridge (``planner=False``; the bridge
-    does not sign), is unsigned.
+    A run commanded by the ROS 2 bridge (``planner=False``) gives the key to the bridge
+    instead; ``sign=False`` runs unsigned.
 
     ``lowlatency`` puts every process of the run, and the launcher's own session, on
     Zenoh's lowlatency transport; None (the default) does so for worlds of up to
@@ -256,6 +256,9 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
     port = port or free_port()
     endpoint = f"{'tls' if certs is not None else 'tcp'}/127.0.0.1:{port}"
     common = ["--run", run, "--log-level", log_level]
+    commander = "ugv_planner" if planner else "ros2_bridge"
+    if not planner:  # the bridge's ACL right and lockstep pacing (protocol.shell.process)
+        common += ["--commander", commander]
     if certs is not None:
         common += ["--secure", str(certs)]
     if lowlatency is None:
@@ -265,14 +268,15 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
     if lowlatency:
         common.append("--zenoh-lowlatency")
     joins = ["--zenoh-mode", "client", "--connect", endpoint] if router else ["--connect", endpoint]
-    signed = planner and sign
+    signed = sign
     signing = ["--mavlink-key", str(new_key_file(logs / MAVLINK_KEY))] if signed else []
     children: list[Child] = []
     try:
         if router:
             children.append(spawn("router", "compose.run.router",
                                   ["--listen", endpoint, "--log-level", log_level,
-                                   *(["--secure", str(certs)] if certs else [])], logs))
+                                   *(["--secure", str(certs)] if certs else []),
+                                   "--commander", commander], logs))
             _wait_for_listener(children[-1], port, ROUTER_START_TIMEOUT)
         waits = ["uav_observer", "ugv_planner", "launcher"] + (["recorder"] if record else [])
         waits = [w for w in waits if planner or w != "ugv_planner"]
@@ -289,13 +293,14 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
                 children.append(spawn(name, module, [*common, *joins, *extra], logs, cpu))
         if ros2 is not None:
             children.append(spawn("ros2_bridge", "ros2_bridge.process",
-                                  [*common, *joins, *ros2], logs))
+                                  [*common, *joins, *ros2, *([] if planner else signing)],
+                                  logs))
         if record:
             children.append(spawn("recorder", "compose.record.recorder",
                                   [*common, *joins, "--out", record, "--from-frame-0"], logs))
         with Collector(keys, endpoint, scenario.waypoints, client=router,
                        secure=None if certs is None else str(certs),
-                       lowlatency=lowlatency,
+                       lowlatency=lowlatency, commander=commander,
                        peers=("world_sim", *(w for w in waits
                                              if w not in ("launcher", "recorder")))
                        ) as collector:

@@ -16,7 +16,7 @@ from protocol.shell.process import (
     open_session,
     setup_logging,
 )
-from protocol.shell.session import TransportOptions
+from protocol.shell.session import COMMANDERS, TransportOptions
 
 __all__ = ["main"]
 
@@ -28,6 +28,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--zenoh-config", metavar="JSON5", help="a router config file instead")
     p.add_argument("--secure", metavar="DIR",
                    help="TLS with mutual auth + the run's ACL, certificate 'router' from DIR")
+    p.add_argument("--commander", default=COMMANDERS[0], choices=COMMANDERS,
+                   help="the identity the ACL lets put ugv/mavlink/command (default: "
+                        "%(default)s)")
     p.add_argument("--log-level", default="INFO", choices=["DEBUG", "INFO", "WARNING", "ERROR"])
     args = p.parse_args(argv)
     log = setup_logging("router", args.log_level)
@@ -36,7 +39,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     listen = tuple(args.listen or ["tcp/127.0.0.1:7447"])
     try:
         session = open_session(TransportOptions(args.zenoh_config, "router", listen, (),
-                                                args.secure, "router"))
+                                                args.secure, "router",
+                                                commander=args.commander))
     except CosimError as exc:
         log.error("%s", exc)
         return ExitCode.BAD_INPUT

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from protocol.keys import ROOT
 from protocol.shell.certs import IDENTITIES
-from protocol.shell.session import access_control
+from protocol.shell.session import COMMANDERS, access_control
 
 __all__ = ["END", "START", "acl_table", "main", "with_table"]
 
@@ -32,9 +32,10 @@ def _keys(rules: list[dict[str, object]], message: str) -> str:
     return ", ".join(f"`{k}`" for k in exprs) or "nothing"
 
 
-def _rights(identity: str, mode: str) -> Rights | None:
-    """What ``identity`` may send in to a process in ``mode``; None: no link at all."""
-    acl = access_control(mode=mode)
+def _rights(identity: str, mode: str, commander: str) -> Rights | None:
+    """What ``identity`` may send in to a process in ``mode`` on a run that ``commander``
+    commands; None: no link at all."""
+    acl = access_control(mode=mode, commander=commander)
     policies = acl["policies"]
     owned = next((p["rules"] for p in policies  # type: ignore[attr-defined]
                   if p["subjects"] == [identity]), None)
@@ -45,16 +46,23 @@ def _rights(identity: str, mode: str) -> Rights | None:
 
 
 def acl_table() -> str:
-    """The markdown table: one row per identity and set of enforcing modes alike."""
+    """The markdown table: one row per identity and set of enforcing modes (and, where it
+    matters, commanders: ``--commander``) alike."""
     lines = ["| identity | enforced by | may put | may reply on | liveliness tokens |",
              "|---|---|---|---|---|"]
     for identity in IDENTITIES:
-        groups: dict[Rights | None, list[str]] = {}
-        for mode, name in MODES:
-            groups.setdefault(_rights(identity, mode), []).append(name)
+        groups: dict[Rights | None, list[tuple[str, str]]] = {}
+        for commander in COMMANDERS:
+            for mode, name in MODES:
+                groups.setdefault(_rights(identity, mode, commander), []).append(
+                    (name, commander))
         for rights, where in groups.items():
             cells = rights or ("no link: not a subject", "", "")
-            lines.append(f"| `{identity}` | {', '.join(where)} | " + " | ".join(cells) + " |")
+            names = ", ".join(dict.fromkeys(name for name, _ in where))
+            commanders = list(dict.fromkeys(c for _, c in where))
+            if len(commanders) < len(COMMANDERS):
+                names += ", with " + " or ".join(f"`--commander {c}`" for c in commanders)
+            lines.append(f"| `{identity}` | {names} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 

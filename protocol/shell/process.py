@@ -31,6 +31,7 @@ from protocol.scenario import Scenario, from_dict, load_scenario
 from protocol.shell import trace
 from protocol.shell.identity import IdentityWatch, check_digest
 from protocol.shell.session import (
+    COMMANDERS,
     DEFAULT_ENDPOINT,
     TransportOptions,
     check_endpoint,
@@ -94,6 +95,11 @@ def add_common_arguments(parser: argparse.ArgumentParser, listens: bool = False)
                         help="TLS with mutual auth and the run's ACL, with this process's "
                              "certificate from DIR (`cosim certs DIR`); endpoints default "
                              "to tls/ instead of tcp/ (docs/security.md)")
+    parser.add_argument("--commander", default=COMMANDERS[0], choices=COMMANDERS,
+                        help="who commands the UGV: under --secure the run's ACL lets only "
+                             "it put ugv/mavlink/command, and a lockstep world_sim waits for "
+                             "its setpoints (cosim up --commander ros2 passes ros2_bridge; "
+                             "default: %(default)s)")
     parser.add_argument("--log-level", default="INFO",
                         choices=["DEBUG", "INFO", "WARNING", "ERROR"],
                         help="logging threshold (default: %(default)s)")
@@ -136,7 +142,8 @@ def transport_options(args: argparse.Namespace, identity: str) -> TransportOptio
         check_endpoint(endpoint)
     return TransportOptions(args.zenoh_config, args.zenoh_mode, tuple(listen), tuple(connect),
                             args.secure, identity,
-                            lowlatency=bool(getattr(args, "zenoh_lowlatency", False)))
+                            lowlatency=bool(getattr(args, "zenoh_lowlatency", False)),
+                            commander=str(getattr(args, "commander", COMMANDERS[0])))
 
 
 def _tls(endpoint: str) -> str:

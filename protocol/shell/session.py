@@ -85,6 +85,8 @@ class TransportOptions:
     """Folder of the run's certificates (``cosim certs``): TLS with mutual auth + the ACL."""
     identity: str = ""
     """This process's name, the common name of its certificate (secure only)."""
+    commander: str = "ugv_planner"
+    """The identity the run's ACL lets put ``ugv/mavlink/command`` (secure only)."""
     connect_retry: bool = False
     """Retry the connect endpoints (100 ms, backing off to 500 ms) until they answer."""
     lowlatency: bool = False
@@ -125,7 +127,8 @@ def zenoh_config(options: TransportOptions) -> zenoh.Config:
             raise CosimError(f"--zenoh-config: {path}: {exc}") from None
         if options.secure is not None:  # the file's endpoints must be tls/ themselves
             _secure(conf, TransportOptions(secure=options.secure, identity=options.identity,
-                                           listen=(), connect=()))
+                                           listen=(), connect=(),
+                                           commander=options.commander))
         if options.lowlatency:
             _lowlatency(conf)
         return conf
@@ -188,7 +191,8 @@ def _secure(conf: zenoh.Config, options: TransportOptions) -> None:
            "verify_name_on_connect": True}
     conf.insert_json5("transport/link/tls", json.dumps(tls))
     mode = json.loads(conf.get_json("mode") or '"peer"') or "peer"
-    conf.insert_json5("access_control", json.dumps(access_control(mode=mode)))
+    conf.insert_json5("access_control", json.dumps(access_control(
+        mode=mode, commander=options.commander)))
 
 
 PUBLISHERS = {
@@ -196,7 +200,11 @@ PUBLISHERS = {
     "uav_observer": ("uav/tracks",),
     "ugv_planner": ("ugv/mavlink/command", "ugv/plan"),
 }
-"""Who may put what (keys under ``cosim/<run>/``); every other put is denied."""
+"""Who may put what (keys under ``cosim/<run>/``); every other put is denied. The command
+key is the commander's alone (:data:`COMMANDERS`): this is the planner's when it commands."""
+COMMAND = "ugv/mavlink/command"
+COMMANDERS = ("ugv_planner", "ros2_bridge")
+"""Who may be a run's commander: the one identity that may put :data:`COMMAND`."""
 FORWARDS = ("world/**", "ugv/mavlink/telemetry", "uav/mavlink", "uav/tracks",
             "ugv/mavlink/command", "ugv/plan")
 """What the router may bring in to a client (the leaves' keys, checked by the router on
@@ -213,15 +221,19 @@ def _rule(rule_id: str, messages: list[str], flows: list[str], key_exprs: list[s
             "key_exprs": key_exprs}
 
 
-def _owned(name: str) -> list[dict[str, object]]:
+def _owned(name: str, commander: str) -> list[dict[str, object]]:
     """Rules of what ``name`` alone may send in: its puts and its liveliness tokens."""
     tokens = [f"{ROOT}/*/alive/{name}"]
     if name == "world_sim":
         tokens.append(f"{ROOT}/*/identity/world_sim/**")
     rules = [_rule(f"token_{name}", ["liveliness_token"], ["ingress"], tokens)]
-    if name in PUBLISHERS:
+    chunks = [c for c in PUBLISHERS.get(name, ())
+              if c != COMMAND or name == commander or name not in COMMANDERS]
+    if name == commander and COMMAND not in chunks:
+        chunks.insert(0, COMMAND)
+    if chunks:
         rules.append(_rule(f"put_{name}", ["put", "delete"], ["ingress"],
-                           [f"{ROOT}/*/{chunk}" for chunk in PUBLISHERS[name]]))
+                           [f"{ROOT}/*/{chunk}" for chunk in chunks]))
     if name == "world_sim":
         rules.append(_rule("reply_world_sim", ["reply"], ["ingress"],
                            [f"{ROOT}/*/world/scenario"]))
@@ -239,14 +251,15 @@ def _forwarded() -> list[dict[str, object]]:
             _rule("forward_router_tokens", ["liveliness_token"], ["ingress"], tokens)]
 
 
-def access_control(identities: Sequence[str] = IDENTITIES, mode: str = "peer"
-                   ) -> dict[str, object]:
+def access_control(identities: Sequence[str] = IDENTITIES, mode: str = "peer",
+                   commander: str = "ugv_planner") -> dict[str, object]:
     """Zenoh's ``access_control`` section: deny by default, each identity its own keys.
 
     Subjects are certificate common names (mTLS), so a process is whoever holds the key
     of its identity. Checks are on ingress, where the subject is the sender (on egress
     it is the receiver): every identity may subscribe and query; only the owners' puts
-    (PUBLISHERS), world_sim's replies on ``world/scenario`` and each process's own
+    (PUBLISHERS; of the COMMANDERS only ``commander`` puts the command key), world_sim's
+    replies on ``world/scenario`` and each process's own
     liveliness tokens (``alive/<name>``, world_sim's identity) are let in. An identity
     missing from ``identities`` (or no certificate of the run's CA) gets no link.
 
@@ -265,7 +278,7 @@ def access_control(identities: Sequence[str] = IDENTITIES, mode: str = "peer"
     policies: list[dict[str, object]] = [{"rules": ["declare", "send"],
                                           "subjects": ["everyone"]}]
     for name in trusted:
-        owned = _forwarded() if name == ROUTER else _owned(name)
+        owned = _forwarded() if name == ROUTER else _owned(name, commander)
         rules += owned
         subjects.append({"id": name, "cert_common_names": [name]})
         policies.append({"rules": [r["id"] for r in owned], "subjects": [name]})

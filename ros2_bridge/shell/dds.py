@@ -22,6 +22,7 @@ from ros2_bridge.topics import CMD_VEL, PUBLISHED, qos_of
 
 __all__ = ["TAKE_MAX", "DdsSide"]
 
+NS = 1_000_000_000
 TAKE_MAX = 64
 """/cmd_vel samples taken per read, per type."""
 
@@ -65,10 +66,13 @@ class DdsSide:
         taken: list[CmdVel] = []
         for reader in self.readers:
             for sample in reader.take(N=TAKE_MAX):
-                twist = sample.twist if isinstance(sample, TwistStamped) else sample
+                stamped = isinstance(sample, TwistStamped)
+                twist = sample.twist if stamped else sample
+                stamp = sample.header.stamp if stamped else None
+                stamp_ns = 0 if stamp is None else int(stamp.sec) * NS + int(stamp.nanosec)
                 if isinstance(twist, Twist):
                     taken.append(CmdVel(float(twist.linear.x), float(twist.linear.y),
-                                        float(twist.angular.z)))
+                                        float(twist.angular.z), stamp_ns))
         return taken
 
     def flush(self, timeout: float) -> None:

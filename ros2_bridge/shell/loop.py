@@ -2,7 +2,9 @@
 
 Callbacks only enqueue (an :class:`~protocol.shell.session.Inbox`); the loop decodes each
 sample, converts it with the pure core and writes it. As a listener the bridge sends
-nothing into the run, so a lockstep run with it gives the same frames as without it.
+nothing into the run, so a lockstep run with it gives the same frames as without it. As
+the commander (``--command``, world_sim's ``--commander ros2_bridge``) it answers each
+frame with one setpoint before anything else, and a lockstep world_sim waits for it.
 Bad input is counted and logged (the first, then every ``LOG_EVERY``-th of a kind), never
 obeyed: an undecodable Zenoh payload, a /cmd_vel with a non-finite value.
 """
@@ -24,6 +26,7 @@ from protocol.messages import PlanState, TrackList, WorldTruth
 from protocol.scenario import Scenario
 from protocol.shell.process import peak_rss_mib
 from protocol.shell.session import Inbox, Received, take
+from protocol.signing import Signing
 from ros2_bridge.commander import CmdVel, CmdVelGate
 from ros2_bridge.convert import (
     clock_of,
@@ -53,12 +56,12 @@ class BridgeShell:
 
     def __init__(self, session: zenoh.Session, scenario: Scenario, keys: RunKeys,
                  stop: threading.Event, log: logging.Logger, dds: DdsSide,
-                 command: bool) -> None:
+                 command: bool, signing: Signing | None = None) -> None:
         self.session, self.scenario, self.keys, self.stop, self.log = (
             session, scenario, keys, stop, log)
         self.dds = dds
         self.inbox = Inbox(INBOX, max_payloads={keys.ugv_telemetry: PAYLOAD_MAX})
-        self.commander = MavlinkCommander(session, keys, log) if command else None
+        self.commander = MavlinkCommander(session, keys, log, signing) if command else None
         self.gate = CmdVelGate()
         self.unused = False
         """A /cmd_vel was accepted since the last setpoint went out."""
@@ -152,17 +155,18 @@ class BridgeShell:
 
     def _on_truth(self, truth: WorldTruth) -> None:
         self.now = truth.t
+        if self.commander is not None:  # first: a lockstep world_sim waits for it
+            self._absorb(self.dds.take_cmd_vel())
+            self.commander.send(self.gate.setpoint(truth.tick, truth.t, truth.ugv,
+                                                   self.scenario.map.dt))
+            self.gate = self.gate.pruned(truth.t)
+            self.counts["setpoints"] += 1
+            self.unused = False
         self.dds.write("/clock", clock_of(truth))
         self.dds.write("/tf", transforms_of(truth))
         self.dds.write("/ugv/odom", odometry_of(truth))
         self.dds.write("/uav/pose", uav_pose_of(truth))
         self.counts["frames"] += 1
-        if self.commander is not None:
-            self._absorb(self.dds.take_cmd_vel())
-            self.commander.send(self.gate.setpoint(truth.tick, truth.t, truth.ugv,
-                                                   self.scenario.map.dt))
-            self.counts["setpoints"] += 1
-            self.unused = False
 
     def _absorb(self, taken: list[CmdVel]) -> None:
         """Offer each /cmd_vel twist to the gate; the newest good one is in force."""

@@ -4,7 +4,9 @@ It speaks to world_sim's autopilot exactly as ugv_planner does (COMMAND_LONG ARM
 SET_POSITION_TARGET_LOCAL_NED on ``ugv/mavlink/command``), as another component of the
 companion computer, so world_sim needs no DDS code and its commander rule applies: the
 first to arm commands (world_sim.shell.authority). A run whose planner armed first denies
-the bridge's ARM, and the bridge says so and exits.
+the bridge's ARM, and the bridge says so and exits. With the run's key
+(``cosim-ros2 --mavlink-key``) every frame is MAVLink 2 signed, as the planner's are, so
+a world_sim that obeys only signed frames obeys the bridge.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from protocol.mavlink import (
     MavlinkWriter,
 )
 from protocol.messages import VelocityCommand
+from protocol.signing import Signing, signing_timestamp
 
 __all__ = ["BRIDGE_COMPONENT", "MavlinkCommander"]
 
@@ -37,11 +40,15 @@ ARM_RETRY = 0.25
 class MavlinkCommander:
     """ARM, setpoints and DISARM from the bridge's MAVLink identity; ACKs from telemetry."""
 
-    def __init__(self, session: zenoh.Session, keys: RunKeys, log: logging.Logger) -> None:
+    def __init__(self, session: zenoh.Session, keys: RunKeys, log: logging.Logger,
+                 signing: Signing | None = None) -> None:
         self.log = log
         self._pub = session.declare_publisher(
             keys.ugv_command, congestion_control=zenoh.CongestionControl.BLOCK, express=True)
-        self._tx = MavlinkWriter(PLANNER_SYSTEM, BRIDGE_COMPONENT)
+        # signing timestamps from the wall clock: they only order frames for the
+        # receiver's replay check, the simulation never sees them
+        self._tx = MavlinkWriter(PLANNER_SYSTEM, BRIDGE_COMPONENT, signing,
+                                 signing_timestamp(time.time()))
         self._parser = MavlinkParser()
         self.arm_result: int | None = None
         """MAV_RESULT of the last ARM_DISARM ACK addressed to the bridge."""

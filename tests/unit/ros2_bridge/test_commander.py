@@ -44,3 +44,39 @@ def test_no_twist_or_a_stale_one_commands_a_stop() -> None:
     stale = gate.setpoint(11, 1.0 + CMD_VEL_HOLD + 0.1, NORTH, 0.1)
     assert (fresh.tick, fresh.vx) == (10, pytest.approx(1.0))
     assert (stale.tick, stale.vx, stale.vy) == (11, 0.0, 0.0)
+
+
+def test_a_stamped_twist_waits_for_its_frame_and_then_holds_from_its_stamp() -> None:
+    gate, _ = CmdVelGate().offer(CmdVel(1.0, 0.0, 0.0, stamp_ns=2_000_000_000), 0.0)
+    gate, _ = gate.offer(CmdVel(0.5, 0.0, 0.0, stamp_ns=1_000_000_000), 0.0)
+    assert gate.setpoint(9, 0.9, NORTH, 0.1).vx == 0.0  # neither has started
+    assert gate.setpoint(10, 1.0, NORTH, 0.1).vx == pytest.approx(0.5)
+    assert gate.setpoint(20, 2.0, NORTH, 0.1).vx == pytest.approx(1.0)
+    # 2.0 + hold is the last frame the twist stamped 2.0 commands
+    assert gate.setpoint(25, 2.0 + CMD_VEL_HOLD, NORTH, 0.1).vx == pytest.approx(1.0)
+    assert gate.setpoint(26, 2.6, NORTH, 0.1).vx == 0.0
+
+
+def test_pruning_keeps_the_twist_in_force_and_those_still_ahead() -> None:
+    gate = CmdVelGate()
+    for k in range(5):
+        gate, _ = gate.offer(CmdVel(0.1 * k, 0.0, 0.0, stamp_ns=k * 100_000_000), 0.0)
+    pruned = gate.pruned(0.25)
+    assert [start for start, _, _ in pruned.schedule] == [200_000_000, 300_000_000,
+                                                          400_000_000]
+    for t in (0.25, 0.3, 0.45):
+        assert pruned.setpoint(0, t, NORTH, 0.1) == gate.setpoint(0, t, NORTH, 0.1)
+
+
+def test_unset_and_wall_clock_stamps_count_from_arrival() -> None:
+    wall = 1_700_000_000 * 1_000_000_000
+    for stamp in (0, wall):
+        gate, _ = CmdVelGate().offer(CmdVel(1.0, 0.0, 0.0, stamp_ns=stamp), 3.0)
+        assert gate.setpoint(30, 3.0, NORTH, 0.1).vx == pytest.approx(1.0)
+        assert gate.setpoint(36, 3.6, NORTH, 0.1).vx == 0.0
+
+
+def test_the_later_of_two_twists_with_one_stamp_wins() -> None:
+    gate, _ = CmdVelGate().offer(CmdVel(1.0, 0.0, 0.0, stamp_ns=100_000_000), 0.0)
+    gate, _ = gate.offer(CmdVel(0.3, 0.0, 0.0, stamp_ns=100_000_000), 0.0)
+    assert gate.setpoint(1, 0.1, NORTH, 0.1).vx == pytest.approx(0.3)
