@@ -2,9 +2,12 @@
 
 It joins the run over Zenoh like any other process and a DDS domain like a ROS 2 node
 (``rt/`` topic names, ROS 2 type names, CDR, ROS 2's QoS; docs/ros2.md). It publishes, in
-simulation time, /clock, /tf, /tf_static, /ugv/odom, /uav/pose, /uav/tracks and
-/ugv/plan. With ``--command`` it is the UGV's commander instead of ugv_planner: it arms
-the UGV and answers every frame with the newest /cmd_vel as a MAVLink setpoint.
+simulation time, /clock, /tf, /tf_static, /ugv/odom, /uav/pose, /uav/tracks, /ugv/plan
+and, on scenarios with terrain, the drone's map on /map. With ``--command`` it is the
+UGV's commander instead of ugv_planner: it arms the UGV and answers every frame with the
+/cmd_vel in force as a MAVLink setpoint, signed with ``--mavlink-key``; the other
+processes then run with ``--commander ros2_bridge`` (lockstep waits for the bridge; under
+``--secure`` only the bridge's certificate may put commands).
 Exit status: 0 stopped cleanly, 2 bad input (or the UGV follows another commander),
 5 world_sim or the DDS readers never came, 130 stopped before it started.
 """
@@ -24,10 +27,13 @@ ATTACH = """\
 attach to a run started elsewhere (cosim up prints its run name; world_sim listens on
 the endpoint given to it, tcp/127.0.0.1:7447 by default):
   cosim-ros2 --run RUN --connect tcp/127.0.0.1:PORT --domain 0
-the scenario is fetched from world_sim. To drive the UGV from /cmd_vel the run must not
-have a planner: cosim up SCENARIO --ros2 0 --commander ros2 starts it so. DDS discovery
-and interfaces come from CYCLONEDDS_URI, as for any ROS 2 node on rmw_cyclonedds
-(docs/ros2.md has a loopback-only configuration)."""
+the scenario is fetched from world_sim. On a --secure run add --secure CERTS (the
+ros2_bridge certificate; the endpoint is then tls/). To drive the UGV from /cmd_vel the
+run must not have a planner: cosim up SCENARIO --ros2 0 --commander ros2 starts it so,
+with the run's signing key, and every process with --commander ros2_bridge. A
+TwistStamped stamped in simulation time is in force from its stamp, a Twist from its
+arrival; either holds 0.5 s. DDS discovery and interfaces come from CYCLONEDDS_URI, as
+for any ROS 2 node on rmw_cyclonedds (docs/ros2.md has a loopback-only configuration)."""
 DOMAIN_MAX = 232
 """Highest DDS domain id whose RTPS ports fit in 16 bits (DDSI-RTPS 9.6.1.1)."""
 
