@@ -75,40 +75,60 @@ def map_velocity(cmd: CmdVel, state: VehicleState, dt: float) -> tuple[float, fl
     return cmd.forward * c + cmd.left * s, cmd.forward * s - cmd.left * c
 
 
+Entry = tuple[int, int, CmdVel]
+"""(start ns, arrival order, twist): sorted, of two with one start the later wins."""
+
+
 @dataclass(frozen=True, slots=True)
 class CmdVelGate:
-    """The twists and when (ns of simulation time) each is in force from, in that order;
-    a step returns a new gate."""
+    """The twists and when (ns of simulation time) each is in force from; a step returns
+    a new gate. Frames only move forward, so of the twists started by the newest frame
+    only the latest is kept, with every twist still ahead (at most ``SCHEDULE_MAX``)."""
 
     hold: float = CMD_VEL_HOLD
-    schedule: tuple[tuple[int, int, CmdVel], ...] = ()
-    """(start ns, arrival order, twist), sorted: of two with one start the later wins."""
+    schedule: tuple[Entry, ...] = ()
     arrivals: int = 0
+    used: int = -1
+    """Arrival order of the twist that commanded the last frame (-1: none yet)."""
+    superseded: int = 0
+    """Twists dropped before they commanded a frame (replaced, or a flood's excess)."""
 
     def offer(self, cmd: CmdVel, t: float) -> tuple[CmdVelGate, str | None]:
-        """Take ``cmd`` (arrived at simulation time ``t``) unless it is bad: the new gate
-        and None, or this gate and the reason it was rejected."""
+        """Take ``cmd`` (arrived when the newest frame was at simulation time ``t``) unless
+        it is bad: the new gate and None, or this gate and the reason it was rejected."""
         problem = cmd.problem()
         if problem is not None:
             return self, problem
         now = ns_of(t)
         start = cmd.stamp_ns if 0 < cmd.stamp_ns <= now + ns_of(SCHEDULE_LEAD) else now
-        schedule = sorted((*self.schedule, (start, self.arrivals, cmd)))
-        return replace(self, schedule=tuple(schedule[:SCHEDULE_MAX]),
-                       arrivals=self.arrivals + 1), None
+        gate = replace(self, schedule=tuple(sorted((*self.schedule,
+                                                     (start, self.arrivals, cmd)))),
+                       arrivals=self.arrivals + 1)
+        return gate._settled(now), None
 
-    def in_force(self, t: float) -> tuple[int, CmdVel] | None:
-        """The twist in force at ``t`` and its start: the latest started by then."""
+    def in_force(self, t: float) -> Entry | None:
+        """The twist in force at ``t`` (the latest started by then), None before any."""
         now = ns_of(t)
-        started = [(start, cmd) for start, _, cmd in self.schedule if start <= now]
+        started = [e for e in self.schedule if e[0] <= now]
         return started[-1] if started else None
 
     def pruned(self, t: float) -> CmdVelGate:
-        """This gate without the twists that no frame from ``t`` on can use."""
-        now = ns_of(t)
+        """This gate once frame ``t`` has been answered: the twist that commanded it is
+        used, and what no later frame can use is dropped."""
+        force = self.in_force(t)
+        gate = self._settled(ns_of(t))  # what the frames before used is not superseded
+        if force is None or ns_of(t) - force[0] > ns_of(self.hold):
+            return gate
+        return replace(gate, used=force[1])
+
+    def _settled(self, now: int) -> CmdVelGate:
         started = [e for e in self.schedule if e[0] <= now]
-        return replace(self, schedule=(*started[-1:], *(e for e in self.schedule
-                                                         if e[0] > now)))
+        ahead = [e for e in self.schedule if e[0] > now]
+        dropped = [e for e in started[:-1] if e[1] != self.used]
+        room = SCHEDULE_MAX - len(started[-1:])
+        dropped += ahead[room:]
+        return replace(self, schedule=(*started[-1:], *ahead[:room]),
+                       superseded=self.superseded + len(dropped))
 
     def setpoint(self, tick: int, t: float, state: VehicleState, dt: float
                  ) -> VelocityCommand:
@@ -117,4 +137,4 @@ class CmdVelGate:
         force = self.in_force(t)
         if force is None or ns_of(t) - force[0] > ns_of(self.hold):
             return VelocityCommand(tick, t, 0.0, 0.0)
-        return VelocityCommand(tick, t, *map_velocity(force[1], state, dt))
+        return VelocityCommand(tick, t, *map_velocity(force[2], state, dt))

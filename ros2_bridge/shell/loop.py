@@ -63,8 +63,6 @@ class BridgeShell:
         self.inbox = Inbox(INBOX, max_payloads={keys.ugv_telemetry: PAYLOAD_MAX})
         self.commander = MavlinkCommander(session, keys, log, signing) if command else None
         self.gate = CmdVelGate()
-        self.unused = False
-        """A /cmd_vel was accepted since the last setpoint went out."""
         self.now = 0.0
         """Simulation time of the newest frame (s)."""
         self.map_version = 0
@@ -108,6 +106,7 @@ class BridgeShell:
         return ExitCode.SUCCESS
 
     def _log_counts(self) -> None:
+        self.counts["cmd_vel_superseded"] = self.gate.superseded
         self.log.info("counts %s", {**self.counts, **self.inbox.dropped,
                                     "peak_rss_mib": peak_rss_mib()})
 
@@ -161,7 +160,6 @@ class BridgeShell:
                                                    self.scenario.map.dt))
             self.gate = self.gate.pruned(truth.t)
             self.counts["setpoints"] += 1
-            self.unused = False
         self.dds.write("/clock", clock_of(truth))
         self.dds.write("/tf", transforms_of(truth))
         self.dds.write("/ugv/odom", odometry_of(truth))
@@ -169,13 +167,12 @@ class BridgeShell:
         self.counts["frames"] += 1
 
     def _absorb(self, taken: list[CmdVel]) -> None:
-        """Offer each /cmd_vel twist to the gate; the newest good one is in force."""
+        """Offer each /cmd_vel twist to the gate (ros2_bridge.commander says which is in
+        force when); a bad one is counted and logged."""
         for cmd in taken:
             self.counts["cmd_vel"] += 1
             gate, problem = self.gate.offer(cmd, self.now)
             if problem is not None:
                 self._warn("cmd_vel_rejected", f"rejected /cmd_vel: {problem}")
                 continue
-            if self.unused:
-                self.counts["cmd_vel_superseded"] += 1
-            self.gate, self.unused = gate, True
+            self.gate = gate

@@ -183,6 +183,7 @@ def test_lockstep_runs_with_one_cmd_vel_script_follow_one_trajectory(
         bridge = log_counts((logs / "ros2_bridge.log").read_text())
         world = log_counts((logs / "world_sim.log").read_text())
         assert bridge["cmd_vel"] == len(script())
+        assert bridge["cmd_vel_superseded"] == 0  # each twist commanded its frames
         # every frame waited for the bridge's setpoint, which world_sim obeyed
         assert world["setpoints"] == len(first) - 1
         assert world["forged"] == world["unsigned"] == world["lockstep_timeouts"] == 0

@@ -5,7 +5,7 @@ import math
 import pytest
 
 from protocol.messages import VehicleState
-from ros2_bridge.commander import CMD_VEL_HOLD, CmdVel, CmdVelGate, map_velocity
+from ros2_bridge.commander import CMD_VEL_HOLD, SCHEDULE_MAX, CmdVel, CmdVelGate, map_velocity
 
 NORTH = VehicleState(0.0, 0.0, yaw=0.0)
 EAST = VehicleState(0.0, 0.0, yaw=math.pi / 2)
@@ -80,3 +80,34 @@ def test_the_later_of_two_twists_with_one_stamp_wins() -> None:
     gate, _ = CmdVelGate().offer(CmdVel(1.0, 0.0, 0.0, stamp_ns=100_000_000), 0.0)
     gate, _ = gate.offer(CmdVel(0.3, 0.0, 0.0, stamp_ns=100_000_000), 0.0)
     assert gate.setpoint(1, 0.1, NORTH, 0.1).vx == pytest.approx(0.3)
+
+
+def test_twists_replaced_before_any_frame_used_them_are_counted_superseded() -> None:
+    gate = CmdVelGate()
+    for k in range(3):  # three arrive between frames: two never command one
+        gate, _ = gate.offer(CmdVel(0.1 * (k + 1), 0.0, 0.0), 1.0)
+    assert gate.setpoint(10, 1.0, NORTH, 0.1).vx == pytest.approx(0.3)
+    gate = gate.pruned(1.0)
+    gate, _ = gate.offer(CmdVel(0.5, 0.0, 0.0), 1.0)  # replaces a used one
+    gate = gate.pruned(1.1)
+    assert gate.superseded == 2
+    assert len(gate.schedule) == 1
+
+
+def test_a_flood_of_future_stamps_keeps_the_nearest_and_the_twist_in_force() -> None:
+    gate, _ = CmdVelGate().offer(CmdVel(1.0, 0.0, 0.0), 0.0)
+    for k in range(SCHEDULE_MAX + 10):
+        gate, _ = gate.offer(CmdVel(0.5, 0.0, 0.0, stamp_ns=(k + 1) * 10**9), 0.0)
+    assert len(gate.schedule) == SCHEDULE_MAX
+    assert gate.superseded == 11  # the farthest 11 made room
+    assert gate.setpoint(0, 0.0, NORTH, 0.1).vx == pytest.approx(1.0)
+    assert gate.in_force(1.0) is not None
+
+
+def test_a_script_whose_every_twist_commands_a_frame_supersedes_none() -> None:
+    gate = CmdVelGate()
+    for k in range(4):
+        gate, _ = gate.offer(CmdVel(1.0, 0.0, 0.0, stamp_ns=k * 300_000_000), 0.0)
+    for tick in range(12):
+        gate = gate.pruned(tick * 0.1)
+    assert gate.superseded == 0
