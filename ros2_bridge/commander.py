@@ -104,7 +104,7 @@ class CmdVelGate:
         gate = replace(self, schedule=tuple(sorted((*self.schedule,
                                                      (start, self.arrivals, cmd)))),
                        arrivals=self.arrivals + 1)
-        return gate._settled(now), None
+        return gate.settled(now), None
 
     def in_force(self, t: float) -> Entry | None:
         """The twist in force at ``t`` (the latest started by then), None before any."""
@@ -116,12 +116,14 @@ class CmdVelGate:
         """This gate once frame ``t`` has been answered: the twist that commanded it is
         used, and what no later frame can use is dropped."""
         force = self.in_force(t)
-        gate = self._settled(ns_of(t))  # what the frames before used is not superseded
+        gate = self.settled(ns_of(t))  # what the frames before used is not superseded
         if force is None or ns_of(t) - force[0] > ns_of(self.hold):
             return gate
         return replace(gate, used=force[1])
 
-    def _settled(self, now: int) -> CmdVelGate:
+    def settled(self, now: int) -> CmdVelGate:
+        """This gate at the newest frame ``now`` (ns): the latest started twist, the
+        nearest ``SCHEDULE_MAX`` ahead; the rest counted as superseded."""
         started = [e for e in self.schedule if e[0] <= now]
         ahead = [e for e in self.schedule if e[0] > now]
         dropped = [e for e in started[:-1] if e[1] != self.used]
