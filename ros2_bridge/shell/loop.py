@@ -2,7 +2,9 @@
 
 Callbacks only enqueue (an :class:`~protocol.shell.session.Inbox`); the loop decodes each
 sample, converts it with the pure core and writes it. As a listener the bridge sends
-nothing into the run, so a lockstep run with it gives the same frames as without it.
+nothing into the run, so a lockstep run with it gives the same frames as without it. As
+the commander (``--command``, world_sim's ``--commander ros2_bridge``) it answers each
+frame with one setpoint before anything else, and a lockstep world_sim waits for it.
 Bad input is counted and logged (the first, then every ``LOG_EVERY``-th of a kind), never
 obeyed: an undecodable Zenoh payload, a /cmd_vel with a non-finite value.
 """
@@ -18,11 +20,13 @@ import zenoh
 from protocol.codec import decode
 from protocol.errors import ExitCode, ProtocolError
 from protocol.keys import RunKeys
+from protocol.maps import OccupancyMap
 from protocol.mavlink import PAYLOAD_MAX
 from protocol.messages import PlanState, TrackList, WorldTruth
 from protocol.scenario import Scenario
 from protocol.shell.process import peak_rss_mib
 from protocol.shell.session import Inbox, Received, take
+from protocol.signing import Signing
 from ros2_bridge.commander import CmdVel, CmdVelGate
 from ros2_bridge.convert import (
     clock_of,
@@ -33,6 +37,7 @@ from ros2_bridge.convert import (
     transforms_of,
     uav_pose_of,
 )
+from ros2_bridge.grid import grid_of
 from ros2_bridge.shell.dds import DdsSide
 from ros2_bridge.shell.mavlink_command import MavlinkCommander
 
@@ -51,22 +56,25 @@ class BridgeShell:
 
     def __init__(self, session: zenoh.Session, scenario: Scenario, keys: RunKeys,
                  stop: threading.Event, log: logging.Logger, dds: DdsSide,
-                 command: bool) -> None:
+                 command: bool, signing: Signing | None = None) -> None:
         self.session, self.scenario, self.keys, self.stop, self.log = (
             session, scenario, keys, stop, log)
         self.dds = dds
         self.inbox = Inbox(INBOX, max_payloads={keys.ugv_telemetry: PAYLOAD_MAX})
-        self.commander = MavlinkCommander(session, keys, log) if command else None
+        self.commander = MavlinkCommander(session, keys, log, signing) if command else None
         self.gate = CmdVelGate()
-        self.unused = False
-        """A /cmd_vel was accepted since the last setpoint went out."""
         self.now = 0.0
         """Simulation time of the newest frame (s)."""
-        self.counts = {"frames": 0, "tracks": 0, "plans": 0, "dropped": 0, "cmd_vel": 0,
+        self.map_version = 0
+        """Version of the drone's map last written on /map (0: none yet)."""
+        self.counts = {"frames": 0, "tracks": 0, "plans": 0, "maps": 0, "dropped": 0,
+                       "cmd_vel": 0,
                        "cmd_vel_rejected": 0, "cmd_vel_superseded": 0, "setpoints": 0}
 
     def run(self, wait_readers: int, start_timeout: float) -> int:
         keys = [self.keys.world_truth, self.keys.uav_tracks, self.keys.ugv_plan]
+        if not self.scenario.terrain.empty:  # the drone maps terrain only where there is some
+            keys.append(self.keys.uav_map)
         if self.commander is not None:
             keys.append(self.keys.ugv_telemetry)
         with ExitStack() as stack:
@@ -98,6 +106,7 @@ class BridgeShell:
         return ExitCode.SUCCESS
 
     def _log_counts(self) -> None:
+        self.counts["cmd_vel_superseded"] = self.gate.superseded
         self.log.info("counts %s", {**self.counts, **self.inbox.dropped,
                                     "peak_rss_mib": peak_rss_mib()})
 
@@ -125,31 +134,45 @@ class BridgeShell:
             plan = decode(item.payload, PlanState)
             self.dds.write("/ugv/plan", path_of(plan, self.scenario.waypoints))
             self.counts["plans"] += 1
+        elif item.key == self.keys.uav_map:
+            self._on_map(decode(item.payload, OccupancyMap))
         elif self.commander is not None:
             self.commander.on_telemetry(item.payload)
 
+    def _on_map(self, occupancy: OccupancyMap) -> None:
+        """Write a new version of the drone's map; the observer repeats an unchanged one
+        on every beat, which /map (transient local) already holds."""
+        if occupancy.version <= self.map_version:
+            return
+        try:
+            grid = grid_of(occupancy)
+        except ValueError as exc:
+            raise ProtocolError(f"uav/map: {exc}") from None
+        self.dds.write("/map", grid)
+        self.map_version = occupancy.version
+        self.counts["maps"] += 1
+
     def _on_truth(self, truth: WorldTruth) -> None:
         self.now = truth.t
+        if self.commander is not None:  # first: a lockstep world_sim waits for it
+            self._absorb(self.dds.take_cmd_vel())
+            self.commander.send(self.gate.setpoint(truth.tick, truth.t, truth.ugv,
+                                                   self.scenario.map.dt))
+            self.gate = self.gate.pruned(truth.t)
+            self.counts["setpoints"] += 1
         self.dds.write("/clock", clock_of(truth))
         self.dds.write("/tf", transforms_of(truth))
         self.dds.write("/ugv/odom", odometry_of(truth))
         self.dds.write("/uav/pose", uav_pose_of(truth))
         self.counts["frames"] += 1
-        if self.commander is not None:
-            self._absorb(self.dds.take_cmd_vel())
-            self.commander.send(self.gate.setpoint(truth.tick, truth.t, truth.ugv,
-                                                   self.scenario.map.dt))
-            self.counts["setpoints"] += 1
-            self.unused = False
 
     def _absorb(self, taken: list[CmdVel]) -> None:
-        """Offer each /cmd_vel twist to the gate; the newest good one is in force."""
+        """Offer each /cmd_vel twist to the gate (ros2_bridge.commander says which is in
+        force when); a bad one is counted and logged."""
         for cmd in taken:
             self.counts["cmd_vel"] += 1
             gate, problem = self.gate.offer(cmd, self.now)
             if problem is not None:
                 self._warn("cmd_vel_rejected", f"rejected /cmd_vel: {problem}")
                 continue
-            if self.unused:
-                self.counts["cmd_vel_superseded"] += 1
-            self.gate, self.unused = gate, True
+            self.gate = gate
