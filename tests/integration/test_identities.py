@@ -106,7 +106,7 @@ def attacked(identity: str, run: str, tmp_path: Path, port: int, router: bool,
 
 @pytest.mark.parametrize(("identity", "router"), [
     ("world_sim", False), ("uav_observer", False), ("recorder", False),
-    ("launcher", False), ("router", False), ("router", True)])
+    ("launcher", False), ("ros2_bridge", False), ("router", False), ("router", True)])
 def test_no_certificate_but_the_planners_moves_the_rover(
         identity: str, router: bool, twin: list[tuple[Any, ...]], run_name: str,
         tmp_path: Path, free_port: int, show_logs: Callable[[Path], None]) -> None:
