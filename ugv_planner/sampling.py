@@ -45,6 +45,7 @@ from protocol.terrain import TerrainMap
 from ugv_planner.params import check_bounds
 from ugv_planner.planner import Capability
 from ugv_planner.terrain_view import TerrainView, terrain_cost
+from ugv_planner.sampling_kernel import disc_depth, mean_of_sets, rover_rollout
 from ugv_planner.track_motion import AccelerationEstimator
 from ugv_planner.velocity_space import (
     FloatArray,
@@ -280,8 +281,7 @@ class SamplingPlanner:
         each held setpoint, kept in the map, and the velocities they end with.
 
         Kinematic: p = p0 + v τ. Rover, step by step as its autopilot flies it
-        (world_sim/ugv.py): Δv clipped to a_max h, the heading turned by at most ω_max h,
-        the speed clipped to v_max, p += (v + v1) h / 2, then the border's wall.
+        (ugv_planner/sampling_kernel.py's ``rover_rollout``).
         """
         width, height = float(self._size[0]), float(self._size[1])
         h = self._p.step
@@ -291,45 +291,8 @@ class SamplingPlanner:
                                   + 1j * np.clip(free.imag, 0.0, height))
             return kept, target
         a_max, w_max, v_max = self._rover
-        cos_w, turn_left = math.cos(w_max * h), complex(math.cos(w_max * h), math.sin(w_max * h))
-        points = np.empty((target.size, steps), dtype=np.complex128)
-        # no step moves a centre by more than ``reach``: the first ``clear`` cannot meet a wall
-        reach = max(v_max, float(np.abs(v).max())) * h
-        room = min(float(p.real.min()), width - float(p.real.max()),
-                   float(p.imag.min()), height - float(p.imag.max()))
-        clear = int(room // reach)
-        for k in range(steps):
-            dv = target - v
-            v1 = v + dv * np.minimum(1.0, a_max * h / np.maximum(np.abs(dv), 1e-12))
-            # turn limit: v1 conj(v) = |v1| |v| e^{i turn}; past ω_max h, v1 keeps its speed
-            # and takes v's heading turned by ω_max h towards it, only while moving before
-            # and after (world_sim/ugv.py's limit_turn)
-            c = v1 * np.conj(v)
-            limited = c.real < np.abs(c) * cos_w
-            if limited.any():
-                speed0, speed1 = np.abs(v), np.abs(v1)
-                limited &= (speed0 > 1e-9) & (speed1 > 1e-9)
-                turn = np.where(c.imag >= 0.0, turn_left, turn_left.conjugate())
-                v1 = np.where(limited, v * (speed1 / np.maximum(speed0, 1e-12)) * turn, v1)
-            speed = np.abs(v1)
-            if speed.max() > v_max:
-                v1 = v1 * np.minimum(1.0, v_max / np.maximum(speed, 1e-12))
-            p = p + 0.5 * (v + v1) * h
-            v = v1
-            x, y = p.real, p.imag
-            if k >= clear and (x.min() < 0.0 or x.max() > width
-                               or y.min() < 0.0 or y.max() > height):
-                # the border is a wall, as the world has it: the centre clamped, the outward
-                # velocity dropped (so a setpoint into the wall crawls along it, as it does)
-                vx = np.where(x < 0.0, np.maximum(v.real, 0.0),
-                              np.where(x > width, np.minimum(v.real, 0.0), v.real))
-                vy = np.where(y < 0.0, np.maximum(v.imag, 0.0),
-                              np.where(y > height, np.minimum(v.imag, 0.0), v.imag))
-                p = (np.minimum(np.maximum(x, 0.0), width)
-                     + 1j * np.minimum(np.maximum(y, 0.0), height))
-                v = vx + 1j * vy
-            points[:, k] = p
-        return points, v
+        return rover_rollout(p, v, target, steps, h, a_max, math.cos(w_max * h),
+                             math.sin(w_max * h), v_max, width, height)
 
     def _arrival(self, paths: ComplexArray, goal: FloatArray) -> FloatArray:
         """Implied arrival time (s): when the rollout reaches the goal, else the horizon
@@ -388,11 +351,11 @@ class SamplingPlanner:
                     + 0.5 * p.accel * seen * seen)
             depth = self._scenario_depth(roll.head, centres, core, obstacles, accel, age, c)
         else:
-            depth = _depth(roll.head, centres[:k1], disc[:k1])  # (m, k1, n)
+            depth = disc_depth(roll.head, centres[:k1], disc[:k1])  # (m, k1, n)
         cost = p.risk * np.einsum("mkn,k->m", depth, self._weight[:k1])
         rest = None
         if roll.tail is not None:
-            rest = _depth(roll.tail, centres[k1:], disc[k1:])
+            rest = disc_depth(roll.tail, centres[k1:], disc[k1:])
             cost = (np.repeat(cost, roll.ways)
                     + p.risk * np.einsum("mkn,k->m", rest, self._weight[k1:]))
         first = self._first_frame_gap(robot, roll.head[:, 0], obstacles)
@@ -426,9 +389,7 @@ class SamplingPlanner:
                           np.tile(obstacles.sigma_v, 4), np.tile(obstacles.ids, 4))
         every = np.concatenate((centres, self._centres(moved, np.tile(accel, (4, 1)), age)),
                                axis=1)  # (k, 5 n)
-        depth = _depth(head, every, np.tile(core, (1, 5))).reshape(*head.shape, 5, n)
-        out: FloatArray = depth.sum(axis=2) / 5.0
-        return out
+        return mean_of_sets(disc_depth(head, every, np.tile(core, (1, 5))), n)
 
     def _first_frame_gap(self, robot: FloatArray, end: ComplexArray,
                          obstacles: Obstacles) -> FloatArray:
@@ -442,22 +403,6 @@ class SamplingPlanner:
         gx, gy = dx + s * ex, dy + s * ey
         out: FloatArray = np.sqrt(gx * gx + gy * gy)
         return out
-
-
-def _depth(points: ComplexArray, centres: ComplexArray, radius: FloatArray) -> FloatArray:
-    """Intrusion ``max(radius - |point - centre|, 0)`` of each of ``(M, K)`` rollout points
-    into each of ``(K, N)`` discs, ``(M, K, N)``. Only the (step, disc) pairs some point can
-    reach are computed: by the triangle inequality about the points' mean at that step, a
-    centre farther than the points' spread plus its radius is missed by all, an exact zero."""
-    anchor = points.mean(axis=0)  # (K,)
-    spread = np.abs(points - anchor).max(axis=0)
-    near = (np.abs(centres - anchor[:, None]) - spread[:, None]) < radius + 1e-9  # (K, N)
-    if near.all():
-        return np.maximum(radius[None] - np.abs(points[:, :, None] - centres[None]), 0.0)
-    out = np.zeros((*points.shape, centres.shape[1]))
-    k, n = np.nonzero(near)
-    out[:, k, n] = np.maximum(radius[k, n] - np.abs(points[:, k] - centres[k, n]), 0.0)
-    return out
 
 
 def _mirror(free: FloatArray, radius: FloatArray, size: FloatArray) -> FloatArray:

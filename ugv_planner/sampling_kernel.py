@@ -1,0 +1,228 @@
+"""The sampling planner's two hot loops, compiled with numba when it is installed.
+
+The rover's rollout steps every setpoint through its autopilot one ``step`` at a time, and
+the intrusion depths compare every rollout point with every disc: as array code each is a
+few dozen small numpy calls per frame, as one loop each is a single call. The loops use
+only + - * / and ``hypot`` on float64 (the turn's sine and cosine come in precomputed),
+each written in the order numpy's complex arithmetic computes it, so the compiled loops,
+their plain-Python form and the array forms below give the same numbers to the bit
+(tests/unit/ugv_planner/test_sampling_kernel.py). Without numba (the ``fast`` extra) the
+planner runs the array forms, as fast as they ever were.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any, TypeVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["COMPILED", "disc_depth", "disc_depth_arrays", "mean_of_sets", "rover_rollout",
+           "rover_rollout_arrays"]
+
+FloatArray = NDArray[np.float64]
+ComplexArray = NDArray[np.complex128]
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def _compile(func: F) -> tuple[F, bool]:
+    """``func`` compiled (cached on disk when its folder is writable), or ``func`` itself
+    when numba is not installed."""
+    try:
+        import numba
+    except ImportError:
+        return func, False
+    try:
+        return numba.njit(cache=True, fastmath=False, nogil=True)(func), True
+    except RuntimeError:  # no writable cache folder: compile in every process instead
+        return numba.njit(cache=False, fastmath=False, nogil=True)(func), True
+
+
+def _rover_loops(p: ComplexArray, v: ComplexArray, target: ComplexArray, steps: int,
+                 h: float, a_max: float, turn_c: float, turn_s: float, v_max: float,
+                 width: float, height: float) -> tuple[ComplexArray, ComplexArray]:
+    """``rover_rollout`` as one loop per setpoint; see there."""
+    m = target.size
+    points = np.empty((m, steps), dtype=np.complex128)
+    end = np.empty(m, dtype=np.complex128)
+    ah = a_max * h
+    for i in range(m):
+        px, py, vx, vy = p[i].real, p[i].imag, v[i].real, v[i].imag
+        tx, ty = target[i].real, target[i].imag
+        for k in range(steps):
+            dvx, dvy = tx - vx, ty - vy
+            f = min(1.0, ah / max(math.hypot(dvx, dvy), 1e-12))
+            wx, wy = vx + dvx * f, vy + dvy * f
+            # c = w conj(v); turned past ω_max h: |w| on v's heading turned by ω_max h
+            cr, ci = wx * vx + wy * vy, wx * -vy + wy * vx
+            if cr < math.hypot(cr, ci) * turn_c:
+                s0, s1 = math.hypot(vx, vy), math.hypot(wx, wy)
+                if s0 > 1e-9 and s1 > 1e-9:
+                    s = turn_s if ci >= 0.0 else -turn_s
+                    g = s1 / max(s0, 1e-12)
+                    gx, gy = vx * g, vy * g
+                    wx, wy = gx * turn_c - gy * s, gx * s + gy * turn_c
+            speed = math.hypot(wx, wy)
+            if speed > v_max:
+                f = min(1.0, v_max / max(speed, 1e-12))
+                wx, wy = wx * f, wy * f
+            # p += (v + w) h / 2, as numpy's complex product by 0.5, then by h
+            px, py = px + (vx + wx) * 0.5 * h, py + (vy + wy) * 0.5 * h
+            vx, vy = wx, wy
+            # the border is a wall: the centre clamped, the outward velocity dropped
+            if px < 0.0:
+                vx = max(vx, 0.0)
+            elif px > width:
+                vx = min(vx, 0.0)
+            if py < 0.0:
+                vy = max(vy, 0.0)
+            elif py > height:
+                vy = min(vy, 0.0)
+            px, py = min(max(px, 0.0), width), min(max(py, 0.0), height)
+            points[i, k] = complex(px, py)
+        end[i] = complex(vx, vy)
+    return points, end
+
+
+def _depth_loops(points: ComplexArray, centres: ComplexArray,
+                 radius: FloatArray) -> FloatArray:
+    """``disc_depth`` as loops; a disc beyond the bounding box of a step's points is
+    skipped, its depths an exact zero."""
+    m, k_steps = points.shape
+    n = centres.shape[1]
+    out = np.zeros((m, k_steps, n))
+    for k in range(k_steps):
+        x0 = x1 = points[0, k].real
+        y0 = y1 = points[0, k].imag
+        for i in range(1, m):
+            x, y = points[i, k].real, points[i, k].imag
+            x0, x1, y0, y1 = min(x0, x), max(x1, x), min(y0, y), max(y1, y)
+        for j in range(n):
+            cx, cy, r = centres[k, j].real, centres[k, j].imag, radius[k, j]
+            if cx + r < x0 or cx - r > x1 or cy + r < y0 or cy - r > y1:
+                continue
+            for i in range(m):
+                dx, dy = points[i, k].real - cx, points[i, k].imag - cy
+                if abs(dx) < r and abs(dy) < r:  # else |d| >= r: depth 0
+                    out[i, k, j] = max(r - math.hypot(dx, dy), 0.0)
+    return out
+
+
+def _mean_loops(depth: FloatArray, n: int) -> FloatArray:
+    """``mean_of_sets`` as loops, summed in numpy's order (the first set, then each next)."""
+    m, k_steps, every = depth.shape
+    sets = every // n
+    out = np.empty((m, k_steps, n))
+    for i in range(m):
+        for k in range(k_steps):
+            for j in range(n):
+                total = depth[i, k, j]
+                for s in range(1, sets):
+                    total = total + depth[i, k, s * n + j]
+                out[i, k, j] = total / sets
+    return out
+
+
+_rover_compiled, COMPILED = _compile(_rover_loops)
+_depth_compiled, _ = _compile(_depth_loops)
+_mean_compiled, _ = _compile(_mean_loops)
+
+
+def rover_rollout_arrays(p: ComplexArray, v: ComplexArray, target: ComplexArray,
+                         steps: int, h: float, a_max: float, turn_c: float, turn_s: float,
+                         v_max: float, width: float, height: float
+                         ) -> tuple[ComplexArray, ComplexArray]:
+    """``rover_rollout`` in array form, all setpoints at once, one step at a time."""
+    turn_left = complex(turn_c, turn_s)
+    points = np.empty((target.size, steps), dtype=np.complex128)
+    # no step moves a centre by more than ``reach``: the first ``clear`` cannot meet a wall
+    reach = max(v_max, float(np.abs(v).max())) * h
+    room = min(float(p.real.min()), width - float(p.real.max()),
+               float(p.imag.min()), height - float(p.imag.max()))
+    clear = int(room // reach)
+    for k in range(steps):
+        dv = target - v
+        v1 = v + dv * np.minimum(1.0, a_max * h / np.maximum(np.abs(dv), 1e-12))
+        c = v1 * np.conj(v)
+        limited = c.real < np.abs(c) * turn_c
+        if limited.any():
+            speed0, speed1 = np.abs(v), np.abs(v1)
+            limited &= (speed0 > 1e-9) & (speed1 > 1e-9)
+            turn = np.where(c.imag >= 0.0, turn_left, turn_left.conjugate())
+            v1 = np.where(limited, v * (speed1 / np.maximum(speed0, 1e-12)) * turn, v1)
+        speed = np.abs(v1)
+        if speed.max() > v_max:
+            v1 = v1 * np.minimum(1.0, v_max / np.maximum(speed, 1e-12))
+        p = p + 0.5 * (v + v1) * h
+        v = v1
+        x, y = p.real, p.imag
+        if k >= clear and (x.min() < 0.0 or x.max() > width
+                           or y.min() < 0.0 or y.max() > height):
+            vx = np.where(x < 0.0, np.maximum(v.real, 0.0),
+                          np.where(x > width, np.minimum(v.real, 0.0), v.real))
+            vy = np.where(y < 0.0, np.maximum(v.imag, 0.0),
+                          np.where(y > height, np.minimum(v.imag, 0.0), v.imag))
+            p = (np.minimum(np.maximum(x, 0.0), width)
+                 + 1j * np.minimum(np.maximum(y, 0.0), height))
+            v = vx + 1j * vy
+        points[:, k] = p
+    return points, v
+
+
+def rover_rollout(p: ComplexArray, v: ComplexArray, target: ComplexArray, steps: int,
+                  h: float, a_max: float, turn_c: float, turn_s: float, v_max: float,
+                  width: float, height: float) -> tuple[ComplexArray, ComplexArray]:
+    """Robot centres ``(M, steps)`` (complex x + iy) after each step of ``h`` s for each
+    setpoint ``target`` held from ``p``, ``v``, and the velocities they end with, as the
+    rover's autopilot flies it (world_sim/ugv.py): Δv clipped to a_max h, the heading
+    turned by at most ω_max h (``turn_c``, ``turn_s`` = cos, sin ω_max h), the speed
+    clipped to v_max, p += (v + v1) h / 2, then the border's wall."""
+    if not COMPILED:
+        return rover_rollout_arrays(p, v, target, steps, h, a_max, turn_c, turn_s, v_max,
+                                    width, height)
+    out: tuple[ComplexArray, ComplexArray] = _rover_compiled(
+        np.ascontiguousarray(p), np.ascontiguousarray(v), np.ascontiguousarray(target),
+        steps, h, a_max, turn_c, turn_s, v_max, width, height)
+    return out
+
+
+def disc_depth_arrays(points: ComplexArray, centres: ComplexArray,
+                      radius: FloatArray) -> FloatArray:
+    """``disc_depth`` in array form. Only the (step, disc) pairs some point can reach are
+    computed: by the triangle inequality about the points' mean at that step, a centre
+    farther than the points' spread plus its radius is missed by all, an exact zero."""
+    anchor = points.mean(axis=0)  # (K,)
+    spread = np.abs(points - anchor).max(axis=0)
+    near = (np.abs(centres - anchor[:, None]) - spread[:, None]) < radius + 1e-9  # (K, N)
+    if near.all():
+        dense: FloatArray = np.maximum(radius[None] - np.abs(points[:, :, None] - centres[None]),
+                                       0.0)
+        return dense
+    out = np.zeros((*points.shape, centres.shape[1]))
+    k, n = np.nonzero(near)
+    out[:, k, n] = np.maximum(radius[k, n] - np.abs(points[:, k] - centres[k, n]), 0.0)
+    return out
+
+
+def disc_depth(points: ComplexArray, centres: ComplexArray, radius: FloatArray) -> FloatArray:
+    """Intrusion ``max(radius - |point - centre|, 0)`` of each of ``(M, K)`` rollout points
+    into each of ``(K, N)`` discs, ``(M, K, N)``."""
+    if not COMPILED:
+        return disc_depth_arrays(points, centres, radius)
+    out: FloatArray = _depth_compiled(np.ascontiguousarray(points),
+                                      np.ascontiguousarray(centres),
+                                      np.ascontiguousarray(radius, dtype=np.float64))
+    return out
+
+
+def mean_of_sets(depth: FloatArray, n: int) -> FloatArray:
+    """The mean ``(M, K, n)`` of the depths ``(M, K, S n)`` into ``S`` sets of ``n`` discs
+    (the scenarios of each track)."""
+    if not COMPILED:
+        sets = depth.shape[2] // n
+        mean: FloatArray = depth.reshape(*depth.shape[:2], sets, n).sum(axis=2) / float(sets)
+        return mean
+    out: FloatArray = _mean_compiled(np.ascontiguousarray(depth), n)
+    return out
