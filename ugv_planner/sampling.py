@@ -45,7 +45,17 @@ from protocol.terrain import TerrainMap
 from ugv_planner.params import check_bounds
 from ugv_planner.planner import Capability
 from ugv_planner.terrain_view import TerrainView, terrain_cost
-from ugv_planner.sampling_kernel import disc_depth, mean_of_sets, rover_rollout
+from ugv_planner.sampling_kernel import (
+    COMPILED,
+    arrival_time,
+    disc_depth,
+    disc_radii,
+    first_frame_gap,
+    kinematic_rollout,
+    mean_of_sets,
+    predicted_centres,
+    rover_rollout,
+)
 from ugv_planner.track_motion import AccelerationEstimator
 from ugv_planner.velocity_space import (
     FloatArray,
@@ -242,15 +252,10 @@ class SamplingPlanner:
                                                           t - t_sensor)
             cost = cost + intrusion + np.where(blocked, 1e6, 0.0)
         # each setpoint by the best way on after it (one way when there are no branches)
-        cost = cost.reshape(len(candidates), split)
-        way_on = cost.argmin(axis=1)
-        keep = min(self._p.escape_ways, split)
-        score = (cost.min(axis=1) if keep == 1 else
-                 np.partition(cost, keep - 1, axis=1)[:, :keep].mean(axis=1))
-        choice = int(np.argmin(score))
+        choice, rollout = _choose(cost.reshape(len(candidates), split), self._p.escape_ways)
         nearest = -1
         if deepest is not None:
-            nearest = int(obstacles.ids[deepest.track(int(choice * split + way_on[choice]))])
+            nearest = int(obstacles.ids[deepest.track(rollout)])
         self._last = candidates[choice]
         return _outputs(tick, t, self._last, nearest, self._route.index)
 
@@ -285,6 +290,8 @@ class SamplingPlanner:
         """
         width, height = float(self._size[0]), float(self._size[1])
         h = self._p.step
+        if self._rover is None and COMPILED:
+            return kinematic_rollout(p, target, steps, h, width, height), target
         if self._rover is None:
             free = p[:, None] + target[:, None] * (h * np.arange(1, steps + 1))
             kept: ComplexArray = (np.clip(free.real, 0.0, width)
@@ -297,6 +304,9 @@ class SamplingPlanner:
     def _arrival(self, paths: ComplexArray, goal: FloatArray) -> FloatArray:
         """Implied arrival time (s): when the rollout reaches the goal, else the horizon
         plus the remaining distance at cruise speed."""
+        if COMPILED:
+            return arrival_time(paths, float(goal[0]), float(goal[1]), self._tau,
+                                self._route.tolerance, self._speed)
         dx, dy = paths.real - goal[0], paths.imag - goal[1]
         remaining = np.sqrt(dx * dx + dy * dy)  # (m, k), as the norm of (dx, dy) sums it
         reached = remaining <= self._route.tolerance
@@ -333,29 +343,30 @@ class SamplingPlanner:
         intrusions that name a rollout's deepest-intruded track. The held part of a
         candidate is scored once for all its continuations."""
         p = self._p
-        tau = self._tau[:, None]  # (k, 1)
         age = max(age, 0.0)
         centres = self._centres(obstacles, accel, age)
-        seen = tau + age
-        spread = p.z * np.sqrt(obstacles.sigma_p ** 2 + (obstacles.sigma_v * seen) ** 2)
         touch = obstacles.radius + self._robot_radius
         knobs = self._knobs
         # what an obstacle at its limit can have done since the sensor frame
         stale = knobs.stale * 0.5 * self._obstacle_accel * age * age
-        disc = touch + stale + knobs.margin + spread + 0.5 * p.accel * seen * seen  # (k, n)
+        o = obstacles
+
+        def radii(with_velocity: bool) -> FloatArray:  # (k, n)
+            return disc_radii(o.radius, o.sigma_p, o.sigma_v, self._tau, age,
+                              self._robot_radius, stale, knobs.margin, p.z, p.accel,
+                              with_velocity)
         k1 = roll.head.shape[1]
         c = knobs.scenarios
         if c and roll.tail is None and (obstacles.sigma_v > 0.0).any():
             # the disc without the velocity's spread, which the scenarios stand for
-            core = (touch + stale + knobs.margin + p.z * obstacles.sigma_p
-                    + 0.5 * p.accel * seen * seen)
-            depth = self._scenario_depth(roll.head, centres, core, obstacles, accel, age, c)
+            depth = self._scenario_depth(roll.head, centres, radii(False), obstacles, accel,
+                                         age, c)
         else:
-            depth = disc_depth(roll.head, centres[:k1], disc[:k1])  # (m, k1, n)
+            depth = disc_depth(roll.head, centres[:k1], radii(True)[:k1])  # (m, k1, n)
         cost = p.risk * np.einsum("mkn,k->m", depth, self._weight[:k1])
         rest = None
         if roll.tail is not None:
-            rest = disc_depth(roll.tail, centres[k1:], disc[k1:])
+            rest = disc_depth(roll.tail, centres[k1:], radii(True)[k1:])
             cost = (np.repeat(cost, roll.ways)
                     + p.risk * np.einsum("mkn,k->m", rest, self._weight[k1:]))
         first = self._first_frame_gap(robot, roll.head[:, 0], obstacles)
@@ -367,6 +378,11 @@ class SamplingPlanner:
     def _centres(self, obstacles: Obstacles, accel: FloatArray, age: float) -> ComplexArray:
         """Predicted centres ``(k, n)`` as complex x + iy, mirrored at the borders as the
         world moves obstacles (Sec. II-B): |path - centre| is then one abs over (m, k, n)."""
+        if COMPILED:
+            return predicted_centres(obstacles.p, obstacles.v, accel, obstacles.radius,
+                                     self._gain(obstacles), self._tau, age,
+                                     self._p.accel_horizon, self._obstacle_speed,
+                                     float(self._size[0]), float(self._size[1]))
         folded = _mirror(self._predict(obstacles, accel, age),
                          obstacles.radius[None, :, None], self._size)
         out: ComplexArray = folded[..., 0] + 1j * folded[..., 1]
@@ -395,14 +411,31 @@ class SamplingPlanner:
                          obstacles: Obstacles) -> FloatArray:
         """Closest centre distance during the first rollout step ``(m, n)`` (swept): with
         d = p_o - p_r and e the obstacle's step less the robot's, at s = clip(-d·e / |e|²)."""
-        dx, dy = obstacles.p[:, 0] - robot[0], obstacles.p[:, 1] - robot[1]  # (n,)
         gain = self._gain(obstacles) * self._p.step
+        if COMPILED:
+            return first_frame_gap(float(robot[0]), float(robot[1]), end, obstacles.p,
+                                   obstacles.v, gain)
+        dx, dy = obstacles.p[:, 0] - robot[0], obstacles.p[:, 1] - robot[1]  # (n,)
         ex = (obstacles.v[:, 0] * gain)[None, :] - (end.real - robot[0])[:, None]  # (m, n)
         ey = (obstacles.v[:, 1] * gain)[None, :] - (end.imag - robot[1])[:, None]
         s = np.clip(-(dx * ex + dy * ey) / ((ex * ex + ey * ey) + 1e-12), 0.0, 1.0)
         gx, gy = dx + s * ex, dy + s * ey
         out: FloatArray = np.sqrt(gx * gx + gy * gy)
         return out
+
+
+def _choose(cost: FloatArray, escape_ways: int) -> tuple[int, int]:
+    """The setpoint with the lowest score ``(m, ways)`` (its best way on, or the mean of its
+    ``escape_ways`` best) and the rollout of its best way on."""
+    ways = cost.shape[1]
+    if ways == 1:
+        choice = int(np.argmin(cost[:, 0]))
+        return choice, choice
+    keep = min(escape_ways, ways)
+    score = (cost.min(axis=1) if keep == 1 else
+             np.partition(cost, keep - 1, axis=1)[:, :keep].mean(axis=1))
+    choice = int(np.argmin(score))
+    return choice, choice * ways + int(cost[choice].argmin())
 
 
 def _mirror(free: FloatArray, radius: FloatArray, size: FloatArray) -> FloatArray:

@@ -19,7 +19,9 @@ from typing import Any, TypeVar
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["COMPILED", "disc_depth", "disc_depth_arrays", "mean_of_sets", "rover_rollout",
+__all__ = ["COMPILED", "disc_depth", "disc_depth_arrays", "first_frame_gap", "mean_of_sets",
+           "predicted_centres", "kinematic_rollout", "arrival_time",
+           "disc_radii", "rover_rollout",
            "rover_rollout_arrays"]
 
 FloatArray = NDArray[np.float64]
@@ -125,9 +127,123 @@ def _mean_loops(depth: FloatArray, n: int) -> FloatArray:
     return out
 
 
+def _fold(x: float, lo: float, hi: float) -> float:
+    """protocol/border.py's ``fold`` of one coordinate (Python's float ``%`` is numpy's
+    ``mod``: fmod, moved onto the divisor's sign)."""
+    span = max(hi - lo, 1e-9)
+    s = (x - lo) % (2.0 * span)
+    return lo + (2.0 * span - s if s > span else s)
+
+
+def _centres_loops(p: FloatArray, v: FloatArray, accel: FloatArray, radius: FloatArray,
+                   gain: FloatArray, tau: FloatArray, age: float, accel_horizon: float,
+                   v_limit: float, width: float, height: float) -> ComplexArray:
+    """``SamplingPlanner._centres`` as one loop per track; see there."""
+    k_steps, n = tau.size, radius.size
+    seen = np.empty(k_steps + 2)
+    seen[0], seen[1] = 0.0, age
+    for j in range(k_steps):
+        seen[j + 2] = age + tau[j]
+    out = np.empty((k_steps, n), dtype=np.complex128)
+    for i in range(n):
+        sx, sy = p[i, 0] - v[i, 0] * age, p[i, 1] - v[i, 1] * age  # the sensor-frame centre
+        slower = 1.0 - gain[i]
+        lo, hi_x, hi_y = radius[i], width - radius[i], height - radius[i]
+        mx = my = m0x = m0y = ux = uy = 0.0
+        for j in range(k_steps + 2):
+            pushed = min(seen[j], accel_horizon)
+            wx, wy = v[i, 0] + accel[i, 0] * pushed, v[i, 1] + accel[i, 1] * pushed
+            f = min(1.0, v_limit / max(math.sqrt(wx * wx + wy * wy), 1e-12))
+            wx, wy = wx * f, wy * f
+            if j > 0:  # trapezoidal step, summed from the sensor frame on
+                h = seen[j] - seen[j - 1]
+                mx, my = mx + 0.5 * (wx + ux) * h, my + 0.5 * (wy + uy) * h
+                if j == 1:
+                    m0x, m0y = mx, my
+                else:
+                    x = sx + mx - slower * (mx - m0x)
+                    y = sy + my - slower * (my - m0y)
+                    out[j - 2, i] = complex(_fold(x, lo, hi_x), _fold(y, lo, hi_y))
+            ux, uy = wx, wy
+    return out
+
+
+def _gap_loops(robot_x: float, robot_y: float, end: ComplexArray, p: FloatArray,
+               v: FloatArray, gain: FloatArray) -> FloatArray:
+    """``SamplingPlanner._first_frame_gap`` as loops; see there."""
+    m, n = end.size, gain.size
+    out = np.empty((m, n))
+    for j in range(n):
+        dx, dy = p[j, 0] - robot_x, p[j, 1] - robot_y
+        ox, oy = v[j, 0] * gain[j], v[j, 1] * gain[j]
+        for i in range(m):
+            ex, ey = ox - (end[i].real - robot_x), oy - (end[i].imag - robot_y)
+            s = min(max(-(dx * ex + dy * ey) / ((ex * ex + ey * ey) + 1e-12), 0.0), 1.0)
+            gx, gy = dx + s * ex, dy + s * ey
+            out[i, j] = math.sqrt(gx * gx + gy * gy)
+    return out
+
+
+def _kinematic_loops(p: ComplexArray, target: ComplexArray, steps: int, h: float,
+                     width: float, height: float) -> ComplexArray:
+    """``SamplingPlanner._rollout`` of the kinematic robot as loops: p0 + v τ, clipped."""
+    m = target.size
+    out = np.empty((m, steps), dtype=np.complex128)
+    for i in range(m):
+        px, py, tx, ty = p[i].real, p[i].imag, target[i].real, target[i].imag
+        for k in range(steps):
+            tau = h * (k + 1)
+            out[i, k] = complex(min(max(px + tx * tau, 0.0), width),
+                                min(max(py + ty * tau, 0.0), height))
+    return out
+
+
+def _arrival_loops(paths: ComplexArray, goal_x: float, goal_y: float, tau: FloatArray,
+                   tolerance: float, speed: float) -> FloatArray:
+    """``SamplingPlanner._arrival`` as loops; see there."""
+    m, k_steps = paths.shape
+    out = np.empty(m)
+    for i in range(m):
+        first = math.inf
+        remaining = 0.0
+        for k in range(k_steps):
+            dx, dy = paths[i, k].real - goal_x, paths[i, k].imag - goal_y
+            remaining = math.sqrt(dx * dx + dy * dy)
+            if remaining <= tolerance and first == math.inf:
+                first = tau[k]
+        out[i] = min(first, tau[k_steps - 1] + remaining / speed)
+    return out
+
+
+def _disc_loops(radius: FloatArray, sigma_p: FloatArray, sigma_v: FloatArray,
+                tau: FloatArray, age: float, robot_radius: float, stale: float,
+                margin: float, z: float, half_accel: float,
+                with_velocity: bool) -> FloatArray:
+    """``disc_radii`` as loops, summed in the array form's order; see there."""
+    k_steps, n = tau.size, radius.size
+    out = np.empty((k_steps, n))
+    for k in range(k_steps):
+        s = tau[k] + age
+        grow = half_accel * s * s
+        for j in range(n):
+            if with_velocity:
+                w = sigma_v[j] * s
+                spread = z * math.sqrt(sigma_p[j] * sigma_p[j] + w * w)
+            else:
+                spread = z * sigma_p[j]
+            out[k, j] = radius[j] + robot_radius + stale + margin + spread + grow
+    return out
+
+
 _rover_compiled, COMPILED = _compile(_rover_loops)
 _depth_compiled, _ = _compile(_depth_loops)
 _mean_compiled, _ = _compile(_mean_loops)
+_fold = _compile(_fold)[0]  # called from the compiled loops, so compiled first
+_centres_compiled, _ = _compile(_centres_loops)
+_gap_compiled, _ = _compile(_gap_loops)
+_kinematic_compiled, _ = _compile(_kinematic_loops)
+_arrival_compiled, _ = _compile(_arrival_loops)
+_disc_compiled, _ = _compile(_disc_loops)
 
 
 def rover_rollout_arrays(p: ComplexArray, v: ComplexArray, target: ComplexArray,
@@ -226,3 +342,59 @@ def mean_of_sets(depth: FloatArray, n: int) -> FloatArray:
         return mean
     out: FloatArray = _mean_compiled(np.ascontiguousarray(depth), n)
     return out
+
+
+def predicted_centres(p: FloatArray, v: FloatArray, accel: FloatArray, radius: FloatArray,
+                      gain: FloatArray, tau: FloatArray, age: float, accel_horizon: float,
+                      v_limit: float, width: float, height: float) -> ComplexArray:
+    """``SamplingPlanner._centres`` compiled (numba only): the tracks' predicted centres
+    ``(k, n)`` at each look-ahead ``tau``, folded into the map."""
+    c = np.ascontiguousarray
+    out: ComplexArray = _centres_compiled(c(p), c(v), c(accel), c(radius), c(gain), c(tau),
+                                          age, accel_horizon, v_limit, width, height)
+    return out
+
+
+def first_frame_gap(robot_x: float, robot_y: float, end: ComplexArray, p: FloatArray,
+                    v: FloatArray, gain: FloatArray) -> FloatArray:
+    """``SamplingPlanner._first_frame_gap`` compiled (numba only), ``gain`` the tracks'
+    velocity scale times the step."""
+    c = np.ascontiguousarray
+    out: FloatArray = _gap_compiled(robot_x, robot_y, c(end), c(p), c(v), c(gain))
+    return out
+
+
+def kinematic_rollout(p: ComplexArray, target: ComplexArray, steps: int, h: float,
+                      width: float, height: float) -> ComplexArray:
+    """The kinematic robot's centres ``(M, steps)`` (numba only): p0 + v τ, kept in the map."""
+    c = np.ascontiguousarray
+    out: ComplexArray = _kinematic_compiled(c(p), c(target), steps, h, width, height)
+    return out
+
+
+def arrival_time(paths: ComplexArray, goal_x: float, goal_y: float, tau: FloatArray,
+                 tolerance: float, speed: float) -> FloatArray:
+    """``SamplingPlanner._arrival`` compiled (numba only)."""
+    out: FloatArray = _arrival_compiled(np.ascontiguousarray(paths), goal_x, goal_y, tau,
+                                        tolerance, speed)
+    return out
+
+
+def disc_radii(radius: FloatArray, sigma_p: FloatArray, sigma_v: FloatArray,
+               tau: FloatArray, age: float, robot_radius: float, stale: float,
+               margin: float, z: float, accel: float, with_velocity: bool) -> FloatArray:
+    """Each track's disc ``(k, n)`` at each look-ahead τ (``age`` + τ after its sensor
+    frame): both radii + ``stale`` + ``margin`` + z σ + 0.5 accel (age + τ)², σ the position's
+    spread, grown by the velocity's (``with_velocity``)."""
+    if COMPILED:
+        c = np.ascontiguousarray
+        out: FloatArray = _disc_compiled(c(radius), c(sigma_p), c(sigma_v), c(tau), age,
+                                         robot_radius, stale, margin, z, 0.5 * accel,
+                                         with_velocity)
+        return out
+    seen = tau[:, None] + age
+    touch = radius + robot_radius
+    spread = (z * np.sqrt(sigma_p ** 2 + (sigma_v * seen) ** 2) if with_velocity
+              else z * sigma_p)
+    arrays: FloatArray = touch + stale + margin + spread + 0.5 * accel * seen * seen
+    return arrays
