@@ -13,6 +13,7 @@ planner runs the array forms, as fast as they ever were.
 from __future__ import annotations
 
 import math
+from fractions import Fraction
 from collections.abc import Callable
 from typing import Any, TypeVar
 
@@ -42,10 +43,50 @@ def _compile(func: F) -> tuple[F, bool]:
         return numba.njit(cache=False, fastmath=False, nogil=True)(func), True
 
 
+def _fma_exact(a: float, b: float, c: float) -> float:
+    """a b + c rounded once, as an FMA unit computes it (exact rationals, for Python)."""
+    return float(Fraction(a) * Fraction(b) + Fraction(c))
+
+
+def _fma_factory() -> Callable[[float, float, float], float]:
+    """The hardware's fused multiply-add, compiled (also callable from Python)."""
+    try:
+        import numba
+        from numba.extending import intrinsic
+    except ImportError:
+        return _fma_exact
+
+    @intrinsic  # type: ignore[misc]
+    def fused(typingctx: Any, a: Any, b: Any, c: Any) -> Any:
+        sig = numba.types.float64(numba.types.float64, numba.types.float64,
+                                  numba.types.float64)
+        return sig, lambda context, builder, signature, args: builder.fma(*args)
+
+    def fma(a: float, b: float, c: float) -> float:
+        return fused(a, b, c)  # type: ignore[no-any-return]
+
+    return _compile(fma)[0]
+
+
+_fma = _fma_factory()
+
+
+def _magnitude(re: float, im: float) -> float:
+    """|re + i im| as numpy's complex ``absolute`` computes it (its SIMD loop): the larger
+    part times sqrt(1 + ratio²), the square added fused; not libm's hypot."""
+    a, b = abs(re), abs(im)
+    larger, smaller = max(a, b), min(a, b)
+    if larger == 0.0:
+        return 0.0
+    ratio = smaller / larger
+    return math.sqrt(_fma(ratio, ratio, 1.0)) * larger
+
+
 def _rover_loops(p: ComplexArray, v: ComplexArray, target: ComplexArray, steps: int,
                  h: float, a_max: float, turn_c: float, turn_s: float, v_max: float,
                  width: float, height: float) -> tuple[ComplexArray, ComplexArray]:
-    """``rover_rollout`` as one loop per setpoint; see there."""
+    """``rover_rollout`` as one loop per setpoint; see there. A complex product is
+    numpy's: (fma(a_re, b_re, -a_im b_im), fma(a_re, b_im, a_im b_re))."""
     m = target.size
     points = np.empty((m, steps), dtype=np.complex128)
     end = np.empty(m, dtype=np.complex128)
@@ -55,18 +96,18 @@ def _rover_loops(p: ComplexArray, v: ComplexArray, target: ComplexArray, steps: 
         tx, ty = target[i].real, target[i].imag
         for k in range(steps):
             dvx, dvy = tx - vx, ty - vy
-            f = min(1.0, ah / max(math.hypot(dvx, dvy), 1e-12))
+            f = min(1.0, ah / max(_magnitude(dvx, dvy), 1e-12))
             wx, wy = vx + dvx * f, vy + dvy * f
             # c = w conj(v); turned past ω_max h: |w| on v's heading turned by ω_max h
-            cr, ci = wx * vx + wy * vy, wx * -vy + wy * vx
-            if cr < math.hypot(cr, ci) * turn_c:
-                s0, s1 = math.hypot(vx, vy), math.hypot(wx, wy)
+            cr, ci = _fma(wx, vx, -(wy * -vy)), _fma(wx, -vy, wy * vx)
+            if cr < _magnitude(cr, ci) * turn_c:
+                s0, s1 = _magnitude(vx, vy), _magnitude(wx, wy)
                 if s0 > 1e-9 and s1 > 1e-9:
                     s = turn_s if ci >= 0.0 else -turn_s
                     g = s1 / max(s0, 1e-12)
                     gx, gy = vx * g, vy * g
-                    wx, wy = gx * turn_c - gy * s, gx * s + gy * turn_c
-            speed = math.hypot(wx, wy)
+                    wx, wy = _fma(gx, turn_c, -(gy * s)), _fma(gx, s, gy * turn_c)
+            speed = _magnitude(wx, wy)
             if speed > v_max:
                 f = min(1.0, v_max / max(speed, 1e-12))
                 wx, wy = wx * f, wy * f
@@ -108,7 +149,7 @@ def _depth_loops(points: ComplexArray, centres: ComplexArray,
             for i in range(m):
                 dx, dy = points[i, k].real - cx, points[i, k].imag - cy
                 if abs(dx) < r and abs(dy) < r:  # else |d| >= r: depth 0
-                    out[i, k, j] = max(r - math.hypot(dx, dy), 0.0)
+                    out[i, k, j] = max(r - _magnitude(dx, dy), 0.0)
     return out
 
 
@@ -238,7 +279,9 @@ def _disc_loops(radius: FloatArray, sigma_p: FloatArray, sigma_v: FloatArray,
 _rover_compiled, COMPILED = _compile(_rover_loops)
 _depth_compiled, _ = _compile(_depth_loops)
 _mean_compiled, _ = _compile(_mean_loops)
-_fold = _compile(_fold)[0]  # called from the compiled loops, so compiled first
+# called from the compiled loops, so compiled before their first call
+_fold = _compile(_fold)[0]
+_magnitude = _compile(_magnitude)[0]
 _centres_compiled, _ = _compile(_centres_loops)
 _gap_compiled, _ = _compile(_gap_loops)
 _kinematic_compiled, _ = _compile(_kinematic_loops)
