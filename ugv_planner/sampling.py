@@ -44,7 +44,6 @@ from protocol.scenario import Scenario
 from protocol.terrain import TerrainMap
 from ugv_planner.params import check_bounds
 from ugv_planner.planner import Capability
-from ugv_planner.terrain_view import TerrainView, terrain_cost
 from ugv_planner.sampling_kernel import (
     COMPILED,
     arrival_time,
@@ -56,6 +55,7 @@ from ugv_planner.sampling_kernel import (
     predicted_centres,
     rover_rollout,
 )
+from ugv_planner.terrain_view import TerrainView, terrain_cost
 from ugv_planner.track_motion import AccelerationEstimator
 from ugv_planner.velocity_space import (
     FloatArray,
@@ -208,7 +208,8 @@ class SamplingPlanner:
         self._branch_step = int(round(params.branch_time / params.step))
         ways = candidate_velocities(self._speed, max(self._branches, 1), (1.0,))
         self._ways = ways[:, 0] + 1j * ways[:, 1]  # the continuations, standing still last
-        self._tau = np.arange(1, int(round(params.horizon / params.step)) + 1) * params.step
+        steps = np.arange(1, int(round(params.horizon / params.step)) + 1)
+        self._tau: FloatArray = (steps * params.step).astype(np.float64)
         self._weight = np.power(1.0 - params.discount, self._tau)
         self._last = np.zeros(2)
         self._size = np.array([scenario.map.width, scenario.map.height])

@@ -13,9 +13,9 @@ planner runs the array forms, as fast as they ever were.
 from __future__ import annotations
 
 import math
-from fractions import Fraction
 from collections.abc import Callable
-from typing import Any, TypeVar
+from fractions import Fraction
+from typing import Any, TypeVar, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -38,9 +38,9 @@ def _compile(func: F) -> tuple[F, bool]:
     except ImportError:
         return func, False
     try:
-        return numba.njit(cache=True, fastmath=False, nogil=True)(func), True
+        return cast(F, numba.njit(cache=True, fastmath=False, nogil=True)(func)), True
     except RuntimeError:  # no writable cache folder: compile in every process instead
-        return numba.njit(cache=False, fastmath=False, nogil=True)(func), True
+        return cast(F, numba.njit(cache=False, fastmath=False, nogil=True)(func)), True
 
 
 def _fma_exact(a: float, b: float, c: float) -> float:
@@ -56,14 +56,15 @@ def _fma_factory() -> Callable[[float, float, float], float]:
     except ImportError:
         return _fma_exact
 
-    @intrinsic  # type: ignore[misc]
+    @intrinsic
     def fused(typingctx: Any, a: Any, b: Any, c: Any) -> Any:
         sig = numba.types.float64(numba.types.float64, numba.types.float64,
                                   numba.types.float64)
         return sig, lambda context, builder, signature, args: builder.fma(*args)
 
     def fma(a: float, b: float, c: float) -> float:
-        return fused(a, b, c)  # type: ignore[no-any-return]
+        out: float = fused(a, b, c)  # type: ignore[call-arg]
+        return out
 
     return _compile(fma)[0]
 

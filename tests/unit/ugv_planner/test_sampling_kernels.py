@@ -4,10 +4,14 @@ the (step, disc) pairs a rollout can reach, and the swept first-frame gap."""
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
+import pytest
 
 from protocol.scenario import Scenario
-from ugv_planner.sampling import Intrusions, SamplingParams, SamplingPlanner, _depth
+from ugv_planner.sampling import Intrusions, SamplingParams, SamplingPlanner
+from ugv_planner.sampling_kernel import disc_depth, disc_depth_arrays
 from ugv_planner.velocity_space import Obstacles
 
 
@@ -30,7 +34,8 @@ def test_deepest_track_without_branches_is_the_held_rollouts() -> None:
     assert Intrusions(head, None, 1).track(0) == 2
 
 
-def test_depth_computes_a_late_disc_only_where_the_rollout_reaches_it() -> None:
+@pytest.mark.parametrize("depth_of", [disc_depth, disc_depth_arrays])
+def test_depth_computes_a_late_disc_only_where_the_rollout_reaches_it(depth_of: Any) -> None:
     # the rollout fans out from the origin; a disc that only its last steps reach
     steps = np.arange(1, 16) * 0.2
     angles = np.linspace(0.0, 0.5, 20)
@@ -39,7 +44,7 @@ def test_depth_computes_a_late_disc_only_where_the_rollout_reaches_it() -> None:
     centres[:, 1] = -4.0 - 4.0j  # never reached
     radius = np.full((15, 2), 0.3)
     dense = np.maximum(radius[None] - np.abs(points[:, :, None] - centres[None]), 0.0)
-    depth = _depth(points, centres, radius)
+    depth = depth_of(points, centres, radius)
     assert np.array_equal(depth, dense)
     assert depth[:, -1, 0].max() > 0.0
     assert not depth[:, :5, 0].any()
