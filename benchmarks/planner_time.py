@@ -7,14 +7,15 @@ instance of each planner and times each call. Prints the median and 99th percent
 planner. ``--perception tracker`` times them on the UAV's tracks (noisy, with covariance)
 instead of the scenario's own perception; several scenarios and perceptions are timed one
 after the other. ``--baseline REF`` times REF's code and this checkout's side by side
-(benchmarks/baseline.py) and prints the ratio; ``--csv`` writes the rows. Never asserted.
+(benchmarks/baseline.py) and prints the ratio; ``--csv`` writes the rows, ``--figure`` draws
+them. Never asserted.
 
     python benchmarks/planner_time.py --obstacles 10 --episodes 20
     python benchmarks/planner_time.py --scenario compose/scenarios/paper-rover.toml \
         --perception tracker --planners sampling
     python benchmarks/planner_time.py --planners sampling --baseline dc7604e \
         --scenario compose/scenarios/paper.toml compose/scenarios/paper-rover.toml \
-        --perception ideal tracker --csv planner-time.csv
+        --perception ideal tracker --csv planner-time.csv --figure planner-time.png
 """
 
 from __future__ import annotations
@@ -60,6 +61,8 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--rounds", type=int, default=1,
                         help="with --baseline: alternating runs per side (default: 1)")
     parser.add_argument("--csv", type=Path, default=None, help="write the rows to this CSV")
+    parser.add_argument("--figure", type=Path, default=None,
+                        help="with --baseline: draw old and new medians per case to this PNG")
     parser.add_argument("--json", action="store_true", help=argparse.SUPPRESS)
     return parser.parse_args(argv)
 
@@ -99,7 +102,8 @@ def _key(row: dict[str, Any]) -> tuple[Any, ...]:
 def compare(args: argparse.Namespace, argv: Sequence[str]) -> Rows:
     """Old and new side by side, case by case: the lower of each side's per-round medians,
     and the ratio."""
-    common = without(argv, ("--baseline", "--rounds", "--csv", "--scenario", "--perception"))
+    common = without(argv, ("--baseline", "--rounds", "--csv", "--figure", "--scenario",
+                            "--perception"))
     pairs: list[tuple[Rows, Rows]] = [([], []) for _ in range(args.rounds)]
     for scenario in args.scenario:  # one case at a time, so each pair runs close together
         for perception in args.perception:
@@ -126,11 +130,37 @@ def compare(args: argparse.Namespace, argv: Sequence[str]) -> Rows:
     return rows
 
 
+def draw(rows: Rows, path: Path) -> None:
+    """Old and new median per case side by side (log scale), the ratio over each pair."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    labels = [f"{r['planner']}\n{Path(r['scenario']).stem}\n{r['perception']}" for r in rows]
+    x = np.arange(len(rows))
+    fig, ax = plt.subplots(figsize=(1.8 + 1.6 * len(rows), 3.6))
+    ax.bar(x - 0.2, [r["old_median_us"] for r in rows], 0.4, label=f"old ({rows[0]['baseline']})")
+    ax.bar(x + 0.2, [r["new_median_us"] for r in rows], 0.4, label="new")
+    for i, r in enumerate(rows):
+        ax.annotate(f"{r['speedup']:.2f}x", (i, max(r["old_median_us"], r["new_median_us"])),
+                    ha="center", va="bottom", xytext=(0, 2), textcoords="offset points")
+    ax.set_yscale("log")
+    ax.set_xticks(x, labels)
+    ax.set_ylabel("median time per frame (µs)")
+    ax.legend(loc="upper left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = parse_args(argv)
     if args.baseline is not None:
         rows = compare(args, argv)
+        if args.figure is not None:
+            draw(rows, args.figure)
     else:
         rows = [r for scenario in args.scenario for perception in args.perception
                 for r in time_case(scenario, perception, args)]

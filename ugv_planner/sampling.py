@@ -54,6 +54,7 @@ from ugv_planner.sampling_kernel import (
     mean_of_sets,
     predicted_centres,
     rover_rollout,
+    warm_up,
 )
 from ugv_planner.terrain_view import TerrainView, terrain_cost
 from ugv_planner.track_motion import AccelerationEstimator
@@ -219,6 +220,7 @@ class SamplingPlanner:
         self._accel = (AccelerationEstimator(o.max_acceleration, params.accel_window)
                        if params.accel_window else None)
         self._terrain: TerrainView | None = None
+        warm_up()  # the compiled loops, before the first frame
 
     def see_terrain(self, terrain: TerrainMap) -> None:
         """Reject rollouts into the static map from now on (ugv_planner/terrain_view.py)."""

@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 
 __all__ = ["COMPILED", "disc_depth", "disc_depth_arrays", "first_frame_gap", "mean_of_sets",
            "predicted_centres", "kinematic_rollout", "arrival_time",
-           "disc_radii", "rover_rollout",
+           "disc_radii", "warm_up", "rover_rollout",
            "rover_rollout_arrays"]
 
 FloatArray = NDArray[np.float64]
@@ -442,3 +442,22 @@ def disc_radii(radius: FloatArray, sigma_p: FloatArray, sigma_v: FloatArray,
               else z * sigma_p)
     arrays: FloatArray = touch + stale + margin + spread + 0.5 * accel * seen * seen
     return arrays
+
+
+def warm_up() -> None:
+    """Compile (or load from the on-disk cache) every loop now, on tiny inputs, so the
+    first frame does not pay for it; a no-op without numba, cheap once done."""
+    if not COMPILED:
+        return
+    one, pair, tau = np.zeros(1, np.complex128), np.zeros((1, 2)), np.ones(2)
+    rover_rollout(one, one, one, 2, 0.1, 1.0, 1.0, 0.0, 1.0, 1.0, 1.0)
+    kinematic_rollout(one, one, 2, 0.1, 1.0, 1.0)
+    depth = disc_depth(np.zeros((1, 2), np.complex128), np.zeros((2, 1), np.complex128),
+                       np.ones((2, 1)))
+    mean_of_sets(depth, 1)
+    arrival_time(np.zeros((1, 2), np.complex128), 0.0, 0.0, tau, 0.1, 1.0)
+    predicted_centres(pair, pair, pair, np.ones(1), np.ones(1), tau, 0.0, 1.0, 1.0, 3.0, 3.0)
+    first_frame_gap(0.0, 0.0, one, pair, pair, np.ones(1))
+    for with_velocity in (True, False):
+        disc_radii(np.ones(1), np.ones(1), np.ones(1), tau, 0.0, 0.1, 0.0, 0.0, 1.0, 0.1,
+                   with_velocity)
