@@ -45,8 +45,8 @@ from protocol.terrain import TerrainMap
 from ugv_planner.params import check_bounds
 from ugv_planner.planner import Capability
 from ugv_planner.sampling_kernel import (
-    COMPILED,
     arrival_time,
+    compiled,
     disc_depth,
     disc_radii,
     first_frame_gap,
@@ -54,7 +54,7 @@ from ugv_planner.sampling_kernel import (
     mean_of_sets,
     predicted_centres,
     rover_rollout,
-    warm_up,
+    weighted_sum,
 )
 from ugv_planner.terrain_view import TerrainView, terrain_cost
 from ugv_planner.track_motion import AccelerationEstimator
@@ -220,7 +220,7 @@ class SamplingPlanner:
         self._accel = (AccelerationEstimator(o.max_acceleration, params.accel_window)
                        if params.accel_window else None)
         self._terrain: TerrainView | None = None
-        warm_up()  # the compiled loops, before the first frame
+        compiled()  # the loops compiled (or loaded) and checked before the first frame
 
     def see_terrain(self, terrain: TerrainMap) -> None:
         """Reject rollouts into the static map from now on (ugv_planner/terrain_view.py)."""
@@ -293,7 +293,7 @@ class SamplingPlanner:
         """
         width, height = float(self._size[0]), float(self._size[1])
         h = self._p.step
-        if self._rover is None and COMPILED:
+        if self._rover is None and compiled():
             return kinematic_rollout(p, target, steps, h, width, height), target
         if self._rover is None:
             free = p[:, None] + target[:, None] * (h * np.arange(1, steps + 1))
@@ -307,7 +307,7 @@ class SamplingPlanner:
     def _arrival(self, paths: ComplexArray, goal: FloatArray) -> FloatArray:
         """Implied arrival time (s): when the rollout reaches the goal, else the horizon
         plus the remaining distance at cruise speed."""
-        if COMPILED:
+        if compiled():
             return arrival_time(paths, float(goal[0]), float(goal[1]), self._tau,
                                 self._route.tolerance, self._speed)
         dx, dy = paths.real - goal[0], paths.imag - goal[1]
@@ -366,12 +366,12 @@ class SamplingPlanner:
                                          age, c)
         else:
             depth = disc_depth(roll.head, centres[:k1], radii(True)[:k1])  # (m, k1, n)
-        cost = p.risk * np.einsum("mkn,k->m", depth, self._weight[:k1])
+        cost = p.risk * weighted_sum(depth, self._weight[:k1])
         rest = None
         if roll.tail is not None:
             rest = disc_depth(roll.tail, centres[k1:], radii(True)[k1:])
             cost = (np.repeat(cost, roll.ways)
-                    + p.risk * np.einsum("mkn,k->m", rest, self._weight[k1:]))
+                    + p.risk * weighted_sum(rest, self._weight[k1:]))
         first = self._first_frame_gap(robot, roll.head[:, 0], obstacles)
         blocked: NDArray[np.bool_] = np.asarray((first < touch + 0.02).any(axis=1))
         if roll.ways > 1:
@@ -381,7 +381,7 @@ class SamplingPlanner:
     def _centres(self, obstacles: Obstacles, accel: FloatArray, age: float) -> ComplexArray:
         """Predicted centres ``(k, n)`` as complex x + iy, mirrored at the borders as the
         world moves obstacles (Sec. II-B): |path - centre| is then one abs over (m, k, n)."""
-        if COMPILED:
+        if compiled():
             return predicted_centres(obstacles.p, obstacles.v, accel, obstacles.radius,
                                      self._gain(obstacles), self._tau, age,
                                      self._p.accel_horizon, self._obstacle_speed,
@@ -415,7 +415,7 @@ class SamplingPlanner:
         """Closest centre distance during the first rollout step ``(m, n)`` (swept): with
         d = p_o - p_r and e the obstacle's step less the robot's, at s = clip(-d·e / |e|²)."""
         gain = self._gain(obstacles) * self._p.step
-        if COMPILED:
+        if compiled():
             return first_frame_gap(float(robot[0]), float(robot[1]), end, obstacles.p,
                                    obstacles.v, gain)
         dx, dy = obstacles.p[:, 0] - robot[0], obstacles.p[:, 1] - robot[1]  # (n,)

@@ -12,6 +12,7 @@ planner runs the array forms, as fast as they ever were.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from fractions import Fraction
@@ -20,9 +21,9 @@ from typing import Any, TypeVar, cast
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["COMPILED", "disc_depth", "disc_depth_arrays", "first_frame_gap", "mean_of_sets",
+__all__ = ["compiled", "weighted_sum", "disc_depth", "disc_depth_arrays", "first_frame_gap", "mean_of_sets",
            "predicted_centres", "kinematic_rollout", "arrival_time",
-           "disc_radii", "warm_up", "rover_rollout",
+           "disc_radii", "rover_rollout",
            "rover_rollout_arrays"]
 
 FloatArray = NDArray[np.float64]
@@ -277,7 +278,33 @@ def _disc_loops(radius: FloatArray, sigma_p: FloatArray, sigma_v: FloatArray,
     return out
 
 
-_rover_compiled, COMPILED = _compile(_rover_loops)
+def _weighted_loops(depth: FloatArray, weight: FloatArray) -> FloatArray:
+    """``weighted_sum`` in numpy's ``einsum("mkn,k->m")`` order: each step's depths summed
+    in two lanes (eight at a time as (0+2)+(4+6), (1+3)+(5+7), then two at a time), the
+    lanes added, times the step's weight, added up step by step."""
+    m, k_steps, n = depth.shape
+    out = np.empty(m)
+    for i in range(m):
+        total = 0.0
+        for k in range(k_steps):
+            lane0 = lane1 = 0.0
+            j = 0
+            while n - j >= 8:
+                lane0 = ((depth[i, k, j] + depth[i, k, j + 2])
+                         + (depth[i, k, j + 4] + depth[i, k, j + 6])) + lane0
+                lane1 = ((depth[i, k, j + 1] + depth[i, k, j + 3])
+                         + (depth[i, k, j + 5] + depth[i, k, j + 7])) + lane1
+                j += 8
+            while n - j > 0:
+                lane0 = depth[i, k, j] + lane0
+                lane1 = (depth[i, k, j + 1] if j + 1 < n else 0.0) + lane1
+                j += 2
+            total = total + weight[k] * (lane0 + lane1)
+        out[i] = total
+    return out
+
+
+_rover_compiled, _NUMBA = _compile(_rover_loops)
 _depth_compiled, _ = _compile(_depth_loops)
 _mean_compiled, _ = _compile(_mean_loops)
 # called from the compiled loops, so compiled before their first call
@@ -288,6 +315,7 @@ _gap_compiled, _ = _compile(_gap_loops)
 _kinematic_compiled, _ = _compile(_kinematic_loops)
 _arrival_compiled, _ = _compile(_arrival_loops)
 _disc_compiled, _ = _compile(_disc_loops)
+_weighted_compiled, _ = _compile(_weighted_loops)
 
 
 def rover_rollout_arrays(p: ComplexArray, v: ComplexArray, target: ComplexArray,
@@ -339,7 +367,7 @@ def rover_rollout(p: ComplexArray, v: ComplexArray, target: ComplexArray, steps:
     rover's autopilot flies it (world_sim/ugv.py): Δv clipped to a_max h, the heading
     turned by at most ω_max h (``turn_c``, ``turn_s`` = cos, sin ω_max h), the speed
     clipped to v_max, p += (v + v1) h / 2, then the border's wall."""
-    if not COMPILED:
+    if not compiled():
         return rover_rollout_arrays(p, v, target, steps, h, a_max, turn_c, turn_s, v_max,
                                     width, height)
     out: tuple[ComplexArray, ComplexArray] = _rover_compiled(
@@ -369,7 +397,7 @@ def disc_depth_arrays(points: ComplexArray, centres: ComplexArray,
 def disc_depth(points: ComplexArray, centres: ComplexArray, radius: FloatArray) -> FloatArray:
     """Intrusion ``max(radius - |point - centre|, 0)`` of each of ``(M, K)`` rollout points
     into each of ``(K, N)`` discs, ``(M, K, N)``."""
-    if not COMPILED:
+    if not compiled():
         return disc_depth_arrays(points, centres, radius)
     out: FloatArray = _depth_compiled(np.ascontiguousarray(points),
                                       np.ascontiguousarray(centres),
@@ -380,7 +408,7 @@ def disc_depth(points: ComplexArray, centres: ComplexArray, radius: FloatArray) 
 def mean_of_sets(depth: FloatArray, n: int) -> FloatArray:
     """The mean ``(M, K, n)`` of the depths ``(M, K, S n)`` into ``S`` sets of ``n`` discs
     (the scenarios of each track)."""
-    if not COMPILED:
+    if not compiled():
         sets = depth.shape[2] // n
         mean: FloatArray = depth.reshape(*depth.shape[:2], sets, n).sum(axis=2) / float(sets)
         return mean
@@ -430,7 +458,7 @@ def disc_radii(radius: FloatArray, sigma_p: FloatArray, sigma_v: FloatArray,
     """Each track's disc ``(k, n)`` at each look-ahead τ (``age`` + τ after its sensor
     frame): both radii + ``stale`` + ``margin`` + z σ + 0.5 accel (age + τ)², σ the position's
     spread, grown by the velocity's (``with_velocity``)."""
-    if COMPILED:
+    if compiled():
         c = np.ascontiguousarray
         out: FloatArray = _disc_compiled(c(radius), c(sigma_p), c(sigma_v), c(tau), age,
                                          robot_radius, stale, margin, z, 0.5 * accel,
@@ -444,20 +472,47 @@ def disc_radii(radius: FloatArray, sigma_p: FloatArray, sigma_v: FloatArray,
     return arrays
 
 
-def warm_up() -> None:
-    """Compile (or load from the on-disk cache) every loop now, on tiny inputs, so the
-    first frame does not pay for it; a no-op without numba, cheap once done."""
-    if not COMPILED:
-        return
-    one, pair, tau = np.zeros(1, np.complex128), np.zeros((1, 2)), np.ones(2)
-    rover_rollout(one, one, one, 2, 0.1, 1.0, 1.0, 0.0, 1.0, 1.0, 1.0)
-    kinematic_rollout(one, one, 2, 0.1, 1.0, 1.0)
-    depth = disc_depth(np.zeros((1, 2), np.complex128), np.zeros((2, 1), np.complex128),
-                       np.ones((2, 1)))
-    mean_of_sets(depth, 1)
-    arrival_time(np.zeros((1, 2), np.complex128), 0.0, 0.0, tau, 0.1, 1.0)
-    predicted_centres(pair, pair, pair, np.ones(1), np.ones(1), tau, 0.0, 1.0, 1.0, 3.0, 3.0)
-    first_frame_gap(0.0, 0.0, one, pair, pair, np.ones(1))
+def weighted_sum(depth: FloatArray, weight: FloatArray) -> FloatArray:
+    """Σ_k weight_k Σ_n depth_mkn per rollout ``(M,)``: ``einsum("mkn,k->m")``, which
+    with one track (n = 1) sums as a dot product instead, left to it."""
+    if depth.shape[2] > 1 and compiled():
+        out: FloatArray = _weighted_compiled(np.ascontiguousarray(depth), weight)
+        return out
+    summed: FloatArray = np.einsum("mkn,k->m", depth, weight)
+    return summed
+
+
+@functools.cache
+def compiled() -> bool:
+    """Whether the compiled loops run: numba is installed and, on seeded probes run once
+    per process (which also compiles or loads every loop), they give this machine's
+    numpy results to the bit; else every call takes the array forms."""
+    if not _NUMBA:
+        return False
+    rng = np.random.default_rng(0)
+    m, k, n = 24, 6, 11
+
+    def cplx(*shape: int) -> ComplexArray:
+        out: ComplexArray = rng.uniform(-2, 2, shape) + 1j * rng.uniform(-2, 2, shape)
+        return out
+
+    p, v, target = cplx(m) + (1 + 1j), cplx(m), cplx(m)
+    rollout = (k, 0.1, 2.0, math.cos(0.15), math.sin(0.15), 1.0, 3.0, 3.0)
+    points, end = _rover_compiled(p, v, target, *rollout)
+    want_points, want_end = rover_rollout_arrays(p, v, target, *rollout)
+    centres, radius = cplx(k, n) + (1 + 1j), rng.uniform(0.5, 2.0, (k, n))
+    depth = _depth_compiled(points, centres, radius)
+    weight = rng.uniform(0.1, 1.0, k)
+    pair, tau = rng.uniform(-1, 1, (n, 2)), np.arange(1, k + 1) * 0.1
+    _kinematic_compiled(p, target, k, 0.1, 3.0, 3.0)
+    _arrival_compiled(points, 1.0, 1.0, tau, 0.5, 1.0)
+    _centres_compiled(pair, pair, pair, radius[0], radius[0], tau, 0.1, 1.0, 1.0, 3.0, 3.0)
+    _gap_compiled(0.0, 0.0, end, pair, pair, radius[0])
+    _mean_compiled(depth, 1)
     for with_velocity in (True, False):
-        disc_radii(np.ones(1), np.ones(1), np.ones(1), tau, 0.0, 0.1, 0.0, 0.0, 1.0, 0.1,
-                   with_velocity)
+        _disc_compiled(radius[0], radius[0], radius[0], tau, 0.1, 0.25, 0.0, 0.2, 1.0, 0.15,
+                       with_velocity)
+    return bool(np.array_equal(points, want_points) and np.array_equal(end, want_end)
+                and np.array_equal(depth, disc_depth_arrays(points, centres, radius))
+                and np.array_equal(_weighted_compiled(depth, weight),
+                                   np.einsum("mkn,k->m", depth, weight)))

@@ -76,6 +76,22 @@ def test_depth_loops_match_the_array_form(seed: int) -> None:
         assert np.array_equal(form(sets, 12), mean)
 
 
+@pytest.mark.parametrize("n", [1, 2, 7, 8, 10, 17, 50])
+def test_weighted_sum_loops_add_up_in_einsums_order(n: int) -> None:
+    rng = np.random.default_rng(n)
+    depth = np.maximum(rng.normal(0.0, 1.0, (40, 15, n)), 0.0)
+    weight = np.power(0.2, np.arange(1, 16) * 0.1)
+    dense = np.einsum("mkn,k->m", depth, weight)
+    assert np.array_equal(kernel.weighted_sum(depth, weight), dense)
+    if n > 1:  # one track: einsum's dot product, which the loops leave to it
+        for form in _forms(kernel._weighted_compiled):
+            assert np.array_equal(form(depth, weight), dense)
+
+
+def test_the_loops_run_only_where_the_probes_agree() -> None:
+    assert kernel.compiled()  # numba is installed and this machine's numpy agrees
+
+
 def _planner(model: str) -> SamplingPlanner:
     scenario = Scenario(waypoints=((18.0, 18.0),), ugv=UgvConfig(model=model))
     return SamplingPlanner(scenario, SamplingParams())
@@ -169,8 +185,8 @@ def test_planner_chooses_the_same_setpoints_with_and_without_the_loops(
 
     compiled = plans()
     import ugv_planner.sampling as sampling
-    monkeypatch.setattr(sampling, "COMPILED", False)
-    monkeypatch.setattr(kernel, "COMPILED", False)
+    monkeypatch.setattr(sampling, "compiled", lambda: False)
+    monkeypatch.setattr(kernel, "compiled", lambda: False)
     arrays = plans()
     assert compiled == arrays
     assert len({c[:2] for c in compiled}) > 3  # the planner did turn
