@@ -21,10 +21,9 @@ from typing import Any, TypeVar, cast
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["compiled", "weighted_sum", "disc_depth", "disc_depth_arrays", "first_frame_gap", "mean_of_sets",
-           "predicted_centres", "kinematic_rollout", "arrival_time",
-           "disc_radii", "rover_rollout",
-           "rover_rollout_arrays"]
+__all__ = ["arrival_time", "compiled", "disc_depth", "disc_depth_arrays", "disc_radii",
+           "first_frame_gap", "kinematic_rollout", "mean_of_sets", "predicted_centres",
+           "rover_rollout", "rover_rollout_arrays", "weighted_sum"]
 
 FloatArray = NDArray[np.float64]
 ComplexArray = NDArray[np.complex128]
@@ -503,7 +502,7 @@ def compiled() -> bool:
     centres, radius = cplx(k, n) + (1 + 1j), rng.uniform(0.5, 2.0, (k, n))
     depth = _depth_compiled(points, centres, radius)
     weight = rng.uniform(0.1, 1.0, k)
-    pair, tau = rng.uniform(-1, 1, (n, 2)), np.arange(1, k + 1) * 0.1
+    pair, tau = rng.uniform(-1, 1, (n, 2)), rng.uniform(0.1, 1.0, k)
     _kinematic_compiled(p, target, k, 0.1, 3.0, 3.0)
     _arrival_compiled(points, 1.0, 1.0, tau, 0.5, 1.0)
     _centres_compiled(pair, pair, pair, radius[0], radius[0], tau, 0.1, 1.0, 1.0, 3.0, 3.0)
