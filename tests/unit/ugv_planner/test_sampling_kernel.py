@@ -14,6 +14,7 @@ import pytest
 from protocol.border import fold
 from protocol.scenario import Scenario, UgvConfig
 from ugv_planner import sampling_kernel as kernel
+from ugv_planner import sampling_loops as loops
 from ugv_planner.sampling import SamplingParams, SamplingPlanner
 from ugv_planner.velocity_space import Obstacles
 
@@ -36,10 +37,10 @@ def test_numpys_complex_product_and_absolute_are_spelled_out() -> None:
     product, size = a * b, np.abs(a)
     for i in range(a.size):
         ar, ai, br, bi = a[i].real, a[i].imag, b[i].real, b[i].imag
-        assert product[i].real == kernel._fma(ar, br, -(ai * bi))
-        assert product[i].imag == kernel._fma(ar, bi, ai * br)
-        assert size[i] == kernel._magnitude(ar, ai)
-        assert kernel._fma(ar, br, ai) == kernel._fma_exact(ar, br, ai)
+        assert product[i].real == loops.fma(ar, br, -(ai * bi))
+        assert product[i].imag == loops.fma(ar, bi, ai * br)
+        assert size[i] == loops.magnitude(ar, ai)
+        assert loops.fma(ar, br, ai) == loops.fma_exact(ar, br, ai)
 
 
 @pytest.mark.parametrize("seed", range(6))
