@@ -62,6 +62,9 @@ def rover_rollout_arrays(p: ComplexArray, v: ComplexArray, target: ComplexArray,
     for k in range(steps):
         dv = target - v
         v1 = v + dv * np.minimum(1.0, a_max * h / np.maximum(np.abs(dv), 1e-12))
+        # turn limit: v1 conj(v) = |v1| |v| e^{i turn}; past ω_max h, v1 keeps its speed
+        # and takes v's heading turned by ω_max h towards it, only while moving before
+        # and after (world_sim/ugv.py's limit_turn)
         c = v1 * np.conj(v)
         limited = c.real < np.abs(c) * turn_c
         if limited.any():
@@ -77,6 +80,8 @@ def rover_rollout_arrays(p: ComplexArray, v: ComplexArray, target: ComplexArray,
         x, y = p.real, p.imag
         if k >= clear and (x.min() < 0.0 or x.max() > width
                            or y.min() < 0.0 or y.max() > height):
+            # the border is a wall, as the world has it: the centre clamped, the outward
+            # velocity dropped (so a setpoint into the wall crawls along it, as it does)
             vx = np.where(x < 0.0, np.maximum(v.real, 0.0),
                           np.where(x > width, np.minimum(v.real, 0.0), v.real))
             vy = np.where(y < 0.0, np.maximum(v.imag, 0.0),
