@@ -13,7 +13,8 @@ from compose.run.inprocess import run_episode
 from protocol.messages import Track, TrackList, VehicleState
 from protocol.scenario import Scenario, with_overrides
 from ugv_planner.registry import make_planner
-from ugv_planner.sampling import Rollouts, _depth, _mirror
+from ugv_planner.sampling import Rollouts, _mirror
+from ugv_planner.sampling_kernel import disc_depth as _depth
 from ugv_planner.velocity_space import Obstacles, time_to_collision
 
 GOAL = (10.0, 0.0)
