@@ -131,7 +131,7 @@ def compare(args: argparse.Namespace, argv: Sequence[str]) -> Rows:
 
 
 def draw(rows: Rows, path: Path) -> None:
-    """Old and new median per case side by side (log scale), the ratio over each pair."""
+    """Old and new median per case side by side, the ratio over each pair."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -145,7 +145,7 @@ def draw(rows: Rows, path: Path) -> None:
     for i, r in enumerate(rows):
         ax.annotate(f"{r['speedup']:.2f}x", (i, max(r["old_median_us"], r["new_median_us"])),
                     ha="center", va="bottom", xytext=(0, 2), textcoords="offset points")
-    ax.set_yscale("log")
+    ax.set_ylim(0.0, 1.15 * max(r["old_median_us"] for r in rows))
     ax.set_xticks(x, labels)
     ax.set_ylabel("median time per frame (µs)")
     ax.legend(loc="upper left")
