@@ -44,6 +44,18 @@ from protocol.scenario import Scenario
 from protocol.terrain import TerrainMap
 from ugv_planner.params import check_bounds
 from ugv_planner.planner import Capability
+from ugv_planner.sampling_kernel import (
+    arrival_time,
+    compiled,
+    disc_depth,
+    disc_radii,
+    first_frame_gap,
+    kinematic_rollout,
+    mean_of_sets,
+    predicted_centres,
+    rover_rollout,
+    weighted_sum,
+)
 from ugv_planner.terrain_view import TerrainView, terrain_cost
 from ugv_planner.track_motion import AccelerationEstimator
 from ugv_planner.velocity_space import (
@@ -197,7 +209,8 @@ class SamplingPlanner:
         self._branch_step = int(round(params.branch_time / params.step))
         ways = candidate_velocities(self._speed, max(self._branches, 1), (1.0,))
         self._ways = ways[:, 0] + 1j * ways[:, 1]  # the continuations, standing still last
-        self._tau = np.arange(1, int(round(params.horizon / params.step)) + 1) * params.step
+        steps = np.arange(1, int(round(params.horizon / params.step)) + 1)
+        self._tau: FloatArray = (steps * params.step).astype(np.float64)
         self._weight = np.power(1.0 - params.discount, self._tau)
         self._last = np.zeros(2)
         self._size = np.array([scenario.map.width, scenario.map.height])
@@ -207,6 +220,7 @@ class SamplingPlanner:
         self._accel = (AccelerationEstimator(o.max_acceleration, params.accel_window)
                        if params.accel_window else None)
         self._terrain: TerrainView | None = None
+        compiled()  # the loops compiled (or loaded) and checked before the first frame
 
     def see_terrain(self, terrain: TerrainMap) -> None:
         """Reject rollouts into the static map from now on (ugv_planner/terrain_view.py)."""
@@ -241,15 +255,10 @@ class SamplingPlanner:
                                                           t - t_sensor)
             cost = cost + intrusion + np.where(blocked, 1e6, 0.0)
         # each setpoint by the best way on after it (one way when there are no branches)
-        cost = cost.reshape(len(candidates), split)
-        way_on = cost.argmin(axis=1)
-        keep = min(self._p.escape_ways, split)
-        score = (cost.min(axis=1) if keep == 1 else
-                 np.partition(cost, keep - 1, axis=1)[:, :keep].mean(axis=1))
-        choice = int(np.argmin(score))
+        choice, rollout = _choose(cost.reshape(len(candidates), split), self._p.escape_ways)
         nearest = -1
         if deepest is not None:
-            nearest = int(obstacles.ids[deepest.track(int(choice * split + way_on[choice]))])
+            nearest = int(obstacles.ids[deepest.track(rollout)])
         self._last = candidates[choice]
         return _outputs(tick, t, self._last, nearest, self._route.index)
 
@@ -280,60 +289,27 @@ class SamplingPlanner:
         each held setpoint, kept in the map, and the velocities they end with.
 
         Kinematic: p = p0 + v τ. Rover, step by step as its autopilot flies it
-        (world_sim/ugv.py): Δv clipped to a_max h, the heading turned by at most ω_max h,
-        the speed clipped to v_max, p += (v + v1) h / 2, then the border's wall.
+        (ugv_planner/sampling_kernel.py's ``rover_rollout``).
         """
         width, height = float(self._size[0]), float(self._size[1])
         h = self._p.step
+        if self._rover is None and compiled():
+            return kinematic_rollout(p, target, steps, h, width, height), target
         if self._rover is None:
             free = p[:, None] + target[:, None] * (h * np.arange(1, steps + 1))
             kept: ComplexArray = (np.clip(free.real, 0.0, width)
                                   + 1j * np.clip(free.imag, 0.0, height))
             return kept, target
         a_max, w_max, v_max = self._rover
-        cos_w, turn_left = math.cos(w_max * h), complex(math.cos(w_max * h), math.sin(w_max * h))
-        points = np.empty((target.size, steps), dtype=np.complex128)
-        # no step moves a centre by more than ``reach``: the first ``clear`` cannot meet a wall
-        reach = max(v_max, float(np.abs(v).max())) * h
-        room = min(float(p.real.min()), width - float(p.real.max()),
-                   float(p.imag.min()), height - float(p.imag.max()))
-        clear = int(room // reach)
-        for k in range(steps):
-            dv = target - v
-            v1 = v + dv * np.minimum(1.0, a_max * h / np.maximum(np.abs(dv), 1e-12))
-            # turn limit: v1 conj(v) = |v1| |v| e^{i turn}; past ω_max h, v1 keeps its speed
-            # and takes v's heading turned by ω_max h towards it, only while moving before
-            # and after (world_sim/ugv.py's limit_turn)
-            c = v1 * np.conj(v)
-            limited = c.real < np.abs(c) * cos_w
-            if limited.any():
-                speed0, speed1 = np.abs(v), np.abs(v1)
-                limited &= (speed0 > 1e-9) & (speed1 > 1e-9)
-                turn = np.where(c.imag >= 0.0, turn_left, turn_left.conjugate())
-                v1 = np.where(limited, v * (speed1 / np.maximum(speed0, 1e-12)) * turn, v1)
-            speed = np.abs(v1)
-            if speed.max() > v_max:
-                v1 = v1 * np.minimum(1.0, v_max / np.maximum(speed, 1e-12))
-            p = p + 0.5 * (v + v1) * h
-            v = v1
-            x, y = p.real, p.imag
-            if k >= clear and (x.min() < 0.0 or x.max() > width
-                               or y.min() < 0.0 or y.max() > height):
-                # the border is a wall, as the world has it: the centre clamped, the outward
-                # velocity dropped (so a setpoint into the wall crawls along it, as it does)
-                vx = np.where(x < 0.0, np.maximum(v.real, 0.0),
-                              np.where(x > width, np.minimum(v.real, 0.0), v.real))
-                vy = np.where(y < 0.0, np.maximum(v.imag, 0.0),
-                              np.where(y > height, np.minimum(v.imag, 0.0), v.imag))
-                p = (np.minimum(np.maximum(x, 0.0), width)
-                     + 1j * np.minimum(np.maximum(y, 0.0), height))
-                v = vx + 1j * vy
-            points[:, k] = p
-        return points, v
+        return rover_rollout(p, v, target, steps, h, a_max, math.cos(w_max * h),
+                             math.sin(w_max * h), v_max, width, height)
 
     def _arrival(self, paths: ComplexArray, goal: FloatArray) -> FloatArray:
         """Implied arrival time (s): when the rollout reaches the goal, else the horizon
         plus the remaining distance at cruise speed."""
+        if compiled():
+            return arrival_time(paths, float(goal[0]), float(goal[1]), self._tau,
+                                self._route.tolerance, self._speed)
         dx, dy = paths.real - goal[0], paths.imag - goal[1]
         remaining = np.sqrt(dx * dx + dy * dy)  # (m, k), as the norm of (dx, dy) sums it
         reached = remaining <= self._route.tolerance
@@ -370,31 +346,32 @@ class SamplingPlanner:
         intrusions that name a rollout's deepest-intruded track. The held part of a
         candidate is scored once for all its continuations."""
         p = self._p
-        tau = self._tau[:, None]  # (k, 1)
         age = max(age, 0.0)
         centres = self._centres(obstacles, accel, age)
-        seen = tau + age
-        spread = p.z * np.sqrt(obstacles.sigma_p ** 2 + (obstacles.sigma_v * seen) ** 2)
         touch = obstacles.radius + self._robot_radius
         knobs = self._knobs
         # what an obstacle at its limit can have done since the sensor frame
         stale = knobs.stale * 0.5 * self._obstacle_accel * age * age
-        disc = touch + stale + knobs.margin + spread + 0.5 * p.accel * seen * seen  # (k, n)
+        o = obstacles
+
+        def radii(with_velocity: bool) -> FloatArray:  # (k, n)
+            return disc_radii(o.radius, o.sigma_p, o.sigma_v, self._tau, age,
+                              self._robot_radius, stale, knobs.margin, p.z, p.accel,
+                              with_velocity)
         k1 = roll.head.shape[1]
         c = knobs.scenarios
         if c and roll.tail is None and (obstacles.sigma_v > 0.0).any():
             # the disc without the velocity's spread, which the scenarios stand for
-            core = (touch + stale + knobs.margin + p.z * obstacles.sigma_p
-                    + 0.5 * p.accel * seen * seen)
-            depth = self._scenario_depth(roll.head, centres, core, obstacles, accel, age, c)
+            depth = self._scenario_depth(roll.head, centres, radii(False), obstacles, accel,
+                                         age, c)
         else:
-            depth = _depth(roll.head, centres[:k1], disc[:k1])  # (m, k1, n)
-        cost = p.risk * np.einsum("mkn,k->m", depth, self._weight[:k1])
+            depth = disc_depth(roll.head, centres[:k1], radii(True)[:k1])  # (m, k1, n)
+        cost = p.risk * weighted_sum(depth, self._weight[:k1])
         rest = None
         if roll.tail is not None:
-            rest = _depth(roll.tail, centres[k1:], disc[k1:])
+            rest = disc_depth(roll.tail, centres[k1:], radii(True)[k1:])
             cost = (np.repeat(cost, roll.ways)
-                    + p.risk * np.einsum("mkn,k->m", rest, self._weight[k1:]))
+                    + p.risk * weighted_sum(rest, self._weight[k1:]))
         first = self._first_frame_gap(robot, roll.head[:, 0], obstacles)
         blocked: NDArray[np.bool_] = np.asarray((first < touch + 0.02).any(axis=1))
         if roll.ways > 1:
@@ -404,6 +381,11 @@ class SamplingPlanner:
     def _centres(self, obstacles: Obstacles, accel: FloatArray, age: float) -> ComplexArray:
         """Predicted centres ``(k, n)`` as complex x + iy, mirrored at the borders as the
         world moves obstacles (Sec. II-B): |path - centre| is then one abs over (m, k, n)."""
+        if compiled():
+            return predicted_centres(obstacles.p, obstacles.v, accel, obstacles.radius,
+                                     self._gain(obstacles), self._tau, age,
+                                     self._p.accel_horizon, self._obstacle_speed,
+                                     float(self._size[0]), float(self._size[1]))
         folded = _mirror(self._predict(obstacles, accel, age),
                          obstacles.radius[None, :, None], self._size)
         out: ComplexArray = folded[..., 0] + 1j * folded[..., 1]
@@ -426,16 +408,17 @@ class SamplingPlanner:
                           np.tile(obstacles.sigma_v, 4), np.tile(obstacles.ids, 4))
         every = np.concatenate((centres, self._centres(moved, np.tile(accel, (4, 1)), age)),
                                axis=1)  # (k, 5 n)
-        depth = _depth(head, every, np.tile(core, (1, 5))).reshape(*head.shape, 5, n)
-        out: FloatArray = depth.sum(axis=2) / 5.0
-        return out
+        return mean_of_sets(disc_depth(head, every, np.tile(core, (1, 5))), n)
 
     def _first_frame_gap(self, robot: FloatArray, end: ComplexArray,
                          obstacles: Obstacles) -> FloatArray:
         """Closest centre distance during the first rollout step ``(m, n)`` (swept): with
         d = p_o - p_r and e the obstacle's step less the robot's, at s = clip(-d·e / |e|²)."""
-        dx, dy = obstacles.p[:, 0] - robot[0], obstacles.p[:, 1] - robot[1]  # (n,)
         gain = self._gain(obstacles) * self._p.step
+        if compiled():
+            return first_frame_gap(float(robot[0]), float(robot[1]), end, obstacles.p,
+                                   obstacles.v, gain)
+        dx, dy = obstacles.p[:, 0] - robot[0], obstacles.p[:, 1] - robot[1]  # (n,)
         ex = (obstacles.v[:, 0] * gain)[None, :] - (end.real - robot[0])[:, None]  # (m, n)
         ey = (obstacles.v[:, 1] * gain)[None, :] - (end.imag - robot[1])[:, None]
         s = np.clip(-(dx * ex + dy * ey) / ((ex * ex + ey * ey) + 1e-12), 0.0, 1.0)
@@ -444,20 +427,18 @@ class SamplingPlanner:
         return out
 
 
-def _depth(points: ComplexArray, centres: ComplexArray, radius: FloatArray) -> FloatArray:
-    """Intrusion ``max(radius - |point - centre|, 0)`` of each of ``(M, K)`` rollout points
-    into each of ``(K, N)`` discs, ``(M, K, N)``. Only the (step, disc) pairs some point can
-    reach are computed: by the triangle inequality about the points' mean at that step, a
-    centre farther than the points' spread plus its radius is missed by all, an exact zero."""
-    anchor = points.mean(axis=0)  # (K,)
-    spread = np.abs(points - anchor).max(axis=0)
-    near = (np.abs(centres - anchor[:, None]) - spread[:, None]) < radius + 1e-9  # (K, N)
-    if near.all():
-        return np.maximum(radius[None] - np.abs(points[:, :, None] - centres[None]), 0.0)
-    out = np.zeros((*points.shape, centres.shape[1]))
-    k, n = np.nonzero(near)
-    out[:, k, n] = np.maximum(radius[k, n] - np.abs(points[:, k] - centres[k, n]), 0.0)
-    return out
+def _choose(cost: FloatArray, escape_ways: int) -> tuple[int, int]:
+    """The setpoint with the lowest score ``(m, ways)`` (its best way on, or the mean of its
+    ``escape_ways`` best) and the rollout of its best way on."""
+    ways = cost.shape[1]
+    if ways == 1:
+        choice = int(np.argmin(cost[:, 0]))
+        return choice, choice
+    keep = min(escape_ways, ways)
+    score = (cost.min(axis=1) if keep == 1 else
+             np.partition(cost, keep - 1, axis=1)[:, :keep].mean(axis=1))
+    choice = int(np.argmin(score))
+    return choice, choice * ways + int(cost[choice].argmin())
 
 
 def _mirror(free: FloatArray, radius: FloatArray, size: FloatArray) -> FloatArray:
