@@ -19,8 +19,10 @@ wraps the scenario's local planner:
    built on it (and told the map if it declares ``Capability.TERRAIN``).
 4. On each new map version it replans when the new map blocks a remaining leg of the
    current path (the leg from the UGV to its current waypoint included), or when the new
-   path is shorter than the remaining one by more than ``REPLAN_GAIN``. A replan rebuilds
-   the local planner, so its memory of the obstacles starts afresh.
+   path is shorter than the remaining one by more than ``REPLAN_GAIN``. A replan hands the
+   new waypoints to the local planner in force through its ``follow(waypoints)`` (the
+   paper's: its memory of the obstacles is kept); a planner without ``follow`` is built
+   afresh on them.
 
 No path on the drone's map for the first plan is :class:`~protocol.errors.NoGlobalPath`
 (raised from :meth:`DroneMapPlanner.plan`), as on the true map; a replan that finds none
@@ -165,11 +167,14 @@ class DroneMapPlanner:
                 _length(here, new) > (1.0 - REPLAN_GAIN) * _length(here, remaining)):
             return
         self._path, self._index, self._path_clearance = new, 0, clearance
-        self._inner = make_planner(dataclasses.replace(s, waypoints=new), self._privileged)
+        if self._inner is not None and hasattr(self._inner, "follow"):
+            self._inner.follow(new)
+        else:
+            self._inner = make_planner(dataclasses.replace(s, waypoints=new), self._privileged)
+            if self._density is not None and hasattr(self._inner, "see_density"):
+                self._inner.see_density(self._density)
         if Capability.TERRAIN in capabilities_of(type(self._inner)) and terrain.items:
             self._inner.see_terrain(terrain)
-        if self._density is not None and hasattr(self._inner, "see_density"):
-            self._inner.see_density(self._density)
         self.replans += 1
 
     def _global_path(self, terrain: TerrainMap, here: Point

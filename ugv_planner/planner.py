@@ -31,7 +31,7 @@ from ugv_planner.critical_radius import choose_radius, paper_table
 from ugv_planner.geometry import Vec
 from ugv_planner.memory import Observation, update_memory
 from ugv_planner.paper_params import AUTO_FALLBACK, PaperParams
-from ugv_planner.terrain_view import TerrainPoints
+from ugv_planner.terrain_view import TerrainPoints, TerrainView, steer_clear
 from ugv_planner.waypoints import advance_waypoint, at_goal
 
 __all__ = [
@@ -201,7 +201,7 @@ class PaperPlanner:
     capabilities: ClassVar[frozenset[Capability]] = frozenset({Capability.TERRAIN})
 
     def __init__(self, params: PaperParams, waypoints: Sequence[Vec], goal_tolerance: float,
-                 speed: float = 2.0) -> None:
+                 speed: float = 2.0, robot_radius: float = 0.25) -> None:
         self._auto = params.auto
         self._params = (dataclasses.replace(params, critical_radius=AUTO_FALLBACK)
                         if params.auto else params)
@@ -211,6 +211,8 @@ class PaperPlanner:
         self._goal_tolerance = goal_tolerance
         self._state = PaperState()
         self._terrain: TerrainPoints | None = None
+        self._robot_radius = robot_radius
+        self._guard: TerrainView | None = None
 
     def see_density(self, estimate: DensityEstimate) -> None:
         """With ``critical_radius = "auto"``, r_ca for the drone's new density estimate
@@ -227,14 +229,23 @@ class PaperPlanner:
         return self._params.radius
 
     def see_terrain(self, terrain: TerrainMap) -> None:
-        """Treat the map's boundary points in the critical area as static obstacles."""
+        """Treat the map's boundary points in the critical area as static obstacles, and
+        turn a heading into terrain clear of it (terrain_view.steer_clear)."""
         self._terrain = TerrainPoints(terrain, 0.25) if terrain.items else None
+        self._guard = (TerrainView(terrain, self._robot_radius + 0.02) if terrain.items
+                       else None)
+
+    def follow(self, waypoints: Sequence[Vec]) -> None:
+        """A new global path (a replan): its first waypoint is next; the obstacle memory
+        (the stored positions the cases are judged on) is kept, a held target dropped."""
+        self._waypoints = tuple(waypoints)
+        self._state = dataclasses.replace(self._state, waypoint_index=0, held=None)
 
     @classmethod
     def from_scenario(cls, scenario: Scenario, params: PaperParams) -> PaperPlanner:
         """The plug-in constructor: ``[planner.params]`` and ``planner.speed``."""
         return cls(params, scenario.waypoints, scenario.ugv.goal_tolerance,
-                   scenario.planner.speed)
+                   scenario.planner.speed, scenario.ugv.radius)
 
     @property
     def state(self) -> PaperState:
@@ -248,6 +259,9 @@ class PaperPlanner:
             tracks = self._terrain.tracks(tracks, (ugv.x, ugv.y), self._params.radius)
         self._state, decision = paper_step(self._state, tracks, ugv, t, self._waypoints,
                                            self._goal_tolerance, self._speed, self._params)
+        if self._guard is not None:
+            velocity = steer_clear(self._guard, (ugv.x, ugv.y), decision.velocity)
+            decision = dataclasses.replace(decision, velocity=velocity)
         return decision.outputs(tick, t, self.critical_radius, self._density)
 
 

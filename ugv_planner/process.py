@@ -241,8 +241,8 @@ class PlannerShell:
             return False
         tick, state, arrived = frame
         tracks = self.link.tracks.get(tick)
-        if tracks is not None and self.survey is not None and not self.survey.ready(tick,
-                                                                                   arrived):
+        if tracks is not None and self.survey is not None and not self.survey.ready(
+                tick, watch.is_alive(self.observer_key)):
             return False
         now = time.monotonic()
         lost = self._observer_lost(watch, now)

@@ -9,7 +9,10 @@
 - The paper's planner treats terrain boundary points inside the critical area as
   zero-velocity obstacles (docs/paper.md, "Terrain"): points every ``spacing`` along each
   item's outline, each a disc of radius ``spacing / 2``, so neighbouring safe zones
-  overlap and a detour around one does not cut through the item behind it.
+  overlap and a detour around one does not cut through the item behind it. Its heading
+  then passes :func:`steer_clear`: a heading whose next ``GUARD_LOOKAHEAD`` runs into
+  the terrain grown by the body is turned, in ``GUARD_STEP`` steps alternating sides, to
+  the nearest one that does not (sliding along the wall); the robot stops if none does.
 - ``vo`` takes the same boundary points, within reach of its time horizon, as
   zero-velocity obstacles; ``orca`` gives RVO2 the terrain's outlines as static obstacle
   polygons (:class:`TerrainPolygons`: counter-clockwise, as RVO2 requires; circles as
@@ -28,13 +31,18 @@ from protocol.messages import Track, TrackList, TrackStatus
 from protocol.terrain import TerrainMap, item_geometry
 from ugv_planner.global_path import inflated_terrain
 
-__all__ = ["TERRAIN_ID_BASE", "TERRAIN_PENALTY", "TerrainPoints", "TerrainPolygons",
-           "TerrainView", "terrain_cost"]
+__all__ = ["GUARD_LOOKAHEAD", "GUARD_STEP", "TERRAIN_ID_BASE", "TERRAIN_PENALTY",
+           "TerrainPoints", "TerrainPolygons", "TerrainView", "steer_clear", "terrain_cost"]
 
 TERRAIN_ID_BASE = 1_000_000
 """Track ids of terrain boundary points start here, clear of the observer's ids."""
 TERRAIN_PENALTY = 1e3
 """Cost (s of arrival time) of a rollout that enters terrain now, discounted with τ."""
+GUARD_LOOKAHEAD = 0.6
+"""How far ahead (m) :func:`steer_clear` checks a heading against the grown terrain."""
+GUARD_STEP = np.radians(7.5)
+"""Turn (rad) between the headings :func:`steer_clear` tries, alternating sides."""
+_GUARD_SAMPLES = 6
 _COVARIANCE = (0.0,) * 16
 _QUAD_SEGS = 4
 """Segments per quarter circle of an ORCA obstacle outline (16 for a disc)."""
@@ -64,6 +72,29 @@ def terrain_cost(view: TerrainView | None, points: NDArray[np.complex128],
     out: NDArray[np.float64] = np.where(
         hit, TERRAIN_PENALTY * weight[first] + np.where(first == 0, 1e6, 0.0), 0.0)
     return out
+
+
+def steer_clear(view: TerrainView, robot: tuple[float, float],
+                velocity: tuple[float, float]) -> tuple[float, float]:
+    """``velocity`` turned by the least angle (``GUARD_STEP`` steps, left first at a tie)
+    whose straight run of ``GUARD_LOOKAHEAD`` keeps the body out of terrain; zero if every
+    heading runs in. Unchanged when it already runs clear (or is zero)."""
+    speed = float(np.hypot(*velocity))
+    if speed == 0.0:
+        return velocity
+    k = np.arange(1, int(np.pi / GUARD_STEP) + 1)
+    turns = np.concatenate(([0.0], np.ravel(np.column_stack((k, -k)))))[:, None] * GUARD_STEP
+    # p = robot + s (cos(θ + δ), sin(θ + δ)), s in (0, lookahead]
+    ahead = np.linspace(GUARD_LOOKAHEAD / _GUARD_SAMPLES, GUARD_LOOKAHEAD, _GUARD_SAMPLES)
+    heading = np.exp(1j * (np.arctan2(velocity[1], velocity[0]) + turns))
+    points = complex(*robot) + heading * ahead[None, :]
+    free = np.flatnonzero(~view.inside(points).any(axis=1))
+    if not free.size:
+        return (0.0, 0.0)
+    if free[0] == 0:
+        return velocity
+    h = complex(heading[free[0], 0])
+    return (speed * h.real, speed * h.imag)
 
 
 class TerrainPoints:

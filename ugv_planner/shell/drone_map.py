@@ -2,15 +2,15 @@
 
 The observer publishes both on a fixed beat (uav_observer.survey.map_beat). In lockstep
 the planner plans a beat's frame only once that frame's map and density are here, so
-it sees them at the same frame as the in-process runner does (waiting at most
-``SURVEY_WAIT`` s, then planning without them, logged); in realtime it hands the planner
-whatever arrived by then. A sample that does not decode is counted and logged, never fatal.
+it sees them at the same frame as the in-process runner does. That is a pure wait, as
+for the tracks: no wall-clock bound decides it; it gives up (plans without them, logged
+and counted) only when the observer that publishes them is gone (its liveliness token
+dropped). In realtime it hands the planner whatever arrived by then. A sample that does not decode is counted and logged, never fatal.
 """
 
 from __future__ import annotations
 
 import logging
-import time
 from contextlib import ExitStack
 from typing import Any, Self
 
@@ -23,10 +23,7 @@ from protocol.maps import DensityEstimate, OccupancyMap, map_beat
 from protocol.scenario import Scenario
 from protocol.shell.session import Inbox, take
 
-__all__ = ["SURVEY_WAIT", "SurveyFeed"]
-
-SURVEY_WAIT = 5.0
-"""Lockstep: seconds a beat's frame waits for its map and density before planning without."""
+__all__ = ["SurveyFeed"]
 
 
 class SurveyFeed:
@@ -67,18 +64,18 @@ class SurveyFeed:
                 self.counts["survey_dropped"] += 1
                 self._log.warning("dropped a sample on %s: %s", item.key, exc)
 
-    def ready(self, tick: int, arrived: float) -> bool:
-        """Lockstep: whether frame ``tick`` (its telemetry here since ``arrived``, monotonic
-        s) may be planned: not a beat, or its map and density are here, or waited too long."""
+    def ready(self, tick: int, observer_alive: bool) -> bool:
+        """Lockstep: whether frame ``tick`` may be planned: not a beat, or its map and
+        density are here, or the observer that would send them is gone."""
         self.pump()
         if not map_beat(tick, self._dt, self._every) or (
                 tick in self._maps and tick in self._densities):
             return True
-        if time.monotonic() - arrived < SURVEY_WAIT:
+        if observer_alive:
             return False
         self.counts["survey_late"] += 1
-        self._log.warning("no drone map/density for tick %d after %.0f s: planning without",
-                          tick, SURVEY_WAIT)
+        self._log.warning("no drone map/density for tick %d and the observer is gone: "
+                          "planning without", tick)
         return True
 
     def deliver(self, planner: Any, tick: int) -> None:

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from shapely.geometry import LineString, box
 
 from protocol.errors import ScenarioError
 from protocol.maps import DensityEstimate, OccupancyMap, pack_cells
-from protocol.messages import TrackList, VehicleState
+from protocol.messages import Track, TrackList, TrackStatus, VehicleState
 from protocol.scenario import Scenario, with_overrides
 from ugv_planner.drone_path import DroneMapPlanner, drone_terrain
 from ugv_planner.registry import make_planner
@@ -116,3 +118,22 @@ def test_auto_radius_without_a_density_is_one_line_naming_the_key() -> None:
         make_planner(with_overrides(AUTO, {"mapping.enabled": False}))
     with pytest.raises(ScenarioError, match=r"critical_radius: expected a number or 'auto'"):
         make_planner(with_overrides(AUTO, {"planner.params.critical_radius": "fast"}))
+
+
+def test_a_replan_keeps_the_paper_planners_obstacle_memory() -> None:
+    scenario = with_overrides(SCENARIO, {"planner.name": "paper"})
+    planner = DroneMapPlanner(scenario)
+    planner.see_map(_map(1, np.zeros(SHAPE, bool)))
+    _plan(planner)
+    inner = planner._inner
+    walker = TrackList(tick=1, t=0.1, stamp_ns=0, source_tick=1, source_t=0.1, tracks=(
+        Track(7, 4.0, 5.0, 0.0, 0.0, (0.0,) * 16, 0.25, TrackStatus.CONFIRMED),))
+    planner.plan(walker, VehicleState(x=1.5, y=5.0), 1, 0.1)
+    assert 7 in inner.state.memory
+    planner.see_map(_map(2, _wall(6.0, 3.0, 7.0)))
+    later = dataclasses.replace(walker, tick=2, t=0.2, source_tick=2, source_t=0.2)
+    planner.plan(later, VehicleState(x=2.0, y=5.0), 2, 0.2)
+    assert planner.replans == 2
+    assert planner._inner is inner  # the same local planner, on the new waypoints
+    assert len(inner.state.memory[7]) == 2
+    assert inner.state.waypoint_index == 0
