@@ -129,7 +129,8 @@ def _draw(drawing: Drawing, scenario: Scenario, episode: Any, title: str) -> Non
         from compose.record.animate import animate_episode
 
         path, frames = animate_episode(drawing.animate, scenario, episode.truths,
-                                       episode.plans, title=title, stride=drawing.stride)
+                                       episode.plans, title=title, stride=drawing.stride,
+                                       maps=getattr(episode, "maps", ()))
         print(f"animation written to {path} ({frames} frames of {len(episode.truths)})")
 
 

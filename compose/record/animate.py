@@ -20,12 +20,8 @@ from matplotlib import animation  # noqa: E402
 from matplotlib.artist import Artist  # noqa: E402
 from matplotlib.patches import Circle, Polygon, Rectangle  # noqa: E402
 
-from compose.record.terrain_layer import (  # noqa: E402
-    draw_global_path,
-    draw_terrain,
-    planned_waypoints,
-    scenario_terrain,
-)
+from compose.record.terrain_layer import draw_static  # noqa: E402
+from protocol.maps import OccupancyMap  # noqa: E402
 from protocol.errors import CosimError  # noqa: E402
 from protocol.messages import PlanState, WorldTruth  # noqa: E402
 from protocol.scenario import Scenario  # noqa: E402
@@ -55,8 +51,11 @@ def _writer(path: Path, fps: int) -> animation.AbstractMovieWriter:
 
 def animate_episode(path: str | Path, scenario: Scenario, truths: Sequence[WorldTruth],
                     plans: Sequence[PlanState] = (), title: str = "",
-                    stride: int | None = None, fps: int = 10) -> tuple[Path, int]:
-    """Write the animation; return its path and its number of frames."""
+                    stride: int | None = None, fps: int = 10,
+                    maps: Sequence[OccupancyMap] = ()) -> tuple[Path, int]:
+    """Write the animation; return its path and its number of frames. ``maps``: the
+    drone's maps, the last one drawn under the episode; with a plan record's r_ca its
+    critical area is drawn around the UGV and the r_ca printed with the time."""
     out = Path(path)
     writer = _writer(out, fps)  # a bad suffix fails before any drawing
     if not truths:
@@ -68,12 +67,7 @@ def animate_episode(path: str | Path, scenario: Scenario, truths: Sequence[World
     ax.set(xlim=(-0.3, w + 0.3), ylim=(-0.3, h + 0.3), aspect="equal", xlabel="x (m)",
            ylabel="y (m)")
     ax.add_patch(Rectangle((0, 0), w, h, fill=False, lw=1, color="0.4"))
-    if scenario.terrain.empty:
-        draw_global_path(ax, scenario.ugv.start, scenario.waypoints)
-    else:
-        terrain = scenario_terrain(scenario)
-        draw_terrain(ax, terrain)
-        draw_global_path(ax, scenario.ugv.start, planned_waypoints(scenario, terrain))
+    draw_static(ax, scenario, maps)
     ax.plot(*zip(*scenario.waypoints, strict=True), "*", ms=12, color="gold", mec="k")
     first = truths[0]
     bodies = [Circle((o.x, o.y), o.radius, color="k", alpha=0.8) for o in first.obstacles]
@@ -81,7 +75,9 @@ def animate_episode(path: str | Path, scenario: Scenario, truths: Sequence[World
     sensor = make_sensor(scenario.sensor)
     footprint = Polygon(sensor.footprint(first.uav).outline(), closed=True,
                         fill=False, ls=":", ec="tab:brown")
-    for patch in (*bodies, ugv, footprint):
+    critical = Circle((first.ugv.x, first.ugv.y), 0.0, fill=False, ls="--", lw=0.8,
+                      ec="tab:green")
+    for patch in (*bodies, ugv, footprint, critical):
         ax.add_patch(patch)
     trail, = ax.plot([], [], "-", color="tab:green", lw=1.2)
     uav, = ax.plot([], [], "^", color="tab:brown", ms=8)
@@ -100,8 +96,12 @@ def animate_episode(path: str | Path, scenario: Scenario, truths: Sequence[World
         plan = by_tick.get(tr.tick)
         aim = plan.intermediate_target if plan and len(plan.intermediate_target) == 2 else ()
         target.set_data(aim[:1], aim[1:])
-        clock.set_text(f"{title or scenario.name}\nt = {tr.t:4.1f} s  frame {tr.tick}")
-        return [*bodies, ugv, trail, uav, footprint, target, clock]
+        radius = plan.critical_radius if plan is not None else 0.0
+        critical.set_center((tr.ugv.x, tr.ugv.y))
+        critical.set_radius(radius)
+        shown = f"  r_ca {radius:g} m" if radius > 0 else ""
+        clock.set_text(f"{title or scenario.name}\nt = {tr.t:4.1f} s  frame {tr.tick}{shown}")
+        return [*bodies, ugv, trail, uav, footprint, critical, target, clock]
 
     out.parent.mkdir(parents=True, exist_ok=True)
     anim = animation.FuncAnimation(fig, draw, frames=ticks, blit=False)

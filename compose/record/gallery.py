@@ -71,7 +71,7 @@ def _thumbnail(entry: Entry, out: Path) -> str:
     tracks = rec.tracks if s.sensor.perception == "tracker" else ()
     fig = episode_figure(s, rec.truths, rec.events, rec.plans, tracks,
                          title=f"{s.name} seed {s.seed}: {result.outcome} at {result.time:.1f} s",
-                         legend=False)
+                         legend=False, maps=rec.maps)
     fig.savefig(out, dpi=70)
     plt.close(fig)
     return f"{result.outcome} at {result.time:.1f} s, closest gap {result.min_separation:.2f} m"
@@ -87,7 +87,8 @@ def write_gallery(docs: Path) -> Path:
              "by `cosim scenarios --gallery docs` (which wrote this page): dots coloured by "
              "time (the colour bar), dashed outlines where the obstacles were at the closest "
              "approach and a red line for the gap, the UAV's footprint dotted, static "
-             "terrain filled grey and the global path's waypoints as blue diamonds; "
+             "terrain filled grey, the drone's map (where the scenario surveys) as red "
+             "cells and the global path's waypoints as blue diamonds; "
              "`cosim run ... --plot` draws the same picture with its legend.", ""]
     for entry in builtin():
         name = entry.scenario.name

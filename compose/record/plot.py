@@ -30,12 +30,8 @@ from matplotlib.patches import Circle, Ellipse, Polygon, Rectangle  # noqa: E402
 from matplotlib.path import Path as MplPath  # noqa: E402
 from matplotlib.transforms import Bbox  # noqa: E402
 
-from compose.record.terrain_layer import (  # noqa: E402
-    draw_global_path,
-    draw_terrain,
-    planned_waypoints,
-    scenario_terrain,
-)
+from compose.record.terrain_layer import chosen_radius, draw_static  # noqa: E402
+from protocol.maps import OccupancyMap  # noqa: E402
 from protocol.messages import EventKind, PlanState, TrackList, WorldEvent, WorldTruth  # noqa: E402
 from protocol.scenario import Scenario  # noqa: E402
 from uav_observer import footprint_of  # noqa: E402
@@ -62,9 +58,10 @@ class Episode(Protocol):
 
 def plot_episode(path: str | Path, scenario: Scenario, truths: Sequence[WorldTruth],
                  events: Sequence[WorldEvent] = (), plans: Sequence[PlanState] = (),
-                 tracks: Sequence[TrackList] = (), title: str = "") -> Path:
+                 tracks: Sequence[TrackList] = (), title: str = "",
+                 maps: Sequence[OccupancyMap] = ()) -> Path:
     """Draw one episode to ``path`` (PNG) and return the path."""
-    fig = episode_figure(scenario, truths, events, plans, tracks, title)
+    fig = episode_figure(scenario, truths, events, plans, tracks, title, maps=maps)
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=120)
@@ -75,12 +72,13 @@ def plot_episode(path: str | Path, scenario: Scenario, truths: Sequence[WorldTru
 def episode_figure(scenario: Scenario, truths: Sequence[WorldTruth],
                    events: Sequence[WorldEvent] = (), plans: Sequence[PlanState] = (),
                    tracks: Sequence[TrackList] = (), title: str = "", *,
-                   legend: bool = True) -> Figure:
-    """The episode picture as a figure (the caller saves or renders and closes it)."""
+                   legend: bool = True, maps: Sequence[OccupancyMap] = ()) -> Figure:
+    """The episode picture as a figure (the caller saves or renders and closes it);
+    ``maps``: the drone's maps (``uav/map``), the last one drawn over the terrain."""
     # A long thin map (a corridor) still gets room for its title and colour bar.
     aspect = max(scenario.map.height / scenario.map.width, 0.3)
     fig, ax = plt.subplots(figsize=(7, 7 * aspect + (1.2 if legend else 0.6)))
-    _draw_map(ax, scenario)
+    _draw_map(ax, scenario, maps)
     end_t = truths[-1].t if truths else 1.0
     norm = Normalize(0.0, max(end_t, 1e-9))
     _draw_obstacles(ax, truths, norm)
@@ -93,7 +91,8 @@ def episode_figure(scenario: Scenario, truths: Sequence[WorldTruth],
     _draw_events(ax, events, truths, scenario)
     if ugv is not None:
         fig.colorbar(ugv, ax=ax, fraction=0.04, pad=0.02, label="time (s)")
-    ax.set_title(title or scenario.name)
+    radius = chosen_radius(plans)
+    ax.set_title((title or scenario.name) + (f"\n{radius}" if radius else ""))
     if legend:
         ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=2, fontsize=7,
                   frameon=False)
@@ -106,10 +105,11 @@ def plot_recorded(path: str | Path, scenario: Scenario, episode: Episode, title:
     """:func:`plot_episode` of a recorded episode; tracks only when the tracker made them."""
     show = tracks and scenario.sensor.perception == "tracker"
     return plot_episode(path, scenario, episode.truths, episode.events, episode.plans,
-                        episode.tracks if show else (), title=title)
+                        episode.tracks if show else (), title=title,
+                        maps=getattr(episode, "maps", ()))
 
 
-def _draw_map(ax: Axes, s: Scenario) -> None:
+def _draw_map(ax: Axes, s: Scenario, maps: Sequence[OccupancyMap]) -> None:
     # The paper's plane as in its figures: x (local NED north) drawn right, y (east) up,
     # so the picture is the map seen from below (the paper's Fig. 6 axes).
     ax.set_xlim(-0.3, s.map.width + 0.3)
@@ -119,12 +119,7 @@ def _draw_map(ax: Axes, s: Scenario) -> None:
     ax.set_ylabel("y (m)")
     ax.add_patch(Rectangle((0, 0), s.map.width, s.map.height, fill=False, lw=1, color="0.4"))
     path = np.array([s.ugv.start, *s.waypoints])
-    if s.terrain.empty:
-        draw_global_path(ax, s.ugv.start, s.waypoints)
-    else:
-        terrain = scenario_terrain(s)
-        draw_terrain(ax, terrain)
-        draw_global_path(ax, s.ugv.start, planned_waypoints(s, terrain))
+    draw_static(ax, s, maps)
     ax.plot(*s.ugv.start, marker="o", ms=8, color="tab:blue", ls="none", label="start")
     ax.plot(path[1:, 0], path[1:, 1], marker="*", ms=14, color="gold", mec="k", ls="none",
             label="waypoints")

@@ -95,6 +95,7 @@ class McapRecorder:
                  log_time: str = SIM_TIME) -> None:
         self._kinds = keys.message_kinds()
         self._mavlink = frozenset((keys.uav_mavlink, keys.ugv_telemetry, keys.ugv_command))
+        self._map_key = keys.uav_map
         self._file: BinaryIO = open(path, "wb")  # noqa: SIM115 - closed in close()
         self._tlog = TlogFiles(tlog_path, keys.uav_mavlink) if tlog_path else None
         self._writer = Writer(self._file, chunk_size=chunk_size,
@@ -143,6 +144,10 @@ class McapRecorder:
         self.messages += 1
         if message is not None and self._foxglove is not None:
             self._write_foxglove(self._foxglove.convert(message), log_time)
+        elif key == self._map_key and self._foxglove is not None:
+            from compose.record.foxglove_grid import map_outs  # the drone's map as a grid
+
+            self._write_foxglove(map_outs(payload), log_time)
         # Only finished chunks reach the file object; flushing when nothing is buffered
         # costs no system call, so this pushes each chunk to the kernel as it completes.
         self._file.flush()
@@ -209,8 +214,9 @@ class McapRecorder:
 
     def _register_foxglove(self, topic: str) -> int:
         from compose.record.foxglove_channels import TOPICS
+        from compose.record.foxglove_grid import GRID
 
-        t = TOPICS[topic]
+        t = GRID if topic == GRID.name else TOPICS[topic]
         schema = self._writer.register_schema(name=t.schema_name, encoding=t.schema_encoding,
                                               data=t.schema_data)
         return self._writer.register_channel(topic=t.name, message_encoding=t.message_encoding,

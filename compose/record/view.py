@@ -27,6 +27,7 @@ import zenoh
 from foxglove.websocket import ChannelView, Client, ServerListener
 
 from compose.record.foxglove_channels import TOPICS, FoxgloveConverter, Out
+from compose.record.foxglove_grid import GRID, map_outs
 from protocol.codec import decode
 from protocol.errors import CosimError, ExitCode, ProtocolError
 from protocol.keys import RunKeys
@@ -105,7 +106,7 @@ def _channels(context: foxglove.Context) -> dict[str, foxglove.Channel]:
                                                             encoding=t.schema_encoding,
                                                             data=t.schema_data),
                                      context=context)
-            for t in TOPICS.values()}
+            for t in (*TOPICS.values(), GRID)}
 
 
 def _session(args: argparse.Namespace) -> zenoh.Session:
@@ -134,7 +135,7 @@ def run(args: argparse.Namespace) -> int:
             scenario = (resolve_scenario(args, session, keys, stop) if args.scenario
                         else fetch_scenario(session, keys, stop))
             with ExitStack() as subs:
-                for key in keys.message_kinds():
+                for key in (*keys.message_kinds(), keys.uav_map):
                     subs.enter_context(session.declare_subscriber(key, inbox.callback))
                 player = Player(scenario.timing.mode == "realtime", args.rate)
                 _serve(inbox, keys, FoxgloveConverter(scenario), player, channels, listener,
@@ -155,6 +156,9 @@ def _serve(inbox: Inbox, keys: RunKeys, converter: FoxgloveConverter, player: Pl
         if player.live or listener.event.is_set() or now - began > args.wait:
             player.start(now)
         for item in inbox.drain():
+            if item.key == keys.uav_map:
+                player.queue.extend(map_outs(item.payload))
+                continue
             try:
                 message: Any = decode(item.payload, kinds[item.key])
             except ProtocolError as exc:

@@ -25,6 +25,7 @@ from compose.run.compact import TRACK_LISTS_KEPT, ThinnedPayloads, TruthFrames
 from protocol.codec import decode
 from protocol.errors import ProtocolError
 from protocol.keys import RunKeys
+from protocol.maps import OccupancyMap
 from protocol.messages import PlanState, TrackList, WorldEvent, WorldTruth
 from protocol.shell.session import LivelinessWatch, Received, TransportOptions, open_session
 
@@ -57,6 +58,8 @@ class Collector:
         self._drops = 0
         self._truths = TruthFrames()
         self._tracks = ThinnedPayloads(track_lists)
+        self._maps: list[OccupancyMap] = []
+        self._last_tick = -1
 
     def __enter__(self) -> Collector:
         self._stack = ExitStack()
@@ -65,7 +68,7 @@ class Collector:
         self._subscribers = [
             (key, self._stack.enter_context(self.session.declare_subscriber(
                 key, zenoh.handlers.FifoChannel(INBOX))))
-            for key in (k.world_truth, k.world_events, k.ugv_plan, k.uav_tracks)]
+            for key in (k.world_truth, k.world_events, k.ugv_plan, k.uav_tracks, k.uav_map)]
         # The launcher's token (world_sim waits for it) is declared once the others' tokens
         # are seen: a token seen means a link to its peer, so no early sample is missed.
         self._watch = self._stack.enter_context(LivelinessWatch(self.session, k.alive_all))
@@ -92,6 +95,8 @@ class Collector:
                 payload = sample.payload.to_bytes()
                 if key == self.keys.uav_tracks:
                     self._tracks.append(payload)
+                elif key == self.keys.uav_map:
+                    self._take_map(payload)
                 else:
                     self._waiting.append(Received(key, payload))
         self._decode_waiting()
@@ -117,6 +122,17 @@ class Collector:
         return self._tracks.decoded()[0]
 
     @property
+    def maps(self) -> list[OccupancyMap]:
+        """The drone's maps (``uav/map``, survey mode) that decode, oldest first."""
+        return list(self._maps)
+
+    def _take_map(self, payload: bytes) -> None:
+        try:
+            self._maps.append(decode(payload, OccupancyMap))
+        except ProtocolError:
+            self._drops += 1
+
+    @property
     def drops(self) -> int:
         """Payloads that did not decode (of the track lists: of those kept)."""
         self._decode_waiting()
@@ -135,7 +151,9 @@ class Collector:
                 self._drops += 1
                 continue
             if isinstance(message, WorldTruth):
-                self._truths.append(message)
+                if message.tick > self._last_tick:  # a resent frame (lockstep) is kept once
+                    self._truths.append(message)
+                    self._last_tick = message.tick
             else:
                 into.append(message)
         self._waiting.clear()

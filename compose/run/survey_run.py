@@ -17,7 +17,8 @@ from protocol.scenario import Scenario
 from protocol.terrain import TerrainMap
 from uav_observer.survey import Surveyor
 from ugv_planner.drone_path import DroneMapPlanner
-from ugv_planner.registry import make_planner_on
+from ugv_planner.planner import Capability
+from ugv_planner.registry import capabilities_of, find_planner, make_planner_on
 
 if TYPE_CHECKING:
     from compose.run.inprocess import Recording
@@ -27,8 +28,11 @@ __all__ = ["build_planner", "mapping_metrics", "survey_frame", "true_density"]
 
 def build_planner(scenario: Scenario, terrain: TerrainMap) -> Any:
     """The drone-map planner with ``global_path.map = "drone"``, else the planner on the
-    true map (raises ``NoGlobalPath``)."""
-    if scenario.global_path.map == "drone":
+    true map (raises ``NoGlobalPath``). A planner that searches the world's future (the
+    oracle, ``Capability.SOLVABLE``) always plans on the world itself: its "solvable" is
+    the world's, whatever map the others are given."""
+    solvable = Capability.SOLVABLE in capabilities_of(find_planner(scenario.planner.name))
+    if scenario.global_path.map == "drone" and not solvable:
         return DroneMapPlanner(scenario, privileged=True)
     return make_planner_on(scenario, terrain, privileged=True)
 

@@ -63,6 +63,9 @@ def compare(rows: Sequence[dict[str, str]], timing: Sequence[dict[str, str]],
 def _solvable_seeds(groups: dict[tuple[str, ...], list[dict[str, str]]],
                     cell: tuple[str, ...]) -> set[str] | None:
     oracle = groups.get((*cell, "oracle"))
+    if oracle is None:  # a key the oracle does not use is blank in its cells (sweep.applicable)
+        oracle = next((m for g, m in groups.items() if g[-1] == "oracle" and all(
+            v in ("", c) for v, c in zip(g[:-1], cell, strict=True))), None)
     if oracle is None:  # the oracle ignores perception: take it from any perception's cell
         oracle = next((m for g, m in groups.items() if g[-1] == "oracle"), None)
     if oracle is None:

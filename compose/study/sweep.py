@@ -11,6 +11,7 @@ frame) go to ``timing.csv`` because they differ from run to run.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import itertools
 import json
 import multiprocessing
@@ -100,12 +101,55 @@ class SweepTask:
         return (str(self.seed), *(str(v) for _, v in self.cell))
 
 
+NOT_APPLICABLE = ""
+"""A swept key's value in a cell whose planner does not have it (see :func:`applicable`)."""
+
+
+def _params_of(name: str) -> set[str]:
+    params = getattr(find_planner(name), "Params", None)
+    return {f.name for f in dataclasses.fields(params)} if dataclasses.is_dataclass(
+        params) else set()
+
+
+def applicable(base: Scenario, cell: dict[str, Any], grid: Grid) -> dict[str, Any]:
+    """``cell`` with each swept key its planner does not use set to ``NOT_APPLICABLE``: a
+    ``planner.params.<key>`` its ``Params`` lacks but another planner of the grid has
+    (r_ca for ``sampling`` beside ``paper``; a key no planner has stays, to be refused
+    with its name), and the ``global_path.*`` keys for a planner that searches the world's
+    future (the oracle plans on the world itself: compose.run.survey_run.build_planner).
+    Such cells run once, so ``--set planner.name=paper,sampling
+    --set planner.params.critical_radius=3,auto`` is one sweep of three planner variants."""
+    names = {c.get("planner.name", base.planner.name) for c in grid.cells()}
+    known = set().union(*(_params_of(n) for n in names))
+    name = cell.get("planner.name", base.planner.name)
+    fields = _params_of(name)
+    solvable = Capability.SOLVABLE in capabilities_of(find_planner(name))
+    out = dict(cell)
+    for key in cell:
+        param = key.split(".", 2)[2] if key.startswith("planner.params.") else None
+        if ((param is not None and param in known and param not in fields)
+                or (solvable and key.startswith("global_path."))):
+            out[key] = NOT_APPLICABLE
+    return out
+
+
+def overrides_of(cell: dict[str, Any]) -> dict[str, Any]:
+    """The cell's keys that apply (the rest keep the base scenario's value)."""
+    return {k: v for k, v in cell.items() if v != NOT_APPLICABLE}
+
+
 def tasks_of(base: Scenario, grid: Grid, trials: int) -> list[SweepTask]:
-    """Every (cell, trial), checked against the scenario before any episode runs."""
+    """Every (cell, trial), checked against the scenario before any episode runs; a cell
+    that differs from an earlier one only in keys its planner does not use is left out."""
     tasks: list[SweepTask] = []
-    for cell in grid.cells():
+    seen: set[tuple[tuple[str, str], ...]] = set()
+    for each in grid.cells():
+        cell = applicable(base, each, grid)
+        if (ident := tuple((k, str(v)) for k, v in cell.items())) in seen:
+            continue
+        seen.add(ident)
         # fail fast on a bad key or value, a bad planner name or params, naming it
-        scenario = with_overrides(base, cell)
+        scenario = with_overrides(base, overrides_of(cell))
         make_planner(scenario, privileged=True)
         for trial in range(trials):
             tasks.append(SweepTask(len(tasks), tuple(cell.items()), trial, base.seed + trial))
@@ -116,7 +160,8 @@ def episode_row(job: tuple[Scenario, SweepTask, float | None]
              ) -> tuple[SweepTask, dict[str, Any]]:
     base, task, layout = job
     placed = random_layout(base, task.seed, layout) if layout is not None else {}
-    scenario = with_overrides(base, {**dict(task.cell), **placed, "seed": task.seed})
+    scenario = with_overrides(base, {**overrides_of(dict(task.cell)), **placed,
+                                     "seed": task.seed})
     r = run_episode(scenario)
     row: dict[str, Any] = {"outcome": r.outcome, "time": round(r.time, 6),
                            "path_length": round(r.path_length, 6),
@@ -191,15 +236,14 @@ def run_sweep(base: Scenario, grid: Grid, trials: int, out: Path, workers: int,
             path.unlink(missing_ok=True)
     todo = [t for t in tasks if t.key() not in done]
     head = ["seed", "trial", *grid.keys]
-    tracked = any(with_overrides(base, cell).sensor.perception == "tracker"
-                  for cell in grid.cells())
-    oracle = any(Capability.SOLVABLE
-                 in capabilities_of(find_planner(with_overrides(base, cell).planner.name))
-                 for cell in grid.cells())
-    links = link_columns(with_overrides(base, cell) for cell in grid.cells())
-    terrain = any(not with_overrides(base, cell).terrain.empty for cell in grid.cells())
-    mapped = any(mapping_on(c.uav.mode, c.mapping.enabled)
-                 for c in (with_overrides(base, cell) for cell in grid.cells()))
+    variants = [with_overrides(base, overrides_of(dict(t.cell))) for t in tasks
+                if t.trial == 0]
+    tracked = any(c.sensor.perception == "tracker" for c in variants)
+    oracle = any(Capability.SOLVABLE in capabilities_of(find_planner(c.planner.name))
+                 for c in variants)
+    links = link_columns(variants)
+    terrain = any(not c.terrain.empty for c in variants)
+    mapped = any(mapping_on(c.uav.mode, c.mapping.enabled) for c in variants)
     columns = [*head, *RESULT_COLUMNS, *(TRACKING_COLUMNS if tracked else []),
                *(MAPPING_COLUMNS if mapped else []),
                *([SOLVABLE_COLUMN] if oracle else []), *([TERRAIN_COLUMN] if terrain else []),

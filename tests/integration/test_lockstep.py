@@ -6,14 +6,21 @@ world_sim, uav_observer and ugv_planner as OS processes and collects the episode
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
+from mcap.reader import make_reader
 
+from compose.record.foxglove_grid import GRID_TOPIC, read_grid
 from compose.run.inprocess import run_episode
 from compose.run.launcher import UpResult, up
+from protocol.codec import decode
+from protocol.keys import RunKeys
+from protocol.maps import OccupancyMap, unpack_cells
 from protocol.messages import PlanState, WorldTruth
 from protocol.scenario import Scenario, load_scenario, with_overrides
 
@@ -32,6 +39,17 @@ def trajectory(truths: list[WorldTruth]) -> list[tuple[Any, ...]]:
 def decisions(plans: list[PlanState]) -> list[tuple[Any, ...]]:
     return [(p.tick, p.case, p.most_critical_obstacle, tuple(p.intermediate_target))
             for p in plans]
+
+
+def recorded_maps(path: Path, key: str) -> tuple[list[OccupancyMap], list[Any]]:
+    """The raw ``uav/map`` messages of a recording and its ``/uav/map`` grids' cells."""
+    with path.open("rb") as f:
+        raw = [decode(m.data, OccupancyMap)
+               for _, _, m in make_reader(f).iter_messages(topics=[key])]
+    with path.open("rb") as f:
+        grids = [read_grid(m.data)
+                 for _, _, m in make_reader(f).iter_messages(topics=[GRID_TOPIC])]
+    return raw, grids
 
 
 def launch(scenario: Scenario, run: str, tmp_path: Path,
@@ -144,12 +162,23 @@ def test_lockstep_equals_in_process_on_the_drones_map(
     assert twin.recording.maps
     assert twin.recording.densities
 
-    result = launch(scenario, run_name, tmp_path, show_logs)
+    show_logs(tmp_path)
+    mcap = tmp_path / "run.mcap"
+    result = up(scenario, run_name, record=str(mcap), status=None, log_dir=tmp_path,
+                start_timeout=60.0)
 
     assert result.outcome == twin.outcome
     assert trajectory(result.collector.truths) == trajectory(twin.recording.truths)
     frames = twin.ticks
     assert decisions(result.collector.plans[:frames]) == decisions(twin.recording.plans)
+    raw, grids = recorded_maps(mcap, RunKeys(run_name).uav_map)
+    assert len(grids) == len(raw) >= len(twin.recording.maps)  # every map drawn as a grid
+    for m, (occupied, known) in zip(raw, grids, strict=True):
+        assert np.array_equal(occupied, unpack_cells(m.occupied, m.shape))
+        assert np.array_equal(known, unpack_cells(m.known, m.shape))
+    unstamped = [dataclasses.replace(m, stamp_ns=0) for m in raw]  # stamps are wall clock
+    assert unstamped[:len(twin.recording.maps)] == [
+        dataclasses.replace(m, stamp_ns=0) for m in twin.recording.maps]
     chosen = [(p.critical_radius, p.density) for p in twin.recording.plans]
     assert [(p.critical_radius, p.density)
             for p in result.collector.plans[:frames]] == chosen

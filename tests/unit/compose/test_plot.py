@@ -108,7 +108,7 @@ def test_plot_episode_without_collision_has_no_cross(tmp_path: Path,
     labels = legend_labels(fig)
     assert "collision" not in labels
     assert {"UGV (per frame)", "waypoints", "start"} <= labels
-    assert fig.axes[0].get_title() == scenario.name
+    assert fig.axes[0].get_title() == f"{scenario.name}\nr_ca 3 m"  # the plans' r_ca
 
 
 def test_the_picture_has_time_colours_and_the_closest_approach(
@@ -148,3 +148,21 @@ def test_the_legend_lists_the_footprint_only_when_it_is_in_the_picture() -> None
     fig = episode_figure(narrow, result.recording.truths)
     assert _footprint_entries(fig) == ["UAV footprint at closest approach"]
     plt.close(fig)
+
+
+def test_a_survey_episode_draws_the_drones_map_and_its_global_path(
+        tmp_path: Path, kept_figures: list[Figure]) -> None:
+    scenario = with_overrides(load_scenario(PAPER.parent / "terrain-random.toml"),
+                              {"obstacles.count": 1})
+    rec = recorded(scenario).recording
+    assert rec is not None and rec.maps
+    plot_episode(tmp_path / "map.png", scenario, rec.truths, rec.events, rec.plans,
+                 maps=rec.maps)
+    fig, = kept_figures
+    labels = legend_labels(fig)
+    assert f"drone's map (occupied, v{rec.maps[-1].version})" in labels
+    assert {"terrain", "global path"} <= labels
+    # the drone's occupied cells as one image over the map, at the map's extent
+    image, = fig.axes[0].get_images()
+    assert image.get_extent() == [0.0, scenario.map.width, 0.0, scenario.map.height]
+    assert image.get_array().shape[:2] == rec.maps[-1].shape[::-1]

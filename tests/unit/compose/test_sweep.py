@@ -301,3 +301,24 @@ def test_paper_success_ratio_is_ahead_of_straight_in_every_cell(paper: Scenario,
 def test_parse_range_keeps_dashed_words_as_values() -> None:
     assert parse_range("a-b") == ["a-b"]
     assert parse_range("1e-3") == [0.001]
+
+
+def test_a_key_a_cells_planner_lacks_is_blank_and_that_cell_runs_once(paper: Scenario) -> None:
+    grid = Grid((("planner.name", ("paper", "sampling", "oracle")),
+                 ("global_path.map", ("true", "drone")),
+                 ("planner.params.critical_radius", (3.0, "auto"))))
+    surveyed = with_overrides(paper, {"uav.mode": "survey", "global_path.enabled": True})
+    cells = [dict(t.cell) for t in tasks_of(surveyed, grid, 1)]
+    variants = [(c["planner.name"], c["global_path.map"], c["planner.params.critical_radius"])
+                for c in cells]
+    assert variants == [("paper", "true", 3.0), ("paper", "true", "auto"),
+                        ("paper", "drone", 3.0), ("paper", "drone", "auto"),
+                        ("sampling", "true", ""), ("sampling", "drone", ""),
+                        ("oracle", "", "")]  # the oracle plans on the world itself
+
+
+def test_a_params_key_no_planner_of_the_grid_has_is_still_refused(paper: Scenario) -> None:
+    grid = Grid((("planner.name", ("paper", "sampling")),
+                 ("planner.params.critcal_radius", (3.0,))))
+    with pytest.raises(ScenarioError, match=r"planner\.params\.critcal_radius"):
+        tasks_of(paper, grid, 1)
