@@ -4,19 +4,29 @@ The paper's pipeline: the UAV maps, the global path is planned on its map, and t
 planner travels between the extracted waypoints (Introduction). :class:`DroneMapPlanner`
 wraps the scenario's local planner:
 
-1. Until a map covering ``MIN_COVERAGE`` of the grid has arrived it holds the UGV still
-   (``PlanState.stopped``): planning on a first glimpse would send it into terrain the
-   drone has not looked at yet.
+1. Until a map covering ``MIN_COVERAGE`` of the grid has arrived it keeps the UGV at its
+   start: planning on a first glimpse would send it into terrain the drone has not looked
+   at yet. It keeps station with the scenario's local planner aimed at the start (never
+   "at the goal", so a planner that weighs standing still against moving, as
+   ``sampling`` does, still steps out of a walker's way and comes back); the paper's
+   planner, whose cases judge the robot's own path, stands still there.
 2. ``drone_terrain``: the cells believed occupied become terrain, each cell's square grown
    by half a cell (a terrain edge can lie that far beyond the squares of the cells whose
-   centres it covers). **Unknown cells count as free**: after the survey they are a few
-   border cells the footprint missed, and counting them occupied would wall in starts
-   and goals near the border; the local planner still avoids what the map shows.
+   centres it covers).
 3. The global path (:func:`~ugv_planner.global_path.global_waypoints`) from the UGV's
    position through the scenario's waypoints not reached yet, at the clearance
    ``ugv.radius + global_path.margin``, or, if that finds none, with ``NARROW_CLEARANCE``
-   of the margin (the growth of step 2 already keeps part of it); the local planner is
-   built on it (and told the map if it declares ``Capability.TERRAIN``).
+   of the margin (the growth of step 2 already keeps part of it). **Unknown cells count
+   as occupied** first: the first path comes when most of the grid is known, and the
+   rest may lie where the UGV starts (an item beside the start the drone had not looked
+   at yet was driven into), so the path keeps to what the drone has seen, except within
+   ``KEEP_CLEAR`` cells of the UGV and of each goal, which must stay reachable. If that
+   finds no path, the first plan waits for more of the map until ``UNKNOWN_FREE_COVERAGE``
+   of it is known; then, and on a replan, unknown cells count as free (after the survey
+   they are a few border cells the footprint missed, and as occupied they could wall in
+   a goal). The
+   local planner is told the map the path was planned on if it declares
+   ``Capability.TERRAIN``.
 4. On each new map version it replans when the new map blocks a remaining leg of the
    current path (the leg from the UGV to its current waypoint included), or when the new
    path is shorter than the remaining one by more than ``REPLAN_GAIN``. A replan hands the
@@ -48,22 +58,41 @@ from ugv_planner.global_path import global_waypoints, inflated_terrain
 from ugv_planner.planner import Capability
 from ugv_planner.registry import capabilities_of, make_planner
 
-__all__ = ["MIN_COVERAGE", "REPLAN_GAIN", "DroneMapPlanner", "drone_terrain"]
+__all__ = ["KEEP_CLEAR", "MIN_COVERAGE", "REPLAN_GAIN", "UNKNOWN_FREE_COVERAGE",
+           "DroneMapPlanner", "drone_terrain"]
 
 Point = tuple[float, float]
 MIN_COVERAGE = 0.9
 """Share of the grid's cells the drone must have seen before the first path is planned."""
 REPLAN_GAIN = 0.1
 """Replan on a free path when the new one is shorter than the remaining one by this share."""
+UNKNOWN_FREE_COVERAGE = 0.98
+"""The first path counts unknown cells as free only once this share of the grid is known
+(step 3); before, with no path through seen cells, the UGV keeps waiting."""
+KEEP_CLEAR = 3
+"""Unknown cells within the clearance plus this many cells of the UGV and of each goal
+count as free (step 3)."""
 NARROW_CLEARANCE = 1.0 / 3.0
 """Share of ``global_path.margin`` kept when the full margin finds no path on the drone's
 map: the cells' half-cell growth (step 2) can close a gap the true map leaves open."""
 
 
-def drone_terrain(m: OccupancyMap, width: float, height: float) -> TerrainMap:
-    """The cells believed occupied as polygon items (step 2 of the module docstring)."""
+def drone_terrain(m: OccupancyMap, width: float, height: float,
+                  keep_clear: tuple[Point, ...] | None = None, clear_radius: float = 0.0
+                  ) -> TerrainMap:
+    """The cells believed occupied as polygon items (step 2 of the module docstring);
+    with ``keep_clear`` the unknown cells too, except those whose centre lies within
+    ``clear_radius`` (m) of one of its points (step 3)."""
     occupied = unpack_cells(m.occupied, m.shape)
     r, (x0, y0) = m.resolution, m.origin
+    if keep_clear is not None:
+        unknown = ~unpack_cells(m.known, m.shape)
+        i, j = np.nonzero(unknown)
+        centres = np.column_stack((x0 + (i + 0.5) * r, y0 + (j + 0.5) * r))
+        for p in keep_clear:
+            near = np.hypot(centres[:, 0] - p[0], centres[:, 1] - p[1]) <= clear_radius
+            unknown[i[near], j[near]] = False
+        occupied = occupied | unknown
     squares = [box(x0 + i * r, y0 + j * r, x0 + (i + 1) * r, y0 + (j + 1) * r)
                for i, j in zip(*np.nonzero(occupied), strict=True)]
     if not squares:
@@ -95,6 +124,8 @@ class DroneMapPlanner:
         self._privileged = privileged
         self._clearance = scenario.ugv.radius + scenario.global_path.margin
         self._inner: Any = None
+        self._station: Any = None
+        """The planner keeping the UGV at its start until the first path (step 1)."""
         self._path: tuple[Point, ...] = ()
         self._index = 0
         self._goals_done = 0
@@ -137,10 +168,20 @@ class DroneMapPlanner:
             self._consider(self._pending, here)
             self._pending = None
         if self._inner is None:
-            return VelocityCommand(tick=tick, t=t, vx=0.0, vy=0.0), PlanState.stopped(tick, t)
+            if self._station is None:
+                self._station = self._station_keeper(here)
+            held: tuple[VelocityCommand, PlanState] = self._station.plan(tracks, ugv, tick, t)
+            return held
         command, plan = self._inner.plan(tracks, ugv, tick, t)
         self._index = plan.waypoint_index
         return command, plan
+
+    def _station_keeper(self, here: Point) -> Any:
+        """The local planner aimed at ``here`` with a goal tolerance it never meets."""
+        s = self._scenario
+        ugv = dataclasses.replace(s.ugv, goal_tolerance=-1.0)
+        return make_planner(dataclasses.replace(s, waypoints=(here,), ugv=ugv),
+                            self._privileged)
 
     def _count_goals(self, here: Point) -> None:
         goals = self._scenario.waypoints
@@ -155,9 +196,18 @@ class DroneMapPlanner:
             return
         self._version = m.version
         s = self._scenario
-        terrain = drone_terrain(m, s.map.width, s.map.height)
+        goals = tuple(s.waypoints[self._goals_done:])
+        seen_only = drone_terrain(m, s.map.width, s.map.height, (here, *goals),
+                                  self._clearance + KEEP_CLEAR * m.resolution)
+        terrain = seen_only
         try:
-            new, clearance = self._global_path(terrain, here)
+            try:
+                new, clearance = self._global_path(seen_only, here)
+            except NoGlobalPath:
+                if self._inner is None and coverage(m) < UNKNOWN_FREE_COVERAGE:
+                    return  # wait for the drone to look where the way out lies
+                terrain = drone_terrain(m, s.map.width, s.map.height)
+                new, clearance = self._global_path(terrain, here)
         except NoGlobalPath:
             if self._inner is None:
                 raise

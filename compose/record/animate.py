@@ -21,8 +21,8 @@ from matplotlib.artist import Artist  # noqa: E402
 from matplotlib.patches import Circle, Polygon, Rectangle  # noqa: E402
 
 from compose.record.terrain_layer import draw_static  # noqa: E402
-from protocol.maps import OccupancyMap  # noqa: E402
 from protocol.errors import CosimError  # noqa: E402
+from protocol.maps import OccupancyMap  # noqa: E402
 from protocol.messages import PlanState, WorldTruth  # noqa: E402
 from protocol.scenario import Scenario  # noqa: E402
 from uav_observer import make_sensor  # noqa: E402

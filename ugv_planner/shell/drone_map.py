@@ -5,7 +5,8 @@ the planner plans a beat's frame only once that frame's map and density are here
 it sees them at the same frame as the in-process runner does. That is a pure wait, as
 for the tracks: no wall-clock bound decides it; it gives up (plans without them, logged
 and counted) only when the observer that publishes them is gone (its liveliness token
-dropped). In realtime it hands the planner whatever arrived by then. A sample that does not decode is counted and logged, never fatal.
+dropped). In realtime it hands the planner whatever arrived by then. A sample that does
+not decode is counted and logged, never fatal.
 """
 
 from __future__ import annotations

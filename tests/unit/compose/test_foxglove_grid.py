@@ -37,7 +37,8 @@ def test_a_grid_holds_the_cells_as_the_map_indexes_them() -> None:
 def test_a_recording_of_a_survey_carries_each_map_as_a_grid(tmp_path: Path) -> None:
     shipped = load_scenario(ROOT / "compose" / "scenarios" / "terrain-random.toml")
     result = run_episode(with_overrides(shipped, {"obstacles.count": 1}), record=True)
-    assert result.recording is not None and result.recording.maps
+    assert result.recording is not None
+    assert result.recording.maps
     out = tmp_path / "run.mcap"
     rec = McapRecorder(out, KEYS)
     for m in result.recording.maps:

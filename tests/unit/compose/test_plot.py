@@ -155,7 +155,8 @@ def test_a_survey_episode_draws_the_drones_map_and_its_global_path(
     scenario = with_overrides(load_scenario(PAPER.parent / "terrain-random.toml"),
                               {"obstacles.count": 1})
     rec = recorded(scenario).recording
-    assert rec is not None and rec.maps
+    assert rec is not None
+    assert rec.maps
     plot_episode(tmp_path / "map.png", scenario, rec.truths, rec.events, rec.plans,
                  maps=rec.maps)
     fig, = kept_figures

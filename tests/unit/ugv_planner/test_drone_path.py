@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -45,14 +46,14 @@ def _plan(planner: DroneMapPlanner, x: float = 1.0, y: float = 5.0, tick: int = 
 def test_it_holds_the_ugv_until_a_map_covers_the_grid() -> None:
     planner = DroneMapPlanner(SCENARIO)
     command, plan = _plan(planner)
-    assert (command.vx, command.vy, plan.case) == (0.0, 0.0, -1)
+    assert (command.vx, command.vy, planner.path) == (0.0, 0.0, ())  # station at the start
     half = np.zeros(SHAPE, bool)
     half[:20] = True  # half the grid seen: not enough
     planner.see_map(_map(1, np.zeros(SHAPE, bool), half))
-    assert _plan(planner)[1].case == -1
+    command, plan = _plan(planner)
+    assert (command.vx, command.vy, planner.path) == (0.0, 0.0, ())
     planner.see_map(_map(2, np.zeros(SHAPE, bool)))
     command, plan = _plan(planner)
-    assert plan.case != -1
     assert command.vx > 0.0  # straight for the goal on an empty map
     assert planner.path == ((9.0, 5.0),)
 
@@ -137,3 +138,16 @@ def test_a_replan_keeps_the_paper_planners_obstacle_memory() -> None:
     assert planner._inner is inner  # the same local planner, on the new waypoints
     assert len(inner.state.memory[7]) == 2
     assert inner.state.waypoint_index == 0
+
+
+def test_waiting_for_the_map_sampling_steps_out_of_a_walkers_way() -> None:
+    scenario = with_overrides(SCENARIO, {"planner.name": "sampling"})
+    planner = DroneMapPlanner(scenario)
+    quiet = _plan(planner)[0]
+    assert (quiet.vx, quiet.vy) == (0.0, 0.0)  # nothing near: it stays at the start
+    # a walker 1 m away heading straight at the waiting UGV
+    walker = TrackList(tick=1, t=0.1, stamp_ns=0, source_tick=1, source_t=0.1, tracks=(
+        Track(3, 2.0, 5.0, -1.5, 0.0, (0.0,) * 16, 0.25, TrackStatus.CONFIRMED),))
+    command, _ = planner.plan(walker, VehicleState(x=1.0, y=5.0), 1, 0.1)
+    assert math.hypot(command.vx, command.vy) > 0.5
+    assert planner.path == ()  # still no global path: it only dodged
