@@ -5,8 +5,19 @@ construction" and chooses the critical radius r_ca for it (Fig. 5 is success aga
 density for each r_ca). The drone estimates it from what it tracks: in each frame of a
 window, the confirmed tracks inside its footprint over the free (non-terrain) area the
 footprint covers. The estimate is the ratio of the window's sums (a ratio of means, so
-frames that see more area weigh more); its standard error treats the frames as
-``independent_every`` frames apart, because consecutive frames see the same obstacles.
+frames that see more area weigh more). Its standard error has two parts:
+
+- the frames' scatter, treating them as ``independent_every`` frames apart, because
+  consecutive frames see the same obstacles;
+- where the footprint sees only a share p of the map's free area (the 20 m maps: about
+  half), the spread of how many of the map's obstacles happen to be in view. With the
+  obstacles spread over the free area, the count in view is binomial, n p (1 - p), so
+  the estimate of the map's density D = n / A_map varies by D (1 - p) / A_view; the
+  window counts as one such draw, since walkers cross a footprint in about the window's
+  length. On the paper's map the footprint sees it all (p = 1) and this part vanishes.
+  Without this part the stated error said how noisy the count in the window is, not how
+  far the footprint's density is from the map's (on the 20 m maps the estimate missed the
+  map's density by up to six times the error it stated).
 """
 
 from __future__ import annotations
@@ -28,9 +39,12 @@ class Density:
 
 
 def estimate_density(counts: Sequence[int], free_areas: Sequence[float],
-                     independent_every: int = 10) -> Density:
+                     independent_every: int = 10, map_free_area: float = math.inf
+                     ) -> Density:
     """Density over a window: ``counts[k]`` confirmed tracks in frame k's footprint,
-    ``free_areas[k]`` its free area (m²). NaN with no area seen."""
+    ``free_areas[k]`` its free area (m²); ``map_free_area`` (m²) the map's free area the
+    estimate stands for (the sampling part of the error, module docstring; infinite
+    leaves it out). NaN with no area seen."""
     if len(counts) != len(free_areas):
         raise ValueError(f"{len(counts)} counts for {len(free_areas)} areas")
     if independent_every < 1:
@@ -45,4 +59,8 @@ def estimate_density(counts: Sequence[int], free_areas: Sequence[float],
         return Density(value, math.nan, len(counts))
     mean = math.fsum(per_frame) / len(per_frame)
     variance = math.fsum((d - mean) ** 2 for d in per_frame) / (len(per_frame) - 1)
-    return Density(value, math.sqrt(variance / samples), len(counts))
+    view = area / len(per_frame)
+    share = min(1.0, view / map_free_area) if map_free_area > 0.0 else 1.0
+    # Var(D) = D (1 - p) / A_view: the binomial count in view, one draw per window
+    sampling = value * (1.0 - share) / view
+    return Density(value, math.sqrt(variance / samples + sampling), len(counts))

@@ -7,7 +7,8 @@ misses and false reports drawn from ``default_rng([seed, MAP_STREAM])``), and th
 confirmed tracks inside the footprint are counted over the free area it covered: the
 cells seen there and believed free (the drone does not know the truth, so it cannot
 use the true free area). The density (:mod:`density`) is over the last
-``mapping.density_window`` seconds of sensor frames.
+``mapping.density_window`` seconds of sensor frames, and its error counts the share of
+the map's (believed) free area the footprint covers.
 
 The true terrain enters only as :func:`true_cells`, what a perfect detector would
 report: the detector model then adds its errors, exactly as the sensor model reads the
@@ -150,7 +151,9 @@ class Surveyor:
     def _density(self, tick: int, t: float) -> DensityEstimate:
         counts = [c for c, _ in self._window]
         areas = [a for _, a in self._window]
-        d = estimate_density(counts, areas, max(1, round(self._scenario.sensor.rate)))
+        # the map's free area as the drone believes it (cells it has not seen count free)
+        free = float((~self._belief.occupied()).sum()) * self._scenario.mapping.resolution**2
+        d = estimate_density(counts, areas, max(1, round(self._scenario.sensor.rate)), free)
         known = math.isfinite(d.value) and math.isfinite(d.error)
         return DensityEstimate(tick=tick, t=t, stamp_ns=0, value=d.value if known else -1.0,
                                error=d.error if known else -1.0, frames=d.frames)

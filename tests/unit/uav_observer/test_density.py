@@ -38,3 +38,13 @@ def test_nothing_seen_is_nan_not_zero() -> None:
     assert math.isnan(d.value)
     with pytest.raises(ValueError, match="counts"):
         estimate_density([1], [1.0, 2.0])
+
+
+def test_a_footprint_seeing_part_of_the_map_states_the_sampling_error() -> None:
+    counts, areas = [3] * 20, [100.0] * 20
+    whole = estimate_density(counts, areas, independent_every=1, map_free_area=100.0)
+    half = estimate_density(counts, areas, independent_every=1, map_free_area=200.0)
+    assert whole.error == 0.0  # every frame the same, and the footprint sees the whole map
+    # D (1 - p) / A_view = 0.03 * 0.5 / 100
+    assert math.isclose(half.error, math.sqrt(0.03 * 0.5 / 100.0))
+    assert half.value == whole.value == 0.03
