@@ -99,10 +99,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("out", type=Path)
     p.add_argument("--trials", type=int, default=50, help="paper-map trials per count")
     p.add_argument("--layouts", type=int, default=5, help="terrain-random seeds")
+    p.add_argument("--only", choices=["maps", "auto"],
+                   help="write only maps.csv or only auto.csv (default: both)")
     args = p.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
-    _write(args.out / "maps.csv", map_rows(args.layouts))
-    _write(args.out / "auto.csv", auto_rows(args.trials))
+    if args.only != "auto":
+        _write(args.out / "maps.csv", map_rows(args.layouts))
+    if args.only != "maps":
+        _write(args.out / "auto.csv", auto_rows(args.trials))
     return 0
 
 
