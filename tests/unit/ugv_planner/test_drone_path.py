@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import dataclasses
+import math
+
 import numpy as np
 import pytest
 from shapely.geometry import LineString, box
 
 from protocol.errors import ScenarioError
 from protocol.maps import DensityEstimate, OccupancyMap, pack_cells
-from protocol.messages import TrackList, VehicleState
+from protocol.messages import Track, TrackList, TrackStatus, VehicleState
 from protocol.scenario import Scenario, with_overrides
 from ugv_planner.drone_path import DroneMapPlanner, drone_terrain
 from ugv_planner.registry import make_planner
@@ -43,14 +46,14 @@ def _plan(planner: DroneMapPlanner, x: float = 1.0, y: float = 5.0, tick: int = 
 def test_it_holds_the_ugv_until_a_map_covers_the_grid() -> None:
     planner = DroneMapPlanner(SCENARIO)
     command, plan = _plan(planner)
-    assert (command.vx, command.vy, plan.case) == (0.0, 0.0, -1)
+    assert (command.vx, command.vy, planner.path) == (0.0, 0.0, ())  # station at the start
     half = np.zeros(SHAPE, bool)
     half[:20] = True  # half the grid seen: not enough
     planner.see_map(_map(1, np.zeros(SHAPE, bool), half))
-    assert _plan(planner)[1].case == -1
+    command, plan = _plan(planner)
+    assert (command.vx, command.vy, planner.path) == (0.0, 0.0, ())
     planner.see_map(_map(2, np.zeros(SHAPE, bool)))
     command, plan = _plan(planner)
-    assert plan.case != -1
     assert command.vx > 0.0  # straight for the goal on an empty map
     assert planner.path == ((9.0, 5.0),)
 
@@ -116,3 +119,35 @@ def test_auto_radius_without_a_density_is_one_line_naming_the_key() -> None:
         make_planner(with_overrides(AUTO, {"mapping.enabled": False}))
     with pytest.raises(ScenarioError, match=r"critical_radius: expected a number or 'auto'"):
         make_planner(with_overrides(AUTO, {"planner.params.critical_radius": "fast"}))
+
+
+def test_a_replan_keeps_the_paper_planners_obstacle_memory() -> None:
+    scenario = with_overrides(SCENARIO, {"planner.name": "paper"})
+    planner = DroneMapPlanner(scenario)
+    planner.see_map(_map(1, np.zeros(SHAPE, bool)))
+    _plan(planner)
+    inner = planner._inner
+    walker = TrackList(tick=1, t=0.1, stamp_ns=0, source_tick=1, source_t=0.1, tracks=(
+        Track(7, 4.0, 5.0, 0.0, 0.0, (0.0,) * 16, 0.25, TrackStatus.CONFIRMED),))
+    planner.plan(walker, VehicleState(x=1.5, y=5.0), 1, 0.1)
+    assert 7 in inner.state.memory
+    planner.see_map(_map(2, _wall(6.0, 3.0, 7.0)))
+    later = dataclasses.replace(walker, tick=2, t=0.2, source_tick=2, source_t=0.2)
+    planner.plan(later, VehicleState(x=2.0, y=5.0), 2, 0.2)
+    assert planner.replans == 2
+    assert planner._inner is inner  # the same local planner, on the new waypoints
+    assert len(inner.state.memory[7]) == 2
+    assert inner.state.waypoint_index == 0
+
+
+def test_waiting_for_the_map_sampling_steps_out_of_a_walkers_way() -> None:
+    scenario = with_overrides(SCENARIO, {"planner.name": "sampling"})
+    planner = DroneMapPlanner(scenario)
+    quiet = _plan(planner)[0]
+    assert (quiet.vx, quiet.vy) == (0.0, 0.0)  # nothing near: it stays at the start
+    # a walker 1 m away heading straight at the waiting UGV
+    walker = TrackList(tick=1, t=0.1, stamp_ns=0, source_tick=1, source_t=0.1, tracks=(
+        Track(3, 2.0, 5.0, -1.5, 0.0, (0.0,) * 16, 0.25, TrackStatus.CONFIRMED),))
+    command, _ = planner.plan(walker, VehicleState(x=1.0, y=5.0), 1, 0.1)
+    assert math.hypot(command.vx, command.vy) > 0.5
+    assert planner.path == ()  # still no global path: it only dodged
