@@ -9,8 +9,10 @@ pairs and, among those, the least total cost ``d2 + ln det S_i`` (the negative
 log-likelihood up to a constant, so a wide tentative track does not win a detection from a
 tight confirmed one just because its d2 is smaller), solved with
 ``scipy.optimize.linear_sum_assignment``. Large problems are cut into the connected
-components of the gate graph (pairs found with a k-d tree) and solved one by one, which
-gives the same assignment.
+components of the gate graph and solved one by one, which gives the same assignment; when
+no track and no detection is in two gated pairs (most frames), the pairs are the
+assignment and no solver runs. Large problems gate only the pairs within a band of each
+track on both axes, which the gate implies, instead of trying every pair.
 """
 
 from __future__ import annotations
@@ -38,6 +40,7 @@ __all__ = [
     "GlobalNearestNeighbour",
     "assign_gated",
     "gate_pairs",
+    "band_pairs",
     "nearby_pairs",
 ]
 
@@ -45,7 +48,10 @@ FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
 DENSE_LIMIT = 4096
-"""Up to this many track-detection pairs, gate all pairs and solve one dense problem."""
+"""Up to this many track-detection pairs, solve one dense problem; above, one per component."""
+
+_BAND_SLACK = 1e-6
+"""Relative margin on the pre-gate's band half-width, far above the rounding of d2."""
 
 _NOT_GATED = 1e9
 """Cost of a pair outside the gate in a dense problem: larger than any sum of real costs."""
@@ -68,6 +74,8 @@ class Association:
 
     def unassigned_detections(self) -> IntArray:
         """Indices of the detections that updated no track."""
+        if self.detection_index.size == self.n_detections:
+            return np.empty(0, dtype=np.int64)
         mask = np.ones(self.n_detections, dtype=np.bool_)
         mask[self.detection_index] = False
         return np.flatnonzero(mask)
@@ -107,52 +115,134 @@ def nearby_pairs(a: FloatArray, b: FloatArray, radius: float) -> tuple[IntArray,
 def gate_pairs(
     tracks: TrackSet, detections: Detections, model: MotionModel, gate: float
 ) -> GatedPairs:
-    """The pairs with ``d2 <= gate`` (see the module docstring)."""
+    """The pairs with ``d2 <= gate`` (see the module docstring), sorted by track index,
+    then detection index."""
     n_t, n_d = len(tracks), len(detections)
     if n_t == 0 or n_d == 0:
         return _empty_pairs()
-    predicted = tracks.x @ model.H.T
-    # S = H P H^T + R, a 2x2 per track: [[a, b], [b, c]]
-    S = model.H @ tracks.P @ model.H.T + model.R
+    if model.measures_position:
+        # H x and S = H P H^T + R, a 2x2 per track: [[a, b], [b, c]]
+        predicted, S = tracks.x[:, :2], tracks.P[:, :2, :2] + model.R
+    else:
+        predicted, S = tracks.x @ model.H.T, model.H @ tracks.P @ model.H.T + model.R
+    z = detections.positions
+    if n_t * n_d <= DENSE_LIMIT:
+        # every pair at once, (n_t, n_d) arrays; per-track values as (n_t, 1) columns
+        a, b, c = S[:, 0, :1], S[:, 0, 1:], S[:, 1, 1:]
+        det = a * c - b * b
+        # y = z_j - H x_i
+        y0 = z[:, 0] - predicted[:, :1]
+        y1 = z[:, 1] - predicted[:, 1:]
+        # d2 = y^T S^-1 y, S^-1 = [[c, -b], [-b, a]] / det
+        d2 = (c * y0**2 - 2.0 * b * y0 * y1 + a * y1**2) / det
+        inside = d2 <= gate
+        ti, dj = np.nonzero(inside)
+        d2 = d2[inside]
+        return GatedPairs(ti, dj, d2, d2 + np.log(det[ti, 0]))
     a, b, c = S[:, 0, 0], S[:, 0, 1], S[:, 1, 1]
     det = a * c - b * b
-    if n_t * n_d <= DENSE_LIMIT:
-        ti, dj = (index.ravel() for index in np.indices((n_t, n_d), dtype=np.int64))
-    else:
-        # d2 <= gate implies |y|^2 <= gate * lambda_max(S): a Euclidean pre-gate
-        lambda_max = (a + c) / 2.0 + np.hypot((a - c) / 2.0, b)
-        radius = math.sqrt(gate * float(lambda_max.max()))
-        ti, dj = nearby_pairs(predicted, detections.positions, radius)
-    y = detections.positions[dj] - predicted[ti]
-    # d2 = y^T S^-1 y, S^-1 = [[c, -b], [-b, a]] / det
+    # d2 <= gate implies |y|^2 <= gate * lambda_max(S): a pre-gate on each axis
+    lambda_max = (a + c) / 2.0 + np.hypot((a - c) / 2.0, b)
+    half_width = np.sqrt(gate * lambda_max) * (1.0 + _BAND_SLACK)
+    ti, dj = band_pairs(predicted, z, half_width)
+    y = z[dj] - predicted[ti]
     d2 = (c[ti] * y[:, 0] ** 2 - 2.0 * b[ti] * y[:, 0] * y[:, 1]
           + a[ti] * y[:, 1] ** 2) / det[ti]
     keep = d2 <= gate
-    ti, dj, d2 = ti[keep], dj[keep], d2[keep]
+    # by track, then detection, as every pair at once gives them
+    order = np.flatnonzero(keep)[np.lexsort((dj[keep], ti[keep]))]
+    ti, dj, d2 = ti[order], dj[order], d2[order]
     return GatedPairs(ti, dj, d2, d2 + np.log(det[ti]))
+
+
+def band_pairs(a: FloatArray, b: FloatArray, half_width: FloatArray
+               ) -> tuple[IntArray, IntArray]:
+    """All (i, j) with |a_i - b_j| <= half_width_i on both axes, i ascending: the points
+    b sorted by x, each a_i's x-band found by bisection, then cut to its y-band."""
+    by_x = np.argsort(b[:, 0], kind="stable")
+    xs = b[by_x, 0]
+    lo = np.searchsorted(xs, a[:, 0] - half_width, side="left")
+    count = np.searchsorted(xs, a[:, 0] + half_width, side="right") - lo
+    ti = np.repeat(np.arange(len(a), dtype=np.int64), count)
+    # the k-th pair of track i is band member lo_i + k: pair index less the run's start
+    first = np.cumsum(count) - count
+    dj = by_x[np.arange(ti.size) + np.repeat(lo - first, count)]
+    near = np.abs(b[dj, 1] - a[ti, 1]) <= half_width[ti]
+    return ti[near], dj[near]
+
+
+def _is_sorted_matching(ti: IntArray, dj: IntArray) -> bool:
+    """Whether the track indices rise strictly (each track in one pair, in order) and no
+    detection is in two pairs: then the pairs are the assignment (the only one with the
+    most pairs) and no solver is needed."""
+    if ti.size <= 64:  # small: Python beats numpy's per-call cost
+        tl = ti.tolist()
+        return (all(a < b for a, b in zip(tl, tl[1:], strict=False))
+                and len(set(dj.tolist())) == dj.size)
+    return bool((ti[1:] > ti[:-1]).all() and np.bincount(dj).max() <= 1)
 
 
 def _solve_dense(
     ti: IntArray, dj: IntArray, cost: FloatArray
 ) -> tuple[IntArray, IntArray]:
-    """Optimal assignment of the gated pairs of one problem, in local dense indices."""
-    rows_u, rows = np.unique(ti, return_inverse=True)
-    cols_u, cols = np.unique(dj, return_inverse=True)
-    matrix = np.full((rows_u.size, cols_u.size), _NOT_GATED)
-    matrix[rows, cols] = cost
+    """Optimal assignment of the gated pairs of one problem, in global indices."""
+    rows, cols = _solve(ti.tolist(), dj.tolist(), cost.tolist())
+    return np.array(rows, dtype=np.int64), np.array(cols, dtype=np.int64)
+
+
+def _solve(ti: list[int], dj: list[int], cost: list[float]) -> tuple[list[int], list[int]]:
+    """One problem: a matrix over its tracks and detections (each in index order), not
+    gated pairs at :data:`_NOT_GATED`, the optimal assignment less those pairs."""
+    tracks, detections = sorted(set(ti)), sorted(set(dj))
+    if len(tracks) == 1 or len(detections) == 1:
+        # one row (or column): the solver takes its least cost, unless two are equal
+        best = min(cost)
+        if cost.count(best) == 1:
+            k = cost.index(best)
+            return [ti[k]], [dj[k]]
+    row_of = {t: r for r, t in enumerate(tracks)}
+    col_of = {d: c for c, d in enumerate(detections)}
+    matrix = np.full((len(tracks), len(detections)), _NOT_GATED)
+    matrix[[row_of[t] for t in ti], [col_of[d] for d in dj]] = cost
     r, c = linear_sum_assignment(matrix)
-    ok = matrix[r, c] < _NOT_GATED
-    return rows_u[r[ok]], cols_u[c[ok]]
+    ok = (matrix[r, c] < _NOT_GATED).tolist()
+    return ([tracks[k] for k, keep in zip(r.tolist(), ok, strict=True) if keep],
+            [detections[k] for k, keep in zip(c.tolist(), ok, strict=True) if keep])
 
 
-def _local_index(component: IntArray, member: IntArray) -> tuple[IntArray, IntArray]:
-    """Index of each pair's ``member`` among its component's members, and member counts."""
-    # unique (component, member) keys come out sorted by component, then member
-    key = component * (int(member.max()) + 1) + member
-    unique_keys, inverse = np.unique(key, return_inverse=True)
-    owner = unique_keys // (int(member.max()) + 1)
-    first = np.searchsorted(owner, owner, side="left")
-    return (inverse - first[inverse]).astype(np.int64), np.bincount(owner)
+_UNION_FIND_LIMIT = 256
+"""Up to this many pairs in shared components, find them in Python; above, with scipy."""
+
+
+def _components(ti: IntArray, dj: IntArray, n_tracks: int) -> list[list[int]]:
+    """The pairs (positions in ``ti``, ``dj``) of each connected component of the gate
+    graph, each in pair order."""
+    if ti.size > _UNION_FIND_LIMIT:
+        n = n_tracks + int(dj.max()) + 1
+        graph = coo_matrix((np.ones(ti.size), (ti, n_tracks + dj)), shape=(n, n))
+        labels = connected_components(graph, directed=False)[1][ti].tolist()
+    else:
+        labels = _union_find(ti.tolist(), [n_tracks + j for j in dj.tolist()])
+    members: dict[int, list[int]] = {}
+    for k, label in enumerate(labels):
+        members.setdefault(label, []).append(k)
+    return list(members.values())
+
+
+def _union_find(a: list[int], b: list[int]) -> list[int]:
+    """A component label per edge (a[k], b[k]) of a graph on integer nodes."""
+    parent: dict[int, int] = {}
+
+    def root(node: int) -> int:
+        while (up := parent.setdefault(node, node)) != node:
+            parent[node] = node = parent.setdefault(up, up)
+        return node
+
+    for i, j in zip(a, b, strict=True):
+        ri, rj = root(i), root(j)
+        if ri != rj:
+            parent[ri] = rj
+    return [root(i) for i in a]
 
 
 def _solve_by_component(
@@ -160,37 +250,19 @@ def _solve_by_component(
 ) -> tuple[IntArray, IntArray]:
     """Split the gate graph into connected components and solve each."""
     ti, dj = pairs.track_index, pairs.detection_index
-    n = n_tracks + int(dj.max()) + 1
-    graph = coo_matrix((np.ones(ti.size), (ti, n_tracks + dj)), shape=(n, n))
-    _, labels = connected_components(graph, directed=False)
-    component = labels[ti].astype(np.int64)
-    lonely = np.bincount(component)[component] == 1
     # a component with one pair is one track and one detection: assign it directly
-    rows, cols = [ti[lonely]], [dj[lonely]]
-    order = np.flatnonzero(~lonely)
-    order = order[np.argsort(component[order], kind="stable")]
-    if order.size == 0:
-        return ti[lonely], dj[lonely]
-    comp, tt, dd, cost = component[order], ti[order], dj[order], pairs.cost[order]
-    local_row, n_rows = _local_index(comp, tt)
-    local_col, n_cols = _local_index(comp, dd)
-    starts = np.flatnonzero(np.r_[True, np.diff(comp) != 0])
-    ends = np.r_[starts[1:], comp.size]
-    for start, end in zip(starts.tolist(), ends.tolist(), strict=True):
-        c_id = comp[start]
-        matrix = np.full((n_rows[c_id], n_cols[c_id]), _NOT_GATED)
-        r_loc, c_loc = local_row[start:end], local_col[start:end]
-        matrix[r_loc, c_loc] = cost[start:end]
-        r, c = linear_sum_assignment(matrix)
-        ok = matrix[r, c] < _NOT_GATED
-        # back to global indices through any pair of this component with that local index
-        track_of = np.empty(n_rows[c_id], dtype=np.int64)
-        track_of[r_loc] = tt[start:end]
-        detection_of = np.empty(n_cols[c_id], dtype=np.int64)
-        detection_of[c_loc] = dd[start:end]
-        rows.append(track_of[r[ok]])
-        cols.append(detection_of[c[ok]])
-    return np.concatenate(rows), np.concatenate(cols)
+    lonely = (np.bincount(ti, minlength=n_tracks)[ti] == 1) & (np.bincount(dj)[dj] == 1)
+    shared = np.flatnonzero(~lonely)
+    if shared.size == 0:
+        return ti, dj
+    rows, cols = ti[lonely].tolist(), dj[lonely].tolist()
+    tt, dd, cost = ti[shared].tolist(), dj[shared].tolist(), pairs.cost[shared].tolist()
+    for members in _components(ti[shared], dj[shared], n_tracks):
+        r, c = _solve([tt[k] for k in members], [dd[k] for k in members],
+                      [cost[k] for k in members])
+        rows += r
+        cols += c
+    return np.array(rows, dtype=np.int64), np.array(cols, dtype=np.int64)
 
 
 def assign_gated(pairs: GatedPairs, n_tracks: int, n_detections: int) -> Association:
@@ -198,6 +270,8 @@ def assign_gated(pairs: GatedPairs, n_tracks: int, n_detections: int) -> Associa
     if pairs.track_index.size == 0:
         empty = np.empty(0, dtype=np.int64)
         return Association(empty, empty, n_tracks, n_detections)
+    if _is_sorted_matching(pairs.track_index, pairs.detection_index):
+        return Association(pairs.track_index, pairs.detection_index, n_tracks, n_detections)
     if n_tracks * n_detections <= DENSE_LIMIT:
         rows, cols = _solve_dense(pairs.track_index, pairs.detection_index, pairs.cost)
     else:

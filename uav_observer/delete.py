@@ -15,18 +15,23 @@ from uav_observer.tracks import TrackManagement, TrackSet
 
 __all__ = ["delete_tracks"]
 
+_TRACE_MARGIN = 1.0 - 1e-9
+"""How far below the variance bound a trace must be to skip the eigenvalues (rounding)."""
+
 
 def delete_tracks(tracks: TrackSet, management: TrackManagement) -> TrackSet:
     """The tracks kept."""
     if len(tracks) == 0:
         return tracks
-    lost = tracks.misses >= management.delete_misses
-    diverged = tracks.position_variance() > management.max_position_variance
+    doomed = tracks.misses >= management.delete_misses
+    # lambda_max <= trace: when every trace is clearly below the bound, none diverged
+    P = tracks.P
+    if not (P[:, 0, 0] + P[:, 1, 1]).max() < management.max_position_variance * _TRACE_MARGIN:
+        doomed |= tracks.position_variance() > management.max_position_variance
     frames_left = np.maximum(management.confirm_window - tracks.age, 0)
-    hopeless = ~tracks.confirmed & (
+    doomed |= ~tracks.confirmed & (
         management.window_hits(tracks.history) + frames_left < management.confirm_hits
     )
-    keep = ~(lost | diverged | hopeless)
-    if keep.all():
+    if not doomed.any():
         return tracks
-    return tracks.select(keep)
+    return tracks.select(~doomed)

@@ -55,11 +55,12 @@ class OnePointInitiator:
             return TrackSet.empty(model.dim)
         x = np.zeros((n, model.dim))
         x[:, :2] = detections.positions
-        P = np.broadcast_to(self.prior_covariance(model), (n, model.dim, model.dim)).copy()
+        P = np.repeat(self.prior_covariance(model)[None], n, axis=0)
+        # one hit, a history of one hit, one frame old: one read-only array for the three
         ones = np.ones(n, dtype=np.int64)
         return TrackSet(
             ids=np.arange(first_id, first_id + n, dtype=np.int64), x=x, P=P,
-            radius=detections.radii.copy(), hits=ones, history=ones.copy(),
-            misses=np.zeros(n, dtype=np.int64), age=ones.copy(),
-            confirmed=np.full(n, self.confirm_hits <= 1),
+            radius=detections.radii.copy(), hits=ones, history=ones,
+            misses=np.zeros(n, dtype=np.int64), age=ones,
+            confirmed=(np.ones if self.confirm_hits <= 1 else np.zeros)(n, dtype=np.bool_),
         )

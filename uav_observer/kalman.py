@@ -27,7 +27,7 @@ for any ``dim > 1``, so ``F`` comes from the 1-D ``kinematic_kf`` and ``H`` is w
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import numpy as np
@@ -63,6 +63,22 @@ class MotionModel:
     Q: FloatArray
     H: FloatArray
     R: FloatArray
+    measures_position: bool = field(init=False, repr=False)
+    """H = [I 0]: the stages read ``H x``, ``P H^T`` and ``H P H^T`` as slices, which are
+    the products' numbers exactly (a sum of one term and zeros), without their calls."""
+    R_diagonal: FloatArray | None = field(init=False, repr=False)
+    """diag(R) when R is diagonal (``K R`` is then ``K * diag(R)``, exactly), else None."""
+    identity: FloatArray = field(init=False, repr=False)
+    """I (d, d), for the update's I - K H."""
+
+    def __post_init__(self) -> None:
+        d = self.F.shape[0]
+        object.__setattr__(self, "identity", np.eye(d))
+        object.__setattr__(self, "measures_position",
+                           bool(np.array_equal(self.H, np.eye(2, d))))
+        diagonal = np.diag(self.R).copy()
+        object.__setattr__(self, "R_diagonal",
+                           diagonal if np.array_equal(self.R, np.diag(diagonal)) else None)
 
     @property
     def dim(self) -> int:

@@ -82,7 +82,10 @@ class Tracker:
         predicted = predict_tracks(state.tracks, model, self.bounds)
         association = self.associator(predicted, detections, model)
         updated = update_tracks(predicted, detections, association, model, self.management)
-        unused = detections.select(association.unassigned_detections())
-        initiated = self.initiator(unused, model, state.next_id)
-        kept = delete_tracks(updated.concat(initiated), self.management)
-        return TrackerState(kept, state.next_id + len(initiated), t, model)
+        next_id = state.next_id
+        unused = association.unassigned_detections()
+        if unused.size:  # no detection left, no track to initiate
+            initiated = self.initiator(detections.select(unused), model, next_id)
+            updated, next_id = updated.concat(initiated), next_id + len(initiated)
+        kept = delete_tracks(updated, self.management)
+        return TrackerState(kept, next_id, t, model)

@@ -46,8 +46,18 @@ class TrackSet:
     def __post_init__(self) -> None:
         if self.z.shape[0] != self.x.shape[0]:
             object.__setattr__(self, "z", np.array(self.x[:, :2], dtype=np.float64))
-        for name in self.__slots__:
-            getattr(self, name).setflags(write=False)
+        # spelled out and positional: a set is built several times a frame, and the
+        # keyword form of setflags costs twice as much
+        self.ids.setflags(False)
+        self.x.setflags(False)
+        self.P.setflags(False)
+        self.radius.setflags(False)
+        self.hits.setflags(False)
+        self.history.setflags(False)
+        self.misses.setflags(False)
+        self.age.setflags(False)
+        self.confirmed.setflags(False)
+        self.z.setflags(False)
 
     def __len__(self) -> int:
         return int(self.ids.shape[0])

@@ -20,23 +20,51 @@ __all__ = ["kalman_update", "update_tracks"]
 
 FloatArray = NDArray[np.float64]
 
+_COFACTOR_SIGN = np.array([[1.0, -1.0], [-1.0, 1.0]])
+
 
 def kalman_update(
     x: FloatArray, P: FloatArray, z: FloatArray, model: MotionModel
 ) -> tuple[FloatArray, FloatArray]:
     """Posterior of k tracks, ``x`` (k, d), ``P`` (k, d, d), given positions ``z`` (k, 2)."""
+    if not model.measures_position:
+        return _kalman_update_any_h(x, P, z, model)
+    R = model.R
+    # y = z - H x, with H = [I 0]
+    y = z - x[:, :2]
+    # P H^T and S = H P H^T + R
+    PHT = P[:, :, :2]
+    S = P[:, :2, :2] + R
+    K = PHT @ _inverse_2x2(S)
+    # x = x + K y
+    x_post = x + (K @ y[:, :, None])[:, :, 0]
+    I_KH = model.identity - K @ model.H
+    # K R, a scaling of K's columns when R is diagonal
+    KR = K @ R if model.R_diagonal is None else K * model.R_diagonal
+    # P = (I - K H) P (I - K H)^T + K R K^T   (Joseph form, as filterpy)
+    P_post = I_KH @ P @ I_KH.transpose(0, 2, 1) + KR @ K.transpose(0, 2, 1)
+    return x_post, P_post
+
+
+def _inverse_2x2(S: FloatArray) -> FloatArray:
+    """S^-1 of each 2x2 [[a, b], [b', c]]: [[c, -b], [-b', a]] / (a c - b b')."""
+    det = S[:, 0, 0] * S[:, 1, 1] - S[:, 0, 1] * S[:, 1, 0]
+    # the reversed transpose [[c, b], [b', a]], signs flipped off the diagonal
+    return S[:, ::-1, ::-1].transpose(0, 2, 1) * _COFACTOR_SIGN / det[:, None, None]
+
+
+def _kalman_update_any_h(
+    x: FloatArray, P: FloatArray, z: FloatArray, model: MotionModel
+) -> tuple[FloatArray, FloatArray]:
+    """:func:`kalman_update` for a measurement matrix H that is not [I 0]."""
     H, R = model.H, model.R
     # y = z - H x
     y = z - x @ H.T
     # S = H P H^T + R
     PHT = P @ H.T
     S = H @ PHT + R
-    # S^-1 of a 2x2 [[a, b], [b', c]] = [[c, -b], [-b', a]] / (a c - b b')
-    det = S[:, 0, 0] * S[:, 1, 1] - S[:, 0, 1] * S[:, 1, 0]
-    S_inv = np.stack((S[:, 1, 1], -S[:, 0, 1], -S[:, 1, 0], S[:, 0, 0]), axis=1)
-    S_inv = S_inv.reshape(-1, 2, 2) / det[:, None, None]
     # K = P H^T S^-1
-    K = PHT @ S_inv
+    K = PHT @ _inverse_2x2(S)
     # x = x + K y
     x_post = x + (K @ y[:, :, None])[:, :, 0]
     # P = (I - K H) P (I - K H)^T + K R K^T   (Joseph form, as filterpy)
@@ -53,24 +81,37 @@ def update_tracks(
     management: TrackManagement,
 ) -> TrackSet:
     """Posterior tracks: assigned ones updated, all with a hit or a miss recorded."""
-    if len(tracks) == 0:
+    n = len(tracks)
+    if n == 0:
         return tracks
     rows, cols = association.track_index, association.detection_index
-    x, P = tracks.x.copy(), tracks.P.copy()
-    x[rows], P[rows] = kalman_update(x[rows], P[rows], detections.positions[cols], model)
-    hit = np.zeros(len(tracks), dtype=np.bool_)
-    hit[rows] = True
-    hits = tracks.hits + hit
-    # running mean of the measured radius
-    radius = tracks.radius.copy()
-    radius[rows] += (detections.radii[cols] - radius[rows]) / hits[rows]
-    # shift the hit history by one frame; keep the last N frames
     window_mask = (1 << management.confirm_window) - 1
-    history = ((tracks.history << 1) | hit) & window_mask
-    misses = np.where(hit, 0, tracks.misses + 1)
+    if rows.size == n:  # every track got a detection (the common frame): no scatter
+        z = detections.positions[cols]
+        x, P = kalman_update(tracks.x, tracks.P, z, model)
+        hits = tracks.hits + 1
+        radius = tracks.radius + (detections.radii[cols] - tracks.radius) / hits
+        history = ((tracks.history << 1) | 1) & window_mask
+        misses = np.zeros(n, dtype=np.int64)
+    elif rows.size == 0:  # no track got one: only the misses
+        x, P, z, hits, radius = tracks.x, tracks.P, tracks.z, tracks.hits, tracks.radius
+        history = (tracks.history << 1) & window_mask
+        misses = tracks.misses + 1
+    else:
+        x, P = tracks.x.copy(), tracks.P.copy()
+        x[rows], P[rows] = kalman_update(x[rows], P[rows], detections.positions[cols], model)
+        hit = np.zeros(n, dtype=np.bool_)
+        hit[rows] = True
+        hits = tracks.hits + hit
+        # running mean of the measured radius
+        radius = tracks.radius.copy()
+        radius[rows] += (detections.radii[cols] - radius[rows]) / hits[rows]
+        # shift the hit history by one frame; keep the last N frames
+        history = ((tracks.history << 1) | hit) & window_mask
+        misses = np.where(hit, 0, tracks.misses + 1)
+        # the raw input of a planner that bypasses the filter (PlannerConfig.track_input)
+        z = tracks.z.copy()
+        z[rows] = detections.positions[cols]
     confirmed = tracks.confirmed | (management.window_hits(history) >= management.confirm_hits)
-    # the raw input of a planner that bypasses the filter (PlannerConfig.track_input)
-    z = tracks.z.copy()
-    z[rows] = detections.positions[cols]
     return TrackSet(tracks.ids, x, P, radius, hits, history, misses, tracks.age + 1, confirmed,
                     z)
