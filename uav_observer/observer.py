@@ -86,19 +86,21 @@ class IdealObserver:
 
 def to_protocol_tracks(tracks: TrackSet, publish_tentative: bool) -> tuple[Track, ...]:
     """Protocol ``Track`` messages: the confirmed tracks, and the tentative ones if asked."""
-    chosen = tracks if publish_tentative else tracks.select(tracks.confirmed)
-    if len(chosen) == 0:
+    n = len(tracks)
+    confirmed = tracks.confirmed.tolist()
+    if n == 0 or not (publish_tentative or any(confirmed)):
         return ()
-    states = chosen.x[:, :4].tolist()
-    covariances = chosen.P[:, :4, :4].reshape(-1, 16).tolist()
-    confirmed, tentative = TrackStatus.CONFIRMED, TrackStatus.TENTATIVE
+    # whole columns to Python at once; the tentative ones are skipped in the loop below
+    states = tracks.x[:, :4].tolist()
+    covariances = (tracks.P if tracks.dim == 4 else tracks.P[:, :4, :4]).reshape(n, 16).tolist()
+    status = {True: TrackStatus.CONFIRMED, False: TrackStatus.TENTATIVE}
     return tuple(
-        _track(track_id, s[0], s[1], s[2], s[3], tuple(cov), radius,
-               confirmed if ok else tentative, hits, age, tuple(z))
+        _track(track_id, s[0], s[1], s[2], s[3], tuple(cov), radius, status[ok], hits, age,
+               tuple(z))
         for track_id, s, cov, radius, ok, hits, age, z in zip(
-            chosen.ids.tolist(), states, covariances, chosen.radius.tolist(),
-            chosen.confirmed.tolist(), chosen.hits.tolist(), chosen.age.tolist(),
-            chosen.z.tolist(), strict=True)
+            tracks.ids.tolist(), states, covariances, tracks.radius.tolist(), confirmed,
+            tracks.hits.tolist(), tracks.age.tolist(), tracks.z.tolist(), strict=True)
+        if ok or publish_tentative
     )
 
 

@@ -86,32 +86,30 @@ def update_tracks(
         return tracks
     rows, cols = association.track_index, association.detection_index
     window_mask = (1 << management.confirm_window) - 1
-    if rows.size == n:  # every track got a detection (the common frame): no scatter
-        z = detections.positions[cols]
-        x, P = kalman_update(tracks.x, tracks.P, z, model)
-        hits = tracks.hits + 1
-        radius = tracks.radius + (detections.radii[cols] - tracks.radius) / hits
-        history = ((tracks.history << 1) | 1) & window_mask
-        misses = np.zeros(n, dtype=np.int64)
-    elif rows.size == 0:  # no track got one: only the misses
+    if rows.size == 0:  # no track got a detection: only the misses
         x, P, z, hits, radius = tracks.x, tracks.P, tracks.z, tracks.hits, tracks.radius
         history = (tracks.history << 1) & window_mask
         misses = tracks.misses + 1
     else:
-        x, P = tracks.x.copy(), tracks.P.copy()
-        x[rows], P[rows] = kalman_update(x[rows], P[rows], detections.positions[cols], model)
         hit = np.zeros(n, dtype=np.bool_)
         hit[rows] = True
-        hits = tracks.hits + hit
-        # running mean of the measured radius
-        radius = tracks.radius.copy()
-        radius[rows] += (detections.radii[cols] - radius[rows]) / hits[rows]
-        # shift the hit history by one frame; keep the last N frames
-        history = ((tracks.history << 1) | hit) & window_mask
-        misses = np.where(hit, 0, tracks.misses + 1)
         # the raw input of a planner that bypasses the filter (PlannerConfig.track_input)
         z = tracks.z.copy()
         z[rows] = detections.positions[cols]
+        # every track is updated (a track without a detection on its last one, which is
+        # as cheap as picking the rows out) and the assigned ones keep theirs
+        x, P = kalman_update(tracks.x, tracks.P, z, model)
+        if rows.size < n:
+            x = np.where(hit[:, None], x, tracks.x)
+            P = np.where(hit[:, None, None], P, tracks.P)
+        hits = tracks.hits + hit
+        # running mean of the measured radius (a track without a detection adds 0)
+        measured = tracks.radius.copy()
+        measured[rows] = detections.radii[cols]
+        radius = tracks.radius + (measured - tracks.radius) / hits
+        # shift the hit history by one frame; keep the last N frames
+        history = ((tracks.history << 1) | hit) & window_mask
+        misses = np.where(hit, 0, tracks.misses + 1)
     confirmed = tracks.confirmed | (management.window_hits(history) >= management.confirm_hits)
     return TrackSet(tracks.ids, x, P, radius, hits, history, misses, tracks.age + 1, confirmed,
                     z)
