@@ -1,28 +1,46 @@
-"""Time ``TrackerObserver.update`` per world frame at 10, 100 and 1000 obstacles in view.
+"""Time the tracker's frame at 10, 100 and 1000 obstacles in view: ``Tracker.update`` alone
+and the whole ``TrackerObserver.update`` (sensor model + tracker + messages).
 
 The obstacles circle the UAV's ground point (so they stay in the footprint), at radii
 0.5-7 m and speeds 0.2-1.5 m/s; the sensor and tracker use the scenario defaults
 (circle footprint of 8 m, 0.05 m noise, p_d 0.95, clutter 0.5 per frame, CV model).
-Prints the median and 99th percentile over the timed frames, after a warm-up that lets
-the tracks confirm. Numbers are for the README, never asserted.
+``Tracker.update`` is timed on sensor frames drawn first (the same frames the observer
+run draws), so only the tracker's five stages are in the figure. Prints the median and
+99th percentile over the timed frames, after a warm-up that lets the tracks confirm.
+``--baseline REF`` times REF's code and this checkout's side by side
+(benchmarks/baseline.py) and prints the ratios; ``--csv`` writes the rows. Numbers are
+for the README, never asserted.
 
     python benchmarks/tracker_update.py --counts 10 100 1000 --frames 300
+    python benchmarks/tracker_update.py --baseline bdd2bd0 --rounds 3 --csv tracker.csv
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
 import dataclasses
 import gc
+import json
 import math
+import sys
 import time
 from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from protocol.messages import ObstacleTruth, VehicleState
-from protocol.scenario import Scenario, SensorConfig, TrackerConfig
-from uav_observer import TrackerObserver
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from baseline import Rows, side_by_side, without  # noqa: E402
+
+from protocol.messages import ObstacleTruth, VehicleState  # noqa: E402
+from protocol.scenario import Scenario, SensorConfig, TrackerConfig  # noqa: E402
+from uav_observer import TrackerObserver  # noqa: E402
+from uav_observer.sensor import sense  # noqa: E402
+from uav_observer.sensors import make_sensor  # noqa: E402
+from uav_observer.tracker import Tracker  # noqa: E402
 
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
@@ -36,6 +54,12 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--gc", action=argparse.BooleanOptionalAction, default=True,
                         help="keep Python's garbage collector on while timing (default: on; "
                              "its gen-2 passes dominate p99 at 1000 tracks)")
+    parser.add_argument("--baseline", metavar="REF", default=None,
+                        help="also time REF's code, side by side, and print the ratios")
+    parser.add_argument("--rounds", type=int, default=1,
+                        help="with --baseline: alternating runs per side (default: 1)")
+    parser.add_argument("--csv", type=Path, default=None, help="write the rows to this CSV")
+    parser.add_argument("--json", action="store_true", help=argparse.SUPPRESS)
     return parser.parse_args(argv)
 
 
@@ -62,12 +86,44 @@ def orbiting_obstacles(
     return at
 
 
-def time_count(count: int, args: argparse.Namespace) -> tuple[float, float, float]:
-    """Median and p99 update time (ms) and mean published tracks."""
+def _scenario(count: int, args: argparse.Namespace) -> Scenario:
     scenario = Scenario(seed=args.seed, sensor=SensorConfig(perception="tracker"),
                         tracker=TrackerConfig(model=args.model))
-    scenario = dataclasses.replace(scenario, obstacles=dataclasses.replace(
+    return dataclasses.replace(scenario, obstacles=dataclasses.replace(
         scenario.obstacles, count=count))
+
+
+def _stats(times: list[float]) -> tuple[float, float]:
+    return float(np.median(times)), float(np.percentile(times, 99))
+
+
+def time_tracker(count: int, args: argparse.Namespace) -> tuple[float, float, float]:
+    """Median and p99 ``Tracker.update`` time (ms) and mean tracks, on pre-drawn frames."""
+    scenario = _scenario(count, args)
+    tracker = Tracker.from_scenario(scenario)
+    uav = VehicleState(*scenario.uav.hover_point, z=-scenario.uav.altitude)
+    motion = orbiting_obstacles(count, args.seed, scenario.uav.hover_point)
+    rng, sensor = np.random.default_rng([scenario.seed, 1]), make_sensor(scenario.sensor)
+    dt = scenario.map.dt
+    frames = [(sense(motion(k * dt), uav, scenario.sensor, rng, scenario.obstacles.radius,
+                     sensor)[0], k * dt) for k in range(args.warmup + args.frames)]
+    state, times, kept = tracker.initial_state(), [], []
+    if not args.gc:
+        gc.disable()
+    for k, (detections, t) in enumerate(frames):
+        start = time.perf_counter()
+        state = tracker.update(state, detections, t)
+        elapsed = time.perf_counter() - start
+        if k >= args.warmup:
+            times.append(elapsed * 1e3)
+            kept.append(len(state.tracks))
+    gc.enable()
+    return (*_stats(times), float(np.mean(kept)))
+
+
+def time_observer(count: int, args: argparse.Namespace) -> tuple[float, float, float]:
+    """Median and p99 ``TrackerObserver.update`` time (ms) and mean published tracks."""
+    scenario = _scenario(count, args)
     observer = TrackerObserver(scenario)
     uav = VehicleState(*scenario.uav.hover_point, z=-scenario.uav.altitude)
     motion = orbiting_obstacles(count, args.seed, scenario.uav.hover_point)
@@ -85,18 +141,71 @@ def time_count(count: int, args: argparse.Namespace) -> tuple[float, float, floa
             times.append(elapsed * 1e3)
             published.append(len(tracks.tracks))
     gc.enable()
-    return (float(np.median(times)), float(np.percentile(times, 99)),
-            float(np.mean(published)))
+    return (*_stats(times), float(np.mean(published)))
+
+
+def measure(args: argparse.Namespace) -> Rows:
+    """One row per count: the tracker's and the observer's frame."""
+    rows: Rows = []
+    for count in args.counts:
+        t_median, t_p99, tracks = time_tracker(count, args)
+        o_median, o_p99, published = time_observer(count, args)
+        rows.append({"obstacles": count, "tracker_median_ms": t_median, "tracker_p99_ms": t_p99,
+                     "observer_median_ms": o_median, "observer_p99_ms": o_p99,
+                     "tracks": tracks, "published": published})
+    return rows
+
+
+def compare(args: argparse.Namespace, argv: Sequence[str]) -> Rows:
+    """Old and new side by side, count by count: the lower of each side's per-round
+    medians (and p99s), and the ratios old / new."""
+    common = without(argv, ("--baseline", "--rounds", "--csv", "--counts"))
+    out: Rows = []
+    for count in args.counts:  # one count at a time, so each pair runs close together
+        pairs = side_by_side(Path(__file__), args.baseline, [*common, "--counts", str(count)],
+                             args.rounds, lambda r: (r["obstacles"],))
+        row: dict[str, Any] = {"obstacles": count, "baseline": args.baseline}
+        for part in ("tracker", "observer"):
+            for stat in ("median", "p99"):
+                key = f"{part}_{stat}_ms"
+                old = min(p[0][0][key] for p in pairs)
+                new = min(p[1][0][key] for p in pairs)
+                row[f"old_{key}"], row[f"new_{key}"] = round(old, 4), round(new, 4)
+            row[f"{part}_speedup"] = round(row[f"old_{part}_median_ms"]
+                                           / row[f"new_{part}_median_ms"], 2)
+        row["tracks"] = round(pairs[0][1][0]["tracks"], 1)
+        out.append(row)
+        print(f"{count:>5} obstacles: tracker {row['old_tracker_median_ms']:.3f} -> "
+              f"{row['new_tracker_median_ms']:.3f} ms ({row['tracker_speedup']:.2f}x), "
+              f"observer {row['old_observer_median_ms']:.3f} -> "
+              f"{row['new_observer_median_ms']:.3f} ms ({row['observer_speedup']:.2f}x)",
+              flush=True)
+    return out
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
     args = parse_args(argv)
-    print(f"TrackerObserver.update, model {args.model}, {args.frames} frames after "
-          f"{args.warmup} warm-up, default noise, gc {'on' if args.gc else 'off'}")
-    print(f"{'obstacles':>10} {'median ms':>10} {'p99 ms':>10} {'tracks':>8}")
-    for count in args.counts:
-        median, p99, tracks = time_count(count, args)
-        print(f"{count:>10d} {median:>10.3f} {p99:>10.3f} {tracks:>8.1f}")
+    if args.baseline is not None:
+        rows = compare(args, argv)
+    else:
+        rows = measure(args)
+        if args.json:
+            print(json.dumps(rows))
+            return 0
+        print(f"model {args.model}, {args.frames} frames after {args.warmup} warm-up, "
+              f"default noise, gc {'on' if args.gc else 'off'}")
+        print(f"{'obstacles':>10} {'tracker ms':>11} {'p99':>8} {'observer ms':>12} {'p99':>8} "
+              f"{'tracks':>7}")
+        for r in rows:
+            print(f"{r['obstacles']:>10d} {r['tracker_median_ms']:>11.3f} "
+                  f"{r['tracker_p99_ms']:>8.3f} {r['observer_median_ms']:>12.3f} "
+                  f"{r['observer_p99_ms']:>8.3f} {r['tracks']:>7.1f}")
+    if args.csv is not None:
+        with args.csv.open("w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+            writer.writeheader()
+            writer.writerows(rows)
     return 0
 
 

@@ -4,13 +4,20 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.optimize import linear_sum_assignment
 from scipy.stats import chi2
 
 from uav_observer.association import (
     DENSE_LIMIT,
+    Association,
+    GatedPairs,
     GlobalNearestNeighbour,
+    _components,
+    _solve,
+    _solve_by_component,
     _solve_dense,
     assign_gated,
+    band_pairs,
     gate_pairs,
 )
 from uav_observer.kalman import Kinematics
@@ -94,3 +101,95 @@ def test_no_tracks_or_no_detections_give_no_pairs() -> None:
     assert none.unassigned_detections().tolist() == [0, 1, 2]
     empty = gnn(tracks_at([(0.0, 0.0)], 1.0), Detections.empty(), MODEL)
     assert empty.unassigned_tracks().tolist() == [0]
+
+
+def lsa_reference(pairs: GatedPairs) -> list[tuple[int, int]]:
+    """The assignment of one dense problem over all gated pairs, by the solver itself."""
+    ti, dj = pairs.track_index, pairs.detection_index
+    rows_u, rows = np.unique(ti, return_inverse=True)
+    cols_u, cols = np.unique(dj, return_inverse=True)
+    matrix = np.full((rows_u.size, cols_u.size), 1e9)
+    matrix[rows, cols] = pairs.cost
+    r, c = linear_sum_assignment(matrix)
+    ok = matrix[r, c] < 1e9
+    return sorted(zip(rows_u[r[ok]].tolist(), cols_u[c[ok]].tolist(), strict=True))
+
+
+def pairs_of(association: Association) -> list[tuple[int, int]]:
+    return sorted(zip(association.track_index.tolist(), association.detection_index.tolist(),
+                      strict=True))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_crowded_frames_get_the_solvers_assignment(seed: int) -> None:
+    """Shortcuts (a matching taken as it is, one-row components, components found in
+    Python or by scipy) give what one solve of the whole problem gives."""
+    rng = np.random.default_rng(seed)
+    n = [8, 30, 150, 400, 60, 250][seed]
+    points = rng.uniform(0.0, 2.0 * np.sqrt(n), (n, 2))
+    tracks = tracks_at([tuple(p) for p in points.tolist()], sigma=0.3)
+    detections = Detections.from_points(np.concatenate((
+        points + rng.normal(0, 0.15, points.shape), rng.uniform(0, 2.0 * np.sqrt(n), (n // 4, 2)))))
+    gate = GlobalNearestNeighbour.from_probability(0.99).gate
+    pairs = gate_pairs(tracks, detections, MODEL, gate)
+    shared = int((np.bincount(pairs.track_index)[pairs.track_index] > 1).sum())
+    assert shared > 0  # crowded: some track sees two detections
+    got = assign_gated(pairs, len(tracks), len(detections))
+    assert np.all(np.diff(got.track_index) > 0)
+    assert pairs_of(got) == lsa_reference(pairs)
+
+
+def test_a_matching_is_the_assignment() -> None:
+    tracks = tracks_at([(0.0, 0.0), (5.0, 0.0), (10.0, 0.0)], 0.2)
+    detections = Detections.from_points(np.array([[10.1, 0.0], [0.1, 0.0], [5.0, 0.1]]))
+    pairs = gate_pairs(tracks, detections, MODEL, 9.21)
+    got = assign_gated(pairs, 3, 3)
+    assert got.track_index.tolist() == [0, 1, 2]
+    assert got.detection_index.tolist() == [1, 2, 0]
+
+
+def test_one_row_problems_take_the_least_cost_and_ties_go_to_the_solver() -> None:
+    assert _solve([4, 4, 4], [0, 1, 2], [3.0, 1.0, 2.0]) == ([4], [1])
+    assert _solve([1, 2], [7, 7], [0.5, -0.5]) == ([2], [7])
+    tied = _solve([4, 4], [0, 1], [1.0, 1.0])
+    matrix = np.array([[1.0, 1.0]])
+    r, c = linear_sum_assignment(matrix)
+    assert tied == ([4], [int(c[0])])
+
+
+def test_band_pairs_are_the_pairs_within_each_half_width() -> None:
+    rng = np.random.default_rng(3)
+    a, b = rng.uniform(0, 10, (200, 2)), rng.uniform(0, 10, (150, 2))
+    half = rng.uniform(0.1, 1.0, 200)
+    ti, dj = band_pairs(a, b, half)
+    near = np.abs(a[:, None, :] - b[None, :, :]).max(axis=2) <= half[:, None]
+    assert set(zip(ti.tolist(), dj.tolist(), strict=True)) == set(
+        zip(*(index.tolist() for index in np.nonzero(near)), strict=True))
+    assert np.all(np.diff(ti) >= 0)
+
+
+@pytest.mark.parametrize("edges", [40, 600])
+def test_components_in_python_and_by_scipy_are_the_same_groups(edges: int) -> None:
+    rng = np.random.default_rng(edges)
+    ti = rng.integers(0, edges, edges)
+    dj = rng.integers(0, edges, edges)
+    groups = _components(ti, dj, edges)
+    assert sorted(k for g in groups for k in g) == list(range(edges))
+    label = {k: g_id for g_id, g in enumerate(groups) for k in g}
+    for k in range(edges):  # pairs sharing a track or a detection share a group
+        for m in range(k):
+            if ti[k] == ti[m] or dj[k] == dj[m]:
+                assert label[k] == label[m]
+    # and each group is connected: merging any two would join unconnected pairs
+    nodes = [({int(ti[k]) for k in g}, {int(dj[k]) for k in g}) for g in groups]
+    for i in range(len(nodes)):
+        for j in range(i):
+            assert not (nodes[i][0] & nodes[j][0]) and not (nodes[i][1] & nodes[j][1])
+
+
+def test_by_component_keeps_every_lonely_pair() -> None:
+    ti = np.array([0, 1, 1, 2], dtype=np.int64)
+    dj = np.array([0, 1, 2, 3], dtype=np.int64)
+    pairs = GatedPairs(ti, dj, np.zeros(4), np.array([0.1, 0.5, 0.2, 0.3]))
+    rows, cols = _solve_by_component(pairs, 3)
+    assert sorted(zip(rows.tolist(), cols.tolist(), strict=True)) == [(0, 0), (1, 2), (2, 3)]

@@ -34,6 +34,13 @@ def test_track_deleted_when_its_position_variance_grows_too_large() -> None:
     assert kept.ids.tolist() == [10]
 
 
+def test_a_large_trace_alone_deletes_nothing() -> None:
+    # trace 5 > 4, but the largest eigenvalue is 2.5: the eigenvalue decides
+    kept = delete_tracks(tracks([0, 0], [9, 9], [0b11111] * 2, [True, True], [2.5, 4.5]),
+                         MANAGEMENT)
+    assert kept.ids.tolist() == [10]
+
+
 def test_tentative_track_deleted_once_m_of_n_is_out_of_reach() -> None:
     # age 3 with 1 hit: 2 frames left, 1 + 2 = 3 still reachable; age 4 with 1 hit is not;
     # age 5 (window over) with 2 hits is not; age 5 with 3 hits would be confirmed already

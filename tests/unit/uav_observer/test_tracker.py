@@ -13,9 +13,11 @@ from protocol.scenario import Scenario, SensorConfig, TrackerConfig
 from uav_observer.association import Association
 from uav_observer.initiate import OnePointInitiator
 from uav_observer.kalman import Kinematics, MotionModel, reference_filter, reference_update
+from uav_observer.predict import predict_tracks
 from uav_observer.sensor import Detections
 from uav_observer.tracker import Tracker, TrackerState
-from uav_observer.tracks import TrackSet
+from uav_observer.tracks import TrackManagement, TrackSet
+from uav_observer.update import update_tracks
 
 DT = 0.1
 
@@ -267,3 +269,63 @@ def test_a_track_follows_a_bounce_only_when_it_mirrors_at_the_border(mirror: boo
         # and is deleted; a new track takes over
         assert 1 not in confirmed.ids.tolist()
         assert len(confirmed) == 1
+
+
+def batched_vs_filterpy_gap(kind: str, ours: Any, seed: int = 40) -> float:
+    """Largest relative difference of states and covariances between the batched stages (with
+    ``ours(model)`` in place of each frame's model) and one filterpy KalmanFilter per
+    track, over 300 frames of random spacing, random misses and random measurements."""
+    kinematics = Kinematics(kind, 2.0, 0.1)  # type: ignore[arg-type]
+    rng = np.random.default_rng(seed)
+    n, management = 8, TrackManagement(delete_misses=10**6)
+    first = kinematics.motion_model(DT)
+    x0 = np.zeros((n, kinematics.dim))
+    x0[:, :2] = rng.uniform(0.0, 20.0, (n, 2))
+    P0 = OnePointInitiator(2.0, 2.0).prior_covariance(first)
+    ones = np.ones(n, dtype=np.int64)
+    tracks = TrackSet(np.arange(n, dtype=np.int64), x0, np.repeat(P0[None], n, axis=0),
+                      np.full(n, 0.25), ones, ones, np.zeros(n, dtype=np.int64), ones,
+                      np.zeros(n, dtype=np.bool_))
+    filters = [reference_filter(first, x0[i], P0) for i in range(n)]
+    gap = 0.0
+    for _ in range(300):
+        dt = float(rng.choice([DT, DT, 0.05, 0.2]))
+        model = kinematics.motion_model(dt)
+        tracks = predict_tracks(tracks, ours(model))
+        rows = np.flatnonzero(rng.random(n) < 0.8)
+        z = tracks.x[:, :2] + rng.normal(0.0, 0.3, (n, 2))
+        detections = Detections.from_points(z[rows])
+        assigned = Association(rows, np.arange(rows.size, dtype=np.int64), n, rows.size)
+        tracks = update_tracks(tracks, detections, assigned, ours(model), management)
+        for i, kf in enumerate(filters):
+            kf.F, kf.Q = model.F, model.Q
+            kf.predict()
+            if i in rows:
+                reference_update(kf, z[i], model)
+            gap = max(gap, _relative_gap(tracks.x[i], kf.x[:, 0]),
+                      _relative_gap(tracks.P[i], kf.P))
+    return gap
+
+
+def _relative_gap(ours: np.ndarray, reference: np.ndarray) -> float:
+    return float((np.abs(ours - reference) / (1.0 + np.abs(reference))).max())
+
+
+@pytest.mark.parametrize("kind", ["cv", "ca"])
+def test_batched_filter_is_filterpys_over_a_long_random_sequence(kind: str) -> None:
+    """The hot path is batched (all tracks in one call per step); filterpy, one object per
+    track, is the reference: they agree to rounding over 300 frames (filterpy inverts S by
+    LAPACK, the batch by cofactors: a few 1e-12 apart, relative, for the CA model)."""
+    assert batched_vs_filterpy_gap(kind, lambda model: model) < 1e-11
+
+
+@pytest.mark.parametrize("kind", ["cv", "ca"])
+def test_the_filterpy_comparison_sees_a_missing_process_or_measurement_noise(kind: str) -> None:
+    def no_q(model: MotionModel) -> MotionModel:
+        return MotionModel(model.dt, model.F, np.zeros_like(model.Q), model.H, model.R)
+
+    def tenth_r(model: MotionModel) -> MotionModel:
+        return MotionModel(model.dt, model.F, model.Q, model.H, model.R / 10.0)
+
+    assert batched_vs_filterpy_gap(kind, no_q) > 1e-3
+    assert batched_vs_filterpy_gap(kind, tenth_r) > 1e-3
