@@ -17,7 +17,6 @@ track on both axes, which the gate implies, instead of trying every pair.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Protocol
 

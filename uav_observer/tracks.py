@@ -6,7 +6,9 @@ A :class:`TrackSet` is a value: stages build new ones and never write into an ol
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -18,6 +20,9 @@ __all__ = ["TrackManagement", "TrackSet"]
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 BoolArray = NDArray[np.bool_]
+
+_read_only = cast(Callable[[NDArray[Any], bool], None], np.ndarray.setflags)
+"""``setflags(array, write)``, positional (numpy's stubs only know the keyword form)."""
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -48,16 +53,16 @@ class TrackSet:
             object.__setattr__(self, "z", np.array(self.x[:, :2], dtype=np.float64))
         # spelled out and positional: a set is built several times a frame, and the
         # keyword form of setflags costs twice as much
-        self.ids.setflags(False)
-        self.x.setflags(False)
-        self.P.setflags(False)
-        self.radius.setflags(False)
-        self.hits.setflags(False)
-        self.history.setflags(False)
-        self.misses.setflags(False)
-        self.age.setflags(False)
-        self.confirmed.setflags(False)
-        self.z.setflags(False)
+        _read_only(self.ids, False)
+        _read_only(self.x, False)
+        _read_only(self.P, False)
+        _read_only(self.radius, False)
+        _read_only(self.hits, False)
+        _read_only(self.history, False)
+        _read_only(self.misses, False)
+        _read_only(self.age, False)
+        _read_only(self.confirmed, False)
+        _read_only(self.z, False)
 
     def __len__(self) -> int:
         return int(self.ids.shape[0])

@@ -50,7 +50,8 @@ def _inverse_2x2(S: FloatArray) -> FloatArray:
     """S^-1 of each 2x2 [[a, b], [b', c]]: [[c, -b], [-b', a]] / (a c - b b')."""
     det = S[:, 0, 0] * S[:, 1, 1] - S[:, 0, 1] * S[:, 1, 0]
     # the reversed transpose [[c, b], [b', a]], signs flipped off the diagonal
-    return S[:, ::-1, ::-1].transpose(0, 2, 1) * _COFACTOR_SIGN / det[:, None, None]
+    inverse: FloatArray = S[:, ::-1, ::-1].transpose(0, 2, 1) * _COFACTOR_SIGN / det[:, None, None]
+    return inverse
 
 
 def _kalman_update_any_h(

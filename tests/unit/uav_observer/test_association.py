@@ -184,7 +184,8 @@ def test_components_in_python_and_by_scipy_are_the_same_groups(edges: int) -> No
     nodes = [({int(ti[k]) for k in g}, {int(dj[k]) for k in g}) for g in groups]
     for i in range(len(nodes)):
         for j in range(i):
-            assert not (nodes[i][0] & nodes[j][0]) and not (nodes[i][1] & nodes[j][1])
+            assert not (nodes[i][0] & nodes[j][0])
+            assert not (nodes[i][1] & nodes[j][1])
 
 
 def test_by_component_keeps_every_lonely_pair() -> None:
