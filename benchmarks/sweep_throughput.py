@@ -1,17 +1,25 @@
-"""Sweep throughput on the Fig. 5 grid with ideal perception: episodes/s and frames/s per core.
+"""Sweep throughput on the Fig. 5 grid: episodes/s and frames/s per core.
 
 Runs ``--trials`` episodes per cell of the paper's grid (obstacles 1-10 x r_ca 2-6) with
 one worker and with ``--workers``, and projects the time of the full 1000-trial grid
-(50,000 episodes). ``--profile`` adds a cProfile of one worker's share, by cumulative time.
+(50,000 episodes). ``--perception tracker`` sweeps with the drone's tracks instead of the
+paper's ideal perception; ``--obstacles N`` keeps only the cells with N obstacles.
+``--baseline REF`` runs REF's code and this checkout's side by side on one worker
+(benchmarks/baseline.py) and prints the ratio; ``--csv`` writes that row. ``--profile``
+adds a cProfile of one worker's share, by cumulative time.
 
     python benchmarks/sweep_throughput.py --trials 20
+    python benchmarks/sweep_throughput.py --perception tracker --obstacles 10 --trials 40 \
+        --baseline bdd2bd0 --rounds 2
 """
 
 from __future__ import annotations
 
 import argparse
 import cProfile
+import csv
 import io
+import json
 import os
 import platform
 import pstats
@@ -19,8 +27,12 @@ import sys
 import time
 from pathlib import Path
 
-from compose.study.sweep import Grid, SweepTask, episode_row, execute, tasks_of
-from protocol.scenario import Scenario, load_scenario
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from baseline import Rows, side_by_side, without  # noqa: E402
+
+from compose.study.sweep import Grid, SweepTask, episode_row, execute, tasks_of  # noqa: E402
+from protocol.scenario import Scenario, load_scenario, with_overrides  # noqa: E402
 
 SCENARIO = Path(__file__).resolve().parent.parent / "compose" / "scenarios" / "paper.toml"
 GRID = Grid((("obstacles.count", tuple(range(1, 11))),
@@ -47,18 +59,74 @@ def profile(base: Scenario, tasks: list[SweepTask], top: int) -> str:
     return out.getvalue()
 
 
-def main() -> int:
+def parse_args(argv: list[str]) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--trials", type=int, default=20, help="episodes per cell (default: 20)")
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1,
                    help="worker processes (default: all cores, %(default)s)")
+    p.add_argument("--perception", choices=("ideal", "tracker"), default="ideal",
+                   help="the planner's tracks (default: ideal, the paper's)")
+    p.add_argument("--obstacles", type=int, default=None,
+                   help="only the cells with this many obstacles (default: 1-10)")
+    p.add_argument("--baseline", metavar="REF", default=None,
+                   help="also run REF's code on one worker, side by side, and print the ratio")
+    p.add_argument("--rounds", type=int, default=1,
+                   help="with --baseline: alternating runs per side (default: 1)")
+    p.add_argument("--csv", type=Path, default=None, help="with --baseline: write the row here")
     p.add_argument("--profile", action="store_true", help="print a cProfile of one worker")
-    args = p.parse_args()
-    base = load_scenario(SCENARIO)
-    tasks = tasks_of(base, GRID, args.trials)
+    p.add_argument("--json", action="store_true", help=argparse.SUPPRESS)
+    return p.parse_args(argv)
+
+
+def setup(args: argparse.Namespace) -> tuple[Scenario, list[SweepTask]]:
+    """The base scenario and the sweep's episodes."""
+    base = with_overrides(load_scenario(SCENARIO), {"sensor.perception": args.perception})
+    grid = GRID if args.obstacles is None else Grid(
+        (("obstacles.count", (args.obstacles,)), GRID.axes[1]))
+    return base, tasks_of(base, grid, args.trials)
+
+
+def compare(args: argparse.Namespace, argv: list[str]) -> Rows:
+    """Episodes/s of the old and the new code on one worker: the best round of each."""
+    common = [*without(argv, ("--baseline", "--rounds", "--csv", "--workers")), "--workers", "1"]
+    pairs = side_by_side(Path(__file__), args.baseline, common, args.rounds,
+                         lambda r: (r["episodes"], r["frames"]))
+    old = max(p[0][0]["episodes_per_s"] for p in pairs)
+    new = max(p[1][0]["episodes_per_s"] for p in pairs)
+    row = {"perception": args.perception, "obstacles": args.obstacles or "1-10",
+           "episodes": pairs[0][1][0]["episodes"], "baseline": args.baseline,
+           "old_episodes_per_s": round(old, 2), "new_episodes_per_s": round(new, 2),
+           "speedup": round(new / old, 2),
+           "old_ms_per_frame": round(1e3 * pairs[0][0][0]["episodes"] / old
+                                     / pairs[0][0][0]["frames"], 4),
+           "new_ms_per_frame": round(1e3 * pairs[0][1][0]["episodes"] / new
+                                     / pairs[0][1][0]["frames"], 4)}
+    print(f"{row['episodes']} episodes, {args.perception} perception, one worker: "
+          f"{old:.1f} -> {new:.1f} episodes/s ({row['speedup']:.2f}x)")
+    return [row]
+
+
+def main() -> int:
+    argv = sys.argv[1:]
+    args = parse_args(argv)
+    if args.baseline is not None:
+        rows = compare(args, argv)
+        if args.csv is not None:
+            with args.csv.open("w", newline="") as f:
+                writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+                writer.writeheader()
+                writer.writerows(rows)
+        return 0
+    base, tasks = setup(args)
+    if args.json:
+        wall, frames = measure(base, tasks, 1)
+        print(json.dumps([{"episodes": len(tasks), "frames": frames,
+                           "episodes_per_s": len(tasks) / wall}]))
+        return 0
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python "
           f"{platform.python_version()}; {len(tasks)} episodes "
-          f"({args.trials} per cell x {len(tasks) // args.trials} cells), ideal perception")
+          f"({args.trials} per cell x {len(tasks) // args.trials} cells), "
+          f"{args.perception} perception")
     print("| workers | episodes/s | frames/s | frames/s per core | projected 50,000 episodes |")
     print("|---|---|---|---|---|")
     for workers in sorted({1, args.workers}):

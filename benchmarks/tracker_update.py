@@ -12,7 +12,8 @@ run draws), so only the tracker's five stages are in the figure. Prints the medi
 for the README, never asserted.
 
     python benchmarks/tracker_update.py --counts 10 100 1000 --frames 300
-    python benchmarks/tracker_update.py --baseline bdd2bd0 --rounds 3 --csv tracker.csv
+    python benchmarks/tracker_update.py --baseline bdd2bd0 --rounds 3 --csv tracker.csv \
+        --figure tracker.png
 """
 
 from __future__ import annotations
@@ -59,6 +60,10 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--rounds", type=int, default=1,
                         help="with --baseline: alternating runs per side (default: 1)")
     parser.add_argument("--csv", type=Path, default=None, help="write the rows to this CSV")
+    parser.add_argument("--figure", type=Path, default=None,
+                        help="with --baseline: draw old and new medians to this PNG")
+    parser.add_argument("--replot", type=Path, default=None, metavar="CSV",
+                        help="only draw --figure from a CSV that --baseline wrote")
     parser.add_argument("--json", action="store_true", help=argparse.SUPPRESS)
     return parser.parse_args(argv)
 
@@ -183,11 +188,50 @@ def compare(args: argparse.Namespace, argv: Sequence[str]) -> Rows:
     return out
 
 
+def draw(rows: Rows, path: Path) -> None:
+    """Old and new medians per obstacle count, the tracker's frame and the observer's."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    counts = [int(r["obstacles"]) for r in rows]
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.6), sharey=True)
+    for ax, part, title in zip(axes, ("tracker", "observer"),
+                               ("Tracker.update", "TrackerObserver.update"), strict=True):
+        at = np.arange(len(counts))
+        for shift, side in ((-0.2, "old"), (0.2, "new")):
+            values = [float(r[f"{side}_{part}_median_ms"]) for r in rows]
+            ax.bar(at + shift, values, 0.4, label=f"{side} ({rows[0]['baseline']})"
+                   if side == "old" else "new")
+        for k, r in enumerate(rows):
+            ax.annotate(f"{float(r[f'{part}_speedup']):.1f}x", (k, float(
+                r[f"old_{part}_median_ms"])), ha="center", va="bottom", fontsize=8)
+        ax.set_xticks(at, [str(c) for c in counts])
+        ax.set_yscale("log")
+        ax.set_xlabel("obstacles in view")
+        ax.set_title(title)
+    axes[0].set_ylabel("median per sensor frame (ms)")
+    axes[0].legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = parse_args(argv)
+    if args.replot is not None:
+        if args.figure is None:
+            print("--replot: needs --figure, the PNG to draw", file=sys.stderr)
+            return 2
+        with args.replot.open(newline="") as f:
+            draw(list(csv.DictReader(f)), args.figure)
+        return 0
     if args.baseline is not None:
         rows = compare(args, argv)
+        if args.figure is not None:
+            draw(rows, args.figure)
     else:
         rows = measure(args)
         if args.json:

@@ -210,18 +210,14 @@ def _solve(ti: list[int], dj: list[int], cost: list[float]) -> tuple[list[int], 
 
 
 _UNION_FIND_LIMIT = 256
-"""Up to this many pairs in shared components, find them in Python; above, with scipy."""
+"""Up to this many pairs in shared components, find and solve them in Python; above, find
+them with scipy and index them with numpy (fewer calls per component)."""
 
 
 def _components(ti: IntArray, dj: IntArray, n_tracks: int) -> list[list[int]]:
     """The pairs (positions in ``ti``, ``dj``) of each connected component of the gate
     graph, each in pair order."""
-    if ti.size > _UNION_FIND_LIMIT:
-        n = n_tracks + int(dj.max()) + 1
-        graph = coo_matrix((np.ones(ti.size), (ti, n_tracks + dj)), shape=(n, n))
-        labels = connected_components(graph, directed=False)[1][ti].tolist()
-    else:
-        labels = _union_find(ti.tolist(), [n_tracks + j for j in dj.tolist()])
+    labels = _union_find(ti.tolist(), [n_tracks + j for j in dj.tolist()])
     members: dict[int, list[int]] = {}
     for k, label in enumerate(labels):
         members.setdefault(label, []).append(k)
@@ -244,6 +240,55 @@ def _union_find(a: list[int], b: list[int]) -> list[int]:
     return [root(i) for i in a]
 
 
+def _local_index(component: IntArray, member: IntArray) -> tuple[IntArray, IntArray]:
+    """Index of each pair's ``member`` among its component's members, and member counts."""
+    # unique (component, member) keys come out sorted by component, then member
+    key = component * (int(member.max()) + 1) + member
+    unique_keys, inverse = np.unique(key, return_inverse=True)
+    owner = unique_keys // (int(member.max()) + 1)
+    first = np.searchsorted(owner, owner, side="left")
+    return (inverse - first[inverse]).astype(np.int64), np.bincount(owner)
+
+
+def _solve_many_components(
+    pairs: GatedPairs, n_tracks: int
+) -> tuple[IntArray, IntArray]:
+    """:func:`_solve_by_component` for many shared pairs: the components' local indices
+    found for all of them at once, then one solve each."""
+    ti, dj = pairs.track_index, pairs.detection_index
+    n = n_tracks + int(dj.max()) + 1
+    graph = coo_matrix((np.ones(ti.size), (ti, n_tracks + dj)), shape=(n, n))
+    _, labels = connected_components(graph, directed=False)
+    component = labels[ti].astype(np.int64)
+    lonely = np.bincount(component)[component] == 1
+    # a component with one pair is one track and one detection: assign it directly
+    rows, cols = [ti[lonely]], [dj[lonely]]
+    order = np.flatnonzero(~lonely)
+    order = order[np.argsort(component[order], kind="stable")]
+    if order.size == 0:
+        return ti[lonely], dj[lonely]
+    comp, tt, dd, cost = component[order], ti[order], dj[order], pairs.cost[order]
+    local_row, n_rows = _local_index(comp, tt)
+    local_col, n_cols = _local_index(comp, dd)
+    starts = np.flatnonzero(np.r_[True, np.diff(comp) != 0])
+    ends = np.r_[starts[1:], comp.size]
+    for start, end in zip(starts.tolist(), ends.tolist(), strict=True):
+        c_id = comp[start]
+        matrix = np.full((n_rows[c_id], n_cols[c_id]), _NOT_GATED)
+        r_loc, c_loc = local_row[start:end], local_col[start:end]
+        matrix[r_loc, c_loc] = cost[start:end]
+        r, c = linear_sum_assignment(matrix)
+        ok = matrix[r, c] < _NOT_GATED
+        # back to global indices through any pair of this component with that local index
+        track_of = np.empty(n_rows[c_id], dtype=np.int64)
+        track_of[r_loc] = tt[start:end]
+        detection_of = np.empty(n_cols[c_id], dtype=np.int64)
+        detection_of[c_loc] = dd[start:end]
+        rows.append(track_of[r[ok]])
+        cols.append(detection_of[c[ok]])
+    return np.concatenate(rows), np.concatenate(cols)
+
+
 def _solve_by_component(
     pairs: GatedPairs, n_tracks: int
 ) -> tuple[IntArray, IntArray]:
@@ -254,6 +299,8 @@ def _solve_by_component(
     shared = np.flatnonzero(~lonely)
     if shared.size == 0:
         return ti, dj
+    if shared.size > _UNION_FIND_LIMIT:
+        return _solve_many_components(pairs, n_tracks)
     rows, cols = ti[lonely].tolist(), dj[lonely].tolist()
     tt, dd, cost = ti[shared].tolist(), dj[shared].tolist(), pairs.cost[shared].tolist()
     for members in _components(ti[shared], dj[shared], n_tracks):

@@ -3,6 +3,19 @@
 ``Tracker.update`` is predict -> gate/associate -> update -> initiate -> delete, on one
 sensor frame, returning a new :class:`TrackerState`. The stages it calls for association
 and initiation are fields, so tests can hand it stubs.
+
+The hot path is batched: every stage works on all tracks at once, states (n, d) and
+covariances (n, d, d) stacked in a :class:`~uav_observer.tracks.TrackSet`, so a frame
+costs a fixed number of numpy calls whatever the number of tracks, where one filterpy
+``KalmanFilter`` per track would cost a chain of Python calls per track. filterpy stays
+the reference: the models are built with it (:mod:`kalman`) and the tests run one
+``KalmanFilter`` per track beside the batch and compare states and covariances. At the
+sizes of a frame (tens of tracks) numpy's per-call cost dominates, so the stages avoid
+calls rather than flops: ``H x`` and ``H P H^T`` are slices (H = [I 0] picks them out
+exactly), a track without a detection is updated with the rest and then left as it was,
+and gated pairs that share no track and no detection are taken as the assignment without
+the solver. Each product that rounds (``F P F^T``, ``K``, the Joseph form) is the same
+numpy call on the same operands as before, so the tracks are the same to the last bit.
 """
 
 from __future__ import annotations

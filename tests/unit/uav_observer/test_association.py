@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from scipy.optimize import linear_sum_assignment
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 from scipy.stats import chi2
 
 from uav_observer.association import (
@@ -168,24 +170,17 @@ def test_band_pairs_are_the_pairs_within_each_half_width() -> None:
     assert np.all(np.diff(ti) >= 0)
 
 
-@pytest.mark.parametrize("edges", [40, 600])
-def test_components_in_python_and_by_scipy_are_the_same_groups(edges: int) -> None:
+@pytest.mark.parametrize("edges", [40, 250])
+def test_components_are_scipys_connected_components(edges: int) -> None:
     rng = np.random.default_rng(edges)
     ti = rng.integers(0, edges, edges)
     dj = rng.integers(0, edges, edges)
     groups = _components(ti, dj, edges)
     assert sorted(k for g in groups for k in g) == list(range(edges))
-    label = {k: g_id for g_id, g in enumerate(groups) for k in g}
-    for k in range(edges):  # pairs sharing a track or a detection share a group
-        for m in range(k):
-            if ti[k] == ti[m] or dj[k] == dj[m]:
-                assert label[k] == label[m]
-    # and each group is connected: merging any two would join unconnected pairs
-    nodes = [({int(ti[k]) for k in g}, {int(dj[k]) for k in g}) for g in groups]
-    for i in range(len(nodes)):
-        for j in range(i):
-            assert not (nodes[i][0] & nodes[j][0])
-            assert not (nodes[i][1] & nodes[j][1])
+    graph = coo_matrix((np.ones(edges), (ti, edges + dj)), shape=(2 * edges, 2 * edges))
+    labels = connected_components(graph, directed=False)[1][ti]
+    assert sorted(sorted(g) for g in groups) == sorted(
+        np.flatnonzero(labels == label).tolist() for label in np.unique(labels))
 
 
 def test_by_component_keeps_every_lonely_pair() -> None:
