@@ -1,8 +1,9 @@
 """Stage 3, update: Kalman update of the tracks that got a detection; hit/miss bookkeeping.
 
 The update is filterpy's ``KalmanFilter.update`` (Joseph form), vectorised over the
-assigned tracks; the tests check the two agree to 1e-9. Every track then records a hit or
-a miss, and a tentative track with M hits in its last N frames is confirmed.
+tracks (one without a detection keeps its prior); the tests check the two agree to 1e-9.
+Every track then records a hit or a miss, and a tentative track with M hits in its last
+N frames is confirmed.
 The radius estimate is the running mean of the associated detections' radii.
 """
 
@@ -35,9 +36,11 @@ def kalman_update(
     # P H^T and S = H P H^T + R
     PHT = P[:, :, :2]
     S = P[:, :2, :2] + R
+    # K = P H^T S^-1
     K = PHT @ _inverse_2x2(S)
     # x = x + K y
     x_post = x + (K @ y[:, :, None])[:, :, 0]
+    # I - K H (K H is K in the first two columns, exactly)
     I_KH = model.identity - K @ model.H
     # K R, a scaling of K's columns when R is diagonal
     KR = K @ R if model.R_diagonal is None else K * model.R_diagonal
