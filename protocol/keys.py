@@ -60,6 +60,17 @@ class RunKeys:
         return f"{self.prefix}/uav/tracks"
 
     @property
+    def ugv_tracks(self) -> str:
+        """The robot's own track list (onboard or fused, ``uav-observer --platform ugv``):
+        what the planner reads when ``onboard.platforms`` is not ``drone``."""
+        return f"{self.prefix}/ugv/tracks"
+
+    def planner_tracks(self, platforms: str) -> str:
+        """The track list the planner reads: the robot's own unless ``platforms`` is
+        ``drone`` (protocol.scenario.OnboardConfig.platforms)."""
+        return self.uav_tracks if platforms == "drone" else self.ugv_tracks
+
+    @property
     def uav_map(self) -> str:
         """The drone's occupancy grid (protocol.maps.OccupancyMap), on each new version."""
         return f"{self.prefix}/uav/map"

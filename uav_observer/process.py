@@ -1,5 +1,9 @@
 """uav-observer process: the helper drone's perception. Truth + own pose in, track lists out.
 
+With ``--platform ugv`` it is the robot's own perception instead, on the UGV's side
+(uav_observer.shell.ugv_side): the onboard sensor, fused with the drone's list, on
+``ugv/tracks``.
+
 The sensor model sees only what lies in the drone's footprint, computed from the drone's
 pose. By default that is the simulated UAV's MAVLink telemetry on ``uav/mavlink``; with
 ``--uav-link URL`` a real drone's live MAVLink link, with ``--uav-tlog FILE`` a recorded
@@ -30,7 +34,7 @@ from typing import TYPE_CHECKING
 import zenoh
 
 from protocol.codec import decode, encode
-from protocol.errors import ExitCode, ProtocolError
+from protocol.errors import CosimError, ExitCode, ProtocolError
 from protocol.keys import RunKeys
 from protocol.links import PoseLink
 from protocol.maps import mapping_on
@@ -45,6 +49,7 @@ from protocol.shell.process import (
     run_process,
 )
 from protocol.shell.session import Inbox, SharedStep, take
+from protocol.shell.terrain import fetch_terrain
 from protocol.shell.trace import TRACE, frame, mark
 from protocol.shell.world_end import WorldEnd
 from uav_observer.shell.detections import ExternalDetections
@@ -54,6 +59,7 @@ from uav_observer.shell.uav_source import (
     add_uav_source_arguments,
     open_uav_source,
 )
+from uav_observer.shell.ugv_side import NODE, UgvObserverShell
 
 if TYPE_CHECKING:
     from uav_observer.shell.survey import SurveyShell
@@ -74,7 +80,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--detections", choices=["simulated", "external"], default="simulated",
                    help="simulated: the sensor model on world/truth (default); external: "
                         "track a detector's frames on uav/detections")
+    p.add_argument("--platform", choices=["uav", "ugv"], default="uav",
+                   help="uav: the drone's perception on uav/tracks (default); ugv: the "
+                        "robot's own (onboard.platforms onboard or fused) on ugv/tracks")
     args = p.parse_args(argv)
+    if args.platform == "ugv":
+        return run_process(NODE, args, lambda ctx: _robot_side(ctx, args))
     if bad_link_url("uav_observer", args.log_level, "--uav-link", args.uav_link):
         return ExitCode.BAD_INPUT
 
@@ -97,6 +108,26 @@ def main(argv: Sequence[str] | None = None) -> int:
             return code if world.status is None else world.status
 
     return run_process("uav_observer", args, body)
+
+
+def _robot_side(ctx: Process, args: argparse.Namespace) -> int:
+    """``--platform ugv``: the robot's own perception (uav_observer.shell.ugv_side)."""
+    drone_only = [f for f, v in (("--uav-link", args.uav_link), ("--uav-tlog", args.uav_tlog),
+                                 ("--detections external", args.detections == "external"))
+                  if v]
+    if drone_only:
+        raise CosimError(f"--platform ugv: {drone_only[0]} is the drone's (its pose, its "
+                         "detector); the robot's observer reads its own telemetry")
+    platforms = ctx.scenario.onboard.platforms
+    if platforms == "drone":
+        raise CosimError("onboard.platforms: 'drone' simulates no onboard sensor; "
+                         '--platform ugv needs "onboard" or "fused"')
+    with WorldEnd(ctx.session, ctx.keys, ctx.stop) as world:
+        terrain = (None if ctx.scenario.terrain.empty or not ctx.scenario.onboard.occlusion
+                   else fetch_terrain(ctx.session, ctx.keys, ctx.stop))
+        code = UgvObserverShell(ctx.session, ctx.scenario, ctx.keys, ctx.stop, ctx.log,
+                                terrain).run()
+        return code if world.status is None else world.status
 
 
 class ObserverShell:

@@ -28,7 +28,7 @@ from typing import Literal
 from compose.run.collector import Collector
 from compose.run.ports import PortTaken, free_port, lost_port, retry_port_taken
 from compose.run.toml_out import scenario_to_toml
-from protocol.errors import OUTCOME_EXIT, CosimError, ExitCode, ScenarioError
+from protocol.errors import OUTCOME_EXIT, CosimError, ExitCode
 from protocol.keys import RunKeys
 from protocol.scenario import Scenario
 from protocol.shell.certs import make_certs
@@ -45,7 +45,7 @@ OUTCOMES: dict[int, str] = {code: outcome for outcome, code in EXIT_CODES.items(
 WORLD_EXIT_CODES = frozenset({*OUTCOME_EXIT.values(), ExitCode.BAD_INPUT,
                               ExitCode.PEER_UNAVAILABLE, ExitCode.STOPPED})
 """world_sim's documented exit codes; any other (a crash) is reported as CHILD_DIED."""
-COUNTED = frozenset({"world_sim", "uav_observer", "ugv_planner"})
+COUNTED = frozenset({"world_sim", "uav_observer", "ugv_observer", "ugv_planner"})
 """The children that log a ``counts {...}`` line when they end."""
 _COUNTS = re.compile(r" counts \{.*\}\s*$")
 ROUTER_START_TIMEOUT = 15.0
@@ -237,10 +237,6 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
     Without ``port`` one is chosen free, and chosen again when another process takes it
     before the run's listener binds it (compose.run.ports).
     """
-    if scenario.onboard.platforms != "drone":  # no robot-side observer process yet
-        raise ScenarioError(f"onboard.platforms: {scenario.onboard.platforms!r} runs "
-                            "in-process only (cosim run --inprocess, cosim sweep); the "
-                            'process stack reads the drone\'s tracks: set "drone"')
     keys = RunKeys(run)
     logs = Path(log_dir) if log_dir else Path(tempfile.mkdtemp(prefix=f"cosim-{run}-"))
     logs.mkdir(parents=True, exist_ok=True)
@@ -274,7 +270,10 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
                                   ["--listen", endpoint, "--log-level", log_level,
                                    *(["--secure", str(certs)] if certs else [])], logs))
             _wait_for_listener(children[-1], port, ROUTER_START_TIMEOUT)
-        waits = ["uav_observer", "ugv_planner", "launcher"] + (["recorder"] if record else [])
+        # the robot's own perception (onboard.platforms): a second observer process
+        robot = ["ugv_observer"] if scenario.onboard.platforms != "drone" else []
+        waits = ["uav_observer", *robot, "ugv_planner", "launcher"] + (
+            ["recorder"] if record else [])
         waits = [w for w in waits if planner or w != "ugv_planner"]
         waits += ["ros2_bridge"] if ros2 is not None else []
         world_join = joins if router else ["--listen", endpoint]
@@ -283,10 +282,12 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
                                *signing, "--wait-for", ",".join(waits),
                                "--start-timeout", str(start_timeout)], logs, cpu))
         for name, module in (("uav_observer", "uav_observer.process"),
+                             *(("ugv_observer", "uav_observer.process") for _ in robot),
                              ("ugv_planner", "ugv_planner.process")):
             if planner or name != "ugv_planner":
-                extra = signing if name == "ugv_planner" else []
-                children.append(spawn(name, module, [*common, *joins, *extra], logs, cpu))
+                extra = {"ugv_planner": signing, "ugv_observer": ["--platform", "ugv"]}
+                children.append(spawn(name, module, [*common, *joins, *extra.get(name, [])],
+                                      logs, cpu))
         if ros2 is not None:
             children.append(spawn("ros2_bridge", "ros2_bridge.process",
                                   [*common, *joins, *ros2], logs))
@@ -386,7 +387,7 @@ def _supervise(children: list[Child], collector: Collector, logs: Path,
     return UpResult(outcome, exit_code, collector, logs, codes)
 
 
-FOLLOWERS = frozenset({"uav_observer", "ugv_planner"})
+FOLLOWERS = frozenset({"uav_observer", "ugv_observer", "ugv_planner"})
 """The processes that end by themselves with world_sim's episode (protocol.shell.world_end)."""
 
 

@@ -20,7 +20,7 @@ from protocol.errors import CosimError
 
 __all__ = ["IDENTITIES", "LEAVES", "CertPaths", "cert_paths", "make_certs"]
 
-LEAVES = ("world_sim", "uav_observer", "ugv_planner", "recorder", "launcher")
+LEAVES = ("world_sim", "uav_observer", "ugv_observer", "ugv_planner", "recorder", "launcher")
 """The process identities of every run; each gets a certificate with this CN."""
 IDENTITIES = (*LEAVES, "router")
 """Every identity a run can have: the router's certificate is made only for a run that

@@ -194,11 +194,12 @@ def _secure(conf: zenoh.Config, options: TransportOptions) -> None:
 PUBLISHERS = {
     "world_sim": ("world/**", "ugv/mavlink/telemetry", "uav/mavlink"),
     "uav_observer": ("uav/tracks",),
+    "ugv_observer": ("ugv/tracks",),
     "ugv_planner": ("ugv/mavlink/command", "ugv/plan"),
 }
 """Who may put what (keys under ``cosim/<run>/``); every other put is denied."""
 FORWARDS = ("world/**", "ugv/mavlink/telemetry", "uav/mavlink", "uav/tracks",
-            "ugv/mavlink/command", "ugv/plan")
+            "ugv/tracks", "ugv/mavlink/command", "ugv/plan")
 """What the router may bring in to a client (the leaves' keys, checked by the router on
 its own ingress): a client's only link is to the router, so everything reaches it as the
 router's. Nowhere else may the router's certificate put anything."""

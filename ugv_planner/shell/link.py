@@ -60,14 +60,18 @@ class UgvLink:
 
     def __init__(self, session: zenoh.Session, keys: RunKeys, dt: float,
                  log: logging.Logger, vehicle: VehicleLink | None = None,
-                 limits: tuple[MotionLimits, MotionLimits] | None = None) -> None:
+                 limits: tuple[MotionLimits, MotionLimits] | None = None,
+                 tracks_key: str | None = None) -> None:
         self.keys, self.dt, self.log, self.vehicle = keys, dt, log, vehicle
+        self.tracks_key = keys.uav_tracks if tracks_key is None else tracks_key
+        """The track list planned on: the drone's, or the robot's own (ugv/tracks)."""
         self.limits = limits
         """(the UGV's, the obstacles') motion limits: frames that break them are not
         believed (protocol.plausibility); None believes any motion."""
         self.inbox = Inbox(INBOX, max_payloads={keys.ugv_telemetry: PAYLOAD_MAX})
         self._subs = ExitStack()
-        self._subs.enter_context(session.declare_subscriber(keys.uav_tracks, self.inbox.callback))
+        self._subs.enter_context(session.declare_subscriber(self.tracks_key,
+                                                            self.inbox.callback))
         if vehicle is None:  # else the vehicle's telemetry and commands use its link
             self._subs.enter_context(session.declare_subscriber(keys.ugv_telemetry,
                                                                 self.inbox.callback))
@@ -109,7 +113,7 @@ class UgvLink:
             self._pump_vehicle(self.vehicle)
         for item in items:
             try:
-                if item.key == self.keys.uav_tracks:
+                if item.key == self.tracks_key:
                     if self._from_observer(item.source):
                         self._on_tracks(decode(item.payload, TrackList))
                 else:

@@ -56,14 +56,3 @@ def test_fused_runs_are_seeded() -> None:
     fused = _paper(1, **{"onboard.platforms": "fused", "sensor.perception": "tracker"})
     a, b = run_episode(fused), run_episode(fused)
     assert (a.outcome, a.ticks, a.path_length) == (b.outcome, b.ticks, b.path_length)
-
-
-def test_the_process_stack_refuses_onboard_settings_in_one_line(tmp_path: Path) -> None:
-    """``cosim up`` has no robot-side observer: it says so rather than drive drone-only."""
-    from compose.run.launcher import up
-    from protocol.errors import ScenarioError
-
-    with pytest.raises(ScenarioError, match=r"^onboard.platforms: 'fused' runs in-process "
-                                            r"only"):
-        up(_paper(1, **{"onboard.platforms": "fused"}), "onboard-refused", log_dir=tmp_path)
-    assert not any(tmp_path.iterdir())  # refused before anything was written or started

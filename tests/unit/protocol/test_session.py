@@ -85,7 +85,7 @@ def test_the_acl_denies_by_default_and_lets_each_owner_put_its_keys() -> None:
     assert "cosim/*/uav/tracks" in rules["put_uav_observer"]["key_exprs"]
     assert rules["token_recorder"]["key_exprs"] == ["cosim/*/alive/recorder"]
     assert "cosim/*/identity/world_sim/**" in rules["token_world_sim"]["key_exprs"]
-    assert set(PUBLISHERS) == {"world_sim", "uav_observer", "ugv_planner"}
+    assert set(PUBLISHERS) == {"world_sim", "uav_observer", "ugv_observer", "ugv_planner"}
     subjects = {s["id"]: s for s in acl["subjects"]}  # type: ignore[attr-defined]
     assert subjects["ugv_planner"]["cert_common_names"] == ["ugv_planner"]
     assert set(subjects["everyone"]["cert_common_names"]) == set(LEAVES)
