@@ -158,3 +158,35 @@ def test_lockstep_equals_in_process_on_the_drones_map(
     observer = log_counts((tmp_path / "uav_observer.log").read_text())
     assert planner["maps"] == observer["maps"] >= len(twin.recording.maps)
     assert planner["survey_late"] == planner["survey_dropped"] == 0
+
+
+@pytest.mark.parametrize("platforms", ["onboard", "fused"])
+def test_lockstep_with_the_robots_own_perception_equals_the_in_process_twin(
+        platforms: str, run_name: str, tmp_path: Path, show_logs: Callable[[Path], None],
+        log_counts: Callable[[str], dict[str, int]]) -> None:
+    """``onboard.platforms`` onboard / fused: a second observer process on the robot's
+    side (``uav-observer --platform ugv``) feeds the planner on ``ugv/tracks``; the
+    trajectory and every decision equal the in-process run's, which differ from the
+    drone-only run's (so a planner still reading ``uav/tracks`` would fail here)."""
+    drone = with_overrides(PAPER, {"seed": SEED, "sensor.perception": "tracker"})
+    scenario = with_overrides(drone, {"onboard.platforms": platforms})
+    twin = run_episode(scenario, record=True)
+    drone_only = run_episode(drone, record=True)
+    assert twin.recording is not None and drone_only.recording is not None
+    assert decisions(twin.recording.plans) != decisions(drone_only.recording.plans)
+
+    result = launch(scenario, run_name, tmp_path, show_logs)
+
+    assert result.outcome == twin.outcome
+    assert trajectory(result.collector.truths) == trajectory(twin.recording.truths)
+    frames = twin.ticks
+    assert decisions(result.collector.plans[:frames]) == decisions(twin.recording.plans)
+    robot = log_counts((tmp_path / "ugv_observer.log").read_text())
+    planner = log_counts((tmp_path / "ugv_planner.log").read_text())
+    assert robot["track_lists"] >= frames
+    if platforms == "fused":
+        assert robot["drone_lists"] >= frames
+    else:  # the robot's sensor alone: the drone's list is not even subscribed to
+        assert robot["drone_lists"] == 0
+    assert robot["dropped"] == planner["dropped"] == 0
+    assert planner["tracks"] >= frames
