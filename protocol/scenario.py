@@ -191,6 +191,10 @@ class PlannerConfig:
     other plug-in's knobs do (docs/planners.md)."""
     speed: float = 2.0
     """Commanded cruise speed (m/s); the paper keeps it constant and high."""
+    wait_while_blind: bool = False
+    """Hold the UGV still while the track list it reads is ``blind`` (its source has had
+    no sensor frame yet: an empty list then means "nothing seen", not "nothing there");
+    off: plan on it as on any list."""
 
 
 @dataclass(frozen=True, slots=True)

@@ -27,9 +27,11 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from enum import Enum, StrEnum
 
-from protocol.scenario import TimingConfig
+from protocol.messages import TrackList
+from protocol.scenario import PlannerConfig, TimingConfig
 
 __all__ = [
+    "held_while_blind",
     "LOCKSTEP_TRACK_WAIT",
     "OBSERVER_GRACE",
     "FailsafeConfig",
@@ -154,3 +156,9 @@ class FailsafeLatch:
             return self, LatchChange.NONE
         change = LatchChange.CLEARED if not reason else LatchChange.ENTERED
         return replace(self, reason=reason), change
+
+
+def held_while_blind(planner: PlannerConfig, tracks: TrackList) -> bool:
+    """Whether the UGV holds still this frame instead of planning
+    (``planner.wait_while_blind`` and a list whose source has not sensed yet)."""
+    return planner.wait_while_blind and tracks.blind

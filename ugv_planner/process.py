@@ -54,6 +54,7 @@ from ugv_planner.failsafe import (
     FailsafeLatch,
     LatchChange,
     ObserverPresence,
+    held_while_blind,
     lockstep_wait_reason,
 )
 from ugv_planner.failsafe import failsafe_reason as decide
@@ -160,7 +161,7 @@ class PlannerShell:
         """Lockstep: the newest setpoint and when it went (monotonic s), to send again."""
         self.waiting = ""
         """Lockstep: the reason logged for the frame waited on ('' while none is)."""
-        self.counts = {"lockstep_waits": 0, "resent_setpoints": 0}
+        self.counts = {"lockstep_waits": 0, "resent_setpoints": 0, "blind_holds": 0}
         self.survey = (SurveyFeed(session, keys, scenario, log, self.link.inbox)
                        if mapping_on(scenario.uav.mode, scenario.mapping.enabled) else None)
         """The drone's map and density (uav/map, uav/density) when the observer makes them."""
@@ -355,6 +356,11 @@ class PlannerShell:
             self.log.warning("failsafe cleared at tick %d: resuming", tick)
         if self.survey is not None:
             self.survey.deliver(self.planner, tick)
+        if held_while_blind(self.scenario.planner, tracks):  # as in-process
+            t = tick * self.scenario.map.dt
+            self.counts["blind_holds"] += 1
+            self._send(VelocityCommand(tick, t, 0.0, 0.0), PlanState.stopped(tick, t))
+            return
         command, plan = self.planner.plan(tracks, state, tick, tick * self.scenario.map.dt)
         if TRACE:
             mark("planned")

@@ -28,11 +28,12 @@ from protocol.messages import (
     WorldEvent,
     WorldTruth,
 )
-from protocol.scenario import Scenario
+from protocol.scenario import PlannerConfig, Scenario
 from uav_observer import TrackingMetrics, make_observer, make_sensor, visible_obstacle_ids
 from uav_observer.observer import IdealObserver, TrackerObserver
 from uav_observer.onboard import UgvPerception
 from uav_observer.survey import Surveyor
+from ugv_planner.failsafe import held_while_blind
 from ugv_planner.global_path import NoGlobalPath, planned_scenario
 from ugv_planner.planner import Capability
 from ugv_planner.registry import capabilities_of
@@ -125,7 +126,8 @@ def _run(scenario: Scenario, world: World, observer: IdealObserver | TrackerObse
         if survey is not None:
             survey_frame(survey, planner, sensed, tracks, truth, rec)
         t1 = time.perf_counter()
-        command, plan = _plan_over_links(planner, links, tracks, truth, ugv_side)
+        command, plan = _plan_over_links(planner, links, tracks, truth, ugv_side,
+                                         scenario.planner)
         t2 = time.perf_counter()
         observe_s += t1 - t0
         plan_s += t2 - t1
@@ -178,15 +180,16 @@ def observe(observer: IdealObserver | TrackerObserver,
 
 
 def _plan_over_links(planner: Any, links: EpisodeLinks, tracks: TrackList,
-                     truth: WorldTruth, ugv_side: UgvPerception | None = None
-                     ) -> tuple[VelocityCommand, PlanState]:
-    """Plan on what crossed the links by now, or stop as the planner's failsafe does;
-    with ``ugv_side`` the planner reads its list, the drone's list fused on the robot."""
+                     truth: WorldTruth, ugv_side: UgvPerception | None,
+                     planner_config: PlannerConfig) -> tuple[VelocityCommand, PlanState]:
+    """Plan on what crossed the links by now, or stop as the planner's failsafe does (and
+    as it holds while blind, ``planner.wait_while_blind``); with ``ugv_side`` the planner
+    reads its list, the drone's list fused on the robot."""
     ugv = as_received(truth.ugv)
     got_tracks, state, _reason = links.plan_inputs(tracks, ugv, truth.t)
     if ugv_side is not None:  # steps every frame; a stale link still stops the robot
         got_tracks = ugv_side.update(got_tracks, truth.obstacles, ugv, truth.tick, truth.t)
-    if got_tracks is None or state is None:
+    if got_tracks is None or state is None or held_while_blind(planner_config, got_tracks):
         return failsafe_stop(truth.tick, truth.t)
     result: tuple[VelocityCommand, PlanState] = planner.plan(got_tracks, state, truth.tick,
                                                              truth.t)

@@ -56,3 +56,23 @@ def test_fused_runs_are_seeded() -> None:
     fused = _paper(1, **{"onboard.platforms": "fused", "sensor.perception": "tracker"})
     a, b = run_episode(fused), run_episode(fused)
     assert (a.outcome, a.ticks, a.path_length) == (b.outcome, b.ticks, b.path_length)
+
+
+@pytest.mark.parametrize("platforms", ["drone", "fused"])
+def test_wait_while_blind_holds_the_robot_until_its_list_has_seen(platforms: str) -> None:
+    """The drone's tracks 0.3 s late: its list is blind for frames 0-2. Waiting, the
+    robot stands still in exactly the frames its own list is blind; by default it drives
+    off at once (on an empty list that means "nothing seen yet")."""
+    late = _paper(2, **{"sensor.perception": "tracker", "sensor.latency": 0.3,
+                        "onboard.platforms": platforms})
+    held = run_episode(with_overrides(late, {"planner.wait_while_blind": True}), record=True)
+    plain = run_episode(late, record=True)
+    assert held.recording is not None and plain.recording is not None
+    blind_frames = {"drone": 3, "fused": 1}[platforms]  # fused: the onboard frame 0's latency
+    assert [p.case for p in held.recording.plans[:blind_frames + 1]] == [-1] * blind_frames + [
+        held.recording.plans[blind_frames].case]
+    assert held.recording.plans[blind_frames].case != -1
+    assert all((t.ugv.x, t.ugv.y) == (0.0, 0.0)
+               for t in held.recording.truths[:blind_frames + 1])
+    assert all(p.case != -1 for p in plain.recording.plans[:blind_frames])
+    assert (plain.recording.truths[1].ugv.x, plain.recording.truths[1].ugv.y) != (0.0, 0.0)

@@ -128,3 +128,15 @@ def test_the_latch_enters_changes_holds_and_clears() -> None:
     assert (latch.reason, change) == ("observer lost", LatchChange.ENTERED)
     latch, change = latch.step("")
     assert (latch.reason, change) == ("", LatchChange.CLEARED)
+
+
+def test_a_blind_list_holds_the_robot_only_when_asked() -> None:
+    from protocol.messages import TrackList
+    from protocol.scenario import PlannerConfig
+    from ugv_planner.failsafe import held_while_blind
+
+    blind, seeing = TrackList(0, 0.0, 0, (), blind=True), TrackList(0, 0.0, 0, ())
+    assert not held_while_blind(PlannerConfig(), blind)  # default: plan on it
+    waiting = PlannerConfig(wait_while_blind=True)
+    assert held_while_blind(waiting, blind)
+    assert not held_while_blind(waiting, seeing)
