@@ -71,6 +71,7 @@ __all__ = [
     "link_rng",
     "link_stages",
     "message_size",
+    "planner_side",
     "setpoint_size",
     "state_size",
 ]
@@ -300,6 +301,16 @@ def link_feed(scenario: Scenario, name: str) -> Feed[Any]:
                 link_stages(scenario, name, rng))
 
 
+def planner_side(scenario: Scenario) -> Scenario:
+    """The links as the planner meets them: reading the robot's own list
+    (``onboard.platforms`` not ``drone``), its tracks come on board over no radio link;
+    the drone's list crossed ``links.tracks`` into the robot's perception instead."""
+    if scenario.onboard.platforms == "drone":
+        return scenario
+    return dataclasses.replace(scenario, links=dataclasses.replace(scenario.links,
+                                                                   tracks=LinkConfig()))
+
+
 class PlannerLinks:
     """The planner's two incoming links (tracks, own telemetry), as the planner uses them.
 
@@ -310,7 +321,7 @@ class PlannerLinks:
 
     def __init__(self, scenario: Scenario) -> None:
         self.timing = scenario.timing
-        self.tracks: Feed[TrackList] = link_feed(scenario, "tracks")
+        self.tracks: Feed[TrackList] = link_feed(planner_side(scenario), "tracks")
         self.telemetry: Feed[VehicleState] = link_feed(scenario, "telemetry")
 
     def plan_inputs(self, tracks: TrackList, ugv: VehicleState, t: float

@@ -38,6 +38,7 @@ from shapely.geometry.base import BaseGeometry
 from shapely.ops import unary_union
 
 from protocol.codec import builder
+from protocol.links import Feed, message_size
 from protocol.messages import ObstacleTruth, Track, TrackList, TrackStatus, VehicleState
 from protocol.scenario import OnboardConfig, Scenario
 from protocol.terrain import TerrainMap, item_geometry
@@ -217,11 +218,17 @@ class UgvPerception:
     in-process runner publish to the planner: still one track list.
     """
 
-    def __init__(self, scenario: Scenario, terrain: TerrainMap | None = None) -> None:
+    def __init__(self, scenario: Scenario, terrain: TerrainMap | None = None,
+                 drone_link: Feed[TrackList] | None = None) -> None:
         from uav_observer.fusion import TrackFusion
         from uav_observer.kalman import Kinematics
 
         self.platforms = scenario.onboard.platforms
+        self.drone_link = drone_link
+        """``links.tracks`` (protocol.links.link_feed), the drone's list as the robot
+        receives it (lockstep, in-process); None: it arrives as it was sent (realtime, where
+        the drone's side holds it)."""
+        self.tracks_stale = scenario.timing.tracks_stale
         self.onboard = OnboardObserver(scenario, terrain)
         kinematics = Kinematics("cv", scenario.obstacles.max_acceleration,
                                 process_noise=scenario.tracker.process_noise)
@@ -229,8 +236,18 @@ class UgvPerception:
 
     def update(self, drone: TrackList | None, obstacles: tuple[ObstacleTruth, ...],
                ugv: VehicleState, tick: int, t: float) -> TrackList:
-        """One world frame: sense on board, then fuse with ``drone`` (None: none yet)."""
+        """One world frame: sense on board, then fuse with ``drone``, the drone's list sent
+        this frame (None: none), over ``drone_link``: a list older than
+        ``timing.tracks_stale`` is left out, the robot going on its own sensor alone."""
         own = self.onboard.update(obstacles, ugv, tick, t)
         if self.platforms == "onboard":
             return own
+        link = self.drone_link
+        if link is not None:
+            if drone is None:
+                link.collect(t)
+            else:
+                link.step(drone, drone.t, t, message_size(drone) if link.channel.needs_size
+                          else 0)
+            drone = link.fresh(t, self.tracks_stale)
         return self.fusion.fuse(drone, own, tick, t)

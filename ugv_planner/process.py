@@ -28,7 +28,7 @@ import zenoh
 from protocol.codec import encode
 from protocol.errors import ExitCode, NoGlobalPath
 from protocol.keys import RunKeys
-from protocol.links import LinkConfig, PlannerLinks
+from protocol.links import PlannerLinks, planner_side
 from protocol.maps import mapping_on
 from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
 from protocol.plausibility import obstacle_limits, ugv_limits
@@ -73,16 +73,6 @@ whole period would fall due just as the next frame's tracks arrive and answer th
 with the old ones."""
 OBSERVER_WAIT = 5.0
 """Seconds the planner waits, once armed, to see the observer before it goes live."""
-
-
-def on_robot(scenario: Scenario) -> Scenario:
-    """The links as the planner meets them: with the robot's own perception
-    (``onboard.platforms`` not ``drone``) the drone's list crossed ``links.tracks`` into
-    the robot's observer, whose list reaches the planner on board, over no radio link."""
-    if scenario.onboard.platforms == "drone":
-        return scenario
-    return dataclasses.replace(scenario, links=dataclasses.replace(
-        scenario.links, tracks=LinkConfig()))
 
 
 def build_planner(scenario: Scenario, session: zenoh.Session, keys: RunKeys,
@@ -143,7 +133,7 @@ class PlannerShell:
         # lockstep: the seeded link model where the frame is consumed (protocol/links.py);
         # realtime: links.command on the setpoints' sending side (protocol/shell/link_shim.py)
         lockstep = scenario.timing.mode == "lockstep"
-        self.links = PlannerLinks(on_robot(scenario)) if lockstep else None
+        self.links = PlannerLinks(scenario) if lockstep else None
         platforms = scenario.onboard.platforms
         self.link = UgvLink(session, keys, scenario.map.dt, log, vehicle,
                             (ugv_limits(scenario), obstacle_limits(scenario)),
@@ -151,7 +141,8 @@ class PlannerShell:
         self.link.put_setpoint, self.command_link = shim_put(scenario, "command",
                                                              self.link.put_setpoint)
         # realtime: the observer's side held the tracks; their age is the sender's stamp's
-        self.link.tracks_aged_by_stamp = not (lockstep or on_robot(scenario).links.tracks.perfect)
+        self.link.tracks_aged_by_stamp = not (lockstep or
+                                              planner_side(scenario).links.tracks.perfect)
         self.observer_key = keys.alive("uav_observer" if platforms == "drone" else "ugv_observer")
         self.failsafe = FailsafeConfig.from_timing(scenario.timing)
         self.presence = ObserverPresence()

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 
-from protocol.links import LINK_NAMES, CommandLink, PlannerLinks, PoseLink
+from protocol.links import LINK_NAMES, CommandLink, PlannerLinks, PoseLink, link_feed
 from protocol.messages import (
     ObstacleTruth,
     PlanState,
@@ -49,6 +49,8 @@ class EpisodeLinks:
     def __init__(self, scenario: Scenario) -> None:
         self.planner = PlannerLinks(scenario)
         self.tracks, self.telemetry = self.planner.tracks, self.planner.telemetry
+        if scenario.onboard.platforms == "fused":  # the drone's list, into the robot's side
+            self.tracks = link_feed(scenario, "tracks")
         self.autopilot = CommandLink(scenario)
         self.command = self.autopilot.feed
         self.observer = PoseLink(scenario)

@@ -112,7 +112,7 @@ def _run(scenario: Scenario, world: World, observer: IdealObserver | TrackerObse
     sensor = make_sensor(scenario.sensor)
     links = EpisodeLinks(scenario)
     # perception on the robot (onboard.platforms), fed the drone's list as it arrived
-    ugv_side = (UgvPerception(scenario, world.terrain_map)
+    ugv_side = (UgvPerception(scenario, world.terrain_map, links.tracks)
                 if scenario.onboard.platforms != "drone" else None)
     truth = world.truth
     plan_s = observe_s = 0.0
@@ -186,9 +186,9 @@ def _plan_over_links(planner: Any, links: EpisodeLinks, tracks: TrackList,
     as it holds while blind, ``planner.wait_while_blind``); with ``ugv_side`` the planner
     reads its list, the drone's list fused on the robot."""
     ugv = as_received(truth.ugv)
+    if ugv_side is not None:  # the drone's list crosses links.tracks into the robot's side
+        tracks = ugv_side.update(tracks, truth.obstacles, ugv, truth.tick, truth.t)
     got_tracks, state, _reason = links.plan_inputs(tracks, ugv, truth.t)
-    if ugv_side is not None:  # steps every frame; a stale link still stops the robot
-        got_tracks = ugv_side.update(got_tracks, truth.obstacles, ugv, truth.tick, truth.t)
     if got_tracks is None or state is None or held_while_blind(planner_config, got_tracks):
         return failsafe_stop(truth.tick, truth.t)
     result: tuple[VelocityCommand, PlanState] = planner.plan(got_tracks, state, truth.tick,

@@ -66,6 +66,11 @@ def test_lockstep_processes_equal_the_in_process_twin(
     assert world["setpoints"] == frames
     assert world["lockstep_timeouts"] == world["dropped"] == world["ignored"] == 0
     assert planner["tracks"] >= frames
+    if extra:  # the drone's link is the robot observer's: its losses are counted there
+        lost = twin.links["links_tracks_lost"]
+        assert lost > 0
+        # it also senses the final frame, after the episode ended
+        assert robot["links_tracks_lost"] in (lost, lost + 1)
     assert planner["dropped"] == 0
     assert observer["track_lists"] >= frames
 
@@ -160,19 +165,30 @@ def test_lockstep_equals_in_process_on_the_drones_map(
     assert planner["survey_late"] == planner["survey_dropped"] == 0
 
 
-@pytest.mark.parametrize("platforms", ["onboard", "fused"])
+LOSSY_DRONE_LINK = {"links.tracks.loss": 0.4, "links.tracks.burst_length": 4.0,
+                    "links.tracks.delay": 0.15, "sensor.latency": 0.3,
+                    "planner.wait_while_blind": True}
+"""The drone's list lost in bursts and late on its way to the robot, the planner holding
+still while its list is blind."""
+
+
+@pytest.mark.parametrize(("platforms", "extra"), [("onboard", {}), ("fused", {}),
+                                                  ("fused", LOSSY_DRONE_LINK)],
+                         ids=["onboard", "fused", "fused-lossy-link"])
 def test_lockstep_with_the_robots_own_perception_equals_the_in_process_twin(
-        platforms: str, run_name: str, tmp_path: Path, show_logs: Callable[[Path], None],
+        platforms: str, extra: dict[str, object], run_name: str, tmp_path: Path,
+        show_logs: Callable[[Path], None],
         log_counts: Callable[[str], dict[str, int]]) -> None:
     """``onboard.platforms`` onboard / fused: a second observer process on the robot's
     side (``uav-observer --platform ugv``) feeds the planner on ``ugv/tracks``; the
     trajectory and every decision equal the in-process run's, which differ from the
     drone-only run's (so a planner still reading ``uav/tracks`` would fail here)."""
-    drone = with_overrides(PAPER, {"seed": SEED, "sensor.perception": "tracker"})
+    drone = with_overrides(PAPER, {"seed": SEED, "sensor.perception": "tracker", **extra})
     scenario = with_overrides(drone, {"onboard.platforms": platforms})
     twin = run_episode(scenario, record=True)
     drone_only = run_episode(drone, record=True)
-    assert twin.recording is not None and drone_only.recording is not None
+    assert twin.recording is not None
+    assert drone_only.recording is not None
     assert decisions(twin.recording.plans) != decisions(drone_only.recording.plans)
 
     result = launch(scenario, run_name, tmp_path, show_logs)
@@ -190,3 +206,8 @@ def test_lockstep_with_the_robots_own_perception_equals_the_in_process_twin(
         assert robot["drone_lists"] == 0
     assert robot["dropped"] == planner["dropped"] == 0
     assert planner["tracks"] >= frames
+    if extra:  # the drone's link is the robot observer's: its losses are counted there
+        lost = twin.links["links_tracks_lost"]
+        assert lost > 0
+        # it also senses the final frame, after the episode ended
+        assert robot["links_tracks_lost"] in (lost, lost + 1)

@@ -8,12 +8,12 @@ state), fused (``onboard.platforms = "fused"``) with the drone's list from ``uav
 and published on ``ugv/tracks``, the list the planner then reads.
 
 In lockstep frame k waits for its truth, its telemetry and (fused) the drone's list of
-frame k, and the drone's list crosses ``links.tracks`` and the telemetry
-``links.telemetry`` (protocol.links.PlannerLinks, the seeded model the in-process runner
-applies before the robot's perception), so the run equals its in-process twin bit for
-bit. A frame world_sim publishes again (its setpoint was lost) is not sensed twice: its
-list goes out again. In realtime the newest frame is sensed with the newest pose and the
-newest drone list.
+frame k, and the drone's list crosses ``links.tracks`` here, where the robot receives it
+(the seeded model the in-process runner applies in the same place; the planner's own
+``links.tracks`` is then perfect: protocol.links.planner_side), so the run equals its
+in-process twin bit for bit. A frame world_sim publishes again (its setpoint was lost)
+is not sensed twice: its list goes out again. In realtime the newest frame is sensed with
+the newest pose and the newest drone list.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ import zenoh
 from protocol.codec import decode, encode
 from protocol.errors import ExitCode, ProtocolError
 from protocol.keys import RunKeys
-from protocol.links import PlannerLinks
+from protocol.links import link_feed
 from protocol.mavlink import PAYLOAD_MAX
 from protocol.messages import TrackList, VehicleState, WorldTruth
 from protocol.scenario import Scenario
@@ -57,10 +57,13 @@ class UgvObserverShell:
 
         self.session, self.scenario, self.keys, self.stop, self.log = (
             session, scenario, keys, stop, log)
-        self.perception = UgvPerception(scenario, terrain)
         self.fused = scenario.onboard.platforms == "fused"
         self.lockstep = scenario.timing.mode == "lockstep"
-        self.links = PlannerLinks(scenario) if self.lockstep and self.fused else None
+        # lockstep: links.tracks where the drone's list is consumed, as in-process;
+        # realtime: the drone's observer holds its lists on the sending side
+        self.drone_link = (link_feed(scenario, "tracks") if self.lockstep and self.fused
+                           else None)
+        self.perception = UgvPerception(scenario, terrain, self.drone_link)
         self.truths = Inbox(INBOX)
         self.poses = Inbox(INBOX, PAYLOAD_MAX)
         self.drone_inbox = Inbox(INBOX)
@@ -137,8 +140,6 @@ class UgvObserverShell:
 
     def _perceive(self, truth: WorldTruth, pose: VehicleState,
                   drone: TrackList | None) -> TrackList:
-        if self.links is not None and drone is not None:  # lockstep: as in-process
-            drone = self.links.plan_inputs(drone, pose, truth.t)[0]
         return self.perception.update(drone, truth.obstacles, pose, truth.tick, truth.t)
 
     def _take(self) -> None:
@@ -183,5 +184,8 @@ class UgvObserverShell:
         self.log.warning("dropped a sample on %s: %s", key, exc)
 
     def _log_counts(self) -> None:
-        self.log.info("counts %s", {**self.counts, "pose_dropped": self.source.dropped,
+        link = self.drone_link
+        links = ({} if link is None or link.channel.perfect else
+                 {f"links_tracks_{k}": v for k, v in link.summary().items()})
+        self.log.info("counts %s", {**self.counts, **links, "pose_dropped": self.source.dropped,
                                     **self.truths.dropped, "peak_rss_mib": peak_rss_mib()})

@@ -67,7 +67,8 @@ def test_wait_while_blind_holds_the_robot_until_its_list_has_seen(platforms: str
                         "onboard.platforms": platforms})
     held = run_episode(with_overrides(late, {"planner.wait_while_blind": True}), record=True)
     plain = run_episode(late, record=True)
-    assert held.recording is not None and plain.recording is not None
+    assert held.recording is not None
+    assert plain.recording is not None
     blind_frames = {"drone": 3, "fused": 1}[platforms]  # fused: the onboard frame 0's latency
     assert [p.case for p in held.recording.plans[:blind_frames + 1]] == [-1] * blind_frames + [
         held.recording.plans[blind_frames].case]
@@ -76,3 +77,19 @@ def test_wait_while_blind_holds_the_robot_until_its_list_has_seen(platforms: str
                for t in held.recording.truths[:blind_frames + 1])
     assert all(p.case != -1 for p in plain.recording.plans[:blind_frames])
     assert (plain.recording.truths[1].ugv.x, plain.recording.truths[1].ugv.y) != (0.0, 0.0)
+
+
+def test_a_lost_drone_link_leaves_the_fused_robot_on_its_own_sensor() -> None:
+    """``links.tracks`` is the drone's radio link: drone only, its losses stale the
+    planner's list and stop the robot; fused, the drone's list crosses it into the robot's
+    perception, which goes on with its own sensor while the drone's is stale (the planner
+    reads on board, over no link), so it never stops after the first frame."""
+    lossy = {"sensor.perception": "tracker", "links.tracks.loss": 0.5,
+             "links.tracks.burst_length": 8.0}
+    drone = run_episode(_paper(2, **lossy), record=True)
+    fused = run_episode(_paper(2, **lossy, **{"onboard.platforms": "fused"}), record=True)
+    assert drone.recording is not None
+    assert fused.recording is not None
+    assert sum(p.case == -1 for p in drone.recording.plans) > 5
+    assert all(p.case != -1 for p in fused.recording.plans)
+    assert fused.links["links_tracks_lost"] > 5
