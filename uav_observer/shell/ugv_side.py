@@ -133,8 +133,11 @@ class UgvObserverShell:
             return None
         if not self.fused:
             return pose, None
-        if not self.lockstep:
-            return pose, self.newest_drone
+        if not self.lockstep:  # a list older than tracks_stale is left out, as over the link
+            drone = self.newest_drone
+            if drone is not None and truth.t - drone.t > self.scenario.timing.tracks_stale:
+                drone = None
+            return pose, drone
         drone = self.drone.get(truth.tick)
         return None if drone is None else (pose, drone)
 
