@@ -228,6 +228,14 @@ class OnboardConfig:
     """Sensor frames per second."""
     latency: float = 0.02
     """Delay (s) between a sensor frame and the tracks computed from it."""
+    model: Literal["range_bearing", "lidar"] = "range_bearing"
+    """``range_bearing``: one [r, φ] per visible obstacle centre; ``lidar``: a planar scan
+    of ``beams`` beams out to ``max_range`` against the obstacles' discs and the terrain,
+    its returns clustered into detections (uav_observer/lidar.py)."""
+    beams: int = 360
+    """Lidar beams spread evenly over ``field_of_view``."""
+    cluster_gap: float = 0.2
+    """Lidar: neighbouring returns closer than this (m) belong to one object."""
 
 
 MOVED_KEYS = {f"planner.{key}": f"planner.params.{key}" for key in (

@@ -131,6 +131,8 @@ def _check_onboard(s: Scenario) -> None:
     _require(0 <= c.detection_probability <= 1, "onboard.detection_probability",
              c.detection_probability, "must be in [0, 1]")
     _require(c.rate > 0, "onboard.rate", c.rate, "must be > 0")
+    _require(c.beams >= 1, "onboard.beams", c.beams, "must be >= 1")
+    _require(c.cluster_gap > 0, "onboard.cluster_gap", c.cluster_gap, "must be > 0")
 
 
 def _check_tracker(c: TrackerConfig) -> None:

@@ -43,6 +43,7 @@ from protocol.messages import ObstacleTruth, Track, TrackList, TrackStatus, Vehi
 from protocol.scenario import OnboardConfig, Scenario
 from protocol.terrain import TerrainMap, item_geometry
 from uav_observer.footprint import Disc
+from uav_observer.lidar import sense_lidar
 from uav_observer.observer import ObserverState, advance
 from uav_observer.sensor import Detections, SensorFrame, obstacle_arrays, sensor_fires
 from uav_observer.tracker import Tracker
@@ -172,8 +173,9 @@ class OnboardObserver:
     """
 
     def __init__(self, scenario: Scenario, terrain: TerrainMap | None = None) -> None:
-        self._config = _Config(scenario, terrain_blockers(terrain)
-                               if scenario.onboard.occlusion else None)
+        # a lidar's beams stop at the terrain whatever ``occlusion`` says
+        blocked = scenario.onboard.occlusion or scenario.onboard.model == "lidar"
+        self._config = _Config(scenario, terrain_blockers(terrain) if blocked else None)
         self._tracker = _onboard_tracker(scenario)
         self._rng = np.random.default_rng([scenario.seed, ONBOARD_STREAM])
         self._state = ObserverState(self._tracker.initial_state())
@@ -183,11 +185,12 @@ class OnboardObserver:
         """One world frame: maybe sense, feed the frames whose latency has passed, publish."""
         s, blockers = self._config.scenario, self._config.blockers
         c = s.onboard
-        if c.perception == "ideal":
+        if c.perception == "ideal":  # every visible centre, whichever the model
             return self._ideal(obstacles, ugv, tick, t)
         pending = self._state.pending
         if sensor_fires(tick, s.map.dt, c.rate):
-            detections = sense_onboard(obstacles, ugv, c, self._rng, blockers)
+            sense = sense_lidar if c.model == "lidar" else sense_onboard
+            detections = sense(obstacles, ugv, c, self._rng, blockers)
             frame = SensorFrame(tick, t, detections, Disc(ugv.x, ugv.y, c.max_range))
             pending = (*pending, frame)
         self._state = advance(self._state, self._tracker, pending, t, c.latency,

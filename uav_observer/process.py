@@ -123,7 +123,9 @@ def _robot_side(ctx: Process, args: argparse.Namespace) -> int:
         raise CosimError("onboard.platforms: 'drone' simulates no onboard sensor; "
                          '--platform ugv needs "onboard" or "fused"')
     with WorldEnd(ctx.session, ctx.keys, ctx.stop) as world:
-        terrain = (None if ctx.scenario.terrain.empty or not ctx.scenario.onboard.occlusion
+        c = ctx.scenario.onboard
+        blocked = c.occlusion or c.model == "lidar"
+        terrain = (None if ctx.scenario.terrain.empty or not blocked
                    else fetch_terrain(ctx.session, ctx.keys, ctx.stop))
         code = UgvObserverShell(ctx.session, ctx.scenario, ctx.keys, ctx.stop, ctx.log,
                                 terrain).run()

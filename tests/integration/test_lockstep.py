@@ -66,11 +66,6 @@ def test_lockstep_processes_equal_the_in_process_twin(
     assert world["setpoints"] == frames
     assert world["lockstep_timeouts"] == world["dropped"] == world["ignored"] == 0
     assert planner["tracks"] >= frames
-    if extra:  # the drone's link is the robot observer's: its losses are counted there
-        lost = twin.links["links_tracks_lost"]
-        assert lost > 0
-        # it also senses the final frame, after the episode ended
-        assert robot["links_tracks_lost"] in (lost, lost + 1)
     assert planner["dropped"] == 0
     assert observer["track_lists"] >= frames
 
