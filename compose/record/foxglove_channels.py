@@ -25,6 +25,7 @@ from foxglove.messages import (
     CylinderPrimitive,
     FrameTransform,
     FrameTransforms,
+    LaserScan,
     LinePrimitive,
     LinePrimitiveLineType,
     Point3,
@@ -39,6 +40,7 @@ from foxglove.messages import (
     Vector3,
 )
 
+from compose.record.foxglove_scan import SCAN_TOPIC, ScanView
 from compose.record.recorder import sim_ns
 from compose.record.terrain_layer import planned_waypoints, scenario_terrain
 from protocol.messages import EventKind, PlanState, TrackList, WorldEvent, WorldTruth
@@ -94,6 +96,7 @@ TOPICS: dict[str, Topic] = {t.name: t for t in (
     _protobuf("/world/collisions", SceneUpdate),
     _protobuf("/tf", FrameTransforms),
     _protobuf("/ugv/path", PosesInFrame),
+    _protobuf(SCAN_TOPIC, LaserScan),  # onboard.model = "lidar" (compose.record.foxglove_scan)
     _protobuf("/uav/tracks", SceneUpdate),
     _protobuf("/ugv/plan/scene", SceneUpdate),
     _json("/ugv/plan", "cosim.PlanState",
@@ -185,6 +188,8 @@ class FoxgloveConverter:
     last_case: int = 0
     static: tuple[list[LinePrimitive], list[tuple[float, float]]] | None = None
     """The terrain outlines and the planned route, computed once per scenario."""
+    scan: ScanView | None = None
+    """The UGV's lidar scans (``onboard.model = "lidar"``)."""
 
     def convert(self, message: Any) -> list[Out]:
         """The Foxglove messages for one decoded protocol message (none for others)."""
@@ -203,10 +208,14 @@ class FoxgloveConverter:
         ns = sim_ns(tr.t)
         self.trail = [*self.trail[-(TRAIL - 1):], _pose(tr.ugv.x, tr.ugv.y, 0.0, tr.ugv.yaw)]
         path = PosesInFrame(timestamp=_stamp(tr.t), frame_id=NED, poses=self.trail)
-        return [Out("/world/scene", SceneUpdate(entities=self._scene(tr)).encode(), ns),
+        outs = [Out("/world/scene", SceneUpdate(entities=self._scene(tr)).encode(), ns),
                 Out("/tf", self._transforms(tr).encode(), ns),
                 Out("/ugv/path", path.encode(), ns),
                 Out("/metrics", json.dumps(self._metrics(tr)).encode(), ns)]
+        if self.scenario is not None and self.scenario.onboard.model == "lidar":
+            self.scan = self.scan or ScanView(self.scenario)
+            outs.append(Out(SCAN_TOPIC, self.scan.encoded(tr), ns))
+        return outs
 
     def _scene(self, tr: WorldTruth) -> list[SceneEntity]:
         stamp = _stamp(tr.t)

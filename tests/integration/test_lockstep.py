@@ -168,8 +168,9 @@ still while its list is blind."""
 
 
 @pytest.mark.parametrize(("platforms", "extra"), [("onboard", {}), ("fused", {}),
-                                                  ("fused", LOSSY_DRONE_LINK)],
-                         ids=["onboard", "fused", "fused-lossy-link"])
+                                                  ("fused", LOSSY_DRONE_LINK),
+                                                  ("onboard", {"onboard.model": "lidar"})],
+                         ids=["onboard", "fused", "fused-lossy-link", "onboard-lidar"])
 def test_lockstep_with_the_robots_own_perception_equals_the_in_process_twin(
         platforms: str, extra: dict[str, object], run_name: str, tmp_path: Path,
         show_logs: Callable[[Path], None],
@@ -201,7 +202,7 @@ def test_lockstep_with_the_robots_own_perception_equals_the_in_process_twin(
         assert robot["drone_lists"] == 0
     assert robot["dropped"] == planner["dropped"] == 0
     assert planner["tracks"] >= frames
-    if extra:  # the drone's link is the robot observer's: its losses are counted there
+    if "links.tracks.loss" in extra:  # the drone's link ends at the robot's observer
         lost = twin.links["links_tracks_lost"]
         assert lost > 0
         # it also senses the final frame, after the episode ended
