@@ -191,6 +191,10 @@ class PlannerConfig:
     other plug-in's knobs do (docs/planners.md)."""
     speed: float = 2.0
     """Commanded cruise speed (m/s); the paper keeps it constant and high."""
+    wait_while_blind: bool = False
+    """Hold the UGV still while the track list it reads is ``blind`` (its source has had
+    no sensor frame yet: an empty list then means "nothing seen", not "nothing there");
+    off: plan on it as on any list."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -224,6 +228,14 @@ class OnboardConfig:
     """Sensor frames per second."""
     latency: float = 0.02
     """Delay (s) between a sensor frame and the tracks computed from it."""
+    model: Literal["range_bearing", "lidar"] = "range_bearing"
+    """``range_bearing``: one [r, φ] per visible obstacle centre; ``lidar``: a planar scan
+    of ``beams`` beams out to ``max_range`` against the obstacles' discs and the terrain,
+    its returns clustered into detections (uav_observer/lidar.py)."""
+    beams: int = 360
+    """Lidar beams spread evenly over ``field_of_view``."""
+    cluster_gap: float = 0.2
+    """Lidar: neighbouring returns closer than this (m) belong to one object."""
 
 
 MOVED_KEYS = {f"planner.{key}": f"planner.params.{key}" for key in (

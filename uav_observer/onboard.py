@@ -38,10 +38,12 @@ from shapely.geometry.base import BaseGeometry
 from shapely.ops import unary_union
 
 from protocol.codec import builder
+from protocol.links import Feed, message_size
 from protocol.messages import ObstacleTruth, Track, TrackList, TrackStatus, VehicleState
 from protocol.scenario import OnboardConfig, Scenario
 from protocol.terrain import TerrainMap, item_geometry
 from uav_observer.footprint import Disc
+from uav_observer.lidar import sense_lidar
 from uav_observer.observer import ObserverState, advance
 from uav_observer.sensor import Detections, SensorFrame, obstacle_arrays, sensor_fires
 from uav_observer.tracker import Tracker
@@ -171,8 +173,9 @@ class OnboardObserver:
     """
 
     def __init__(self, scenario: Scenario, terrain: TerrainMap | None = None) -> None:
-        self._config = _Config(scenario, terrain_blockers(terrain)
-                               if scenario.onboard.occlusion else None)
+        # a lidar's beams stop at the terrain whatever ``occlusion`` says
+        blocked = scenario.onboard.occlusion or scenario.onboard.model == "lidar"
+        self._config = _Config(scenario, terrain_blockers(terrain) if blocked else None)
         self._tracker = _onboard_tracker(scenario)
         self._rng = np.random.default_rng([scenario.seed, ONBOARD_STREAM])
         self._state = ObserverState(self._tracker.initial_state())
@@ -182,11 +185,12 @@ class OnboardObserver:
         """One world frame: maybe sense, feed the frames whose latency has passed, publish."""
         s, blockers = self._config.scenario, self._config.blockers
         c = s.onboard
-        if c.perception == "ideal":
+        if c.perception == "ideal":  # every visible centre, whichever the model
             return self._ideal(obstacles, ugv, tick, t)
         pending = self._state.pending
         if sensor_fires(tick, s.map.dt, c.rate):
-            detections = sense_onboard(obstacles, ugv, c, self._rng, blockers)
+            sense = sense_lidar if c.model == "lidar" else sense_onboard
+            detections = sense(obstacles, ugv, c, self._rng, blockers)
             frame = SensorFrame(tick, t, detections, Disc(ugv.x, ugv.y, c.max_range))
             pending = (*pending, frame)
         self._state = advance(self._state, self._tracker, pending, t, c.latency,
@@ -217,11 +221,17 @@ class UgvPerception:
     in-process runner publish to the planner: still one track list.
     """
 
-    def __init__(self, scenario: Scenario, terrain: TerrainMap | None = None) -> None:
+    def __init__(self, scenario: Scenario, terrain: TerrainMap | None = None,
+                 drone_link: Feed[TrackList] | None = None) -> None:
         from uav_observer.fusion import TrackFusion
         from uav_observer.kalman import Kinematics
 
         self.platforms = scenario.onboard.platforms
+        self.drone_link = drone_link
+        """``links.tracks`` (protocol.links.link_feed), the drone's list as the robot
+        receives it (lockstep, in-process); None: it arrives as it was sent (realtime, where
+        the drone's side holds it)."""
+        self.tracks_stale = scenario.timing.tracks_stale
         self.onboard = OnboardObserver(scenario, terrain)
         kinematics = Kinematics("cv", scenario.obstacles.max_acceleration,
                                 process_noise=scenario.tracker.process_noise)
@@ -229,8 +239,18 @@ class UgvPerception:
 
     def update(self, drone: TrackList | None, obstacles: tuple[ObstacleTruth, ...],
                ugv: VehicleState, tick: int, t: float) -> TrackList:
-        """One world frame: sense on board, then fuse with ``drone`` (None: none yet)."""
+        """One world frame: sense on board, then fuse with ``drone``, the drone's list sent
+        this frame (None: none), over ``drone_link``: a list older than
+        ``timing.tracks_stale`` is left out, the robot going on its own sensor alone."""
         own = self.onboard.update(obstacles, ugv, tick, t)
         if self.platforms == "onboard":
             return own
+        link = self.drone_link
+        if link is not None:
+            if drone is None:
+                link.collect(t)
+            else:
+                link.step(drone, drone.t, t, message_size(drone) if link.channel.needs_size
+                          else 0)
+            drone = link.fresh(t, self.tracks_stale)
         return self.fusion.fuse(drone, own, tick, t)

@@ -28,7 +28,7 @@ import zenoh
 from protocol.codec import encode
 from protocol.errors import ExitCode, NoGlobalPath
 from protocol.keys import RunKeys
-from protocol.links import PlannerLinks
+from protocol.links import PlannerLinks, planner_side
 from protocol.maps import mapping_on
 from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
 from protocol.plausibility import obstacle_limits, ugv_limits
@@ -54,6 +54,7 @@ from ugv_planner.failsafe import (
     FailsafeLatch,
     LatchChange,
     ObserverPresence,
+    held_while_blind,
     lockstep_wait_reason,
 )
 from ugv_planner.failsafe import failsafe_reason as decide
@@ -133,13 +134,16 @@ class PlannerShell:
         # realtime: links.command on the setpoints' sending side (protocol/shell/link_shim.py)
         lockstep = scenario.timing.mode == "lockstep"
         self.links = PlannerLinks(scenario) if lockstep else None
+        platforms = scenario.onboard.platforms
         self.link = UgvLink(session, keys, scenario.map.dt, log, vehicle,
-                            (ugv_limits(scenario), obstacle_limits(scenario)))
+                            (ugv_limits(scenario), obstacle_limits(scenario)),
+                            keys.planner_tracks(platforms))
         self.link.put_setpoint, self.command_link = shim_put(scenario, "command",
                                                              self.link.put_setpoint)
         # realtime: the observer's side held the tracks; their age is the sender's stamp's
-        self.link.tracks_aged_by_stamp = not (lockstep or scenario.links.tracks.perfect)
-        self.observer_key = keys.alive("uav_observer")
+        self.link.tracks_aged_by_stamp = not (lockstep or
+                                              planner_side(scenario).links.tracks.perfect)
+        self.observer_key = keys.alive("uav_observer" if platforms == "drone" else "ugv_observer")
         self.failsafe = FailsafeConfig.from_timing(scenario.timing)
         self.presence = ObserverPresence()
         self.latch = FailsafeLatch()
@@ -148,7 +152,7 @@ class PlannerShell:
         """Lockstep: the newest setpoint and when it went (monotonic s), to send again."""
         self.waiting = ""
         """Lockstep: the reason logged for the frame waited on ('' while none is)."""
-        self.counts = {"lockstep_waits": 0, "resent_setpoints": 0}
+        self.counts = {"lockstep_waits": 0, "resent_setpoints": 0, "blind_holds": 0}
         self.survey = (SurveyFeed(session, keys, scenario, log, self.link.inbox)
                        if mapping_on(scenario.uav.mode, scenario.mapping.enabled) else None)
         """The drone's map and density (uav/map, uav/density) when the observer makes them."""
@@ -343,6 +347,11 @@ class PlannerShell:
             self.log.warning("failsafe cleared at tick %d: resuming", tick)
         if self.survey is not None:
             self.survey.deliver(self.planner, tick)
+        if held_while_blind(self.scenario.planner, tracks):  # as in-process
+            t = tick * self.scenario.map.dt
+            self.counts["blind_holds"] += 1
+            self._send(VelocityCommand(tick, t, 0.0, 0.0), PlanState.stopped(tick, t))
+            return
         command, plan = self.planner.plan(tracks, state, tick, tick * self.scenario.map.dt)
         if TRACE:
             mark("planned")
