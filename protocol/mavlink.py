@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink2
 
+from protocol.codec_mavlink import layout, pack_frame, unpack_frames
 from protocol.errors import ProtocolError
 from protocol.messages import VehicleState, VelocityCommand
 from protocol.signing import Signing
@@ -74,6 +75,19 @@ PAYLOAD_MAX = FRAME_MAX * FRAMES_PER_PAYLOAD
 """Bytes of the largest MAVLink payload accepted: bigger is rejected before parsing."""
 
 
+def _layout(msg_id: int) -> Any:
+    form = layout(msg_id)
+    if form is None:  # pragma: no cover - a pymavlink without the fixed layout
+        raise ImportError(f"pymavlink: message {msg_id} has no fixed layout")
+    return form
+
+
+LOCAL_POSITION = _layout(mavlink2.MAVLINK_MSG_ID_LOCAL_POSITION_NED)
+ATTITUDE = _layout(mavlink2.MAVLINK_MSG_ID_ATTITUDE)
+SET_POSITION_TARGET = _layout(mavlink2.MAVLINK_MSG_ID_SET_POSITION_TARGET_LOCAL_NED)
+POSITION_TARGET = _layout(mavlink2.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED)
+
+
 def time_boot_ms(t: float) -> int:
     """Simulation time (s) as MAVLink ``time_boot_ms`` (uint32)."""
     return int(round(t * 1000.0)) & 0xFFFFFFFF
@@ -123,6 +137,13 @@ class MavlinkWriter:
         self._mav.seq = (self._mav.seq + 1) % 256
         return frame
 
+    def _pack_fast(self, form: Any, values: tuple[Any, ...]) -> bytes:
+        """:meth:`_pack` of a fixed-layout message from its wire-order values, with no
+        pymavlink message object (the frames of every frame: protocol.codec_mavlink)."""
+        frame = pack_frame(self._mav, form, values)
+        self._mav.seq = (self._mav.seq + 1) % 256
+        return frame
+
     def heartbeat(self, mav_type: int, state: int = mavlink2.MAV_STATE_ACTIVE,
                   base_mode: int = 0, custom_mode: int = 0) -> bytes:
         return self._pack(self._mav.heartbeat_encode(
@@ -130,25 +151,24 @@ class MavlinkWriter:
             custom_mode=custom_mode, system_status=state))
 
     def local_position(self, state: VehicleState, t: float) -> bytes:
-        return self._pack(self._mav.local_position_ned_encode(
-            time_boot_ms=time_boot_ms(t), x=state.x, y=state.y, z=state.z, vx=state.vx,
-            vy=state.vy, vz=state.vz))
+        return self._pack_fast(LOCAL_POSITION, (time_boot_ms(t), state.x, state.y, state.z,
+                                                state.vx, state.vy, state.vz))
 
     def attitude(self, state: VehicleState, t: float) -> bytes:
-        return self._pack(self._mav.attitude_encode(
-            time_boot_ms=time_boot_ms(t), roll=0.0, pitch=0.0, yaw=state.yaw, rollspeed=0.0,
-            pitchspeed=0.0, yawspeed=0.0))
+        return self._pack_fast(ATTITUDE, (time_boot_ms(t), 0.0, 0.0, state.yaw, 0.0, 0.0,
+                                          0.0))
 
     def velocity_setpoint(self, cmd: VelocityCommand, target_system: int = UGV_SYSTEM,
                           target_component: int = 1) -> bytes:
-        return self._pack(self._mav.set_position_target_local_ned_encode(
-            time_boot_ms=time_boot_ms(cmd.t), target_system=target_system,
-            target_component=target_component, **_velocity_only(cmd)))
+        return self._pack_fast(SET_POSITION_TARGET, (
+            time_boot_ms(cmd.t), 0.0, 0.0, 0.0, cmd.vx, cmd.vy, cmd.vz, 0.0, 0.0, 0.0, 0.0,
+            0.0, VELOCITY_ONLY, target_system, target_component, mavlink2.MAV_FRAME_LOCAL_NED))
 
     def position_target(self, cmd: VelocityCommand) -> bytes:
         """POSITION_TARGET_LOCAL_NED: the autopilot's echo of the setpoint in force."""
-        return self._pack(self._mav.position_target_local_ned_encode(
-            time_boot_ms=time_boot_ms(cmd.t), **_velocity_only(cmd)))
+        return self._pack_fast(POSITION_TARGET, (
+            time_boot_ms(cmd.t), 0.0, 0.0, 0.0, cmd.vx, cmd.vy, cmd.vz, 0.0, 0.0, 0.0, 0.0,
+            0.0, VELOCITY_ONLY, mavlink2.MAV_FRAME_LOCAL_NED))
 
     def command_long(self, command: int, params: tuple[float, ...] = (),
                      target_system: int = UGV_SYSTEM, target_component: int = 1) -> bytes:
@@ -210,13 +230,6 @@ class MavlinkWriter:
             q=[1.0, 0.0, 0.0, 0.0], approach_x=0.0, approach_y=0.0, approach_z=0.0))
 
 
-def _velocity_only(cmd: VelocityCommand) -> dict[str, Any]:
-    """The SET_/POSITION_TARGET_LOCAL_NED fields of a velocity setpoint (the rest ignored)."""
-    return {"coordinate_frame": mavlink2.MAV_FRAME_LOCAL_NED, "type_mask": VELOCITY_ONLY,
-            "x": 0.0, "y": 0.0, "z": 0.0, "vx": cmd.vx, "vy": cmd.vy, "vz": cmd.vz,
-            "afx": 0.0, "afy": 0.0, "afz": 0.0, "yaw": 0.0, "yaw_rate": 0.0}
-
-
 def _cm(v: float) -> int:
     """A velocity (m/s) as GLOBAL_POSITION_INT's int16 cm/s, clipped."""
     return max(-32768, min(32767, round(v * 100.0)))
@@ -240,6 +253,9 @@ class MavlinkParser:
         payload = bytes(data)
         if not payload:
             raise ProtocolError("mavlink: empty payload")
+        fast = unpack_frames(payload)  # whole frames of fixed layout, CRC in C
+        if fast is not None and len(fast) <= FRAMES_PER_PAYLOAD:
+            return fast
         try:
             messages = self._mav.parse_buffer(payload) or []
         except mavlink2.MAVError as exc:  # pragma: no cover - robust mode reports bad_data
