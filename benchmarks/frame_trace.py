@@ -36,7 +36,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from lockstep_rate import LINE, bench_scenario  # noqa: E402
+from lockstep_rate import LINE, bench_scenario, code_of, sides  # noqa: E402
 
 from compose.run.launcher import LOWLATENCY_MAX_OBSTACLES, stack_cpu, up  # noqa: E402
 
@@ -172,6 +172,8 @@ def main() -> int:
     p.add_argument("--repeat", type=int, default=1, help="missions (default: 1)")
     p.add_argument("--in-process", action="store_true",
                    help="first time the critical path's steps warm in this process")
+    p.add_argument("--baseline", metavar="REF", default=None,
+                   help="trace REF's code too (its processes), alternating with this one")
     args = p.parse_args()
     if args.in_process:
         work = in_process_work(args.obstacles)
@@ -180,27 +182,37 @@ def main() -> int:
         for label, us in work:
             print(f"| {label} | {us:.1f} |")
         print(f"| sum | {sum(us for _, us in work):.1f} |\n", flush=True)
-    for i in range(args.repeat):
-        by, line = traced_mission(args.obstacles, args.frames, args.cpu, f"{args.cpu}{i}")
-        ticks = sorted(set(by["w"]) & set(by["o"]) & set(by["p"]))[20:]  # warm-up
-        print(f"{args.obstacles} obstacles, cpu {args.cpu}, {len(ticks)} frames, load "
-              f"{os.getloadavg()[0]:.2f}; {line}")
-        direct = sum(1 for k in ticks if by["p"][k].get("decoded", 0) > by["p"][k].get(
-            "in tracks", 0))
-        print(f"planner answered on the tracks' callback thread in {direct} of {len(ticks)}")
-        print("| interval | median (us) | mean (us) | p90 (us) |")
-        print("|---|---|---|---|")
-        for label, pa, sa, pb, sb in ROWS:
-            d = [(by[pb][k][sb] - by[pa][k][sa]) / 1e3 for k in ticks
-                 if sa in by[pa][k] and sb in by[pb][k]]
-            if len(d) < 10:
-                print(f"| {label} | - | - | - |")
-                continue
-            q = statistics.quantiles(d, n=10)
-            print(f"| {label} | {statistics.median(d):.1f} | {statistics.fmean(d):.1f} | "
-                  f"{q[8]:.1f} |")
-        print(flush=True)
+    with sides(args.baseline) as trees:
+        for i in range(args.repeat):
+            for side, tree in trees:
+                with code_of(tree):
+                    by, line = traced_mission(args.obstacles, args.frames, args.cpu,
+                                              f"{args.cpu}{i}")
+                print(f"{side}", end="")
+                table(by, line, args)
     return 0
+
+
+def table(by: dict[str, Marks], line: str, args: argparse.Namespace) -> None:
+    """The breakdown of one traced mission."""
+    ticks = sorted(set(by["w"]) & set(by["o"]) & set(by["p"]))[20:]  # warm-up
+    print(f"{args.obstacles} obstacles, cpu {args.cpu}, {len(ticks)} frames, load "
+          f"{os.getloadavg()[0]:.2f}; {line}")
+    direct = sum(1 for k in ticks if by["p"][k].get("decoded", 0) > by["p"][k].get(
+        "in tracks", 0))
+    print(f"planner answered on the tracks' callback thread in {direct} of {len(ticks)}")
+    print("| interval | median (us) | mean (us) | p90 (us) |")
+    print("|---|---|---|---|")
+    for label, pa, sa, pb, sb in ROWS:
+        d = [(by[pb][k][sb] - by[pa][k][sa]) / 1e3 for k in ticks
+             if sa in by[pa][k] and sb in by[pb][k]]
+        if len(d) < 10:
+            print(f"| {label} | - | - | - |")
+            continue
+        q = statistics.quantiles(d, n=10)
+        print(f"| {label} | {statistics.median(d):.1f} | {statistics.fmean(d):.1f} | "
+              f"{q[8]:.1f} |")
+    print(flush=True)
 
 
 if __name__ == "__main__":

@@ -18,6 +18,11 @@ for k received, one clock); with ``--realtime``, a realtime x1 mission of at lea
 setpoint. Every line carries the 1-minute load average.
 
     python benchmarks/lockstep_rate.py [--counts 10 100] [--realtime-frames 3000]
+                                       [--baseline REF --rounds 3]
+
+With ``--baseline REF`` the lockstep missions run the stack's processes on REF's code
+(``benchmarks/baseline.py`` exports it; the processes inherit ``PYTHONPATH``) and on this
+checkout's, alternating ``--rounds`` times, in one run.
 """
 
 from __future__ import annotations
@@ -31,6 +36,8 @@ import statistics
 import subprocess
 import sys
 import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -98,6 +105,33 @@ class Figure:
     p99_ms: float
     worst: str = ""
     outcome: str = ""
+
+
+@contextmanager
+def code_of(tree: Path) -> Iterator[None]:
+    """Processes started meanwhile import ``tree``'s packages first (PYTHONPATH)."""
+    before = os.environ.get("PYTHONPATH")
+    os.environ["PYTHONPATH"] = str(tree)
+    try:
+        yield
+    finally:
+        if before is None:
+            del os.environ["PYTHONPATH"]
+        else:
+            os.environ["PYTHONPATH"] = before
+
+
+@contextmanager
+def sides(baseline: str | None) -> Iterator[list[tuple[str, Path]]]:
+    """(label, code tree) of each side: this checkout, and REF's export first."""
+    if baseline is None:
+        yield [("", ROOT)]
+        return
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from baseline import export_tree
+
+    with tempfile.TemporaryDirectory(prefix="cosim-baseline-") as tmp:
+        yield [(f"{baseline} ", export_tree(baseline, Path(tmp))), ("this checkout ", ROOT)]
 
 
 def load() -> str:
@@ -204,7 +238,16 @@ def main() -> int:
                    help="placement of the stack's (and the relay's) three processes: auto "
                         "is what cosim up does (lockstep: one CPU), none leaves them to "
                         "the scheduler (default: %(default)s)")
+    p.add_argument("--baseline", metavar="REF", default=None,
+                   help="also run the missions on REF's code, alternating with this one")
+    p.add_argument("--rounds", type=int, default=1,
+                   help="with --baseline: missions per side and count (default: 1)")
     args = p.parse_args()
+    with sides(args.baseline) as trees:
+        return run(args, trees)
+
+
+def run(args: argparse.Namespace, trees: list[tuple[str, Path]]) -> int:
 
     def lowlatency(obstacles: int) -> bool:
         if args.transport == "auto":
@@ -225,12 +268,14 @@ def main() -> int:
         print(f"| floor: raw Zenoh 3-hop relay, {transport}, {len(truth)} / {tracks_size} / "
               f"{SETPOINT_BYTES} B | {floor.frames} | {floor.per_s:.0f} | "
               f"{floor.median_ms:.3f} | {floor.p99_ms:.3f} | 1 | {load()} |", flush=True)
-        for k in range(args.repeat):
-            got = mission(bench_scenario(n, "lockstep", args.lockstep_frames), f"ls{n}-{k}",
-                          fast, cpu)
-            print(f"| lockstep, {n} obstacles, {transport} | {got.frames} | {got.per_s:.0f} | "
-                  f"{got.median_ms:.3f} | {got.p99_ms:.3f} | "
-                  f"{got.median_ms / floor.median_ms:.1f} | {load()} |", flush=True)
+        for k in range(args.repeat * max(1, args.rounds if args.baseline else 1)):
+            for side, tree in trees:
+                with code_of(tree):
+                    got = mission(bench_scenario(n, "lockstep", args.lockstep_frames),
+                                  f"ls{n}-{k}", fast, cpu)
+                print(f"| {side}lockstep, {n} obstacles, {transport} | {got.frames} | "
+                      f"{got.per_s:.0f} | {got.median_ms:.3f} | {got.p99_ms:.3f} | "
+                      f"{got.median_ms / floor.median_ms:.1f} | {load()} |", flush=True)
     if args.realtime_frames > 0:
         n = args.counts[0]
         # the paper's planner: the straight line collides before frame 3,000 here

@@ -8,6 +8,11 @@ and the payload size. A field added after recordings were made (metadata
 recording still replays. Every rejection is a :class:`~protocol.errors.DecodeError` (a
 :class:`~protocol.errors.ProtocolError`) whose message names the field and the reason.
 
+Truth and track lists, every frame's payloads, first take msgspec
+(:mod:`protocol.codec_msgspec`: C encode to the same bytes, C decode straight into the
+message classes, exact data only); anything it declines comes here, to the msgpack
+route, which stays the reference the tests hold it to.
+
 Speed (benchmarks/codec_speed.py): encoding lets msgpack's C packer walk the message and
 calls back only for dataclasses and numpy scalars. Decoding first tries a fast path that
 accepts only exact, well-formed data (``type(v) is float`` and finite, exact key sets, ...)
@@ -29,6 +34,7 @@ from typing import Any, TypeVar
 
 import msgpack
 
+from protocol.codec_msgspec import HOT, decode_hot, encode_hot
 from protocol.errors import DecodeError, ProtocolError, SchemaVersionError
 from protocol.messages import SCHEMA_VERSION, PlanState, Track, TrackList, WorldEvent, WorldTruth
 
@@ -59,10 +65,12 @@ def encode(msg: Any) -> bytes:
     """Pack a message dataclass into msgpack bytes."""
     if not dataclasses.is_dataclass(msg) or isinstance(msg, type):
         raise ProtocolError(f"encode: expected a message dataclass, got {type(msg).__name__}")
-    try:
-        packed: bytes = _packb(_plain_of(type(msg))(msg))
-    except (AttributeError, OverflowError, TypeError, ValueError) as exc:
-        raise ProtocolError(f"{type(msg).__name__}: cannot encode: {exc}") from None
+    packed = encode_hot(msg) if type(msg) in HOT else None
+    if packed is None:
+        try:
+            packed = _packb(_plain_of(type(msg))(msg))
+        except (AttributeError, OverflowError, TypeError, ValueError) as exc:
+            raise ProtocolError(f"{type(msg).__name__}: cannot encode: {exc}") from None
     if len(packed) > MAX_PAYLOAD_BYTES:
         raise ProtocolError(f"{type(msg).__name__}: payload of {len(packed)} bytes exceeds "
                             f"{MAX_PAYLOAD_BYTES}")
@@ -77,6 +85,10 @@ def decode(data: bytes | bytearray | memoryview, kind: type[M] | str) -> M:
     name = cls.__name__
     if len(data) > MAX_PAYLOAD_BYTES:
         raise DecodeError(f"{name}: payload of {len(data)} bytes exceeds {MAX_PAYLOAD_BYTES}")
+    if cls in HOT:
+        hot: M | None = decode_hot(bytes(data), cls)
+        if hot is not None:
+            return hot
     try:
         raw = msgpack.unpackb(bytes(data), raw=False, strict_map_key=True,
                               max_array_len=MAX_PAYLOAD_BYTES,
