@@ -90,7 +90,8 @@ def test_ints_where_floats_belong_decode_as_floats_through_the_reference() -> No
     data = encode(msg)
     assert decode_hot(data, WorldTruth) is None  # not the canonical float64
     got = decode(data, WorldTruth)
-    assert got == reference_decode(data, WorldTruth) and type(got.ugv.x) is float
+    assert got == reference_decode(data, WorldTruth)
+    assert type(got.ugv.x) is float
 
 
 def _good() -> dict[str, Any]:
@@ -141,7 +142,8 @@ def test_malformed_input_gets_the_codecs_clear_error(path: str, raw: dict[str, A
         lambda: reference_decode(data, TrackList))
     assert got == ref
     if why:
-        assert isinstance(got, tuple) and issubclass(got[0], DecodeError)
+        assert isinstance(got, tuple)
+        assert issubclass(got[0], DecodeError)
         assert why in got[1]
 
 
