@@ -28,6 +28,7 @@ checkout's, alternating ``--rounds`` times, in one run.
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import os
 import platform
@@ -132,6 +133,28 @@ def sides(baseline: str | None) -> Iterator[list[tuple[str, Path]]]:
 
     with tempfile.TemporaryDirectory(prefix="cosim-baseline-") as tmp:
         yield [(f"{baseline} ", export_tree(baseline, Path(tmp))), ("this checkout ", ROOT)]
+
+
+def write_rows(path: Path, baseline: str, trees: list[tuple[str, Path]],
+               best: dict[tuple[int, str], Figure], floors: dict[int, Figure]) -> None:
+    """Append each count's best lockstep mission per side, and its floor, to ``path``."""
+    (old, _), (new, _) = trees
+    fresh = not path.exists()
+    with path.open("a", newline="") as f:
+        out = csv.writer(f)
+        if fresh:
+            out.writerow(["figure", "unit", "old", "new", "speedup", "baseline", "load"])
+        for n, floor in floors.items():
+            a, b = best[n, old], best[n, new]
+            out.writerow([f"lockstep: frames/s, {n} obstacles, one CPU (best mission)",
+                          "frames/s", round(a.per_s), round(b.per_s),
+                          round(b.per_s / a.per_s, 2), baseline, load()])
+            out.writerow([f"lockstep: truth -> setpoint median, {n} obstacles", "ms",
+                          a.median_ms, b.median_ms, round(a.median_ms / b.median_ms, 2),
+                          baseline, load()])
+            out.writerow([f"floor: raw Zenoh 3-hop relay round trips/s ({n} obstacles' "
+                          "payloads, one CPU)", "frames/s", "", round(floor.per_s), "",
+                          baseline, load()])
 
 
 def load() -> str:
@@ -242,6 +265,9 @@ def main() -> int:
                    help="also run the missions on REF's code, alternating with this one")
     p.add_argument("--rounds", type=int, default=1,
                    help="with --baseline: missions per side and count (default: 1)")
+    p.add_argument("--csv", type=Path, default=None,
+                   help="with --baseline: append figure, unit, old, new (the best mission of "
+                        "each side) to this CSV, codec_speed.py's columns")
     args = p.parse_args()
     with sides(args.baseline) as trees:
         return run(args, trees)
@@ -258,6 +284,8 @@ def run(args: argparse.Namespace, trees: list[tuple[str, Path]]) -> int:
           f"{platform.python_version()}, zenoh peers on loopback")
     print("| setup | frames | frames/s | round trip median (ms) | p99 (ms) | x floor | load |")
     print("|---|---|---|---|---|---|---|")
+    best: dict[tuple[int, str], Figure] = {}
+    floors: dict[int, Figure] = {}
     for n in args.counts:
         truth, tracks_size = frame_payloads(n)
         fast = lowlatency(n)
@@ -268,6 +296,7 @@ def run(args: argparse.Namespace, trees: list[tuple[str, Path]]) -> int:
         print(f"| floor: raw Zenoh 3-hop relay, {transport}, {len(truth)} / {tracks_size} / "
               f"{SETPOINT_BYTES} B | {floor.frames} | {floor.per_s:.0f} | "
               f"{floor.median_ms:.3f} | {floor.p99_ms:.3f} | 1 | {load()} |", flush=True)
+        floors[n] = floor
         for k in range(args.repeat * max(1, args.rounds if args.baseline else 1)):
             for side, tree in trees:
                 with code_of(tree):
@@ -276,6 +305,10 @@ def run(args: argparse.Namespace, trees: list[tuple[str, Path]]) -> int:
                 print(f"| {side}lockstep, {n} obstacles, {transport} | {got.frames} | "
                       f"{got.per_s:.0f} | {got.median_ms:.3f} | {got.p99_ms:.3f} | "
                       f"{got.median_ms / floor.median_ms:.1f} | {load()} |", flush=True)
+                if (n, side) not in best or got.per_s > best[n, side].per_s:
+                    best[n, side] = got
+    if args.csv is not None and args.baseline is not None:
+        write_rows(args.csv, args.baseline, trees, best, floors)
     if args.realtime_frames > 0:
         n = args.counts[0]
         # the paper's planner: the straight line collides before frame 3,000 here
