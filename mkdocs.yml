@@ -68,6 +68,7 @@ nav:
       - Scaling: results/scaling/index.md
       - Performance: results/performance/index.md
       - Performance 2, the sampling planner: results/performance-2/index.md
+      - Performance per commit (asv): results/asv/index.md
       - An episode: results/episode/index.md
       - The ROS 2 bridge: results/ros2-bridge/index.md
       - Launcher memory: results/launcher-memory/index.md
@@ -81,3 +82,4 @@ nav:
       - The sampling planner: sampling.md
       - Experiments: experiments.md
       - Performance notes: performance.md
+      - Performance per commit (asv): performance-tracking.md

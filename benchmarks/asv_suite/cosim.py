@@ -72,8 +72,9 @@ class MavlinkHot:
 
 
 class PlannerFrame:
-    """Median plan() per frame of each built-in planner and robot model, on recorded
-    episodes at 10 obstacles (benchmarks/planner_time.py)."""
+    """Median plan() per frame of each built-in planner and robot model, on a recorded
+    episode at 10 obstacles (benchmarks/planner_time.py; orca needs pyrvo, in the
+    environment through asv.conf.json's matrix)."""
 
     params = (PLANNERS, list(ROBOTS))
     param_names = ["planner", "robot"]
@@ -82,7 +83,7 @@ class PlannerFrame:
 
     def track_plan_median(self, planner: str, robot: str) -> float:
         from planner_time import parse_args, time_case
-        args = parse_args(["--episodes", "2", "--obstacles", "10", "--planners", planner])
+        args = parse_args(["--episodes", "1", "--obstacles", "10", "--planners", planner])
         return float(time_case(str(SCENARIOS / ROBOTS[robot]), None, args)[0]["median_us"])
 
 
@@ -96,7 +97,7 @@ class TrackerUpdate:
 
     def track_update_median(self, obstacles: int) -> float:
         from tracker_update import parse_args, time_count
-        return time_count(obstacles, parse_args(["--frames", "40", "--warmup", "10"]))[0]
+        return time_count(obstacles, parse_args(["--frames", "30", "--warmup", "10"]))[0]
 
 
 class Lockstep:
@@ -110,12 +111,12 @@ class Lockstep:
         from lockstep_rate import bench_scenario, mission
 
         from compose.run.launcher import stack_cpu
-        scenario = bench_scenario(10, "lockstep", 800)
+        scenario = bench_scenario(10, "lockstep", 600)
         return mission(scenario, "asv", True, stack_cpu(scenario)).per_s
 
 
 class Sweep:
-    """Sweep episodes/s on one worker, the first 10 cells of the Fig. 5 grid, ideal
+    """Sweep episodes/s on one worker, the first 6 cells of the Fig. 5 grid, ideal
     perception and the drone's tracker (benchmarks/sweep_throughput.py)."""
 
     params = ["ideal", "tracker"]
@@ -129,6 +130,6 @@ class Sweep:
         from compose.study.sweep import tasks_of
         from protocol.scenario import load_scenario, with_overrides
         base = with_overrides(load_scenario(SCENARIO), {"sensor.perception": perception})
-        tasks = tasks_of(base, GRID, 1)[:10]
+        tasks = tasks_of(base, GRID, 1)[:6]
         wall, _ = measure(base, tasks, 1)
         return len(tasks) / wall
