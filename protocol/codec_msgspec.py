@@ -19,7 +19,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import typing
-from collections.abc import Callable
+from collections.abc import Callable, Hashable
 from enum import StrEnum
 from functools import cache
 from operator import attrgetter
@@ -61,10 +61,10 @@ def decode_hot(data: bytes | bytearray | memoryview, cls: type[Any]) -> Any | No
     """``data`` decoded as hot class ``cls`` when it is exactly what :func:`encode_hot`
     makes of a valid message, else None (the reference decodes or rejects)."""
     try:
-        obj = _decoder(cls).decode(data)
+        obj = _decoder(typing.cast(Hashable, cls)).decode(data)
     except (msgspec.DecodeError, TypeError, ValueError):
         return None
-    if obj.schema_version != SCHEMA_VERSION or not _sound(cls)(obj):
+    if obj.schema_version != SCHEMA_VERSION or not _sound(typing.cast(Hashable, cls))(obj):
         return None
     if _ENCODER.encode(obj) != data:
         return None
@@ -72,12 +72,12 @@ def decode_hot(data: bytes | bytearray | memoryview, cls: type[Any]) -> Any | No
 
 
 @cache
-def _decoder(cls: type[Any]) -> msgspec.msgpack.Decoder[Any]:
+def _decoder(cls: Any) -> msgspec.msgpack.Decoder[Any]:
     return msgspec.msgpack.Decoder(cls)
 
 
 @cache
-def _sound(cls: type[Any]) -> Callable[[Any], bool]:
+def _sound(cls: Any) -> Callable[[Any], bool]:
     """A check (generated once per class) that the message's floats are finite and its
     arrays within bounds: what msgspec does not check and the reference does.
 
