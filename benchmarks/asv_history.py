@@ -3,8 +3,10 @@
 Reads asv's results (``benchmarks/asv_results/<machine>/<commit>-<env>.json``, written
 by ``asv run``; see asv.conf.json) and the suite's units (``benchmarks.json``), orders
 the commits along ``git rev-list --first-parent`` of ``--ref``, and writes a CSV of the
-tracked figures (timings in µs) and a figure of each headline figure relative to the
-oldest commit. ``benchmarks/asv_regressions.py`` compares two commits of the same table.
+tracked figures (timings in µs), a CSV of each commit's figures more than 20 % worse
+than at the commit before (``asv-steps.csv``), and a figure of the headline figures
+relative to the oldest commit. ``benchmarks/asv_regressions.py`` compares two commits
+of the same results.
 
     python benchmarks/asv_history.py --out docs/results/asv [--ref HEAD]
 """
@@ -95,6 +97,25 @@ def read(results: Path = RESULTS, ref: str = "HEAD") -> list[Row]:
     return sorted(rows, key=lambda r: (r.order, r.benchmark, r.params))
 
 
+def worse_by(old: Row, new: Row) -> float:
+    """How much worse ``new`` is than ``old``, as a fraction (negative: better)."""
+    if old.higher_is_better:
+        return old.value / new.value - 1.0 if new.value > 0 else float("inf")
+    return new.value / old.value - 1.0 if old.value > 0 else 0.0
+
+
+def regressions(rows: list[Row], old: str, new: str, threshold: float
+                ) -> list[tuple[Row, Row, float]]:
+    before = {r.key: r for r in rows if r.commit == old}
+    found = []
+    for r in rows:
+        if r.commit == new and r.key in before:
+            worse = worse_by(before[r.key], r)
+            if worse > threshold:
+                found.append((before[r.key], r, worse))
+    return found
+
+
 def write_csv(rows: list[Row], path: Path) -> None:
     with path.open("w", newline="") as f:
         out = csv.writer(f)
@@ -102,6 +123,22 @@ def write_csv(rows: list[Row], path: Path) -> None:
         for r in rows:
             out.writerow([r.order, r.commit[:8], r.benchmark.removeprefix("cosim."),
                           r.params, f"{r.value:.6g}", r.unit])
+
+
+def write_steps(rows: list[Row], path: Path, threshold: float) -> int:
+    """Each commit's figures more than ``threshold`` worse than at the commit before."""
+    commits = list(dict.fromkeys(r.commit for r in rows))
+    count = 0
+    with path.open("w", newline="") as f:
+        out = csv.writer(f)
+        out.writerow(["commit", "before", "benchmark", "params", "old", "new", "unit",
+                      "worse_pct"])
+        for old, new in zip(commits, commits[1:], strict=False):
+            for a, b, worse in regressions(rows, old, new, threshold):
+                count += 1
+                out.writerow([new[:8], old[:8], b.benchmark.removeprefix("cosim."), b.params,
+                              f"{a.value:.4g}", f"{b.value:.4g}", b.unit, f"{worse * 100:.0f}"])
+    return count
 
 
 def plot(rows: list[Row], path: Path) -> None:
@@ -138,6 +175,8 @@ def main() -> int:
     p.add_argument("--out", type=Path, required=True, help="folder for the CSV and figure")
     p.add_argument("--ref", default="HEAD", help="history to follow (default: HEAD)")
     p.add_argument("--results", type=Path, default=RESULTS, help="asv's results_dir")
+    p.add_argument("--threshold", type=float, default=0.2,
+                   help="fraction worse that is a step in asv-steps.csv (default: %(default)s)")
     args = p.parse_args()
     rows = read(args.results, args.ref)
     if not rows:
@@ -146,8 +185,10 @@ def main() -> int:
         return 2
     args.out.mkdir(parents=True, exist_ok=True)
     write_csv(rows, args.out / "asv-history.csv")
+    steps = write_steps(rows, args.out / "asv-steps.csv", args.threshold)
     plot(rows, args.out / "asv-history.png")
-    print(f"{len(rows)} figures of {len({r.commit for r in rows})} commits -> {args.out}")
+    print(f"{len(rows)} figures of {len({r.commit for r in rows})} commits, {steps} steps "
+          f"worse than {args.threshold:.0%} -> {args.out}")
     return 0
 
 

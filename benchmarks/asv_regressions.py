@@ -20,26 +20,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from asv_history import RESULTS, ROOT, Row, read  # noqa: E402
-
-
-def worse_by(old: Row, new: Row) -> float:
-    """How much worse ``new`` is than ``old``, as a fraction (negative: better)."""
-    if old.higher_is_better:
-        return old.value / new.value - 1.0 if new.value > 0 else float("inf")
-    return new.value / old.value - 1.0 if old.value > 0 else 0.0
-
-
-def regressions(rows: list[Row], old: str, new: str, threshold: float
-                ) -> list[tuple[Row, Row, float]]:
-    before = {r.key: r for r in rows if r.commit == old}
-    found = []
-    for r in rows:
-        if r.commit == new and r.key in before:
-            worse = worse_by(before[r.key], r)
-            if worse > threshold:
-                found.append((before[r.key], r, worse))
-    return found
+from asv_history import RESULTS, ROOT, Row, read, regressions  # noqa: E402
 
 
 def text(found: list[tuple[Row, Row, float]], threshold: float) -> str:
