@@ -22,6 +22,7 @@ import typing
 from collections.abc import Callable, Hashable
 from enum import StrEnum
 from functools import cache
+from itertools import chain
 from operator import attrgetter
 from typing import Any
 
@@ -81,11 +82,13 @@ def _sound(cls: Any) -> Callable[[Any], bool]:
     """A check (generated once per class) that the message's floats are finite and its
     arrays within bounds: what msgspec does not check and the reference does.
 
-    All floats of the message are summed in C (``sum(map(attrgetter(...), items))``):
+    All floats of the message are summed in C (``sum(map(sum, map(attrgetter(...),
+    items)))``):
     a NaN or an infinity makes the sum non-finite; so can an overflow of finite values,
     which only hands the payload to the reference.
     """
-    env: dict[str, Any] = {"isfinite": math.isfinite, "MAX": MAX_ITEMS, "COV": COVARIANCE_LENGTH}
+    env: dict[str, Any] = {"isfinite": math.isfinite, "MAX": MAX_ITEMS, "COV": COVARIANCE_LENGTH,
+                           "chain": chain}
     floats: list[str] = []
     bounds: list[str] = []
     hints = typing.get_type_hints(cls)
@@ -119,28 +122,37 @@ def _sound(cls: Any) -> Callable[[Any], bool]:
 
 def _item_floats(item: Any, at: str, name: str, bounds: list[str], env: dict[str, Any]
                  ) -> list[str]:
-    """The float sums (and, into ``bounds``, the array bounds) of a tuple of messages."""
+    """The float sum (and, into ``bounds``, the array bounds) of a tuple of messages.
+
+    One pass in C: the items' float fields read as one tuple per item (one attrgetter
+    of them all), chained with each item's float arrays, each summed, the sums summed.
+    """
     if not dataclasses.is_dataclass(item):
         raise TypeError(f"{name}: no fast check for items of {item!r}")
-    floats = []
+    scalars, arrays = [], []
     hints = typing.get_type_hints(item)
     for g in dataclasses.fields(typing.cast(Any, item)):
-        key = f"g_{name}_{g.name}"
-        env[key] = attrgetter(g.name)
         hint = hints[g.name]
         if hint is float:
-            floats.append(f"sum(map({key}, {at}))")
+            scalars.append(g.name)
         elif _is_scalar(hint):
             continue
         elif typing.get_origin(hint) is tuple and typing.get_args(hint)[0] is float:
-            floats.append(f"sum(map(sum, map({key}, {at})))")
-            bounds.append(f"max(map(len, map({key}, {at})), default=0) <= MAX")
+            arrays.append(g.name)
+            env[f"g_{name}_{g.name}"] = attrgetter(g.name)
         else:
             raise TypeError(f"{name}.{g.name}: no fast check for {hint!r}")
+    parts = [f"map(g_{name}_{a}, {at})" for a in arrays]
+    if scalars:  # two names or more: the getter gives a tuple, one name: wrap it
+        env[f"g_{name}"] = attrgetter(*scalars, *([] if len(scalars) > 1 else [scalars[0]]))
+        parts.insert(0, f"map(g_{name}, {at})")
     if item is Track:  # the array lengths of protocol.codec._check_track
         bounds += [f"set(map(len, map(g_{name}_covariance, {at}))) <= {{COV}}",
                    f"set(map(len, map(g_{name}_measurement, {at}))) <= {{0, 2}}"]
-    return floats
+    else:
+        bounds += [f"max(map(len, map(g_{name}_{a}, {at})), default=0) <= MAX"
+                   for a in arrays]
+    return [f"sum(map(sum, chain({', '.join(parts)})))"] if parts else []
 
 
 def _is_scalar(hint: Any) -> bool:
