@@ -4,8 +4,9 @@ message classes themselves.
 The wire stays the msgpack maps of :mod:`protocol.codec`, whose msgpack route stays the
 reference. msgspec decodes a payload straight into the frozen dataclasses (types checked
 in C, no per-field Python), where the reference unpacks to dicts and builds each object
-in Python: a track list of 10 in ~1/3 of the time. msgspec is laxer than the codec in
-three ways, each closed here: it ignores extra fields and fills missing ones (so the
+in Python: a track list of 10 in about half the time, a truth message in under half
+(benchmarks/codec_speed.py). msgspec is laxer than the codec in three ways, each closed
+here: it ignores extra fields and fills missing ones (so the
 object must re-encode to exactly the payload: then every field was there, in order,
 with its canonical type), it takes NaN and infinities (so all floats of the message must
 sum to a finite value, summed in C), and it knows no array bounds (so the tuples'

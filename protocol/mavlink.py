@@ -5,6 +5,11 @@ every builder returns ``bytes`` that a shell puts on a Zenoh key, a UDP socket o
 ``.tlog``. Parsing turns bytes back into pymavlink messages and rejects garbage, bad CRCs
 and truncated frames with :class:`~protocol.errors.ProtocolError`.
 
+The frames of every frame (the drone's pose, the setpoint, its echo) are packed, and any
+payload of whole fixed-layout frames is parsed, without pymavlink's per-byte Python CRC
+or per-message objects on the way (:mod:`protocol.codec_mavlink`, bit-exact with
+pymavlink, which still parses whatever that route declines).
+
 Simulation time travels as ``time_boot_ms`` (= round(t * 1000)), which is how a setpoint
 is correlated with the frame it answers. MAVLink carries float32: :func:`as_received`
 rounds a state the way the wire does, so in-process runs see exactly what processes see.
