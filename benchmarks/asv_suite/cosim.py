@@ -88,7 +88,8 @@ class PlannerFrame:
 
 
 class TrackerUpdate:
-    """Median TrackerObserver.update per frame (benchmarks/tracker_update.py)."""
+    """Median per sensor frame (benchmarks/tracker_update.py): the observer's whole frame
+    (sensor model, tracker, messages) and ``Tracker.update`` alone."""
 
     params = [10, 100, 1000]
     param_names = ["obstacles"]
@@ -96,8 +97,12 @@ class TrackerUpdate:
     repeat, number, rounds, timeout = 1, 1, 1, 600
 
     def track_update_median(self, obstacles: int) -> float:
-        from tracker_update import parse_args, time_count
-        return time_count(obstacles, parse_args(["--frames", "30", "--warmup", "10"]))[0]
+        from tracker_update import parse_args, time_observer
+        return float(time_observer(obstacles, parse_args(["--frames", "30", "--warmup", "10"]))[0])
+
+    def track_tracker_median(self, obstacles: int) -> float:
+        from tracker_update import parse_args, time_tracker
+        return float(time_tracker(obstacles, parse_args(["--frames", "30", "--warmup", "10"]))[0])
 
 
 class Lockstep:
