@@ -291,7 +291,8 @@ def recorded_maps(mcap: Path) -> dict[int, OccupancyMap]:
     maps: dict[int, OccupancyMap] = {}
     with mcap.open("rb") as f:
         for _, channel, message in make_reader(f).iter_messages():
-            if channel.topic.endswith("/uav/map"):
+            # the raw key's topic is cosim/<run>/uav/map; "/uav/map" is the Foxglove grid
+            if channel.topic.endswith("/uav/map") and channel.topic != "/uav/map":
                 occupancy = decode(message.data, OccupancyMap)
                 maps.setdefault(occupancy.version, occupancy)
     return maps
