@@ -21,12 +21,14 @@ from pathlib import Path
 from typing import Any, Literal
 
 from protocol.errors import ScenarioError
+from protocol.fleet import FleetConfig, check_fleet, lift_fleet
 from protocol.links import LinksConfig
 from protocol.maps import MappingConfig
 from protocol.scenario_checks import check_ranges
 from protocol.terrain import GlobalPathConfig, TerrainConfig, resolve_terrain
 
 __all__ = [
+    "FleetConfig",
     "GlobalPathConfig",
     "MapConfig",
     "ObstacleConfig",
@@ -275,6 +277,8 @@ class Scenario:
     """The UGV's own sensor and the platforms the planner reads (drone only by default)."""
     mapping: MappingConfig = field(default_factory=MappingConfig)
     """The drone's terrain map and density estimate (protocol/maps.py), made in survey mode."""
+    fleet: FleetConfig = field(default_factory=FleetConfig)
+    """``[[ugvs]]``, ``[[uavs]]`` and ``[fleet]`` (protocol/fleet.py); none by default."""
     name: str = "scenario"
 
     @property
@@ -321,14 +325,19 @@ def parse_scenario(text: str) -> Scenario:
 
 def from_dict(data: Mapping[str, Any]) -> Scenario:
     """Build a validated :class:`Scenario` from plain data (TOML or msgpack)."""
-    scenario: Scenario = _build(Scenario, data, "")
+    scenario: Scenario = _build(Scenario, lift_fleet(data), "")
     check_ranges(scenario)
-    return resolve_terrain(scenario)
+    scenario = resolve_terrain(scenario)
+    check_fleet(scenario)
+    return scenario
 
 
 def to_dict(scenario: Scenario) -> dict[str, Any]:
     """Plain data (lists, dicts, numbers) that :func:`from_dict` turns back into ``scenario``."""
-    return _plain(scenario)  # type: ignore[no-any-return]
+    data: dict[str, Any] = _plain(scenario)
+    if dataclasses.is_dataclass(scenario) and data.get("fleet") == _plain(FleetConfig()):
+        del data["fleet"]  # a one-vehicle scenario's data is what it always was
+    return data
 
 
 def with_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenario:

@@ -203,7 +203,9 @@ class ObstacleField:
     border alike (world_sim/terrain.py), so no fold is applied.
     """
 
-    def __init__(self, scenario: Scenario) -> None:
+    def __init__(self, scenario: Scenario,
+                 keep_out: tuple[tuple[float, float], ...] | None = None) -> None:
+        # ``keep_out``: every start and waypoint of a fleet, else the scenario's own
         cfg, m = scenario.obstacles, scenario.map
         r = cfg.radius
         if not (2.0 * r < m.width and 2.0 * r < m.height):
@@ -211,7 +213,8 @@ class ObstacleField:
         self.radius = r
         self.lo = np.array([r, r])
         self.hi = np.array([m.width - r, m.height - r])
-        keep_out = np.array([scenario.ugv.start, *scenario.waypoints], dtype=np.float64)
+        points = keep_out if keep_out is not None else (scenario.ugv.start, *scenario.waypoints)
+        clear_of = np.array(points, dtype=np.float64)
         clearance = cfg.start_clearance + scenario.ugv.radius + r
         self._bounce: TerrainBounce | None = None
         if not scenario.terrain.empty:
@@ -219,7 +222,7 @@ class ObstacleField:
 
             self._bounce = TerrainBounce(scenario)
         self.trajectories: tuple[ObstacleTrajectory, ...] = tuple(
-            self._make(obstacle_rng(scenario.seed, i), keep_out, clearance, cfg)
+            self._make(obstacle_rng(scenario.seed, i), clear_of, clearance, cfg)
             for i in range(cfg.count)
         )
 

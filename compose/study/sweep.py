@@ -23,9 +23,11 @@ from typing import Any
 
 from compose.cli.overrides import parse_value
 from compose.run.episode_links import link_columns
+from compose.run.fleet_inprocess import fleet_columns, fleet_row
 from compose.run.inprocess import run_episode
 from compose.run.layout import random_layout
 from protocol.errors import ScenarioError
+from protocol.fleet import is_fleet
 from protocol.maps import mapping_on
 from protocol.scenario import Scenario, to_dict, with_overrides
 from ugv_planner.planner import Capability
@@ -117,6 +119,8 @@ def episode_row(job: tuple[Scenario, SweepTask, float | None]
     base, task, layout = job
     placed = random_layout(base, task.seed, layout) if layout is not None else {}
     scenario = with_overrides(base, {**dict(task.cell), **placed, "seed": task.seed})
+    if is_fleet(scenario):  # success = every UGV reached (compose.run.fleet_inprocess)
+        return task, fleet_row(scenario)
     r = run_episode(scenario)
     row: dict[str, Any] = {"outcome": r.outcome, "time": round(r.time, 6),
                            "path_length": round(r.path_length, 6),
@@ -171,6 +175,9 @@ def run_sweep(base: Scenario, grid: Grid, trials: int, out: Path, workers: int,
     address or None for a LocalCluster). Everything is checked before ``out`` is made."""
     if workers < 1:
         raise ScenarioError(f"workers: {workers} must be >= 1")
+    if layout is not None and is_fleet(base):
+        raise ScenarioError(f"--layout: {layout!r} draws one start and goal; a fleet "
+                            "scenario gives each UGV its own")
     if executor not in EXECUTORS:
         raise ScenarioError(f"executor: {executor!r} is not one of {', '.join(EXECUTORS)}")
     episodes, timing = out / "episodes.csv", out / "timing.csv"
@@ -204,6 +211,8 @@ def run_sweep(base: Scenario, grid: Grid, trials: int, out: Path, workers: int,
                *(MAPPING_COLUMNS if mapped else []),
                *([SOLVABLE_COLUMN] if oracle else []), *([TERRAIN_COLUMN] if terrain else []),
                *links]
+    if is_fleet(base):
+        columns = [*head, *RESULT_COLUMNS, *fleet_columns(base), *links]
     results = _run_tasks((base, layout), todo, (workers, executor, scheduler),
                          (episodes, timing), (head, columns), progress, len(done))
     done.update(results)
