@@ -164,7 +164,7 @@ def ugv_scenarios(scenario: Scenario) -> tuple[Scenario, ...]:
         out.append(_resolve(scenario, f"ugvs[{i}]", {
             "ugv": {**_plain_of(scenario.ugv), **u.ugv},
             "planner": _planner(_plain_of(scenario.planner), u.planner),
-            "waypoints": list(u.waypoints) or list(scenario.waypoints),
+            "waypoints": list(u.waypoints),
             "uav": _plain_of(drones[first].uav), "sensor": _plain_of(drones[first].sensor)}))
     return tuple(out)
 
@@ -242,9 +242,9 @@ def check_fleet(scenario: Scenario) -> None:
         for k, served in enumerate(u.serves):
             _require(served in ids, f"uavs[{i}].serves[{k}]", served,
                      f"is not a UGV of the fleet ({', '.join(ids)})")
-    for i, u in enumerate(f.ugvs):
-        _require(bool(u.waypoints), f"ugvs[{i}]", u.id, "needs waypoints or a goal")
-        _require(bool(_serving_ids(scenario, u.id)), f"ugvs[{i}]", u.id,
+    for i, g in enumerate(f.ugvs):
+        _require(bool(g.waypoints), f"ugvs[{i}]", g.id, "needs waypoints or a goal")
+        _require(bool(_serving_ids(scenario, g.id)), f"ugvs[{i}]", g.id,
                  "is served by no drone (give a [[uavs]] entry serves = [...] naming it)")
     _require(scenario.onboard.platforms == "drone", "onboard.platforms",
              scenario.onboard.platforms, 'must be "drone" in a fleet (onboard sensors on '

@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
@@ -134,8 +135,7 @@ class FleetWorld:
             if self._outcome[i] is None:
                 self._bodies[i] = ugv_step(before[i], commands[i], self._tick, v.ugv, s.map)
             else:
-                b = before[i]
-                self._bodies[i] = replace(b, vx=0.0, vy=0.0)
+                self._bodies[i] = replace(before[i], vx=0.0, vy=0.0)
         self._tick += 1
         t = self._tick * s.map.dt
         for j, d in enumerate(self.drones):
@@ -158,6 +158,9 @@ class FleetWorld:
         self._truth = self._build_truth()
         return self._truth, tuple(events)
 
+    def _event(self, t: float, kind: EventKind, **detail: Any) -> WorldEvent:
+        return WorldEvent(self._tick, t, 0, kind, **detail)
+
     def _end(self, i: int, outcome: Outcome, t: float, what: str = "") -> None:
         self._outcome[i], self.end_time[i] = outcome, t
         self.collided_with[i] = what
@@ -172,13 +175,13 @@ class FleetWorld:
             self.min_separation[i] = min(self.min_separation[i], float(dist[k]) - touch)
             if dist[k] < touch:
                 self._end(i, Outcome.COLLISION, t, "obstacle")
-                return [WorldEvent(tick=self._tick, t=t, stamp_ns=0, kind=EventKind.COLLISION,
+                return [self._event(t, EventKind.COLLISION,
                                    obstacle_id=k, distance=float(dist[k]))]
         hit = self._terrain.swept_contact(a, b, self._radius[i]) if self._terrain else None
         if hit is None:
             return []
         self._end(i, Outcome.COLLISION, t, "terrain")
-        return [WorldEvent(tick=self._tick, t=t, stamp_ns=0, kind=EventKind.COLLISION, distance=hit[1],
+        return [self._event(t, EventKind.COLLISION, distance=hit[1],
                            terrain_id=hit[0])]
 
     def _judge_robots(self, running: list[int], a: list[Point], b: list[Point], t: float
@@ -199,9 +202,8 @@ class FleetWorld:
                     self.min_separation[me] = min(self.min_separation[me], d - touch)
                     if d < touch and me in running and self._outcome[me] is None:
                         self._end(me, Outcome.COLLISION, t, "robot")
-                        events.append((me, WorldEvent(tick=self._tick, t=t,
-                                                      kind=EventKind.COLLISION,
-                                                      obstacle_id=n + other, distance=d)))
+                        events.append((me, self._event(t, EventKind.COLLISION,
+                                                       obstacle_id=n + other, distance=d)))
         return events
 
     def _judge_waypoints(self, i: int, a: Point, b: Point, t: float) -> list[WorldEvent]:
@@ -212,11 +214,11 @@ class FleetWorld:
             distance = segment_point_distance(a, b, waypoints[w])
             if distance > tolerance:
                 break
-            events.append(WorldEvent(tick=self._tick, t=t, stamp_ns=0, kind=EventKind.WAYPOINT_REACHED,
+            events.append(self._event(t, EventKind.WAYPOINT_REACHED,
                                      waypoint_index=w, distance=distance))
             if w == len(waypoints) - 1:
                 self._end(i, Outcome.SUCCESS, t)
-                events.append(WorldEvent(tick=self._tick, t=t, stamp_ns=0, kind=EventKind.GOAL_REACHED,
+                events.append(self._event(t, EventKind.GOAL_REACHED,
                                          waypoint_index=w, distance=distance))
             else:
                 self._waypoint[i] = w + 1
@@ -226,7 +228,7 @@ class FleetWorld:
         if self._outcome[i] is not None or t < self._timeouts[i] - TIME_EPSILON:
             return []
         self._end(i, Outcome.TIMEOUT, t)
-        return [WorldEvent(tick=self._tick, t=t, stamp_ns=0, kind=EventKind.TIMEOUT,
+        return [self._event(t, EventKind.TIMEOUT,
                            distance=math.dist(b, self.vehicles[i].waypoints[-1]))]
 
     def _build_truth(self) -> FleetTruth:

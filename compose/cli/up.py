@@ -108,6 +108,9 @@ def _scenario(text: str, sets: Sequence[str], seed: int | None, mode: str | None
     from ugv_planner.registry import make_planner
 
     scenario = apply_overrides(load_named(text), sets, seed)
+    from compose.run.fleet_inprocess import refuse_processes
+
+    refuse_processes(scenario)
     if mode:
         scenario = apply_overrides(scenario, [f'timing.mode="{mode}"'])
     make_planner(scenario)  # a bad plug-in name or params fails here, before anything starts

@@ -37,7 +37,7 @@ from ugv_planner.global_path import NoGlobalPath
 from world_sim.fleet_world import FleetWorld
 
 __all__ = ["ROBOT_ID_BASE", "FleetResult", "VehicleResult", "fleet_columns", "fleet_row",
-           "run_fleet_episode"]
+           "format_fleet", "own_view", "refuse_processes", "run_fleet_episode"]
 
 ROBOT_ID_BASE = 2_000_000
 """Track ids of the other robots' shared states under ``fleet.robots_known``."""
@@ -133,6 +133,8 @@ class _Loop:
                                              scenario.tracker.process_noise),
                                   scenario.tracker.gate_probability)
         self.touch = tuple(v.ugv.radius + o.radius for v in world.vehicles)
+        self.radii = (tuple(v.ugv.radius for v in world.vehicles)
+                      if scenario.fleet.robots_known else None)
         self.hash = hashlib.sha256()
         self.plan_s = self.observe_s = 0.0
         self.plans = self.frames = 0
@@ -193,26 +195,29 @@ class _Loop:
         got, state, _reason = self.ugv_links[i].plan_inputs(tracks, states[i], t)
         if got is None or state is None:
             return failsafe_stop(tick, t)[0]
-        command: VelocityCommand = planner.plan(self.own_view(i, got, state, states), state,
-                                                tick, t)[0]
+        states = [state if k == i else s for k, s in enumerate(states)]
+        view = own_view(got, i, states, self.touch, self.radii)
+        command: VelocityCommand = planner.plan(view, state, tick, t)[0]
         return command
 
-    def own_view(self, i: int, tracks: TrackList, me: VehicleState,
-                 states: Sequence[VehicleState]) -> TrackList:
-        """The tracks without robot ``i``'s own body (and, with ``fleet.robots_known``, the
-        other robots' tracks replaced by their shared states)."""
-        known = self.scenario.fleet.robots_known
-        robots = [(k, s) for k, s in enumerate(states) if k != i] if known else []
-        keep = [k for k in tracks.tracks
-                if math.hypot(k.x - me.x, k.y - me.y) >= self.touch[i]
-                and all(math.hypot(k.x - s.x, k.y - s.y) >= self.touch[r] for r, s in robots)]
-        shared = [Track(ROBOT_ID_BASE + r, s.x, s.y, s.vx, s.vy, _KNOWN_COVARIANCE,
-                        self.world.vehicles[r].ugv.radius) for r, s in robots]
-        if len(keep) == len(tracks.tracks) and not shared:
-            return tracks
-        return TrackList(tracks.tick, tracks.t, tracks.stamp_ns, (*keep, *shared),
-                         tracks.source_tick, tracks.source_stamp_ns, tracks.source_t,
-                         tracks.schema_version, tracks.blind)
+
+def own_view(tracks: TrackList, i: int, states: Sequence[VehicleState],
+             touch: Sequence[float], radii: Sequence[float] | None = None) -> TrackList:
+    """Robot ``i``'s tracks: without those of its own body (centre within ``touch[i]`` of
+    ``states[i]``) and, given the robots' ``radii`` (``fleet.robots_known``), with the other
+    robots' tracks replaced by their shared states."""
+    me = states[i]
+    robots = [(k, s) for k, s in enumerate(states) if k != i] if radii is not None else []
+    keep = [k for k in tracks.tracks
+            if math.hypot(k.x - me.x, k.y - me.y) >= touch[i]
+            and all(math.hypot(k.x - s.x, k.y - s.y) >= touch[r] for r, s in robots)]
+    shared = [Track(ROBOT_ID_BASE + r, s.x, s.y, s.vx, s.vy, _KNOWN_COVARIANCE,
+                    radii[r]) for r, s in robots] if radii is not None else []
+    if len(keep) == len(tracks.tracks) and not shared:
+        return tracks
+    return TrackList(tracks.tick, tracks.t, tracks.stamp_ns, (*keep, *shared),
+                     tracks.source_tick, tracks.source_stamp_ns, tracks.source_t,
+                     tracks.schema_version, tracks.blind)
 
 
 def fleet_columns(scenario: Scenario) -> list[str]:
@@ -241,3 +246,26 @@ def fleet_row(scenario: Scenario) -> dict[str, Any]:
         row[f"{v.id}_outcome"] = v.outcome
         row[f"{v.id}_time"] = round(v.time, 6) if math.isfinite(v.time) else ""
     return row
+
+
+def refuse_processes(scenario: Scenario) -> None:
+    """A fleet runs in-process for now: one line naming what to run instead."""
+    from protocol.errors import ScenarioError
+    from protocol.fleet import is_fleet
+
+    if is_fleet(scenario):
+        raise ScenarioError(f"{scenario.name!r} is a fleet scenario ([[ugvs]]/[[uavs]]): "
+                            "fleets run in-process for now (`cosim run --inprocess`, "
+                            "`cosim sweep`; docs/guide/fleet.md)")
+
+
+def format_fleet(r: FleetResult) -> str:
+    """The fleet's outcome line, then one line per UGV."""
+    head = (f"outcome={r.outcome} reached={r.reached}/{len(r.vehicles)} time={r.time:.1f}s "
+            f"ticks={r.ticks} robot_collisions={r.collisions('robot')} "
+            f"obstacle_collisions={r.collisions('obstacle')} "
+            f"terrain_collisions={r.collisions('terrain')}")
+    lines = [f"  {v.id}: outcome={v.outcome} time={v.time:.1f}s path_length="
+             f"{v.path_length:.2f}m min_separation={v.min_separation:.3f}m"
+             + (f" hit={v.collided_with}" if v.collided_with else "") for v in r.vehicles]
+    return "\n".join([head, *lines])
