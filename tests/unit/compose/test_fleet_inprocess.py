@@ -1,0 +1,87 @@
+"""compose.run.fleet_inprocess: a fleet episode is deterministic, each planner reads the
+drones' tracks without its own body, and sweep rows' ``success`` is "every UGV reached"."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+from compose.run.fleet_inprocess import ROBOT_ID_BASE, own_view, run_fleet_episode
+from compose.study.sweep import Grid, run_sweep
+from protocol.messages import Track, TrackList, VehicleState
+from protocol.scenario import parse_scenario, with_overrides
+
+SMALL = """
+name = "small-fleet"
+seed = 3
+[obstacles]
+count = 3
+[planner]
+name = "sampling"
+[sensor]
+perception = "tracker"
+[[ugvs]]
+id = "a"
+start = [0.0, 0.0]
+goal = [10.0, 10.0]
+[[ugvs]]
+id = "b"
+start = [10.0, 0.0]
+goal = [0.0, 10.0]
+[[uavs]]
+id = "top"
+hover_point = [5.0, 5.0]
+"""
+
+
+def test_the_same_seed_gives_the_same_fleet_episode_three_times() -> None:
+    s = parse_scenario(SMALL)
+    runs = [run_fleet_episode(s) for _ in range(3)]
+    assert len({r.digest for r in runs}) == 1
+    assert len({(r.outcome, r.ticks, r.vehicles, r.events) for r in runs}) == 1
+    assert runs[0].ticks > 10 and len(runs[0].vehicles) == 2
+    other = run_fleet_episode(with_overrides(s, {"seed": 4}))
+    assert other.digest != runs[0].digest
+
+
+def test_robots_blind_to_each_other_collide_and_the_collision_is_a_robot_one() -> None:
+    s = parse_scenario(SMALL.replace('name = "sampling"', 'name = "straight"')
+                       .replace("count = 3", "count = 0"))
+    r = run_fleet_episode(s)  # straight lines through the map's centre, at the same speed
+    assert r.outcome == "collision" and r.collisions("robot") == 2
+    assert [v.collided_with for v in r.vehicles] == ["robot", "robot"]
+    assert r.first_collision == r.vehicles[0].time
+
+
+def _track(i: int, x: float, y: float) -> Track:
+    return Track(i, x, y, 0.0, 0.0, (0.0,) * 16, 0.25)
+
+
+def test_a_planner_drops_its_own_body_and_keeps_the_other_robots() -> None:
+    tracks = TrackList(0, 0.0, 0, (_track(0, 1.02, 1.0), _track(1, 5.0, 5.0),
+                                   _track(2, 8.0, 8.0)))
+    states = [VehicleState(1.0, 1.0, 0.0), VehicleState(5.0, 5.1, 0.0)]
+    view = own_view(tracks, 0, states, (0.5, 0.5))
+    assert [k.id for k in view.tracks] == [1, 2]  # the other robot is an unlabelled track
+    known = own_view(tracks, 0, states, (0.5, 0.5), radii=(0.25, 0.25))
+    assert [k.id for k in known.tracks] == [2, ROBOT_ID_BASE + 1]
+    assert (known.tracks[-1].x, known.tracks[-1].y) == (5.0, 5.1)
+
+
+def test_sweep_rows_carry_all_reached_in_success_beside_each_vehicle(tmp_path: Path) -> None:
+    s = parse_scenario(SMALL.replace("count = 3", "count = 1"))
+    grid = Grid((("planner.name", ("straight", "sampling")),))
+    rows = run_sweep(s, grid, 2, tmp_path, workers=1)
+    assert len(rows) == 4
+    with (tmp_path / "episodes.csv").open() as f:
+        header = next(csv.reader(f))
+    for column in ("success", "reached", "makespan", "robot_collisions", "a_outcome",
+                   "b_time"):
+        assert column in header
+    for row in rows:
+        every = row["a_outcome"] == row["b_outcome"] == "success"
+        assert row["success"] == str(int(every))
+        assert (row["outcome"] == "success") == every
+        assert int(row["reached"]) == (row["a_outcome"] == "success") + (
+            row["b_outcome"] == "success")
+    assert {r["success"] for r in rows if r["planner.name"] == "straight"} == {"0"}
