@@ -222,7 +222,7 @@ def own_view(tracks: TrackList, i: int, states: Sequence[VehicleState],
 
 def fleet_columns(scenario: Scenario) -> list[str]:
     """Sweep columns of a fleet beside ``outcome``: fleet figures, then each UGV's."""
-    per = [f"{i}_{c}" for i in ugv_ids(scenario) for c in ("outcome", "time")]
+    per = [f"{i}_{c}" for i in ugv_ids(scenario) for c in ("outcome", "time", "hit")]
     return ["success", "reached", "makespan", "first_collision", "robot_collisions",
             "obstacle_collisions", "terrain_collisions", *per]
 
@@ -245,6 +245,7 @@ def fleet_row(scenario: Scenario) -> dict[str, Any]:
     for v in r.vehicles:
         row[f"{v.id}_outcome"] = v.outcome
         row[f"{v.id}_time"] = round(v.time, 6) if math.isfinite(v.time) else ""
+        row[f"{v.id}_hit"] = v.collided_with
     return row
 
 

@@ -39,7 +39,8 @@ def test_the_same_seed_gives_the_same_fleet_episode_three_times() -> None:
     runs = [run_fleet_episode(s) for _ in range(3)]
     assert len({r.digest for r in runs}) == 1
     assert len({(r.outcome, r.ticks, r.vehicles, r.events) for r in runs}) == 1
-    assert runs[0].ticks > 10 and len(runs[0].vehicles) == 2
+    assert runs[0].ticks > 10
+    assert len(runs[0].vehicles) == 2
     other = run_fleet_episode(with_overrides(s, {"seed": 4}))
     assert other.digest != runs[0].digest
 
@@ -48,7 +49,8 @@ def test_robots_blind_to_each_other_collide_and_the_collision_is_a_robot_one() -
     s = parse_scenario(SMALL.replace('name = "sampling"', 'name = "straight"')
                        .replace("count = 3", "count = 0"))
     r = run_fleet_episode(s)  # straight lines through the map's centre, at the same speed
-    assert r.outcome == "collision" and r.collisions("robot") == 2
+    assert r.outcome == "collision"
+    assert r.collisions("robot") == 2
     assert [v.collided_with for v in r.vehicles] == ["robot", "robot"]
     assert r.first_collision == r.vehicles[0].time
 

@@ -51,9 +51,11 @@ def test_vehicles_take_the_single_tables_as_defaults_and_their_own_keys_over_the
     assert a.ugv.max_speed == b.ugv.max_speed == 1.8  # from [ugv]
     assert (a.planner.name, a.planner.speed) == ("sampling", 1.5)
     assert (b.planner.name, b.planner.speed) == ("paper", 1.5)  # planners differ per vehicle
-    assert not is_fleet(a) and not is_fleet(b)
+    assert not is_fleet(a)
+    assert not is_fleet(b)
     # no [[uavs]]: one drone from [uav], serving every robot
-    assert len(uav_scenarios(s)) == 1 and serving(s) == ((0,), (0,))
+    assert len(uav_scenarios(s)) == 1
+    assert serving(s) == ((0,), (0,))
 
 
 def test_drones_follow_serve_and_carry_their_own_sensor() -> None:
@@ -79,9 +81,11 @@ serves = ["b"]
 def test_a_fleet_survives_to_dict_and_back_and_a_single_scenario_has_no_fleet_key() -> None:
     s = load_scenario(ROOT / "compose" / "scenarios" / "fleet.toml")
     assert from_dict(to_dict(s)) == s
-    assert len(ugv_ids(s)) == 5 and len(uav_scenarios(s)) == 2
+    assert len(ugv_ids(s)) == 5
+    assert len(uav_scenarios(s)) == 2
     paper = load_scenario(ROOT / "compose" / "scenarios" / "paper.toml")
-    assert "fleet" not in to_dict(paper) and not is_fleet(paper)
+    assert "fleet" not in to_dict(paper)
+    assert not is_fleet(paper)
     assert "fleet" not in to_dict(Scenario())
 
 
@@ -104,12 +108,14 @@ def test_a_fleet_survives_to_dict_and_back_and_a_single_scenario_has_no_fleet_ke
 ])
 def test_a_bad_fleet_is_refused_naming_the_key(extra: str, key: str, why: str) -> None:
     message = _error(TWO + extra)
-    assert message.startswith(key) and why in message
+    assert message.startswith(key)
+    assert why in message
 
 
 def test_a_waypoint_in_the_terrain_is_refused_naming_the_vehicle() -> None:
     message = _error(TWO + "[terrain]\ndiscs = [{ centre = [5.0, 5.0], radius = 1.0 }]\n")
-    assert message.startswith("ugvs[1]: waypoints[0]") and "inside" in message
+    assert message.startswith("ugvs[1]: waypoints[0]")
+    assert "inside" in message
 
 
 def test_cosim_up_refuses_a_fleet_in_one_line_with_exit_2() -> None:
@@ -117,4 +123,6 @@ def test_cosim_up_refuses_a_fleet_in_one_line_with_exit_2() -> None:
                           capture_output=True, text=True, check=False, timeout=120)
     assert done.returncode == 2
     lines = done.stderr.strip().splitlines()
-    assert len(lines) == 1 and "in-process" in lines[0] and "cosim sweep" in lines[0]
+    assert len(lines) == 1
+    assert "in-process" in lines[0]
+    assert "cosim sweep" in lines[0]

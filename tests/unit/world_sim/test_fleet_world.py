@@ -55,7 +55,8 @@ def test_each_robot_obeys_its_own_setpoint_and_a_finished_one_stays_a_body() -> 
     s = parse_scenario(FAST.replace("goal = [10.0, 5.0]", "goal = [4.0, 6.0]"))
     world = FleetWorld(s)
     truth, _ = world.step([_go(0.0, 10.0), _go(0.0, -10.0)])
-    assert world.outcomes[0] == "success" and world.outcomes[1] is None
+    assert world.outcomes[0] == "success"
+    assert world.outcomes[1] is None
     assert truth.ugvs[1].y == pytest.approx(4.0)
     parked = truth.ugvs[0]
     truth, _ = world.step([_go(0.0, 10.0), None])  # a finished robot ignores its setpoint
@@ -80,4 +81,5 @@ def test_drones_sense_every_robot_as_an_unlabelled_obstacle() -> None:
 
 def test_a_one_vehicle_scenario_is_one_body_of_the_fleet_world() -> None:
     world = FleetWorld(Scenario())
-    assert len(world.truth.ugvs) == 1 and len(world.truth.uavs) == 1
+    assert len(world.truth.ugvs) == 1
+    assert len(world.truth.uavs) == 1
