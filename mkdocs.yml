@@ -40,6 +40,7 @@ nav:
       - Security: security.md
       - Tuning and Gymnasium: tuning.md
       - The robot's own sensor: guide/onboard.md
+      - A fleet, in-process: guide/fleet.md
       - ROS 2: ros2.md
       - Extending:
           - extending/index.md
@@ -73,6 +74,7 @@ nav:
       - The ROS 2 bridge: results/ros2-bridge/index.md
       - Launcher memory: results/launcher-memory/index.md
       - The drone's map: results/drone-map/index.md
+      - A fleet of five: results/fleet/index.md
   - Developers:
       - Design: design.md
       - Style: style.md
