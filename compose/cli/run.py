@@ -98,6 +98,7 @@ def run_one(scenario: Scenario, drawing: Drawing, inprocess: bool) -> int:
     """One episode (in this process, or as separate processes), printed and drawn."""
     from compose.run.fleet_inprocess import format_fleet, refuse_processes, run_fleet_episode
     from compose.run.inprocess import no_global_path, run_episode
+    from protocol.fleet import is_fleet
     from protocol.links import check_links
     from uav_observer.sensors import make_sensor
     from ugv_planner.registry import make_planner
@@ -111,9 +112,15 @@ def run_one(scenario: Scenario, drawing: Drawing, inprocess: bool) -> int:
             print(problem, file=sys.stderr)
             return ExitCode.NO_GLOBAL_PATH
         return _run_processes(scenario, drawing)
-    if refuse_drawing(scenario, drawing):
-        fleet = run_fleet_episode(scenario)
+    if is_fleet(scenario):
+        if drawing.animate is not None:
+            raise CosimError("--animate: a fleet episode is not animated yet; --plot draws it")
+        fleet = run_fleet_episode(scenario, record=drawing.plot is not None)
         print(format_fleet(fleet))
+        if drawing.plot is not None:
+            from compose.run.fleet_plot import draw_fleet
+
+            draw_fleet(scenario, fleet, drawing.plot)
         return OUTCOME_EXIT.get(fleet.outcome, ExitCode.BAD_INPUT)
     result = run_episode(scenario, record=drawing.wanted)
     print(format_result(result))
@@ -121,16 +128,6 @@ def run_one(scenario: Scenario, drawing: Drawing, inprocess: bool) -> int:
     if result.recording is not None:
         _draw(drawing, scenario, result.recording, title)
     return OUTCOME_EXIT[result.outcome]
-
-
-def refuse_drawing(scenario: Scenario, drawing: Drawing) -> bool:
-    """Whether ``scenario`` is a fleet (drawn episodes are one-vehicle only for now)."""
-    from protocol.fleet import is_fleet
-
-    if is_fleet(scenario) and drawing.wanted:
-        raise CosimError("--plot/--animate: a fleet episode is not drawn yet; run it "
-                         "without them")
-    return is_fleet(scenario)
 
 
 def _draw(drawing: Drawing, scenario: Scenario, episode: Any, title: str) -> None:

@@ -27,6 +27,12 @@ class Entry:
 
     def facts(self) -> str:
         s = self.scenario
+        from protocol.fleet import is_fleet
+
+        if is_fleet(s):
+            from compose.run.fleet_plot import fleet_facts
+
+            return fleet_facts(s)
         return (f"{s.map.width:g} x {s.map.height:g} m, {len(s.waypoints)} waypoint"
                 f"{'s' if len(s.waypoints) > 1 else ''}, {s.obstacles.count} obstacles "
                 f"(V {s.obstacles.max_speed:g} m/s), {s.ugv.model} UGV, UAV {s.uav.mode}, "
@@ -65,6 +71,12 @@ def _thumbnail(entry: Entry, out: Path) -> str:
     from compose.run.inprocess import run_episode
 
     s = entry.scenario
+    from protocol.fleet import is_fleet
+
+    if is_fleet(s):
+        from compose.run.fleet_plot import fleet_thumbnail
+
+        return fleet_thumbnail(s, out)
     result = run_episode(s, record=True)
     rec = result.recording
     assert rec is not None

@@ -34,7 +34,7 @@ from uav_observer import make_observer
 from uav_observer.fusion import TrackFusion
 from uav_observer.kalman import Kinematics
 from ugv_planner.global_path import NoGlobalPath
-from world_sim.fleet_world import FleetWorld
+from world_sim.fleet_world import FleetTruth, FleetWorld
 
 __all__ = ["ROBOT_ID_BASE", "FleetResult", "VehicleResult", "fleet_columns", "fleet_row",
            "format_fleet", "own_view", "refuse_processes", "run_fleet_episode"]
@@ -78,6 +78,8 @@ class FleetResult:
     """SHA-256 of every frame's robot states and setpoints (full ``repr`` precision)."""
     events: tuple[tuple[str, str, float], ...] = field(default_factory=tuple)
     """(UGV id, event kind, t) of every event, in order."""
+    truths: tuple[FleetTruth, ...] = ()
+    """Every frame's truth, when recorded."""
 
     @property
     def reached(self) -> int:
@@ -99,8 +101,9 @@ class FleetResult:
         return sum(v.collided_with == what for v in self.vehicles)
 
 
-def run_fleet_episode(scenario: Scenario) -> FleetResult:
-    """Run a fleet scenario until every UGV reached its goal, collided or timed out."""
+def run_fleet_episode(scenario: Scenario, record: bool = False) -> FleetResult:
+    """Run a fleet scenario until every UGV reached its goal, collided or timed out;
+    ``record`` keeps every frame's truth (for a drawing)."""
     world = FleetWorld(scenario)
     ids = ugv_ids(scenario)
     try:
@@ -108,7 +111,7 @@ def run_fleet_episode(scenario: Scenario) -> FleetResult:
     except NoGlobalPath:
         lost = tuple(VehicleResult(i, "no_global_path", 0.0, 0.0, math.inf) for i in ids)
         return FleetResult("no_global_path", 0.0, 0, lost, 0.0, 0.0, "")
-    return _Loop(scenario, world, planners).run()
+    return _Loop(scenario, world, planners).run(record)
 
 
 def _true_map(world: FleetWorld, vehicle: Scenario) -> Any:
@@ -139,13 +142,16 @@ class _Loop:
         self.plan_s = self.observe_s = 0.0
         self.plans = self.frames = 0
 
-    def run(self) -> FleetResult:
+    def run(self, record: bool) -> FleetResult:
         world, ids = self.world, ugv_ids(self.scenario)
         events: list[tuple[str, str, float]] = []
+        truths = [world.truth]
         while not world.done:
             commands = self.frame()
             truth, happened = world.step(commands)
             events += [(ids[i], str(e.kind), e.t) for i, e in happened]
+            if record:
+                truths.append(truth)
         truth = world.truth
         vehicles = tuple(VehicleResult(ids[i], str(o), world.end_time[i],
                                        world.path_length[i], world.min_separation[i],
@@ -157,7 +163,7 @@ class _Loop:
         return FleetResult(outcome, truth.t, truth.tick, vehicles,
                            self.plan_s / max(self.plans, 1),
                            self.observe_s / max(self.frames, 1), self.hash.hexdigest(),
-                           tuple(events))
+                           tuple(events), tuple(truths) if record else ())
 
     def frame(self) -> list[VelocityCommand | None]:
         """Observe with every drone, then plan for every running UGV."""
