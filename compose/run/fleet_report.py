@@ -3,7 +3,7 @@
 ``python -m compose.run.fleet_report OUT [PREFIX]`` reads ``OUT/episodes.csv`` (a
 ``cosim sweep`` of a fleet scenario) and writes ``OUT/PREFIX-vehicles.csv`` (per UGV: the
 share of trials it reached its goal, hit an obstacle, the terrain, another robot, or ran
-out of time, and its mean time to goal), ``OUT/PREFIX-fleet.csv`` (the all-reached share
+out of time, and its mean time to goal), ``OUT/PREFIX-outcomes.csv`` (the all-reached share
 with its 95 % Wilson interval, the trials with a robot–robot or an obstacle collision,
 the mean makespan) and ``OUT/PREFIX.png`` (the per-UGV outcome shares, stacked).
 """
@@ -127,9 +127,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     table = vehicle_table(rows, ids)
     _write(out / f"{prefix}-vehicles.csv", table)
-    _write(out / f"{prefix}-fleet.csv", [fleet_table(rows)])
+    _write(out / f"{prefix}-outcomes.csv", [fleet_table(rows)])
     _figure(out / f"{prefix}.png", table, f"Each UGV's outcome over {len(rows)} trials")
-    print(f"wrote {out / (prefix + '-vehicles.csv')}, {out / (prefix + '-fleet.csv')}, "
+    print(f"wrote {out / (prefix + '-vehicles.csv')}, {out / (prefix + '-outcomes.csv')}, "
           f"{out / (prefix + '.png')}")
     return 0
 

@@ -6,10 +6,16 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
+import pytest
+
+from compose.run import fleet_report
 from compose.run.fleet_inprocess import ROBOT_ID_BASE, own_view, run_fleet_episode
+from compose.run.inprocess import run_episode
 from compose.study.sweep import Grid, run_sweep
 from protocol.messages import Track, TrackList, VehicleState
-from protocol.scenario import parse_scenario, with_overrides
+from protocol.scenario import from_dict, load_scenario, parse_scenario, to_dict, with_overrides
+
+PAPER = Path(__file__).resolve().parents[3] / "compose" / "scenarios" / "paper.toml"
 
 SMALL = """
 name = "small-fleet"
@@ -87,3 +93,34 @@ def test_sweep_rows_carry_all_reached_in_success_beside_each_vehicle(tmp_path: P
         assert int(row["reached"]) == (row["a_outcome"] == "success") + (
             row["b_outcome"] == "success")
     assert {r["success"] for r in rows if r["planner.name"] == "straight"} == {"0"}
+
+
+@pytest.mark.parametrize(("seed", "model"), [(1, "kinematic"), (3, "kinematic"), (2, "rover")])
+def test_a_fleet_of_one_drives_the_one_robot_episode_bit_for_bit(seed: int, model: str) -> None:
+    """The fleet's world, observer wiring and own-body filter change nothing for one robot
+    (ideal perception: its own body is the only extra track, and it is dropped)."""
+    s = with_overrides(load_scenario(PAPER), {"seed": seed, "ugv.model": model})
+    data = to_dict(s)
+    data["ugvs"] = [{"id": "solo", "start": list(s.ugv.start),
+                     "waypoints": [list(w) for w in s.waypoints]}]
+    one = run_episode(s)
+    fleet = run_fleet_episode(from_dict(data))
+    (solo,) = fleet.vehicles
+    assert (solo.outcome, solo.time, solo.path_length, solo.min_separation) == (
+        one.outcome, one.time, one.path_length, one.min_separation)
+    assert fleet.ticks == one.ticks
+
+
+def test_the_fleet_report_splits_each_robots_end(tmp_path: Path) -> None:
+    s = parse_scenario(SMALL.replace('name = "sampling"', 'name = "straight"')
+                       .replace("count = 3", "count = 0"))
+    run_sweep(s, Grid(()), 2, tmp_path, workers=1)
+    assert fleet_report.main([str(tmp_path), "x"]) == 0
+    with (tmp_path / "x-vehicles.csv").open() as f:
+        table = list(csv.DictReader(f))
+    assert [(r["ugv"], r["robot"], r["reached"]) for r in table] == [
+        ("a", "1.0000", "0.0000"), ("b", "1.0000", "0.0000")]
+    with (tmp_path / "x-outcomes.csv").open() as f:
+        (fleet,) = list(csv.DictReader(f))
+    assert (fleet["all_reached"], fleet["robot_collision_trials"]) == ("0.0000", "2")
+    assert (tmp_path / "x.png").read_bytes()[:4] == b"\x89PNG"
