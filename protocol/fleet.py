@@ -68,7 +68,11 @@ class FleetConfig:
     """The vehicles of a fleet and how they see each other."""
 
     ugvs: tuple[FleetUgv, ...] = ()
+    """The ``[[ugvs]]`` entries, written at the top level of the file (docs/guide/fleet.md):
+    ``id``, ``start``, ``waypoints`` or ``goal``, any ``[ugv]`` key, ``[ugvs.planner]``."""
     uavs: tuple[FleetUav, ...] = ()
+    """The ``[[uavs]]`` entries, at the top level: ``id``, ``mode``, ``follow``,
+    ``serves``, any ``[uav]`` key, ``[uavs.sensor]``."""
     robots_known: bool = False
     """Each planner also reads the other UGVs' states (their telemetry, labelled as robots)
     instead of only the drones' unlabelled tracks of them."""
