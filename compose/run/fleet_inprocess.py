@@ -26,7 +26,7 @@ from typing import Any
 from compose.run.episode_links import EpisodeLinks, failsafe_stop
 from compose.run.inprocess import observe
 from compose.run.survey_run import build_planner
-from protocol.fleet import serving, ugv_ids
+from protocol.fleet import serving, ugv_ids, ugv_scenarios
 from protocol.mavlink import as_received, as_received_command
 from protocol.messages import Track, TrackList, VehicleState, VelocityCommand
 from protocol.scenario import Scenario
@@ -36,7 +36,8 @@ from uav_observer.kalman import Kinematics
 from ugv_planner.global_path import NoGlobalPath
 from world_sim.fleet_world import FleetTruth, FleetWorld
 
-__all__ = ["ROBOT_ID_BASE", "FleetResult", "VehicleResult", "fleet_columns", "fleet_row",
+__all__ = ["ROBOT_ID_BASE", "FleetResult", "VehicleResult", "check_planners", "fleet_columns",
+           "fleet_row",
            "format_fleet", "own_view", "refuse_processes", "run_fleet_episode"]
 
 ROBOT_ID_BASE = 2_000_000
@@ -107,11 +108,30 @@ def run_fleet_episode(scenario: Scenario, record: bool = False) -> FleetResult:
     world = FleetWorld(scenario)
     ids = ugv_ids(scenario)
     try:
-        planners = [build_planner(v, _true_map(world, v)) for v in world.vehicles]
+        planners = [_named(i, build_planner, v, _true_map(world, v))
+                    for i, v in enumerate(world.vehicles)]
     except NoGlobalPath:
         lost = tuple(VehicleResult(i, "no_global_path", 0.0, 0.0, math.inf) for i in ids)
         return FleetResult("no_global_path", 0.0, 0, lost, 0.0, 0.0, "")
     return _Loop(scenario, world, planners).run(record)
+
+
+def _named(i: int, build: Any, *args: Any) -> Any:
+    """``build(*args)`` with a bad setting of UGV ``i`` named ``ugvs[i]: ...``."""
+    from protocol.errors import ScenarioError
+
+    try:
+        return build(*args)
+    except ScenarioError as exc:
+        raise ScenarioError(f"ugvs[{i}]: {exc}") from None
+
+
+def check_planners(scenario: Scenario) -> None:
+    """Build every UGV's planner once, so a bad name or param fails before a run starts."""
+    from ugv_planner.registry import make_planner
+
+    for i, vehicle in enumerate(ugv_scenarios(scenario)):
+        _named(i, make_planner, vehicle, True)
 
 
 def _true_map(world: FleetWorld, vehicle: Scenario) -> Any:

@@ -23,7 +23,7 @@ from typing import Any
 
 from compose.cli.overrides import parse_value
 from compose.run.episode_links import link_columns
-from compose.run.fleet_inprocess import fleet_columns, fleet_row
+from compose.run.fleet_inprocess import check_planners, fleet_columns, fleet_row
 from compose.run.inprocess import run_episode
 from compose.run.layout import random_layout
 from protocol.errors import ScenarioError
@@ -108,7 +108,10 @@ def tasks_of(base: Scenario, grid: Grid, trials: int) -> list[SweepTask]:
     for cell in grid.cells():
         # fail fast on a bad key or value, a bad planner name or params, naming it
         scenario = with_overrides(base, cell)
-        make_planner(scenario, privileged=True)
+        if is_fleet(scenario):
+            check_planners(scenario)  # each robot's, named ugvs[i]
+        else:
+            make_planner(scenario, privileged=True)
         for trial in range(trials):
             tasks.append(SweepTask(len(tasks), tuple(cell.items()), trial, base.seed + trial))
     return tasks

@@ -12,6 +12,7 @@ from compose.run import fleet_report
 from compose.run.fleet_inprocess import ROBOT_ID_BASE, own_view, run_fleet_episode
 from compose.run.inprocess import run_episode
 from compose.study.sweep import Grid, run_sweep
+from protocol.errors import CosimError
 from protocol.messages import Track, TrackList, VehicleState
 from protocol.scenario import from_dict, load_scenario, parse_scenario, to_dict, with_overrides
 
@@ -124,3 +125,11 @@ def test_the_fleet_report_splits_each_robots_end(tmp_path: Path) -> None:
         (fleet,) = list(csv.DictReader(f))
     assert (fleet["all_reached"], fleet["robot_collision_trials"]) == ("0.0000", "2")
     assert (tmp_path / "x.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_a_sweep_refuses_a_bad_planner_of_one_fleet_robot_before_it_runs(
+        tmp_path: Path) -> None:
+    s = parse_scenario(SMALL + '[ugvs.planner]\nparams = { no_such_knob = 1 }\n')
+    with pytest.raises(CosimError, match=r"^ugvs\[1\]: planner.params.no_such_knob"):
+        run_sweep(s, Grid(()), 1, tmp_path / "out", workers=1)
+    assert not (tmp_path / "out").exists()
