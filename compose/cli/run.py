@@ -96,12 +96,15 @@ def check_drawing(drawing: Drawing) -> None:
 
 def run_one(scenario: Scenario, drawing: Drawing, inprocess: bool) -> int:
     """One episode (in this process, or as separate processes), printed and drawn."""
+    from compose.run.fleet_inprocess import format_fleet, refuse_processes, run_fleet_episode
     from compose.run.inprocess import no_global_path, run_episode
+    from protocol.fleet import is_fleet
     from protocol.links import check_links
     from uav_observer.sensors import make_sensor
     from ugv_planner.registry import make_planner
 
     if not inprocess:
+        refuse_processes(scenario)
         make_planner(scenario)  # one line, exit 2, before any process starts
         make_sensor(scenario.sensor)  # likewise a bad sensor.footprint
         check_links(scenario)  # and a bad link fault
@@ -109,6 +112,16 @@ def run_one(scenario: Scenario, drawing: Drawing, inprocess: bool) -> int:
             print(problem, file=sys.stderr)
             return ExitCode.NO_GLOBAL_PATH
         return _run_processes(scenario, drawing)
+    if is_fleet(scenario):
+        if drawing.animate is not None:
+            raise CosimError("--animate: a fleet episode is not animated yet; --plot draws it")
+        fleet = run_fleet_episode(scenario, record=drawing.plot is not None)
+        print(format_fleet(fleet))
+        if drawing.plot is not None:
+            from compose.run.fleet_plot import draw_fleet
+
+            draw_fleet(scenario, fleet, drawing.plot)
+        return OUTCOME_EXIT.get(fleet.outcome, ExitCode.BAD_INPUT)
     result = run_episode(scenario, record=drawing.wanted)
     print(format_result(result))
     title = f"{scenario.name} seed {scenario.seed}: {result.outcome} at {result.time:.1f} s"
