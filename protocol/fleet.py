@@ -29,6 +29,7 @@ if TYPE_CHECKING:
     from protocol.scenario import Scenario
 
 __all__ = ["FleetConfig", "FleetUav", "FleetUgv", "check_fleet", "is_fleet", "lift_fleet",
+           "refuse_processes",
            "follows", "serving", "uav_scenarios", "ugv_ids", "ugv_scenarios"]
 
 Point = tuple[float, float]
@@ -83,6 +84,15 @@ class FleetConfig:
 def is_fleet(scenario: Scenario) -> bool:
     """Whether ``scenario`` has ``[[ugvs]]`` or ``[[uavs]]`` (else it is one-vehicle)."""
     return bool(scenario.fleet.ugvs or scenario.fleet.uavs)
+
+
+def refuse_processes(scenario: Scenario) -> None:
+    """A fleet runs in-process for now (world_sim as a process simulates one UGV): one
+    line naming what to run instead."""
+    if is_fleet(scenario):
+        raise ScenarioError(f"{scenario.name!r} is a fleet scenario ([[ugvs]]/[[uavs]]): "
+                            "fleets run in-process for now (`cosim run --inprocess`, "
+                            "`cosim sweep`; docs/guide/fleet.md)")
 
 
 # ---------------------------------------------------------------- loading

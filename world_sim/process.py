@@ -28,7 +28,8 @@ import msgpack
 import zenoh
 
 from protocol.codec import encode
-from protocol.errors import ExitCode
+from protocol.errors import ExitCode, ScenarioError
+from protocol.fleet import refuse_processes
 from protocol.keys import RunKeys
 from protocol.links import CommandLink
 from protocol.messages import VelocityCommand, WorldTruth
@@ -116,6 +117,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         return ExitCode.BAD_INPUT
 
     def body(ctx: Process) -> int:
+        try:
+            refuse_processes(ctx.scenario)
+        except ScenarioError as exc:
+            ctx.log.error("%s", exc)
+            return ExitCode.BAD_INPUT
         waits = [ctx.keys.alive(n) for n in args.wait_for.split(",") if n]
         signing = None if args.mavlink_key is None else Signing(args.mavlink_key)
         links = MavlinkOut(args.mavlink_out, args.home, ctx.scenario.map.dt, ctx.log, signing)

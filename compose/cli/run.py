@@ -96,9 +96,9 @@ def check_drawing(drawing: Drawing) -> None:
 
 def run_one(scenario: Scenario, drawing: Drawing, inprocess: bool) -> int:
     """One episode (in this process, or as separate processes), printed and drawn."""
-    from compose.run.fleet_inprocess import format_fleet, refuse_processes, run_fleet_episode
+    from compose.run.fleet_inprocess import format_fleet, run_fleet_episode
     from compose.run.inprocess import no_global_path, run_episode
-    from protocol.fleet import is_fleet
+    from protocol.fleet import is_fleet, refuse_processes
     from protocol.links import check_links
     from uav_observer.sensors import make_sensor
     from ugv_planner.registry import make_planner

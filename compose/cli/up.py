@@ -108,7 +108,7 @@ def _scenario(text: str, sets: Sequence[str], seed: int | None, mode: str | None
     from ugv_planner.registry import make_planner
 
     scenario = apply_overrides(load_named(text), sets, seed)
-    from compose.run.fleet_inprocess import refuse_processes
+    from protocol.fleet import refuse_processes
 
     refuse_processes(scenario)
     if mode:

@@ -38,7 +38,7 @@ from world_sim.fleet_world import FleetTruth, FleetWorld
 
 __all__ = ["ROBOT_ID_BASE", "FleetResult", "VehicleResult", "check_planners", "fleet_columns",
            "fleet_row",
-           "format_fleet", "own_view", "refuse_processes", "run_fleet_episode"]
+           "format_fleet", "own_view", "run_fleet_episode"]
 
 ROBOT_ID_BASE = 2_000_000
 """Track ids of the other robots' shared states under ``fleet.robots_known``."""
@@ -273,17 +273,6 @@ def fleet_row(scenario: Scenario) -> dict[str, Any]:
         row[f"{v.id}_time"] = round(v.time, 6) if math.isfinite(v.time) else ""
         row[f"{v.id}_hit"] = v.collided_with
     return row
-
-
-def refuse_processes(scenario: Scenario) -> None:
-    """A fleet runs in-process for now: one line naming what to run instead."""
-    from protocol.errors import ScenarioError
-    from protocol.fleet import is_fleet
-
-    if is_fleet(scenario):
-        raise ScenarioError(f"{scenario.name!r} is a fleet scenario ([[ugvs]]/[[uavs]]): "
-                            "fleets run in-process for now (`cosim run --inprocess`, "
-                            "`cosim sweep`; docs/guide/fleet.md)")
 
 
 def format_fleet(r: FleetResult) -> str:
