@@ -137,6 +137,9 @@ def run(args: argparse.Namespace) -> int:
             with ExitStack() as subs:
                 for key in (*keys.message_kinds(), keys.uav_map):
                     subs.enter_context(session.declare_subscriber(key, inbox.callback))
+                # frame 0 waits for this token (cosim up --view): the episode is not over
+                # before the view has subscribed, however slowly it started
+                subs.enter_context(session.liveliness().declare_token(keys.alive("view")))
                 player = Player(scenario.timing.mode == "realtime", args.rate)
                 _serve(inbox, keys, FoxgloveConverter(scenario), player, channels, listener,
                        stop, args)

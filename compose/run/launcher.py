@@ -203,7 +203,8 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
        secure: str | Path | None = None, port: int | None = None,
        lowlatency: bool | None = None, cpu: int | None | Literal["auto"] = "auto",
        new_certs: bool = False, ros2: list[str] | None = None,
-       planner: bool = True, sign: bool = True) -> UpResult:
+       planner: bool = True, sign: bool = True,
+       also_wait: tuple[str, ...] = ()) -> UpResult:
     """Run one mission as separate processes; ``status`` gets the per-second lines.
 
     Without ``log_dir`` the logs go to a new ``cosim-<run>-*`` folder in the temporary
@@ -232,7 +233,9 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
 
     ``ros2`` starts the ROS 2 bridge (``cosim-ros2``) with these extra arguments, and
     frame 0 waits for it; ``planner=False`` starts no ugv_planner (the bridge, started
-    with ``--command``, is then the UGV's commander).
+    with ``--command``, is then the UGV's commander). ``also_wait`` names processes started
+    beside the run whose liveliness token frame 0 waits for too (``cosim up --view``'s
+    view, so a fast lockstep episode cannot end before the view has subscribed).
 
     Without ``port`` one is chosen free, and chosen again when another process takes it
     before the run's listener binds it (compose.run.ports).
@@ -280,6 +283,7 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
             ["recorder"] if record else [])
         waits = [w for w in waits if planner or w != "ugv_planner"]
         waits += ["ros2_bridge"] if ros2 is not None else []
+        waits += also_wait  # processes started beside the run (the live view)
         world_join = joins if router else ["--listen", endpoint]
         children.append(spawn("world_sim", "world_sim.process",
                               ["--scenario", str(scenario_file), *common, *world_join,
@@ -303,7 +307,7 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
                        secure=None if certs is None else str(certs),
                        lowlatency=lowlatency, commander=commander,
                        peers=("world_sim", *(w for w in waits
-                                             if w not in ("launcher", "recorder")))
+                                             if w not in ("launcher", "recorder", *also_wait)))
                        ) as collector:
             result = _supervise(children, collector, logs, status)
         if lost_port(children[0].popen, children[0].log):

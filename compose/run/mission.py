@@ -140,7 +140,7 @@ def _up_with_view(scenario: Scenario, run: str, options: UpOptions, view: ViewOp
                     log_level=options.log_level, status=None if options.quiet else print,
                     lowlatency=options.lowlatency, cpu=options.cpu,
                     ros2=None if options.ros2 is None else list(options.ros2),
-                    planner=options.planner)
+                    planner=options.planner, also_wait=("view",))
         clean = result.outcome in OUTCOME_EXIT
         result.logs_kept = not (temporary and clean)
         code = _finish(options, result, scenario)

@@ -79,6 +79,8 @@ def test_cosim_up_view_advertises_the_channels_and_streams_binary_data(tmp_path:
             proc.wait()
         for log in sorted(logs.glob("*.log")):
             print(f"--- {log.name}\n{log.read_text(errors='replace')[-2000:]}")
+    # frame 0 waited for the view, so a fast lockstep episode cannot end before it listens
+    assert "alive/view" in (logs / "world_sim.log").read_text()
     for topic, schema in EXPECTED.items():
         assert channels[topic]["schemaName"] == schema
     assert channels["/world/scene"]["encoding"] == "protobuf"
