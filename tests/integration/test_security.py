@@ -140,12 +140,25 @@ def twin() -> Any:
     return result
 
 
+INTRUDER = "intruder"
+"""The liveliness name an unsecured intruder declares, which frame 0 then waits for: the
+short lockstep episode cannot end before the intruder has a link (on a loaded machine it
+did, and the attack never ran)."""
+
+
 def launch(run: str, tmp_path: Path, show_logs: Callable[[Path], None], port: int,
-           secure: Path | None = None, scenario: Scenario = PAPER, sign: bool = True
-           ) -> UpResult:
+           secure: Path | None = None, scenario: Scenario = PAPER, sign: bool = True,
+           linked: bool = False) -> UpResult:
+    """The run; ``linked``: frame 0 waits for the unsecured intruder (``plain_intruder``)."""
     show_logs(tmp_path)
     return up(scenario, run, status=None, log_dir=tmp_path, secure=secure, port=port,
-              sign=sign)
+              sign=sign, also_wait=(INTRUDER,) if linked else ())
+
+
+def plain_intruder(endpoint: str, keys: RunKeys,
+                   attack: Callable[[zenoh.Session, RunKeys, int], None]) -> Intruder:
+    """An unsecured intruder whose liveliness token frame 0 waits for (``linked=True``)."""
+    return Intruder(plain(endpoint), keys, attack, tokens=(keys.alive(INTRUDER),))
 
 
 def counts(tmp_path: Path, name: str, log_counts: Callable[[str], dict[str, int]]
@@ -191,8 +204,9 @@ def test_unsecured_commands_from_another_system_are_dropped(
     keys, endpoint = RunKeys(run_name), f"tcp/127.0.0.1:{free_port}"
     # unsigned, so the commander rule is what refuses them (signed, the signature check
     # would, first: tests/integration/test_signing.py)
-    with Intruder(plain(endpoint), keys, forge_commands(42, 1)) as intruder:
-        result = launch(run_name, tmp_path, show_logs, free_port, sign=False)
+    with plain_intruder(endpoint, keys, forge_commands(42, 1)) as intruder:
+        result = launch(run_name, tmp_path, show_logs, free_port, sign=False,
+                        linked=True)
 
     assert intruder.rounds_linked > 0
     world = counts(tmp_path, "world_sim", log_counts)
@@ -213,8 +227,8 @@ def test_future_stamped_telemetry_does_not_freeze_the_planner(
         if frames >= 5:
             forge_future_telemetry(session, keys, frames)
 
-    with Intruder(plain(endpoint), keys, mid_run) as intruder:
-        result = launch(run_name, tmp_path, show_logs, free_port)
+    with plain_intruder(endpoint, keys, mid_run) as intruder:
+        result = launch(run_name, tmp_path, show_logs, free_port, linked=True)
 
     assert intruder.rounds_linked > 0
     planner = counts(tmp_path, "ugv_planner", log_counts)
@@ -228,8 +242,8 @@ def test_8_mib_payloads_on_every_key_change_nothing(
         twin: Any, run_name: str, tmp_path: Path, free_port: int,
         show_logs: Callable[[Path], None], log_counts: Callable[[str], dict[str, int]]) -> None:
     keys, endpoint = RunKeys(run_name), f"tcp/127.0.0.1:{free_port}"
-    with Intruder(plain(endpoint), keys, flood_big) as intruder:
-        result = launch(run_name, tmp_path, show_logs, free_port)
+    with plain_intruder(endpoint, keys, flood_big) as intruder:
+        result = launch(run_name, tmp_path, show_logs, free_port, linked=True)
 
     assert intruder.rounds_linked > 0
     assert trajectory(result.collector.truths) == trajectory(twin.recording.truths)
@@ -253,8 +267,8 @@ def test_unsecured_phantom_tracks_from_another_publisher_are_dropped(
         for tick in FORGED_TICKS:
             session.put(keys.uav_tracks, encode(TrackList(tick, tick * DT, 0, (phantom,))))
 
-    with Intruder(plain(endpoint), keys, tracks) as intruder:
-        result = launch(run_name, tmp_path, show_logs, free_port)
+    with plain_intruder(endpoint, keys, tracks) as intruder:
+        result = launch(run_name, tmp_path, show_logs, free_port, linked=True)
 
     assert intruder.rounds_linked > 0
     assert counts(tmp_path, "ugv_planner", log_counts)["foreign_tracks"] >= len(FORGED_TICKS)
@@ -275,8 +289,9 @@ def test_unsecured_the_planner_re_arms_after_a_forged_disarm(
             session.put(keys.ugv_command, tx.command_long(ARM_DISARM, (0.0,)))
             sent.append(frames)
 
-    with Intruder(plain(endpoint), keys, disarm_once):
-        result = launch(run_name, tmp_path, show_logs, free_port, sign=False)
+    with plain_intruder(endpoint, keys, disarm_once):
+        result = launch(run_name, tmp_path, show_logs, free_port, sign=False,
+                        linked=True)
 
     assert sent
     world_log = (tmp_path / "world_sim.log").read_text()

@@ -77,6 +77,8 @@ def test_cosim_up_view_advertises_the_channels_and_streams_binary_data(tmp_path:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
+        if proc.stdout is not None:  # a failure must not leave the pipe to a later test's GC
+            proc.stdout.close()
         for log in sorted(logs.glob("*.log")):
             print(f"--- {log.name}\n{log.read_text(errors='replace')[-2000:]}")
     # frame 0 waited for the view, so a fast lockstep episode cannot end before it listens
