@@ -27,10 +27,10 @@ from compose.run.episode_links import link_columns
 from compose.run.fleet_inprocess import check_planners, fleet_columns, fleet_row
 from compose.run.inprocess import run_episode
 from compose.run.layout import random_layout
-from protocol.errors import ScenarioError
+from protocol.errors import CosimError, ScenarioError
 from protocol.fleet import is_fleet
 from protocol.maps import mapping_on
-from protocol.scenario import Scenario, to_dict, with_overrides
+from protocol.scenario import Scenario, from_dict, to_dict, with_overrides
 from ugv_planner.planner import Capability
 from ugv_planner.registry import capabilities_of, find_planner, make_planner
 
@@ -268,6 +268,19 @@ def run_sweep(base: Scenario, grid: Grid, trials: int, out: Path, workers: int,
     return rows
 
 
+def _canonical(identity: Any) -> str | None:
+    """A sweep's identity with its scenario rebuilt by today's loader: a folder started
+    before a scenario field was added (stored without it) resumes when the field is at
+    its default, and is refused as before when anything else differs."""
+    if not isinstance(identity, dict):
+        return None
+    try:
+        scenario = to_dict(from_dict(json.loads(json.dumps(identity.get("scenario")))))
+    except (CosimError, TypeError, ValueError):
+        return None
+    return json.dumps({**identity, "scenario": scenario}, sort_keys=True, default=str)
+
+
 def _check_resumable(out: Path, identity: dict[str, Any],
                      done: dict[tuple[str, ...], dict[str, str]], wanted: set[tuple[str, ...]]
                      ) -> None:
@@ -279,8 +292,7 @@ def _check_resumable(out: Path, identity: dict[str, Any],
             before = json.loads(stored.read_text())
         except (OSError, ValueError):
             before = None
-        same = before is not None and json.dumps(before, sort_keys=True, default=str) == \
-            json.dumps(identity, sort_keys=True, default=str)
+        same = before is not None and _canonical(before) == _canonical(identity)
         if not same:
             raise ScenarioError(f"--resume: {out} holds a sweep of another scenario, grid or "
                                 f"layout; {what}")

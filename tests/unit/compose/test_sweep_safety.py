@@ -84,3 +84,24 @@ def test_link_counters_appear_only_when_a_link_is_imperfect(tmp_path: Path) -> N
     assert not any(k.startswith("links_") for k in plain[0])
     assert [r["links_tracks_lost"] for r in lossy[:2]] == ["0", "0"]
     assert sum(int(r["links_tracks_lost"]) for r in lossy[2:]) > 0
+
+
+def test_resume_accepts_a_folder_from_before_a_new_field_at_its_default(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    out = tmp_path / "s"
+    assert sweep(out, "--obstacles", "1") == 0
+    stored = json.loads((out / "sweep.json").read_text())
+    # a sweep started before [planner] had wait_while_blind: stored without it
+    assert stored["scenario"]["planner"].pop("wait_while_blind") is False
+    (out / "sweep.json").write_text(json.dumps(stored))
+    assert main(["sweep", PAPER, "--trials", "3", "--workers", "1", "--no-progress",
+                 "--out", str(out), "--obstacles", "1", "--resume"]) == 0
+    # a stored value that differs from today's is still another sweep
+    stored["scenario"]["planner"]["speed"] = 1.25
+    (out / "sweep.json").write_text(json.dumps(stored))
+    capsys.readouterr()
+    assert main(["sweep", PAPER, "--trials", "3", "--workers", "1", "--no-progress",
+                 "--out", str(out), "--obstacles", "1", "--resume"]) == 2
+    assert "another scenario" in capsys.readouterr().err
