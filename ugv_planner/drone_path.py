@@ -47,7 +47,8 @@ from typing import Any
 
 import numpy as np
 import shapely
-from shapely.geometry import LineString, box
+from numpy.typing import NDArray
+from shapely.geometry import LineString
 
 from protocol.errors import NoGlobalPath
 from protocol.maps import DensityEstimate, OccupancyMap, unpack_cells
@@ -58,7 +59,7 @@ from ugv_planner.global_path import global_waypoints, inflated_terrain
 from ugv_planner.planner import Capability
 from ugv_planner.registry import capabilities_of, make_planner
 
-__all__ = ["KEEP_CLEAR", "MIN_COVERAGE", "REPLAN_GAIN", "UNKNOWN_FREE_COVERAGE",
+__all__ = ["CORRIDOR_SLACK", "KEEP_CLEAR", "MIN_COVERAGE", "REPLAN_GAIN", "UNKNOWN_FREE_COVERAGE",
            "DroneMapPlanner", "drone_terrain"]
 
 Point = tuple[float, float]
@@ -72,6 +73,9 @@ UNKNOWN_FREE_COVERAGE = 0.98
 KEEP_CLEAR = 3
 """Unknown cells within the clearance plus this many cells of the UGV and of each goal
 count as free (step 3)."""
+CORRIDOR_SLACK = 0.05
+"""Added to the corridor's half-width (m) in step 4: a changed cell this close to the
+clearance still triggers a search."""
 NARROW_CLEARANCE = 1.0 / 3.0
 """Share of ``global_path.margin`` kept when the full margin finds no path on the drone's
 map: the cells' half-cell growth (step 2) can close a gap the true map leaves open."""
@@ -93,17 +97,35 @@ def drone_terrain(m: OccupancyMap, width: float, height: float,
             near = np.hypot(centres[:, 0] - p[0], centres[:, 1] - p[1]) <= clear_radius
             unknown[i[near], j[near]] = False
         occupied = occupied | unknown
-    squares = [box(x0 + i * r, y0 + j * r, x0 + (i + 1) * r, y0 + (j + 1) * r)
-               for i, j in zip(*np.nonzero(occupied), strict=True)]
-    if not squares:
+    i, j0, j1 = _runs(occupied)
+    if not i.size:
         return TerrainMap(m.tick, m.t, 0, (), width, height, source="drone")
-    grown = shapely.union_all(squares).buffer(r / 2.0, join_style="mitre")
+    strips = shapely.box(x0 + i * r, y0 + j0 * r, x0 + (i + 1) * r, y0 + j1 * r)
+    grown = shapely.union_all(strips).buffer(r / 2.0, join_style="mitre")
     polygons = list(getattr(grown, "geoms", [grown]))
     items = tuple(
         TerrainItem(f"uav/map[{k}]", "polygon",
                     tuple(float(v) for xy in p.exterior.coords[:-1] for v in xy))
         for k, p in enumerate(polygons))
     return TerrainMap(m.tick, m.t, 0, items, width, height, source="drone")
+
+
+def _runs(cells: NDArray[np.bool_]) -> tuple[NDArray[np.int64], ...]:
+    """The runs of set cells along each row: row, first column, one past the last (the
+    union of a run's squares is one strip, far cheaper to union than its squares)."""
+    padded = np.zeros((cells.shape[0], cells.shape[1] + 2), dtype=np.int8)
+    padded[:, 1:-1] = cells
+    step = np.diff(padded, axis=1)
+    rows, first = np.nonzero(step == 1)
+    _, last = np.nonzero(step == -1)
+    return rows.astype(np.int64), first.astype(np.int64), last.astype(np.int64)
+
+
+def cell_centres(m: OccupancyMap, cells: NDArray[np.bool_]) -> NDArray[np.float64]:
+    """The centres ``(k, 2)`` (m) of the set cells of a grid of ``m``'s shape."""
+    i, j = np.nonzero(cells)
+    r, (x0, y0) = m.resolution, m.origin
+    return np.column_stack((x0 + (i + 0.5) * r, y0 + (j + 0.5) * r))
 
 
 def coverage(m: OccupancyMap) -> float:
@@ -134,6 +156,10 @@ class DroneMapPlanner:
         self._density: DensityEstimate | None = None
         self._path_clearance = self._clearance
         """The clearance the path in force was planned with (a blocked leg is judged by it)."""
+        self._planned_cells: tuple[NDArray[np.bool_], NDArray[np.bool_]] | None = None
+        """The map's (occupied, known) cells at the last search (step 4)."""
+        self.searches = 0
+        """How many times the global path was searched for (step 4 skips the others)."""
         self.replans = 0
         """How many times the path was planned (the first time included)."""
 
@@ -195,6 +221,11 @@ class DroneMapPlanner:
         if self._inner is None and coverage(m) < MIN_COVERAGE:
             return
         self._version = m.version
+        cells = (unpack_cells(m.occupied, m.shape), unpack_cells(m.known, m.shape))
+        if self._inner is not None and not self._changed_near_path(m, cells, here):
+            return
+        self._planned_cells = cells
+        self.searches += 1
         s = self._scenario
         goals = tuple(s.waypoints[self._goals_done:])
         seen_only = drone_terrain(m, s.map.width, s.map.height, (here, *goals),
@@ -226,6 +257,24 @@ class DroneMapPlanner:
         if Capability.TERRAIN in capabilities_of(type(self._inner)) and terrain.items:
             self._inner.see_terrain(terrain)
         self.replans += 1
+
+    def _changed_near_path(self, m: OccupancyMap,
+                           cells: tuple[NDArray[np.bool_], NDArray[np.bool_]],
+                           here: Point) -> bool:
+        """Whether a cell that changed (occupied or known) since the last search lies
+        within the corridor of the remaining path: its grown square (half a cell each
+        side) within the path's clearance of the legs ahead, from ``here`` on."""
+        if self._planned_cells is None:
+            return True
+        changed = ((cells[0] != self._planned_cells[0])
+                   | (cells[1] != self._planned_cells[1]))
+        remaining = self._path[self._index:]
+        if not changed.any() or not remaining:
+            return False
+        reach = self._path_clearance + m.resolution * math.sqrt(2.0) + CORRIDOR_SLACK
+        centres = cell_centres(m, changed)
+        legs = LineString([here, *remaining])
+        return bool(shapely.dwithin(legs, shapely.points(centres), reach).any())
 
     def _global_path(self, terrain: TerrainMap, here: Point
                      ) -> tuple[tuple[Point, ...], float]:

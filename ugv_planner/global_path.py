@@ -36,7 +36,7 @@ from protocol.terrain import TerrainMap, item_geometry
 if TYPE_CHECKING:
     from scipy.sparse import csr_matrix
 
-__all__ = ["NoGlobalPath", "global_waypoints", "inflated_terrain", "occupancy_grid",
+__all__ = ["NoGlobalPath", "global_waypoints", "grid_graph", "inflated_terrain", "occupancy_grid",
            "planned_scenario", "shortcut"]
 
 Point = tuple[float, float]
@@ -66,7 +66,7 @@ def occupancy_grid(blocked: BaseGeometry, width: float, height: float,
     return occupied, np.stack((gx, gy), axis=-1)
 
 
-def _grid_graph(free: NDArray[np.bool_], pitch: tuple[float, float]) -> csr_matrix:
+def grid_graph(free: NDArray[np.bool_], pitch: tuple[float, float]) -> csr_matrix:
     """The 8-connected graph of the free cells, weighted by the distance between centres."""
     from scipy import sparse  # scipy loads only when a global path is planned
 
@@ -136,7 +136,7 @@ def global_waypoints(terrain: TerrainMap, start: Point, goal: Point, clearance: 
                            f"{clearance:g} m")
     from scipy.sparse.csgraph import dijkstra
 
-    dist, pred = dijkstra(_grid_graph(free, _pitch(centres)), indices=a, return_predecessors=True)
+    dist, pred = dijkstra(grid_graph(free, _pitch(centres)), indices=a, return_predecessors=True)
     if not math.isfinite(dist[b]):
         raise NoGlobalPath(f"no global path from {start} to {goal} at clearance "
                            f"{clearance:g} m")

@@ -222,6 +222,11 @@ class SamplingPlanner:
         self._terrain: TerrainView | None = None
         compiled()  # the loops compiled (or loaded) and checked before the first frame
 
+    def follow(self, waypoints: tuple[tuple[float, float], ...]) -> None:
+        """A new global path (a replan): its first waypoint is next; the last setpoint and
+        the obstacles' acceleration window are kept, so the replan does not restart them."""
+        self._route = WaypointFollower(tuple(waypoints), self._route.tolerance)
+
     def see_terrain(self, terrain: TerrainMap) -> None:
         """Reject rollouts into the static map from now on (ugv_planner/terrain_view.py)."""
         self._terrain = TerrainView(terrain, self._robot_radius + 0.02) if terrain.items else None

@@ -7,11 +7,13 @@ in force: A* over frames, each node a robot state at a frame, each edge one fram
 constant setpoint from a fan (``headings`` directions at full and half speed, and
 standing still) moved by world_sim's own ``ugv_step`` and checked with the world's swept
 collision test plus ``clearance``; cost = frames, heuristic = remaining path length at
-full speed, weighted (``weight``) to find a path fast rather than the fastest one.
+full speed (around terrain, the grid distance round it), weighted (``weight``) to find a
+path fast rather than the fastest one.
 States in the same ``cell`` (and, for the rover, the same velocity bin) at the same frame
 are merged. It then replays the setpoints. When the search exhausts its
 ``max_expansions`` without reaching the goal, the episode counts as unsolvable for that
-robot model (``solvable = False``); the oracle then drives straight, so it still ends.
+robot model (``solvable = False``); the oracle then stands still (driving straight at
+the goal ran into terrain), and the episode ends at its timeout or a walker.
 
 On a terrain map (``Capability.TERRAIN``, the true map world_sim serves) an edge is also
 dropped when its straight move comes within ``ugv.radius + clearance`` of an item (the
@@ -26,6 +28,7 @@ It sees truth, so only the in-process runner and sweeps build it (it declares
 
 from __future__ import annotations
 
+import functools
 import heapq
 import itertools
 import math
@@ -40,13 +43,16 @@ from protocol.mavlink import as_received_command
 from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
 from protocol.scenario import Scenario
 from protocol.terrain import TerrainMap
-from ugv_planner.global_path import inflated_terrain
+from ugv_planner.global_path import grid_graph, inflated_terrain, occupancy_grid
 from ugv_planner.planner import Capability
 from world_sim.trajectory import ObstacleField
 from world_sim.ugv import UgvBody, initial_ugv, ugv_step
 from world_sim.world import segment_point_distance
 
-__all__ = ["OracleParams", "OraclePlanner", "search_path"]
+__all__ = ["HEURISTIC_CELL", "OracleParams", "OraclePlanner", "search_path"]
+
+HEURISTIC_CELL = 0.2
+"""Cell (m) of the grid the heuristic's distances are measured on around terrain."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -103,6 +109,37 @@ def _remaining(scenario: Scenario, x: float, y: float, waypoint: int) -> float:
     return sum(math.dist(a, b) for a, b in itertools.pairwise(points))
 
 
+class _Geodesic:
+    """The heuristic on a terrain map: the grid distance (``HEURISTIC_CELL`` cells,
+    8-connected, around ``blocked``) to each waypoint, then straight on; the straight
+    distance alone sends a weighted search into every dead end on the way (at 30 %
+    coverage it ran out of budget on layouts that have a path)."""
+
+    def __init__(self, scenario: Scenario, blocked: BaseGeometry) -> None:
+        from scipy.sparse.csgraph import dijkstra
+
+        m = scenario.map
+        occupied, centres = occupancy_grid(blocked, m.width, m.height, HEURISTIC_CELL)
+        self._shape = occupied.shape
+        self._pitch = (m.width / occupied.shape[1], m.height / occupied.shape[0])
+        graph = grid_graph(~occupied, self._pitch)
+        flat = centres.reshape(-1, 2)
+        goals = [int(np.argmin(np.hypot(*(flat - w).T) + 1e9 * occupied.ravel()))
+                 for w in scenario.waypoints]
+        self._field = dijkstra(graph, indices=goals)  # (waypoints, cells)
+        self._after = [_remaining(scenario, *w, k + 1) for k, w in enumerate(scenario.waypoints)]
+        self._scenario = scenario
+
+    def __call__(self, x: float, y: float, waypoint: int) -> float:
+        ny, nx = self._shape
+        i = min(max(int(y / self._pitch[1]), 0), ny - 1)
+        j = min(max(int(x / self._pitch[0]), 0), nx - 1)
+        d = float(self._field[waypoint, i * nx + j])
+        if not math.isfinite(d):
+            return _remaining(self._scenario, x, y, waypoint)
+        return d + self._after[waypoint]
+
+
 def search_path(scenario: Scenario, params: OracleParams, blocked: BaseGeometry | None = None
                 ) -> list[tuple[float, float]] | None:
     """The setpoint of every frame of a collision-free path to the goal, or None; with
@@ -118,6 +155,8 @@ def search_path(scenario: Scenario, params: OracleParams, blocked: BaseGeometry 
     fan = _fan(min(speed, scenario.planner.speed), params.headings)
     per_frame = speed * dt
     start = _Node(0, initial_ugv(scenario.ugv), 0, None, (0.0, 0.0))
+    remaining = (functools.partial(_remaining, scenario) if blocked is None
+                 else _Geodesic(scenario, blocked))
     seen: set[tuple[int, ...]] = set()
     order = itertools.count()
     queue = [(0.0, 0, next(order), start)]
@@ -132,7 +171,7 @@ def search_path(scenario: Scenario, params: OracleParams, blocked: BaseGeometry 
         for child in _children(node, fan, z, touch, scenario, blocked):
             if child.waypoint == len(scenario.waypoints):
                 return _setpoints(child)
-            h = _remaining(scenario, child.body.x, child.body.y, child.waypoint) / per_frame
+            h = remaining(child.body.x, child.body.y, child.waypoint) / per_frame
             heapq.heappush(queue, (child.tick + params.weight * h, child.tick, next(order),
                                    child))
     return None
@@ -217,16 +256,13 @@ class OraclePlanner:
 
     def plan(self, tracks: TrackList, ugv: VehicleState, tick: int,
              t: float) -> tuple[VelocityCommand, PlanState]:
-        """The path's setpoint for ``tick`` (straight at the goal when there is no path)."""
+        """The path's setpoint for ``tick``; standing still when there is no path (an
+        unsolved episode drives into nothing: it is counted by ``solvable``)."""
         if self.solvable is None:
             self._setpoints = search_path(self._scenario, self._params, self._blocked)
             self.solvable = self._setpoints is not None
-        if self._setpoints is not None:
-            vx, vy = self._setpoints[tick] if tick < len(self._setpoints) else (0.0, 0.0)
-        else:
-            gx, gy = self._scenario.waypoints[-1]
-            norm = math.hypot(gx - ugv.x, gy - ugv.y) or 1.0
-            speed = self._scenario.planner.speed
-            vx, vy = speed * (gx - ugv.x) / norm, speed * (gy - ugv.y) / norm
+        vx, vy = 0.0, 0.0
+        if self._setpoints is not None and tick < len(self._setpoints):
+            vx, vy = self._setpoints[tick]
         return (VelocityCommand(tick, t, vx, vy),
                 PlanState(tick=tick, t=t, case=0, vx=vx, vy=vy))
