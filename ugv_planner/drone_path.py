@@ -59,7 +59,7 @@ from ugv_planner.global_path import global_waypoints, inflated_terrain
 from ugv_planner.planner import Capability
 from ugv_planner.registry import capabilities_of, make_planner
 
-__all__ = ["CORRIDOR_SLACK", "KEEP_CLEAR", "MIN_COVERAGE", "REPLAN_GAIN", "UNKNOWN_FREE_COVERAGE",
+__all__ = ["CORRIDOR_SLACK", "KEEP_CLEAR", "LOCAL_CLEARANCE", "MIN_COVERAGE", "REPLAN_GAIN", "UNKNOWN_FREE_COVERAGE",
            "DroneMapPlanner", "drone_terrain"]
 
 Point = tuple[float, float]
@@ -73,6 +73,10 @@ UNKNOWN_FREE_COVERAGE = 0.98
 KEEP_CLEAR = 3
 """Unknown cells within the clearance plus this many cells of the UGV and of each goal
 count as free (step 3)."""
+LOCAL_CLEARANCE = 0.02
+"""Clearance (m) beyond ``ugv.radius`` that the local planner keeps from the terrain it
+is given (sampling's rollout test, ugv_planner/sampling.py): the narrow path keeps at
+least this, so its legs are open to the local planner on the same map."""
 CORRIDOR_SLACK = 0.05
 """Added to the corridor's half-width (m) in step 4: a changed cell this close to the
 clearance still triggers a search."""
@@ -283,8 +287,8 @@ class DroneMapPlanner:
         try:
             return self._path_at(terrain, here, self._clearance), self._clearance
         except NoGlobalPath:
-            narrow = self._scenario.ugv.radius + NARROW_CLEARANCE * (
-                self._clearance - self._scenario.ugv.radius)
+            r = self._scenario.ugv.radius
+            narrow = r + max(NARROW_CLEARANCE * (self._clearance - r), LOCAL_CLEARANCE)
             return self._path_at(terrain, here, narrow), narrow
 
     def _path_at(self, terrain: TerrainMap, here: Point, clearance: float
