@@ -86,8 +86,8 @@ map: the cells' half-cell growth (step 2) can close a gap the true map leaves op
 
 
 def drone_terrain(m: OccupancyMap, width: float, height: float,
-                  keep_clear: tuple[Point, ...] | None = None, clear_radius: float = 0.0
-                  ) -> TerrainMap:
+                  keep_clear: tuple[Point, ...] | None = None, clear_radius: float = 0.0,
+                  growth: float = 0.5) -> TerrainMap:
     """The cells believed occupied as polygon items (step 2 of the module docstring);
     with ``keep_clear`` the unknown cells too, except those whose centre lies within
     ``clear_radius`` (m) of one of its points (step 3)."""
@@ -105,7 +105,7 @@ def drone_terrain(m: OccupancyMap, width: float, height: float,
     if not i.size:
         return TerrainMap(m.tick, m.t, 0, (), width, height, source="drone")
     strips = shapely.box(x0 + i * r, y0 + j0 * r, x0 + (i + 1) * r, y0 + j1 * r)
-    grown = shapely.union_all(strips).buffer(r / 2.0, join_style="mitre")
+    grown = shapely.union_all(strips).buffer(growth * r, join_style="mitre")
     polygons = list(getattr(grown, "geoms", [grown]))
     items = tuple(
         TerrainItem(f"uav/map[{k}]", "polygon",
@@ -232,8 +232,9 @@ class DroneMapPlanner:
         self.searches += 1
         s = self._scenario
         goals = tuple(s.waypoints[self._goals_done:])
-        seen_only = drone_terrain(m, s.map.width, s.map.height, (here, *goals),
-                                  self._clearance + KEEP_CLEAR * m.resolution)
+        keep: tuple[tuple[Point, ...] | None, float] = (
+            (here, *goals), self._clearance + KEEP_CLEAR * m.resolution)
+        seen_only = drone_terrain(m, s.map.width, s.map.height, *keep)
         terrain = seen_only
         try:
             try:
@@ -241,6 +242,7 @@ class DroneMapPlanner:
             except NoGlobalPath:
                 if self._inner is None and coverage(m) < UNKNOWN_FREE_COVERAGE:
                     return  # wait for the drone to look where the way out lies
+                keep = (None, 0.0)
                 terrain = drone_terrain(m, s.map.width, s.map.height)
                 new, clearance = self._global_path(terrain, here)
         except NoGlobalPath:
@@ -259,7 +261,10 @@ class DroneMapPlanner:
             if self._density is not None and hasattr(self._inner, "see_density"):
                 self._inner.see_density(self._density)
         if Capability.TERRAIN in capabilities_of(type(self._inner)) and terrain.items:
-            self._inner.see_terrain(terrain)
+            given = self._clearance - clearance  # the clearance the path gave up
+            self._inner.see_terrain(terrain if given <= 0.0 else drone_terrain(
+                m, s.map.width, s.map.height, *keep,
+                growth=max(0.0, 0.5 - given / m.resolution)))
         self.replans += 1
 
     def _changed_near_path(self, m: OccupancyMap,
