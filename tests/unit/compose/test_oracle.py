@@ -9,13 +9,19 @@ from pathlib import Path
 import pytest
 
 from compose.run.inprocess import run_episode
-from compose.study.oracle import OracleParams, search_path
+from shapely.geometry import Point
+
+from compose.study.oracle import OracleParams, OraclePlanner, search_path
 from compose.study.sweep import Grid, run_sweep
 from protocol.errors import ScenarioError
+from protocol.messages import TrackList, VehicleState
 from protocol.scenario import Scenario, load_scenario, with_overrides
+from protocol.terrain import TerrainItem, TerrainMap
+from ugv_planner.global_path import inflated_terrain
 from ugv_planner.registry import make_planner
 
 ROOT = Path(__file__).resolve().parents[3]
+NO_TRACKS = TrackList(tick=0, t=0.0, stamp_ns=0, tracks=(), source_tick=0, source_t=0.0)
 ORACLE = with_overrides(Scenario(), {"planner.name": "oracle", "obstacles.count": 10})
 
 
@@ -55,3 +61,38 @@ def test_paper_rows_carry_no_solvable_column(tmp_path: Path) -> None:
 def test_refused_outside_the_in_process_runner() -> None:
     with pytest.raises(ScenarioError, match="'oracle' sees the future of the world"):
         make_planner(ORACLE)
+
+
+CUP = TerrainMap(0, 0.0, 0, (TerrainItem("cup", "wall", (2.0, 8.0, 8.0, 8.0, 8.0, 2.0), 0.2),),
+                 10.0, 10.0)
+"""An L of wall across the straight line to the goal, its pocket facing the start."""
+
+
+def test_around_terrain_the_search_follows_the_ways_round_it() -> None:
+    empty = with_overrides(ORACLE, {"obstacles.count": 0})
+    blocked = inflated_terrain(CUP, empty.ugv.radius + 0.02)
+    # the straight-line heuristic spends 100,000 nodes in the pocket; round it, 2,000 do
+    path = search_path(empty, OracleParams(max_expansions=2_000), blocked)
+    assert path is not None
+    x, y = empty.ugv.start
+    for vx, vy in path:
+        x, y = x + vx * empty.map.dt, y + vy * empty.map.dt
+        assert not blocked.contains(Point(x, y))
+    assert math.dist((x, y), empty.waypoints[-1]) <= empty.ugv.goal_tolerance
+
+
+def test_unsolved_it_stands_still_instead_of_driving_into_terrain() -> None:
+    empty = with_overrides(ORACLE, {"obstacles.count": 0, "planner.params.max_expansions": 1})
+    planner = OraclePlanner(empty, OracleParams(max_expansions=1))
+    planner.see_terrain(CUP)
+    command, _ = planner.plan(NO_TRACKS, VehicleState(x=0.0, y=0.0), 0, 0.0)
+    assert planner.solvable is False
+    assert (command.vx, command.vy) == (0.0, 0.0)
+
+
+def test_the_random_layout_its_budget_ran_out_on_is_solved() -> None:
+    shipped = load_scenario(ROOT / "compose/scenarios/terrain-random.toml")
+    r = run_episode(with_overrides(shipped, {
+        "seed": 4, "obstacles.count": 1, "terrain.random.coverage": 0.3,
+        "planner.name": "oracle"}))
+    assert (r.solvable, r.outcome) == (True, "success")

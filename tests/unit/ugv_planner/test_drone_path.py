@@ -13,7 +13,7 @@ from protocol.errors import ScenarioError
 from protocol.maps import DensityEstimate, OccupancyMap, pack_cells
 from protocol.messages import Track, TrackList, TrackStatus, VehicleState
 from protocol.scenario import Scenario, with_overrides
-from ugv_planner.drone_path import DroneMapPlanner, drone_terrain
+from ugv_planner.drone_path import LOCAL_CLEARANCE, DroneMapPlanner, drone_terrain
 from ugv_planner.registry import make_planner
 
 SCENARIO = with_overrides(Scenario(), {
@@ -151,3 +151,62 @@ def test_waiting_for_the_map_sampling_steps_out_of_a_walkers_way() -> None:
     command, _ = planner.plan(walker, VehicleState(x=1.0, y=5.0), 1, 0.1)
     assert math.hypot(command.vx, command.vy) > 0.5
     assert planner.path == ()  # still no global path: it only dodged
+
+
+def test_a_change_away_from_the_path_is_not_searched_one_in_its_corridor_is() -> None:
+    planner = DroneMapPlanner(SCENARIO)
+    planner.see_map(_map(1, np.zeros(SHAPE, bool)))
+    _plan(planner)
+    assert (planner.searches, planner.path) == (1, ((9.0, 5.0),))
+    planner.see_map(_map(2, _wall(5.0, 8.0, 9.5)))  # 3 m beside the leg
+    _plan(planner, tick=1)
+    assert (planner.searches, planner.path) == (1, ((9.0, 5.0),))
+    # a cell whose grown square comes within the path's clearance of the leg
+    near = _wall(5.0, 8.0, 9.5)
+    near[int(5.0 / R), int(5.5 / R)] = True
+    planner.see_map(_map(3, near))
+    _plan(planner, tick=2)
+    assert planner.searches == 2
+    assert planner.replans == 2 and len(planner.path) > 1  # it blocked the leg: round it
+
+
+def _gap(width: float) -> np.ndarray:
+    """A wall across x = 5 with a gap of ``width`` (m) at y = 5."""
+    return _wall(5.0, 0.0, 5.0 - width / 2) | _wall(5.0, 5.0 + width / 2, 10.0)
+
+
+def test_on_a_narrow_path_sampling_is_left_the_room_of_a_full_one() -> None:
+    scenario = with_overrides(SCENARIO, {"planner.name": "sampling"})
+    full = scenario.ugv.radius + scenario.global_path.margin
+    # 1.0 m of cells, 0.75 m once grown by half a cell: open at the narrow clearance
+    # (2 x 0.30 m) only, not at the full one (2 x 0.40 m)
+    planner = DroneMapPlanner(scenario)
+    planner.see_map(_map(1, _gap(1.0)))
+    _plan(planner)
+    assert planner._path_clearance < full
+    legs = LineString([(1.0, 5.0), *planner.path])
+    room = planner._inner._terrain.blocked.distance(legs)
+    # what a path at the full clearance leaves the local planner's view of its map
+    assert room >= full - scenario.ugv.radius - LOCAL_CLEARANCE - 1e-6
+    free = DroneMapPlanner(scenario)
+    free.see_map(_map(1, _gap(2.0)))
+    _plan(free)
+    assert free._path_clearance == full
+    assert free._inner._terrain.blocked.distance(LineString([(1.0, 5.0), *free.path])) >= (
+        full - scenario.ugv.radius - LOCAL_CLEARANCE - 1e-6)
+
+
+def test_a_replan_hands_sampling_the_new_waypoints_and_keeps_its_state() -> None:
+    scenario = with_overrides(SCENARIO, {"planner.name": "sampling"})
+    planner = DroneMapPlanner(scenario)
+    planner.see_map(_map(1, np.zeros(SHAPE, bool)))
+    _plan(planner)
+    inner, accel = planner._inner, planner._inner._accel
+    planner.see_map(_map(2, _wall(6.0, 3.0, 7.0)))
+    command, plan = _plan(planner, x=2.0, tick=1)
+    assert planner.replans == 2
+    assert planner._inner is inner and inner._accel is accel  # not rebuilt
+    assert plan.waypoint_index == 0
+    first = planner.path[0]
+    heading = math.atan2(first[1] - 5.0, first[0] - 2.0)
+    assert abs(math.atan2(command.vy, command.vx) - heading) < 0.5  # towards the new one
