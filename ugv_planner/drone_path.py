@@ -27,12 +27,24 @@ wraps the scenario's local planner:
    a goal). The
    local planner is told the map the path was planned on if it declares
    ``Capability.TERRAIN``.
-4. On each new map version it replans when the new map blocks a remaining leg of the
-   current path (the leg from the UGV to its current waypoint included), or when the new
-   path is shorter than the remaining one by more than ``REPLAN_GAIN``. A replan hands the
-   new waypoints to the local planner in force through its ``follow(waypoints)`` (the
-   paper's: its memory of the obstacles is kept); a planner without ``follow`` is built
-   afresh on them.
+4. On each new map version it searches again only if a cell that changed since the last
+   search (occupied or known) lies within the corridor of the remaining path (its grown
+   square within the path's clearance of the legs ahead, ``CORRIDOR_SLACK`` added);
+   otherwise the path stands (a change elsewhere cannot block it; a shorter way it might
+   open is left for the next search). After a search it replans when the new map blocks
+   a remaining leg of the current path (the leg from the UGV to its current waypoint
+   included), or when the new path is shorter than the remaining one by more than
+   ``REPLAN_GAIN``. A replan hands the new waypoints to the local planner in force
+   through its ``follow(waypoints)`` (the paper's keeps its memory of the obstacles,
+   sampling its last setpoint and acceleration window); a planner without ``follow``
+   is built afresh on them.
+5. The local planner is given the map the path was planned on. On a path at the narrow
+   clearance (never less than ``ugv.radius + LOCAL_CLEARANCE``, the clearance the local
+   planner keeps) the cells are grown for it by what the path's clearance left of the
+   half cell (``0.5 r - (c - c_narrow)``, at least 0), so the local planner has the same
+   room about the path as on a path at the full clearance. Given the half-cell growth,
+   sampling stood still at a bend of a narrow path: every straight rollout through the
+   bend entered its terrain, and standing still was cheaper.
 
 No path on the drone's map for the first plan is :class:`~protocol.errors.NoGlobalPath`
 (raised from :meth:`DroneMapPlanner.plan`), as on the true map; a replan that finds none
