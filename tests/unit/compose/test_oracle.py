@@ -7,10 +7,9 @@ import math
 from pathlib import Path
 
 import pytest
-
-from compose.run.inprocess import run_episode
 from shapely.geometry import Point
 
+from compose.run.inprocess import run_episode
 from compose.study.oracle import OracleParams, OraclePlanner, search_path
 from compose.study.sweep import Grid, run_sweep
 from protocol.errors import ScenarioError

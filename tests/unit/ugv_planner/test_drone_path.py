@@ -167,7 +167,8 @@ def test_a_change_away_from_the_path_is_not_searched_one_in_its_corridor_is() ->
     planner.see_map(_map(3, near))
     _plan(planner, tick=2)
     assert planner.searches == 2
-    assert planner.replans == 2 and len(planner.path) > 1  # it blocked the leg: round it
+    assert planner.replans == 2
+    assert len(planner.path) > 1
 
 
 def _gap(width: float) -> np.ndarray:
@@ -205,7 +206,8 @@ def test_a_replan_hands_sampling_the_new_waypoints_and_keeps_its_state() -> None
     planner.see_map(_map(2, _wall(6.0, 3.0, 7.0)))
     command, plan = _plan(planner, x=2.0, tick=1)
     assert planner.replans == 2
-    assert planner._inner is inner and inner._accel is accel  # not rebuilt
+    assert planner._inner is inner
+    assert inner._accel is accel
     assert plan.waypoint_index == 0
     first = planner.path[0]
     heading = math.atan2(first[1] - 5.0, first[0] - 2.0)
