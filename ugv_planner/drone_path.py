@@ -71,8 +71,8 @@ from ugv_planner.global_path import global_waypoints, inflated_terrain
 from ugv_planner.planner import Capability
 from ugv_planner.registry import capabilities_of, make_planner
 
-__all__ = ["CORRIDOR_SLACK", "KEEP_CLEAR", "LOCAL_CLEARANCE", "MIN_COVERAGE", "REPLAN_GAIN",
-           "UNKNOWN_FREE_COVERAGE", "DroneMapPlanner", "cell_centres", "drone_terrain"]
+__all__ = ["CORRIDOR_SLACK", "FULL_CLEARANCE_PLANNERS", "KEEP_CLEAR", "LOCAL_CLEARANCE",
+           "MIN_COVERAGE", "REPLAN_GAIN", "UNKNOWN_FREE_COVERAGE", "DroneMapPlanner", "cell_centres", "drone_terrain"]
 
 Point = tuple[float, float]
 MIN_COVERAGE = 0.9
@@ -89,6 +89,8 @@ LOCAL_CLEARANCE = 0.02
 """Clearance (m) beyond ``ugv.radius`` that the local planner keeps from the terrain it
 is given (sampling's rollout test, ugv_planner/sampling.py): the narrow path keeps at
 least this, so its legs are open to the local planner on the same map."""
+FULL_CLEARANCE_PLANNERS = frozenset({"sampling"})
+"""Local planners whose paths keep the full clearance (no narrow fallback, step 3)."""
 CORRIDOR_SLACK = 0.05
 """Added to the corridor's half-width (m) in step 4: a changed cell this close to the
 clearance still triggers a search."""
@@ -273,10 +275,7 @@ class DroneMapPlanner:
             if self._density is not None and hasattr(self._inner, "see_density"):
                 self._inner.see_density(self._density)
         if Capability.TERRAIN in capabilities_of(type(self._inner)) and terrain.items:
-            given = self._clearance - clearance  # the clearance the path gave up
-            self._inner.see_terrain(terrain if given <= 0.0 else drone_terrain(
-                m, s.map.width, s.map.height, *keep,
-                growth=max(0.0, 0.5 - given / m.resolution)))
+            self._inner.see_terrain(terrain)
         self.replans += 1
 
     def _changed_near_path(self, m: OccupancyMap,
@@ -304,6 +303,8 @@ class DroneMapPlanner:
         try:
             return self._path_at(terrain, here, self._clearance), self._clearance
         except NoGlobalPath:
+            if self._scenario.planner.name in FULL_CLEARANCE_PLANNERS:
+                raise
             r = self._scenario.ugv.radius
             narrow = r + max(NARROW_CLEARANCE * (self._clearance - r), LOCAL_CLEARANCE)
             return self._path_at(terrain, here, narrow), narrow

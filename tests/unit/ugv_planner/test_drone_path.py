@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from shapely.geometry import LineString, box
 
-from protocol.errors import ScenarioError
+from protocol.errors import NoGlobalPath, ScenarioError
 from protocol.maps import DensityEstimate, OccupancyMap, pack_cells
 from protocol.messages import Track, TrackList, TrackStatus, VehicleState
 from protocol.scenario import Scenario, with_overrides
@@ -176,25 +176,25 @@ def _gap(width: float) -> np.ndarray:
     return _wall(5.0, 0.0, 5.0 - width / 2) | _wall(5.0, 5.0 + width / 2, 10.0)
 
 
-def test_on_a_narrow_path_sampling_is_left_the_room_of_a_full_one() -> None:
-    scenario = with_overrides(SCENARIO, {"planner.name": "sampling"})
-    full = scenario.ugv.radius + scenario.global_path.margin
+def test_sampling_is_planned_only_at_the_clearance_its_rollouts_need() -> None:
+    sampling = with_overrides(SCENARIO, {"planner.name": "sampling"})
+    full = sampling.ugv.radius + sampling.global_path.margin
     # 1.0 m of cells, 0.75 m once grown by half a cell: open at the narrow clearance
-    # (2 x 0.30 m) only, not at the full one (2 x 0.40 m)
-    planner = DroneMapPlanner(scenario)
-    planner.see_map(_map(1, _gap(1.0)))
-    _plan(planner)
-    assert planner._path_clearance < full
-    legs = LineString([(1.0, 5.0), *planner.path])
-    room = planner._inner._terrain.blocked.distance(legs)
-    # what a path at the full clearance leaves the local planner's view of its map
-    assert room >= full - scenario.ugv.radius - LOCAL_CLEARANCE - 1e-6
-    free = DroneMapPlanner(scenario)
-    free.see_map(_map(1, _gap(2.0)))
-    _plan(free)
-    assert free._path_clearance == full
-    assert free._inner._terrain.blocked.distance(LineString([(1.0, 5.0), *free.path])) >= (
-        full - scenario.ugv.radius - LOCAL_CLEARANCE - 1e-6)
+    # (2 x 0.30 m), not at the full one (2 x 0.40 m)
+    paper = DroneMapPlanner(with_overrides(SCENARIO, {"planner.name": "paper"}))
+    paper.see_map(_map(1, _gap(1.0)))
+    _plan(paper)
+    assert paper._path_clearance < full
+    narrow = DroneMapPlanner(sampling)
+    narrow.see_map(_map(1, _gap(1.0)))
+    with pytest.raises(NoGlobalPath):
+        _plan(narrow)
+    wide = DroneMapPlanner(sampling)
+    wide.see_map(_map(1, _gap(2.0)))
+    _plan(wide)
+    assert wide._path_clearance == full
+    room = wide._inner._terrain.blocked.distance(LineString([(1.0, 5.0), *wide.path]))
+    assert room >= full - sampling.ugv.radius - LOCAL_CLEARANCE - 1e-6
 
 
 def test_a_replan_hands_sampling_the_new_waypoints_and_keeps_its_state() -> None:
