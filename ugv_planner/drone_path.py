@@ -72,7 +72,8 @@ from ugv_planner.planner import Capability
 from ugv_planner.registry import capabilities_of, make_planner
 
 __all__ = ["CORRIDOR_SLACK", "FULL_CLEARANCE_PLANNERS", "KEEP_CLEAR", "LOCAL_CLEARANCE",
-           "MIN_COVERAGE", "REPLAN_GAIN", "UNKNOWN_FREE_COVERAGE", "DroneMapPlanner", "cell_centres", "drone_terrain"]
+           "MIN_COVERAGE", "REPLAN_GAIN", "UNKNOWN_FREE_COVERAGE", "DroneMapPlanner",
+           "cell_centres", "drone_terrain"]
 
 Point = tuple[float, float]
 MIN_COVERAGE = 0.9
