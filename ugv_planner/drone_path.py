@@ -38,13 +38,11 @@ wraps the scenario's local planner:
    through its ``follow(waypoints)`` (the paper's keeps its memory of the obstacles,
    sampling its last setpoint and acceleration window); a planner without ``follow``
    is built afresh on them.
-5. The local planner is given the map the path was planned on. On a path at the narrow
-   clearance (never less than ``ugv.radius + LOCAL_CLEARANCE``, the clearance the local
-   planner keeps) the cells are grown for it by what the path's clearance left of the
-   half cell (``0.5 r - (c - c_narrow)``, at least 0), so the local planner has the same
-   room about the path as on a path at the full clearance. Given the half-cell growth,
-   sampling stood still at a bend of a narrow path: every straight rollout through the
-   bend entered its terrain, and standing still was cheaper.
+5. The local planner is given the map the path was planned on. A local planner in
+   ``FULL_CLEARANCE_PLANNERS`` (``sampling``) gets no path at the narrow clearance: its
+   straight rollouts, tested against the same cells grown by half a cell, stall at a
+   bend of a narrow path (every rollout through the bend enters its terrain and standing
+   still is cheaper), and growing the cells less for it let it clip a true item.
 
 No path on the drone's map for the first plan is :class:`~protocol.errors.NoGlobalPath`
 (raised from :meth:`DroneMapPlanner.plan`), as on the true map; a replan that finds none
@@ -87,9 +85,9 @@ KEEP_CLEAR = 3
 """Unknown cells within the clearance plus this many cells of the UGV and of each goal
 count as free (step 3)."""
 LOCAL_CLEARANCE = 0.02
-"""Clearance (m) beyond ``ugv.radius`` that the local planner keeps from the terrain it
-is given (sampling's rollout test, ugv_planner/sampling.py): the narrow path keeps at
-least this, so its legs are open to the local planner on the same map."""
+"""Clearance (m) beyond ``ugv.radius`` that the local planners keep from the terrain they
+are given (sampling's rollout test, ugv_planner/sampling.py): the narrow path keeps at
+least this, so its legs are open to them on the same map."""
 FULL_CLEARANCE_PLANNERS = frozenset({"sampling"})
 """Local planners whose paths keep the full clearance (no narrow fallback, step 3)."""
 CORRIDOR_SLACK = 0.05
