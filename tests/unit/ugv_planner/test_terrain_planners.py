@@ -64,7 +64,8 @@ params.max_expansions = 20000
 """)
     result = run_episode(boxed)
     assert result.solvable is False
-    assert result.terrain_id  # it then drives straight, into the wall
+    assert not result.terrain_id  # it then stands still, never into the wall
+    assert result.path_length == 0.0
 
 
 @pytest.mark.parametrize("name", ["orca", "vo", "oracle"])
