@@ -38,11 +38,11 @@ wraps the scenario's local planner:
    through its ``follow(waypoints)`` (the paper's keeps its memory of the obstacles,
    sampling its last setpoint and acceleration window); a planner without ``follow``
    is built afresh on them.
-5. The local planner is given the map the path was planned on. A local planner in
-   ``FULL_CLEARANCE_PLANNERS`` (``sampling``) gets no path at the narrow clearance: its
-   straight rollouts, tested against the same cells grown by half a cell, stall at a
-   bend of a narrow path (every rollout through the bend enters its terrain and standing
-   still is cheaper), and growing the cells less for it let it clip a true item.
+5. The local planner is given the map the path was planned on, the narrow path's
+   included. ``sampling`` can stall at a bend of a narrow path (its straight rollouts
+   through the bend all enter the cells grown by half a cell, and standing still is
+   cheaper); docs/guide/drone-map.md gives the measured alternatives and why neither
+   is taken.
 
 No path on the drone's map for the first plan is :class:`~protocol.errors.NoGlobalPath`
 (raised from :meth:`DroneMapPlanner.plan`), as on the true map; a replan that finds none
@@ -69,7 +69,7 @@ from ugv_planner.global_path import global_waypoints, inflated_terrain
 from ugv_planner.planner import Capability
 from ugv_planner.registry import capabilities_of, make_planner
 
-__all__ = ["CORRIDOR_SLACK", "FULL_CLEARANCE_PLANNERS", "KEEP_CLEAR", "LOCAL_CLEARANCE",
+__all__ = ["CORRIDOR_SLACK", "KEEP_CLEAR", "LOCAL_CLEARANCE",
            "MIN_COVERAGE", "REPLAN_GAIN", "UNKNOWN_FREE_COVERAGE", "DroneMapPlanner",
            "cell_centres", "drone_terrain"]
 
@@ -88,8 +88,6 @@ LOCAL_CLEARANCE = 0.02
 """Clearance (m) beyond ``ugv.radius`` that the local planners keep from the terrain they
 are given (sampling's rollout test, ugv_planner/sampling.py): the narrow path keeps at
 least this, so its legs are open to them on the same map."""
-FULL_CLEARANCE_PLANNERS = frozenset({"sampling"})
-"""Local planners whose paths keep the full clearance (no narrow fallback, step 3)."""
 CORRIDOR_SLACK = 0.05
 """Added to the corridor's half-width (m) in step 4: a changed cell this close to the
 clearance still triggers a search."""
@@ -302,8 +300,6 @@ class DroneMapPlanner:
         try:
             return self._path_at(terrain, here, self._clearance), self._clearance
         except NoGlobalPath:
-            if self._scenario.planner.name in FULL_CLEARANCE_PLANNERS:
-                raise
             r = self._scenario.ugv.radius
             narrow = r + max(NARROW_CLEARANCE * (self._clearance - r), LOCAL_CLEARANCE)
             return self._path_at(terrain, here, narrow), narrow
