@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from shapely.geometry import LineString, box
 
-from protocol.errors import NoGlobalPath, ScenarioError
+from protocol.errors import ScenarioError
 from protocol.maps import DensityEstimate, OccupancyMap, pack_cells
 from protocol.messages import Track, TrackList, TrackStatus, VehicleState
 from protocol.scenario import Scenario, with_overrides
@@ -176,25 +176,21 @@ def _gap(width: float) -> np.ndarray:
     return _wall(5.0, 0.0, 5.0 - width / 2) | _wall(5.0, 5.0 + width / 2, 10.0)
 
 
-def test_sampling_is_planned_only_at_the_clearance_its_rollouts_need() -> None:
+def test_a_narrow_path_is_open_to_samplings_view_of_the_same_map() -> None:
     sampling = with_overrides(SCENARIO, {"planner.name": "sampling"})
     full = sampling.ugv.radius + sampling.global_path.margin
     # 1.0 m of cells, 0.75 m once grown by half a cell: open at the narrow clearance
     # (2 x 0.30 m), not at the full one (2 x 0.40 m)
-    paper = DroneMapPlanner(with_overrides(SCENARIO, {"planner.name": "paper"}))
-    paper.see_map(_map(1, _gap(1.0)))
-    _plan(paper)
-    assert paper._path_clearance < full
-    narrow = DroneMapPlanner(sampling)
-    narrow.see_map(_map(1, _gap(1.0)))
-    with pytest.raises(NoGlobalPath):
-        _plan(narrow)
+    planner = DroneMapPlanner(sampling)
+    planner.see_map(_map(1, _gap(1.0)))
+    _plan(planner)
+    assert sampling.ugv.radius + LOCAL_CLEARANCE <= planner._path_clearance < full
+    view = planner._inner._terrain.blocked
+    assert not view.intersects(LineString([(1.0, 5.0), *planner.path]))
     wide = DroneMapPlanner(sampling)
     wide.see_map(_map(1, _gap(2.0)))
     _plan(wide)
     assert wide._path_clearance == full
-    room = wide._inner._terrain.blocked.distance(LineString([(1.0, 5.0), *wide.path]))
-    assert room >= full - sampling.ugv.radius - LOCAL_CLEARANCE - 1e-6
 
 
 def test_a_replan_hands_sampling_the_new_waypoints_and_keeps_its_state() -> None:
