@@ -16,7 +16,8 @@ wraps the scenario's local planner:
 3. The global path (:func:`~ugv_planner.global_path.global_waypoints`) from the UGV's
    position through the scenario's waypoints not reached yet, at the clearance
    ``ugv.radius + global_path.margin``, or, if that finds none, with ``NARROW_CLEARANCE``
-   of the margin (the growth of step 2 already keeps part of it). **Unknown cells count
+   of the margin (the growth of step 2 already keeps part of it), never less than
+   ``ugv.radius + LOCAL_CLEARANCE``, what the local planner keeps. **Unknown cells count
    as occupied** first: the first path comes when most of the grid is known, and the
    rest may lie where the UGV starts (an item beside the start the drone had not looked
    at yet was driven into), so the path keeps to what the drone has seen, except within
