@@ -16,7 +16,8 @@ wraps the scenario's local planner:
 3. The global path (:func:`~ugv_planner.global_path.global_waypoints`) from the UGV's
    position through the scenario's waypoints not reached yet, at the clearance
    ``ugv.radius + global_path.margin``, or, if that finds none, with ``NARROW_CLEARANCE``
-   of the margin (the growth of step 2 already keeps part of it). **Unknown cells count
+   of the margin (the growth of step 2 already keeps part of it), never less than
+   ``ugv.radius + LOCAL_CLEARANCE``, what the local planner keeps. **Unknown cells count
    as occupied** first: the first path comes when most of the grid is known, and the
    rest may lie where the UGV starts (an item beside the start the drone had not looked
    at yet was driven into), so the path keeps to what the drone has seen, except within
@@ -27,12 +28,22 @@ wraps the scenario's local planner:
    a goal). The
    local planner is told the map the path was planned on if it declares
    ``Capability.TERRAIN``.
-4. On each new map version it replans when the new map blocks a remaining leg of the
-   current path (the leg from the UGV to its current waypoint included), or when the new
-   path is shorter than the remaining one by more than ``REPLAN_GAIN``. A replan hands the
-   new waypoints to the local planner in force through its ``follow(waypoints)`` (the
-   paper's: its memory of the obstacles is kept); a planner without ``follow`` is built
-   afresh on them.
+4. On each new map version it searches again only if a cell that changed since the last
+   search (occupied or known) lies within the corridor of the remaining path (its grown
+   square within the path's clearance of the legs ahead, ``CORRIDOR_SLACK`` added);
+   otherwise the path stands (a change elsewhere cannot block it; a shorter way it might
+   open is left for the next search). After a search it replans when the new map blocks
+   a remaining leg of the current path (the leg from the UGV to its current waypoint
+   included), or when the new path is shorter than the remaining one by more than
+   ``REPLAN_GAIN``. A replan hands the new waypoints to the local planner in force
+   through its ``follow(waypoints)`` (the paper's keeps its memory of the obstacles,
+   sampling its last setpoint and acceleration window); a planner without ``follow``
+   is built afresh on them.
+5. The local planner is given the map the path was planned on, the narrow path's
+   included. ``sampling`` can stall at a bend of a narrow path (its straight rollouts
+   through the bend all enter the cells grown by half a cell, and standing still is
+   cheaper); docs/guide/drone-map.md gives the measured alternatives and why neither
+   is taken.
 
 No path on the drone's map for the first plan is :class:`~protocol.errors.NoGlobalPath`
 (raised from :meth:`DroneMapPlanner.plan`), as on the true map; a replan that finds none
@@ -47,7 +58,8 @@ from typing import Any
 
 import numpy as np
 import shapely
-from shapely.geometry import LineString, box
+from numpy.typing import NDArray
+from shapely.geometry import LineString
 
 from protocol.errors import NoGlobalPath
 from protocol.maps import DensityEstimate, OccupancyMap, unpack_cells
@@ -58,8 +70,9 @@ from ugv_planner.global_path import global_waypoints, inflated_terrain
 from ugv_planner.planner import Capability
 from ugv_planner.registry import capabilities_of, make_planner
 
-__all__ = ["KEEP_CLEAR", "MIN_COVERAGE", "REPLAN_GAIN", "UNKNOWN_FREE_COVERAGE",
-           "DroneMapPlanner", "drone_terrain"]
+__all__ = ["CORRIDOR_SLACK", "KEEP_CLEAR", "LOCAL_CLEARANCE",
+           "MIN_COVERAGE", "REPLAN_GAIN", "UNKNOWN_FREE_COVERAGE", "DroneMapPlanner",
+           "cell_centres", "drone_terrain"]
 
 Point = tuple[float, float]
 MIN_COVERAGE = 0.9
@@ -72,14 +85,21 @@ UNKNOWN_FREE_COVERAGE = 0.98
 KEEP_CLEAR = 3
 """Unknown cells within the clearance plus this many cells of the UGV and of each goal
 count as free (step 3)."""
+LOCAL_CLEARANCE = 0.02
+"""Clearance (m) beyond ``ugv.radius`` that the local planners keep from the terrain they
+are given (sampling's rollout test, ugv_planner/sampling.py): the narrow path keeps at
+least this, so its legs are open to them on the same map."""
+CORRIDOR_SLACK = 0.05
+"""Added to the corridor's half-width (m) in step 4: a changed cell this close to the
+clearance still triggers a search."""
 NARROW_CLEARANCE = 1.0 / 3.0
 """Share of ``global_path.margin`` kept when the full margin finds no path on the drone's
 map: the cells' half-cell growth (step 2) can close a gap the true map leaves open."""
 
 
 def drone_terrain(m: OccupancyMap, width: float, height: float,
-                  keep_clear: tuple[Point, ...] | None = None, clear_radius: float = 0.0
-                  ) -> TerrainMap:
+                  keep_clear: tuple[Point, ...] | None = None, clear_radius: float = 0.0,
+                  growth: float = 0.5) -> TerrainMap:
     """The cells believed occupied as polygon items (step 2 of the module docstring);
     with ``keep_clear`` the unknown cells too, except those whose centre lies within
     ``clear_radius`` (m) of one of its points (step 3)."""
@@ -93,17 +113,35 @@ def drone_terrain(m: OccupancyMap, width: float, height: float,
             near = np.hypot(centres[:, 0] - p[0], centres[:, 1] - p[1]) <= clear_radius
             unknown[i[near], j[near]] = False
         occupied = occupied | unknown
-    squares = [box(x0 + i * r, y0 + j * r, x0 + (i + 1) * r, y0 + (j + 1) * r)
-               for i, j in zip(*np.nonzero(occupied), strict=True)]
-    if not squares:
+    i, j0, j1 = _runs(occupied)
+    if not i.size:
         return TerrainMap(m.tick, m.t, 0, (), width, height, source="drone")
-    grown = shapely.union_all(squares).buffer(r / 2.0, join_style="mitre")
+    strips = shapely.box(x0 + i * r, y0 + j0 * r, x0 + (i + 1) * r, y0 + j1 * r)
+    grown = shapely.union_all(strips).buffer(growth * r, join_style="mitre")
     polygons = list(getattr(grown, "geoms", [grown]))
     items = tuple(
         TerrainItem(f"uav/map[{k}]", "polygon",
                     tuple(float(v) for xy in p.exterior.coords[:-1] for v in xy))
         for k, p in enumerate(polygons))
     return TerrainMap(m.tick, m.t, 0, items, width, height, source="drone")
+
+
+def _runs(cells: NDArray[np.bool_]) -> tuple[NDArray[np.int64], ...]:
+    """The runs of set cells along each row: row, first column, one past the last (the
+    union of a run's squares is one strip, far cheaper to union than its squares)."""
+    padded = np.zeros((cells.shape[0], cells.shape[1] + 2), dtype=np.int8)
+    padded[:, 1:-1] = cells
+    step = np.diff(padded, axis=1)
+    rows, first = np.nonzero(step == 1)
+    _, last = np.nonzero(step == -1)
+    return rows.astype(np.int64), first.astype(np.int64), last.astype(np.int64)
+
+
+def cell_centres(m: OccupancyMap, cells: NDArray[np.bool_]) -> NDArray[np.float64]:
+    """The centres ``(k, 2)`` (m) of the set cells of a grid of ``m``'s shape."""
+    i, j = np.nonzero(cells)
+    r, (x0, y0) = m.resolution, m.origin
+    return np.column_stack((x0 + (i + 0.5) * r, y0 + (j + 0.5) * r))
 
 
 def coverage(m: OccupancyMap) -> float:
@@ -134,6 +172,10 @@ class DroneMapPlanner:
         self._density: DensityEstimate | None = None
         self._path_clearance = self._clearance
         """The clearance the path in force was planned with (a blocked leg is judged by it)."""
+        self._planned_cells: tuple[NDArray[np.bool_], NDArray[np.bool_]] | None = None
+        """The map's (occupied, known) cells at the last search (step 4)."""
+        self.searches = 0
+        """How many times the global path was searched for (step 4 skips the others)."""
         self.replans = 0
         """How many times the path was planned (the first time included)."""
 
@@ -195,10 +237,16 @@ class DroneMapPlanner:
         if self._inner is None and coverage(m) < MIN_COVERAGE:
             return
         self._version = m.version
+        cells = (unpack_cells(m.occupied, m.shape), unpack_cells(m.known, m.shape))
+        if self._inner is not None and not self._changed_near_path(m, cells, here):
+            return
+        self._planned_cells = cells
+        self.searches += 1
         s = self._scenario
         goals = tuple(s.waypoints[self._goals_done:])
-        seen_only = drone_terrain(m, s.map.width, s.map.height, (here, *goals),
-                                  self._clearance + KEEP_CLEAR * m.resolution)
+        keep: tuple[tuple[Point, ...] | None, float] = (
+            (here, *goals), self._clearance + KEEP_CLEAR * m.resolution)
+        seen_only = drone_terrain(m, s.map.width, s.map.height, *keep)
         terrain = seen_only
         try:
             try:
@@ -206,6 +254,7 @@ class DroneMapPlanner:
             except NoGlobalPath:
                 if self._inner is None and coverage(m) < UNKNOWN_FREE_COVERAGE:
                     return  # wait for the drone to look where the way out lies
+                keep = (None, 0.0)
                 terrain = drone_terrain(m, s.map.width, s.map.height)
                 new, clearance = self._global_path(terrain, here)
         except NoGlobalPath:
@@ -227,6 +276,24 @@ class DroneMapPlanner:
             self._inner.see_terrain(terrain)
         self.replans += 1
 
+    def _changed_near_path(self, m: OccupancyMap,
+                           cells: tuple[NDArray[np.bool_], NDArray[np.bool_]],
+                           here: Point) -> bool:
+        """Whether a cell that changed (occupied or known) since the last search lies
+        within the corridor of the remaining path: its grown square (half a cell each
+        side) within the path's clearance of the legs ahead, from ``here`` on."""
+        if self._planned_cells is None:
+            return True
+        changed = ((cells[0] != self._planned_cells[0])
+                   | (cells[1] != self._planned_cells[1]))
+        remaining = self._path[self._index:]
+        if not changed.any() or not remaining:
+            return False
+        reach = self._path_clearance + m.resolution * math.sqrt(2.0) + CORRIDOR_SLACK
+        centres = cell_centres(m, changed)
+        legs = LineString([here, *remaining])
+        return bool(shapely.dwithin(legs, shapely.points(centres), reach).any())
+
     def _global_path(self, terrain: TerrainMap, here: Point
                      ) -> tuple[tuple[Point, ...], float]:
         """Step 3 at the clearance, else at ``NARROW_CLEARANCE`` of its margin; with the
@@ -234,8 +301,8 @@ class DroneMapPlanner:
         try:
             return self._path_at(terrain, here, self._clearance), self._clearance
         except NoGlobalPath:
-            narrow = self._scenario.ugv.radius + NARROW_CLEARANCE * (
-                self._clearance - self._scenario.ugv.radius)
+            r = self._scenario.ugv.radius
+            narrow = r + max(NARROW_CLEARANCE * (self._clearance - r), LOCAL_CLEARANCE)
             return self._path_at(terrain, here, narrow), narrow
 
     def _path_at(self, terrain: TerrainMap, here: Point, clearance: float

@@ -13,7 +13,7 @@ from protocol.errors import ScenarioError
 from protocol.maps import DensityEstimate, OccupancyMap, pack_cells
 from protocol.messages import Track, TrackList, TrackStatus, VehicleState
 from protocol.scenario import Scenario, with_overrides
-from ugv_planner.drone_path import DroneMapPlanner, drone_terrain
+from ugv_planner.drone_path import LOCAL_CLEARANCE, DroneMapPlanner, drone_terrain
 from ugv_planner.registry import make_planner
 
 SCENARIO = with_overrides(Scenario(), {
@@ -151,3 +151,60 @@ def test_waiting_for_the_map_sampling_steps_out_of_a_walkers_way() -> None:
     command, _ = planner.plan(walker, VehicleState(x=1.0, y=5.0), 1, 0.1)
     assert math.hypot(command.vx, command.vy) > 0.5
     assert planner.path == ()  # still no global path: it only dodged
+
+
+def test_a_change_away_from_the_path_is_not_searched_one_in_its_corridor_is() -> None:
+    planner = DroneMapPlanner(SCENARIO)
+    planner.see_map(_map(1, np.zeros(SHAPE, bool)))
+    _plan(planner)
+    assert (planner.searches, planner.path) == (1, ((9.0, 5.0),))
+    planner.see_map(_map(2, _wall(5.0, 8.0, 9.5)))  # 3 m beside the leg
+    _plan(planner, tick=1)
+    assert (planner.searches, planner.path) == (1, ((9.0, 5.0),))
+    # a cell whose grown square comes within the path's clearance of the leg
+    near = _wall(5.0, 8.0, 9.5)
+    near[int(5.0 / R), int(5.5 / R)] = True
+    planner.see_map(_map(3, near))
+    _plan(planner, tick=2)
+    assert planner.searches == 2
+    assert planner.replans == 2
+    assert len(planner.path) > 1
+
+
+def _gap(width: float) -> np.ndarray:
+    """A wall across x = 5 with a gap of ``width`` (m) at y = 5."""
+    return _wall(5.0, 0.0, 5.0 - width / 2) | _wall(5.0, 5.0 + width / 2, 10.0)
+
+
+def test_a_narrow_path_is_open_to_samplings_view_of_the_same_map() -> None:
+    sampling = with_overrides(SCENARIO, {"planner.name": "sampling"})
+    full = sampling.ugv.radius + sampling.global_path.margin
+    # 1.0 m of cells, 0.75 m once grown by half a cell: open at the narrow clearance
+    # (2 x 0.30 m), not at the full one (2 x 0.40 m)
+    planner = DroneMapPlanner(sampling)
+    planner.see_map(_map(1, _gap(1.0)))
+    _plan(planner)
+    assert sampling.ugv.radius + LOCAL_CLEARANCE <= planner._path_clearance < full
+    view = planner._inner._terrain.blocked
+    assert not view.intersects(LineString([(1.0, 5.0), *planner.path]))
+    wide = DroneMapPlanner(sampling)
+    wide.see_map(_map(1, _gap(2.0)))
+    _plan(wide)
+    assert wide._path_clearance == full
+
+
+def test_a_replan_hands_sampling_the_new_waypoints_and_keeps_its_state() -> None:
+    scenario = with_overrides(SCENARIO, {"planner.name": "sampling"})
+    planner = DroneMapPlanner(scenario)
+    planner.see_map(_map(1, np.zeros(SHAPE, bool)))
+    _plan(planner)
+    inner, accel = planner._inner, planner._inner._accel
+    planner.see_map(_map(2, _wall(6.0, 3.0, 7.0)))
+    command, plan = _plan(planner, x=2.0, tick=1)
+    assert planner.replans == 2
+    assert planner._inner is inner
+    assert inner._accel is accel
+    assert plan.waypoint_index == 0
+    first = planner.path[0]
+    heading = math.atan2(first[1] - 5.0, first[0] - 2.0)
+    assert abs(math.atan2(command.vy, command.vx) - heading) < 0.5  # towards the new one
