@@ -346,8 +346,11 @@ def test_the_drones_map_arrives_on_map_cell_for_cell(
 def test_cmd_vel_drives_the_rover_and_bad_twists_are_not_obeyed(
         domain: int, run_name: str, tmp_path: Path, show_logs: Callable[[Path], None],
         log_counts: Callable[[str], dict[str, int]]) -> None:
-    # the goal 3 m north of the start, straight ahead of the rover's initial heading
-    scenario = with_overrides(PAPER, {"obstacles.count": 0, "waypoints": [[3.0, 0.0]]})
+    # the goal 3 m north of the start, straight ahead of the rover's initial heading; in
+    # real time, as a controller writing at 20 Hz of wall clock runs (in lockstep the
+    # world outruns it, and each twist is held for 0.5 s of simulated time only)
+    scenario = with_overrides(PAPER, {"obstacles.count": 0, "waypoints": [[3.0, 0.0]],
+                                      "timing.mode": "realtime"})
     node = Node(domain)
     show_logs(tmp_path)
     stop = threading.Event()

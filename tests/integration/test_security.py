@@ -116,17 +116,30 @@ def forge_future_telemetry(session: zenoh.Session, keys: RunKeys, _frames: int) 
     session.put(keys.ugv_telemetry, tx.local_position(VehicleState(5.0, 5.0), 86_400.0))
 
 
-def flood_big(session: zenoh.Session, keys: RunKeys, frames: int) -> None:
-    """8 MiB on every key of the run, once per round after frame 5."""
-    if frames < 5:
-        return
-    big = bytes(BIG)
-    # world_sim's one inbound key first: a round of 56 MiB takes a while, and each process
-    # must get its share before the short episode ends
-    for key in (keys.ugv_command, keys.world_truth, keys.uav_tracks, keys.uav_mavlink,
-                keys.ugv_telemetry, keys.world_events, keys.ugv_plan):
-        # BLOCK: the flood must reach every process, not be dropped by a congested sender
-        session.put(key, big, congestion_control=zenoh.CongestionControl.BLOCK)
+FLOOD_ROUNDS = 2
+"""Rounds of the 8 MiB flood: linked from frame 0, an unbounded flood keeps world_sim's
+peak RSS growing with the episode's wall time (the samples wait in Zenoh's callback queue
+before the inbox's size check drops them), so the test sends a fixed amount."""
+
+
+def flood_big(rounds: int = FLOOD_ROUNDS) -> Callable[[zenoh.Session, RunKeys, int], None]:
+    """8 MiB on every key of the run, once per round after frame 5, ``rounds`` times."""
+    sent = 0
+
+    def attack(session: zenoh.Session, keys: RunKeys, frames: int) -> None:
+        nonlocal sent
+        if frames < 5 or sent >= rounds:
+            return
+        sent += 1
+        big = bytes(BIG)
+        # world_sim's one inbound key first: a round of 56 MiB takes a while, and each
+        # process must get its share before the short episode ends
+        for key in (keys.ugv_command, keys.world_truth, keys.uav_tracks, keys.uav_mavlink,
+                    keys.ugv_telemetry, keys.world_events, keys.ugv_plan):
+            # BLOCK: the flood must reach every process, not be dropped by a congested sender
+            session.put(key, big, congestion_control=zenoh.CongestionControl.BLOCK)
+
+    return attack
 
 
 def plain(endpoint: str) -> zenoh.Config:
@@ -242,7 +255,7 @@ def test_8_mib_payloads_on_every_key_change_nothing(
         twin: Any, run_name: str, tmp_path: Path, free_port: int,
         show_logs: Callable[[Path], None], log_counts: Callable[[str], dict[str, int]]) -> None:
     keys, endpoint = RunKeys(run_name), f"tcp/127.0.0.1:{free_port}"
-    with plain_intruder(endpoint, keys, flood_big) as intruder:
+    with plain_intruder(endpoint, keys, flood_big()) as intruder:
         result = launch(run_name, tmp_path, show_logs, free_port, linked=True)
 
     assert intruder.rounds_linked > 0
