@@ -178,7 +178,18 @@ def die_with_parent() -> None:
 
 
 def peak_rss_mib() -> int:
-    """This process's peak resident memory (MiB): logged with the counts at exit."""
+    """This process's peak resident memory (MiB): logged with the counts at exit.
+
+    Linux's VmHWM, which exec resets: ``ru_maxrss`` keeps the high-water mark of the
+    forked parent's image, so a child of a large launcher (or of a long test session)
+    would report its parent's memory as its own."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as status:
+            for line in status:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) // 1024
+    except (OSError, ValueError, IndexError):
+        pass
     return int(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss) // 1024
 
 
