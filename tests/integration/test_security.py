@@ -117,9 +117,8 @@ def forge_future_telemetry(session: zenoh.Session, keys: RunKeys, _frames: int) 
 
 
 FLOOD_ROUNDS = 2
-"""Rounds of the 8 MiB flood: linked from frame 0, an unbounded flood keeps world_sim's
-peak RSS growing with the episode's wall time (the samples wait in Zenoh's callback queue
-before the inbox's size check drops them), so the test sends a fixed amount."""
+"""Rounds of the 8 MiB flood (56 MiB each): a fixed amount, so the test measures the same
+flood however early in the episode the intruder links."""
 
 
 def flood_big(rounds: int = FLOOD_ROUNDS) -> Callable[[zenoh.Session, RunKeys, int], None]:
