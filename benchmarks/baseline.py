@@ -14,6 +14,7 @@ Run on its own, it exports REF's packages into a folder, to time or read by hand
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import os
 import subprocess
@@ -28,6 +29,14 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("protocol", "world_sim", "uav_observer", "ugv_planner", "compose")
 
 Rows = list[dict[str, Any]]
+
+
+def write_csv(path: Path, rows: Rows) -> None:
+    """``rows`` as a CSV at ``path``, the columns in the first row's order."""
+    with path.open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
 
 
 def export_tree(ref: str, into: Path) -> Path:

@@ -15,7 +15,6 @@ of each side's rounds) and ``--csv`` writes figure, unit, old, new and the speed
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import os
 import sys
@@ -139,10 +138,9 @@ def main() -> int:
     for r in rows:
         print(f"| {r['figure']} | {r['old']:.1f} | {r['new']:.1f} | {r['speedup']:.2f} |")
     if args.csv is not None:
-        with args.csv.open("w", newline="") as f:
-            out = csv.DictWriter(f, fieldnames=list(rows[0]))
-            out.writeheader()
-            out.writerows(rows)
+        from baseline import write_csv
+
+        write_csv(args.csv, rows)
     return 0
 
 

@@ -15,7 +15,6 @@ row per case. Never asserted; exit 1 if any episode differs.
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import sys
 from collections.abc import Sequence
@@ -24,7 +23,7 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from baseline import Rows, side_by_side, without  # noqa: E402
+from baseline import Rows, side_by_side, without, write_csv  # noqa: E402
 
 PAPER = Path(__file__).resolve().parents[1] / "compose" / "scenarios" / "paper.toml"
 FIELDS = ("outcome", "ticks", "path_length", "min_separation")
@@ -119,10 +118,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                                 lambda r: (r["scenario"], r["perception"], r["seed"]))
     rows = compare(old, new, args)
     if args.csv is not None:
-        with args.csv.open("w", newline="") as f:
-            writer = csv.DictWriter(f, fieldnames=list(rows[0]))
-            writer.writeheader()
-            writer.writerows(rows)
+        write_csv(args.csv, rows)
     return 1 if any(r["differing"] for r in rows) else 0
 
 

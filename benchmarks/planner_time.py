@@ -21,7 +21,6 @@ them. Never asserted.
 from __future__ import annotations
 
 import argparse
-import csv
 import gc
 import json
 import sys
@@ -34,7 +33,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from baseline import Rows, side_by_side, without  # noqa: E402
+from baseline import Rows, side_by_side, without, write_csv  # noqa: E402
 
 from compose.run.inprocess import run_episode  # noqa: E402
 from protocol.scenario import load_scenario, with_overrides  # noqa: E402
@@ -172,10 +171,7 @@ def main(argv: Sequence[str] | None = None) -> None:
                   f"{r['p99_us']:7.1f} us ({r['frames']} frames, {args.obstacles} obstacles, "
                   f"{r['scenario']}, {r['perception']})")
     if args.csv is not None:
-        with args.csv.open("w", newline="") as f:
-            writer = csv.DictWriter(f, fieldnames=list(rows[0]))
-            writer.writeheader()
-            writer.writerows(rows)
+        write_csv(args.csv, rows)
 
 
 if __name__ == "__main__":

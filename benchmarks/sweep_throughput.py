@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import cProfile
-import csv
 import io
 import json
 import os
@@ -29,7 +28,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from baseline import Rows, side_by_side, without  # noqa: E402
+from baseline import Rows, side_by_side, without, write_csv  # noqa: E402
 
 from compose.study.sweep import Grid, SweepTask, episode_row, execute, tasks_of  # noqa: E402
 from protocol.scenario import Scenario, load_scenario, with_overrides  # noqa: E402
@@ -112,10 +111,7 @@ def main() -> int:
     if args.baseline is not None:
         rows = compare(args, argv)
         if args.csv is not None:
-            with args.csv.open("w", newline="") as f:
-                writer = csv.DictWriter(f, fieldnames=list(rows[0]))
-                writer.writeheader()
-                writer.writerows(rows)
+            write_csv(args.csv, rows)
         return 0
     base, tasks = setup(args)
     if args.json:

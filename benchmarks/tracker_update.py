@@ -34,7 +34,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from baseline import Rows, side_by_side, without  # noqa: E402
+from baseline import Rows, side_by_side, without, write_csv  # noqa: E402
 
 from protocol.messages import ObstacleTruth, VehicleState  # noqa: E402
 from protocol.scenario import Scenario, SensorConfig, TrackerConfig  # noqa: E402
@@ -246,10 +246,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                   f"{r['tracker_p99_ms']:>8.3f} {r['observer_median_ms']:>12.3f} "
                   f"{r['observer_p99_ms']:>8.3f} {r['tracks']:>7.1f}")
     if args.csv is not None:
-        with args.csv.open("w", newline="") as f:
-            writer = csv.DictWriter(f, fieldnames=list(rows[0]))
-            writer.writeheader()
-            writer.writerows(rows)
+        write_csv(args.csv, rows)
     return 0
 
 
