@@ -13,28 +13,43 @@ Each vehicle resolves to a one-vehicle :class:`~protocol.scenario.Scenario`
 or a sensor is built for a fleet vehicle exactly as for the paper's one. A scenario with
 neither array is not a fleet (:func:`is_fleet`) and loads to exactly the objects it
 always did: ``to_dict`` leaves the empty ``fleet`` table out.
+
+As processes (docs/guide/fleet.md) each vehicle has its own keys (protocol.keys,
+:func:`vehicle_keys`), its own process name (:func:`node_name`) and its own MAVLink system
+id: UGV ``i`` (0-based, in ``[[ugvs]]`` order) is system ``2 i + 1``, drone ``j`` is system
+``2 j + 2`` (:func:`ugv_system`, :func:`uav_system`), so the first of each keeps the
+one-vehicle ids (1 and 2) and no two vehicles share one.
 """
 
 from __future__ import annotations
 
 import difflib
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
-from protocol.errors import ScenarioError
+from protocol.errors import ProtocolError, ScenarioError
+from protocol.keys import RunKeys, check_vehicle_id
+from protocol.messages import Track, TrackList, VehicleState
 
 if TYPE_CHECKING:
     from protocol.scenario import Scenario
 
-__all__ = ["FleetConfig", "FleetUav", "FleetUgv", "check_fleet", "is_fleet", "lift_fleet",
-           "refuse_processes",
-           "follows", "serving", "uav_scenarios", "ugv_ids", "ugv_scenarios"]
+__all__ = ["MAX_VEHICLES", "ROBOT_ID_BASE", "FleetConfig", "FleetUav", "FleetUgv", "UgvSeat",
+           "check_fleet", "follows", "is_fleet", "lift_fleet", "node_name", "own_view",
+           "planner_tracks_key", "refuse_processes", "serving", "uav_ids", "uav_scenarios",
+           "uav_system", "ugv_ids", "ugv_scenarios", "ugv_seat", "ugv_system", "vehicle_keys"]
 
 Point = tuple[float, float]
 SINGLE_UGV, SINGLE_UAV = "ugv", "uav"
 """Ids of the one UGV (or UAV) a fleet file gives no array for: the single table's."""
+MAX_VEHICLES = 100
+"""UGVs (and drones) a fleet may have: their MAVLink system ids stay within 1..200."""
+ROBOT_ID_BASE = 2_000_000
+"""Track ids of the other robots' shared states under ``fleet.robots_known``."""
+_KNOWN_COVARIANCE = tuple(float(i % 5 == 0) * 1e-4 for i in range(16))
+"""A shared state's covariance (x, y, vx, vy): telemetry is near exact."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -87,12 +102,118 @@ def is_fleet(scenario: Scenario) -> bool:
 
 
 def refuse_processes(scenario: Scenario) -> None:
-    """A fleet runs in-process for now (world_sim as a process simulates one UGV): one
-    line naming what to run instead."""
-    if is_fleet(scenario):
-        raise ScenarioError(f"{scenario.name!r} is a fleet scenario ([[ugvs]]/[[uavs]]): "
-                            "fleets run in-process for now (`cosim run --inprocess`, "
-                            "`cosim sweep`; docs/guide/fleet.md)")
+    """What a fleet as processes does not run yet, refused in one line naming the key
+    and what to run instead (the in-process runner runs it)."""
+    if not is_fleet(scenario):
+        return
+    instead = "run it in-process (`cosim run --inprocess`, `cosim sweep`; docs/guide/fleet.md)"
+    _require(scenario.timing.mode == "lockstep", "timing.mode", scenario.timing.mode,
+             f"is not built for a fleet as processes yet (lockstep is): {instead}")
+    _require(not scenario.fleet.robots_known, "fleet.robots_known", True,
+             f"is not built for a fleet as processes yet: {instead}")
+
+
+# ---------------------------------------------------------------- as processes
+
+def ugv_system(index: int) -> int:
+    """MAVLink system id of fleet UGV ``index`` (0-based): 1, 3, 5, ..."""
+    return 2 * index + 1
+
+
+def uav_system(index: int) -> int:
+    """MAVLink system id of fleet drone ``index`` (0-based): 2, 4, 6, ..."""
+    return 2 * index + 2
+
+
+def node_name(base: str, vehicle: str) -> str:
+    """The process name (log, liveliness token) of ``base`` serving ``vehicle``:
+    ``ugv_planner-a``; ``base`` itself for a one-vehicle scenario (empty ``vehicle``)."""
+    return f"{base}-{vehicle}" if vehicle else base
+
+
+def uav_ids(scenario: Scenario) -> tuple[str, ...]:
+    """The fleet's drone ids in order (``("uav",)`` without ``[[uavs]]``)."""
+    return tuple(u.id for u in _uav_entries(scenario))
+
+
+def vehicle_keys(scenario: Scenario, keys: RunKeys, ugv: str = "", uav: str = "") -> RunKeys:
+    """The keys of UGV ``ugv`` (with the first drone serving it) or of drone ``uav``;
+    ProtocolError naming the id when the fleet has no such vehicle."""
+    if ugv:
+        ids = ugv_ids(scenario)
+        if ugv not in ids:
+            raise ProtocolError(f"--vehicle: {ugv!r} is not a UGV of {scenario.name!r} "
+                                f"({', '.join(ids)})")
+        drones = uav_ids(scenario)
+        return keys.of_vehicles(ugv, drones[_serving_ids(scenario, ugv)[0]])
+    if uav not in uav_ids(scenario):
+        raise ProtocolError(f"--vehicle: {uav!r} is not a drone of {scenario.name!r} "
+                            f"({', '.join(uav_ids(scenario))})")
+    return keys.of_vehicles("", uav)
+
+
+@dataclass(frozen=True, slots=True)
+class UgvSeat:
+    """Where fleet UGV ``id``'s processes sit: what its planner needs beyond its own
+    one-vehicle scenario."""
+
+    id: str
+    index: int
+    scenario: Scenario
+    """The UGV as a one-vehicle scenario (:func:`ugv_scenarios`)."""
+    keys: RunKeys
+    """Its keys, with those of the first drone serving it (:func:`vehicle_keys`)."""
+    tracks_key: str
+    """The list its planner reads (:func:`planner_tracks_key`)."""
+    observer: str
+    """The process whose list that is: the drone's observer or the UGV's fuser."""
+    node: str
+    """Its planner's process name."""
+    system: int
+    """Its MAVLink system id (:func:`ugv_system`)."""
+    touch: float
+    """Centre distance (m) within which a track is its own body: ``ugv.radius +
+    obstacles.radius`` (:func:`own_view`)."""
+
+
+def ugv_seat(scenario: Scenario, keys: RunKeys, ugv: str) -> UgvSeat:
+    """Fleet UGV ``ugv``'s seat; ProtocolError naming it when the fleet has none."""
+    own = vehicle_keys(scenario, keys, ugv=ugv)
+    i = ugv_ids(scenario).index(ugv)
+    vehicle = ugv_scenarios(scenario)[i]
+    tracks = planner_tracks_key(scenario, own)
+    observer = (node_name("ugv_observer", ugv) if tracks == own.ugv_tracks
+                else node_name("uav_observer", own.uav))
+    return UgvSeat(ugv, i, vehicle, own, tracks, observer, node_name("ugv_planner", ugv),
+                   ugv_system(i), vehicle.ugv.radius + scenario.obstacles.radius)
+
+
+def planner_tracks_key(scenario: Scenario, keys: RunKeys) -> str:
+    """What fleet UGV ``keys.ugv``'s planner reads: its one drone's list, or the list
+    fused from its several drones' (``ugv/<id>/tracks``, ``uav-observer --platform ugv
+    --vehicle ID``)."""
+    several = len(_serving_ids(scenario, keys.ugv)) > 1
+    return keys.ugv_tracks if several else keys.uav_tracks
+
+
+def own_view(tracks: TrackList, i: int, states: Sequence[VehicleState],
+             touch: Sequence[float], radii: Sequence[float] | None = None) -> TrackList:
+    """Robot ``i``'s tracks: without those of its own body (centre within ``touch[i]`` of
+    ``states[i]``, where no other body can be without having hit it) and, given the
+    robots' ``radii`` (``fleet.robots_known``), with the other robots' tracks replaced by
+    their shared states (ids from :data:`ROBOT_ID_BASE`)."""
+    me = states[i]
+    robots = [(k, s) for k, s in enumerate(states) if k != i] if radii is not None else []
+    keep = [k for k in tracks.tracks
+            if math.hypot(k.x - me.x, k.y - me.y) >= touch[i]
+            and all(math.hypot(k.x - s.x, k.y - s.y) >= touch[r] for r, s in robots)]
+    shared = [Track(ROBOT_ID_BASE + r, s.x, s.y, s.vx, s.vy, _KNOWN_COVARIANCE,
+                    radii[r]) for r, s in robots] if radii is not None else []
+    if len(keep) == len(tracks.tracks) and not shared:
+        return tracks
+    return TrackList(tracks.tick, tracks.t, tracks.stamp_ns, (*keep, *shared),
+                     tracks.source_tick, tracks.source_stamp_ns, tracks.source_t,
+                     tracks.schema_version, tracks.blind)
 
 
 # ---------------------------------------------------------------- loading
@@ -244,6 +365,9 @@ def check_fleet(scenario: Scenario) -> None:
     _require(f.start_clearance >= 0, "fleet.start_clearance", f.start_clearance, "must be >= 0")
     _unique("ugvs", [u.id for u in f.ugvs])
     _unique("uavs", [u.id for u in f.uavs])
+    for name, count in (("ugvs", len(f.ugvs)), ("uavs", len(f.uavs))):
+        _require(count <= MAX_VEHICLES, name, count,
+                 f"vehicles are more than {MAX_VEHICLES} (their MAVLink system ids)")
     ids = ugv_ids(scenario)
     for i, u in enumerate(f.uavs):
         mode = u.uav.get("mode", scenario.uav.mode)
@@ -285,6 +409,11 @@ def _check_starts(vehicles: tuple[Scenario, ...], ids: tuple[str, ...], gap: flo
 def _unique(name: str, ids: list[str]) -> None:
     for i, vid in enumerate(ids):
         _require(bool(vid), f"{name}[{i}].id", vid, "must be a non-empty name")
+        try:
+            check_vehicle_id(vid)
+        except ProtocolError:
+            _require(False, f"{name}[{i}].id", vid, "must be 1-32 letters, digits, '_' or '-' "
+                     "(it becomes a key chunk)")
         _require(vid not in ids[:i], f"{name}[{i}].id", vid,
                  f"is taken by {name}[{ids.index(vid)}]")
 

@@ -35,6 +35,14 @@ import zenoh
 
 from protocol.codec import decode, encode
 from protocol.errors import CosimError, ExitCode, ProtocolError
+from protocol.fleet import (
+    is_fleet,
+    node_name,
+    refuse_processes,
+    uav_ids,
+    uav_scenarios,
+    vehicle_keys,
+)
 from protocol.keys import RunKeys
 from protocol.links import PoseLink
 from protocol.maps import mapping_on
@@ -83,21 +91,26 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--platform", choices=["uav", "ugv"], default="uav",
                    help="uav: the drone's perception on uav/tracks (default); ugv: the "
                         "robot's own (onboard.platforms onboard or fused) on ugv/tracks")
+    p.add_argument("--vehicle", metavar="ID", default="",
+                   help="in a fleet scenario: be drone ID's observer (uav/ID/...), or with "
+                        "--platform ugv fuse the lists of UGV ID's drones onto ugv/ID/tracks "
+                        "(docs/guide/fleet.md)")
     args = p.parse_args(argv)
     if args.platform == "ugv":
-        return run_process(NODE, args, lambda ctx: _robot_side(ctx, args))
+        name = node_name(NODE, args.vehicle)
+        return run_process(name, args, lambda ctx: _robot_side(ctx, args))
     if bad_link_url("uav_observer", args.log_level, "--uav-link", args.uav_link):
         return ExitCode.BAD_INPUT
 
     def body(ctx: Process) -> int:
+        scenario, keys = drone_seat(ctx.scenario, ctx.keys, args.vehicle)
         with ExitStack() as stack:
             # run on its own, it ends with the world_sim it serves (the launcher's SIGINT
             # comes after that anyway)
             world = stack.enter_context(WorldEnd(ctx.session, ctx.keys, ctx.stop))
-            source = stack.enter_context(open_uav_source(args, ctx.session, ctx.keys,
-                                                         ctx.scenario))
-            shell = ObserverShell(ctx.session, ctx.scenario, ctx.keys, ctx.stop, ctx.log,
-                                  source)
+            source = stack.enter_context(open_uav_source(args, ctx.session, keys, scenario))
+            shell = ObserverShell(ctx.session, scenario, keys, ctx.stop, ctx.log, source)
+            shell.node = node_name("uav_observer", args.vehicle)
             if args.detections == "external":
                 shell.external = stack.enter_context(
                     ExternalDetections(ctx.session, ctx.keys, ctx.scenario))
@@ -107,7 +120,24 @@ def main(argv: Sequence[str] | None = None) -> int:
             code = shell.run()
             return code if world.status is None else world.status
 
-    return run_process("uav_observer", args, body)
+    return run_process(node_name("uav_observer", args.vehicle), args, body)
+
+
+def drone_seat(scenario: Scenario, keys: RunKeys, vehicle: str) -> tuple[Scenario, RunKeys]:
+    """Drone ``vehicle``'s one-vehicle scenario and keys in a fleet scenario (the run's
+    own in a one-vehicle one); a fleet without ``--vehicle``, or ``--vehicle`` without a
+    fleet, is refused in one line."""
+    fleet = is_fleet(scenario)
+    if fleet != bool(vehicle):
+        raise CosimError(f"--vehicle: {scenario.name!r} is a fleet scenario; name the drone "
+                         f"({', '.join(uav_ids(scenario))})" if fleet else
+                         f"--vehicle: {vehicle!r} given, but {scenario.name!r} is not a "
+                         "fleet scenario (it has no [[uavs]])")
+    if not fleet:
+        return scenario, keys
+    refuse_processes(scenario)
+    own = vehicle_keys(scenario, keys, uav=vehicle)
+    return uav_scenarios(scenario)[uav_ids(scenario).index(vehicle)], own
 
 
 def _robot_side(ctx: Process, args: argparse.Namespace) -> int:
@@ -118,6 +148,10 @@ def _robot_side(ctx: Process, args: argparse.Namespace) -> int:
     if drone_only:
         raise CosimError(f"--platform ugv: {drone_only[0]} is the drone's (its pose, its "
                          "detector); the robot's observer reads its own telemetry")
+    if is_fleet(ctx.scenario) or args.vehicle:  # the fuser of one fleet UGV's drones
+        from uav_observer.shell.fleet_fuser import run_fuser
+
+        return run_fuser(ctx, args.vehicle)
     platforms = ctx.scenario.onboard.platforms
     if platforms == "drone":
         raise CosimError("onboard.platforms: 'drone' simulates no onboard sensor; "
@@ -160,6 +194,8 @@ class ObserverShell:
         """Lockstep: the newest tick whose late pose was logged."""
         self.external: ExternalDetections | None = None
         """A real detector's frames instead of the sensor model (--detections external)."""
+        self.node = "uav_observer"
+        """Its process name (a fleet drone's: ``uav_observer-<id>``)."""
         self.lockstep = scenario.timing.mode == "lockstep"
         self.pose_link = PoseLink(scenario) if self.lockstep else None
         self.tracks_link: LinkShim | None = None
@@ -185,7 +221,7 @@ class ObserverShell:
             put, self.tracks_link = shim_put(
                 self.scenario, "tracks", lambda payload: pub.put(payload, source_info=source))
             stack.enter_context(self.session.liveliness().declare_token(
-                self.keys.alive("uav_observer")))
+                self.keys.alive(self.node)))
             stack.callback(self._log_counts)
             if self.tracks_link is not None:
                 stack.callback(self.tracks_link.close)

@@ -26,7 +26,16 @@ from typing import Any
 import zenoh
 
 from protocol.codec import encode
-from protocol.errors import ExitCode, NoGlobalPath
+from protocol.errors import CosimError, ExitCode, NoGlobalPath
+from protocol.fleet import (
+    UgvSeat,
+    is_fleet,
+    node_name,
+    own_view,
+    refuse_processes,
+    ugv_ids,
+    ugv_seat,
+)
 from protocol.keys import RunKeys
 from protocol.links import PlannerLinks, planner_side
 from protocol.maps import mapping_on
@@ -95,15 +104,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--mavlink-key", type=argument_type(read_key), metavar="FILE",
                    help="MAVLink 2 signing key (32 bytes, or 64 hex digits; mode 0600): sign "
                         "every setpoint and command (default: unsigned)")
+    p.add_argument("--vehicle", metavar="ID", default="",
+                   help="in a fleet scenario: plan for UGV ID, on its keys, with its "
+                        "[[ugvs]] settings (docs/guide/fleet.md)")
     args = p.parse_args(argv)
     if bad_link_url("ugv_planner", args.log_level, "--vehicle-link", args.vehicle_link):
         return ExitCode.BAD_INPUT
 
     def body(ctx: Process) -> int:
+        seat = fleet_seat(ctx.scenario, ctx.keys, args.vehicle)
         vehicle = None if args.vehicle_link is None else VehicleLink(args.vehicle_link, ctx.log)
         try:
             shell = PlannerShell(ctx.session, ctx.scenario, ctx.keys, ctx.stop, ctx.log,
-                                 vehicle)
+                                 vehicle, seat)
         except NoGlobalPath as exc:
             ctx.log.error("%s", exc)
             return ExitCode.NO_GLOBAL_PATH
@@ -118,7 +131,23 @@ def main(argv: Sequence[str] | None = None) -> int:
                 return ExitCode.NO_GLOBAL_PATH
         return code if world.status is None else world.status
 
-    return run_process("ugv_planner", args, body)
+    name = node_name("ugv_planner", args.vehicle) if args.vehicle else "ugv_planner"
+    return run_process(name, args, body)
+
+
+def fleet_seat(scenario: Scenario, keys: RunKeys, vehicle: str) -> UgvSeat | None:
+    """UGV ``vehicle``'s seat in a fleet scenario (None in a one-vehicle one); a fleet
+    without ``--vehicle``, or ``--vehicle`` without a fleet, is refused in one line."""
+    if not is_fleet(scenario):
+        if vehicle:
+            raise CosimError(f"--vehicle: {vehicle!r} given, but {scenario.name!r} is not a "
+                             "fleet scenario (it has no [[ugvs]])")
+        return None
+    if not vehicle:
+        raise CosimError(f"--vehicle: missing: {scenario.name!r} is a fleet scenario; name "
+                         f"the UGV to plan for ({', '.join(ugv_ids(scenario))})")
+    refuse_processes(scenario)
+    return ugv_seat(scenario, keys, vehicle)
 
 
 class PlannerShell:
@@ -126,7 +155,10 @@ class PlannerShell:
 
     def __init__(self, session: zenoh.Session, scenario: Scenario, keys: RunKeys,
                  stop: threading.Event, log: logging.Logger,
-                 vehicle: VehicleLink | None = None) -> None:
+                 vehicle: VehicleLink | None = None, seat: UgvSeat | None = None) -> None:
+        if seat is not None:  # a fleet UGV: its own scenario and keys from here on
+            scenario, keys = seat.scenario, seat.keys
+        self.seat = seat
         self.session, self.scenario, self.keys, self.stop, self.log = (
             session, scenario, keys, stop, log)
         self.planner = build_planner(scenario, session, keys, stop)
@@ -137,13 +169,17 @@ class PlannerShell:
         platforms = scenario.onboard.platforms
         self.link = UgvLink(session, keys, scenario.map.dt, log, vehicle,
                             (ugv_limits(scenario), obstacle_limits(scenario)),
-                            keys.planner_tracks(platforms))
+                            keys.planner_tracks(platforms) if seat is None else seat.tracks_key)
+        if seat is not None:
+            self.link.system = seat.system
         self.link.put_setpoint, self.command_link = shim_put(scenario, "command",
                                                              self.link.put_setpoint)
         # realtime: the observer's side held the tracks; their age is the sender's stamp's
         self.link.tracks_aged_by_stamp = not (lockstep or
                                               planner_side(scenario).links.tracks.perfect)
-        self.observer_key = keys.alive("uav_observer" if platforms == "drone" else "ugv_observer")
+        self.observer_key = keys.alive(seat.observer if seat is not None else
+                                       "uav_observer" if platforms == "drone" else "ugv_observer")
+        self.node = "ugv_planner" if seat is None else seat.node
         self.failsafe = FailsafeConfig.from_timing(scenario.timing)
         self.presence = ObserverPresence()
         self.latch = FailsafeLatch()
@@ -174,7 +210,7 @@ class PlannerShell:
             # seen (a seen token means a link, so frame 0's tracks are not missed).
             if not watch.wait_for([self.observer_key], OBSERVER_WAIT):
                 self.log.warning("no observer after %.0f s; going live without", OBSERVER_WAIT)
-            with self.session.liveliness().declare_token(self.keys.alive("ugv_planner")):
+            with self.session.liveliness().declare_token(self.keys.alive(self.node)):
                 self.log.info("armed; planning (%s, %s)", self.scenario.planner.name,
                               self.scenario.timing.mode)
                 if self.failsafe.lockstep:
@@ -338,6 +374,8 @@ class PlannerShell:
         got, own, reason = self.links.plan_inputs(tracks, state, tick * self.scenario.map.dt)
         if got is None or own is None:
             self._stop(tick, reason)
+        elif self.seat is not None:  # a fleet: its own body is among the drones' tracks
+            self._plan(own_view(got, 0, [own], [self.seat.touch]), own, tick)
         else:
             self._plan(got, own, tick)
 

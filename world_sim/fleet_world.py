@@ -20,6 +20,7 @@ nothing marks a robot there, so they are tracked like obstacles.
 
 from __future__ import annotations
 
+import hashlib
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
@@ -38,7 +39,7 @@ from world_sim.uav import initial_uav, survey_route, uav_step
 from world_sim.ugv import TIME_EPSILON, UgvBody, initial_ugv, ugv_step
 from world_sim.world import Outcome, segment_point_distance
 
-__all__ = ["FleetTruth", "FleetWorld"]
+__all__ = ["FleetDigest", "FleetTruth", "FleetWorld"]
 
 Point = tuple[float, float]
 
@@ -53,6 +54,30 @@ class FleetTruth:
     ugvs: tuple[VehicleState, ...]
     uavs: tuple[VehicleState, ...]
     waypoint_index: tuple[int, ...]
+
+
+class FleetDigest:
+    """SHA-256 of a fleet episode: every frame's per-vehicle states and waypoint indices
+    (full ``repr`` precision), then the events that frame made, each with its UGV's index.
+
+    The fleet's twin of world_sim's one-vehicle trajectory digest: the in-process runner
+    and world_sim's fleet process feed it the same frames, so equal digests mean the same
+    trajectories and the same events, bit for bit."""
+
+    def __init__(self) -> None:
+        self._hash = hashlib.sha256()
+
+    def frame(self, truth: FleetTruth) -> None:
+        self._hash.update(repr((truth.tick, truth.ugvs, truth.uavs,
+                                truth.waypoint_index)).encode())
+
+    def events(self, events: Sequence[tuple[int, WorldEvent]]) -> None:
+        for i, e in events:
+            self._hash.update(repr((i, str(e.kind), e.tick, e.obstacle_id, e.waypoint_index,
+                                    e.distance, e.terrain_id)).encode())
+
+    def hexdigest(self) -> str:
+        return self._hash.hexdigest()
 
 
 class FleetWorld:

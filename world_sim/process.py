@@ -28,8 +28,8 @@ import msgpack
 import zenoh
 
 from protocol.codec import encode
-from protocol.errors import ExitCode, ScenarioError
-from protocol.fleet import refuse_processes
+from protocol.errors import ExitCode
+from protocol.fleet import is_fleet
 from protocol.keys import RunKeys
 from protocol.links import CommandLink
 from protocol.messages import VelocityCommand, WorldTruth
@@ -117,11 +117,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return ExitCode.BAD_INPUT
 
     def body(ctx: Process) -> int:
-        try:
-            refuse_processes(ctx.scenario)
-        except ScenarioError as exc:
-            ctx.log.error("%s", exc)
-            return ExitCode.BAD_INPUT
+        if is_fleet(ctx.scenario):  # every vehicle on its own keys (world_sim.shell.fleet_node)
+            from world_sim.shell.fleet_node import run_fleet
+
+            return run_fleet(ctx, args)
         waits = [ctx.keys.alive(n) for n in args.wait_for.split(",") if n]
         signing = None if args.mavlink_key is None else Signing(args.mavlink_key)
         links = MavlinkOut(args.mavlink_out, args.home, ctx.scenario.map.dt, ctx.log, signing)

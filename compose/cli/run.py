@@ -98,13 +98,14 @@ def run_one(scenario: Scenario, drawing: Drawing, inprocess: bool) -> int:
     """One episode (in this process, or as separate processes), printed and drawn."""
     from compose.run.fleet_inprocess import format_fleet, run_fleet_episode
     from compose.run.inprocess import no_global_path, run_episode
-    from protocol.fleet import is_fleet, refuse_processes
+    from protocol.fleet import is_fleet
     from protocol.links import check_links
     from uav_observer.sensors import make_sensor
     from ugv_planner.registry import make_planner
 
+    if not inprocess and is_fleet(scenario):
+        return _run_fleet_processes(scenario, drawing)
     if not inprocess:
-        refuse_processes(scenario)
         make_planner(scenario)  # one line, exit 2, before any process starts
         make_sensor(scenario.sensor)  # likewise a bad sensor.footprint
         check_links(scenario)  # and a bad link fault
@@ -145,6 +146,22 @@ def _draw(drawing: Drawing, scenario: Scenario, episode: Any, title: str) -> Non
                                        episode.plans, title=title, stride=drawing.stride,
                                        maps=getattr(episode, "maps", ()))
         print(f"animation written to {path} ({frames} frames of {len(episode.truths)})")
+
+
+def _run_fleet_processes(scenario: Scenario, drawing: Drawing) -> int:
+    """A fleet as processes (compose.run.fleet_up), its outcome per vehicle and fleet."""
+    from compose.run.fleet_inprocess import check_planners
+    from compose.run.fleet_up import report, up_fleet
+    from protocol.fleet import refuse_processes
+
+    if drawing.wanted:
+        raise CosimError("--plot/--animate: a fleet run as processes is not drawn yet; "
+                         "`cosim run --inprocess --plot` draws the same episode")
+    refuse_processes(scenario)
+    check_planners(scenario)
+    result = up_fleet(scenario, f"run-{uuid.uuid4().hex[:8]}", status=None)
+    print(report(result))
+    return result.exit_code
 
 
 def _run_processes(scenario: Scenario, drawing: Drawing) -> int:

@@ -108,12 +108,17 @@ def _scenario(text: str, sets: Sequence[str], seed: int | None, mode: str | None
     from ugv_planner.registry import make_planner
 
     scenario = apply_overrides(load_named(text), sets, seed)
-    from protocol.fleet import refuse_processes
+    from protocol.fleet import is_fleet, refuse_processes
 
-    refuse_processes(scenario)
     if mode:
         scenario = apply_overrides(scenario, [f'timing.mode="{mode}"'])
-    make_planner(scenario)  # a bad plug-in name or params fails here, before anything starts
+    refuse_processes(scenario)
+    if is_fleet(scenario):
+        from compose.run.fleet_inprocess import check_planners
+
+        check_planners(scenario)  # every UGV's planner, before anything starts
+    else:
+        make_planner(scenario)  # a bad plug-in name or params fails here, before anything starts
     make_sensor(scenario.sensor)  # likewise a bad sensor.footprint
     check_links(scenario)  # and a bad link fault
     return scenario
@@ -145,11 +150,35 @@ def run_up(args: argparse.Namespace) -> int:
     from compose.run.inprocess import no_global_path
 
     scenario = _scenario(args.scenario, args.set, args.seed, args.mode)
+    from protocol.fleet import is_fleet
+
+    if is_fleet(scenario):
+        return _up_fleet(scenario, args)
     options = options_of(args)
     if (problem := no_global_path(scenario)) is not None:
         print(problem, file=sys.stderr)
         return ExitCode.NO_GLOBAL_PATH
     return mission.run_up(scenario, options)
+
+
+FLEET_NOT_YET = ("router", "secure", "ros2", "view", "plot")
+"""``cosim up`` flags a fleet does not take yet."""
+
+
+def _up_fleet(scenario: Scenario, args: argparse.Namespace) -> int:
+    """A fleet as processes (compose.run.fleet_up): the outcome per vehicle and fleet."""
+    import uuid
+
+    from compose.run.fleet_up import report, up_fleet
+
+    for name in FLEET_NOT_YET:
+        if getattr(args, name) not in (None, False):
+            raise CosimError(f"--{name}: not built for a fleet yet (docs/guide/fleet.md)")
+    result = up_fleet(scenario, args.run or f"run-{uuid.uuid4().hex[:8]}",
+                      log_dir=args.log_dir, log_level=args.process_log_level,
+                      status=None if args.quiet else print, record=args.record)
+    print(report(result))
+    return result.exit_code
 
 
 def placement(args: argparse.Namespace) -> dict[str, Any]:

@@ -26,24 +26,20 @@ from typing import Any
 from compose.run.episode_links import EpisodeLinks, failsafe_stop
 from compose.run.inprocess import observe
 from compose.run.survey_run import build_planner
-from protocol.fleet import serving, ugv_ids, ugv_scenarios
+from protocol.fleet import ROBOT_ID_BASE, own_view, serving, ugv_ids, ugv_scenarios
 from protocol.mavlink import as_received, as_received_command
-from protocol.messages import Track, TrackList, VehicleState, VelocityCommand
+from protocol.messages import TrackList, VehicleState, VelocityCommand
 from protocol.scenario import Scenario
 from uav_observer import make_observer
 from uav_observer.fusion import TrackFusion
 from uav_observer.kalman import Kinematics
 from ugv_planner.global_path import NoGlobalPath
-from world_sim.fleet_world import FleetTruth, FleetWorld
+from world_sim.fleet_world import FleetDigest, FleetTruth, FleetWorld
 
 __all__ = ["ROBOT_ID_BASE", "FleetResult", "VehicleResult", "check_planners", "fleet_columns",
            "fleet_row",
            "format_fleet", "own_view", "run_fleet_episode"]
 
-ROBOT_ID_BASE = 2_000_000
-"""Track ids of the other robots' shared states under ``fleet.robots_known``."""
-_KNOWN_COVARIANCE = tuple(float(i % 5 == 0) * 1e-4 for i in range(16))
-"""A shared state's covariance (x, y, vx, vy): telemetry is near exact."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -81,6 +77,9 @@ class FleetResult:
     """(UGV id, event kind, t) of every event, in order."""
     truths: tuple[FleetTruth, ...] = ()
     """Every frame's truth, when recorded."""
+    trajectory: str = ""
+    """The fleet's trajectory digest (world_sim.fleet_world.FleetDigest): what world_sim's
+    fleet process logs for the same episode in lockstep."""
 
     @property
     def reached(self) -> int:
@@ -166,9 +165,13 @@ class _Loop:
         world, ids = self.world, ugv_ids(self.scenario)
         events: list[tuple[str, str, float]] = []
         truths = [world.truth]
+        trajectory = FleetDigest()
+        trajectory.frame(world.truth)
         while not world.done:
             commands = self.frame()
             truth, happened = world.step(commands)
+            trajectory.frame(truth)
+            trajectory.events(happened)
             events += [(ids[i], str(e.kind), e.t) for i, e in happened]
             if record:
                 truths.append(truth)
@@ -183,7 +186,8 @@ class _Loop:
         return FleetResult(outcome, truth.t, truth.tick, vehicles,
                            self.plan_s / max(self.plans, 1),
                            self.observe_s / max(self.frames, 1), self.hash.hexdigest(),
-                           tuple(events), tuple(truths) if record else ())
+                           tuple(events), tuple(truths) if record else (),
+                           trajectory.hexdigest())
 
     def frame(self) -> list[VelocityCommand | None]:
         """Observe with every drone, then plan for every running UGV."""
@@ -225,25 +229,6 @@ class _Loop:
         view = own_view(got, i, states, self.touch, self.radii)
         command: VelocityCommand = planner.plan(view, state, tick, t)[0]
         return command
-
-
-def own_view(tracks: TrackList, i: int, states: Sequence[VehicleState],
-             touch: Sequence[float], radii: Sequence[float] | None = None) -> TrackList:
-    """Robot ``i``'s tracks: without those of its own body (centre within ``touch[i]`` of
-    ``states[i]``) and, given the robots' ``radii`` (``fleet.robots_known``), with the other
-    robots' tracks replaced by their shared states."""
-    me = states[i]
-    robots = [(k, s) for k, s in enumerate(states) if k != i] if radii is not None else []
-    keep = [k for k in tracks.tracks
-            if math.hypot(k.x - me.x, k.y - me.y) >= touch[i]
-            and all(math.hypot(k.x - s.x, k.y - s.y) >= touch[r] for r, s in robots)]
-    shared = [Track(ROBOT_ID_BASE + r, s.x, s.y, s.vx, s.vy, _KNOWN_COVARIANCE,
-                    radii[r]) for r, s in robots] if radii is not None else []
-    if len(keep) == len(tracks.tracks) and not shared:
-        return tracks
-    return TrackList(tracks.tick, tracks.t, tracks.stamp_ns, (*keep, *shared),
-                     tracks.source_tick, tracks.source_stamp_ns, tracks.source_t,
-                     tracks.schema_version, tracks.blind)
 
 
 def fleet_columns(scenario: Scenario) -> list[str]:

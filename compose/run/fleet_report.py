@@ -6,22 +6,60 @@ share of trials it reached its goal, hit an obstacle, the terrain, another robot
 out of time, and its mean time to goal), ``OUT/PREFIX-outcomes.csv`` (the all-reached share
 with its 95 % Wilson interval, the trials with a robot–robot or an obstacle collision,
 the mean makespan) and ``OUT/PREFIX.png`` (the per-UGV outcome shares, stacked).
+
+:func:`outcome_lines` prints one fleet episode's outcome (``cosim up`` of a fleet): the
+fleet's line (all reached, first collision, makespan), then one line per UGV.
 """
 
 from __future__ import annotations
 
 import csv
+import math
 import statistics
 import sys
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 from compose.study.stats import wilson_interval
 
-__all__ = ["fleet_table", "main", "vehicle_table"]
+__all__ = ["VehicleEnd", "fleet_table", "main", "outcome_lines", "vehicle_table"]
 
 ENDS = ("reached", "obstacle", "terrain", "robot", "collision", "timeout")
 """A UGV's end; ``collision``: a collision whose kind the row does not tell."""
+
+
+@dataclass(frozen=True, slots=True)
+class VehicleEnd:
+    """How one UGV's episode ended, as its final event told."""
+
+    id: str
+    outcome: str
+    """``success``, ``collision``, ``timeout`` or ``running`` (no final event came)."""
+    time: float
+    """When it ended (s); nan while running."""
+    hit: str = ""
+    """``obstacle``, ``terrain`` or ``robot`` after a collision."""
+
+
+def outcome_lines(outcome: str, ends: Sequence[VehicleEnd]) -> str:
+    """The fleet's line (all reached, first collision, makespan, collisions by kind),
+    then one line per UGV."""
+    hits = [e.time for e in ends if e.outcome == "collision"]
+    makespan = max((e.time for e in ends), default=math.nan) if outcome == "success" \
+        else math.nan
+    head = (f"outcome={outcome} reached={sum(e.outcome == 'success' for e in ends)}/"
+            f"{len(ends)} makespan={_seconds(makespan)} first_collision="
+            f"{_seconds(min(hits) if hits else math.nan)} "
+            + " ".join(f"{k}_collisions={sum(e.hit == k for e in ends)}"
+                       for k in ("robot", "obstacle", "terrain")))
+    lines = [f"  {e.id}: outcome={e.outcome} time={_seconds(e.time)}"
+             + (f" hit={e.hit}" if e.hit else "") for e in ends]
+    return "\n".join([head, *lines])
+
+
+def _seconds(value: float) -> str:
+    return "none" if math.isnan(value) else f"{value:.1f}s"
 
 
 def _ids(header: Sequence[str]) -> list[str]:

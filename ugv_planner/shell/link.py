@@ -81,6 +81,8 @@ class UgvLink:
         else:
             self._command = _LinkPublisher(vehicle)
         self._tx = MavlinkWriter(PLANNER_SYSTEM, mavlink2.MAV_COMP_ID_ONBOARD_COMPUTER)
+        self.system = UGV_SYSTEM
+        """The UGV's MAVLink system id (a fleet's: protocol.fleet.ugv_system)."""
         self.put_setpoint: Callable[[bytes], object] = self._command.put
         """Where setpoints go (in realtime through ``links.command``'s sending side)."""
         self.tracks_aged_by_stamp = False
@@ -175,7 +177,7 @@ class UgvLink:
         self._newest_tracks = (tracks, arrived)
 
     def _on_telemetry(self, messages: list[Any]) -> None:
-        if any((m.get_srcSystem(), m.get_srcComponent()) != (UGV_SYSTEM, 1) for m in messages):
+        if any((m.get_srcSystem(), m.get_srcComponent()) != (self.system, 1) for m in messages):
             self.counts["foreign_telemetry"] += 1
             raise ProtocolError("telemetry from a system other than the UGV's autopilot")
         by_type = {m.get_type(): m for m in messages}
@@ -250,7 +252,7 @@ class UgvLink:
         self.counts["rearms"] += 1
         self.log.warning("the vehicle reports itself disarmed: sending ARM again (%d)",
                          self.counts["rearms"])
-        self._command.put(self._tx.command_long(ARM_DISARM, (1.0,)))
+        self._command.put(self._tx.command_long(ARM_DISARM, (1.0,), self.system))
         if (ARM_DISARM, mavlink2.MAV_RESULT_DENIED) in self._acks[-4:]:
             self.log.error("the vehicle denies ARM: it follows another commander")
 
@@ -279,14 +281,14 @@ class UgvLink:
                                  signing, signing_timestamp(time.time()))
 
     def send_setpoint(self, command: VelocityCommand) -> None:
-        self.put_setpoint(self._tx.velocity_setpoint(command))
+        self.put_setpoint(self._tx.velocity_setpoint(command, self.system))
         self.counts["setpoints"] += 1
 
     def arm(self, stop: threading.Event, timeout: float) -> bool:
         """Send ARM until world_sim (the autopilot) ACKs it; False on stop or timeout."""
         deadline = time.monotonic() + timeout
         while not stop.is_set() and time.monotonic() < deadline:
-            self._command.put(self._tx.command_long(ARM_DISARM, (1.0,)))
+            self._command.put(self._tx.command_long(ARM_DISARM, (1.0,), self.system))
             retry = time.monotonic() + 0.25
             while time.monotonic() < retry and not stop.is_set():
                 self.pump(0.05)
@@ -303,7 +305,7 @@ class UgvLink:
         """On a vehicle link, ask for GUIDED/OFFBOARD (DO_SET_MODE, PX4's OFFBOARD = 6, which
         world_sim also takes; ArduPilot Rover calls it 15) and log what the vehicle says."""
         flag = mavlink2.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
-        self._command.put(self._tx.command_long(SET_MODE, (flag, OFFBOARD)))
+        self._command.put(self._tx.command_long(SET_MODE, (flag, OFFBOARD), self.system))
         deadline = time.monotonic() + 1.0
         while time.monotonic() < deadline and not stop.is_set():
             self.pump(0.05)
@@ -317,7 +319,7 @@ class UgvLink:
 
     def disarm(self) -> None:
         self._want_armed = False
-        self._command.put(self._tx.command_long(ARM_DISARM, (0.0,)))
+        self._command.put(self._tx.command_long(ARM_DISARM, (0.0,), self.system))
 
     def close(self) -> None:
         self._subs.close()

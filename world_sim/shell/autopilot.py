@@ -110,11 +110,13 @@ class Autopilot:
     """
 
     def __init__(self, scenario: Scenario, authority: Authority, log: logging.Logger,
-                 counts: dict[str, int]) -> None:
+                 counts: dict[str, int], system: int = UGV_SYSTEM) -> None:
         self.scenario, self.authority, self.log, self.counts = scenario, authority, log, counts
+        self.system = system
+        """The UGV's MAVLink system id (a fleet's: protocol.fleet.ugv_system)."""
         self.armed = False
         self.mode = "GUIDED"
-        self.params = {"SYSID_THISMAV": float(UGV_SYSTEM), "MAX_SPEED": scenario.ugv.max_speed,
+        self.params = {"SYSID_THISMAV": float(system), "MAX_SPEED": scenario.ugv.max_speed,
                        "SP_TIMEOUT": scenario.ugv.setpoint_timeout}
         self.requested: list[StreamRequest] = []
         """Stream requests since the links last took them (:meth:`take_requests`)."""
@@ -130,9 +132,9 @@ class Autopilot:
         """Answer ``msg``; the velocity setpoint it carries when the UGV obeys it."""
         kind = msg.get_type()
         target = int(getattr(msg, "target_system", 0))
-        if target not in (0, UGV_SYSTEM, UAV_SYSTEM):
+        if target not in (0, self.system, UAV_SYSTEM):
             return None
-        vehicle = target or UGV_SYSTEM
+        vehicle = target or self.system
         source = (msg.get_srcSystem(), msg.get_srcComponent())
         if kind in ("COMMAND_LONG", "COMMAND_INT"):
             self._command(msg, vehicle, source, reply)
@@ -141,7 +143,7 @@ class Autopilot:
             reply(vehicle, lambda w: w.command_ack(11, result, *source))
         elif kind in ("PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET"):
             self._params(msg, vehicle, reply)
-        elif kind in SETPOINT_TYPES and vehicle == UGV_SYSTEM and self.authority.may_command(
+        elif kind in SETPOINT_TYPES and vehicle == self.system and self.authority.may_command(
                 source, kind):
             return self._setpoint(msg, reply)
         return None
@@ -202,7 +204,7 @@ class Autopilot:
     def _set_mode(self, vehicle: int, source: Source, base: int, custom: int, sub: int,
                   reply: Reply) -> int:
         mode = mode_of(base, custom, sub)
-        if vehicle != UGV_SYSTEM or mode is None:
+        if vehicle != self.system or mode is None:
             text = f"mode {base}/{custom}/{sub} not supported: GUIDED, OFFBOARD, HOLD"
             self.log.warning("system %d component %d asked for %s", *source, text)
             reply(vehicle, lambda w: w.statustext(text))
@@ -217,7 +219,7 @@ class Autopilot:
 
     def _params(self, msg: Any, vehicle: int, reply: Reply) -> None:
         """Answer with the few read-only parameters (PARAM_SET gets the value it cannot change)."""
-        params = self.params if vehicle == UGV_SYSTEM else {"SYSID_THISMAV": float(UAV_SYSTEM)}
+        params = self.params if vehicle == self.system else {"SYSID_THISMAV": float(UAV_SYSTEM)}
         names = list(params)
         if msg.get_type() == "PARAM_REQUEST_LIST":
             wanted = names
@@ -235,7 +237,7 @@ class Autopilot:
         except ProtocolError as exc:
             text = "setpoint rejected: " + str(exc).removeprefix("mavlink: ")
             if self.refusals.refuse("rejected_setpoints", str(exc), "rejected setpoint"):
-                reply(UGV_SYSTEM, lambda w: w.statustext(text))
+                reply(self.system, lambda w: w.statustext(text))
             return None
         if self.holding:
             self.counts["ignored"] += 1

@@ -20,7 +20,7 @@ from collections.abc import Callable
 from typing import Any
 
 from protocol.errors import ProtocolError
-from protocol.mavlink import PAYLOAD_MAX, UGV_SYSTEM, MavlinkParser, MavlinkWriter
+from protocol.mavlink import PAYLOAD_MAX, MavlinkParser, MavlinkWriter
 from protocol.messages import VelocityCommand
 from protocol.shell.session import Inbox, take
 from protocol.signing import SignatureCheck, signing_timestamp
@@ -116,5 +116,5 @@ class CommandIntake:
 
     def _zenoh_reply(self, system: int, build: Callable[[MavlinkWriter], bytes]) -> None:
         """Replies to Zenoh commands go on the UGV's telemetry key (only it is addressed)."""
-        if system == UGV_SYSTEM:
+        if system == self.autopilot.system:
             self.telemetry.reply(build)

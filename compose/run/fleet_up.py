@@ -1,0 +1,213 @@
+"""``cosim up`` of a fleet: world_sim, one planner per UGV, one observer per drone, the fusers.
+
+Every vehicle is its own process over real Zenoh, in lockstep (world_sim.shell.fleet_node):
+``ugv-planner --vehicle ID`` per UGV, ``uav-observer --vehicle ID`` per drone, and
+``uav-observer --platform ugv --vehicle ID`` per UGV served by several drones (it fuses
+their lists for that UGV's planner), plus the recorder with ``record``. The launcher's
+own session streams a status line per second and collects each vehicle's final event
+(``world/events/<id>``); when world_sim exits every process is stopped, each one's log
+(``<name>.log`` in the log folder) must end with its counts line, and the outcome is
+printed per vehicle and for the fleet (compose.run.fleet_report.outcome_lines).
+"""
+
+from __future__ import annotations
+
+import re
+import tempfile
+import threading
+import time
+from collections.abc import Callable
+from contextlib import ExitStack
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import zenoh
+
+from compose.run.fleet_report import VehicleEnd, outcome_lines
+from compose.run.launcher import Child, free_port, lowlatency_for, spawn, stop_all
+from compose.run.toml_out import scenario_to_toml
+from protocol.codec import decode
+from protocol.errors import OUTCOME_EXIT, ExitCode, ProtocolError
+from protocol.fleet import node_name, serving, uav_ids, ugv_ids
+from protocol.keys import RunKeys
+from protocol.messages import EventKind, WorldEvent, WorldTruth
+from protocol.scenario import Scenario
+from protocol.shell.session import LivelinessWatch, TransportOptions, open_session
+
+__all__ = ["FleetUpResult", "fleet_children", "report", "up_fleet"]
+
+OUTCOMES = {int(code): outcome for outcome, code in OUTCOME_EXIT.items()}
+_DIGEST = re.compile(r"fleet digest ([0-9a-f]{64})")
+_ENDS = {EventKind.GOAL_REACHED: "success", EventKind.COLLISION: "collision",
+         EventKind.TIMEOUT: "timeout"}
+
+
+@dataclass
+class FleetUpResult:
+    """What ``up_fleet`` saw: the outcome, the exit code, each UGV's end, the digest."""
+
+    outcome: str
+    exit_code: int
+    log_dir: Path
+    ends: list[VehicleEnd] = field(default_factory=list)
+    digest: str = ""
+    """world_sim's fleet trajectory digest (world_sim.fleet_world.FleetDigest)."""
+    exit_codes: dict[str, int] = field(default_factory=dict)
+
+
+def fleet_children(scenario: Scenario) -> list[tuple[str, str, list[str]]]:
+    """(process name, module, its own arguments) of every vehicle's process."""
+    out = [(node_name("ugv_planner", u), "ugv_planner.process", ["--vehicle", u])
+           for u in ugv_ids(scenario)]
+    out += [(node_name("uav_observer", d), "uav_observer.process", ["--vehicle", d])
+            for d in uav_ids(scenario)]
+    out += [(node_name("ugv_observer", u), "uav_observer.process",
+             ["--platform", "ugv", "--vehicle", u])
+            for u, s in zip(ugv_ids(scenario), serving(scenario), strict=True) if len(s) > 1]
+    return out
+
+
+class _Watch:
+    """The launcher's session: the newest frame, and every vehicle's events."""
+
+    def __init__(self, keys: RunKeys, endpoint: str, lowlatency: bool) -> None:
+        self.keys = keys
+        self.tick, self.t = -1, 0.0
+        self.events: list[tuple[str, WorldEvent]] = []
+        self._lock = threading.Lock()
+        self._transport = TransportOptions(connect=(endpoint,), identity="launcher",
+                                           lowlatency=lowlatency)
+
+    def __enter__(self) -> _Watch:
+        self._stack = ExitStack()
+        session = self._stack.enter_context(open_session(self._transport))
+        self.session = session
+        k = self.keys
+        self._stack.enter_context(session.declare_subscriber(k.world_truth, self._on_truth))
+        self._stack.enter_context(session.declare_subscriber(k.fleet_events, self._on_event))
+        self.live = self._stack.enter_context(LivelinessWatch(session, k.alive_all))
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stack.close()
+
+    def declare_when_linked(self, peers: list[str]) -> None:
+        """The launcher's token (world_sim waits for it) once every peer's is seen: a
+        seen token means a link, so no frame is missed."""
+        if not getattr(self, "_token", False) and self.live.wait_for(peers, 0.0):
+            self._stack.enter_context(self.session.liveliness().declare_token(
+                self.keys.alive("launcher")))
+            self._token = True
+
+    def _on_truth(self, sample: zenoh.Sample) -> None:
+        try:
+            truth = decode(sample.payload.to_bytes(), WorldTruth)
+        except ProtocolError:
+            return
+        with self._lock:
+            self.tick, self.t = max(self.tick, truth.tick), max(self.t, truth.t)
+
+    def _on_event(self, sample: zenoh.Sample) -> None:
+        try:
+            event = decode(sample.payload.to_bytes(), WorldEvent)
+        except ProtocolError:
+            return
+        with self._lock:
+            self.events.append((str(sample.key_expr).rsplit("/", 1)[-1], event))
+
+    def ends(self, scenario: Scenario) -> list[VehicleEnd]:
+        """Each UGV's end, from its final event ('running' while it has none)."""
+        count = scenario.obstacles.count
+        with self._lock:
+            final = {v: e for v, e in self.events if e.kind in _ENDS}
+        out = []
+        for u in ugv_ids(scenario):
+            e = final.get(u)
+            hit = ("" if e is None or e.kind != EventKind.COLLISION else "terrain"
+                   if e.terrain_id else "robot" if e.obstacle_id >= count else "obstacle")
+            out.append(VehicleEnd(u, "running" if e is None else _ENDS[e.kind],
+                                  float("nan") if e is None else e.t, hit))
+        return out
+
+    def status(self, scenario: Scenario) -> str:
+        ends = self.ends(scenario)
+        done = sum(e.outcome != "running" for e in ends)
+        return (f"tick={self.tick} t={self.t:.1f}s ended={done}/{len(ends)} "
+                f"reached={sum(e.outcome == 'success' for e in ends)}")
+
+
+def up_fleet(scenario: Scenario, run: str, log_dir: str | Path | None = None,
+             log_level: str = "INFO", status: Callable[[str], None] | None = print,
+             start_timeout: float = 60.0, record: str | None = None) -> FleetUpResult:
+    """Run one fleet episode as separate processes; ``status`` gets the per-second lines.
+    Without ``log_dir`` the logs go to a new temporary folder, kept (and named in the
+    result) whatever the outcome."""
+    keys = RunKeys(run)
+    logs = Path(log_dir) if log_dir else Path(tempfile.mkdtemp(prefix=f"cosim-{run}-"))
+    logs.mkdir(parents=True, exist_ok=True)
+    scenario_file = logs / "scenario.toml"
+    scenario_file.write_text(scenario_to_toml(scenario))
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    lowlatency = lowlatency_for(scenario)
+    common = ["--run", run, "--log-level", log_level,
+              *(["--zenoh-lowlatency"] if lowlatency else [])]
+    vehicles = fleet_children(scenario)
+    peers = [n for n, _, _ in vehicles] + (["recorder"] if record else [])
+    children: list[Child] = []
+    try:
+        children.append(spawn("world_sim", "world_sim.process", [
+            "--scenario", str(scenario_file), *common, "--listen", endpoint,
+            "--wait-for", ",".join([*peers, "launcher"]),
+            "--start-timeout", str(start_timeout)], logs))
+        joins = ["--connect", endpoint]
+        for name, module, own in vehicles:
+            children.append(spawn(name, module, [*common, *joins, *own], logs))
+        if record:
+            children.append(spawn("recorder", "compose.record.recorder",
+                                  [*common, *joins, "--out", record, "--from-frame-0"], logs))
+        with _Watch(keys, endpoint, lowlatency) as watch:
+            return _supervise(scenario, children, watch, logs, status,
+                              [keys.alive(p) for p in ["world_sim", *peers]])
+    finally:
+        stop_all(children)
+
+
+def _supervise(scenario: Scenario, children: list[Child], watch: _Watch, logs: Path,
+               status: Callable[[str], None] | None, peers: list[str]) -> FleetUpResult:
+    world = children[0]
+    next_status = time.monotonic() + 1.0
+    while world.popen.poll() is None:
+        watch.declare_when_linked(peers)
+        time.sleep(0.1)
+        dead = next((c for c in children[1:] if c.popen.poll() is not None), None)
+        if dead is not None:
+            print(f"{dead.name} died with exit code {dead.popen.returncode}; log tail "
+                  f"({dead.log_path}):\n{dead.tail()}", flush=True)
+            codes = stop_all(children)
+            return FleetUpResult("error", ExitCode.CHILD_DIED, logs, watch.ends(scenario),
+                                 exit_codes=codes)
+        if status is not None and time.monotonic() >= next_status:
+            next_status += 1.0
+            status(watch.status(scenario))
+    code = int(world.popen.returncode)
+    time.sleep(0.2)  # the last events are on their way
+    codes = {**stop_all(children), "world_sim": code}
+    for child in children:
+        if child.name != "recorder" and not child.counted():
+            print(f"{child.name} ended (exit {codes[child.name]}) without its counts line; "
+                  f"log tail ({child.log_path}):\n{child.tail(5)}", flush=True)
+    digest = _DIGEST.search(world.log())
+    outcome = OUTCOMES.get(code, "error")
+    exit_code = code if outcome != "error" or code in (2, 5, 130) else ExitCode.CHILD_DIED
+    recorder = next((c for c in children if c.name == "recorder"), None)
+    if recorder is not None and codes["recorder"] != 0:
+        outcome, exit_code = "error", codes["recorder"]
+    return FleetUpResult(outcome, exit_code, logs, watch.ends(scenario),
+                         digest.group(1) if digest else "", codes)
+
+
+def report(result: FleetUpResult) -> str:
+    """The fleet's outcome line, one line per UGV, the digest and where the logs are."""
+    return "\n".join([outcome_lines(result.outcome, result.ends),
+                      f"fleet digest {result.digest or '(none)'} (processes; logs in "
+                      f"{result.log_dir})"])
