@@ -18,7 +18,9 @@ As processes (docs/guide/fleet.md) each vehicle has its own keys (protocol.keys,
 :func:`vehicle_keys`), its own process name (:func:`node_name`) and its own MAVLink system
 id: UGV ``i`` (0-based, in ``[[ugvs]]`` order) is system ``2 i + 1``, drone ``j`` is system
 ``2 j + 2`` (:func:`ugv_system`, :func:`uav_system`), so the first of each keeps the
-one-vehicle ids (1 and 2) and no two vehicles share one.
+one-vehicle ids (1 and 2) and no two vehicles share one; UGV ``i``'s planner speaks as
+system ``101 + i`` (:func:`planner_system`), so each autopilot can tell its own planner
+from another UGV's (world_sim.shell.authority counts the others' frames as forged).
 """
 
 from __future__ import annotations
@@ -38,14 +40,16 @@ if TYPE_CHECKING:
 
 __all__ = ["MAX_VEHICLES", "ROBOT_ID_BASE", "FleetConfig", "FleetUav", "FleetUgv", "UgvSeat",
            "check_fleet", "follows", "is_fleet", "lift_fleet", "node_name", "own_view",
-           "planner_tracks_key", "refuse_processes", "serving", "uav_ids", "uav_scenarios",
-           "uav_system", "ugv_ids", "ugv_scenarios", "ugv_seat", "ugv_system", "vehicle_keys"]
+           "planner_system", "planner_tracks_key", "refuse_processes", "serving", "uav_ids",
+           "uav_scenarios", "uav_system", "ugv_ids", "ugv_scenarios", "ugv_seat", "ugv_system",
+           "vehicle_keys"]
 
 Point = tuple[float, float]
 SINGLE_UGV, SINGLE_UAV = "ugv", "uav"
 """Ids of the one UGV (or UAV) a fleet file gives no array for: the single table's."""
-MAX_VEHICLES = 100
-"""UGVs (and drones) a fleet may have: their MAVLink system ids stay within 1..200."""
+MAX_VEHICLES = 50
+"""UGVs (and drones) a fleet may have: the vehicles' MAVLink system ids stay within
+1..100, their planners' within 101..150."""
 ROBOT_ID_BASE = 2_000_000
 """Track ids of the other robots' shared states under ``fleet.robots_known``."""
 _KNOWN_COVARIANCE = tuple(float(i % 5 == 0) * 1e-4 for i in range(16))
@@ -125,6 +129,11 @@ def uav_system(index: int) -> int:
     return 2 * index + 2
 
 
+def planner_system(index: int) -> int:
+    """MAVLink system id fleet UGV ``index``'s planner sends from: 101, 102, ..."""
+    return 101 + index
+
+
 def node_name(base: str, vehicle: str) -> str:
     """The process name (log, liveliness token) of ``base`` serving ``vehicle``:
     ``ugv_planner-a``; ``base`` itself for a one-vehicle scenario (empty ``vehicle``)."""
@@ -171,6 +180,8 @@ class UgvSeat:
     """Its planner's process name."""
     system: int
     """Its MAVLink system id (:func:`ugv_system`)."""
+    planner_system: int
+    """Its planner's MAVLink system id (:func:`planner_system`)."""
     touch: float
     """Centre distance (m) within which a track is its own body: ``ugv.radius +
     obstacles.radius`` (:func:`own_view`)."""
@@ -185,7 +196,8 @@ def ugv_seat(scenario: Scenario, keys: RunKeys, ugv: str) -> UgvSeat:
     observer = (node_name("ugv_observer", ugv) if tracks == own.ugv_tracks
                 else node_name("uav_observer", own.uav))
     return UgvSeat(ugv, i, vehicle, own, tracks, observer, node_name("ugv_planner", ugv),
-                   ugv_system(i), vehicle.ugv.radius + scenario.obstacles.radius)
+                   ugv_system(i), planner_system(i),
+                   vehicle.ugv.radius + scenario.obstacles.radius)
 
 
 def planner_tracks_key(scenario: Scenario, keys: RunKeys) -> str:

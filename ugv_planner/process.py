@@ -172,6 +172,7 @@ class PlannerShell:
                             keys.planner_tracks(platforms) if seat is None else seat.tracks_key)
         if seat is not None:
             self.link.system = seat.system
+            self.link.speak_as(seat.planner_system)
         self.link.put_setpoint, self.command_link = shim_put(scenario, "command",
                                                              self.link.put_setpoint)
         # realtime: the observer's side held the tracks; their age is the sender's stamp's

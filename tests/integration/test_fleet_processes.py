@@ -1,31 +1,140 @@
-"""A fleet scenario is refused by the processes in one line, never run as one robot.
+"""A fleet as processes: every vehicle its own process over real Zenoh, equal to in-process.
 
-world_sim as a process simulates one UGV; started on a fleet file it would silently drop
-every robot but the single ``[ugv]``. It exits 2 naming what to run instead, and so does
-``cosim up``.
+A 5-UGV, 2-UAV lockstep episode (a small map, so it is short) runs three times at once
+with ``cosim up``: world_sim, five ``ugv-planner --vehicle``, two ``uav-observer
+--vehicle`` and the fuser of the one UGV both drones serve. Each run's fleet digest (every
+frame's per-vehicle states and every event: world_sim.fleet_world.FleetDigest) equals
+the in-process fleet episode's, and so do the per-vehicle outcomes it prints. What the
+processes do not run yet is refused in one line with exit 2.
 """
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
+from compose.run.fleet_inprocess import run_fleet_episode
+from protocol.scenario import load_scenario
+
+pytestmark = pytest.mark.integration
+
 ROOT = Path(__file__).resolve().parents[2]
-FLEET = ROOT / "compose" / "scenarios" / "fleet.toml"
+SMALL_FLEET = """
+name = "fleet-small"
+seed = 3
+
+[map]
+width = 10.0
+height = 10.0
+
+[obstacles]
+count = 4
+
+[planner]
+name = "sampling"
+
+[sensor]
+perception = "tracker"
+sensing_radius = 7.0
+
+[[ugvs]]
+id = "a"
+start = [0.0, 0.0]
+goal = [10.0, 10.0]
+
+[[ugvs]]
+id = "b"
+start = [10.0, 0.0]
+goal = [0.0, 10.0]
+
+[[ugvs]]
+id = "c"
+start = [0.0, 5.0]
+goal = [10.0, 5.0]
+
+[[ugvs]]
+id = "d"
+start = [5.0, 0.0]
+goal = [5.0, 10.0]
+
+[[ugvs]]
+id = "e"
+start = [10.0, 10.0]
+goal = [0.0, 0.0]
+
+[[uavs]]
+id = "west"
+hover_point = [2.5, 5.0]
+serves = ["a", "b", "c"]
+
+[[uavs]]
+id = "east"
+hover_point = [7.5, 5.0]
+serves = ["c", "d", "e"]
+"""
+"""The paper's fleet shrunk to 10 x 10 m and 4 obstacles: the robots' paths still meet
+in the middle, and UGV c, served by both drones, plans on their fused lists."""
+_DIGEST = re.compile(r"fleet digest ([0-9a-f]{64})")
+_VEHICLE = re.compile(r"^  (\w+): outcome=(\w+) time=([0-9.]+)s", re.MULTILINE)
 
 
-def test_world_sim_refuses_a_fleet(run_name: str) -> None:
-    done = subprocess.run([sys.executable, "-c", "import sys; from world_sim.process import main; "
-                           "sys.exit(main(sys.argv[1:]))", "--scenario", str(FLEET),
-                           "--run", run_name], capture_output=True, text=True, timeout=60)
+def _cosim(*args: str) -> subprocess.Popen[str]:
+    return subprocess.Popen([sys.executable, "-m", "compose", *args], cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def test_a_fleet_as_processes_equals_in_process_three_times(tmp_path: Path) -> None:
+    path = tmp_path / "fleet-small.toml"
+    path.write_text(SMALL_FLEET)
+    runs = [_cosim("up", str(path), "--quiet", "--log-dir", str(tmp_path / f"run{i}"))
+            for i in range(3)]
+    twin = run_fleet_episode(load_scenario(path))  # while the processes run
+    outs = [p.communicate(timeout=240)[0] for p in runs]
+    for p, out in zip(runs, outs, strict=True):
+        assert p.returncode == 0, out
+    digests = [_DIGEST.findall(out) for out in outs]
+    assert digests == [[twin.trajectory]] * 3, "\n\n".join(outs)
+    expected = [(v.id, v.outcome, f"{v.time:.1f}") for v in twin.vehicles]
+    for out in outs:
+        assert _VEHICLE.findall(out) == expected, out
+    for i in range(3):  # every process logged, and logged its counts at the end
+        logs = sorted(p.stem for p in (tmp_path / f"run{i}").glob("*.log"))
+        assert logs == ["uav_observer-east", "uav_observer-west", "ugv_observer-c",
+                        *(f"ugv_planner-{v}" for v in "abcde"), "world_sim"]
+        for log in (tmp_path / f"run{i}").glob("*.log"):
+            assert " counts {" in log.read_text(), log
+
+
+def test_a_fleet_setting_the_processes_do_not_run_is_refused_in_one_line(
+        tmp_path: Path) -> None:
+    path = tmp_path / "fleet-small.toml"
+    path.write_text(SMALL_FLEET + "\n[fleet]\nrobots_known = true\n")
+    done = subprocess.run([sys.executable, "-m", "compose", "up", str(path)], cwd=ROOT,
+                          capture_output=True, text=True, timeout=120)
     assert done.returncode == 2, done.stderr
-    assert "is a fleet scenario" in done.stderr
-    assert "in-process" in done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1, done.stderr
+    assert "fleet.robots_known" in lines[0]
+    assert "in-process" in lines[0]
 
 
-def test_cosim_up_refuses_a_fleet() -> None:
-    done = subprocess.run([sys.executable, "-m", "compose", "up", str(FLEET)],
-                          capture_output=True, text=True, timeout=60)
+@pytest.mark.parametrize(("module", "vehicle", "why"), [
+    ("ugv_planner.process", "z", "'z' is not a UGV of 'fleet-small' (a, b, c, d, e)"),
+    ("ugv_planner.process", "", "--vehicle: missing"),
+    ("uav_observer.process", "a", "'a' is not a drone of 'fleet-small' (west, east)")])
+def test_a_vehicle_process_without_its_vehicle_is_refused_in_one_line(
+        tmp_path: Path, run_name: str, module: str, vehicle: str, why: str) -> None:
+    path = tmp_path / "fleet-small.toml"
+    path.write_text(SMALL_FLEET)
+    own = ["--vehicle", vehicle] if vehicle else []
+    done = subprocess.run([sys.executable, "-m", module, "--scenario", str(path),
+                           "--run", run_name, *own], cwd=ROOT, capture_output=True,
+                          text=True, timeout=120)
     assert done.returncode == 2, done.stderr
-    assert "is a fleet scenario" in done.stderr
+    errors = [line for line in done.stderr.splitlines() if " ERROR " in line]
+    assert len(errors) == 1, done.stderr
+    assert why in errors[0]

@@ -274,6 +274,11 @@ class UgvLink:
         for k in [k for k in self.tracks if k <= tick]:
             del self.tracks[k]
 
+    def speak_as(self, system: int) -> None:
+        """Send from MAVLink system ``system`` (a fleet planner's own:
+        protocol.fleet.planner_system) instead of PLANNER_SYSTEM."""
+        self._tx = MavlinkWriter(system, mavlink2.MAV_COMP_ID_ONBOARD_COMPUTER)
+
     def sign_with(self, signing: Signing) -> None:
         """Sign every frame sent from now on, timestamps from the wall clock (they only
         order the frames for the receiver's replay check; the simulation never sees them)."""

@@ -3,14 +3,28 @@ refused naming the key, and a one-vehicle scenario loads to exactly what it alwa
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
-from protocol.errors import ScenarioError
-from protocol.fleet import follows, is_fleet, serving, uav_scenarios, ugv_ids, ugv_scenarios
+from protocol.errors import ProtocolError, ScenarioError
+from protocol.fleet import (
+    MAX_VEHICLES,
+    follows,
+    is_fleet,
+    planner_system,
+    refuse_processes,
+    serving,
+    uav_scenarios,
+    uav_system,
+    ugv_ids,
+    ugv_scenarios,
+    ugv_seat,
+    ugv_system,
+    vehicle_keys,
+)
+from protocol.keys import RunKeys
+from protocol.mavlink import PLANNER_SYSTEM, UAV_SYSTEM, UGV_SYSTEM
 from protocol.scenario import Scenario, from_dict, load_scenario, parse_scenario, to_dict
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -118,11 +132,47 @@ def test_a_waypoint_in_the_terrain_is_refused_naming_the_vehicle() -> None:
     assert "inside" in message
 
 
-def test_cosim_up_refuses_a_fleet_in_one_line_with_exit_2() -> None:
-    done = subprocess.run([sys.executable, "-m", "compose", "up", "fleet"], cwd=ROOT,
-                          capture_output=True, text=True, check=False, timeout=120)
-    assert done.returncode == 2
-    lines = done.stderr.strip().splitlines()
-    assert len(lines) == 1
-    assert "in-process" in lines[0]
-    assert "cosim sweep" in lines[0]
+def test_the_processes_refuse_only_what_they_do_not_run_naming_the_key() -> None:
+    refuse_processes(parse_scenario(TWO))  # lockstep, drones' tracks: runs as processes
+    refuse_processes(parse_scenario(BASE))  # not a fleet
+    for extra, key in (("[fleet]\nrobots_known = true\n", "fleet.robots_known"),
+                       ('[timing]\nmode = "realtime"\n', "timing.mode")):
+        with pytest.raises(ScenarioError) as info:
+            refuse_processes(parse_scenario(TWO + extra))
+        assert str(info.value).startswith(key)
+        assert "in-process" in str(info.value)
+
+
+def test_each_vehicle_has_its_own_mavlink_system_the_first_ones_the_single_ids() -> None:
+    assert (ugv_system(0), uav_system(0)) == (UGV_SYSTEM, UAV_SYSTEM)
+    ids = ([ugv_system(i) for i in range(MAX_VEHICLES)]
+           + [uav_system(j) for j in range(MAX_VEHICLES)]
+           + [planner_system(i) for i in range(MAX_VEHICLES)])
+    assert len(set(ids)) == len(ids)
+    assert PLANNER_SYSTEM not in ids
+    assert all(1 <= i <= 255 for i in ids)
+
+
+def test_a_ugv_seat_names_its_keys_its_drones_list_and_its_ids() -> None:
+    s = parse_scenario(TWO + '[[uavs]]\nid = "n"\nserves = ["a"]\n'
+                       '[[uavs]]\nid = "s"\nserves = ["a", "b"]\n')
+    keys = RunKeys("r")
+    a, b = ugv_seat(s, keys, "a"), ugv_seat(s, keys, "b")
+    assert a.keys.ugv_command == "cosim/r/ugv/a/mavlink/command"
+    assert b.keys.ugv_telemetry == "cosim/r/ugv/b/mavlink/telemetry"
+    # a is served by both drones: its planner reads the list fused for it
+    assert (a.tracks_key, a.observer) == ("cosim/r/ugv/a/tracks", "ugv_observer-a")
+    assert (b.tracks_key, b.observer) == ("cosim/r/uav/s/tracks", "uav_observer-s")
+    assert (a.node, b.system, b.planner_system) == ("ugv_planner-a", 3, 102)
+    assert b.scenario.planner.name == "paper"
+    assert vehicle_keys(s, keys, uav="n").uav_mavlink == "cosim/r/uav/n/mavlink"
+    with pytest.raises(ProtocolError, match="'c' is not a UGV"):
+        ugv_seat(s, keys, "c")
+    with pytest.raises(ProtocolError, match="'a' is not a drone"):
+        vehicle_keys(s, keys, uav="a")
+
+
+@pytest.mark.parametrize("bad", ["a/b", "a*", "", "x" * 33])
+def test_a_vehicle_id_that_is_no_key_chunk_is_refused(bad: str) -> None:
+    message = _error(TWO.replace('id = "b"', f'id = "{bad}"'))
+    assert message.startswith("ugvs[1].id")

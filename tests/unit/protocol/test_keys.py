@@ -37,6 +37,30 @@ def test_the_design_table_keys() -> None:
     assert keys.all == "cosim/r1/**"
 
 
+def test_a_fleet_vehicles_keys_carry_its_id_and_the_worlds_stay_shared() -> None:
+    keys = RunKeys("r1").of_vehicles("a", "west")
+    assert keys.ugv_command == "cosim/r1/ugv/a/mavlink/command"
+    assert keys.ugv_telemetry == "cosim/r1/ugv/a/mavlink/telemetry"
+    assert keys.ugv_plan == "cosim/r1/ugv/a/plan"
+    assert keys.ugv_tracks == "cosim/r1/ugv/a/tracks"
+    assert keys.uav_tracks == "cosim/r1/uav/west/tracks"
+    assert keys.uav_mavlink == "cosim/r1/uav/west/mavlink"
+    assert keys.uav_map == "cosim/r1/uav/west/map"
+    assert keys.world_truth == RunKeys("r1").world_truth
+    assert keys.vehicle_events("a") == "cosim/r1/world/events/a"
+    assert zenoh.KeyExpr(keys.fleet_events).intersects(zenoh.KeyExpr(keys.vehicle_events("a")))
+    b = RunKeys("r1").of_vehicles("b", "east")
+    own = {n: getattr(keys, n) for n in ("ugv_command", "ugv_telemetry", "ugv_plan",
+                                          "ugv_tracks", "uav_tracks", "uav_mavlink")}
+    assert not {getattr(b, n) for n in own} & set(own.values())
+
+
+@pytest.mark.parametrize("bad", ["a/b", "*", "a b", "x" * 33])
+def test_a_vehicle_id_that_is_no_key_chunk_is_refused(bad: str) -> None:
+    with pytest.raises(ProtocolError, match="vehicle id"):
+        RunKeys("r1").of_vehicles(bad)
+
+
 def test_the_property_walk_sees_every_key() -> None:
     assert set(PROPERTIES) >= {"world_truth", "world_events", "world_scenario", "uav_tracks",
                                "uav_mavlink", "ugv_telemetry", "ugv_command", "ugv_plan",
