@@ -14,11 +14,17 @@ import re
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 
 from compose.run.fleet_inprocess import run_fleet_episode
+from compose.run.fleet_up import fleet_children
+from protocol.fleet import planner_system
+from protocol.mavlink import MavlinkWriter
+from protocol.messages import VelocityCommand
 from protocol.scenario import load_scenario
+from world_sim.shell.fleet_node import default_waits
 
 pytestmark = pytest.mark.integration
 
@@ -107,6 +113,34 @@ def test_a_fleet_as_processes_equals_in_process_three_times(tmp_path: Path) -> N
                         *(f"ugv_planner-{v}" for v in "abcde"), "world_sim"]
         for log in (tmp_path / f"run{i}").glob("*.log"):
             assert " counts {" in log.read_text(), log
+
+
+def test_another_ugvs_planner_on_a_command_key_is_counted_as_forged_and_changes_nothing(
+        cosim: Any, tmp_path: Path) -> None:
+    """Without --secure anyone may put on ``ugv/a/mavlink/command``; UGV a's autopilot
+    obeys only the planner that armed it, so frames from UGV b's planner's MAVLink system
+    (real MAVLink bytes, full-speed setpoints for the frame being waited on) are dropped
+    and counted, and the episode is the in-process one."""
+    path = tmp_path / "fleet-small.toml"
+    path.write_text(SMALL_FLEET)
+    scenario = load_scenario(path)
+    world = cosim.start("world_sim", "world_sim.process", [
+        "--scenario", str(path), "--listen", "tcp/127.0.0.1:0",
+        "--wait-for", ",".join([*default_waits(scenario), "tester"])])
+    nodes = [world] + [cosim.start(name, module, own)
+                       for name, module, own in fleet_children(scenario)]
+    tap = cosim.tap()
+    cosim.liveliness().wait_alive([n.name for n in nodes], nodes)
+    cosim.declare_tester()
+    forger = MavlinkWriter(planner_system(1), 191)  # UGV b's planner
+    command = cosim.keys.of_vehicles("a").ugv_command
+    for tick in range(20):
+        tap.wait_for(lambda t, k=tick: t.last_tick() >= k, f"frame {tick}", nodes)
+        cosim.session.put(command, forger.velocity_setpoint(
+            VelocityCommand(tick, tick * scenario.map.dt, 1.5, 1.5), target_system=1))
+    assert world.popen.wait(timeout=120) == 0, world.log()
+    assert world.counts()["forged"] == 20
+    assert _DIGEST.findall(world.log()) == [run_fleet_episode(scenario).trajectory]
 
 
 def test_a_fleet_setting_the_processes_do_not_run_is_refused_in_one_line(
