@@ -78,6 +78,7 @@ nav:
       - Launcher memory: results/launcher-memory/index.md
       - The drone's map: results/drone-map/index.md
       - A fleet of five: results/fleet/index.md
+      - A fleet as processes, frames/s: results/fleet-rate/index.md
   - Developers:
       - Design: design.md
       - Style: style.md
