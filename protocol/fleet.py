@@ -42,7 +42,7 @@ __all__ = ["MAX_VEHICLES", "ROBOT_ID_BASE", "FleetConfig", "FleetUav", "FleetUgv
            "check_fleet", "follows", "is_fleet", "lift_fleet", "node_name", "own_view",
            "planner_system", "planner_tracks_key", "refuse_processes", "serving", "uav_ids",
            "uav_scenarios", "uav_system", "ugv_ids", "ugv_scenarios", "ugv_seat", "ugv_system",
-           "vehicle_keys"]
+           "vehicle_keys", "vehicle_processes"]
 
 Point = tuple[float, float]
 SINGLE_UGV, SINGLE_UAV = "ugv", "uav"
@@ -138,6 +138,17 @@ def node_name(base: str, vehicle: str) -> str:
     """The process name (log, liveliness token) of ``base`` serving ``vehicle``:
     ``ugv_planner-a``; ``base`` itself for a one-vehicle scenario (empty ``vehicle``)."""
     return f"{base}-{vehicle}" if vehicle else base
+
+
+def vehicle_processes(scenario: Scenario) -> list[str]:
+    """The process name (and, under ``--secure``, the identity) of every vehicle's
+    process: one planner per UGV, one observer per drone, and the fuser of each UGV that
+    several drones serve."""
+    ugvs = ugv_ids(scenario)
+    fusers = [node_name("ugv_observer", u) for u, s in zip(ugvs, serving(scenario),
+                                                           strict=True) if len(s) > 1]
+    return ([node_name("ugv_planner", u) for u in ugvs]
+            + [node_name("uav_observer", d) for d in uav_ids(scenario)] + fusers)
 
 
 def uav_ids(scenario: Scenario) -> tuple[str, ...]:

@@ -161,7 +161,7 @@ def run_up(args: argparse.Namespace) -> int:
     return mission.run_up(scenario, options)
 
 
-FLEET_NOT_YET = ("router", "secure", "ros2", "view", "plot")
+FLEET_NOT_YET = ("router", "ros2", "view", "plot")
 """``cosim up`` flags a fleet does not take yet."""
 
 
@@ -176,7 +176,8 @@ def _up_fleet(scenario: Scenario, args: argparse.Namespace) -> int:
             raise CosimError(f"--{name}: not built for a fleet yet (docs/guide/fleet.md)")
     result = up_fleet(scenario, args.run or f"run-{uuid.uuid4().hex[:8]}",
                       log_dir=args.log_dir, log_level=args.process_log_level,
-                      status=None if args.quiet else print, record=args.record)
+                      status=None if args.quiet else print, record=args.record,
+                      secure=args.secure or None, new_certs=args.secure == "")
     print(report(result))
     return result.exit_code
 

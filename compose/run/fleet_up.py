@@ -24,17 +24,25 @@ from pathlib import Path
 import zenoh
 
 from compose.run.fleet_report import VehicleEnd, outcome_lines
-from compose.run.launcher import Child, free_port, lowlatency_for, spawn, stop_all
+from compose.run.launcher import (
+    Child,
+    check_certs,
+    free_port,
+    lowlatency_for,
+    spawn,
+    stop_all,
+)
 from compose.run.toml_out import scenario_to_toml
 from protocol.codec import decode
-from protocol.errors import OUTCOME_EXIT, ExitCode, ProtocolError
-from protocol.fleet import node_name, serving, uav_ids, ugv_ids
+from protocol.errors import OUTCOME_EXIT, CosimError, ExitCode, ProtocolError
+from protocol.fleet import node_name, serving, uav_ids, ugv_ids, vehicle_processes
 from protocol.keys import RunKeys
 from protocol.messages import EventKind, WorldEvent, WorldTruth
 from protocol.scenario import Scenario
+from protocol.shell.certs import LEAVES, make_certs
 from protocol.shell.session import LivelinessWatch, TransportOptions, open_session
 
-__all__ = ["FleetUpResult", "fleet_children", "report", "up_fleet"]
+__all__ = ["FleetUpResult", "fleet_certs", "fleet_children", "report", "up_fleet"]
 
 OUTCOMES = {int(code): outcome for outcome, code in OUTCOME_EXIT.items()}
 _DIGEST = re.compile(r"fleet digest ([0-9a-f]{64})")
@@ -70,13 +78,17 @@ def fleet_children(scenario: Scenario) -> list[tuple[str, str, list[str]]]:
 class _Watch:
     """The launcher's session: the newest frame, and every vehicle's events."""
 
-    def __init__(self, keys: RunKeys, endpoint: str, lowlatency: bool) -> None:
+    def __init__(self, keys: RunKeys, endpoint: str, lowlatency: bool,
+                 certs: Path | None = None) -> None:
         self.keys = keys
         self.tick, self.t = -1, 0.0
         self.events: list[tuple[str, WorldEvent]] = []
         self._lock = threading.Lock()
-        self._transport = TransportOptions(connect=(endpoint,), identity="launcher",
-                                           lowlatency=lowlatency)
+        scheme = endpoint.split("/", 1)[0]
+        self._transport = TransportOptions(listen=(f"{scheme}/127.0.0.1:0",),
+                                           connect=(endpoint,), identity="launcher",
+                                           lowlatency=lowlatency,
+                                           secure=None if certs is None else str(certs))
 
     def __enter__(self) -> _Watch:
         self._stack = ExitStack()
@@ -138,19 +150,29 @@ class _Watch:
 
 def up_fleet(scenario: Scenario, run: str, log_dir: str | Path | None = None,
              log_level: str = "INFO", status: Callable[[str], None] | None = print,
-             start_timeout: float = 60.0, record: str | None = None) -> FleetUpResult:
+             start_timeout: float = 60.0, record: str | None = None,
+             secure: str | Path | None = None, new_certs: bool = False,
+             port: int | None = None) -> FleetUpResult:
     """Run one fleet episode as separate processes; ``status`` gets the per-second lines.
     Without ``log_dir`` the logs go to a new temporary folder, kept (and named in the
-    result) whatever the outcome."""
+    result) whatever the outcome.
+
+    ``secure`` is a ``cosim certs`` folder holding a certificate for every vehicle's
+    process too (protocol.fleet.vehicle_processes), or with ``new_certs`` they are made
+    in the log folder's ``certs/`` and their private keys removed when the run ends:
+    every link is then TLS with mutual authentication, and each vehicle's process may
+    put only its own vehicle's keys (protocol.shell.session.access_control)."""
     keys = RunKeys(run)
     logs = Path(log_dir) if log_dir else Path(tempfile.mkdtemp(prefix=f"cosim-{run}-"))
     logs.mkdir(parents=True, exist_ok=True)
     scenario_file = logs / "scenario.toml"
     scenario_file.write_text(scenario_to_toml(scenario))
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    certs = fleet_certs(scenario, logs, secure, new_certs)
+    endpoint = f"{'tls' if certs else 'tcp'}/127.0.0.1:{port or free_port()}"
     lowlatency = lowlatency_for(scenario)
     common = ["--run", run, "--log-level", log_level,
-              *(["--zenoh-lowlatency"] if lowlatency else [])]
+              *(["--zenoh-lowlatency"] if lowlatency else []),
+              *(["--secure", str(certs)] if certs else [])]
     vehicles = fleet_children(scenario)
     peers = [n for n, _, _ in vehicles] + (["recorder"] if record else [])
     children: list[Child] = []
@@ -165,11 +187,33 @@ def up_fleet(scenario: Scenario, run: str, log_dir: str | Path | None = None,
         if record:
             children.append(spawn("recorder", "compose.record.recorder",
                                   [*common, *joins, "--out", record, "--from-frame-0"], logs))
-        with _Watch(keys, endpoint, lowlatency) as watch:
+        with _Watch(keys, endpoint, lowlatency, certs) as watch:
             return _supervise(scenario, children, watch, logs, status,
                               [keys.alive(p) for p in ["world_sim", *peers]])
     finally:
         stop_all(children)
+        if new_certs and certs is not None:
+            for key in certs.glob("*.key"):
+                key.unlink(missing_ok=True)
+
+
+def fleet_certs(scenario: Scenario, logs: Path, secure: str | Path | None,
+                new_certs: bool) -> Path | None:
+    """The run's certificates folder (None: not secured), made with ``new_certs``;
+    one line naming the first vehicle process a given folder has no certificate for."""
+    if new_certs:
+        made = logs / "certs"
+        make_certs(made, [*LEAVES, *vehicle_processes(scenario)])
+        return made
+    if secure is None:
+        return None
+    folder = check_certs(Path(secure))
+    for name in vehicle_processes(scenario):
+        if not (folder / f"{name}.pem").is_file():
+            raise CosimError(f"--secure {folder}: {name}.pem is missing: a fleet needs a "
+                             "certificate for every vehicle's process (cosim up --secure "
+                             "without a folder makes them)")
+    return folder
 
 
 def _supervise(scenario: Scenario, children: list[Child], watch: _Watch, logs: Path,

@@ -2,8 +2,9 @@
 
 ``python -m protocol.shell.acl_doc`` rewrites the table between its two markers in
 docs/security.md from :func:`protocol.shell.session.access_control` (for a peer, a client
-and the router), so the page cannot drift from the code; a unit test fails when the
-page's table is not what this renders.
+and the router; and a fleet's per-vehicle identities, ``<base>-<id>``), so the page
+cannot drift from the code; a unit test fails when the page's table is not what this
+renders.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from protocol.keys import ROOT
-from protocol.shell.certs import IDENTITIES
+from protocol.shell.certs import IDENTITIES, VEHICLE_BASES
 from protocol.shell.session import COMMANDERS, access_control
 
 __all__ = ["END", "START", "acl_table", "main", "with_table"]
@@ -32,10 +33,15 @@ def _keys(rules: list[dict[str, object]], message: str) -> str:
     return ", ".join(f"`{k}`" for k in exprs) or "nothing"
 
 
-def _rights(identity: str, mode: str, commander: str) -> Rights | None:
+FLEET = tuple(f"{base}-<id>" for base in VEHICLE_BASES)
+"""A fleet's per-vehicle identities, as the table names them (``<id>``: the vehicle's)."""
+
+
+def _rights(identity: str, mode: str, commander: str,
+            identities: Sequence[str] = IDENTITIES) -> Rights | None:
     """What ``identity`` may send in to a process in ``mode`` on a run that ``commander``
     commands; None: no link at all."""
-    acl = access_control(mode=mode, commander=commander)
+    acl = access_control(identities, mode=mode, commander=commander)
     policies = acl["policies"]
     owned = next((p["rules"] for p in policies  # type: ignore[attr-defined]
                   if p["subjects"] == [identity]), None)
@@ -63,6 +69,12 @@ def acl_table() -> str:
             if len(commanders) < len(COMMANDERS):
                 names += ", with " + " or ".join(f"`--commander {c}`" for c in commanders)
             lines.append(f"| `{identity}` | {names} | " + " | ".join(cells) + " |")
+    fleet = (*IDENTITIES, *FLEET)  # a fleet runs peer to peer, its planners commanding
+    for identity in ("world_sim", *FLEET):
+        rights = _rights(identity, "peer", COMMANDERS[0], fleet)
+        assert rights is not None
+        name = "`world_sim` (in a fleet)" if identity == "world_sim" else f"`{identity}`"
+        lines.append(f"| {name} | a peer | " + " | ".join(rights) + " |")
     return "\n".join(lines)
 
 

@@ -18,7 +18,8 @@ from typing import Any
 
 from protocol.errors import CosimError
 
-__all__ = ["IDENTITIES", "LEAVES", "CertPaths", "cert_paths", "make_certs"]
+__all__ = ["IDENTITIES", "LEAVES", "VEHICLE_BASES", "CertPaths", "cert_paths", "make_certs",
+           "vehicle_identities"]
 
 LEAVES = ("world_sim", "uav_observer", "ugv_observer", "ugv_planner", "recorder", "launcher",
           "ros2_bridge")
@@ -27,6 +28,17 @@ IDENTITIES = (*LEAVES, "router")
 """Every identity a run can have: the router's certificate is made only for a run that
 has a router (``make_certs(router=True)``), as only clients let it forward anything."""
 VALID_DAYS = 30
+VEHICLE_BASES = ("ugv_planner", "ugv_observer", "uav_observer")
+"""The identities a fleet has once per vehicle, as ``<base>-<vehicle id>``
+(protocol.fleet.node_name): a fleet's certificate folder holds one for each of its
+vehicles' processes (protocol.fleet.vehicle_processes)."""
+
+
+def vehicle_identities(folder: str | Path) -> tuple[str, ...]:
+    """The fleet vehicles' identities whose certificates ``folder`` holds, sorted."""
+    return tuple(sorted(p.stem for p in Path(folder).glob("*.pem")
+                        if p.stem.partition("-")[0] in VEHICLE_BASES
+                        and p.stem.partition("-")[2]))
 
 
 @dataclass(frozen=True, slots=True)

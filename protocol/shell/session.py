@@ -29,7 +29,7 @@ import zenoh
 from protocol.codec import MAX_PAYLOAD_BYTES
 from protocol.errors import CosimError, PeerUnavailable
 from protocol.keys import ROOT
-from protocol.shell.certs import IDENTITIES, cert_paths
+from protocol.shell.certs import IDENTITIES, cert_paths, vehicle_identities
 from protocol.shell.trace import TRACE, mark
 
 __all__ = [
@@ -191,8 +191,9 @@ def _secure(conf: zenoh.Config, options: TransportOptions) -> None:
            "verify_name_on_connect": True}
     conf.insert_json5("transport/link/tls", json.dumps(tls))
     mode = json.loads(conf.get_json("mode") or '"peer"') or "peer"
+    identities = (*IDENTITIES, *vehicle_identities(options.secure or ""))
     conf.insert_json5("access_control", json.dumps(access_control(
-        mode=mode, commander=options.commander)))
+        identities, mode=mode, commander=options.commander)))
 
 
 PUBLISHERS = {
@@ -211,6 +212,12 @@ FORWARDS = ("world/**", "ugv/mavlink/telemetry", "uav/mavlink", "uav/tracks",
 """What the router may bring in to a client (the leaves' keys, checked by the router on
 its own ingress): a client's only link is to the router, so everything reaches it as the
 router's. Nowhere else may the router's certificate put anything."""
+VEHICLE_PUBLISHERS = {"ugv_planner": "ugv/{}/mavlink/command ugv/{}/plan",
+                      "ugv_observer": "ugv/{}/tracks", "uav_observer": "uav/{}/tracks"}
+"""What a fleet vehicle's process (``<base>-<vehicle id>``) may put: its own vehicle's
+keys only, so a planner commands only its own UGV."""
+FLEET_WORLD = ("ugv/*/mavlink/telemetry", "uav/*/mavlink")
+"""What world_sim may put too in a run with fleet vehicles: every vehicle's telemetry."""
 ROUTER = "router"
 DECLARATIONS = ["declare_subscriber", "declare_queryable", "query",
                 "declare_liveliness_subscriber", "liveliness_query"]
@@ -222,8 +229,9 @@ def _rule(rule_id: str, messages: list[str], flows: list[str], key_exprs: list[s
             "key_exprs": key_exprs}
 
 
-def _owned(name: str, commander: str) -> list[dict[str, object]]:
-    """Rules of what ``name`` alone may send in: its puts and its liveliness tokens."""
+def _owned(name: str, commander: str, fleet: bool = False) -> list[dict[str, object]]:
+    """Rules of what ``name`` alone may send in: its puts and its liveliness tokens
+    (``fleet``: the run has fleet vehicles, whose telemetry world_sim puts)."""
     tokens = [f"{ROOT}/*/alive/{name}"]
     if name == "world_sim":
         tokens.append(f"{ROOT}/*/identity/world_sim/**")
@@ -232,6 +240,11 @@ def _owned(name: str, commander: str) -> list[dict[str, object]]:
               if c != COMMAND or name == commander or name not in COMMANDERS]
     if name == commander and COMMAND not in chunks:
         chunks.insert(0, COMMAND)
+    base, _, vehicle = name.partition("-")
+    if vehicle and base in VEHICLE_PUBLISHERS:
+        chunks = VEHICLE_PUBLISHERS[base].format(vehicle, vehicle).split()
+    if fleet and name == "world_sim":
+        chunks += FLEET_WORLD
     if chunks:
         rules.append(_rule(f"put_{name}", ["put", "delete"], ["ingress"],
                            [f"{ROOT}/*/{chunk}" for chunk in chunks]))
@@ -278,8 +291,9 @@ def access_control(identities: Sequence[str] = IDENTITIES, mode: str = "peer",
     subjects: list[dict[str, object]] = [{"id": "everyone", "cert_common_names": trusted}]
     policies: list[dict[str, object]] = [{"rules": ["declare", "send"],
                                           "subjects": ["everyone"]}]
+    fleet = any("-" in name for name in leaves)
     for name in trusted:
-        owned = _forwarded() if name == ROUTER else _owned(name, commander)
+        owned = _forwarded() if name == ROUTER else _owned(name, commander, fleet)
         rules += owned
         subjects.append({"id": name, "cert_common_names": [name]})
         policies.append({"rules": [r["id"] for r in owned], "subjects": [name]})

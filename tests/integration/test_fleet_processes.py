@@ -10,20 +10,29 @@ processes do not run yet is refused in one line with exit 2.
 
 from __future__ import annotations
 
+import ast
 import re
 import subprocess
 import sys
+import threading
+import time
+import uuid
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import pytest
 
 from compose.run.fleet_inprocess import run_fleet_episode
-from compose.run.fleet_up import fleet_children
-from protocol.fleet import planner_system
-from protocol.mavlink import MavlinkWriter
-from protocol.messages import VelocityCommand
+from compose.run.fleet_up import FleetUpResult, fleet_children, up_fleet
+from protocol.codec import decode
+from protocol.fleet import planner_system, vehicle_processes
+from protocol.keys import RunKeys
+from protocol.mavlink import MavlinkParser, MavlinkWriter
+from protocol.messages import VelocityCommand, WorldTruth
 from protocol.scenario import load_scenario
+from protocol.shell.certs import LEAVES, make_certs
+from protocol.shell.session import TransportOptions, open_session
 from world_sim.shell.fleet_node import default_waits
 
 pytestmark = pytest.mark.integration
@@ -84,8 +93,27 @@ serves = ["c", "d", "e"]
 """
 """The paper's fleet shrunk to 10 x 10 m and 4 obstacles: the robots' paths still meet
 in the middle, and UGV c, served by both drones, plans on their fused lists."""
+REQUEST_MESSAGE = 512
+"""MAV_CMD_REQUEST_MESSAGE: world_sim's autopilot ACKs it, whoever armed the UGV."""
 _DIGEST = re.compile(r"fleet digest ([0-9a-f]{64})")
 _VEHICLE = re.compile(r"^  (\w+): outcome=(\w+) time=([0-9.]+)s", re.MULTILINE)
+
+
+def _wait(condition: Callable[[], bool], launcher: threading.Thread,
+          timeout: float = 120.0) -> None:
+    """Poll ``condition`` until it holds; fail at the deadline or when the run ended."""
+    deadline = time.monotonic() + timeout
+    while not condition():
+        assert launcher.is_alive(), "the run ended first"
+        assert time.monotonic() < deadline, "timed out"
+        time.sleep(0.02)
+
+
+def read_counts(log: str) -> dict[str, int]:
+    """The last ``counts {...}`` line of a log, as a dict."""
+    line = [x for x in log.splitlines() if " counts {" in x][-1]
+    counts: dict[str, int] = ast.literal_eval(line.split(" counts ", 1)[1])
+    return counts
 
 
 def _cosim(*args: str) -> subprocess.Popen[str]:
@@ -141,6 +169,51 @@ def test_another_ugvs_planner_on_a_command_key_is_counted_as_forged_and_changes_
     assert world.popen.wait(timeout=120) == 0, world.log()
     assert world.counts()["forged"] == 20
     assert _DIGEST.findall(world.log()) == [run_fleet_episode(scenario).trajectory]
+
+
+def test_under_secure_a_planner_may_not_put_on_another_ugvs_command_key(
+        tmp_path: Path, free_port: int) -> None:
+    """Under --secure each vehicle's process may put only its own vehicle's keys: a
+    session holding UGV b's planner's certificate gets its puts on UGV b's command key
+    through (world_sim answers them), while its setpoints on UGV a's are refused at
+    world_sim's ingress: none reaches a's autopilot, the episode is the in-process one."""
+    path = tmp_path / "fleet-small.toml"
+    path.write_text(SMALL_FLEET)
+    scenario = load_scenario(path)
+    certs = tmp_path / "certs"
+    make_certs(certs, [*LEAVES, *vehicle_processes(scenario)])
+    logs, run = tmp_path / "logs", f"sec-{uuid.uuid4().hex[:8]}"
+    done: list[FleetUpResult] = []
+    launcher = threading.Thread(target=lambda: done.append(up_fleet(
+        scenario, run, log_dir=logs, status=None, secure=certs, port=free_port)))
+    launcher.start()
+    keys = RunKeys(run)
+    ticks: list[int] = []
+    acks: list[int] = []
+    parser = MavlinkParser()
+    rogue = TransportOptions(connect=(f"tls/127.0.0.1:{free_port}",),
+                             listen=("tls/127.0.0.1:0",), secure=str(certs),
+                             identity="ugv_planner-b", connect_retry=True)
+    forger = MavlinkWriter(planner_system(1), 191)
+    with open_session(rogue) as session:
+        session.declare_subscriber(keys.world_truth, lambda s: ticks.append(
+            decode(s.payload.to_bytes(), WorldTruth).tick))
+        session.declare_subscriber(keys.of_vehicles("b").ugv_telemetry, lambda s: acks.extend(
+            m.command for m in parser.parse(s.payload.to_bytes())
+            if m.get_type() == "COMMAND_ACK" and m.target_system == planner_system(1)))
+        for tick in range(20):
+            _wait(lambda k=tick: max(ticks, default=-1) >= k, launcher)
+            session.put(keys.of_vehicles("a").ugv_command, forger.velocity_setpoint(
+                VelocityCommand(tick, tick * scenario.map.dt, 1.5, 1.5), target_system=1))
+        session.put(keys.of_vehicles("b").ugv_command, forger.command_long(
+            REQUEST_MESSAGE, (0.0,), target_system=3))
+        _wait(lambda: REQUEST_MESSAGE in acks, launcher)
+        launcher.join(timeout=240)
+    world = (logs / "world_sim.log").read_text()
+    assert len(done) == 1, world
+    assert done[0].exit_code == 0, world
+    assert read_counts(world)["forged"] == 0
+    assert done[0].digest == run_fleet_episode(scenario).trajectory
 
 
 def test_a_fleet_setting_the_processes_do_not_run_is_refused_in_one_line(

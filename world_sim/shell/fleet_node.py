@@ -33,13 +33,12 @@ import zenoh
 from protocol.codec import encode
 from protocol.errors import ExitCode, ScenarioError
 from protocol.fleet import (
-    node_name,
     refuse_processes,
-    serving,
     uav_ids,
     uav_system,
     ugv_ids,
     ugv_system,
+    vehicle_processes,
 )
 from protocol.keys import RunKeys
 from protocol.messages import EventKind, VelocityCommand, WorldEvent, WorldTruth
@@ -69,12 +68,8 @@ class GaveUp(Exception):
 
 def default_waits(scenario: Scenario) -> list[str]:
     """Every process of the fleet: one planner per UGV, one observer per drone, and a
-    fuser per UGV that several drones serve."""
-    ugvs = ugv_ids(scenario)
-    fusers = [node_name("ugv_observer", u) for u, s in zip(ugvs, serving(scenario),
-                                                           strict=True) if len(s) > 1]
-    return ([node_name("ugv_planner", u) for u in ugvs]
-            + [node_name("uav_observer", d) for d in uav_ids(scenario)] + fusers)
+    fuser per UGV that several drones serve (protocol.fleet.vehicle_processes)."""
+    return vehicle_processes(scenario)
 
 
 def run_fleet(ctx: Process, args: argparse.Namespace) -> int:
