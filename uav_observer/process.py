@@ -35,14 +35,8 @@ import zenoh
 
 from protocol.codec import decode, encode
 from protocol.errors import CosimError, ExitCode, ProtocolError
-from protocol.fleet import (
-    is_fleet,
-    node_name,
-    refuse_processes,
-    uav_ids,
-    uav_scenarios,
-    vehicle_keys,
-)
+from protocol.fleet import is_fleet
+from protocol.fleet_processes import drone_seat, node_name
 from protocol.keys import RunKeys
 from protocol.links import PoseLink
 from protocol.maps import mapping_on
@@ -121,23 +115,6 @@ def main(argv: Sequence[str] | None = None) -> int:
             return code if world.status is None else world.status
 
     return run_process(node_name("uav_observer", args.vehicle), args, body)
-
-
-def drone_seat(scenario: Scenario, keys: RunKeys, vehicle: str) -> tuple[Scenario, RunKeys]:
-    """Drone ``vehicle``'s one-vehicle scenario and keys in a fleet scenario (the run's
-    own in a one-vehicle one); a fleet without ``--vehicle``, or ``--vehicle`` without a
-    fleet, is refused in one line."""
-    fleet = is_fleet(scenario)
-    if fleet != bool(vehicle):
-        raise CosimError(f"--vehicle: {scenario.name!r} is a fleet scenario; name the drone "
-                         f"({', '.join(uav_ids(scenario))})" if fleet else
-                         f"--vehicle: {vehicle!r} given, but {scenario.name!r} is not a "
-                         "fleet scenario (it has no [[uavs]])")
-    if not fleet:
-        return scenario, keys
-    refuse_processes(scenario)
-    own = vehicle_keys(scenario, keys, uav=vehicle)
-    return uav_scenarios(scenario)[uav_ids(scenario).index(vehicle)], own
 
 
 def _robot_side(ctx: Process, args: argparse.Namespace) -> int:

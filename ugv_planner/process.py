@@ -26,16 +26,8 @@ from typing import Any
 import zenoh
 
 from protocol.codec import encode
-from protocol.errors import CosimError, ExitCode, NoGlobalPath
-from protocol.fleet import (
-    UgvSeat,
-    is_fleet,
-    node_name,
-    own_view,
-    refuse_processes,
-    ugv_ids,
-    ugv_seat,
-)
+from protocol.errors import ExitCode, NoGlobalPath
+from protocol.fleet_processes import UgvSeat, fleet_seat, node_name, own_view
 from protocol.keys import RunKeys
 from protocol.links import PlannerLinks, planner_side
 from protocol.maps import mapping_on
@@ -133,21 +125,6 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     name = node_name("ugv_planner", args.vehicle) if args.vehicle else "ugv_planner"
     return run_process(name, args, body)
-
-
-def fleet_seat(scenario: Scenario, keys: RunKeys, vehicle: str) -> UgvSeat | None:
-    """UGV ``vehicle``'s seat in a fleet scenario (None in a one-vehicle one); a fleet
-    without ``--vehicle``, or ``--vehicle`` without a fleet, is refused in one line."""
-    if not is_fleet(scenario):
-        if vehicle:
-            raise CosimError(f"--vehicle: {vehicle!r} given, but {scenario.name!r} is not a "
-                             "fleet scenario (it has no [[ugvs]])")
-        return None
-    if not vehicle:
-        raise CosimError(f"--vehicle: missing: {scenario.name!r} is a fleet scenario; name "
-                         f"the UGV to plan for ({', '.join(ugv_ids(scenario))})")
-    refuse_processes(scenario)
-    return ugv_seat(scenario, keys, vehicle)
 
 
 class PlannerShell:

@@ -152,7 +152,7 @@ def _run_fleet_processes(scenario: Scenario, drawing: Drawing) -> int:
     """A fleet as processes (compose.run.fleet_up), its outcome per vehicle and fleet."""
     from compose.run.fleet_inprocess import check_planners
     from compose.run.fleet_up import report, up_fleet
-    from protocol.fleet import refuse_processes
+    from protocol.fleet_processes import refuse_processes
 
     if drawing.wanted:
         raise CosimError("--plot/--animate: a fleet run as processes is not drawn yet; "

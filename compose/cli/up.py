@@ -108,7 +108,8 @@ def _scenario(text: str, sets: Sequence[str], seed: int | None, mode: str | None
     from ugv_planner.registry import make_planner
 
     scenario = apply_overrides(load_named(text), sets, seed)
-    from protocol.fleet import is_fleet, refuse_processes
+    from protocol.fleet import is_fleet
+    from protocol.fleet_processes import refuse_processes
 
     if mode:
         scenario = apply_overrides(scenario, [f'timing.mode="{mode}"'])

@@ -26,7 +26,8 @@ from typing import Any
 from compose.run.episode_links import EpisodeLinks, failsafe_stop
 from compose.run.inprocess import observe
 from compose.run.survey_run import build_planner
-from protocol.fleet import ROBOT_ID_BASE, own_view, serving, ugv_ids, ugv_scenarios
+from protocol.fleet import serving, ugv_ids, ugv_scenarios
+from protocol.fleet_processes import ROBOT_ID_BASE, own_view
 from protocol.mavlink import as_received, as_received_command
 from protocol.messages import TrackList, VehicleState, VelocityCommand
 from protocol.scenario import Scenario

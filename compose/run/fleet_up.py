@@ -35,7 +35,8 @@ from compose.run.launcher import (
 from compose.run.toml_out import scenario_to_toml
 from protocol.codec import decode
 from protocol.errors import OUTCOME_EXIT, CosimError, ExitCode, ProtocolError
-from protocol.fleet import node_name, serving, uav_ids, ugv_ids, vehicle_processes
+from protocol.fleet import serving, uav_ids, ugv_ids
+from protocol.fleet_processes import node_name, vehicle_processes
 from protocol.keys import RunKeys
 from protocol.messages import EventKind, WorldEvent, WorldTruth
 from protocol.scenario import Scenario
@@ -158,7 +159,7 @@ def up_fleet(scenario: Scenario, run: str, log_dir: str | Path | None = None,
     result) whatever the outcome.
 
     ``secure`` is a ``cosim certs`` folder holding a certificate for every vehicle's
-    process too (protocol.fleet.vehicle_processes), or with ``new_certs`` they are made
+    process too (protocol.fleet_processes.vehicle_processes), or with ``new_certs`` they are made
     in the log folder's ``certs/`` and their private keys removed when the run ends:
     every link is then TLS with mutual authentication, and each vehicle's process may
     put only its own vehicle's keys (protocol.shell.session.access_control)."""
@@ -173,20 +174,14 @@ def up_fleet(scenario: Scenario, run: str, log_dir: str | Path | None = None,
     common = ["--run", run, "--log-level", log_level,
               *(["--zenoh-lowlatency"] if lowlatency else []),
               *(["--secure", str(certs)] if certs else [])]
-    vehicles = fleet_children(scenario)
-    peers = [n for n, _, _ in vehicles] + (["recorder"] if record else [])
+    peers = [n for n, _, _ in fleet_children(scenario)] + (["recorder"] if record else [])
     children: list[Child] = []
     try:
         children.append(spawn("world_sim", "world_sim.process", [
             "--scenario", str(scenario_file), *common, "--listen", endpoint,
             "--wait-for", ",".join([*peers, "launcher"]),
             "--start-timeout", str(start_timeout)], logs))
-        joins = ["--connect", endpoint]
-        for name, module, own in vehicles:
-            children.append(spawn(name, module, [*common, *joins, *own], logs))
-        if record:
-            children.append(spawn("recorder", "compose.record.recorder",
-                                  [*common, *joins, "--out", record, "--from-frame-0"], logs))
+        children += _spawn_vehicles(scenario, [*common, "--connect", endpoint], logs, record)
         with _Watch(keys, endpoint, lowlatency, certs) as watch:
             return _supervise(scenario, children, watch, logs, status,
                               [keys.alive(p) for p in ["world_sim", *peers]])
@@ -195,6 +190,17 @@ def up_fleet(scenario: Scenario, run: str, log_dir: str | Path | None = None,
         if new_certs and certs is not None:
             for key in certs.glob("*.key"):
                 key.unlink(missing_ok=True)
+
+
+def _spawn_vehicles(scenario: Scenario, common: list[str], logs: Path,
+                    record: str | None) -> list[Child]:
+    """Every vehicle's process, then the recorder (with ``record``)."""
+    children = [spawn(name, module, [*common, *own], logs)
+                for name, module, own in fleet_children(scenario)]
+    if record:
+        children.append(spawn("recorder", "compose.record.recorder",
+                              [*common, "--out", record, "--from-frame-0"], logs))
+    return children
 
 
 def fleet_certs(scenario: Scenario, logs: Path, secure: str | Path | None,

@@ -30,8 +30,8 @@ has a router (``make_certs(router=True)``), as only clients let it forward anyth
 VALID_DAYS = 30
 VEHICLE_BASES = ("ugv_planner", "ugv_observer", "uav_observer")
 """The identities a fleet has once per vehicle, as ``<base>-<vehicle id>``
-(protocol.fleet.node_name): a fleet's certificate folder holds one for each of its
-vehicles' processes (protocol.fleet.vehicle_processes)."""
+(protocol.fleet_processes.node_name): a fleet's certificate folder holds one for each of its
+vehicles' processes (protocol.fleet_processes.vehicle_processes)."""
 
 
 def vehicle_identities(folder: str | Path) -> tuple[str, ...]:

@@ -26,7 +26,7 @@ import pytest
 from compose.run.fleet_inprocess import run_fleet_episode
 from compose.run.fleet_up import FleetUpResult, fleet_children, up_fleet
 from protocol.codec import decode
-from protocol.fleet import planner_system, vehicle_processes
+from protocol.fleet_processes import planner_system, vehicle_processes
 from protocol.keys import RunKeys
 from protocol.mavlink import MavlinkParser, MavlinkWriter
 from protocol.messages import VelocityCommand, WorldTruth

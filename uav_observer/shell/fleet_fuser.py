@@ -5,7 +5,7 @@ this process, on the robot's side where its own perception runs, reads the lists
 drones serving it (``uav/<drone>/tracks``, in ``[[uavs]]`` order), fuses them track to
 track (uav_observer.fusion.TrackFusion, the first drone's list fused with each next one's,
 as compose.run.fleet_inprocess does) and publishes the result on ``ugv/<id>/tracks``, the
-key that UGV's planner reads (protocol.fleet.planner_tracks_key). In lockstep frame k
+key that UGV's planner reads (protocol.fleet_processes.planner_tracks_key). In lockstep frame k
 waits for frame k's list of every serving drone; a drone list that comes again (world_sim
 published the frame again) sends the fused list of that frame again.
 """
@@ -22,15 +22,8 @@ import zenoh
 
 from protocol.codec import decode, encode
 from protocol.errors import CosimError, ExitCode, ProtocolError
-from protocol.fleet import (
-    UgvSeat,
-    is_fleet,
-    node_name,
-    refuse_processes,
-    serving,
-    uav_ids,
-    ugv_seat,
-)
+from protocol.fleet import is_fleet, serving, uav_ids
+from protocol.fleet_processes import UgvSeat, node_name, refuse_processes, ugv_seat
 from protocol.messages import TrackList
 from protocol.scenario import Scenario
 from protocol.shell.process import Process, peak_rss_mib

@@ -82,7 +82,7 @@ class UgvLink:
             self._command = _LinkPublisher(vehicle)
         self._tx = MavlinkWriter(PLANNER_SYSTEM, mavlink2.MAV_COMP_ID_ONBOARD_COMPUTER)
         self.system = UGV_SYSTEM
-        """The UGV's MAVLink system id (a fleet's: protocol.fleet.ugv_system)."""
+        """The UGV's MAVLink system id (a fleet's: protocol.fleet_processes.ugv_system)."""
         self.put_setpoint: Callable[[bytes], object] = self._command.put
         """Where setpoints go (in realtime through ``links.command``'s sending side)."""
         self.tracks_aged_by_stamp = False
@@ -276,7 +276,7 @@ class UgvLink:
 
     def speak_as(self, system: int) -> None:
         """Send from MAVLink system ``system`` (a fleet planner's own:
-        protocol.fleet.planner_system) instead of PLANNER_SYSTEM."""
+        protocol.fleet_processes.planner_system) instead of PLANNER_SYSTEM."""
         self._tx = MavlinkWriter(system, mavlink2.MAV_COMP_ID_ONBOARD_COMPUTER)
 
     def sign_with(self, signing: Signing) -> None:

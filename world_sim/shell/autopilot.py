@@ -113,7 +113,7 @@ class Autopilot:
                  counts: dict[str, int], system: int = UGV_SYSTEM) -> None:
         self.scenario, self.authority, self.log, self.counts = scenario, authority, log, counts
         self.system = system
-        """The UGV's MAVLink system id (a fleet's: protocol.fleet.ugv_system)."""
+        """The UGV's MAVLink system id (a fleet's: protocol.fleet_processes.ugv_system)."""
         self.armed = False
         self.mode = "GUIDED"
         self.params = {"SYSID_THISMAV": float(system), "MAX_SPEED": scenario.ugv.max_speed,

@@ -32,11 +32,10 @@ import zenoh
 
 from protocol.codec import encode
 from protocol.errors import ExitCode, ScenarioError
-from protocol.fleet import (
+from protocol.fleet import uav_ids, ugv_ids
+from protocol.fleet_processes import (
     refuse_processes,
-    uav_ids,
     uav_system,
-    ugv_ids,
     ugv_system,
     vehicle_processes,
 )
@@ -68,7 +67,7 @@ class GaveUp(Exception):
 
 def default_waits(scenario: Scenario) -> list[str]:
     """Every process of the fleet: one planner per UGV, one observer per drone, and a
-    fuser per UGV that several drones serve (protocol.fleet.vehicle_processes)."""
+    fuser per UGV that several drones serve (protocol.fleet_processes.vehicle_processes)."""
     return vehicle_processes(scenario)
 
 

@@ -1,12 +1,12 @@
 """One fleet vehicle's side of world_sim: its keys, its MAVLink ids, its autopilot.
 
 Each UGV of a fleet is an autopilot of its own, as on a real site: its telemetry goes out
-on ``ugv/<id>/mavlink/telemetry`` from system ``protocol.fleet.ugv_system(i)``, its
+on ``ugv/<id>/mavlink/telemetry`` from system ``protocol.fleet_processes.ugv_system(i)``, its
 setpoints and commands come in on ``ugv/<id>/mavlink/command`` and meet its own
 :class:`~world_sim.shell.autopilot.Autopilot` (armed state, mode) and
 :class:`~world_sim.shell.authority.Authority` (the first to arm it commands it; frames
 from anyone else are dropped and counted as ``forged``). Each drone's pose goes out on
-``uav/<id>/mavlink`` from system ``protocol.fleet.uav_system(j)``. The frames are the
+``uav/<id>/mavlink`` from system ``protocol.fleet_processes.uav_system(j)``. The frames are the
 one-vehicle telemetry's (world_sim.shell.telemetry): HEARTBEAT at 1 Hz, LOCAL_POSITION_NED
 + ATTITUDE every frame in one payload, the setpoint in force echoed.
 """

@@ -12,13 +12,15 @@ from protocol.fleet import (
     MAX_VEHICLES,
     follows,
     is_fleet,
-    planner_system,
-    refuse_processes,
     serving,
     uav_scenarios,
-    uav_system,
     ugv_ids,
     ugv_scenarios,
+)
+from protocol.fleet_processes import (
+    planner_system,
+    refuse_processes,
+    uav_system,
     ugv_seat,
     ugv_system,
     vehicle_keys,
