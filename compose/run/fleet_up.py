@@ -31,6 +31,7 @@ from compose.run.launcher import (
     lowlatency_for,
     spawn,
     stop_all,
+    wait_for_listener,
 )
 from compose.run.toml_out import scenario_to_toml
 from protocol.codec import decode
@@ -181,6 +182,8 @@ def up_fleet(scenario: Scenario, run: str, log_dir: str | Path | None = None,
             "--scenario", str(scenario_file), *common, "--listen", endpoint,
             "--wait-for", ",".join([*peers, "launcher"]),
             "--start-timeout", str(start_timeout)], logs))
+        # the vehicles dial a listener that is there: no peer left retrying in the background
+        wait_for_listener(children[0], int(endpoint.rsplit(":", 1)[1]), start_timeout)
         children += _spawn_vehicles(scenario, [*common, "--connect", endpoint], logs, record)
         with _Watch(keys, endpoint, lowlatency, certs) as watch:
             return _supervise(scenario, children, watch, logs, status,

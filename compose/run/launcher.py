@@ -37,7 +37,7 @@ from protocol.shell.signing_key import new_key_file
 from protocol.shell.world_end import FINAL_EVENTS
 
 __all__ = ["Child", "LOWLATENCY_MAX_OBSTACLES", "UpResult", "check_certs", "free_port",
-           "lowlatency_for", "stack_cpu", "up"]
+           "lowlatency_for", "stack_cpu", "up", "wait_for_listener"]
 
 EXIT_CODES = OUTCOME_EXIT
 """Exit status by outcome: world_sim's, and so that of `cosim run` and `cosim up`."""
@@ -131,7 +131,7 @@ class UpResult:
         return "logs removed after a clean run; cosim up --log-dir keeps them"
 
 
-def _wait_for_listener(child: Child, port: int, timeout: float) -> None:
+def wait_for_listener(child: Child, port: int, timeout: float) -> None:
     """Block until ``child`` accepts TCP on ``port``: Zenoh clients fail at once otherwise."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
@@ -276,7 +276,7 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
                                   ["--listen", endpoint, "--log-level", log_level,
                                    *(["--secure", str(certs)] if certs else []),
                                    "--commander", commander], logs))
-            _wait_for_listener(children[-1], port, ROUTER_START_TIMEOUT)
+            wait_for_listener(children[-1], port, ROUTER_START_TIMEOUT)
         # the robot's own perception (onboard.platforms): a second observer process
         robot = ["ugv_observer"] if scenario.onboard.platforms != "drone" else []
         waits = ["uav_observer", *robot, "ugv_planner", "launcher"] + (
