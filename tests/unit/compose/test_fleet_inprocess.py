@@ -133,3 +133,23 @@ def test_a_sweep_refuses_a_bad_planner_of_one_fleet_robot_before_it_runs(
     with pytest.raises(CosimError, match=r"^ugvs\[1\]: planner.params.no_such_knob"):
         run_sweep(s, Grid(()), 1, tmp_path / "out", workers=1)
     assert not (tmp_path / "out").exists()
+
+
+
+def test_the_fleet_trajectory_digest_is_the_seeds_and_no_other_seeds() -> None:
+    s = parse_scenario(SMALL)
+    a, b = run_fleet_episode(s), run_fleet_episode(s)
+    assert a.trajectory == b.trajectory
+    assert len(a.trajectory) == 64
+    assert run_fleet_episode(with_overrides(s, {"seed": 4})).trajectory != a.trajectory
+
+
+def test_the_outcome_lines_give_the_fleet_then_each_robot() -> None:
+    text = fleet_report.outcome_lines("collision", [
+        fleet_report.VehicleEnd("a", "success", 9.4),
+        fleet_report.VehicleEnd("b", "collision", 3.2, "robot")])
+    head, a, b = text.splitlines()
+    assert head == ("outcome=collision reached=1/2 makespan=none first_collision=3.2s "
+                    "robot_collisions=1 obstacle_collisions=0 terrain_collisions=0")
+    assert (a, b) == ("  a: outcome=success time=9.4s",
+                      "  b: outcome=collision time=3.2s hit=robot")
