@@ -29,6 +29,7 @@ from scipy.spatial import cKDTree
 from scipy.stats import chi2
 
 from uav_observer.kalman import MotionModel
+from uav_observer.kalman_kernel import compiled, gate_kernel
 from uav_observer.sensor import Detections
 from uav_observer.tracks import TrackSet
 
@@ -112,13 +113,18 @@ def nearby_pairs(a: FloatArray, b: FloatArray, radius: float) -> tuple[IntArray,
 
 
 def gate_pairs(
-    tracks: TrackSet, detections: Detections, model: MotionModel, gate: float
+    tracks: TrackSet, detections: Detections, model: MotionModel, gate: float,
+    loops: bool = True,
 ) -> GatedPairs:
     """The pairs with ``d2 <= gate`` (see the module docstring), sorted by track index,
-    then detection index."""
+    then detection index; through the compiled loop unless ``loops`` is False."""
     n_t, n_d = len(tracks), len(detections)
     if n_t == 0 or n_d == 0:
         return _empty_pairs()
+    if loops and model.measures_position and compiled():
+        # every pair at once, each clearly out of reach passed over before its d2
+        ti, dj, d2, det = gate_kernel(tracks.x, tracks.P, model.R, detections.positions, gate)
+        return GatedPairs(ti, dj, d2, d2 + np.log(det))
     if model.measures_position:
         # H x and S = H P H^T + R, a 2x2 per track: [[a, b], [b, c]]
         predicted, S = tracks.x[:, :2], tracks.P[:, :2, :2] + model.R

@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from uav_observer.tracks import TrackManagement, TrackSet
+from uav_observer.kalman_kernel import compiled, delete_kernel
+from uav_observer.tracks import BoolArray, TrackManagement, TrackSet
 
 __all__ = ["delete_tracks"]
 
@@ -23,6 +24,23 @@ def delete_tracks(tracks: TrackSet, management: TrackManagement) -> TrackSet:
     """The tracks kept."""
     if len(tracks) == 0:
         return tracks
+    if compiled():
+        bound = management.max_position_variance
+        doomed, reached = delete_kernel(
+            tracks.P, tracks.misses, tracks.age, tracks.history, tracks.confirmed,
+            management.delete_misses, management.confirm_window, management.confirm_hits,
+            bound * _TRACE_MARGIN)
+        if reached:
+            doomed |= tracks.position_variance() > bound
+    else:
+        doomed = _doomed_arrays(tracks, management)
+    if not doomed.any():
+        return tracks
+    return tracks.select(~doomed)
+
+
+def _doomed_arrays(tracks: TrackSet, management: TrackManagement) -> BoolArray:
+    """The tracks to drop, in array form."""
     doomed = tracks.misses >= management.delete_misses
     # lambda_max <= trace: when every trace is clearly below the bound, none diverged
     P = tracks.P
@@ -32,6 +50,4 @@ def delete_tracks(tracks: TrackSet, management: TrackManagement) -> TrackSet:
     doomed |= ~tracks.confirmed & (
         management.window_hits(tracks.history) + frames_left < management.confirm_hits
     )
-    if not doomed.any():
-        return tracks
-    return tracks.select(~doomed)
+    return doomed

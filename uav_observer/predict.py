@@ -13,9 +13,10 @@ import numpy as np
 
 from protocol.border import fold
 from uav_observer.kalman import FloatArray, MotionModel
+from uav_observer.kalman_kernel import compiled, predict_kernel
 from uav_observer.tracks import TrackSet
 
-__all__ = ["predict_tracks"]
+__all__ = ["predict_arrays", "predict_tracks"]
 
 
 def predict_tracks(tracks: TrackSet, model: MotionModel,
@@ -24,14 +25,25 @@ def predict_tracks(tracks: TrackSet, model: MotionModel,
     ``bounds`` = (width, height) (m) when given."""
     if len(tracks) == 0:
         return tracks
-    # x = F x, for each row
-    x = tracks.x @ model.F.T
-    # P = F P F^T + Q
-    P = model.F @ tracks.P @ model.F.T + model.Q
+    if compiled():
+        x, P = predict_kernel(tracks.x, tracks.P, model.F, model.Q)
+        if len(tracks) == 1:  # numpy takes one row times F^T as a vector-matrix product
+            x = tracks.x @ model.F.T
+    else:
+        x, P = predict_arrays(tracks.x, tracks.P, model)
     if bounds is not None:
         x, P = _reflect(x, P, tracks.radius, bounds)
     return TrackSet(tracks.ids, x, P, tracks.radius, tracks.hits, tracks.history, tracks.misses,
                     tracks.age, tracks.confirmed, tracks.z)
+
+
+def predict_arrays(x: FloatArray, P: FloatArray, model: MotionModel
+                   ) -> tuple[FloatArray, FloatArray]:
+    """The prior of states ``x`` (n, d) and covariances ``P`` (n, d, d), in array form."""
+    # x = F x, for each row
+    x_prior = x @ model.F.T
+    # P = F P F^T + Q
+    return x_prior, model.F @ P @ model.F.T + model.Q
 
 
 def _reflect(x: FloatArray, P: FloatArray, radius: FloatArray,

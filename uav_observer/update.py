@@ -14,6 +14,7 @@ from numpy.typing import NDArray
 
 from uav_observer.association import Association
 from uav_observer.kalman import MotionModel
+from uav_observer.kalman_kernel import compiled, update_kernel
 from uav_observer.sensor import Detections
 from uav_observer.tracks import TrackManagement, TrackSet
 
@@ -90,6 +91,9 @@ def update_tracks(
         return tracks
     rows, cols = association.track_index, association.detection_index
     window_mask = (1 << management.confirm_window) - 1
+    if model.measures_position and compiled():
+        return _update_loops(tracks, detections, association, model, window_mask,
+                             management.confirm_hits)
     if rows.size == 0:  # no track got a detection: only the misses
         x, P, z, hits, radius = tracks.x, tracks.P, tracks.z, tracks.hits, tracks.radius
         history = (tracks.history << 1) & window_mask
@@ -117,3 +121,15 @@ def update_tracks(
     confirmed = tracks.confirmed | (management.window_hits(history) >= management.confirm_hits)
     return TrackSet(tracks.ids, x, P, radius, hits, history, misses, tracks.age + 1, confirmed,
                     z)
+
+
+def _update_loops(tracks: TrackSet, detections: Detections, association: Association,
+                  model: MotionModel, window_mask: int, confirm_hits: int) -> TrackSet:
+    """:func:`update_tracks` through the compiled loop."""
+    rows, cols = association.track_index, association.detection_index
+    x, P, z, radius, hits, history, misses, age, confirmed = update_kernel(
+        tracks.x, tracks.P, tracks.z, tracks.radius,
+        (tracks.hits, tracks.history, tracks.misses, tracks.age), tracks.confirmed, rows,
+        detections.positions[cols], detections.radii[cols], model.R,
+        model.R_diagonal is not None, window_mask, confirm_hits)
+    return TrackSet(tracks.ids, x, P, radius, hits, history, misses, age, confirmed, z)
