@@ -63,7 +63,7 @@ def _agrees(rng: np.random.Generator, kind: int) -> bool:
     z = x[:, :2] + rng.normal(size=(n, 2))
     rows = np.arange(n, dtype=np.int64)
     counts = (np.ones(n, dtype=np.int64),) * 4
-    x_up, P_up, *_ = update_kernel(x, P, z, np.ones(n), counts, np.zeros(n, dtype=np.bool_),
+    x_up, P_up, *_ = update_kernel(x, P, z, np.ones(n), *counts, np.zeros(n, dtype=np.bool_),
                                    rows, z, np.ones(n), model.R, True, 31, 3)
     x_want, P_want = kalman_update(x, P, z, model)
     detections = Detections.from_points(x[:, :2] + rng.normal(size=(n, 2)) * 3.0)

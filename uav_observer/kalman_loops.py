@@ -147,38 +147,42 @@ def gate_loops(x: FloatArray, P: FloatArray, R: FloatArray, z: FloatArray, gate:
 
 
 def _joseph(x: FloatArray, P: FloatArray, z: FloatArray, R: FloatArray, r_diagonal: bool,
-            x_out: FloatArray, P_out: FloatArray) -> None:
-    """One track's Kalman update, Joseph form, H = [I 0] (update.py's ``kalman_update``)."""
+            x_out: FloatArray, P_out: FloatArray, scratch: FloatArray) -> None:
+    """One track's Kalman update, Joseph form, H = [I 0] (update.py's ``kalman_update``),
+    into ``x_out`` and ``P_out``; ``scratch`` (3, d, d) is room for K, KR, I - K H and
+    (I - K H) P."""
     d = x.shape[0]
+    K, KR, I_KH, A = scratch[0, :, :2], scratch[0, :, 2:4], scratch[1], scratch[2]
+    # S = H P H^T + R and its inverse [[s11, -s01], [-s10, s00]] / det
     s00, s01, s10, s11 = P[0, 0] + R[0, 0], P[0, 1] + R[0, 1], P[1, 0] + R[1, 0], \
         P[1, 1] + R[1, 1]
     det = s00 * s11 - s01 * s10
-    inv = ((s11 / det, -s01 / det), (-s10 / det, s00 / det))
-    K = np.empty((d, 2))
+    i00, i01, i10, i11 = s11 / det, -s01 / det, -s10 / det, s00 / det
+    # K = P H^T S^-1
     for i in range(d):
-        for j in range(2):
-            K[i, j] = fma(P[i, 1], inv[1][j], fma(P[i, 0], inv[0][j], 0.0))
+        K[i, 0] = fma(P[i, 1], i10, fma(P[i, 0], i00, 0.0))
+        K[i, 1] = fma(P[i, 1], i11, fma(P[i, 0], i01, 0.0))
+    # x = x + K y, y = z - H x
     y0, y1 = z[0] - x[0], z[1] - x[1]
     for i in range(d):
         x_out[i] = x[i] + fma(K[i, 0], y0, fma(K[i, 1], y1, 0.0))
     # I - K H, K H being K's two columns followed by zeros (each a chain on +0)
-    I_KH = np.empty((d, d))
     for i in range(d):
         for j in range(d):
             kh = fma(K[i, 1], 1.0 if j == 1 else 0.0, fma(K[i, 0], 1.0 if j == 0 else 0.0, 0.0))
             I_KH[i, j] = (1.0 if i == j else 0.0) - kh
-    A = np.empty((d, d))
     for i in range(d):
         for j in range(d):
             acc = 0.0
             for k in range(d):
                 acc = fma(I_KH[i, k], P[k, j], acc)
             A[i, j] = acc
-    KR = np.empty((d, 2))
+    # K R, a scaling of K's columns when R is diagonal
     for i in range(d):
         for j in range(2):
             KR[i, j] = K[i, j] * R[j, j] if r_diagonal else fma(
                 K[i, 1], R[1, j], fma(K[i, 0], R[0, j], 0.0))
+    # P = (I - K H) P (I - K H)^T + K R K^T
     for i in range(d):
         for j in range(d):
             acc = 0.0
@@ -192,27 +196,25 @@ _joseph = compile_loop(_joseph)[0]
 
 
 def update_loops(x: FloatArray, P: FloatArray, z: FloatArray, radius: FloatArray,
-                 counts: tuple[IntArray, IntArray, IntArray, IntArray], confirmed: BoolArray,
-                 rows: IntArray, z_hit: FloatArray, r_hit: FloatArray, R: FloatArray,
-                 r_diagonal: bool, window_mask: int, confirm_hits: int
+                 hits_in: IntArray, history_in: IntArray, misses_in: IntArray, age_in: IntArray,
+                 confirmed: BoolArray, rows: IntArray, z_hit: FloatArray, r_hit: FloatArray,
+                 R: FloatArray, r_diagonal: bool, window_mask: int, confirm_hits: int
                  ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, IntArray, IntArray,
                             IntArray, IntArray, BoolArray]:
     """update.py's ``update_tracks``: the tracks ``rows`` (ascending) updated with the
-    positions ``z_hit`` and radii ``r_hit``, every track's hit or miss recorded.
-
-    ``counts`` is (hits, history, misses, age), which come back after the radii."""
-    n = x.shape[0]
+    positions ``z_hit`` and radii ``r_hit``, every track's hit or miss recorded."""
+    n, d = x.shape
     x_out, P_out, z_out = x.copy(), P.copy(), z.copy()
     radius_out, confirmed_out = radius.copy(), np.empty(n, dtype=np.bool_)
-    hits_in, history_in, misses_in, age_in = counts
     hits_out, history_out = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
     misses_out, age_out = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
     hit = np.zeros(n, dtype=np.bool_)
+    scratch = np.empty((3, d, max(d, 4)))
     for k in range(rows.size):
         t = rows[k]
         hit[t] = True
         z_out[t, 0], z_out[t, 1] = z_hit[k, 0], z_hit[k, 1]
-        _joseph(x[t], P[t], z_out[t], R, r_diagonal, x_out[t], P_out[t])
+        _joseph(x[t], P[t], z_out[t], R, r_diagonal, x_out[t], P_out[t], scratch)
     for t in range(n):
         hits = hits_in[t] + (1 if hit[t] else 0)
         if rows.size:

@@ -128,8 +128,8 @@ def _update_loops(tracks: TrackSet, detections: Detections, association: Associa
     """:func:`update_tracks` through the compiled loop."""
     rows, cols = association.track_index, association.detection_index
     x, P, z, radius, hits, history, misses, age, confirmed = update_kernel(
-        tracks.x, tracks.P, tracks.z, tracks.radius,
-        (tracks.hits, tracks.history, tracks.misses, tracks.age), tracks.confirmed, rows,
+        tracks.x, tracks.P, tracks.z, tracks.radius, tracks.hits, tracks.history,
+        tracks.misses, tracks.age, tracks.confirmed, rows,
         detections.positions[cols], detections.radii[cols], model.R,
         model.R_diagonal is not None, window_mask, confirm_hits)
     return TrackSet(tracks.ids, x, P, radius, hits, history, misses, age, confirmed, z)

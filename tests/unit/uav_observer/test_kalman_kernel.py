@@ -77,7 +77,7 @@ def test_predict_and_update_loops_match_numpys_products(
         assert _bytes(x) == _bytes(want_x)
         assert _bytes(P_prior) == _bytes(want_P)
     for form in _forms(kalman_kernel.update_kernel):
-        x, P_post, *_ = form(tracks.x, P, z, tracks.radius, counts, tracks.confirmed, rows,
+        x, P_post, *_ = form(tracks.x, P, z, tracks.radius, *counts, tracks.confirmed, rows,
                              z, tracks.radius, model.R, True, 31, 3)
         assert _bytes(x) == _bytes(up_x)
         assert _bytes(P_post) == _bytes(up_P)
