@@ -6,7 +6,10 @@ one worker and with ``--workers``, and projects the time of the full 1000-trial 
 paper's ideal perception; ``--obstacles N`` keeps only the cells with N obstacles.
 ``--baseline REF`` runs REF's code and this checkout's side by side on one worker
 (benchmarks/baseline.py) and prints the ratio; ``--csv`` writes that row. ``--profile``
-adds a cProfile of one worker's share, by cumulative time.
+adds a cProfile of one worker's share, by cumulative time; ``--stages CSV`` times each
+stage of the in-process frame (observer, and within it the sensor model, the tracker and
+the track messages; tracking metrics; planner; world) on one worker and writes the mean
+per frame and the share of the episodes' time.
 
     python benchmarks/sweep_throughput.py --trials 20
     python benchmarks/sweep_throughput.py --perception tracker --obstacles 10 --trials 40 \
@@ -24,7 +27,9 @@ import platform
 import pstats
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
@@ -58,6 +63,58 @@ def profile(base: Scenario, tasks: list[SweepTask], top: int) -> str:
     return out.getvalue()
 
 
+def _stage_targets() -> list[tuple[str, Any, str]]:
+    """(stage, owner, attribute) of each function timed by ``--stages``, outermost first."""
+    from compose.run import inprocess
+    from uav_observer import observer
+    from uav_observer.metrics import TrackingMetrics
+    from uav_observer.tracker import Tracker
+    from world_sim.world import World
+
+    return [("observer frame", inprocess, "observe"),
+            ("  sensor model", observer, "sense"),
+            ("  tracker", Tracker, "update"),
+            ("  track messages", observer, "to_protocol_tracks"),
+            ("tracking metrics", TrackingMetrics, "add"),
+            ("planner and its links", inprocess, "_plan_over_links"),
+            ("world step", World, "step")]
+
+
+def _timed(func: Callable[..., Any], spent: list[float]) -> Callable[..., Any]:
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        start = time.perf_counter()
+        try:
+            return func(*args, **kwargs)
+        finally:
+            spent[0] += time.perf_counter() - start
+    return wrapper
+
+
+def stages(base: Scenario, tasks: list[SweepTask]) -> Rows:
+    """Mean time per frame (us) of each stage over ``tasks`` run in this process, and its
+    share of the episodes' wall time, after one untimed episode (imports, compiling)."""
+    episode_row((base, tasks[0], None))
+    targets = _stage_targets()
+    spent = [[0.0] for _ in targets]
+    saved = [getattr(owner, name) for _, owner, name in targets]
+    for (_, owner, name), func, cell in zip(targets, saved, spent, strict=True):
+        setattr(owner, name, _timed(func, cell))
+    try:
+        start, frames = time.perf_counter(), 0
+        for task in tasks:
+            frames += int(episode_row((base, task, None))[1]["ticks"])
+        wall = time.perf_counter() - start
+    finally:
+        for (_, owner, name), func in zip(targets, saved, strict=True):
+            setattr(owner, name, func)
+    rows: Rows = [{"stage": "episode (all of it)", "us_per_frame": round(1e6 * wall / frames, 1),
+                   "share": 1.0}]
+    rows += [{"stage": stage, "us_per_frame": round(1e6 * cell[0] / frames, 1),
+              "share": round(cell[0] / wall, 3)} for (stage, _, _), cell in zip(targets, spent,
+                                                                                strict=True)]
+    return rows
+
+
 def parse_args(argv: list[str]) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--trials", type=int, default=20, help="episodes per cell (default: 20)")
@@ -73,6 +130,8 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                    help="with --baseline: alternating runs per side (default: 1)")
     p.add_argument("--csv", type=Path, default=None, help="with --baseline: write the row here")
     p.add_argument("--profile", action="store_true", help="print a cProfile of one worker")
+    p.add_argument("--stages", type=Path, default=None, metavar="CSV",
+                   help="time each stage of the frame on one worker and write it here")
     p.add_argument("--json", action="store_true", help=argparse.SUPPRESS)
     return p.parse_args(argv)
 
@@ -114,6 +173,12 @@ def main() -> int:
             write_csv(args.csv, rows)
         return 0
     base, tasks = setup(args)
+    if args.stages is not None:
+        rows = stages(base, tasks)
+        for r in rows:
+            print(f"{r['stage']:<24} {r['us_per_frame']:>8.1f} us/frame  {r['share']:>6.1%}")
+        write_csv(args.stages, rows)
+        return 0
     if args.json:
         wall, frames = measure(base, tasks, 1)
         print(json.dumps([{"episodes": len(tasks), "frames": frames,

@@ -50,6 +50,10 @@ IntArray = NDArray[np.int64]
 DENSE_LIMIT = 4096
 """Up to this many track-detection pairs, solve one dense problem; above, one per component."""
 
+LOOP_LIMIT = 100_000
+"""Up to this many pairs, gate in the compiled loop (every pair); above, the band pre-gate
+in array form is faster. Both keep the same pairs with the same d2."""
+
 _BAND_SLACK = 1e-6
 """Relative margin on the pre-gate's band half-width, far above the rounding of d2."""
 
@@ -121,7 +125,7 @@ def gate_pairs(
     n_t, n_d = len(tracks), len(detections)
     if n_t == 0 or n_d == 0:
         return _empty_pairs()
-    if loops and model.measures_position and compiled():
+    if loops and model.measures_position and n_t * n_d <= LOOP_LIMIT and compiled():
         # every pair at once, each clearly out of reach passed over before its d2
         ti, dj, d2, det = gate_kernel(tracks.x, tracks.P, model.R, detections.positions, gate)
         return GatedPairs(ti, dj, d2, d2 + np.log(det))
