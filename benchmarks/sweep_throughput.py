@@ -9,7 +9,7 @@ paper's ideal perception; ``--obstacles N`` keeps only the cells with N obstacle
 adds a cProfile of one worker's share, by cumulative time; ``--stages CSV`` times each
 stage of the in-process frame (observer, and within it the sensor model, the tracker and
 the track messages; tracking metrics; planner; world) on one worker and writes the mean
-per frame and the share of the episodes' time.
+per frame and the share of the episodes' time (with ``--baseline``, on both codes).
 
     python benchmarks/sweep_throughput.py --trials 20
     python benchmarks/sweep_throughput.py --perception tracker --obstacles 10 --trials 40 \
@@ -72,9 +72,9 @@ def _stage_targets() -> list[tuple[str, Any, str]]:
     from world_sim.world import World
 
     return [("observer frame", inprocess, "observe"),
-            ("  sensor model", observer, "sense"),
-            ("  tracker", Tracker, "update"),
-            ("  track messages", observer, "to_protocol_tracks"),
+            ("observer: sensor model", observer, "sense"),
+            ("observer: tracker", Tracker, "update"),
+            ("observer: track messages", observer, "to_protocol_tracks"),
             ("tracking metrics", TrackingMetrics, "add"),
             ("planner and its links", inprocess, "_plan_over_links"),
             ("world step", World, "step")]
@@ -131,7 +131,8 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--csv", type=Path, default=None, help="with --baseline: write the row here")
     p.add_argument("--profile", action="store_true", help="print a cProfile of one worker")
     p.add_argument("--stages", type=Path, default=None, metavar="CSV",
-                   help="time each stage of the frame on one worker and write it here")
+                   help="time each stage of the frame on one worker and write it here "
+                        "(with --baseline: both codes, side by side)")
     p.add_argument("--json", action="store_true", help=argparse.SUPPRESS)
     return p.parse_args(argv)
 
@@ -164,9 +165,30 @@ def compare(args: argparse.Namespace, argv: list[str]) -> Rows:
     return [row]
 
 
+def compare_stages(args: argparse.Namespace, argv: list[str]) -> Rows:
+    """``--stages`` on the old and the new code: each stage's lower mean of the rounds."""
+    common = without(argv, ("--baseline", "--rounds", "--workers"))
+    pairs = side_by_side(Path(__file__), args.baseline, common, args.rounds,
+                         lambda r: (r["stage"],))
+    rows: Rows = []
+    for k, first in enumerate(pairs[0][1]):
+        old = min(p[0][k]["us_per_frame"] for p in pairs)
+        new = min(p[1][k]["us_per_frame"] for p in pairs)
+        rows.append({"stage": first["stage"], "baseline": args.baseline,
+                     "old_us_per_frame": old, "new_us_per_frame": new,
+                     "old_share": min(p[0][k]["share"] for p in pairs),
+                     "new_share": min(p[1][k]["share"] for p in pairs),
+                     "speedup": round(old / new, 2)})
+        print(f"{first['stage']:<26} {old:>8.1f} -> {new:>8.1f} us/frame")
+    return rows
+
+
 def main() -> int:
     argv = sys.argv[1:]
     args = parse_args(argv)
+    if args.baseline is not None and args.stages is not None:
+        write_csv(args.stages, compare_stages(args, argv))
+        return 0
     if args.baseline is not None:
         rows = compare(args, argv)
         if args.csv is not None:
@@ -175,8 +197,11 @@ def main() -> int:
     base, tasks = setup(args)
     if args.stages is not None:
         rows = stages(base, tasks)
+        if args.json:
+            print(json.dumps(rows))
+            return 0
         for r in rows:
-            print(f"{r['stage']:<24} {r['us_per_frame']:>8.1f} us/frame  {r['share']:>6.1%}")
+            print(f"{r['stage']:<26} {r['us_per_frame']:>8.1f} us/frame  {r['share']:>6.1%}")
         write_csv(args.stages, rows)
         return 0
     if args.json:
