@@ -16,6 +16,8 @@ exactly), a track without a detection is updated with the rest and then left as 
 and gated pairs that share no track and no detection are taken as the assignment without
 the solver. Each product that rounds (``F P F^T``, ``K``, the Joseph form) is the same
 numpy call on the same operands as before, so the tracks are the same to the last bit.
+Where numba is installed the stages run as compiled loops that sum each product in
+OpenBLAS's own order (:mod:`kalman_kernel`), one call per stage, the same tracks again.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from uav_observer.association import Associator, GlobalNearestNeighbour
 from uav_observer.delete import delete_tracks
 from uav_observer.initiate import Initiator, OnePointInitiator
 from uav_observer.kalman import Kinematics, MotionModel
+from uav_observer.kalman_kernel import compiled
 from uav_observer.predict import predict_tracks
 from uav_observer.sensor import Detections
 from uav_observer.tracks import TrackManagement, TrackSet
@@ -66,7 +69,12 @@ class Tracker:
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> Tracker:
-        """The tracker the scenario's sensor, tracker and obstacle settings describe."""
+        """The tracker the scenario's sensor, tracker and obstacle settings describe.
+
+        The stages' compiled loops are loaded (compiled on an empty cache) and probed here,
+        once per process, so a process that builds its tracker before it reports ready
+        does not pay for them on its first sensor frame."""
+        compiled()
         o, tracker = scenario.obstacles, scenario.tracker
         return cls(
             kinematics=Kinematics(tracker.model, o.max_acceleration,
