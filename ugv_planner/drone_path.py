@@ -9,15 +9,23 @@ wraps the scenario's local planner:
    at yet. It keeps station with the scenario's local planner aimed at the start (never
    "at the goal", so a planner that weighs standing still against moving, as
    ``sampling`` does, still steps out of a walker's way and comes back); the paper's
-   planner, whose cases judge the robot's own path, stands still there.
-2. ``drone_terrain``: the cells believed occupied become terrain, each cell's square grown
-   by half a cell (a terrain edge can lie that far beyond the squares of the cells whose
-   centres it covers).
+   planner, whose cases judge the robot's own path, stands still there. A keeper that
+   declares ``Capability.TERRAIN`` is given the cells mapped occupied so far, each new
+   version, grown as in step 5, and the cells not seen yet except the disc round the
+   start that the scenario keeps free (``waiting_terrain``): with no terrain it stepped
+   aside into items the drone had not looked at yet. It steps aside only onto ground
+   the drone has seen free.
+2. ``drone_terrain``: the cells believed occupied become terrain, their squares. A cell
+   is occupied when its centre is in an item, so an item's edge lies between the centre
+   of an occupied cell and that of a free neighbour: the squares' boundary is its
+   estimate, wrong by at most half a cell either way.
 3. The global path (:func:`~ugv_planner.global_path.global_waypoints`) from the UGV's
    position through the scenario's waypoints not reached yet, at the clearance
-   ``ugv.radius + global_path.margin``, or, if that finds none, with ``NARROW_CLEARANCE``
-   of the margin (the growth of step 2 already keeps part of it), never less than
-   ``ugv.radius + LOCAL_CLEARANCE``, what the local planner keeps. **Unknown cells count
+   ``ugv.radius + global_path.margin`` from the squares, as the true-map path keeps it
+   from the items; if that finds none, the widest path: the largest clearance (to
+   ``WIDEST_TOLERANCE``) down to ``ugv.radius + LOCAL_CLEARANCE`` that finds one, so
+   that a gap of few free cells is crossed in its middle. Growing the squares by half a
+   cell first (the worst case) closed gaps the robot fits through. **Unknown cells count
    as occupied** first: the first path comes when most of the grid is known, and the
    rest may lie where the UGV starts (an item beside the start the drone had not looked
    at yet was driven into), so the path keeps to what the drone has seen, except within
@@ -39,11 +47,11 @@ wraps the scenario's local planner:
    through its ``follow(waypoints)`` (the paper's keeps its memory of the obstacles,
    sampling its last setpoint and acceleration window); a planner without ``follow``
    is built afresh on them.
-5. The local planner is given the map the path was planned on, the narrow path's
-   included. ``sampling`` can stall at a bend of a narrow path (its straight rollouts
-   through the bend all enter the cells grown by half a cell, and standing still is
-   cheaper); docs/guide/drone-map.md gives the measured alternatives and why neither
-   is taken.
+5. The local planner is given the map the path was planned on, its squares grown by
+   half a cell (round: no edge of an item larger than a cell lies farther beyond them)
+   so that its own clearance holds wherever the edge is, or by less where the path's
+   clearance leaves less than half a cell beyond ``LOCAL_CLEARANCE``: the path's legs
+   stay open to it.
 
 No path on the drone's map for the first plan is :class:`~protocol.errors.NoGlobalPath`
 (raised from :meth:`DroneMapPlanner.plan`), as on the true map; a replan that finds none
@@ -60,6 +68,7 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 from shapely.geometry import LineString
+from shapely.geometry.base import BaseGeometry
 
 from protocol.errors import NoGlobalPath
 from protocol.maps import DensityEstimate, OccupancyMap, unpack_cells
@@ -71,8 +80,8 @@ from ugv_planner.planner import Capability
 from ugv_planner.registry import capabilities_of, make_planner
 
 __all__ = ["CORRIDOR_SLACK", "KEEP_CLEAR", "LOCAL_CLEARANCE",
-           "MIN_COVERAGE", "REPLAN_GAIN", "UNKNOWN_FREE_COVERAGE", "DroneMapPlanner",
-           "cell_centres", "drone_terrain"]
+           "MIN_COVERAGE", "REPLAN_GAIN", "UNKNOWN_FREE_COVERAGE", "WIDEST_TOLERANCE",
+           "DroneMapPlanner", "cell_centres", "drone_terrain", "waiting_terrain"]
 
 Point = tuple[float, float]
 MIN_COVERAGE = 0.9
@@ -92,17 +101,18 @@ least this, so its legs are open to them on the same map."""
 CORRIDOR_SLACK = 0.05
 """Added to the corridor's half-width (m) in step 4: a changed cell this close to the
 clearance still triggers a search."""
-NARROW_CLEARANCE = 1.0 / 3.0
-"""Share of ``global_path.margin`` kept when the full margin finds no path on the drone's
-map: the cells' half-cell growth (step 2) can close a gap the true map leaves open."""
+WIDEST_TOLERANCE = 0.01
+"""How close (m) the widest path's clearance comes to the largest one that finds a path
+(step 3): the bisection stops when its bracket is this narrow."""
 
 
 def drone_terrain(m: OccupancyMap, width: float, height: float,
                   keep_clear: tuple[Point, ...] | None = None, clear_radius: float = 0.0,
-                  growth: float = 0.5) -> TerrainMap:
-    """The cells believed occupied as polygon items (step 2 of the module docstring);
-    with ``keep_clear`` the unknown cells too, except those whose centre lies within
-    ``clear_radius`` (m) of one of its points (step 3)."""
+                  growth: float = 0.0) -> TerrainMap:
+    """The cells believed occupied as polygon items (step 2 of the module docstring),
+    their squares grown by ``growth`` (m, round: step 5); with ``keep_clear`` the unknown
+    cells too, except those whose centre lies within ``clear_radius`` (m) of one of its
+    points (step 3)."""
     occupied = unpack_cells(m.occupied, m.shape)
     r, (x0, y0) = m.resolution, m.origin
     if keep_clear is not None:
@@ -113,12 +123,44 @@ def drone_terrain(m: OccupancyMap, width: float, height: float,
             near = np.hypot(centres[:, 0] - p[0], centres[:, 1] - p[1]) <= clear_radius
             unknown[i[near], j[near]] = False
         occupied = occupied | unknown
-    i, j0, j1 = _runs(occupied)
-    if not i.size:
-        return TerrainMap(m.tick, m.t, 0, (), width, height, source="drone")
-    strips = shapely.box(x0 + i * r, y0 + j0 * r, x0 + (i + 1) * r, y0 + j1 * r)
-    grown = shapely.union_all(strips).buffer(growth * r, join_style="mitre")
-    polygons = list(getattr(grown, "geoms", [grown]))
+    squares = _squares(m, occupied)
+    grown = squares.buffer(growth, quad_segs=8) if growth > 0 else squares
+    return _as_terrain(m, (grown,), width, height)
+
+
+def waiting_terrain(m: OccupancyMap, width: float, height: float, station: Point,
+                    free_radius: float, growth: float) -> TerrainMap:
+    """What the waiting keeper may not enter (step 1): the cells believed occupied, grown
+    by ``growth`` (m), and every cell not seen yet, except the disc of ``free_radius`` (m)
+    round ``station`` that the scenario keeps free of terrain (``ugv.radius +
+    terrain.clearance`` round the start)."""
+    occupied = _squares(m, unpack_cells(m.occupied, m.shape))
+    if growth > 0:
+        occupied = occupied.buffer(growth, quad_segs=8)
+    disc = shapely.Point(station).buffer(free_radius, quad_segs=16)
+    unseen = _squares(m, ~unpack_cells(m.known, m.shape)).difference(disc)
+    # halves either side of the station, so that the disc is no hole (items have none)
+    x, big = station[0], 2.0 * (width + height)
+    halves = (shapely.box(-big, -big, x, big), shapely.box(x, -big, big, big))
+    return _as_terrain(m, (occupied, *(unseen.intersection(h) for h in halves)),
+                       width, height)
+
+
+def _squares(m: OccupancyMap, cells: NDArray[np.bool_]) -> BaseGeometry:
+    """The union of the set cells' squares."""
+    r, (x0, y0) = m.resolution, m.origin
+    i, j0, j1 = _runs(cells)
+    out: BaseGeometry = shapely.union_all(
+        shapely.box(x0 + i * r, y0 + j0 * r, x0 + (i + 1) * r, y0 + j1 * r))
+    return out
+
+
+def _as_terrain(m: OccupancyMap, parts: tuple[BaseGeometry, ...], width: float,
+                height: float) -> TerrainMap:
+    """The polygons of ``parts`` as terrain items (their outlines: a hole, a free pocket
+    walled in by the cells, is filled)."""
+    polygons = [p for g in parts for p in shapely.get_parts(g)
+                if isinstance(p, shapely.Polygon) and not p.is_empty]
     items = tuple(
         TerrainItem(f"uav/map[{k}]", "polygon",
                     tuple(float(v) for xy in p.exterior.coords[:-1] for v in xy))
@@ -164,6 +206,9 @@ class DroneMapPlanner:
         self._inner: Any = None
         self._station: Any = None
         """The planner keeping the UGV at its start until the first path (step 1)."""
+        self._keeper_version = -1
+        self._station_point: Point = scenario.ugv.start
+        """The map version the keeper's terrain was built from."""
         self._path: tuple[Point, ...] = ()
         self._index = 0
         self._goals_done = 0
@@ -210,20 +255,34 @@ class DroneMapPlanner:
             self._consider(self._pending, here)
             self._pending = None
         if self._inner is None:
-            if self._station is None:
-                self._station = self._station_keeper(here)
-            held: tuple[VelocityCommand, PlanState] = self._station.plan(tracks, ugv, tick, t)
+            held: tuple[VelocityCommand, PlanState] = self._keeper(here).plan(tracks, ugv,
+                                                                              tick, t)
             return held
         command, plan = self._inner.plan(tracks, ugv, tick, t)
         self._index = plan.waypoint_index
         return command, plan
 
-    def _station_keeper(self, here: Point) -> Any:
-        """The local planner aimed at ``here`` with a goal tolerance it never meets."""
-        s = self._scenario
-        ugv = dataclasses.replace(s.ugv, goal_tolerance=-1.0)
-        return make_planner(dataclasses.replace(s, waypoints=(here,), ugv=ugv),
-                            self._privileged)
+    def _keeper(self, here: Point) -> Any:
+        """The local planner aimed at ``here`` with a goal tolerance it never meets (built
+        on first use, at the UGV's start)."""
+        if self._station is None:
+            self._station_point = here
+            s = self._scenario
+            ugv = dataclasses.replace(s.ugv, goal_tolerance=-1.0)
+            self._station = make_planner(dataclasses.replace(s, waypoints=(here,), ugv=ugv),
+                                         self._privileged)
+        return self._station
+
+    def _keeper_sees(self, m: OccupancyMap, here: Point) -> None:
+        """Step 1: the waiting keeper is given ``waiting_terrain`` on each new version."""
+        keeper = self._keeper(here)
+        if m.version != self._keeper_version and Capability.TERRAIN in capabilities_of(
+                type(keeper)):
+            self._keeper_version = m.version
+            s = self._scenario
+            keeper.see_terrain(waiting_terrain(
+                m, s.map.width, s.map.height, self._station_point,
+                s.ugv.radius + s.terrain.clearance, self._local_growth(m, self._clearance)))
 
     def _count_goals(self, here: Point) -> None:
         goals = self._scenario.waypoints
@@ -234,8 +293,10 @@ class DroneMapPlanner:
 
     def _consider(self, m: OccupancyMap, here: Point) -> None:
         """Step 4: replan on ``m`` if it blocks the path or offers a clearly shorter one."""
-        if self._inner is None and coverage(m) < MIN_COVERAGE:
-            return
+        if self._inner is None:
+            self._keeper_sees(m, here)
+            if coverage(m) < MIN_COVERAGE:
+                return
         self._version = m.version
         cells = (unpack_cells(m.occupied, m.shape), unpack_cells(m.known, m.shape))
         if self._inner is not None and not self._changed_near_path(m, cells, here):
@@ -273,8 +334,15 @@ class DroneMapPlanner:
             if self._density is not None and hasattr(self._inner, "see_density"):
                 self._inner.see_density(self._density)
         if Capability.TERRAIN in capabilities_of(type(self._inner)) and terrain.items:
-            self._inner.see_terrain(terrain)
+            self._inner.see_terrain(drone_terrain(m, s.map.width, s.map.height, *keep,
+                                                  growth=self._local_growth(m, clearance)))
         self.replans += 1
+
+    def _local_growth(self, m: OccupancyMap, clearance: float) -> float:
+        """Step 5: how far (m) the squares grow for the local planner, half a cell or what
+        a path of ``clearance`` leaves beyond its ``LOCAL_CLEARANCE``."""
+        spare = clearance - self._scenario.ugv.radius - LOCAL_CLEARANCE
+        return max(0.0, min(0.5 * m.resolution, spare))
 
     def _changed_near_path(self, m: OccupancyMap,
                            cells: tuple[NDArray[np.bool_], NDArray[np.bool_]],
@@ -296,14 +364,21 @@ class DroneMapPlanner:
 
     def _global_path(self, terrain: TerrainMap, here: Point
                      ) -> tuple[tuple[Point, ...], float]:
-        """Step 3 at the clearance, else at ``NARROW_CLEARANCE`` of its margin; with the
-        clearance used."""
+        """Step 3 at the clearance, else the widest path down to ``LOCAL_CLEARANCE``
+        (bisection on the clearance); with the clearance used."""
         try:
             return self._path_at(terrain, here, self._clearance), self._clearance
         except NoGlobalPath:
-            r = self._scenario.ugv.radius
-            narrow = r + max(NARROW_CLEARANCE * (self._clearance - r), LOCAL_CLEARANCE)
-            return self._path_at(terrain, here, narrow), narrow
+            low = self._scenario.ugv.radius + LOCAL_CLEARANCE
+            best = self._path_at(terrain, here, low)  # none at all: raised from here
+        high = self._clearance
+        while high - low > WIDEST_TOLERANCE:
+            mid = 0.5 * (low + high)
+            try:
+                best, low = self._path_at(terrain, here, mid), mid
+            except NoGlobalPath:
+                high = mid
+        return best, low
 
     def _path_at(self, terrain: TerrainMap, here: Point, clearance: float
                  ) -> tuple[Point, ...]:

@@ -249,7 +249,9 @@ class SamplingPlanner:
         cost = self._arrival(roll.whole(), g) + (change if split == 1 else
                                                  np.repeat(change, split))
         if self._terrain is not None:
-            cost = cost + terrain_cost(self._terrain, roll.whole(), self._weight)
+            whole = roll.whole()
+            cost = cost + terrain_cost(self._terrain, whole, self._weight,
+                                       self._reach_step(whole, g))
         obstacles = obstacles_now(tracks, t)
         deepest = None
         if obstacles.count:
@@ -320,6 +322,15 @@ class SamplingPlanner:
         reached = remaining <= self._route.tolerance
         first = np.where(reached.any(axis=1), self._tau[reached.argmax(axis=1)], np.inf)
         out: FloatArray = np.minimum(first, self._tau[-1] + remaining[:, -1] / self._speed)
+        return out
+
+    def _reach_step(self, paths: ComplexArray, goal: FloatArray) -> NDArray[np.int64]:
+        """The first step ``(m,)`` at which each rollout is within the goal tolerance of
+        its waypoint (where ``_arrival`` stops its clock), ``k`` for one that is not."""
+        dx, dy = paths.real - goal[0], paths.imag - goal[1]
+        reached = np.sqrt(dx * dx + dy * dy) <= self._route.tolerance
+        out: NDArray[np.int64] = np.where(reached.any(axis=1), reached.argmax(axis=1),
+                                          paths.shape[1])
         return out
 
     def _predict(self, obstacles: Obstacles, accel: FloatArray, age: float) -> FloatArray:

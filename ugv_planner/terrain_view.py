@@ -62,11 +62,20 @@ class TerrainView:
 
 
 def terrain_cost(view: TerrainView | None, points: NDArray[np.complex128],
-                 weight: NDArray[np.float64]) -> NDArray[np.float64] | float:
-    """Cost ``(m,)`` of rollouts ``(m, k)`` for entering terrain; 0 without terrain."""
+                 weight: NDArray[np.float64],
+                 until: NDArray[np.int64] | None = None) -> NDArray[np.float64] | float:
+    """Cost ``(m,)`` of rollouts ``(m, k)`` for entering terrain; 0 without terrain.
+
+    ``until`` ``(m,)``: the step at which each rollout reaches its waypoint (``k`` if it
+    does not). Its points after that step are not charged: once there the planner heads
+    for the next waypoint, so a straight rollout's points past a bend of the path are not
+    where the robot goes. Charging them made every rollout through a bend dearer than
+    standing still short of it."""
     if view is None:
         return 0.0
     inside = view.inside(points)
+    if until is not None:
+        inside &= np.arange(points.shape[1])[None, :] <= until[:, None]
     hit = inside.any(axis=1)
     first = inside.argmax(axis=1)
     out: NDArray[np.float64] = np.where(
