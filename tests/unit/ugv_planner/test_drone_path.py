@@ -7,13 +7,19 @@ import math
 
 import numpy as np
 import pytest
+import shapely
 from shapely.geometry import LineString, box
 
 from protocol.errors import ScenarioError
 from protocol.maps import DensityEstimate, OccupancyMap, pack_cells
 from protocol.messages import Track, TrackList, TrackStatus, VehicleState
 from protocol.scenario import Scenario, with_overrides
-from ugv_planner.drone_path import LOCAL_CLEARANCE, DroneMapPlanner, drone_terrain
+from ugv_planner.drone_path import (
+    MIN_COVERAGE,
+    WIDEST_TOLERANCE,
+    DroneMapPlanner,
+    drone_terrain,
+)
 from ugv_planner.registry import make_planner
 
 SCENARIO = with_overrides(Scenario(), {
@@ -87,14 +93,21 @@ def test_a_new_version_that_blocks_the_leg_replans_and_one_that_does_not_keeps_i
     assert planner.replans == 2
 
 
-def test_drone_terrain_grows_each_occupied_cell_by_half_a_cell() -> None:
+def test_drone_terrain_is_the_occupied_squares_grown_round_on_request() -> None:
     cells = np.zeros(SHAPE, bool)
     cells[8, 8] = True  # the square [2, 2.25] x [2, 2.25]
     terrain = drone_terrain(_map(1, cells), 10.0, 10.0)
     assert len(terrain.items) == 1
     xs, ys = terrain.items[0].points[::2], terrain.items[0].points[1::2]
-    assert (min(xs), max(xs), min(ys), max(ys)) == pytest.approx((1.875, 2.375, 1.875, 2.375))
+    assert (min(xs), max(xs), min(ys), max(ys)) == pytest.approx((2.0, 2.25, 2.0, 2.25))
     assert terrain.source == "drone"
+    grown = drone_terrain(_map(1, cells), 10.0, 10.0, growth=0.125).items[0].points
+    xy = np.reshape(grown, (-1, 2))
+    assert (xy.min(axis=0), xy.max(axis=0)) == (pytest.approx((1.875,) * 2),
+                                                pytest.approx((2.375,) * 2))
+    # round: the corner is grown by 0.125 m along its diagonal, not by 0.125 * sqrt(2)
+    corner = np.hypot(xy[:, 0] - 2.25, xy[:, 1] - 2.25)[(xy[:, 0] > 2.25) & (xy[:, 1] > 2.25)]
+    assert corner.max() == pytest.approx(0.125, abs=1e-9)
 
 
 AUTO = with_overrides(Scenario(), {"mapping.enabled": True, "planner.name": "paper",
@@ -161,9 +174,9 @@ def test_a_change_away_from_the_path_is_not_searched_one_in_its_corridor_is() ->
     planner.see_map(_map(2, _wall(5.0, 8.0, 9.5)))  # 3 m beside the leg
     _plan(planner, tick=1)
     assert (planner.searches, planner.path) == (1, ((9.0, 5.0),))
-    # a cell whose grown square comes within the path's clearance of the leg
+    # a cell whose square comes within the path's clearance of the leg
     near = _wall(5.0, 8.0, 9.5)
-    near[int(5.0 / R), int(5.5 / R)] = True
+    near[int(5.0 / R), int(5.25 / R)] = True
     planner.see_map(_map(3, near))
     _plan(planner, tick=2)
     assert planner.searches == 2
@@ -176,21 +189,50 @@ def _gap(width: float) -> np.ndarray:
     return _wall(5.0, 0.0, 5.0 - width / 2) | _wall(5.0, 5.0 + width / 2, 10.0)
 
 
-def test_a_narrow_path_is_open_to_samplings_view_of_the_same_map() -> None:
+def test_a_gap_of_three_free_cells_is_crossed_by_the_widest_path_open_to_sampling() -> None:
     sampling = with_overrides(SCENARIO, {"planner.name": "sampling"})
     full = sampling.ugv.radius + sampling.global_path.margin
-    # 1.0 m of cells, 0.75 m once grown by half a cell: open at the narrow clearance
-    # (2 x 0.30 m), not at the full one (2 x 0.40 m)
+    # three free cells (0.75 m) between the squares: shut at the full clearance (2 x
+    # 0.40 m); grown by half a cell (0.5 m) it was shut to every clearance the local
+    # planner keeps, though the robot (0.5 m) may fit the true gap of 0.5 to 1 m
     planner = DroneMapPlanner(sampling)
-    planner.see_map(_map(1, _gap(1.0)))
+    planner.see_map(_map(1, _gap(0.75)))
     _plan(planner)
-    assert sampling.ugv.radius + LOCAL_CLEARANCE <= planner._path_clearance < full
-    view = planner._inner._terrain.blocked
-    assert not view.intersects(LineString([(1.0, 5.0), *planner.path]))
+    assert planner.path[-1] == (9.0, 5.0)
+    # the widest: the search grid's centres pass 0.35 m from the nearer side
+    assert 0.35 - WIDEST_TOLERANCE <= planner._path_clearance < full
+    legs = LineString([(1.0, 5.0), *planner.path])
+    squares = box(5.0, 0.0, 5.25, 4.5).union(box(5.0, 5.25, 5.25, 10.0))
+    assert legs.distance(squares) >= planner._path_clearance - 1e-3
+    # sampling's view keeps the path's legs open (its squares grown by what is left)
+    assert not planner._inner._terrain.blocked.intersects(legs)
     wide = DroneMapPlanner(sampling)
     wide.see_map(_map(1, _gap(2.0)))
     _plan(wide)
     assert wide._path_clearance == full
+    # at the full clearance sampling's cells are grown by half a cell, the worst case
+    grown = wide._inner._terrain.blocked
+    assert grown.contains(shapely.Point(5.125, 4.0 - R / 2 - sampling.ugv.radius))
+
+
+def test_while_waiting_sampling_is_given_the_mapped_cells_and_keeps_off_unseen_ground() -> None:
+    sampling = with_overrides(SCENARIO, {"planner.name": "sampling"})
+    planner = DroneMapPlanner(sampling)
+    _plan(planner)
+    seen = np.zeros(SHAPE, bool)
+    seen[:, :22] = True  # y < 5.5 seen, the rest not yet: too little for a path
+    assert seen.mean() < MIN_COVERAGE
+    occupied = np.zeros(SHAPE, bool)
+    occupied[4:8, 16:18] = True  # a block at x in [1, 2], y in [4, 4.5]
+    planner.see_map(_map(1, occupied, seen))
+    _plan(planner, tick=1)
+    assert planner.path == ()
+    view = planner._station._terrain  # the keeper's
+    inside = view.inside(np.array([1.5 + 4.2j, 1.0 + 6.0j, 1.0 + 5.0j, 1.0 + 5.05j,
+                                   3.0 + 5.0j]))
+    # the mapped block and the unseen ground are terrain to it; the start, the disc the
+    # scenario keeps free round it and ground the drone saw free are not
+    assert inside.tolist() == [True, True, False, False, False]
 
 
 def test_a_replan_hands_sampling_the_new_waypoints_and_keeps_its_state() -> None:

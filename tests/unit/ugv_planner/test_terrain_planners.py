@@ -1,4 +1,5 @@
-"""orca, vo and the oracle on a terrain map: a wall across the straight line to the goal.
+"""orca, vo and the oracle on a terrain map: a wall across the straight line to the goal;
+sampling at a bend of its path.
 
 Without the map each of them drives straight into the wall (no global path here), so
 every test below fails on planners that ignore terrain.
@@ -71,3 +72,31 @@ params.max_expansions = 20000
 @pytest.mark.parametrize("name", ["orca", "vo", "oracle"])
 def test_declares_terrain(name: str) -> None:
     assert Capability.TERRAIN in capabilities_of(find_planner(name))
+
+
+BEND = WALL.replace("[[terrain.walls]]\npoints = [[6.0, 3.0], [6.0, 7.0]]\nthickness = 0.4",
+                    """[[terrain.polygons]]
+points = [[5.55, 3.0], [7.0, 3.0], [7.0, 7.0], [5.55, 7.0]]
+
+[[terrain.polygons]]
+points = [[3.0, 3.0], [5.55, 3.0], [5.55, 4.45], [3.0, 4.45]]""").replace(
+    "waypoints = [[10.0, 5.0]]", "waypoints = [[5.0, 5.0], [5.0, 9.0]]")
+
+
+def test_sampling_drives_into_a_bend_whose_straight_run_past_the_waypoint_enters_terrain(
+) -> None:
+    """0.3 m short of a waypoint where the path turns, every straight rollout through it
+    runs into the wall 0.3 m beyond: charged for that, standing still was cheaper and
+    the robot stalled there for good. Past its waypoint a rollout is not charged."""
+    from protocol.messages import TrackList, VehicleState
+    from ugv_planner.registry import make_planner_on
+    from world_sim.world import World
+
+    scenario = with_overrides(parse_scenario(BEND), {"planner.name": "sampling"})
+    planner = make_planner_on(scenario, World(scenario).terrain_map, privileged=True)
+    tracks = TrackList(tick=0, t=0.0, stamp_ns=0, tracks=(), source_tick=0, source_t=0.0)
+    command = planner.plan(tracks, VehicleState(x=4.7, y=5.0), 0, 0.0)[0]
+    assert command.vx > 0.5 * scenario.planner.speed  # on, straight at the waypoint
+    assert command.vy == 0.0
+    result = run_episode(scenario)
+    assert (result.outcome, result.terrain_id) == ("success", "")
