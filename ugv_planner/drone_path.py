@@ -11,10 +11,11 @@ wraps the scenario's local planner:
    ``sampling`` does, still steps out of a walker's way and comes back); the paper's
    planner, whose cases judge the robot's own path, stands still there. A keeper that
    declares ``Capability.TERRAIN`` is given the cells mapped occupied so far, each new
-   version, grown as in step 5, and the cells not seen yet except the disc round the
-   start that the scenario keeps free (``waiting_terrain``): with no terrain it stepped
-   aside into items the drone had not looked at yet. It steps aside only onto ground
-   the drone has seen free.
+   version, grown as in step 5: with no terrain it stepped aside into mapped items. One
+   with ``see_unseen`` (``sampling``) is also given the cells not seen yet, bar the
+   disc round the start that the scenario keeps free (``unseen_terrain``), which it
+   enters only to get out of a walker's way: kept off them, it was hit by walkers it
+   could have stepped away from.
 2. ``drone_terrain``: the cells believed occupied become terrain, their squares. A cell
    is occupied when its centre is in an item, so an item's edge lies between the centre
    of an occupied cell and that of a free neighbour: the squares' boundary is its
@@ -81,7 +82,7 @@ from ugv_planner.registry import capabilities_of, make_planner
 
 __all__ = ["CORRIDOR_SLACK", "KEEP_CLEAR", "LOCAL_CLEARANCE",
            "MIN_COVERAGE", "REPLAN_GAIN", "UNKNOWN_FREE_COVERAGE", "WIDEST_TOLERANCE",
-           "DroneMapPlanner", "cell_centres", "drone_terrain", "waiting_terrain"]
+           "DroneMapPlanner", "cell_centres", "drone_terrain", "unseen_terrain"]
 
 Point = tuple[float, float]
 MIN_COVERAGE = 0.9
@@ -128,22 +129,17 @@ def drone_terrain(m: OccupancyMap, width: float, height: float,
     return _as_terrain(m, (grown,), width, height)
 
 
-def waiting_terrain(m: OccupancyMap, width: float, height: float, station: Point,
-                    free_radius: float, growth: float) -> TerrainMap:
-    """What the waiting keeper may not enter (step 1): the cells believed occupied, grown
-    by ``growth`` (m), and every cell not seen yet, except the disc of ``free_radius`` (m)
-    round ``station`` that the scenario keeps free of terrain (``ugv.radius +
+def unseen_terrain(m: OccupancyMap, width: float, height: float, station: Point,
+                   free_radius: float) -> TerrainMap:
+    """The cells not seen yet (step 1), except the disc of ``free_radius`` (m) round
+    ``station`` that the scenario keeps free of terrain (``ugv.radius +
     terrain.clearance`` round the start)."""
-    occupied = _squares(m, unpack_cells(m.occupied, m.shape))
-    if growth > 0:
-        occupied = occupied.buffer(growth, quad_segs=8)
     disc = shapely.Point(station).buffer(free_radius, quad_segs=16)
     unseen = _squares(m, ~unpack_cells(m.known, m.shape)).difference(disc)
     # halves either side of the station, so that the disc is no hole (items have none)
     x, big = station[0], 2.0 * (width + height)
     halves = (shapely.box(-big, -big, x, big), shapely.box(x, -big, big, big))
-    return _as_terrain(m, (occupied, *(unseen.intersection(h) for h in halves)),
-                       width, height)
+    return _as_terrain(m, tuple(unseen.intersection(h) for h in halves), width, height)
 
 
 def _squares(m: OccupancyMap, cells: NDArray[np.bool_]) -> BaseGeometry:
@@ -274,15 +270,19 @@ class DroneMapPlanner:
         return self._station
 
     def _keeper_sees(self, m: OccupancyMap, here: Point) -> None:
-        """Step 1: the waiting keeper is given ``waiting_terrain`` on each new version."""
+        """Step 1: the waiting keeper is given the mapped cells (and the unseen ones) on
+        each new version."""
         keeper = self._keeper(here)
         if m.version != self._keeper_version and Capability.TERRAIN in capabilities_of(
                 type(keeper)):
             self._keeper_version = m.version
             s = self._scenario
-            keeper.see_terrain(waiting_terrain(
-                m, s.map.width, s.map.height, self._station_point,
-                s.ugv.radius + s.terrain.clearance, self._local_growth(m, self._clearance)))
+            w, h = s.map.width, s.map.height
+            keeper.see_terrain(drone_terrain(m, w, h,
+                                             growth=self._local_growth(m, self._clearance)))
+            if hasattr(keeper, "see_unseen"):
+                keeper.see_unseen(unseen_terrain(m, w, h, self._station_point,
+                                                 s.ugv.radius + s.terrain.clearance))
 
     def _count_goals(self, here: Point) -> None:
         goals = self._scenario.waypoints

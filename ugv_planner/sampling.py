@@ -66,10 +66,16 @@ from ugv_planner.velocity_space import (
     obstacles_now,
 )
 
-__all__ = ["ModelKnobs", "SamplingParams", "SamplingPlanner"]
+__all__ = ["UNSEEN_RISK", "ModelKnobs", "SamplingParams", "SamplingPlanner"]
 
 ComplexArray = NDArray[np.complex128]
 
+
+UNSEEN_RISK = 1.0
+"""A rollout onto ground the drone has not seen (``see_unseen``) costs what a walker's
+disc intruding this many robot radii into it now costs: a risk weighed against a
+walker's, not a wall (kept off it, the waiting robot was hit by walkers it could have
+stepped away from onto ground that was free)."""
 
 _MODEL_FIELDS = ("margin", "velocity_scale", "branches", "stale", "scenarios")
 
@@ -220,6 +226,7 @@ class SamplingPlanner:
         self._accel = (AccelerationEstimator(o.max_acceleration, params.accel_window)
                        if params.accel_window else None)
         self._terrain: TerrainView | None = None
+        self._unseen: TerrainView | None = None
         compiled()  # the loops compiled (or loaded) and checked before the first frame
 
     def follow(self, waypoints: tuple[tuple[float, float], ...]) -> None:
@@ -230,6 +237,15 @@ class SamplingPlanner:
     def see_terrain(self, terrain: TerrainMap) -> None:
         """Reject rollouts into the static map from now on (ugv_planner/terrain_view.py)."""
         self._terrain = TerrainView(terrain, self._robot_radius + 0.02) if terrain.items else None
+
+    def see_unseen(self, terrain: TerrainMap) -> None:
+        """Ground the drone has not looked at yet (the keeper's while it waits for a map,
+        ugv_planner/drone_path.py): a rollout into it costs ``UNSEEN_RISK`` robot radii of
+        intrusion at ``risk`` (discounted from its first point inside) and is never
+        blocked, so the robot steps onto it to get out of a walker's way and not
+        otherwise."""
+        self._unseen = (TerrainView(terrain, self._robot_radius + 0.02) if terrain.items
+                        else None)
 
     def plan(self, tracks: TrackList, ugv: VehicleState, tick: int,
              t: float) -> tuple[VelocityCommand, PlanState]:
@@ -252,6 +268,8 @@ class SamplingPlanner:
             whole = roll.whole()
             cost = cost + terrain_cost(self._terrain, whole, self._weight,
                                        self._reach_step(whole, g))
+        if self._unseen is not None:
+            cost = cost + self._unseen_cost(roll.whole())
         obstacles = obstacles_now(tracks, t)
         deepest = None
         if obstacles.count:
@@ -322,6 +340,15 @@ class SamplingPlanner:
         reached = remaining <= self._route.tolerance
         first = np.where(reached.any(axis=1), self._tau[reached.argmax(axis=1)], np.inf)
         out: FloatArray = np.minimum(first, self._tau[-1] + remaining[:, -1] / self._speed)
+        return out
+
+    def _unseen_cost(self, paths: ComplexArray) -> FloatArray:
+        """``see_unseen``'s charge per rollout ``(m,)``."""
+        assert self._unseen is not None
+        inside = self._unseen.inside(paths)
+        first = inside.argmax(axis=1)
+        charge = UNSEEN_RISK * self._robot_radius * self._p.risk
+        out: FloatArray = np.where(inside.any(axis=1), charge * self._weight[first], 0.0)
         return out
 
     def _reach_step(self, paths: ComplexArray, goal: FloatArray) -> NDArray[np.int64]:

@@ -215,7 +215,7 @@ def test_a_gap_of_three_free_cells_is_crossed_by_the_widest_path_open_to_samplin
     assert grown.contains(shapely.Point(5.125, 4.0 - R / 2 - sampling.ugv.radius))
 
 
-def test_while_waiting_sampling_is_given_the_mapped_cells_and_keeps_off_unseen_ground() -> None:
+def test_while_waiting_sampling_is_given_the_mapped_cells_and_the_unseen_ground() -> None:
     sampling = with_overrides(SCENARIO, {"planner.name": "sampling"})
     planner = DroneMapPlanner(sampling)
     _plan(planner)
@@ -227,12 +227,27 @@ def test_while_waiting_sampling_is_given_the_mapped_cells_and_keeps_off_unseen_g
     planner.see_map(_map(1, occupied, seen))
     _plan(planner, tick=1)
     assert planner.path == ()
-    view = planner._station._terrain  # the keeper's
-    inside = view.inside(np.array([1.5 + 4.2j, 1.0 + 6.0j, 1.0 + 5.0j, 1.0 + 5.05j,
-                                   3.0 + 5.0j]))
-    # the mapped block and the unseen ground are terrain to it; the start, the disc the
-    # scenario keeps free round it and ground the drone saw free are not
-    assert inside.tolist() == [True, True, False, False, False]
+    keeper = planner._station
+    points = np.array([1.5 + 4.2j, 1.0 + 6.0j, 1.0 + 5.0j, 1.0 + 5.05j, 3.0 + 5.0j])
+    # the mapped block is terrain to it; the unseen ground is charged, bar the disc the
+    # scenario keeps free round the start; ground the drone saw free is neither
+    assert keeper._terrain.inside(points).tolist() == [True, False, False, False, False]
+    assert keeper._unseen.inside(points).tolist() == [False, True, False, False, False]
+
+
+def test_waiting_sampling_steps_onto_seen_ground_rather_than_unseen() -> None:
+    sampling = with_overrides(SCENARIO, {"planner.name": "sampling"})
+    planner = DroneMapPlanner(sampling)
+    _plan(planner)
+    seen = np.zeros(SHAPE, bool)
+    seen[:, :20] = True  # y < 5 seen free, y > 5 not yet
+    planner.see_map(_map(1, np.zeros(SHAPE, bool), seen))
+    # a walker 1 m away heading straight at the waiting UGV: either side is a way out
+    walker = TrackList(tick=1, t=0.1, stamp_ns=0, source_tick=1, source_t=0.1, tracks=(
+        Track(3, 2.0, 5.0, -1.5, 0.0, (0.0,) * 16, 0.25, TrackStatus.CONFIRMED),))
+    command, _ = planner.plan(walker, VehicleState(x=1.0, y=5.0), 1, 0.1)
+    assert math.hypot(command.vx, command.vy) > 0.5
+    assert command.vy < 0.0  # onto the ground the drone saw
 
 
 def test_a_replan_hands_sampling_the_new_waypoints_and_keeps_its_state() -> None:
