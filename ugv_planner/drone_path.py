@@ -24,9 +24,10 @@ wraps the scenario's local planner:
    position through the scenario's waypoints not reached yet, at the clearance
    ``ugv.radius + global_path.margin`` from the squares, as the true-map path keeps it
    from the items; if that finds none, the widest path: the largest clearance (to
-   ``WIDEST_TOLERANCE``) down to ``ugv.radius + LOCAL_CLEARANCE`` that finds one, so
-   that a gap of few free cells is crossed in its middle. Growing the squares by half a
-   cell first (the worst case) closed gaps the robot fits through. **Unknown cells count
+   ``WIDEST_TOLERANCE``) that finds one, down to half a cell beyond ``ugv.radius``,
+   where the body clears an edge that lies as far beyond the squares as it can (a
+   narrower path was driven into such an edge). Growing the squares by half a cell
+   before adding the clearance closed gaps the robot fits through. **Unknown cells count
    as occupied** first: the first path comes when most of the grid is known, and the
    rest may lie where the UGV starts (an item beside the start the drone had not looked
    at yet was driven into), so the path keeps to what the drone has seen, except within
@@ -49,10 +50,11 @@ wraps the scenario's local planner:
    sampling its last setpoint and acceleration window); a planner without ``follow``
    is built afresh on them.
 5. The local planner is given the map the path was planned on, its squares grown by
-   half a cell (round: no edge of an item larger than a cell lies farther beyond them)
-   so that its own clearance holds wherever the edge is, or by less where the path's
-   clearance leaves less than half a cell beyond ``LOCAL_CLEARANCE``: the path's legs
-   stay open to it.
+   half a cell, so that its own clearance holds wherever the edge is (only a box's
+   corner poking diagonally into a free cell can reach farther, up to half a cell's
+   diagonal), or by less where the path's clearance leaves less than half a cell beyond
+   ``LOCAL_CLEARANCE``. The growth is round, measured as the path's clearance is, so
+   that the path's legs stay open to it.
 
 No path on the drone's map for the first plan is :class:`~protocol.errors.NoGlobalPath`
 (raised from :meth:`DroneMapPlanner.plan`), as on the true map; a replan that finds none
@@ -311,13 +313,13 @@ class DroneMapPlanner:
         terrain = seen_only
         try:
             try:
-                new, clearance = self._global_path(seen_only, here)
+                new, clearance = self._global_path(seen_only, here, m.resolution)
             except NoGlobalPath:
                 if self._inner is None and coverage(m) < UNKNOWN_FREE_COVERAGE:
                     return  # wait for the drone to look where the way out lies
                 keep = (None, 0.0)
                 terrain = drone_terrain(m, s.map.width, s.map.height)
-                new, clearance = self._global_path(terrain, here)
+                new, clearance = self._global_path(terrain, here, m.resolution)
         except NoGlobalPath:
             if self._inner is None:
                 raise
@@ -362,14 +364,14 @@ class DroneMapPlanner:
         legs = LineString([here, *remaining])
         return bool(shapely.dwithin(legs, shapely.points(centres), reach).any())
 
-    def _global_path(self, terrain: TerrainMap, here: Point
+    def _global_path(self, terrain: TerrainMap, here: Point, cell: float
                      ) -> tuple[tuple[Point, ...], float]:
-        """Step 3 at the clearance, else the widest path down to ``LOCAL_CLEARANCE``
-        (bisection on the clearance); with the clearance used."""
+        """Step 3 at the clearance, else the widest path down to half a ``cell`` (m)
+        beyond the radius (bisection on the clearance); with the clearance used."""
         try:
             return self._path_at(terrain, here, self._clearance), self._clearance
         except NoGlobalPath:
-            low = self._scenario.ugv.radius + LOCAL_CLEARANCE
+            low = self._scenario.ugv.radius + max(LOCAL_CLEARANCE, 0.5 * cell)
             best = self._path_at(terrain, here, low)  # none at all: raised from here
         high = self._clearance
         while high - low > WIDEST_TOLERANCE:

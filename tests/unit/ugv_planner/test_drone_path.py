@@ -10,11 +10,12 @@ import pytest
 import shapely
 from shapely.geometry import LineString, box
 
-from protocol.errors import ScenarioError
+from protocol.errors import NoGlobalPath, ScenarioError
 from protocol.maps import DensityEstimate, OccupancyMap, pack_cells
 from protocol.messages import Track, TrackList, TrackStatus, VehicleState
 from protocol.scenario import Scenario, with_overrides
 from ugv_planner.drone_path import (
+    LOCAL_CLEARANCE,
     MIN_COVERAGE,
     WIDEST_TOLERANCE,
     DroneMapPlanner,
@@ -189,20 +190,21 @@ def _gap(width: float) -> np.ndarray:
     return _wall(5.0, 0.0, 5.0 - width / 2) | _wall(5.0, 5.0 + width / 2, 10.0)
 
 
-def test_a_gap_of_three_free_cells_is_crossed_by_the_widest_path_open_to_sampling() -> None:
-    sampling = with_overrides(SCENARIO, {"planner.name": "sampling"})
+def test_a_gap_shut_at_the_full_clearance_is_crossed_by_the_widest_path_open_to_sampling(
+) -> None:
+    sampling = with_overrides(SCENARIO, {"planner.name": "sampling",
+                                         "global_path.margin": 0.4})
     full = sampling.ugv.radius + sampling.global_path.margin
-    # three free cells (0.75 m) between the squares: shut at the full clearance (2 x
-    # 0.40 m); grown by half a cell (0.5 m) it was shut to every clearance the local
-    # planner keeps, though the robot (0.5 m) may fit the true gap of 0.5 to 1 m
+    # four free cells (1 m) between the squares: shut at the full clearance (2 x 0.65 m);
+    # grown by half a cell first (0.75 m) it was shut at the narrow one (2 x 0.38 m)
     planner = DroneMapPlanner(sampling)
-    planner.see_map(_map(1, _gap(0.75)))
+    planner.see_map(_map(1, _gap(1.0)))
     _plan(planner)
     assert planner.path[-1] == (9.0, 5.0)
-    # the widest: the search grid's centres pass 0.35 m from the nearer side
-    assert 0.35 - WIDEST_TOLERANCE <= planner._path_clearance < full
+    # the widest: the search grid's centres pass 0.45 m from the squares
+    assert 0.45 - WIDEST_TOLERANCE <= planner._path_clearance < full
     legs = LineString([(1.0, 5.0), *planner.path])
-    squares = box(5.0, 0.0, 5.25, 4.5).union(box(5.0, 5.25, 5.25, 10.0))
+    squares = box(5.0, 0.0, 5.25, 4.5).union(box(5.0, 5.5, 5.25, 10.0))
     assert legs.distance(squares) >= planner._path_clearance - 1e-3
     # sampling's view keeps the path's legs open (its squares grown by what is left)
     assert not planner._inner._terrain.blocked.intersects(legs)
@@ -210,9 +212,19 @@ def test_a_gap_of_three_free_cells_is_crossed_by_the_widest_path_open_to_samplin
     wide.see_map(_map(1, _gap(2.0)))
     _plan(wide)
     assert wide._path_clearance == full
-    # at the full clearance sampling's cells are grown by half a cell, the worst case
-    grown = wide._inner._terrain.blocked
-    assert grown.contains(shapely.Point(5.125, 4.0 - R / 2 - sampling.ugv.radius))
+    # at the full clearance sampling's squares are grown by half a cell, the worst case
+    grown, keep = wide._inner._terrain.blocked, sampling.ugv.radius + LOCAL_CLEARANCE
+    assert grown.contains(shapely.Point(5.125, 4.0 + R / 2 + keep - 0.01))
+    assert not grown.contains(shapely.Point(5.125, 4.0 + R / 2 + keep + 0.01))
+
+
+def test_a_gap_too_narrow_for_the_body_at_the_edges_worst_is_no_path() -> None:
+    # three free cells (0.75 m): the body fits only within 0.125 m of the middle, where
+    # the search grid has no centre; the edge may lie half a cell beyond the squares
+    planner = DroneMapPlanner(with_overrides(SCENARIO, {"planner.name": "sampling"}))
+    planner.see_map(_map(1, _gap(0.75)))
+    with pytest.raises(NoGlobalPath):
+        _plan(planner)
 
 
 def test_while_waiting_sampling_is_given_the_mapped_cells_and_the_unseen_ground() -> None:
