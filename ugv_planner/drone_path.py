@@ -22,12 +22,14 @@ wraps the scenario's local planner:
    estimate, wrong by at most half a cell either way.
 3. The global path (:func:`~ugv_planner.global_path.global_waypoints`) from the UGV's
    position through the scenario's waypoints not reached yet, at the clearance
-   ``ugv.radius + global_path.margin`` from the squares, as the true-map path keeps it
-   from the items; if that finds none, the widest path: the largest clearance (to
-   ``WIDEST_TOLERANCE``) that finds one, down to half a cell beyond ``ugv.radius``,
-   where the body clears an edge that lies as far beyond the squares as it can (a
-   narrower path was driven into such an edge). Growing the squares by half a cell
-   before adding the clearance closed gaps the robot fits through. **Unknown cells count
+   ``ugv.radius + global_path.margin`` from the squares grown by half a cell (the local
+   planner's view, step 5), so that it keeps the margin beyond what the local planner
+   keeps, as on the true map (with less, a robot that reached a waypoint within the goal
+   tolerance found the next leg shut to it and stopped); if that finds none, the widest
+   path: the largest clearance (to ``WIDEST_TOLERANCE``) that finds one, down to half a
+   cell beyond ``ugv.radius``, where the body clears an edge that lies as far beyond
+   the squares as it can (a narrower path was driven into such an edge). The fixed
+   narrow clearance this replaces closed gaps the robot fits through. **Unknown cells count
    as occupied** first: the first path comes when most of the grid is known, and the
    rest may lie where the UGV starts (an item beside the start the drone had not looked
    at yet was driven into), so the path keeps to what the drone has seen, except within
@@ -281,7 +283,7 @@ class DroneMapPlanner:
             s = self._scenario
             w, h = s.map.width, s.map.height
             keeper.see_terrain(drone_terrain(m, w, h,
-                                             growth=self._local_growth(m, self._clearance)))
+                                             growth=0.5 * m.resolution))
             if hasattr(keeper, "see_unseen"):
                 keeper.see_unseen(unseen_terrain(m, w, h, self._station_point,
                                                  s.ugv.radius + s.terrain.clearance))
@@ -366,14 +368,15 @@ class DroneMapPlanner:
 
     def _global_path(self, terrain: TerrainMap, here: Point, cell: float
                      ) -> tuple[tuple[Point, ...], float]:
-        """Step 3 at the clearance, else the widest path down to half a ``cell`` (m)
-        beyond the radius (bisection on the clearance); with the clearance used."""
+        """Step 3 at the clearance (the margin beyond half a ``cell``, m), else the
+        widest path down to half a cell beyond the radius (bisection on the clearance);
+        with the clearance used."""
+        high = self._clearance + 0.5 * cell
         try:
-            return self._path_at(terrain, here, self._clearance), self._clearance
+            return self._path_at(terrain, here, high), high
         except NoGlobalPath:
             low = self._scenario.ugv.radius + max(LOCAL_CLEARANCE, 0.5 * cell)
             best = self._path_at(terrain, here, low)  # none at all: raised from here
-        high = self._clearance
         while high - low > WIDEST_TOLERANCE:
             mid = 0.5 * (low + high)
             try:

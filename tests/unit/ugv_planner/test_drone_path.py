@@ -194,8 +194,9 @@ def test_a_gap_shut_at_the_full_clearance_is_crossed_by_the_widest_path_open_to_
 ) -> None:
     sampling = with_overrides(SCENARIO, {"planner.name": "sampling",
                                          "global_path.margin": 0.4})
-    full = sampling.ugv.radius + sampling.global_path.margin
-    # four free cells (1 m) between the squares: shut at the full clearance (2 x 0.65 m);
+    # the margin beyond the squares grown by half a cell, the local planner's view
+    full = sampling.ugv.radius + sampling.global_path.margin + R / 2
+    # four free cells (1 m) between the squares: shut at the full clearance (2 x 0.775 m);
     # grown by half a cell first (0.75 m) it was shut at the narrow one (2 x 0.38 m)
     planner = DroneMapPlanner(sampling)
     planner.see_map(_map(1, _gap(1.0)))
