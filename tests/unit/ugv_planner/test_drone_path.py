@@ -219,6 +219,22 @@ def test_a_gap_shut_at_the_full_clearance_is_crossed_by_the_widest_path_open_to_
     assert not grown.contains(shapely.Point(5.125, 4.0 + R / 2 + keep + 0.01))
 
 
+def test_the_path_keeps_the_margin_beyond_the_local_planners_view() -> None:
+    """As on the true map: what the local planner keeps (its view, the squares grown by
+    half a cell, plus its 0.02 m) and the margin beyond it, so that a robot that reached
+    a waypoint within the goal tolerance still finds the next leg open."""
+    sampling = with_overrides(SCENARIO, {"planner.name": "sampling"})
+    planner = DroneMapPlanner(sampling)
+    planner.see_map(_map(1, _wall(5.0, 2.0, 8.0)))
+    _plan(planner)
+    legs = LineString([(1.0, 5.0), *planner.path])
+    margin = sampling.global_path.margin
+    assert legs.distance(box(5.0, 2.0, 5.0 + R, 8.0)) >= (
+        sampling.ugv.radius + R / 2 + margin - 1e-3)
+    view = planner._inner._terrain.blocked  # the grown squares plus radius + 0.02 m
+    assert legs.distance(view) >= margin - LOCAL_CLEARANCE - 1e-3
+
+
 def test_a_gap_too_narrow_for_the_body_at_the_edges_worst_is_no_path() -> None:
     # three free cells (0.75 m): the body fits only within 0.125 m of the middle, where
     # the search grid has no centre; the edge may lie half a cell beyond the squares
