@@ -101,8 +101,8 @@ KEEP_CLEAR = 3
 count as free (step 3)."""
 LOCAL_CLEARANCE = 0.02
 """Clearance (m) beyond ``ugv.radius`` that the local planners keep from the terrain they
-are given (sampling's rollout test, ugv_planner/sampling.py): the narrow path keeps at
-least this, so its legs are open to them on the same map."""
+are given (sampling's rollout test, ugv_planner/sampling.py): their view's growth
+leaves them at least this from the path's legs (step 5)."""
 CORRIDOR_SLACK = 0.05
 """Added to the corridor's half-width (m) in step 4: a changed cell this close to the
 clearance still triggers a search."""
