@@ -56,7 +56,7 @@ from ugv_planner.sampling_kernel import (
     rover_rollout,
     weighted_sum,
 )
-from ugv_planner.terrain_view import TerrainView, terrain_cost
+from ugv_planner.terrain_view import TerrainView, reach_step, terrain_cost, unseen_cost
 from ugv_planner.track_motion import AccelerationEstimator
 from ugv_planner.velocity_space import (
     FloatArray,
@@ -267,9 +267,10 @@ class SamplingPlanner:
         if self._terrain is not None:
             whole = roll.whole()
             cost = cost + terrain_cost(self._terrain, whole, self._weight,
-                                       self._reach_step(whole, g))
+                                       reach_step(whole, g, self._route.tolerance))
         if self._unseen is not None:
-            cost = cost + self._unseen_cost(roll.whole())
+            charge = UNSEEN_RISK * self._robot_radius * self._p.risk
+            cost = cost + unseen_cost(self._unseen, roll.whole(), self._weight, charge)
         obstacles = obstacles_now(tracks, t)
         deepest = None
         if obstacles.count:
@@ -340,24 +341,6 @@ class SamplingPlanner:
         reached = remaining <= self._route.tolerance
         first = np.where(reached.any(axis=1), self._tau[reached.argmax(axis=1)], np.inf)
         out: FloatArray = np.minimum(first, self._tau[-1] + remaining[:, -1] / self._speed)
-        return out
-
-    def _unseen_cost(self, paths: ComplexArray) -> FloatArray:
-        """``see_unseen``'s charge per rollout ``(m,)``."""
-        assert self._unseen is not None
-        inside = self._unseen.inside(paths)
-        first = inside.argmax(axis=1)
-        charge = UNSEEN_RISK * self._robot_radius * self._p.risk
-        out: FloatArray = np.where(inside.any(axis=1), charge * self._weight[first], 0.0)
-        return out
-
-    def _reach_step(self, paths: ComplexArray, goal: FloatArray) -> NDArray[np.int64]:
-        """The first step ``(m,)`` at which each rollout is within the goal tolerance of
-        its waypoint (where ``_arrival`` stops its clock), ``k`` for one that is not."""
-        dx, dy = paths.real - goal[0], paths.imag - goal[1]
-        reached = np.sqrt(dx * dx + dy * dy) <= self._route.tolerance
-        out: NDArray[np.int64] = np.where(reached.any(axis=1), reached.argmax(axis=1),
-                                          paths.shape[1])
         return out
 
     def _predict(self, obstacles: Obstacles, accel: FloatArray, age: float) -> FloatArray:

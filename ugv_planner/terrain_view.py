@@ -32,7 +32,8 @@ from protocol.terrain import TerrainMap, item_geometry
 from ugv_planner.global_path import inflated_terrain
 
 __all__ = ["GUARD_LOOKAHEAD", "GUARD_STEP", "TERRAIN_ID_BASE", "TERRAIN_PENALTY",
-           "TerrainPoints", "TerrainPolygons", "TerrainView", "steer_clear", "terrain_cost"]
+           "TerrainPoints", "TerrainPolygons", "TerrainView", "reach_step", "steer_clear",
+           "terrain_cost", "unseen_cost"]
 
 TERRAIN_ID_BASE = 1_000_000
 """Track ids of terrain boundary points start here, clear of the observer's ids."""
@@ -80,6 +81,29 @@ def terrain_cost(view: TerrainView | None, points: NDArray[np.complex128],
     first = inside.argmax(axis=1)
     out: NDArray[np.float64] = np.where(
         hit, TERRAIN_PENALTY * weight[first] + np.where(first == 0, 1e6, 0.0), 0.0)
+    return out
+
+
+def reach_step(points: NDArray[np.complex128], goal: NDArray[np.float64],
+               tolerance: float) -> NDArray[np.int64]:
+    """The first step ``(m,)`` at which each rollout ``(m, k)`` is within ``tolerance`` (m)
+    of its waypoint ``goal`` (where the sampling planner's arrival clock stops), ``k``
+    for one that never is: :func:`terrain_cost`'s ``until``."""
+    dx, dy = points.real - goal[0], points.imag - goal[1]
+    reached = np.sqrt(dx * dx + dy * dy) <= tolerance
+    out: NDArray[np.int64] = np.where(reached.any(axis=1), reached.argmax(axis=1),
+                                      points.shape[1])
+    return out
+
+
+def unseen_cost(view: TerrainView, points: NDArray[np.complex128],
+                weight: NDArray[np.float64], charge: float) -> NDArray[np.float64]:
+    """Cost ``(m,)`` of rollouts ``(m, k)`` onto ground not seen yet: ``charge`` (s) times
+    the discount weight of the first point inside, never a block (ugv_planner/sampling.py's
+    ``see_unseen``)."""
+    inside = view.inside(points)
+    first = inside.argmax(axis=1)
+    out: NDArray[np.float64] = np.where(inside.any(axis=1), charge * weight[first], 0.0)
     return out
 
 
