@@ -56,7 +56,7 @@ from ugv_planner.sampling_kernel import (
     rover_rollout,
     weighted_sum,
 )
-from ugv_planner.terrain_view import TerrainView, terrain_cost
+from ugv_planner.terrain_view import TerrainView, reach_step, terrain_cost, unseen_cost
 from ugv_planner.track_motion import AccelerationEstimator
 from ugv_planner.velocity_space import (
     FloatArray,
@@ -66,10 +66,16 @@ from ugv_planner.velocity_space import (
     obstacles_now,
 )
 
-__all__ = ["ModelKnobs", "SamplingParams", "SamplingPlanner"]
+__all__ = ["UNSEEN_RISK", "ModelKnobs", "SamplingParams", "SamplingPlanner"]
 
 ComplexArray = NDArray[np.complex128]
 
+
+UNSEEN_RISK = 1.0
+"""A rollout onto ground the drone has not seen (``see_unseen``) costs what a walker's
+disc intruding this many robot radii into it now costs: a risk weighed against a
+walker's, not a wall (kept off it, the waiting robot was hit by walkers it could have
+stepped away from onto ground that was free)."""
 
 _MODEL_FIELDS = ("margin", "velocity_scale", "branches", "stale", "scenarios")
 
@@ -220,6 +226,7 @@ class SamplingPlanner:
         self._accel = (AccelerationEstimator(o.max_acceleration, params.accel_window)
                        if params.accel_window else None)
         self._terrain: TerrainView | None = None
+        self._unseen: TerrainView | None = None
         compiled()  # the loops compiled (or loaded) and checked before the first frame
 
     def follow(self, waypoints: tuple[tuple[float, float], ...]) -> None:
@@ -230,6 +237,15 @@ class SamplingPlanner:
     def see_terrain(self, terrain: TerrainMap) -> None:
         """Reject rollouts into the static map from now on (ugv_planner/terrain_view.py)."""
         self._terrain = TerrainView(terrain, self._robot_radius + 0.02) if terrain.items else None
+
+    def see_unseen(self, terrain: TerrainMap) -> None:
+        """Ground the drone has not looked at yet (the keeper's while it waits for a map,
+        ugv_planner/drone_path.py): a rollout into it costs ``UNSEEN_RISK`` robot radii of
+        intrusion at ``risk`` (discounted from its first point inside) and is never
+        blocked, so the robot steps onto it to get out of a walker's way and not
+        otherwise."""
+        self._unseen = (TerrainView(terrain, self._robot_radius + 0.02) if terrain.items
+                        else None)
 
     def plan(self, tracks: TrackList, ugv: VehicleState, tick: int,
              t: float) -> tuple[VelocityCommand, PlanState]:
@@ -249,7 +265,12 @@ class SamplingPlanner:
         cost = self._arrival(roll.whole(), g) + (change if split == 1 else
                                                  np.repeat(change, split))
         if self._terrain is not None:
-            cost = cost + terrain_cost(self._terrain, roll.whole(), self._weight)
+            whole = roll.whole()
+            cost = cost + terrain_cost(self._terrain, whole, self._weight,
+                                       reach_step(whole, g, self._route.tolerance))
+        if self._unseen is not None:
+            charge = UNSEEN_RISK * self._robot_radius * self._p.risk
+            cost = cost + unseen_cost(self._unseen, roll.whole(), self._weight, charge)
         obstacles = obstacles_now(tracks, t)
         deepest = None
         if obstacles.count:
