@@ -190,7 +190,8 @@ def figure(rows: Sequence[dict[str, object]], path: Path) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--ugvs", type=int, nargs="+", default=[1, 2, 5, 10, 20])
+    p.add_argument("--ugvs", type=int, nargs="+", default=[1, 2, 5, 10, 20],
+                   help="fleet sizes to measure, in UGVs (default: 1 2 5 10 20)")
     p.add_argument("--out", type=Path, required=True, help="study folder for the CSV and PNG")
     args = p.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
