@@ -24,7 +24,8 @@ from protocol.messages import Track, TrackList, VehicleState
 from protocol.scenario import Scenario
 
 __all__ = ["ROBOT_ID_BASE", "UgvSeat", "drone_seat", "fleet_seat", "node_name", "own_view",
-           "planner_system", "planner_tracks_key", "refuse_processes", "uav_system",
+           "planner_system", "planner_tracks_key", "refuse_processes", "select_processes",
+           "uav_system",
            "ugv_seat", "ugv_system", "vehicle_keys", "vehicle_processes"]
 
 ROBOT_ID_BASE = 2_000_000
@@ -77,6 +78,35 @@ def vehicle_processes(scenario: Scenario) -> list[str]:
                                                            strict=True) if len(s) > 1]
     return ([node_name("ugv_planner", u) for u in ugvs]
             + [node_name("uav_observer", d) for d in uav_ids(scenario)] + fusers)
+
+
+def select_processes(scenario: Scenario, only: Sequence[str]) -> list[str]:
+    """The processes (``world_sim`` and :func:`vehicle_processes`' names) of the fleet's
+    parts ``only`` names, for the part of a fleet one host runs: ``world`` (world_sim),
+    ``drones`` (every drone's observer), ``drone:ID``, ``ugvs`` (every UGV's planner and
+    fuser) or ``ugv:ID`` (UGV ID's planner and, when several drones serve it, its fuser).
+    An unknown part or id is refused in one line naming it; so is a part named twice."""
+    ugvs, drones = ugv_ids(scenario), uav_ids(scenario)
+    processes = vehicle_processes(scenario)
+    chosen: list[str] = []
+    for part in only:
+        kind, _, vehicle = part.partition(":")
+        if kind == "ugv" and vehicle in ugvs or kind == "ugvs" and not vehicle:
+            wanted = [vehicle] if vehicle else ugvs
+            names = [p for p in processes if p.partition("-")[0] != "uav_observer"
+                     and p.partition("-")[2] in wanted]
+        elif kind == "drone" and vehicle in drones or kind == "drones" and not vehicle:
+            names = [node_name("uav_observer", d) for d in ([vehicle] if vehicle else drones)]
+        elif part == "world":
+            names = ["world_sim"]
+        else:
+            raise CosimError(f"--only: {part!r} is not a part of {scenario.name!r}: world, "
+                             f"drones, drone:ID ({', '.join(drones)}), ugvs or ugv:ID "
+                             f"({', '.join(ugvs)})")
+        if twice := [n for n in names if n in chosen]:
+            raise CosimError(f"--only: {part!r} names {twice[0]} a second time")
+        chosen += names
+    return chosen
 
 
 def vehicle_keys(scenario: Scenario, keys: RunKeys, ugv: str = "", uav: str = "") -> RunKeys:

@@ -82,6 +82,13 @@ def add_parser(sub: Any) -> None:
                                     "(cosim scenarios), e.g. paper")
     p.add_argument("--plot", metavar="PNG", help="draw the episode at the end")
     _common(p)
+    p.add_argument("--connect", metavar="ENDPOINT",
+                   help="a fleet across hosts: join the Zenoh router already listening "
+                        "here (cosim-router) as a client, e.g. tls/10.0.0.1:7447")
+    p.add_argument("--only", metavar="PARTS",
+                   help="a fleet across hosts: start only these parts here, comma-separated: "
+                        "world, drones, drone:ID, ugvs, ugv:ID (default: all; needs "
+                        "--connect or --router)")
     p.set_defaults(handler=run_up)
     d = sub.add_parser("demo", help="cosim up on the paper's scenario, with a plot",
                        description="The paper's corner-to-corner mission as separate "
@@ -155,6 +162,10 @@ def run_up(args: argparse.Namespace) -> int:
 
     if is_fleet(scenario):
         return _up_fleet(scenario, args)
+    for name in ("connect", "only"):
+        if getattr(args, name) is not None:
+            raise CosimError(f"--{name} {getattr(args, name)}: a fleet's option, and "
+                             f"{scenario.name!r} is not a fleet (docs/guide/fleet.md)")
     options = options_of(args)
     if (problem := no_global_path(scenario)) is not None:
         print(problem, file=sys.stderr)
@@ -162,7 +173,7 @@ def run_up(args: argparse.Namespace) -> int:
     return mission.run_up(scenario, options)
 
 
-FLEET_NOT_YET = ("router", "ros2", "view", "plot")
+FLEET_NOT_YET = ("ros2", "view", "plot")
 """``cosim up`` flags a fleet does not take yet."""
 
 
@@ -172,15 +183,42 @@ def _up_fleet(scenario: Scenario, args: argparse.Namespace) -> int:
 
     from compose.run.fleet_up import report, up_fleet
 
+    from protocol.fleet_processes import select_processes
+    from protocol.shell.session import check_endpoint
+
     for name in FLEET_NOT_YET:
         if getattr(args, name) not in (None, False):
             raise CosimError(f"--{name}: not built for a fleet yet (docs/guide/fleet.md)")
+    only = args.only.split(",") if args.only is not None else None
+    _check_hosts(args, only)
+    if only is not None:
+        select_processes(scenario, only)  # a bad part fails here, before anything starts
+    if args.connect is not None:
+        check_endpoint(args.connect)
     result = up_fleet(scenario, args.run or f"run-{uuid.uuid4().hex[:8]}",
                       log_dir=args.log_dir, log_level=args.process_log_level,
                       status=None if args.quiet else print, record=args.record,
-                      secure=args.secure or None, new_certs=args.secure == "")
+                      secure=args.secure or None, new_certs=args.secure == "",
+                      router=args.router, connect=args.connect, only=only)
     print(report(result))
     return result.exit_code
+
+
+def _check_hosts(args: argparse.Namespace, only: list[str] | None) -> None:
+    """A fleet across hosts: --connect or --router, not both; --only and --connect
+    need a shared run name and (under --secure) a shared certificates folder."""
+    if args.connect is not None and args.router:
+        raise CosimError(f"--connect {args.connect}: joins a router already running; "
+                         "--router starts one here: give one of them")
+    if only is not None and args.connect is None and not args.router:
+        raise CosimError(f"--only {args.only}: the other parts run elsewhere, joined "
+                         "through a router: add --connect ENDPOINT (or --router here)")
+    if args.connect is not None and args.run is None:
+        raise CosimError(f"--connect {args.connect}: every host must name the same run: "
+                         "add --run NAME")
+    if args.connect is not None and args.secure == "":
+        raise CosimError(f"--connect {args.connect}: --secure needs the folder every host "
+                         "shares (one CA): --secure CERTS")
 
 
 def placement(args: argparse.Namespace) -> dict[str, Any]:

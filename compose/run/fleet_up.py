@@ -8,6 +8,12 @@ own session streams a status line per second and collects each vehicle's final e
 (``world/events/<id>``); when world_sim exits every process is stopped, each one's log
 (``<name>.log`` in the log folder) must end with its counts line, and the outcome is
 printed per vehicle and for the fleet (compose.run.fleet_report.outcome_lines).
+
+Across hosts every process joins one Zenoh router as a client: ``router=True`` starts
+it here (compose.run.router), ``connect`` names one already running, and ``only``
+starts just some of the fleet's parts on this host (protocol.fleet_processes.
+select_processes), the rest running on the others against the same router. The host
+with world_sim waits, as on one host, for every process of the fleet wherever it runs.
 """
 
 from __future__ import annotations
@@ -16,7 +22,7 @@ import re
 import tempfile
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from contextlib import ExitStack
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,7 +43,7 @@ from compose.run.toml_out import scenario_to_toml
 from protocol.codec import decode
 from protocol.errors import OUTCOME_EXIT, CosimError, ExitCode, ProtocolError
 from protocol.fleet import serving, uav_ids, ugv_ids
-from protocol.fleet_processes import node_name, vehicle_processes
+from protocol.fleet_processes import node_name, select_processes, vehicle_processes
 from protocol.keys import RunKeys
 from protocol.messages import EventKind, WorldEvent, WorldTruth
 from protocol.scenario import Scenario
@@ -81,13 +87,14 @@ class _Watch:
     """The launcher's session: the newest frame, and every vehicle's events."""
 
     def __init__(self, keys: RunKeys, endpoint: str, lowlatency: bool,
-                 certs: Path | None = None) -> None:
+                 certs: Path | None = None, client: bool = False) -> None:
         self.keys = keys
         self.tick, self.t = -1, 0.0
         self.events: list[tuple[str, WorldEvent]] = []
         self._lock = threading.Lock()
         scheme = endpoint.split("/", 1)[0]
-        self._transport = TransportOptions(listen=(f"{scheme}/127.0.0.1:0",),
+        self._transport = TransportOptions(mode="client" if client else "peer",
+                                           listen=() if client else (f"{scheme}/127.0.0.1:0",),
                                            connect=(endpoint,), identity="launcher",
                                            lowlatency=lowlatency,
                                            secure=None if certs is None else str(certs))
@@ -154,7 +161,8 @@ def up_fleet(scenario: Scenario, run: str, log_dir: str | Path | None = None,
              log_level: str = "INFO", status: Callable[[str], None] | None = print,
              start_timeout: float = 60.0, record: str | None = None,
              secure: str | Path | None = None, new_certs: bool = False,
-             port: int | None = None) -> FleetUpResult:
+             port: int | None = None, router: bool = False, connect: str | None = None,
+             only: Sequence[str] | None = None) -> FleetUpResult:
     """Run one fleet episode as separate processes; ``status`` gets the per-second lines.
     Without ``log_dir`` the logs go to a new temporary folder, kept (and named in the
     result) whatever the outcome.
@@ -163,29 +171,45 @@ def up_fleet(scenario: Scenario, run: str, log_dir: str | Path | None = None,
     process too (protocol.fleet_processes.vehicle_processes), or with ``new_certs`` they are made
     in the log folder's ``certs/`` and their private keys removed when the run ends:
     every link is then TLS with mutual authentication, and each vehicle's process may
-    put only its own vehicle's keys (protocol.shell.session.access_control)."""
+    put only its own vehicle's keys (protocol.shell.session.access_control).
+
+    ``router`` starts a Zenoh router on the run's endpoint and every process joins it
+    as a client; ``connect`` joins a router already running there instead (another
+    host's), with ``only`` the fleet parts to start here (all of them by default). A
+    host without world_sim runs until world_sim's token, once seen, is gone."""
     keys = RunKeys(run)
     logs = Path(log_dir) if log_dir else Path(tempfile.mkdtemp(prefix=f"cosim-{run}-"))
     logs.mkdir(parents=True, exist_ok=True)
     scenario_file = logs / "scenario.toml"
     scenario_file.write_text(scenario_to_toml(scenario))
-    certs = fleet_certs(scenario, logs, secure, new_certs)
-    endpoint = f"{'tls' if certs else 'tcp'}/127.0.0.1:{port or free_port()}"
-    lowlatency = lowlatency_for(scenario)
+    chosen = select_processes(scenario, only or ["world", "drones", "ugvs"])
+    certs = fleet_certs(scenario, logs, secure, new_certs, router)
+    client = router or connect is not None
+    endpoint = connect or f"{'tls' if certs else 'tcp'}/127.0.0.1:{port or free_port()}"
+    lowlatency = lowlatency_for(scenario, client)
     common = ["--run", run, "--log-level", log_level,
               *(["--zenoh-lowlatency"] if lowlatency else []),
               *(["--secure", str(certs)] if certs else [])]
+    joins = ["--zenoh-mode", "client", "--connect", endpoint] if client else [
+        "--connect", endpoint]
     peers = [n for n, _, _ in fleet_children(scenario)] + (["recorder"] if record else [])
     children: list[Child] = []
     try:
-        children.append(spawn("world_sim", "world_sim.process", [
-            "--scenario", str(scenario_file), *common, "--listen", endpoint,
-            "--wait-for", ",".join([*peers, "launcher"]),
-            "--start-timeout", str(start_timeout)], logs))
-        # the vehicles dial a listener that is there: no peer left retrying in the background
-        wait_for_listener(children[0], int(endpoint.rsplit(":", 1)[1]), start_timeout)
-        children += _spawn_vehicles(scenario, [*common, "--connect", endpoint], logs, record)
-        with _Watch(keys, endpoint, lowlatency, certs) as watch:
+        if router:
+            children.append(_router(endpoint, log_level, certs, logs, start_timeout))
+        if "world_sim" in chosen:
+            children.append(spawn("world_sim", "world_sim.process", [
+                "--scenario", str(scenario_file), *common,
+                *(joins if client else ["--listen", endpoint]),
+                "--wait-for", ",".join([*peers, "launcher"]),
+                "--start-timeout", str(start_timeout)], logs))
+            if not client:  # the vehicles dial a listener that is there: no peer left
+                wait_for_listener(children[-1], int(endpoint.rsplit(":", 1)[1]),
+                                  start_timeout)  # retrying in the background
+        children += _spawn_vehicles(scenario, [*common, *joins], logs, record, chosen)
+        with _Watch(keys, endpoint, lowlatency, certs, client) as watch:
+            if "world_sim" not in chosen:
+                return _supervise_part(scenario, children, watch, logs, 2 * start_timeout)
             return _supervise(scenario, children, watch, logs, status,
                               [keys.alive(p) for p in ["world_sim", *peers]])
     finally:
@@ -195,11 +219,22 @@ def up_fleet(scenario: Scenario, run: str, log_dir: str | Path | None = None,
                 key.unlink(missing_ok=True)
 
 
+def _router(endpoint: str, log_level: str, certs: Path | None, logs: Path,
+            start_timeout: float) -> Child:
+    """A Zenoh router listening on ``endpoint`` (compose.run.router), once it listens;
+    under --secure it enforces the fleet's ACL (every vehicle certificate in ``certs``)."""
+    child = spawn("router", "compose.run.router", [
+        "--listen", endpoint, "--log-level", log_level,
+        *(["--secure", str(certs)] if certs else [])], logs)
+    wait_for_listener(child, int(endpoint.rsplit(":", 1)[1]), start_timeout)
+    return child
+
+
 def _spawn_vehicles(scenario: Scenario, common: list[str], logs: Path,
-                    record: str | None) -> list[Child]:
-    """Every vehicle's process, then the recorder (with ``record``)."""
+                    record: str | None, chosen: Sequence[str]) -> list[Child]:
+    """The ``chosen`` vehicles' processes, then the recorder (with ``record``)."""
     children = [spawn(name, module, [*common, *own], logs)
-                for name, module, own in fleet_children(scenario)]
+                for name, module, own in fleet_children(scenario) if name in chosen]
     if record:
         children.append(spawn("recorder", "compose.record.recorder",
                               [*common, "--out", record, "--from-frame-0"], logs))
@@ -207,16 +242,17 @@ def _spawn_vehicles(scenario: Scenario, common: list[str], logs: Path,
 
 
 def fleet_certs(scenario: Scenario, logs: Path, secure: str | Path | None,
-                new_certs: bool) -> Path | None:
-    """The run's certificates folder (None: not secured), made with ``new_certs``;
-    one line naming the first vehicle process a given folder has no certificate for."""
+                new_certs: bool, router: bool = False) -> Path | None:
+    """The run's certificates folder (None: not secured), made with ``new_certs`` (with
+    the router's for ``router``); one line naming the first vehicle process a given
+    folder has no certificate for."""
     if new_certs:
         made = logs / "certs"
-        make_certs(made, [*LEAVES, *vehicle_processes(scenario)])
+        make_certs(made, [*LEAVES, *vehicle_processes(scenario)], router=router)
         return made
     if secure is None:
         return None
-    folder = check_certs(Path(secure))
+    folder = check_certs(Path(secure), router)
     for name in vehicle_processes(scenario):
         if not (folder / f"{name}.pem").is_file():
             raise CosimError(f"--secure {folder}: {name}.pem is missing: a fleet needs a "
@@ -225,20 +261,53 @@ def fleet_certs(scenario: Scenario, logs: Path, secure: str | Path | None,
     return folder
 
 
+def _died(scenario: Scenario, children: list[Child], watch: _Watch, logs: Path,
+          but: Child | None = None) -> FleetUpResult | None:
+    """The run's end when a process other than ``but`` died: every process stopped."""
+    dead = next((c for c in children if c is not but and c.popen.poll() is not None), None)
+    if dead is None:
+        return None
+    print(f"{dead.name} died with exit code {dead.popen.returncode}; log tail "
+          f"({dead.log_path}):\n{dead.tail()}", flush=True)
+    codes = stop_all(children)
+    return FleetUpResult("error", ExitCode.CHILD_DIED, logs, watch.ends(scenario),
+                         exit_codes=codes)
+
+
+def _supervise_part(scenario: Scenario, children: list[Child], watch: _Watch, logs: Path,
+                    start_timeout: float) -> FleetUpResult:
+    """A host's part of a fleet without world_sim: run until world_sim's token, once
+    seen, is gone; the outcome is the UGVs' ends as this host heard them."""
+    world, seen = watch.keys.alive("world_sim"), False
+    deadline = time.monotonic() + start_timeout
+    while not seen or watch.live.is_alive(world):
+        seen = seen or watch.live.is_alive(world)
+        if not seen and time.monotonic() > deadline:
+            print(f"world_sim did not come up within {start_timeout:.0f} s", flush=True)
+            return FleetUpResult("error", ExitCode.PEER_UNAVAILABLE, logs,
+                                 watch.ends(scenario), exit_codes=stop_all(children))
+        if (ended := _died(scenario, children, watch, logs)) is not None:
+            return ended
+        time.sleep(0.1)
+    time.sleep(0.2)  # the last events are on their way
+    codes = stop_all(children)
+    ends = watch.ends(scenario)
+    kinds = {e.outcome for e in ends}
+    outcome = next((k for k in ("running", "collision", "timeout") if k in kinds), "success")
+    outcome = "error" if outcome == "running" else outcome
+    code = OUTCOME_EXIT.get(outcome, ExitCode.CHILD_DIED)
+    return FleetUpResult(outcome, int(code), logs, ends, exit_codes=codes)
+
+
 def _supervise(scenario: Scenario, children: list[Child], watch: _Watch, logs: Path,
                status: Callable[[str], None] | None, peers: list[str]) -> FleetUpResult:
-    world = children[0]
+    world = next(c for c in children if c.name == "world_sim")
     next_status = time.monotonic() + 1.0
     while world.popen.poll() is None:
         watch.declare_when_linked(peers)
         time.sleep(0.1)
-        dead = next((c for c in children[1:] if c.popen.poll() is not None), None)
-        if dead is not None:
-            print(f"{dead.name} died with exit code {dead.popen.returncode}; log tail "
-                  f"({dead.log_path}):\n{dead.tail()}", flush=True)
-            codes = stop_all(children)
-            return FleetUpResult("error", ExitCode.CHILD_DIED, logs, watch.ends(scenario),
-                                 exit_codes=codes)
+        if (ended := _died(scenario, children, watch, logs, world)) is not None:
+            return ended
         if status is not None and time.monotonic() >= next_status:
             next_status += 1.0
             status(watch.status(scenario))
@@ -246,7 +315,7 @@ def _supervise(scenario: Scenario, children: list[Child], watch: _Watch, logs: P
     time.sleep(0.2)  # the last events are on their way
     codes = {**stop_all(children), "world_sim": code}
     for child in children:
-        if child.name != "recorder" and not child.counted():
+        if child.name not in ("recorder", "router") and not child.counted():
             print(f"{child.name} ended (exit {codes[child.name]}) without its counts line; "
                   f"log tail ({child.log_path}):\n{child.tail(5)}", flush=True)
     digest = _DIGEST.search(world.log())

@@ -208,10 +208,13 @@ COMMAND = "ugv/mavlink/command"
 COMMANDERS = ("ugv_planner", "ros2_bridge")
 """Who may be a run's commander: the one identity that may put :data:`COMMAND`."""
 FORWARDS = ("world/**", "ugv/mavlink/telemetry", "uav/mavlink", "uav/tracks",
-            "ugv/tracks", "ugv/mavlink/command", "ugv/plan")
-"""What the router may bring in to a client (the leaves' keys, checked by the router on
-its own ingress): a client's only link is to the router, so everything reaches it as the
-router's. Nowhere else may the router's certificate put anything."""
+            "ugv/tracks", "ugv/mavlink/command", "ugv/plan", "ugv/*/mavlink/telemetry",
+            "uav/*/mavlink", "uav/*/tracks", "ugv/*/tracks", "ugv/*/mavlink/command",
+            "ugv/*/plan")
+"""What the router may bring in to a client (the leaves' keys, a fleet vehicle's too,
+checked by the router on its own ingress): a client's only link is to the router, so
+everything reaches it as the router's. Nowhere else may the router's certificate put
+anything."""
 VEHICLE_PUBLISHERS = {"ugv_planner": "ugv/{}/mavlink/command ugv/{}/plan",
                       "ugv_observer": "ugv/{}/tracks", "uav_observer": "uav/{}/tracks"}
 """What a fleet vehicle's process (``<base>-<vehicle id>``) may put: its own vehicle's
