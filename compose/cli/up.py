@@ -182,7 +182,6 @@ def _up_fleet(scenario: Scenario, args: argparse.Namespace) -> int:
     import uuid
 
     from compose.run.fleet_up import report, up_fleet
-
     from protocol.fleet_processes import select_processes
     from protocol.shell.session import check_endpoint
 

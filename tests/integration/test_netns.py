@@ -9,10 +9,7 @@ twin's, tests/integration/test_lockstep.py).
 
 from __future__ import annotations
 
-import os
-import shutil
 import subprocess
-import sys
 import threading
 import time
 from collections.abc import Iterator
@@ -28,63 +25,22 @@ from protocol.codec import decode
 from protocol.keys import RunKeys
 from protocol.messages import WorldTruth
 from protocol.scenario import load_scenario, with_overrides
+from tests.integration.netns import GATEWAY, ROOT, dump_logs
+from tests.integration.netns import hosts as make_hosts
+from tests.integration.netns import start as _start
 
 pytestmark = pytest.mark.integration
 
-ROOT = Path(__file__).resolve().parents[2]
 NODES = ("world_sim", "uav_observer", "ugv_planner")
 DEADLINE = 60.0
-TAG = f"c{os.getpid() % 100000}"
-SUBNET = f"10.{200 + os.getpid() % 50}.{os.getpid() % 250}"
-ROUTER = f"tcp/{SUBNET}.1:7447"
-
-
-def _ip(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(["ip", *args], capture_output=True, text=True, check=False)
-
-
-def _must(*args: str) -> None:
-    done = _ip(*args)
-    assert done.returncode == 0, f"ip {' '.join(args)}: {done.stderr.strip()}"
-
-
-def _skip_reason() -> str | None:
-    if not sys.platform.startswith("linux") or shutil.which("ip") is None:
-        return "needs Linux with iproute2 (ip netns)"
-    probe = f"{TAG}probe"
-    made = _ip("netns", "add", probe)
-    if made.returncode != 0:
-        return f"ip netns is not permitted here: {made.stderr.strip()}"
-    _ip("netns", "delete", probe)
-    return None
+ROUTER = f"tcp/{GATEWAY}:7447"
 
 
 @pytest.fixture
 def hosts() -> Iterator[dict[str, str]]:
     """One namespace per process on a bridge in the root namespace (the router's host)."""
-    reason = _skip_reason()
-    if reason:
-        pytest.skip(reason)
-    bridge = f"{TAG}br"
-    spaces = {name: f"{TAG}{i}" for i, name in enumerate(NODES)}
-    try:
-        _must("link", "add", bridge, "type", "bridge")
-        _must("addr", "add", f"{SUBNET}.1/24", "dev", bridge)
-        _must("link", "set", bridge, "up")
-        for i, ns in enumerate(spaces.values()):
-            outer, inner = f"{ns}a", f"{ns}b"
-            _must("netns", "add", ns)
-            _must("link", "add", outer, "type", "veth", "peer", "name", inner)
-            _must("link", "set", inner, "netns", ns)
-            _must("link", "set", outer, "master", bridge, "up")
-            _must("-n", ns, "addr", "add", f"{SUBNET}.{10 + i}/24", "dev", inner)
-            _must("-n", ns, "link", "set", inner, "up")
-            _must("-n", ns, "link", "set", "lo", "up")
+    with make_hosts(NODES) as spaces:
         yield spaces
-    finally:
-        for ns in spaces.values():
-            _ip("netns", "delete", ns)  # takes its veth pair with it
-        _ip("link", "delete", bridge)
 
 
 def _config(name: str, tmp: Path, documented: str) -> Path:
@@ -94,14 +50,6 @@ def _config(name: str, tmp: Path, documented: str) -> Path:
     path = tmp / f"{name}.json5"
     path.write_text(text.replace(f'"{documented}"', f'"{ROUTER}"'))
     return path
-
-
-def _start(argv: list[str], log: Path, ns: str | None = None) -> subprocess.Popen[bytes]:
-    prefix = ["ip", "netns", "exec", ns] if ns else []
-    with log.open("wb") as f:
-        return subprocess.Popen([*prefix, sys.executable, *argv], cwd=ROOT,
-                                stdin=subprocess.DEVNULL, stdout=f, stderr=subprocess.STDOUT,
-                                start_new_session=True)
 
 
 def _wait(condition: Any, what: str, procs: dict[str, subprocess.Popen[bytes]]) -> None:
@@ -160,8 +108,7 @@ def test_three_hosts_through_a_router_equal_the_single_host_run(
             sub.undeclare()
             live.undeclare()
     except BaseException:
-        for log in sorted(tmp_path.glob("*.log")):
-            print(f"===== {log.name}\n{log.read_text()}")
+        dump_logs(tmp_path)
         raise
     finally:
         for p in procs.values():
