@@ -208,13 +208,13 @@ COMMAND = "ugv/mavlink/command"
 COMMANDERS = ("ugv_planner", "ros2_bridge")
 """Who may be a run's commander: the one identity that may put :data:`COMMAND`."""
 FORWARDS = ("world/**", "ugv/mavlink/telemetry", "uav/mavlink", "uav/tracks",
-            "ugv/tracks", "ugv/mavlink/command", "ugv/plan", "ugv/*/mavlink/telemetry",
-            "uav/*/mavlink", "uav/*/tracks", "ugv/*/tracks", "ugv/*/mavlink/command",
-            "ugv/*/plan")
-"""What the router may bring in to a client (the leaves' keys, a fleet vehicle's too,
-checked by the router on its own ingress): a client's only link is to the router, so
-everything reaches it as the router's. Nowhere else may the router's certificate put
-anything."""
+            "ugv/tracks", "ugv/mavlink/command", "ugv/plan")
+"""What the router may bring in to a client (the leaves' keys, checked by the router on
+its own ingress): a client's only link is to the router, so everything reaches it as the
+router's. Nowhere else may the router's certificate put anything."""
+FLEET_FORWARDS = ("ugv/*/mavlink/telemetry", "uav/*/mavlink", "uav/*/tracks",
+                  "ugv/*/tracks", "ugv/*/mavlink/command", "ugv/*/plan")
+"""What it may bring in too in a run with fleet vehicles: every vehicle's keys."""
 VEHICLE_PUBLISHERS = {"ugv_planner": "ugv/{}/mavlink/command ugv/{}/plan",
                       "ugv_observer": "ugv/{}/tracks", "uav_observer": "uav/{}/tracks"}
 """What a fleet vehicle's process (``<base>-<vehicle id>``) may put: its own vehicle's
@@ -257,12 +257,14 @@ def _owned(name: str, commander: str, fleet: bool = False) -> list[dict[str, obj
     return rules
 
 
-def _forwarded() -> list[dict[str, object]]:
-    """Rules of what a client lets its router bring in: the leaves' puts, world_sim's
-    replies and every leaf's liveliness tokens, never a key no leaf owns."""
+def _forwarded(fleet: bool = False) -> list[dict[str, object]]:
+    """Rules of what a client lets its router bring in: the leaves' puts (``fleet``: the
+    vehicles' too), world_sim's replies and every leaf's liveliness tokens, never a key
+    no leaf owns."""
     tokens = [f"{ROOT}/*/alive/*", f"{ROOT}/*/identity/world_sim/**"]
+    chunks = (*FORWARDS, *(FLEET_FORWARDS if fleet else ()))
     return [_rule("forward_router", ["put", "delete"], ["ingress"],
-                  [f"{ROOT}/*/{chunk}" for chunk in FORWARDS]),
+                  [f"{ROOT}/*/{chunk}" for chunk in chunks]),
             _rule("forward_router_reply", ["reply"], ["ingress"],
                   [f"{ROOT}/*/world/scenario"]),
             _rule("forward_router_tokens", ["liveliness_token"], ["ingress"], tokens)]
@@ -296,7 +298,7 @@ def access_control(identities: Sequence[str] = IDENTITIES, mode: str = "peer",
                                           "subjects": ["everyone"]}]
     fleet = any("-" in name for name in leaves)
     for name in trusted:
-        owned = _forwarded() if name == ROUTER else _owned(name, commander, fleet)
+        owned = _forwarded(fleet) if name == ROUTER else _owned(name, commander, fleet)
         rules += owned
         subjects.append({"id": name, "cert_common_names": [name]})
         policies.append({"rules": [r["id"] for r in owned], "subjects": [name]})
