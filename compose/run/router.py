@@ -1,7 +1,14 @@
 """A Zenoh router in a Python process, for multi-host setups (no zenohd binary needed).
 
 ``python -m compose.run.router --listen tcp/0.0.0.0:7447``; the processes then join with
-``--zenoh-mode client --connect tcp/HOST:7447``.
+``--zenoh-mode client --connect tcp/HOST:7447`` (a fleet's hosts with ``cosim up FLEET
+--connect tcp/HOST:7447 --only PARTS``, docs/guide/fleet.md).
+
+With ``--secure DIR`` every link is TLS with mutual authentication and the router checks
+each client's puts on its ingress against the run's ACL (protocol.shell.session.
+access_control), built from the certificates in DIR: a fleet's folder holds one per
+vehicle process, so each may put only its own vehicle's keys. Its certificate must name
+the address the clients dial (``cosim certs --host``).
 """
 
 from __future__ import annotations
@@ -27,7 +34,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                    help="listen endpoint, repeatable (default: tcp/127.0.0.1:7447)")
     p.add_argument("--zenoh-config", metavar="JSON5", help="a router config file instead")
     p.add_argument("--secure", metavar="DIR",
-                   help="TLS with mutual auth + the run's ACL, certificate 'router' from DIR")
+                   help="TLS with mutual auth + the run's ACL (a fleet's per-vehicle one when "
+                        "DIR holds its vehicles' certificates), certificate 'router' from DIR")
     p.add_argument("--commander", default=COMMANDERS[0], choices=COMMANDERS,
                    help="the identity the ACL lets put ugv/mavlink/command (default: "
                         "%(default)s)")
