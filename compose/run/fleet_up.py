@@ -93,7 +93,7 @@ class _Watch:
         self.events: list[tuple[str, WorldEvent]] = []
         self._lock = threading.Lock()
         scheme = endpoint.split("/", 1)[0]
-        self._transport = TransportOptions(mode="client" if client else "peer",
+        self.transport = TransportOptions(mode="client" if client else "peer",
                                            listen=() if client else (f"{scheme}/127.0.0.1:0",),
                                            connect=(endpoint,), identity="launcher",
                                            lowlatency=lowlatency,
@@ -101,7 +101,7 @@ class _Watch:
 
     def __enter__(self) -> _Watch:
         self._stack = ExitStack()
-        session = self._stack.enter_context(open_session(self._transport))
+        session = self._stack.enter_context(open_session(self.transport))
         self.session = session
         k = self.keys
         self._stack.enter_context(session.declare_subscriber(k.world_truth, self._on_truth))
@@ -194,6 +194,9 @@ def up_fleet(scenario: Scenario, run: str, log_dir: str | Path | None = None,
         "--connect", endpoint]
     peers = [n for n, _, _ in fleet_children(scenario)] + (["recorder"] if record else [])
     children: list[Child] = []
+    if connect is not None:  # a router that is not there is one line, before any process
+        with open_session(_Watch(keys, endpoint, lowlatency, certs, True).transport):
+            pass
     try:
         if router:
             children.append(_router(endpoint, log_level, certs, logs, start_timeout))

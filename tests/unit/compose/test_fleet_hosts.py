@@ -92,3 +92,18 @@ def test_only_is_refused_for_a_one_vehicle_scenario() -> None:
                            "world"], cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert done.returncode == 2, done.stderr
     assert "--only world: a fleet's option, and 'paper' is not a fleet" in done.stderr
+
+
+def test_a_router_that_is_not_there_is_one_line_before_any_process(tmp_path: Path) -> None:
+    from compose.run.launcher import free_port
+
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    done = subprocess.run([sys.executable, "-m", "compose", "up", "fleet", "--only",
+                           "world,drones", "--connect", endpoint, "--run", "x",
+                           "--log-dir", str(tmp_path)], cwd=ROOT, capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 5, done.stderr
+    assert done.stderr.strip().splitlines() == [
+        f"cosim up: error: cannot open the Zenoh session (client, listen [], connect "
+        f"['{endpoint}']): Unable to connect to any of [Single({endpoint})]!"]
+    assert not list(tmp_path.glob("*.log"))  # no process was started
