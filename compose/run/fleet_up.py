@@ -190,8 +190,7 @@ def up_fleet(scenario: Scenario, run: str, log_dir: str | Path | None = None,
     common = ["--run", run, "--log-level", log_level,
               *(["--zenoh-lowlatency"] if lowlatency else []),
               *(["--secure", str(certs)] if certs else [])]
-    joins = ["--zenoh-mode", "client", "--connect", endpoint] if client else [
-        "--connect", endpoint]
+    joins = ["--zenoh-mode", "client", "--connect", endpoint] if client else []
     peers = [n for n, _, _ in fleet_children(scenario)] + (["recorder"] if record else [])
     children: list[Child] = []
     if connect is not None:  # a router that is not there is one line, before any process
@@ -201,15 +200,12 @@ def up_fleet(scenario: Scenario, run: str, log_dir: str | Path | None = None,
         if router:
             children.append(_router(endpoint, log_level, certs, logs, start_timeout))
         if "world_sim" in chosen:
-            children.append(spawn("world_sim", "world_sim.process", [
-                "--scenario", str(scenario_file), *common,
-                *(joins if client else ["--listen", endpoint]),
-                "--wait-for", ",".join([*peers, "launcher"]),
-                "--start-timeout", str(start_timeout)], logs))
-            if not client:  # the vehicles dial a listener that is there: no peer left
-                wait_for_listener(children[-1], int(endpoint.rsplit(":", 1)[1]),
-                                  start_timeout)  # retrying in the background
-        children += _spawn_vehicles(scenario, [*common, *joins], logs, record, chosen)
+            children.append(_world(
+                ["--scenario", str(scenario_file), *common, *joins, "--wait-for",
+                 ",".join([*peers, "launcher"]), "--start-timeout", str(start_timeout)],
+                logs, None if client else endpoint, start_timeout))
+        children += _spawn_vehicles(scenario, [*common, *(joins or ["--connect", endpoint])],
+                                    logs, record, chosen)
         with _Watch(keys, endpoint, lowlatency, certs, client) as watch:
             if "world_sim" not in chosen:
                 return _supervise_part(scenario, children, watch, logs, 2 * start_timeout)
@@ -220,6 +216,17 @@ def up_fleet(scenario: Scenario, run: str, log_dir: str | Path | None = None,
         if new_certs and certs is not None:
             for key in certs.glob("*.key"):
                 key.unlink(missing_ok=True)
+
+
+def _world(args: list[str], logs: Path, listen: str | None, start_timeout: float) -> Child:
+    """world_sim with ``args``; with ``listen`` it listens there, and returns once it
+    does, so the vehicles dial a listener that is there (none left retrying in the
+    background)."""
+    child = spawn("world_sim", "world_sim.process",
+                  [*args, *(["--listen", listen] if listen else [])], logs)
+    if listen:
+        wait_for_listener(child, int(listen.rsplit(":", 1)[1]), start_timeout)
+    return child
 
 
 def _router(endpoint: str, log_level: str, certs: Path | None, logs: Path,
