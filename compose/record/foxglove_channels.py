@@ -13,6 +13,7 @@ logs); ``/tf`` places ``ned`` in the display frame ``map`` (ENU, z up), and ``ug
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from collections.abc import Sequence
@@ -43,7 +44,15 @@ from foxglove.messages import (
 from compose.record.foxglove_scan import SCAN_TOPIC, ScanView
 from compose.record.recorder import sim_ns
 from compose.record.terrain_layer import planned_waypoints, scenario_terrain
-from protocol.messages import EventKind, PlanState, TrackList, WorldEvent, WorldTruth
+from protocol.fleet import is_fleet
+from protocol.messages import (
+    EventKind,
+    PlanState,
+    TrackList,
+    VehicleState,
+    WorldEvent,
+    WorldTruth,
+)
 from protocol.scenario import Scenario
 from protocol.terrain import item_geometry
 from uav_observer import footprint_of
@@ -206,6 +215,8 @@ class FoxgloveConverter:
     def _truth(self, tr: WorldTruth) -> list[Out]:
         self.last_truth = tr
         ns = sim_ns(tr.t)
+        if self.scenario is not None and is_fleet(self.scenario):
+            return self._fleet_truth(tr, ns)
         self.trail = [*self.trail[-(TRAIL - 1):], _pose(tr.ugv.x, tr.ugv.y, 0.0, tr.ugv.yaw)]
         path = PosesInFrame(timestamp=_stamp(tr.t), frame_id=NED, poses=self.trail)
         outs = [Out("/world/scene", SceneUpdate(entities=self._scene(tr)).encode(), ns),
@@ -216,6 +227,16 @@ class FoxgloveConverter:
             self.scan = self.scan or ScanView(self.scenario)
             outs.append(Out(SCAN_TOPIC, self.scan.encoded(tr), ns))
         return outs
+
+    def _fleet_truth(self, tr: WorldTruth, ns: int) -> list[Out]:
+        """A fleet's truth: the obstacles (its robots, listed after them, and its drones
+        have channels of their own: compose.record.foxglove_fleet) and the map."""
+        assert self.scenario is not None
+        real = tr.obstacles[:self.scenario.obstacles.count]
+        obstacles = self._scene(dataclasses.replace(tr, obstacles=real))[0]
+        scene = SceneUpdate(entities=[obstacles, self._map(_stamp(tr.t))])
+        return [Out("/world/scene", scene.encode(), ns),
+                Out("/tf", self._transforms(tr, bodies=False).encode(), ns)]
 
     def _scene(self, tr: WorldTruth) -> list[SceneEntity]:
         stamp = _stamp(tr.t)
@@ -235,12 +256,12 @@ class FoxgloveConverter:
             color=_rgba(0.6, 0.2, 0.8))])
         entities = [obstacles, ugv, uav]
         if s is not None:
-            entities += [self._footprint(tr, stamp), self._map(stamp)]
+            entities += [self._footprint(tr.uav, stamp), self._map(stamp)]
         return entities
 
-    def _footprint(self, tr: WorldTruth, stamp: Timestamp) -> SceneEntity:
+    def _footprint(self, uav: VehicleState, stamp: Timestamp) -> SceneEntity:
         assert self.scenario is not None
-        outline = footprint_of(self.scenario.sensor, tr.uav).outline()
+        outline = footprint_of(self.scenario.sensor, uav).outline()
         pts = [(float(x), float(y)) for x, y in outline]
         return SceneEntity(timestamp=stamp, frame_id=NED, id="uav_footprint",
                            lines=[_loop(pts, _rgba(0.6, 0.2, 0.8, 0.8), z=-0.01)])
@@ -261,17 +282,19 @@ class FoxgloveConverter:
         return SceneEntity(timestamp=stamp, frame_id=NED, id="map",
                            lines=[border, path, *outlines], spheres=goals)
 
-    def _transforms(self, tr: WorldTruth) -> FrameTransforms:
+    def _transforms(self, tr: WorldTruth, bodies: bool = True) -> FrameTransforms:
         stamp = _stamp(tr.t)
         # NED -> ENU: a half turn about (1, 1, 0) / sqrt 2 (north -> y, east -> x, down -> -z).
         half = math.sqrt(0.5)
         ned = FrameTransform(timestamp=stamp, parent_frame_id=MAP, child_frame_id=NED,
                              translation=Vector3(x=0, y=0, z=0),
                              rotation=Quaternion(x=half, y=half, z=0, w=0))
-        bodies = [FrameTransform(timestamp=stamp, parent_frame_id=NED, child_frame_id=name,
+        if not bodies:
+            return FrameTransforms(transforms=[ned])
+        placed = [FrameTransform(timestamp=stamp, parent_frame_id=NED, child_frame_id=name,
                                  translation=Vector3(x=v.x, y=v.y, z=v.z), rotation=_yaw(v.yaw))
                   for name, v in (("ugv", tr.ugv), ("uav", tr.uav))]
-        return FrameTransforms(transforms=[ned, *bodies])
+        return FrameTransforms(transforms=[ned, *placed])
 
     def _metrics(self, tr: WorldTruth) -> dict[str, Any]:
         gaps = [math.dist((tr.ugv.x, tr.ugv.y), (o.x, o.y)) - o.radius

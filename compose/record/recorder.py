@@ -8,7 +8,10 @@ message's ``stamp_ns`` when it decodes, else the receive time. Beside these raw 
 Foxglove app decodes natively; ``--no-foxglove`` leaves them out. The scenario is stored
 as the attachment ``scenario.msgpack`` (msgpack of :func:`protocol.scenario.to_dict`), so
 a replay can draw the map. The MAVLink streams also go to a ``.tlog`` and to one per
-vehicle (``run-ugv.tlog``, ``run-uav.tlog``), stamped with simulation time (compose.record.tlog).
+vehicle (``run-ugv.tlog``, ``run-uav.tlog``; a fleet's ``run-ugv-<id>.tlog``,
+``run-uav-<id>.tlog``), stamped with simulation time (compose.record.tlog). A fleet's
+per-vehicle keys are known once the scenario is (``--scenario``, else fetched), and get
+one Foxglove channel set per vehicle (compose.record.foxglove_fleet).
 
 Crash safety: chunks are small (64 KiB) and the file object is flushed after every
 write, so each finished chunk is in the kernel at once; a crash loses at most the
@@ -31,9 +34,10 @@ import msgpack
 import zenoh
 from mcap.writer import CompressionType, Writer
 
-from compose.record.tlog import TlogFiles, vehicle_paths
+from compose.record.tlog import TlogFiles, tlog_routes, vehicle_paths
 from protocol.codec import decode
 from protocol.errors import CosimError, ExitCode, PeerUnavailable, ProtocolError
+from protocol.fleet import is_fleet
 from protocol.keys import RunKeys
 from protocol.mavlink import MavlinkParser
 from protocol.messages import WorldTruth
@@ -93,11 +97,12 @@ class McapRecorder:
     def __init__(self, path: str | Path, keys: RunKeys, tlog_path: str | Path | None = None,
                  chunk_size: int = CHUNK_SIZE, foxglove: bool = True,
                  log_time: str = SIM_TIME) -> None:
+        self._keys = keys
         self._kinds = keys.message_kinds()
-        self._mavlink = frozenset((keys.uav_mavlink, keys.ugv_telemetry, keys.ugv_command))
+        self._mavlink = frozenset(tlog_routes(keys))
         self._map_key = keys.uav_map
         self._file: BinaryIO = open(path, "wb")  # noqa: SIM115 - closed in close()
-        self._tlog = TlogFiles(tlog_path, keys.uav_mavlink) if tlog_path else None
+        self._tlog = TlogFiles(tlog_path, tlog_routes(keys)) if tlog_path else None
         self._writer = Writer(self._file, chunk_size=chunk_size,
                               compression=CompressionType.ZSTD)
         self._writer.start(profile="", library="uav-ugv-cosim recorder")
@@ -108,6 +113,8 @@ class McapRecorder:
         self._sim_ns = 0
         """Log time of messages that carry no time of their own: the newest frame's."""
         self._foxglove = _foxglove_converter() if foxglove else None
+        self._fleet: Any | None = None
+        """A fleet's per-vehicle Foxglove channels (compose.record.foxglove_fleet)."""
         self._fox_channels: dict[str, int] = {}
         self._channels: dict[str, int] = {}
         self._sequence: dict[str, int] = {}
@@ -124,6 +131,8 @@ class McapRecorder:
         data = msgpack.packb(to_dict(scenario), use_bin_type=True)
         if self._foxglove is not None:
             self._foxglove.scenario = scenario
+        if is_fleet(scenario):
+            self._add_fleet(scenario)
         when = self._sim_ns if self._sim_log_time else receive_ns
         self._writer.add_attachment(create_time=receive_ns, log_time=when,
                                     name=SCENARIO_ATTACHMENT, media_type="application/msgpack",
@@ -142,17 +151,45 @@ class McapRecorder:
         self._writer.add_message(channel_id=channel, log_time=log_time, data=payload,
                                  publish_time=stamp if stamp >= 0 else receive_ns, sequence=seq)
         self.messages += 1
-        if message is not None and self._foxglove is not None:
-            self._write_foxglove(self._foxglove.convert(message), log_time)
-        elif key == self._map_key and self._foxglove is not None:
-            from compose.record.foxglove_grid import map_outs  # the drone's map as a grid
-
-            self._write_foxglove(map_outs(payload), log_time)
+        if self._foxglove is not None:
+            self._write_foxglove(self._foxglove_outs(key, payload, message), log_time)
         # Only finished chunks reach the file object; flushing when nothing is buffered
         # costs no system call, so this pushes each chunk to the kernel as it completes.
         self._file.flush()
         if key in self._mavlink and self._tlog is not None:
             self._write_tlog(key, payload, receive_ns)
+
+    def _add_fleet(self, scenario: Scenario) -> None:
+        """A fleet's per-vehicle keys: decoded, in the tlog per vehicle, on Foxglove."""
+        from compose.record.foxglove_fleet import fleet_kinds
+
+        routes = tlog_routes(self._keys, scenario)
+        self._mavlink = frozenset(routes)
+        self._kinds.update(fleet_kinds(scenario, self._keys))
+        if self._tlog is not None:
+            self._tlog.route(routes)
+        if self._foxglove is not None:
+            from compose.record.foxglove_fleet import FleetChannels
+
+            self._fleet = FleetChannels(scenario, self._keys)
+
+    @property
+    def tlog_vehicle_files(self) -> list[Path]:
+        """The per-vehicle tlogs written (none without a tlog)."""
+        return [] if self._tlog is None else self._tlog.vehicle_files
+
+    def _foxglove_outs(self, key: str, payload: bytes, message: Any | None) -> list[Any]:
+        assert self._foxglove is not None
+        outs = None if self._fleet is None else self._fleet.convert(key, payload, message)
+        if outs is not None:
+            return list(outs)
+        if message is not None:
+            return list(self._foxglove.convert(message))
+        if key == self._map_key:
+            from compose.record.foxglove_grid import map_outs  # the drone's map as a grid
+
+            return list(map_outs(payload))
+        return []
 
     @property
     def foxglove_channels(self) -> int:
@@ -216,7 +253,8 @@ class McapRecorder:
         from compose.record.foxglove_channels import TOPICS
         from compose.record.foxglove_grid import GRID
 
-        t = GRID if topic == GRID.name else TOPICS[topic]
+        fleet = {} if self._fleet is None else self._fleet.topics
+        t = GRID if topic == GRID.name else fleet.get(topic) or TOPICS[topic]
         schema = self._writer.register_schema(name=t.schema_name, encoding=t.schema_encoding,
                                               data=t.schema_data)
         return self._writer.register_channel(topic=t.name, message_encoding=t.message_encoding,
@@ -259,17 +297,16 @@ def run(args: argparse.Namespace) -> int:
     keys = RunKeys(args.run)
     out = Path(args.out or f"{args.run}.mcap")
     tlog = Path(args.tlog) if args.tlog else out.with_suffix(".tlog")
-    for path in (out, tlog, *vehicle_paths(tlog).values()):
-        if path.exists() and not args.overwrite:
-            raise CosimError(f"{path} exists; pass --overwrite to replace it")
-        if not path.parent.is_dir():
-            raise CosimError(f"{path}: folder {path.parent} does not exist")
+    _check_outputs([out, tlog, *vehicle_paths(tlog).values()], args.overwrite)
     stop = install_stop_handlers()
     die_with_parent()
     inbox = Inbox(INBOX)
     with open_session(transport_options(args, "recorder")) as session:
         scenario = (resolve_scenario(args, session, keys, stop)
                     if args.scenario is not None else None)  # a bad file fails before output
+        if scenario is not None and is_fleet(scenario):
+            names = sorted(set(tlog_routes(keys, scenario).values()))
+            _check_outputs(list(vehicle_paths(tlog, names).values()), args.overwrite)
         recorder = McapRecorder(out, keys, tlog, foxglove=args.foxglove,
                                 log_time=args.log_time)
         try:
@@ -289,8 +326,16 @@ def run(args: argparse.Namespace) -> int:
             recorder.close()
     log.info("wrote %d messages to %s, %d MAVLink frames to %s and per vehicle to %s (%d bad "
              "payloads)", recorder.messages, out, recorder.tlog_frames, tlog,
-             " and ".join(str(p) for p in vehicle_paths(tlog).values()), recorder.bad_mavlink)
+             " and ".join(str(p) for p in recorder.tlog_vehicle_files), recorder.bad_mavlink)
     return _report_frames(recorder.truth_ticks, inbox, args.from_frame_0)
+
+
+def _check_outputs(paths: list[Path], overwrite: bool) -> None:
+    for path in paths:
+        if path.exists() and not overwrite:
+            raise CosimError(f"{path} exists; pass --overwrite to replace it")
+        if not path.parent.is_dir():
+            raise CosimError(f"{path}: folder {path.parent} does not exist")
 
 
 def frames_published(ticks: set[int], from_frame_0: bool) -> int:

@@ -197,12 +197,14 @@ def up_fleet(scenario: Scenario, run: str, log_dir: str | Path | None = None,
 
 def _spawn_vehicles(scenario: Scenario, common: list[str], logs: Path,
                     record: str | None) -> list[Child]:
-    """Every vehicle's process, then the recorder (with ``record``)."""
+    """Every vehicle's process, then the recorder (with ``record``), which reads the
+    scenario file so it knows every vehicle's keys before the first frame."""
     children = [spawn(name, module, [*common, *own], logs)
                 for name, module, own in fleet_children(scenario)]
     if record:
-        children.append(spawn("recorder", "compose.record.recorder",
-                              [*common, "--out", record, "--from-frame-0"], logs))
+        children.append(spawn("recorder", "compose.record.recorder", [
+            *common, "--out", record, "--from-frame-0", "--scenario",
+            str(logs / "scenario.toml")], logs))
     return children
 
 
