@@ -172,3 +172,56 @@ def test_compose_file_names_the_services_the_router_image_and_the_client_config(
     for script in ('"world-sim"', '"uav-observer"', '"ugv-planner"', '"cosim", "record"'):
         assert f"command: [{script}" in text
     assert "FROM python:3.11-slim" in (COMPOSE / "Dockerfile").read_text()
+
+
+FLEET = """
+name = "fleet-two"
+seed = 1
+
+[map]
+width = 10.0
+height = 10.0
+
+[[ugvs]]
+id = "a"
+start = [0.0, 0.0]
+goal = [10.0, 10.0]
+
+[[ugvs]]
+id = "b"
+start = [10.0, 0.0]
+goal = [0.0, 10.0]
+
+[[uavs]]
+id = "west"
+hover_point = [5.0, 5.0]
+"""
+
+
+def test_a_fleet_learnt_after_the_start_gets_a_tlog_and_a_pose_channel_per_vehicle(
+        tmp_path: Path) -> None:
+    from protocol.scenario import load_scenario
+
+    (tmp_path / "fleet.toml").write_text(FLEET)
+    scenario = load_scenario(tmp_path / "fleet.toml")
+    tlog = tmp_path / "run.tlog"
+    rec = McapRecorder(tmp_path / "run.mcap", KEYS, tlog)
+    assert (tmp_path / "run-ugv.tlog").exists()  # a one-vehicle run's, until told otherwise
+    rec.add_scenario(scenario, T0)
+    b, west = KEYS.of_vehicles("b"), KEYS.of_vehicles("", "west")
+    pose = VehicleState(1.5, -2.0, 0.0, 0.5, 0.25, 0.0, 0.3)
+    rec.write(b.ugv_telemetry, MavlinkWriter(3, 1).local_position(pose, 1.2), T0)
+    rec.write(west.uav_mavlink, MavlinkWriter(2, 1).local_position(pose, 1.2), T0)
+    rec.close()
+    assert sorted(p.name for p in tmp_path.glob("*.tlog")) == [
+        "run-uav-west.tlog", "run-ugv-a.tlog", "run-ugv-b.tlog", "run.tlog"]
+    assert (tmp_path / "run-ugv-a.tlog").stat().st_size == 0
+    frame = MavlinkWriter(3, 1).local_position(pose, 1.2)
+    assert (tmp_path / "run-ugv-b.tlog").read_bytes()[8:] == frame
+    topics = {topic: (encoding, at) for topic, encoding, _, at, _ in read_all(
+        tmp_path / "run.mcap")}
+    assert topics[b.ugv_telemetry][0] == "mavlink2"
+    assert topics["/ugv/b/pose"] == ("protobuf", 1_200_000_000)
+    assert topics["/ugv/b/path"][0] == "protobuf"
+    assert topics["/uav/west/footprint"][0] == "protobuf"
+    assert "/ugv/a/pose" not in topics

@@ -1,0 +1,147 @@
+"""A fleet recorded as processes: a tlog and a Foxglove channel set per vehicle.
+
+The 5-UGV, 2-UAV fleet of test_fleet_processes runs with ``cosim up --record``: each
+vehicle's tlog holds its own MAVLink system ids alone (pymavlink reads it back), and the
+MCAP holds one channel set per vehicle whose poses are the in-process fleet's trajectory
+(as LOCAL_POSITION_NED carries it: float32).
+"""
+
+from __future__ import annotations
+
+import struct
+import uuid
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from pymavlink import mavutil
+
+from compose.run.fleet_inprocess import run_fleet_episode
+from compose.run.fleet_up import up_fleet
+from protocol.fleet import uav_ids, ugv_ids
+from protocol.fleet_processes import planner_system, uav_system, ugv_system
+from protocol.scenario import load_scenario
+
+pytestmark = pytest.mark.integration
+
+SMALL_FLEET = (Path(__file__).parent / "test_fleet_processes.py").read_text().split(
+    'SMALL_FLEET = """', 1)[1].split('"""', 1)[0]
+"""The same small fleet as test_fleet_processes (five UGVs a-e, drones west and east)."""
+
+
+def _fields(data: bytes) -> Iterator[tuple[int, int | bytes]]:
+    """(field number, value) of a protobuf message: varints, doubles as raw 8 bytes."""
+    pos = 0
+    while pos < len(data):
+        key, pos = _varint(data, pos)
+        number, wire = key >> 3, key & 7
+        if wire == 0:
+            value, pos = _varint(data, pos)
+            yield number, value
+        elif wire == 1:
+            yield number, data[pos:pos + 8]
+            pos += 8
+        elif wire == 2:
+            size, pos = _varint(data, pos)
+            yield number, data[pos:pos + size]
+            pos += size
+        else:
+            assert wire == 5, f"wire type {wire}"
+            yield number, data[pos:pos + 4]
+            pos += 4
+
+
+def _varint(data: bytes, pos: int) -> tuple[int, int]:
+    value = shift = 0
+    while True:
+        byte = data[pos]
+        pos += 1
+        value |= (byte & 0x7F) << shift
+        shift += 7
+        if not byte & 0x80:
+            return value, pos
+
+
+def _position(pose_in_frame: bytes) -> tuple[float, float]:
+    """x, y of a foxglove.PoseInFrame (pose = 3, position = 1, x = 1, y = 2)."""
+    pose = next(v for n, v in _fields(pose_in_frame) if n == 3)
+    assert isinstance(pose, bytes)
+    position = next(v for n, v in _fields(pose) if n == 1)
+    assert isinstance(position, bytes)
+    xy = {n: struct.unpack("<d", v)[0] for n, v in _fields(position) if isinstance(v, bytes)}
+    return xy.get(1, 0.0), xy.get(2, 0.0)
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, object]:
+    tmp = tmp_path_factory.mktemp("fleet-rec")
+    path = tmp / "fleet-small.toml"
+    path.write_text(SMALL_FLEET)
+    scenario = load_scenario(path)
+    out = tmp / "fleet.mcap"
+    result = up_fleet(scenario, f"frec-{uuid.uuid4().hex[:8]}", log_dir=tmp / "logs",
+                      status=None, record=str(out))
+    assert result.exit_code == 0, (tmp / "logs" / "recorder.log").read_text()
+    return out, scenario
+
+
+def test_each_vehicle_has_its_own_tlog_with_its_own_system_ids(
+        recorded: tuple[Path, object]) -> None:
+    out, scenario = recorded
+    tlogs = sorted(p.name for p in out.parent.glob("*.tlog"))
+    ugvs, uavs = ugv_ids(scenario), uav_ids(scenario)  # type: ignore[arg-type]
+    assert tlogs == sorted(["fleet.tlog", *(f"fleet-ugv-{u}.tlog" for u in ugvs),
+                            *(f"fleet-uav-{d}.tlog" for d in uavs)])
+    expected = {**{f"ugv-{u}": {ugv_system(i), planner_system(i)} for i, u in enumerate(ugvs)},
+                **{f"uav-{d}": {uav_system(j)} for j, d in enumerate(uavs)}}
+    for vehicle, systems in expected.items():
+        log = mavutil.mavlink_connection(str(out.with_name(f"fleet-{vehicle}.tlog")))
+        seen: set[int] = set()
+        positions = 0
+        try:
+            while (m := log.recv_match()) is not None:
+                seen.add(m.get_srcSystem())
+                positions += m.get_type() == "LOCAL_POSITION_NED"
+        finally:
+            log.close()
+        assert seen == systems, vehicle
+        assert positions > 10, vehicle
+
+
+def test_each_vehicle_has_its_foxglove_channels_and_its_poses_are_the_in_process_ones(
+        recorded: tuple[Path, object]) -> None:
+    out, scenario = recorded
+    twin = run_fleet_episode(scenario, record=True)  # type: ignore[arg-type]
+    with out.open("rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        assert summary is not None
+        schemas = {ch.topic: summary.schemas[ch.schema_id].name
+                   for ch in summary.channels.values() if ch.schema_id}
+        poses: dict[str, dict[int, tuple[float, float]]] = {}
+        topics = [t for t in schemas if t.endswith("/pose")]
+        for _, ch, m in reader.iter_messages(topics=topics):
+            poses.setdefault(ch.topic, {}).setdefault(m.log_time, _position(m.data))
+    ugvs, uavs = ugv_ids(scenario), uav_ids(scenario)  # type: ignore[arg-type]
+    for u in ugvs:
+        assert schemas[f"/ugv/{u}/pose"] == "foxglove.PoseInFrame"
+        assert schemas[f"/ugv/{u}/path"] == "foxglove.PosesInFrame"
+        assert schemas[f"/ugv/{u}/plan"] == "cosim.PlanState"
+        assert schemas[f"/ugv/{u}/events"] == "cosim.WorldEvent"
+    assert schemas["/ugv/c/tracks"] == "foxglove.SceneUpdate"  # fused: both drones serve c
+    for d in uavs:
+        assert schemas[f"/uav/{d}/tracks"] == "foxglove.SceneUpdate"
+        assert schemas[f"/uav/{d}/footprint"] == "foxglove.SceneUpdate"
+    assert "/ugv/pose" not in schemas and "/ugv/path" not in schemas  # no one-vehicle view
+    f32 = np.float32
+    for i, u in enumerate(ugvs):
+        got = [poses[f"/ugv/{u}/pose"][k] for k in sorted(poses[f"/ugv/{u}/pose"])]
+        want = [(float(f32(t.ugvs[i].x)), float(f32(t.ugvs[i].y))) for t in twin.truths]
+        assert got == want[:len(got)], u
+        assert len(got) >= len(want) - 1, u
+    for j, d in enumerate(uavs):
+        got = [poses[f"/uav/{d}/pose"][k] for k in sorted(poses[f"/uav/{d}/pose"])]
+        want = [(float(f32(t.uavs[j].x)), float(f32(t.uavs[j].y))) for t in twin.truths]
+        assert got == want[:len(got)], d
