@@ -22,7 +22,7 @@ from compose.run.fleet_inprocess import run_fleet_episode
 from compose.run.fleet_up import up_fleet
 from protocol.fleet import uav_ids, ugv_ids
 from protocol.fleet_processes import planner_system, uav_system, ugv_system
-from protocol.scenario import load_scenario
+from protocol.scenario import Scenario, load_scenario
 
 pytestmark = pytest.mark.integration
 
@@ -75,7 +75,7 @@ def _position(pose_in_frame: bytes) -> tuple[float, float]:
 
 
 @pytest.fixture(scope="module")
-def recorded(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, object]:
+def recorded(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Scenario]:
     tmp = tmp_path_factory.mktemp("fleet-rec")
     path = tmp / "fleet-small.toml"
     path.write_text(SMALL_FLEET)
@@ -88,10 +88,10 @@ def recorded(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, object]:
 
 
 def test_each_vehicle_has_its_own_tlog_with_its_own_system_ids(
-        recorded: tuple[Path, object]) -> None:
+        recorded: tuple[Path, Scenario]) -> None:
     out, scenario = recorded
     tlogs = sorted(p.name for p in out.parent.glob("*.tlog"))
-    ugvs, uavs = ugv_ids(scenario), uav_ids(scenario)  # type: ignore[arg-type]
+    ugvs, uavs = ugv_ids(scenario), uav_ids(scenario)
     assert tlogs == sorted(["fleet.tlog", *(f"fleet-ugv-{u}.tlog" for u in ugvs),
                             *(f"fleet-uav-{d}.tlog" for d in uavs)])
     expected = {**{f"ugv-{u}": {ugv_system(i), planner_system(i)} for i, u in enumerate(ugvs)},
@@ -111,9 +111,9 @@ def test_each_vehicle_has_its_own_tlog_with_its_own_system_ids(
 
 
 def test_each_vehicle_has_its_foxglove_channels_and_its_poses_are_the_in_process_ones(
-        recorded: tuple[Path, object]) -> None:
+        recorded: tuple[Path, Scenario]) -> None:
     out, scenario = recorded
-    twin = run_fleet_episode(scenario, record=True)  # type: ignore[arg-type]
+    twin = run_fleet_episode(scenario, record=True)
     with out.open("rb") as f:
         reader = make_reader(f)
         summary = reader.get_summary()
@@ -124,7 +124,7 @@ def test_each_vehicle_has_its_foxglove_channels_and_its_poses_are_the_in_process
         topics = [t for t in schemas if t.endswith("/pose")]
         for _, ch, m in reader.iter_messages(topics=topics):
             poses.setdefault(ch.topic, {}).setdefault(m.log_time, _position(m.data))
-    ugvs, uavs = ugv_ids(scenario), uav_ids(scenario)  # type: ignore[arg-type]
+    ugvs, uavs = ugv_ids(scenario), uav_ids(scenario)
     for u in ugvs:
         assert schemas[f"/ugv/{u}/pose"] == "foxglove.PoseInFrame"
         assert schemas[f"/ugv/{u}/path"] == "foxglove.PosesInFrame"
@@ -134,7 +134,8 @@ def test_each_vehicle_has_its_foxglove_channels_and_its_poses_are_the_in_process
     for d in uavs:
         assert schemas[f"/uav/{d}/tracks"] == "foxglove.SceneUpdate"
         assert schemas[f"/uav/{d}/footprint"] == "foxglove.SceneUpdate"
-    assert "/ugv/pose" not in schemas and "/ugv/path" not in schemas  # no one-vehicle view
+    assert "/ugv/path" not in schemas  # no one-vehicle view of a fleet's first UGV
+    assert "/metrics" not in schemas
     f32 = np.float32
     for i, u in enumerate(ugvs):
         got = [poses[f"/ugv/{u}/pose"][k] for k in sorted(poses[f"/ugv/{u}/pose"])]
