@@ -18,6 +18,7 @@ import pytest
 from mcap.reader import make_reader
 from pymavlink import mavutil
 
+from compose.record.foxglove_convert import to_foxglove
 from compose.run.fleet_inprocess import run_fleet_episode
 from compose.run.fleet_up import up_fleet
 from protocol.fleet import uav_ids, ugv_ids
@@ -146,3 +147,24 @@ def test_each_vehicle_has_its_foxglove_channels_and_its_poses_are_the_in_process
         got = [poses[f"/uav/{d}/pose"][k] for k in sorted(poses[f"/uav/{d}/pose"])]
         want = [(float(f32(t.uavs[j].x)), float(f32(t.uavs[j].y))) for t in twin.truths]
         assert got == want[:len(got)], d
+
+
+def test_a_fleet_recording_converted_again_has_the_same_per_vehicle_channels(
+        recorded: tuple[Path, Scenario], tmp_path: Path) -> None:
+    """``cosim replay --to-foxglove`` feeds the raw channels through the recorder: the
+    per-vehicle channels come back, message for message."""
+    out, _ = recorded
+    again = tmp_path / "again.mcap"
+    to_foxglove(out, again)
+
+    def vehicle_messages(path: Path) -> dict[str, list[bytes]]:
+        with path.open("rb") as f:
+            got: dict[str, list[bytes]] = {}
+            for _, ch, m in make_reader(f).iter_messages(log_time_order=False):
+                if ch.schema_id and ch.topic.startswith(("/ugv/", "/uav/")):
+                    got.setdefault(ch.topic, []).append(m.data)
+        return got
+
+    before, after = vehicle_messages(out), vehicle_messages(again)
+    assert "/uav/east/footprint" in after
+    assert after == before
