@@ -37,7 +37,7 @@ from protocol.mavlink import MavlinkParser
 from protocol.messages import PlanState, TrackList, VehicleState, WorldEvent
 from protocol.scenario import Scenario
 
-__all__ = ["FleetChannels", "Route", "fleet_routes"]
+__all__ = ["FleetChannels", "Route", "fleet_kinds", "fleet_routes"]
 
 _POSE_TOPIC = Topic("/ugv/pose", "protobuf", PoseInFrame.get_schema().name,
                     PoseInFrame.get_schema().encoding, bytes(PoseInFrame.get_schema().data))

@@ -7,6 +7,8 @@ run is streamed as it happens. A lockstep run is faster than anyone can watch, s
 messages are queued and played at ``--rate`` times simulated speed, from the first
 client's subscription (or after ``--wait`` seconds without one). The process exits
 ``--linger`` seconds after it has shown the episode's end, or on SIGINT/SIGTERM.
+A fleet's vehicles each get their channel set as the recorder writes it
+(compose.record.foxglove_fleet), advertised when the vehicle's first message comes.
 """
 
 from __future__ import annotations
@@ -26,10 +28,12 @@ import foxglove
 import zenoh
 from foxglove.websocket import ChannelView, Client, ServerListener
 
-from compose.record.foxglove_channels import TOPICS, FoxgloveConverter, Out
+from compose.record.foxglove_channels import TOPICS, FoxgloveConverter, Out, Topic
+from compose.record.foxglove_fleet import FleetChannels, fleet_kinds
 from compose.record.foxglove_grid import GRID, map_outs
 from protocol.codec import decode
 from protocol.errors import CosimError, ExitCode, ProtocolError
+from protocol.fleet import is_fleet
 from protocol.keys import RunKeys
 from protocol.messages import EventKind, WorldEvent
 from protocol.shell.process import (
@@ -100,13 +104,36 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="keep serving S s after the episode's end (default: 5)")
 
 
+def _channel(t: Topic, context: foxglove.Context) -> foxglove.Channel:
+    return foxglove.Channel(t.name, message_encoding=t.message_encoding,
+                            schema=foxglove.Schema(name=t.schema_name, encoding=t.schema_encoding,
+                                                   data=t.schema_data), context=context)
+
+
 def _channels(context: foxglove.Context) -> dict[str, foxglove.Channel]:
-    return {t.name: foxglove.Channel(t.name, message_encoding=t.message_encoding,
-                                     schema=foxglove.Schema(name=t.schema_name,
-                                                            encoding=t.schema_encoding,
-                                                            data=t.schema_data),
-                                     context=context)
-            for t in (*TOPICS.values(), GRID)}
+    return {t.name: _channel(t, context) for t in (*TOPICS.values(), GRID)}
+
+
+@dataclasses.dataclass
+class _Sinks:
+    """The served channels, a fleet's per-vehicle ones added as they first come."""
+
+    context: foxglove.Context
+    channels: dict[str, foxglove.Channel]
+    fleet: FleetChannels | None = None
+    """A fleet scenario's per-vehicle channels."""
+
+    def log(self, out: Out) -> None:
+        channel = self.channels.get(out.topic)
+        if channel is None:
+            assert self.fleet is not None, out.topic  # the one-vehicle ones are all served
+            channel = self.channels[out.topic] = _channel(self.fleet.topics[out.topic],
+                                                          self.context)
+        channel.log(out.data, log_time=out.log_time)
+
+    def outs(self, key: str, payload: bytes, message: Any | None) -> list[Out] | None:
+        """A fleet vehicle's messages (None: not a vehicle's key)."""
+        return None if self.fleet is None else self.fleet.convert(key, payload, message)
 
 
 def _session(args: argparse.Namespace) -> zenoh.Session:
@@ -134,14 +161,18 @@ def run(args: argparse.Namespace) -> int:
         with _session(args) as session:
             scenario = (resolve_scenario(args, session, keys, stop) if args.scenario
                         else fetch_scenario(session, keys, stop))
+            sinks = _Sinks(context, channels)
+            if is_fleet(scenario):
+                sinks.fleet = FleetChannels(scenario, keys)
             with ExitStack() as subs:
-                for key in (*keys.message_kinds(), keys.uav_map):
+                for key in (*keys.message_kinds(), keys.uav_map,
+                            *(sinks.fleet.routes if sinks.fleet else ())):
                     subs.enter_context(session.declare_subscriber(key, inbox.callback))
                 # frame 0 waits for this token (cosim up --view): the episode is not over
                 # before the view has subscribed, however slowly it started
                 subs.enter_context(session.liveliness().declare_token(keys.alive("view")))
                 player = Player(scenario.timing.mode == "realtime", args.rate)
-                _serve(inbox, keys, FoxgloveConverter(scenario), player, channels, listener,
+                _serve(inbox, keys, FoxgloveConverter(scenario), player, sinks, listener,
                        stop, args)
     finally:
         server.stop()
@@ -149,9 +180,11 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _serve(inbox: Inbox, keys: RunKeys, converter: FoxgloveConverter, player: Player,
-           channels: dict[str, foxglove.Channel], listener: _Subscribed, stop: threading.Event,
+           sinks: _Sinks, listener: _Subscribed, stop: threading.Event,
            args: argparse.Namespace) -> None:
     kinds = keys.message_kinds()
+    if sinks.fleet is not None:
+        kinds.update(fleet_kinds(sinks.fleet.scenario, keys))
     began = time.monotonic()
     final_queued = False
     while not stop.is_set():
@@ -163,14 +196,16 @@ def _serve(inbox: Inbox, keys: RunKeys, converter: FoxgloveConverter, player: Pl
                 player.queue.extend(map_outs(item.payload))
                 continue
             try:
-                message: Any = decode(item.payload, kinds[item.key])
+                message: Any = (decode(item.payload, kinds[item.key]) if item.key in kinds
+                                else None)
             except ProtocolError as exc:
                 log.warning("%s: not shown: %s", item.key, exc)
                 continue
-            player.queue.extend(converter.convert(message))
+            vehicle = sinks.outs(item.key, item.payload, message)
+            player.queue.extend(converter.convert(message) if vehicle is None else vehicle)
             final_queued |= isinstance(message, WorldEvent) and message.kind in FINAL
         for out in player.due(now):
-            channels[out.topic].log(out.data, log_time=out.log_time)
+            sinks.log(out)
         if final_queued and not player.queue and player.ended_at is None:
             player.ended_at = now
             log.info("shown the episode's end; serving %.0f s more", args.linger)

@@ -3,29 +3,39 @@
 The 5-UGV, 2-UAV fleet of test_fleet_processes runs with ``cosim up --record``: each
 vehicle's tlog holds its own MAVLink system ids alone (pymavlink reads it back), and the
 MCAP holds one channel set per vehicle whose poses are the in-process fleet's trajectory
-(as LOCAL_POSITION_NED carries it: float32).
+(as LOCAL_POSITION_NED carries it: float32). The live view serves the same channel sets.
 """
 
 from __future__ import annotations
 
+import asyncio
+import json
 import struct
+import time
 import uuid
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
+import websockets
 from mcap.reader import make_reader
+from websockets.typing import Subprotocol
 from pymavlink import mavutil
 
 from compose.record.foxglove_convert import to_foxglove
 from compose.run.fleet_inprocess import run_fleet_episode
-from compose.run.fleet_up import up_fleet
+from compose.run.fleet_up import fleet_children, up_fleet
+from compose.run.launcher import free_port
 from protocol.fleet import uav_ids, ugv_ids
 from protocol.fleet_processes import planner_system, uav_system, ugv_system
 from protocol.scenario import Scenario, load_scenario
+from world_sim.shell.fleet_node import default_waits
 
 pytestmark = pytest.mark.integration
+
+DEADLINE = 60.0
 
 SMALL_FLEET = (Path(__file__).parent / "test_fleet_processes.py").read_text().split(
     'SMALL_FLEET = """', 1)[1].split('"""', 1)[0]
@@ -168,3 +178,59 @@ def test_a_fleet_recording_converted_again_has_the_same_per_vehicle_channels(
     before, after = vehicle_messages(out), vehicle_messages(again)
     assert "/uav/east/footprint" in after
     assert after == before
+
+
+async def _vehicle_channels(port: int, wanted: set[str], view: Any) -> dict[str, Any]:
+    """The channels the view advertises, once ``wanted`` are among them, and a binary
+    message of the first (a plain WebSocket client, subprotocol foxglove.sdk.v1)."""
+    deadline = time.monotonic() + DEADLINE
+    while True:
+        view.check_running()
+        try:
+            ws = await websockets.connect(f"ws://127.0.0.1:{port}",
+                                          subprotocols=[Subprotocol("foxglove.sdk.v1")])
+            break
+        except OSError:
+            assert time.monotonic() < deadline, "the view never listened"
+            await asyncio.sleep(0.05)
+    async with ws:
+        channels: dict[str, Any] = {}
+        while not wanted <= set(channels):
+            message = json.loads(await asyncio.wait_for(ws.recv(), DEADLINE))
+            if message["op"] == "advertise":
+                channels.update({c["topic"]: c for c in message["channels"]})
+        first = channels[sorted(wanted)[0]]
+        await ws.send(json.dumps({"op": "subscribe", "subscriptions": [
+            {"id": 3, "channelId": first["id"]}]}))
+        while not isinstance(data := await asyncio.wait_for(ws.recv(), DEADLINE), bytes):
+            pass
+        channels["data"] = data
+        return channels
+
+
+def test_the_live_view_of_a_fleet_serves_each_vehicles_channels(
+        cosim: Any, tmp_path: Path) -> None:
+    """world_sim waits for the view's token, so the view sees the fleet's frame 0."""
+    port = free_port()  # the fixture's port is the test session's Zenoh endpoint
+    path = tmp_path / "fleet-small.toml"
+    path.write_text(SMALL_FLEET)
+    scenario = load_scenario(path)
+    world = cosim.start("world_sim", "world_sim.process", [
+        "--scenario", str(path), "--listen", "tcp/127.0.0.1:0",
+        "--wait-for", ",".join([*default_waits(scenario), "view"])])
+    nodes = [world] + [cosim.start(name, module, own)
+                       for name, module, own in fleet_children(scenario)]
+    view = cosim.start("view", "compose.record.view", [
+        "--scenario", str(path), "--port", str(port), "--rate", "20", "--wait", "0",
+        "--linger", "60"])
+    wanted = {*(f"/ugv/{u}/pose" for u in ugv_ids(scenario)), "/ugv/c/tracks",
+              *(f"/uav/{d}/{what}" for d in uav_ids(scenario)
+                for what in ("pose", "footprint", "tracks"))}
+    channels = asyncio.run(_vehicle_channels(port, wanted, view))
+    assert channels["/ugv/a/pose"]["schemaName"] == "foxglove.PoseInFrame"
+    assert channels["/uav/west/footprint"]["schemaName"] == "foxglove.SceneUpdate"
+    assert channels["/ugv/a/pose"]["encoding"] == "protobuf"
+    data = channels["data"]
+    assert (data[0], int.from_bytes(data[1:5], "little")) == (1, 3)  # message data, sub 3
+    assert world.popen.wait(timeout=120) == 0, world.log()
+    assert len(nodes) == 1 + len(fleet_children(scenario))
