@@ -21,8 +21,8 @@ import numpy as np
 import pytest
 import websockets
 from mcap.reader import make_reader
-from websockets.typing import Subprotocol
 from pymavlink import mavutil
+from websockets.typing import Subprotocol
 
 from compose.record.foxglove_convert import to_foxglove
 from compose.run.fleet_inprocess import run_fleet_episode
