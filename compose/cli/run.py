@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import tempfile
 import uuid
 from dataclasses import dataclass
 from pathlib import Path
@@ -154,13 +155,21 @@ def _run_fleet_processes(scenario: Scenario, drawing: Drawing) -> int:
     from compose.run.fleet_up import report, up_fleet
     from protocol.fleet_processes import refuse_processes
 
-    if drawing.wanted:
-        raise CosimError("--plot/--animate: a fleet run as processes is not drawn yet; "
-                         "`cosim run --inprocess --plot` draws the same episode")
+    if drawing.animate is not None:
+        raise CosimError("--animate: a fleet episode is not animated yet; --plot draws it")
     refuse_processes(scenario)
     check_planners(scenario)
-    result = up_fleet(scenario, f"run-{uuid.uuid4().hex[:8]}", status=None)
+    run = f"run-{uuid.uuid4().hex[:8]}"
+    logs = Path(tempfile.mkdtemp(prefix=f"cosim-{run}-"))
+    record = logs / "fleet.mcap" if drawing.plot is not None else None  # drawn from it
+    result = up_fleet(scenario, run, log_dir=logs, status=None,
+                      record=None if record is None else str(record))
     print(report(result))
+    if drawing.plot is not None and record is not None and record.exists():
+        from compose.run.fleet_plot import draw_fleet, recorded_fleet
+
+        draw_fleet(scenario, recorded_fleet(scenario, record, run, result.outcome,
+                                            result.ends), drawing.plot)
     return result.exit_code
 
 

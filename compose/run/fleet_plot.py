@@ -1,18 +1,68 @@
 """A fleet episode drawn: each UGV's path in its own colour, the obstacles' faint.
 
 Start (circle) and goal (star) of every UGV, a cross where one collided, each drone's
-ground track dotted; what ``cosim run fleet --inprocess --plot`` and the gallery draw.
+ground track dotted; what ``cosim run fleet --plot`` (in-process or as processes: then
+from its recording, :func:`recorded_fleet`) and the gallery draw.
 """
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from pathlib import Path
 
-from compose.run.fleet_inprocess import FleetResult
-from protocol.fleet import ugv_ids, ugv_scenarios
+from compose.run.fleet_inprocess import FleetResult, VehicleResult
+from compose.run.fleet_report import VehicleEnd
+from protocol.codec import decode
+from protocol.fleet import uav_ids, ugv_ids, ugv_scenarios
+from protocol.keys import RunKeys
+from protocol.mavlink import MavlinkParser
+from protocol.messages import VehicleState, WorldTruth
 from protocol.scenario import Scenario
+from world_sim.fleet_world import FleetTruth
 
-__all__ = ["draw_fleet", "fleet_facts", "fleet_thumbnail"]
+__all__ = ["draw_fleet", "fleet_facts", "fleet_thumbnail", "recorded_fleet"]
+
+
+def recorded_fleet(scenario: Scenario, mcap: Path, run: str, outcome: str,
+                   ends: Sequence[VehicleEnd]) -> FleetResult:
+    """A fleet run's frames as its recording holds them, for :func:`draw_fleet`: the
+    obstacles from ``world/truth`` (which lists the robots after them), each vehicle's
+    pose from its own LOCAL_POSITION_NED (float32), ``ends`` as the vehicles' outcomes."""
+    from mcap.reader import make_reader
+
+    keys = RunKeys(run)
+    poses = {keys.of_vehicles(u).ugv_telemetry: ("ugv", i)
+             for i, u in enumerate(ugv_ids(scenario))}
+    poses |= {keys.of_vehicles("", d).uav_mavlink: ("uav", j)
+              for j, d in enumerate(uav_ids(scenario))}
+    states: dict[tuple[str, int], dict[int, VehicleState]] = {v: {} for v in poses.values()}
+    truths: dict[int, WorldTruth] = {}
+    parser, dt = MavlinkParser(), scenario.map.dt
+    with mcap.open("rb") as f:
+        for _, channel, m in make_reader(f).iter_messages(topics=[keys.world_truth, *poses]):
+            if channel.topic == keys.world_truth:
+                truth = decode(m.data, WorldTruth)
+                truths.setdefault(truth.tick, truth)
+                continue
+            for frame in parser.parse(m.data):
+                if frame.get_type() == "LOCAL_POSITION_NED":
+                    tick = round(frame.time_boot_ms / 1000 / dt)
+                    states[poses[channel.topic]][tick] = VehicleState(frame.x, frame.y, frame.z)
+    count, last = scenario.obstacles.count, {v: min(own.items())[1] if own else
+                                                VehicleState(math.nan, math.nan)
+                                                for v, own in states.items()}
+    frames = []
+    for k, tr in sorted(truths.items()):
+        last |= {v: own[k] for v, own in states.items() if k in own}  # else the newest
+        frames.append(FleetTruth(
+            k, tr.t, tr.obstacles[:count],
+            tuple(last["ugv", i] for i in range(len(ugv_ids(scenario)))),
+            tuple(last["uav", j] for j in range(len(uav_ids(scenario)))), ()))
+    vehicles = tuple(VehicleResult(e.id, e.outcome, e.time, math.nan, math.nan, e.hit)
+                     for e in ends)
+    return FleetResult(outcome, frames[-1].t if frames else 0.0, len(frames), vehicles,
+                       0.0, 0.0, "", truths=tuple(frames))
 
 
 def draw_fleet(scenario: Scenario, result: FleetResult, out: Path, dpi: int = 100,

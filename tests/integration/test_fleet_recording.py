@@ -11,9 +11,12 @@ from __future__ import annotations
 import asyncio
 import json
 import struct
+import subprocess
+import sys
 import time
 import uuid
 from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -26,7 +29,8 @@ from websockets.typing import Subprotocol
 
 from compose.record.foxglove_convert import to_foxglove
 from compose.run.fleet_inprocess import run_fleet_episode
-from compose.run.fleet_up import fleet_children, up_fleet
+from compose.run.fleet_plot import recorded_fleet
+from compose.run.fleet_up import FleetUpResult, fleet_children, up_fleet
 from compose.run.launcher import free_port
 from protocol.fleet import uav_ids, ugv_ids
 from protocol.fleet_processes import planner_system, uav_system, ugv_system
@@ -36,6 +40,7 @@ from world_sim.shell.fleet_node import default_waits
 pytestmark = pytest.mark.integration
 
 DEADLINE = 60.0
+ROOT = Path(__file__).resolve().parents[2]
 
 SMALL_FLEET = (Path(__file__).parent / "test_fleet_processes.py").read_text().split(
     'SMALL_FLEET = """', 1)[1].split('"""', 1)[0]
@@ -85,22 +90,29 @@ def _position(pose_in_frame: bytes) -> tuple[float, float]:
     return xy.get(1, 0.0), xy.get(2, 0.0)
 
 
+@dataclass(frozen=True)
+class Recorded:
+    mcap: Path
+    scenario: Scenario
+    result: FleetUpResult
+    run: str
+
+
 @pytest.fixture(scope="module")
-def recorded(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Scenario]:
+def recorded(tmp_path_factory: pytest.TempPathFactory) -> Recorded:
     tmp = tmp_path_factory.mktemp("fleet-rec")
     path = tmp / "fleet-small.toml"
     path.write_text(SMALL_FLEET)
     scenario = load_scenario(path)
-    out = tmp / "fleet.mcap"
-    result = up_fleet(scenario, f"frec-{uuid.uuid4().hex[:8]}", log_dir=tmp / "logs",
-                      status=None, record=str(out))
+    out, run = tmp / "fleet.mcap", f"frec-{uuid.uuid4().hex[:8]}"
+    result = up_fleet(scenario, run, log_dir=tmp / "logs", status=None, record=str(out))
     assert result.exit_code == 0, (tmp / "logs" / "recorder.log").read_text()
-    return out, scenario
+    return Recorded(out, scenario, result, run)
 
 
 def test_each_vehicle_has_its_own_tlog_with_its_own_system_ids(
-        recorded: tuple[Path, Scenario]) -> None:
-    out, scenario = recorded
+        recorded: Recorded) -> None:
+    out, scenario = recorded.mcap, recorded.scenario
     tlogs = sorted(p.name for p in out.parent.glob("*.tlog"))
     ugvs, uavs = ugv_ids(scenario), uav_ids(scenario)
     assert tlogs == sorted(["fleet.tlog", *(f"fleet-ugv-{u}.tlog" for u in ugvs),
@@ -122,8 +134,8 @@ def test_each_vehicle_has_its_own_tlog_with_its_own_system_ids(
 
 
 def test_each_vehicle_has_its_foxglove_channels_and_its_poses_are_the_in_process_ones(
-        recorded: tuple[Path, Scenario]) -> None:
-    out, scenario = recorded
+        recorded: Recorded) -> None:
+    out, scenario = recorded.mcap, recorded.scenario
     twin = run_fleet_episode(scenario, record=True)
     with out.open("rb") as f:
         reader = make_reader(f)
@@ -160,10 +172,10 @@ def test_each_vehicle_has_its_foxglove_channels_and_its_poses_are_the_in_process
 
 
 def test_a_fleet_recording_converted_again_has_the_same_per_vehicle_channels(
-        recorded: tuple[Path, Scenario], tmp_path: Path) -> None:
+        recorded: Recorded, tmp_path: Path) -> None:
     """``cosim replay --to-foxglove`` feeds the raw channels through the recorder: the
     per-vehicle channels come back, message for message."""
-    out, _ = recorded
+    out = recorded.mcap
     again = tmp_path / "again.mcap"
     to_foxglove(out, again)
 
@@ -234,3 +246,32 @@ def test_the_live_view_of_a_fleet_serves_each_vehicles_channels(
     assert (data[0], int.from_bytes(data[1:5], "little")) == (1, 3)  # message data, sub 3
     assert world.popen.wait(timeout=120) == 0, world.log()
     assert len(nodes) == 1 + len(fleet_children(scenario))
+
+
+def test_the_drawing_of_a_fleet_run_as_processes_is_its_recording_and_in_process_paths(
+        recorded: Recorded) -> None:
+    """``cosim run fleet --plot`` as processes draws from the recording: its obstacles
+    and robots are the in-process episode's, the robots as LOCAL_POSITION_NED (float32)."""
+    s = recorded.scenario
+    drawn = recorded_fleet(s, recorded.mcap, recorded.run, recorded.result.outcome,
+                           recorded.result.ends)
+    twin = run_fleet_episode(s, record=True)
+    assert [v.outcome for v in drawn.vehicles] == [v.outcome for v in twin.vehicles]
+    assert len(drawn.truths) >= len(twin.truths) - 1
+    f32 = np.float32
+    for got, want in zip(drawn.truths, twin.truths, strict=False):
+        assert got.tick == want.tick
+        assert got.obstacles == want.obstacles
+        assert [(u.x, u.y) for u in got.ugvs] == [(float(f32(u.x)), float(f32(u.y)))
+                                                  for u in want.ugvs]
+        assert [(d.x, d.y) for d in got.uavs] == [(float(f32(d.x)), float(f32(d.y)))
+                                                  for d in want.uavs]
+
+
+def test_cosim_run_plot_of_a_fleet_as_processes_writes_the_drawing(tmp_path: Path) -> None:
+    path, png = tmp_path / "fleet-small.toml", tmp_path / "fleet.png"
+    path.write_text(SMALL_FLEET)
+    done = subprocess.run([sys.executable, "-m", "compose", "run", str(path), "--plot",
+                           str(png)], cwd=ROOT, capture_output=True, text=True, timeout=240)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
