@@ -256,10 +256,11 @@ class FoxgloveConverter:
             color=_rgba(0.6, 0.2, 0.8))])
         entities = [obstacles, ugv, uav]
         if s is not None:
-            entities += [self._footprint(tr.uav, stamp), self._map(stamp)]
+            entities += [self.footprint_entity(tr.uav, stamp), self._map(stamp)]
         return entities
 
-    def _footprint(self, uav: VehicleState, stamp: Timestamp) -> SceneEntity:
+    def footprint_entity(self, uav: VehicleState, stamp: Timestamp) -> SceneEntity:
+        """The drone's sensor footprint at pose ``uav`` (also per drone of a fleet)."""
         assert self.scenario is not None
         outline = footprint_of(self.scenario.sensor, uav).outline()
         pts = [(float(x), float(y)) for x, y in outline]

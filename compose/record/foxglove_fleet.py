@@ -160,7 +160,7 @@ class FleetChannels:
                 timestamp=_stamp(t), frame_id=NED, poses=trail).encode(), ns))
         else:
             view = self._view("uav", route)
-            entity = view._footprint(state, _stamp(t))
+            entity = view.footprint_entity(state, _stamp(t))
             outs.append(self._out(f"{name}/footprint", TOPICS["/uav/tracks"],
                                   SceneUpdate(entities=[entity]).encode(), ns))
         return outs
