@@ -44,7 +44,7 @@ from foxglove.messages import (
 from compose.record.foxglove_scan import SCAN_TOPIC, ScanView
 from compose.record.recorder import sim_ns
 from compose.record.terrain_layer import planned_waypoints, scenario_terrain
-from protocol.fleet import is_fleet
+from protocol.fleet import is_fleet, ugv_scenarios
 from protocol.messages import (
     EventKind,
     PlanState,
@@ -199,6 +199,8 @@ class FoxgloveConverter:
     """The terrain outlines and the planned route, computed once per scenario."""
     scan: ScanView | None = None
     """The UGV's lidar scans (``onboard.model = "lidar"``)."""
+    routes: list[list[tuple[float, float]]] | None = None
+    """A fleet's routes, one per UGV (start, waypoints), computed once."""
 
     def convert(self, message: Any) -> list[Out]:
         """The Foxglove messages for one decoded protocol message (none for others)."""
@@ -234,9 +236,27 @@ class FoxgloveConverter:
         assert self.scenario is not None
         real = tr.obstacles[:self.scenario.obstacles.count]
         obstacles = self._scene(dataclasses.replace(tr, obstacles=real))[0]
-        scene = SceneUpdate(entities=[obstacles, self._map(_stamp(tr.t))])
+        scene = SceneUpdate(entities=[obstacles, self._fleet_map(_stamp(tr.t))])
         return [Out("/world/scene", scene.encode(), ns),
                 Out("/tf", self._transforms(tr, bodies=False).encode(), ns)]
+
+    def _fleet_map(self, stamp: Timestamp) -> SceneEntity:
+        """The map with every UGV's route (start, waypoints) and goal."""
+        assert self.scenario is not None
+        if self.routes is None:
+            self.routes = [[v.ugv.start, *v.waypoints] for v in ugv_scenarios(self.scenario)]
+        if self.static is None:
+            self.static = _static_parts(self.scenario)
+        w, h = self.scenario.map.width, self.scenario.map.height
+        border = _loop([(0, 0), (w, 0), (w, h), (0, h)], _rgba(0.5, 0.5, 0.5))
+        lines = [LinePrimitive(type=LinePrimitiveLineType.LineStrip, pose=_pose(0, 0),
+                               thickness=0.03, color=_rgba(0.2, 0.4, 0.9, 0.8),
+                               points=[Point3(x=x, y=y, z=-0.01) for x, y in route])
+                 for route in self.routes]
+        goals = [SpherePrimitive(pose=_pose(*route[-1], -0.1), size=Vector3(x=0.3, y=0.3, z=0.3),
+                                 color=_rgba(1.0, 0.8, 0.0)) for route in self.routes]
+        return SceneEntity(timestamp=stamp, frame_id=NED, id="map",
+                           lines=[border, *self.static[0], *lines], spheres=goals)
 
     def _scene(self, tr: WorldTruth) -> list[SceneEntity]:
         stamp = _stamp(tr.t)

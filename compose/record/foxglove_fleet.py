@@ -2,8 +2,10 @@
 
 A fleet (protocol.fleet) puts each vehicle on its own keys (protocol.keys), and
 ``world/truth`` carries only the first UGV and drone in its ``ugv``/``uav`` fields, so
-each vehicle's channels come from its own keys: ``/ugv/<id>/pose`` and ``/ugv/<id>/path``
-from its autopilot's LOCAL_POSITION_NED and ATTITUDE (``ugv/<id>/mavlink/telemetry``),
+each vehicle's channels come from its own keys: ``/ugv/<id>/pose`` from its
+autopilot's LOCAL_POSITION_NED and ATTITUDE (``ugv/<id>/mavlink/telemetry``; no
+``/ugv/<id>/path``: a trail re-sent every frame per vehicle costs the recorder too much, and
+Foxglove's 3D panel keeps a pose topic's history itself),
 ``/ugv/<id>/plan`` and ``/ugv/<id>/plan/scene`` from its planner (``ugv/<id>/plan``),
 ``/ugv/<id>/tracks`` from its fuser when several drones serve it, ``/ugv/<id>/events``
 from ``world/events/<id>``; ``/uav/<id>/pose``, ``/uav/<id>/footprint`` (its sensor's
@@ -17,12 +19,11 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
-from foxglove.messages import PoseInFrame, PosesInFrame, SceneUpdate
+from foxglove.messages import PoseInFrame, SceneUpdate
 
 from compose.record.foxglove_channels import (
     NED,
     TOPICS,
-    TRAIL,
     FoxgloveConverter,
     Out,
     Topic,
@@ -95,7 +96,6 @@ class FleetChannels:
     topics: dict[str, Topic] = field(init=False, default_factory=dict)
     """Every per-vehicle topic written so far (what a sink registers)."""
     _views: dict[tuple[str, str], FoxgloveConverter] = field(init=False, default_factory=dict)
-    _trails: dict[str, list[Any]] = field(init=False, default_factory=dict)
     _yaw: dict[str, float] = field(init=False, default_factory=dict)
     _parser: MavlinkParser = field(init=False, default_factory=MavlinkParser)
 
@@ -154,11 +154,7 @@ class FleetChannels:
         pose = _pose(state.x, state.y, state.z, state.yaw)
         outs = [self._out(f"{name}/pose", _POSE_TOPIC, PoseInFrame(
             timestamp=_stamp(t), frame_id=NED, pose=pose).encode(), ns)]
-        if group == "ugv":
-            trail = self._trails[name] = [*self._trails.get(name, [])[-(TRAIL - 1):], pose]
-            outs.append(self._out(f"{name}/path", TOPICS["/ugv/path"], PosesInFrame(
-                timestamp=_stamp(t), frame_id=NED, poses=trail).encode(), ns))
-        else:
+        if group == "uav":
             view = self._view("uav", route)
             entity = view.footprint_entity(state, _stamp(t))
             outs.append(self._out(f"{name}/footprint", TOPICS["/uav/tracks"],

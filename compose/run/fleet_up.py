@@ -246,7 +246,7 @@ def _supervise(scenario: Scenario, children: list[Child], watch: _Watch, logs: P
             status(watch.status(scenario))
     code = int(world.popen.returncode)
     time.sleep(0.2)  # the last events are on their way
-    codes = {**stop_all(children), "world_sim": code}
+    codes = {**_stop_recorder_last(children), "world_sim": code}
     for child in children:
         if child.name != "recorder" and not child.counted():
             print(f"{child.name} ended (exit {codes[child.name]}) without its counts line; "
@@ -259,6 +259,21 @@ def _supervise(scenario: Scenario, children: list[Child], watch: _Watch, logs: P
         outcome, exit_code = "error", codes["recorder"]
     return FleetUpResult(outcome, exit_code, logs, watch.ends(scenario),
                          digest.group(1) if digest else "", codes)
+
+
+RECORDER_GRACE = 30.0
+"""Seconds the recorder may take, once stopped, to write what it still holds: a fleet's
+frames come faster than it converts them on a busy machine."""
+
+
+def _stop_recorder_last(children: list[Child]) -> dict[str, int]:
+    """Every process's exit status; the recorder stopped after the others, with
+    RECORDER_GRACE, so its last frames are written rather than killed."""
+    codes = stop_all([c for c in children if c.name != "recorder"])
+    for child in children:
+        if child.name == "recorder":
+            codes[child.name] = child.stop(grace=RECORDER_GRACE)
+    return codes
 
 
 def report(result: FleetUpResult) -> str:

@@ -150,7 +150,6 @@ def test_each_vehicle_has_its_foxglove_channels_and_its_poses_are_the_in_process
     ugvs, uavs = ugv_ids(scenario), uav_ids(scenario)
     for u in ugvs:
         assert schemas[f"/ugv/{u}/pose"] == "foxglove.PoseInFrame"
-        assert schemas[f"/ugv/{u}/path"] == "foxglove.PosesInFrame"
         assert schemas[f"/ugv/{u}/plan"] == "cosim.PlanState"
         assert schemas[f"/ugv/{u}/events"] == "cosim.WorldEvent"
     assert schemas["/ugv/c/tracks"] == "foxglove.SceneUpdate"  # fused: both drones serve c

@@ -212,6 +212,7 @@ def test_a_fleet_learnt_after_the_start_gets_a_tlog_and_a_pose_channel_per_vehic
     pose = VehicleState(1.5, -2.0, 0.0, 0.5, 0.25, 0.0, 0.3)
     rec.write(b.ugv_telemetry, MavlinkWriter(3, 1).local_position(pose, 1.2), T0)
     rec.write(west.uav_mavlink, MavlinkWriter(2, 1).local_position(pose, 1.2), T0)
+    rec.write(KEYS.world_truth, encode(truth(12)), T0)  # its ugv/uav: the first of each only
     rec.close()
     assert sorted(p.name for p in tmp_path.glob("*.tlog")) == [
         "run-uav-west.tlog", "run-ugv-a.tlog", "run-ugv-b.tlog", "run.tlog"]
@@ -222,6 +223,8 @@ def test_a_fleet_learnt_after_the_start_gets_a_tlog_and_a_pose_channel_per_vehic
         tmp_path / "run.mcap")}
     assert topics[b.ugv_telemetry][0] == "mavlink2"
     assert topics["/ugv/b/pose"] == ("protobuf", 1_200_000_000)
-    assert topics["/ugv/b/path"][0] == "protobuf"
     assert topics["/uav/west/footprint"][0] == "protobuf"
     assert "/ugv/a/pose" not in topics
+    assert topics["/world/scene"][0] == "protobuf"
+    assert "/ugv/path" not in topics
+    assert "/metrics" not in topics
