@@ -51,6 +51,19 @@ TESTER = "tester"
 _COUNTS = re.compile(r" counts (\{.*\})\s*$")
 
 
+@pytest.fixture(scope="session", autouse=True)
+def compiled_loops() -> None:
+    """numba's loops compiled (or loaded) once, here, before any process starts: on an
+    empty cache (a fresh checkout) every planner and observer a test starts would compile
+    them itself, and a fleet's processes compiling at once on two cores can outlast a
+    start deadline. The children load the cache this writes."""
+    from uav_observer.kalman_kernel import compiled as tracker_loops
+    from ugv_planner.sampling_kernel import compiled as sampling_loops
+
+    sampling_loops()
+    tracker_loops()
+
+
 def read_counts(log: str) -> dict[str, int]:
     """The last ``counts {...}`` line a process logged at exit, as a dict ({} if none)."""
     for line in reversed(log.splitlines()):
