@@ -143,14 +143,35 @@ def assign_tracks(truth: FloatArray, tracks: FloatArray, cutoff: float) -> Frame
     if len(truth) == 0 or len(tracks) == 0:
         empty = np.empty(0, dtype=np.int64)
         return FrameAssignment(empty, empty)
-    def cost_of(distance: FloatArray) -> FloatArray:
-        # a pair beyond the cutoff costs more than any set of real pairs, and is dropped
-        beyond = cutoff * (min(distance.shape) + 1) + 1.0
-        return np.where(distance <= cutoff, distance, beyond)
-
-    rows, cols = _assignment(cost_of, truth, tracks, cutoff)
+    rows, cols = _assignment(lambda d: _cutoff_cost(d, cutoff), truth, tracks, cutoff)
     ok = np.linalg.norm(truth[rows] - tracks[cols], axis=1) <= cutoff
     return FrameAssignment(rows[ok], cols[ok])
+
+
+def _cutoff_cost(distance: FloatArray, cutoff: float) -> FloatArray:
+    """A pair beyond the cutoff costs more than any set of real pairs, and is dropped."""
+    beyond = cutoff * (min(distance.shape) + 1) + 1.0
+    return np.where(distance <= cutoff, distance, beyond)
+
+
+def _assign_dense(distance: FloatArray, cutoff: float) -> FrameAssignment:
+    """:func:`assign_tracks` of a dense frame from its distance matrix (n, m): the same
+    solve on the same costs, and a pair's distance is the matrix's (the same bits)."""
+    rows, cols = linear_sum_assignment(_cutoff_cost(distance, cutoff))
+    ok = distance[rows, cols] <= cutoff
+    return FrameAssignment(rows[ok].astype(np.int64), cols[ok].astype(np.int64))
+
+
+def _gospa_dense(distance: FloatArray, m: int, c: float, p: float) -> float:
+    """:func:`gospa` of a dense frame from its distance matrix (n, m), ``m`` estimates
+    (the matrix has no columns to count when n is 0)."""
+    n = len(distance)
+    total = c**p / 2.0 * abs(n - m)
+    if n and m:
+        rows, cols = linear_sum_assignment(np.minimum(distance, c) ** p)
+        paired = np.minimum(distance[rows, cols], c) ** p
+        total += float(paired.sum()) + c**p * (min(n, m) - len(rows))
+    return float(total ** (1.0 / p))
 
 
 def _truth_table(obstacles: Sequence[ObstacleTruth]) -> FloatArray:
@@ -188,7 +209,11 @@ class TrackingMetrics:
         """One frame: the truth, the published tracks, the ids of the obstacles in view."""
         confirmed = [k for k in tracks if k.status == TrackStatus.CONFIRMED]
         truth, estimates = _truth_table(truth_obstacles), _track_table(confirmed)
-        pairs = assign_tracks(truth[:, :2], estimates[:, :2], self.cutoff)
+        # one distance matrix serves both assignments while the frame is dense
+        dense = 0 < len(truth) * len(estimates) <= DENSE_PAIRS
+        distance = _distances(truth[:, :2], estimates[:, :2]) if dense else None
+        pairs = (_assign_dense(distance, self.cutoff) if distance is not None
+                 else assign_tracks(truth[:, :2], estimates[:, :2], self.cutoff))
         error = truth[pairs.truth_index] - estimates[pairs.track_index]
         self._frames += 1
         self._pairs += len(pairs.truth_index)
@@ -206,7 +231,11 @@ class TrackingMetrics:
         self._missed_targets += sum(
             1 for i, o in enumerate(truth_obstacles) if o.id in visible_ids and i not in assigned
         )
-        self._gospa += gospa(truth[accountable, :2], estimates[:, :2], self.c, self.p)
+        if distance is not None:
+            self._gospa += _gospa_dense(distance[accountable], len(estimates), self.c,
+                                        self.p)
+        else:
+            self._gospa += gospa(truth[accountable, :2], estimates[:, :2], self.c, self.p)
 
     def summary(self) -> dict[str, float]:
         """``pos_rmse`` (m), ``vel_rmse`` (m/s), ``gospa`` (m, mean per frame), ``id_switches``
