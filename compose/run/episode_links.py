@@ -14,8 +14,17 @@ runs as if there were none.
 from __future__ import annotations
 
 from collections.abc import Iterable
+from typing import Any
 
-from protocol.links import LINK_NAMES, CommandLink, PlannerLinks, PoseLink, link_feed
+from protocol.links import (
+    LINK_NAMES,
+    TIME_EPSILON,
+    CommandLink,
+    Feed,
+    PlannerLinks,
+    PoseLink,
+    link_feed,
+)
 from protocol.messages import (
     ObstacleTruth,
     PlanState,
@@ -55,20 +64,47 @@ class EpisodeLinks:
         self.command = self.autopilot.feed
         self.observer = PoseLink(scenario)
         self.uav_pose = self.observer.feed
+        self._timing = scenario.timing
+        used: tuple[Feed[Any], ...] = (self.planner.tracks, self.telemetry, self.command,
+                                          self.uav_pose)
+        self._identity = all(feed.channel.perfect for feed in used)
+        """Every link these methods use is perfect: a message is delivered in the frame it
+        is sent, so only the stamps' rules are left (kept here, without the channels)."""
+        self._newest_tracks: tuple[float, TrackList] | None = None
+        self._newest_command: tuple[float, VelocityCommand] | None = None
 
     def observe(self, obstacles: tuple[ObstacleTruth, ...], uav: VehicleState, t: float
                 ) -> tuple[tuple[ObstacleTruth, ...], VehicleState] | None:
         """What the observer senses at ``t`` (protocol.links.PoseLink, as the process)."""
+        if self._identity:  # the pose held is the one sent now: the truth as it is
+            return obstacles, uav
         return self.observer.observe(obstacles, uav, t)
 
     def plan_inputs(self, tracks: TrackList, ugv: VehicleState, t: float
                     ) -> tuple[TrackList | None, VehicleState | None, str]:
         """What the planner has at ``t`` (protocol.links.PlannerLinks, as the process)."""
-        return self.planner.plan_inputs(tracks, ugv, t)
+        if not self._identity:
+            return self.planner.plan_inputs(tracks, ugv, t)
+        # Feed's rules for a message delivered at once: the telemetry is sent now, so
+        # fresh; the tracks are the newest by their stamp, fresh when that is recent
+        if self._timing.telemetry_stale + TIME_EPSILON < 0.0:
+            return None, None, "telemetry stale (link)"
+        newest = self._newest_tracks
+        if newest is None or not tracks.t < newest[0]:
+            newest = self._newest_tracks = (tracks.t, tracks)
+        if t - newest[0] > self._timing.tracks_stale + TIME_EPSILON:
+            return None, None, "tracks stale (link)"
+        return newest[1], ugv, ""
 
     def deliver_command(self, command: VelocityCommand) -> VelocityCommand | None:
         """The setpoint that reaches the autopilot this frame, None when no newer one did."""
-        return self.autopilot.deliver(command, command.t)
+        if not self._identity:
+            return self.autopilot.deliver(command, command.t)
+        newest = self._newest_command
+        if newest is not None and command.t < newest[0]:
+            return None  # older than the one in force (Feed: reordered, not used)
+        self._newest_command = (command.t, command)
+        return command
 
     def counts(self) -> dict[str, int]:
         """``links_<name>_<lost|late|reordered>`` (lost includes queue overflow) when a
