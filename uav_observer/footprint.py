@@ -65,8 +65,10 @@ class Disc:
         return math.pi * self.radius**2
 
     def contains(self, points: FloatArray) -> BoolArray:
-        d = _as_points(points) - (self.x, self.y)
-        inside: BoolArray = (d[:, 0] ** 2 + d[:, 1] ** 2) <= self.radius**2
+        p = _as_points(points)
+        # per column against the scalar centre: the same differences as a broadcast row
+        dx, dy = p[:, 0] - self.x, p[:, 1] - self.y
+        inside: BoolArray = (dx**2 + dy**2) <= self.radius**2
         return inside
 
     def sample(self, rng: np.random.Generator, n: int) -> FloatArray:

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from itertools import compress
 
 import numpy as np
 from numpy.typing import NDArray
@@ -126,9 +127,10 @@ def visible_obstacle_ids(
     obstacles: tuple[ObstacleTruth, ...], footprint: Footprint
 ) -> frozenset[int]:
     """Ids of the obstacles whose centre lies inside ``footprint``."""
-    states, _ = obstacle_arrays(obstacles)
-    inside = footprint.contains(states[:, :2])
-    return frozenset(o.id for o, seen in zip(obstacles, inside, strict=True) if seen)
+    if not obstacles:
+        return frozenset()
+    inside = footprint.contains(np.array([(o.x, o.y) for o in obstacles], dtype=np.float64))
+    return frozenset(compress([o.id for o in obstacles], inside.tolist()))
 
 
 def sense(
@@ -158,6 +160,8 @@ def sense(
     # clutter: Poisson count, uniform in the footprint
     n_clutter = int(rng.poisson(config.clutter_rate)) if footprint.area > 0 else 0
     clutter = footprint.sample(rng, n_clutter)
+    if n_clutter == 0:  # no draws to make, nothing to append (fresh arrays already)
+        return Detections(positions=positions, radii=measured_radii, truth_ids=ids), footprint
     clutter_radii = np.maximum(clutter_radius + rng.normal(0.0, 1.0, n_clutter)
                                * config.radius_noise, 0.0)
     detections = Detections(
