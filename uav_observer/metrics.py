@@ -103,8 +103,12 @@ def _assignment(cost_of: Callable[[FloatArray], FloatArray], a: FloatArray, b: F
 
 
 def _distances(a: FloatArray, b: FloatArray) -> FloatArray:
-    """Centre distances, shape (len(a), len(b))."""
-    return np.asarray(np.linalg.norm(a[:, None, :] - b[None, :, :], axis=2), dtype=np.float64)
+    """Centre distances, shape (len(a), len(b)): ``sqrt(dx^2 + dy^2)``, the operations
+    ``np.linalg.norm`` makes over the last axis of the differences, without its checks."""
+    dx = a[:, 0, None] - b[None, :, 0]
+    dy = a[:, 1, None] - b[None, :, 1]
+    out: FloatArray = np.sqrt(dx * dx + dy * dy)
+    return out
 
 
 def gospa(
@@ -159,7 +163,8 @@ def _assign_dense(distance: FloatArray, cutoff: float) -> FrameAssignment:
     solve on the same costs, and a pair's distance is the matrix's (the same bits)."""
     rows, cols = linear_sum_assignment(_cutoff_cost(distance, cutoff))
     ok = distance[rows, cols] <= cutoff
-    return FrameAssignment(rows[ok].astype(np.int64), cols[ok].astype(np.int64))
+    return FrameAssignment(rows[ok].astype(np.int64, copy=False),
+                           cols[ok].astype(np.int64, copy=False))
 
 
 def _gospa_dense(distance: FloatArray, m: int, c: float, p: float) -> float:
@@ -219,18 +224,22 @@ class TrackingMetrics:
         self._pairs += len(pairs.truth_index)
         self._position_sq += float((error[:, :2] ** 2).sum())
         self._velocity_sq += float((error[:, 2:] ** 2).sum())
-        for i, j in zip(pairs.truth_index.tolist(), pairs.track_index.tolist(), strict=True):
+        truth_index = pairs.truth_index.tolist()
+        last_track_of = self._last_track_of
+        for i, j in zip(truth_index, pairs.track_index.tolist(), strict=True):
             truth_id, track_id = truth_obstacles[i].id, confirmed[j].id
-            last = self._last_track_of.get(truth_id)
+            last = last_track_of.get(truth_id)
             self._id_switches += last is not None and last != track_id
-            self._last_track_of[truth_id] = track_id
-        self._false_tracks += len(confirmed) - len(pairs.track_index)
-        assigned = set(pairs.truth_index.tolist())
-        accountable = [i for i, o in enumerate(truth_obstacles)
-                       if o.id in visible_ids or i in assigned]
-        self._missed_targets += sum(
-            1 for i, o in enumerate(truth_obstacles) if o.id in visible_ids and i not in assigned
-        )
+            last_track_of[truth_id] = track_id
+        self._false_tracks += len(confirmed) - len(truth_index)
+        assigned = set(truth_index)
+        accountable: list[int] = []
+        for i, o in enumerate(truth_obstacles):  # in view, or tracked: in truth order
+            if o.id in visible_ids:
+                accountable.append(i)
+                self._missed_targets += i not in assigned
+            elif i in assigned:
+                accountable.append(i)
         if distance is not None:
             self._gospa += _gospa_dense(distance[accountable], len(estimates), self.c,
                                         self.p)
