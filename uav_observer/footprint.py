@@ -52,6 +52,14 @@ def _as_points(points: FloatArray) -> FloatArray:
     return np.asarray(points, dtype=np.float64).reshape(-1, 2)
 
 
+def _columns(x: FloatArray, y: FloatArray) -> FloatArray:
+    """``np.column_stack((x, y))`` for two (n,) float arrays, without its generality (a
+    frame's clutter is a point or two, where that overhead was most of the cost)."""
+    out = np.empty((len(x), 2))
+    out[:, 0], out[:, 1] = x, y
+    return out
+
+
 @dataclass(frozen=True, slots=True)
 class Disc:
     """A disc of ``radius`` (m) around (``x``, ``y``) (m)."""
@@ -77,7 +85,7 @@ class Disc:
         # r = R sqrt(u) makes the density uniform over the disc's area
         r = self.radius * np.sqrt(rng.random(n))
         phi = rng.uniform(0.0, 2.0 * math.pi, n)
-        return np.column_stack((self.x + r * np.cos(phi), self.y + r * np.sin(phi)))
+        return _columns(self.x + r * np.cos(phi), self.y + r * np.sin(phi))
 
     def outline(self) -> FloatArray:
         a = np.linspace(0.0, 2.0 * math.pi, OUTLINE_POINTS, endpoint=False)
@@ -115,9 +123,7 @@ class Square:
         along = rng.uniform(-self.half_side, self.half_side, n)
         across = rng.uniform(-self.half_side, self.half_side, n)
         c, s = math.cos(self.yaw), math.sin(self.yaw)
-        return np.column_stack(
-            (self.x + along * c - across * s, self.y + along * s + across * c)
-        )
+        return _columns(self.x + along * c - across * s, self.y + along * s + across * c)
 
     def outline(self) -> FloatArray:
         corners = np.array([(1.0, 1.0), (1.0, -1.0), (-1.0, -1.0), (-1.0, 1.0)]) * self.half_side
