@@ -6,9 +6,10 @@ from pathlib import Path
 
 import pytest
 
-from compose.run.episode_links import LINK_COLUMNS, POSE_COLUMNS
+from compose.run.episode_links import LINK_COLUMNS, POSE_COLUMNS, EpisodeLinks
 from compose.run.inprocess import run_episode
 from compose.study.sweep import Grid, run_sweep
+from protocol.messages import ObstacleTruth, TrackList, VehicleState, VelocityCommand
 from protocol.scenario import Scenario, load_scenario, with_overrides
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -81,3 +82,29 @@ def test_a_sweep_over_the_pose_link_has_its_columns(tmp_path: Path) -> None:
     assert sum(int(r["links_uav_pose_lost"]) for r in rows[2:]) > 0
     header = (tmp_path / "episodes.csv").read_text().splitlines()[0].split(",")
     assert header[-6:] == LINK_COLUMNS[-3:] + POSE_COLUMNS
+
+
+def _through(links: EpisodeLinks, frames: list[tuple[float, float, float]]) -> list[object]:
+    """Each frame (t, tracks' stamp, setpoint's stamp) through the three methods."""
+    out: list[object] = []
+    for t, tracks_t, command_t in frames:
+        uav = VehicleState(1.0 + t, 2.0, -10.0, 0.5)
+        ugv = VehicleState(3.0, 4.0 + t, 0.0, 0.0, 0.5)
+        tracks = TrackList(tick=0, t=tracks_t, stamp_ns=0, tracks=())
+        out.append(links.observe((ObstacleTruth(0, 1.0, 1.0, 0.0, 0.0, 0.25),), uav, t))
+        out.append(links.plan_inputs(tracks, ugv, t))
+        out.append(links.deliver_command(VelocityCommand(0, command_t, 1.0, 0.0)))
+    return out
+
+
+def test_perfect_links_hand_over_what_their_channels_would() -> None:
+    scenario = with_overrides(PAPER, {"timing.tracks_stale": 0.25})
+    # in order, a stale list, a list and a setpoint older than the ones held, a repeat
+    frames = [(0.0, 0.0, 0.0), (0.1, 0.1, 0.1), (0.5, 0.1, 0.5), (0.6, 0.05, 0.4),
+              (0.7, 0.7, 0.7), (0.7, 0.7, 0.7), (0.8, 0.8, 0.8)]
+    direct, queued = EpisodeLinks(scenario), EpisodeLinks(scenario)
+    queued._identity = False  # every message through protocol.links' channels
+    got = _through(direct, frames)
+    assert got == _through(queued, frames)
+    assert (None, None, "tracks stale (link)") in got
+    assert None in got[2::3]  # the older setpoint does not reach the autopilot

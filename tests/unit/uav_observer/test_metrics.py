@@ -106,3 +106,63 @@ def test_grouped_assignment_equals_the_dense_one(seed: int,
     assert sorted(zip(grouped.truth_index, grouped.track_index, strict=True)) == sorted(
         zip(dense.truth_index, dense.track_index, strict=True))
     assert len(dense.truth_index) >= 60  # most noisy copies are assigned to their truth
+
+
+def _reference_summary(frames: list[tuple[tuple[ObstacleTruth, ...], tuple[Track, ...],
+                                          frozenset[int]]]) -> dict[str, float]:
+    """The metrics from the public assign_tracks and gospa, frame by frame, as written
+    from the module docstring (no shared distance matrix)."""
+    n = pairs = switches = false = missed = 0
+    position = velocity = total = 0.0
+    last: dict[int, int] = {}
+    for world, tracks, seen in frames:
+        confirmed = [k for k in tracks if k.status == TrackStatus.CONFIRMED]
+        t = np.array([(o.x, o.y, o.vx, o.vy) for o in world]).reshape(-1, 4)
+        e = np.array([(k.x, k.y, k.vx, k.vy) for k in confirmed]).reshape(-1, 4)
+        got = assign_tracks(t[:, :2], e[:, :2], 2.0)
+        error = t[got.truth_index] - e[got.track_index]
+        n, pairs = n + 1, pairs + len(got.truth_index)
+        position += float((error[:, :2] ** 2).sum())
+        velocity += float((error[:, 2:] ** 2).sum())
+        for i, j in zip(got.truth_index.tolist(), got.track_index.tolist(), strict=True):
+            switches += last.get(world[i].id, confirmed[j].id) != confirmed[j].id
+            last[world[i].id] = confirmed[j].id
+        false += len(confirmed) - len(got.truth_index)
+        assigned = set(got.truth_index.tolist())
+        missed += sum(1 for i, o in enumerate(world) if o.id in seen and i not in assigned)
+        keep = [i for i, o in enumerate(world) if o.id in seen or i in assigned]
+        total += gospa(t[keep, :2], e[:, :2])
+    return {"pos_rmse": math.sqrt(position / pairs), "vel_rmse": math.sqrt(velocity / pairs),
+            "gospa": total / n, "id_switches": float(switches),
+            "false_track_rate": false / n, "missed_target_rate": missed / n}
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_a_frame_s_shared_distances_give_the_reference_metrics_bit_for_bit(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    frames = []
+    for _ in range(60):
+        n = int(rng.integers(0, 12))
+        world = tuple(truth(i, *rng.uniform(0.0, 10.0, 2), *rng.normal(0.0, 1.0, 2))
+                      for i in range(n))
+        tracks = tuple(track(100 + i, o.x + rng.normal(0.0, 0.8), o.y + rng.normal(0.0, 0.8),
+                             o.vx, o.vy, list(TrackStatus)[int(rng.integers(0, 2))])
+                       for i, o in enumerate(world) if rng.random() < 0.8)
+        clutter = tuple(track(200 + i, *rng.uniform(0.0, 10.0, 2))
+                        for i in range(int(rng.integers(0, 3))))
+        seen = frozenset(o.id for o in world if rng.random() < 0.7)
+        frames.append((world, tracks + clutter, seen))
+    metrics = TrackingMetrics()
+    for frame in frames:
+        metrics.add(*frame)
+    assert metrics.summary() == _reference_summary(frames)
+
+
+def test_distances_are_numpy_s_norm_bit_for_bit() -> None:
+    from uav_observer.metrics import _distances
+
+    rng = np.random.default_rng(3)
+    for scale in (1e-3, 1.0, 1e3):
+        a, b = rng.normal(0.0, scale, (17, 2)), rng.normal(0.0, scale, (9, 2))
+        norm = np.linalg.norm(a[:, None, :] - b[None, :, :], axis=2)
+        assert _distances(a, b).tobytes() == norm.tobytes()
