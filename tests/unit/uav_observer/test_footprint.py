@@ -63,3 +63,28 @@ def test_the_square_outline_turns_with_yaw() -> None:
     assert np.allclose(np.hypot(*corners.T), math.sqrt(2.0))
     # turned by 45 degrees, a corner lies on an axis
     assert np.isclose(np.abs(corners).max(axis=1), math.sqrt(2.0)).all()
+
+
+@pytest.mark.parametrize("footprint", FOOTPRINTS[:2])
+def test_disc_and_square_answer_as_their_formulas_bit_for_bit(footprint: Footprint) -> None:
+    # the formulas as written on broadcast rows and with np.column_stack
+    rng = np.random.default_rng(4)
+    points = rng.uniform(-3.0, 6.0, (400, 2))
+    if isinstance(footprint, Disc):
+        d = points - (footprint.x, footprint.y)
+        inside = (d[:, 0] ** 2 + d[:, 1] ** 2) <= footprint.radius**2
+        r = footprint.radius * np.sqrt(np.random.default_rng(9).random(5))
+        phi = np.random.default_rng(9).uniform(0.0, 2.0 * math.pi, 10)[5:]
+        drawn = np.column_stack((footprint.x + r * np.cos(phi), footprint.y + r * np.sin(phi)))
+    else:
+        assert isinstance(footprint, Square)
+        d = points - (footprint.x, footprint.y)
+        c, s = math.cos(footprint.yaw), math.sin(footprint.yaw)
+        inside = ((np.abs(d[:, 0] * c + d[:, 1] * s) <= footprint.half_side)
+                  & (np.abs(-d[:, 0] * s + d[:, 1] * c) <= footprint.half_side))
+        u = np.random.default_rng(9).uniform(-footprint.half_side, footprint.half_side, 10)
+        drawn = np.column_stack((footprint.x + u[:5] * c - u[5:] * s,
+                                 footprint.y + u[:5] * s + u[5:] * c))
+    assert 0 < inside.sum() < len(points)
+    assert (footprint.contains(points) == inside).all()
+    assert footprint.sample(np.random.default_rng(9), 5).tobytes() == drawn.tobytes()
