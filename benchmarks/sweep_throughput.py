@@ -22,6 +22,7 @@ import argparse
 import cProfile
 import io
 import json
+import math
 import os
 import platform
 import pstats
@@ -46,10 +47,18 @@ FULL_EPISODES = 50_000
 
 def measure(base: Scenario, tasks: list[SweepTask], workers: int) -> tuple[float, int]:
     """Wall seconds and total frames for ``tasks`` on ``workers`` processes."""
-    start = time.perf_counter()
+    wall, _, frames = measure_cpu(base, tasks, workers)
+    return wall, frames
+
+
+def measure_cpu(base: Scenario, tasks: list[SweepTask], workers: int
+                ) -> tuple[float, float, int]:
+    """Wall seconds, this process's CPU seconds (the whole sweep's on one worker: what
+    the other jobs of a loaded machine do not add to) and total frames for ``tasks``."""
+    start, cpu = time.perf_counter(), time.process_time()
     rows = execute((base, None), tasks, (workers, "local", None), None, 0)
     frames = sum(int(row["ticks"]) for _, row in rows)
-    return time.perf_counter() - start, frames
+    return time.perf_counter() - start, time.process_time() - cpu, frames
 
 
 def profile(base: Scenario, tasks: list[SweepTask], top: int) -> str:
@@ -152,6 +161,8 @@ def compare(args: argparse.Namespace, argv: list[str]) -> Rows:
                          lambda r: (r["episodes"], r["frames"]))
     old = max(p[0][0]["episodes_per_s"] for p in pairs)
     new = max(p[1][0]["episodes_per_s"] for p in pairs)
+    cpu = [max(p[side][0].get("episodes_per_cpu_s", math.nan) for p in pairs)
+           for side in (0, 1)]
     row = {"perception": args.perception, "obstacles": args.obstacles or "1-10",
            "episodes": pairs[0][1][0]["episodes"], "baseline": args.baseline,
            "old_episodes_per_s": round(old, 2), "new_episodes_per_s": round(new, 2),
@@ -159,9 +170,12 @@ def compare(args: argparse.Namespace, argv: list[str]) -> Rows:
            "old_ms_per_frame": round(1e3 * pairs[0][0][0]["episodes"] / old
                                      / pairs[0][0][0]["frames"], 4),
            "new_ms_per_frame": round(1e3 * pairs[0][1][0]["episodes"] / new
-                                     / pairs[0][1][0]["frames"], 4)}
+                                     / pairs[0][1][0]["frames"], 4),
+           "old_episodes_per_cpu_s": round(cpu[0], 2), "new_episodes_per_cpu_s": round(cpu[1], 2),
+           "cpu_speedup": round(cpu[1] / cpu[0], 2)}
     print(f"{row['episodes']} episodes, {args.perception} perception, one worker: "
-          f"{old:.1f} -> {new:.1f} episodes/s ({row['speedup']:.2f}x)")
+          f"{old:.1f} -> {new:.1f} episodes/s ({row['speedup']:.2f}x); per CPU second "
+          f"{cpu[0]:.1f} -> {cpu[1]:.1f} ({row['cpu_speedup']:.2f}x)")
     return [row]
 
 
@@ -205,9 +219,10 @@ def main() -> int:
         write_csv(args.stages, rows)
         return 0
     if args.json:
-        wall, frames = measure(base, tasks, 1)
+        wall, cpu, frames = measure_cpu(base, tasks, 1)
         print(json.dumps([{"episodes": len(tasks), "frames": frames,
-                           "episodes_per_s": len(tasks) / wall}]))
+                           "episodes_per_s": len(tasks) / wall,
+                           "episodes_per_cpu_s": len(tasks) / cpu}]))
         return 0
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python "
           f"{platform.python_version()}; {len(tasks)} episodes "
