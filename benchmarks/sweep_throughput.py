@@ -9,7 +9,9 @@ paper's ideal perception; ``--obstacles N`` keeps only the cells with N obstacle
 adds a cProfile of one worker's share, by cumulative time; ``--stages CSV`` times each
 stage of the in-process frame (observer, and within it the sensor model, the tracker and
 the track messages; tracking metrics; planner; world) on one worker and writes the mean
-per frame and the share of the episodes' time (with ``--baseline``, on both codes).
+per frame and the share of the episodes' time (with ``--baseline``, on both codes), in
+CPU time of the process. With ``--baseline`` the row also gives each side's episodes per
+CPU second: on a machine shared with other jobs, the figure their load does not inflate.
 
     python benchmarks/sweep_throughput.py --trials 20
     python benchmarks/sweep_throughput.py --perception tracker --obstacles 10 --trials 40 \
@@ -90,12 +92,13 @@ def _stage_targets() -> list[tuple[str, Any, str]]:
 
 
 def _timed(func: Callable[..., Any], spent: list[float]) -> Callable[..., Any]:
+    # CPU time of this process: the slices the scheduler gives other jobs do not count
     def wrapper(*args: Any, **kwargs: Any) -> Any:
-        start = time.perf_counter()
+        start = time.process_time()
         try:
             return func(*args, **kwargs)
         finally:
-            spent[0] += time.perf_counter() - start
+            spent[0] += time.process_time() - start
     return wrapper
 
 
@@ -109,10 +112,10 @@ def stages(base: Scenario, tasks: list[SweepTask]) -> Rows:
     for (_, owner, name), func, cell in zip(targets, saved, spent, strict=True):
         setattr(owner, name, _timed(func, cell))
     try:
-        start, frames = time.perf_counter(), 0
+        start, frames = time.process_time(), 0
         for task in tasks:
             frames += int(episode_row((base, task, None))[1]["ticks"])
-        wall = time.perf_counter() - start
+        wall = time.process_time() - start
     finally:
         for (_, owner, name), func in zip(targets, saved, strict=True):
             setattr(owner, name, func)
