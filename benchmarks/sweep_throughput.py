@@ -9,7 +9,9 @@ paper's ideal perception; ``--obstacles N`` keeps only the cells with N obstacle
 adds a cProfile of one worker's share, by cumulative time; ``--stages CSV`` times each
 stage of the in-process frame (observer, and within it the sensor model, the tracker and
 the track messages; tracking metrics; planner; world) on one worker and writes the mean
-per frame and the share of the episodes' time (with ``--baseline``, on both codes).
+per frame and the share of the episodes' time (with ``--baseline``, on both codes), in
+CPU time of the process. With ``--baseline`` the row also gives each side's episodes per
+CPU second: on a machine shared with other jobs, the figure their load does not inflate.
 
     python benchmarks/sweep_throughput.py --trials 20
     python benchmarks/sweep_throughput.py --perception tracker --obstacles 10 --trials 40 \
@@ -22,6 +24,7 @@ import argparse
 import cProfile
 import io
 import json
+import math
 import os
 import platform
 import pstats
@@ -46,10 +49,18 @@ FULL_EPISODES = 50_000
 
 def measure(base: Scenario, tasks: list[SweepTask], workers: int) -> tuple[float, int]:
     """Wall seconds and total frames for ``tasks`` on ``workers`` processes."""
-    start = time.perf_counter()
+    wall, _, frames = measure_cpu(base, tasks, workers)
+    return wall, frames
+
+
+def measure_cpu(base: Scenario, tasks: list[SweepTask], workers: int
+                ) -> tuple[float, float, int]:
+    """Wall seconds, this process's CPU seconds (the whole sweep's on one worker: what
+    the other jobs of a loaded machine do not add to) and total frames for ``tasks``."""
+    start, cpu = time.perf_counter(), time.process_time()
     rows = execute((base, None), tasks, (workers, "local", None), None, 0)
     frames = sum(int(row["ticks"]) for _, row in rows)
-    return time.perf_counter() - start, frames
+    return time.perf_counter() - start, time.process_time() - cpu, frames
 
 
 def profile(base: Scenario, tasks: list[SweepTask], top: int) -> str:
@@ -81,12 +92,13 @@ def _stage_targets() -> list[tuple[str, Any, str]]:
 
 
 def _timed(func: Callable[..., Any], spent: list[float]) -> Callable[..., Any]:
+    # CPU time of this process: the slices the scheduler gives other jobs do not count
     def wrapper(*args: Any, **kwargs: Any) -> Any:
-        start = time.perf_counter()
+        start = time.process_time()
         try:
             return func(*args, **kwargs)
         finally:
-            spent[0] += time.perf_counter() - start
+            spent[0] += time.process_time() - start
     return wrapper
 
 
@@ -100,10 +112,10 @@ def stages(base: Scenario, tasks: list[SweepTask]) -> Rows:
     for (_, owner, name), func, cell in zip(targets, saved, spent, strict=True):
         setattr(owner, name, _timed(func, cell))
     try:
-        start, frames = time.perf_counter(), 0
+        start, frames = time.process_time(), 0
         for task in tasks:
             frames += int(episode_row((base, task, None))[1]["ticks"])
-        wall = time.perf_counter() - start
+        wall = time.process_time() - start
     finally:
         for (_, owner, name), func in zip(targets, saved, strict=True):
             setattr(owner, name, func)
@@ -152,6 +164,8 @@ def compare(args: argparse.Namespace, argv: list[str]) -> Rows:
                          lambda r: (r["episodes"], r["frames"]))
     old = max(p[0][0]["episodes_per_s"] for p in pairs)
     new = max(p[1][0]["episodes_per_s"] for p in pairs)
+    cpu = [max(p[side][0].get("episodes_per_cpu_s", math.nan) for p in pairs)
+           for side in (0, 1)]
     row = {"perception": args.perception, "obstacles": args.obstacles or "1-10",
            "episodes": pairs[0][1][0]["episodes"], "baseline": args.baseline,
            "old_episodes_per_s": round(old, 2), "new_episodes_per_s": round(new, 2),
@@ -159,9 +173,12 @@ def compare(args: argparse.Namespace, argv: list[str]) -> Rows:
            "old_ms_per_frame": round(1e3 * pairs[0][0][0]["episodes"] / old
                                      / pairs[0][0][0]["frames"], 4),
            "new_ms_per_frame": round(1e3 * pairs[0][1][0]["episodes"] / new
-                                     / pairs[0][1][0]["frames"], 4)}
+                                     / pairs[0][1][0]["frames"], 4),
+           "old_episodes_per_cpu_s": round(cpu[0], 2), "new_episodes_per_cpu_s": round(cpu[1], 2),
+           "cpu_speedup": round(cpu[1] / cpu[0], 2)}
     print(f"{row['episodes']} episodes, {args.perception} perception, one worker: "
-          f"{old:.1f} -> {new:.1f} episodes/s ({row['speedup']:.2f}x)")
+          f"{old:.1f} -> {new:.1f} episodes/s ({row['speedup']:.2f}x); per CPU second "
+          f"{cpu[0]:.1f} -> {cpu[1]:.1f} ({row['cpu_speedup']:.2f}x)")
     return [row]
 
 
@@ -205,9 +222,10 @@ def main() -> int:
         write_csv(args.stages, rows)
         return 0
     if args.json:
-        wall, frames = measure(base, tasks, 1)
+        wall, cpu, frames = measure_cpu(base, tasks, 1)
         print(json.dumps([{"episodes": len(tasks), "frames": frames,
-                           "episodes_per_s": len(tasks) / wall}]))
+                           "episodes_per_s": len(tasks) / wall,
+                           "episodes_per_cpu_s": len(tasks) / cpu}]))
         return 0
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python "
           f"{platform.python_version()}; {len(tasks)} episodes "

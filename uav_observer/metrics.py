@@ -103,8 +103,12 @@ def _assignment(cost_of: Callable[[FloatArray], FloatArray], a: FloatArray, b: F
 
 
 def _distances(a: FloatArray, b: FloatArray) -> FloatArray:
-    """Centre distances, shape (len(a), len(b))."""
-    return np.asarray(np.linalg.norm(a[:, None, :] - b[None, :, :], axis=2), dtype=np.float64)
+    """Centre distances, shape (len(a), len(b)): ``sqrt(dx^2 + dy^2)``, the operations
+    ``np.linalg.norm`` makes over the last axis of the differences, without its checks."""
+    dx = a[:, 0, None] - b[None, :, 0]
+    dy = a[:, 1, None] - b[None, :, 1]
+    out: FloatArray = np.sqrt(dx * dx + dy * dy)
+    return out
 
 
 def gospa(
@@ -143,14 +147,36 @@ def assign_tracks(truth: FloatArray, tracks: FloatArray, cutoff: float) -> Frame
     if len(truth) == 0 or len(tracks) == 0:
         empty = np.empty(0, dtype=np.int64)
         return FrameAssignment(empty, empty)
-    def cost_of(distance: FloatArray) -> FloatArray:
-        # a pair beyond the cutoff costs more than any set of real pairs, and is dropped
-        beyond = cutoff * (min(distance.shape) + 1) + 1.0
-        return np.where(distance <= cutoff, distance, beyond)
-
-    rows, cols = _assignment(cost_of, truth, tracks, cutoff)
+    rows, cols = _assignment(lambda d: _cutoff_cost(d, cutoff), truth, tracks, cutoff)
     ok = np.linalg.norm(truth[rows] - tracks[cols], axis=1) <= cutoff
     return FrameAssignment(rows[ok], cols[ok])
+
+
+def _cutoff_cost(distance: FloatArray, cutoff: float) -> FloatArray:
+    """A pair beyond the cutoff costs more than any set of real pairs, and is dropped."""
+    beyond = cutoff * (min(distance.shape) + 1) + 1.0
+    return np.where(distance <= cutoff, distance, beyond)
+
+
+def _assign_dense(distance: FloatArray, cutoff: float) -> FrameAssignment:
+    """:func:`assign_tracks` of a dense frame from its distance matrix (n, m): the same
+    solve on the same costs, and a pair's distance is the matrix's (the same bits)."""
+    rows, cols = linear_sum_assignment(_cutoff_cost(distance, cutoff))
+    ok = distance[rows, cols] <= cutoff
+    return FrameAssignment(rows[ok].astype(np.int64, copy=False),
+                           cols[ok].astype(np.int64, copy=False))
+
+
+def _gospa_dense(distance: FloatArray, m: int, c: float, p: float) -> float:
+    """:func:`gospa` of a dense frame from its distance matrix (n, m), ``m`` estimates
+    (the matrix has no columns to count when n is 0)."""
+    n = len(distance)
+    total = c**p / 2.0 * abs(n - m)
+    if n and m:
+        rows, cols = linear_sum_assignment(np.minimum(distance, c) ** p)
+        paired = np.minimum(distance[rows, cols], c) ** p
+        total += float(paired.sum()) + c**p * (min(n, m) - len(rows))
+    return float(total ** (1.0 / p))
 
 
 def _truth_table(obstacles: Sequence[ObstacleTruth]) -> FloatArray:
@@ -188,25 +214,37 @@ class TrackingMetrics:
         """One frame: the truth, the published tracks, the ids of the obstacles in view."""
         confirmed = [k for k in tracks if k.status == TrackStatus.CONFIRMED]
         truth, estimates = _truth_table(truth_obstacles), _track_table(confirmed)
-        pairs = assign_tracks(truth[:, :2], estimates[:, :2], self.cutoff)
+        # one distance matrix serves both assignments while the frame is dense
+        dense = 0 < len(truth) * len(estimates) <= DENSE_PAIRS
+        distance = _distances(truth[:, :2], estimates[:, :2]) if dense else None
+        pairs = (_assign_dense(distance, self.cutoff) if distance is not None
+                 else assign_tracks(truth[:, :2], estimates[:, :2], self.cutoff))
         error = truth[pairs.truth_index] - estimates[pairs.track_index]
         self._frames += 1
         self._pairs += len(pairs.truth_index)
         self._position_sq += float((error[:, :2] ** 2).sum())
         self._velocity_sq += float((error[:, 2:] ** 2).sum())
-        for i, j in zip(pairs.truth_index.tolist(), pairs.track_index.tolist(), strict=True):
+        truth_index = pairs.truth_index.tolist()
+        last_track_of = self._last_track_of
+        for i, j in zip(truth_index, pairs.track_index.tolist(), strict=True):
             truth_id, track_id = truth_obstacles[i].id, confirmed[j].id
-            last = self._last_track_of.get(truth_id)
+            last = last_track_of.get(truth_id)
             self._id_switches += last is not None and last != track_id
-            self._last_track_of[truth_id] = track_id
-        self._false_tracks += len(confirmed) - len(pairs.track_index)
-        assigned = set(pairs.truth_index.tolist())
-        accountable = [i for i, o in enumerate(truth_obstacles)
-                       if o.id in visible_ids or i in assigned]
-        self._missed_targets += sum(
-            1 for i, o in enumerate(truth_obstacles) if o.id in visible_ids and i not in assigned
-        )
-        self._gospa += gospa(truth[accountable, :2], estimates[:, :2], self.c, self.p)
+            last_track_of[truth_id] = track_id
+        self._false_tracks += len(confirmed) - len(truth_index)
+        assigned = set(truth_index)
+        accountable: list[int] = []
+        for i, o in enumerate(truth_obstacles):  # in view, or tracked: in truth order
+            if o.id in visible_ids:
+                accountable.append(i)
+                self._missed_targets += i not in assigned
+            elif i in assigned:
+                accountable.append(i)
+        if distance is not None:
+            self._gospa += _gospa_dense(distance[accountable], len(estimates), self.c,
+                                        self.p)
+        else:
+            self._gospa += gospa(truth[accountable, :2], estimates[:, :2], self.c, self.p)
 
     def summary(self) -> dict[str, float]:
         """``pos_rmse`` (m), ``vel_rmse`` (m/s), ``gospa`` (m, mean per frame), ``id_switches``
