@@ -34,7 +34,6 @@ from compose.run.launcher import (
     Child,
     check_certs,
     free_port,
-    lowlatency_for,
     spawn,
     stop_all,
     wait_for_listener,
@@ -186,7 +185,10 @@ def up_fleet(scenario: Scenario, run: str, log_dir: str | Path | None = None,
     certs = fleet_certs(scenario, logs, secure, new_certs, router)
     client = router or connect is not None
     endpoint = connect or f"{'tls' if certs else 'tcp'}/127.0.0.1:{port or free_port()}"
-    lowlatency = lowlatency_for(scenario, client)
+    # A fleet's peers stay on the default transport: with a dozen lowlatency peers a
+    # gossip link dialled against an explicit connect can close both, and a process
+    # left without world_sim never gets its scenario (protocol.shell.session.GREATER_ZID)
+    lowlatency = False
     common = ["--run", run, "--log-level", log_level,
               *(["--zenoh-lowlatency"] if lowlatency else []),
               *(["--secure", str(certs)] if certs else [])]
