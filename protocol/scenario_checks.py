@@ -133,6 +133,9 @@ def _check_onboard(s: Scenario) -> None:
     _require(c.rate > 0, "onboard.rate", c.rate, "must be > 0")
     _require(c.beams >= 1, "onboard.beams", c.beams, "must be >= 1")
     _require(c.cluster_gap > 0, "onboard.cluster_gap", c.cluster_gap, "must be > 0")
+    _require(c.confirm_window >= 1, "onboard.confirm_window", c.confirm_window, "must be >= 1")
+    _require(1 <= c.confirm_hits <= c.confirm_window, "onboard.confirm_hits", c.confirm_hits,
+             f"must be in [1, onboard.confirm_window = {c.confirm_window}]")
 
 
 def _check_tracker(c: TrackerConfig) -> None:

@@ -150,11 +150,15 @@ def sense_onboard(obstacles: tuple[ObstacleTruth, ...], ugv: VehicleState,
 
 
 def _onboard_tracker(scenario: Scenario) -> Tracker:
-    """The drone's tracker settings with the onboard sensor's noise (module docstring)."""
+    """The drone's tracker settings with the onboard sensor's noise (module docstring)
+    and its own M-of-N confirmation."""
     c = scenario.onboard
     sigma = max(c.range_noise, c.max_range * c.bearing_noise)
     sensor = dataclasses.replace(scenario.sensor, position_noise=sigma)
-    return Tracker.from_scenario(dataclasses.replace(scenario, sensor=sensor))
+    tracker = dataclasses.replace(scenario.tracker, confirm_hits=c.confirm_hits,
+                                  confirm_window=c.confirm_window)
+    return Tracker.from_scenario(dataclasses.replace(scenario, sensor=sensor,
+                                                     tracker=tracker))
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -193,8 +197,9 @@ class OnboardObserver:
             detections = sense(obstacles, ugv, c, self._rng, blockers)
             frame = SensorFrame(tick, t, detections, Disc(ugv.x, ugv.y, c.max_range))
             pending = (*pending, frame)
-        self._state = advance(self._state, self._tracker, pending, t, c.latency,
-                              s.tracker.publish_tentative)
+        tentative = s.tracker.publish_tentative or (c.fuse_tentative
+                                                    and c.platforms == "fused")
+        self._state = advance(self._state, self._tracker, pending, t, c.latency, tentative)
         last = self._state.last_frame
         return TrackList(tick=tick, t=t, stamp_ns=0, tracks=self._state.tracks,
                          source_tick=self._state.source_tick,

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from protocol.messages import ObstacleTruth, VehicleState
+from protocol.messages import ObstacleTruth, TrackStatus, VehicleState
 from protocol.scenario import OnboardConfig, Scenario
 from protocol.terrain import TerrainItem, terrain_map
 from uav_observer.onboard import (
@@ -106,3 +106,54 @@ def test_fused_perception_holds_the_drone_track_beyond_onboard_range() -> None:
         s = Scenario(onboard=OnboardConfig(platforms=platforms, perception="ideal"))
         got = UgvPerception(s).update(drone, obstacles, ROBOT, 0, 0.0)
         assert {k.id for k in got.tracks} == ids, platforms
+
+
+@pytest.mark.parametrize(("hits", "window", "confirmed_from"), [(3, 5, 2), (2, 3, 1), (1, 1, 0)])
+def test_the_onboard_tracker_has_its_own_confirmation(hits: int, window: int,
+                                                      confirmed_from: int) -> None:
+    """``onboard.confirm_*`` set the onboard M-of-N; the drone's ``tracker.*`` stays 3 of 5."""
+    scenario = Scenario(onboard=OnboardConfig(latency=0.0, platforms="onboard",
+                                              detection_probability=1.0,
+                                              confirm_hits=hits, confirm_window=window))
+    observer = OnboardObserver(scenario)
+    obstacles = (_obstacle(1, 6.0, 5.0),)
+    seen = [bool(observer.update(obstacles, ROBOT, k, round(k * 0.1, 10)).tracks)
+            for k in range(4)]
+    assert seen == [k >= confirmed_from for k in range(4)]
+    assert scenario.tracker.confirm_hits == 3
+
+
+def _fused_after_one_onboard_hit(fuse_tentative: bool) -> tuple[float, float, TrackStatus]:
+    """A confirmed drone track 0.4 m off an obstacle the robot has seen once."""
+    from protocol.messages import Track, TrackList
+
+    off = Track(9, 6.4, 5.0, 0.0, 0.0, tuple(np.eye(4).reshape(16) * 0.04), 0.25)
+    drone = TrackList(tick=0, t=0.0, stamp_ns=0, tracks=(off,), source_t=0.0)
+    s = Scenario(onboard=OnboardConfig(platforms="fused", latency=0.0, range_noise=0.0,
+                                       bearing_noise=0.0, detection_probability=1.0,
+                                       fuse_tentative=fuse_tentative))
+    got = UgvPerception(s).update(drone, (_obstacle(1, 6.0, 5.0),), ROBOT, 0, 0.0)
+    (track,) = got.tracks
+    return track.x, track.y, track.status
+
+
+def test_a_tentative_onboard_track_sharpens_a_confirmed_drone_track() -> None:
+    """With ``fuse_tentative`` the robot's first hit pulls the drone's track to it at
+    once; without, the drone's position stands until the onboard track is confirmed."""
+    x, _, status = _fused_after_one_onboard_hit(fuse_tentative=True)
+    assert abs(x - 6.0) < 0.05
+    assert status is TrackStatus.CONFIRMED
+    x, _, status = _fused_after_one_onboard_hit(fuse_tentative=False)
+    assert x == 6.4
+    assert status is TrackStatus.CONFIRMED
+
+
+def test_an_unmatched_tentative_onboard_track_stays_tentative() -> None:
+    """Fused in, but not confirmed: planners ignore it until the robot's own M of N."""
+    from protocol.messages import TrackList
+
+    s = Scenario(onboard=OnboardConfig(platforms="fused", latency=0.0,
+                                       fuse_tentative=True, detection_probability=1.0))
+    empty = TrackList(tick=0, t=0.0, stamp_ns=0, tracks=(), source_t=0.0)
+    got = UgvPerception(s).update(empty, (_obstacle(1, 6.0, 5.0),), ROBOT, 0, 0.0)
+    assert [k.status for k in got.tracks] == [TrackStatus.TENTATIVE]
