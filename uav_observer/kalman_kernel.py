@@ -16,13 +16,8 @@ import functools
 
 import numpy as np
 
-from uav_observer.kalman_loops import (
-    compile_loop,
-    delete_loops,
-    gate_loops,
-    predict_loops,
-    update_loops,
-)
+from protocol.compiled import compile_loop
+from uav_observer.kalman_loops import delete_loops, gate_loops, predict_loops, update_loops
 
 __all__ = ["compiled", "delete_kernel", "gate_kernel", "predict_kernel", "update_kernel"]
 

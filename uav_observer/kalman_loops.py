@@ -15,65 +15,16 @@ F^T (a vector-matrix product), stays with numpy (predict.py).
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from fractions import Fraction
-from typing import Any, TypeVar, cast
-
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["compile_loop", "delete_loops", "fma", "fma_exact", "gate_loops",
-           "predict_loops", "update_loops"]
+from protocol.compiled import compile_loop, fma
+
+__all__ = ["delete_loops", "gate_loops", "predict_loops", "update_loops"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 BoolArray = NDArray[np.bool_]
-F = TypeVar("F", bound=Callable[..., Any])
-
-
-def compile_loop(func: F) -> tuple[F, bool]:
-    """``func`` compiled (cached on disk when its folder is writable), or ``func`` itself
-    when numba is not installed."""
-    try:
-        import numba
-    except ImportError:
-        return func, False
-    try:
-        return cast(F, numba.njit(cache=True, fastmath=False, nogil=True)(func)), True
-    except RuntimeError:  # no writable cache folder: compile in every process instead
-        return cast(F, numba.njit(cache=False, fastmath=False, nogil=True)(func)), True
-
-
-def fma_exact(a: float, b: float, c: float) -> float:
-    """a b + c rounded once, as an FMA unit computes it (exact rationals, for Python)."""
-    exact = Fraction(a) * Fraction(b) + Fraction(c)
-    if exact == 0 and (a == 0.0 or b == 0.0) and c == 0.0:
-        return a * b + c  # a sum of zeros: -0 only when both are -0
-    return float(exact)  # an exact zero from nonzero terms is +0
-
-
-def _fma_factory() -> Callable[[float, float, float], float]:
-    """The hardware's fused multiply-add, compiled (also callable from Python)."""
-    try:
-        import numba
-        from numba.extending import intrinsic
-    except ImportError:
-        return fma_exact
-
-    @intrinsic
-    def fused(typingctx: Any, a: Any, b: Any, c: Any) -> Any:
-        sig = numba.types.float64(numba.types.float64, numba.types.float64,
-                                  numba.types.float64)
-        return sig, lambda context, builder, signature, args: builder.fma(*args)
-
-    def fma(a: float, b: float, c: float) -> float:
-        out: float = fused(a, b, c)  # type: ignore[call-arg]
-        return out
-
-    return compile_loop(fma)[0]
-
-
-fma = _fma_factory()
 
 
 def _popcount(bits: int) -> int:

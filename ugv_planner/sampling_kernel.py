@@ -17,12 +17,12 @@ import math
 
 import numpy as np
 
+from protocol.compiled import compile_loop
 from ugv_planner.sampling_loops import (
     ComplexArray,
     FloatArray,
     arrival_loops,
     centres_loops,
-    compile_loop,
     depth_loops,
     disc_loops,
     gap_loops,

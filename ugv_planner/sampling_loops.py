@@ -12,62 +12,17 @@ compiled or not. No sine, cosine or exponential runs inside: they come in precom
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from fractions import Fraction
-from typing import Any, TypeVar, cast
 
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["arrival_loops", "centres_loops", "compile_loop", "depth_loops", "disc_loops",
-           "fma", "fma_exact", "gap_loops", "kinematic_loops", "magnitude", "mean_loops",
-           "rover_loops", "weighted_loops"]
+from protocol.compiled import compile_loop, fma
+
+__all__ = ["arrival_loops", "centres_loops", "depth_loops", "disc_loops", "gap_loops",
+           "kinematic_loops", "magnitude", "mean_loops", "rover_loops", "weighted_loops"]
 
 FloatArray = NDArray[np.float64]
 ComplexArray = NDArray[np.complex128]
-F = TypeVar("F", bound=Callable[..., Any])
-
-
-def compile_loop(func: F) -> tuple[F, bool]:
-    """``func`` compiled (cached on disk when its folder is writable), or ``func`` itself
-    when numba is not installed."""
-    try:
-        import numba
-    except ImportError:
-        return func, False
-    try:
-        return cast(F, numba.njit(cache=True, fastmath=False, nogil=True)(func)), True
-    except RuntimeError:  # no writable cache folder: compile in every process instead
-        return cast(F, numba.njit(cache=False, fastmath=False, nogil=True)(func)), True
-
-
-def fma_exact(a: float, b: float, c: float) -> float:
-    """a b + c rounded once, as an FMA unit computes it (exact rationals, for Python)."""
-    return float(Fraction(a) * Fraction(b) + Fraction(c))
-
-
-def _fma_factory() -> Callable[[float, float, float], float]:
-    """The hardware's fused multiply-add, compiled (also callable from Python)."""
-    try:
-        import numba
-        from numba.extending import intrinsic
-    except ImportError:
-        return fma_exact
-
-    @intrinsic
-    def fused(typingctx: Any, a: Any, b: Any, c: Any) -> Any:
-        sig = numba.types.float64(numba.types.float64, numba.types.float64,
-                                  numba.types.float64)
-        return sig, lambda context, builder, signature, args: builder.fma(*args)
-
-    def fma(a: float, b: float, c: float) -> float:
-        out: float = fused(a, b, c)  # type: ignore[call-arg]
-        return out
-
-    return compile_loop(fma)[0]
-
-
-fma = _fma_factory()
 
 
 def magnitude(re: float, im: float) -> float:

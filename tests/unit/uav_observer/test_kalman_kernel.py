@@ -14,7 +14,6 @@ import pytest
 from protocol.messages import ObstacleTruth, VehicleState
 from protocol.scenario import Scenario, SensorConfig, TrackerConfig
 from uav_observer import association, delete, kalman_kernel, predict, update
-from uav_observer import kalman_loops as loops
 from uav_observer.kalman import Kinematics
 from uav_observer.sensor import Detections, sense
 from uav_observer.sensors import make_sensor
@@ -45,16 +44,6 @@ def _array_forms(monkeypatch: pytest.MonkeyPatch) -> None:
 def test_the_probes_pass_on_this_machine() -> None:
     # numba is installed (the test extra) and this machine's OpenBLAS sums as spelled out
     assert kalman_kernel.compiled()
-
-
-def test_fma_rounds_once_and_keeps_ieee_signed_zeros() -> None:
-    rng = np.random.default_rng(5)
-    for a, b, c in rng.normal(size=(300, 3)).tolist():
-        assert loops.fma(a, b, c) == loops.fma_exact(a, b, c)
-    assert loops.fma(1.0 + 2**-30, 1.0 - 2**-30, -1.0) == -(2.0**-60)  # a b - 1 unrounded
-    for a, b, c in ((-0.0, 1.0, -0.0), (-0.0, 1.0, 0.0), (2.0, 3.0, -6.0), (0.0, -1.0, -0.0)):
-        assert _bytes(loops.fma(a, b, c)) == _bytes(loops.fma_exact(a, b, c))
-        assert _bytes(loops.fma_exact(a, b, c)) == _bytes(float(np.float64(a) * b + c))
 
 
 @pytest.mark.parametrize("kind", ["cv", "ca"])

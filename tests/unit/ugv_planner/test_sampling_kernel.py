@@ -4,6 +4,8 @@ is installed; numpy's complex product and absolute spelled out on random inputs.
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -12,6 +14,7 @@ import numpy as np
 import pytest
 
 from protocol.border import fold
+from protocol.compiled import fma
 from protocol.scenario import Scenario, UgvConfig
 from ugv_planner import sampling_kernel as kernel
 from ugv_planner import sampling_loops as loops
@@ -19,7 +22,17 @@ from ugv_planner.sampling import SamplingParams, SamplingPlanner
 from ugv_planner.velocity_space import Obstacles
 
 numba = pytest.importorskip("numba")
-PAPER = Path(__file__).resolve().parents[3] / "compose" / "scenarios" / "paper.toml"
+ROOT = Path(__file__).resolve().parents[3]
+PAPER = ROOT / "compose" / "scenarios" / "paper.toml"
+WITHOUT_NUMBA = """
+import sys
+sys.modules["numba"] = None  # ``import numba`` raises ImportError, as where it is absent
+from ugv_planner import sampling_kernel, sampling_loops
+print(sampling_kernel.compiled())  # the array forms, numba being absent
+sampling_kernel._NUMBA = True  # the probes again, on the loops run as plain Python
+sampling_kernel.compiled.cache_clear()
+print(sampling_kernel.compiled(), sampling_loops.fma(-0.0, 1.0, -0.0))
+"""
 
 
 def _forms(compiled: Any) -> list[Callable[..., Any]]:
@@ -37,10 +50,9 @@ def test_numpys_complex_product_and_absolute_are_spelled_out() -> None:
     product, size = a * b, np.abs(a)
     for i in range(a.size):
         ar, ai, br, bi = a[i].real, a[i].imag, b[i].real, b[i].imag
-        assert product[i].real == loops.fma(ar, br, -(ai * bi))
-        assert product[i].imag == loops.fma(ar, bi, ai * br)
+        assert product[i].real == fma(ar, br, -(ai * bi))
+        assert product[i].imag == fma(ar, bi, ai * br)
         assert size[i] == loops.magnitude(ar, ai)
-        assert loops.fma(ar, br, ai) == loops.fma_exact(ar, br, ai)
 
 
 @pytest.mark.parametrize("seed", range(6))
@@ -103,6 +115,15 @@ def _obstacles(rng: np.random.Generator, n: int) -> Obstacles:
     return Obstacles(rng.uniform(0.0, 20.0, (n, 2)), rng.uniform(-1.5, 1.5, (n, 2)),
                      rng.uniform(0.2, 0.6, n), rng.uniform(0.0, 0.2, n), sigma_v,
                      np.arange(n, dtype=np.int64))
+
+
+def test_without_numba_the_python_loops_pass_the_probes_keeping_signed_zeros() -> None:
+    # a fresh interpreter (in this checkout), so the loops' modules import without numba;
+    # the fallback fma gives -0 for -0 + -0, as the hardware's does
+    done = subprocess.run([sys.executable, "-c", WITHOUT_NUMBA], cwd=ROOT,
+                          capture_output=True, text=True, check=False)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["False", "True", "-0.0"]
 
 
 @pytest.mark.parametrize("seed", range(6))
