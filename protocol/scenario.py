@@ -238,10 +238,10 @@ class OnboardConfig:
     """Lidar beams spread evenly over ``field_of_view``."""
     cluster_gap: float = 0.2
     """Lidar: neighbouring returns closer than this (m) belong to one object."""
-    confirm_hits: int = 3
-    """M of the onboard tracker's M-of-N confirmation (the drone's is ``tracker.*``)."""
-    confirm_window: int = 5
-    """N of the onboard tracker's M-of-N confirmation."""
+    tracker: TrackerConfig = field(default_factory=TrackerConfig)
+    """The onboard tracker's own settings (``[onboard.tracker]``, the keys of
+    ``[tracker]``, which is the drone's): a sensor this close and precise may want
+    another confirmation rule or process noise."""
     fuse_tentative: bool = False
     """``fused``: the onboard tracks not yet confirmed enter the fusion too. Matched with a
     confirmed drone track they give it the onboard sensor's fresh position from the first

@@ -133,20 +133,18 @@ def _check_onboard(s: Scenario) -> None:
     _require(c.rate > 0, "onboard.rate", c.rate, "must be > 0")
     _require(c.beams >= 1, "onboard.beams", c.beams, "must be >= 1")
     _require(c.cluster_gap > 0, "onboard.cluster_gap", c.cluster_gap, "must be > 0")
-    _require(c.confirm_window >= 1, "onboard.confirm_window", c.confirm_window, "must be >= 1")
-    _require(1 <= c.confirm_hits <= c.confirm_window, "onboard.confirm_hits", c.confirm_hits,
-             f"must be in [1, onboard.confirm_window = {c.confirm_window}]")
+    _check_tracker(c.tracker, "onboard.tracker")
 
 
-def _check_tracker(c: TrackerConfig) -> None:
-    _require(c.process_noise > 0, "tracker.process_noise", c.process_noise, "must be > 0")
-    _require(0 < c.gate_probability < 1, "tracker.gate_probability", c.gate_probability,
+def _check_tracker(c: TrackerConfig, key: str = "tracker") -> None:
+    _require(c.process_noise > 0, f"{key}.process_noise", c.process_noise, "must be > 0")
+    _require(0 < c.gate_probability < 1, f"{key}.gate_probability", c.gate_probability,
              "must be in (0, 1)")
-    _require(c.confirm_window >= 1, "tracker.confirm_window", c.confirm_window, "must be >= 1")
-    _require(1 <= c.confirm_hits <= c.confirm_window, "tracker.confirm_hits", c.confirm_hits,
-             f"must be in [1, tracker.confirm_window = {c.confirm_window}]")
-    _require(c.delete_misses >= 1, "tracker.delete_misses", c.delete_misses, "must be >= 1")
-    _require(c.max_position_variance > 0, "tracker.max_position_variance",
+    _require(c.confirm_window >= 1, f"{key}.confirm_window", c.confirm_window, "must be >= 1")
+    _require(1 <= c.confirm_hits <= c.confirm_window, f"{key}.confirm_hits", c.confirm_hits,
+             f"must be in [1, {key}.confirm_window = {c.confirm_window}]")
+    _require(c.delete_misses >= 1, f"{key}.delete_misses", c.delete_misses, "must be >= 1")
+    _require(c.max_position_variance > 0, f"{key}.max_position_variance",
              c.max_position_variance, "must be > 0")
 
 

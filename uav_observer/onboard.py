@@ -150,15 +150,13 @@ def sense_onboard(obstacles: tuple[ObstacleTruth, ...], ugv: VehicleState,
 
 
 def _onboard_tracker(scenario: Scenario) -> Tracker:
-    """The drone's tracker settings with the onboard sensor's noise (module docstring)
-    and its own M-of-N confirmation."""
+    """The onboard tracker (``onboard.tracker``) with the onboard sensor's noise (module
+    docstring)."""
     c = scenario.onboard
     sigma = max(c.range_noise, c.max_range * c.bearing_noise)
     sensor = dataclasses.replace(scenario.sensor, position_noise=sigma)
-    tracker = dataclasses.replace(scenario.tracker, confirm_hits=c.confirm_hits,
-                                  confirm_window=c.confirm_window)
     return Tracker.from_scenario(dataclasses.replace(scenario, sensor=sensor,
-                                                     tracker=tracker))
+                                                     tracker=c.tracker))
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -197,7 +195,7 @@ class OnboardObserver:
             detections = sense(obstacles, ugv, c, self._rng, blockers)
             frame = SensorFrame(tick, t, detections, Disc(ugv.x, ugv.y, c.max_range))
             pending = (*pending, frame)
-        tentative = s.tracker.publish_tentative or (c.fuse_tentative
+        tentative = c.tracker.publish_tentative or (c.fuse_tentative
                                                     and c.platforms == "fused")
         self._state = advance(self._state, self._tracker, pending, t, c.latency, tentative)
         last = self._state.last_frame

@@ -407,8 +407,9 @@ def test_ideal_perception_accepts_the_sensor_settings_it_does_not_model() -> Non
     ("onboard.detection_probability", 1.5, "must be in [0, 1]"),
     ("onboard.rate", 0.0, "must be > 0"),
     ("onboard.latency", -1.0, "must be >= 0"),
-    ("onboard.confirm_window", 0, "must be >= 1"),
-    ("onboard.confirm_hits", 6, "must be in [1, onboard.confirm_window = 5]"),
+    ("onboard.tracker.confirm_window", 0, "must be >= 1"),
+    ("onboard.tracker.confirm_hits", 6, "must be in [1, onboard.tracker.confirm_window = 5]"),
+    ("onboard.tracker.process_noise", 0.0, "must be > 0"),
 ])
 def test_onboard_values_out_of_range_name_the_key(key: str, value: float, why: str) -> None:
     with pytest.raises(ScenarioError) as info:

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from protocol.messages import ObstacleTruth, TrackStatus, VehicleState
-from protocol.scenario import OnboardConfig, Scenario
+from protocol.scenario import OnboardConfig, Scenario, TrackerConfig
 from protocol.terrain import TerrainItem, terrain_map
 from uav_observer.onboard import (
     OnboardObserver,
@@ -111,10 +111,10 @@ def test_fused_perception_holds_the_drone_track_beyond_onboard_range() -> None:
 @pytest.mark.parametrize(("hits", "window", "confirmed_from"), [(3, 5, 2), (2, 3, 1), (1, 1, 0)])
 def test_the_onboard_tracker_has_its_own_confirmation(hits: int, window: int,
                                                       confirmed_from: int) -> None:
-    """``onboard.confirm_*`` set the onboard M-of-N; the drone's ``tracker.*`` stays 3 of 5."""
+    """``onboard.tracker.confirm_*`` set the onboard M-of-N; the drone's stays 3 of 5."""
+    own = TrackerConfig(confirm_hits=hits, confirm_window=window)
     scenario = Scenario(onboard=OnboardConfig(latency=0.0, platforms="onboard",
-                                              detection_probability=1.0,
-                                              confirm_hits=hits, confirm_window=window))
+                                              detection_probability=1.0, tracker=own))
     observer = OnboardObserver(scenario)
     obstacles = (_obstacle(1, 6.0, 5.0),)
     seen = [bool(observer.update(obstacles, ROBOT, k, round(k * 0.1, 10)).tracks)
