@@ -12,9 +12,7 @@ host reports the same per-vehicle outcomes.
 
 from __future__ import annotations
 
-import re
 import subprocess
-import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -25,61 +23,29 @@ from compose.run.fleet_inprocess import run_fleet_episode
 from protocol.fleet_processes import vehicle_processes
 from protocol.scenario import load_scenario
 from protocol.shell.certs import LEAVES, make_certs
-from tests.integration.netns import GATEWAY, ROOT, dump_logs, hosts, start
+from tests.fleets import (
+    DIGEST,
+    VEHICLE_END,
+    Drone,
+    fleet_toml,
+    start_cosim,
+    vehicle_ends,
+    write_fleet,
+)
+from tests.integration.netns import GATEWAY, dump_logs, hosts, start
 
 pytestmark = pytest.mark.integration
 
-FLEET = """
-name = "fleet-hosts"
-seed = 3
-
-[map]
-width = 10.0
-height = 10.0
-
-[obstacles]
-count = 3
-
-[planner]
-name = "sampling"
-
-[sensor]
-perception = "tracker"
-sensing_radius = 7.0
-
-[[ugvs]]
-id = "a"
-start = [0.0, 0.0]
-goal = [10.0, 10.0]
-
-[[ugvs]]
-id = "b"
-start = [10.0, 0.0]
-goal = [0.0, 10.0]
-
-[[ugvs]]
-id = "c"
-start = [0.0, 5.0]
-goal = [10.0, 5.0]
-
-[[uavs]]
-id = "west"
-hover_point = [2.5, 5.0]
-serves = ["a", "c"]
-
-[[uavs]]
-id = "east"
-hover_point = [7.5, 5.0]
-serves = ["b", "c"]
-"""
+FLEET = fleet_toml(
+    "fleet-hosts", seed=3, ugvs="abc",
+    uavs=(Drone("west", (2.5, 5.0), ("a", "c")), Drone("east", (7.5, 5.0), ("b", "c"))),
+    obstacles=3, planner="sampling", perception="tracker", sensing_radius=7.0)
 """Three UGVs whose paths cross in the middle of 10 x 10 m, two drones; UGV c, served
 by both, plans on their fused lists."""
 PARTS = {"world": "world,drones", "ugvs1": "ugv:a,ugv:b", "ugvs2": "ugv:c"}
 """What each host runs (cosim up --only)."""
 ROUTER = f"tls/{GATEWAY}:7447"
 DEADLINE = 60.0
-_DIGEST = re.compile(r"fleet digest ([0-9a-f]{64})")
-_VEHICLE = re.compile(r"^  (\w+): outcome=(\w+) time=([0-9.]+)s", re.MULTILINE)
 
 
 @pytest.fixture
@@ -97,20 +63,14 @@ def _listening(router: subprocess.Popen[bytes], log: Path) -> None:
         time.sleep(0.05)
 
 
-def _cosim(*args: str) -> subprocess.Popen[str]:
-    return subprocess.Popen([sys.executable, "-m", "compose", *args], cwd=ROOT,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-
-
 def test_a_fleet_split_across_hosts_reaches_the_one_host_digest(
         spaces: dict[str, str], tmp_path: Path, run_name: str) -> None:
-    path = tmp_path / "fleet-hosts.toml"
-    path.write_text(FLEET)
+    path = write_fleet(tmp_path, FLEET, "fleet-hosts.toml")
     scenario = load_scenario(path)
     certs = tmp_path / "certs"
     make_certs(certs, [*LEAVES, *vehicle_processes(scenario)], hosts=[GATEWAY], router=True)
-    one_host = _cosim("up", str(path), "--quiet", "--router", "--secure", str(certs),
-                      "--log-dir", str(tmp_path / "one-host"))
+    one_host = start_cosim("up", str(path), "--quiet", "--router", "--secure", str(certs),
+                           "--log-dir", str(tmp_path / "one-host"))
     router_log = tmp_path / "router.log"
     router = start(["-m", "compose.run.router", "--listen", ROUTER, "--secure", str(certs)],
                    router_log)
@@ -129,11 +89,11 @@ def test_a_fleet_split_across_hosts_reaches_the_one_host_digest(
         outs = {host: (tmp_path / host / "cosim-up.out").read_text() for host in PARTS}
         assert codes == dict.fromkeys(PARTS, 0), outs
         assert one_host.returncode == 0, single
-        assert _DIGEST.findall(outs["world"]) == [twin.trajectory], outs["world"]
-        assert _DIGEST.findall(single) == [twin.trajectory], single
-        expected = [(v.id, v.outcome, f"{v.time:.1f}") for v in twin.vehicles]
+        assert DIGEST.findall(outs["world"]) == [twin.trajectory], outs["world"]
+        assert DIGEST.findall(single) == [twin.trajectory], single
+        expected = vehicle_ends(twin)
         for host, out in outs.items():  # every host heard every vehicle's end
-            assert _VEHICLE.findall(out) == expected, (host, out)
+            assert VEHICLE_END.findall(out) == expected, (host, out)
         logs = {host: sorted(p.stem for p in (tmp_path / host).glob("*.log"))
                 for host in PARTS}
         assert logs == {"world": ["uav_observer-east", "uav_observer-west", "world_sim"],

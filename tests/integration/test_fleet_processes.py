@@ -11,7 +11,6 @@ processes do not run yet is refused in one line with exit 2.
 from __future__ import annotations
 
 import ast
-import re
 import subprocess
 import sys
 import threading
@@ -33,70 +32,21 @@ from protocol.messages import VelocityCommand, WorldTruth
 from protocol.scenario import load_scenario
 from protocol.shell.certs import LEAVES, make_certs
 from protocol.shell.session import TransportOptions, open_session
+from tests.fleets import (
+    DIGEST,
+    ROOT,
+    SMALL_FLEET,
+    VEHICLE_END,
+    start_cosim,
+    vehicle_ends,
+    write_fleet,
+)
 from world_sim.shell.fleet_node import default_waits
 
 pytestmark = pytest.mark.integration
 
-ROOT = Path(__file__).resolve().parents[2]
-SMALL_FLEET = """
-name = "fleet-small"
-seed = 3
-
-[map]
-width = 10.0
-height = 10.0
-
-[obstacles]
-count = 4
-
-[planner]
-name = "sampling"
-
-[sensor]
-perception = "tracker"
-sensing_radius = 7.0
-
-[[ugvs]]
-id = "a"
-start = [0.0, 0.0]
-goal = [10.0, 10.0]
-
-[[ugvs]]
-id = "b"
-start = [10.0, 0.0]
-goal = [0.0, 10.0]
-
-[[ugvs]]
-id = "c"
-start = [0.0, 5.0]
-goal = [10.0, 5.0]
-
-[[ugvs]]
-id = "d"
-start = [5.0, 0.0]
-goal = [5.0, 10.0]
-
-[[ugvs]]
-id = "e"
-start = [10.0, 10.0]
-goal = [0.0, 0.0]
-
-[[uavs]]
-id = "west"
-hover_point = [2.5, 5.0]
-serves = ["a", "b", "c"]
-
-[[uavs]]
-id = "east"
-hover_point = [7.5, 5.0]
-serves = ["c", "d", "e"]
-"""
-"""The paper's fleet shrunk to 10 x 10 m and 4 obstacles: the robots' paths still meet
-in the middle, and UGV c, served by both drones, plans on their fused lists."""
 REQUEST_MESSAGE = 512
 """MAV_CMD_REQUEST_MESSAGE: world_sim's autopilot ACKs it, whoever armed the UGV."""
-_DIGEST = re.compile(r"fleet digest ([0-9a-f]{64})")
-_VEHICLE = re.compile(r"^  (\w+): outcome=(\w+) time=([0-9.]+)s", re.MULTILINE)
 
 
 def _wait(condition: Callable[[], bool], launcher: threading.Thread,
@@ -116,25 +66,19 @@ def read_counts(log: str) -> dict[str, int]:
     return counts
 
 
-def _cosim(*args: str) -> subprocess.Popen[str]:
-    return subprocess.Popen([sys.executable, "-m", "compose", *args], cwd=ROOT,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-
-
 def test_a_fleet_as_processes_equals_in_process_three_times(tmp_path: Path) -> None:
-    path = tmp_path / "fleet-small.toml"
-    path.write_text(SMALL_FLEET)
-    runs = [_cosim("up", str(path), "--quiet", "--log-dir", str(tmp_path / f"run{i}"))
+    path = write_fleet(tmp_path)
+    runs = [start_cosim("up", str(path), "--quiet", "--log-dir", str(tmp_path / f"run{i}"))
             for i in range(3)]
     twin = run_fleet_episode(load_scenario(path))  # while the processes run
     outs = [p.communicate(timeout=240)[0] for p in runs]
     for p, out in zip(runs, outs, strict=True):
         assert p.returncode == 0, out
-    digests = [_DIGEST.findall(out) for out in outs]
+    digests = [DIGEST.findall(out) for out in outs]
     assert digests == [[twin.trajectory]] * 3, "\n\n".join(outs)
-    expected = [(v.id, v.outcome, f"{v.time:.1f}") for v in twin.vehicles]
+    expected = vehicle_ends(twin)
     for out in outs:
-        assert _VEHICLE.findall(out) == expected, out
+        assert VEHICLE_END.findall(out) == expected, out
     for i in range(3):  # every process logged, and logged its counts at the end
         logs = sorted(p.stem for p in (tmp_path / f"run{i}").glob("*.log"))
         assert logs == ["uav_observer-east", "uav_observer-west", "ugv_observer-c",
@@ -149,8 +93,7 @@ def test_another_ugvs_planner_on_a_command_key_is_counted_as_forged_and_changes_
     obeys only the planner that armed it, so frames from UGV b's planner's MAVLink system
     (real MAVLink bytes, full-speed setpoints for the frame being waited on) are dropped
     and counted, and the episode is the in-process one."""
-    path = tmp_path / "fleet-small.toml"
-    path.write_text(SMALL_FLEET)
+    path = write_fleet(tmp_path)
     scenario = load_scenario(path)
     world = cosim.start("world_sim", "world_sim.process", [
         "--scenario", str(path), "--listen", "tcp/127.0.0.1:0",
@@ -168,7 +111,7 @@ def test_another_ugvs_planner_on_a_command_key_is_counted_as_forged_and_changes_
             VelocityCommand(tick, tick * scenario.map.dt, 1.5, 1.5), target_system=1))
     assert world.popen.wait(timeout=120) == 0, world.log()
     assert world.counts()["forged"] == 20
-    assert _DIGEST.findall(world.log()) == [run_fleet_episode(scenario).trajectory]
+    assert DIGEST.findall(world.log()) == [run_fleet_episode(scenario).trajectory]
 
 
 def test_under_secure_a_planner_may_not_put_on_another_ugvs_command_key(
@@ -177,8 +120,7 @@ def test_under_secure_a_planner_may_not_put_on_another_ugvs_command_key(
     session holding UGV b's planner's certificate gets its puts on UGV b's command key
     through (world_sim answers them), while its setpoints on UGV a's are refused at
     world_sim's ingress: none reaches a's autopilot, the episode is the in-process one."""
-    path = tmp_path / "fleet-small.toml"
-    path.write_text(SMALL_FLEET)
+    path = write_fleet(tmp_path)
     scenario = load_scenario(path)
     certs = tmp_path / "certs"
     make_certs(certs, [*LEAVES, *vehicle_processes(scenario)])
@@ -218,8 +160,7 @@ def test_under_secure_a_planner_may_not_put_on_another_ugvs_command_key(
 
 def test_a_fleet_setting_the_processes_do_not_run_is_refused_in_one_line(
         tmp_path: Path) -> None:
-    path = tmp_path / "fleet-small.toml"
-    path.write_text(SMALL_FLEET + "\n[fleet]\nrobots_known = true\n")
+    path = write_fleet(tmp_path, SMALL_FLEET + "\n[fleet]\nrobots_known = true\n")
     done = subprocess.run([sys.executable, "-m", "compose", "up", str(path)], cwd=ROOT,
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 2, done.stderr
@@ -235,8 +176,7 @@ def test_a_fleet_setting_the_processes_do_not_run_is_refused_in_one_line(
     ("uav_observer.process", "a", "'a' is not a drone of 'fleet-small' (west, east)")])
 def test_a_vehicle_process_without_its_vehicle_is_refused_in_one_line(
         tmp_path: Path, run_name: str, module: str, vehicle: str, why: str) -> None:
-    path = tmp_path / "fleet-small.toml"
-    path.write_text(SMALL_FLEET)
+    path = write_fleet(tmp_path)
     own = ["--vehicle", vehicle] if vehicle else []
     done = subprocess.run([sys.executable, "-m", module, "--scenario", str(path),
                            "--run", run_name, *own], cwd=ROOT, capture_output=True,

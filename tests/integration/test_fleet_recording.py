@@ -1,9 +1,10 @@
 """A fleet recorded as processes: a tlog and a Foxglove channel set per vehicle.
 
-The 5-UGV, 2-UAV fleet of test_fleet_processes runs with ``cosim up --record``: each
-vehicle's tlog holds its own MAVLink system ids alone (pymavlink reads it back), and the
-MCAP holds one channel set per vehicle whose poses are the in-process fleet's trajectory
-(as LOCAL_POSITION_NED carries it: float32). The live view serves the same channel sets.
+The 5-UGV, 2-UAV fleet of test_fleet_processes (tests/fleets.py's SMALL_FLEET) runs with
+``cosim up --record``: each vehicle's tlog holds its own MAVLink system ids alone
+(pymavlink reads it back), and the MCAP holds one channel set per vehicle whose poses are
+the in-process fleet's trajectory (as LOCAL_POSITION_NED carries it: float32). The live
+view serves the same channel sets.
 """
 
 from __future__ import annotations
@@ -35,16 +36,12 @@ from compose.run.launcher import free_port
 from protocol.fleet import uav_ids, ugv_ids
 from protocol.fleet_processes import planner_system, uav_system, ugv_system
 from protocol.scenario import Scenario, load_scenario
+from tests.fleets import ROOT, write_fleet
 from world_sim.shell.fleet_node import default_waits
 
 pytestmark = pytest.mark.integration
 
 DEADLINE = 60.0
-ROOT = Path(__file__).resolve().parents[2]
-
-SMALL_FLEET = (Path(__file__).parent / "test_fleet_processes.py").read_text().split(
-    'SMALL_FLEET = """', 1)[1].split('"""', 1)[0]
-"""The same small fleet as test_fleet_processes (five UGVs a-e, drones west and east)."""
 
 
 def _fields(data: bytes) -> Iterator[tuple[int, int | bytes]]:
@@ -101,8 +98,7 @@ class Recorded:
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory: pytest.TempPathFactory) -> Recorded:
     tmp = tmp_path_factory.mktemp("fleet-rec")
-    path = tmp / "fleet-small.toml"
-    path.write_text(SMALL_FLEET)
+    path = write_fleet(tmp)
     scenario = load_scenario(path)
     out, run = tmp / "fleet.mcap", f"frec-{uuid.uuid4().hex[:8]}"
     result = up_fleet(scenario, run, log_dir=tmp / "logs", status=None, record=str(out))
@@ -223,8 +219,7 @@ def test_the_live_view_of_a_fleet_serves_each_vehicles_channels(
         cosim: Any, tmp_path: Path) -> None:
     """world_sim waits for the view's token, so the view sees the fleet's frame 0."""
     port = free_port()  # the fixture's port is the test session's Zenoh endpoint
-    path = tmp_path / "fleet-small.toml"
-    path.write_text(SMALL_FLEET)
+    path = write_fleet(tmp_path)
     scenario = load_scenario(path)
     world = cosim.start("world_sim", "world_sim.process", [
         "--scenario", str(path), "--listen", "tcp/127.0.0.1:0",
@@ -268,8 +263,7 @@ def test_the_drawing_of_a_fleet_run_as_processes_is_its_recording_and_in_process
 
 
 def test_cosim_run_plot_of_a_fleet_as_processes_writes_the_drawing(tmp_path: Path) -> None:
-    path, png = tmp_path / "fleet-small.toml", tmp_path / "fleet.png"
-    path.write_text(SMALL_FLEET)
+    path, png = write_fleet(tmp_path), tmp_path / "fleet.png"
     done = subprocess.run([sys.executable, "-m", "compose", "run", str(path), "--plot",
                            str(png)], cwd=ROOT, capture_output=True, text=True, timeout=240)
     assert done.returncode == 0, done.stdout + done.stderr

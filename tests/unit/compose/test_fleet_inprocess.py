@@ -15,30 +15,19 @@ from compose.study.sweep import Grid, run_sweep
 from protocol.errors import CosimError
 from protocol.messages import Track, TrackList, VehicleState
 from protocol.scenario import from_dict, load_scenario, parse_scenario, to_dict, with_overrides
+from tests.fleets import Drone, fleet_toml
 
 PAPER = Path(__file__).resolve().parents[3] / "compose" / "scenarios" / "paper.toml"
 
-SMALL = """
-name = "small-fleet"
-seed = 3
-[obstacles]
-count = 3
-[planner]
-name = "sampling"
-[sensor]
-perception = "tracker"
-[[ugvs]]
-id = "a"
-start = [0.0, 0.0]
-goal = [10.0, 10.0]
-[[ugvs]]
-id = "b"
-start = [10.0, 0.0]
-goal = [0.0, 10.0]
-[[uavs]]
-id = "top"
-hover_point = [5.0, 5.0]
-"""
+
+def small(planner: str = "sampling", obstacles: int = 3) -> str:
+    """UGVs a and b crossing the default map, one drone serving both."""
+    return fleet_toml("small-fleet", seed=3, ugvs="ab", uavs=(Drone("top", (5.0, 5.0)),),
+                      map_size=None, obstacles=obstacles, planner=planner,
+                      perception="tracker")
+
+
+SMALL = small()
 
 
 def test_the_same_seed_gives_the_same_fleet_episode_three_times() -> None:
@@ -53,8 +42,7 @@ def test_the_same_seed_gives_the_same_fleet_episode_three_times() -> None:
 
 
 def test_robots_blind_to_each_other_collide_and_the_collision_is_a_robot_one() -> None:
-    s = parse_scenario(SMALL.replace('name = "sampling"', 'name = "straight"')
-                       .replace("count = 3", "count = 0"))
+    s = parse_scenario(small("straight", obstacles=0))
     r = run_fleet_episode(s)  # straight lines through the map's centre, at the same speed
     assert r.outcome == "collision"
     assert r.collisions("robot") == 2
@@ -78,7 +66,7 @@ def test_a_planner_drops_its_own_body_and_keeps_the_other_robots() -> None:
 
 
 def test_sweep_rows_carry_all_reached_in_success_beside_each_vehicle(tmp_path: Path) -> None:
-    s = parse_scenario(SMALL.replace("count = 3", "count = 1"))
+    s = parse_scenario(small(obstacles=1))
     grid = Grid((("planner.name", ("straight", "sampling")),))
     rows = run_sweep(s, grid, 2, tmp_path, workers=1)
     assert len(rows) == 4
@@ -113,8 +101,7 @@ def test_a_fleet_of_one_drives_the_one_robot_episode_bit_for_bit(seed: int, mode
 
 
 def test_the_fleet_report_splits_each_robots_end(tmp_path: Path) -> None:
-    s = parse_scenario(SMALL.replace('name = "sampling"', 'name = "straight"')
-                       .replace("count = 3", "count = 0"))
+    s = parse_scenario(small("straight", obstacles=0))
     run_sweep(s, Grid(()), 2, tmp_path, workers=1)
     assert fleet_report.main([str(tmp_path), "x"]) == 0
     with (tmp_path / "x-vehicles.csv").open() as f:

@@ -21,6 +21,7 @@ from protocol.codec import encode
 from protocol.keys import RunKeys
 from protocol.mavlink import MavlinkWriter
 from protocol.messages import ObstacleTruth, VehicleState, WorldTruth
+from tests.fleets import Drone, fleet_toml, write_fleet
 
 COMPOSE = Path(__file__).resolve().parents[3] / "compose"
 KEYS = RunKeys("unit")
@@ -174,36 +175,14 @@ def test_compose_file_names_the_services_the_router_image_and_the_client_config(
     assert "FROM python:3.11-slim" in (COMPOSE / "Dockerfile").read_text()
 
 
-FLEET = """
-name = "fleet-two"
-seed = 1
-
-[map]
-width = 10.0
-height = 10.0
-
-[[ugvs]]
-id = "a"
-start = [0.0, 0.0]
-goal = [10.0, 10.0]
-
-[[ugvs]]
-id = "b"
-start = [10.0, 0.0]
-goal = [0.0, 10.0]
-
-[[uavs]]
-id = "west"
-hover_point = [5.0, 5.0]
-"""
+FLEET = fleet_toml("fleet-two", seed=1, ugvs="ab", uavs=(Drone("west", (5.0, 5.0)),))
 
 
 def test_a_fleet_learnt_after_the_start_gets_a_tlog_and_a_pose_channel_per_vehicle(
         tmp_path: Path) -> None:
     from protocol.scenario import load_scenario
 
-    (tmp_path / "fleet.toml").write_text(FLEET)
-    scenario = load_scenario(tmp_path / "fleet.toml")
+    scenario = load_scenario(write_fleet(tmp_path, FLEET, "fleet.toml"))
     tlog = tmp_path / "run.tlog"
     rec = McapRecorder(tmp_path / "run.mcap", KEYS, tlog)
     assert (tmp_path / "run-ugv.tlog").exists()  # a one-vehicle run's, until told otherwise
