@@ -1,18 +1,16 @@
 """The ROS 2 bridge as the UGV's commander: signed, secured, and pacing lockstep.
 
 A plain Cyclone DDS participant stands in for a ROS 2 controller; it declares the few
-ROS 2 types it needs itself (from the ``.msg`` definitions), as test_ros2.py's node does.
+ROS 2 types it needs itself (ros2_types.py, from the ``.msg`` definitions), as
+test_ros2.py's node does.
 Discovery is pinned to loopback without multicast, each test on its own DDS domain.
 """
 
 # no ``from __future__ import annotations``: cyclonedds resolves field types at run time
 
 import math
-import os
 import threading
-import uuid
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -20,8 +18,6 @@ import pytest
 import zenoh
 from cyclonedds.core import Policy, Qos
 from cyclonedds.domain import DomainParticipant
-from cyclonedds.idl import IdlStruct
-from cyclonedds.idl.types import float64, int32, uint32
 from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
@@ -35,6 +31,15 @@ from protocol.scenario import load_scenario, with_overrides
 from protocol.shell.certs import make_certs
 from protocol.shell.session import TransportOptions, zenoh_config
 from ros2_bridge.topics import PUBLISHED
+from tests.integration.ros2_types import (
+    RELIABLE,
+    Header,
+    Time,
+    Twist,
+    TwistStamped,
+    Vector3,
+    loopback_domain,
+)
 
 pytestmark = pytest.mark.integration
 
@@ -44,44 +49,6 @@ PAPER = load_scenario(ROOT / "compose" / "scenarios" / "paper.toml")
 OPEN = with_overrides(PAPER, {"obstacles.count": 0, "map.timeout_per_metre": 0.3})
 DT = PAPER.map.dt
 BRIDGE = (PLANNER_SYSTEM, mavlink2.MAV_COMP_ID_ONBOARD_COMPUTER2)
-LOOPBACK = """<CycloneDDS><Domain Id="any"><General><Interfaces>
-<NetworkInterface name="lo"/></Interfaces><AllowMulticast>false</AllowMulticast></General>
-<Discovery><Peers><Peer address="127.0.0.1"/></Peers><ParticipantIndex>auto</ParticipantIndex>
-<MaxAutoParticipantIndex>50</MaxAutoParticipantIndex></Discovery></Domain></CycloneDDS>"""
-
-
-@dataclass
-class Time(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
-    sec: int32 = 0
-    nanosec: uint32 = 0
-
-
-@dataclass
-class Header(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
-    stamp: Time = field(default_factory=Time)
-    frame_id: str = ""
-
-
-@dataclass
-class Vector3(IdlStruct, typename="geometry_msgs::msg::dds_::Vector3_"):
-    x: float64 = 0.0
-    y: float64 = 0.0
-    z: float64 = 0.0
-
-
-@dataclass
-class Twist(IdlStruct, typename="geometry_msgs::msg::dds_::Twist_"):
-    linear: Vector3 = field(default_factory=Vector3)
-    angular: Vector3 = field(default_factory=Vector3)
-
-
-@dataclass
-class TwistStamped(IdlStruct, typename="geometry_msgs::msg::dds_::TwistStamped_"):
-    header: Header = field(default_factory=Header)
-    twist: Twist = field(default_factory=Twist)
-
-
-RELIABLE = Policy.Reliability.Reliable(max_blocking_time=100_000_000)
 MATCHED = ("/clock", "/tf", "/ugv/odom", "/uav/pose", "/uav/tracks")
 """The topics the bridge's --wait-readers counts readers on."""
 
@@ -89,10 +56,7 @@ MATCHED = ("/clock", "/tf", "/ugv/odom", "/uav/pose", "/uav/tracks")
 @pytest.fixture
 def domain(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> int:
     """A DDS domain of this test's own, discovered on loopback only."""
-    uri = tmp_path / "cyclonedds.xml"
-    uri.write_text(LOOPBACK)
-    monkeypatch.setenv("CYCLONEDDS_URI", uri.as_uri())
-    return 100 + (os.getpid() * 7 + uuid.uuid4().int) % 120
+    return loopback_domain(tmp_path, monkeypatch)
 
 
 def trajectory(truths: list[WorldTruth]) -> list[tuple[Any, ...]]:
