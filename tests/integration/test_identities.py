@@ -10,7 +10,6 @@ run gets none) and against a real router, which it may not publish through.
 
 from __future__ import annotations
 
-import threading
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -27,6 +26,7 @@ from protocol.messages import VelocityCommand, WorldTruth
 from protocol.scenario import load_scenario, with_overrides
 from protocol.shell.certs import make_certs
 from protocol.shell.session import TransportOptions, zenoh_config
+from tests.integration.outside import OutsideSession
 
 pytestmark = pytest.mark.integration
 
@@ -41,22 +41,13 @@ def trajectory(truths: list[WorldTruth]) -> list[tuple[Any, ...]]:
     return [(t.tick, t.ugv.x, t.ugv.y, t.ugv.vx, t.ugv.vy) for t in truths]
 
 
-class Insider:
+class Insider(OutsideSession):
     """A session with ``identity``'s certificate that floods forged setpoints."""
 
     def __init__(self, conf: zenoh.Config, keys: RunKeys) -> None:
-        self.conf, self.keys = conf, keys
-        self.stop = threading.Event()
+        self.keys = keys
         self.rounds = 0
-        self._thread = threading.Thread(target=self._run, daemon=True)
-
-    def __enter__(self) -> Insider:
-        self._thread.start()
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.stop.set()
-        self._thread.join(30.0)
+        super().__init__(conf)
 
     def _open(self) -> zenoh.Session | None:
         """The session, once the run listens (a client fails at once before that)."""

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import dataclasses
 import queue
-import threading
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -27,6 +26,7 @@ from protocol.mavlink import UGV_SYSTEM, MavlinkWriter
 from protocol.messages import Track, TrackList, VehicleState, WorldTruth
 from protocol.scenario import load_scenario, with_overrides
 from protocol.shell.session import TransportOptions, zenoh_config
+from tests.integration.outside import OutsideSession
 
 pytestmark = pytest.mark.integration
 
@@ -43,25 +43,15 @@ def trajectory(truths: list[WorldTruth]) -> list[tuple[Any, ...]]:
     return [(t.tick, t.ugv.x, t.ugv.y, t.ugv.vx, t.ugv.vy, t.obstacles) for t in truths]
 
 
-class Mimic:
+class Mimic(OutsideSession):
     """Copies the observer's source_info onto forged lists; forges telemetry ahead."""
 
     def __init__(self, endpoint: str, keys: RunKeys) -> None:
-        self.conf = zenoh_config(TransportOptions(listen=(), connect=(endpoint,),
-                                                  connect_retry=True))
         self.keys = keys
         self.samples: queue.Queue[tuple[bytes, Any]] = queue.Queue()
-        self.stop = threading.Event()
         self.tracks_sent = self.telemetry_sent = 0
-        self._thread = threading.Thread(target=self._run, daemon=True)
-
-    def __enter__(self) -> Mimic:
-        self._thread.start()
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.stop.set()
-        self._thread.join(30.0)
+        super().__init__(zenoh_config(TransportOptions(listen=(), connect=(endpoint,),
+                                                       connect_retry=True)))
 
     def _on_tracks(self, sample: zenoh.Sample) -> None:
         self.samples.put((sample.payload.to_bytes(), sample.source_info))

@@ -31,6 +31,7 @@ from protocol.scenario import load_scenario, with_overrides
 from protocol.shell.certs import make_certs
 from protocol.shell.session import TransportOptions, zenoh_config
 from ros2_bridge.topics import PUBLISHED
+from tests.integration.outside import OutsideSession
 from tests.integration.ros2_types import (
     RELIABLE,
     Header,
@@ -153,24 +154,14 @@ def test_lockstep_runs_with_one_cmd_vel_script_follow_one_trajectory(
         assert world["forged"] == world["unsigned"] == world["lockstep_timeouts"] == 0
 
 
-class Forger:
+class Forger(OutsideSession):
     """An outside Zenoh session sending unsigned reverse setpoints for every tick with
     the bridge's own MAVLink ids."""
 
     def __init__(self, endpoint: str, keys: RunKeys) -> None:
-        self.conf = zenoh_config(TransportOptions(listen=(), connect=(endpoint,)))
         self.keys = keys
-        self.stop = threading.Event()
         self.rounds = 0
-        self._thread = threading.Thread(target=self._run, daemon=True)
-
-    def __enter__(self) -> "Forger":
-        self._thread.start()
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.stop.set()
-        self._thread.join(30.0)
+        super().__init__(zenoh_config(TransportOptions(listen=(), connect=(endpoint,))))
 
     def _run(self) -> None:
         tx = MavlinkWriter(*BRIDGE)

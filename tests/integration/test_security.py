@@ -9,7 +9,6 @@ bit, and the processes' counts must say where the forgeries went.
 from __future__ import annotations
 
 import json
-import threading
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -28,6 +27,7 @@ from protocol.scenario import Scenario, load_scenario, with_overrides
 from protocol.shell.certs import make_certs
 from protocol.shell.identity import Identity
 from protocol.shell.session import TransportOptions, zenoh_config
+from tests.integration.outside import OutsideSession
 
 pytestmark = pytest.mark.integration
 
@@ -51,26 +51,17 @@ def trajectory(truths: list[WorldTruth]) -> list[tuple[Any, ...]]:
     return [(t.tick, t.ugv.x, t.ugv.y, t.ugv.vx, t.ugv.vy, t.obstacles) for t in truths]
 
 
-class Intruder:
+class Intruder(OutsideSession):
     """An outside Zenoh session that runs ``attack(session, keys)`` rounds until stopped."""
 
     def __init__(self, conf: zenoh.Config, keys: RunKeys,
                  attack: Callable[[zenoh.Session, RunKeys, int], None],
                  tokens: tuple[str, ...] = ()) -> None:
-        self.conf, self.keys, self.attack, self.tokens = conf, keys, attack, tokens
-        self.stop = threading.Event()
+        self.keys, self.attack, self.tokens = keys, attack, tokens
         self.rounds_linked = 0
         """Attack rounds sent while the session had a link to at least one process."""
         self.frames_seen = 0
-        self._thread = threading.Thread(target=self._run, daemon=True)
-
-    def __enter__(self) -> Intruder:
-        self._thread.start()
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.stop.set()
-        self._thread.join(30.0)
+        super().__init__(conf)
 
     def _on_truth(self, sample: zenoh.Sample) -> None:
         self.frames_seen = decode(sample.payload.to_bytes(), WorldTruth).tick + 1

@@ -13,7 +13,6 @@ from __future__ import annotations
 import socket
 import subprocess
 import sys
-import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -32,6 +31,7 @@ from protocol.scenario import load_scenario, with_overrides
 from protocol.shell.session import TransportOptions, zenoh_config
 from protocol.shell.signing_key import new_key_file, read_key
 from protocol.signing import Signing, signing_timestamp
+from tests.integration.outside import OutsideSession
 
 pytestmark = pytest.mark.integration
 
@@ -55,26 +55,16 @@ def trajectory(truths: list[WorldTruth]) -> list[tuple[Any, ...]]:
     return [(t.tick, t.ugv.x, t.ugv.y, t.ugv.vx, t.ugv.vy, t.obstacles) for t in truths]
 
 
-class Forger:
+class Forger(OutsideSession):
     """An outside Zenoh session sending, every round, reverse setpoints for every tick and
     a disarm with the planner's ids, unsigned and signed with a wrong key, and playing
     back every genuine command frame it has overheard."""
 
     def __init__(self, endpoint: str, keys: RunKeys) -> None:
-        self.conf = zenoh_config(TransportOptions(listen=(), connect=(endpoint,)))
         self.keys = keys
-        self.stop = threading.Event()
         self.rounds = 0
         self.overheard: list[bytes] = []
-        self._thread = threading.Thread(target=self._run, daemon=True)
-
-    def __enter__(self) -> Forger:
-        self._thread.start()
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.stop.set()
-        self._thread.join(30.0)
+        super().__init__(zenoh_config(TransportOptions(listen=(), connect=(endpoint,))))
 
     def _run(self) -> None:
         unsigned = MavlinkWriter(PLANNER_SYSTEM, COMPONENT)
