@@ -1,4 +1,4 @@
-"""The small fleets the fleet tests run, and the helpers that read what ``cosim up`` prints.
+"""The small fleets the fleet tests run, and the helpers that start them and read their ends.
 
 Every fleet is built by :func:`fleet_toml` from the same robots (:data:`UGV_ENDS`: paths
 that cross in the middle of a 10 x 10 m map) and drones; a test's fleet that differs on
@@ -14,10 +14,14 @@ import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
+
+from compose.run.fleet_up import fleet_children
+from world_sim.shell.fleet_node import default_waits
 
 if TYPE_CHECKING:
     from compose.run.fleet_inprocess import FleetResult
+    from protocol.scenario import Scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -106,3 +110,11 @@ def start_cosim(*args: str) -> subprocess.Popen[str]:
     """``python -m compose ARGS`` from the checkout, stdout and stderr in one text pipe."""
     return subprocess.Popen([sys.executable, "-m", "compose", *args], cwd=ROOT,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def start_fleet(cosim: Any, path: Path, scenario: Scenario, also_wait: str) -> list[Any]:
+    """On the ``cosim`` fixture: world_sim, its frame 0 waiting for the fleet's processes
+    and ``also_wait``, then every vehicle's process. The nodes, world_sim first."""
+    world = cosim.world(path, wait_for=[*default_waits(scenario), also_wait])
+    return [world] + [cosim.start(name, module, own)
+                      for name, module, own in fleet_children(scenario)]

@@ -23,7 +23,7 @@ from typing import Any
 import pytest
 
 from compose.run.fleet_inprocess import run_fleet_episode
-from compose.run.fleet_up import FleetUpResult, fleet_children, up_fleet
+from compose.run.fleet_up import FleetUpResult, up_fleet
 from protocol.codec import decode
 from protocol.fleet_processes import planner_system, vehicle_processes
 from protocol.keys import RunKeys
@@ -38,10 +38,10 @@ from tests.fleets import (
     SMALL_FLEET,
     VEHICLE_END,
     start_cosim,
+    start_fleet,
     vehicle_ends,
     write_fleet,
 )
-from world_sim.shell.fleet_node import default_waits
 
 pytestmark = pytest.mark.integration
 
@@ -95,11 +95,8 @@ def test_another_ugvs_planner_on_a_command_key_is_counted_as_forged_and_changes_
     and counted, and the episode is the in-process one."""
     path = write_fleet(tmp_path)
     scenario = load_scenario(path)
-    world = cosim.start("world_sim", "world_sim.process", [
-        "--scenario", str(path), "--listen", "tcp/127.0.0.1:0",
-        "--wait-for", ",".join([*default_waits(scenario), "tester"])])
-    nodes = [world] + [cosim.start(name, module, own)
-                       for name, module, own in fleet_children(scenario)]
+    nodes = start_fleet(cosim, path, scenario, "tester")
+    world = nodes[0]
     tap = cosim.tap()
     cosim.liveliness().wait_alive([n.name for n in nodes], nodes)
     cosim.declare_tester()

@@ -36,8 +36,7 @@ from compose.run.launcher import free_port
 from protocol.fleet import uav_ids, ugv_ids
 from protocol.fleet_processes import planner_system, uav_system, ugv_system
 from protocol.scenario import Scenario, load_scenario
-from tests.fleets import ROOT, write_fleet
-from world_sim.shell.fleet_node import default_waits
+from tests.fleets import ROOT, start_fleet, write_fleet
 
 pytestmark = pytest.mark.integration
 
@@ -221,11 +220,8 @@ def test_the_live_view_of_a_fleet_serves_each_vehicles_channels(
     port = free_port()  # the fixture's port is the test session's Zenoh endpoint
     path = write_fleet(tmp_path)
     scenario = load_scenario(path)
-    world = cosim.start("world_sim", "world_sim.process", [
-        "--scenario", str(path), "--listen", "tcp/127.0.0.1:0",
-        "--wait-for", ",".join([*default_waits(scenario), "view"])])
-    nodes = [world] + [cosim.start(name, module, own)
-                       for name, module, own in fleet_children(scenario)]
+    nodes = start_fleet(cosim, path, scenario, "view")
+    world = nodes[0]
     view = cosim.start("view", "compose.record.view", [
         "--scenario", str(path), "--port", str(port), "--rate", "20", "--wait", "0",
         "--linger", "60"])
