@@ -1,8 +1,8 @@
-"""An outside Zenoh session beside a run: what the attacks of the security tests share.
+"""An outside sender beside a run: the with-block thread the attack tests share.
 
-A subclass sets what it counts, calls ``super().__init__(conf)`` and writes ``_run``:
-the thread runs it from the ``with`` block's entry, and ``stop`` is set at its exit,
-when the thread is given 30 s to end.
+A subclass sets what it sends with and counts, calls ``super().__init__()`` and writes
+``_run``: the thread runs it from the ``with`` block's entry; at the exit ``stop`` is set
+and the thread is given 30 s to end.
 """
 
 from __future__ import annotations
@@ -10,14 +10,11 @@ from __future__ import annotations
 import threading
 from typing import Self
 
-import zenoh
-
 
 class OutsideSession:
-    """A thread running :meth:`_run` with ``conf`` (the session it opens) while in ``with``."""
+    """A daemon thread running :meth:`_run` while in ``with``, until ``stop`` is set."""
 
-    def __init__(self, conf: zenoh.Config) -> None:
-        self.conf = conf
+    def __init__(self) -> None:
         self.stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
 

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import math
 import socket
-import threading
 from pathlib import Path
 from typing import Any
 
@@ -25,6 +24,7 @@ from protocol.keys import RunKeys
 from protocol.mavlink import ARM_DISARM, PLANNER_SYSTEM
 from protocol.messages import WorldTruth
 from protocol.scenario import load_scenario, with_overrides
+from tests.integration.outside import OutsideSession
 
 pytestmark = pytest.mark.integration
 
@@ -60,22 +60,13 @@ def hostile_frames() -> list[bytes]:
     return [bytes(f) for f in frames]
 
 
-class Attacker:
+class Attacker(OutsideSession):
     """Sends :func:`hostile_frames` on the command key and to a UDP port, until stopped."""
 
     def __init__(self, session: zenoh.Session, keys: RunKeys, udp_port: int) -> None:
         self.session, self.keys, self.port = session, keys, udp_port
-        self.stop = threading.Event()
         self.rounds = 0
-        self._thread = threading.Thread(target=self._run, daemon=True)
-
-    def __enter__(self) -> Attacker:
-        self._thread.start()
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.stop.set()
-        self._thread.join(30.0)
+        super().__init__()
 
     def _run(self) -> None:
         frames = hostile_frames()

@@ -45,9 +45,9 @@ class Insider(OutsideSession):
     """A session with ``identity``'s certificate that floods forged setpoints."""
 
     def __init__(self, conf: zenoh.Config, keys: RunKeys) -> None:
-        self.keys = keys
+        self.conf, self.keys = conf, keys
         self.rounds = 0
-        super().__init__(conf)
+        super().__init__()
 
     def _open(self) -> zenoh.Session | None:
         """The session, once the run listens (a client fails at once before that)."""

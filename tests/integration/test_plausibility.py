@@ -47,11 +47,12 @@ class Mimic(OutsideSession):
     """Copies the observer's source_info onto forged lists; forges telemetry ahead."""
 
     def __init__(self, endpoint: str, keys: RunKeys) -> None:
+        self.conf = zenoh_config(TransportOptions(listen=(), connect=(endpoint,),
+                                                  connect_retry=True))
         self.keys = keys
         self.samples: queue.Queue[tuple[bytes, Any]] = queue.Queue()
         self.tracks_sent = self.telemetry_sent = 0
-        super().__init__(zenoh_config(TransportOptions(listen=(), connect=(endpoint,),
-                                                       connect_retry=True)))
+        super().__init__()
 
     def _on_tracks(self, sample: zenoh.Sample) -> None:
         self.samples.put((sample.payload.to_bytes(), sample.source_info))

@@ -159,9 +159,10 @@ class Forger(OutsideSession):
     the bridge's own MAVLink ids."""
 
     def __init__(self, endpoint: str, keys: RunKeys) -> None:
+        self.conf = zenoh_config(TransportOptions(listen=(), connect=(endpoint,)))
         self.keys = keys
         self.rounds = 0
-        super().__init__(zenoh_config(TransportOptions(listen=(), connect=(endpoint,))))
+        super().__init__()
 
     def _run(self) -> None:
         tx = MavlinkWriter(*BRIDGE)

@@ -57,11 +57,11 @@ class Intruder(OutsideSession):
     def __init__(self, conf: zenoh.Config, keys: RunKeys,
                  attack: Callable[[zenoh.Session, RunKeys, int], None],
                  tokens: tuple[str, ...] = ()) -> None:
-        self.keys, self.attack, self.tokens = keys, attack, tokens
+        self.conf, self.keys, self.attack, self.tokens = conf, keys, attack, tokens
         self.rounds_linked = 0
         """Attack rounds sent while the session had a link to at least one process."""
         self.frames_seen = 0
-        super().__init__(conf)
+        super().__init__()
 
     def _on_truth(self, sample: zenoh.Sample) -> None:
         self.frames_seen = decode(sample.payload.to_bytes(), WorldTruth).tick + 1

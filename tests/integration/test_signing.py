@@ -61,10 +61,11 @@ class Forger(OutsideSession):
     back every genuine command frame it has overheard."""
 
     def __init__(self, endpoint: str, keys: RunKeys) -> None:
+        self.conf = zenoh_config(TransportOptions(listen=(), connect=(endpoint,)))
         self.keys = keys
         self.rounds = 0
         self.overheard: list[bytes] = []
-        super().__init__(zenoh_config(TransportOptions(listen=(), connect=(endpoint,))))
+        super().__init__()
 
     def _run(self) -> None:
         unsigned = MavlinkWriter(PLANNER_SYSTEM, COMPONENT)
