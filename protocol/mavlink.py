@@ -18,12 +18,14 @@ rounds a state the way the wire does, so in-process runs see exactly what proces
 from __future__ import annotations
 
 import math
+import struct
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink2
 
+from protocol.codec import builder
 from protocol.codec_mavlink import layout, pack_frame, unpack_frames
 from protocol.errors import ProtocolError
 from protocol.messages import VehicleState, VelocityCommand
@@ -107,16 +109,32 @@ def _f32(value: float) -> float:
     return float(np.float32(value))
 
 
+_FLOAT32_STATE = struct.Struct("<7f")
+_FLOAT32_VELOCITY = struct.Struct("<3f")
+_vehicle_state = builder(VehicleState)
+
+
 def as_received(state: VehicleState) -> VehicleState:
-    """``state`` after a LOCAL_POSITION_NED + ATTITUDE round trip (float32 fields)."""
-    return VehicleState(_f32(state.x), _f32(state.y), _f32(state.z), _f32(state.vx),
-                        _f32(state.vy), _f32(state.vz), _f32(state.yaw))
+    """``state`` after a LOCAL_POSITION_NED + ATTITUDE round trip (float32 fields).
+
+    Packed as the wire packs them, all seven at once: the C cast to float that numpy's
+    float32 makes too (the same bits, NaN and signed zeros included), at a tenth of seven
+    scalar conversions. A field beyond float32's range (the wire cannot carry it either)
+    takes numpy's conversion."""
+    values = (state.x, state.y, state.z, state.vx, state.vy, state.vz, state.yaw)
+    try:
+        return _vehicle_state(*_FLOAT32_STATE.unpack(_FLOAT32_STATE.pack(*values)))
+    except OverflowError:
+        return VehicleState(*map(_f32, values))
 
 
 def as_received_command(cmd: VelocityCommand) -> VelocityCommand:
     """``cmd`` after a SET_POSITION_TARGET_LOCAL_NED round trip (float32 velocities)."""
-    return VelocityCommand(cmd.tick, time_boot_ms(cmd.t) / 1000.0, _f32(cmd.vx), _f32(cmd.vy),
-                           _f32(cmd.vz))
+    try:
+        vx, vy, vz = _FLOAT32_VELOCITY.unpack(_FLOAT32_VELOCITY.pack(cmd.vx, cmd.vy, cmd.vz))
+    except OverflowError:
+        vx, vy, vz = _f32(cmd.vx), _f32(cmd.vy), _f32(cmd.vz)
+    return VelocityCommand(cmd.tick, time_boot_ms(cmd.t) / 1000.0, vx, vy, vz)
 
 
 class MavlinkWriter:

@@ -91,9 +91,12 @@ def update_memory(memory: Memory, tracks: Iterable[Track], robot: Vec, t: float,
     for track in tracks:
         if track.status is not TrackStatus.CONFIRMED:
             continue
-        observation = observe(track, robot, t, measured)
-        if not in_critical_area(observation.r, critical_radius, track.radius):
+        # r as observe() computes it: most tracks are outside, and build no observation
+        x, y = position_of(track, measured)
+        if not in_critical_area(math.hypot(x - robot[0], y - robot[1]), critical_radius,
+                                track.radius):
             continue
+        observation = observe(track, robot, t, measured)
         history = memory.get(track.id, ())
         if history and history[-1].t >= t:
             history = history[:-1]
