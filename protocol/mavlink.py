@@ -118,14 +118,16 @@ def as_received(state: VehicleState) -> VehicleState:
     """``state`` after a LOCAL_POSITION_NED + ATTITUDE round trip (float32 fields).
 
     Packed as the wire packs them, all seven at once: the C cast to float that numpy's
-    float32 makes too (the same bits, NaN and signed zeros included), at a tenth of seven
-    scalar conversions. A field beyond float32's range (the wire cannot carry it either)
-    takes numpy's conversion."""
+    float32 makes too (the same bits, NaN and signed zeros included), in two calls instead
+    of seven scalar conversions. A field beyond float32's range (the wire cannot carry it
+    either) takes numpy's conversion."""
     values = (state.x, state.y, state.z, state.vx, state.vy, state.vz, state.yaw)
     try:
-        return _vehicle_state(*_FLOAT32_STATE.unpack(_FLOAT32_STATE.pack(*values)))
+        received: VehicleState = _vehicle_state(
+            *_FLOAT32_STATE.unpack(_FLOAT32_STATE.pack(*values)))
     except OverflowError:
         return VehicleState(*map(_f32, values))
+    return received
 
 
 def as_received_command(cmd: VelocityCommand) -> VelocityCommand:

@@ -467,3 +467,30 @@ def test_time_boot_ms_rounds_to_the_millisecond(t: float, ms: int) -> None:
 def test_time_boot_ms_fits_uint32() -> None:
     assert time_boot_ms(2**32 / 1000.0) == 0
     assert 0 <= time_boot_ms(5_000_000.0) < 2**32
+
+
+_EDGES = [0.0, -0.0, math.inf, -math.inf, math.nan, 1e-46, -7e-46, 1.401298464324817e-45,
+          3.4028235e38, 0.1, -1234.5678]
+
+
+def _bits(values: Any) -> list[bytes]:
+    return [np.float64(v).tobytes() for v in values]
+
+
+@given(st.lists(st.one_of(st.floats(allow_nan=True, allow_infinity=True, width=64,
+                                    min_value=None, max_value=None).filter(
+                              lambda v: math.isnan(v) or abs(v) < 3.4e38),
+                          st.sampled_from(_EDGES)), min_size=7, max_size=7))
+def test_as_received_rounds_as_numpy_float32_does(values: list[float]) -> None:
+    """All seven fields packed at once give each field numpy's float32 bits."""
+    got = as_received(VehicleState(*values))
+    want = [float(np.float32(v)) for v in values]
+    assert _bits([got.x, got.y, got.z, got.vx, got.vy, got.vz, got.yaw]) == _bits(want)
+
+
+def test_as_received_beyond_float32_takes_numpys_conversion() -> None:
+    with np.errstate(over="ignore"):
+        got = as_received(VehicleState(1e300, -1e300, 1.0))
+        command = as_received_command(VelocityCommand(3, 0.3, 1e300, 0.25, -0.1))
+    assert (got.x, got.y, got.z) == (math.inf, -math.inf, 1.0)
+    assert (command.vx, command.vy, command.vz) == (math.inf, 0.25, float(np.float32(-0.1)))
