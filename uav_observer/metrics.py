@@ -35,11 +35,13 @@ from scipy.sparse.csgraph import connected_components
 
 from protocol.messages import ObstacleTruth, Track, TrackStatus
 from uav_observer.association import nearby_pairs
+from uav_observer.footprint import Footprint
 
 __all__ = ["FrameAssignment", "TrackingMetrics", "assign_tracks", "gospa"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
+BoolArray = NDArray[np.bool_]
 
 
 DENSE_PAIRS = 2500
@@ -158,9 +160,26 @@ def _cutoff_cost(distance: FloatArray, cutoff: float) -> FloatArray:
     return np.where(distance <= cutoff, distance, beyond)
 
 
+def _matching(close: BoolArray) -> tuple[IntArray, IntArray] | None:
+    """The pairs of ``close`` (n, m) in row order when no row and no column is in two of
+    them (most frames), else None."""
+    rows, cols = np.nonzero(close)
+    if len(set(rows.tolist())) < rows.size or len(set(cols.tolist())) < cols.size:
+        return None
+    return rows.astype(np.int64, copy=False), cols.astype(np.int64, copy=False)
+
+
 def _assign_dense(distance: FloatArray, cutoff: float) -> FrameAssignment:
     """:func:`assign_tracks` of a dense frame from its distance matrix (n, m): the same
-    solve on the same costs, and a pair's distance is the matrix's (the same bits)."""
+    solve on the same costs, and a pair's distance is the matrix's (the same bits).
+
+    The solver keeps as many pairs within the cutoff as it can (one beyond costs more than
+    all of them); when those pairs are a matching, that is all of them, in row order, as
+    the solver returns them: no solve is needed."""
+    close = distance <= cutoff
+    found = _matching(close)
+    if found is not None:
+        return FrameAssignment(*found)
     rows, cols = linear_sum_assignment(_cutoff_cost(distance, cutoff))
     ok = distance[rows, cols] <= cutoff
     return FrameAssignment(rows[ok].astype(np.int64, copy=False),
@@ -173,10 +192,29 @@ def _gospa_dense(distance: FloatArray, m: int, c: float, p: float) -> float:
     n = len(distance)
     total = c**p / 2.0 * abs(n - m)
     if n and m:
-        rows, cols = linear_sum_assignment(np.minimum(distance, c) ** p)
-        paired = np.minimum(distance[rows, cols], c) ** p
-        total += float(paired.sum()) + c**p * (min(n, m) - len(rows))
+        cost = np.minimum(distance, c) ** p
+        paired = _gospa_rows(cost, c, p) if n <= m else None
+        assigned = n
+        if paired is None:
+            rows, cols = linear_sum_assignment(cost)
+            paired, assigned = np.minimum(distance[rows, cols], c) ** p, len(rows)
+        total += float(paired.sum()) + c**p * (min(n, m) - assigned)
     return float(total ** (1.0 / p))
+
+
+def _gospa_rows(cost: FloatArray, c: float, p: float) -> FloatArray | None:
+    """The solver's paired costs of a frame with no more rows than columns (every row
+    assigned, in row order), when the pairs cheaper than c^p are a matching: each such
+    pair is in the optimum (any assignment without it is dearer), every other row pays
+    exactly c^p (its costs are capped there). None when they are not a matching."""
+    capped = np.full(1, c) ** p  # c^p as the array's power rounds it
+    found = _matching(cost < capped)
+    if found is None:
+        return None
+    rows, cols = found
+    paired = np.repeat(capped, len(cost))
+    paired[rows] = cost[rows, cols]
+    return paired
 
 
 def _truth_table(obstacles: Sequence[ObstacleTruth]) -> FloatArray:
@@ -212,8 +250,25 @@ class TrackingMetrics:
         visible_ids: Collection[int],
     ) -> None:
         """One frame: the truth, the published tracks, the ids of the obstacles in view."""
+        self._add(truth_obstacles, _truth_table(truth_obstacles), tracks,
+                  [o.id in visible_ids for o in truth_obstacles])
+
+    def add_in_view(
+        self,
+        truth_obstacles: Sequence[ObstacleTruth],
+        tracks: Sequence[Track],
+        footprint: Footprint,
+    ) -> None:
+        """:meth:`add` with the obstacles in view those whose centre ``footprint`` holds
+        (``visible_obstacle_ids``), found on the truth table the frame builds anyway."""
+        truth = _truth_table(truth_obstacles)
+        in_view = footprint.contains(truth[:, :2]).tolist() if len(truth) else []
+        self._add(truth_obstacles, truth, tracks, in_view)
+
+    def _add(self, truth_obstacles: Sequence[ObstacleTruth], truth: FloatArray,
+             tracks: Sequence[Track], in_view: list[bool]) -> None:
         confirmed = [k for k in tracks if k.status == TrackStatus.CONFIRMED]
-        truth, estimates = _truth_table(truth_obstacles), _track_table(confirmed)
+        estimates = _track_table(confirmed)
         # one distance matrix serves both assignments while the frame is dense
         dense = 0 < len(truth) * len(estimates) <= DENSE_PAIRS
         distance = _distances(truth[:, :2], estimates[:, :2]) if dense else None
@@ -234,8 +289,8 @@ class TrackingMetrics:
         self._false_tracks += len(confirmed) - len(truth_index)
         assigned = set(truth_index)
         accountable: list[int] = []
-        for i, o in enumerate(truth_obstacles):  # in view, or tracked: in truth order
-            if o.id in visible_ids:
+        for i, seen in enumerate(in_view):  # in view, or tracked: in truth order
+            if seen:
                 accountable.append(i)
                 self._missed_targets += i not in assigned
             elif i in assigned:

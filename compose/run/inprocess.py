@@ -29,7 +29,7 @@ from protocol.messages import (
     WorldTruth,
 )
 from protocol.scenario import PlannerConfig, Scenario
-from uav_observer import TrackingMetrics, make_observer, make_sensor, visible_obstacle_ids
+from uav_observer import TrackingMetrics, make_observer, make_sensor
 from uav_observer.observer import IdealObserver, TrackerObserver
 from uav_observer.onboard import UgvPerception
 from uav_observer.survey import Surveyor
@@ -133,8 +133,7 @@ def _run(scenario: Scenario, world: World, observer: IdealObserver | TrackerObse
         plan_s += t2 - t1
         frames += 1
         if metrics is not None:
-            seen = visible_obstacle_ids(truth.obstacles, sensor.footprint(uav))
-            metrics.add(truth.obstacles, tracks.tracks, seen)
+            metrics.add_in_view(truth.obstacles, tracks.tracks, sensor.footprint(uav))
         if rec is not None:
             rec.truths.append(truth)
             rec.tracks.append(tracks)

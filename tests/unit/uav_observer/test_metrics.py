@@ -166,3 +166,48 @@ def test_distances_are_numpy_s_norm_bit_for_bit() -> None:
         a, b = rng.normal(0.0, scale, (17, 2)), rng.normal(0.0, scale, (9, 2))
         norm = np.linalg.norm(a[:, None, :] - b[None, :, :], axis=2)
         assert _distances(a, b).tobytes() == norm.tobytes()
+
+
+def test_in_view_from_a_footprint_is_add_with_the_visible_ids() -> None:
+    from uav_observer.footprint import Disc
+    from uav_observer.sensor import visible_obstacle_ids
+
+    rng = np.random.default_rng(5)
+    by_ids, by_footprint = TrackingMetrics(), TrackingMetrics()
+    for _ in range(40):
+        world = tuple(truth(i, *rng.uniform(0.0, 10.0, 2), *rng.normal(0.0, 1.0, 2))
+                      for i in range(int(rng.integers(0, 10))))
+        tracks = tuple(track(100 + i, o.x + rng.normal(0.0, 0.5), o.y + rng.normal(0.0, 0.5))
+                       for i, o in enumerate(world) if rng.random() < 0.8)
+        footprint = Disc(*rng.uniform(2.0, 8.0, 2), float(rng.uniform(1.0, 5.0)))
+        by_ids.add(world, tracks, visible_obstacle_ids(world, footprint))
+        by_footprint.add_in_view(world, tracks, footprint)
+    assert by_footprint.summary() == by_ids.summary()
+    assert by_ids.summary()["missed_target_rate"] > 0.0
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_a_matching_frame_skips_the_solver_with_its_answer(seed: int) -> None:
+    """Pairs within the cutoff (or cheaper than c^p) that form a matching are taken as
+    the solver's answer: the same pairs and the same GOSPA bits as solving."""
+    from scipy.optimize import linear_sum_assignment
+
+    from uav_observer.metrics import _assign_dense, _cutoff_cost, _distances, _gospa_dense
+
+    rng = np.random.default_rng(seed)
+    skipped = 0
+    for _ in range(400):
+        n, m = int(rng.integers(1, 12)), int(rng.integers(1, 12))
+        t = rng.uniform(0.0, 8.0, (n, 2))
+        near = t[rng.integers(0, n, m)] + rng.normal(0.0, float(rng.choice([0.1, 1.0])), (m, 2))
+        d = _distances(t, near)
+        rows, cols = linear_sum_assignment(_cutoff_cost(d, 2.0))
+        ok = d[rows, cols] <= 2.0
+        got = _assign_dense(d, 2.0)
+        assert got.truth_index.tolist() == rows[ok].tolist()
+        assert got.track_index.tolist() == cols[ok].tolist()
+        r, c = linear_sum_assignment(np.minimum(d, 2.0) ** 2.0)
+        total = 2.0**2 / 2.0 * abs(n - m) + float((np.minimum(d[r, c], 2.0) ** 2.0).sum())
+        assert _gospa_dense(d, m, 2.0, 2.0) == float(total ** 0.5)
+        skipped += len(set(np.nonzero(d <= 2.0)[1].tolist())) == np.count_nonzero(d <= 2.0)
+    assert skipped > 50
