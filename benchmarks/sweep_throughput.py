@@ -86,7 +86,9 @@ def _stage_targets() -> list[tuple[str, Any, str]]:
             ("observer: sensor model", observer, "sense"),
             ("observer: tracker", Tracker, "update"),
             ("observer: track messages", observer, "to_protocol_tracks"),
-            ("tracking metrics", TrackingMetrics, "add"),
+            # with the obstacles in view found inside it where the code has add_in_view
+            ("tracking metrics", TrackingMetrics,
+             "add_in_view" if hasattr(TrackingMetrics, "add_in_view") else "add"),
             ("planner and its links", inprocess, "_plan_over_links"),
             ("world step", World, "step")]
 
