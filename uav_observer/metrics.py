@@ -41,7 +41,6 @@ __all__ = ["FrameAssignment", "TrackingMetrics", "assign_tracks", "gospa"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
-BoolArray = NDArray[np.bool_]
 
 
 DENSE_PAIRS = 2500
@@ -160,26 +159,9 @@ def _cutoff_cost(distance: FloatArray, cutoff: float) -> FloatArray:
     return np.where(distance <= cutoff, distance, beyond)
 
 
-def _matching(close: BoolArray) -> tuple[IntArray, IntArray] | None:
-    """The pairs of ``close`` (n, m) in row order when no row and no column is in two of
-    them (most frames), else None."""
-    rows, cols = np.nonzero(close)
-    if len(set(rows.tolist())) < rows.size or len(set(cols.tolist())) < cols.size:
-        return None
-    return rows.astype(np.int64, copy=False), cols.astype(np.int64, copy=False)
-
-
 def _assign_dense(distance: FloatArray, cutoff: float) -> FrameAssignment:
     """:func:`assign_tracks` of a dense frame from its distance matrix (n, m): the same
-    solve on the same costs, and a pair's distance is the matrix's (the same bits).
-
-    The solver keeps as many pairs within the cutoff as it can (one beyond costs more than
-    all of them); when those pairs are a matching, that is all of them, in row order, as
-    the solver returns them: no solve is needed."""
-    close = distance <= cutoff
-    found = _matching(close)
-    if found is not None:
-        return FrameAssignment(*found)
+    solve on the same costs, and a pair's distance is the matrix's (the same bits)."""
     rows, cols = linear_sum_assignment(_cutoff_cost(distance, cutoff))
     ok = distance[rows, cols] <= cutoff
     return FrameAssignment(rows[ok].astype(np.int64, copy=False),
@@ -192,29 +174,10 @@ def _gospa_dense(distance: FloatArray, m: int, c: float, p: float) -> float:
     n = len(distance)
     total = c**p / 2.0 * abs(n - m)
     if n and m:
-        cost = np.minimum(distance, c) ** p
-        paired = _gospa_rows(cost, c, p) if n <= m else None
-        assigned = n
-        if paired is None:
-            rows, cols = linear_sum_assignment(cost)
-            paired, assigned = np.minimum(distance[rows, cols], c) ** p, len(rows)
-        total += float(paired.sum()) + c**p * (min(n, m) - assigned)
+        rows, cols = linear_sum_assignment(np.minimum(distance, c) ** p)
+        paired = np.minimum(distance[rows, cols], c) ** p
+        total += float(paired.sum()) + c**p * (min(n, m) - len(rows))
     return float(total ** (1.0 / p))
-
-
-def _gospa_rows(cost: FloatArray, c: float, p: float) -> FloatArray | None:
-    """The solver's paired costs of a frame with no more rows than columns (every row
-    assigned, in row order), when the pairs cheaper than c^p are a matching: each such
-    pair is in the optimum (any assignment without it is dearer), every other row pays
-    exactly c^p (its costs are capped there). None when they are not a matching."""
-    capped = np.full(1, c) ** p  # c^p as the array's power rounds it
-    found = _matching(cost < capped)
-    if found is None:
-        return None
-    rows, cols = found
-    paired = np.repeat(capped, len(cost))
-    paired[rows] = cost[rows, cols]
-    return paired
 
 
 def _truth_table(obstacles: Sequence[ObstacleTruth]) -> FloatArray:

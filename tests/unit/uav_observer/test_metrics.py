@@ -184,30 +184,3 @@ def test_in_view_from_a_footprint_is_add_with_the_visible_ids() -> None:
         by_footprint.add_in_view(world, tracks, footprint)
     assert by_footprint.summary() == by_ids.summary()
     assert by_ids.summary()["missed_target_rate"] > 0.0
-
-
-@pytest.mark.parametrize("seed", range(3))
-def test_a_matching_frame_skips_the_solver_with_its_answer(seed: int) -> None:
-    """Pairs within the cutoff (or cheaper than c^p) that form a matching are taken as
-    the solver's answer: the same pairs and the same GOSPA bits as solving."""
-    from scipy.optimize import linear_sum_assignment
-
-    from uav_observer.metrics import _assign_dense, _cutoff_cost, _distances, _gospa_dense
-
-    rng = np.random.default_rng(seed)
-    skipped = 0
-    for _ in range(400):
-        n, m = int(rng.integers(1, 12)), int(rng.integers(1, 12))
-        t = rng.uniform(0.0, 8.0, (n, 2))
-        near = t[rng.integers(0, n, m)] + rng.normal(0.0, float(rng.choice([0.1, 1.0])), (m, 2))
-        d = _distances(t, near)
-        rows, cols = linear_sum_assignment(_cutoff_cost(d, 2.0))
-        ok = d[rows, cols] <= 2.0
-        got = _assign_dense(d, 2.0)
-        assert got.truth_index.tolist() == rows[ok].tolist()
-        assert got.track_index.tolist() == cols[ok].tolist()
-        r, c = linear_sum_assignment(np.minimum(d, 2.0) ** 2.0)
-        total = 2.0**2 / 2.0 * abs(n - m) + float((np.minimum(d[r, c], 2.0) ** 2.0).sum())
-        assert _gospa_dense(d, m, 2.0, 2.0) == float(total ** 0.5)
-        skipped += len(set(np.nonzero(d <= 2.0)[1].tolist())) == np.count_nonzero(d <= 2.0)
-    assert skipped > 50
