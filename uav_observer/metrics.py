@@ -23,6 +23,7 @@ ignored). Per frame:
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable, Collection, Sequence
 from dataclasses import dataclass
@@ -36,6 +37,7 @@ from scipy.sparse.csgraph import connected_components
 from protocol.messages import ObstacleTruth, Track, TrackStatus
 from uav_observer.association import nearby_pairs
 from uav_observer.footprint import Footprint
+from uav_observer.metrics_loops import COMPILED, frame_costs_kernel
 
 __all__ = ["FrameAssignment", "TrackingMetrics", "assign_tracks", "gospa"]
 
@@ -159,23 +161,55 @@ def _cutoff_cost(distance: FloatArray, cutoff: float) -> FloatArray:
     return np.where(distance <= cutoff, distance, beyond)
 
 
-def _assign_dense(distance: FloatArray, cutoff: float) -> FrameAssignment:
-    """:func:`assign_tracks` of a dense frame from its distance matrix (n, m): the same
-    solve on the same costs, and a pair's distance is the matrix's (the same bits)."""
-    rows, cols = linear_sum_assignment(_cutoff_cost(distance, cutoff))
+def _dense_costs(truth: FloatArray, estimates: FloatArray, cutoff: float, c: float,
+                 p: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """A dense frame's distances, cutoff costs and GOSPA's ``min(d, c)^p`` (each (n, m))
+    from the truth (n, 4) and track (m, 4) tables: the compiled loop where it runs (p = 2,
+    uav_observer/metrics_loops.py), else the array forms; the same bits either way."""
+    if p == 2.0 and _loop_agrees():
+        return frame_costs_kernel(truth, estimates, cutoff, c)
+    distance = _distances(truth[:, :2], estimates[:, :2])
+    return distance, _cutoff_cost(distance, cutoff), np.minimum(distance, c) ** p
+
+
+@functools.cache
+def _loop_agrees() -> bool:
+    """Whether the loop is compiled and, on seeded probes run once per process (which also
+    compile or load it), gives the array forms' bytes."""
+    if not COMPILED:
+        return False
+    for seed in range(3):
+        rng = np.random.default_rng([seed, 7])
+        truth, estimates = rng.normal(0.0, 2.0, (7, 4)), rng.normal(0.0, 2.0, (5, 4))
+        estimates[seed, 0] = np.nan
+        got = frame_costs_kernel(truth, estimates, 2.0, 2.0)
+        distance = _distances(truth[:, :2], estimates[:, :2])
+        want = (distance, _cutoff_cost(distance, 2.0), np.minimum(distance, 2.0) ** 2.0)
+        if any(a.shape != b.shape or a.tobytes() != b.tobytes()
+               for a, b in zip(got, want, strict=True)):
+            return False
+    return True
+
+
+def _assign_dense(distance: FloatArray, cost: FloatArray, cutoff: float) -> FrameAssignment:
+    """:func:`assign_tracks` of a dense frame from its distance matrix (n, m) and its
+    cutoff costs: the same solve on the same costs, and a pair's distance is the matrix's
+    (the same bits)."""
+    rows, cols = linear_sum_assignment(cost)
     ok = distance[rows, cols] <= cutoff
     return FrameAssignment(rows[ok].astype(np.int64, copy=False),
                            cols[ok].astype(np.int64, copy=False))
 
 
-def _gospa_dense(distance: FloatArray, m: int, c: float, p: float) -> float:
-    """:func:`gospa` of a dense frame from its distance matrix (n, m), ``m`` estimates
-    (the matrix has no columns to count when n is 0)."""
-    n = len(distance)
+def _gospa_dense(capped: FloatArray, m: int, c: float, p: float) -> float:
+    """:func:`gospa` of a dense frame from its costs ``min(d, c)^p`` (n, m), ``m``
+    estimates (the matrix has no columns to count when n is 0); a pair's cost is the
+    matrix's, as :func:`gospa` computes it."""
+    n = len(capped)
     total = c**p / 2.0 * abs(n - m)
     if n and m:
-        rows, cols = linear_sum_assignment(np.minimum(distance, c) ** p)
-        paired = np.minimum(distance[rows, cols], c) ** p
+        rows, cols = linear_sum_assignment(capped)
+        paired = capped[rows, cols]
         total += float(paired.sum()) + c**p * (min(n, m) - len(rows))
     return float(total ** (1.0 / p))
 
@@ -234,8 +268,8 @@ class TrackingMetrics:
         estimates = _track_table(confirmed)
         # one distance matrix serves both assignments while the frame is dense
         dense = 0 < len(truth) * len(estimates) <= DENSE_PAIRS
-        distance = _distances(truth[:, :2], estimates[:, :2]) if dense else None
-        pairs = (_assign_dense(distance, self.cutoff) if distance is not None
+        costs = _dense_costs(truth, estimates, self.cutoff, self.c, self.p) if dense else None
+        pairs = (_assign_dense(costs[0], costs[1], self.cutoff) if costs is not None
                  else assign_tracks(truth[:, :2], estimates[:, :2], self.cutoff))
         error = truth[pairs.truth_index] - estimates[pairs.track_index]
         self._frames += 1
@@ -258,8 +292,8 @@ class TrackingMetrics:
                 self._missed_targets += i not in assigned
             elif i in assigned:
                 accountable.append(i)
-        if distance is not None:
-            self._gospa += _gospa_dense(distance[accountable], len(estimates), self.c,
+        if costs is not None:
+            self._gospa += _gospa_dense(costs[2][accountable], len(estimates), self.c,
                                         self.p)
         else:
             self._gospa += gospa(truth[accountable, :2], estimates[:, :2], self.c, self.p)

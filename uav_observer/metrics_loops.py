@@ -1,0 +1,49 @@
+"""The tracking metrics' per-pair costs of a dense frame as one loop, in the subset numba
+compiles (uav_observer/metrics.py runs it compiled, or takes its array forms).
+
+A dense frame's metrics need three (n, m) matrices over truth x tracks: the centre
+distances, the assignment's cutoff costs and GOSPA's capped costs. Their array forms are
+a dozen numpy calls on matrices of a hundred elements, where each call's overhead is
+most of its cost; the loop makes them in one call. Each element is the same
+subtraction, product, sum, square root and comparison as in the array forms (no fused
+multiply-add: nothing here sums products in a BLAS), so the two give the same bits.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from protocol.compiled import compile_loop
+
+__all__ = ["frame_costs_loops", "frame_costs_kernel", "COMPILED"]
+
+FloatArray = NDArray[np.float64]
+
+
+def frame_costs_loops(truth: FloatArray, estimates: FloatArray, cutoff: float, c: float
+                      ) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """For truth (n, >=2) and estimates (m, >=2) positions (m): the centre distances
+    ``sqrt(dx^2 + dy^2)``, the cutoff costs (the distance, or beyond any set of real
+    pairs past ``cutoff``: metrics._cutoff_cost) and ``min(d, c)^2`` (GOSPA, p = 2)."""
+    n, m = truth.shape[0], estimates.shape[0]
+    distance = np.empty((n, m))
+    cutoff_cost = np.empty((n, m))
+    capped = np.empty((n, m))
+    beyond = cutoff * (min(n, m) + 1) + 1.0
+    for i in range(n):
+        for j in range(m):
+            dx = truth[i, 0] - estimates[j, 0]
+            dy = truth[i, 1] - estimates[j, 1]
+            d = np.sqrt(dx * dx + dy * dy)
+            distance[i, j] = d
+            # np.where(d <= cutoff, d, beyond): a NaN distance is beyond
+            cutoff_cost[i, j] = d if d <= cutoff else beyond
+            # np.minimum(d, c): a NaN distance stays NaN
+            e = c if d > c else d
+            capped[i, j] = e * e
+    return distance, cutoff_cost, capped
+
+
+frame_costs_kernel, COMPILED = compile_loop(frame_costs_loops)
+"""The loop compiled (and True), or the plain function (and False) without numba."""
