@@ -322,3 +322,17 @@ def test_a_params_key_no_planner_of_the_grid_has_is_still_refused(paper: Scenari
                  ("planner.params.critcal_radius", (3.0,))))
     with pytest.raises(ScenarioError, match=r"planner\.params\.critcal_radius"):
         tasks_of(paper, grid, 1)
+
+
+def test_a_trial_s_scenario_is_its_cell_s_with_its_seed(paper: Scenario) -> None:
+    """The cell's scenario is built once per base and reused with each trial's seed: the
+    value with_overrides gives, also for an equal copy of the base and for another base."""
+    import pickle
+
+    grid = Grid((("obstacles.count", (2, 3)), ("planner.params.critical_radius", (2.0,))))
+    other = with_overrides(paper, {"obstacles.max_speed": 0.5})
+    for base in (paper, pickle.loads(pickle.dumps(paper)), other, paper):
+        for task in tasks_of(base, grid, 3):
+            want = with_overrides(base, {**dict(task.cell), "seed": task.seed})
+            assert sweep_module.episode_scenario(base, task, None) == want
+    assert sweep_module.episode_scenario(other, task, None) != want
