@@ -20,6 +20,7 @@ not, so one obstacle's detections do not depend on where the others are.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from itertools import compress
@@ -29,7 +30,8 @@ from numpy.typing import NDArray
 
 from protocol.messages import ObstacleTruth, VehicleState
 from protocol.scenario import SensorConfig
-from uav_observer.footprint import Footprint
+from uav_observer.footprint import Disc, Footprint
+from uav_observer.sensor_loops import COMPILED, disc_detections_kernel
 from uav_observer.sensors import Sensor, make_sensor
 
 __all__ = [
@@ -153,10 +155,16 @@ def sense(
     detected = rng.random(n) < config.detection_probability
     position_noise = rng.normal(0.0, 1.0, (n, 2)) * config.position_noise
     radius_noise = rng.normal(0.0, 1.0, n) * config.radius_noise
-    keep = detected & footprint.contains(states[:, :2])
-    ids = np.array([o.id for o in obstacles], dtype=np.int64)[keep]
-    positions = states[keep, :2] + position_noise[keep]
-    measured_radii = np.maximum(radii[keep] + radius_noise[keep], 0.0)
+    all_ids = np.array([o.id for o in obstacles], dtype=np.int64)
+    if n and type(footprint) is Disc and _loop_agrees():  # Disc.contains, in the loop
+        positions, measured_radii, ids = disc_detections_kernel(
+            states, radii, all_ids, detected, position_noise, radius_noise, footprint.x,
+            footprint.y, footprint.radius**2)
+    else:
+        keep = detected & footprint.contains(states[:, :2])
+        ids = all_ids[keep]
+        positions = states[keep, :2] + position_noise[keep]
+        measured_radii = np.maximum(radii[keep] + radius_noise[keep], 0.0)
     # clutter: Poisson count, uniform in the footprint
     n_clutter = int(rng.poisson(config.clutter_rate)) if footprint.area > 0 else 0
     clutter = footprint.sample(rng, n_clutter)
@@ -170,3 +178,29 @@ def sense(
         truth_ids=np.concatenate((ids, np.full(n_clutter, -1, dtype=np.int64))),
     )
     return detections, footprint
+
+
+@functools.cache
+def _loop_agrees() -> bool:
+    """Whether the disc loop is compiled and, on seeded probes run once per process (which
+    also compile or load it), gives the array form's bytes."""
+    if not COMPILED:
+        return False
+    for seed in range(3):
+        rng = np.random.default_rng([seed, 11])
+        table = rng.normal(0.0, 3.0, (9, 5))
+        table[seed, 4] = -table[seed, 4] - 1.0  # a radius floored at 0
+        states, radii = table[:, :4], table[:, 4]
+        ids = np.arange(9, dtype=np.int64)
+        detected = rng.random(9) < 0.8
+        noise, radius_noise = rng.normal(0.0, 0.1, (9, 2)), rng.normal(0.0, 0.1, 9)
+        disc = Disc(0.5, -0.5, 3.0)
+        got = disc_detections_kernel(states, radii, ids, detected, noise, radius_noise,
+                                     disc.x, disc.y, disc.radius**2)
+        keep = detected & disc.contains(states[:, :2])
+        want = (states[keep, :2] + noise[keep],
+                np.maximum(radii[keep] + radius_noise[keep], 0.0), ids[keep])
+        if any(a.shape != b.shape or a.dtype != b.dtype or a.tobytes() != b.tobytes()
+               for a, b in zip(got, want, strict=True)):
+            return False
+    return True
