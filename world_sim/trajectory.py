@@ -72,8 +72,10 @@ class Segment:
     @property
     def p1(self) -> FloatArray:
         """Position at t1: p0 + (v0 + v1) T / 2, exact for constant acceleration."""
-        out: FloatArray = self.p0 + 0.5 * (self.v0 + self.v1) * (self.t1 - self.t0)
-        return out
+        # per coordinate in floats: numpy's operations on the (2,) arrays, in their order
+        half, duration = 0.5, self.t1 - self.t0
+        (px, py), (ux, uy), (wx, wy) = self.p0.tolist(), self.v0.tolist(), self.v1.tolist()
+        return np.array([px + half * (ux + wx) * duration, py + half * (uy + wy) * duration])
 
 
 def obstacle_rng(seed: int, index: int) -> np.random.Generator:
@@ -83,11 +85,11 @@ def obstacle_rng(seed: int, index: int) -> np.random.Generator:
     return np.random.default_rng([seed, 0, index])
 
 
-def _uniform_disc(rng: np.random.Generator, radius: float) -> FloatArray:
+def _uniform_disc(rng: np.random.Generator, radius: float) -> tuple[float, float]:
     # uniform in the disc |v| <= radius: r = R sqrt(u), angle uniform
     r = radius * math.sqrt(rng.random())
     angle = 2.0 * math.pi * rng.random()
-    return np.array([r * math.cos(angle), r * math.sin(angle)])
+    return r * math.cos(angle), r * math.sin(angle)
 
 
 def draw_segment(
@@ -101,11 +103,15 @@ def draw_segment(
     """
     lo, hi = cfg.segment_duration
     duration = float(rng.uniform(lo, hi))
-    v1 = _uniform_disc(rng, cfg.max_speed)
-    dv = v1 - v0
-    change = math.hypot(dv[0], dv[1])
+    v1x, v1y = _uniform_disc(rng, cfg.max_speed)
+    # in floats: the (2,) arrays' operations element by element (a frame's draws are
+    # many and small, where numpy's per-call cost was most of theirs)
+    v0x, v0y = v0.tolist()
+    dvx, dvy = v1x - v0x, v1y - v0y
+    change = math.hypot(dvx, dvy)
     duration = max(duration, change / cfg.max_acceleration)
-    return Segment(t0=t0, t1=t0 + duration, p0=p0, v0=v0, a=dv / duration, v1=v1)
+    return Segment(t0=t0, t1=t0 + duration, p0=p0, v0=v0,
+                   a=np.array([dvx / duration, dvy / duration]), v1=np.array([v1x, v1y]))
 
 
 def draw_start(
