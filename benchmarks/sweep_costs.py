@@ -110,7 +110,8 @@ def main() -> int:
     argv = sys.argv[1:]
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--trials", type=int, default=8, help="episodes per cell (default: 8)")
-    p.add_argument("--perception", choices=("ideal", "tracker"), default="tracker")
+    p.add_argument("--perception", choices=("ideal", "tracker"), default="tracker",
+                   help="the planner's tracks (default: tracker, the drone's)")
     p.add_argument("--baseline", metavar="REF", default=None,
                    help="also run REF's code, side by side")
     p.add_argument("--rounds", type=int, default=1, help="with --baseline: runs per side")
