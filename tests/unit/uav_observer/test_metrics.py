@@ -166,3 +166,22 @@ def test_distances_are_numpy_s_norm_bit_for_bit() -> None:
         a, b = rng.normal(0.0, scale, (17, 2)), rng.normal(0.0, scale, (9, 2))
         norm = np.linalg.norm(a[:, None, :] - b[None, :, :], axis=2)
         assert _distances(a, b).tobytes() == norm.tobytes()
+
+
+def test_in_view_from_a_footprint_is_add_with_the_visible_ids() -> None:
+    from uav_observer.footprint import Disc
+    from uav_observer.sensor import visible_obstacle_ids
+
+    rng = np.random.default_rng(5)
+    by_ids, by_footprint = TrackingMetrics(), TrackingMetrics()
+    for _ in range(40):
+        world = tuple(truth(i, *rng.uniform(0.0, 10.0, 2), *rng.normal(0.0, 1.0, 2))
+                      for i in range(int(rng.integers(0, 10))))
+        tracks = tuple(track(100 + i, o.x + rng.normal(0.0, 0.5), o.y + rng.normal(0.0, 0.5))
+                       for i, o in enumerate(world) if rng.random() < 0.8)
+        cx, cy = rng.uniform(2.0, 8.0, 2).tolist()
+        footprint = Disc(cx, cy, float(rng.uniform(1.0, 5.0)))
+        by_ids.add(world, tracks, visible_obstacle_ids(world, footprint))
+        by_footprint.add_in_view(world, tracks, footprint)
+    assert by_footprint.summary() == by_ids.summary()
+    assert by_ids.summary()["missed_target_rate"] > 0.0
