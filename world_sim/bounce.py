@@ -16,7 +16,10 @@ from protocol.terrain import terrain_items
 from world_sim.terrain import BISECT_STEPS, CONTACT_STEP, MAX_BOUNCES, FloatArray, StaticTerrain
 from world_sim.trajectory import Segment
 
-__all__ = ["TerrainBounce"]
+__all__ = ["BISECT_CHUNK", "TerrainBounce"]
+
+BISECT_CHUNK = 5
+"""Halvings of a contact's bisection judged per call (2^5 - 1 = 31 midpoints)."""
 
 
 def _at(seg: Segment, t: float) -> tuple[FloatArray, FloatArray]:
@@ -42,7 +45,7 @@ class TerrainBounce:
 
     def is_free(self, p: FloatArray) -> bool:
         """Whether a centre at ``p`` keeps the obstacle's body out of terrain."""
-        return bool(self.terrain.gaps(p[None, :], self.radius)[0] > 0.0)
+        return not bool(self.terrain.inside(p[None, :], self.radius)[0])
 
     def split(self, seg: Segment) -> list[Segment]:
         """The pieces the obstacle follows over ``[seg.t0, seg.t1)``."""
@@ -70,15 +73,39 @@ class TerrainBounce:
         times = np.linspace(seg.t0, seg.t1, steps + 1)[1:]
         tau = (times - seg.t0)[:, None]
         points = seg.p0 + tau * (seg.v0 + 0.5 * tau * seg.a)
-        inside = np.flatnonzero(self.terrain.gaps(points, self.radius) <= 0.0)
+        inside = np.flatnonzero(self.terrain.inside(points, self.radius))
         if not inside.size:
             return None
         k = int(inside[0])
-        lo, hi = (seg.t0 if k == 0 else float(times[k - 1])), float(times[k])
-        for _ in range(BISECT_STEPS):
-            mid = 0.5 * (lo + hi)
-            if self.terrain.gaps(_at(seg, mid)[0][None, :], self.radius)[0] <= 0.0:
-                hi = mid
-            else:
-                lo = mid
+        return self._bisect(seg, seg.t0 if k == 0 else float(times[k - 1]), float(times[k]))
+
+    def _bisect(self, seg: Segment, lo: float, hi: float) -> float:
+        """``BISECT_STEPS`` halvings of [lo, hi] keeping ``lo`` free and ``hi`` inside.
+
+        The midpoints of the next ``BISECT_CHUNK`` halvings, every branch of them, are
+        judged in one call and the halvings then walked through them: the same midpoints
+        (each ``0.5 * (lo + hi)`` of the same floats) and the same answers as one at a
+        time, so the same contact time to the last bit.
+        """
+        left = BISECT_STEPS
+        while left:
+            depth = min(BISECT_CHUNK, left)
+            intervals, mids = [(lo, hi)], []
+            for _ in range(depth):  # heap order: node i's halves are 2i + 1 and 2i + 2
+                halves = []
+                for a, b in intervals:
+                    mid = 0.5 * (a + b)
+                    mids.append(mid)
+                    halves += [(a, mid), (mid, b)]
+                intervals = halves
+            tau = (np.array(mids) - seg.t0)[:, None]
+            inside = self.terrain.inside(seg.p0 + tau * (seg.v0 + 0.5 * tau * seg.a),
+                                         self.radius)
+            node = 0
+            for _ in range(depth):
+                if inside[node]:
+                    hi, node = mids[node], 2 * node + 1
+                else:
+                    lo, node = mids[node], 2 * node + 2
+            left -= depth
         return lo

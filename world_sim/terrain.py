@@ -31,6 +31,7 @@ from shapely.geometry import LineString, Point
 from shapely.strtree import STRtree
 
 from protocol.terrain import TerrainItem, item_geometry
+from world_sim.terrain_bounds import MARGIN, TerrainBounds
 
 __all__ = ["BISECT_STEPS", "CONTACT_STEP", "MAX_BOUNCES", "StaticTerrain"]
 
@@ -56,6 +57,7 @@ class StaticTerrain:
         self.size = (width, height)
         self._tree = STRtree(list(self.cores))
         self._reach = float(self.radii.max()) if items else 0.0
+        self._bounds = TerrainBounds(items)
 
     def swept_contact(self, a: tuple[float, float], b: tuple[float, float],
                       robot_radius: float) -> tuple[str, float] | None:
@@ -83,6 +85,37 @@ class StaticTerrain:
             d = shapely.distance(self.cores[near][:, None], pts[None, :])
             out = np.minimum(out, (d - self.radii[near][:, None]).min(axis=0) - clearance)
         return out
+
+    def inside(self, points: FloatArray, clearance: float) -> NDArray[np.bool_]:
+        """Whether each centre ``(k, 2)`` is inside: ``gaps(points, clearance) <= 0``, the
+        same answers, with shapely asked only where numpy's gap is within ``MARGIN``."""
+        w, h = self.size
+        x, y = points[:, 0], points[:, 1]
+        out: NDArray[np.bool_] = np.minimum.reduce([x, w - x, y, h - y]) - clearance <= 0.0
+        if not self.ids:
+            return out
+        gaps, item = self._bounds.pair_gaps(points, clearance)
+        held, polygon = self._bounds.in_polygon(points)
+        # inside a polygon's core the distance is 0, the gap -radius - clearance
+        core = held & (-self.radii[polygon] - clearance <= -MARGIN)
+        out |= (gaps <= -MARGIN).any(axis=1) | core.any(axis=1)
+        unsure, unheld = ~out[:, None] & (np.abs(gaps) < MARGIN), ~out[:, None] & held
+        rows = np.flatnonzero(unsure.any(axis=1) | unheld.any(axis=1))
+        if rows.size:
+            near = np.union1d(item[unsure.any(axis=0)], polygon[unheld.any(axis=0)])
+            out[rows] = self._exact(points[rows], clearance, near)
+        return out
+
+    def _exact(self, points: FloatArray, clearance: float,
+               near: NDArray[np.intp]) -> NDArray[np.bool_]:
+        # shapely's gap to the items numpy could not settle; every other item of ``gaps``
+        # is surely positive there, and min(x_i) - c <= 0 iff some x_i - c <= 0 (rounding
+        # is monotone), so this is ``gaps(points) <= 0`` bit for bit
+        pts: NDArray[np.object_] = np.asarray(shapely.points(points), dtype=object)
+        d = shapely.distance(self.cores[near][:, None], pts[None, :])
+        inside: NDArray[np.bool_] = np.any((d - self.radii[near][:, None]) - clearance <= 0.0,
+                                           axis=0)
+        return inside
 
     def normal(self, p: FloatArray, clearance: float) -> FloatArray:
         """Unit normal at ``p`` pointing away from the nearest item or border side."""
