@@ -146,11 +146,7 @@ def search_path(scenario: Scenario, params: OracleParams, blocked: BaseGeometry 
     ``blocked`` (the terrain grown by the body and the clearance), around it."""
     dt, speed = scenario.map.dt, scenario.ugv.max_speed
     frames = int(math.floor(scenario.timeout / dt + 1e-9))
-    field = ObstacleField(scenario)
-    z = np.zeros((frames + 1, 0), dtype=np.complex128)
-    if field.count:
-        p, _, _ = field.sample(np.arange(frames + 1) * dt)
-        z = p[..., 0] + 1j * p[..., 1]
+    z = _Future(ObstacleField(scenario), dt, frames)
     touch = scenario.ugv.radius + scenario.obstacles.radius + params.clearance
     fan = _fan(min(speed, scenario.planner.speed), params.headings)
     per_frame = speed * dt
@@ -177,13 +173,37 @@ def search_path(scenario: Scenario, params: OracleParams, blocked: BaseGeometry 
     return None
 
 
+class _Future:
+    """The obstacles' centres at frames 0..frames as complex numbers, sampled in blocks of
+    ``BLOCK`` frames as the search first reaches them: a search that finds the goal early
+    never draws (nor bounces at terrain) the walkers' motion up to the timeout. Each
+    frame's centres are those one ``sample`` of every frame gives (a frame's value does
+    not depend on the other times sampled with it)."""
+
+    BLOCK = 64
+
+    def __init__(self, field: ObstacleField, dt: float, frames: int) -> None:
+        self._field, self._dt, self._frames = field, dt, frames
+        self.count = field.count
+        self._z = np.zeros((0, field.count), dtype=np.complex128)
+
+    def rows(self, k: int) -> np.ndarray:
+        """Frames ``k`` and ``k + 1``, ``(2, n)``."""
+        while self._z.shape[0] < min(k + 2, self._frames + 1):
+            start = self._z.shape[0]
+            stop = min(start + self.BLOCK, self._frames + 1)
+            p, _, _ = self._field.sample(np.arange(start, stop) * self._dt)
+            self._z = np.concatenate((self._z, p[..., 0] + 1j * p[..., 1]))
+        return self._z[k:k + 2]
+
+
 def _key(node: _Node, cell: float, rover: bool) -> tuple[int, ...]:
     b = node.body
     key = (node.tick, node.waypoint, round(b.x / cell), round(b.y / cell))
     return (*key, round(b.vx / 0.25), round(b.vy / 0.25)) if rover else key
 
 
-def _children(node: _Node, fan: list[tuple[float, float]], z: np.ndarray, touch: float,
+def _children(node: _Node, fan: list[tuple[float, float]], z: _Future, touch: float,
               scenario: Scenario, blocked: BaseGeometry | None) -> list[_Node]:
     """The nodes one frame later, one per setpoint, that touch no obstacle nor terrain
     (swept)."""
@@ -193,10 +213,11 @@ def _children(node: _Node, fan: list[tuple[float, float]], z: np.ndarray, touch:
               for vx, vy in fan]
     a = complex(node.body.x, node.body.y)
     ok = np.ones(len(fan), dtype=bool)
-    if z.shape[1]:
+    if z.count:
         b = np.array([complex(body.x, body.y) for body in bodies])
-        d0 = z[k][None, :] - a
-        e = (z[k + 1][None, :] - b[:, None]) - d0
+        now, then = z.rows(k)
+        d0 = now[None, :] - a
+        e = (then[None, :] - b[:, None]) - d0
         s = np.clip(-(d0 * e.conjugate()).real / ((e * e.conjugate()).real + 1e-300), 0.0, 1.0)
         ok = (np.abs(d0 + s * e) >= touch).all(axis=1)
     if blocked is not None:
