@@ -13,7 +13,9 @@ import numpy as np
 
 from protocol.scenario import Scenario
 from protocol.terrain import terrain_items
+from world_sim import terrain_loops
 from world_sim.terrain import BISECT_STEPS, CONTACT_STEP, MAX_BOUNCES, FloatArray, StaticTerrain
+from world_sim.terrain_bounds import MARGIN
 from world_sim.trajectory import Segment
 
 __all__ = ["BISECT_CHUNK", "TerrainBounce"]
@@ -77,7 +79,32 @@ class TerrainBounce:
         if not inside.size:
             return None
         k = int(inside[0])
-        return self._bisect(seg, seg.t0 if k == 0 else float(times[k - 1]), float(times[k]))
+        lo, hi = (seg.t0 if k == 0 else float(times[k - 1])), float(times[k])
+        if terrain_loops.compiled():
+            return self._bisect_compiled(seg, lo, hi)
+        return self._bisect(seg, lo, hi)
+
+    def _bisect_compiled(self, seg: Segment, lo: float, hi: float) -> float:
+        """``BISECT_STEPS`` halvings of [lo, hi] in the compiled loop, which hands back
+        each midpoint it cannot settle; that one is judged here (the centre as ``_at``
+        computes it, shapely's gap) and the loop goes on: the same halvings."""
+        t, b = self.terrain, self.terrain._bounds
+        left, w, h = BISECT_STEPS, *t.size
+        unsure = np.empty(len(t.ids), dtype=np.int64)
+        while left:
+            lo, hi, done, count = terrain_loops.bisect_compiled(
+                float(seg.t0), seg.p0, seg.v0, seg.a, lo, hi, left, w, h, b.item_lo, b.item_hi,
+                b.a, b.b, b.edge_start, b.radii, b.is_polygon, self.radius, MARGIN, unsure)
+            left -= done
+            if not left:
+                break
+            mid = 0.5 * (lo + hi)
+            if t.settle(_at(seg, mid)[0], self.radius, unsure[:count].astype(np.intp)):
+                hi = mid
+            else:
+                lo = mid
+            left -= 1
+        return lo
 
     def _bisect(self, seg: Segment, lo: float, hi: float) -> float:
         """``BISECT_STEPS`` halvings of [lo, hi] keeping ``lo`` free and ``hi`` inside.

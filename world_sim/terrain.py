@@ -31,6 +31,7 @@ from shapely.geometry import LineString, Point
 from shapely.strtree import STRtree
 
 from protocol.terrain import TerrainItem, item_geometry
+from world_sim import terrain_loops
 from world_sim.terrain_bounds import MARGIN, TerrainBounds
 
 __all__ = ["BISECT_STEPS", "CONTACT_STEP", "MAX_BOUNCES", "StaticTerrain"]
@@ -94,6 +95,13 @@ class StaticTerrain:
         out: NDArray[np.bool_] = np.minimum.reduce([x, w - x, y, h - y]) - clearance <= 0.0
         if not self.ids:
             return out
+        if terrain_loops.compiled():
+            state = self._bounds.classify(points, clearance)
+            out |= state == terrain_loops.INSIDE
+            left = np.flatnonzero(~out & (state == terrain_loops.UNSURE))
+            if left.size:
+                out[left] = self.gaps(points[left], clearance) <= 0.0
+            return out
         gaps, item = self._bounds.pair_gaps(points, clearance)
         held, polygon = self._bounds.in_polygon(points)
         # inside a polygon's core the distance is 0, the gap -radius - clearance
@@ -105,6 +113,15 @@ class StaticTerrain:
             near = np.union1d(item[unsure.any(axis=0)], polygon[unheld.any(axis=0)])
             out[rows] = self._exact(points[rows], clearance, near)
         return out
+
+    def settle(self, p: FloatArray, clearance: float, unsure: NDArray[np.intp]) -> bool:
+        """``gaps(p) <= 0`` for one centre the compiled loop left unsettled: the border and
+        shapely's gap to the ``unsure`` items (every other item is surely positive)."""
+        w, h = self.size
+        x, y = float(p[0]), float(p[1])
+        if min(x, w - x, y, h - y) - clearance <= 0.0:
+            return True
+        return bool(unsure.size) and bool(self._exact(p[None, :], clearance, unsure)[0])
 
     def _exact(self, points: FloatArray, clearance: float,
                near: NDArray[np.intp]) -> NDArray[np.bool_]:

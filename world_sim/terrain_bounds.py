@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from protocol.terrain import TerrainItem
+from world_sim.terrain_loops import classify
 
 __all__ = ["MARGIN", "TerrainBounds"]
 
@@ -60,6 +61,18 @@ class TerrainBounds:
         self.polygon_hi = np.array([a.max(axis=0) for a in rings]).reshape(-1, 2)
         self.d = self.b - self.a
         self.length2 = np.einsum("ij,ij->i", self.d, self.d)
+        cores = [np.asarray(i.points, dtype=np.float64).reshape(-1, 2) for i in items]
+        self.item_lo = np.array([c.min(axis=0) for c in cores]).reshape(-1, 2)
+        self.item_hi = np.array([c.max(axis=0) for c in cores]).reshape(-1, 2)
+        self.edge_start = np.concatenate(([0], np.cumsum(counts))).astype(np.int64)
+        """Item j's edges are ``edge_start[j]:edge_start[j + 1]`` (for the compiled loop)."""
+        self.is_polygon = np.array([i.kind == "polygon" for i in items], dtype=bool)
+
+    def classify(self, points: FloatArray, clearance: float) -> NDArray[np.int8]:
+        """OUTSIDE, INSIDE or UNSURE per centre ``(k, 2)`` against the items alone (the
+        compiled loop of world_sim/terrain_loops.py)."""
+        return classify(points, self.item_lo, self.item_hi, self.a, self.b, self.edge_start,
+                        self.radii, self.is_polygon, clearance, MARGIN)
 
     def pair_gaps(self, points: FloatArray,
                   clearance: float) -> tuple[FloatArray, NDArray[np.intp]]:

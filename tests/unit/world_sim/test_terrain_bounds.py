@@ -7,6 +7,7 @@ import pytest
 
 from protocol.scenario import parse_scenario
 from protocol.terrain import TerrainItem, terrain_items
+from world_sim import terrain_loops
 from world_sim.bounce import TerrainBounce
 from world_sim.terrain import BISECT_STEPS, StaticTerrain
 from world_sim.trajectory import Segment
@@ -43,9 +44,18 @@ def boundary_points(t: StaticTerrain, clearance: float, rng: np.random.Generator
     return np.concatenate(out)
 
 
+@pytest.fixture(params=[True, False], ids=["compiled", "arrays"])
+def loops(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> bool:
+    """Both forms: the compiled loop (where numba is installed) and the array form."""
+    if request.param and not terrain_loops.compiled():
+        pytest.skip("numba is not installed")
+    monkeypatch.setattr(terrain_loops, "compiled", lambda: bool(request.param))
+    return bool(request.param)
+
+
 @pytest.mark.parametrize("seed", [0, 1, 2, 3])
 @pytest.mark.parametrize("clearance", [0.0, 0.3, 1.0])
-def test_inside_is_gaps_at_or_below_zero(seed: int, clearance: float) -> None:
+def test_inside_is_gaps_at_or_below_zero(seed: int, clearance: float, loops: bool) -> None:
     t = terrain(seed)
     rng = np.random.default_rng(seed)
     points = np.concatenate([rng.uniform(-1.0, 21.0, (2000, 2)),
@@ -58,7 +68,7 @@ def test_inside_is_gaps_at_or_below_zero(seed: int, clearance: float) -> None:
         assert bool(t.inside(p[None, :], clearance)[0]) == bool(e)
 
 
-def test_inside_a_polygon_far_from_its_edges_is_inside() -> None:
+def test_inside_a_polygon_far_from_its_edges_is_inside(loops: bool) -> None:
     square = TerrainItem("big", "polygon", (2.0, 2.0, 18.0, 2.0, 18.0, 18.0, 2.0, 18.0))
     t = StaticTerrain((square,), 20.0, 20.0)
     points = np.array([[10.0, 10.0], [1.0, 10.0], [2.0 - 0.25, 10.0]])
@@ -80,7 +90,7 @@ def sequential_contact(bounce: TerrainBounce, seg: Segment, lo: float, hi: float
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_chunked_bisection_is_the_sequential_one(seed: int) -> None:
+def test_contact_bisection_is_the_sequential_one(seed: int, loops: bool) -> None:
     bounce = TerrainBounce(parse_scenario(f"seed = {seed}\n" + SCENARIO))
     rng = np.random.default_rng(seed)
     found = 0
