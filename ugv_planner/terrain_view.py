@@ -147,6 +147,9 @@ class TerrainPoints:
                                                normalized=True)))
         self.points = np.concatenate(rings) if rings else np.empty((0, 2))
         self.radius = spacing / 2.0
+        self._tracks: list[Track | None] = [None] * len(self.points)
+        """Each point's track, built the first time it comes inside a critical area (the
+        same values every frame: a frame builds only the points it has not met yet)."""
 
     def tracks(self, tracks: TrackList, robot: tuple[float, float],
                critical_radius: float) -> TrackList:
@@ -155,12 +158,18 @@ class TerrainPoints:
         near = np.flatnonzero(d <= critical_radius - self.radius)
         if not near.size:
             return tracks
-        added = tuple(Track(TERRAIN_ID_BASE + int(k), float(self.points[k, 0]),
-                            float(self.points[k, 1]), 0.0, 0.0, _COVARIANCE, self.radius,
-                            TrackStatus.CONFIRMED, measurement=(float(self.points[k, 0]),
-                                                                float(self.points[k, 1])))
-                      for k in near)
+        added = tuple(self._track(int(k)) for k in near)
         return dataclasses.replace(tracks, tracks=tracks.tracks + added)  # every other field kept
+
+
+    def _track(self, k: int) -> Track:
+        track = self._tracks[k]
+        if track is None:
+            x, y = float(self.points[k, 0]), float(self.points[k, 1])
+            track = Track(TERRAIN_ID_BASE + k, x, y, 0.0, 0.0, _COVARIANCE, self.radius,
+                          TrackStatus.CONFIRMED, measurement=(x, y))
+            self._tracks[k] = track
+        return track
 
 
 class TerrainPolygons:
