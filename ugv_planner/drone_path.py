@@ -66,6 +66,7 @@ No path on the drone's map for the first plan is :class:`~protocol.errors.NoGlob
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from typing import Any
 
@@ -148,8 +149,21 @@ def unseen_terrain(m: OccupancyMap, width: float, height: float, station: Point,
 
 def _squares(m: OccupancyMap, cells: NDArray[np.bool_]) -> BaseGeometry:
     """The union of the set cells' squares."""
-    r, (x0, y0) = m.resolution, m.origin
-    i, j0, j1 = _runs(cells)
+    return _squares_of(m.resolution, m.origin, cells.shape, np.packbits(cells).tobytes())
+
+
+@functools.lru_cache(maxsize=8)
+def _squares_of(r: float, origin: tuple[float, float], shape: tuple[int, ...],
+                packed: bytes) -> BaseGeometry:
+    """``_squares`` by the cells' content: a planner asks for the same cells' union
+    several times per map version (its keeper's view, the path's map, the local
+    planner's) and across versions whose occupied cells did not change. The union is a
+    pure function of the key and shapely geometries are immutable, so sharing it
+    changes nothing downstream."""
+    x0, y0 = origin
+    count = shape[0] * shape[1]
+    cells = np.unpackbits(np.frombuffer(packed, dtype=np.uint8), count=count).astype(bool)
+    i, j0, j1 = _runs(cells.reshape(shape))
     out: BaseGeometry = shapely.union_all(
         shapely.box(x0 + i * r, y0 + j0 * r, x0 + (i + 1) * r, y0 + j1 * r))
     return out
