@@ -60,7 +60,12 @@ def true_cells(terrain: TerrainMap, geometry: GridGeometry) -> BoolArray:
     for item in terrain.items:
         core, radius = item_geometry(item)
         region = core.buffer(radius, quad_segs=32) if radius > 0.0 else core
-        inside |= np.asarray(shapely.contains_xy(region, centres[:, 0], centres[:, 1]))
+        # only the centres in the region's box can be in it: the others stay False
+        x0, y0, x1, y1 = region.bounds
+        box = np.flatnonzero((centres[:, 0] >= x0) & (centres[:, 0] <= x1)
+                             & (centres[:, 1] >= y0) & (centres[:, 1] <= y1))
+        inside[box] |= np.asarray(shapely.contains_xy(region, centres[box, 0],
+                                                      centres[box, 1]), dtype=bool)
     return inside.reshape(geometry.shape)
 
 
