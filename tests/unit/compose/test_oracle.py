@@ -95,3 +95,19 @@ def test_the_random_layout_its_budget_ran_out_on_is_solved() -> None:
         "seed": 4, "obstacles.count": 1, "terrain.random.coverage": 0.3,
         "planner.name": "oracle"}))
     assert (r.solvable, r.outcome) == (True, "success")
+
+
+def test_the_walkers_future_in_blocks_is_every_frame_sampled_at_once() -> None:
+    import numpy as np
+
+    from compose.study.oracle import _Future
+    from world_sim.trajectory import ObstacleField
+
+    scenario = with_overrides(load_scenario(ROOT / "compose/scenarios/terrain-random.toml"),
+                              {"obstacles.count": 6, "seed": 3})
+    frames = 300
+    p, _, _ = ObstacleField(scenario).sample(np.arange(frames + 1) * scenario.map.dt)
+    whole = p[..., 0] + 1j * p[..., 1]
+    future = _Future(ObstacleField(scenario), scenario.map.dt, frames)
+    for k in (5, 0, 130, 63, 64, 299, 200):  # out of order, across block edges
+        np.testing.assert_array_equal(future.rows(k), whole[k:k + 2])
