@@ -72,6 +72,7 @@ nav:
       - Performance 2, the sampling planner: results/performance-2/index.md
       - Performance 3, the sampling planner and the tracker: results/performance-3/index.md
       - Performance 4, the tracker's frame compiled: results/performance-4/index.md
+      - Terrain speed, the same episodes: results/terrain-speed/index.md
       - The lockstep loop, pass by pass: results/lockstep-passes/index.md
       - Performance per commit (asv): results/asv/index.md
       - An episode: results/episode/index.md
