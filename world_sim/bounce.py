@@ -88,7 +88,7 @@ class TerrainBounce:
         """``BISECT_STEPS`` halvings of [lo, hi] in the compiled loop, which hands back
         each midpoint it cannot settle; that one is judged here (the centre as ``_at``
         computes it, shapely's gap) and the loop goes on: the same halvings."""
-        t, b = self.terrain, self.terrain._bounds
+        t, b = self.terrain, self.terrain.bounds
         left, w, h = BISECT_STEPS, *t.size
         unsure = np.empty(len(t.ids), dtype=np.int64)
         while left:

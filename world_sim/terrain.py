@@ -58,7 +58,8 @@ class StaticTerrain:
         self.size = (width, height)
         self._tree = STRtree(list(self.cores))
         self._reach = float(self.radii.max()) if items else 0.0
-        self._bounds = TerrainBounds(items)
+        self.bounds = TerrainBounds(items)
+        """The items' edges as arrays, for the numpy and compiled inside tests."""
 
     def swept_contact(self, a: tuple[float, float], b: tuple[float, float],
                       robot_radius: float) -> tuple[str, float] | None:
@@ -96,14 +97,14 @@ class StaticTerrain:
         if not self.ids:
             return out
         if terrain_loops.compiled():
-            state = self._bounds.classify(points, clearance)
+            state = self.bounds.classify(points, clearance)
             out |= state == terrain_loops.INSIDE
             left = np.flatnonzero(~out & (state == terrain_loops.UNSURE))
             if left.size:
                 out[left] = self.gaps(points[left], clearance) <= 0.0
             return out
-        gaps, item = self._bounds.pair_gaps(points, clearance)
-        held, polygon = self._bounds.in_polygon(points)
+        gaps, item = self.bounds.pair_gaps(points, clearance)
+        held, polygon = self.bounds.in_polygon(points)
         # inside a polygon's core the distance is 0, the gap -radius - clearance
         core = held & (-self.radii[polygon] - clearance <= -MARGIN)
         out |= (gaps <= -MARGIN).any(axis=1) | core.any(axis=1)
