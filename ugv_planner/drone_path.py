@@ -155,15 +155,12 @@ def _squares(m: OccupancyMap, cells: NDArray[np.bool_]) -> BaseGeometry:
 @functools.lru_cache(maxsize=8)
 def _squares_of(r: float, origin: tuple[float, float], shape: tuple[int, ...],
                 packed: bytes) -> BaseGeometry:
-    """``_squares`` by the cells' content: a planner asks for the same cells' union
-    several times per map version (its keeper's view, the path's map, the local
-    planner's) and across versions whose occupied cells did not change. The union is a
-    pure function of the key and shapely geometries are immutable, so sharing it
-    changes nothing downstream."""
+    """``_squares`` by the cells' content, asked for several times per map version (the
+    keeper's view, the path's map, the local planner's): a pure function of the key,
+    and shapely geometries are immutable, so sharing the union changes nothing."""
     x0, y0 = origin
-    count = shape[0] * shape[1]
-    cells = np.unpackbits(np.frombuffer(packed, dtype=np.uint8), count=count).astype(bool)
-    i, j0, j1 = _runs(cells.reshape(shape))
+    bits = np.unpackbits(np.frombuffer(packed, dtype=np.uint8), count=shape[0] * shape[1])
+    i, j0, j1 = _runs(bits.astype(bool).reshape(shape))
     out: BaseGeometry = shapely.union_all(
         shapely.box(x0 + i * r, y0 + j0 * r, x0 + (i + 1) * r, y0 + j1 * r))
     return out
