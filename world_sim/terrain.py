@@ -31,6 +31,8 @@ from shapely.geometry import LineString, Point
 from shapely.strtree import STRtree
 
 from protocol.terrain import TerrainItem, item_geometry
+from world_sim import terrain_loops
+from world_sim.terrain_bounds import MARGIN, TerrainBounds
 
 __all__ = ["BISECT_STEPS", "CONTACT_STEP", "MAX_BOUNCES", "StaticTerrain"]
 
@@ -56,6 +58,8 @@ class StaticTerrain:
         self.size = (width, height)
         self._tree = STRtree(list(self.cores))
         self._reach = float(self.radii.max()) if items else 0.0
+        self.bounds = TerrainBounds(items)
+        """The items' edges as arrays, for the numpy and compiled inside tests."""
 
     def swept_contact(self, a: tuple[float, float], b: tuple[float, float],
                       robot_radius: float) -> tuple[str, float] | None:
@@ -83,6 +87,53 @@ class StaticTerrain:
             d = shapely.distance(self.cores[near][:, None], pts[None, :])
             out = np.minimum(out, (d - self.radii[near][:, None]).min(axis=0) - clearance)
         return out
+
+    def inside(self, points: FloatArray, clearance: float) -> NDArray[np.bool_]:
+        """Whether each centre ``(k, 2)`` is inside: ``gaps(points, clearance) <= 0``, the
+        same answers, with shapely asked only where numpy's gap is within ``MARGIN``."""
+        w, h = self.size
+        x, y = points[:, 0], points[:, 1]
+        out: NDArray[np.bool_] = np.minimum.reduce([x, w - x, y, h - y]) - clearance <= 0.0
+        if not self.ids:
+            return out
+        if terrain_loops.compiled():
+            state = self.bounds.classify(points, clearance)
+            out |= state == terrain_loops.INSIDE
+            left = np.flatnonzero(~out & (state == terrain_loops.UNSURE))
+            if left.size:
+                out[left] = self.gaps(points[left], clearance) <= 0.0
+            return out
+        gaps, item = self.bounds.pair_gaps(points, clearance)
+        held, polygon = self.bounds.in_polygon(points)
+        # inside a polygon's core the distance is 0, the gap -radius - clearance
+        core = held & (-self.radii[polygon] - clearance <= -MARGIN)
+        out |= (gaps <= -MARGIN).any(axis=1) | core.any(axis=1)
+        unsure, unheld = ~out[:, None] & (np.abs(gaps) < MARGIN), ~out[:, None] & held
+        rows = np.flatnonzero(unsure.any(axis=1) | unheld.any(axis=1))
+        if rows.size:
+            near = np.union1d(item[unsure.any(axis=0)], polygon[unheld.any(axis=0)])
+            out[rows] = self._exact(points[rows], clearance, near)
+        return out
+
+    def settle(self, p: FloatArray, clearance: float, unsure: NDArray[np.intp]) -> bool:
+        """``gaps(p) <= 0`` for one centre the compiled loop left unsettled: the border and
+        shapely's gap to the ``unsure`` items (every other item is surely positive)."""
+        w, h = self.size
+        x, y = float(p[0]), float(p[1])
+        if min(x, w - x, y, h - y) - clearance <= 0.0:
+            return True
+        return bool(unsure.size) and bool(self._exact(p[None, :], clearance, unsure)[0])
+
+    def _exact(self, points: FloatArray, clearance: float,
+               near: NDArray[np.intp]) -> NDArray[np.bool_]:
+        # shapely's gap to the items numpy could not settle; every other item of ``gaps``
+        # is surely positive there, and min(x_i) - c <= 0 iff some x_i - c <= 0 (rounding
+        # is monotone), so this is ``gaps(points) <= 0`` bit for bit
+        pts: NDArray[np.object_] = np.asarray(shapely.points(points), dtype=object)
+        d = shapely.distance(self.cores[near][:, None], pts[None, :])
+        inside: NDArray[np.bool_] = np.any((d - self.radii[near][:, None]) - clearance <= 0.0,
+                                           axis=0)
+        return inside
 
     def normal(self, p: FloatArray, clearance: float) -> FloatArray:
         """Unit normal at ``p`` pointing away from the nearest item or border side."""
