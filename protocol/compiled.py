@@ -13,11 +13,12 @@ keeps the old ``fma`` after this file changes: delete the loop modules' cached
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from fractions import Fraction
 from typing import Any, TypeVar, cast
 
-__all__ = ["compile_loop", "fma", "fma_exact"]
+__all__ = ["compile_loop", "fma_exact", "lazy_loop"]  # and fma, made on first use
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -33,6 +34,13 @@ def compile_loop(func: F) -> tuple[F, bool]:
         return cast(F, numba.njit(cache=True, fastmath=False, nogil=True)(func)), True
     except RuntimeError:  # no writable cache folder: compile in every process instead
         return cast(F, numba.njit(cache=False, fastmath=False, nogil=True)(func)), True
+
+
+def lazy_loop(func: F) -> Callable[[], tuple[F, bool]]:
+    """``compile_loop(func)`` made on the first call and kept: a module defines its loop
+    without importing numba (and the scipy numba loads) until a frame needs it, so a
+    process's ``--help`` and start stay light."""
+    return functools.cache(lambda: compile_loop(func))
 
 
 def fma_exact(a: float, b: float, c: float) -> float:
@@ -64,4 +72,14 @@ def _fma_factory() -> Callable[[float, float, float], float]:
     return compile_loop(fma)[0]
 
 
-fma = _fma_factory()
+@functools.cache
+def _fma() -> Callable[[float, float, float], float]:
+    return _fma_factory()
+
+
+def __getattr__(name: str) -> Any:
+    """``fma``, made on first use: it imports numba (and the scipy numba loads), which
+    only the modules holding compiled loops need."""
+    if name == "fma":
+        return _fma()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

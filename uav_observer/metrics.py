@@ -37,7 +37,7 @@ from scipy.sparse.csgraph import connected_components
 from protocol.messages import ObstacleTruth, Track, TrackStatus
 from uav_observer.association import nearby_pairs
 from uav_observer.footprint import Footprint
-from uav_observer.metrics_loops import COMPILED, frame_costs_kernel
+from uav_observer.metrics_loops import frame_costs
 
 __all__ = ["FrameAssignment", "TrackingMetrics", "assign_tracks", "gospa"]
 
@@ -167,7 +167,7 @@ def _dense_costs(truth: FloatArray, estimates: FloatArray, cutoff: float, c: flo
     from the truth (n, 4) and track (m, 4) tables: the compiled loop where it runs (p = 2,
     uav_observer/metrics_loops.py), else the array forms; the same bits either way."""
     if p == 2.0 and _loop_agrees():
-        return frame_costs_kernel(truth, estimates, cutoff, c)
+        return frame_costs()[0](truth, estimates, cutoff, c)
     distance = _distances(truth[:, :2], estimates[:, :2])
     return distance, _cutoff_cost(distance, cutoff), np.minimum(distance, c) ** p
 
@@ -176,13 +176,14 @@ def _dense_costs(truth: FloatArray, estimates: FloatArray, cutoff: float, c: flo
 def _loop_agrees() -> bool:
     """Whether the loop is compiled and, on seeded probes run once per process (which also
     compile or load it), gives the array forms' bytes."""
-    if not COMPILED:
+    kernel, compiled = frame_costs()
+    if not compiled:
         return False
     for seed in range(3):
         rng = np.random.default_rng([seed, 7])
         truth, estimates = rng.normal(0.0, 2.0, (7, 4)), rng.normal(0.0, 2.0, (5, 4))
         estimates[seed, 0] = np.nan
-        got = frame_costs_kernel(truth, estimates, 2.0, 2.0)
+        got = kernel(truth, estimates, 2.0, 2.0)
         distance = _distances(truth[:, :2], estimates[:, :2])
         want = (distance, _cutoff_cost(distance, 2.0), np.minimum(distance, 2.0) ** 2.0)
         if any(a.shape != b.shape or a.tobytes() != b.tobytes()

@@ -14,9 +14,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from protocol.compiled import compile_loop
+from protocol.compiled import lazy_loop
 
-__all__ = ["frame_costs_loops", "frame_costs_kernel", "COMPILED"]
+__all__ = ["frame_costs", "frame_costs_loops"]
 
 FloatArray = NDArray[np.float64]
 
@@ -45,5 +45,6 @@ def frame_costs_loops(truth: FloatArray, estimates: FloatArray, cutoff: float, c
     return distance, cutoff_cost, capped
 
 
-frame_costs_kernel, COMPILED = compile_loop(frame_costs_loops)
-"""The loop compiled (and True), or the plain function (and False) without numba."""
+frame_costs = lazy_loop(frame_costs_loops)
+"""``frame_costs()``: the loop compiled (and True), or the plain function (and False)
+without numba."""

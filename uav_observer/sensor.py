@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 from protocol.messages import ObstacleTruth, VehicleState
 from protocol.scenario import SensorConfig
 from uav_observer.footprint import Disc, Footprint
-from uav_observer.sensor_loops import COMPILED, disc_detections_kernel
+from uav_observer.sensor_loops import disc_detections
 from uav_observer.sensors import Sensor, make_sensor
 
 __all__ = [
@@ -157,7 +157,7 @@ def sense(
     radius_noise = rng.normal(0.0, 1.0, n) * config.radius_noise
     all_ids = np.array([o.id for o in obstacles], dtype=np.int64)
     if n and type(footprint) is Disc and _loop_agrees():  # Disc.contains, in the loop
-        positions, measured_radii, ids = disc_detections_kernel(
+        positions, measured_radii, ids = disc_detections()[0](
             states, radii, all_ids, detected, position_noise, radius_noise, footprint.x,
             footprint.y, footprint.radius**2)
     else:
@@ -184,7 +184,8 @@ def sense(
 def _loop_agrees() -> bool:
     """Whether the disc loop is compiled and, on seeded probes run once per process (which
     also compile or load it), gives the array form's bytes."""
-    if not COMPILED:
+    kernel, compiled = disc_detections()
+    if not compiled:
         return False
     for seed in range(3):
         rng = np.random.default_rng([seed, 11])
@@ -195,7 +196,7 @@ def _loop_agrees() -> bool:
         detected = rng.random(9) < 0.8
         noise, radius_noise = rng.normal(0.0, 0.1, (9, 2)), rng.normal(0.0, 0.1, 9)
         disc = Disc(0.5, -0.5, 3.0)
-        got = disc_detections_kernel(states, radii, ids, detected, noise, radius_noise,
+        got = kernel(states, radii, ids, detected, noise, radius_noise,
                                      disc.x, disc.y, disc.radius**2)
         keep = detected & disc.contains(states[:, :2])
         want = (states[keep, :2] + noise[keep],

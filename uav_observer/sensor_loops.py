@@ -13,9 +13,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from protocol.compiled import compile_loop
+from protocol.compiled import lazy_loop
 
-__all__ = ["COMPILED", "disc_detections_kernel", "disc_detections_loops"]
+__all__ = ["disc_detections", "disc_detections_loops"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -53,5 +53,6 @@ def disc_detections_loops(states: FloatArray, radii: FloatArray, ids: IntArray,
     return positions, measured, kept_ids
 
 
-disc_detections_kernel, COMPILED = compile_loop(disc_detections_loops)
-"""The loop compiled (and True), or the plain function (and False) without numba."""
+disc_detections = lazy_loop(disc_detections_loops)
+"""``disc_detections()``: the loop compiled (and True), or the plain function (and False)
+without numba."""

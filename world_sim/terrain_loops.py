@@ -10,7 +10,10 @@ edge would be slower than the array form).
 
 from __future__ import annotations
 
+import functools
 import math
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -102,14 +105,24 @@ def bisect_loops(t0: float, p0: NDArray[np.float64], v0: NDArray[np.float64],
     return lo, hi, steps, 0
 
 
-point_loops = compile_loop(point_loops)[0]  # called from the loops: compiled first
-_classify_compiled, _NUMBA = compile_loop(classify_loops)
-bisect_compiled = compile_loop(bisect_loops)[0]
+@functools.cache
+def _kernels() -> tuple[Callable[..., Any], Callable[..., Any], bool]:
+    """The classify and bisect loops compiled (and True), made on first use: importing
+    numba (and the scipy it loads) waits until a frame needs the terrain test."""
+    global point_loops  # called from both loops: compiled before either is
+    point_loops = compile_loop(point_loops)[0]
+    classify_kernel, numba = compile_loop(classify_loops)
+    return classify_kernel, compile_loop(bisect_loops)[0], numba
 
 
 def compiled() -> bool:
     """Whether the loop runs compiled (numba installed)."""
-    return _NUMBA
+    return _kernels()[2]
+
+
+def bisect_compiled(*args: Any) -> Any:
+    """:func:`bisect_loops`, compiled."""
+    return _kernels()[1](*args)
 
 
 def classify(points: NDArray[np.float64], item_lo: NDArray[np.float64],
@@ -118,6 +131,6 @@ def classify(points: NDArray[np.float64], item_lo: NDArray[np.float64],
              clearance: float, margin: float) -> NDArray[np.int8]:
     """OUTSIDE, INSIDE or UNSURE for each centre ``(k, 2)`` (the compiled loop)."""
     out = np.empty(points.shape[0], dtype=np.int8)
-    _classify_compiled(np.ascontiguousarray(points, dtype=np.float64), item_lo, item_hi, a, b,
+    _kernels()[0](np.ascontiguousarray(points, dtype=np.float64), item_lo, item_hi, a, b,
                        first, radii, polygon, float(clearance), float(margin), out)
     return out

@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 
 from uav_observer.metrics import _cutoff_cost, _dense_costs, _distances, _loop_agrees
-from uav_observer.metrics_loops import COMPILED, frame_costs_kernel, frame_costs_loops
+from uav_observer.metrics_loops import frame_costs, frame_costs_loops
+
+frame_costs_kernel, COMPILED = frame_costs()
 
 
 def _array_forms(truth: np.ndarray, estimates: np.ndarray, cutoff: float, c: float

@@ -9,7 +9,9 @@ from protocol.messages import ObstacleTruth, VehicleState
 from protocol.scenario import SensorConfig
 from uav_observer.footprint import Disc
 from uav_observer.sensor import _loop_agrees, sense
-from uav_observer.sensor_loops import COMPILED, disc_detections_kernel, disc_detections_loops
+from uav_observer.sensor_loops import disc_detections, disc_detections_loops
+
+disc_detections_kernel, COMPILED = disc_detections()
 
 
 @pytest.mark.parametrize("loop", [disc_detections_loops, disc_detections_kernel],
