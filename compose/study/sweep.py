@@ -161,33 +161,14 @@ def tasks_of(base: Scenario, grid: Grid, trials: int) -> list[SweepTask]:
     return tasks
 
 
-_CELL_SCENARIOS: dict[tuple[tuple[str, Any], ...], tuple[Scenario, Scenario]] = {}
-"""A worker's scenarios of the cells it has run, each with the base it was built on:
-immutable values with no random draw, so the cache changes no episode."""
-_CELL_SCENARIOS_HELD = 256
-
-
 def episode_scenario(base: Scenario, task: SweepTask, layout: float | None) -> Scenario:
     """The scenario of ``task``: its cell's overrides (and drawn leg) on ``base``, its seed.
 
-    Without a layout a trial differs from its cell only in the seed, so the cell's
-    scenario is built once per worker and base (the overrides' checks included) and each
-    trial takes it with its seed: the value ``with_overrides`` gives with ``seed`` set
-    too. A pool's jobs arrive with copies of one base, equal but not the same object."""
-    if layout is not None:
-        placed = random_layout(base, task.seed, layout)
-        return with_overrides(base, {**overrides_of(dict(task.cell)), **placed,
-                                     "seed": task.seed})
-    try:
-        held = _CELL_SCENARIOS.get(task.cell)
-    except TypeError:  # a cell value that cannot be a key (a list): no cache
-        return with_overrides(base, {**overrides_of(dict(task.cell)), "seed": task.seed})
-    if held is None or not (held[0] is base or held[0] == base):
-        if len(_CELL_SCENARIOS) >= _CELL_SCENARIOS_HELD:
-            _CELL_SCENARIOS.clear()
-        held = (base, with_overrides(base, overrides_of(dict(task.cell))))
-        _CELL_SCENARIOS[task.cell] = held
-    return dataclasses.replace(held[1], seed=task.seed)
+    Built whole for every trial, never as a cached cell with the seed swapped in: a
+    scenario may derive fields from its seed when it is built (random terrain draws its
+    start and goal), which ``dataclasses.replace`` would skip."""
+    placed = random_layout(base, task.seed, layout) if layout is not None else {}
+    return with_overrides(base, {**overrides_of(dict(task.cell)), **placed, "seed": task.seed})
 
 
 def episode_row(job: tuple[Scenario, SweepTask, float | None]

@@ -325,14 +325,20 @@ def test_a_params_key_no_planner_of_the_grid_has_is_still_refused(paper: Scenari
 
 
 def test_a_trial_s_scenario_is_its_cell_s_with_its_seed(paper: Scenario) -> None:
-    """The cell's scenario is built once per base and reused with each trial's seed: the
-    value with_overrides gives, also for an equal copy of the base and for another base."""
+    """Each trial's scenario is what with_overrides gives with the trial's seed, also for
+    random terrain, whose start and goal are drawn from the seed when it is built (a cell
+    built once with the seed swapped in kept one start and goal for every trial)."""
     import pickle
 
-    grid = Grid((("obstacles.count", (2, 3)), ("planner.params.critical_radius", (2.0,))))
+    from protocol.scenario import load_scenario
+
+    terrain = load_scenario(ROOT / "compose" / "scenarios" / "terrain-random.toml")
+    grid = Grid((("obstacles.count", (2, 3)),))
     other = with_overrides(paper, {"obstacles.max_speed": 0.5})
-    for base in (paper, pickle.loads(pickle.dumps(paper)), other, paper):
+    for base in (paper, pickle.loads(pickle.dumps(paper)), other, paper, terrain, terrain):
         for task in tasks_of(base, grid, 3):
             want = with_overrides(base, {**dict(task.cell), "seed": task.seed})
             assert sweep_module.episode_scenario(base, task, None) == want
-    assert sweep_module.episode_scenario(other, task, None) != want
+    starts = {sweep_module.episode_scenario(terrain, task, None).ugv.start
+              for task in tasks_of(terrain, grid, 3)}
+    assert len(starts) == 3  # one start per trial, shared by the cells of a trial
