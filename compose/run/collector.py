@@ -27,7 +27,13 @@ from protocol.errors import ProtocolError
 from protocol.keys import RunKeys
 from protocol.maps import OccupancyMap
 from protocol.messages import PlanState, TrackList, WorldEvent, WorldTruth
-from protocol.shell.session import LivelinessWatch, Received, TransportOptions, open_session
+from protocol.shell.session import (
+    LivelinessWatch,
+    Received,
+    TransportOptions,
+    closed_at_exit,
+    open_session,
+)
 
 __all__ = ["Collector"]
 
@@ -63,7 +69,7 @@ class Collector:
 
     def __enter__(self) -> Collector:
         self._stack = ExitStack()
-        self.session = self._stack.enter_context(open_session(self._transport))
+        self.session = self._stack.enter_context(closed_at_exit(open_session(self._transport)))
         k = self.keys
         self._subscribers = [
             (key, self._stack.enter_context(self.session.declare_subscriber(

@@ -14,12 +14,13 @@ benchmark's relay floor does), under a lock it only tries, never waits for.
 from __future__ import annotations
 
 import json
+import logging
 import re
 import threading
 import time
 from collections import deque
-from collections.abc import Callable, Sequence
-from contextlib import AbstractContextManager, ExitStack
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import AbstractContextManager, ExitStack, contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Self, TypeVar
@@ -33,6 +34,7 @@ from protocol.shell.certs import IDENTITIES, cert_paths, vehicle_identities
 from protocol.shell.trace import TRACE, mark
 
 __all__ = [
+    "closed_at_exit",
     "DEFAULT_ENDPOINT",
     "Declarations",
     "DEFAULT_SECURE_ENDPOINT",
@@ -168,6 +170,22 @@ def open_session(options: TransportOptions) -> zenoh.Session:
         # A client that reaches no router is a missing peer (exit 5), not bad input.
         kind = PeerUnavailable if "Unable to connect" in str(exc) else CosimError
         raise kind(f"cannot open the Zenoh session ({where}): {zenoh_error(exc)}") from None
+
+
+@contextmanager
+def closed_at_exit(session: zenoh.Session) -> Iterator[zenoh.Session]:
+    """``session``, closed on leaving; a close that times out (a loaded machine, a peer
+    gone) is logged, not raised: what the session carried is already taken, and the
+    process's end drops what is left."""
+    try:
+        yield session
+    finally:
+        try:
+            session.close()  # type: ignore[no-untyped-call]
+        except zenoh.ZError as exc:
+            if "timed out" not in str(exc):
+                raise
+            logging.getLogger(__name__).warning("zenoh session close: %s", zenoh_error(exc))
 
 
 _RUST_PLACE = re.compile(r"\s*at \S+\.rs:\d+(:\d+)?\.?")
