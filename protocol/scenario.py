@@ -91,7 +91,7 @@ class UavConfig:
 
     mode: Literal["hover", "follow", "survey"] = "hover"
     """``survey``: a lawnmower over the whole map (lanes along x, ``survey_spacing`` apart,
-    from the map's corner at the origin) at ``max_speed``, then to the hover point, so the
+    from ``survey_from``) at ``max_speed``, then to the hover point, so the
     observer can map the terrain before and while the UGV drives."""
     hover_point: Point = (5.0, 5.0)
     altitude: float = 12.0
@@ -100,6 +100,10 @@ class UavConfig:
     survey_spacing: float = 4.0
     """Distance between survey lanes (m); keep it below the footprint's width so lanes
     overlap."""
+    survey_from: Literal["ugv", "origin"] = "ugv"
+    """Where the survey begins: ``ugv``, over the UGV's start and then the lanes from the
+    map corner nearest it, so the ground the waiting robot may step onto is mapped first;
+    ``origin``, the lanes from the map's corner at the origin."""
 
 
 @dataclass(frozen=True, slots=True)

@@ -38,8 +38,7 @@ wraps the scenario's local planner:
    of it is known; then, and on a replan, unknown cells count as free (after the survey
    they are a few border cells the footprint missed, and as occupied they could wall in
    a goal). The
-   local planner is told the map the path was planned on if it declares
-   ``Capability.TERRAIN``.
+   local planner is told the map if it declares ``Capability.TERRAIN`` (step 5).
 4. On each new map version it searches again only if a cell that changed since the last
    search (occupied or known) lies within the corridor of the remaining path (its grown
    square within the path's clearance of the legs ahead, ``CORRIDOR_SLACK`` added);
@@ -51,8 +50,9 @@ wraps the scenario's local planner:
    through its ``follow(waypoints)`` (the paper's keeps its memory of the obstacles,
    sampling its last setpoint and acceleration window); a planner without ``follow``
    is built afresh on them.
-5. The local planner is given the map the path was planned on, its squares grown by
-   half a cell, so that its own clearance holds wherever the edge is (only a box's
+5. The local planner is given each new version of the map (not only the one the path
+   was planned on), unknown cells counted as the path in force counts them, its squares
+   grown by half a cell, so that its own clearance holds wherever the edge is (only a box's
    corner poking diagonally into a free cell can reach farther, up to half a cell's
    diagonal), or by less where the path's clearance leaves less than half a cell beyond
    ``LOCAL_CLEARANCE``. The growth is round, measured as the path's clearance is, so
@@ -228,6 +228,9 @@ class DroneMapPlanner:
         self._density: DensityEstimate | None = None
         self._path_clearance = self._clearance
         """The clearance the path in force was planned with (a blocked leg is judged by it)."""
+        self._keep: tuple[tuple[Point, ...] | None, float] = (None, 0.0)
+        """How the path in force counted unknown cells (``drone_terrain``'s keep-clear
+        points and radius), for the local planner's view of later versions (step 5)."""
         self._planned_cells: tuple[NDArray[np.bool_], NDArray[np.bool_]] | None = None
         """The map's (occupied, known) cells at the last search (step 4)."""
         self.searches = 0
@@ -315,6 +318,7 @@ class DroneMapPlanner:
         self._version = m.version
         cells = (unpack_cells(m.occupied, m.shape), unpack_cells(m.known, m.shape))
         if self._inner is not None and not self._changed_near_path(m, cells, here):
+            self._show_terrain(m)
             return
         self._planned_cells = cells
         self.searches += 1
@@ -336,22 +340,35 @@ class DroneMapPlanner:
         except NoGlobalPath:
             if self._inner is None:
                 raise
+            self._show_terrain(m)
             return  # e.g. the UGV is inside a newly mapped item's clearance: keep going
         remaining = self._path[self._index:]
         if self._inner is not None and not self._blocked(terrain, here, remaining) and (
                 _length(here, new) > (1.0 - REPLAN_GAIN) * _length(here, remaining)):
+            self._show_terrain(m)
             return
-        self._path, self._index, self._path_clearance = new, 0, clearance
+        self._path, self._index, self._path_clearance, self._keep = new, 0, clearance, keep
         if self._inner is not None and hasattr(self._inner, "follow"):
             self._inner.follow(new)
         else:
             self._inner = make_planner(dataclasses.replace(s, waypoints=new), self._privileged)
             if self._density is not None and hasattr(self._inner, "see_density"):
                 self._inner.see_density(self._density)
-        if Capability.TERRAIN in capabilities_of(type(self._inner)) and terrain.items:
-            self._inner.see_terrain(drone_terrain(m, s.map.width, s.map.height, *keep,
-                                                  growth=self._local_growth(m, clearance)))
+        self._show_terrain(m)
         self.replans += 1
+
+    def _show_terrain(self, m: OccupancyMap) -> None:
+        """Step 5 on every new version of the map, whether or not the path changed: the
+        local planner is given the latest cells, as the path in force reads them (unknown
+        cells as it counted them, the growth its clearance leaves). A view kept from the
+        path's search missed an item's cells mapped free at first and occupied later
+        beside the path, and the robot drove into them dodging a walker."""
+        s = self._scenario
+        if Capability.TERRAIN not in capabilities_of(type(self._inner)):
+            return
+        self._inner.see_terrain(drone_terrain(
+            m, s.map.width, s.map.height, *self._keep,
+            growth=self._local_growth(m, self._path_clearance)))
 
     def _local_growth(self, m: OccupancyMap, clearance: float) -> float:
         """Step 5: how far (m) the squares grow for the local planner, half a cell or what

@@ -97,8 +97,9 @@ class FleetWorld:
         items = terrain_items(scenario.terrain, scenario.seed, m.width, m.height)
         self._terrain = None if not items else StaticTerrain(items, m.width, m.height)
         self._bodies: list[UgvBody] = [initial_ugv(v.ugv) for v in self.vehicles]
-        self._routes = [survey_route(d.uav, m) if d.uav.mode == "survey" else ()
-                        for d in self.drones]
+        self._routes = [survey_route(d.uav, m, self.vehicles[f].ugv.start)
+                        if d.uav.mode == "survey" else ()
+                        for d, f in zip(self.drones, self._follow, strict=True)]
         self._uavs = [initial_uav(d.uav, self.vehicles[f].ugv.start, r)
                       for d, f, r in zip(self.drones, self._follow, self._routes, strict=True)]
         n = len(self.vehicles)

@@ -2,9 +2,10 @@
 
 The UAV flies at z = -altitude (NED, z down). In ``follow`` mode it moves straight
 towards the point above the UGV, at most ``uav.max_speed`` dt per frame. In ``survey``
-mode it flies a lawnmower route over the map (:func:`survey_route`) at ``max_speed`` and
-then goes to the hover point: its goal at time t is the route's point at arc length
-``max_speed * t``, so the survey is a function of time alone (no hidden leg counter).
+mode it flies a lawnmower route over the map (:func:`survey_route`, from over the UGV's
+start by default) at ``max_speed`` and then goes to the hover point: its goal at time t
+is the route's point at arc length ``max_speed * t``, so the survey is a function of
+time alone (no hidden leg counter).
 """
 
 from __future__ import annotations
@@ -19,15 +20,27 @@ __all__ = ["initial_uav", "survey_point", "survey_route", "uav_step"]
 Point = tuple[float, float]
 
 
-def survey_route(cfg: UavConfig, area: MapConfig) -> tuple[Point, ...]:
+def survey_route(cfg: UavConfig, area: MapConfig, ugv_start: Point | None = None
+                 ) -> tuple[Point, ...]:
     """Lanes along x, ``survey_spacing`` apart and half a spacing in from the borders,
-    flown boustrophedon from the origin's corner, ending at the hover point."""
+    flown boustrophedon, ending at the hover point. With ``survey_from = "ugv"`` the
+    route begins over ``ugv_start`` and the lanes from the map corner nearest it: the
+    robot waits at its start for the map, and a walker can push it off its station onto
+    ground the drone had not looked at when the lanes reached it last. Otherwise from
+    the origin's corner."""
+    start = ugv_start if cfg.survey_from == "ugv" else None
     half = cfg.survey_spacing / 2.0
     lanes = max(1, math.ceil(area.height / cfg.survey_spacing))
     xs = (min(half, area.width / 2.0), max(area.width - half, area.width / 2.0))
+    ys = [min(half + k * cfg.survey_spacing, area.height - half) for k in range(lanes)]
     route: list[Point] = []
-    for k in range(lanes):
-        y = min(half + k * cfg.survey_spacing, area.height - half)
+    if start is not None:
+        route.append((float(start[0]), float(start[1])))
+        if start[1] > area.height / 2.0:
+            ys.reverse()
+        if start[0] > area.width / 2.0:
+            xs = xs[::-1]
+    for k, y in enumerate(ys):
         a, b = xs if k % 2 == 0 else xs[::-1]
         route += [(a, y), (b, y)]
     route.append((float(cfg.hover_point[0]), float(cfg.hover_point[1])))

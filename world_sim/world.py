@@ -79,7 +79,7 @@ class World:
         self._terrain_map = terrain_map(items, m.width, m.height)
         self._terrain = None if not items else StaticTerrain(items, m.width, m.height)
         self._ugv: UgvBody = initial_ugv(scenario.ugv, armed)
-        self._survey = (survey_route(scenario.uav, scenario.map)
+        self._survey = (survey_route(scenario.uav, scenario.map, scenario.ugv.start)
                         if scenario.uav.mode == "survey" else ())
         self._uav: VehicleState = initial_uav(scenario.uav, scenario.ugv.start, self._survey)
         self._tick = 0

@@ -94,6 +94,27 @@ def test_a_new_version_that_blocks_the_leg_replans_and_one_that_does_not_keeps_i
     assert planner.replans == 2
 
 
+@pytest.mark.parametrize(("y", "searches"), [(6.5, 1), (5.75, 2)])
+def test_a_version_that_keeps_the_path_still_reaches_the_local_planners_view(
+        y: float, searches: int) -> None:
+    """A cell mapped beside the leg, off its corridor (no search) or in it (a search that
+    keeps the path): either way the local planner's view has it from that version on."""
+    planner = DroneMapPlanner(dataclasses.replace(
+        SCENARIO, planner=dataclasses.replace(SCENARIO.planner, name="sampling")))
+    planner.see_map(_map(1, _wall(5.0, 7.0, 9.5)))
+    _plan(planner)
+    assert (planner.replans, planner.path) == (1, ((9.0, 5.0),))
+    beside = _wall(5.0, 7.0, 9.5)
+    beside[int(5.0 / R), int(y / R)] = True
+    planner.see_map(_map(2, beside))
+    _plan(planner, x=2.0, tick=1)
+    assert (planner.searches, planner.replans, planner.path) == (searches, 1, ((9.0, 5.0),))
+    view = planner._inner._terrain  # the local planner's view of the map
+    assert view is not None
+    inside = view.inside(np.array([[complex(5.1, y + 0.1), 5.1 + 7.5j, 5.1 + 2.0j]]))
+    assert inside.tolist() == [[True, True, False]]
+
+
 def test_drone_terrain_is_the_occupied_squares_grown_round_on_request() -> None:
     cells = np.zeros(SHAPE, bool)
     cells[8, 8] = True  # the square [2, 2.25] x [2, 2.25]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -58,6 +59,29 @@ def test_the_survey_route_passes_near_every_point(spacing: float) -> None:
     rng = np.random.default_rng(0)
     for p in rng.uniform((0.0, 0.0), (area.width, area.height), (200, 2)):
         assert _distance_to_route(route[:-1], p) <= spacing / 2 * math.sqrt(2) + 1e-9
+
+
+@pytest.mark.parametrize("start", [(1.0, 11.0), (19.0, 1.0), (12.0, 7.0)])
+def test_the_survey_begins_over_the_ugv_and_covers_its_corner_first(
+        start: tuple[float, float]) -> None:
+    area = MapConfig(width=20.0, height=12.0)
+    route = survey_route(_survey_cfg(), area, start)
+    assert route[0] == start
+    # the first lane is the one nearest the start, flown from the nearer end
+    corner = (0.0 if start[0] < 10.0 else 20.0, 0.0 if start[1] < 6.0 else 12.0)
+    first = route[1]
+    assert abs(first[1] - corner[1]) == 2.0
+    assert abs(first[0] - corner[0]) == 2.0
+    rng = np.random.default_rng(1)
+    for p in rng.uniform((0.0, 0.0), (area.width, area.height), (200, 2)):
+        assert _distance_to_route(route[1:-1], p) <= 2.0 * math.sqrt(2) + 1e-9
+
+
+def test_survey_from_origin_ignores_the_ugv() -> None:
+    cfg = dataclasses.replace(_survey_cfg(), survey_from="origin")
+    area = MapConfig(width=20.0, height=12.0)
+    assert survey_route(cfg, area, (19.0, 11.0)) == survey_route(cfg, area)
+    assert survey_route(cfg, area)[0] == (2.0, 2.0)
 
 
 def test_the_surveying_drone_keeps_its_speed_limit_and_ends_on_station() -> None:
