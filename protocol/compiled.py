@@ -72,9 +72,7 @@ def _fma_factory() -> Callable[[float, float, float], float]:
     return compile_loop(fma)[0]
 
 
-@functools.cache
-def _fma() -> Callable[[float, float, float], float]:
-    return _fma_factory()
+_fma = functools.cache(_fma_factory)
 
 
 def __getattr__(name: str) -> Any:

@@ -12,8 +12,10 @@ from __future__ import annotations
 
 import functools
 import math
+import types
 from collections.abc import Callable
-from typing import Any
+from dataclasses import dataclass
+from typing import Any, TypeVar, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -23,6 +25,8 @@ from protocol.compiled import compile_loop
 __all__ = ["INSIDE", "OUTSIDE", "UNSURE", "bisect_compiled", "classify", "compiled"]
 
 OUTSIDE, INSIDE, UNSURE = 0, 1, 2
+
+F = TypeVar("F", bound=Callable[..., Any])
 
 
 def classify_loops(points: NDArray[np.float64], item_lo: NDArray[np.float64],
@@ -105,24 +109,48 @@ def bisect_loops(t0: float, p0: NDArray[np.float64], v0: NDArray[np.float64],
     return lo, hi, steps, 0
 
 
-@functools.cache
-def _kernels() -> tuple[Callable[..., Any], Callable[..., Any], bool]:
-    """The classify and bisect loops compiled (and True), made on first use: importing
-    numba (and the scipy it loads) waits until a frame needs the terrain test."""
-    global point_loops  # called from both loops: compiled before either is
-    point_loops = compile_loop(point_loops)[0]
-    classify_kernel, numba = compile_loop(classify_loops)
-    return classify_kernel, compile_loop(bisect_loops)[0], numba
+@dataclass(frozen=True, slots=True)
+class _Loops:
+    """The three loops, compiled and calling each other compiled, or as plain Python."""
+
+    point: Callable[..., tuple[int, int]]
+    classify: Callable[..., None]
+    bisect: Callable[..., tuple[float, float, int, int]]
+    compiled: bool
+    """Whether numba compiled them (it is installed)."""
+
+
+def _calling(caller: F, point: Callable[..., tuple[int, int]]) -> F:
+    """``caller``'s code over a copy of this module's globals in which ``point_loops`` is
+    ``point``: numba compiles the callee a loop names there, so the compiled caller calls
+    the compiled point loop. (A closure would too, but numba keys a cached closure by its
+    pickled cells, and a compiled callee pickles with a new id in every process: each
+    process would compile and store the loop again.)"""
+    return cast(F, types.FunctionType(caller.__code__, {**globals(), "point_loops": point},
+                                      caller.__name__, caller.__defaults__))
+
+
+def _loops_factory() -> _Loops:
+    """The point loop compiled first, then the two loops that call it (numba compiles a
+    callee before its caller)."""
+    point, numba = compile_loop(point_loops)
+    return _Loops(point, compile_loop(_calling(classify_loops, point))[0],
+                  compile_loop(_calling(bisect_loops, point))[0], numba)
+
+
+_loops = functools.cache(_loops_factory)
+"""The loops, made on first use: importing numba (and the scipy it loads) waits until a
+frame needs the terrain test."""
 
 
 def compiled() -> bool:
     """Whether the loop runs compiled (numba installed)."""
-    return _kernels()[2]
+    return _loops().compiled
 
 
 def bisect_compiled(*args: Any) -> Any:
     """:func:`bisect_loops`, compiled."""
-    return _kernels()[1](*args)
+    return _loops().bisect(*args)
 
 
 def classify(points: NDArray[np.float64], item_lo: NDArray[np.float64],
@@ -131,6 +159,6 @@ def classify(points: NDArray[np.float64], item_lo: NDArray[np.float64],
              clearance: float, margin: float) -> NDArray[np.int8]:
     """OUTSIDE, INSIDE or UNSURE for each centre ``(k, 2)`` (the compiled loop)."""
     out = np.empty(points.shape[0], dtype=np.int8)
-    _kernels()[0](np.ascontiguousarray(points, dtype=np.float64), item_lo, item_hi, a, b,
-                       first, radii, polygon, float(clearance), float(margin), out)
+    _loops().classify(np.ascontiguousarray(points, dtype=np.float64), item_lo, item_hi, a, b,
+                      first, radii, polygon, float(clearance), float(margin), out)
     return out
