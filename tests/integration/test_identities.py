@@ -18,24 +18,16 @@ import pytest
 import zenoh
 from pymavlink.dialects.v20 import common as mavlink2
 
-from compose.run.inprocess import run_episode
 from compose.run.launcher import up
 from protocol.keys import RunKeys
 from protocol.mavlink import PLANNER_SYSTEM, MavlinkWriter
-from protocol.messages import VelocityCommand, WorldTruth
-from protocol.scenario import load_scenario, with_overrides
+from protocol.messages import WorldTruth
 from protocol.shell.certs import make_certs
 from protocol.shell.session import TransportOptions, zenoh_config
+from tests.integration.forgery import PAPER, reverse_setpoints, twin_episode
 from tests.integration.outside import OutsideSession
 
 pytestmark = pytest.mark.integration
-
-ROOT = Path(__file__).resolve().parents[2]
-PAPER = with_overrides(load_scenario(ROOT / "compose" / "scenarios" / "paper.toml"),
-                       {"seed": 2})
-DT = PAPER.map.dt
-FORGED_TICKS = range(0, 120)
-
 
 def trajectory(truths: list[WorldTruth]) -> list[tuple[Any, ...]]:
     return [(t.tick, t.ugv.x, t.ugv.y, t.ugv.vx, t.ugv.vy) for t in truths]
@@ -65,17 +57,16 @@ class Insider(OutsideSession):
             return
         with session:
             while not self.stop.wait(0.05):
-                for tick in FORGED_TICKS:
-                    session.put(self.keys.ugv_command, tx.velocity_setpoint(
-                        VelocityCommand(tick, tick * DT, -2.0, 0.0)))
+                for frame in reverse_setpoints(tx):
+                    session.put(self.keys.ugv_command, frame)
                 self.rounds += 1
 
 
 @pytest.fixture(scope="module")
 def twin() -> list[tuple[Any, ...]]:
-    result = run_episode(PAPER, record=True)
-    assert result.recording is not None
-    return trajectory(result.recording.truths)
+    recording = twin_episode().recording
+    assert recording is not None
+    return trajectory(recording.truths)
 
 
 def attacked(identity: str, run: str, tmp_path: Path, port: int, router: bool,

@@ -17,27 +17,27 @@ import pytest
 import zenoh
 from pymavlink.dialects.v20 import common as mavlink2
 
-from compose.run.inprocess import run_episode
 from compose.run.launcher import UpResult, up
 from protocol.codec import decode, encode
 from protocol.keys import RunKeys
 from protocol.mavlink import ARM_DISARM, PLANNER_SYSTEM, UGV_SYSTEM, MavlinkWriter
-from protocol.messages import Track, TrackList, VehicleState, VelocityCommand, WorldTruth
-from protocol.scenario import Scenario, load_scenario, with_overrides
+from protocol.messages import Track, TrackList, VehicleState, WorldTruth
+from protocol.scenario import Scenario
 from protocol.shell.certs import make_certs
 from protocol.shell.identity import Identity
 from protocol.shell.session import TransportOptions, zenoh_config
+from tests.integration.forgery import (
+    DT,
+    FORGED_TICKS,
+    PAPER,
+    reverse_setpoints,
+    trajectory,
+    twin_episode,
+)
 from tests.integration.outside import OutsideSession
 
 pytestmark = pytest.mark.integration
 
-ROOT = Path(__file__).resolve().parents[2]
-PAPER = with_overrides(load_scenario(ROOT / "compose" / "scenarios" / "paper.toml"),
-                       {"seed": 2})
-DT = PAPER.map.dt
-
-FORGED_TICKS = range(0, 120)
-"""Ticks the intruder sends setpoints for on every round: each frame is answered first."""
 BIG = 8 * 1024 * 1024
 RSS_BOUND_MIB = 384
 """Peak resident memory (MiB) of each process under the 8 MiB flood. A clean run peaks at
@@ -45,10 +45,6 @@ RSS_BOUND_MIB = 384
 flight add to that: 136-206 MiB measured on a quiet machine, 261-281 in full-suite runs
 on a loaded one (slower receivers hold more rounds of the flood at once). Before the
 bounds, one payload cost ~300 MiB per receiver and a flood grew without limit."""
-
-
-def trajectory(truths: list[WorldTruth]) -> list[tuple[Any, ...]]:
-    return [(t.tick, t.ugv.x, t.ugv.y, t.ugv.vx, t.ugv.vy, t.obstacles) for t in truths]
 
 
 class Intruder(OutsideSession):
@@ -84,9 +80,8 @@ def forge_commands(system: int, component: int) -> Callable[[zenoh.Session, RunK
     tx = MavlinkWriter(system, component)
 
     def attack(session: zenoh.Session, keys: RunKeys, _frames: int) -> None:
-        for tick in FORGED_TICKS:
-            session.put(keys.ugv_command, tx.velocity_setpoint(
-                VelocityCommand(tick, tick * DT, -2.0, 0.0)))
+        for frame in reverse_setpoints(tx):
+            session.put(keys.ugv_command, frame)
         session.put(keys.ugv_command, tx.command_long(ARM_DISARM, (0.0,)))
 
     return attack
@@ -138,9 +133,7 @@ def plain(endpoint: str) -> zenoh.Config:
 
 @pytest.fixture
 def twin() -> Any:
-    result = run_episode(PAPER, record=True)
-    assert result.recording is not None
-    return result
+    return twin_episode()
 
 
 INTRUDER = "intruder"

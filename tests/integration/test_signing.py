@@ -22,25 +22,24 @@ import pytest
 import zenoh
 from pymavlink.dialects.v20 import common as mavlink2
 
-from compose.run.inprocess import run_episode
 from compose.run.launcher import up
 from protocol.keys import RunKeys
 from protocol.mavlink import ARM_DISARM, PLANNER_SYSTEM, MavlinkWriter
-from protocol.messages import VelocityCommand, WorldTruth
-from protocol.scenario import load_scenario, with_overrides
 from protocol.shell.session import TransportOptions, zenoh_config
 from protocol.shell.signing_key import new_key_file, read_key
 from protocol.signing import Signing, signing_timestamp
+from tests.integration.forgery import (
+    FORGED_TICKS,
+    PAPER,
+    ROOT,
+    reverse_setpoints,
+    trajectory,
+    twin_episode,
+)
 from tests.integration.outside import OutsideSession
 
 pytestmark = pytest.mark.integration
 
-ROOT = Path(__file__).resolve().parents[2]
-PAPER = with_overrides(load_scenario(ROOT / "compose" / "scenarios" / "paper.toml"),
-                       {"seed": 2})
-DT = PAPER.map.dt
-FORGED_TICKS = range(0, 120)
-"""Ticks the unsigned forgeries cover, every round (each frame is answered first)."""
 WRONG_KEY_TICKS = range(0, 120, 4)
 REPLAYED = 8
 """Overheard genuine frames played back each round (the newest)."""
@@ -49,10 +48,6 @@ ROUND = 0.1
 COMPONENT = mavlink2.MAV_COMP_ID_ONBOARD_COMPUTER
 REPLY_WITHIN = 30.0
 """Deadline (s) for world_sim's answer on the UDP link (a readiness wait, not a limit)."""
-
-
-def trajectory(truths: list[WorldTruth]) -> list[tuple[Any, ...]]:
-    return [(t.tick, t.ugv.x, t.ugv.y, t.ugv.vx, t.ugv.vy, t.obstacles) for t in truths]
 
 
 class Forger(OutsideSession):
@@ -79,9 +74,8 @@ class Forger(OutsideSession):
                 if not list(session.info.peers_zid()):
                     continue
                 for tx, ticks in ((unsigned, FORGED_TICKS), (wrong, WRONG_KEY_TICKS)):
-                    for tick in ticks:
-                        session.put(self.keys.ugv_command, tx.velocity_setpoint(
-                            VelocityCommand(tick, tick * DT, -2.0, 0.0)))
+                    for frame in reverse_setpoints(tx, ticks):
+                        session.put(self.keys.ugv_command, frame)
                     session.put(self.keys.ugv_command, tx.command_long(ARM_DISARM, (0.0,)))
                 for frame in self.overheard[-REPLAYED:]:
                     session.put(self.keys.ugv_command, frame)
@@ -91,9 +85,7 @@ class Forger(OutsideSession):
 
 @pytest.fixture(scope="module")
 def twin() -> Any:
-    result = run_episode(PAPER, record=True)
-    assert result.recording is not None
-    return result
+    return twin_episode()
 
 
 @pytest.mark.parametrize("sign", [True, False])
