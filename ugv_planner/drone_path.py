@@ -22,13 +22,14 @@ wraps the scenario's local planner:
    estimate, wrong by at most half a cell either way.
 3. The global path (:func:`~ugv_planner.global_path.global_waypoints`) from the UGV's
    position through the scenario's waypoints not reached yet, at the clearance
-   ``ugv.radius + global_path.margin`` from the squares grown by half a cell (the local
-   planner's view, step 5), so that it keeps the margin beyond what the local planner
-   keeps, as on the true map (with less, a robot that reached a waypoint within the goal
-   tolerance found the next leg shut to it and stopped); if that finds none, the widest
-   path: the largest clearance (to ``WIDEST_TOLERANCE``) that finds one, down to half a
-   cell beyond ``ugv.radius``, where the body clears an edge that lies as far beyond
-   the squares as it can (a narrower path was driven into such an edge). The fixed
+   ``ugv.radius + global_path.margin`` from the squares grown by half a cell's diagonal
+   (the local planner's view, step 5), so that it keeps the margin beyond what the
+   local planner keeps, as on the true map (with less, a robot that reached a waypoint
+   within the goal tolerance found the next leg shut to it and stopped); if that finds
+   none, the widest path: the largest clearance (to ``WIDEST_TOLERANCE``) that finds
+   one, down to half a cell beyond ``ugv.radius``, where the body clears an edge that
+   lies as far beyond the squares as it can (a narrower path was driven into such an
+   edge). The fixed
    narrow clearance this replaces closed gaps the robot fits through. **Unknown cells count
    as occupied** first: the first path comes when most of the grid is known, and the
    rest may lie where the UGV starts (an item beside the start the drone had not looked
@@ -52,11 +53,11 @@ wraps the scenario's local planner:
    is built afresh on them.
 5. The local planner is given each new version of the map (not only the one the path
    was planned on), unknown cells counted as the path in force counts them, its squares
-   grown by half a cell, so that its own clearance holds wherever the edge is (only a box's
-   corner poking diagonally into a free cell can reach farther, up to half a cell's
-   diagonal), or by less where the path's clearance leaves less than half a cell beyond
-   ``LOCAL_CLEARANCE``. The growth is round, measured as the path's clearance is, so
-   that the path's legs stay open to it.
+   grown by half a cell's diagonal, so that its own clearance holds wherever the edge is
+   (an edge lies at most half a cell beyond the squares; a box's corner poking
+   diagonally into a free cell up to half the diagonal), or by less where the path's
+   clearance leaves less beyond ``LOCAL_CLEARANCE``. The growth is round, measured as
+   the path's clearance is, so that the path's legs stay open to it.
 
 No path on the drone's map for the first plan is :class:`~protocol.errors.NoGlobalPath`
 (raised from :meth:`DroneMapPlanner.plan`), as on the true map; a replan that finds none
@@ -202,6 +203,13 @@ def coverage(m: OccupancyMap) -> float:
     return float(unpack_cells(m.known, m.shape).mean())
 
 
+def _corner_reach(m: OccupancyMap) -> float:
+    """How far (m) an item can reach beyond its cells' squares: half a cell's diagonal,
+    a box's corner poking diagonally into a free cell (step 5; half a cell, the most an
+    edge can, let the robot touch such a corner beside a path)."""
+    return 0.5 * math.sqrt(2.0) * m.resolution
+
+
 def _length(here: Point, path: tuple[Point, ...]) -> float:
     points = (here, *path)
     return sum(math.dist(a, b) for a, b in zip(points, points[1:], strict=False))
@@ -296,8 +304,7 @@ class DroneMapPlanner:
             self._keeper_version = m.version
             s = self._scenario
             w, h = s.map.width, s.map.height
-            keeper.see_terrain(drone_terrain(m, w, h,
-                                             growth=0.5 * m.resolution))
+            keeper.see_terrain(drone_terrain(m, w, h, growth=_corner_reach(m)))
             if hasattr(keeper, "see_unseen"):
                 keeper.see_unseen(unseen_terrain(m, w, h, self._station_point,
                                                  s.ugv.radius + s.terrain.clearance))
@@ -371,10 +378,10 @@ class DroneMapPlanner:
             growth=self._local_growth(m, self._path_clearance)))
 
     def _local_growth(self, m: OccupancyMap, clearance: float) -> float:
-        """Step 5: how far (m) the squares grow for the local planner, half a cell or what
-        a path of ``clearance`` leaves beyond its ``LOCAL_CLEARANCE``."""
+        """Step 5: how far (m) the squares grow for the local planner, half a cell's
+        diagonal or what a path of ``clearance`` leaves beyond its ``LOCAL_CLEARANCE``."""
         spare = clearance - self._scenario.ugv.radius - LOCAL_CLEARANCE
-        return max(0.0, min(0.5 * m.resolution, spare))
+        return max(0.0, min(_corner_reach(m), spare))
 
     def _changed_near_path(self, m: OccupancyMap,
                            cells: tuple[NDArray[np.bool_], NDArray[np.bool_]],
@@ -396,10 +403,10 @@ class DroneMapPlanner:
 
     def _global_path(self, terrain: TerrainMap, here: Point, cell: float
                      ) -> tuple[tuple[Point, ...], float]:
-        """Step 3 at the clearance (the margin beyond half a ``cell``, m), else the
-        widest path down to half a cell beyond the radius (bisection on the clearance);
+        """Step 3 at the clearance (the margin beyond half a ``cell``'s diagonal, m), else
+        the widest path down to half a cell beyond the radius (bisection on the clearance);
         with the clearance used."""
-        high = self._clearance + 0.5 * cell
+        high = self._clearance + 0.5 * math.sqrt(2.0) * cell
         try:
             return self._path_at(terrain, here, high), high
         except NoGlobalPath:

@@ -29,6 +29,8 @@ SCENARIO = with_overrides(Scenario(), {
     "planner.name": "straight"})
 R = 0.25
 SHAPE = (40, 40)
+REACH = R * math.sqrt(2) / 2
+"""How far an item's corner can reach beyond its cells' squares: half a cell's diagonal."""
 NO_TRACKS = TrackList(tick=0, t=0.0, stamp_ns=0, tracks=(), source_tick=0, source_t=0.0)
 
 
@@ -215,8 +217,8 @@ def test_a_gap_shut_at_the_full_clearance_is_crossed_by_the_widest_path_open_to_
 ) -> None:
     sampling = with_overrides(SCENARIO, {"planner.name": "sampling",
                                          "global_path.margin": 0.4})
-    # the margin beyond the squares grown by half a cell, the local planner's view
-    full = sampling.ugv.radius + sampling.global_path.margin + R / 2
+    # the margin beyond the squares grown by half a cell's diagonal, the local planner's view
+    full = sampling.ugv.radius + sampling.global_path.margin + REACH
     # four free cells (1 m) between the squares: shut at the full clearance (2 x 0.775 m);
     # grown by half a cell first (0.75 m) it was shut at the narrow one (2 x 0.38 m)
     planner = DroneMapPlanner(sampling)
@@ -234,15 +236,16 @@ def test_a_gap_shut_at_the_full_clearance_is_crossed_by_the_widest_path_open_to_
     wide.see_map(_map(1, _gap(2.0)))
     _plan(wide)
     assert wide._path_clearance == full
-    # at the full clearance sampling's squares are grown by half a cell, the worst case
+    # at the full clearance sampling's squares are grown by half a cell's diagonal, the
+    # farthest a box's corner can reach beyond them
     grown, keep = wide._inner._terrain.blocked, sampling.ugv.radius + LOCAL_CLEARANCE
-    assert grown.contains(shapely.Point(5.125, 4.0 + R / 2 + keep - 0.01))
-    assert not grown.contains(shapely.Point(5.125, 4.0 + R / 2 + keep + 0.01))
+    assert grown.contains(shapely.Point(5.125, 4.0 + REACH + keep - 0.01))
+    assert not grown.contains(shapely.Point(5.125, 4.0 + REACH + keep + 0.01))
 
 
 def test_the_path_keeps_the_margin_beyond_the_local_planners_view() -> None:
     """As on the true map: what the local planner keeps (its view, the squares grown by
-    half a cell, plus its 0.02 m) and the margin beyond it, so that a robot that reached
+    half a cell's diagonal, plus its 0.02 m) and the margin beyond it, so that a robot that reached
     a waypoint within the goal tolerance still finds the next leg open."""
     sampling = with_overrides(SCENARIO, {"planner.name": "sampling"})
     planner = DroneMapPlanner(sampling)
@@ -251,9 +254,25 @@ def test_the_path_keeps_the_margin_beyond_the_local_planners_view() -> None:
     legs = LineString([(1.0, 5.0), *planner.path])
     margin = sampling.global_path.margin
     assert legs.distance(box(5.0, 2.0, 5.0 + R, 8.0)) >= (
-        sampling.ugv.radius + R / 2 + margin - 1e-3)
+        sampling.ugv.radius + REACH + margin - 1e-3)
     view = planner._inner._terrain.blocked  # the grown squares plus radius + 0.02 m
     assert legs.distance(view) >= margin - LOCAL_CLEARANCE - 1e-3
+
+
+def test_the_local_view_covers_a_box_corner_poking_diagonally_into_a_free_cell() -> None:
+    """A cell is occupied when its centre is in an item, so a box's corner can reach half
+    a cell's diagonal beyond its squares' corner: the robot touched one grown by half a
+    cell."""
+    cells = np.zeros(SHAPE, bool)
+    cells[int(5.0 / R):int(6.0 / R), int(7.0 / R):int(8.0 / R)] = True  # [5, 6] x [7, 8]
+    planner = DroneMapPlanner(with_overrides(SCENARIO, {"planner.name": "sampling"}))
+    planner.see_map(_map(1, cells))
+    _plan(planner)
+    keep = SCENARIO.ugv.radius + LOCAL_CLEARANCE
+    view = planner._inner._terrain.blocked
+    for corner, out in (((6.0, 7.0), (1, -1)), ((5.0, 7.0), (-1, -1))):
+        d = (REACH + keep - 0.005) / math.sqrt(2)
+        assert view.contains(shapely.Point(corner[0] + out[0] * d, corner[1] + out[1] * d))
 
 
 def test_a_gap_too_narrow_for_the_body_at_the_edges_worst_is_no_path() -> None:
