@@ -7,7 +7,9 @@ seed and coverage, as a sweep draws them), the length of the global path the pla
 follows (``ugv_planner.global_path``: a grid search, then line-of-sight shortcuts) and
 of the shortest path over a visibility graph (networkx), both at the planner's
 clearance ``ugv.radius + global_path.margin`` from every item, and their ratio;
-``OUT/path-check.png`` shows the ratios per coverage.
+``OUT/path-check-summary.csv`` per coverage (layouts, how many have no path either way,
+the mean and largest ratio, the share within 10 %) and ``OUT/path-check.png`` show the
+ratios per coverage.
 
 The visibility graph is independent of the planner's code: its nodes are the start, the
 goal and the vertices of the items grown by the clearance (round parts as polygons whose
@@ -38,13 +40,11 @@ from protocol.terrain import TerrainMap, item_geometry
 from ugv_planner.global_path import global_waypoints
 from world_sim import World
 
-__all__ = ["layout_row", "main", "visibility_length"]
+__all__ = ["layout_row", "main", "summary_rows", "visibility_length"]
 
 Point = tuple[float, float]
 QUAD_SEGS = 8
 """Vertices per quarter circle of a grown disc in the visibility graph."""
-FIELDS = ("coverage", "seed", "items", "global_length", "shortest_length", "ratio",
-          "waypoints")
 
 
 def visibility_length(terrain: TerrainMap, start: Point, goal: Point,
@@ -133,6 +133,28 @@ def layout_row(scenario: Scenario) -> dict[str, Any]:
             "waypoints": len(path)}
 
 
+def summary_rows(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """``path-check-summary.csv``'s rows: one per coverage (module docstring)."""
+    out = []
+    for c in sorted({float(r["coverage"]) for r in rows}):
+        cell = [r for r in rows if float(r["coverage"]) == c]
+        ratios = [float(r["ratio"]) for r in cell if math.isfinite(float(r["ratio"]))]
+        out.append({"coverage": c, "layouts": len(cell),
+                    "no_path": len(cell) - len(ratios),
+                    "mean_ratio": round(sum(ratios) / len(ratios), 5) if ratios else math.nan,
+                    "max_ratio": round(max(ratios), 5) if ratios else math.nan,
+                    "within_10pct": round(sum(x <= 1.1 for x in ratios) / len(ratios), 5)
+                    if ratios else math.nan})
+    return out
+
+
+def _write(path: Path, rows: Sequence[dict[str, Any]]) -> None:
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+
+
 def _plot(rows: list[dict[str, Any]], png: Path) -> None:
     import matplotlib
 
@@ -179,10 +201,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 base, [f"terrain.random.coverage={c}"], seed)))
         print(f"coverage {c:g}: {len(rows)} layouts", flush=True)
     args.out.mkdir(parents=True, exist_ok=True)
-    with open(args.out / "path-check.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=FIELDS)
-        w.writeheader()
-        w.writerows(rows)
+    _write(args.out / "path-check.csv", rows)
+    _write(args.out / "path-check-summary.csv", summary_rows(rows))
     _plot(rows, args.out / "path-check.png")
     return 0
 

@@ -45,3 +45,7 @@ def test_main_writes_each_layouts_ratio(tmp_path: Path) -> None:
         assert 0.99 <= float(r["ratio"]) == pytest.approx(
             float(r["global_length"]) / float(r["shortest_length"]), abs=1e-4)
     assert (tmp_path / "path-check.png").stat().st_size > 0
+    with open(tmp_path / "path-check-summary.csv") as f:
+        (summary,) = csv.DictReader(f)
+    assert (summary["layouts"], summary["no_path"]) == ("2", "0")
+    assert float(summary["max_ratio"]) == max(float(r["ratio"]) for r in rows)
