@@ -14,9 +14,9 @@ import numpy as np
 from uav_observer.kalman_kernel import compiled, delete_kernel
 from uav_observer.tracks import BoolArray, TrackManagement, TrackSet
 
-__all__ = ["delete_tracks"]
+__all__ = ["TRACE_MARGIN", "delete_tracks"]
 
-_TRACE_MARGIN = 1.0 - 1e-9
+TRACE_MARGIN = 1.0 - 1e-9
 """How far below the variance bound a trace must be to skip the eigenvalues (rounding)."""
 
 
@@ -29,7 +29,7 @@ def delete_tracks(tracks: TrackSet, management: TrackManagement) -> TrackSet:
         doomed, reached = delete_kernel(
             tracks.P, tracks.misses, tracks.age, tracks.history, tracks.confirmed,
             management.delete_misses, management.confirm_window, management.confirm_hits,
-            bound * _TRACE_MARGIN)
+            bound * TRACE_MARGIN)
         if reached:
             doomed |= tracks.position_variance() > bound
     else:
@@ -44,7 +44,7 @@ def _doomed_arrays(tracks: TrackSet, management: TrackManagement) -> BoolArray:
     doomed = tracks.misses >= management.delete_misses
     # lambda_max <= trace: when every trace is clearly below the bound, none diverged
     P = tracks.P
-    if not (P[:, 0, 0] + P[:, 1, 1]).max() < management.max_position_variance * _TRACE_MARGIN:
+    if not (P[:, 0, 0] + P[:, 1, 1]).max() < management.max_position_variance * TRACE_MARGIN:
         doomed |= tracks.position_variance() > management.max_position_variance
     frames_left = np.maximum(management.confirm_window - tracks.age, 0)
     doomed |= ~tracks.confirmed & (

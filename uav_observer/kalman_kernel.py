@@ -17,14 +17,18 @@ import functools
 import numpy as np
 
 from protocol.compiled import compile_loop
+from uav_observer.frame_loops import predict_packed_loops, update_initiate_loops
 from uav_observer.kalman_loops import delete_loops, gate_loops, predict_loops, update_loops
 
-__all__ = ["compiled", "delete_kernel", "gate_kernel", "predict_kernel", "update_kernel"]
+__all__ = ["compiled", "delete_kernel", "gate_kernel", "predict_kernel",
+           "predict_packed_kernel", "update_initiate_kernel", "update_kernel"]
 
 predict_kernel, _NUMBA = compile_loop(predict_loops)
 gate_kernel, _ = compile_loop(gate_loops)
 update_kernel, _ = compile_loop(update_loops)
 delete_kernel, _ = compile_loop(delete_loops)
+predict_packed_kernel, _ = compile_loop(predict_packed_loops)
+update_initiate_kernel, _ = compile_loop(update_initiate_loops)
 
 
 @functools.cache
@@ -66,9 +70,18 @@ def _agrees(rng: np.random.Generator, kind: int) -> bool:
     tracks = TrackSet(ints, x, P, np.ones(n), ints, ints, ints, ints, np.zeros(n, np.bool_))
     ti, dj, d2, _ = gate_kernel(x, P, model.R, detections.positions, 9.0)
     pairs = gate_pairs(tracks, detections, model, 9.0, loops=False)
-    return all(_same(a, b) for a, b in ((x_loop, x_array), (P_loop, P_array), (x_up, x_want),
-                                        (P_up, P_want), (ti, pairs.track_index),
-                                        (dj, pairs.detection_index), (d2, pairs.d2)))
+    # the packed frame's predict and update on the same tracks
+    floats, ints = tracks.packed()
+    packed = predict_packed_kernel(floats, model.F, model.Q)
+    P0 = np.zeros((d, d))
+    P0[:2, :2] = model.R
+    up, *_ = update_initiate_kernel(floats, ints, tracks.confirmed, rows, rows, z, np.ones(n),
+                                    P0, True, 5, 3, 3, 4.0, 1)
+    return all(_same(a, b) for a, b in (
+        (x_loop, x_array), (P_loop, P_array), (x_up, x_want), (P_up, P_want),
+        (ti, pairs.track_index), (dj, pairs.detection_index), (d2, pairs.d2),
+        (packed[:, :d], x_array), (packed[:, d:d + d * d], P_array.reshape(n, d * d)),
+        (up[:, :d], x_want), (up[:, d:d + d * d], P_want.reshape(n, d * d))))
 
 
 def _same(a: np.ndarray, b: np.ndarray) -> bool:

@@ -16,7 +16,7 @@ from uav_observer.kalman import FloatArray, MotionModel
 from uav_observer.kalman_kernel import compiled, predict_kernel
 from uav_observer.tracks import TrackSet
 
-__all__ = ["predict_arrays", "predict_tracks"]
+__all__ = ["predict_arrays", "predict_tracks", "reflect"]
 
 
 def predict_tracks(tracks: TrackSet, model: MotionModel,
@@ -32,7 +32,7 @@ def predict_tracks(tracks: TrackSet, model: MotionModel,
     else:
         x, P = predict_arrays(tracks.x, tracks.P, model)
     if bounds is not None:
-        x, P = _reflect(x, P, tracks.radius, bounds)
+        x, P = reflect(x, P, tracks.radius, bounds)
     return TrackSet(tracks.ids, x, P, tracks.radius, tracks.hits, tracks.history, tracks.misses,
                     tracks.age, tracks.confirmed, tracks.z)
 
@@ -46,7 +46,7 @@ def predict_arrays(x: FloatArray, P: FloatArray, model: MotionModel
     return x_prior, model.F @ P @ model.F.T + model.Q
 
 
-def _reflect(x: FloatArray, P: FloatArray, radius: FloatArray,
+def reflect(x: FloatArray, P: FloatArray, radius: FloatArray,
              bounds: tuple[float, float]) -> tuple[FloatArray, FloatArray]:
     """States ``(n, d)`` and covariances ``(n, d, d)`` folded into [r, size - r] per axis
     as the world folds obstacles (protocol.border)."""

@@ -23,14 +23,17 @@ OpenBLAS's own order (:mod:`kalman_kernel`), one call per stage, the same tracks
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import cast
+
+import numpy as np
 
 from protocol.scenario import Scenario
 from uav_observer.association import Associator, GlobalNearestNeighbour
-from uav_observer.delete import delete_tracks
+from uav_observer.delete import TRACE_MARGIN, delete_tracks
 from uav_observer.initiate import Initiator, OnePointInitiator
-from uav_observer.kalman import Kinematics, MotionModel
-from uav_observer.kalman_kernel import compiled
-from uav_observer.predict import predict_tracks
+from uav_observer.kalman import FloatArray, Kinematics, MotionModel
+from uav_observer.kalman_kernel import compiled, predict_packed_kernel, update_initiate_kernel
+from uav_observer.predict import predict_tracks, reflect
 from uav_observer.sensor import Detections
 from uav_observer.tracks import TrackManagement, TrackSet
 from uav_observer.update import update_tracks
@@ -100,6 +103,9 @@ class Tracker:
     def update(self, state: TrackerState, detections: Detections, t: float) -> TrackerState:
         """One sensor frame at time ``t`` (s): the five stages."""
         model = self.motion_model(state, t)
+        if (model.measures_position and type(self.initiator) is OnePointInitiator
+                and compiled()):
+            return self._update_packed(state, detections, t, model)
         predicted = predict_tracks(state.tracks, model, self.bounds)
         association = self.associator(predicted, detections, model)
         updated = update_tracks(predicted, detections, association, model, self.management)
@@ -110,3 +116,45 @@ class Tracker:
             updated, next_id = updated.concat(initiated), next_id + len(initiated)
         kept = delete_tracks(updated, self.management)
         return TrackerState(kept, next_id, t, model)
+
+    def _update_packed(self, state: TrackerState, detections: Detections, t: float,
+                       model: MotionModel) -> TrackerState:
+        """:meth:`update` on packed tracks (:meth:`TrackSet.from_packed`): predict in one
+        compiled call, the associator as ever, then update, initiate and the deletion rules
+        in one more; the same tracks as the five stages one by one."""
+        tracks, d = state.tracks, model.dim
+        floats, ints = tracks.packed()
+        if len(tracks):
+            floats = self._predict_packed(tracks, floats, model)
+        predicted = TrackSet.from_packed(d, floats, ints, tracks.confirmed)
+        association = self.associator(predicted, detections, model)
+        rules, initiator = self.management, cast(OnePointInitiator, self.initiator)
+        floats, ints, confirmed, doomed, reached = update_initiate_kernel(
+            floats, ints, tracks.confirmed, association.track_index,
+            association.detection_index, detections.positions, detections.radii,
+            initiator.prior_covariance(model), model.R_diagonal is not None,
+            rules.confirm_window, rules.confirm_hits, rules.delete_misses,
+            rules.max_position_variance * TRACE_MARGIN, state.next_id)
+        next_id = state.next_id + len(floats) - len(tracks)
+        kept = TrackSet.from_packed(d, floats, ints, confirmed)
+        if reached:  # a trace near the bound: the eigenvalue rule decides (delete.py)
+            doomed |= kept.position_variance() > rules.max_position_variance
+        if doomed.any():
+            kept = kept.select(~doomed)
+        return TrackerState(kept, next_id, t, model)
+
+    def _predict_packed(self, tracks: TrackSet, floats: FloatArray, model: MotionModel
+                        ) -> FloatArray:
+        """The floats block of the priors (predict.py's ``predict_tracks``)."""
+        d = model.dim
+        floats = predict_packed_kernel(floats, model.F, model.Q)
+        if len(tracks) == 1:  # numpy takes one row times F^T as a vector-matrix product
+            floats[:, :d] = np.ascontiguousarray(tracks.x) @ model.F.T
+        if self.bounds is not None:
+            x, P = floats[:, :d], floats[:, d:d + d * d].reshape(len(tracks), d, d)
+            x_in, P_in = x, P
+            x, P = reflect(x, P, tracks.radius, self.bounds)
+            if x is not x_in or P is not P_in:
+                floats = floats.copy()
+                floats[:, :d], floats[:, d:d + d * d] = x, P.reshape(len(tracks), d * d)
+        return floats

@@ -35,6 +35,11 @@ class TrackSet:
     frames (bit 0 = latest; 1 = hit), ``misses`` (n,) consecutive misses, ``age`` (n,)
     sensor frames since initiation (1 on the frame it starts), ``confirmed`` (n,),
     ``z`` (n, 2) the last associated detection (m; the state's position when omitted).
+
+    A set the tracker's compiled frame builds (:meth:`from_packed`) holds its numbers in
+    two blocks, one row per track: the floats ``x | P | z | radius`` and the ints
+    ``ids | hits | history | misses | age``; the fields are views of them, so the next
+    frame passes a track's whole state to a loop, or drops tracks, in one call per block.
     """
 
     ids: IntArray
@@ -47,6 +52,8 @@ class TrackSet:
     age: IntArray
     confirmed: BoolArray
     z: FloatArray = field(default_factory=lambda: np.empty((0, 2)))
+    blocks: tuple[FloatArray, IntArray] | None = field(default=None, repr=False, kw_only=True)
+    """The (floats, ints) blocks the fields are views of, or None (see the class)."""
 
     def __post_init__(self) -> None:
         if self.z.shape[0] != self.x.shape[0]:
@@ -79,9 +86,48 @@ class TrackSet:
         return cls(ints, np.empty((0, dim)), np.empty((0, dim, dim)), np.empty(0),
                    ints, ints, ints, ints, np.empty(0, dtype=np.bool_))
 
+    @classmethod
+    def from_packed(cls, dim: int, floats: FloatArray, ints: IntArray,
+                    confirmed: BoolArray) -> TrackSet:
+        """The set whose fields are views of ``floats`` (n, d + d² + 3) and ``ints`` (n, 5)
+        (see the class), with ``confirmed`` (n,); the three are made read-only here."""
+        _read_only(floats, False)
+        _read_only(ints, False)
+        _read_only(confirmed, False)
+        d, dd = dim, dim * dim
+        tracks = object.__new__(cls)
+        # the views of read-only blocks are read-only: no flag to set on each
+        fill = object.__setattr__
+        fill(tracks, "ids", ints[:, 0])
+        fill(tracks, "x", floats[:, :d])
+        fill(tracks, "P", floats[:, d:d + dd].reshape(floats.shape[0], d, d))
+        fill(tracks, "radius", floats[:, d + dd + 2])
+        fill(tracks, "hits", ints[:, 1])
+        fill(tracks, "history", ints[:, 2])
+        fill(tracks, "misses", ints[:, 3])
+        fill(tracks, "age", ints[:, 4])
+        fill(tracks, "confirmed", confirmed)
+        fill(tracks, "z", floats[:, d + dd:d + dd + 2])
+        fill(tracks, "blocks", (floats, ints))
+        return tracks
+
+    def packed(self) -> tuple[FloatArray, IntArray]:
+        """The (floats, ints) blocks of :meth:`from_packed`, built once for any other set."""
+        if self.blocks is not None:
+            return self.blocks
+        n = len(self)
+        floats = np.concatenate(
+            (self.x, self.P.reshape(n, self.dim**2), self.z, self.radius[:, None]), axis=1)
+        ints = np.stack((self.ids, self.hits, self.history, self.misses, self.age), axis=1)
+        return floats, ints.astype(np.int64, copy=False)
+
     def select(self, index: IntArray | BoolArray) -> TrackSet:
         """The tracks picked by an index array or boolean mask."""
-        return TrackSet(*(getattr(self, name)[index] for name in self.__slots__))
+        if self.blocks is not None:
+            floats, ints = self.blocks
+            return TrackSet.from_packed(self.dim, floats[index], ints[index],
+                                        self.confirmed[index])
+        return TrackSet(*(getattr(self, name)[index] for name in _FIELDS))
 
     def concat(self, other: TrackSet) -> TrackSet:
         """These tracks followed by ``other``'s."""
@@ -90,13 +136,17 @@ class TrackSet:
         if len(self) == 0:
             return other
         return TrackSet(*(np.concatenate((getattr(self, name), getattr(other, name)))
-                          for name in self.__slots__))
+                          for name in _FIELDS))
 
     def position_variance(self) -> FloatArray:
         """Largest eigenvalue (m²) of each track's 2x2 position covariance, shape (n,)."""
         a, b, c = self.P[:, 0, 0], self.P[:, 0, 1], self.P[:, 1, 1]
         # lambda_max = (a + c)/2 + sqrt(((a - c)/2)^2 + b^2)
         return np.asarray((a + c) / 2.0 + np.hypot((a - c) / 2.0, b), dtype=np.float64)
+
+
+_FIELDS = ("ids", "x", "P", "radius", "hits", "history", "misses", "age", "confirmed", "z")
+"""The per-track arrays of a :class:`TrackSet`, in its constructor's order."""
 
 
 @dataclass(frozen=True, slots=True)

@@ -1,0 +1,152 @@
+"""The tracker's frame on packed tracks, as loops numba compiles (kalman_kernel.py loads
+them): predict, and update -> initiate -> delete-rules in one call.
+
+A :class:`~uav_observer.tracks.TrackSet` from :meth:`~uav_observer.tracks.TrackSet.from_packed`
+holds a track's floats ``x | P | z | radius`` in one row of one block and its counters
+``ids | hits | history | misses | age`` in one row of another, so a stage reads and writes
+whole rows; the loops do each stage's arithmetic as :mod:`kalman_loops` does (the same
+products, summed in the same order), so the tracks are the same to the bit.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from protocol.compiled import compile_loop, fma
+from uav_observer.kalman_loops import _joseph, _popcount
+
+__all__ = ["predict_packed_loops", "update_initiate_loops"]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+BoolArray = NDArray[np.bool_]
+
+
+def predict_packed_loops(floats: FloatArray, F: FloatArray, Q: FloatArray) -> FloatArray:
+    """The floats block with each track's ``x`` and ``P`` replaced by ``F x`` and
+    ``F P F^T + Q`` (kalman_loops.py's ``predict_loops``, row by row)."""
+    n, d = floats.shape[0], F.shape[0]
+    out = floats.copy()
+    FP = np.empty((d, d))
+    for t in range(n):
+        for i in range(d):
+            acc = 0.0
+            for k in range(d):
+                acc = fma(floats[t, k], F[i, k], acc)
+            out[t, i] = acc
+        for i in range(d):
+            for j in range(d):
+                acc = 0.0
+                for k in range(d):
+                    acc = fma(F[i, k], floats[t, d + k * d + j], acc)
+                FP[i, j] = acc
+        for i in range(d):
+            for j in range(d):
+                acc = 0.0
+                for k in range(d):
+                    acc = fma(FP[i, k], F[j, k], acc)
+                out[t, d + i * d + j] = acc + Q[i, j]
+    return out
+
+
+def _new_tracks(positions: FloatArray, radii: FloatArray, taken: BoolArray, P0: FloatArray,
+                first_id: int, floats: FloatArray, ints: IntArray, start: int) -> None:
+    """Rows ``start`` on: a tentative track at each detection no track took (initiate.py's
+    ``OnePointInitiator``), ids from ``first_id`` up, at rest with the prior ``P0``."""
+    d = P0.shape[0]
+    row = start
+    for j in range(positions.shape[0]):
+        if taken[j]:
+            continue
+        floats[row, :] = 0.0
+        floats[row, 0], floats[row, 1] = positions[j, 0], positions[j, 1]
+        for i in range(d):
+            for k in range(d):
+                floats[row, d + i * d + k] = P0[i, k]
+        floats[row, d + d * d], floats[row, d + d * d + 1] = positions[j, 0], positions[j, 1]
+        floats[row, d + d * d + 2] = radii[j]
+        ints[row, 0], ints[row, 1], ints[row, 2] = first_id + row - start, 1, 1
+        ints[row, 3], ints[row, 4] = 0, 1
+        row += 1
+
+
+# called from the compiled loop, so compiled before its first call
+_new_tracks = compile_loop(_new_tracks)[0]
+
+
+def _record(floats: FloatArray, ints: IntArray, confirmed: BoolArray, hit: BoolArray,
+            any_hit: bool, confirm_window: int, confirm_hits: int, out_floats: FloatArray,
+            out_ints: IntArray, out_confirmed: BoolArray) -> None:
+    """Every old track's hit or miss (kalman_loops.py's ``update_loops``): its counters,
+    its confirmation and, when any track got a detection, the radius's running mean's
+    term for a track without one (which adds 0)."""
+    w = floats.shape[1]
+    window_mask = (1 << confirm_window) - 1
+    for t in range(floats.shape[0]):
+        hits = ints[t, 1] + (1 if hit[t] else 0)
+        if any_hit:
+            radius = floats[t, w - 1]
+            out_floats[t, w - 1] = radius + (radius - radius) / hits
+        history = ((ints[t, 2] << 1) | (1 if hit[t] else 0)) & window_mask
+        out_ints[t, 0], out_ints[t, 1], out_ints[t, 2] = ints[t, 0], hits, history
+        out_ints[t, 3] = 0 if hit[t] else ints[t, 3] + 1
+        out_ints[t, 4] = ints[t, 4] + 1
+        out_confirmed[t] = confirmed[t] or _popcount(history) >= confirm_hits
+
+
+_record = compile_loop(_record)[0]
+
+
+def update_initiate_loops(
+    floats: FloatArray, ints: IntArray, confirmed: BoolArray, rows: IntArray, cols: IntArray,
+    positions: FloatArray, radii: FloatArray, P0: FloatArray, r_diagonal: bool,
+    confirm_window: int, confirm_hits: int, delete_misses: int, trace_bound: float,
+    first_id: int,
+) -> tuple[FloatArray, IntArray, BoolArray, BoolArray, bool]:
+    """update.py's ``update_tracks`` (the tracks ``rows``, ascending, updated with the
+    detections ``cols``; R is ``P0``'s position block), then a new track per detection no
+    track took, then delete.py's rules but the eigenvalue one on them all: the blocks,
+    ``confirmed``, the doomed tracks and whether a trace reached ``trace_bound``."""
+    n, w, d = floats.shape[0], floats.shape[1], P0.shape[0]
+    taken = np.zeros(positions.shape[0], dtype=np.bool_)
+    for k in range(cols.size):
+        taken[cols[k]] = True
+    m = n + positions.shape[0] - cols.size
+    out_floats, out_ints = np.empty((m, w)), np.empty((m, 5), dtype=np.int64)
+    out_floats[:n] = floats
+    out_confirmed = np.empty(m, dtype=np.bool_)
+    hit = np.zeros(n, dtype=np.bool_)
+    R = P0[:2, :2]
+    x, P, x_out, P_out = np.empty(d), np.empty((d, d)), np.empty(d), np.empty((d, d))
+    scratch, z = np.empty((3, d, max(d, 4))), np.empty(2)
+    for k in range(rows.size):
+        t = rows[k]
+        hit[t] = True
+        z[0], z[1] = positions[cols[k], 0], positions[cols[k], 1]
+        for i in range(d):
+            x[i] = floats[t, i]
+            for j in range(d):
+                P[i, j] = floats[t, d + i * d + j]
+        _joseph(x, P, z, R, r_diagonal, x_out, P_out, scratch)
+        for i in range(d):
+            out_floats[t, i] = x_out[i]
+            for j in range(d):
+                out_floats[t, d + i * d + j] = P_out[i, j]
+        out_floats[t, d + d * d], out_floats[t, d + d * d + 1] = z[0], z[1]
+    _record(floats, ints, confirmed, hit, rows.size > 0, confirm_window, confirm_hits,
+            out_floats, out_ints, out_confirmed)
+    for k in range(rows.size):
+        t = rows[k]
+        radius = floats[t, w - 1]
+        out_floats[t, w - 1] = radius + (radii[cols[k]] - radius) / out_ints[t, 1]
+    _new_tracks(positions, radii, taken, P0, first_id, out_floats, out_ints, n)
+    out_confirmed[n:] = confirm_hits <= 1
+    doomed, reached = np.empty(m, dtype=np.bool_), False
+    for t in range(m):
+        # not (trace < bound), so a NaN trace reaches it too (as numpy's max carries NaN)
+        reached = reached or not out_floats[t, d] + out_floats[t, d + d + 1] < trace_bound
+        frames_left = max(confirm_window - out_ints[t, 4], 0)
+        doomed[t] = out_ints[t, 3] >= delete_misses or (
+            not out_confirmed[t] and _popcount(out_ints[t, 2]) + frames_left < confirm_hits)
+    return out_floats, out_ints, out_confirmed, doomed, reached
