@@ -101,6 +101,8 @@ class GatedPairs:
     detection_index: IntArray
     d2: FloatArray
     cost: FloatArray
+    matching: bool | None = None
+    """Whether no track and no detection is in two pairs, when the gate knew it."""
 
 
 def _empty_pairs() -> GatedPairs:
@@ -127,8 +129,9 @@ def gate_pairs(
         return _empty_pairs()
     if loops and model.measures_position and n_t * n_d <= LOOP_LIMIT and compiled():
         # every pair at once, each clearly out of reach passed over before its d2
-        ti, dj, d2, det = gate_kernel(tracks.x, tracks.P, model.R, detections.positions, gate)
-        return GatedPairs(ti, dj, d2, d2 + np.log(det))
+        ti, dj, d2, det, matching = gate_kernel(tracks.x, tracks.P, model.R,
+                                                detections.positions, gate)
+        return GatedPairs(ti, dj, d2, d2 + np.log(det), matching)
     if model.measures_position:
         # H x and S = H P H^T + R, a 2x2 per track: [[a, b], [b, c]]
         predicted, S = tracks.x[:, :2], tracks.P[:, :2, :2] + model.R
@@ -326,7 +329,10 @@ def assign_gated(pairs: GatedPairs, n_tracks: int, n_detections: int) -> Associa
     if pairs.track_index.size == 0:
         empty = np.empty(0, dtype=np.int64)
         return Association(empty, empty, n_tracks, n_detections)
-    if _is_sorted_matching(pairs.track_index, pairs.detection_index):
+    matching = pairs.matching
+    if matching is None:
+        matching = _is_sorted_matching(pairs.track_index, pairs.detection_index)
+    if matching:
         return Association(pairs.track_index, pairs.detection_index, n_tracks, n_detections)
     if n_tracks * n_detections <= DENSE_LIMIT:
         rows, cols = _solve_dense(pairs.track_index, pairs.detection_index, pairs.cost)

@@ -103,11 +103,12 @@ def update_initiate_loops(
     positions: FloatArray, radii: FloatArray, P0: FloatArray, r_diagonal: bool,
     confirm_window: int, confirm_hits: int, delete_misses: int, trace_bound: float,
     first_id: int,
-) -> tuple[FloatArray, IntArray, BoolArray, BoolArray, bool]:
+) -> tuple[FloatArray, IntArray, BoolArray, BoolArray, int, bool]:
     """update.py's ``update_tracks`` (the tracks ``rows``, ascending, updated with the
     detections ``cols``; R is ``P0``'s position block), then a new track per detection no
     track took, then delete.py's rules but the eigenvalue one on them all: the blocks,
-    ``confirmed``, the doomed tracks and whether a trace reached ``trace_bound``."""
+    ``confirmed``, the doomed tracks, how many, and whether a trace reached
+    ``trace_bound``."""
     n, w, d = floats.shape[0], floats.shape[1], P0.shape[0]
     taken = np.zeros(positions.shape[0], dtype=np.bool_)
     for k in range(cols.size):
@@ -142,11 +143,12 @@ def update_initiate_loops(
         out_floats[t, w - 1] = radius + (radii[cols[k]] - radius) / out_ints[t, 1]
     _new_tracks(positions, radii, taken, P0, first_id, out_floats, out_ints, n)
     out_confirmed[n:] = confirm_hits <= 1
-    doomed, reached = np.empty(m, dtype=np.bool_), False
+    doomed, n_doomed, reached = np.empty(m, dtype=np.bool_), 0, False
     for t in range(m):
         # not (trace < bound), so a NaN trace reaches it too (as numpy's max carries NaN)
         reached = reached or not out_floats[t, d] + out_floats[t, d + d + 1] < trace_bound
         frames_left = max(confirm_window - out_ints[t, 4], 0)
         doomed[t] = out_ints[t, 3] >= delete_misses or (
             not out_confirmed[t] and _popcount(out_ints[t, 2]) + frames_left < confirm_hits)
-    return out_floats, out_ints, out_confirmed, doomed, reached
+        n_doomed += 1 if doomed[t] else 0
+    return out_floats, out_ints, out_confirmed, doomed, n_doomed, reached

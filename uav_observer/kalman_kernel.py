@@ -68,7 +68,7 @@ def _agrees(rng: np.random.Generator, kind: int) -> bool:
     detections = Detections.from_points(x[:, :2] + rng.normal(size=(n, 2)) * 3.0)
     ints = np.zeros(n, dtype=np.int64)
     tracks = TrackSet(ints, x, P, np.ones(n), ints, ints, ints, ints, np.zeros(n, np.bool_))
-    ti, dj, d2, _ = gate_kernel(x, P, model.R, detections.positions, 9.0)
+    ti, dj, d2, *_ = gate_kernel(x, P, model.R, detections.positions, 9.0)
     pairs = gate_pairs(tracks, detections, model, 9.0, loops=False)
     # the packed frame's predict and update on the same tracks
     floats, ints = tracks.packed()

@@ -68,9 +68,11 @@ def predict_loops(x: FloatArray, P: FloatArray, F: FloatArray, Q: FloatArray
 
 
 def gate_loops(x: FloatArray, P: FloatArray, R: FloatArray, z: FloatArray, gate: float
-               ) -> tuple[IntArray, IntArray, FloatArray, FloatArray]:
+               ) -> tuple[IntArray, IntArray, FloatArray, FloatArray, bool]:
     """Every pair (track i, detection j) with ``d2 <= gate``, by track then detection:
-    their indices, d2 and det S_i (association.py's ``gate_pairs``, every pair at once).
+    their indices, d2 and det S_i (association.py's ``gate_pairs``, every pair at once),
+    and whether no track and no detection is in two of them (then they are the
+    assignment: association.py's ``_is_sorted_matching``).
 
     A pair whose x offset alone is clearly beyond the gate (y0² > gate trace S, which d2
     <= gate rules out as lambda_max <= trace) is passed over before its d2."""
@@ -79,7 +81,8 @@ def gate_loops(x: FloatArray, P: FloatArray, R: FloatArray, z: FloatArray, gate:
     dj = np.empty(n_t * n_d, dtype=np.int64)
     d2s = np.empty(n_t * n_d)
     dets = np.empty(n_t * n_d)
-    m = 0
+    taken = np.zeros(n_d, dtype=np.bool_)
+    m, matching = 0, True
     for i in range(n_t):
         a, b, c = P[i, 0, 0] + R[0, 0], P[i, 0, 1] + R[0, 1], P[i, 1, 1] + R[1, 1]
         det = a * c - b * b
@@ -92,9 +95,12 @@ def gate_loops(x: FloatArray, P: FloatArray, R: FloatArray, z: FloatArray, gate:
             # d2 = y^T S^-1 y, S^-1 = [[c, -b], [-b, a]] / det
             d2 = (c * (y0 * y0) - 2.0 * b * y0 * y1 + a * (y1 * y1)) / det
             if d2 <= gate:
+                # a second pair of this track, or of this detection
+                matching = matching and not taken[j] and (m == 0 or ti[m - 1] != i)
+                taken[j] = True
                 ti[m], dj[m], d2s[m], dets[m] = i, j, d2, det
                 m += 1
-    return ti[:m], dj[:m], d2s[:m], dets[:m]
+    return ti[:m], dj[:m], d2s[:m], dets[:m], matching
 
 
 def _joseph(x: FloatArray, P: FloatArray, z: FloatArray, R: FloatArray, r_diagonal: bool,

@@ -22,6 +22,7 @@ OpenBLAS's own order (:mod:`kalman_kernel`), one call per stage, the same tracks
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from typing import cast
 
@@ -55,6 +56,8 @@ class TrackerState:
     """Time (s) of the last sensor frame, None before the first."""
     model: MotionModel | None = None
     """The last step's motion model, reused while the frame spacing stays the same."""
+    prior: FloatArray | None = None
+    """The initiator's prior covariance under ``model``, when the packed frame made it."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -77,7 +80,8 @@ class Tracker:
         The stages' compiled loops are loaded (compiled on an empty cache) and probed here,
         once per process, so a process that builds its tracker before it reports ready
         does not pay for them on its first sensor frame."""
-        compiled()
+        if compiled():
+            _load_frame_loops()
         o, tracker = scenario.obstacles, scenario.tracker
         return cls(
             kinematics=Kinematics(tracker.model, o.max_acceleration,
@@ -126,22 +130,24 @@ class Tracker:
         floats, ints = tracks.packed()
         if len(tracks):
             floats = self._predict_packed(tracks, floats, model)
-        predicted = TrackSet.from_packed(d, floats, ints, tracks.confirmed)
+        predicted = tracks.with_floats(floats)
         association = self.associator(predicted, detections, model)
-        rules, initiator = self.management, cast(OnePointInitiator, self.initiator)
-        floats, ints, confirmed, doomed, reached = update_initiate_kernel(
+        rules, prior = self.management, state.prior
+        if prior is None or model is not state.model:
+            prior = cast(OnePointInitiator, self.initiator).prior_covariance(model)
+        floats, ints, confirmed, doomed, n_doomed, reached = update_initiate_kernel(
             floats, ints, tracks.confirmed, association.track_index,
-            association.detection_index, detections.positions, detections.radii,
-            initiator.prior_covariance(model), model.R_diagonal is not None,
-            rules.confirm_window, rules.confirm_hits, rules.delete_misses,
-            rules.max_position_variance * TRACE_MARGIN, state.next_id)
+            association.detection_index, detections.positions, detections.radii, prior,
+            model.R_diagonal is not None, rules.confirm_window, rules.confirm_hits,
+            rules.delete_misses, rules.max_position_variance * TRACE_MARGIN, state.next_id)
         next_id = state.next_id + len(floats) - len(tracks)
         kept = TrackSet.from_packed(d, floats, ints, confirmed)
         if reached:  # a trace near the bound: the eigenvalue rule decides (delete.py)
             doomed |= kept.position_variance() > rules.max_position_variance
-        if doomed.any():
+            n_doomed = int(doomed.sum())
+        if n_doomed:
             kept = kept.select(~doomed)
-        return TrackerState(kept, next_id, t, model)
+        return TrackerState(kept, next_id, t, model, prior)
 
     def _predict_packed(self, tracks: TrackSet, floats: FloatArray, model: MotionModel
                         ) -> FloatArray:
@@ -158,3 +164,15 @@ class Tracker:
                 floats = floats.copy()
                 floats[:, :d], floats[:, d:d + d * d] = x, P.reshape(len(tracks), d * d)
         return floats
+
+
+@functools.cache
+def _load_frame_loops() -> None:
+    """A few made-up frames through the packed frame, once per process: numba loads each
+    loop for the argument types a frame passes (read-only blocks, their views) here
+    rather than on the first real frame."""
+    tracker, rng = Tracker(), np.random.default_rng(0)
+    state, points = tracker.initial_state(), rng.uniform(0.0, 10.0, (6, 2))
+    for k in range(4):
+        moved = points + rng.normal(0.0, 0.1, points.shape)
+        state = tracker.update(state, Detections.from_points(moved[: 6 - k % 2]), 0.1 * k)

@@ -14,6 +14,7 @@ import pytest
 from protocol.messages import ObstacleTruth, VehicleState
 from protocol.scenario import Scenario, SensorConfig, TrackerConfig
 from uav_observer import association, delete, kalman_kernel, predict, update
+from uav_observer import tracker as tracker_module
 from uav_observer.kalman import Kinematics
 from uav_observer.sensor import Detections, sense
 from uav_observer.sensors import make_sensor
@@ -37,7 +38,7 @@ def _forms(compiled: Any) -> list[Callable[..., Any]]:
 
 def _array_forms(monkeypatch: pytest.MonkeyPatch) -> None:
     """Every stage takes its array form."""
-    for module in (association, delete, predict, update):
+    for module in (association, delete, predict, tracker_module, update):
         monkeypatch.setattr(module, "compiled", lambda: False)
 
 
@@ -82,11 +83,13 @@ def test_gate_loop_finds_the_array_forms_pairs(n: int, make_tracks: MakeTracks) 
     want = association.gate_pairs(tracks, detections, model, 9.21, loops=False)
     assert want.track_index.size > 0
     for form in _forms(kalman_kernel.gate_kernel):
-        ti, dj, d2, det = form(tracks.x, tracks.P, model.R, detections.positions, 9.21)
+        ti, dj, d2, det, matching = form(tracks.x, tracks.P, model.R, detections.positions,
+                                         9.21)
         assert _bytes(ti) == _bytes(want.track_index)
         assert _bytes(dj) == _bytes(want.detection_index)
         assert _bytes(d2) == _bytes(want.d2)
         assert _bytes(d2 + np.log(det)) == _bytes(want.cost)
+        assert matching == association._is_sorted_matching(ti, dj)
 
 
 def test_update_and_delete_loops_keep_the_books_as_the_array_forms(
@@ -143,3 +146,23 @@ def test_a_seeded_tracker_run_is_the_same_with_the_loops_and_without(
     looped = _run(scenario, 25, 80)
     _array_forms(monkeypatch)
     assert looped == _run(scenario, 25, 80)
+
+
+@pytest.mark.parametrize("model", ["cv", "ca"])
+def test_the_packed_frame_gives_the_stages_loops_tracks(
+    model: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    scenario = Scenario(seed=4, sensor=SensorConfig(perception="tracker", clutter_rate=3.0,
+                                                    position_noise=0.3),
+                        tracker=TrackerConfig(model=model,  # type: ignore[arg-type]
+                                              mirror_at_border=True, confirm_hits=2))
+    tracker = Tracker.from_scenario(scenario)
+    first = tracker.update(tracker.initial_state(), Detections.from_points(np.ones((3, 2))), 0.0)
+    assert first.tracks.blocks is not None  # the packed frame ran
+    packed = _run(scenario, 25, 80)
+    # the five stages one by one, each through its own compiled loop
+    monkeypatch.setattr(tracker_module, "compiled", lambda: False)
+    staged = Tracker.from_scenario(scenario)
+    assert staged.update(staged.initial_state(), Detections.from_points(np.ones((3, 2))),
+                         0.0).tracks.blocks is None
+    assert packed == _run(scenario, 25, 80)
