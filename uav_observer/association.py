@@ -29,7 +29,7 @@ from scipy.spatial import cKDTree
 from scipy.stats import chi2
 
 from uav_observer.kalman import MotionModel
-from uav_observer.kalman_kernel import compiled, gate_kernel
+from uav_observer.kalman_kernel import compiled, gate_kernel, problem_kernel
 from uav_observer.sensor import Detections
 from uav_observer.tracks import TrackSet
 
@@ -195,9 +195,18 @@ def _is_sorted_matching(ti: IntArray, dj: IntArray) -> bool:
 
 
 def _solve_dense(
-    ti: IntArray, dj: IntArray, cost: FloatArray
+    ti: IntArray, dj: IntArray, cost: FloatArray, n_tracks: int, n_detections: int
 ) -> tuple[IntArray, IntArray]:
-    """Optimal assignment of the gated pairs of one problem, in global indices."""
+    """Optimal assignment of the gated pairs of one problem, in global indices: the
+    problem built by the compiled loop where it runs (the same matrix), else :func:`_solve`."""
+    if compiled():
+        k, tracks, detections, matrix = problem_kernel(ti, dj, cost, n_tracks, n_detections,
+                                                       _NOT_GATED)
+        if k >= 0:
+            return ti[k:k + 1], dj[k:k + 1]
+        r, c = linear_sum_assignment(matrix)
+        ok = matrix[r, c] < _NOT_GATED
+        return tracks[r[ok]], detections[c[ok]]
     rows, cols = _solve(ti.tolist(), dj.tolist(), cost.tolist())
     return np.array(rows, dtype=np.int64), np.array(cols, dtype=np.int64)
 
@@ -335,7 +344,8 @@ def assign_gated(pairs: GatedPairs, n_tracks: int, n_detections: int) -> Associa
     if matching:
         return Association(pairs.track_index, pairs.detection_index, n_tracks, n_detections)
     if n_tracks * n_detections <= DENSE_LIMIT:
-        rows, cols = _solve_dense(pairs.track_index, pairs.detection_index, pairs.cost)
+        rows, cols = _solve_dense(pairs.track_index, pairs.detection_index, pairs.cost,
+                                  n_tracks, n_detections)
     else:
         rows, cols = _solve_by_component(pairs, n_tracks)
     order = np.argsort(rows, kind="stable")

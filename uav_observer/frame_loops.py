@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 from protocol.compiled import compile_loop, fma
 from uav_observer.kalman_loops import _joseph, _popcount
 
-__all__ = ["predict_packed_loops", "update_initiate_loops"]
+__all__ = ["gated_problem_loops", "predict_packed_loops", "update_initiate_loops"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -152,3 +152,48 @@ def update_initiate_loops(
             not out_confirmed[t] and _popcount(out_ints[t, 2]) + frames_left < confirm_hits)
         n_doomed += 1 if doomed[t] else 0
     return out_floats, out_ints, out_confirmed, doomed, n_doomed, reached
+
+
+def _members(index: IntArray, n: int) -> tuple[IntArray, IntArray]:
+    """The distinct values of ``index`` (each below ``n``) ascending, and each value's
+    place among them (-1 for a value not in ``index``)."""
+    place = np.full(n, -1, dtype=np.int64)
+    for k in range(index.size):
+        place[index[k]] = 0
+    members, count = np.empty(n, dtype=np.int64), 0
+    for i in range(n):
+        if place[i] == 0:
+            place[i], members[count] = count, i
+            count += 1
+    return members[:count], place
+
+
+_members = compile_loop(_members)[0]
+
+
+def gated_problem_loops(ti: IntArray, dj: IntArray, cost: FloatArray, n_tracks: int,
+                        n_detections: int, not_gated: float
+                        ) -> tuple[int, IntArray, IntArray, FloatArray]:
+    """association.py's ``_solve`` up to its solver, for the gated pairs (``ti``, ``dj``)
+    of one problem: the pair to take when the problem is one row (or column) whose least
+    cost is unique (else -1), its tracks and detections ascending, and its cost matrix,
+    ``not_gated`` where no pair is."""
+    tracks, row_of = _members(ti, n_tracks)
+    detections, col_of = _members(dj, n_detections)
+    if tracks.size == 1 or detections.size == 1:
+        # Python's min (the first of equal ones) and count; a NaN is only itself
+        best = cost[0]
+        for k in range(1, cost.size):
+            if cost[k] < best:
+                best = cost[k]
+        first, count = (0, 1) if best != best else (-1, 0)
+        for k in range(cost.size):
+            if cost[k] == best:
+                count += 1
+                first = k if first < 0 else first
+        if count == 1:
+            return first, tracks, detections, np.empty((0, 0))
+    matrix = np.full((tracks.size, detections.size), not_gated)
+    for k in range(ti.size):
+        matrix[row_of[ti[k]], col_of[dj[k]]] = cost[k]
+    return -1, tracks, detections, matrix

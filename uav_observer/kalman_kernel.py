@@ -17,11 +17,16 @@ import functools
 import numpy as np
 
 from protocol.compiled import compile_loop
-from uav_observer.frame_loops import predict_packed_loops, update_initiate_loops
+from uav_observer.frame_loops import (
+    gated_problem_loops,
+    predict_packed_loops,
+    update_initiate_loops,
+)
 from uav_observer.kalman_loops import delete_loops, gate_loops, predict_loops, update_loops
 
 __all__ = ["compiled", "delete_kernel", "gate_kernel", "predict_kernel",
-           "predict_packed_kernel", "update_initiate_kernel", "update_kernel"]
+           "predict_packed_kernel", "problem_kernel", "update_initiate_kernel",
+           "update_kernel"]
 
 predict_kernel, _NUMBA = compile_loop(predict_loops)
 gate_kernel, _ = compile_loop(gate_loops)
@@ -29,6 +34,7 @@ update_kernel, _ = compile_loop(update_loops)
 delete_kernel, _ = compile_loop(delete_loops)
 predict_packed_kernel, _ = compile_loop(predict_packed_loops)
 update_initiate_kernel, _ = compile_loop(update_initiate_loops)
+problem_kernel, _ = compile_loop(gated_problem_loops)
 
 
 @functools.cache

@@ -36,7 +36,7 @@ from protocol.scenario import Scenario
 from uav_observer.sensor import SensorFrame, sense, sensor_fires
 from uav_observer.sensors import make_sensor
 from uav_observer.tracker import Tracker, TrackerState
-from uav_observer.tracks import TrackSet
+from uav_observer.tracks import FloatArray, IntArray, TrackSet
 
 __all__ = [
     "IdealObserver",
@@ -90,6 +90,8 @@ def to_protocol_tracks(tracks: TrackSet, publish_tentative: bool) -> tuple[Track
     confirmed = tracks.confirmed.tolist()
     if n == 0 or not (publish_tentative or any(confirmed)):
         return ()
+    if tracks.blocks is not None and tracks.dim == 4:
+        return _packed_protocol_tracks(tracks.blocks, confirmed, publish_tentative)
     # whole columns to Python at once; the tentative ones are skipped in the loop below
     states = tracks.x[:, :4].tolist()
     covariances = (tracks.P if tracks.dim == 4 else tracks.P[:, :4, :4]).reshape(n, 16).tolist()
@@ -100,6 +102,20 @@ def to_protocol_tracks(tracks: TrackSet, publish_tentative: bool) -> tuple[Track
         for track_id, s, cov, radius, ok, hits, age, z in zip(
             tracks.ids.tolist(), states, covariances, tracks.radius.tolist(), confirmed,
             tracks.hits.tolist(), tracks.age.tolist(), tracks.z.tolist(), strict=True)
+        if ok or publish_tentative
+    )
+
+
+def _packed_protocol_tracks(blocks: tuple[FloatArray, IntArray], confirmed: list[bool],
+                            publish_tentative: bool) -> tuple[Track, ...]:
+    """:func:`to_protocol_tracks` of a packed CV set: each block to Python in one call,
+    a track's row ``x (4) | P (16) | z (2) | radius``, ``ids | hits | history | misses |
+    age``."""
+    status = {True: TrackStatus.CONFIRMED, False: TrackStatus.TENTATIVE}
+    return tuple(
+        _track(ints[0], f[0], f[1], f[2], f[3], tuple(f[4:20]), f[22], status[ok], ints[1],
+               ints[4], (f[20], f[21]))
+        for f, ints, ok in zip(blocks[0].tolist(), blocks[1].tolist(), confirmed, strict=True)
         if ok or publish_tentative
     )
 

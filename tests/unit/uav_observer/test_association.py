@@ -90,7 +90,8 @@ def test_large_problems_match_the_dense_solution() -> None:
     found = set(zip(pairs.track_index.tolist(), pairs.detection_index.tolist(), strict=True))
     assert found == {(int(i), int(j)) for i, j in brute}
     by_component = assign_gated(pairs, len(tracks), len(detections))
-    rows, cols = _solve_dense(pairs.track_index, pairs.detection_index, pairs.cost)
+    rows, cols = _solve_dense(pairs.track_index, pairs.detection_index, pairs.cost,
+                              len(tracks), len(detections))
     dense = sorted(zip(rows.tolist(), cols.tolist(), strict=True))
     assert sorted(zip(by_component.track_index.tolist(), by_component.detection_index.tolist(),
                       strict=True)) == dense
@@ -157,6 +158,28 @@ def test_one_row_problems_take_the_least_cost_and_ties_go_to_the_solver() -> Non
     matrix = np.array([[1.0, 1.0]])
     r, c = linear_sum_assignment(matrix)
     assert tied == ([4], [int(c[0])])
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_the_compiled_problem_gives_pythons_assignment(seed: int) -> None:
+    # small problems as a frame makes them, one-row ones and ties included
+    rng = np.random.default_rng(seed)
+    n_t, n_d = int(rng.integers(1, 7)), int(rng.integers(1, 7))
+    pairs = {(int(i), int(j)) for i, j in zip(rng.integers(0, n_t, 9), rng.integers(0, n_d, 9),
+                                              strict=True)}
+    ti, dj = (np.array(v, dtype=np.int64) for v in zip(*sorted(pairs), strict=True))
+    cost = rng.choice([0.5, 1.0, 1.5], ti.size)
+    rows, cols = _solve_dense(ti, dj, cost, n_t, n_d)
+    want = _solve(ti.tolist(), dj.tolist(), cost.tolist())
+    assert (rows.tolist(), cols.tolist()) == want
+    for k in range(ti.size):  # one row of the same problem
+        one = _solve_dense(np.full(3, ti[k]), np.arange(3), np.roll([0.5, 0.7, 0.5], k), n_t, 3)
+        assert (one[0].tolist(), one[1].tolist()) == _solve([int(ti[k])] * 3, [0, 1, 2],
+                                                            np.roll([0.5, 0.7, 0.5], k).tolist())
+    nan_first = _solve_dense(np.zeros(2, dtype=np.int64), np.arange(2), np.array([np.nan, 0.5]),
+                             1, 2)
+    assert (nan_first[0].tolist(), nan_first[1].tolist()) == _solve([0, 0], [0, 1],
+                                                                    [float("nan"), 0.5])
 
 
 def test_band_pairs_are_the_pairs_within_each_half_width() -> None:
