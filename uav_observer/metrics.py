@@ -37,7 +37,7 @@ from scipy.sparse.csgraph import connected_components
 from protocol.messages import ObstacleTruth, Track, TrackStatus
 from uav_observer.association import nearby_pairs
 from uav_observer.footprint import Footprint
-from uav_observer.metrics_loops import frame_costs
+from uav_observer.metrics_loops import frame_costs, pair_errors
 
 __all__ = ["FrameAssignment", "TrackingMetrics", "assign_tracks", "gospa"]
 
@@ -186,8 +186,14 @@ def _loop_agrees() -> bool:
         got = kernel(truth, estimates, 2.0, 2.0)
         distance = _distances(truth[:, :2], estimates[:, :2])
         want = (distance, _cutoff_cost(distance, 2.0), np.minimum(distance, 2.0) ** 2.0)
+        # and the pairs' squared errors, against their array form
+        pairs = _assign_dense(distance, want[1], 2.0)
+        error = truth[pairs.truth_index] - estimates[pairs.track_index]
+        rows, cols = linear_sum_assignment(want[1])
+        errors = pair_errors()[0](truth, estimates, rows, cols, distance, 2.0)
+        wanted = (pairs.truth_index, pairs.track_index, error[:, :2] ** 2, error[:, 2:] ** 2)
         if any(a.shape != b.shape or a.tobytes() != b.tobytes()
-               for a, b in zip(got, want, strict=True)):
+               for a, b in zip((*got, *errors), (*want, *wanted), strict=True)):
             return False
     return True
 
@@ -213,6 +219,23 @@ def _gospa_dense(capped: FloatArray, m: int, c: float, p: float) -> float:
         paired = capped[rows, cols]
         total += float(paired.sum()) + c**p * (min(n, m) - len(rows))
     return float(total ** (1.0 / p))
+
+
+def _frame_pairs(truth: FloatArray, estimates: FloatArray,
+                 costs: tuple[FloatArray, FloatArray, FloatArray] | None, cutoff: float
+                 ) -> tuple[FrameAssignment, FloatArray, FloatArray]:
+    """The frame's assignment and its pairs' squared position and velocity errors (k, 2)
+    each: a dense frame's (``costs`` from :func:`_dense_costs`) through the compiled loop
+    where it runs (the same pairs and squares), else in array form."""
+    if costs is not None and _loop_agrees():
+        rows, cols = linear_sum_assignment(costs[1])
+        truth_index, track_index, position_sq, velocity_sq = pair_errors()[0](
+            truth, estimates, rows, cols, costs[0], cutoff)
+        return FrameAssignment(truth_index, track_index), position_sq, velocity_sq
+    pairs = (_assign_dense(costs[0], costs[1], cutoff) if costs is not None
+             else assign_tracks(truth[:, :2], estimates[:, :2], cutoff))
+    error = truth[pairs.truth_index] - estimates[pairs.track_index]
+    return pairs, error[:, :2] ** 2, error[:, 2:] ** 2
 
 
 def _truth_table(obstacles: Sequence[ObstacleTruth]) -> FloatArray:
@@ -270,13 +293,11 @@ class TrackingMetrics:
         # one distance matrix serves both assignments while the frame is dense
         dense = 0 < len(truth) * len(estimates) <= DENSE_PAIRS
         costs = _dense_costs(truth, estimates, self.cutoff, self.c, self.p) if dense else None
-        pairs = (_assign_dense(costs[0], costs[1], self.cutoff) if costs is not None
-                 else assign_tracks(truth[:, :2], estimates[:, :2], self.cutoff))
-        error = truth[pairs.truth_index] - estimates[pairs.track_index]
+        pairs, position_sq, velocity_sq = _frame_pairs(truth, estimates, costs, self.cutoff)
         self._frames += 1
         self._pairs += len(pairs.truth_index)
-        self._position_sq += float((error[:, :2] ** 2).sum())
-        self._velocity_sq += float((error[:, 2:] ** 2).sum())
+        self._position_sq += float(position_sq.sum())
+        self._velocity_sq += float(velocity_sq.sum())
         truth_index = pairs.truth_index.tolist()
         last_track_of = self._last_track_of
         for i, j in zip(truth_index, pairs.track_index.tolist(), strict=True):

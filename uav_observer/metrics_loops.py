@@ -16,9 +16,10 @@ from numpy.typing import NDArray
 
 from protocol.compiled import lazy_loop
 
-__all__ = ["frame_costs", "frame_costs_loops"]
+__all__ = ["frame_costs", "frame_costs_loops", "pair_errors", "pair_errors_loops"]
 
 FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
 
 
 def frame_costs_loops(truth: FloatArray, estimates: FloatArray, cutoff: float, c: float
@@ -48,3 +49,36 @@ def frame_costs_loops(truth: FloatArray, estimates: FloatArray, cutoff: float, c
 frame_costs = lazy_loop(frame_costs_loops)
 """``frame_costs()``: the loop compiled (and True), or the plain function (and False)
 without numba."""
+
+
+def pair_errors_loops(truth: FloatArray, estimates: FloatArray, rows: IntArray,
+                      cols: IntArray, distance: FloatArray, cutoff: float
+                      ) -> tuple[IntArray, IntArray, FloatArray, FloatArray]:
+    """The solver's pairs (``rows``, ``cols``) within ``cutoff`` of each other by the
+    ``distance`` matrix, and each kept pair's squared errors of position and of velocity,
+    (k, 2) each: ``(truth - estimate)**2`` element by element, as metrics.py's array form
+    makes them (numpy squares by one product), for numpy to sum."""
+    keep = np.empty(rows.size, dtype=np.bool_)
+    k = 0
+    for m in range(rows.size):
+        # not (d > cutoff): a NaN distance is not within it
+        keep[m] = distance[rows[m], cols[m]] <= cutoff
+        k += 1 if keep[m] else 0
+    truth_index, track_index = np.empty(k, dtype=np.int64), np.empty(k, dtype=np.int64)
+    position_sq, velocity_sq = np.empty((k, 2)), np.empty((k, 2))
+    k = 0
+    for m in range(rows.size):
+        if keep[m]:
+            i, j = rows[m], cols[m]
+            truth_index[k], track_index[k] = i, j
+            for a in range(2):
+                e = truth[i, a] - estimates[j, a]
+                position_sq[k, a] = e * e
+                e = truth[i, 2 + a] - estimates[j, 2 + a]
+                velocity_sq[k, a] = e * e
+            k += 1
+    return truth_index, track_index, position_sq, velocity_sq
+
+
+pair_errors = lazy_loop(pair_errors_loops)
+"""``pair_errors()``: the loop compiled (and True), or the plain function (and False)."""

@@ -4,9 +4,21 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.optimize import linear_sum_assignment
 
-from uav_observer.metrics import _cutoff_cost, _dense_costs, _distances, _loop_agrees
-from uav_observer.metrics_loops import frame_costs, frame_costs_loops
+from uav_observer.metrics import (
+    _assign_dense,
+    _cutoff_cost,
+    _dense_costs,
+    _distances,
+    _loop_agrees,
+)
+from uav_observer.metrics_loops import (
+    frame_costs,
+    frame_costs_loops,
+    pair_errors,
+    pair_errors_loops,
+)
 
 frame_costs_kernel, COMPILED = frame_costs()
 
@@ -33,6 +45,27 @@ def test_the_loop_gives_the_array_forms_bytes(loop: object, seed: int) -> None:
         got = loop(truth, estimates, 2.0, 2.0)  # type: ignore[operator]
         for a, b in zip(got, _array_forms(truth, estimates, 2.0, 2.0), strict=True):
             assert a.shape == b.shape
+            assert a.tobytes() == b.tobytes()
+
+
+@pytest.mark.parametrize("loop", [pair_errors_loops, pair_errors()[0]],
+                         ids=["python", "compiled"])
+@pytest.mark.parametrize("seed", range(4))
+def test_the_pairs_squared_errors_are_the_array_forms(loop: object, seed: int) -> None:
+    rng = np.random.default_rng([seed, 2])
+    for _ in range(30):
+        n, m = int(rng.integers(1, 12)), int(rng.integers(1, 12))
+        truth = rng.normal(0.0, 2.0, (n, 4))
+        estimates = truth[rng.integers(0, n, m)] + rng.normal(0.0, 1.0, (m, 4))
+        estimates[0, 0] = np.nan if seed == 3 else estimates[0, 0]
+        distance, cost, _ = _array_forms(truth, estimates, 2.0, 2.0)
+        pairs = _assign_dense(distance, cost, 2.0)
+        error = truth[pairs.truth_index] - estimates[pairs.track_index]
+        want = (pairs.truth_index, pairs.track_index, error[:, :2] ** 2, error[:, 2:] ** 2)
+        got = loop(truth, estimates, *linear_sum_assignment(cost), distance, 2.0)  # type: ignore[operator]
+        for a, b in zip(got, want, strict=True):
+            assert a.shape == b.shape
+            assert a.dtype == b.dtype
             assert a.tobytes() == b.tobytes()
 
 
