@@ -19,12 +19,13 @@ import numpy as np
 from protocol.compiled import compile_loop
 from uav_observer.frame_loops import (
     gated_problem_loops,
+    predict_gate_loops,
     predict_packed_loops,
     update_initiate_loops,
 )
 from uav_observer.kalman_loops import delete_loops, gate_loops, predict_loops, update_loops
 
-__all__ = ["compiled", "delete_kernel", "gate_kernel", "predict_kernel",
+__all__ = ["compiled", "delete_kernel", "gate_kernel", "predict_gate_kernel", "predict_kernel",
            "predict_packed_kernel", "problem_kernel", "update_initiate_kernel",
            "update_kernel"]
 
@@ -35,6 +36,7 @@ delete_kernel, _ = compile_loop(delete_loops)
 predict_packed_kernel, _ = compile_loop(predict_packed_loops)
 update_initiate_kernel, _ = compile_loop(update_initiate_loops)
 problem_kernel, _ = compile_loop(gated_problem_loops)
+predict_gate_kernel, _ = compile_loop(predict_gate_loops)
 
 
 @functools.cache
@@ -83,9 +85,17 @@ def _agrees(rng: np.random.Generator, kind: int) -> bool:
     P0[:2, :2] = model.R
     up, *_ = update_initiate_kernel(floats, ints, tracks.confirmed, rows, rows, z, np.ones(n),
                                     P0, True, 5, 3, 3, 4.0, 1)
+    # the packed frame's predict and gate on the priors, against gate_pairs' array form
+    fused, fti, fdj, fd2, _, _ = predict_gate_kernel(floats, model.F, model.Q, model.R,
+                                                     detections.positions, 9.0)
+    prior = TrackSet(ints[:, 0], x_array, P_array, np.ones(n), *(ints[:, 0],) * 4,
+                     np.zeros(n, np.bool_))
+    prior_pairs = gate_pairs(prior, detections, model, 9.0, loops=False)
     return all(_same(a, b) for a, b in (
         (x_loop, x_array), (P_loop, P_array), (x_up, x_want), (P_up, P_want),
         (ti, pairs.track_index), (dj, pairs.detection_index), (d2, pairs.d2),
+        (fused, packed), (fti, prior_pairs.track_index), (fdj, prior_pairs.detection_index),
+        (fd2, prior_pairs.d2),
         (packed[:, :d], x_array), (packed[:, d:d + d * d], P_array.reshape(n, d * d)),
         (up[:, :d], x_want), (up[:, d:d + d * d], P_want.reshape(n, d * d))))
 

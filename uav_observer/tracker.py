@@ -29,11 +29,23 @@ from typing import cast
 import numpy as np
 
 from protocol.scenario import Scenario
-from uav_observer.association import Associator, GlobalNearestNeighbour
+from uav_observer.association import (
+    LOOP_LIMIT,
+    Association,
+    Associator,
+    GatedPairs,
+    GlobalNearestNeighbour,
+    assign_gated,
+)
 from uav_observer.delete import TRACE_MARGIN, delete_tracks
 from uav_observer.initiate import Initiator, OnePointInitiator
 from uav_observer.kalman import FloatArray, Kinematics, MotionModel
-from uav_observer.kalman_kernel import compiled, predict_packed_kernel, update_initiate_kernel
+from uav_observer.kalman_kernel import (
+    compiled,
+    predict_gate_kernel,
+    predict_packed_kernel,
+    update_initiate_kernel,
+)
 from uav_observer.predict import predict_tracks, reflect
 from uav_observer.sensor import Detections
 from uav_observer.tracks import TrackManagement, TrackSet
@@ -128,26 +140,41 @@ class Tracker:
         in one more; the same tracks as the five stages one by one."""
         tracks, d = state.tracks, model.dim
         floats, ints = tracks.packed()
-        if len(tracks):
-            floats = self._predict_packed(tracks, floats, model)
-        predicted = tracks.with_floats(floats)
-        association = self.associator(predicted, detections, model)
+        floats, association = self._predict_associate(tracks, floats, detections, model)
         rules, prior = self.management, state.prior
         if prior is None or model is not state.model:
             prior = cast(OnePointInitiator, self.initiator).prior_covariance(model)
-        floats, ints, confirmed, doomed, n_doomed, reached = update_initiate_kernel(
+        floats, ints, confirmed, doomed, reached = update_initiate_kernel(
             floats, ints, tracks.confirmed, association.track_index,
             association.detection_index, detections.positions, detections.radii, prior,
             model.R_diagonal is not None, rules.confirm_window, rules.confirm_hits,
             rules.delete_misses, rules.max_position_variance * TRACE_MARGIN, state.next_id)
-        next_id = state.next_id + len(floats) - len(tracks)
         kept = TrackSet.from_packed(d, floats, ints, confirmed)
         if reached:  # a trace near the bound: the eigenvalue rule decides (delete.py)
             doomed |= kept.position_variance() > rules.max_position_variance
-            n_doomed = int(doomed.sum())
-        if n_doomed:
-            kept = kept.select(~doomed)
+            if doomed.any():
+                kept = kept.select(~doomed)
+        # a new track for each detection no track took
+        next_id = state.next_id + len(detections) - association.detection_index.size
         return TrackerState(kept, next_id, t, model, prior)
+
+    def _predict_associate(self, tracks: TrackSet, floats: FloatArray,
+                           detections: Detections, model: MotionModel
+                           ) -> tuple[FloatArray, Association]:
+        """The priors' floats block and the association: the default associator's gate
+        in the same compiled call as the prediction when no border reflects the priors
+        and one row of numpy's does not differ (one track), else the associator called
+        on the predicted set."""
+        n, gnn = len(tracks), self.associator
+        if (type(gnn) is GlobalNearestNeighbour and self.bounds is None and n >= 2
+                and n * len(detections) <= LOOP_LIMIT):
+            floats, ti, dj, d2, det, matching = predict_gate_kernel(
+                floats, model.F, model.Q, model.R, detections.positions, gnn.gate)
+            pairs = GatedPairs(ti, dj, d2, d2 + np.log(det), matching)
+            return floats, assign_gated(pairs, n, len(detections))
+        if n:
+            floats = self._predict_packed(tracks, floats, model)
+        return floats, self.associator(tracks.with_floats(floats), detections, model)
 
     def _predict_packed(self, tracks: TrackSet, floats: FloatArray, model: MotionModel
                         ) -> FloatArray:

@@ -115,17 +115,21 @@ class TrackSet:
         """These tracks' counters with the floats block ``floats`` (see the class) in
         place of theirs, made read-only here."""
         _read_only(floats, False)
+        ints = self.packed()[1]
+        _read_only(ints, False)
         d, n = self.dim, floats.shape[0]
         tracks = object.__new__(TrackSet)
         fill = object.__setattr__
-        for name in ("ids", "hits", "history", "misses", "age", "confirmed"):
-            fill(tracks, name, getattr(self, name))
+        fill(tracks, "ids", self.ids)
+        fill(tracks, "hits", self.hits)
+        fill(tracks, "history", self.history)
+        fill(tracks, "misses", self.misses)
+        fill(tracks, "age", self.age)
+        fill(tracks, "confirmed", self.confirmed)
         fill(tracks, "x", floats[:, :d])
         fill(tracks, "P", floats[:, d:d * (d + 1)].reshape(n, d, d))
         fill(tracks, "z", floats[:, d * (d + 1):d * (d + 1) + 2])
         fill(tracks, "radius", floats[:, d * (d + 1) + 2])
-        ints = self.packed()[1]
-        _read_only(ints, False)
         fill(tracks, "blocks", (floats, ints))
         return tracks
 
