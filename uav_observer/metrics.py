@@ -36,8 +36,8 @@ from scipy.sparse.csgraph import connected_components
 
 from protocol.messages import ObstacleTruth, Track, TrackStatus
 from uav_observer.association import nearby_pairs
-from uav_observer.footprint import Footprint
-from uav_observer.metrics_loops import frame_costs, pair_errors
+from uav_observer.footprint import Disc, Footprint
+from uav_observer.metrics_loops import disc_contains, frame_costs, pair_errors
 
 __all__ = ["FrameAssignment", "TrackingMetrics", "assign_tracks", "gospa"]
 
@@ -190,8 +190,11 @@ def _loop_agrees() -> bool:
         pairs = _assign_dense(distance, want[1], 2.0)
         error = truth[pairs.truth_index] - estimates[pairs.track_index]
         rows, cols = linear_sum_assignment(want[1])
-        errors = pair_errors()[0](truth, estimates, rows, cols, distance, 2.0)
-        wanted = (pairs.truth_index, pairs.track_index, error[:, :2] ** 2, error[:, 2:] ** 2)
+        errors = (*pair_errors()[0](truth, estimates, rows, cols, distance, 2.0),
+                  disc_contains()[0](truth, 0.5, -0.5, 4.0))
+        wanted = (pairs.truth_index, pairs.track_index,
+                  np.array([(error[:, :2] ** 2).sum(), (error[:, 2:] ** 2).sum()]),
+                  Disc(0.5, -0.5, 2.0).contains(truth[:, :2]))
         if any(a.shape != b.shape or a.tobytes() != b.tobytes()
                for a, b in zip((*got, *errors), (*want, *wanted), strict=True)):
             return False
@@ -223,19 +226,19 @@ def _gospa_dense(capped: FloatArray, m: int, c: float, p: float) -> float:
 
 def _frame_pairs(truth: FloatArray, estimates: FloatArray,
                  costs: tuple[FloatArray, FloatArray, FloatArray] | None, cutoff: float
-                 ) -> tuple[FrameAssignment, FloatArray, FloatArray]:
-    """The frame's assignment and its pairs' squared position and velocity errors (k, 2)
-    each: a dense frame's (``costs`` from :func:`_dense_costs`) through the compiled loop
-    where it runs (the same pairs and squares), else in array form."""
+                 ) -> tuple[FrameAssignment, float, float]:
+    """The frame's assignment and the sums of its pairs' squared position and velocity
+    errors: a dense frame's (``costs`` from :func:`_dense_costs`) through the compiled
+    loop where it runs (the same pairs and sums), else in array form."""
     if costs is not None and _loop_agrees():
         rows, cols = linear_sum_assignment(costs[1])
-        truth_index, track_index, position_sq, velocity_sq = pair_errors()[0](
-            truth, estimates, rows, cols, costs[0], cutoff)
-        return FrameAssignment(truth_index, track_index), position_sq, velocity_sq
+        truth_index, track_index, sums = pair_errors()[0](truth, estimates, rows, cols,
+                                                          costs[0], cutoff)
+        return FrameAssignment(truth_index, track_index), float(sums[0]), float(sums[1])
     pairs = (_assign_dense(costs[0], costs[1], cutoff) if costs is not None
              else assign_tracks(truth[:, :2], estimates[:, :2], cutoff))
     error = truth[pairs.truth_index] - estimates[pairs.track_index]
-    return pairs, error[:, :2] ** 2, error[:, 2:] ** 2
+    return pairs, float((error[:, :2] ** 2).sum()), float((error[:, 2:] ** 2).sum())
 
 
 def _truth_table(obstacles: Sequence[ObstacleTruth]) -> FloatArray:
@@ -283,7 +286,13 @@ class TrackingMetrics:
         """:meth:`add` with the obstacles in view those whose centre ``footprint`` holds
         (``visible_obstacle_ids``), found on the truth table the frame builds anyway."""
         truth = _truth_table(truth_obstacles)
-        in_view = footprint.contains(truth[:, :2]).tolist() if len(truth) else []
+        if not len(truth):
+            in_view = []
+        elif type(footprint) is Disc and _loop_agrees():
+            in_view = disc_contains()[0](truth, footprint.x, footprint.y,
+                                         footprint.radius**2).tolist()
+        else:
+            in_view = footprint.contains(truth[:, :2]).tolist()
         self._add(truth_obstacles, truth, tracks, in_view)
 
     def _add(self, truth_obstacles: Sequence[ObstacleTruth], truth: FloatArray,
@@ -296,8 +305,8 @@ class TrackingMetrics:
         pairs, position_sq, velocity_sq = _frame_pairs(truth, estimates, costs, self.cutoff)
         self._frames += 1
         self._pairs += len(pairs.truth_index)
-        self._position_sq += float(position_sq.sum())
-        self._velocity_sq += float(velocity_sq.sum())
+        self._position_sq += position_sq
+        self._velocity_sq += velocity_sq
         truth_index = pairs.truth_index.tolist()
         last_track_of = self._last_track_of
         for i, j in zip(truth_index, pairs.track_index.tolist(), strict=True):

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from scipy.optimize import linear_sum_assignment
 
+from uav_observer.footprint import Disc
 from uav_observer.metrics import (
     _assign_dense,
     _cutoff_cost,
@@ -14,6 +15,8 @@ from uav_observer.metrics import (
     _loop_agrees,
 )
 from uav_observer.metrics_loops import (
+    disc_contains,
+    disc_contains_loops,
     frame_costs,
     frame_costs_loops,
     pair_errors,
@@ -51,22 +54,36 @@ def test_the_loop_gives_the_array_forms_bytes(loop: object, seed: int) -> None:
 @pytest.mark.parametrize("loop", [pair_errors_loops, pair_errors()[0]],
                          ids=["python", "compiled"])
 @pytest.mark.parametrize("seed", range(4))
-def test_the_pairs_squared_errors_are_the_array_forms(loop: object, seed: int) -> None:
+def test_the_pairs_and_their_squared_error_sums_are_numpys(loop: object, seed: int) -> None:
     rng = np.random.default_rng([seed, 2])
-    for _ in range(30):
-        n, m = int(rng.integers(1, 12)), int(rng.integers(1, 12))
-        truth = rng.normal(0.0, 2.0, (n, 4))
-        estimates = truth[rng.integers(0, n, m)] + rng.normal(0.0, 1.0, (m, 4))
+    for size in [*range(1, 14), 20, 33, 50] * 3:  # up to 100 squares: below and past 8
+        n, m = size, int(rng.integers(size, size + 3))
+        scale = float(rng.choice([1e-6, 1.0, 1e6]))
+        truth = rng.normal(0.0, scale, (n, 4))
+        estimates = truth[rng.integers(0, n, m)] + rng.normal(0.0, 0.5, (m, 4))
         estimates[0, 0] = np.nan if seed == 3 else estimates[0, 0]
         distance, cost, _ = _array_forms(truth, estimates, 2.0, 2.0)
         pairs = _assign_dense(distance, cost, 2.0)
         error = truth[pairs.truth_index] - estimates[pairs.track_index]
-        want = (pairs.truth_index, pairs.track_index, error[:, :2] ** 2, error[:, 2:] ** 2)
+        want = (pairs.truth_index, pairs.track_index,
+                np.array([(error[:, :2] ** 2).sum(), (error[:, 2:] ** 2).sum()]))
         got = loop(truth, estimates, *linear_sum_assignment(cost), distance, 2.0)  # type: ignore[operator]
         for a, b in zip(got, want, strict=True):
             assert a.shape == b.shape
             assert a.dtype == b.dtype
             assert a.tobytes() == b.tobytes()
+
+
+@pytest.mark.parametrize("loop", [disc_contains_loops, disc_contains()[0]],
+                         ids=["python", "compiled"])
+def test_the_disc_loop_holds_the_points_the_disc_holds(loop: object) -> None:
+    rng = np.random.default_rng(5)
+    points = rng.normal(0.0, 3.0, (400, 4))
+    points[:50, :2] = [1.0, -2.0] + 2.5 * np.column_stack(  # on the rim, or a hair off
+        (np.cos(np.arange(50.0)), np.sin(np.arange(50.0))))
+    disc = Disc(1.0, -2.0, 2.5)
+    got = loop(points, disc.x, disc.y, disc.radius**2)  # type: ignore[operator]
+    assert got.tobytes() == disc.contains(points[:, :2]).tobytes()
 
 
 def test_the_frame_takes_the_loop_only_where_it_is_compiled_and_agrees() -> None:
