@@ -153,8 +153,11 @@ def sense(
     n = len(obstacles)
     # draws for every obstacle, in truth order: detect?, position noise, radius noise
     detected = rng.random(n) < config.detection_probability
-    position_noise = rng.normal(0.0, 1.0, (n, 2)) * config.position_noise
-    radius_noise = rng.normal(0.0, 1.0, n) * config.radius_noise
+    # the position noise's 2n normal draws and then the radius noise's n, in one call (the
+    # generator draws them in turn, the same numbers as two calls)
+    normal = rng.normal(0.0, 1.0, 3 * n)
+    position_noise = normal[:2 * n].reshape(n, 2) * config.position_noise
+    radius_noise = normal[2 * n:] * config.radius_noise
     all_ids = np.array([o.id for o in obstacles], dtype=np.int64)
     if n and type(footprint) is Disc and _loop_agrees():  # Disc.contains, in the loop
         positions, measured_radii, ids = disc_detections()[0](
