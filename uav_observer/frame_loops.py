@@ -6,6 +6,10 @@ holds a track's floats ``x | P | z | radius`` in one row of one block and its co
 ``ids | hits | history | misses | age`` in one row of another, so a stage reads and writes
 whole rows; the loops do each stage's arithmetic as :mod:`kalman_loops` does (the same
 products, summed in the same order), so the tracks are the same to the bit.
+
+These loops call kalman_loops.py's ``_joseph`` and ``_popcount``, and numba checks a cached
+loop against its own file only: after editing those, delete this module's cached
+``*.nbi``/``*.nbc`` too.
 """
 
 from __future__ import annotations
