@@ -73,6 +73,7 @@ nav:
       - Performance 3, the sampling planner and the tracker: results/performance-3/index.md
       - Performance 4, the tracker's frame compiled: results/performance-4/index.md
       - Performance 5, the rest of the tracker sweep's frame: results/performance-5/index.md
+      - Performance 6, the tracker's frame in fewer calls: results/performance-6/index.md
       - Terrain speed, the same episodes: results/terrain-speed/index.md
       - The lockstep loop, pass by pass: results/lockstep-passes/index.md
       - Performance per commit (asv): results/asv/index.md
