@@ -55,8 +55,9 @@ wraps the scenario's local planner:
    was planned on), unknown cells counted as the path in force counts them, its squares
    grown by half a cell's diagonal, so that its own clearance holds wherever the edge is
    (an edge lies at most half a cell beyond the squares; a box's corner poking
-   diagonally into a free cell up to half the diagonal), or by less where the path's
-   clearance leaves less beyond ``LOCAL_CLEARANCE``. The growth is round, measured as
+   diagonally into a free cell up to half the diagonal), or by half a cell where the
+   path's clearance leaves less than ``LEG_SLACK`` beyond that and ``LOCAL_CLEARANCE``,
+   or by what it leaves where it leaves less than half a cell. The growth is round, measured as
    the path's clearance is, so that the path's legs stay open to it.
 
 No path on the drone's map for the first plan is :class:`~protocol.errors.NoGlobalPath`
@@ -86,7 +87,7 @@ from ugv_planner.global_path import global_waypoints, inflated_terrain
 from ugv_planner.planner import Capability
 from ugv_planner.registry import capabilities_of, make_planner
 
-__all__ = ["CORRIDOR_SLACK", "KEEP_CLEAR", "LOCAL_CLEARANCE",
+__all__ = ["CORRIDOR_SLACK", "KEEP_CLEAR", "LEG_SLACK", "LOCAL_CLEARANCE",
            "MIN_COVERAGE", "REPLAN_GAIN", "UNKNOWN_FREE_COVERAGE", "WIDEST_TOLERANCE",
            "DroneMapPlanner", "cell_centres", "drone_terrain", "unseen_terrain"]
 
@@ -108,6 +109,10 @@ leaves them at least this from the path's legs (step 5)."""
 CORRIDOR_SLACK = 0.05
 """Added to the corridor's half-width (m) in step 4: a changed cell this close to the
 clearance still triggers a search."""
+LEG_SLACK = 0.05
+"""How far (m) a leg must stay clear of the local planner's view, beyond its clearance,
+for the view to grow to half a cell's diagonal (step 5): grown to what a widest path
+left, a robot a few cm off a leg after reaching its waypoint found the leg shut."""
 WIDEST_TOLERANCE = 0.01
 """How close (m) the widest path's clearance comes to the largest one that finds a path
 (step 3): the bisection stops when its bracket is this narrow."""
@@ -378,10 +383,12 @@ class DroneMapPlanner:
             growth=self._local_growth(m, self._path_clearance)))
 
     def _local_growth(self, m: OccupancyMap, clearance: float) -> float:
-        """Step 5: how far (m) the squares grow for the local planner, half a cell's
-        diagonal or what a path of ``clearance`` leaves beyond its ``LOCAL_CLEARANCE``."""
+        """Step 5: how far (m) the squares grow for the local planner: half a cell's
+        diagonal where a path of ``clearance`` leaves ``LEG_SLACK`` beyond that and its
+        ``LOCAL_CLEARANCE``, else no less than half a cell or what the path leaves."""
         spare = clearance - self._scenario.ugv.radius - LOCAL_CLEARANCE
-        return max(0.0, min(_corner_reach(m), spare))
+        edge = min(0.5 * m.resolution, spare)
+        return max(0.0, edge, min(_corner_reach(m), spare - LEG_SLACK))
 
     def _changed_near_path(self, m: OccupancyMap,
                            cells: tuple[NDArray[np.bool_], NDArray[np.bool_]],

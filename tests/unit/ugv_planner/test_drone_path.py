@@ -275,6 +275,21 @@ def test_the_local_view_covers_a_box_corner_poking_diagonally_into_a_free_cell()
         assert view.contains(shapely.Point(corner[0] + out[0] * d, corner[1] + out[1] * d))
 
 
+@pytest.mark.parametrize(("spare", "growth"), [
+    (0.40, REACH),                # a full path: the diagonal, with room to spare
+    (REACH + 0.05, REACH),        # just the slack beyond the diagonal
+    (0.20, 0.15),                 # what leaves the slack, above half a cell
+    (0.174, R / 2),               # less: half a cell (the robot 4 cm off the leg moves on)
+    (0.10, 0.10),                 # the widest path's narrowest: what it leaves
+])
+def test_the_local_view_grows_to_the_diagonal_only_where_the_legs_keep_a_slack(
+        spare: float, growth: float) -> None:
+    planner = DroneMapPlanner(SCENARIO)
+    clearance = SCENARIO.ugv.radius + LOCAL_CLEARANCE + spare
+    assert planner._local_growth(_map(1, np.zeros(SHAPE, bool)), clearance) == (
+        pytest.approx(growth))
+
+
 def test_a_gap_too_narrow_for_the_body_at_the_edges_worst_is_no_path() -> None:
     # three free cells (0.75 m): the body fits only within 0.125 m of the middle, where
     # the search grid has no centre; the edge may lie half a cell beyond the squares
