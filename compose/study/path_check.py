@@ -12,11 +12,12 @@ the mean and largest ratio, the share within 10 %) and ``OUT/path-check.png`` sh
 ratios per coverage.
 
 The visibility graph is independent of the planner's code: its nodes are the start, the
-goal and the vertices of the items grown by the clearance (round parts as polygons whose
-vertices lie on the grown circle, so its chords cut inside it and the reference is, if
-anything, shorter than the true shortest path: the ratio errs high), its edges the
-straight lines between nodes that enter no grown item, and networkx's Dijkstra gives
-the length.
+goal and the vertices of the items grown by the clearance (round parts as polygons drawn
+round the grown circle, their sides touching it, so that they cover it and no gap opens
+between two grown items that touch: the reference is, if anything, a little longer than
+the true shortest path, by less than 1 / cos(π / (4 ``QUAD_SEGS``)) - 1 on its arcs),
+its edges the straight lines between nodes that enter no grown item, and networkx's
+Dijkstra gives the length.
 """
 
 from __future__ import annotations
@@ -43,8 +44,8 @@ from world_sim import World
 __all__ = ["layout_row", "main", "summary_rows", "visibility_length"]
 
 Point = tuple[float, float]
-QUAD_SEGS = 8
-"""Vertices per quarter circle of a grown disc in the visibility graph."""
+QUAD_SEGS = 16
+"""Sides per quarter circle of a grown disc in the visibility graph."""
 
 
 def visibility_length(terrain: TerrainMap, start: Point, goal: Point,
@@ -53,7 +54,8 @@ def visibility_length(terrain: TerrainMap, start: Point, goal: Point,
     item, over the visibility graph (module docstring); inf when there is none."""
     import networkx as nx
 
-    grown = [core.buffer(radius + clearance, quad_segs=QUAD_SEGS)
+    out = 1.0 / math.cos(math.pi / (4 * QUAD_SEGS))  # a polygon round its circle
+    grown = [core.buffer((radius + clearance) * out, quad_segs=QUAD_SEGS)
              for core, radius in map(item_geometry, terrain.items)]
     union = shapely.union_all(grown)
     xy, before, after = _corners(union, terrain.width, terrain.height)
