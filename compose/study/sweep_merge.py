@@ -5,9 +5,11 @@ as one grid, and a planner added later should not force the others to run again.
 source folder holds a finished ``cosim sweep`` (``sweep.json``, ``episodes.csv``,
 ``timing.csv``). A key a source fixed rather than swept (``planner.name``,
 ``sensor.perception``, ...) becomes a column with the value its ``sweep.json`` scenario
-holds, so the merged rows look as if one sweep had swept it. The sources must agree on
-everything else in the scenario (the same seed, map, robot and obstacles: the same
-worlds), or the merge refuses and names the first key that differs.
+holds, so the merged rows look as if one sweep had swept it; so does a planner input
+(``PLANNER_INPUTS``: the map the global path is planned on) the sources fix
+differently. The sources must agree on everything else in the scenario (the same seed,
+map, robot and obstacles: the same worlds), or the merge refuses and names the first
+key that differs.
 """
 
 from __future__ import annotations
@@ -20,12 +22,15 @@ from typing import Any
 
 from protocol.errors import ScenarioError
 
-__all__ = ["ALWAYS_KEYS", "merge_sweeps", "read_rows", "swept_keys"]
+__all__ = ["ALWAYS_KEYS", "PLANNER_INPUTS", "merge_sweeps", "read_rows", "swept_keys"]
 
 ALWAYS_KEYS = ("sensor.perception", "planner.name")
 """Columns every merged sweep has, swept or not (compose/study/compare.py groups by them)."""
 _MAY_DIFFER = ("name", "planner.name", "planner.params")
 """The scenario's label and what belongs to the planner under comparison."""
+PLANNER_INPUTS = ("global_path.map",)
+"""Keys that choose what the planner is given, not the worlds: sources may fix them
+differently, and a key that differs becomes a column."""
 
 
 def merge_sweeps(sources: Sequence[Path], out: Path) -> list[str]:
@@ -35,6 +40,9 @@ def merge_sweeps(sources: Sequence[Path], out: Path) -> list[str]:
     loaded = [_load(src) for src in sources]
     keys = list(dict.fromkeys(k for *_, swept in loaded for k in swept))
     keys += [k for k in ALWAYS_KEYS if k not in keys]
+    flat = [_flatten(scenario) for scenario, _ in loaded]
+    keys += [k for k in PLANNER_INPUTS
+             if k not in keys and len({repr(f.get(k)) for f in flat}) > 1]
     reference = _flatten(loaded[0][0])
     for (scenario, *_), src in zip(loaded[1:], sources[1:], strict=True):
         _check_same_worlds(reference, _flatten(scenario), keys, sources[0], src)

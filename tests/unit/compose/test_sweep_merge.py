@@ -57,3 +57,21 @@ def test_a_random_layout_is_not_the_corner_to_corner_mission(tmp_path: Path,
     assert compare_main([str(tmp_path / "m"), "--from", str(tmp_path / "a"),
                          str(tmp_path / "b")]) == 2
     assert "differ in --random-layout (None vs 8.0)" in capsys.readouterr().err
+
+
+TERRAIN = PAPER.parent / "terrain-random.toml"
+
+
+def test_sweeps_on_the_true_and_the_drones_map_merge_with_the_map_a_column(
+        tmp_path: Path) -> None:
+    for m in ("true", "drone"):
+        assert cosim(["sweep", str(TERRAIN), "--obstacles", "1", "--trials", "2",
+                      "--workers", "1", "--no-progress", "--out", str(tmp_path / m),
+                      "--fix", f'global_path.map="{m}"']) == 0
+    merged = tmp_path / "merged"
+    assert compare_main([str(merged), "--from", str(tmp_path / "true"),
+                         str(tmp_path / "drone")]) == 0
+    with (merged / "episodes.csv").open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert [(r["seed"], r["global_path.map"]) for r in rows] == [
+        ("4", "true"), ("5", "true"), ("4", "drone"), ("5", "drone")]
