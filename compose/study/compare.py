@@ -37,6 +37,8 @@ __all__ = ["compare", "compare_figure", "compare_sweep", "format_compare", "main
 
 PLANNER = "planner.name"
 PERCEPTION = "sensor.perception"
+ORACLE_IGNORES = (PERCEPTION, "global_path.map")
+"""Keys that do not change what the oracle solves: it searches with the world itself."""
 
 
 def compare(rows: Sequence[dict[str, str]], timing: Sequence[dict[str, str]],
@@ -52,7 +54,7 @@ def compare(rows: Sequence[dict[str, str]], timing: Sequence[dict[str, str]],
     out = []
     for group, members in groups.items():
         cell = group[:-1]
-        solvable = _solvable_seeds(groups, cell)
+        solvable = _solvable_seeds(groups, cell, cell_keys)
         straight = {r["seed"]: float(r["time"]) for r in groups.get((*cell, "straight"), [])
                     if r["outcome"] == "success"}
         out.append(_line(dict(zip([*cell_keys, PLANNER], group, strict=True)), members,
@@ -61,13 +63,15 @@ def compare(rows: Sequence[dict[str, str]], timing: Sequence[dict[str, str]],
 
 
 def _solvable_seeds(groups: dict[tuple[str, ...], list[dict[str, str]]],
-                    cell: tuple[str, ...]) -> set[str] | None:
+                    cell: tuple[str, ...], cell_keys: Sequence[str]) -> set[str] | None:
+    """The seeds the oracle solved in ``cell``'s worlds: its own cell, else the one that
+    matches on every key it does not leave blank (sweep.applicable) or ignore
+    (``ORACLE_IGNORES``)."""
     oracle = groups.get((*cell, "oracle"))
-    if oracle is None:  # a key the oracle does not use is blank in its cells (sweep.applicable)
+    if oracle is None:
         oracle = next((m for g, m in groups.items() if g[-1] == "oracle" and all(
-            v in ("", c) for v, c in zip(g[:-1], cell, strict=True))), None)
-    if oracle is None:  # the oracle ignores perception: take it from any perception's cell
-        oracle = next((m for g, m in groups.items() if g[-1] == "oracle"), None)
+            v in ("", c) or k in ORACLE_IGNORES
+            for v, c, k in zip(g[:-1], cell, cell_keys, strict=True))), None)
     if oracle is None:
         return None
     return {r["seed"] for r in oracle if r.get("solvable") == "1"}

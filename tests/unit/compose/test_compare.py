@@ -43,6 +43,26 @@ def test_success_of_solvable_and_time_against_straight() -> None:
     assert lines["straight"]["success_of_solvable"] == "0.5000"
 
 
+def test_the_drones_map_cells_take_the_oracle_of_their_own_worlds() -> None:
+    """The oracle ran on the true map only (it ignores the map the planner is given):
+    each drone-map cell takes the oracle of its own obstacle count, not the first one."""
+    def row(n: str, m: str, name: str, seed: int, outcome: str, solvable: str = ""
+            ) -> dict[str, str]:
+        return {**_row(seed, name, outcome, 7.0, solvable), "obstacles.count": n,
+                "global_path.map": m}
+
+    rows = [row("1", "true", "oracle", 1, "success", "1"),
+            row("1", "true", "oracle", 2, "timeout", "0"),
+            row("2", "true", "oracle", 1, "success", "1"),
+            row("2", "true", "oracle", 2, "success", "1"),
+            *(row(n, "drone", "mine", s, "success") for n in ("1", "2") for s in (1, 2))]
+    timing = [{**r, "planner_time_us": "1.0"} for r in rows]
+    keys = ["obstacles.count", "global_path.map", "planner.name"]
+    lines = {(s["obstacles.count"], s["planner.name"]): s for s in compare(rows, timing, keys)}
+    assert lines[("1", "mine")]["solvable"] == "0.5000"
+    assert lines[("2", "mine")]["solvable"] == "1.0000"
+
+
 def test_sweep_over_planners_writes_the_comparison(tmp_path: Path,
                                                    capsys: pytest.CaptureFixture[str]) -> None:
     paper = Path(__file__).resolve().parents[3] / "compose" / "scenarios" / "paper.toml"
