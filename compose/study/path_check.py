@@ -8,8 +8,8 @@ follows (``ugv_planner.global_path``: a grid search, then line-of-sight shortcut
 of the shortest path over a visibility graph (networkx), both at the planner's
 clearance ``ugv.radius + global_path.margin`` from every item, and their ratio;
 ``OUT/path-check-summary.csv`` per coverage (layouts, how many have no path either way,
-the mean and largest ratio, the share within 10 %) and ``OUT/path-check.png`` show the
-ratios per coverage.
+the mean and largest ratio, the share within 10 %), ``OUT/path-check-over.csv`` the
+layouts more than 10 % longer, and ``OUT/path-check.png`` the ratios per coverage.
 
 The visibility graph is independent of the planner's code: its nodes are the start, the
 goal and the vertices of the items grown by the clearance (round parts as polygons drawn
@@ -205,6 +205,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     _write(args.out / "path-check.csv", rows)
     _write(args.out / "path-check-summary.csv", summary_rows(rows))
+    over = [r for r in rows if float(r["ratio"]) > 1.1] or [dict.fromkeys(rows[0], "")]
+    _write(args.out / "path-check-over.csv", over)
     _plot(rows, args.out / "path-check.png")
     return 0
 
