@@ -36,14 +36,29 @@ with zenoh.open(zenoh_config(options)) as s:
 """
 
 
+def _mesh(endpoint: str) -> list[tuple[str, str]]:
+    """Start the four peers on ``endpoint``; each one's output and errors (every peer
+    waited for, whatever happens: a peer left running fails the next test)."""
+    peers = [subprocess.Popen([sys.executable, "-c", PEER, endpoint, name,
+                               "1" if name == "w" else "0"],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for name in ("w", "o", "p", "l")]
+    try:
+        return [p.communicate(timeout=60) for p in peers]
+    finally:
+        for p in peers:
+            if p.poll() is None:
+                p.kill()
+                p.communicate()
+
+
 def test_four_lowlatency_peers_started_at_once_all_see_each_other() -> None:
     for _ in range(6):
-        endpoint = f"tcp/127.0.0.1:{free_port()}"
-        peers = [subprocess.Popen([sys.executable, "-c", PEER, endpoint, name,
-                                   "1" if name == "w" else "0"],
-                                  stdout=subprocess.PIPE, text=True)
-                 for name in ("w", "o", "p", "l")]
-        seen = [int(p.communicate(timeout=60)[0].split()[-1]) for p in peers]
+        for _attempt in range(3):  # a free port can be taken before the listener binds it
+            ran = _mesh(f"tcp/127.0.0.1:{free_port()}")
+            if "Address already in use" not in ran[0][1]:
+                break
+        seen = [int(out.split()[-1]) if out.split() else err for out, err in ran]
         assert seen == [4, 4, 4, 4]
 
 
