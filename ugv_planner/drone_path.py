@@ -208,11 +208,11 @@ def coverage(m: OccupancyMap) -> float:
     return float(unpack_cells(m.known, m.shape).mean())
 
 
-def _corner_reach(m: OccupancyMap) -> float:
+def _corner_reach(resolution: float) -> float:
     """How far (m) an item can reach beyond its cells' squares: half a cell's diagonal,
     a box's corner poking diagonally into a free cell (step 5; half a cell, the most an
     edge can, let the robot touch such a corner beside a path)."""
-    return 0.5 * math.sqrt(2.0) * m.resolution
+    return 0.5 * math.sqrt(2.0) * resolution
 
 
 def _length(here: Point, path: tuple[Point, ...]) -> float:
@@ -309,7 +309,7 @@ class DroneMapPlanner:
             self._keeper_version = m.version
             s = self._scenario
             w, h = s.map.width, s.map.height
-            keeper.see_terrain(drone_terrain(m, w, h, growth=_corner_reach(m)))
+            keeper.see_terrain(drone_terrain(m, w, h, growth=_corner_reach(m.resolution)))
             if hasattr(keeper, "see_unseen"):
                 keeper.see_unseen(unseen_terrain(m, w, h, self._station_point,
                                                  s.ugv.radius + s.terrain.clearance))
@@ -388,7 +388,7 @@ class DroneMapPlanner:
         ``LOCAL_CLEARANCE``, else no less than half a cell or what the path leaves."""
         spare = clearance - self._scenario.ugv.radius - LOCAL_CLEARANCE
         edge = min(0.5 * m.resolution, spare)
-        return max(0.0, edge, min(_corner_reach(m), spare - LEG_SLACK))
+        return max(0.0, edge, min(_corner_reach(m.resolution), spare - LEG_SLACK))
 
     def _changed_near_path(self, m: OccupancyMap,
                            cells: tuple[NDArray[np.bool_], NDArray[np.bool_]],
@@ -413,7 +413,7 @@ class DroneMapPlanner:
         """Step 3 at the clearance (the margin beyond half a ``cell``'s diagonal, m), else
         the widest path down to half a cell beyond the radius (bisection on the clearance);
         with the clearance used."""
-        high = self._clearance + 0.5 * math.sqrt(2.0) * cell
+        high = self._clearance + _corner_reach(cell)
         try:
             return self._path_at(terrain, here, high), high
         except NoGlobalPath:

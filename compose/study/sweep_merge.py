@@ -43,9 +43,8 @@ def merge_sweeps(sources: Sequence[Path], out: Path) -> list[str]:
     flat = [_flatten(scenario) for scenario, _ in loaded]
     keys += [k for k in PLANNER_INPUTS
              if k not in keys and len({repr(f.get(k)) for f in flat}) > 1]
-    reference = _flatten(loaded[0][0])
-    for (scenario, *_), src in zip(loaded[1:], sources[1:], strict=True):
-        _check_same_worlds(reference, _flatten(scenario), keys, sources[0], src)
+    for other, src in zip(flat[1:], sources[1:], strict=True):
+        _check_same_worlds(flat[0], other, keys, sources[0], src)
     for name in ("episodes.csv", "timing.csv"):
         tables = [(scenario, read_rows(src / name)) for (scenario, *_), src in
                   zip(loaded, sources, strict=True)]
