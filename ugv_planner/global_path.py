@@ -7,11 +7,17 @@ Steps, as a pure function of the :class:`~protocol.terrain.TerrainMap`:
 1. ``inflated_terrain``: every item grown by the clearance c = ``ugv.radius`` +
    ``global_path.margin``; a centre outside it keeps the robot's body c - r_robot clear.
 2. ``occupancy_grid``: cells of ``global_path.resolution`` whose centre is inside.
-3. ``grid_search``: Dijkstra (scipy.sparse.csgraph) over the 8-connected free cells, edge
-   cost the distance between centres, from the cell nearest the start to the one nearest
-   the goal that each see their point in a straight line.
+3. :mod:`~ugv_planner.gap_search`: Dijkstra (scipy.sparse.csgraph) over the 8-connected
+   cells, edge cost the distance between the points they stand for, from the cell nearest
+   the start to the one nearest the goal that each see their point in a straight line. A
+   cell whose centre is inside the grown items but within half a cell's diagonal of free
+   space stands for a point of its free part, so that a gap narrower than a cell stays
+   open.
 4. ``shortcut``: line-of-sight shortcutting, greedily: from each kept point, the farthest
    next point of the grid path it sees in a straight line over free space.
+
+The robot's centre may pass anywhere inside the map, as the world keeps it: the map's
+border is not grown (the world holds the centre in the map, not the body).
 
 No path (the goal's region is cut off) is :class:`NoGlobalPath`, with its own exit
 status (protocol.ExitCode.NO_GLOBAL_PATH); nothing waits for a path that cannot come.
@@ -32,12 +38,13 @@ from shapely.geometry.base import BaseGeometry
 from protocol.errors import NoGlobalPath
 from protocol.scenario import Scenario
 from protocol.terrain import TerrainMap, item_geometry
+from ugv_planner.gap_search import GapGrid, neighbour_pairs
 
 if TYPE_CHECKING:
     from scipy.sparse import csr_matrix
 
-__all__ = ["NoGlobalPath", "global_waypoints", "grid_graph", "inflated_terrain", "occupancy_grid",
-           "planned_scenario", "shortcut"]
+__all__ = ["NoGlobalPath", "global_waypoints", "grid_graph", "inflated_terrain",
+           "occupancy_grid", "planned_scenario", "shortcut"]
 
 Point = tuple[float, float]
 _SLACK = 1e-3
@@ -70,20 +77,12 @@ def grid_graph(free: NDArray[np.bool_], pitch: tuple[float, float]) -> csr_matri
     """The 8-connected graph of the free cells, weighted by the distance between centres."""
     from scipy import sparse  # scipy loads only when a global path is planned
 
-    ny, nx = free.shape
-    index = np.arange(ny * nx).reshape(ny, nx)
-    rows, cols, weights = [], [], []
-    for dy, dx in ((0, 1), (1, 0), (1, 1), (1, -1)):
-        x0, x1 = max(0, -dx), nx - max(0, dx)
-        a = index[0:ny - dy, x0:x1].ravel()
-        b = index[dy:ny, x0 + dx:x1 + dx].ravel()
-        keep = free.ravel()[a] & free.ravel()[b]
-        rows.append(a[keep])
-        cols.append(b[keep])
-        weights.append(np.full(int(keep.sum()), math.hypot(dx * pitch[0], dy * pitch[1])))
-    r, c, w = np.concatenate(rows), np.concatenate(cols), np.concatenate(weights)
-    both = (np.concatenate((w, w)), (np.concatenate((r, c)), np.concatenate((c, r))))
-    return sparse.csr_matrix(both, shape=(ny * nx, ny * nx))
+    a, b = neighbour_pairs(free)
+    iy_a, ix_a = np.divmod(a, free.shape[1])
+    iy_b, ix_b = np.divmod(b, free.shape[1])
+    w = np.hypot((ix_b - ix_a) * pitch[0], (iy_b - iy_a) * pitch[1])
+    both = (np.concatenate((w, w)), (np.concatenate((a, b)), np.concatenate((b, a))))
+    return sparse.csr_matrix(both, shape=(free.size, free.size))
 
 
 def _pitch(centres: NDArray[np.float64]) -> tuple[float, float]:
@@ -134,17 +133,14 @@ def global_waypoints(terrain: TerrainMap, start: Point, goal: Point, clearance: 
         raise NoGlobalPath(f"no global path from {start} to {goal}: "
                            f"{'start' if a < 0 else 'goal'} is walled in at clearance "
                            f"{clearance:g} m")
-    from scipy.sparse.csgraph import dijkstra
-
-    dist, pred = dijkstra(grid_graph(free, _pitch(centres)), indices=a, return_predecessors=True)
-    if not math.isfinite(dist[b]):
+    reach = 0.5 * math.hypot(*_pitch(centres))
+    loose = ~occupancy_grid(inflated_terrain(terrain, clearance - reach), terrain.width,
+                            terrain.height, resolution)[0]
+    cells = GapGrid(blocked, centres, free, loose).path(a, b)
+    if cells is None:
         raise NoGlobalPath(f"no global path from {start} to {goal} at clearance "
                            f"{clearance:g} m")
-    flat, cells = centres.reshape(-1, 2), [b]
-    while cells[-1] != a:
-        cells.append(int(pred[cells[-1]]))
-    path = [start, *((float(flat[k, 0]), float(flat[k, 1])) for k in reversed(cells)), goal]
-    return tuple(shortcut(blocked, path)[1:])
+    return tuple(shortcut(blocked, [start, *cells, goal])[1:])
 
 
 def planned_scenario(scenario: Scenario, terrain: TerrainMap) -> Scenario:

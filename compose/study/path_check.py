@@ -44,7 +44,7 @@ from world_sim import World
 __all__ = ["layout_row", "main", "summary_rows", "visibility_length"]
 
 Point = tuple[float, float]
-QUAD_SEGS = 8
+QUAD_SEGS = 16
 """Sides per quarter circle of a grown disc in the visibility graph."""
 
 

@@ -86,3 +86,54 @@ def test_a_walled_in_goal_is_no_global_path() -> None:
     terrain = TerrainMap(0, 0.0, 0, (ring,), SIZE, SIZE)
     with pytest.raises(NoGlobalPath, match="no global path from"):
         global_waypoints(terrain, (1.0, 1.0), (9.5, 9.5), CLEARANCE, 0.1)
+
+
+def split_wall(gap: float, at: float = 6.0) -> TerrainMap:
+    """A wall across the map at x = 6 with one opening whose grown caps leave ``gap`` (m)
+    at x = 6, its middle at ``at``: between cell centres (0.1 m grid) for the default."""
+    grown = 0.1 + CLEARANCE  # the wall's half thickness and the clearance
+    low, high = at - 0.5 * gap - grown, at + 0.5 * gap + grown
+    return TerrainMap(0, 0.0, 0, (TerrainItem("a", "wall", (6.0, 0.0, 6.0, low), 0.1),
+                                  TerrainItem("b", "wall", (6.0, high, 6.0, SIZE), 0.1)),
+                      SIZE, SIZE)
+
+
+def clearance_of(terrain: TerrainMap, start: tuple[float, float],
+                 waypoints: tuple[tuple[float, float], ...]) -> float:
+    cores = [item_geometry(i) for i in terrain.items]
+    return min(c.distance(LineString([a, b])) - r
+               for a, b in itertools.pairwise((start, *waypoints)) for c, r in cores)
+
+
+@pytest.mark.parametrize("at", [5.98, 6.0, 6.03])
+def test_a_gap_narrower_than_a_cell_between_items_stays_open(at: float) -> None:
+    """No cell centre lies in a 3 cm opening: a grid of centres alone finds no path."""
+    terrain = split_wall(0.03, at)
+    start, goal = (2.0, 10.0), (10.0, 10.0)
+    waypoints = global_waypoints(terrain, start, goal, CLEARANCE, 0.1)
+    assert waypoints[-1] == goal
+    assert clearance_of(terrain, start, waypoints) >= CLEARANCE
+    crossings = [a[1] + (6.0 - a[0]) * (b[1] - a[1]) / (b[0] - a[0])
+                 for a, b in itertools.pairwise((start, *waypoints)) if a[0] < 6.0 <= b[0]]
+    assert len(crossings) == 1 and abs(crossings[0] - at) <= 0.015
+
+
+def test_an_opening_just_shut_is_no_global_path() -> None:
+    """The loose cells reach into an opening the grown caps close by 1 cm; no point of it
+    is free, so the search must not take it."""
+    with pytest.raises(NoGlobalPath, match="no global path from"):
+        global_waypoints(split_wall(-0.01), (2.0, 2.0), (10.0, 10.0), CLEARANCE, 0.1)
+
+
+def test_a_strip_narrower_than_half_a_cell_along_the_border_stays_open() -> None:
+    """The wall's grown end leaves 3 cm to the map's lower border, where the lowest cell
+    centres (5 cm up) are inside it; the centre may pass there, as the world allows."""
+    reach = 0.1 + CLEARANCE
+    terrain = TerrainMap(0, 0.0, 0, (TerrainItem("w", "wall", (6.0, 0.03 + reach, 6.0, SIZE),
+                                                 0.1),), SIZE, SIZE)
+    start, goal = (2.0, 2.0), (10.0, 2.0)
+    waypoints = global_waypoints(terrain, start, goal, CLEARANCE, 0.1)
+    assert waypoints[-1] == goal
+    assert clearance_of(terrain, start, waypoints) >= CLEARANCE
+    assert all(0.0 <= x <= SIZE and 0.0 <= y <= SIZE for x, y in waypoints)
+    assert min(y for x, y in waypoints) < 0.03
