@@ -56,7 +56,8 @@ class MappingConfig:
     many frames have seen it: one look's false report would otherwise be terrain."""
     occupied_log_odds: float = 3.0
     """A known cell is published as occupied when its log-odds exceed this (3: about 95 %
-    belief): a free cell's run of two or three false reports stays free."""
+    belief): a free cell's run of two or three false reports stays free. Once published
+    occupied it stays so while its log-odds exceed 0 (uav_observer/survey.py)."""
     publish_every: float = 1.0
     """Period (s) at which the map is compared with the last published one and, if it
     differs, published as a new version."""

@@ -18,7 +18,14 @@ The map is published on a fixed beat, every ``mapping.publish_every`` seconds fr
 (:func:`protocol.maps.map_beat`), whether or not it changed, so a receiver in lockstep
 knows at which frames to wait for one; ``version`` grows only when the believed map
 (occupied and known bits) differs from the last one, and a receiver replans only on a
-new version. A cell is published once ``mapping.min_looks`` frames have seen it. The
+new version. A cell is published once ``mapping.min_looks`` frames have seen it, as
+occupied once its log-odds exceed ``mapping.occupied_log_odds``, and it stays occupied
+until a beat finds them at 0 or below, where the belief no longer favours occupied
+(hysteresis): with the threshold alone, two misses in a row took a saturated cell
+(``clamp``, :func:`~uav_observer.mapping.observe_cells`) below it, and the map showed a
+cell it still believed occupied as free; the footprint, gone on, never looked again, and
+the robot drove into the corner of a box in that cell. A free cell must still pass the
+threshold to be mapped occupied, so a short run of false reports stays free. The
 density goes out on the same beat; before it is finite (fewer than two frames with free
 area) its ``value`` and ``error`` are -1 (the codec refuses NaN).
 """
@@ -91,6 +98,8 @@ class Surveyor:
         frames = max(1, round(scenario.mapping.density_window * scenario.sensor.rate))
         self._window: deque[tuple[int, float]] = deque(maxlen=frames)
         self._published: OccupancyMap | None = None
+        self._occupied = np.zeros(self._geometry.shape, dtype=bool)
+        """The cells the last published map showed occupied (the hysteresis's state)."""
         self._last_density: DensityEstimate | None = None
 
     @property
@@ -136,13 +145,17 @@ class Surveyor:
     def published_cells(self) -> tuple[BoolArray, BoolArray]:
         """The cells the map publishes as (occupied, known): known when seen at least
         ``mapping.min_looks`` times, occupied when known and their log-odds exceed
-        ``mapping.occupied_log_odds``."""
+        ``mapping.occupied_log_odds``, or exceed 0 in a cell the last map published
+        occupied (the module docstring's hysteresis)."""
         m = self._scenario.mapping
         known = self._belief.looks >= m.min_looks
-        return (self._belief.log_odds > m.occupied_log_odds) & known, known
+        log_odds = self._belief.log_odds
+        held = self._occupied & (log_odds > 0.0)
+        return ((log_odds > m.occupied_log_odds) | held) & known, known
 
     def _new_version(self, tick: int, t: float) -> OccupancyMap:
         cells = self.published_cells()
+        self._occupied = cells[0]
         occupied, known = pack_cells(cells[0]), pack_cells(cells[1])
         last = self._published
         same = last is not None and last.occupied == occupied and last.known == known

@@ -90,3 +90,23 @@ def test_the_density_counts_confirmed_tracks_over_the_free_area_seen() -> None:
     assert abs(densities[-1].value - 3 / free) < 0.1 * 3 / free
     assert densities[-1].frames == 21
     assert survey.last_density == densities[-1]
+
+
+def test_a_cell_mapped_occupied_stays_so_while_its_belief_favours_occupied() -> None:
+    # a poor detector: two misses take a saturated cell below the threshold, but not to 0
+    scenario = with_overrides(SCENARIO, {"mapping.hit_probability": 0.6})
+    survey, last, held = Surveyor(scenario, TERRAIN), None, 0
+    threshold = scenario.mapping.occupied_log_odds
+    for k in range(400):
+        m = survey.update(OVER_MAP, _tracks(k, []), k, k * 0.1).map
+        if m is None:
+            continue
+        occupied = unpack_cells(m.occupied, m.shape)
+        log_odds = survey.belief.log_odds
+        if last is not None:
+            wavering = last & (log_odds > 0.0) & (log_odds <= threshold)
+            held += int(wavering.sum())
+            assert occupied[wavering].all()  # not shown free while believed occupied
+            assert not occupied[last & (log_odds <= 0.0)].any()  # the belief turned: free
+        last = occupied
+    assert held > 0  # the case arose: cells below the threshold kept on the map
