@@ -10,7 +10,6 @@ applied where each message is consumed, as the processes apply them in lockstep.
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -61,7 +60,8 @@ class EpisodeResult:
     """Outcome and figures of merit of one episode."""
 
     outcome: str
-    """``success``, ``collision``, ``timeout`` or ``no_global_path`` (nothing driven)."""
+    """``success``, ``collision``, ``timeout`` or ``no_global_path`` (at once on the true
+    map; on the drone's map once the map has shown it, ``time`` then)."""
     time: float
     """Simulation time at the end (s)."""
     ticks: int
@@ -98,8 +98,9 @@ def run_episode(scenario: Scenario, record: bool = False) -> EpisodeResult:
     try:
         planner = build_planner(scenario, world.terrain_map)
         return _run(scenario, world, observer, planner, record)
-    except NoGlobalPath:
-        return EpisodeResult("no_global_path", 0.0, 0, 0.0, math.inf, 0.0, 0.0,
+    except NoGlobalPath:  # at once on the true map, or once the drone's map has come
+        return EpisodeResult("no_global_path", world.truth.t, world.truth.tick,
+                             world.path_length, world.min_separation, 0.0, 0.0,
                              Recording([world.truth]) if record else None)
 
 

@@ -104,3 +104,37 @@ def test_straight_planner_collides_where_paper_avoids(paper: Scenario) -> None:
         paper, {"seed": s, "obstacles.count": 4, "planner.name": name})).outcome
         for s in range(20)] for name in ("paper", "straight")}
     assert outcomes["paper"].count("success") > outcomes["straight"].count("success")
+
+
+def test_no_global_path_on_the_drones_map_keeps_the_time_it_waited(tmp_path: Path) -> None:
+    """The drone's map is only known after the survey: the episode ends then, not at 0."""
+    ring = "[[7.0, 7.0], [11.0, 7.0], [11.0, 11.0], [7.0, 11.0], [7.0, 7.0]]"
+    (tmp_path / "walled.toml").write_text(f"""
+name = "walled"
+seed = 1
+waypoints = [[9.0, 9.0]]
+[map]
+width = 12.0
+height = 12.0
+[ugv]
+start = [2.0, 2.0]
+[uav]
+mode = "survey"
+hover_point = [6.0, 6.0]
+altitude = 25.0
+[obstacles]
+count = 0
+[planner]
+name = "sampling"
+[global_path]
+enabled = true
+map = "drone"
+[[terrain.walls]]
+points = {ring}
+thickness = 0.3
+""")
+    result = run_episode(load_scenario(tmp_path / "walled.toml"))
+    assert result.outcome == "no_global_path"
+    assert result.time > 0.0
+    assert result.ticks > 0
+    assert result.time == pytest.approx(result.ticks * 0.1)

@@ -115,7 +115,8 @@ def test_a_gap_narrower_than_a_cell_between_items_stays_open(at: float) -> None:
     assert clearance_of(terrain, start, waypoints) >= CLEARANCE
     crossings = [a[1] + (6.0 - a[0]) * (b[1] - a[1]) / (b[0] - a[0])
                  for a, b in itertools.pairwise((start, *waypoints)) if a[0] < 6.0 <= b[0]]
-    assert len(crossings) == 1 and abs(crossings[0] - at) <= 0.015
+    assert len(crossings) == 1
+    assert abs(crossings[0] - at) <= 0.015
 
 
 def test_an_opening_just_shut_is_no_global_path() -> None:
