@@ -9,7 +9,8 @@ of the shortest path over a visibility graph (networkx), both at the planner's
 clearance ``ugv.radius + global_path.margin`` from every item, and their ratio;
 ``OUT/path-check-summary.csv`` per coverage (layouts, how many have no path either way,
 the mean and largest ratio, the share within 10 %), ``OUT/path-check-over.csv`` the
-layouts more than 10 % longer, and ``OUT/path-check.png`` the ratios per coverage.
+layouts more than 10 % longer, and ``OUT/path-check.png`` the share of layouts
+within each excess per coverage.
 
 The visibility graph is independent of the planner's code: its nodes are the start, the
 goal and the vertices of the items grown by the clearance (round parts as polygons drawn
@@ -165,14 +166,16 @@ def _plot(rows: list[dict[str, Any]], png: Path) -> None:
 
     coverages = sorted({r["coverage"] for r in rows})
     fig, ax = plt.subplots(figsize=(6.4, 3.6))
-    data = [[(r["ratio"] - 1.0) * 100 for r in rows if r["coverage"] == c
-             and math.isfinite(r["ratio"])] for c in coverages]
-    ax.boxplot(data, whis=(0, 100))
-    ax.set_xticks(range(1, len(coverages) + 1), [f"{c:.0%}" for c in coverages])
-    ax.axhline(10.0, color="tab:red", linestyle="--", label="10 % longer")
-    ax.set_xlabel("terrain coverage")
-    ax.set_ylabel("global path longer than shortest (%)")
-    ax.legend(loc="upper left")
+    for c in coverages:  # the share of layouts at most x % longer: every layout is drawn
+        excess = np.sort([(r["ratio"] - 1.0) * 100 for r in rows if r["coverage"] == c
+                          and math.isfinite(r["ratio"])])
+        ax.step(excess, np.arange(1, excess.size + 1) / excess.size, where="post",
+                label=f"{c:.0%} coverage")
+    ax.axvline(10.0, color="tab:red", linestyle="--", label="10 % longer")
+    ax.set_xlabel("global path longer than the shortest (%)")
+    ax.set_ylabel("share of layouts")
+    ax.set_ylim(0.0, 1.02)
+    ax.legend(loc="lower right")
     fig.tight_layout()
     fig.savefig(png, dpi=120)
     plt.close(fig)
