@@ -42,9 +42,14 @@ wraps the scenario's local planner:
    local planner is told the map if it declares ``Capability.TERRAIN`` (step 5).
 4. On each new map version it searches again only if a cell that changed since the last
    search (occupied or known) lies within the corridor of the remaining path (its grown
-   square within the path's clearance of the legs ahead, ``CORRIDOR_SLACK`` added);
-   otherwise the path stands (a change elsewhere cannot block it; a shorter way it might
-   open is left for the next search). After a search it replans when the new map blocks
+   square within the path's clearance of the legs ahead, ``CORRIDOR_SLACK`` added), or
+   if the leg from the UGV to its current waypoint runs into the mapped terrain at the
+   path's clearance; otherwise the path stands (a change elsewhere cannot block it; a
+   shorter way it might open is left for the next search). The UGV leaves the path to
+   get out of a walker's way, and the straight leg from where that left it can cut
+   through an item no new cell announces: with the map steady, sampling stood at the
+   item's corner, its rollouts all through the item or the gap's far side, and nothing
+   searched again. After a search it replans when the new map blocks
    a remaining leg of the current path (the leg from the UGV to its current waypoint
    included), or when the new path is shorter than the remaining one by more than
    ``REPLAN_GAIN``. A replan hands the new waypoints to the local planner in force
@@ -329,7 +334,8 @@ class DroneMapPlanner:
                 return
         self._version = m.version
         cells = (unpack_cells(m.occupied, m.shape), unpack_cells(m.known, m.shape))
-        if self._inner is not None and not self._changed_near_path(m, cells, here):
+        if self._inner is not None and not (self._changed_near_path(m, cells, here)
+                                            or self._leg_blocked(m, here)):
             self._show_terrain(m)
             return
         self._planned_cells = cells
@@ -407,6 +413,15 @@ class DroneMapPlanner:
         centres = cell_centres(m, changed)
         legs = LineString([here, *remaining])
         return bool(shapely.dwithin(legs, shapely.points(centres), reach).any())
+
+    def _leg_blocked(self, m: OccupancyMap, here: Point) -> bool:
+        """Whether the leg from ``here`` to the current waypoint runs into ``m``'s terrain,
+        unknown cells counted as the path in force counts them (step 4): the UGV may have
+        left the path, and no changed cell need lie near it."""
+        ahead = self._path[self._index:self._index + 1]
+        s = self._scenario
+        terrain = drone_terrain(m, s.map.width, s.map.height, *self._keep)
+        return self._blocked(terrain, here, ahead)
 
     def _global_path(self, terrain: TerrainMap, here: Point, cell: float
                      ) -> tuple[tuple[Point, ...], float]:

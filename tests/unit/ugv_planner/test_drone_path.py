@@ -208,6 +208,26 @@ def test_a_change_away_from_the_path_is_not_searched_one_in_its_corridor_is() ->
     assert len(planner.path) > 1
 
 
+def test_a_ugv_pushed_off_the_path_behind_a_mapped_box_is_searched_again() -> None:
+    """The box is on the map from the first version; the UGV leaves the path (out of a
+    walker's way) to where the straight leg to its waypoint runs through the box. The next
+    version changes a cell far from both, and the path is searched again from the UGV."""
+    planner = DroneMapPlanner(SCENARIO)
+    boxed = np.zeros(SHAPE, bool)
+    boxed[int(4.0 / R):int(6.0 / R), int(3.0 / R):int(4.25 / R)] = True
+    planner.see_map(_map(1, boxed))
+    _plan(planner)
+    assert (planner.searches, planner.path) == (1, ((9.0, 5.0),))
+    far = boxed.copy()
+    far[2, 35] = True
+    planner.see_map(_map(2, far))
+    _plan(planner, x=3.0, y=3.5, tick=1)
+    assert planner.searches == 2
+    assert planner.replans == 2
+    legs = LineString([(3.0, 3.5), *planner.path])
+    assert not legs.intersects(box(4.0, 3.0, 6.0, 4.25).buffer(SCENARIO.ugv.radius))
+
+
 def _gap(width: float) -> np.ndarray:
     """A wall across x = 5 with a gap of ``width`` (m) at y = 5."""
     return _wall(5.0, 0.0, 5.0 - width / 2) | _wall(5.0, 5.0 + width / 2, 10.0)
