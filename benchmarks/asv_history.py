@@ -2,7 +2,7 @@
 
 Reads asv's results (``benchmarks/asv_results/<machine>/<commit>-<env>.json``, written
 by ``asv run``; see asv.conf.json) and the suite's units (``benchmarks.json``), orders
-the commits along ``git rev-list --first-parent`` of ``--ref``, and writes a CSV of the
+the commits along ``git rev-list --topo-order`` of ``--ref``, and writes a CSV of the
 tracked figures (timings in µs), a CSV of each commit's figures more than 20 % worse
 than at the commit before (``asv-steps.csv``), and a figure of the headline figures
 relative to the oldest commit. ``benchmarks/asv_regressions.py`` compares two commits
@@ -60,8 +60,11 @@ class Row:
         return self.unit in HIGHER_IS_BETTER
 
 
-def first_parents(ref: str) -> list[str]:
-    done = subprocess.run(["git", "-C", str(ROOT), "rev-list", "--first-parent", ref],
+def history(ref: str) -> list[str]:
+    """Every commit ``ref`` reaches, newest first, a merged branch's commits just before
+    its merge (``--topo-order``): a branch's measured commits stay in the history once
+    it is merged, where ``--first-parent`` would drop them."""
+    done = subprocess.run(["git", "-C", str(ROOT), "rev-list", "--topo-order", ref],
                           check=True, capture_output=True, text=True)
     return done.stdout.split()
 
@@ -70,7 +73,7 @@ def read(results: Path = RESULTS, ref: str = "HEAD") -> list[Row]:
     """Every figure of every commit with results, oldest commit first."""
     units = {name: b.get("unit", "") for name, b in json.loads(
         (results / "benchmarks.json").read_text()).items() if isinstance(b, dict)}
-    order = {c: i for i, c in enumerate(reversed(first_parents(ref)))}
+    order = {c: i for i, c in enumerate(reversed(history(ref)))}
     rows = []
     for path in sorted(results.glob("*/*.json")):
         if path.name == "machine.json":
@@ -162,7 +165,7 @@ def plot(rows: list[Row], path: Path) -> None:
     ax.set_xticks(range(len(commits)), [c[:7] for _, c in commits], rotation=60,
                   fontsize=8)
     ax.set_ylabel("figure / the oldest commit's")
-    ax.set_xlabel("commit (first-parent history, oldest left)")
+    ax.set_xlabel("commit (history of main, oldest left)")
     ax.set_yscale("log")
     ax.legend(fontsize=7, loc="best")
     ax.set_title("Tracked figures per commit (asv)")

@@ -129,12 +129,20 @@ class Sweep:
     unit = "episodes/s"
     repeat, number, rounds, timeout = 1, 1, 1, 600
 
-    def track_episodes_per_s(self, perception: str) -> float:
+    def setup(self, perception: str) -> None:
+        """One untimed episode first: the compiled loops' first call compiles them (or
+        loads them from numba's cache, which a freshly installed commit does not have),
+        a cost of the process, not of the sweep's episodes."""
         from sweep_throughput import GRID, SCENARIO, measure
 
         from compose.study.sweep import tasks_of
         from protocol.scenario import load_scenario, with_overrides
-        base = with_overrides(load_scenario(SCENARIO), {"sensor.perception": perception})
-        tasks = tasks_of(base, GRID, 1)[:6]
-        wall, _ = measure(base, tasks, 1)
-        return len(tasks) / wall
+        self.base = with_overrides(load_scenario(SCENARIO), {"sensor.perception": perception})
+        self.tasks = tasks_of(self.base, GRID, 1)[:6]
+        measure(self.base, self.tasks[:1], 1)
+
+    def track_episodes_per_s(self, perception: str) -> float:
+        from sweep_throughput import measure
+
+        wall, _ = measure(self.base, self.tasks, 1)
+        return len(self.tasks) / wall
