@@ -53,15 +53,15 @@ def neighbour_pairs(free: NDArray[np.bool_]) -> tuple[NDArray[np.int64], NDArray
 
 
 class GapGrid:
-    """The loose grid of one search: ``centres`` ``(ny, nx, 2)``, ``strict`` the cells whose
-    centre is outside ``blocked``, ``loose`` the cells within half a diagonal of free space."""
+    """The loose grid of one search: ``centres`` ``(ny, nx, 2)`` ``pitch`` apart, ``strict``
+    the cells whose centre is outside ``blocked``, ``loose`` the cells within half a
+    diagonal of free space."""
 
     def __init__(self, blocked: BaseGeometry, centres: NDArray[np.float64],
-                 strict: NDArray[np.bool_], loose: NDArray[np.bool_]) -> None:
+                 pitch: tuple[float, float], strict: NDArray[np.bool_],
+                 loose: NDArray[np.bool_]) -> None:
         self._blocked = blocked
-        self._pitch = (float(centres[0, 1, 0] - centres[0, 0, 0]) if strict.shape[1] > 1
-                       else 1.0, float(centres[1, 0, 1] - centres[0, 0, 1])
-                       if strict.shape[0] > 1 else 1.0)
+        self._pitch = pitch
         self._centres = centres.reshape(-1, 2)
         self.points = self._centres.copy()
         self._alive = (loose | strict).ravel().copy()

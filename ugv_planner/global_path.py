@@ -133,10 +133,11 @@ def global_waypoints(terrain: TerrainMap, start: Point, goal: Point, clearance: 
         raise NoGlobalPath(f"no global path from {start} to {goal}: "
                            f"{'start' if a < 0 else 'goal'} is walled in at clearance "
                            f"{clearance:g} m")
-    reach = 0.5 * math.hypot(*_pitch(centres))
+    pitch = _pitch(centres)
+    reach = 0.5 * math.hypot(*pitch)
     loose = ~occupancy_grid(inflated_terrain(terrain, clearance - reach), terrain.width,
                             terrain.height, resolution)[0]
-    cells = GapGrid(blocked, centres, free, loose).path(a, b)
+    cells = GapGrid(blocked, centres, pitch, free, loose).path(a, b)
     if cells is None:
         raise NoGlobalPath(f"no global path from {start} to {goal} at clearance "
                            f"{clearance:g} m")

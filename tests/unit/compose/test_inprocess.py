@@ -9,7 +9,7 @@ import pytest
 
 from compose.run.inprocess import run_episode
 from protocol.messages import EventKind
-from protocol.scenario import Scenario, load_scenario, with_overrides
+from protocol.scenario import Scenario, load_scenario, parse_scenario, with_overrides
 
 ROOT = Path(__file__).resolve().parents[3]
 PAPER = ROOT / "compose" / "scenarios" / "paper.toml"
@@ -106,10 +106,10 @@ def test_straight_planner_collides_where_paper_avoids(paper: Scenario) -> None:
     assert outcomes["paper"].count("success") > outcomes["straight"].count("success")
 
 
-def test_no_global_path_on_the_drones_map_keeps_the_time_it_waited(tmp_path: Path) -> None:
+def test_no_global_path_on_the_drones_map_keeps_the_time_it_waited() -> None:
     """The drone's map is only known after the survey: the episode ends then, not at 0."""
     ring = "[[7.0, 7.0], [11.0, 7.0], [11.0, 11.0], [7.0, 11.0], [7.0, 7.0]]"
-    (tmp_path / "walled.toml").write_text(f"""
+    walled = parse_scenario(f"""
 name = "walled"
 seed = 1
 waypoints = [[9.0, 9.0]]
@@ -133,7 +133,7 @@ map = "drone"
 points = {ring}
 thickness = 0.3
 """)
-    result = run_episode(load_scenario(tmp_path / "walled.toml"))
+    result = run_episode(walled)
     assert result.outcome == "no_global_path"
     assert result.time > 0.0
     assert result.ticks > 0
