@@ -56,12 +56,17 @@ from ugv_planner.sampling_kernel import (
     rover_rollout,
     weighted_sum,
 )
-from ugv_planner.terrain_view import TerrainView, reach_step, terrain_cost, unseen_cost
+from ugv_planner.terrain_view import (
+    TerrainFollower,
+    TerrainView,
+    reach_step,
+    terrain_cost,
+    unseen_cost,
+)
 from ugv_planner.track_motion import AccelerationEstimator
 from ugv_planner.velocity_space import (
     FloatArray,
     Obstacles,
-    WaypointFollower,
     candidate_velocities,
     obstacles_now,
 )
@@ -209,7 +214,7 @@ class SamplingPlanner:
         u = scenario.ugv
         self._rover = (None if u.model == "kinematic"
                        else (u.max_acceleration, u.max_yaw_rate, u.max_speed))
-        self._route = WaypointFollower(scenario.waypoints, scenario.ugv.goal_tolerance)
+        self._route = TerrainFollower(scenario.waypoints, scenario.ugv.goal_tolerance)
         self._fan = candidate_velocities(self._speed, params.headings, (1.0, 0.6, 0.3))
         self._branches = knobs.branches
         self._branch_step = int(round(params.branch_time / params.step))
@@ -232,7 +237,7 @@ class SamplingPlanner:
     def follow(self, waypoints: tuple[tuple[float, float], ...]) -> None:
         """A new global path (a replan): its first waypoint is next; the last setpoint and
         the obstacles' acceleration window are kept, so the replan does not restart them."""
-        self._route = WaypointFollower(tuple(waypoints), self._route.tolerance)
+        self._route = TerrainFollower(tuple(waypoints), self._route.tolerance)
 
     def see_terrain(self, terrain: TerrainMap) -> None:
         """Reject rollouts into the static map from now on (ugv_planner/terrain_view.py)."""
@@ -250,11 +255,11 @@ class SamplingPlanner:
     def plan(self, tracks: TrackList, ugv: VehicleState, tick: int,
              t: float) -> tuple[VelocityCommand, PlanState]:
         """The lowest-cost setpoint of the fan (straight at the waypoint added to it)."""
-        goal = self._route.goal(ugv)
-        if goal is None:
+        target = self._route.target(ugv, self._terrain)  # a bend held while the leg on is shut
+        if target is None:
             self._last = np.zeros(2)
             return _outputs(tick, t, self._last, -1, self._route.index)
-        robot, g = np.array([ugv.x, ugv.y]), np.array(goal)
+        robot, g, reach = np.array([ugv.x, ugv.y]), np.array(target[0]), target[1]
         heading = g - robot
         straight = heading * (self._speed / max(float(np.hypot(*heading)), 1e-9))
         candidates = np.concatenate((straight[None, :], self._fan))
@@ -262,12 +267,12 @@ class SamplingPlanner:
         split = roll.ways
         d = candidates - self._last
         change = self._p.smooth * np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])
-        cost = self._arrival(roll.whole(), g) + (change if split == 1 else
-                                                 np.repeat(change, split))
+        cost = self._arrival(roll.whole(), g, reach) + (change if split == 1 else
+                                                        np.repeat(change, split))
         if self._terrain is not None:
             whole = roll.whole()
             cost = cost + terrain_cost(self._terrain, whole, self._weight,
-                                       reach_step(whole, g, self._route.tolerance))
+                                       reach_step(whole, g, reach))
         if self._unseen is not None:
             charge = UNSEEN_RISK * self._robot_radius * self._p.risk
             cost = cost + unseen_cost(self._unseen, roll.whole(), self._weight, charge)
@@ -330,15 +335,15 @@ class SamplingPlanner:
         return rover_rollout(p, v, target, steps, h, a_max, math.cos(w_max * h),
                              math.sin(w_max * h), v_max, width, height)
 
-    def _arrival(self, paths: ComplexArray, goal: FloatArray) -> FloatArray:
-        """Implied arrival time (s): when the rollout reaches the goal, else the horizon
-        plus the remaining distance at cruise speed."""
+    def _arrival(self, paths: ComplexArray, goal: FloatArray, reach: float) -> FloatArray:
+        """Implied arrival time (s): when the rollout comes within ``reach`` of the goal,
+        else the horizon plus the remaining distance at cruise speed."""
         if compiled():
-            return arrival_time(paths, float(goal[0]), float(goal[1]), self._tau,
-                                self._route.tolerance, self._speed)
+            return arrival_time(paths, float(goal[0]), float(goal[1]), self._tau, reach,
+                                self._speed)
         dx, dy = paths.real - goal[0], paths.imag - goal[1]
         remaining = np.sqrt(dx * dx + dy * dy)  # (m, k), as the norm of (dx, dy) sums it
-        reached = remaining <= self._route.tolerance
+        reached = remaining <= reach
         first = np.where(reached.any(axis=1), self._tau[reached.argmax(axis=1)], np.inf)
         out: FloatArray = np.minimum(first, self._tau[-1] + remaining[:, -1] / self._speed)
         return out

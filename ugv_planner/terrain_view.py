@@ -17,23 +17,28 @@
   zero-velocity obstacles; ``orca`` gives RVO2 the terrain's outlines as static obstacle
   polygons (:class:`TerrainPolygons`: counter-clockwise, as RVO2 requires; circles as
   circumscribed polygons so that the chords err on the safe side).
+- The sampling planner follows its waypoints with :class:`TerrainFollower`: a bend
+  waypoint reached within the goal tolerance is passed only when the straight line on
+  to the next one is open, or once the robot is within ``BEND_REACH`` of the tolerance.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import shapely
 from numpy.typing import NDArray
 
-from protocol.messages import Track, TrackList, TrackStatus
+from protocol.messages import Track, TrackList, TrackStatus, VehicleState
 from protocol.terrain import TerrainMap, item_geometry
 from ugv_planner.global_path import inflated_terrain
+from ugv_planner.velocity_space import WaypointFollower
 
-__all__ = ["GUARD_LOOKAHEAD", "GUARD_STEP", "TERRAIN_ID_BASE", "TERRAIN_PENALTY",
-           "TerrainPoints", "TerrainPolygons", "TerrainView", "reach_step", "steer_clear",
-           "terrain_cost", "unseen_cost"]
+__all__ = ["BEND_REACH", "GUARD_LOOKAHEAD", "GUARD_STEP", "TERRAIN_ID_BASE",
+           "TERRAIN_PENALTY", "TerrainFollower", "TerrainPoints", "TerrainPolygons",
+           "TerrainView", "reach_step", "steer_clear", "terrain_cost", "unseen_cost"]
 
 TERRAIN_ID_BASE = 1_000_000
 """Track ids of terrain boundary points start here, clear of the observer's ids."""
@@ -43,6 +48,12 @@ GUARD_LOOKAHEAD = 0.6
 """How far ahead (m) :func:`steer_clear` checks a heading against the grown terrain."""
 GUARD_STEP = np.radians(7.5)
 """Turn (rad) between the headings :func:`steer_clear` tries, alternating sides."""
+BEND_REACH = 0.5
+"""Share of the goal tolerance within which :class:`TerrainFollower` passes a bend
+waypoint even though the straight line on is shut. It must be a distance the rollouts can
+land within (each step moves the robot by the setpoint times the rollout step): much
+tighter, no rollout step lands within it, none counts as arriving, and standing still
+beside the waypoint scores best."""
 _GUARD_SAMPLES = 6
 _COVARIANCE = (0.0,) * 16
 _QUAD_SEGS = 4
@@ -60,6 +71,45 @@ class TerrainView:
         out: NDArray[np.bool_] = np.asarray(
             shapely.contains_xy(self.blocked, points.real, points.imag), dtype=bool)
         return out
+
+    def leg_open(self, start: tuple[float, float], end: tuple[float, float]) -> bool:
+        """Whether the body's centre can run straight from ``start`` to ``end`` without
+        coming within the clearance of terrain."""
+        return not bool(shapely.intersects(self.blocked, shapely.LineString([start, end])))
+
+
+class TerrainFollower(WaypointFollower):
+    """The waypoint follower of a planner that sees terrain.
+
+    A waypoint within the goal tolerance is where the path bends, and the robot may stand
+    up to the tolerance off it. On a narrow path the straight line from there to the next
+    waypoint can cut the grown corner of an item the leg itself clears: every rollout
+    towards the next waypoint then enters terrain, standing still scores best, and the
+    robot stands there. So the bend waypoint is passed only when that line is open, or
+    once the robot is within ``BEND_REACH`` of the tolerance of it; until then it stays
+    the target, reached (for the rollouts' arrival and terrain charge) at that tighter
+    distance. Without terrain it follows the waypoints as :class:`WaypointFollower` does.
+    """
+
+    def target(self, ugv: VehicleState, view: TerrainView | None
+               ) -> tuple[tuple[float, float], float] | None:
+        """The waypoint to head for now and the distance (m) at which a rollout reaches it;
+        None once the last one is reached."""
+        robot = (ugv.x, ugv.y)
+        if view is not None and self._held(robot, view):
+            return self.waypoints[self.index], BEND_REACH * self.tolerance
+        goal = self.goal(ugv)
+        return None if goal is None else (goal, self.tolerance)
+
+    def _held(self, robot: tuple[float, float], view: TerrainView) -> bool:
+        """Within the tolerance of a bend waypoint, not yet within ``BEND_REACH`` of it,
+        and the straight line on to the next waypoint shut."""
+        i = self.index
+        if i >= len(self.waypoints) - 1:
+            return False
+        off = math.dist(robot, self.waypoints[i])
+        return (BEND_REACH * self.tolerance < off <= self.tolerance
+                and not view.leg_open(robot, self.waypoints[i + 1]))
 
 
 def terrain_cost(view: TerrainView | None, points: NDArray[np.complex128],

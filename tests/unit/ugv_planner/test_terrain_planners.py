@@ -100,3 +100,37 @@ def test_sampling_drives_into_a_bend_whose_straight_run_past_the_waypoint_enters
     assert command.vy == 0.0
     result = run_episode(scenario)
     assert (result.outcome, result.terrain_id) == ("success", "")
+
+
+GAP = WALL.replace("[[terrain.walls]]\npoints = [[6.0, 3.0], [6.0, 7.0]]\nthickness = 0.4",
+                   """[[terrain.polygons]]
+points = [[3.0, 5.4], [4.72, 5.4], [4.72, 8.0], [3.0, 8.0]]
+
+[[terrain.polygons]]
+points = [[5.3, 5.4], [7.0, 5.4], [7.0, 8.0], [5.3, 8.0]]""").replace(
+    "waypoints = [[10.0, 5.0]]", "waypoints = [[5.0, 5.0], [5.0, 9.1]]").replace(
+    "start = [2.0, 5.0]", "start = [2.02, 5.0]")
+"""A path that turns at (5, 5) into a gap whose leg clears the items by 1 and 3 cm beyond
+the sampling planner's clearance, as a widest path on the drone's map can."""
+
+
+def test_sampling_keeps_a_bend_waypoint_until_the_straight_line_on_is_open() -> None:
+    """0.18 m short of the bend, within the goal tolerance, the straight line on to the next
+    waypoint cuts the grown corner of the left item: aimed at the next waypoint, every
+    rollout into the gap entered terrain, standing still scored best and the robot
+    stood there until the timeout. It keeps the bend waypoint as its target and drives
+    on to it."""
+    from protocol.messages import TrackList, VehicleState
+    from ugv_planner.registry import make_planner_on
+    from world_sim.world import World
+
+    scenario = with_overrides(parse_scenario(GAP), {"planner.name": "sampling"})
+    planner = make_planner_on(scenario, World(scenario).terrain_map, privileged=True)
+    tracks = TrackList(tick=0, t=0.0, stamp_ns=0, tracks=(), source_tick=0, source_t=0.0)
+    speed = scenario.planner.speed
+    command, state = planner.plan(tracks, VehicleState(x=4.82, y=5.0, vx=speed), 0, 0.0)
+    assert state.waypoint_index == 0  # still the bend
+    assert command.vx > 0.5 * speed  # on, straight at it
+    assert command.vy == 0.0
+    result = run_episode(scenario)
+    assert (result.outcome, result.terrain_id) == ("success", "")

@@ -1,11 +1,19 @@
-"""The paper planner's terrain guard: a heading into terrain is turned clear of it."""
+"""The paper planner's terrain guard: a heading into terrain is turned clear of it; the
+sampling planner's waypoint follower at a bend whose straight line on is shut."""
 
 from __future__ import annotations
 
 import math
 
+from protocol.messages import VehicleState
 from protocol.terrain import TerrainItem, TerrainMap
-from ugv_planner.terrain_view import GUARD_LOOKAHEAD, TerrainView, steer_clear
+from ugv_planner.terrain_view import (
+    BEND_REACH,
+    GUARD_LOOKAHEAD,
+    TerrainFollower,
+    TerrainView,
+    steer_clear,
+)
 
 BODY = 0.27
 
@@ -39,3 +47,42 @@ def test_boxed_in_it_stops() -> None:
     view = TerrainView(hole, BODY)
     # inside the box's grown outline every heading runs into it
     assert steer_clear(view, (5.0, 5.0), (1.0, 1.0)) == (0.0, 0.0)
+
+
+CORNER = TerrainItem("box", "polygon", (3.0, 5.4, 4.72, 5.4, 4.72, 8.0, 3.0, 8.0))
+"""A box whose grown corner the straight line from (4.82, 5) to (5, 9) cuts, while the
+leg from the bend (5, 5) on clears it."""
+TURN = ((5.0, 5.0), (5.0, 9.0))
+
+
+def _target(view: TerrainView | None, x: float, y: float = 5.0
+            ) -> tuple[int, tuple[tuple[float, float], float] | None]:
+    route = TerrainFollower(TURN, 0.2)
+    target = route.target(VehicleState(x=x, y=y), view)
+    return route.index, target
+
+
+def test_a_bend_within_tolerance_is_held_while_the_line_on_is_shut() -> None:
+    view = TerrainView(_map(CORNER), BODY)
+    assert view.leg_open(TURN[0], TURN[1])
+    assert not view.leg_open((4.82, 5.0), TURN[1])
+    assert _target(view, 4.82) == (0, (TURN[0], BEND_REACH * 0.2))
+
+
+def test_a_bend_is_passed_within_tolerance_where_the_line_on_is_open() -> None:
+    far = TerrainItem("far", "polygon", (15.0, 15.0, 16.0, 15.0, 16.0, 16.0))
+    assert _target(TerrainView(_map(far), BODY), 4.82) == (1, (TURN[1], 0.2))
+    assert _target(None, 4.82) == (1, (TURN[1], 0.2))  # no terrain: as WaypointFollower
+
+
+def test_a_bend_is_passed_within_reach_though_the_line_on_is_shut() -> None:
+    view = TerrainView(_map(CORNER), BODY)
+    x = 5.0 - 0.9 * BEND_REACH * 0.2
+    assert not view.leg_open((x, 5.0), TURN[1])
+    assert _target(view, x) == (1, (TURN[1], 0.2))
+
+
+def test_the_goal_is_never_held() -> None:
+    view = TerrainView(_map(CORNER), BODY)
+    route = TerrainFollower(((5.0, 9.0),), 0.2)
+    assert route.target(VehicleState(x=5.0, y=8.85), view) is None
