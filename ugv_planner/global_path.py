@@ -12,7 +12,10 @@ Steps, as a pure function of the :class:`~protocol.terrain.TerrainMap`:
    the start to the one nearest the goal that each see their point in a straight line. A
    cell whose centre is inside the grown items but within half a cell's diagonal of free
    space stands for a point of its free part, so that a gap narrower than a cell stays
-   open.
+   open. The search runs twice, over the free centres alone and with those gap cells;
+   the gap-keeping path is taken only if it is ``GAP_GAIN`` shorter (or the only one),
+   since its vertices lie at the very edge of the clearance and its legs are short round
+   curves, where the centres' path keeps room a local planner can use.
 4. ``shortcut``: line-of-sight shortcutting, greedily: from each kept point, the farthest
    next point of the grid path it sees in a straight line over free space.
 
@@ -26,6 +29,7 @@ status (protocol.ExitCode.NO_GLOBAL_PATH); nothing waits for a path that cannot 
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 from typing import TYPE_CHECKING
 
@@ -43,7 +47,12 @@ from ugv_planner.gap_search import GapGrid, neighbour_pairs
 if TYPE_CHECKING:
     from scipy.sparse import csr_matrix
 
-__all__ = ["NoGlobalPath", "global_waypoints", "grid_graph", "inflated_terrain",
+GAP_GAIN = 0.05
+"""How much shorter (a fraction of its length) the gap-keeping path must be than the
+path through free cell centres to be taken instead: the centres' path keeps room beside
+its vertices, the gap-keeping one runs at the very edge of the clearance."""
+
+__all__ = ["GAP_GAIN", "NoGlobalPath", "global_waypoints", "grid_graph", "inflated_terrain",
            "occupancy_grid", "planned_scenario", "shortcut"]
 
 Point = tuple[float, float]
@@ -137,11 +146,21 @@ def global_waypoints(terrain: TerrainMap, start: Point, goal: Point, clearance: 
     reach = 0.5 * math.hypot(*pitch)
     loose = ~occupancy_grid(inflated_terrain(terrain, clearance - reach), terrain.width,
                             terrain.height, resolution)[0]
-    cells = GapGrid(blocked, centres, pitch, free, loose).path(a, b)
-    if cells is None:
+    strict = GapGrid(blocked, centres, pitch, free, free).path(a, b)
+    gap = GapGrid(blocked, centres, pitch, free, loose).path(a, b)
+    paths = [tuple(shortcut(blocked, [start, *cells, goal])[1:]) for cells in (strict, gap)
+             if cells is not None]
+    if not paths:
         raise NoGlobalPath(f"no global path from {start} to {goal} at clearance "
                            f"{clearance:g} m")
-    return tuple(shortcut(blocked, [start, *cells, goal])[1:])
+    if len(paths) == 2 and _length(start, paths[1]) >= (1.0 - GAP_GAIN) * _length(start,
+                                                                                   paths[0]):
+        return paths[0]
+    return paths[-1]
+
+
+def _length(start: Point, path: tuple[Point, ...]) -> float:
+    return sum(math.dist(p, q) for p, q in itertools.pairwise((start, *path)))
 
 
 def planned_scenario(scenario: Scenario, terrain: TerrainMap) -> Scenario:

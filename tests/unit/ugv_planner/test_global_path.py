@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 
@@ -12,7 +13,7 @@ import shapely
 from shapely.geometry import LineString, Point
 
 from protocol.terrain import TerrainItem, TerrainMap, item_geometry
-from ugv_planner.global_path import NoGlobalPath, global_waypoints
+from ugv_planner.global_path import GAP_GAIN, NoGlobalPath, global_waypoints
 
 CLEARANCE = 0.4
 SIZE = 12.0
@@ -138,3 +139,37 @@ def test_a_strip_narrower_than_half_a_cell_along_the_border_stays_open() -> None
     assert clearance_of(terrain, start, waypoints) >= CLEARANCE
     assert all(0.0 <= x <= SIZE and 0.0 <= y <= SIZE for x, y in waypoints)
     assert min(y for x, y in waypoints) < 0.03
+
+
+def split_wall_with_a_way_round(gap: float) -> TerrainMap:
+    """:func:`split_wall`'s opening at y = 6, and the wall's upper part ending 1 m short
+    of the top: a way round through free cell centres too."""
+    base = split_wall(gap)
+    a, b = base.items
+    top = TerrainItem("b", "wall", (6.0, b.points[1], 6.0, SIZE - 1.0), 0.1)
+    return dataclasses.replace(base, items=(a, top))
+
+
+@pytest.mark.parametrize(("radius", "x"), [(0.5, 6.0), (1.0, 6.03), (2.0, 6.07)])
+def test_a_path_round_an_item_bends_where_there_is_room(radius: float, x: float) -> None:
+    """The gap-keeping path is no shorter here than the one through free cell centres
+    (within GAP_GAIN), so the latter is taken: its bends keep room beyond the clearance
+    instead of lying on its edge in a row of short legs round the curve."""
+    terrain = TerrainMap(0, 0.0, 0, (TerrainItem("d", "disc", (x, 6.0), radius),), SIZE, SIZE)
+    start = (1.0, 6.1)
+    waypoints = global_waypoints(terrain, start, (11.0, 6.0), CLEARANCE, 0.1)
+    centre, r = item_geometry(terrain.items[0])
+    rooms = [centre.distance(Point(p)) - r - CLEARANCE for p in waypoints[:-1]]
+    assert rooms
+    assert min(rooms) >= 0.04
+    assert len(waypoints) <= 4
+
+
+def test_the_gap_keeping_path_is_taken_when_much_shorter() -> None:
+    """Through a 3 cm opening (no centre in it) against round the wall's end, far longer."""
+    terrain = split_wall_with_a_way_round(0.03)
+    start, goal = (2.0, 6.0), (10.0, 6.0)
+    waypoints = global_waypoints(terrain, start, goal, CLEARANCE, 0.1)
+    assert path_length(start, waypoints) < (1.0 - GAP_GAIN) * 2.0 * math.dist(start, (6.0, 11.0))
+    assert clearance_of(terrain, start, waypoints) >= CLEARANCE
+    assert max(y for _, y in waypoints) < 7.0
