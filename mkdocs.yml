@@ -62,7 +62,6 @@ nav:
       - Planners, rover: results/planners-rover/index.md
       - Planners, random layouts: results/planners-random/index.md
       - Planners, 20 x 20 m: results/planners-20x20/index.md
-      - Planners on random terrain: results/terrain/index.md
       - The random-terrain grid: results/terrain-grid/index.md
       - The global path against the shortest path: results/global-path/index.md
       - The rover with latency: results/rover-latency/index.md
