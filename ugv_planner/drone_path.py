@@ -88,7 +88,7 @@ from protocol.maps import DensityEstimate, OccupancyMap, unpack_cells
 from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
 from protocol.scenario import Scenario
 from protocol.terrain import TerrainItem, TerrainMap
-from ugv_planner.global_path import global_waypoints, inflated_terrain
+from ugv_planner.global_path import crosses_inflated, global_waypoints
 from ugv_planner.planner import Capability
 from ugv_planner.registry import capabilities_of, make_planner
 
@@ -185,7 +185,7 @@ def _as_terrain(m: OccupancyMap, parts: tuple[BaseGeometry, ...], width: float,
                 if isinstance(p, shapely.Polygon) and not p.is_empty]
     items = tuple(
         TerrainItem(f"uav/map[{k}]", "polygon",
-                    tuple(float(v) for xy in p.exterior.coords[:-1] for v in xy))
+                    tuple(shapely.get_coordinates(p.exterior)[:-1].ravel().tolist()))
         for k, p in enumerate(polygons))
     return TerrainMap(m.tick, m.t, 0, items, width, height, source="drone")
 
@@ -454,5 +454,5 @@ class DroneMapPlanner:
     def _blocked(self, terrain: TerrainMap, here: Point, remaining: tuple[Point, ...]) -> bool:
         if not terrain.items or not remaining:
             return False
-        blocked = inflated_terrain(terrain, self._path_clearance - 1e-3)
-        return bool(blocked.intersects(LineString([here, *remaining])))
+        return crosses_inflated(terrain, self._path_clearance - 1e-3,
+                                LineString([here, *remaining]))

@@ -67,6 +67,8 @@ class GapGrid:
         self._alive = (loose | strict).ravel().copy()
         self._settled = strict.ravel().copy()  # a strict cell stands for its centre
         self._a, self._b = neighbour_pairs(loose | strict)
+        self._keys = self._a * self._alive.size + self._b
+        """Each edge as one sorted number (the pairs are sorted by a, then b)."""
         self._edge_ok = strict.ravel()[self._a] & strict.ravel()[self._b]
         self._edge_shut = np.zeros(self._a.size, dtype=bool)
         self._vias: dict[tuple[int, int], Point] = {}
@@ -109,18 +111,13 @@ class GapGrid:
         for k in fresh:
             self._settle_cell(k)
         calm = not fresh
-        for u, v in itertools.pairwise(cells):
-            e = self._edge(u, v)
-            if not self._edge_ok[e]:
-                calm = False
-                self._settle_edge(e, u, v)
+        u, v = np.asarray(cells[:-1], dtype=np.int64), np.asarray(cells[1:], dtype=np.int64)
+        edges = np.searchsorted(self._keys, np.minimum(u, v) * self._alive.size
+                                + np.maximum(u, v))
+        for i in np.flatnonzero(~self._edge_ok[edges]):
+            calm = False
+            self._settle_edge(int(edges[i]), cells[i], cells[i + 1])
         return calm
-
-    def _edge(self, u: int, v: int) -> int:
-        lo, hi = min(u, v), max(u, v)
-        left = np.searchsorted(self._a, lo, side="left")
-        right = np.searchsorted(self._a, lo, side="right")
-        return int(left + np.flatnonzero(self._b[left:right] == hi)[0])
 
     def _cell_box(self, k: int) -> BaseGeometry:
         x, y = self._centre(k)

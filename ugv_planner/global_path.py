@@ -52,8 +52,8 @@ GAP_GAIN = 0.05
 path through free cell centres to be taken instead: the centres' path keeps room beside
 its vertices, the gap-keeping one runs at the very edge of the clearance."""
 
-__all__ = ["GAP_GAIN", "NoGlobalPath", "global_waypoints", "grid_graph", "inflated_terrain",
-           "occupancy_grid", "planned_scenario", "shortcut"]
+__all__ = ["GAP_GAIN", "NoGlobalPath", "crosses_inflated", "global_waypoints", "grid_graph",
+           "inflated_terrain", "occupancy_grid", "planned_scenario", "shortcut"]
 
 Point = tuple[float, float]
 _SLACK = 1e-3
@@ -69,6 +69,19 @@ def inflated_terrain(terrain: TerrainMap, clearance: float) -> BaseGeometry:
     union = shapely.union_all(parts)
     shapely.prepare(union)
     return union
+
+
+def crosses_inflated(terrain: TerrainMap, clearance: float, line: LineString) -> bool:
+    """Whether ``line`` meets ``inflated_terrain(terrain, clearance)``, with no union: an
+    item whose core is farther from the line than its growth is skipped (its grown
+    polygon lies inside that distance), the others are grown and tested one by one."""
+    for item in terrain.items:
+        core, radius = item_geometry(item)
+        grow = radius + clearance + _SLACK
+        if shapely.dwithin(core, line, grow) and core.buffer(grow, quad_segs=32).intersects(
+                line):
+            return True
+    return False
 
 
 def occupancy_grid(blocked: BaseGeometry, width: float, height: float,

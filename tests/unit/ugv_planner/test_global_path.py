@@ -13,7 +13,13 @@ import shapely
 from shapely.geometry import LineString, Point
 
 from protocol.terrain import TerrainItem, TerrainMap, item_geometry
-from ugv_planner.global_path import GAP_GAIN, NoGlobalPath, global_waypoints
+from ugv_planner.global_path import (
+    GAP_GAIN,
+    NoGlobalPath,
+    crosses_inflated,
+    global_waypoints,
+    inflated_terrain,
+)
 
 CLEARANCE = 0.4
 SIZE = 12.0
@@ -173,3 +179,23 @@ def test_the_gap_keeping_path_is_taken_when_much_shorter() -> None:
     assert path_length(start, waypoints) < (1.0 - GAP_GAIN) * 2.0 * math.dist(start, (6.0, 11.0))
     assert clearance_of(terrain, start, waypoints) >= CLEARANCE
     assert max(y for _, y in waypoints) < 7.0
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_a_line_crosses_the_grown_items_as_it_crosses_their_union(seed: int) -> None:
+    """crosses_inflated tests the items one by one, never building the union, and agrees
+    with the union on lines that miss, graze and cross them (grazing ones included:
+    tangent to a grown disc from outside and from a hair inside)."""
+    terrain = random_map(seed)
+    rng = np.random.default_rng(100 + seed)
+    union = inflated_terrain(terrain, CLEARANCE)
+    lines = [LineString(rng.uniform(0.0, SIZE, (2, 2))) for _ in range(150)]
+    for item in terrain.items:
+        core, radius = item_geometry(item)
+        if item.kind == "disc":
+            c, reach = core.centroid, radius + CLEARANCE
+            lines += [LineString([(c.x - 3.0, c.y + reach + d), (c.x + 3.0, c.y + reach + d)])
+                      for d in (-1e-4, 2e-3)]
+    answers = [crosses_inflated(terrain, CLEARANCE, line) for line in lines]
+    assert answers == [union.intersects(line) for line in lines]
+    assert 0 < sum(answers) < len(answers)
