@@ -88,7 +88,7 @@ from protocol.maps import DensityEstimate, OccupancyMap, unpack_cells
 from protocol.messages import PlanState, TrackList, VehicleState, VelocityCommand
 from protocol.scenario import Scenario
 from protocol.terrain import TerrainItem, TerrainMap
-from ugv_planner.global_path import crosses_inflated, global_waypoints
+from ugv_planner.global_path import crosses_inflated, global_waypoints, path_length
 from ugv_planner.planner import Capability
 from ugv_planner.registry import capabilities_of, make_planner
 
@@ -218,11 +218,6 @@ def _corner_reach(resolution: float) -> float:
     a box's corner poking diagonally into a free cell (step 5; half a cell, the most an
     edge can, let the robot touch such a corner beside a path)."""
     return 0.5 * math.sqrt(2.0) * resolution
-
-
-def _length(here: Point, path: tuple[Point, ...]) -> float:
-    points = (here, *path)
-    return sum(math.dist(a, b) for a, b in zip(points, points[1:], strict=False))
 
 
 class DroneMapPlanner:
@@ -362,7 +357,7 @@ class DroneMapPlanner:
             return  # e.g. the UGV is inside a newly mapped item's clearance: keep going
         remaining = self._path[self._index:]
         if self._inner is not None and not self._blocked(terrain, here, remaining) and (
-                _length(here, new) > (1.0 - REPLAN_GAIN) * _length(here, remaining)):
+                path_length(here, new) > (1.0 - REPLAN_GAIN) * path_length(here, remaining)):
             self._show_terrain(m)
             return
         self._path, self._index, self._path_clearance, self._keep = new, 0, clearance, keep

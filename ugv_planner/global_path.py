@@ -41,7 +41,7 @@ from shapely.geometry.base import BaseGeometry
 
 from protocol.errors import NoGlobalPath
 from protocol.scenario import Scenario
-from protocol.terrain import TerrainMap, item_geometry
+from protocol.terrain import TerrainItem, TerrainMap, item_geometry
 from ugv_planner.gap_search import GapGrid, neighbour_pairs
 
 if TYPE_CHECKING:
@@ -53,20 +53,26 @@ path through free cell centres to be taken instead: the centres' path keeps room
 its vertices, the gap-keeping one runs at the very edge of the clearance."""
 
 __all__ = ["GAP_GAIN", "NoGlobalPath", "crosses_inflated", "global_waypoints", "grid_graph",
-           "inflated_terrain", "occupancy_grid", "planned_scenario", "shortcut"]
+           "inflated_terrain", "occupancy_grid", "path_length", "planned_scenario", "shortcut"]
 
 Point = tuple[float, float]
 _SLACK = 1e-3
 """Added to the clearance (m) so that the polygons' chords of a circle err on the safe side."""
 
 
+def _growth(item: TerrainItem, clearance: float) -> tuple[BaseGeometry, float]:
+    """An item's core and how far (m) it grows: its own radius, the clearance, the slack."""
+    core, radius = item_geometry(item)
+    return core, radius + clearance + _SLACK
+
+
+def _grown(core: BaseGeometry, grow: float) -> BaseGeometry:
+    return core.buffer(grow, quad_segs=32)
+
+
 def inflated_terrain(terrain: TerrainMap, clearance: float) -> BaseGeometry:
     """The union of every item grown by ``clearance`` (m), prepared for repeated tests."""
-    parts = []
-    for item in terrain.items:
-        core, radius = item_geometry(item)
-        parts.append(core.buffer(radius + clearance + _SLACK, quad_segs=32))
-    union = shapely.union_all(parts)
+    union = shapely.union_all([_grown(*_growth(item, clearance)) for item in terrain.items])
     shapely.prepare(union)
     return union
 
@@ -76,10 +82,8 @@ def crosses_inflated(terrain: TerrainMap, clearance: float, line: LineString) ->
     item whose core is farther from the line than its growth is skipped (its grown
     polygon lies inside that distance), the others are grown and tested one by one."""
     for item in terrain.items:
-        core, radius = item_geometry(item)
-        grow = radius + clearance + _SLACK
-        if shapely.dwithin(core, line, grow) and core.buffer(grow, quad_segs=32).intersects(
-                line):
+        core, grow = _growth(item, clearance)
+        if shapely.dwithin(core, line, grow) and _grown(core, grow).intersects(line):
             return True
     return False
 
@@ -166,13 +170,14 @@ def global_waypoints(terrain: TerrainMap, start: Point, goal: Point, clearance: 
     if not paths:
         raise NoGlobalPath(f"no global path from {start} to {goal} at clearance "
                            f"{clearance:g} m")
-    if len(paths) == 2 and _length(start, paths[1]) >= (1.0 - GAP_GAIN) * _length(start,
-                                                                                   paths[0]):
+    if len(paths) == 2 and (path_length(start, paths[1])
+                            >= (1.0 - GAP_GAIN) * path_length(start, paths[0])):
         return paths[0]
     return paths[-1]
 
 
-def _length(start: Point, path: tuple[Point, ...]) -> float:
+def path_length(start: Point, path: tuple[Point, ...]) -> float:
+    """The length (m) of the legs from ``start`` through ``path``."""
     return sum(math.dist(p, q) for p, q in itertools.pairwise((start, *path)))
 
 
