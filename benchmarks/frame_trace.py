@@ -23,9 +23,11 @@ process (what a frame's Python work costs without the processes around it).
 from __future__ import annotations
 
 import argparse
+import csv
 import dataclasses
 import json
 import os
+import re
 import statistics
 import sys
 import tempfile
@@ -36,9 +38,10 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from lockstep_rate import LINE, bench_scenario, code_of, sides  # noqa: E402
+from lockstep_rate import LINE, bench_scenario, code_of, sides, sockets_of  # noqa: E402
 
 from compose.run.launcher import LOWLATENCY_MAX_OBSTACLES, stack_cpu, up  # noqa: E402
+from compose.run.local_sockets import SocketKind  # noqa: E402
 
 Marks = dict[int, dict[str, int]]
 """tick -> stage -> ns (the stage's last mark in that frame)."""
@@ -88,7 +91,8 @@ def marks_of(path: Path) -> Marks:
     return frames
 
 
-def traced_mission(obstacles: int, frames: int, cpu: str, label: str
+def traced_mission(obstacles: int, frames: int, cpu: str, label: str,
+                   sockets: SocketKind = "auto"
                    ) -> tuple[dict[str, Marks], str]:
     scenario = bench_scenario(obstacles, "lockstep", frames)
     with tempfile.TemporaryDirectory() as folder:
@@ -96,7 +100,7 @@ def traced_mission(obstacles: int, frames: int, cpu: str, label: str
         try:
             result = up(scenario, f"trace-{label}", log_dir=folder, status=None,
                lowlatency=obstacles <= LOWLATENCY_MAX_OBSTACLES,
-               cpu=stack_cpu(scenario) if cpu == "auto" else None)
+               cpu=stack_cpu(scenario) if cpu == "auto" else None, sockets=sockets)
         finally:
             del os.environ["COSIM_TRACE"]
         traces = {short: marks_of(Path(folder) / "trace" / f"{name}.json")
@@ -170,10 +174,16 @@ def main() -> int:
     p.add_argument("--frames", type=int, default=2000,
                    help="frames of each mission (default: %(default)s)")
     p.add_argument("--repeat", type=int, default=1, help="missions (default: 1)")
+    p.add_argument("--sockets", choices=["auto", "unix", "tcp"], default="auto",
+                   help="the missions' sockets: auto is what cosim up picks (Unix domain "
+                        "sockets), tcp loopback TCP; REF's missions from before Unix "
+                        "sockets run on TCP (default: %(default)s)")
     p.add_argument("--in-process", action="store_true",
                    help="first time the critical path's steps warm in this process")
     p.add_argument("--baseline", metavar="REF", default=None,
                    help="trace REF's code too (its processes), alternating with this one")
+    p.add_argument("--csv", type=Path, default=None,
+                   help="append each traced mission's intervals to this CSV")
     args = p.parse_args()
     if args.in_process:
         work = in_process_work(args.obstacles)
@@ -187,14 +197,33 @@ def main() -> int:
             for side, tree in trees:
                 with code_of(tree):
                     by, line = traced_mission(args.obstacles, args.frames, args.cpu,
-                                              f"{args.cpu}{i}")
+                                              f"{args.cpu}{i}", sockets_of(tree, args.sockets))
                 print(f"{side}", end="")
-                table(by, line, args)
+                rows = table(by, line, args)
+                if args.csv is not None:
+                    write_csv(args.csv, side.strip() or "this checkout", i, line, rows)
     return 0
 
 
-def table(by: dict[str, Marks], line: str, args: argparse.Namespace) -> None:
-    """The breakdown of one traced mission."""
+def write_csv(path: Path, side: str, mission: int, line: str,
+              rows: list[tuple[str, float, float, float]]) -> None:
+    """Append one traced mission's intervals (us) to ``path``."""
+    fresh = not path.exists()
+    rate = re.search(r"frames_per_s=([\d.]+)", line)
+    with path.open("a", newline="") as f:
+        out = csv.writer(f)
+        if fresh:
+            out.writerow(["side", "mission", "interval", "median_us", "mean_us", "p90_us",
+                          "frames_per_s", "load"])
+        for label, median, mean, p90 in rows:
+            out.writerow([side, mission, label, round(median, 1), round(mean, 1),
+                          round(p90, 1), rate.group(1) if rate else "",
+                          f"{os.getloadavg()[0]:.2f}"])
+
+
+def table(by: dict[str, Marks], line: str, args: argparse.Namespace
+          ) -> list[tuple[str, float, float, float]]:
+    """Print the breakdown of one traced mission; its rows (label, median, mean, p90 us)."""
     ticks = sorted(set(by["w"]) & set(by["o"]) & set(by["p"]))[20:]  # warm-up
     print(f"{args.obstacles} obstacles, cpu {args.cpu}, {len(ticks)} frames, load "
           f"{os.getloadavg()[0]:.2f}; {line}")
@@ -203,6 +232,7 @@ def table(by: dict[str, Marks], line: str, args: argparse.Namespace) -> None:
     print(f"planner answered on the tracks' callback thread in {direct} of {len(ticks)}")
     print("| interval | median (us) | mean (us) | p90 (us) |")
     print("|---|---|---|---|")
+    rows = []
     for label, pa, sa, pb, sb in ROWS:
         d = [(by[pb][k][sb] - by[pa][k][sa]) / 1e3 for k in ticks
              if sa in by[pa][k] and sb in by[pb][k]]
@@ -212,7 +242,9 @@ def table(by: dict[str, Marks], line: str, args: argparse.Namespace) -> None:
         q = statistics.quantiles(d, n=10)
         print(f"| {label} | {statistics.median(d):.1f} | {statistics.fmean(d):.1f} | "
               f"{q[8]:.1f} |")
+        rows.append((label, statistics.median(d), statistics.fmean(d), q[8]))
     print(flush=True)
+    return rows
 
 
 if __name__ == "__main__":

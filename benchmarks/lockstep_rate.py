@@ -9,7 +9,9 @@ a 65-byte MAVLink setpoint back. The relay's sessions have the processes' Zenoh 
 (``protocol.shell.session.zenoh_config``), the same transport as the missions of that count:
 ``--transport auto`` is what ``cosim up`` picks (lowlatency up to 100 obstacles); and
 the same placement: with ``--cpu auto`` (what ``cosim up`` does in lockstep) the three
-processes of the stack run on one CPU, and so do the relay's three.
+processes of the stack run on one CPU, and so do the relay's three; and the same sockets:
+``--sockets auto`` is what ``cosim up`` picks (Unix domain sockets for a peer run,
+compose/run/local_sockets.py), ``tcp`` loopback TCP.
 
 Then, for each obstacle count, a lockstep mission as real processes
 (``compose.run.launcher.up``) and world_sim's own measurement (frame k published -> setpoint
@@ -37,12 +39,14 @@ import statistics
 import subprocess
 import sys
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
+from typing import cast
 
 from compose.run.launcher import LOWLATENCY_MAX_OBSTACLES, free_port, stack_cpu, up
+from compose.run.local_sockets import SocketKind, unix_sockets
 from protocol.codec import encode
 from protocol.scenario import Scenario, load_scenario, with_overrides
 from uav_observer import make_observer
@@ -52,7 +56,9 @@ ROOT = Path(__file__).resolve().parent.parent
 RELAY = """
 import sys, zenoh
 from protocol.shell.session import TransportOptions, zenoh_config
-c = zenoh_config(TransportOptions(connect=(sys.argv[1],), lowlatency=sys.argv[5] == "1"))
+listen = tuple(sys.argv[6:7]) or ("tcp/127.0.0.1:0",)
+c = zenoh_config(TransportOptions(connect=(sys.argv[1],), listen=listen,
+                                  lowlatency=sys.argv[5] == "1"))
 into, out, size = sys.argv[2], sys.argv[3], int(sys.argv[4])
 reply = bytes(size)
 with zenoh.open(c) as s:
@@ -136,8 +142,10 @@ def sides(baseline: str | None) -> Iterator[list[tuple[str, Path]]]:
 
 
 def write_rows(path: Path, baseline: str, trees: list[tuple[str, Path]],
-               best: dict[tuple[int, str], Figure], floors: dict[int, Figure]) -> None:
-    """Append each count's best lockstep mission per side, and its floor, to ``path``."""
+               best: dict[tuple[int, str], Figure], floors: dict[int, Figure],
+               rates: dict[tuple[int, str], list[float]]) -> None:
+    """Append each count's best lockstep mission per side, the median of its missions'
+    frames/s, and its floor, to ``path``."""
     (old, _), (new, _) = trees
     fresh = not path.exists()
     with path.open("a", newline="") as f:
@@ -149,12 +157,23 @@ def write_rows(path: Path, baseline: str, trees: list[tuple[str, Path]],
             out.writerow([f"lockstep: frames/s, {n} obstacles, one CPU (best mission)",
                           "frames/s", round(a.per_s), round(b.per_s),
                           round(b.per_s / a.per_s, 2), baseline, load()])
+            m, k = statistics.median(rates[n, old]), statistics.median(rates[n, new])
+            out.writerow([f"lockstep: frames/s, {n} obstacles, one CPU (median of "
+                          f"{len(rates[n, new])} missions)", "frames/s", round(m), round(k),
+                          round(k / m, 2), baseline, load()])
             out.writerow([f"lockstep: truth -> setpoint median, {n} obstacles", "ms",
                           a.median_ms, b.median_ms, round(a.median_ms / b.median_ms, 2),
                           baseline, load()])
             out.writerow([f"floor: raw Zenoh 3-hop relay round trips/s ({n} obstacles' "
                           "payloads, one CPU)", "frames/s", "", round(floor.per_s), "",
                           baseline, load()])
+
+
+def sockets_of(tree: Path, asked: str) -> SocketKind:
+    """The sockets a mission on ``tree``'s code gets: those asked, or loopback TCP for a
+    tree from before Unix sockets (what its own launcher did)."""
+    kind = cast(SocketKind, asked)
+    return kind if (tree / "compose" / "run" / "local_sockets.py").is_file() else "tcp"
 
 
 def load() -> str:
@@ -190,11 +209,20 @@ def frame_payloads(obstacles: int) -> tuple[bytes, int]:
 
 
 def relay_floor(truth: bytes, tracks_size: int, n: int, lowlatency: bool,
-                cpu: int | None) -> Figure:
+                cpu: int | None, unix: bool = False) -> Figure:
     """Round trip of a three-hop relay A -> B -> C -> A between three Python processes
     (none of them this one, whose Zenoh threads must not be pinned for the missions),
-    all three on ``cpu`` when it is given."""
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    all three on ``cpu`` when it is given; over Unix domain sockets with ``unix``."""
+    with tempfile.TemporaryDirectory(prefix="cosim-zs-", dir="/tmp") as folder:
+        def at(name: str) -> list[str]:
+            return [f"unixsock-stream/{folder}/{name}.sock"] if unix else []
+
+        endpoint = (at("origin") or [f"tcp/127.0.0.1:{free_port()}"])[0]
+        return _relay(endpoint, at, truth, tracks_size, n, lowlatency, cpu)
+
+
+def _relay(endpoint: str, at: Callable[[str], list[str]], truth: bytes, tracks_size: int,
+           n: int, lowlatency: bool, cpu: int | None) -> Figure:
     fast = "1" if lowlatency else "0"
 
     def start(*argv: str) -> subprocess.Popen[str]:
@@ -207,7 +235,7 @@ def relay_floor(truth: bytes, tracks_size: int, n: int, lowlatency: bool,
         return child
 
     origin = start(ORIGIN, endpoint, str(n), str(len(truth)), fast)
-    relays = [start(RELAY, endpoint, into, out, str(size), fast)
+    relays = [start(RELAY, endpoint, into, out, str(size), fast, *at(into.split("/")[1]))
               for into, out, size in (("bench/hop1", "bench/hop2", tracks_size),
                                       ("bench/hop2", "bench/hop3", SETPOINT_BYTES))]
     try:
@@ -227,10 +255,10 @@ def relay_floor(truth: bytes, tracks_size: int, n: int, lowlatency: bool,
 
 
 def mission(scenario: Scenario, label: str, lowlatency: bool | None = None,
-            cpu: int | None = None) -> Figure:
+            cpu: int | None = None, sockets: SocketKind = "auto") -> Figure:
     with tempfile.TemporaryDirectory() as logs:
         result = up(scenario, f"bench-{label}", log_dir=logs, status=None,
-                    lowlatency=lowlatency, cpu=cpu)
+                    lowlatency=lowlatency, cpu=cpu, sockets=sockets)
         text = (Path(logs) / "world_sim.log").read_text()
     match = LINE.search(text)
     if match is None:
@@ -261,8 +289,13 @@ def main() -> int:
                    help="placement of the stack's (and the relay's) three processes: auto "
                         "is what cosim up does (lockstep: one CPU), none leaves them to "
                         "the scheduler (default: %(default)s)")
+    p.add_argument("--sockets", choices=["auto", "unix", "tcp"], default="auto",
+                   help="how the floor's and the missions' processes reach each other: auto "
+                        "is what cosim up picks (Unix domain sockets for these peer runs), "
+                        "tcp loopback TCP (default: %(default)s)")
     p.add_argument("--baseline", metavar="REF", default=None,
-                   help="also run the missions on REF's code, alternating with this one")
+                   help="also run the missions on REF's code, alternating with this one "
+                        "(on loopback TCP when REF's launcher had no Unix sockets)")
     p.add_argument("--rounds", type=int, default=1,
                    help="with --baseline: missions per side and count (default: 1)")
     p.add_argument("--csv", type=Path, default=None,
@@ -285,30 +318,36 @@ def run(args: argparse.Namespace, trees: list[tuple[str, Path]]) -> int:
     print("| setup | frames | frames/s | round trip median (ms) | p99 (ms) | x floor | load |")
     print("|---|---|---|---|---|---|---|")
     best: dict[tuple[int, str], Figure] = {}
+    rates: dict[tuple[int, str], list[float]] = {}
     floors: dict[int, Figure] = {}
     for n in args.counts:
         truth, tracks_size = frame_payloads(n)
         fast = lowlatency(n)
         cpu = stack_cpu(bench_scenario(n, "lockstep")) if args.cpu == "auto" else None
+        unix = unix_sockets(cast(SocketKind, args.sockets), False, False)
         transport = ("lowlatency" if fast else "default transport") + (
             f", one CPU ({cpu})" if cpu is not None else "")
-        floor = relay_floor(truth, tracks_size, args.pings, fast, cpu)
-        print(f"| floor: raw Zenoh 3-hop relay, {transport}, {len(truth)} / {tracks_size} / "
+        floor = relay_floor(truth, tracks_size, args.pings, fast, cpu, unix)
+        print(f"| floor: raw Zenoh 3-hop relay, {transport}, {'unix' if unix else 'tcp'}, "
+              f"{len(truth)} / {tracks_size} / "
               f"{SETPOINT_BYTES} B | {floor.frames} | {floor.per_s:.0f} | "
               f"{floor.median_ms:.3f} | {floor.p99_ms:.3f} | 1 | {load()} |", flush=True)
         floors[n] = floor
         for k in range(args.repeat * max(1, args.rounds if args.baseline else 1)):
             for side, tree in trees:
+                kind = sockets_of(tree, args.sockets)
                 with code_of(tree):
                     got = mission(bench_scenario(n, "lockstep", args.lockstep_frames),
-                                  f"ls{n}-{k}", fast, cpu)
-                print(f"| {side}lockstep, {n} obstacles, {transport} | {got.frames} | "
+                                  f"ls{n}-{k}", fast, cpu, kind)
+                on = "unix" if unix_sockets(kind, False, False) else "tcp"
+                print(f"| {side}lockstep, {n} obstacles, {transport}, {on} | {got.frames} | "
                       f"{got.per_s:.0f} | {got.median_ms:.3f} | {got.p99_ms:.3f} | "
                       f"{got.median_ms / floor.median_ms:.1f} | {load()} |", flush=True)
+                rates.setdefault((n, side), []).append(got.per_s)
                 if (n, side) not in best or got.per_s > best[n, side].per_s:
                     best[n, side] = got
     if args.csv is not None and args.baseline is not None:
-        write_rows(args.csv, args.baseline, trees, best, floors)
+        write_rows(args.csv, args.baseline, trees, best, floors, rates)
     if args.realtime_frames > 0:
         n = args.counts[0]
         # the paper's planner: the straight line collides before frame 3,000 here
@@ -316,7 +355,7 @@ def run(args: argparse.Namespace, trees: list[tuple[str, Path]]) -> int:
         scenario = with_overrides(bench_scenario(n, "realtime", args.realtime_frames),
                                   {"planner.name": "paper"})
         cpu = stack_cpu(scenario) if args.cpu == "auto" else None  # realtime: None
-        got = mission(scenario, f"rt{n}", lowlatency(n), cpu)
+        got = mission(scenario, f"rt{n}", lowlatency(n), cpu, cast(SocketKind, args.sockets))
         transport = "lowlatency" if lowlatency(n) else "default transport"
         print(f"| realtime x1, {n} obstacles, paper planner, {transport} (truth -> setpoint) "
               f"| {got.frames} | "

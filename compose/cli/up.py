@@ -42,6 +42,11 @@ def _common(p: argparse.ArgumentParser) -> None:
                    help="Zenoh transport of every process: lowlatency (no fragmentation: "
                         "track lists up to ~50 kB), default, or auto (lowlatency for peer "
                         "runs of up to 100 obstacles; default: %(default)s)")
+    p.add_argument("--sockets", choices=["auto", "unix", "tcp"], default="auto",
+                   help="how the run's processes reach each other: unix (Unix domain "
+                        "sockets; world_sim keeps its TCP port for tools started by hand), "
+                        "tcp (loopback TCP), or auto (unix unless --secure or --router; "
+                        "default: %(default)s)")
     p.add_argument("--cpu", default="auto", metavar="auto|none|N",
                    help="the CPU a lockstep run's three processes share: auto (the first "
                         "this process may use, on a host with two or more), none (where "
@@ -144,6 +149,7 @@ def options_of(args: argparse.Namespace) -> UpOptions:
                      secure=args.secure is not None, certs=_path(args.secure or None),
                      log_dir=_path(args.log_dir), log_level=args.process_log_level,
                      lowlatency=where["lowlatency"], cpu=where["cpu"], quiet=args.quiet,
+                     sockets=args.sockets,
                      view=view, plot=_path(args.plot),
                      ros2=None if bridge.get("ros2") is None else tuple(bridge["ros2"]),
                      planner=bridge.get("planner", True))

@@ -50,13 +50,17 @@ class Collector:
     def __init__(self, keys: RunKeys, endpoint: str, waypoints: tuple[tuple[float, float], ...],
                  client: bool = False, secure: str | None = None,
                  lowlatency: bool = False, peers: tuple[str, ...] = PEERS,
-                 track_lists: int = TRACK_LISTS_KEPT, commander: str = "ugv_planner") -> None:
+                 track_lists: int = TRACK_LISTS_KEPT, commander: str = "ugv_planner",
+                 listen: str | None = None) -> None:
+        """``listen``: the launcher's own endpoint (a peer's default: a free port of the
+        ``endpoint``'s protocol on loopback)."""
         self.keys, self.waypoints = keys, waypoints
         self._peers = {keys.alive(n) for n in peers}
         scheme = endpoint.split("/", 1)[0]
-        listen = () if client else (f"{scheme}/127.0.0.1:0",)
+        own = listen if listen is not None else f"{scheme}/127.0.0.1:0"
+        listens = () if client else (own,)
         self._transport = TransportOptions(
-            mode="client" if client else "peer", listen=listen, connect=(endpoint,),
+            mode="client" if client else "peer", listen=listens, connect=(endpoint,),
             secure=secure, identity="launcher", lowlatency=lowlatency, commander=commander)
         self._kinds: dict[str, tuple[str, list[Any]]] = {
             key: (kind, []) for key, kind in keys.message_kinds().items()}

@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Literal
 
 from compose.run.collector import Collector
+from compose.run.local_sockets import SocketDir, SocketKind, unix_sockets
 from compose.run.ports import PortTaken, free_port, lost_port, retry_port_taken
 from compose.run.toml_out import scenario_to_toml
 from protocol.errors import OUTCOME_EXIT, CosimError, ExitCode
@@ -204,7 +205,7 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
        lowlatency: bool | None = None, cpu: int | None | Literal["auto"] = "auto",
        new_certs: bool = False, ros2: list[str] | None = None,
        planner: bool = True, sign: bool = True,
-       also_wait: tuple[str, ...] = ()) -> UpResult:
+       also_wait: tuple[str, ...] = (), sockets: SocketKind = "auto") -> UpResult:
     """Run one mission as separate processes; ``status`` gets the per-second lines.
 
     Without ``log_dir`` the logs go to a new ``cosim-<run>-*`` folder in the temporary
@@ -230,6 +231,11 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
 
     ``cpu`` is the CPU world_sim, uav_observer and ugv_planner run on: "auto" (the
     default) is :func:`stack_cpu`'s choice, None leaves them to the scheduler.
+
+    ``sockets`` is how the processes it starts reach each other: "unix" (Unix domain
+    sockets in a fresh folder, removed after the run; world_sim listens on its TCP port
+    too), "tcp" (loopback TCP), or "auto" (the default: unix for a peer run without TLS,
+    compose.run.local_sockets).
 
     ``ros2`` starts the ROS 2 bridge (``cosim-ros2``) with these extra arguments, and
     frame 0 waits for it; ``planner=False`` starts no ugv_planner (the bridge, started
@@ -267,9 +273,21 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
     if lowlatency:
         common.append("--zenoh-lowlatency")
     joins = ["--zenoh-mode", "client", "--connect", endpoint] if router else ["--connect", endpoint]
+    try:
+        unix = unix_sockets(sockets, certs is not None, router)
+    except ValueError as exc:
+        raise CosimError(f"up: {exc}") from None
+
+    def join(name: str) -> list[str]:
+        """How process ``name`` joins the run."""
+        if local is None:
+            return joins
+        return ["--connect", local.endpoint("world_sim"), "--listen", local.endpoint(name)]
+
     signed = sign
     signing = ["--mavlink-key", str(new_key_file(logs / MAVLINK_KEY))] if signed else []
     children: list[Child] = []
+    local = SocketDir() if unix else None
     try:
         if router:
             children.append(spawn("router", "compose.run.router",
@@ -284,7 +302,8 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
         waits = [w for w in waits if planner or w != "ugv_planner"]
         waits += ["ros2_bridge"] if ros2 is not None else []
         waits += also_wait  # processes started beside the run (the live view)
-        world_join = joins if router else ["--listen", endpoint]
+        world_join = joins if router else ["--listen", endpoint, *(
+            [] if local is None else ["--listen", local.endpoint("world_sim")])]
         children.append(spawn("world_sim", "world_sim.process",
                               ["--scenario", str(scenario_file), *common, *world_join,
                                *signing, "--wait-for", ",".join(waits),
@@ -294,16 +313,20 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
                              ("ugv_planner", "ugv_planner.process")):
             if planner or name != "ugv_planner":
                 extra = {"ugv_planner": signing, "ugv_observer": ["--platform", "ugv"]}
-                children.append(spawn(name, module, [*common, *joins, *extra.get(name, [])],
+                children.append(spawn(name, module, [*common, *join(name), *extra.get(name, [])],
                                       logs, cpu))
         if ros2 is not None:
             children.append(spawn("ros2_bridge", "ros2_bridge.process",
-                                  [*common, *joins, *ros2, *([] if planner else signing)],
+                                  [*common, *join("ros2_bridge"), *ros2,
+                                   *([] if planner else signing)],
                                   logs))
         if record:
             children.append(spawn("recorder", "compose.record.recorder",
-                                  [*common, *joins, "--out", record, "--from-frame-0"], logs))
-        with Collector(keys, endpoint, scenario.waypoints, client=router,
+                                  [*common, *join("recorder"), "--out", record,
+                                   "--from-frame-0"], logs))
+        with Collector(keys, endpoint if local is None else local.endpoint("world_sim"),
+                       scenario.waypoints, client=router,
+                       listen=None if local is None else local.endpoint("launcher"),
                        secure=None if certs is None else str(certs),
                        lowlatency=lowlatency, commander=commander,
                        peers=("world_sim", *(w for w in waits
@@ -324,6 +347,8 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
         raise
     finally:
         (logs / MAVLINK_KEY).unlink(missing_ok=True)
+        if local is not None:
+            local.remove()
         if new_certs and certs is not None:
             _remove_keys(certs)
     if log_dir is None:

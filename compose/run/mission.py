@@ -25,6 +25,7 @@ from protocol.errors import OUTCOME_EXIT, CosimError, ExitCode
 
 if TYPE_CHECKING:  # the launcher (Zenoh) loads when a mission starts
     from compose.run.launcher import UpResult
+    from compose.run.local_sockets import SocketKind
     from protocol.scenario import Scenario
 
 __all__ = ["UpOptions", "ViewOptions", "run_up"]
@@ -58,6 +59,8 @@ class UpOptions:
     log_level: str = "INFO"
     lowlatency: bool | None = None
     cpu: int | None | Literal["auto"] = "auto"
+    sockets: SocketKind = "auto"
+    """Unix domain sockets or loopback TCP between the processes (compose.run.local_sockets)."""
     quiet: bool = False
     view: ViewOptions | None = None
     plot: Path | None = None
@@ -89,7 +92,7 @@ def run_up(scenario: Scenario, options: UpOptions) -> int:
                     log_dir=options.log_dir, log_level=options.log_level,
                     status=None if options.quiet else print, secure=options.certs,
                     new_certs=options.secure and options.certs is None,
-                    lowlatency=options.lowlatency, cpu=options.cpu,
+                    lowlatency=options.lowlatency, cpu=options.cpu, sockets=options.sockets,
                     ros2=None if options.ros2 is None else list(options.ros2),
                     planner=options.planner)
         return _finish(options, result, scenario)
@@ -138,7 +141,7 @@ def _up_with_view(scenario: Scenario, run: str, options: UpOptions, view: ViewOp
     try:
         result = up(scenario, run, record=_text(options.record), log_dir=logs, port=port,
                     log_level=options.log_level, status=None if options.quiet else print,
-                    lowlatency=options.lowlatency, cpu=options.cpu,
+                    lowlatency=options.lowlatency, cpu=options.cpu, sockets=options.sockets,
                     ros2=None if options.ros2 is None else list(options.ros2),
                     planner=options.planner, also_wait=("view",))
         clean = result.outcome in OUTCOME_EXIT

@@ -291,7 +291,11 @@ def run_process(name: str, args: argparse.Namespace, body: Callable[[Process], i
         keys = RunKeys(args.run)
         if args.scenario is None:
             refuse_on_fetched(args.set, args.seed, args.mode)
-        with open_session(transport_options(args, name)) as session:
+        options = transport_options(args, name)
+        with open_session(options) as session:
+            log.info("zenoh %s: %s", options.mode, options.config_file or
+                     f"listening on {list(options.listen)}, connecting to "
+                     f"{list(options.connect)}")
             scenario = resolve_scenario(args, session, keys, stop)
             if name != "world_sim":  # its own file (and overrides), or the fetched one
                 _check_world_scenario(session, keys, scenario)

@@ -7,6 +7,7 @@ world_sim, uav_observer and ugv_planner as OS processes and collects the episode
 from __future__ import annotations
 
 import dataclasses
+import re
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -86,6 +87,36 @@ def test_lockstep_processes_equal_the_in_process_twin(
     assert planner["tracks"] >= frames
     assert planner["dropped"] == 0
     assert observer["track_lists"] >= frames
+
+
+def test_the_stack_on_unix_sockets_runs_the_episode_of_loopback_tcp(
+        run_name: str, tmp_path: Path, show_logs: Callable[[Path], None]) -> None:
+    """The same frames over either socket; world_sim keeps its TCP port beside its socket,
+    the others only dial sockets, and the run's socket folder goes with the run."""
+    scenario = with_overrides(PAPER, {"seed": SEED})
+    runs = {}
+    for kind in ("unix", "tcp"):
+        logs = tmp_path / kind
+        show_logs(logs)
+        runs[kind] = up(scenario, f"{run_name}-{kind}", status=None, log_dir=logs,
+                        sockets=kind)
+    assert runs["unix"].outcome == runs["tcp"].outcome == "success"
+    assert trajectory(runs["unix"].collector.truths) == trajectory(runs["tcp"].collector.truths)
+    assert decisions(runs["unix"].collector.plans) == decisions(runs["tcp"].collector.plans)
+
+    def zenoh_line(kind: str, name: str) -> str:
+        return next(line for line in (tmp_path / kind / f"{name}.log").read_text().splitlines()
+                    if " zenoh peer: " in line)
+
+    world = zenoh_line("unix", "world_sim")
+    socket = re.search(r"'unixsock-stream/(\S+)/world_sim\.sock'", world)
+    assert socket is not None and "'tcp/127.0.0.1:" in world
+    assert not Path(socket.group(1)).exists()  # the folder went with the run
+    for name in ("uav_observer", "ugv_planner"):
+        line = zenoh_line("unix", name)
+        assert f"connecting to ['unixsock-stream/{socket.group(1)}/world_sim.sock']" in line
+        assert "tcp/" not in line
+        assert "unixsock" not in zenoh_line("tcp", name)
 
 
 def test_realtime_mission_completes(run_name: str, tmp_path: Path,

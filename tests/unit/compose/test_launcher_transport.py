@@ -1,5 +1,5 @@
-"""Which Zenoh transport ``cosim up`` picks for a run (every process takes the flag), and
-where it places the stack's processes."""
+"""Which Zenoh transport and sockets ``cosim up`` picks for a run (every process takes the
+flags), and where it places the stack's processes."""
 
 from __future__ import annotations
 
@@ -8,9 +8,12 @@ from pathlib import Path
 
 import pytest
 
-from compose.run.launcher import LOWLATENCY_MAX_OBSTACLES, lowlatency_for, spawn, stack_cpu
+from compose.run.launcher import LOWLATENCY_MAX_OBSTACLES, lowlatency_for, spawn, stack_cpu, up
+from compose.run.local_sockets import SocketDir, unix_sockets
+from protocol.errors import CosimError
 from protocol.scenario import load_scenario, with_overrides
 from protocol.shell.process import transport_options
+from protocol.shell.session import check_endpoint
 from world_sim.process import parse_args
 
 PAPER = Path(__file__).resolve().parents[3] / "compose" / "scenarios" / "paper.toml"
@@ -49,3 +52,38 @@ def test_a_spawned_child_runs_on_the_cpu_it_was_given(tmp_path: Path) -> None:
         assert os.sched_getaffinity(child.popen.pid) == {cpu}
     finally:
         child.kill()
+
+
+def test_peer_runs_talk_over_unix_sockets_and_tls_or_a_router_keep_tcp() -> None:
+    assert unix_sockets("auto", secure=False, router=False)
+    assert not unix_sockets("auto", secure=True, router=False)
+    assert not unix_sockets("auto", secure=False, router=True)
+    assert not unix_sockets("tcp", secure=False, router=False)
+    assert unix_sockets("unix", secure=False, router=False)
+    with pytest.raises(ValueError, match="TLS"):
+        unix_sockets("unix", secure=True, router=False)
+    with pytest.raises(ValueError, match="router"):
+        unix_sockets("unix", secure=False, router=True)
+    with pytest.raises(ValueError, match="'udp' is not one of auto, unix, tcp"):
+        unix_sockets("udp", secure=False, router=False)  # type: ignore[arg-type]
+
+
+def test_a_run_socket_folder_names_one_short_socket_a_process_and_goes_with_the_run() -> None:
+    folder = SocketDir()
+    try:
+        world, observer = folder.endpoint("world_sim"), folder.endpoint("uav_observer")
+        assert world == f"unixsock-stream/{folder.path}/world_sim.sock" != observer
+        assert check_endpoint(world) == world
+        with pytest.raises(ValueError, match="longer than"):
+            folder.endpoint("x" * 100)
+    finally:
+        folder.remove()
+    assert not folder.path.exists()
+
+
+def test_up_refuses_unix_sockets_for_a_router_run_before_it_starts_anything(
+        tmp_path: Path) -> None:
+    with pytest.raises(CosimError, match="up: unix sockets: a router run joins its clients"):
+        up(load_scenario(PAPER), "refused", router=True, sockets="unix", log_dir=tmp_path,
+           status=None)
+    assert not list(tmp_path.glob("*.log"))
