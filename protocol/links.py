@@ -191,7 +191,14 @@ class Channel(Generic[T]):
         return not self.stages
 
     def send(self, item: T, t: float, size: int = 0) -> bool:
-        """Offer ``item`` at time ``t`` (s), ``size`` bytes; False when it is dropped."""
+        """Offer ``item`` at time ``t`` (s), ``size`` bytes; False when it is dropped.
+
+        A link without stages takes no draw: its stream is its own and only stages read
+        it (a lockstep frame passes three or four such links in each process)."""
+        if not self.stages:
+            self.counts["sent"] += 1
+            self._arrive(item, max(t, self._last_arrival) if self.keeps_order else t)
+            return True
         u_loss, u_jitter = self._rng.random(2)
         self.counts["sent"] += 1
         offer, arrival = Offer(t, size, (float(u_loss), float(u_jitter))), t
@@ -203,10 +210,13 @@ class Channel(Generic[T]):
             arrival = passed
         if self.keeps_order:
             arrival = max(arrival, self._last_arrival)
+        self._arrive(item, arrival)
+        return True
+
+    def _arrive(self, item: T, arrival: float) -> None:
         self._last_arrival = max(self._last_arrival, arrival)
         self._in_flight.append(_InFlight(arrival, self._order, item))
         self._order += 1
-        return True
 
     @property
     def next_arrival(self) -> float | None:
@@ -215,6 +225,12 @@ class Channel(Generic[T]):
 
     def due(self, now: float) -> list[T]:
         """Messages that have arrived by ``now`` (s), in order of arrival."""
+        if len(self._in_flight) == 1:  # the common case, without the sort
+            only = self._in_flight[0]
+            if only.arrival > now + TIME_EPSILON:
+                return []
+            self._in_flight = []
+            return [only.item]
         ready = [m for m in self._in_flight if m.arrival <= now + TIME_EPSILON]
         if not ready:
             return []

@@ -133,11 +133,14 @@ def implausible_tracks(limits: MotionLimits, last: TrackList | None, tracks: Tra
         return f"track list of frame {tick} after frame {last.source_tick}: out of order"
     before = {t.id: t for t in last.tracks}
     ticks = tick - last.source_tick
+    reach = limits.max_speed * ticks * limits.dt + limits.allowance  # _step's bound, extra aside
     for track in tracks.tracks:
         old = before.get(track.id)
         if old is None:
             continue
         spread = TRACK_SIGMAS * (_sigma(limits, old.covariance) + _sigma(limits, track.covariance))
+        if math.hypot(track.x - old.x, track.y - old.y) <= reach + spread:
+            continue  # the common case, without building a verdict
         why = _step(limits, ticks, math.hypot(track.x - old.x, track.y - old.y), spread)
         if why is not None:
             return f"track {track.id} of frame {tick}: {why}"

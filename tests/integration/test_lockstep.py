@@ -110,7 +110,8 @@ def test_the_stack_on_unix_sockets_runs_the_episode_of_loopback_tcp(
 
     world = zenoh_line("unix", "world_sim")
     socket = re.search(r"'unixsock-stream/(\S+)/world_sim\.sock'", world)
-    assert socket is not None and "'tcp/127.0.0.1:" in world
+    assert socket is not None
+    assert "'tcp/127.0.0.1:" in world
     assert not Path(socket.group(1)).exists()  # the folder went with the run
     for name in ("uav_observer", "ugv_planner"):
         line = zenoh_line("unix", name)
