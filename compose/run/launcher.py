@@ -1,7 +1,8 @@
 """``cosim up``: start world_sim, uav_observer and ugv_planner as OS processes and run a mission.
 
 The launcher picks a free loopback port, starts world_sim listening on it and the others
-connecting to it (Zenoh peers on loopback, multicast off: no router to install), or,
+connecting to it (Zenoh peers on this host, multicast off: no router to install; between
+themselves over Unix domain sockets unless TLS is on, compose.run.local_sockets), or,
 with ``router=True``, a Zenoh router that every process joins as a client. It joins the
 run itself to stream a one-line status per second and to collect the episode, waits for
 world_sim's exit status (the outcome), then stops the rest with SIGINT. Every child is
