@@ -9,8 +9,9 @@ bursts), :class:`Delay`, :class:`Jitter`; then the user's own faults from
 ``"package.module:Class"`` or in the entry point group ``uav_ugv_cosim.link_faults``.
 A channel without a stage is the identity: that is what a perfect link is.
 
-Randomness. Every message consumes the two uniforms of its :class:`Offer` from the link's
-stream (``default_rng([seed, LINK_STREAM, i])``) whatever happens to it: slot 0 is the
+Randomness. Every message of a link with a stage consumes the two uniforms of its
+:class:`Offer` from the link's stream (``default_rng([seed, LINK_STREAM, i])``) whatever
+happens to it (a link without a stage draws nothing): slot 0 is the
 loss stage's, slot 1 the jitter stage's, so a seed's loss pattern never depends on sizes
 or other settings and the built-in stages draw as they always have. Every other stage
 gets its own stream, ``default_rng([seed, LINK_STREAM, i, crc32(name)])``

@@ -22,10 +22,12 @@ Without ``reorder`` (or a stage that reorders) a message never overtakes an earl
 with no stage is perfect: every consumer below runs the same code for it, and the
 identity channel hands each message over in the frame it was sent.
 
-Every message consumes two uniform draws whatever happens to it, so the loss pattern of a
-seed does not depend on the sizes or on the other settings. The stream of link ``i`` is
-``default_rng([seed, LINK_STREAM, i])``: it never touches the obstacle (stream 0), sensor
-(1) or layout (3) streams, so zero settings leave every episode as it was.
+Every message offered to a link with a stage consumes two uniform draws whatever happens
+to it, so the loss pattern of a seed does not depend on the sizes or on the other
+settings; a link without a stage draws nothing (only stages read the stream). The
+stream of link ``i`` is ``default_rng([seed, LINK_STREAM, i])``: it never touches the
+obstacle (stream 0), sensor (1) or layout (3) streams, so zero settings leave every
+episode as it was.
 
 Where each link is consumed, frame by frame (lockstep and in-process, simulation time):
 :class:`PlannerLinks` (tracks, telemetry: the planner), :class:`CommandLink` (the
@@ -227,7 +229,7 @@ class Channel(Generic[T]):
         """Messages that have arrived by ``now`` (s), in order of arrival."""
         if len(self._in_flight) == 1:  # the common case, without the sort
             only = self._in_flight[0]
-            if only.arrival > now + TIME_EPSILON:
+            if not only.arrival <= now + TIME_EPSILON:  # NaN is never due, as below
                 return []
             self._in_flight = []
             return [only.item]

@@ -78,7 +78,7 @@ def _common(p: argparse.ArgumentParser) -> None:
 def add_parser(sub: Any) -> None:
     p = sub.add_parser("up", help="run a mission as separate processes over Zenoh",
                        description="Start world_sim, uav_observer and ugv_planner as OS "
-                                   "processes (Zenoh peers on loopback), run the mission, "
+                                   "processes (Zenoh peers on this host), run the mission, "
                                    "print a status line per second and the outcome. Exit: "
                                    "0 success, 3 collision, 4 timeout, 2 bad input, "
                                    "5 a peer never came up, 6 a process died, "
@@ -194,6 +194,9 @@ def _up_fleet(scenario: Scenario, args: argparse.Namespace) -> int:
     for name in FLEET_NOT_YET:
         if getattr(args, name) not in (None, False):
             raise CosimError(f"--{name}: not built for a fleet yet (docs/guide/fleet.md)")
+    if args.sockets == "unix":  # a fleet's processes may run on several hosts
+        raise CosimError("--sockets unix: a fleet's processes talk over TCP "
+                         "(docs/guide/fleet.md)")
     only = args.only.split(",") if args.only is not None else None
     _check_hosts(args, only)
     if only is not None:

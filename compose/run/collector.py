@@ -52,12 +52,13 @@ class Collector:
                  lowlatency: bool = False, peers: tuple[str, ...] = PEERS,
                  track_lists: int = TRACK_LISTS_KEPT, commander: str = "ugv_planner",
                  listen: str | None = None) -> None:
-        """``listen``: the launcher's own endpoint (a peer's default: a free port of the
-        ``endpoint``'s protocol on loopback)."""
+        """``listen``: the launcher's own endpoint (a peer's default: a free loopback port,
+        TLS when ``endpoint`` is)."""
         self.keys, self.waypoints = keys, waypoints
         self._peers = {keys.alive(n) for n in peers}
         scheme = endpoint.split("/", 1)[0]
-        own = listen if listen is not None else f"{scheme}/127.0.0.1:0"
+        ip = scheme if scheme in ("tcp", "tls") else "tcp"  # a socket path has no port 0
+        own = listen if listen is not None else f"{ip}/127.0.0.1:0"
         listens = () if client else (own,)
         self._transport = TransportOptions(
             mode="client" if client else "peer", listen=listens, connect=(endpoint,),

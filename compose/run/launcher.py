@@ -248,6 +248,10 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
     before the run's listener binds it (compose.run.ports).
     """
     keys = RunKeys(run)
+    try:  # before anything is made: a refused choice leaves no folder and no key behind
+        unix = unix_sockets(sockets, secure is not None or new_certs, router)
+    except ValueError as exc:
+        raise CosimError(f"up: {exc}") from None
     logs = Path(log_dir) if log_dir else Path(tempfile.mkdtemp(prefix=f"cosim-{run}-"))
     logs.mkdir(parents=True, exist_ok=True)
     scenario_file = logs / "scenario.toml"
@@ -274,10 +278,6 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
     if lowlatency:
         common.append("--zenoh-lowlatency")
     joins = ["--zenoh-mode", "client", "--connect", endpoint] if router else ["--connect", endpoint]
-    try:
-        unix = unix_sockets(sockets, certs is not None, router)
-    except ValueError as exc:
-        raise CosimError(f"up: {exc}") from None
 
     def join(name: str) -> list[str]:
         """How process ``name`` joins the run."""
@@ -288,8 +288,9 @@ def up(scenario: Scenario, run: str, record: str | None = None, router: bool = F
     signed = sign
     signing = ["--mavlink-key", str(new_key_file(logs / MAVLINK_KEY))] if signed else []
     children: list[Child] = []
-    local = SocketDir() if unix else None
+    local: SocketDir | None = None
     try:
+        local = SocketDir(run) if unix else None
         if router:
             children.append(spawn("router", "compose.run.router",
                                   ["--listen", endpoint, "--log-level", log_level,

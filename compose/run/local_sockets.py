@@ -6,8 +6,10 @@ or default) without TCP's segments, acknowledgements and timers, which on loopba
 sender's CPU pays for each receiver. In lockstep, where the stack's processes share one
 CPU, that is CPU taken from every frame (docs/performance.md). Each process listens on a
 socket of its own in a fresh folder; world_sim also keeps its TCP port, so a viewer, a
-recorder or a tool started by hand joins with ``--connect tcp/127.0.0.1:PORT`` as before
-(and reaches the others through their sockets: they are on its host).
+recorder or a tool started by hand joins with ``--connect tcp/127.0.0.1:PORT`` as before,
+and reaches the others through their sockets: it must run on this host as the same user
+with the same temporary folder (not in another container or under a private /tmp);
+otherwise run with ``--sockets tcp``.
 
 TLS has no Unix-socket form in Zenoh, and a router run is the client/router topology a
 user chose on purpose: both keep TCP. ``auto`` is Unix sockets otherwise, on a POSIX host.
@@ -18,6 +20,7 @@ from __future__ import annotations
 import os
 import shutil
 import socket
+import sys
 import tempfile
 from pathlib import Path
 from typing import Literal
@@ -26,8 +29,8 @@ __all__ = ["SOCKET_CHOICES", "SocketDir", "SocketKind", "unix_sockets"]
 
 SocketKind = Literal["auto", "unix", "tcp"]
 SOCKET_CHOICES: tuple[SocketKind, ...] = ("auto", "unix", "tcp")
-PATH_MAX = 100
-"""Longest socket path used (Linux allows 107 bytes, macOS 103)."""
+PATH_MAX = 107 if sys.platform.startswith("linux") else 103
+"""Longest socket path (bytes) the host takes."""
 
 
 def unix_sockets(kind: SocketKind, secure: bool, router: bool) -> bool:
@@ -47,12 +50,16 @@ def unix_sockets(kind: SocketKind, secure: bool, router: bool) -> bool:
 
 
 class SocketDir:
-    """A fresh folder for one run's sockets (short: a socket path has a length limit),
-    removed with :meth:`remove`."""
+    """A fresh folder for run ``run``'s sockets, mode 0700, removed with :meth:`remove`:
+    in the temporary directory, or in /tmp when that path would be too long for a socket
+    (macOS's TMPDIR is)."""
 
-    def __init__(self) -> None:
-        base = "/tmp" if os.path.isdir("/tmp") else None  # TMPDIR may be long (macOS)
-        self.path = Path(tempfile.mkdtemp(prefix="cosim-zs-", dir=base))
+    def __init__(self, run: str = "run") -> None:
+        prefix = f"cosim-{run[:12]}-"
+        base = tempfile.gettempdir()
+        if len(base) + len(prefix) + len("/xxxxxxxx/uav_observer.sock") > PATH_MAX:
+            base = "/tmp"
+        self.path = Path(tempfile.mkdtemp(prefix=prefix, dir=base))
 
     def endpoint(self, name: str) -> str:
         """The Zenoh locator of process ``name``'s socket."""

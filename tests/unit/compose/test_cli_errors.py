@@ -60,3 +60,18 @@ def test_up_placement_maps_the_flags_onto_the_launcher() -> None:
     assert flags("default", "none") == {"lowlatency": False, "cpu": None}
     first = min(os.sched_getaffinity(0))
     assert flags("lowlatency", str(first)) == {"lowlatency": True, "cpu": first}
+
+
+def test_up_maps_sockets_onto_the_run_and_a_fleet_refuses_unix_sockets(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    from compose.cli.main import build_parser
+    from compose.cli.up import options_of
+
+    parser = build_parser("up")
+    for kind in ("auto", "unix", "tcp"):
+        args = parser.parse_args(["up", "compose/scenarios/paper.toml", "--sockets", kind])
+        assert options_of(args).sockets == kind
+    assert main(["up", "compose/scenarios/fleet.toml", "--sockets", "unix"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["cosim up: error: --sockets unix: a fleet's processes talk over TCP "
+                   "(docs/guide/fleet.md)"]

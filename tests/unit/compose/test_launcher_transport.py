@@ -4,12 +4,14 @@ flags), and where it places the stack's processes."""
 from __future__ import annotations
 
 import os
+import re
+import tempfile
 from pathlib import Path
 
 import pytest
 
 from compose.run.launcher import LOWLATENCY_MAX_OBSTACLES, lowlatency_for, spawn, stack_cpu, up
-from compose.run.local_sockets import SocketDir, unix_sockets
+from compose.run.local_sockets import PATH_MAX, SocketDir, unix_sockets
 from protocol.errors import CosimError
 from protocol.scenario import load_scenario, with_overrides
 from protocol.shell.process import transport_options
@@ -81,9 +83,32 @@ def test_a_run_socket_folder_names_one_short_socket_a_process_and_goes_with_the_
     assert not folder.path.exists()
 
 
-def test_up_refuses_unix_sockets_for_a_router_run_before_it_starts_anything(
-        tmp_path: Path) -> None:
-    with pytest.raises(CosimError, match="up: unix sockets: a router run joins its clients"):
-        up(load_scenario(PAPER), "refused", router=True, sockets="unix", log_dir=tmp_path,
-           status=None)
-    assert not list(tmp_path.glob("*.log"))
+@pytest.mark.parametrize(("options", "says"), [
+    ({"router": True}, "a router run joins its clients over TCP"),
+    ({"new_certs": True}, "TLS (--secure) runs over TCP")])
+def test_up_refuses_unix_sockets_for_tls_or_a_router_before_it_makes_anything(
+        options: dict[str, bool], says: str, tmp_path: Path,
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # the run's folders go here
+    with pytest.raises(CosimError, match=re.escape(f"up: unix sockets: {says}")):
+        up(load_scenario(PAPER), "refused", sockets="unix", status=None, **options)
+    assert list(tmp_path.iterdir()) == []  # no log folder, no certificates, no keys
+
+
+def test_a_run_socket_folder_is_in_the_temporary_directory_unless_too_long(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    near = SocketDir("near")
+    assert near.path.parent == tmp_path
+    assert near.path.name.startswith("cosim-near-")
+    assert (near.path.stat().st_mode & 0o777) == 0o700
+    near.remove()
+    deep = tmp_path / ("d" * (PATH_MAX - len(str(tmp_path))))
+    deep.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(deep))
+    far = SocketDir("far")
+    try:
+        assert far.path.parent == Path("/tmp")
+        assert len(far.endpoint("uav_observer")) <= len("unixsock-stream/") + PATH_MAX
+    finally:
+        far.remove()

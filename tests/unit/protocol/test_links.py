@@ -95,6 +95,22 @@ def test_zero_settings_are_the_identity() -> None:
     assert Scenario().links.perfect
 
 
+def test_a_perfect_link_draws_nothing_from_its_stream_and_never_delivers_at_nan() -> None:
+    rng = link_rng(1, "command")
+    channel: Channel[int] = Channel(LinkConfig(), rng)
+    for k in range(10):
+        channel.send(k, k * DT)
+        channel.due(k * DT)
+    assert rng.random() == link_rng(1, "command").random()  # the stream is where it began
+    channel.send(10, 1.0)
+    assert channel.due(math.nan) == []  # NaN is never "due", as with several in flight
+    assert channel.due(1.0) == [10]
+    late: Channel[int] = Channel(LinkConfig(), link_rng(1, "command"))
+    late.send(1, math.nan)
+    assert late.due(5.0) == []
+    assert late.pending == 1
+
+
 def test_bandwidth_queues_and_drops_the_tail() -> None:
     # 1000 B/s, 400 B messages every 0.1 s: the link carries 2.5 per second of 10 offered
     channel: Channel[int] = Channel(LinkConfig(bandwidth=1000.0, queue=4),
