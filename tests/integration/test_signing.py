@@ -53,7 +53,7 @@ REPLY_WITHIN = 30.0
 class Forger(OutsideSession):
     """An outside Zenoh session sending, every round, reverse setpoints for every tick and
     a disarm with the planner's ids, unsigned and signed with a wrong key, and playing
-    back every genuine command frame it has overheard."""
+    back every genuine command frame it overhears, at once and in every round."""
 
     def __init__(self, endpoint: str, keys: RunKeys) -> None:
         self.conf = zenoh_config(TransportOptions(listen=(), connect=(endpoint,)))
@@ -66,10 +66,16 @@ class Forger(OutsideSession):
         unsigned = MavlinkWriter(PLANNER_SYSTEM, COMPONENT)
         wrong = MavlinkWriter(PLANNER_SYSTEM, COMPONENT, Signing(bytes(32)), (1 << 48) - 10**6)
         with zenoh.open(self.conf) as session:
+            def overhear(sample: zenoh.Sample) -> None:
+                frame = sample.payload.to_bytes()
+                self.overheard.append(frame)
+                # played back at once too: a lockstep episode may be over before a round
+                # comes (its frames are a few ms apart), and a replay after it proves nothing
+                session.put(self.keys.ugv_command, frame)
+
             # the planner's genuine frames only, not this session's own forgeries
-            sub = session.declare_subscriber(
-                self.keys.ugv_command, lambda s: self.overheard.append(s.payload.to_bytes()),
-                allowed_origin=zenoh.Locality.REMOTE)
+            sub = session.declare_subscriber(self.keys.ugv_command, overhear,
+                                             allowed_origin=zenoh.Locality.REMOTE)
             while not self.stop.wait(ROUND):
                 if not list(session.info.peers_zid()):
                     continue
