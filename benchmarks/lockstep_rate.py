@@ -46,7 +46,7 @@ from pathlib import Path
 from typing import cast
 
 from compose.run.launcher import LOWLATENCY_MAX_OBSTACLES, free_port, stack_cpu, up
-from compose.run.local_sockets import SocketKind, unix_sockets
+from compose.run.local_sockets import SocketDir, SocketKind, unix_sockets
 from protocol.codec import encode
 from protocol.scenario import Scenario, load_scenario, with_overrides
 from uav_observer import make_observer
@@ -213,12 +213,17 @@ def relay_floor(truth: bytes, tracks_size: int, n: int, lowlatency: bool,
     """Round trip of a three-hop relay A -> B -> C -> A between three Python processes
     (none of them this one, whose Zenoh threads must not be pinned for the missions),
     all three on ``cpu`` when it is given; over Unix domain sockets with ``unix``."""
-    with tempfile.TemporaryDirectory(prefix="cosim-zs-", dir="/tmp") as folder:
-        def at(name: str) -> list[str]:
-            return [f"unixsock-stream/{folder}/{name}.sock"] if unix else []
+    folder = SocketDir("floor") if unix else None  # the sockets cosim up would use
 
+    def at(name: str) -> list[str]:
+        return [] if folder is None else [folder.endpoint(name)]
+
+    try:
         endpoint = (at("origin") or [f"tcp/127.0.0.1:{free_port()}"])[0]
         return _relay(endpoint, at, truth, tracks_size, n, lowlatency, cpu)
+    finally:
+        if folder is not None:
+            folder.remove()
 
 
 def _relay(endpoint: str, at: Callable[[str], list[str]], truth: bytes, tracks_size: int,

@@ -197,28 +197,23 @@ class Channel(Generic[T]):
 
         A link without stages takes no draw: its stream is its own and only stages read
         it (a lockstep frame passes three or four such links in each process)."""
-        if not self.stages:
-            self.counts["sent"] += 1
-            self._arrive(item, max(t, self._last_arrival) if self.keeps_order else t)
-            return True
-        u_loss, u_jitter = self._rng.random(2)
         self.counts["sent"] += 1
-        offer, arrival = Offer(t, size, (float(u_loss), float(u_jitter))), t
-        for stage in self.stages:
-            passed = stage.pass_message(arrival, offer)
-            if passed is None:
-                self.counts[stage.drop_count] = self.counts.get(stage.drop_count, 0) + 1
-                return False
-            arrival = passed
+        arrival = t
+        if self.stages:
+            u_loss, u_jitter = self._rng.random(2)
+            offer = Offer(t, size, (float(u_loss), float(u_jitter)))
+            for stage in self.stages:
+                passed = stage.pass_message(arrival, offer)
+                if passed is None:
+                    self.counts[stage.drop_count] = self.counts.get(stage.drop_count, 0) + 1
+                    return False
+                arrival = passed
         if self.keeps_order:
             arrival = max(arrival, self._last_arrival)
-        self._arrive(item, arrival)
-        return True
-
-    def _arrive(self, item: T, arrival: float) -> None:
         self._last_arrival = max(self._last_arrival, arrival)
         self._in_flight.append(_InFlight(arrival, self._order, item))
         self._order += 1
+        return True
 
     @property
     def next_arrival(self) -> float | None:

@@ -139,9 +139,10 @@ def implausible_tracks(limits: MotionLimits, last: TrackList | None, tracks: Tra
         if old is None:
             continue
         spread = TRACK_SIGMAS * (_sigma(limits, old.covariance) + _sigma(limits, track.covariance))
-        if math.hypot(track.x - old.x, track.y - old.y) <= reach + spread:
+        distance = math.hypot(track.x - old.x, track.y - old.y)
+        if distance <= reach + spread:
             continue  # the common case, without building a verdict
-        why = _step(limits, ticks, math.hypot(track.x - old.x, track.y - old.y), spread)
+        why = _step(limits, ticks, distance, spread)
         if why is not None:
             return f"track {track.id} of frame {tick}: {why}"
     return None

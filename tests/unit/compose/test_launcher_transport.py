@@ -97,13 +97,18 @@ def test_up_refuses_unix_sockets_for_tls_or_a_router_before_it_makes_anything(
 
 def test_a_run_socket_folder_is_in_the_temporary_directory_unless_too_long(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
-    near = SocketDir("near")
-    assert near.path.parent == tmp_path
-    assert near.path.name.startswith("cosim-near-")
-    assert (near.path.stat().st_mode & 0o777) == 0o700
-    near.remove()
-    deep = tmp_path / ("d" * (PATH_MAX - len(str(tmp_path))))
+    short = Path(tempfile.mkdtemp(prefix="t-", dir="/tmp"))  # pytest's tmp_path may be long
+    try:
+        monkeypatch.setattr(tempfile, "tempdir", str(short))
+        near = SocketDir("near")
+        assert near.path.parent == short
+        assert near.path.name.startswith("cosim-near-")
+        assert (near.path.stat().st_mode & 0o777) == 0o700
+        near.remove()
+        assert list(short.iterdir()) == []
+    finally:
+        short.rmdir()
+    deep = tmp_path / ("d" * max(1, PATH_MAX - len(str(tmp_path))))
     deep.mkdir()
     monkeypatch.setattr(tempfile, "tempdir", str(deep))
     far = SocketDir("far")
