@@ -38,6 +38,7 @@ from protocol.messages import ObstacleTruth, Track, TrackStatus
 from uav_observer.association import nearby_pairs
 from uav_observer.footprint import Disc, Footprint
 from uav_observer.metrics_loops import disc_contains, frame_costs, pair_errors
+from uav_observer.truth_table import truth_table
 
 __all__ = ["FrameAssignment", "TrackingMetrics", "assign_tracks", "gospa"]
 
@@ -242,7 +243,9 @@ def _frame_pairs(truth: FloatArray, estimates: FloatArray,
 
 
 def _truth_table(obstacles: Sequence[ObstacleTruth]) -> FloatArray:
-    return np.array([(o.x, o.y, o.vx, o.vy) for o in obstacles], dtype=np.float64).reshape(-1, 4)
+    """Rows (x, y, vx, vy) (n, 4), contiguous: from the frame's table the sensor model
+    built already (uav_observer.truth_table), copied out of its wider rows."""
+    return np.ascontiguousarray(truth_table(obstacles).states)
 
 
 def _track_table(tracks: Sequence[Track]) -> FloatArray:
@@ -323,9 +326,9 @@ class TrackingMetrics:
                 self._missed_targets += i not in assigned
             elif i in assigned:
                 accountable.append(i)
-        if costs is not None:
-            self._gospa += _gospa_dense(costs[2][accountable], len(estimates), self.c,
-                                        self.p)
+        if costs is not None:  # every row accountable (the usual frame): no copy to take
+            capped = costs[2] if len(accountable) == len(truth) else costs[2][accountable]
+            self._gospa += _gospa_dense(capped, len(estimates), self.c, self.p)
         else:
             self._gospa += gospa(truth[accountable, :2], estimates[:, :2], self.c, self.p)
 

@@ -33,6 +33,7 @@ from protocol.scenario import SensorConfig
 from uav_observer.footprint import Disc, Footprint
 from uav_observer.sensor_loops import disc_detections
 from uav_observer.sensors import Sensor, make_sensor
+from uav_observer.truth_table import truth_table
 
 __all__ = [
     "Detections",
@@ -119,10 +120,8 @@ def sensor_fires(tick: int, dt: float, rate: float) -> bool:
 
 def obstacle_arrays(obstacles: tuple[ObstacleTruth, ...]) -> tuple[FloatArray, FloatArray]:
     """Truth as arrays: rows (x, y, vx, vy) of shape (n, 4), and radii (n,)."""
-    if not obstacles:
-        return np.empty((0, 4)), np.empty(0)
-    table = np.array([(o.x, o.y, o.vx, o.vy, o.radius) for o in obstacles], dtype=np.float64)
-    return table[:, :4], table[:, 4]
+    table = truth_table(obstacles)  # shared with the frame's other readers: read only
+    return table.states, table.radii
 
 
 def visible_obstacle_ids(
@@ -149,7 +148,8 @@ def sense(
     ``sensor`` is the model ``config`` names, built once by the caller (None: built here).
     """
     footprint = (sensor if sensor is not None else make_sensor(config)).footprint(uav)
-    states, radii = obstacle_arrays(obstacles)
+    table = truth_table(obstacles)  # the metrics read the same frame's (shared: read only)
+    states, radii, all_ids = table.states, table.radii, table.ids
     n = len(obstacles)
     # draws for every obstacle, in truth order: detect?, position noise, radius noise
     detected = rng.random(n) < config.detection_probability
@@ -158,7 +158,6 @@ def sense(
     normal = rng.normal(0.0, 1.0, 3 * n)
     position_noise = normal[:2 * n].reshape(n, 2) * config.position_noise
     radius_noise = normal[2 * n:] * config.radius_noise
-    all_ids = np.array([o.id for o in obstacles], dtype=np.int64)
     if n and type(footprint) is Disc and _loop_agrees():  # Disc.contains, in the loop
         positions, measured_radii, ids = disc_detections()[0](
             states, radii, all_ids, detected, position_noise, radius_noise, footprint.x,

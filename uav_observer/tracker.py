@@ -171,6 +171,9 @@ class Tracker:
             floats, ti, dj, d2, det, matching = predict_gate_kernel(
                 floats, model.F, model.Q, model.R, detections.positions, gnn.gate)
             pairs = GatedPairs(ti, dj, d2, d2 + np.log(det), matching)
+            # read-only, as every other path hands the update its block (with_floats):
+            # the compiled update is loaded for one kind of block, not two
+            floats.flags.writeable = False
             return floats, assign_gated(pairs, n, len(detections))
         if n:
             floats = self._predict_packed(tracks, floats, model)

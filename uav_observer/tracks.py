@@ -140,8 +140,12 @@ class TrackSet:
         n = len(self)
         floats = np.concatenate(
             (self.x, self.P.reshape(n, self.dim**2), self.z, self.radius[:, None]), axis=1)
-        ints = np.stack((self.ids, self.hits, self.history, self.misses, self.age), axis=1)
-        return floats, ints.astype(np.int64, copy=False)
+        ints = np.stack((self.ids, self.hits, self.history, self.misses, self.age),
+                        axis=1).astype(np.int64, copy=False)
+        # read-only as a packed set's blocks are: the compiled frame sees one kind
+        _read_only(floats, False)
+        _read_only(ints, False)
+        return floats, ints
 
     def select(self, index: IntArray | BoolArray) -> TrackSet:
         """The tracks picked by an index array or boolean mask."""

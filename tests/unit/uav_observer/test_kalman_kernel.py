@@ -166,3 +166,36 @@ def test_the_packed_frame_gives_the_stages_loops_tracks(
     assert staged.update(staged.initial_state(), Detections.from_points(np.ones((3, 2))),
                          0.0).tracks.blocks is None
     assert packed == _run(scenario, 25, 80)
+
+
+@pytest.mark.parametrize("mirror", [False, True])
+def test_the_packed_frame_hands_each_loop_one_kind_of_array(
+    mirror: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # numba types a read-only array apart from a writable one: each kind a loop is called
+    # with is one more cached loop to load when a process starts (or to compile)
+    kinds: dict[str, set[tuple[tuple[str, bool, bool], ...]]] = {}
+
+    def recording(name: str, loop: Any) -> Callable[..., Any]:
+        def call(*args: Any) -> Any:
+            kinds.setdefault(name, set()).add(tuple(
+                (a.dtype.str, bool(a.flags.writeable), bool(a.flags.c_contiguous))
+                for a in args if isinstance(a, np.ndarray)))
+            return loop(*args)
+        return call
+
+    for name in ("predict_gate_kernel", "update_initiate_kernel"):
+        monkeypatch.setattr(tracker_module, name,
+                            recording(name, getattr(tracker_module, name)))
+    scenario = Scenario(sensor=SensorConfig(perception="tracker"),
+                        tracker=TrackerConfig(mirror_at_border=mirror, confirm_hits=2))
+    tracker, rng = Tracker.from_scenario(scenario), np.random.default_rng(5)
+    state = tracker.initial_state()
+    # no track, one, a few, many, none seen again: every branch of the prediction
+    for k, count in enumerate([0, 1, 1, 3, 3, 8, 8, 0, 0, 0, 2, 12, 12]):
+        points = rng.uniform(0.0, 20.0, (count, 2))
+        state = tracker.update(state, Detections.from_points(points), 0.1 * k)
+    # the gate runs in the prediction's loop only when no border reflects the priors
+    assert set(kinds) == ({"update_initiate_kernel"} if mirror
+                          else {"predict_gate_kernel", "update_initiate_kernel"})
+    assert all(len(seen) == 1 for seen in kinds.values()), kinds

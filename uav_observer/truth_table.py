@@ -1,0 +1,63 @@
+"""The truth of one frame as arrays, built once for the frame's readers.
+
+The sensor model and the tracking metrics both read the frame's obstacles as arrays;
+building them from the tuple of :class:`~protocol.messages.ObstacleTruth` is a few
+microseconds each time, a visible part of an in-process frame at 10 obstacles. So the
+arrays of the last tuple asked for are kept, keyed on the tuple itself (held, so its
+identity cannot be reused while the entry lives): a frame's second reader gets the first
+one's arrays. The arrays are shared: read them, never write into them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from protocol.messages import ObstacleTruth
+
+__all__ = ["TruthTable", "truth_table"]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class TruthTable:
+    """One frame's obstacles: rows ``x, y, vx, vy, radius`` of ``table`` (n, 5) and
+    ``ids`` (n,), in truth order."""
+
+    table: FloatArray
+    ids: IntArray
+
+    @property
+    def states(self) -> FloatArray:
+        """Rows (x, y, vx, vy) (n, 4): a view of ``table``."""
+        return self.table[:, :4]
+
+    @property
+    def radii(self) -> FloatArray:
+        """Body radii (n,) (m): a view of ``table``."""
+        return self.table[:, 4]
+
+
+_EMPTY = TruthTable(np.empty((0, 5)), np.empty(0, dtype=np.int64))
+_last: tuple[Sequence[ObstacleTruth], TruthTable] | None = None
+
+
+def truth_table(obstacles: Sequence[ObstacleTruth]) -> TruthTable:
+    """The arrays of ``obstacles``; the same object for the same tuple asked again."""
+    global _last
+    last = _last  # one read: another thread may replace the entry meanwhile
+    if last is not None and last[0] is obstacles:
+        return last[1]
+    if not obstacles:
+        return _EMPTY
+    found = TruthTable(
+        np.array([(o.x, o.y, o.vx, o.vy, o.radius) for o in obstacles], dtype=np.float64),
+        np.array([o.id for o in obstacles], dtype=np.int64))
+    if type(obstacles) is tuple:  # a list could change under the key
+        _last = (obstacles, found)
+    return found
