@@ -311,21 +311,19 @@ class TrackingMetrics:
         self._position_sq += position_sq
         self._velocity_sq += velocity_sq
         truth_index = pairs.truth_index.tolist()
-        last_track_of = self._last_track_of
+        last_track_of, switches = self._last_track_of, 0
         for i, j in zip(truth_index, pairs.track_index.tolist(), strict=True):
             truth_id, track_id = truth_obstacles[i].id, confirmed[j].id
             last = last_track_of.get(truth_id)
-            self._id_switches += last is not None and last != track_id
+            switches += last is not None and last != track_id
             last_track_of[truth_id] = track_id
+        self._id_switches += switches
         self._false_tracks += len(confirmed) - len(truth_index)
         assigned = set(truth_index)
-        accountable: list[int] = []
-        for i, seen in enumerate(in_view):  # in view, or tracked: in truth order
-            if seen:
-                accountable.append(i)
-                self._missed_targets += i not in assigned
-            elif i in assigned:
-                accountable.append(i)
+        # in view, or tracked: in truth order; a target in view and not tracked is missed
+        accountable = [i for i, seen in enumerate(in_view) if seen or i in assigned]
+        self._missed_targets += sum(1 for i, seen in enumerate(in_view)
+                                    if seen and i not in assigned)
         if costs is not None:  # every row accountable (the usual frame): no copy to take
             capped = costs[2] if len(accountable) == len(truth) else costs[2][accountable]
             self._gospa += _gospa_dense(capped, len(estimates), self.c, self.p)

@@ -31,7 +31,14 @@ from typing import Protocol
 import numpy as np
 
 from protocol.codec import builder
-from protocol.messages import ObstacleTruth, Track, TrackList, TrackStatus, VehicleState
+from protocol.messages import (
+    SCHEMA_VERSION,
+    ObstacleTruth,
+    Track,
+    TrackList,
+    TrackStatus,
+    VehicleState,
+)
 from protocol.scenario import Scenario
 from uav_observer.sensor import SensorFrame, sense, sensor_fires
 from uav_observer.sensors import make_sensor
@@ -53,6 +60,7 @@ SENSOR_STREAM = 1
 
 _ZERO_COVARIANCE = (0.0,) * 16
 _track = builder(Track)
+_track_list = builder(TrackList)  # one a world frame, every field given
 """Track(id, x, y, vx, vy, covariance, radius, status, hits, age, measurement)."""
 _TIME_EPS = 1e-9
 
@@ -165,10 +173,13 @@ class TrackerObserver:
         return self._published(tick, t)
 
     def _published(self, tick: int, t: float) -> TrackList:
-        last = self._state.last_frame  # None before the first sensor frame: time 0
-        return TrackList(tick=tick, t=t, stamp_ns=0, tracks=self._state.tracks,
-                         source_tick=self._state.source_tick,
-                         source_t=0.0 if last is None else last.t, blind=last is None)
+        state = self._state
+        last = state.last_frame  # None before the first sensor frame: time 0
+        # tick, t, stamp_ns, tracks, source_tick, source_stamp_ns, source_t, schema, blind
+        published: TrackList = _track_list(tick, t, 0, state.tracks, state.source_tick, 0,
+                                           0.0 if last is None else last.t, SCHEMA_VERSION,
+                                           last is None)
+        return published
 
     def update_external(self, frames: tuple[SensorFrame, ...], tick: int, t: float
                         ) -> TrackList:
