@@ -138,10 +138,12 @@ def implausible_tracks(limits: MotionLimits, last: TrackList | None, tracks: Tra
         old = before.get(track.id)
         if old is None:
             continue
-        spread = TRACK_SIGMAS * (_sigma(limits, old.covariance) + _sigma(limits, track.covariance))
         distance = math.hypot(track.x - old.x, track.y - old.y)
+        if distance <= reach:  # within the bound whatever the spread (>= 0): the usual track
+            continue
+        spread = TRACK_SIGMAS * (_sigma(limits, old.covariance) + _sigma(limits, track.covariance))
         if distance <= reach + spread:
-            continue  # the common case, without building a verdict
+            continue  # without building a verdict
         why = _step(limits, ticks, distance, spread)
         if why is not None:
             return f"track {track.id} of frame {tick}: {why}"

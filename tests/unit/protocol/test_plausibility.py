@@ -94,6 +94,25 @@ def test_a_track_jumping_beyond_the_bound_is_rejected(
     assert "track 3" in why
 
 
+@given(coordinate, coordinate, heading, st.floats(0.05, 0.95), ticks,
+       st.floats(1e-4, 1.0))
+def test_a_track_beyond_the_speed_bound_but_within_its_spread_passes(
+        x: float, y: float, angle: float, fraction: float, steps: int, claimed: float) -> None:
+    # past V dt + allowance, short of it plus the two lists' 6 sigma each: an update
+    # pulled the estimate that far, and it is believed
+    cov = (claimed, 0, 0, 0, 0, claimed) + (0.0,) * 10
+    spread = 2 * 6.0 * math.sqrt(min(claimed, OBSTACLES.max_variance))
+    reach = OBSTACLES.max_speed * steps * DT + OBSTACLES.allowance
+    nx, ny = moved(x, y, angle, reach + fraction * spread)
+    last = track_list(10, Track(3, x, y, 0.0, 0.0, cov, 0.25))
+    new = track_list(10 + steps, Track(3, nx, ny, 0.0, 0.0, cov, 0.25))
+    assert implausible_tracks(OBSTACLES, last, new, 10 + steps) is None
+    # and without the claimed variance the same jump is not
+    bare = track_list(10 + steps, Track(3, nx, ny, 0.0, 0.0, (0.0,) * 16, 0.25))
+    assert implausible_tracks(OBSTACLES, track_list(10, Track(3, x, y, 0.0, 0.0, (0.0,) * 16,
+                                                             0.25)), bare, 10 + steps)
+
+
 @given(st.integers(0, 100), st.integers(1, 100))
 def test_an_older_list_is_rejected(last_tick: int, back: int) -> None:
     last = track_list(last_tick)
