@@ -72,6 +72,12 @@ class Refusal:
     why: str
 
 
+def _what(msg: Any) -> str:
+    """The log's name of a refused frame (built only for a refusal: every setpoint is
+    checked)."""
+    return f"{msg.get_type()} from system {msg.get_srcSystem()} component {msg.get_srcComponent()}"
+
+
 class SignatureCheck:
     """Accepts a frame when it is signed with ``key`` and newer than its stream's last."""
 
@@ -88,22 +94,22 @@ class SignatureCheck:
         only for a stream's first frame.
         """
         frame = bytes(msg.get_msgbuf())
-        source = f"system {msg.get_srcSystem()} component {msg.get_srcComponent()}"
-        what = f"{msg.get_type()} from {source}"
         if len(frame) < TRAILER + 12 or frame[0] != MAGIC_V2 or not frame[2] & IFLAG_SIGNED:
-            return Refusal("unsigned", f"{what} is not signed")
+            return Refusal("unsigned", f"{_what(msg)} is not signed")
         # signature = first 6 bytes of sha256(secret_key + header..link id + timestamp)
         digest = hashlib.sha256(self._key + frame[:-6]).digest()[:6]
         if not hmac.compare_digest(digest, frame[-6:]):
-            return Refusal("bad_signature", f"{what}: the signature does not match the key")
+            return Refusal("bad_signature",
+                           f"{_what(msg)}: the signature does not match the key")
         stream = (frame[-TRAILER], msg.get_srcSystem(), msg.get_srcComponent())
         stamp = int.from_bytes(frame[-12:-6], "little")
         newest = self._newest.get(stream)
         if newest is not None and stamp <= newest:
-            return Refusal("replayed", f"{what} link {stream[0]}: timestamp {stamp} is not "
-                                       f"after {newest} (a replayed frame)")
+            return Refusal("replayed", f"{_what(msg)} link {stream[0]}: timestamp {stamp} is "
+                                       f"not after {newest} (a replayed frame)")
         if newest is None and stamp + NEW_STREAM_SLACK < now:
-            return Refusal("replayed", f"{what} link {stream[0]}: a new stream starting "
-                                       f"{(now - stamp) / TICKS_PER_SECOND:.0f} s in the past")
+            return Refusal("replayed", f"{_what(msg)} link {stream[0]}: a new stream "
+                                       f"starting {(now - stamp) / TICKS_PER_SECOND:.0f} s "
+                                       "in the past")
         self._newest[stream] = stamp
         return None
