@@ -11,7 +11,9 @@ stage of the in-process frame (observer, and within it the sensor model, the tra
 the track messages; tracking metrics; planner; world) on one worker and writes the mean
 per frame and the share of the episodes' time (with ``--baseline``, on both codes), in
 CPU time of the process. With ``--baseline`` the row also gives each side's episodes per
-CPU second: on a machine shared with other jobs, the figure their load does not inflate.
+CPU second: on a machine shared with other jobs, the figure their load does not inflate;
+and the first episode apart (what a worker pays once: loading the compiled loops) from
+the episodes/s after it (what a long sweep runs at).
 
     python benchmarks/sweep_throughput.py --trials 20
     python benchmarks/sweep_throughput.py --perception tracker --obstacles 10 --trials 40 \
@@ -178,9 +180,18 @@ def compare(args: argparse.Namespace, argv: list[str]) -> Rows:
                                      / pairs[0][1][0]["frames"], 4),
            "old_episodes_per_cpu_s": round(cpu[0], 2), "new_episodes_per_cpu_s": round(cpu[1], 2),
            "cpu_speedup": round(cpu[1] / cpu[0], 2)}
+    warm = [max(p[side][0]["warm_episodes_per_s"] for p in pairs) for side in (0, 1)]
+    first = [min(p[side][0]["first_episode_s"] for p in pairs) for side in (0, 1)]
+    row.update({"old_warm_episodes_per_s": round(warm[0], 2),
+                "new_warm_episodes_per_s": round(warm[1], 2),
+                "warm_speedup": round(warm[1] / warm[0], 2),
+                "old_first_episode_s": round(first[0], 3),
+                "new_first_episode_s": round(first[1], 3)})
     print(f"{row['episodes']} episodes, {args.perception} perception, one worker: "
           f"{old:.1f} -> {new:.1f} episodes/s ({row['speedup']:.2f}x); per CPU second "
-          f"{cpu[0]:.1f} -> {cpu[1]:.1f} ({row['cpu_speedup']:.2f}x)")
+          f"{cpu[0]:.1f} -> {cpu[1]:.1f} ({row['cpu_speedup']:.2f}x); after the first "
+          f"episode ({first[0]:.2f} -> {first[1]:.2f} s) {warm[0]:.1f} -> {warm[1]:.1f} "
+          f"({row['warm_speedup']:.2f}x)")
     return [row]
 
 
@@ -224,10 +235,14 @@ def main() -> int:
         write_csv(args.stages, rows)
         return 0
     if args.json:
-        wall, cpu, frames = measure_cpu(base, tasks, 1)
-        print(json.dumps([{"episodes": len(tasks), "frames": frames,
-                           "episodes_per_s": len(tasks) / wall,
-                           "episodes_per_cpu_s": len(tasks) / cpu}]))
+        # the first episode apart: what a worker pays once (loading compiled loops)
+        first_wall, first_cpu, first_frames = measure_cpu(base, tasks[:1], 1)
+        wall, cpu, frames = measure_cpu(base, tasks[1:], 1)
+        print(json.dumps([{"episodes": len(tasks), "frames": first_frames + frames,
+                           "episodes_per_s": len(tasks) / (first_wall + wall),
+                           "episodes_per_cpu_s": len(tasks) / (first_cpu + cpu),
+                           "first_episode_s": first_wall,
+                           "warm_episodes_per_s": (len(tasks) - 1) / wall}]))
         return 0
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python "
           f"{platform.python_version()}; {len(tasks)} episodes "
