@@ -75,6 +75,7 @@ nav:
       - Performance 5, the rest of the tracker sweep's frame: results/performance-5/index.md
       - Performance 6, the tracker's frame in fewer calls: results/performance-6/index.md
       - Performance 7, the lockstep stack on Unix sockets: results/performance-7/index.md
+      - Performance 8, one truth table a frame: results/performance-8/index.md
       - Terrain speed, the same episodes: results/terrain-speed/index.md
       - The lockstep loop, pass by pass: results/lockstep-passes/index.md
       - Performance per commit (asv): results/asv/index.md
