@@ -245,7 +245,7 @@ def _frame_pairs(truth: FloatArray, estimates: FloatArray,
 def _truth_table(obstacles: Sequence[ObstacleTruth]) -> FloatArray:
     """Rows (x, y, vx, vy) (n, 4), contiguous: from the frame's table the sensor model
     built already (uav_observer.truth_table), copied out of its wider rows."""
-    return np.ascontiguousarray(truth_table(obstacles).states)
+    return np.ascontiguousarray(truth_table(obstacles)[0])
 
 
 def _track_table(tracks: Sequence[Track]) -> FloatArray:

@@ -120,8 +120,8 @@ def sensor_fires(tick: int, dt: float, rate: float) -> bool:
 
 def obstacle_arrays(obstacles: tuple[ObstacleTruth, ...]) -> tuple[FloatArray, FloatArray]:
     """Truth as arrays: rows (x, y, vx, vy) of shape (n, 4), and radii (n,)."""
-    table = truth_table(obstacles)  # shared with the frame's other readers: read only
-    return table.states, table.radii
+    states, radii, _ = truth_table(obstacles)  # shared with the frame's other readers: read only
+    return states, radii
 
 
 def visible_obstacle_ids(
@@ -148,8 +148,8 @@ def sense(
     ``sensor`` is the model ``config`` names, built once by the caller (None: built here).
     """
     footprint = (sensor if sensor is not None else make_sensor(config)).footprint(uav)
-    table = truth_table(obstacles)  # the metrics read the same frame's (shared: read only)
-    states, radii, all_ids = table.states, table.radii, table.ids
+    # the metrics read the same frame's arrays (shared: read only)
+    states, radii, all_ids = truth_table(obstacles)
     n = len(obstacles)
     # draws for every obstacle, in truth order: detect?, position noise, radius noise
     detected = rng.random(n) < config.detection_probability

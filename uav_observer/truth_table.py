@@ -11,7 +11,6 @@ one's arrays. The arrays are shared: read them, never write into them.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -24,40 +23,24 @@ FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
 
-@dataclass(frozen=True, slots=True, eq=False)
-class TruthTable:
-    """One frame's obstacles: rows ``x, y, vx, vy, radius`` of ``table`` (n, 5) and
-    ``ids`` (n,), in truth order."""
+TruthTable = tuple[FloatArray, FloatArray, IntArray]
+"""One frame's obstacles in truth order: rows (x, y, vx, vy) (n, 4), radii (n,) (m) (views
+of one (n, 5) table) and ids (n,)."""
 
-    table: FloatArray
-    ids: IntArray
-
-    @property
-    def states(self) -> FloatArray:
-        """Rows (x, y, vx, vy) (n, 4): a view of ``table``."""
-        return self.table[:, :4]
-
-    @property
-    def radii(self) -> FloatArray:
-        """Body radii (n,) (m): a view of ``table``."""
-        return self.table[:, 4]
-
-
-_EMPTY = TruthTable(np.empty((0, 5)), np.empty(0, dtype=np.int64))
+_EMPTY: TruthTable = (np.empty((0, 4)), np.empty(0), np.empty(0, dtype=np.int64))
 _last: tuple[Sequence[ObstacleTruth], TruthTable] | None = None
 
 
 def truth_table(obstacles: Sequence[ObstacleTruth]) -> TruthTable:
-    """The arrays of ``obstacles``; the same object for the same tuple asked again."""
+    """The arrays of ``obstacles``; the same arrays for the same tuple asked again."""
     global _last
     last = _last  # one read: another thread may replace the entry meanwhile
     if last is not None and last[0] is obstacles:
         return last[1]
     if not obstacles:
         return _EMPTY
-    found = TruthTable(
-        np.array([(o.x, o.y, o.vx, o.vy, o.radius) for o in obstacles], dtype=np.float64),
-        np.array([o.id for o in obstacles], dtype=np.int64))
+    table = np.array([(o.x, o.y, o.vx, o.vy, o.radius) for o in obstacles], dtype=np.float64)
+    found = (table[:, :4], table[:, 4], np.array([o.id for o in obstacles], dtype=np.int64))
     if type(obstacles) is tuple:  # a list could change under the key
         _last = (obstacles, found)
     return found
