@@ -4,7 +4,10 @@ A benchmark that takes ``--baseline REF`` exports REF's packages (``git archive`
 temporary folder and runs itself twice as a child process with ``--json``: once with that
 folder first on ``PYTHONPATH`` (the old code) and once with this checkout (the new code),
 alternating ``rounds`` times so the machine's load falls on both alike. The benchmark
-script itself is this checkout's in both runs; only the code it times differs.
+script itself is this checkout's in both runs; only the code it times differs. A
+benchmark that serves chunks of its work (``--serve``) can instead run both sides at
+once, chunk by chunk in turn (:func:`interleaved`): the finer the turns, the less a
+slow spell of a shared machine favours one side.
 
 Run on its own, it exports REF's packages into a folder, to time or read by hand:
 
@@ -71,6 +74,49 @@ def side_by_side(script: Path, ref: str, argv: Sequence[str], rounds: int,
                 raise SystemExit("baseline: the two sides measured different cases")
             pairs.append((old, new))
     return pairs
+
+
+def interleaved(script: Path, ref: str, argv: Sequence[str], chunks: int
+                ) -> tuple[tuple[dict[str, Any], Rows], tuple[dict[str, Any], Rows]]:
+    """Both sides at once as long-lived children, ``script argv --serve``, told in turn
+    to run chunk k of their work, the side that goes first alternating: a slow spell of
+    the machine (seconds to minutes on a shared VM) then falls on both sides alike,
+    where whole alternating runs can each land in a different one. A child prints one
+    JSON line when it is ready (its set-up) and one per chunk it runs, on stdout; it
+    must print nothing else there. Returns (old, new), each (set-up line, chunk lines)."""
+    with tempfile.TemporaryDirectory(prefix="cosim-baseline-") as tmp:
+        tree = export_tree(ref, Path(tmp))
+        children = [subprocess.Popen([sys.executable, str(script), *argv, "--serve"],
+                                     env={**os.environ, "PYTHONPATH": str(path)},
+                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                     text=True)
+                    for path in (tree, ROOT)]
+        try:
+            ready = [_reply(child) for child in children]
+            replies: tuple[Rows, Rows] = ([], [])
+            for k in range(chunks):
+                for side in ((0, 1) if k % 2 == 0 else (1, 0)):
+                    child = children[side]
+                    assert child.stdin is not None
+                    child.stdin.write(f"{k}\n")
+                    child.stdin.flush()
+                    replies[side].append(_reply(child))
+        finally:
+            for child in children:
+                if child.stdin is not None:
+                    child.stdin.close()
+                if child.wait(timeout=120) != 0:
+                    raise SystemExit(f"baseline: a side exited {child.returncode}")
+    return (ready[0], replies[0]), (ready[1], replies[1])
+
+
+def _reply(child: subprocess.Popen[str]) -> dict[str, Any]:
+    assert child.stdout is not None
+    line = child.stdout.readline()
+    if not line:
+        raise SystemExit("baseline: a side ended before it answered (its stderr is above)")
+    reply: dict[str, Any] = json.loads(line)
+    return reply
 
 
 def without(argv: Sequence[str], flags: Sequence[str]) -> list[str]:

@@ -5,7 +5,11 @@ one worker and with ``--workers``, and projects the time of the full 1000-trial 
 (50,000 episodes). ``--perception tracker`` sweeps with the drone's tracks instead of the
 paper's ideal perception; ``--obstacles N`` keeps only the cells with N obstacles.
 ``--baseline REF`` runs REF's code and this checkout's side by side on one worker
-(benchmarks/baseline.py) and prints the ratio; ``--csv`` writes that row. ``--profile``
+(benchmarks/baseline.py) and prints the ratio; ``--csv`` writes that row. With
+``--interleave CHUNKS`` the two sides run at once, each episode after the first in one
+of CHUNKS turns taken in alternation, and the row adds the quartiles of the turns'
+ratios: on a shared machine whose speed moves by a third from one minute to the next,
+the figure to trust. ``--profile``
 adds a cProfile of one worker's share, by cumulative time; ``--stages CSV`` times each
 stage of the in-process frame (observer, and within it the sensor model, the tracker and
 the track messages; tracking metrics; planner; world) on one worker and writes the mean
@@ -18,6 +22,8 @@ the episodes/s after it (what a long sweep runs at).
     python benchmarks/sweep_throughput.py --trials 20
     python benchmarks/sweep_throughput.py --perception tracker --obstacles 10 --trials 40 \
         --baseline bdd2bd0 --rounds 2
+    python benchmarks/sweep_throughput.py --perception tracker --obstacles 10 --trials 200 \
+        --baseline bdd2bd0 --interleave 50
 """
 
 from __future__ import annotations
@@ -30,6 +36,7 @@ import math
 import os
 import platform
 import pstats
+import statistics
 import sys
 import time
 from collections.abc import Callable
@@ -38,7 +45,7 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from baseline import Rows, side_by_side, without, write_csv  # noqa: E402
+from baseline import Rows, interleaved, side_by_side, without, write_csv  # noqa: E402
 
 from compose.study.sweep import Grid, SweepTask, episode_row, execute, tasks_of  # noqa: E402
 from protocol.scenario import Scenario, load_scenario, with_overrides  # noqa: E402
@@ -149,7 +156,12 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--stages", type=Path, default=None, metavar="CSV",
                    help="time each stage of the frame on one worker and write it here "
                         "(with --baseline: both codes, side by side)")
+    p.add_argument("--interleave", type=int, default=None, metavar="CHUNKS",
+                   help="with --baseline: run both sides at once, CHUNKS turns each of an "
+                        "equal share of the episodes after the first, alternating (instead "
+                        "of --rounds whole runs): a slow spell of the machine falls on both")
     p.add_argument("--json", action="store_true", help=argparse.SUPPRESS)
+    p.add_argument("--serve", action="store_true", help=argparse.SUPPRESS)
     return p.parse_args(argv)
 
 
@@ -195,6 +207,60 @@ def compare(args: argparse.Namespace, argv: list[str]) -> Rows:
     return [row]
 
 
+def serve(base: Scenario, tasks: list[SweepTask], chunks: int) -> None:
+    """One side of ``--interleave``: the first episode at once, then chunk k of the rest
+    for each k read on stdin; a JSON line on stdout for each (baseline.interleaved)."""
+    first_wall, first_cpu, _ = measure_cpu(base, tasks[:1], 1)
+    print(json.dumps({"first_episode_s": first_wall, "first_episode_cpu_s": first_cpu}),
+          flush=True)
+    rest = tasks[1:]
+    size = math.ceil(len(rest) / chunks)
+    for line in sys.stdin:
+        part = rest[int(line) * size:(int(line) + 1) * size]
+        wall, cpu, frames = measure_cpu(base, part, 1)
+        print(json.dumps({"episodes": len(part), "frames": frames, "wall_s": wall,
+                          "cpu_s": cpu}), flush=True)
+
+
+def compare_interleaved(args: argparse.Namespace, argv: list[str]) -> Rows:
+    """Episodes/s of the old and the new code, both sides at once, chunk by chunk."""
+    common = [*without(argv, ("--baseline", "--rounds", "--csv", "--workers")),
+              "--workers", "1"]
+    (old_ready, old), (new_ready, new) = interleaved(Path(__file__), args.baseline, common,
+                                                     args.interleave)
+    if [c["frames"] for c in old] != [c["frames"] for c in new]:
+        raise SystemExit("interleave: the two sides ran different episodes")
+    episodes = sum(c["episodes"] for c in new)
+    wall = [sum(c["wall_s"] for c in side) for side in (old, new)]
+    cpu = [sum(c["cpu_s"] for c in side) for side in (old, new)]
+    first = [old_ready["first_episode_s"], new_ready["first_episode_s"]]
+    # each chunk's ratio: the spread says how much the machine moved within a turn
+    ratios = sorted(o["cpu_s"] / n["cpu_s"] for o, n in zip(old, new, strict=True)
+                    if n["cpu_s"] > 0)
+    quartile = statistics.quantiles(ratios, n=4) if len(ratios) >= 2 else ratios * 3
+    whole = [(episodes + 1) / (first[i] + wall[i]) for i in (0, 1)]
+    row = {"perception": args.perception, "obstacles": args.obstacles or "1-10",
+           "episodes": episodes + 1, "baseline": args.baseline, "chunks": args.interleave,
+           "old_episodes_per_s": round(whole[0], 2), "new_episodes_per_s": round(whole[1], 2),
+           "speedup": round(whole[1] / whole[0], 2),
+           "old_warm_episodes_per_s": round(episodes / wall[0], 2),
+           "new_warm_episodes_per_s": round(episodes / wall[1], 2),
+           "warm_speedup": round(wall[0] / wall[1], 2),
+           "warm_cpu_speedup": round(cpu[0] / cpu[1], 2),
+           "chunk_speedup_p25": round(quartile[0], 2),
+           "chunk_speedup_median": round(quartile[1], 2),
+           "chunk_speedup_p75": round(quartile[2], 2),
+           "old_first_episode_s": round(first[0], 3), "new_first_episode_s": round(first[1], 3)}
+    print(f"{row['episodes']} episodes, {args.perception} perception, both sides at once in "
+          f"{args.interleave} turns: {whole[0]:.1f} -> {whole[1]:.1f} episodes/s "
+          f"({row['speedup']:.2f}x); after the first episode ({first[0]:.2f} -> "
+          f"{first[1]:.2f} s) {row['old_warm_episodes_per_s']:.1f} -> "
+          f"{row['new_warm_episodes_per_s']:.1f} ({row['warm_speedup']:.2f}x, CPU "
+          f"{row['warm_cpu_speedup']:.2f}x; the turns' quartiles {quartile[0]:.2f} / "
+          f"{quartile[1]:.2f} / {quartile[2]:.2f}x)")
+    return [row]
+
+
 def compare_stages(args: argparse.Namespace, argv: list[str]) -> Rows:
     """``--stages`` on the old and the new code: each stage's lower mean of the rounds."""
     common = without(argv, ("--baseline", "--rounds", "--workers"))
@@ -220,11 +286,15 @@ def main() -> int:
         write_csv(args.stages, compare_stages(args, argv))
         return 0
     if args.baseline is not None:
-        rows = compare(args, argv)
+        rows = (compare(args, argv) if args.interleave is None
+                else compare_interleaved(args, argv))
         if args.csv is not None:
             write_csv(args.csv, rows)
         return 0
     base, tasks = setup(args)
+    if args.serve:
+        serve(base, tasks, args.interleave or 1)
+        return 0
     if args.stages is not None:
         rows = stages(base, tasks)
         if args.json:
