@@ -244,7 +244,8 @@ def _frame_pairs(truth: FloatArray, estimates: FloatArray,
 
 def _truth_table(obstacles: Sequence[ObstacleTruth]) -> FloatArray:
     """Rows (x, y, vx, vy) (n, 4), contiguous: from the frame's table the sensor model
-    built already (uav_observer.truth_table), copied out of its wider rows."""
+    built already (uav_observer.truth_table), copied out of its wider rows, or with
+    fewer than two rows (contiguous already) the shared view itself: read it only."""
     return np.ascontiguousarray(truth_table(obstacles)[0])
 
 

@@ -60,8 +60,10 @@ SENSOR_STREAM = 1
 
 _ZERO_COVARIANCE = (0.0,) * 16
 _track = builder(Track)
-_track_list = builder(TrackList)  # one a world frame, every field given
 """Track(id, x, y, vx, vy, covariance, radius, status, hits, age, measurement)."""
+_track_list = builder(TrackList)
+"""TrackList(tick, t, stamp_ns, tracks, source_tick, source_stamp_ns, source_t,
+schema_version, blind): one a world frame."""
 _TIME_EPS = 1e-9
 
 
