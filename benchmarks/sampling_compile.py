@@ -12,7 +12,6 @@ when it is built. Prints the medians; ``--csv`` writes them. Never asserted.
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import os
 import subprocess
@@ -21,6 +20,9 @@ import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from statistics import median
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from baseline import write_csv  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 CHILD = """
@@ -66,10 +68,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{case:>12}: import {r['import_s']:.2f} s, first compiled() "
               f"{r['first_call_s']:.2f} s ({r['runs']} processes, compiled: {r['compiled']})")
     if args.csv is not None:
-        with args.csv.open("w", newline="") as f:
-            writer = csv.DictWriter(f, fieldnames=list(rows[0]))
-            writer.writeheader()
-            writer.writerows(rows)
+        write_csv(args.csv, rows)
     return 0
 
 

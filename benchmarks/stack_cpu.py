@@ -14,7 +14,6 @@ process's CPU per frame over the steady middle of the mission (40-90 % of its sa
 from __future__ import annotations
 
 import argparse
-import csv
 import os
 import statistics
 import sys
@@ -24,6 +23,7 @@ from pathlib import Path
 from typing import cast
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from baseline import write_csv  # noqa: E402
 from lockstep_rate import bench_scenario, load, mission  # noqa: E402
 
 from compose.run.launcher import stack_cpu  # noqa: E402
@@ -109,10 +109,7 @@ def main() -> int:
               f" frames/s, {statistics.median(float(str(r['stack_us'])) for r in mine):.0f} "
               "us of CPU a frame")
     if args.csv is not None:
-        with args.csv.open("w", newline="") as f:
-            out = csv.DictWriter(f, fieldnames=list(rows[0]))
-            out.writeheader()
-            out.writerows(rows)
+        write_csv(args.csv, rows)
     return 0
 
 
