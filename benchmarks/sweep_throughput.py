@@ -162,7 +162,15 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                         "of --rounds whole runs): a slow spell of the machine falls on both")
     p.add_argument("--json", action="store_true", help=argparse.SUPPRESS)
     p.add_argument("--serve", action="store_true", help=argparse.SUPPRESS)
-    return p.parse_args(argv)
+    args = p.parse_args(argv)
+    if args.interleave is not None:
+        if args.interleave < 1:
+            p.error(f"--interleave: {args.interleave} turns; at least 1")
+        if args.baseline is None and not args.serve:
+            p.error("--interleave runs two codes side by side: give --baseline REF")
+        if args.stages is not None:
+            p.error("--interleave times whole episodes; --stages takes --rounds instead")
+    return args
 
 
 def setup(args: argparse.Namespace) -> tuple[Scenario, list[SweepTask]]:
