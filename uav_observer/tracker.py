@@ -48,7 +48,7 @@ from uav_observer.kalman_kernel import (
 )
 from uav_observer.predict import predict_tracks, reflect
 from uav_observer.sensor import Detections
-from uav_observer.tracks import TrackManagement, TrackSet, _read_only
+from uav_observer.tracks import TrackManagement, TrackSet, set_writeable
 from uav_observer.update import update_tracks
 
 __all__ = ["Tracker", "TrackerState"]
@@ -173,7 +173,7 @@ class Tracker:
             pairs = GatedPairs(ti, dj, d2, d2 + np.log(det), matching)
             # read-only, as every other path hands the update its block (with_floats):
             # the compiled update is loaded for one kind of block, not two
-            _read_only(floats, False)
+            set_writeable(floats, False)
             return floats, assign_gated(pairs, n, len(detections))
         if n:
             floats = self._predict_packed(tracks, floats, model)

@@ -21,7 +21,7 @@ FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 BoolArray = NDArray[np.bool_]
 
-_read_only = cast(Callable[[NDArray[Any], bool], None], np.ndarray.setflags)
+set_writeable = cast(Callable[[NDArray[Any], bool], None], np.ndarray.setflags)
 """``setflags(array, write)``, positional (numpy's stubs only know the keyword form)."""
 
 
@@ -60,16 +60,16 @@ class TrackSet:
             object.__setattr__(self, "z", np.array(self.x[:, :2], dtype=np.float64))
         # spelled out and positional: a set is built several times a frame, and the
         # keyword form of setflags costs twice as much
-        _read_only(self.ids, False)
-        _read_only(self.x, False)
-        _read_only(self.P, False)
-        _read_only(self.radius, False)
-        _read_only(self.hits, False)
-        _read_only(self.history, False)
-        _read_only(self.misses, False)
-        _read_only(self.age, False)
-        _read_only(self.confirmed, False)
-        _read_only(self.z, False)
+        set_writeable(self.ids, False)
+        set_writeable(self.x, False)
+        set_writeable(self.P, False)
+        set_writeable(self.radius, False)
+        set_writeable(self.hits, False)
+        set_writeable(self.history, False)
+        set_writeable(self.misses, False)
+        set_writeable(self.age, False)
+        set_writeable(self.confirmed, False)
+        set_writeable(self.z, False)
 
     def __len__(self) -> int:
         return int(self.ids.shape[0])
@@ -91,9 +91,9 @@ class TrackSet:
                     confirmed: BoolArray) -> TrackSet:
         """The set whose fields are views of ``floats`` (n, d + d² + 3) and ``ints`` (n, 5)
         (see the class), with ``confirmed`` (n,); the three are made read-only here."""
-        _read_only(floats, False)
-        _read_only(ints, False)
-        _read_only(confirmed, False)
+        set_writeable(floats, False)
+        set_writeable(ints, False)
+        set_writeable(confirmed, False)
         d, dd = dim, dim * dim
         tracks = object.__new__(cls)
         # the views of read-only blocks are read-only: no flag to set on each
@@ -114,9 +114,9 @@ class TrackSet:
     def with_floats(self, floats: FloatArray) -> TrackSet:
         """These tracks' counters with the floats block ``floats`` (see the class) in
         place of theirs, made read-only here."""
-        _read_only(floats, False)
+        set_writeable(floats, False)
         ints = self.packed()[1]
-        _read_only(ints, False)
+        set_writeable(ints, False)
         d, n = self.dim, floats.shape[0]
         tracks = object.__new__(TrackSet)
         fill = object.__setattr__
@@ -143,8 +143,8 @@ class TrackSet:
         ints = np.stack((self.ids, self.hits, self.history, self.misses, self.age),
                         axis=1).astype(np.int64, copy=False)
         # read-only as a packed set's blocks are: the compiled frame sees one kind
-        _read_only(floats, False)
-        _read_only(ints, False)
+        set_writeable(floats, False)
+        set_writeable(ints, False)
         return floats, ints
 
     def select(self, index: IntArray | BoolArray) -> TrackSet:
