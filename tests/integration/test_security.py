@@ -48,22 +48,34 @@ bounds, one payload cost ~300 MiB per receiver and a flood grew without limit.""
 
 
 class Intruder(OutsideSession):
-    """An outside Zenoh session that runs ``attack(session, keys)`` rounds until stopped."""
+    """An outside Zenoh session that runs ``attack(session, keys)`` rounds until stopped.
+
+    ``on_frame`` runs on each truth as it arrives, for an attack timed to a frame: a
+    lockstep episode runs ~1,000 frames/s, so the 50 ms rounds can see frame 10 and the
+    next one frame 75 of a 90-frame mission.
+    """
 
     def __init__(self, conf: zenoh.Config, keys: RunKeys,
                  attack: Callable[[zenoh.Session, RunKeys, int], None],
-                 tokens: tuple[str, ...] = ()) -> None:
+                 tokens: tuple[str, ...] = (),
+                 on_frame: Callable[[zenoh.Session, RunKeys, int], None] | None = None
+                 ) -> None:
         self.conf, self.keys, self.attack, self.tokens = conf, keys, attack, tokens
+        self.on_frame = on_frame
         self.rounds_linked = 0
         """Attack rounds sent while the session had a link to at least one process."""
         self.frames_seen = 0
+        self._session: zenoh.Session | None = None
         super().__init__()
 
     def _on_truth(self, sample: zenoh.Sample) -> None:
         self.frames_seen = decode(sample.payload.to_bytes(), WorldTruth).tick + 1
+        if self.on_frame is not None and self._session is not None:
+            self.on_frame(self._session, self.keys, self.frames_seen)
 
     def _run(self) -> None:
         with zenoh.open(self.conf) as session:
+            self._session = session
             sub = session.declare_subscriber(self.keys.world_truth, self._on_truth)
             tokens = [session.liveliness().declare_token(t) for t in self.tokens]
             while not self.stop.wait(0.05):
@@ -152,9 +164,16 @@ def launch(run: str, tmp_path: Path, show_logs: Callable[[Path], None], port: in
 
 
 def plain_intruder(endpoint: str, keys: RunKeys,
-                   attack: Callable[[zenoh.Session, RunKeys, int], None]) -> Intruder:
+                   attack: Callable[[zenoh.Session, RunKeys, int], None],
+                   on_frame: Callable[[zenoh.Session, RunKeys, int], None] | None = None
+                   ) -> Intruder:
     """An unsecured intruder whose liveliness token frame 0 waits for (``linked=True``)."""
-    return Intruder(plain(endpoint), keys, attack, tokens=(keys.alive(INTRUDER),))
+    return Intruder(plain(endpoint), keys, attack, tokens=(keys.alive(INTRUDER),),
+                    on_frame=on_frame)
+
+
+def no_rounds(_session: zenoh.Session, _keys: RunKeys, _frames: int) -> None:
+    """No attack in the rounds: for an intruder that acts ``on_frame`` only."""
 
 
 def counts(tmp_path: Path, name: str, log_counts: Callable[[str], dict[str, int]]
@@ -285,7 +304,9 @@ def test_unsecured_the_planner_re_arms_after_a_forged_disarm(
             session.put(keys.ugv_command, tx.command_long(ARM_DISARM, (0.0,)))
             sent.append(frames)
 
-    with plain_intruder(endpoint, keys, disarm_once):
+    # at the truth of frame 10 itself: from the 50 ms rounds the disarm landed at frame 75
+    # of 90 on a loaded machine, too late to see the mission go on after the re-arm
+    with plain_intruder(endpoint, keys, no_rounds, on_frame=disarm_once):
         result = launch(run_name, tmp_path, show_logs, free_port, sign=False,
                         linked=True)
 
