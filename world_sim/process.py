@@ -158,9 +158,9 @@ class WorldShell:
         self.counts = {"lockstep_timeouts": 0, "dropped": 0, "setpoints": 0, "ignored": 0,
                        "stalls": 0, "resent_frames": 0}
         self.give_up = 60.0
+        """Lockstep: seconds one frame's setpoint is waited for before the run ends."""
         self.commander = "ugv_planner"
         """Whose liveliness token and setpoints pace lockstep (``--commander``)."""
-        """Lockstep: seconds one frame's setpoint is waited for before the run ends."""
         self.trajectory = hashlib.sha256()
         """Every frame's truth without its wall stamp: equal digests, equal runs."""
         self.autopilot = Autopilot(scenario, self.authority, log, self.counts)
