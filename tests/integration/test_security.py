@@ -9,6 +9,7 @@ bit, and the processes' counts must say where the forgeries went.
 from __future__ import annotations
 
 import json
+import threading
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -48,38 +49,40 @@ bounds, one payload cost ~300 MiB per receiver and a flood grew without limit.""
 
 
 class Intruder(OutsideSession):
-    """An outside Zenoh session that runs ``attack(session, keys)`` rounds until stopped.
+    """An outside Zenoh session that runs ``attack(session, keys, frames)`` rounds until
+    stopped, every 50 ms, or with ``per_truth`` at each truth as it arrives.
 
-    ``on_frame`` runs on each truth as it arrives, for an attack timed to a frame: a
-    lockstep episode runs ~1,000 frames/s, so the 50 ms rounds can see frame 10 and the
-    next one frame 75 of a 90-frame mission.
+    ``per_truth`` is for an attack timed to a frame (``frames >= k``): a lockstep episode
+    runs ~1,000 frames/s, so on a loaded machine the 50 ms rounds saw frame 10 and the next
+    frame 75 of a 90-frame mission, or the end. Its rounds run on this thread, never in the
+    subscriber's callback (a long attack there would stall the session's receiving).
     """
 
     def __init__(self, conf: zenoh.Config, keys: RunKeys,
                  attack: Callable[[zenoh.Session, RunKeys, int], None],
-                 tokens: tuple[str, ...] = (),
-                 on_frame: Callable[[zenoh.Session, RunKeys, int], None] | None = None
-                 ) -> None:
+                 tokens: tuple[str, ...] = (), per_truth: bool = False) -> None:
+        super().__init__()
         self.conf, self.keys, self.attack, self.tokens = conf, keys, attack, tokens
-        self.on_frame = on_frame
         self.rounds_linked = 0
         """Attack rounds sent while the session had a link to at least one process."""
         self.frames_seen = 0
-        self._session: zenoh.Session | None = None
-        super().__init__()
+        self._truth = threading.Event() if per_truth else self.stop
+        """What a round waits for (50 ms at most): a truth, or only the stop."""
 
     def _on_truth(self, sample: zenoh.Sample) -> None:
         self.frames_seen = decode(sample.payload.to_bytes(), WorldTruth).tick + 1
-        if self.on_frame is not None and self._session is not None:
-            self.on_frame(self._session, self.keys, self.frames_seen)
+        if self._truth is not self.stop:
+            self._truth.set()
 
     def _run(self) -> None:
         with zenoh.open(self.conf) as session:
-            self._session = session
             sub = session.declare_subscriber(self.keys.world_truth, self._on_truth)
             tokens = [session.liveliness().declare_token(t) for t in self.tokens]
-            while not self.stop.wait(0.05):
-                if list(session.info.peers_zid()):
+            while not self.stop.is_set():
+                self._truth.wait(0.05)
+                if self._truth is not self.stop:
+                    self._truth.clear()
+                if not self.stop.is_set() and list(session.info.peers_zid()):
                     self.attack(session, self.keys, self.frames_seen)
                     self.rounds_linked += 1
             for token in tokens:
@@ -165,15 +168,10 @@ def launch(run: str, tmp_path: Path, show_logs: Callable[[Path], None], port: in
 
 def plain_intruder(endpoint: str, keys: RunKeys,
                    attack: Callable[[zenoh.Session, RunKeys, int], None],
-                   on_frame: Callable[[zenoh.Session, RunKeys, int], None] | None = None
-                   ) -> Intruder:
+                   per_truth: bool = False) -> Intruder:
     """An unsecured intruder whose liveliness token frame 0 waits for (``linked=True``)."""
     return Intruder(plain(endpoint), keys, attack, tokens=(keys.alive(INTRUDER),),
-                    on_frame=on_frame)
-
-
-def no_rounds(_session: zenoh.Session, _keys: RunKeys, _frames: int) -> None:
-    """No attack in the rounds: for an intruder that acts ``on_frame`` only."""
+                    per_truth=per_truth)
 
 
 def counts(tmp_path: Path, name: str, log_counts: Callable[[str], dict[str, int]]
@@ -242,7 +240,7 @@ def test_future_stamped_telemetry_does_not_freeze_the_planner(
         if frames >= 5:
             forge_future_telemetry(session, keys, frames)
 
-    with plain_intruder(endpoint, keys, mid_run) as intruder:
+    with plain_intruder(endpoint, keys, mid_run, per_truth=True) as intruder:
         result = launch(run_name, tmp_path, show_logs, free_port, linked=True)
 
     assert intruder.rounds_linked > 0
@@ -257,7 +255,7 @@ def test_8_mib_payloads_on_every_key_change_nothing(
         twin: Any, run_name: str, tmp_path: Path, free_port: int,
         show_logs: Callable[[Path], None], log_counts: Callable[[str], dict[str, int]]) -> None:
     keys, endpoint = RunKeys(run_name), f"tcp/127.0.0.1:{free_port}"
-    with plain_intruder(endpoint, keys, flood_big()) as intruder:
+    with plain_intruder(endpoint, keys, flood_big(), per_truth=True) as intruder:
         result = launch(run_name, tmp_path, show_logs, free_port, linked=True)
 
     assert intruder.rounds_linked > 0
@@ -304,9 +302,9 @@ def test_unsecured_the_planner_re_arms_after_a_forged_disarm(
             session.put(keys.ugv_command, tx.command_long(ARM_DISARM, (0.0,)))
             sent.append(frames)
 
-    # at the truth of frame 10 itself: from the 50 ms rounds the disarm landed at frame 75
-    # of 90 on a loaded machine, too late to see the mission go on after the re-arm
-    with plain_intruder(endpoint, keys, no_rounds, on_frame=disarm_once):
+    # woken by each truth, the disarm goes at frame 10 (10-23 on a loaded machine); from the
+    # 50 ms rounds it landed at frame 75 of 90, too late to see the mission go on after it
+    with plain_intruder(endpoint, keys, disarm_once, per_truth=True):
         result = launch(run_name, tmp_path, show_logs, free_port, sign=False,
                         linked=True)
 
