@@ -243,10 +243,10 @@ def _frame_pairs(truth: FloatArray, estimates: FloatArray,
 
 
 def _truth_table(obstacles: Sequence[ObstacleTruth]) -> FloatArray:
-    """Rows (x, y, vx, vy) (n, 4), contiguous: from the frame's table the sensor model
-    built already (uav_observer.truth_table), copied out of its wider rows, or with
-    fewer than two rows (contiguous already) the shared view itself: read it only."""
-    return np.ascontiguousarray(truth_table(obstacles)[0])
+    """Rows (x, y, vx, vy) (n, 4), contiguous: copied out of the frame's table the sensor
+    model built already (uav_observer.truth_table, read-only). Always a copy, so the
+    compiled loops see one kind of array (numba compiles a read-only one apart)."""
+    return np.array(truth_table(obstacles)[0], order="C")
 
 
 def _track_table(tracks: Sequence[Track]) -> FloatArray:

@@ -193,8 +193,10 @@ def _loop_agrees() -> bool:
         rng = np.random.default_rng([seed, 11])
         table = rng.normal(0.0, 3.0, (9, 5))
         table[seed, 4] = -table[seed, 4] - 1.0  # a radius floored at 0
-        states, radii = table[:, :4], table[:, 4]
         ids = np.arange(9, dtype=np.int64)
+        # read-only, as the frame's truth table is: the kind of array the frames pass
+        table.flags.writeable = ids.flags.writeable = False
+        states, radii = table[:, :4], table[:, 4]
         detected = rng.random(9) < 0.8
         noise, radius_noise = rng.normal(0.0, 0.1, (9, 2)), rng.normal(0.0, 0.1, 9)
         disc = Disc(0.5, -0.5, 3.0)

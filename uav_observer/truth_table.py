@@ -5,7 +5,8 @@ building them from the tuple of :class:`~protocol.messages.ObstacleTruth` is a f
 microseconds each time, a visible part of an in-process frame at 10 obstacles. So the
 arrays of the last tuple asked for are kept, keyed on the tuple itself (held, so its
 identity cannot be reused while the entry lives): a frame's second reader gets the first
-one's arrays. The arrays are shared: read them, never write into them.
+one's arrays. The arrays are shared, so they are read-only: a reader that wrote into them
+would change what the frame's other readers see (numpy raises instead).
 """
 
 from __future__ import annotations
@@ -27,7 +28,14 @@ TruthTable = tuple[FloatArray, FloatArray, IntArray]
 """One frame's obstacles in truth order: rows (x, y, vx, vy) (n, 4), radii (n,) (m) (views
 of one (n, 5) table) and ids (n,)."""
 
+
+def _read_only(*arrays: NDArray[np.generic]) -> None:
+    for a in arrays:
+        a.flags.writeable = False
+
+
 _EMPTY: TruthTable = (np.empty((0, 4)), np.empty(0), np.empty(0, dtype=np.int64))
+_read_only(*_EMPTY)
 _last: tuple[Sequence[ObstacleTruth], TruthTable] | None = None
 
 
@@ -40,7 +48,9 @@ def truth_table(obstacles: Sequence[ObstacleTruth]) -> TruthTable:
     if not obstacles:
         return _EMPTY
     table = np.array([(o.x, o.y, o.vx, o.vy, o.radius) for o in obstacles], dtype=np.float64)
-    found = (table[:, :4], table[:, 4], np.array([o.id for o in obstacles], dtype=np.int64))
+    ids = np.array([o.id for o in obstacles], dtype=np.int64)
+    _read_only(table, ids)  # and so the views of the table
+    found = (table[:, :4], table[:, 4], ids)
     if type(obstacles) is tuple:  # a list could change under the key
         _last = (obstacles, found)
     return found

@@ -2,10 +2,18 @@
 
 from __future__ import annotations
 
-import numpy as np
+from collections.abc import Callable
+from typing import Any
 
-from protocol.messages import ObstacleTruth
-from uav_observer.sensor import obstacle_arrays
+import numpy as np
+import pytest
+
+from protocol.messages import ObstacleTruth, Track, VehicleState
+from protocol.scenario import SensorConfig
+from uav_observer import TrackingMetrics
+from uav_observer import metrics as metrics_module
+from uav_observer import sensor as sensor_module
+from uav_observer.sensor import obstacle_arrays, sense
 from uav_observer.truth_table import truth_table
 
 
@@ -49,3 +57,52 @@ def test_no_obstacle_gives_empty_arrays_of_the_right_shapes() -> None:
     assert radii.shape == (0,)
     assert ids.dtype == np.int64
     assert ids.shape == (0,)
+
+
+@pytest.mark.parametrize("count", [0, 1, 4])
+def test_a_reader_cannot_write_into_the_shared_arrays(count: int) -> None:
+    # the frame's other readers (the sensor model, the metrics, onboard, lidar) would see it
+    for array in truth_table(_frame(0.0)[:count]):
+        with pytest.raises(ValueError, match="read-only"):
+            array[...] = 0
+
+
+def test_each_loop_the_truth_reaches_sees_its_arrays_read_only_or_not_always_alike(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    # numba types a read-only array apart from a writable one: each kind a loop is called
+    # with is one more cached loop to load when a process starts (or to compile). The
+    # probes that check the loops at start count too. (A one-row table's view is also
+    # contiguous, another layout to numba: not what this pins.)
+    kinds: dict[str, set[tuple[tuple[str, bool], ...]]] = {}
+
+    def recorded(module: Any, getter: str) -> None:
+        make = getattr(module, getter)
+
+        def get() -> tuple[Callable[..., Any], bool]:
+            loop, compiled = make()
+
+            def call(*args: Any) -> Any:
+                kinds.setdefault(getter, set()).add(tuple(
+                    (a.dtype.str, bool(a.flags.writeable))
+                    for a in args if isinstance(a, np.ndarray)))
+                return loop(*args)
+            return call, compiled
+        monkeypatch.setattr(module, getter, get)
+
+    recorded(sensor_module, "disc_detections")
+    for getter in ("frame_costs", "pair_errors", "disc_contains"):
+        recorded(metrics_module, getter)
+    assert sensor_module._loop_agrees.__wrapped__()
+    assert metrics_module._loop_agrees.__wrapped__()
+    monkeypatch.setattr(sensor_module, "_loop_agrees", lambda: True)
+    monkeypatch.setattr(metrics_module, "_loop_agrees", lambda: True)
+    config, rng, metrics = SensorConfig(sensing_radius=6.0), np.random.default_rng(3), \
+        TrackingMetrics()
+    for count in (1, 4, 1, 0, 4):
+        frame = _frame(float(count))[:count]
+        _, footprint = sense(frame, VehicleState(2.0, 0.0, -10.0), config, rng, 0.3)
+        tracks = tuple(Track(o.id, o.x + 0.1, o.y, o.vx, o.vy, (0.0,) * 16, o.radius)
+                       for o in frame)
+        metrics.add_in_view(frame, tracks, footprint)
+    assert set(kinds) == {"disc_detections", "frame_costs", "pair_errors", "disc_contains"}
+    assert all(len(seen) == 1 for seen in kinds.values()), kinds
