@@ -13,6 +13,7 @@ import pytest
 
 from protocol.messages import ObstacleTruth, VehicleState
 from protocol.scenario import Scenario, SensorConfig, TrackerConfig
+from tests.unit.uav_observer.loop_kinds import Kinds, recording
 from uav_observer import association, delete, kalman_kernel, predict, update
 from uav_observer import tracker as tracker_module
 from uav_observer.kalman import Kinematics
@@ -172,21 +173,11 @@ def test_the_packed_frame_gives_the_stages_loops_tracks(
 def test_the_packed_frame_hands_each_loop_one_kind_of_array(
     mirror: bool, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    # numba types a read-only array apart from a writable one: each kind a loop is called
-    # with is one more cached loop to load when a process starts (or to compile)
-    kinds: dict[str, set[tuple[tuple[str, bool, bool], ...]]] = {}
-
-    def recording(name: str, loop: Any) -> Callable[..., Any]:
-        def call(*args: Any) -> Any:
-            kinds.setdefault(name, set()).add(tuple(
-                (a.dtype.str, bool(a.flags.writeable), bool(a.flags.c_contiguous))
-                for a in args if isinstance(a, np.ndarray)))
-            return loop(*args)
-        return call
-
+    # each kind of array a loop is called with is one more loop to load (loop_kinds.py)
+    kinds: Kinds = {}
     for name in ("predict_gate_kernel", "update_initiate_kernel"):
         monkeypatch.setattr(tracker_module, name,
-                            recording(name, getattr(tracker_module, name)))
+                            recording(kinds, name, getattr(tracker_module, name)))
     scenario = Scenario(sensor=SensorConfig(perception="tracker"),
                         tracker=TrackerConfig(mirror_at_border=mirror, confirm_hits=2))
     tracker, rng = Tracker.from_scenario(scenario), np.random.default_rng(5)

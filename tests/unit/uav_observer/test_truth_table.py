@@ -10,6 +10,7 @@ import pytest
 
 from protocol.messages import ObstacleTruth, Track, VehicleState
 from protocol.scenario import SensorConfig
+from tests.unit.uav_observer.loop_kinds import Kinds, recording
 from uav_observer import TrackingMetrics
 from uav_observer import metrics as metrics_module
 from uav_observer import sensor as sensor_module
@@ -69,24 +70,17 @@ def test_a_reader_cannot_write_into_the_shared_arrays(count: int) -> None:
 
 def test_each_loop_the_truth_reaches_sees_its_arrays_read_only_or_not_always_alike(
         monkeypatch: pytest.MonkeyPatch) -> None:
-    # numba types a read-only array apart from a writable one: each kind a loop is called
-    # with is one more cached loop to load when a process starts (or to compile). The
-    # probes that check the loops at start count too. (A one-row table's view is also
+    # each kind of array a loop is called with is one more loop to load (loop_kinds.py);
+    # the probes that check the loops at start count too. (A one-row table's view is also
     # contiguous, another layout to numba: not what this pins.)
-    kinds: dict[str, set[tuple[tuple[str, bool], ...]]] = {}
+    kinds: Kinds = {}
 
     def recorded(module: Any, getter: str) -> None:
         make = getattr(module, getter)
 
         def get() -> tuple[Callable[..., Any], bool]:
             loop, compiled = make()
-
-            def call(*args: Any) -> Any:
-                kinds.setdefault(getter, set()).add(tuple(
-                    (a.dtype.str, bool(a.flags.writeable))
-                    for a in args if isinstance(a, np.ndarray)))
-                return loop(*args)
-            return call, compiled
+            return recording(kinds, getter, loop, layout=False), compiled
         monkeypatch.setattr(module, getter, get)
 
     recorded(sensor_module, "disc_detections")
