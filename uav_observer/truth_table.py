@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from protocol.messages import ObstacleTruth
+from uav_observer.tracks import set_writeable
 
 __all__ = ["TruthTable", "truth_table"]
 
@@ -28,14 +29,9 @@ TruthTable = tuple[FloatArray, FloatArray, IntArray]
 """One frame's obstacles in truth order: rows (x, y, vx, vy) (n, 4), radii (n,) (m) (views
 of one (n, 5) table) and ids (n,)."""
 
-
-def _read_only(*arrays: NDArray[np.generic]) -> None:
-    for a in arrays:
-        a.flags.writeable = False
-
-
 _EMPTY: TruthTable = (np.empty((0, 4)), np.empty(0), np.empty(0, dtype=np.int64))
-_read_only(*_EMPTY)
+for _array in _EMPTY:
+    set_writeable(_array, False)
 _last: tuple[Sequence[ObstacleTruth], TruthTable] | None = None
 
 
@@ -49,7 +45,8 @@ def truth_table(obstacles: Sequence[ObstacleTruth]) -> TruthTable:
         return _EMPTY
     table = np.array([(o.x, o.y, o.vx, o.vy, o.radius) for o in obstacles], dtype=np.float64)
     ids = np.array([o.id for o in obstacles], dtype=np.int64)
-    _read_only(table, ids)  # and so the views of the table
+    set_writeable(table, False)  # and so its views
+    set_writeable(ids, False)
     found = (table[:, :4], table[:, 4], ids)
     if type(obstacles) is tuple:  # a list could change under the key
         _last = (obstacles, found)
