@@ -66,12 +66,13 @@ class Intruder(OutsideSession):
         self.rounds_linked = 0
         """Attack rounds sent while the session had a link to at least one process."""
         self.frames_seen = 0
-        self._truth = threading.Event() if per_truth else self.stop
-        """What a round waits for (50 ms at most): a truth, or only the stop."""
+        self.per_truth = per_truth
+        self._truth = threading.Event()
+        """Set by each truth (``per_truth``): a round waits for it, 50 ms at most."""
 
     def _on_truth(self, sample: zenoh.Sample) -> None:
         self.frames_seen = decode(sample.payload.to_bytes(), WorldTruth).tick + 1
-        if self._truth is not self.stop:
+        if self.per_truth:
             self._truth.set()
 
     def _run(self) -> None:
@@ -80,8 +81,7 @@ class Intruder(OutsideSession):
             tokens = [session.liveliness().declare_token(t) for t in self.tokens]
             while not self.stop.is_set():
                 self._truth.wait(0.05)
-                if self._truth is not self.stop:
-                    self._truth.clear()
+                self._truth.clear()
                 if not self.stop.is_set() and list(session.info.peers_zid()):
                     self.attack(session, self.keys, self.frames_seen)
                     self.rounds_linked += 1
